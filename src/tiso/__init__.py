@@ -1,0 +1,73 @@
+"""tiso: inverse statics optimization for compound tensegrity robots.
+
+Given a pose of every rigid body, find the cable force densities that hold
+every body in force and moment equilibrium, keep every cable taut and every
+rest length above its minimum, with the least elastic energy.
+
+>>> import tiso
+>>> ex = tiso.load_example("quadruped-bending")
+>>> traj = ex.solve()
+>>> traj.success, traj.tensions.shape
+(True, (20, 32))
+"""
+
+from __future__ import annotations
+
+from . import compat, generators
+from .exceptions import (
+    InfeasibleError,
+    ModelError,
+    PoseError,
+    ReactionsNotUniqueWarning,
+    SolverError,
+    TensegrityError,
+    TrajectoryError,
+)
+from .model import Body, Cable, Robot
+from .robots import EXAMPLE_NAMES, Example, list_examples, load_example
+from .rotations import euler_zyx_from_matrix, matrix_from_euler_zyx, pose_from_transform, transform_from_pose
+from .solve import (
+    StaticsProblem,
+    StaticsSolution,
+    build_inverse_statics,
+    solve_inverse_statics,
+    solve_problem,
+)
+from .statics import StaticsMatrices, pinned_reactions, statics_matrices
+from .trajectory import TrajectorySolution, solve_trajectory
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "EXAMPLE_NAMES",
+    "Body",
+    "Cable",
+    "Example",
+    "InfeasibleError",
+    "ModelError",
+    "PoseError",
+    "ReactionsNotUniqueWarning",
+    "Robot",
+    "SolverError",
+    "StaticsMatrices",
+    "StaticsProblem",
+    "StaticsSolution",
+    "TensegrityError",
+    "TrajectoryError",
+    "TrajectorySolution",
+    "__version__",
+    "build_inverse_statics",
+    "compat",
+    "euler_zyx_from_matrix",
+    "generators",
+    "list_examples",
+    "load_example",
+    "matrix_from_euler_zyx",
+    "pinned_reactions",
+    "pose_from_transform",
+    "solve_inverse_statics",
+    "solve_problem",
+    "solve_trajectory",
+    "statics_matrices",
+    "transform_from_pose",
+]

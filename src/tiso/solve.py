@@ -1,0 +1,569 @@
+r"""Inverse statics for one pose: build the QP, solve it, check the answer.
+
+The problem (paper sec. IV) is
+
+.. math::
+
+    q_s^* = \arg\min_{q_s} \tfrac12 q_s^\top R q_s \quad\text{s.t.}\quad
+    A_b q_s = p_b,\quad c \le q_s,\quad
+    L q_s \le K(\ell - u_{min}),\quad L q_s \le F_{max},
+
+where every inequality is a bound on one cable's force density, so the QP
+has equality rows plus simple bounds.
+
+Examples
+--------
+>>> import tiso
+>>> ex = tiso.load_example("spine2d-single")
+>>> sol = tiso.solve_inverse_statics(ex.robot, ex.poses[0], **ex.options)
+>>> sol.force_densities.round(6)
+array([ 4.149565, 12.115363, 48.294783,  0.5     ])
+>>> bool(sol.relative_residual < 1e-9)
+True
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from . import _qp
+from ._typing import FloatArray
+from .exceptions import InfeasibleError, ModelError, SolverError
+from .model import Robot
+from .statics import balance_matrix, body_points, gravity_loads, pinned_reactions
+
+__all__ = [
+    "StaticsProblem",
+    "StaticsSolution",
+    "build_inverse_statics",
+    "solve_inverse_statics",
+    "solve_problem",
+]
+
+OBJECTIVES = ("energy", "2-norm")
+MOMENT_REFERENCES = ("body", "origin")
+
+
+@dataclass(frozen=True, eq=False)
+class StaticsProblem:
+    """The inverse statics QP of one pose, in plain arrays (no solver involved).
+
+    Attributes
+    ----------
+    A_b : ndarray, shape (rows, s)
+        Equilibrium rows: forces of every balanced body along each axis, then
+        moments (about `moment_points`, or the world origin if None).
+    p_b : ndarray, shape (rows,)
+        In N and N m.
+    weights : ndarray, shape (s,) or (s, s)
+        The objective's R: its diagonal, or the full matrix.
+    lower, upper : ndarray, shape (s,)
+        Bounds on the force densities in N/m (upper may be inf).
+    upper_source : tuple of str, length s
+        Which limit sets each upper bound: "min_rest_length", "max_tension"
+        or "" (none).
+    lengths : ndarray, shape (s,)
+        Cable lengths in m.
+    stiffness : ndarray, shape (s,)
+        kappa in N/m, NaN where a cable has none.
+    min_force_density, min_rest_length, max_tension : ndarray, shape (s,)
+        The per-cable bounds as resolved (NaN / inf where absent).
+    cable_names, row_labels : tuple of str
+    objective : str
+    coordinates : ndarray, shape (n, d), or None
+    loads : ndarray, shape (n, d), or None
+        External forces on the nodes in N (gravity, loads, reactions).
+    moment_points : ndarray, shape (b, d), or None
+    reactions_unique : bool or None
+        Whether the pinned reactions were unique (None: no pinned nodes).
+    build_time : float
+        Seconds spent building.
+    """
+
+    A_b: FloatArray
+    p_b: FloatArray
+    weights: FloatArray
+    lower: FloatArray
+    upper: FloatArray
+    upper_source: tuple[str, ...]
+    lengths: FloatArray
+    stiffness: FloatArray
+    min_force_density: FloatArray
+    min_rest_length: FloatArray
+    max_tension: FloatArray
+    cable_names: tuple[str, ...]
+    row_labels: tuple[str, ...]
+    objective: str
+    coordinates: FloatArray | None = None
+    loads: FloatArray | None = None
+    moment_points: FloatArray | None = None
+    reactions_unique: bool | None = None
+    build_time: float = 0.0
+
+    @property
+    def num_cables(self) -> int:
+        """s."""
+        return int(self.lengths.size)
+
+
+@dataclass(frozen=True, eq=False)
+class StaticsSolution:
+    """Optimal cable force densities for one pose, checked before return.
+
+    Attributes
+    ----------
+    problem : StaticsProblem
+    force_densities : ndarray, shape (s,)
+        q in N/m.
+    tensions : ndarray, shape (s,)
+        F = l q in N.
+    cable_lengths : ndarray, shape (s,)
+        l in m.
+    rest_lengths : ndarray, shape (s,)
+        u = l - F / kappa in m; NaN where a cable has no stiffness.
+    active_bounds : tuple of str, length s
+        "min_force_density", "min_rest_length", "max_tension" or "".
+    equilibrium_residual : float
+        max |A_b q - p_b| in N (or N m).
+    relative_residual : float
+        The same, relative to the size of the terms.
+    eq_multipliers, bound_multipliers : ndarray
+        KKT multipliers (bound multipliers < 0 at a lower, > 0 at an upper bound).
+    checks : dict
+        The certificate: relative equality residual, bound violation and
+        stationarity, each below the tolerance.
+    status, message, solver : str
+    iterations : int
+    solve_time, build_time : float
+        Seconds.
+    """
+
+    problem: StaticsProblem
+    force_densities: FloatArray
+    tensions: FloatArray
+    cable_lengths: FloatArray
+    rest_lengths: FloatArray
+    active_bounds: tuple[str, ...]
+    equilibrium_residual: float
+    relative_residual: float
+    eq_multipliers: FloatArray
+    bound_multipliers: FloatArray
+    checks: dict[str, float] = field(default_factory=dict)
+    status: str = "optimal"
+    message: str = "optimal solution found and verified"
+    solver: str = ""
+    iterations: int = 0
+    solve_time: float = 0.0
+    build_time: float = 0.0
+
+    @property
+    def cable_names(self) -> tuple[str, ...]:
+        """Cable names in result order."""
+        return self.problem.cable_names
+
+    @property
+    def success(self) -> bool:
+        """Always True: a solution is only returned when verified."""
+        return self.status == "optimal"
+
+    @property
+    def objective_value(self) -> float:
+        """1/2 q^T R q."""
+        R, q = self.problem.weights, self.force_densities
+        return float(0.5 * (q @ (R * q) if R.ndim == 1 else q @ R @ q))
+
+
+# --------------------------------------------------------------------------- build
+def _per_cable(value: Any, s: int, name: str, *, default: float, allow_none: bool = True) -> FloatArray:
+    """Broadcast a scalar or (s,) array; None gives `default`."""
+    if value is None:
+        return np.full(s, default)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ModelError(f"`{name}` must be a number or shape ({s},), got {value!r}") from err
+    if arr.ndim == 0:
+        arr = np.full(s, float(arr))
+    if arr.shape != (s,):
+        raise ModelError(f"`{name}` must be a scalar or have shape ({s},), got shape {arr.shape}")
+    if np.any(np.isnan(arr)):
+        raise ModelError(f"`{name}` must not contain NaN, got {arr.tolist()}")
+    return arr
+
+
+def _objective_weights(
+    objective: Any, lengths: FloatArray, kappa: FloatArray, names: Sequence[str]
+) -> tuple[FloatArray, str]:
+    s = lengths.size
+    if isinstance(objective, str):
+        if objective == "energy":
+            missing = [names[i] for i in np.flatnonzero(np.isnan(kappa))]
+            if missing:
+                raise ModelError(
+                    "objective 'energy' needs a stiffness for every cable; missing for"
+                    f" {missing[:5]}{' ...' if len(missing) > 5 else ''} (give stiffness, or"
+                    " use objective='2-norm')"
+                )
+            return lengths**2 / kappa, "energy"
+        if objective == "2-norm":
+            return np.ones(s), "2-norm"
+        raise ModelError(
+            f"`objective` must be one of {OBJECTIVES} or an array of weights, got {objective!r}"
+        )
+    try:
+        W = np.asarray(objective, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ModelError(f"`objective` weights must be numbers, got {objective!r}") from err
+    if W.shape == (s,):
+        if not np.all(np.isfinite(W)) or np.any(W <= 0):
+            raise ModelError(f"`objective` weights must be finite and > 0, got {W.tolist()}")
+        return W, "weights"
+    if W.shape == (s, s):
+        if not np.all(np.isfinite(W)):
+            raise ModelError("`objective` matrix must be finite")
+        if not np.allclose(W, W.T, rtol=1e-10, atol=1e-14 * np.abs(W).max()):
+            raise ModelError("`objective` matrix R must be symmetric")
+        try:
+            np.linalg.cholesky(W)
+        except np.linalg.LinAlgError:
+            raise ModelError(
+                "`objective` matrix R must be positive definite (the optimum is then unique)"
+            ) from None
+        if np.count_nonzero(W - np.diag(np.diag(W))) == 0:
+            return np.diag(W).copy(), "weights"
+        return W, "weights"
+    raise ModelError(
+        f"`objective` weights must have shape ({s},) or ({s}, {s}), got shape {W.shape}"
+    )
+
+
+def _resolve_bounds(
+    lengths: FloatArray,
+    kappa: FloatArray,
+    c: FloatArray,
+    u_min: FloatArray,
+    f_max: FloatArray,
+    names: Sequence[str],
+) -> tuple[FloatArray, FloatArray, tuple[str, ...]]:
+    if np.any(c < 0):
+        i = int(np.flatnonzero(c < 0)[0])
+        raise ModelError(
+            f"min_force_density must be >= 0 (cables only pull), got {c[i]} for cable {names[i]!r}"
+        )
+    has_u = ~np.isnan(u_min)
+    if np.any(u_min[has_u] < 0):
+        raise ModelError(f"min_rest_length must be >= 0, got {u_min[has_u].min()}")
+    need_k = has_u & np.isnan(kappa)
+    if np.any(need_k):
+        missing = [names[i] for i in np.flatnonzero(need_k)]
+        raise ModelError(f"min_rest_length needs a stiffness; cables without one: {missing[:5]}")
+    if np.any(f_max <= 0):
+        raise ModelError(f"max_tension must be > 0, got {f_max[f_max <= 0].tolist()}")
+    with np.errstate(invalid="ignore"):
+        ub_u = np.where(has_u, kappa * (lengths - u_min) / lengths, np.inf)
+    ub_f = f_max / lengths
+    upper = np.minimum(ub_u, ub_f)
+    source = tuple(
+        "" if not np.isfinite(upper[i]) else ("min_rest_length" if ub_u[i] <= ub_f[i] else "max_tension")
+        for i in range(lengths.size)
+    )
+    return c.copy(), upper, source
+
+
+def _row_labels(robot: Robot) -> tuple[str, ...]:
+    names = [robot.bodies[k].name for k in robot.free_bodies]
+    axes = ["x", "y"] if robot.dimension == 2 else ["x", "y", "z"]
+    moments = ["M"] if robot.dimension == 2 else ["Mx", "My", "Mz"]
+    return tuple(
+        [f"force F{a} on body {n!r}" for a in axes for n in names]
+        + [f"moment {m} on body {n!r}" for m in moments for n in names]
+    )
+
+
+def build_inverse_statics(
+    robot: Robot,
+    pose: Any,
+    *,
+    objective: str | ArrayLike = "energy",
+    min_force_density: float | ArrayLike | None = None,
+    min_rest_length: float | ArrayLike | None = None,
+    max_tension: float | ArrayLike | None = None,
+    external_forces: ArrayLike | None = None,
+    moment_reference: str = "body",
+) -> StaticsProblem:
+    """Build the inverse statics QP of one pose, without solving it.
+
+    Parameters
+    ----------
+    robot : Robot
+    pose : array-like or mapping
+        One pose per body; see :meth:`Robot.check_poses`.
+    objective : {"energy", "2-norm"} or ndarray, optional
+        "energy" (default): the cables' elastic energy 1/2 q^T K^-1 L^2 q;
+        "2-norm": 1/2 |q|^2; or weights, shape (s,) (a diagonal R) or (s, s)
+        (a symmetric positive definite R).
+    min_force_density : float or ndarray, shape (s,), optional
+        c in N/m (default 0) for cables that have none of their own.
+    min_rest_length : float or ndarray, shape (s,), optional
+        u_min in m for cables that have none of their own; needs stiffness.
+    max_tension : float or ndarray, shape (s,), optional
+        Largest tension in N for cables that have none of their own.
+    external_forces : ndarray, shape (n, d), optional
+        Extra forces on the nodes in N for this pose (added to the robot's).
+    moment_reference : {"body", "origin"}, optional
+        Take each body's moments about the mean of its nodes (default; the
+        same solution, better conditioned) or about the world origin (the
+        paper's A_b exactly).
+
+    Returns
+    -------
+    StaticsProblem
+
+    Raises
+    ------
+    ModelError
+        For a malformed pose or argument; PoseError (a ModelError) for a
+        cable of zero length.
+    InfeasibleError
+        If the pinned nodes cannot balance the loads.
+    """
+    t0 = time.perf_counter()
+    T = robot.check_poses(pose)
+    X = robot._coordinates_from_transforms(T)
+    return _build_from_coordinates(
+        robot, X, objective=objective, min_force_density=min_force_density,
+        min_rest_length=min_rest_length, max_tension=max_tension,
+        external_forces=external_forces, moment_reference=moment_reference, t0=t0,
+    )
+
+
+def _build_from_coordinates(
+    robot: Robot,
+    X: FloatArray,
+    *,
+    objective: Any,
+    min_force_density: Any,
+    min_rest_length: Any,
+    max_tension: Any,
+    external_forces: Any,
+    moment_reference: str,
+    t0: float,
+) -> StaticsProblem:
+    if moment_reference not in MOMENT_REFERENCES:
+        raise ModelError(f"`moment_reference` must be one of {MOMENT_REFERENCES}, got {moment_reference!r}")
+    s, n, d = robot.num_cables, robot.num_nodes, robot.dimension
+    names = robot.cable_names
+    lengths = robot.check_cable_lengths(X)
+    kappa = np.asarray(robot.stiffness)
+    c = _per_cable(min_force_density, s, "min_force_density", default=0.0)
+    u = _per_cable(min_rest_length, s, "min_rest_length", default=np.nan)
+    f = _per_cable(max_tension, s, "max_tension", default=np.inf)
+    own_c = np.array([np.nan if cb.min_force_density is None else cb.min_force_density for cb in robot.cables])
+    own_u = np.array([np.nan if cb.min_rest_length is None else cb.min_rest_length for cb in robot.cables])
+    own_f = np.array([np.nan if cb.max_tension is None else cb.max_tension for cb in robot.cables])
+    c = np.where(np.isnan(own_c), c, own_c)
+    u = np.where(np.isnan(own_u), u, own_u)
+    f = np.where(np.isnan(own_f), f, own_f)
+    lower, upper, source = _resolve_bounds(lengths, kappa, c, u, f, names)
+    weights, objective_name = _objective_weights(objective, lengths, kappa, names)
+
+    P = gravity_loads(robot) + robot.load_vectors
+    if external_forces is not None:
+        try:
+            extra = np.asarray(external_forces, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ModelError(f"`external_forces` must be numbers, got {external_forces!r}") from err
+        if extra.shape != (n, d):
+            raise ModelError(f"`external_forces` must have shape ({n}, {d}), got {extra.shape}")
+        if not np.all(np.isfinite(extra)):
+            raise ModelError("`external_forces` must be finite")
+        P = P + extra
+    unique = None
+    if robot.pinned_nodes.size:
+        R, unique = pinned_reactions(robot, X, P)
+        P = P + R
+    points = body_points(robot, X) if moment_reference == "body" else None
+    A_b, p_b = balance_matrix(robot, X, P, moment_points=points)
+    return StaticsProblem(
+        A_b=A_b, p_b=p_b, weights=weights, lower=lower, upper=upper, upper_source=source,
+        lengths=lengths, stiffness=kappa, min_force_density=c, min_rest_length=u,
+        max_tension=f, cable_names=names, row_labels=_row_labels(robot),
+        objective=objective_name, coordinates=X, loads=P, moment_points=points,
+        reactions_unique=unique, build_time=time.perf_counter() - t0,
+    )
+
+
+# --------------------------------------------------------------------------- solve
+def solve_problem(
+    problem: StaticsProblem,
+    *,
+    solver: str = "auto",
+    tol: float = 1e-9,
+    warm_start: FloatArray | None = None,
+    time_limit: float = 30.0,
+) -> StaticsSolution:
+    """Solve a built problem and verify the answer.
+
+    Parameters
+    ----------
+    problem : StaticsProblem
+    solver : {"auto", "daqp", "clarabel"}, optional
+        "auto" (default) tries DAQP, then Clarabel.
+    tol : float, optional
+        Relative tolerance of the verification (residual, bounds, KKT).
+    warm_start : ndarray, shape (s,), optional
+        -1/0/+1 per cable: the active bounds of a nearby pose.
+    time_limit : float, optional
+        Seconds allowed to each solver call.
+
+    Raises
+    ------
+    InfeasibleError
+        No force densities satisfy the constraints; the message says which.
+    SolverError
+        No solver returned a verified answer.
+    """
+    if solver not in _qp.SOLVERS:
+        raise ModelError(f"`solver` must be one of {_qp.SOLVERS}, got {solver!r}")
+    if not (isinstance(tol, float | int) and 0 < tol < 1):
+        raise ModelError(f"`tol` must be a number in (0, 1), got {tol!r}")
+    res = _qp.solve_qp(
+        problem.weights, problem.A_b, problem.p_b, problem.lower, problem.upper,
+        solver=solver, warm_start=warm_start, tol=tol, time_limit=time_limit,
+    )
+    if res.status == "infeasible":
+        raise InfeasibleError(
+            _infeasible_message(problem, res), kind=res.kind,
+            cables=[problem.cable_names[i] for i in res.indices] if res.kind != "equilibrium" else [],
+            problem=problem,
+        )
+    if res.status != "optimal":
+        raise SolverError(f"no solver returned a verified solution ({res.message})")
+    assert res.x is not None and res.bound_multipliers is not None and res.eq_multipliers is not None
+    q = res.x
+    F = q * problem.lengths
+    with np.errstate(invalid="ignore"):
+        u = problem.lengths - F / problem.stiffness
+    r = problem.A_b @ q - problem.p_b
+    scale = max(float(np.abs(problem.p_b).max(initial=0.0)), float((np.abs(problem.A_b) @ np.abs(q)).max(initial=0.0)), 1e-300)
+    qs = max(float(np.abs(q).max()), 1e-300)
+    at_lo = q - problem.lower <= 1e-7 * qs
+    at_up = problem.upper - q <= 1e-7 * qs
+    active = tuple(
+        problem.upper_source[i] if at_up[i] else ("min_force_density" if at_lo[i] else "")
+        for i in range(q.size)
+    )
+    return StaticsSolution(
+        problem=problem, force_densities=q, tensions=F, cable_lengths=problem.lengths,
+        rest_lengths=u, active_bounds=active,
+        equilibrium_residual=float(np.abs(r).max(initial=0.0)),
+        relative_residual=float(np.abs(r).max(initial=0.0)) / scale,
+        eq_multipliers=res.eq_multipliers, bound_multipliers=res.bound_multipliers,
+        checks=res.checks, solver=res.solver, iterations=res.iterations,
+        solve_time=res.solve_time, build_time=problem.build_time,
+    )
+
+
+def solve_inverse_statics(
+    robot: Robot,
+    pose: Any,
+    *,
+    objective: str | ArrayLike = "energy",
+    min_force_density: float | ArrayLike | None = None,
+    min_rest_length: float | ArrayLike | None = None,
+    max_tension: float | ArrayLike | None = None,
+    external_forces: ArrayLike | None = None,
+    solver: str = "auto",
+    tol: float = 1e-9,
+    moment_reference: str = "body",
+) -> StaticsSolution:
+    """Find the optimal cable force densities that hold one pose still.
+
+    Takes the arguments of :func:`build_inverse_statics` and
+    :func:`solve_problem`. The solution returned has been verified:
+    equilibrium residual, bounds and KKT optimality, each to `tol`.
+
+    Raises
+    ------
+    InfeasibleError
+        If no tensions exist; the message names the kind of constraint that
+        cannot be met and, where it can, the cables.
+    ModelError
+        For malformed arguments.
+    SolverError
+        If no solver returned a verified answer.
+    """
+    problem = build_inverse_statics(
+        robot, pose, objective=objective, min_force_density=min_force_density,
+        min_rest_length=min_rest_length, max_tension=max_tension,
+        external_forces=external_forces, moment_reference=moment_reference,
+    )
+    return solve_problem(problem, solver=solver, tol=tol)
+
+
+def _names(problem: StaticsProblem, idx: Any, limit: int = 6) -> str:
+    idx = list(idx)
+    out = ", ".join(repr(problem.cable_names[i]) for i in idx[:limit])
+    return out + (f" and {len(idx) - limit} more" if len(idx) > limit else "")
+
+
+def _infeasible_message(problem: StaticsProblem, res: _qp.QPResult) -> str:
+    if res.kind == "equilibrium":
+        rows = [problem.row_labels[i] for i in res.indices[:4]] if res.indices.size else []
+        where = f" ({'; '.join(rows)} cannot be balanced)" if rows else ""
+        return (
+            "equilibrium cannot be met: no cable forces, of any sign, balance the loads"
+            f"{where}. The cables' lines of action cannot resist these loads in this pose:"
+            " check that every free body is held by enough cables in different directions"
+            " (in general at least 3 per body in 2D, 6 in 3D), and the loads and anchors."
+        )
+    if res.kind == "bounds_conflict":
+        parts = []
+        for i in res.indices[:6]:
+            name = problem.cable_names[i]
+            if problem.upper_source[i] == "min_rest_length":
+                parts.append(
+                    f"{name!r} (length {problem.lengths[i]:.4g} m, u_min"
+                    f" {problem.min_rest_length[i]:.4g} m allows q <= {problem.upper[i]:.4g} N/m"
+                    f" < c = {problem.lower[i]:.4g} N/m)"
+                )
+            else:
+                parts.append(
+                    f"{name!r} (max tension {problem.max_tension[i]:.4g} N allows q <="
+                    f" {problem.upper[i]:.4g} N/m < c = {problem.lower[i]:.4g} N/m)"
+                )
+        return (
+            "bounds conflict: for cable(s) " + ", ".join(parts) + " the upper limit on the"
+            " force density is below the minimum force density; lower the minimum"
+            " rest length / minimum force density or raise the tension limit"
+        )
+    if res.kind == "min_force_density":
+        amounts = ", ".join(
+            f"{problem.cable_names[i]!r} by {a:.3g} N/m" for i, a in zip(res.indices[:6], res.amounts[:6], strict=False)
+        )
+        return (
+            "minimum force density cannot be met: holding this pose needs cable(s)"
+            f" {_names(problem, res.indices)} below their minimum force density c or in"
+            f" compression (at least {amounts}). Lower min_force_density for them, add cables,"
+            " or change the pose."
+        )
+    if res.kind == "bounds":
+        kinds = sorted({problem.upper_source[i] for i in res.indices})
+        label = " and ".join({"min_rest_length": "minimum rest length", "max_tension": "maximum tension"}[k] for k in kinds if k)
+        amounts = ", ".join(
+            f"{problem.cable_names[i]!r} needs {a * problem.lengths[i]:.3g} N more"
+            for i, a in zip(res.indices[:6], res.amounts[:6], strict=False)
+        )
+        return (
+            f"{label or 'upper bound'} cannot be met: with every cable at or above its minimum"
+            f" force density, cable(s) {_names(problem, res.indices)} must exceed their limit"
+            f" ({amounts}). Relax those limits (stiffer cables, smaller u_min, stronger"
+            " actuators), lower min_force_density, or change the pose."
+        )
+    return f"infeasible ({res.kind or 'reason unknown'})"
