@@ -106,13 +106,13 @@ def arc_x_3d(x0: float, xf: float, height: float, num_bodies: int) -> FloatArray
     """
     x = np.linspace(x0, xf, num_bodies)
     v = (xf - x0) / 2.0
-    with np.errstate(divide="ignore", invalid="ignore"):
+    if height == 0:  # the original's IEEE arithmetic gives f = -inf, so z = phi_y = 0
+        z = np.zeros_like(x)
+        phi_y = np.zeros_like(x)
+    else:
         f = -((x0 - v) ** 2) / (4.0 * height)
         z = (x - v) ** 2 / (4.0 * f) + height
         phi_y = -(x - v) / (2.0 * f)
-    if height == 0:
-        z = np.zeros_like(x)
-        phi_y = np.zeros_like(x)
     out = np.zeros((num_bodies, 6))
     out[:, 0] = x
     out[:, 2] = z
