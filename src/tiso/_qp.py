@@ -86,6 +86,7 @@ class _Scaled:
         self.rank, self.keep = _independent_rows(self.A)
         self.Ak = self.A[self.keep]
         self.bk = self.b[self.keep]
+        self.relax = np.ones(self.n)  # cost of relaxing each bound (diagnosis)
 
     def Px(self, x: FloatArray) -> FloatArray:
         return x if self.diagonal else self.P @ x
@@ -118,6 +119,7 @@ def solve_qp(
     warm_start: FloatArray | None = None,
     tol: float = 1e-9,
     time_limit: float = 30.0,
+    relax_weights: FloatArray | None = None,
 ) -> QPResult:
     """Solve and certify the QP; see the module docstring.
 
@@ -136,9 +138,13 @@ def solve_qp(
         Relative tolerance of the certificate.
     time_limit : float
         Seconds allowed to each solver call.
+    relax_weights : ndarray, shape (s,), optional
+        Cost per unit of x of relaxing a bound, for the infeasibility
+        diagnosis (e.g. cable lengths, so that relaxations count in N).
     """
     t0 = time.perf_counter()
     S = _Scaled(P, A, b, lb, ub)
+    S.relax = np.ones(S.n) if relax_weights is None else relax_weights * S.d
     result = _solve_scaled(S, solver=solver, warm_start=warm_start, tol=tol, time_limit=time_limit)
     result.rank = S.rank
     result.solve_time = time.perf_counter() - t0
@@ -378,7 +384,7 @@ def _diagnose(S: _Scaled, tol: float, time_limit: float) -> QPResult | None:
     n, m = S.n, S.rank
     A_eq = np.hstack([S.Ak, np.zeros((m, n))])
     opts = {"time_limit": time_limit, "presolve": True}
-    c = np.concatenate([np.zeros(n), np.ones(n)])
+    c = np.concatenate([np.zeros(n), S.relax / S.relax.max()])
     scale = max(float(np.abs(S.lb[np.isfinite(S.lb)]).max(initial=0.0)), float(np.abs(S.ub[np.isfinite(S.ub)]).max(initial=0.0)), 1.0)
     # LP1: x + t >= lb (upper bounds ignored): can the lower bounds be met at all?
     A_ub = np.hstack([-np.eye(n), -np.eye(n)])

@@ -436,6 +436,7 @@ def solve_problem(
     res = _qp.solve_qp(
         problem.weights, problem.A_b, problem.p_b, problem.lower, problem.upper,
         solver=solver, warm_start=warm_start, tol=tol, time_limit=time_limit,
+        relax_weights=problem.lengths,
     )
     if res.status == "infeasible":
         raise InfeasibleError(

@@ -184,7 +184,11 @@ def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
     """Row-wise cross product; in 2D the scalar z-component, shape (k, 1)."""
     if a.shape[1] == 2:
         return (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])[:, None]
-    return np.cross(a, b)
+    return np.column_stack([
+        a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+        a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+        a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+    ])
 
 
 def balance_matrix(

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike
 from ._typing import FloatArray
 from .exceptions import InfeasibleError, ModelError, PoseError, SolverError, TrajectoryError
 from .model import Robot
-from .solve import StaticsSolution, build_inverse_statics, solve_problem
+from .solve import StaticsSolution, _build_from_coordinates, solve_problem
 
 __all__ = ["TrajectorySolution", "solve_trajectory"]
 
@@ -187,11 +187,11 @@ def solve_trajectory(
         )
         sol = None
         try:
-            problem = build_inverse_statics(
-                robot, transforms, objective=objective, min_force_density=min_force_density,
+            problem = _build_from_coordinates(
+                robot, coords[t], objective=objective, min_force_density=min_force_density,
                 min_rest_length=min_rest_length, max_tension=max_tension,
                 external_forces=None if ext is None else (ext if ext.ndim == 2 else ext[t]),
-                moment_reference=moment_reference,
+                moment_reference=moment_reference, t0=time.perf_counter(),
             )
             sol = solve_problem(
                 problem, solver=solver, tol=tol,

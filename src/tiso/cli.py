@@ -1,0 +1,143 @@
+"""The ``tiso`` command line: a thin shell over the library.
+
+    tiso examples                      list the built-in examples
+    tiso run NAME --out DIR            solve one, print a summary, write results
+
+tiso's own errors become one line on stderr and exit status 1 (``--debug``
+shows the traceback); a trajectory in which some pose failed is written in
+full and exits with status 3.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from collections.abc import Sequence
+
+import numpy as np
+
+from . import __version__
+from .exceptions import ReactionsNotUniqueWarning, TensegrityError
+from .io import write_results
+from .robots import EXAMPLE_NAMES, Example, list_examples, load_example
+from .trajectory import TrajectorySolution
+
+EXIT_ERROR = 1
+EXIT_POSES_FAILED = 3
+
+
+def _cmd_examples(args: argparse.Namespace) -> int:
+    width = max(len(n) for n in EXAMPLE_NAMES)
+    for ex in list_examples():
+        r = ex.robot
+        print(
+            f"{ex.name:<{width}}  {r.dimension}D  {ex.num_poses:>3} pose{'s' if ex.num_poses > 1 else ' '}"
+            f"  {r.num_cables:>3} cables  {ex.summary}"
+        )
+    return 0
+
+
+def _binding_summary(ex: Example, traj: TrajectorySolution) -> list[str]:
+    lines = []
+    labels = {
+        "min_force_density": "at min force density",
+        "min_rest_length": "at min rest length",
+        "max_tension": "at max tension",
+    }
+    ok = [t for t in range(traj.num_poses) if traj.status[t] == "optimal"]
+    for key, label in labels.items():
+        counts = {}
+        for t in ok:
+            for i, a in enumerate(traj.active_bounds[t]):
+                if a == key:
+                    counts[i] = counts.get(i, 0) + 1
+        if counts:
+            shown = ", ".join(
+                f"{ex.robot.cable_names[i]}" + ("" if n == len(ok) else f" ({n}/{len(ok)})")
+                for i, n in sorted(counts.items())[:12]
+            )
+            more = f" and {len(counts) - 12} more" if len(counts) > 12 else ""
+            every = " (every pose unless noted)" if len(ok) > 1 else ""
+            lines.append(f"  {label}{every}: {shown}{more}")
+    return lines or ["  no bound is binding"]
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    ex = load_example(args.name)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ReactionsNotUniqueWarning)
+        t0 = time.perf_counter()
+        traj = ex.solve(solver=args.solver)
+        elapsed = time.perf_counter() - t0
+    notes = sorted({str(w.message) for w in caught if issubclass(w.category, ReactionsNotUniqueWarning)})
+    retractions = None
+    if ex.calibration_lengths is not None:
+        retractions = traj.retractions(ex.calibration_lengths)
+    r = ex.robot
+    solved = traj.num_poses - len(traj.failed)
+    print(f"{ex.name}: {ex.summary}")
+    print(
+        f"  {traj.num_poses} pose{'s' if traj.num_poses != 1 else ''}, {r.num_cables} cables, {r.num_bodies} bodies"
+        f" ({r.free_bodies.size} balanced), {r.dimension}D"
+    )
+    print(f"  solved {solved}/{traj.num_poses} poses in {elapsed * 1e3:.1f} ms ({elapsed / traj.num_poses * 1e3:.2f} ms per pose)")
+    if solved:
+        t, i = np.unravel_index(np.nanargmax(traj.tensions), traj.tensions.shape)
+        print(f"  largest tension {traj.tensions[t, i]:.4g} N (cable {r.cable_names[i]}, pose {t})")
+        print(f"  largest equilibrium residual {np.nanmax(traj.equilibrium_residuals):.2g} N")
+        if retractions is not None:
+            print(f"  motor retractions {np.nanmin(retractions) * 1e3:.1f} to {np.nanmax(retractions) * 1e3:.1f} mm from the calibration pose")
+        print("  binding bounds:")
+        for line in _binding_summary(ex, traj):
+            print(line)
+    for note in notes:
+        print(f"  note: {note}")
+    for t in traj.failed[:10]:
+        print(f"  pose {t}: {traj.status[t]}: {traj.messages[t]}")
+    files = write_results(
+        args.out, r, traj, poses=ex.poses, retractions=retractions,
+        meta={"example": ex.name, "source": ex.source, "options": ex.options},
+    )
+    print(f"  wrote {', '.join(str(f) for f in files)}")
+    return EXIT_POSES_FAILED if traj.failed else 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (exposed for documentation and tests)."""
+    parser = argparse.ArgumentParser(
+        prog="tiso",
+        description="Inverse statics for compound tensegrity robots: the cable tensions that hold every body still.",
+    )
+    parser.add_argument("--version", action="version", version=f"tiso {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    p = sub.add_parser("examples", help="list the built-in examples, one line each")
+    p.set_defaults(func=_cmd_examples)
+    p = sub.add_parser("run", help="solve a built-in example and write its results")
+    p.add_argument("name", help="example name (see `tiso examples`)")
+    p.add_argument("--out", "-o", required=True, metavar="DIR", help="folder for results.json and the CSV files")
+    p.add_argument("--solver", default="auto", choices=["auto", "daqp", "clarabel"], help="QP solver (default: auto)")
+    p.set_defaults(func=_cmd_run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args))
+    except (TensegrityError, OSError) as err:
+        if args.debug:
+            raise
+        print(f"tiso: error: {err}", file=sys.stderr)
+        return EXIT_ERROR
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,137 @@
+"""Writing results: JSON with everything, CSV for spreadsheets and motor controllers.
+
+Every file is written atomically (to a temporary file in the same folder,
+then renamed), so an interrupted run never leaves a half-written file.
+"""
+
+from __future__ import annotations
+
+import csv
+import io as _io
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .exceptions import ModelError
+from .model import Robot
+from .trajectory import TrajectorySolution
+
+__all__ = ["results_to_dict", "write_atomic", "write_results"]
+
+
+def write_atomic(path: str | os.PathLike[str], text: str) -> Path:
+    """Write `text` to `path` atomically; returns the path."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _nan_to_none(a: Any) -> Any:
+    """Nested lists with NaN replaced by None (JSON null)."""
+    arr = np.asarray(a, dtype=float)
+    return [None if math.isnan(v) else float(v) for v in arr] if arr.ndim == 1 else [_nan_to_none(r) for r in arr]
+
+
+def results_to_dict(
+    robot: Robot,
+    traj: TrajectorySolution,
+    *,
+    poses: Any = None,
+    retractions: Any = None,
+    meta: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Everything about a solved trajectory as JSON-ready data (NaN -> null).
+
+    Arrays are lists of T lists in the robot's cable (or node) order.
+    """
+    from . import __version__
+
+    out: dict[str, Any] = {
+        "tiso_version": __version__,
+        **(meta or {}),
+        "dimension": robot.dimension,
+        "num_poses": traj.num_poses,
+        "cable_names": list(robot.cable_names),
+        "node_names": list(robot.node_names),
+        "body_names": [b.name for b in robot.bodies],
+        "stiffness": [None if math.isnan(k) else float(k) for k in robot.stiffness],
+        "status": list(traj.status),
+        "messages": list(traj.messages),
+        "force_densities": _nan_to_none(traj.force_densities),
+        "tensions": _nan_to_none(traj.tensions),
+        "cable_lengths": _nan_to_none(traj.cable_lengths),
+        "rest_lengths": _nan_to_none(traj.rest_lengths),
+        "active_bounds": [list(a) for a in traj.active_bounds],
+        "equilibrium_residuals": _nan_to_none(traj.equilibrium_residuals),
+        "node_coordinates": np.asarray(traj.node_coordinates).tolist(),
+        "units": {
+            "force_densities": "N/m", "tensions": "N", "cable_lengths": "m",
+            "rest_lengths": "m", "node_coordinates": "m", "retractions": "m",
+            "equilibrium_residuals": "N or N m", "poses": "m, rad",
+        },
+    }
+    if poses is not None:
+        out["poses"] = np.asarray(poses, dtype=float).tolist()
+    if retractions is not None:
+        out["retractions"] = _nan_to_none(retractions)
+    return out
+
+
+def _csv_table(names: list[str], values: np.ndarray, status: tuple[str, ...]) -> str:
+    buf = _io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["pose", "status", *names])
+    for t, row in enumerate(values):
+        w.writerow([t, status[t], *("" if math.isnan(v) else repr(float(v)) for v in row)])
+    return buf.getvalue()
+
+
+def write_results(
+    out_dir: str | os.PathLike[str],
+    robot: Robot,
+    traj: TrajectorySolution,
+    *,
+    poses: Any = None,
+    retractions: Any = None,
+    meta: dict[str, Any] | None = None,
+) -> list[Path]:
+    """Write ``results.json`` and one CSV per quantity into `out_dir`.
+
+    CSV files (``tensions.csv``, ``force_densities.csv``, ``rest_lengths.csv``,
+    ``cable_lengths.csv`` and, when given, ``retractions.csv``) have a header
+    ``pose,status,<cable names>`` and one row per pose (0-based); failed
+    poses and cables without stiffness have empty cells.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ModelError(f"output folder {str(out)!r} exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    data = results_to_dict(robot, traj, poses=poses, retractions=retractions, meta=meta)
+    files = [write_atomic(out / "results.json", json.dumps(data, indent=1) + "\n")]
+    names = list(robot.cable_names)
+    tables = {
+        "tensions": traj.tensions, "force_densities": traj.force_densities,
+        "rest_lengths": traj.rest_lengths, "cable_lengths": traj.cable_lengths,
+    }
+    if retractions is not None:
+        tables["retractions"] = np.asarray(retractions, dtype=float)
+    for key, values in tables.items():
+        files.append(write_atomic(out / f"{key}.csv", _csv_table(names, values, traj.status)))
+    return files

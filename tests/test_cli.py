@@ -1,0 +1,79 @@
+"""The command line, called through main(argv) like a user would."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import tiso
+from tiso.cli import main
+
+
+def test_examples_lists_one_line_each(capsys):
+    assert main(["examples"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert [line.split()[0] for line in lines] == list(tiso.EXAMPLE_NAMES)
+
+
+@pytest.mark.parametrize("name", tiso.EXAMPLE_NAMES)
+def test_run_writes_results(tmp_path, capsys, name):
+    out = tmp_path / "res"
+    assert main(["run", name, "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    ex = tiso.load_example(name)
+    assert f"{ex.num_poses} pose" in text and f"{ex.robot.num_cables} cables" in text
+    assert "largest tension" in text and "binding bounds" in text and " ms" in text
+    data = json.loads((out / "results.json").read_text())
+    T, s = ex.num_poses, ex.robot.num_cables
+    for key in ("force_densities", "tensions", "cable_lengths", "rest_lengths"):
+        assert np.shape(data[key]) == (T, s), key
+    assert np.shape(data["node_coordinates"]) == (T, ex.robot.num_nodes, ex.robot.dimension)
+    assert data["status"] == ["optimal"] * T
+    assert data["cable_names"] == list(ex.robot.cable_names)
+    traj = ex.solve()
+    np.testing.assert_allclose(data["tensions"], traj.tensions, rtol=1e-12)
+    if np.isnan(ex.robot.stiffness).all():
+        assert all(v is None for row in data["rest_lengths"] for v in row)
+    else:
+        np.testing.assert_allclose(np.array(data["rest_lengths"], float), traj.rest_lengths, rtol=1e-12)
+    with open(out / "tensions.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0] == ["pose", "status", *ex.robot.cable_names]
+    assert len(rows) == T + 1
+    np.testing.assert_allclose(np.array(rows[1][2:], float), traj.tensions[0], rtol=1e-15)
+    assert ("retractions" in data) == (name == "spine2d-hardware")
+
+
+def test_hardware_retractions_in_metres(tmp_path):
+    assert main(["run", "spine2d-hardware", "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "results.json").read_text())
+    r = np.array(data["retractions"])
+    assert r.shape == (50, 4)
+    np.testing.assert_allclose(r[0], [0.10870, -0.00534, -0.02852, 0.01803], atol=5e-6)
+    assert (tmp_path / "retractions.csv").exists()
+
+
+def test_user_errors_are_one_line(tmp_path, capsys):
+    assert main(["run", "spine2d-bendin", "--out", str(tmp_path)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "unknown example 'spine2d-bendin'" in err and "spine2d-bending" in err
+    (tmp_path / "file").write_text("x")
+    assert main(["run", "spine2d-single", "--out", str(tmp_path / "file")]) == 1
+    assert "not a folder" in capsys.readouterr().err
+
+
+def test_debug_shows_traceback(tmp_path):
+    with pytest.raises(tiso.ModelError):
+        main(["--debug", "run", "nope", "--out", str(tmp_path)])
+
+
+def test_console_script_and_module():
+    res = subprocess.run([sys.executable, "-m", "tiso", "examples"], capture_output=True, text=True, check=True)
+    assert "quadruped-bending" in res.stdout
+    res = subprocess.run([sys.executable, "-m", "tiso", "run", "nope", "--out", "x"], capture_output=True, text=True)
+    assert res.returncode == 1 and "Traceback" not in res.stderr
