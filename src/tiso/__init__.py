@@ -25,7 +25,12 @@ from .exceptions import (
 )
 from .model import Body, Cable, Robot
 from .robots import EXAMPLE_NAMES, Example, list_examples, load_example
-from .rotations import euler_zyx_from_matrix, matrix_from_euler_zyx, pose_from_transform, transform_from_pose
+from .rotations import (
+    euler_zyx_from_matrix,
+    matrix_from_euler_zyx,
+    pose_from_transform,
+    transform_from_pose,
+)
 from .solve import (
     StaticsProblem,
     StaticsSolution,

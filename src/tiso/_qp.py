@@ -65,11 +65,22 @@ class QPResult:
 class _Scaled:
     """The problem after scaling and row reduction."""
 
-    def __init__(self, P: FloatArray, A: FloatArray, b: FloatArray, lb: FloatArray, ub: FloatArray):
+    def __init__(
+        self,
+        P: FloatArray,
+        A: FloatArray,
+        b: FloatArray,
+        lb: FloatArray,
+        ub: FloatArray,
+    ):
         diag = np.diag(P) if P.ndim == 2 else P
         self.diagonal = P.ndim == 1
         self.d = 1.0 / np.sqrt(diag)
-        self.P = (self.d[:, None] * P * self.d[None, :]) if P.ndim == 2 else np.ones_like(diag)
+        self.P = (
+            (self.d[:, None] * P * self.d[None, :])
+            if P.ndim == 2
+            else np.ones_like(diag)
+        )
         Ad = A * self.d[None, :]
         rownorm = np.abs(Ad).max(axis=1, initial=0.0)
         # rows that are rounding noise (e.g. a point body's moments about itself)
@@ -145,7 +156,9 @@ def solve_qp(
     t0 = time.perf_counter()
     S = _Scaled(P, A, b, lb, ub)
     S.relax = np.ones(S.n) if relax_weights is None else relax_weights * S.d
-    result = _solve_scaled(S, solver=solver, warm_start=warm_start, tol=tol, time_limit=time_limit)
+    result = _solve_scaled(
+        S, solver=solver, warm_start=warm_start, tol=tol, time_limit=time_limit
+    )
     result.rank = S.rank
     result.solve_time = time.perf_counter() - t0
     if result.status == "optimal":
@@ -160,7 +173,12 @@ def solve_qp(
 
 
 def _solve_scaled(
-    S: _Scaled, *, solver: str, warm_start: FloatArray | None, tol: float, time_limit: float
+    S: _Scaled,
+    *,
+    solver: str,
+    warm_start: FloatArray | None,
+    tol: float,
+    time_limit: float,
 ) -> QPResult:
     # 1. the equalities alone
     eq = _check_equalities(S, tol)
@@ -188,7 +206,9 @@ def _solve_scaled(
             if diag is not None:
                 diag.solver = name
                 return diag
-            notes.append(f"{name}: reported infeasible, but an LP found a feasible point")
+            notes.append(
+                f"{name}: reported infeasible, but an LP found a feasible point"
+            )
         else:
             notes.append(f"{name}: {res.message}")
     return QPResult(status="error", message="; ".join(notes))
@@ -202,15 +222,26 @@ def _check_equalities(S: _Scaled, tol: float) -> QPResult | None:
     else:
         x0 = np.zeros(S.n)
     r = A @ x0 - b
-    scale = max(float(np.abs(b).max(initial=0.0)), float((np.abs(A) @ np.abs(x0)).max(initial=0.0)), 1e-300)
+    scale = max(
+        float(np.abs(b).max(initial=0.0)),
+        float((np.abs(A) @ np.abs(x0)).max(initial=0.0)),
+        1e-300,
+    )
     bad = np.flatnonzero(np.abs(r) > 1e3 * tol * scale)
     if bad.size == 0:
         return None
     order = bad[np.argsort(-np.abs(r[bad]))]
-    return QPResult(status="infeasible", kind="equilibrium", indices=order, amounts=r[order] / S.rho[order])
+    return QPResult(
+        status="infeasible",
+        kind="equilibrium",
+        indices=order,
+        amounts=r[order] / S.rho[order],
+    )
 
 
-def _solve_daqp(S: _Scaled, warm_start: FloatArray | None, time_limit: float) -> QPResult:
+def _solve_daqp(
+    S: _Scaled, warm_start: FloatArray | None, time_limit: float
+) -> QPResult:
     import daqp
 
     n, m = S.n, S.rank
@@ -230,19 +261,28 @@ def _solve_daqp(S: _Scaled, warm_start: FloatArray | None, time_limit: float) ->
     except Exception as err:  # pragma: no cover - defensive: backend crash
         return QPResult(status="error", solver="daqp", message=f"daqp raised {err!r}")
     names = {
-        -1: "infeasible", -2: "cycling", -3: "unbounded", -4: "iteration limit",
-        -5: "non-convex", -6: "overdetermined initial active set",
+        -1: "infeasible",
+        -2: "cycling",
+        -3: "unbounded",
+        -4: "iteration limit",
+        -5: "non-convex",
+        -6: "overdetermined initial active set",
     }
     it = int(info.get("iterations", 0))
     if flag in (1, 2):
         lam = np.asarray(info["lam"], dtype=float)
         return QPResult(
-            status="optimal", x=np.asarray(x, dtype=float), eq_multipliers=S.full_multipliers(lam[n:]),
-            solver="daqp", iterations=it,
+            status="optimal",
+            x=np.asarray(x, dtype=float),
+            eq_multipliers=S.full_multipliers(lam[n:]),
+            solver="daqp",
+            iterations=it,
         )
     if flag == -1:
         return QPResult(status="infeasible", solver="daqp", iterations=it)
-    return QPResult(status="error", solver="daqp", message=names.get(flag, f"exit flag {flag}"))
+    return QPResult(
+        status="error", solver="daqp", message=names.get(flag, f"exit flag {flag}")
+    )
 
 
 def _solve_clarabel(S: _Scaled, time_limit: float, tol: float) -> QPResult:
@@ -270,7 +310,9 @@ def _solve_clarabel(S: _Scaled, time_limit: float, tol: float) -> QPResult:
     try:
         sol = clarabel.DefaultSolver(P, np.zeros(n), A, bvec, cones, settings).solve()
     except Exception as err:  # pragma: no cover - defensive: backend crash
-        return QPResult(status="error", solver="clarabel", message=f"clarabel raised {err!r}")
+        return QPResult(
+            status="error", solver="clarabel", message=f"clarabel raised {err!r}"
+        )
     status = str(sol.status)
     if status in ("Solved", "AlmostSolved"):
         x = np.asarray(sol.x, dtype=float)
@@ -283,15 +325,28 @@ def _solve_clarabel(S: _Scaled, time_limit: float, tol: float) -> QPResult:
         at_lo[lo] = (x[lo] - S.lb[lo] <= 1e-6 * max(xs, 1.0)) & (z[m : m + lo.size] > 0)
         at_up[up] = (S.ub[up] - x[up] <= 1e-6 * max(xs, 1.0)) & (z[m + lo.size :] > 0)
         polished = _polish(S, at_lo, at_up)
-        if polished is not None and _certify(S, polished[0], polished[1], tol) is not None:
+        if (
+            polished is not None
+            and _certify(S, polished[0], polished[1], tol) is not None
+        ):
             x, lam = polished
-        return QPResult(status="optimal", x=x, eq_multipliers=lam, solver="clarabel", iterations=int(sol.iterations))
+        return QPResult(
+            status="optimal",
+            x=x,
+            eq_multipliers=lam,
+            solver="clarabel",
+            iterations=int(sol.iterations),
+        )
     if "PrimalInfeasible" in status:
-        return QPResult(status="infeasible", solver="clarabel", iterations=int(sol.iterations))
+        return QPResult(
+            status="infeasible", solver="clarabel", iterations=int(sol.iterations)
+        )
     return QPResult(status="error", solver="clarabel", message=f"status {status}")
 
 
-def _polish(S: _Scaled, at_lo: np.ndarray, at_up: np.ndarray) -> tuple[FloatArray, FloatArray] | None:
+def _polish(
+    S: _Scaled, at_lo: np.ndarray, at_up: np.ndarray
+) -> tuple[FloatArray, FloatArray] | None:
     """Exact solution of the equality QP with the given bounds held active."""
     n = S.n
     x = np.zeros(n)
@@ -309,16 +364,28 @@ def _polish(S: _Scaled, at_lo: np.ndarray, at_up: np.ndarray) -> tuple[FloatArra
     return x, S.full_multipliers(sol[nf:])
 
 
-def _certify(S: _Scaled, x: FloatArray, lam: FloatArray, tol: float) -> dict[str, float] | None:
+def _certify(
+    S: _Scaled, x: FloatArray, lam: FloatArray, tol: float
+) -> dict[str, float] | None:
     """KKT certificate in the scaled space; None if it fails."""
     tiny = 1e-300
     r = S.A @ x - S.b
-    eq_scale = max(float(np.abs(S.b).max(initial=0.0)), float((np.abs(S.A) @ np.abs(x)).max(initial=0.0)), tiny)
+    eq_scale = max(
+        float(np.abs(S.b).max(initial=0.0)),
+        float((np.abs(S.A) @ np.abs(x)).max(initial=0.0)),
+        tiny,
+    )
     eq_res = float(np.abs(r).max(initial=0.0)) / eq_scale
-    xs = max(float(np.abs(x).max(initial=0.0)), float(np.abs(S.lb[np.isfinite(S.lb)]).max(initial=0.0)), tiny)
+    xs = max(
+        float(np.abs(x).max(initial=0.0)),
+        float(np.abs(S.lb[np.isfinite(S.lb)]).max(initial=0.0)),
+        tiny,
+    )
     gap_lo = x - S.lb
     gap_up = S.ub - x
-    viol = max(float((-gap_lo).max(initial=0.0)), float((-gap_up).max(initial=0.0))) / xs
+    viol = (
+        max(float((-gap_lo).max(initial=0.0)), float((-gap_up).max(initial=0.0))) / xs
+    )
     if eq_res > tol or viol > tol:
         return None
     at_lo = gap_lo <= 1e3 * tol * xs
@@ -336,14 +403,31 @@ def _certify(S: _Scaled, x: FloatArray, lam: FloatArray, tol: float) -> dict[str
 
 
 def _dual_check(
-    S: _Scaled, x: FloatArray, lam: FloatArray, at_lo: np.ndarray, at_up: np.ndarray, tol: float
+    S: _Scaled,
+    x: FloatArray,
+    lam: FloatArray,
+    at_lo: np.ndarray,
+    at_up: np.ndarray,
+    tol: float,
 ) -> dict[str, float] | None:
     Px = S.Px(x)
     ATl = S.A.T @ lam
     nu = -(Px + ATl)
-    ns = max(float(np.abs(Px).max(initial=0.0)), float((np.abs(S.A.T) @ np.abs(lam)).max(initial=0.0)), 1e-300)
+    ns = max(
+        float(np.abs(Px).max(initial=0.0)),
+        float((np.abs(S.A.T) @ np.abs(lam)).max(initial=0.0)),
+        1e-300,
+    )
     # nu must vanish off the bounds, be <= 0 at a lower and >= 0 at an upper bound
-    wrong = np.where(at_lo & at_up, 0.0, np.where(at_lo, np.maximum(nu, 0.0), np.where(at_up, np.maximum(-nu, 0.0), np.abs(nu))))
+    wrong = np.where(
+        at_lo & at_up,
+        0.0,
+        np.where(
+            at_lo,
+            np.maximum(nu, 0.0),
+            np.where(at_up, np.maximum(-nu, 0.0), np.abs(nu)),
+        ),
+    )
     stat = float(wrong.max(initial=0.0)) / ns
     if stat > 1e3 * tol:
         return None
@@ -370,7 +454,9 @@ def _multipliers_by_least_squares(
     lo = np.concatenate([np.full(m, -np.inf), lo_nu])
     hi = np.concatenate([np.full(m, np.inf), hi_nu])
     try:
-        res = scipy.optimize.lsq_linear(M, -S.Px(x), bounds=(lo, hi), method="bvls", lsq_solver="exact")
+        res = scipy.optimize.lsq_linear(
+            M, -S.Px(x), bounds=(lo, hi), method="bvls", lsq_solver="exact"
+        )
     except (ValueError, np.linalg.LinAlgError):
         return None
     return S.full_multipliers(res.x[:m])
@@ -385,32 +471,52 @@ def _diagnose(S: _Scaled, tol: float, time_limit: float) -> QPResult | None:
     A_eq = np.hstack([S.Ak, np.zeros((m, n))])
     opts = {"time_limit": time_limit, "presolve": True}
     c = np.concatenate([np.zeros(n), S.relax / S.relax.max()])
-    scale = max(float(np.abs(S.lb[np.isfinite(S.lb)]).max(initial=0.0)), float(np.abs(S.ub[np.isfinite(S.ub)]).max(initial=0.0)), 1.0)
+    scale = max(
+        float(np.abs(S.lb[np.isfinite(S.lb)]).max(initial=0.0)),
+        float(np.abs(S.ub[np.isfinite(S.ub)]).max(initial=0.0)),
+        1.0,
+    )
     # LP1: x + t >= lb (upper bounds ignored): can the lower bounds be met at all?
     A_ub = np.hstack([-np.eye(n), -np.eye(n)])
     lb_fin = np.where(np.isfinite(S.lb), S.lb, -1e30)
     res = scipy.optimize.linprog(
-        c, A_ub=A_ub, b_ub=-lb_fin, A_eq=A_eq, b_eq=S.bk,
-        bounds=[(None, None)] * n + [(0, None)] * n, method="highs", options=opts,
+        c,
+        A_ub=A_ub,
+        b_ub=-lb_fin,
+        A_eq=A_eq,
+        b_eq=S.bk,
+        bounds=[(None, None)] * n + [(0, None)] * n,
+        method="highs",
+        options=opts,
     )
     if res.status == 0 and res.fun > 1e3 * tol * scale:
         t = res.x[n:]
         idx = np.flatnonzero(t > 1e3 * tol * scale)
         idx = idx[np.argsort(-t[idx])]
-        return QPResult(status="infeasible", kind="min_force_density", indices=idx, amounts=t[idx])
+        return QPResult(
+            status="infeasible", kind="min_force_density", indices=idx, amounts=t[idx]
+        )
     # LP2: lb <= x <= ub + t: which upper bounds must be relaxed?
     A_ub = np.hstack([np.eye(n), -np.eye(n)])
     ub_fin = np.where(np.isfinite(S.ub), S.ub, 1e30)
     res2 = scipy.optimize.linprog(
-        c, A_ub=A_ub, b_ub=ub_fin, A_eq=A_eq, b_eq=S.bk,
-        bounds=[(lo if np.isfinite(lo) else None, None) for lo in S.lb] + [(0, None)] * n,
-        method="highs", options=opts,
+        c,
+        A_ub=A_ub,
+        b_ub=ub_fin,
+        A_eq=A_eq,
+        b_eq=S.bk,
+        bounds=[(lo if np.isfinite(lo) else None, None) for lo in S.lb]
+        + [(0, None)] * n,
+        method="highs",
+        options=opts,
     )
     if res2.status == 0 and res2.fun > 1e3 * tol * scale:
         t = res2.x[n:]
         idx = np.flatnonzero(t > 1e3 * tol * scale)
         idx = idx[np.argsort(-t[idx])]
         return QPResult(status="infeasible", kind="bounds", indices=idx, amounts=t[idx])
-    if res.status == 2 or res2.status == 2:  # LP itself infeasible: equalities inconsistent
+    if (
+        res.status == 2 or res2.status == 2
+    ):  # LP itself infeasible: equalities inconsistent
         return QPResult(status="infeasible", kind="equilibrium")
     return None

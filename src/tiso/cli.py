@@ -48,14 +48,15 @@ def _binding_summary(ex: Example, traj: TrajectorySolution) -> list[str]:
     }
     ok = [t for t in range(traj.num_poses) if traj.status[t] == "optimal"]
     for key, label in labels.items():
-        counts = {}
+        counts: dict[int, int] = {}
         for t in ok:
             for i, a in enumerate(traj.active_bounds[t]):
                 if a == key:
                     counts[i] = counts.get(i, 0) + 1
         if counts:
             shown = ", ".join(
-                f"{ex.robot.cable_names[i]}" + ("" if n == len(ok) else f" ({n}/{len(ok)})")
+                f"{ex.robot.cable_names[i]}"
+                + ("" if n == len(ok) else f" ({n}/{len(ok)})")
                 for i, n in sorted(counts.items())[:12]
             )
             more = f" and {len(counts) - 12} more" if len(counts) > 12 else ""
@@ -71,7 +72,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         t0 = time.perf_counter()
         traj = ex.solve(solver=args.solver)
         elapsed = time.perf_counter() - t0
-    notes = sorted({str(w.message) for w in caught if issubclass(w.category, ReactionsNotUniqueWarning)})
+    notes = sorted(
+        {
+            str(w.message)
+            for w in caught
+            if issubclass(w.category, ReactionsNotUniqueWarning)
+        }
+    )
     retractions = None
     if ex.calibration_lengths is not None:
         retractions = traj.retractions(ex.calibration_lengths)
@@ -82,13 +89,21 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"  {traj.num_poses} pose{'s' if traj.num_poses != 1 else ''}, {r.num_cables} cables, {r.num_bodies} bodies"
         f" ({r.free_bodies.size} balanced), {r.dimension}D"
     )
-    print(f"  solved {solved}/{traj.num_poses} poses in {elapsed * 1e3:.1f} ms ({elapsed / traj.num_poses * 1e3:.2f} ms per pose)")
+    print(
+        f"  solved {solved}/{traj.num_poses} poses in {elapsed * 1e3:.1f} ms ({elapsed / traj.num_poses * 1e3:.2f} ms per pose)"
+    )
     if solved:
         t, i = np.unravel_index(np.nanargmax(traj.tensions), traj.tensions.shape)
-        print(f"  largest tension {traj.tensions[t, i]:.4g} N (cable {r.cable_names[i]}, pose {t})")
-        print(f"  largest equilibrium residual {np.nanmax(traj.equilibrium_residuals):.2g} N")
+        print(
+            f"  largest tension {traj.tensions[t, i]:.4g} N (cable {r.cable_names[i]}, pose {t})"
+        )
+        print(
+            f"  largest equilibrium residual {np.nanmax(traj.equilibrium_residuals):.2g} N"
+        )
         if retractions is not None:
-            print(f"  motor retractions {np.nanmin(retractions) * 1e3:.1f} to {np.nanmax(retractions) * 1e3:.1f} mm from the calibration pose")
+            print(
+                f"  motor retractions {np.nanmin(retractions) * 1e3:.1f} to {np.nanmax(retractions) * 1e3:.1f} mm from the calibration pose"
+            )
         print("  binding bounds:")
         for line in _binding_summary(ex, traj):
             print(line)
@@ -97,7 +112,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     for t in traj.failed[:10]:
         print(f"  pose {t}: {traj.status[t]}: {traj.messages[t]}")
     files = write_results(
-        args.out, r, traj, poses=ex.poses, retractions=retractions,
+        args.out,
+        r,
+        traj,
+        poses=ex.poses,
+        retractions=retractions,
         meta={"example": ex.name, "source": ex.source, "options": ex.options},
     )
     print(f"  wrote {', '.join(str(f) for f in files)}")
@@ -111,14 +130,27 @@ def build_parser() -> argparse.ArgumentParser:
         description="Inverse statics for compound tensegrity robots: the cable tensions that hold every body still.",
     )
     parser.add_argument("--version", action="version", version=f"tiso {__version__}")
-    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    parser.add_argument(
+        "--debug", action="store_true", help="show the traceback of an error"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     p = sub.add_parser("examples", help="list the built-in examples, one line each")
     p.set_defaults(func=_cmd_examples)
     p = sub.add_parser("run", help="solve a built-in example and write its results")
     p.add_argument("name", help="example name (see `tiso examples`)")
-    p.add_argument("--out", "-o", required=True, metavar="DIR", help="folder for results.json and the CSV files")
-    p.add_argument("--solver", default="auto", choices=["auto", "daqp", "clarabel"], help="QP solver (default: auto)")
+    p.add_argument(
+        "--out",
+        "-o",
+        required=True,
+        metavar="DIR",
+        help="folder for results.json and the CSV files",
+    )
+    p.add_argument(
+        "--solver",
+        default="auto",
+        choices=["auto", "daqp", "clarabel"],
+        help="QP solver (default: auto)",
+    )
     p.set_defaults(func=_cmd_run)
     return parser
 

@@ -40,7 +40,13 @@ from numpy.typing import ArrayLike
 
 from ._typing import FloatArray
 from .exceptions import ModelError
-from .solve import StaticsProblem, _objective_weights, _per_cable, _resolve_bounds, solve_problem
+from .solve import (
+    StaticsProblem,
+    _objective_weights,
+    _per_cable,
+    _resolve_bounds,
+    solve_problem,
+)
 from .statics import (
     bar_removal_matrix,
     compounding_matrix,
@@ -68,7 +74,11 @@ def _vector(value: Any, name: str, n: int) -> FloatArray:
 
 
 def _integer(value: Any, name: str, low: int, high: int | None = None) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer | float) or int(value) != value:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | np.integer | float)
+        or int(value) != value
+    ):
         raise ModelError(f"`{name}` must be an integer, got {value!r}")
     v = int(value)
     if v < low or (high is not None and v > high):
@@ -83,8 +93,14 @@ def _connectivity(C: Any) -> FloatArray:
     except (TypeError, ValueError) as err:
         raise ModelError(f"`C` must be a numeric matrix, got {C!r}") from err
     if C.ndim != 2 or C.size == 0:
-        raise ModelError(f"`C` must be a 2-D matrix (members x nodes), got shape {C.shape}")
-    ok = (np.sum(C == 1, axis=1) == 1) & (np.sum(C == -1, axis=1) == 1) & (np.sum(C != 0, axis=1) == 2)
+        raise ModelError(
+            f"`C` must be a 2-D matrix (members x nodes), got shape {C.shape}"
+        )
+    ok = (
+        (np.sum(C == 1, axis=1) == 1)
+        & (np.sum(C == -1, axis=1) == 1)
+        & (np.sum(C != 0, axis=1) == 2)
+    )
     if not ok.all():
         i = int(np.flatnonzero(~ok)[0])
         raise ModelError(
@@ -95,8 +111,17 @@ def _connectivity(C: Any) -> FloatArray:
 
 
 def _common(
-    coords: list[FloatArray], loads: list[FloatArray], C: Any, s: Any, b: Any,
-    w: Any, R: Any, q_min: Any, kappa: Any, u_min: Any, eta: Any,
+    coords: list[ArrayLike],
+    loads: list[ArrayLike],
+    C: Any,
+    s: Any,
+    b: Any,
+    w: Any,
+    R: Any,
+    q_min: Any,
+    kappa: Any,
+    u_min: Any,
+    eta: Any,
 ) -> Result:
     d = len(coords)
     C = _connectivity(C)
@@ -108,7 +133,9 @@ def _common(
     b = _integer(b, "b", 1)
     w = np.ones(n) if w is None else _vector(w, "w", n)
     if not np.all((w == 0) | (w == 1)):
-        raise ModelError(f"`w` must hold only 0 (anchor) and 1, got {np.unique(w).tolist()}")
+        raise ModelError(
+            f"`w` must hold only 0 (anchor) and 1, got {np.unique(w).tolist()}"
+        )
     h = int(w.sum())
     if eta is None:
         if h % b:
@@ -122,7 +149,9 @@ def _common(
         if np.any(eta_v < 1) or np.any(eta_v != np.round(eta_v)):
             raise ModelError(f"`eta` must hold positive integers, got {eta_v.tolist()}")
         if eta_v.sum() != h:
-            raise ModelError(f"`eta` must add up to the {h} kept nodes (nnz(w)), got sum {int(eta_v.sum())}")
+            raise ModelError(
+                f"`eta` must add up to the {h} kept nodes (nnz(w)), got sum {int(eta_v.sum())}"
+            )
         eta_v = eta_v.astype(int)
     # lengths and bounds
     H = bar_removal_matrix(s, m - s)
@@ -130,21 +159,28 @@ def _common(
     if np.any(ell <= 0):
         i = int(np.flatnonzero(ell <= 0)[0])
         raise ModelError(f"cable {i + 1} has zero length: its end nodes coincide")
-    q_min = float(np.asarray(q_min, dtype=float)) if np.ndim(q_min) == 0 else q_min
+    try:
+        q_min = float(q_min) if np.ndim(q_min) == 0 else q_min
+    except (TypeError, ValueError):
+        pass
     if not isinstance(q_min, float) or not np.isfinite(q_min) or q_min < 0:
         raise ModelError(f"`q_min` must be a finite scalar >= 0, got {q_min!r}")
     k_arr = np.full(s, np.nan)
     if kappa is not None:
         k_arr = _per_cable(kappa, s, "kappa", default=np.nan)
         if not np.all(np.isfinite(k_arr)) or np.any(k_arr <= 0):
-            raise ModelError(f"`kappa` must be finite and > 0, got {np.asarray(kappa).tolist()}")
+            raise ModelError(
+                f"`kappa` must be finite and > 0, got {np.asarray(kappa).tolist()}"
+            )
     u_arr = np.full(s, np.nan)
     if kappa is not None and u_min is not None:
         u_arr = _per_cable(u_min, s, "u_min", default=np.nan)
-        if not np.all(np.isfinite(u_arr)):
-            raise ModelError("`u_min` must be finite")
+        if np.any(u_arr < 0):
+            raise ModelError(f"`u_min` must be >= 0, got {np.asarray(u_min).tolist()}")
     cable_names = tuple(f"cable {i + 1}" for i in range(s))
-    lower, upper, source = _resolve_bounds(ell, k_arr, np.full(s, q_min), u_arr, np.full(s, np.inf), cable_names)
+    lower, upper, source = _resolve_bounds(
+        ell, k_arr, np.full(s, q_min), u_arr, np.full(s, np.inf), cable_names
+    )
     if R is None:
         weights: Any = np.ones(s)
     else:
@@ -154,7 +190,7 @@ def _common(
             raise ModelError(f"`R` must be a numeric matrix, got {R!r}") from err
         if Rm.shape != (s, s):
             raise ModelError(f"`R` must have shape ({s}, {s}), got {Rm.shape}")
-        weights, _ = _objective_weights(Rm, ell, k_arr, cable_names)
+        weights, _ = _objective_weights(Rm, ell, k_arr, cable_names, name="R")
     # the paper's matrices
     W = selection_matrix(w)
     K_tilde, K = compounding_matrix(eta_v, d)
@@ -179,13 +215,29 @@ def _common(
     A_c, p_c = _shift_moments(A_f, A_m, p_f, p_m, pts)
     labels = tuple(
         [f"force F{names[a]} on body {k + 1}" for a in range(d) for k in range(b)]
-        + [f"moment {'M' if d == 2 else 'M' + names[a]} on body {k + 1}" for a in range(1 if d == 2 else 3) for k in range(b)]
+        + [
+            f"moment {'M' if d == 2 else 'M' + names[a]} on body {k + 1}"
+            for a in range(1 if d == 2 else 3)
+            for k in range(b)
+        ]
     )
     problem = StaticsProblem(
-        A_b=A_c, p_b=p_c, weights=weights, lower=lower, upper=upper, upper_source=source,
-        lengths=ell, stiffness=k_arr, min_force_density=lower, min_rest_length=u_arr,
-        max_tension=np.full(s, np.inf), cable_names=cable_names, row_labels=labels,
-        objective="weights" if R is not None else "2-norm", coordinates=X, loads=P,
+        A_b=A_c,
+        p_b=p_c,
+        weights=weights,
+        lower=lower,
+        upper=upper,
+        upper_source=source,
+        lengths=ell,
+        stiffness=k_arr,
+        min_force_density=lower,
+        min_rest_length=u_arr,
+        max_tension=np.full(s, np.inf),
+        cable_names=cable_names,
+        row_labels=labels,
+        objective="weights" if R is not None else "2-norm",
+        coordinates=X,
+        loads=P,
         moment_points=pts,
     )
     sol = solve_problem(problem)
@@ -206,24 +258,38 @@ def _shift_moments(
         Mm = A_m.reshape(3, b, -1)
         mm = p_m.reshape(3, b)
         cx, cy, cz = (pts[:, a, None] for a in range(3))
-        A_c = np.vstack([
-            Mm[0] - (cy * F[2] - cz * F[1]),
-            Mm[1] - (cz * F[0] - cx * F[2]),
-            Mm[2] - (cx * F[1] - cy * F[0]),
-        ])
+        A_c = np.vstack(
+            [
+                Mm[0] - (cy * F[2] - cz * F[1]),
+                Mm[1] - (cz * F[0] - cx * F[2]),
+                Mm[2] - (cx * F[1] - cy * F[0]),
+            ]
+        )
         cx1, cy1, cz1 = pts[:, 0], pts[:, 1], pts[:, 2]
-        p_c = np.concatenate([
-            mm[0] - (cy1 * f[2] - cz1 * f[1]),
-            mm[1] - (cz1 * f[0] - cx1 * f[2]),
-            mm[2] - (cx1 * f[1] - cy1 * f[0]),
-        ])
+        p_c = np.concatenate(
+            [
+                mm[0] - (cy1 * f[2] - cz1 * f[1]),
+                mm[1] - (cz1 * f[0] - cx1 * f[2]),
+                mm[2] - (cx1 * f[1] - cy1 * f[0]),
+            ]
+        )
     return np.vstack([A_f, A_c]), np.concatenate([p_f, p_c])
 
 
 def rbiso_2d(
-    x: ArrayLike, y: ArrayLike, px: ArrayLike, py: ArrayLike, C: ArrayLike, s: int, b: int,
-    *, w: ArrayLike | None = None, R: ArrayLike | None = None, q_min: float = 0.0,
-    kappa: float | ArrayLike | None = None, u_min: float | ArrayLike | None = None,
+    x: ArrayLike,
+    y: ArrayLike,
+    px: ArrayLike,
+    py: ArrayLike,
+    C: ArrayLike,
+    s: int,
+    b: int,
+    *,
+    w: ArrayLike | None = None,
+    R: ArrayLike | None = None,
+    q_min: float = 0.0,
+    kappa: float | ArrayLike | None = None,
+    u_min: float | ArrayLike | None = None,
 ) -> Result:
     """Planar inverse statics, as the original rbISO_2d.
 
@@ -272,10 +338,22 @@ def rbiso_2d(
 
 
 def rbiso_3d(
-    x: ArrayLike, y: ArrayLike, z: ArrayLike, px: ArrayLike, py: ArrayLike, pz: ArrayLike,
-    C: ArrayLike, s: int, b: int, *, w: ArrayLike | None = None, R: ArrayLike | None = None,
-    q_min: float = 0.0, kappa: float | ArrayLike | None = None,
-    u_min: float | ArrayLike | None = None, eta: ArrayLike | None = None,
+    x: ArrayLike,
+    y: ArrayLike,
+    z: ArrayLike,
+    px: ArrayLike,
+    py: ArrayLike,
+    pz: ArrayLike,
+    C: ArrayLike,
+    s: int,
+    b: int,
+    *,
+    w: ArrayLike | None = None,
+    R: ArrayLike | None = None,
+    q_min: float = 0.0,
+    kappa: float | ArrayLike | None = None,
+    u_min: float | ArrayLike | None = None,
+    eta: ArrayLike | None = None,
 ) -> Result:
     """Spatial inverse statics, as the original rbISO_3d.
 

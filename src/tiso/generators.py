@@ -24,7 +24,12 @@ __all__ = [
 
 
 def bend_two_bodies_2d(
-    start: ArrayLike, angle0: float, sweep_min: float, sweep_max: float, center: ArrayLike, num_poses: int
+    start: ArrayLike,
+    angle0: float,
+    sweep_min: float,
+    sweep_max: float,
+    center: ArrayLike,
+    num_poses: int,
 ) -> FloatArray:
     """Body 1 fixed at (0, 0, angle0); body 2 rotated about `center` (trajBend2b_2d).
 
@@ -79,7 +84,9 @@ def bend_chain_2d(
     return out
 
 
-def straight_chain_3d(step: ArrayLike, rotation: ArrayLike, num_moving: int) -> FloatArray:
+def straight_chain_3d(
+    step: ArrayLike, rotation: ArrayLike, num_moving: int
+) -> FloatArray:
     """A straight chain (trajStraightMultiBody_3d): body k at k * step, k = 0..num_moving.
 
     Returns
@@ -121,7 +128,12 @@ def arc_x_3d(x0: float, xf: float, height: float, num_bodies: int) -> FloatArray
 
 
 def arc_x_steps_3d(
-    x0: float, xf: float, height0: float, height_final: float, num_bodies: int, num_poses: int
+    x0: float,
+    xf: float,
+    height0: float,
+    height_final: float,
+    num_bodies: int,
+    num_poses: int,
 ) -> FloatArray:
     """A sequence of :func:`arc_x_3d` with heights linspace(height0, height_final).
 
@@ -130,5 +142,8 @@ def arc_x_steps_3d(
     ndarray, shape (num_poses, num_bodies, 6)
     """
     return np.array(
-        [arc_x_3d(x0, xf, h, num_bodies) for h in np.linspace(height0, height_final, num_poses)]
+        [
+            arc_x_3d(x0, xf, h, num_bodies)
+            for h in np.linspace(height0, height_final, num_poses)
+        ]
     )

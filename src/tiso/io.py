@@ -41,7 +41,11 @@ def write_atomic(path: str | os.PathLike[str], text: str) -> Path:
 def _nan_to_none(a: Any) -> Any:
     """Nested lists with NaN replaced by None (JSON null)."""
     arr = np.asarray(a, dtype=float)
-    return [None if math.isnan(v) else float(v) for v in arr] if arr.ndim == 1 else [_nan_to_none(r) for r in arr]
+    return (
+        [None if math.isnan(v) else float(v) for v in arr]
+        if arr.ndim == 1
+        else [_nan_to_none(r) for r in arr]
+    )
 
 
 def results_to_dict(
@@ -77,9 +81,14 @@ def results_to_dict(
         "equilibrium_residuals": _nan_to_none(traj.equilibrium_residuals),
         "node_coordinates": np.asarray(traj.node_coordinates).tolist(),
         "units": {
-            "force_densities": "N/m", "tensions": "N", "cable_lengths": "m",
-            "rest_lengths": "m", "node_coordinates": "m", "retractions": "m",
-            "equilibrium_residuals": "N or N m", "poses": "m, rad",
+            "force_densities": "N/m",
+            "tensions": "N",
+            "cable_lengths": "m",
+            "rest_lengths": "m",
+            "node_coordinates": "m",
+            "retractions": "m",
+            "equilibrium_residuals": "N or N m",
+            "poses": "m, rad",
         },
     }
     if poses is not None:
@@ -94,7 +103,9 @@ def _csv_table(names: list[str], values: np.ndarray, status: tuple[str, ...]) ->
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["pose", "status", *names])
     for t, row in enumerate(values):
-        w.writerow([t, status[t], *("" if math.isnan(v) else repr(float(v)) for v in row)])
+        w.writerow(
+            [t, status[t], *("" if math.isnan(v) else repr(float(v)) for v in row)]
+        )
     return buf.getvalue()
 
 
@@ -127,11 +138,15 @@ def write_results(
     files = [write_atomic(out / "results.json", json.dumps(data, indent=1) + "\n")]
     names = list(robot.cable_names)
     tables = {
-        "tensions": traj.tensions, "force_densities": traj.force_densities,
-        "rest_lengths": traj.rest_lengths, "cable_lengths": traj.cable_lengths,
+        "tensions": traj.tensions,
+        "force_densities": traj.force_densities,
+        "rest_lengths": traj.rest_lengths,
+        "cable_lengths": traj.cable_lengths,
     }
     if retractions is not None:
         tables["retractions"] = np.asarray(retractions, dtype=float)
     for key, values in tables.items():
-        files.append(write_atomic(out / f"{key}.csv", _csv_table(names, values, traj.status)))
+        files.append(
+            write_atomic(out / f"{key}.csv", _csv_table(names, values, traj.status))
+        )
     return files

@@ -49,7 +49,9 @@ def _check_name(value: Any, what: str) -> str:
     return value
 
 
-def _check_finite_vector(value: Any, what: str, length: int | None = None) -> FloatArray:
+def _check_finite_vector(
+    value: Any, what: str, length: int | None = None
+) -> FloatArray:
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as err:
@@ -62,7 +64,9 @@ def _check_finite_vector(value: Any, what: str, length: int | None = None) -> Fl
     return arr
 
 
-def _check_optional_positive(value: Any, what: str, *, allow_zero: bool) -> float | None:
+def _check_optional_positive(
+    value: Any, what: str, *, allow_zero: bool
+) -> float | None:
     if value is None:
         return None
     try:
@@ -143,6 +147,11 @@ class Body:
         local = np.array(coords, dtype=float)
         local.setflags(write=False)
         bars = []
+        if isinstance(self.bars, str | bytes) or not isinstance(self.bars, Iterable):
+            raise ModelError(
+                f"body {name!r}: `bars` must be a sequence of node-name pairs,"
+                f" got {type(self.bars).__name__}"
+            )
         for i, bar in enumerate(self.bars):
             if not isinstance(bar, Sequence) or isinstance(bar, str) or len(bar) != 2:
                 raise ModelError(
@@ -162,7 +171,9 @@ class Body:
             raise ModelError(f"body {name!r}: give `mass` or `masses`, not both")
         node_masses = np.zeros(len(names))
         if self.mass is not None:
-            total = _check_optional_positive(self.mass, f"body {name!r}: mass", allow_zero=True)
+            total = _check_optional_positive(
+                self.mass, f"body {name!r}: mass", allow_zero=True
+            )
             node_masses[:] = float(total or 0.0) / len(names)
         if self.masses is not None:
             if not isinstance(self.masses, Mapping):
@@ -174,9 +185,12 @@ class Body:
                     raise ModelError(
                         f"body {name!r}: masses names unknown node {k!r}{_suggest(str(k), names)}"
                     )
-                node_masses[names.index(k)] = _check_optional_positive(
-                    v, f"body {name!r}: mass of node {k!r}", allow_zero=True
-                ) or 0.0
+                node_masses[names.index(k)] = (
+                    _check_optional_positive(
+                        v, f"body {name!r}: mass of node {k!r}", allow_zero=True
+                    )
+                    or 0.0
+                )
         node_masses.setflags(write=False)
         object.__setattr__(self, "bars", tuple(bars))
         object.__setattr__(self, "anchored", bool(self.anchored))
@@ -191,7 +205,12 @@ class Body:
 
     @classmethod
     def point(
-        cls, name: str, position: ArrayLike, *, mass: float = 0.0, anchored: bool = False
+        cls,
+        name: str,
+        position: ArrayLike,
+        *,
+        mass: float = 0.0,
+        anchored: bool = False,
     ) -> Body:
         """A body with a single node named ``"p"`` at `position` (a particle or anchor)."""
         return cls(name, {"p": position}, mass=mass, anchored=anchored)
@@ -231,21 +250,44 @@ class Cable:
     def __post_init__(self) -> None:
         name = _check_name(self.name, "cable name")
         what = f"cable {name!r}"
+        for end in ("start", "end"):
+            ref = getattr(self, end)
+            pair = (
+                isinstance(ref, tuple | list)
+                and len(ref) == 2
+                and all(isinstance(p, str) for p in ref)
+            )
+            if not (isinstance(ref, str) or pair):
+                raise ModelError(
+                    f"{what}: `{end}` must be 'body.node' or (body, node), got {ref!r}"
+                )
         object.__setattr__(
-            self, "stiffness", _check_optional_positive(self.stiffness, f"{what}: stiffness", allow_zero=False)
+            self,
+            "stiffness",
+            _check_optional_positive(
+                self.stiffness, f"{what}: stiffness", allow_zero=False
+            ),
         )
         object.__setattr__(
             self,
             "min_force_density",
-            _check_optional_positive(self.min_force_density, f"{what}: min_force_density", allow_zero=True),
+            _check_optional_positive(
+                self.min_force_density, f"{what}: min_force_density", allow_zero=True
+            ),
         )
         object.__setattr__(
             self,
             "min_rest_length",
-            _check_optional_positive(self.min_rest_length, f"{what}: min_rest_length", allow_zero=True),
+            _check_optional_positive(
+                self.min_rest_length, f"{what}: min_rest_length", allow_zero=True
+            ),
         )
         object.__setattr__(
-            self, "max_tension", _check_optional_positive(self.max_tension, f"{what}: max_tension", allow_zero=False)
+            self,
+            "max_tension",
+            _check_optional_positive(
+                self.max_tension, f"{what}: max_tension", allow_zero=False
+            ),
         )
         if self.min_rest_length is not None and self.stiffness is None:
             raise ModelError(f"{what}: min_rest_length needs a stiffness")
@@ -325,16 +367,26 @@ class Robot:
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
+        for field_name in ("bodies", "cables"):
+            value = getattr(self, field_name)
+            if isinstance(value, str | bytes) or not isinstance(value, Iterable):
+                raise ModelError(
+                    f"`{field_name}` must be a sequence, got {type(value).__name__}"
+                )
         bodies = tuple(self.bodies)
         cables = tuple(self.cables)
         if not bodies:
             raise ModelError("a robot needs at least one body, got none")
         for i, b in enumerate(bodies):
             if not isinstance(b, Body):
-                raise ModelError(f"bodies[{i}] must be a tiso.Body, got {type(b).__name__}")
+                raise ModelError(
+                    f"bodies[{i}] must be a tiso.Body, got {type(b).__name__}"
+                )
         for i, c in enumerate(cables):
             if not isinstance(c, Cable):
-                raise ModelError(f"cables[{i}] must be a tiso.Cable, got {type(c).__name__}")
+                raise ModelError(
+                    f"cables[{i}] must be a tiso.Cable, got {type(c).__name__}"
+                )
         if not cables:
             raise ModelError("a robot needs at least one cable, got none")
         dims = {b.dimension for b in bodies}
@@ -363,7 +415,10 @@ class Robot:
         set_("node_names", tuple(f"{b}.{n}" for (b, n) in index))
         set_("cable_names", tuple(c.name for c in cables))
         body_of_node = np.concatenate(
-            [np.full(len(b.node_names), k, dtype=np.int64) for k, b in enumerate(bodies)]
+            [
+                np.full(len(b.node_names), k, dtype=np.int64)
+                for k, b in enumerate(bodies)
+            ]
         )
         set_("body_of_node", body_of_node)
 
@@ -371,6 +426,11 @@ class Robot:
         for i, c in enumerate(cables):
             j = self.node_index(c.start, f"cables[{i}] ({c.name!r}).start")
             k = self.node_index(c.end, f"cables[{i}] ({c.name!r}).end")
+            if j == k:
+                raise ModelError(
+                    f"cables[{i}] ({c.name!r}) starts and ends at the same node"
+                    f" {self.node_names[j]!r}"
+                )
             if body_of_node[j] == body_of_node[k]:
                 raise ModelError(
                     f"cables[{i}] ({c.name!r}) joins two nodes of body"
@@ -379,13 +439,17 @@ class Robot:
             cable_nodes[i] = (j, k)
         set_("cable_nodes", cable_nodes)
         bar_nodes = [
-            (index[(b.name, a)], index[(b.name, e)]) for b in bodies for (a, e) in b.bars
+            (index[(b.name, a)], index[(b.name, e)])
+            for b in bodies
+            for (a, e) in b.bars
         ]
         set_("bar_nodes", np.array(bar_nodes, dtype=np.int64).reshape(-1, 2))
         set_("node_masses", np.concatenate([b.node_masses for b in bodies]))
         set_(
             "free_nodes",
-            np.concatenate([np.full(len(b.node_names), not b.anchored) for b in bodies]),
+            np.concatenate(
+                [np.full(len(b.node_names), not b.anchored) for b in bodies]
+            ),
         )
         set_(
             "stiffness",
@@ -398,7 +462,9 @@ class Robot:
             direction = np.zeros(d)
             direction[d - 1] = -1.0
         else:
-            direction = _check_finite_vector(self.gravity_direction, "gravity_direction", d)
+            direction = _check_finite_vector(
+                self.gravity_direction, "gravity_direction", d
+            )
             norm = np.linalg.norm(direction)
             if norm == 0:
                 raise ModelError("gravity_direction must not be the zero vector")
@@ -408,15 +474,21 @@ class Robot:
         loads = np.zeros((len(index), d))
         if self.loads is not None:
             if not isinstance(self.loads, Mapping):
-                raise ModelError(f"`loads` must map node references to forces, got {self.loads!r}")
+                raise ModelError(
+                    f"`loads` must map node references to forces, got {self.loads!r}"
+                )
             for ref, f in self.loads.items():
                 j = self.node_index(ref, f"loads[{ref!r}]")
                 loads[j] += _check_finite_vector(f, f"loads[{ref!r}]", d)
         set_("load_vectors", loads)
 
         if isinstance(self.pinned, str):
-            raise ModelError(f"`pinned` must be a sequence of node references, got {self.pinned!r}")
-        pinned = [self.node_index(ref, f"pinned[{i}]") for i, ref in enumerate(self.pinned)]
+            raise ModelError(
+                f"`pinned` must be a sequence of node references, got {self.pinned!r}"
+            )
+        pinned = [
+            self.node_index(ref, f"pinned[{i}]") for i, ref in enumerate(self.pinned)
+        ]
         if len(set(pinned)) != len(pinned):
             raise ModelError(f"`pinned` lists a node twice: {list(self.pinned)!r}")
         if pinned and not self.free_nodes.all():
@@ -439,12 +511,20 @@ class Robot:
                     raise ModelError(
                         f"equal_reactions[{gi}] names {ref!r}, which is not a pinned node"
                     )
+                if j in idx:
+                    raise ModelError(f"equal_reactions[{gi}] names {ref!r} twice")
                 idx.append(j)
             groups.append(tuple(idx))
         set_("reaction_groups", tuple(groups))
         for arr in (
-            self.cable_nodes, self.bar_nodes, self.body_of_node, self.node_masses,
-            self.free_nodes, self.stiffness, self.load_vectors, self.pinned_nodes,
+            self.cable_nodes,
+            self.bar_nodes,
+            self.body_of_node,
+            self.node_masses,
+            self.free_nodes,
+            self.stiffness,
+            self.load_vectors,
+            self.pinned_nodes,
             self.gravity_vector,
         ):
             arr.setflags(write=False)
@@ -473,12 +553,16 @@ class Robot:
     @property
     def free_bodies(self) -> IntArray:
         """Indices of the bodies that are balanced (not anchored), shape (b,)."""
-        return np.array([k for k, b in enumerate(self.bodies) if not b.anchored], dtype=np.int64)
+        return np.array(
+            [k for k, b in enumerate(self.bodies) if not b.anchored], dtype=np.int64
+        )
 
     @property
     def eta(self) -> IntArray:
         """Nodes per balanced body, shape (b,) (the paper's eta after anchor removal)."""
-        return np.array([len(self.bodies[k].node_names) for k in self.free_bodies], dtype=np.int64)
+        return np.array(
+            [len(self.bodies[k].node_names) for k in self.free_bodies], dtype=np.int64
+        )
 
     @property
     def pose_size(self) -> int:
@@ -501,14 +585,22 @@ class Robot:
             if len(parts) != 2:
                 raise ModelError(f"{where}: expected 'body.node', got {ref!r}")
             key = (parts[0], parts[1])
-        elif isinstance(ref, Sequence) and len(ref) == 2 and all(isinstance(p, str) for p in ref):
+        elif (
+            isinstance(ref, Sequence)
+            and len(ref) == 2
+            and all(isinstance(p, str) for p in ref)
+        ):
             key = (ref[0], ref[1])
         else:
-            raise ModelError(f"{where}: expected 'body.node' or (body, node), got {ref!r}")
+            raise ModelError(
+                f"{where}: expected 'body.node' or (body, node), got {ref!r}"
+            )
         if key not in index:
             if key[0] not in self._body_index:  # type: ignore[attr-defined]
                 bodies = list(self._body_index)  # type: ignore[attr-defined]
-                raise ModelError(f"{where}: unknown body {key[0]!r}{_suggest(key[0], bodies)}")
+                raise ModelError(
+                    f"{where}: unknown body {key[0]!r}{_suggest(key[0], bodies)}"
+                )
             nodes = [f"{b}.{n}" for (b, n) in index if b == key[0]]
             raise ModelError(
                 f"{where}: body {key[0]!r} has no node {key[1]!r}"
@@ -566,7 +658,11 @@ class Robot:
                 entries = list(arr)
             elif arr is not None and arr.shape == (nb, d + 1, d + 1):
                 entries = list(arr)
-            elif isinstance(poses, Sequence) and not isinstance(poses, str) and len(poses) == nb:
+            elif (
+                isinstance(poses, Sequence)
+                and not isinstance(poses, str)
+                and len(poses) == nb
+            ):
                 entries = list(poses)
             else:
                 shape = arr.shape if arr is not None else type(poses).__name__
@@ -591,7 +687,9 @@ class Robot:
                 except ValueError as err:
                     raise ModelError(str(err)) from None
                 if not np.allclose(e[d], np.eye(d + 1)[d]):
-                    raise ModelError(f"{where}: last row of a homogeneous transform must be {np.eye(d + 1)[d].tolist()}")
+                    raise ModelError(
+                        f"{where}: last row of a homogeneous transform must be {np.eye(d + 1)[d].tolist()}"
+                    )
                 out[k] = e
             else:
                 raise ModelError(
@@ -625,11 +723,15 @@ class Robot:
     def cable_lengths(self, pose: Any) -> FloatArray:
         """Length of every cable in m, shape (s,), for one pose."""
         X = self.node_coordinates(pose)
-        return np.linalg.norm(X[self.cable_nodes[:, 0]] - X[self.cable_nodes[:, 1]], axis=1)
+        return np.linalg.norm(
+            X[self.cable_nodes[:, 0]] - X[self.cable_nodes[:, 1]], axis=1
+        )
 
     def check_cable_lengths(self, X: FloatArray) -> FloatArray:
         """Cable lengths for node coordinates X; raise PoseError on a zero length."""
-        ell = np.linalg.norm(X[self.cable_nodes[:, 0]] - X[self.cable_nodes[:, 1]], axis=1)
+        ell = np.linalg.norm(
+            X[self.cable_nodes[:, 0]] - X[self.cable_nodes[:, 1]], axis=1
+        )
         scale = max(1.0, float(np.abs(X).max(initial=0.0)))
         bad = np.flatnonzero(ell <= 1e-12 * scale)
         if bad.size:
@@ -644,5 +746,9 @@ def _check_unique(names: list[str], what: str) -> None:
     seen: set[str] = set()
     for i, n in enumerate(names):
         if n in seen:
-            raise ModelError(f"duplicate {what} name {n!r} (at {what}s[{i}])")
+            raise ModelError(f"duplicate {what} name {n!r} (at {_plural(what)}[{i}])")
         seen.add(n)
+
+
+def _plural(what: str) -> str:
+    return {"body": "bodies"}.get(what, what + "s")

@@ -87,10 +87,10 @@ def transform_from_pose(pose: ArrayLike) -> FloatArray:
     raise ValueError(f"a pose has 3 (2D) or 6 (3D) entries, got shape {pose.shape}")
 
 
-def check_rotation_matrix(R: FloatArray, name: str = "rotation") -> None:
+def check_rotation_matrix(R: FloatArray, name: str = "`rotation`") -> None:
     """Raise ValueError unless R is orthonormal with determinant +1."""
     d = R.shape[0]
     if not np.allclose(R.T @ R, np.eye(d), atol=1e-9) or np.linalg.det(R) < 0:
         raise ValueError(
-            f"`{name}` is not a rotation matrix (orthonormal, det +1): {R.tolist()}"
+            f"{name} is not a rotation matrix (orthonormal, det +1): {R.tolist()}"
         )

@@ -180,30 +180,42 @@ class StaticsSolution:
 
 
 # --------------------------------------------------------------------------- build
-def _per_cable(value: Any, s: int, name: str, *, default: float, allow_none: bool = True) -> FloatArray:
+def _per_cable(
+    value: Any, s: int, name: str, *, default: float, allow_inf: bool = False
+) -> FloatArray:
     """Broadcast a scalar or (s,) array; None gives `default`."""
     if value is None:
         return np.full(s, default)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as err:
-        raise ModelError(f"`{name}` must be a number or shape ({s},), got {value!r}") from err
+        raise ModelError(
+            f"`{name}` must be a number or shape ({s},), got {value!r}"
+        ) from err
     if arr.ndim == 0:
         arr = np.full(s, float(arr))
     if arr.shape != (s,):
-        raise ModelError(f"`{name}` must be a scalar or have shape ({s},), got shape {arr.shape}")
-    if np.any(np.isnan(arr)):
-        raise ModelError(f"`{name}` must not contain NaN, got {arr.tolist()}")
+        raise ModelError(
+            f"`{name}` must be a scalar or have shape ({s},), got shape {arr.shape}"
+        )
+    if np.any(np.isnan(arr)) or (not allow_inf and np.any(np.isinf(arr))):
+        what = "NaN" if allow_inf else "NaN or inf"
+        raise ModelError(f"`{name}` must not contain {what}, got {arr.tolist()}")
     return arr
 
 
 def _objective_weights(
-    objective: Any, lengths: FloatArray, kappa: FloatArray, names: Sequence[str]
+    objective: Any,
+    lengths: FloatArray,
+    kappa: FloatArray,
+    names: Sequence[str],
+    name: str = "objective",
 ) -> tuple[FloatArray, str]:
     s = lengths.size
+    label = "`objective` matrix R" if name == "objective" else f"`{name}`"
     if isinstance(objective, str):
         if objective == "energy":
-            missing = [names[i] for i in np.flatnonzero(np.isnan(kappa))]
+            missing = [names[int(i)] for i in np.flatnonzero(np.isnan(kappa))]
             if missing:
                 raise ModelError(
                     "objective 'energy' needs a stiffness for every cable; missing for"
@@ -219,27 +231,31 @@ def _objective_weights(
     try:
         W = np.asarray(objective, dtype=float)
     except (TypeError, ValueError) as err:
-        raise ModelError(f"`objective` weights must be numbers, got {objective!r}") from err
+        raise ModelError(
+            f"`{name}` weights must be numbers, got {objective!r}"
+        ) from err
     if W.shape == (s,):
         if not np.all(np.isfinite(W)) or np.any(W <= 0):
-            raise ModelError(f"`objective` weights must be finite and > 0, got {W.tolist()}")
+            raise ModelError(
+                f"`{name}` weights must be finite and > 0, got {W.tolist()}"
+            )
         return W, "weights"
     if W.shape == (s, s):
         if not np.all(np.isfinite(W)):
-            raise ModelError("`objective` matrix must be finite")
+            raise ModelError(f"{label} must be finite")
         if not np.allclose(W, W.T, rtol=1e-10, atol=1e-14 * np.abs(W).max()):
-            raise ModelError("`objective` matrix R must be symmetric")
+            raise ModelError(f"{label} must be symmetric")
         try:
             np.linalg.cholesky(W)
         except np.linalg.LinAlgError:
             raise ModelError(
-                "`objective` matrix R must be positive definite (the optimum is then unique)"
+                f"{label} must be positive definite (the optimum is then unique)"
             ) from None
         if np.count_nonzero(W - np.diag(np.diag(W))) == 0:
             return np.diag(W).copy(), "weights"
         return W, "weights"
     raise ModelError(
-        f"`objective` weights must have shape ({s},) or ({s}, {s}), got shape {W.shape}"
+        f"`{name}` weights must have shape ({s},) or ({s}, {s}), got shape {W.shape}"
     )
 
 
@@ -261,8 +277,10 @@ def _resolve_bounds(
         raise ModelError(f"min_rest_length must be >= 0, got {u_min[has_u].min()}")
     need_k = has_u & np.isnan(kappa)
     if np.any(need_k):
-        missing = [names[i] for i in np.flatnonzero(need_k)]
-        raise ModelError(f"min_rest_length needs a stiffness; cables without one: {missing[:5]}")
+        missing = [names[int(i)] for i in np.flatnonzero(need_k)]
+        raise ModelError(
+            f"min_rest_length needs a stiffness; cables without one: {missing[:5]}"
+        )
     if np.any(f_max <= 0):
         raise ModelError(f"max_tension must be > 0, got {f_max[f_max <= 0].tolist()}")
     with np.errstate(invalid="ignore"):
@@ -270,7 +288,9 @@ def _resolve_bounds(
     ub_f = f_max / lengths
     upper = np.minimum(ub_u, ub_f)
     source = tuple(
-        "" if not np.isfinite(upper[i]) else ("min_rest_length" if ub_u[i] <= ub_f[i] else "max_tension")
+        ""
+        if not np.isfinite(upper[i])
+        else ("min_rest_length" if ub_u[i] <= ub_f[i] else "max_tension")
         for i in range(lengths.size)
     )
     return c.copy(), upper, source
@@ -337,9 +357,15 @@ def build_inverse_statics(
     T = robot.check_poses(pose)
     X = robot._coordinates_from_transforms(T)
     return _build_from_coordinates(
-        robot, X, objective=objective, min_force_density=min_force_density,
-        min_rest_length=min_rest_length, max_tension=max_tension,
-        external_forces=external_forces, moment_reference=moment_reference, t0=t0,
+        robot,
+        X,
+        objective=objective,
+        min_force_density=min_force_density,
+        min_rest_length=min_rest_length,
+        max_tension=max_tension,
+        external_forces=external_forces,
+        moment_reference=moment_reference,
+        t0=t0,
     )
 
 
@@ -356,17 +382,31 @@ def _build_from_coordinates(
     t0: float,
 ) -> StaticsProblem:
     if moment_reference not in MOMENT_REFERENCES:
-        raise ModelError(f"`moment_reference` must be one of {MOMENT_REFERENCES}, got {moment_reference!r}")
+        raise ModelError(
+            f"`moment_reference` must be one of {MOMENT_REFERENCES}, got {moment_reference!r}"
+        )
     s, n, d = robot.num_cables, robot.num_nodes, robot.dimension
     names = robot.cable_names
     lengths = robot.check_cable_lengths(X)
     kappa = np.asarray(robot.stiffness)
     c = _per_cable(min_force_density, s, "min_force_density", default=0.0)
     u = _per_cable(min_rest_length, s, "min_rest_length", default=np.nan)
-    f = _per_cable(max_tension, s, "max_tension", default=np.inf)
-    own_c = np.array([np.nan if cb.min_force_density is None else cb.min_force_density for cb in robot.cables])
-    own_u = np.array([np.nan if cb.min_rest_length is None else cb.min_rest_length for cb in robot.cables])
-    own_f = np.array([np.nan if cb.max_tension is None else cb.max_tension for cb in robot.cables])
+    f = _per_cable(max_tension, s, "max_tension", default=np.inf, allow_inf=True)
+    own_c = np.array(
+        [
+            np.nan if cb.min_force_density is None else cb.min_force_density
+            for cb in robot.cables
+        ]
+    )
+    own_u = np.array(
+        [
+            np.nan if cb.min_rest_length is None else cb.min_rest_length
+            for cb in robot.cables
+        ]
+    )
+    own_f = np.array(
+        [np.nan if cb.max_tension is None else cb.max_tension for cb in robot.cables]
+    )
     c = np.where(np.isnan(own_c), c, own_c)
     u = np.where(np.isnan(own_u), u, own_u)
     f = np.where(np.isnan(own_f), f, own_f)
@@ -378,9 +418,13 @@ def _build_from_coordinates(
         try:
             extra = np.asarray(external_forces, dtype=float)
         except (TypeError, ValueError) as err:
-            raise ModelError(f"`external_forces` must be numbers, got {external_forces!r}") from err
+            raise ModelError(
+                f"`external_forces` must be numbers, got {external_forces!r}"
+            ) from err
         if extra.shape != (n, d):
-            raise ModelError(f"`external_forces` must have shape ({n}, {d}), got {extra.shape}")
+            raise ModelError(
+                f"`external_forces` must have shape ({n}, {d}), got {extra.shape}"
+            )
         if not np.all(np.isfinite(extra)):
             raise ModelError("`external_forces` must be finite")
         P = P + extra
@@ -391,11 +435,25 @@ def _build_from_coordinates(
     points = body_points(robot, X) if moment_reference == "body" else None
     A_b, p_b = balance_matrix(robot, X, P, moment_points=points)
     return StaticsProblem(
-        A_b=A_b, p_b=p_b, weights=weights, lower=lower, upper=upper, upper_source=source,
-        lengths=lengths, stiffness=kappa, min_force_density=c, min_rest_length=u,
-        max_tension=f, cable_names=names, row_labels=_row_labels(robot),
-        objective=objective_name, coordinates=X, loads=P, moment_points=points,
-        reactions_unique=unique, build_time=time.perf_counter() - t0,
+        A_b=A_b,
+        p_b=p_b,
+        weights=weights,
+        lower=lower,
+        upper=upper,
+        upper_source=source,
+        lengths=lengths,
+        stiffness=kappa,
+        min_force_density=c,
+        min_rest_length=u,
+        max_tension=f,
+        cable_names=names,
+        row_labels=_row_labels(robot),
+        objective=objective_name,
+        coordinates=X,
+        loads=P,
+        moment_points=points,
+        reactions_unique=unique,
+        build_time=time.perf_counter() - t0,
     )
 
 
@@ -431,43 +489,90 @@ def solve_problem(
     """
     if solver not in _qp.SOLVERS:
         raise ModelError(f"`solver` must be one of {_qp.SOLVERS}, got {solver!r}")
-    if not (isinstance(tol, float | int) and 0 < tol < 1):
+    try:
+        tol_ok = 0 < float(tol) < 1
+    except (TypeError, ValueError):
+        tol_ok = False
+    if not tol_ok or isinstance(tol, bool | str):
         raise ModelError(f"`tol` must be a number in (0, 1), got {tol!r}")
+    tol = float(tol)
+    try:
+        limit_ok = float(time_limit) > 0
+    except (TypeError, ValueError):
+        limit_ok = False
+    if not limit_ok:
+        raise ModelError(
+            f"`time_limit` must be a number of seconds > 0, got {time_limit!r}"
+        )
+    if warm_start is not None:
+        warm_start = np.asarray(warm_start, dtype=float)
+        if warm_start.shape != (problem.num_cables,):
+            raise ModelError(
+                f"`warm_start` must have shape ({problem.num_cables},), got {warm_start.shape}"
+            )
     res = _qp.solve_qp(
-        problem.weights, problem.A_b, problem.p_b, problem.lower, problem.upper,
-        solver=solver, warm_start=warm_start, tol=tol, time_limit=time_limit,
+        problem.weights,
+        problem.A_b,
+        problem.p_b,
+        problem.lower,
+        problem.upper,
+        solver=solver,
+        warm_start=warm_start,
+        tol=tol,
+        time_limit=time_limit,
         relax_weights=problem.lengths,
     )
     if res.status == "infeasible":
         raise InfeasibleError(
-            _infeasible_message(problem, res), kind=res.kind,
-            cables=[problem.cable_names[i] for i in res.indices] if res.kind != "equilibrium" else [],
+            _infeasible_message(problem, res),
+            kind=res.kind,
+            cables=[problem.cable_names[i] for i in res.indices]
+            if res.kind != "equilibrium"
+            else [],
             problem=problem,
         )
     if res.status != "optimal":
         raise SolverError(f"no solver returned a verified solution ({res.message})")
-    assert res.x is not None and res.bound_multipliers is not None and res.eq_multipliers is not None
+    assert (
+        res.x is not None
+        and res.bound_multipliers is not None
+        and res.eq_multipliers is not None
+    )
     q = res.x
     F = q * problem.lengths
     with np.errstate(invalid="ignore"):
         u = problem.lengths - F / problem.stiffness
     r = problem.A_b @ q - problem.p_b
-    scale = max(float(np.abs(problem.p_b).max(initial=0.0)), float((np.abs(problem.A_b) @ np.abs(q)).max(initial=0.0)), 1e-300)
+    scale = max(
+        float(np.abs(problem.p_b).max(initial=0.0)),
+        float((np.abs(problem.A_b) @ np.abs(q)).max(initial=0.0)),
+        1e-300,
+    )
     qs = max(float(np.abs(q).max()), 1e-300)
     at_lo = q - problem.lower <= 1e-7 * qs
     at_up = problem.upper - q <= 1e-7 * qs
     active = tuple(
-        problem.upper_source[i] if at_up[i] else ("min_force_density" if at_lo[i] else "")
+        problem.upper_source[i]
+        if at_up[i]
+        else ("min_force_density" if at_lo[i] else "")
         for i in range(q.size)
     )
     return StaticsSolution(
-        problem=problem, force_densities=q, tensions=F, cable_lengths=problem.lengths,
-        rest_lengths=u, active_bounds=active,
+        problem=problem,
+        force_densities=q,
+        tensions=F,
+        cable_lengths=problem.lengths,
+        rest_lengths=u,
+        active_bounds=active,
         equilibrium_residual=float(np.abs(r).max(initial=0.0)),
         relative_residual=float(np.abs(r).max(initial=0.0)) / scale,
-        eq_multipliers=res.eq_multipliers, bound_multipliers=res.bound_multipliers,
-        checks=res.checks, solver=res.solver, iterations=res.iterations,
-        solve_time=res.solve_time, build_time=problem.build_time,
+        eq_multipliers=res.eq_multipliers,
+        bound_multipliers=res.bound_multipliers,
+        checks=res.checks,
+        solver=res.solver,
+        iterations=res.iterations,
+        solve_time=res.solve_time,
+        build_time=problem.build_time,
     )
 
 
@@ -501,9 +606,14 @@ def solve_inverse_statics(
         If no solver returned a verified answer.
     """
     problem = build_inverse_statics(
-        robot, pose, objective=objective, min_force_density=min_force_density,
-        min_rest_length=min_rest_length, max_tension=max_tension,
-        external_forces=external_forces, moment_reference=moment_reference,
+        robot,
+        pose,
+        objective=objective,
+        min_force_density=min_force_density,
+        min_rest_length=min_rest_length,
+        max_tension=max_tension,
+        external_forces=external_forces,
+        moment_reference=moment_reference,
     )
     return solve_problem(problem, solver=solver, tol=tol)
 
@@ -516,7 +626,9 @@ def _names(problem: StaticsProblem, idx: Any, limit: int = 6) -> str:
 
 def _infeasible_message(problem: StaticsProblem, res: _qp.QPResult) -> str:
     if res.kind == "equilibrium":
-        rows = [problem.row_labels[i] for i in res.indices[:4]] if res.indices.size else []
+        rows = (
+            [problem.row_labels[i] for i in res.indices[:4]] if res.indices.size else []
+        )
         where = f" ({'; '.join(rows)} cannot be balanced)" if rows else ""
         return (
             "equilibrium cannot be met: no cable forces, of any sign, balance the loads"
@@ -540,13 +652,16 @@ def _infeasible_message(problem: StaticsProblem, res: _qp.QPResult) -> str:
                     f" {problem.upper[i]:.4g} N/m < c = {problem.lower[i]:.4g} N/m)"
                 )
         return (
-            "bounds conflict: for cable(s) " + ", ".join(parts) + " the upper limit on the"
+            "bounds conflict: for cable(s) "
+            + ", ".join(parts)
+            + " the upper limit on the"
             " force density is below the minimum force density; lower the minimum"
             " rest length / minimum force density or raise the tension limit"
         )
     if res.kind == "min_force_density":
         amounts = ", ".join(
-            f"{problem.cable_names[i]!r} by {a:.3g} N/m" for i, a in zip(res.indices[:6], res.amounts[:6], strict=False)
+            f"{problem.cable_names[i]!r} by {a:.3g} N/m"
+            for i, a in zip(res.indices[:6], res.amounts[:6], strict=False)
         )
         return (
             "minimum force density cannot be met: holding this pose needs cable(s)"
@@ -556,7 +671,14 @@ def _infeasible_message(problem: StaticsProblem, res: _qp.QPResult) -> str:
         )
     if res.kind == "bounds":
         kinds = sorted({problem.upper_source[i] for i in res.indices})
-        label = " and ".join({"min_rest_length": "minimum rest length", "max_tension": "maximum tension"}[k] for k in kinds if k)
+        label = " and ".join(
+            {
+                "min_rest_length": "minimum rest length",
+                "max_tension": "maximum tension",
+            }[k]
+            for k in kinds
+            if k
+        )
         amounts = ", ".join(
             f"{problem.cable_names[i]!r} needs {a * problem.lengths[i]:.3g} N more"
             for i, a in zip(res.indices[:6], res.amounts[:6], strict=False)

@@ -73,7 +73,8 @@ def compounding_matrix(eta: ArrayLike, d: int) -> tuple[FloatArray, FloatArray]:
     for k, e in enumerate(eta):
         K_tilde[k, start : start + e] = 1.0
         start += e
-    return K_tilde, np.kron(np.eye(d), K_tilde)
+    K = np.kron(np.eye(d), K_tilde).astype(np.float64)
+    return K_tilde, K
 
 
 def equilibrium_matrix(C: FloatArray, X: FloatArray) -> FloatArray:
@@ -172,11 +173,26 @@ def statics_matrices(robot: Robot, pose: Any) -> StaticsMatrices:
     else:
         A_m = K @ W_f @ B @ A @ H
         p_m = K @ W_f @ B @ p
-    lengths = np.linalg.norm(np.column_stack([H.T @ C @ X[:, a] for a in range(d)]), axis=1)
+    lengths = np.linalg.norm(
+        np.column_stack([H.T @ C @ X[:, a] for a in range(d)]), axis=1
+    )
     return StaticsMatrices(
-        C=C, H=H, W=W, K_tilde=K_tilde, K=K, B=B, A=A, A_f=A_f, A_m=A_m,
-        A_b=np.vstack([A_f, A_m]), p=p, p_f=p_f, p_m=p_m, p_b=np.concatenate([p_f, p_m]),
-        coordinates=X, lengths=lengths,
+        C=C,
+        H=H,
+        W=W,
+        K_tilde=K_tilde,
+        K=K,
+        B=B,
+        A=A,
+        A_f=A_f,
+        A_m=A_m,
+        A_b=np.vstack([A_f, A_m]),
+        p=p,
+        p_f=p_f,
+        p_m=p_m,
+        p_b=np.concatenate([p_f, p_m]),
+        coordinates=X,
+        lengths=lengths,
     )
 
 
@@ -184,11 +200,13 @@ def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
     """Row-wise cross product; in 2D the scalar z-component, shape (k, 1)."""
     if a.shape[1] == 2:
         return (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])[:, None]
-    return np.column_stack([
-        a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-        a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-        a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
-    ])
+    return np.column_stack(
+        [
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ]
+    )
 
 
 def balance_matrix(
@@ -251,7 +269,9 @@ def balance_matrix(
 
 def body_points(robot: Robot, X: FloatArray) -> FloatArray:
     """A point on each balanced body (the mean of its nodes), shape (b, d)."""
-    return np.array([X[robot.body_of_node == k].mean(axis=0) for k in robot.free_bodies])
+    return np.array(
+        [X[robot.body_of_node == k].mean(axis=0) for k in robot.free_bodies]
+    )
 
 
 def gravity_loads(robot: Robot) -> FloatArray:
@@ -333,7 +353,11 @@ def pinned_reactions(
     rhs_all = np.concatenate(rhs_rows)
     rho, _, rank, _ = np.linalg.lstsq(G, rhs_all, rcond=None)
     residual = G @ rho - rhs_all
-    scale = max(float(np.abs(rhs_all).max(initial=0.0)), float(np.abs(G).max() * np.abs(rho).max(initial=0.0)), 1e-300)
+    scale = max(
+        float(np.abs(rhs_all).max(initial=0.0)),
+        float(np.abs(G).max() * np.abs(rho).max(initial=0.0)),
+        1e-300,
+    )
     if np.abs(residual).max(initial=0.0) > 1e-9 * scale:
         names = ", ".join(robot.node_names[p] for p in pins)
         raise InfeasibleError(
@@ -355,4 +379,3 @@ def pinned_reactions(
     R = np.zeros_like(P_ext)
     R[pins] = rho.reshape(v, nb) @ basis
     return R, bool(unique)
-

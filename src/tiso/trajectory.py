@@ -24,7 +24,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._typing import FloatArray
-from .exceptions import InfeasibleError, ModelError, PoseError, SolverError, TrajectoryError
+from .exceptions import (
+    InfeasibleError,
+    ModelError,
+    PoseError,
+    SolverError,
+    TrajectoryError,
+)
 from .model import Robot
 from .solve import StaticsSolution, _build_from_coordinates, solve_problem
 
@@ -104,7 +110,14 @@ class TrajectorySolution:
         -------
         ndarray, shape (T, s)
         """
-        l0 = np.asarray(calibration_lengths, dtype=float)
+        try:
+            l0 = np.asarray(calibration_lengths, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ModelError(
+                f"`calibration_lengths` must be numbers, got {calibration_lengths!r}"
+            ) from err
+        if l0.shape == (len(self.cable_names),) and not np.all(np.isfinite(l0)):
+            raise ModelError(f"`calibration_lengths` must be finite, got {l0.tolist()}")
         if l0.shape != (len(self.cable_names),):
             raise ModelError(
                 f"`calibration_lengths` must have shape ({len(self.cable_names)},), got {l0.shape}"
@@ -114,7 +127,9 @@ class TrajectorySolution:
 
 def _check_trajectory(poses: Any) -> list[Any]:
     """Split a trajectory into its poses (each is checked when it is solved)."""
-    if isinstance(poses, str | bytes | Mapping) or not isinstance(poses, Sequence | np.ndarray):
+    if isinstance(poses, str | bytes | Mapping) or not isinstance(
+        poses, Sequence | np.ndarray
+    ):
         raise ModelError(
             f"`poses` must be a sequence of poses (e.g. shape (T, bodies, 3|6)),"
             f" got {type(poses).__name__}"
@@ -165,7 +180,14 @@ def solve_trajectory(
     items = _check_trajectory(poses)
     T = len(items)
     s, n, d = robot.num_cables, robot.num_nodes, robot.dimension
-    ext = None if external_forces is None else np.asarray(external_forces, dtype=float)
+    ext = None
+    if external_forces is not None:
+        try:
+            ext = np.asarray(external_forces, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ModelError(
+                f"`external_forces` must be numbers, got {external_forces!r}"
+            ) from err
     if ext is not None and ext.shape not in ((n, d), (T, n, d)):
         raise ModelError(
             f"`external_forces` must have shape ({n}, {d}) or ({T}, {n}, {d}), got {ext.shape}"
@@ -183,18 +205,28 @@ def solve_trajectory(
         transforms = robot.check_poses(pose, name=f"poses[{t}]")
         coords[t] = robot._coordinates_from_transforms(transforms)
         lengths[t] = np.linalg.norm(
-            coords[t][robot.cable_nodes[:, 0]] - coords[t][robot.cable_nodes[:, 1]], axis=1
+            coords[t][robot.cable_nodes[:, 0]] - coords[t][robot.cable_nodes[:, 1]],
+            axis=1,
         )
         sol = None
         try:
             problem = _build_from_coordinates(
-                robot, coords[t], objective=objective, min_force_density=min_force_density,
-                min_rest_length=min_rest_length, max_tension=max_tension,
-                external_forces=None if ext is None else (ext if ext.ndim == 2 else ext[t]),
-                moment_reference=moment_reference, t0=time.perf_counter(),
+                robot,
+                coords[t],
+                objective=objective,
+                min_force_density=min_force_density,
+                min_rest_length=min_rest_length,
+                max_tension=max_tension,
+                external_forces=None
+                if ext is None
+                else (ext if ext.ndim == 2 else ext[t]),
+                moment_reference=moment_reference,
+                t0=time.perf_counter(),
             )
             sol = solve_problem(
-                problem, solver=solver, tol=tol,
+                problem,
+                solver=solver,
+                tol=tol,
                 warm_start=previous if warm_start else None,
             )
             status.append("optimal")
@@ -217,22 +249,39 @@ def solve_trajectory(
         res[t] = sol.equilibrium_residual
         active.append(sol.active_bounds)
         previous = np.where(
-            np.array([a == "min_force_density" for a in sol.active_bounds]), -1,
-            np.where(np.array([a in ("min_rest_length", "max_tension") for a in sol.active_bounds]), 1, 0),
+            np.array([a == "min_force_density" for a in sol.active_bounds]),
+            -1,
+            np.where(
+                np.array(
+                    [a in ("min_rest_length", "max_tension") for a in sol.active_bounds]
+                ),
+                1,
+                0,
+            ),
         )
     kappa = np.asarray(robot.stiffness)
     F = q * lengths
     with np.errstate(invalid="ignore"):
         u = lengths - F / kappa[None, :]
     out = TrajectorySolution(
-        cable_names=robot.cable_names, force_densities=q, tensions=F, cable_lengths=lengths,
-        rest_lengths=u, node_coordinates=coords, status=tuple(status), messages=tuple(messages),
-        active_bounds=tuple(active), equilibrium_residuals=res, solutions=tuple(solutions),
+        cable_names=robot.cable_names,
+        force_densities=q,
+        tensions=F,
+        cable_lengths=lengths,
+        rest_lengths=u,
+        node_coordinates=coords,
+        status=tuple(status),
+        messages=tuple(messages),
+        active_bounds=tuple(active),
+        equilibrium_residuals=res,
+        solutions=tuple(solutions),
         solve_time=time.perf_counter() - t0,
     )
     if strict and out.failed:
         lines = "; ".join(f"pose {t}: {out.messages[t]}" for t in out.failed[:5])
         raise TrajectoryError(
-            f"{len(out.failed)} of {T} poses failed ({lines})", solution=out, failed=out.failed
+            f"{len(out.failed)} of {T} poses failed ({lines})",
+            solution=out,
+            failed=out.failed,
         )
     return out

@@ -11,8 +11,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from .._typing import FloatArray
 from ..exceptions import ModelError
 from ..model import Robot
@@ -90,8 +88,14 @@ def _registry() -> dict[str, Callable[[], Example]]:
 
 
 EXAMPLE_NAMES = (
-    "spine2d-single", "spine2d-bending", "spine2d-hardware", "spine3d-single",
-    "spine3d-straight", "quadruped-lattice", "quadruped-bending", "particle-box",
+    "spine2d-single",
+    "spine2d-bending",
+    "spine2d-hardware",
+    "spine3d-single",
+    "spine3d-straight",
+    "quadruped-lattice",
+    "quadruped-bending",
+    "particle-box",
     "particle-fourcable",
 )
 
@@ -110,7 +114,9 @@ def load_example(name: str) -> Example:
 
         close = difflib.get_close_matches(str(name), reg, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise ModelError(f"unknown example {name!r}{hint} (choose from {', '.join(reg)})")
+        raise ModelError(
+            f"unknown example {name!r}{hint} (choose from {', '.join(reg)})"
+        )
     ex = reg[name]()
     ex.poses.setflags(write=False)
     return ex
@@ -119,5 +125,3 @@ def load_example(name: str) -> Example:
 def list_examples() -> list[Example]:
     """All nine examples, in the order of the original's documentation."""
     return [load_example(n) for n in EXAMPLE_NAMES]
-
-

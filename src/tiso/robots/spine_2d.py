@@ -22,10 +22,21 @@ LBF_PER_IN = 175.126835
 KAPPA = 4.79 * LBF_PER_IN
 BAR_END = 0.1016  # m (4 in)
 VERTEBRA_MASS = 0.495  # kg
-CABLE_SET = (("HB", "bottom", "bottom"), ("HT", "top", "top"), ("SB", "tip", "bottom"), ("ST", "tip", "top"))
+CABLE_SET = (
+    ("HB", "bottom", "bottom"),
+    ("HT", "top", "top"),
+    ("SB", "tip", "bottom"),
+    ("ST", "tip", "top"),
+)
 
 
-def vertebra(name: str, *, anchored: bool = False, e: float = BAR_END, mass: float = VERTEBRA_MASS) -> Body:
+def vertebra(
+    name: str,
+    *,
+    anchored: bool = False,
+    e: float = BAR_END,
+    mass: float = VERTEBRA_MASS,
+) -> Body:
     """One Y-shaped vertebra, local frame as in the original (before its -pi/2 turn)."""
     return Body(
         name,
@@ -36,9 +47,18 @@ def vertebra(name: str, *, anchored: bool = False, e: float = BAR_END, mass: flo
     )
 
 
-def build(num_vertebrae: int, *, anchor_first: bool = True, stiffness: float = KAPPA, **kw: object) -> Robot:
+def build(
+    num_vertebrae: int,
+    *,
+    anchor_first: bool = True,
+    stiffness: float = KAPPA,
+    **kw: object,
+) -> Robot:
     """A chain of `num_vertebrae` vertebrae v1..vN with four cables per pair."""
-    bodies = [vertebra(f"v{k}", anchored=anchor_first and k == 1) for k in range(1, num_vertebrae + 1)]
+    bodies = [
+        vertebra(f"v{k}", anchored=anchor_first and k == 1)
+        for k in range(1, num_vertebrae + 1)
+    ]
     cables = [
         Cable(f"{label}{k}", f"v{k}.{a}", f"v{k + 1}.{b}", stiffness=stiffness)
         for k in range(1, num_vertebrae)
@@ -56,11 +76,16 @@ def single() -> Example:
     cable tensions do not depend on the split). The stiffness is defined but,
     as in the original, no rest-length bound is used.
     """
-    robot = build(2, anchor_first=False, pinned=["v1.bottom", "v1.top"], name="spine2d-single")
+    robot = build(
+        2, anchor_first=False, pinned=["v1.bottom", "v1.top"], name="spine2d-single"
+    )
     poses = np.array([[[0.0, 0.0, -np.pi / 2], [1.5 * BAR_END, 0.0, -np.pi / 2]]])
     return Example(
-        "spine2d-single", "2D spine, two vertebrae, pinned left vertebra, one pose",
-        robot, poses, {"objective": "2-norm", "min_force_density": 0.5},
+        "spine2d-single",
+        "2D spine, two vertebrae, pinned left vertebra, one pose",
+        robot,
+        poses,
+        {"objective": "2-norm", "min_force_density": 0.5},
         source="horizSpineExample_2d.m",
     )
 
@@ -71,10 +96,14 @@ def bending() -> Example:
     Paper figures 3-4. Elastic-energy objective, c = 0.5 N/m, u_min = 0.01 m.
     """
     robot = build(5, name="spine2d-bending")
-    poses = bend_chain_2d((1.5 * BAR_END, 0.0), -np.pi / 2, 0.0, np.pi / 10, (0.0, 0.0), 20, 5)
+    poses = bend_chain_2d(
+        (1.5 * BAR_END, 0.0), -np.pi / 2, 0.0, np.pi / 10, (0.0, 0.0), 20, 5
+    )
     return Example(
-        "spine2d-bending", "2D spine, five vertebrae bending (paper Figs. 3-4), 20 poses",
-        robot, poses,
+        "spine2d-bending",
+        "2D spine, five vertebrae bending (paper Figs. 3-4), 20 poses",
+        robot,
+        poses,
         {"objective": "energy", "min_force_density": 0.5, "min_rest_length": 0.01},
         source="horizSpineMultiVert_2d.m",
     )
@@ -93,11 +122,18 @@ def hardware() -> Example:
     relative to the calibration pose (vertebra at (E_x - d1, E_y, 0)).
     """
     A, B, C = (-0.0656, 0.0), (-0.0656, 0.307), (0.1842, 0.1524)
-    frame = Body("frame", {"A": A, "B": B, "C": C}, bars=[("A", "C"), ("B", "C")], anchored=True)
+    frame = Body(
+        "frame", {"A": A, "B": B, "C": C}, bars=[("A", "C"), ("B", "C")], anchored=True
+    )
     width = 0.1442
     vert = Body(
         "vertebra",
-        {"c": (-0.0291, 0.0), "bb": (-width, -0.1524), "bt": (-width, 0.1524), "f": (0.1606, 0.0)},
+        {
+            "c": (-0.0291, 0.0),
+            "bb": (-width, -0.1524),
+            "bt": (-width, 0.1524),
+            "f": (0.1606, 0.0),
+        },
         bars=[("c", "bb"), ("c", "bt"), ("c", "f")],
         masses={"c": 0.655},
     )
@@ -115,8 +151,11 @@ def hardware() -> Example:
     center = (C[0] + A[0], C[1])
     poses = bend_two_bodies_2d(start, 0.0, -np.pi / 8, np.pi / 8, center, 50)
     return Example(
-        "spine2d-hardware", "2D hardware rig, one vertebra, 50 poses, with motor retractions",
-        robot, poses,
+        "spine2d-hardware",
+        "2D hardware rig, one vertebra, 50 poses, with motor retractions",
+        robot,
+        poses,
         {"objective": "2-norm", "min_force_density": 0.5, "min_rest_length": 0.05},
-        source="horizSpineHWTest_2d.m", calibration_pose=calib,
+        source="horizSpineHWTest_2d.m",
+        calibration_pose=calib,
     )
