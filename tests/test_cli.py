@@ -32,7 +32,11 @@ def test_run_writes_results(tmp_path, capsys, name):
     T, s = ex.num_poses, ex.robot.num_cables
     for key in ("force_densities", "tensions", "cable_lengths", "rest_lengths"):
         assert np.shape(data[key]) == (T, s), key
-    assert np.shape(data["node_coordinates"]) == (T, ex.robot.num_nodes, ex.robot.dimension)
+    assert np.shape(data["node_coordinates"]) == (
+        T,
+        ex.robot.num_nodes,
+        ex.robot.dimension,
+    )
     assert data["status"] == ["optimal"] * T
     assert data["cable_names"] == list(ex.robot.cable_names)
     traj = ex.solve()
@@ -40,12 +44,16 @@ def test_run_writes_results(tmp_path, capsys, name):
     if np.isnan(ex.robot.stiffness).all():
         assert all(v is None for row in data["rest_lengths"] for v in row)
     else:
-        np.testing.assert_allclose(np.array(data["rest_lengths"], float), traj.rest_lengths, rtol=1e-12)
+        np.testing.assert_allclose(
+            np.array(data["rest_lengths"], float), traj.rest_lengths, rtol=1e-12
+        )
     with open(out / "tensions.csv", newline="") as fh:
         rows = list(csv.reader(fh))
     assert rows[0] == ["pose", "status", *ex.robot.cable_names]
     assert len(rows) == T + 1
-    np.testing.assert_allclose(np.array(rows[1][2:], float), traj.tensions[0], rtol=1e-15)
+    np.testing.assert_allclose(
+        np.array(rows[1][2:], float), traj.tensions[0], rtol=1e-15
+    )
     assert ("retractions" in data) == (name == "spine2d-hardware")
 
 
@@ -61,7 +69,11 @@ def test_hardware_retractions_in_metres(tmp_path):
 def test_user_errors_are_one_line(tmp_path, capsys):
     assert main(["run", "spine2d-bendin", "--out", str(tmp_path)]) == 1
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "unknown example 'spine2d-bendin'" in err and "spine2d-bending" in err
+    assert (
+        err.count("\n") == 0
+        and "unknown example 'spine2d-bendin'" in err
+        and "spine2d-bending" in err
+    )
     (tmp_path / "file").write_text("x")
     assert main(["run", "spine2d-single", "--out", str(tmp_path / "file")]) == 1
     assert "not a folder" in capsys.readouterr().err
@@ -73,7 +85,16 @@ def test_debug_shows_traceback(tmp_path):
 
 
 def test_console_script_and_module():
-    res = subprocess.run([sys.executable, "-m", "tiso", "examples"], capture_output=True, text=True, check=True)
+    res = subprocess.run(
+        [sys.executable, "-m", "tiso", "examples"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert "quadruped-bending" in res.stdout
-    res = subprocess.run([sys.executable, "-m", "tiso", "run", "nope", "--out", "x"], capture_output=True, text=True)
+    res = subprocess.run(
+        [sys.executable, "-m", "tiso", "run", "nope", "--out", "x"],
+        capture_output=True,
+        text=True,
+    )
     assert res.returncode == 1 and "Traceback" not in res.stderr

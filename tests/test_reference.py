@@ -6,9 +6,9 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import REFERENCE_EXAMPLES, load_reference
 
 import tiso
+from conftest import REFERENCE_EXAMPLES, load_reference
 
 RTOL = 1e-6
 
@@ -77,8 +77,12 @@ def test_active_bounds_match_reference(case):
         offset = s if np.shape(p["A_ineq"])[0] == 2 * s else 0
         lower = sorted(int(r - offset) for r in rows if r >= offset)
         upper = sorted(int(r) for r in rows if r < offset)
-        got_lower = [i for i, a in enumerate(traj.active_bounds[t]) if a == "min_force_density"]
-        got_upper = [i for i, a in enumerate(traj.active_bounds[t]) if a == "min_rest_length"]
+        got_lower = [
+            i for i, a in enumerate(traj.active_bounds[t]) if a == "min_force_density"
+        ]
+        got_upper = [
+            i for i, a in enumerate(traj.active_bounds[t]) if a == "min_rest_length"
+        ]
         assert got_lower == lower
         assert got_upper == upper
 
@@ -89,16 +93,36 @@ def _compat_call(ref, pose):
     if ref["core_function"] == "invkin_core_3d_anchorless":
         # one free particle: a body of one node, anchors removed by w
         return tiso.compat.rbiso_3d(
-            pose["x"], pose["y"], pose["z"], pose["px"], pose["py"], pose["pz"], C, ref["s"], 1,
-            w=ref["anchors_vec"], q_min=prm["q_min"],
+            pose["x"],
+            pose["y"],
+            pose["z"],
+            pose["px"],
+            pose["py"],
+            pose["pz"],
+            C,
+            ref["s"],
+            1,
+            w=ref["anchors_vec"],
+            q_min=prm["q_min"],
         )
     kw = {"w": ref["w"], "q_min": prm["qMin"], "R": np.diag(pose["R_diag"])}
     if prm.get("uMin_constraint_used"):
         kw.update(kappa=prm["kappa"], u_min=prm["uMin"])
     if ref["dimension"] == 2:
-        return tiso.compat.rbiso_2d(pose["x"], pose["y"], pose["px"], pose["py"], C, ref["s"], ref["b"], **kw)
+        return tiso.compat.rbiso_2d(
+            pose["x"], pose["y"], pose["px"], pose["py"], C, ref["s"], ref["b"], **kw
+        )
     return tiso.compat.rbiso_3d(
-        pose["x"], pose["y"], pose["z"], pose["px"], pose["py"], pose["pz"], C, ref["s"], ref["b"], **kw
+        pose["x"],
+        pose["y"],
+        pose["z"],
+        pose["px"],
+        pose["py"],
+        pose["pz"],
+        C,
+        ref["s"],
+        ref["b"],
+        **kw,
     )
 
 
@@ -111,7 +135,9 @@ def test_compat_reproduces_reference(name):
         assert_close(f, pose["fOpt"], "f")
         assert_close(ell, pose["cable_lengths"], "lengths")
         if "restLength_u" in pose:
-            kappa = np.asarray(ref["parameters"].get("kappa", ref["parameters"].get("k")), float)
+            kappa = np.asarray(
+                ref["parameters"].get("kappa", ref["parameters"].get("k")), float
+            )
             assert_close(ell - f / kappa, pose["restLength_u"], "rest lengths")
         if "Ab" in pose and np.shape(pose["Ab"]) == Ab.shape:
             np.testing.assert_allclose(Ab, pose["Ab"], atol=1e-12)
@@ -128,7 +154,9 @@ def test_compat_rest_length_rows_only_with_kappa_and_u_min():
     q1 = tiso.compat.rbiso_2d(*args, **base, kappa=ref["parameters"]["kappa"])[1]
     np.testing.assert_allclose(q0, q1, rtol=1e-12)
     with pytest.raises(tiso.InfeasibleError) as err:
-        tiso.compat.rbiso_2d(*args, **base, kappa=ref["parameters"]["kappa"], u_min=0.15)
+        tiso.compat.rbiso_2d(
+            *args, **base, kappa=ref["parameters"]["kappa"], u_min=0.15
+        )
     assert err.value.kind in ("bounds", "bounds_conflict")
 
 

@@ -14,10 +14,20 @@ def hanging_bar(mass_at=0.0, *, k=(1000.0, 1000.0), h=(1.0, 1.0), **cable_kw):
     """A 2D bar from (-1, 0) to (1, 0), point mass 2 kg at x = mass_at, held by two
     vertical cables to anchors straight above its ends."""
     frame = tiso.Body("frame", {"a": (-1.0, h[0]), "b": (1.0, h[1])}, anchored=True)
-    bar = tiso.Body("bar", {"l": (-1.0, 0.0), "m": (mass_at, 0.0), "r": (1.0, 0.0)},
-                    bars=[("l", "m"), ("m", "r")], masses={"m": 2.0})
-    cables = [tiso.Cable("left", "frame.a", "bar.l", stiffness=k[0], **cable_kw.get("left", {})),
-              tiso.Cable("right", "frame.b", "bar.r", stiffness=k[1], **cable_kw.get("right", {}))]
+    bar = tiso.Body(
+        "bar",
+        {"l": (-1.0, 0.0), "m": (mass_at, 0.0), "r": (1.0, 0.0)},
+        bars=[("l", "m"), ("m", "r")],
+        masses={"m": 2.0},
+    )
+    cables = [
+        tiso.Cable(
+            "left", "frame.a", "bar.l", stiffness=k[0], **cable_kw.get("left", {})
+        ),
+        tiso.Cable(
+            "right", "frame.b", "bar.r", stiffness=k[1], **cable_kw.get("right", {})
+        ),
+    ]
     return tiso.Robot([frame, bar], cables)
 
 
@@ -29,9 +39,13 @@ def test_body_hanging_from_two_cables():
     for a in (0.0, 0.3, -0.7):
         sol = tiso.solve_inverse_statics(hanging_bar(a), ZERO_2D, objective="2-norm")
         W = 2.0 * G
-        np.testing.assert_allclose(sol.tensions, [W * (1 - a) / 2, W * (1 + a) / 2], rtol=1e-12)
+        np.testing.assert_allclose(
+            sol.tensions, [W * (1 - a) / 2, W * (1 + a) / 2], rtol=1e-12
+        )
         np.testing.assert_allclose(sol.force_densities, sol.tensions / 1.0, rtol=1e-12)
-        np.testing.assert_allclose(sol.rest_lengths, 1.0 - sol.tensions / 1000.0, rtol=1e-12)
+        np.testing.assert_allclose(
+            sol.rest_lengths, 1.0 - sol.tensions / 1000.0, rtol=1e-12
+        )
         assert sol.relative_residual < 1e-12
 
 
@@ -40,10 +54,20 @@ def test_triangle_hanging_from_three_cables():
     corners = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
     lam = np.array([0.2, 0.5, 0.3])
     com = lam @ corners
-    frame = tiso.Body("frame", {f"a{i}": tuple(c + [0, 0, 1.5]) for i, c in enumerate(corners)}, anchored=True)
-    plate = tiso.Body("plate", {**{f"c{i}": tuple(c) for i, c in enumerate(corners)}, "com": tuple(com)},
-                      masses={"com": 3.0})
-    robot = tiso.Robot([frame, plate], [tiso.Cable(f"k{i}", f"frame.a{i}", f"plate.c{i}") for i in range(3)])
+    frame = tiso.Body(
+        "frame",
+        {f"a{i}": tuple(c + [0, 0, 1.5]) for i, c in enumerate(corners)},
+        anchored=True,
+    )
+    plate = tiso.Body(
+        "plate",
+        {**{f"c{i}": tuple(c) for i, c in enumerate(corners)}, "com": tuple(com)},
+        masses={"com": 3.0},
+    )
+    robot = tiso.Robot(
+        [frame, plate],
+        [tiso.Cable(f"k{i}", f"frame.a{i}", f"plate.c{i}") for i in range(3)],
+    )
     sol = tiso.solve_inverse_statics(robot, np.zeros((2, 6)), objective="2-norm")
     np.testing.assert_allclose(sol.tensions, lam * 3.0 * G, rtol=1e-12)
     np.testing.assert_allclose(sol.force_densities, lam * 3.0 * G / 1.5, rtol=1e-12)
@@ -58,10 +82,17 @@ def test_energy_objective_shares_load_by_stiffness():
     frame = tiso.Body("frame", {"a": (0.0, 1.0), "b": (0.0, 2.0)}, anchored=True)
     p = tiso.Body.point("p", (0.0, 0.0), mass=1.0)
     for k1, k2 in ((300.0, 900.0), (10.0, 1e6)):
-        robot = tiso.Robot([frame, p], [tiso.Cable("short", "frame.a", "p.p", stiffness=k1),
-                                        tiso.Cable("long", "frame.b", "p.p", stiffness=k2)])
+        robot = tiso.Robot(
+            [frame, p],
+            [
+                tiso.Cable("short", "frame.a", "p.p", stiffness=k1),
+                tiso.Cable("long", "frame.b", "p.p", stiffness=k2),
+            ],
+        )
         sol = tiso.solve_inverse_statics(robot, ZERO_2D)
-        np.testing.assert_allclose(sol.tensions, [G * k1 / (k1 + k2), G * k2 / (k1 + k2)], rtol=1e-9)
+        np.testing.assert_allclose(
+            sol.tensions, [G * k1 / (k1 + k2), G * k2 / (k1 + k2)], rtol=1e-9
+        )
         sol2 = tiso.solve_inverse_statics(robot, ZERO_2D, objective="2-norm")
         # 2-norm: min q1^2 + q2^2 with q1 * 1 + q2 * 2 = W -> q = W (1, 2) / 5
         np.testing.assert_allclose(sol2.force_densities, [G / 5, 2 * G / 5], rtol=1e-12)
@@ -69,14 +100,23 @@ def test_energy_objective_shares_load_by_stiffness():
         sol3 = tiso.solve_inverse_statics(robot, ZERO_2D, objective=w)
         # weights w: q_i = W l_i / w_i / sum(l^2 / w)
         ell = np.array([1.0, 2.0])
-        np.testing.assert_allclose(sol3.force_densities, G * ell / w / np.sum(ell**2 / w), rtol=1e-12)
+        np.testing.assert_allclose(
+            sol3.force_densities, G * ell / w / np.sum(ell**2 / w), rtol=1e-12
+        )
 
 
 def _particle_pair(**kw):
     frame = tiso.Body("frame", {"a": (0.0, 1.0), "b": (0.0, 2.0)}, anchored=True)
     p = tiso.Body.point("p", (0.0, 0.0), mass=1.0)
-    return tiso.Robot([frame, p], [tiso.Cable("short", "frame.a", "p.p", stiffness=300.0, **kw.get("short", {})),
-                                   tiso.Cable("long", "frame.b", "p.p", stiffness=900.0)])
+    return tiso.Robot(
+        [frame, p],
+        [
+            tiso.Cable(
+                "short", "frame.a", "p.p", stiffness=300.0, **kw.get("short", {})
+            ),
+            tiso.Cable("long", "frame.b", "p.p", stiffness=900.0),
+        ],
+    )
 
 
 def test_max_tension_binds():
@@ -139,7 +179,9 @@ def test_each_solver_gives_the_exact_answer(solver):
         ex = tiso.load_example(name)
         ref = ex.solve()
         got = ex.solve(solver=solver)
-        np.testing.assert_allclose(got.force_densities, ref.force_densities, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(
+            got.force_densities, ref.force_densities, rtol=1e-9, atol=1e-12
+        )
 
 
 def test_rank_deficient_equalities_are_handled():
@@ -151,15 +193,29 @@ def test_rank_deficient_equalities_are_handled():
 
 def test_badly_scaled_problem():
     """kappa from 10 to 1e6 N/m and tensions from mN to kN in one robot."""
-    frame = tiso.Body("frame", {"a": (-1.0, 1.0), "b": (1.0, 1.0), "c": (0.0, 2.0), "d": (0.0, -1.0)}, anchored=True)
-    heavy = tiso.Body("heavy", {"l": (-0.5, 0.0), "r": (0.5, 0.0), "t": (0.0, 0.5)}, mass=100.0)
+    frame = tiso.Body(
+        "frame",
+        {"a": (-1.0, 1.0), "b": (1.0, 1.0), "c": (0.0, 2.0), "d": (0.0, -1.0)},
+        anchored=True,
+    )
+    heavy = tiso.Body(
+        "heavy", {"l": (-0.5, 0.0), "r": (0.5, 0.0), "t": (0.0, 0.5)}, mass=100.0
+    )
     light = tiso.Body("light", {"p": (3.0, 0.0), "q": (3.2, 0.0)}, mass=1e-4)
-    far = tiso.Body("far", {"x": (3.0, 1.0), "y": (3.2, 1.0), "z": (2.5, 0.0), "w": (3.7, 0.0)}, anchored=True)
+    far = tiso.Body(
+        "far",
+        {"x": (3.0, 1.0), "y": (3.2, 1.0), "z": (2.5, 0.0), "w": (3.7, 0.0)},
+        anchored=True,
+    )
     cables = [
-        tiso.Cable("a", "frame.a", "heavy.l", stiffness=1e6), tiso.Cable("b", "frame.b", "heavy.r", stiffness=1e6),
-        tiso.Cable("c", "frame.c", "heavy.t", stiffness=1e5), tiso.Cable("d", "frame.d", "heavy.t", stiffness=10.0),
-        tiso.Cable("e", "far.x", "light.p", stiffness=10.0), tiso.Cable("f", "far.y", "light.q", stiffness=10.0),
-        tiso.Cable("g", "far.z", "light.p", stiffness=10.0), tiso.Cable("h", "far.w", "light.q", stiffness=10.0),
+        tiso.Cable("a", "frame.a", "heavy.l", stiffness=1e6),
+        tiso.Cable("b", "frame.b", "heavy.r", stiffness=1e6),
+        tiso.Cable("c", "frame.c", "heavy.t", stiffness=1e5),
+        tiso.Cable("d", "frame.d", "heavy.t", stiffness=10.0),
+        tiso.Cable("e", "far.x", "light.p", stiffness=10.0),
+        tiso.Cable("f", "far.y", "light.q", stiffness=10.0),
+        tiso.Cable("g", "far.z", "light.p", stiffness=10.0),
+        tiso.Cable("h", "far.w", "light.q", stiffness=10.0),
     ]
     robot = tiso.Robot([frame, heavy, light, far], cables)
     sol = tiso.solve_inverse_statics(robot, np.zeros((4, 3)), min_force_density=1e-4)
@@ -172,11 +228,17 @@ def test_infeasible_single_pose_raises_with_reason():
     with pytest.raises(tiso.InfeasibleError, match="maximum tension") as err:
         tiso.solve_inverse_statics(robot, ZERO_2D, max_tension=2.0)
     # the minimal relaxation may put the whole 6.81 N excess on either cable
-    assert err.value.kind == "bounds" and err.value.cables and set(err.value.cables) <= {"short", "long"}
+    assert (
+        err.value.kind == "bounds"
+        and err.value.cables
+        and set(err.value.cables) <= {"short", "long"}
+    )
     assert err.value.problem is not None
     # a sideways load that vertical cables cannot resist
     with pytest.raises(tiso.InfeasibleError, match="equilibrium cannot be met") as err:
-        tiso.solve_inverse_statics(robot, ZERO_2D, external_forces=[[0, 0], [0, 0], [1.0, 0]])
+        tiso.solve_inverse_statics(
+            robot, ZERO_2D, external_forces=[[0, 0], [0, 0], [1.0, 0]]
+        )
     assert err.value.kind == "equilibrium"
     assert "force Fx on body 'p'" in str(err.value)
 
@@ -190,11 +252,18 @@ def test_rest_length_conflict_named():
 
 def test_trajectory_reports_per_pose_and_keeps_going():
     robot = _particle_pair(short={"max_tension": 2.0})
-    poses = [ZERO_2D, [[0, 0, 0], [0.5, 0, 0]], ZERO_2D]  # sideways: one cable would push
+    poses = [
+        ZERO_2D,
+        [[0, 0, 0], [0.5, 0, 0]],
+        ZERO_2D,
+    ]  # sideways: one cable would push
     traj = tiso.solve_trajectory(robot, poses, max_tension=[np.inf, 20.0])
     assert traj.status == ("optimal", "infeasible", "optimal")
     assert traj.failed == [1] and not traj.success
-    assert np.isnan(traj.force_densities[1]).all() and not np.isnan(traj.cable_lengths[1]).any()
+    assert (
+        np.isnan(traj.force_densities[1]).all()
+        and not np.isnan(traj.cable_lengths[1]).any()
+    )
     assert "minimum force density" in traj.messages[1] and "'short'" in traj.messages[1]
     np.testing.assert_allclose(traj.tensions[0], [2.0, G - 2.0], rtol=1e-12)
     with pytest.raises(tiso.TrajectoryError, match="1 of 3 poses failed") as err:
@@ -207,7 +276,9 @@ def test_trajectory_equals_single_pose_solves():
     traj = ex.solve()
     for t in (0, 17, 49):
         sol = tiso.solve_inverse_statics(ex.robot, ex.poses[t], **ex.options)
-        np.testing.assert_allclose(traj.force_densities[t], sol.force_densities, rtol=1e-12)
+        np.testing.assert_allclose(
+            traj.force_densities[t], sol.force_densities, rtol=1e-12
+        )
 
 
 def test_rotation_matrix_pose_accepted():
@@ -215,6 +286,8 @@ def test_rotation_matrix_pose_accepted():
     T = np.array([tiso.transform_from_pose(p) for p in ex.poses[0]])
     a = tiso.solve_inverse_statics(ex.robot, ex.poses[0], **ex.options)
     b = tiso.solve_inverse_statics(ex.robot, T, **ex.options)
-    c = tiso.solve_inverse_statics(ex.robot, {"v1": ex.poses[0][0], "v2": T[1]}, **ex.options)
+    c = tiso.solve_inverse_statics(
+        ex.robot, {"v1": ex.poses[0][0], "v2": T[1]}, **ex.options
+    )
     np.testing.assert_allclose(a.force_densities, b.force_densities, rtol=1e-12)
     np.testing.assert_allclose(a.force_densities, c.force_densities, rtol=1e-12)

@@ -462,6 +462,18 @@ def _multipliers_by_least_squares(
     return S.full_multipliers(res.x[:m])
 
 
+def _significant(z: FloatArray, n: int, tol: float) -> IntArray:
+    """Relaxations t (z[n:]) that are not rounding noise, largest first.
+
+    Each is judged against its own variable x (z[:n]), with a floor at 1e-6
+    of the largest |x|, so that one loose bound elsewhere cannot hide it.
+    """
+    x, t = z[:n], z[n:]
+    floor = 1e-6 * max(float(np.abs(x).max(initial=0.0)), 1e-300)
+    idx = np.flatnonzero(t > 1e3 * tol * np.maximum(np.abs(x), floor))
+    return idx[np.argsort(-t[idx])].astype(np.int64)
+
+
 def _diagnose(S: _Scaled, tol: float, time_limit: float) -> QPResult | None:
     """Confirm infeasibility with an LP and find which bounds must be relaxed.
 
@@ -471,11 +483,6 @@ def _diagnose(S: _Scaled, tol: float, time_limit: float) -> QPResult | None:
     A_eq = np.hstack([S.Ak, np.zeros((m, n))])
     opts = {"time_limit": time_limit, "presolve": True}
     c = np.concatenate([np.zeros(n), S.relax / S.relax.max()])
-    scale = max(
-        float(np.abs(S.lb[np.isfinite(S.lb)]).max(initial=0.0)),
-        float(np.abs(S.ub[np.isfinite(S.ub)]).max(initial=0.0)),
-        1.0,
-    )
     # LP1: x + t >= lb (upper bounds ignored): can the lower bounds be met at all?
     A_ub = np.hstack([-np.eye(n), -np.eye(n)])
     lb_fin = np.where(np.isfinite(S.lb), S.lb, -1e30)
@@ -489,13 +496,16 @@ def _diagnose(S: _Scaled, tol: float, time_limit: float) -> QPResult | None:
         method="highs",
         options=opts,
     )
-    if res.status == 0 and res.fun > 1e3 * tol * scale:
-        t = res.x[n:]
-        idx = np.flatnonzero(t > 1e3 * tol * scale)
-        idx = idx[np.argsort(-t[idx])]
-        return QPResult(
-            status="infeasible", kind="min_force_density", indices=idx, amounts=t[idx]
-        )
+    if res.status == 0:
+        idx = _significant(res.x, n, tol)
+        if idx.size:
+            t = res.x[n:]
+            return QPResult(
+                status="infeasible",
+                kind="min_force_density",
+                indices=idx,
+                amounts=t[idx],
+            )
     # LP2: lb <= x <= ub + t: which upper bounds must be relaxed?
     A_ub = np.hstack([np.eye(n), -np.eye(n)])
     ub_fin = np.where(np.isfinite(S.ub), S.ub, 1e30)
@@ -510,13 +520,15 @@ def _diagnose(S: _Scaled, tol: float, time_limit: float) -> QPResult | None:
         method="highs",
         options=opts,
     )
-    if res2.status == 0 and res2.fun > 1e3 * tol * scale:
-        t = res2.x[n:]
-        idx = np.flatnonzero(t > 1e3 * tol * scale)
-        idx = idx[np.argsort(-t[idx])]
-        return QPResult(status="infeasible", kind="bounds", indices=idx, amounts=t[idx])
+    if res2.status == 0:
+        idx = _significant(res2.x, n, tol)
+        if idx.size:
+            t = res2.x[n:]
+            return QPResult(
+                status="infeasible", kind="bounds", indices=idx, amounts=t[idx]
+            )
     if (
         res.status == 2 or res2.status == 2
-    ):  # LP itself infeasible: equalities inconsistent
+    ):  # the equalities themselves are inconsistent
         return QPResult(status="infeasible", kind="equilibrium")
     return None

@@ -319,7 +319,10 @@ def pinned_reactions(
     d = robot.dimension
     pins = robot.pinned_nodes
     v = pins.size
-    Xv = X[pins]
+    # moments about the pins' centre: the same equations, well conditioned far
+    # from the world origin
+    centre = X[pins].mean(axis=0)
+    Xv = X[pins] - centre
     if robot.frictionless:
         g = robot.gravity_vector
         if not np.any(g):
@@ -337,7 +340,7 @@ def pinned_reactions(
             col = k * nb + a
             Gf[:, col] = basis[a]
             Gm[:, col] = _cross(Xv[k : k + 1], basis[a : a + 1])[0]
-    rhs = np.concatenate([-P_ext.sum(axis=0), -_cross(X, P_ext).sum(axis=0)])
+    rhs = np.concatenate([-P_ext.sum(axis=0), -_cross(X - centre, P_ext).sum(axis=0)])
     rows = [Gf, Gm]
     rhs_rows = [rhs]
     pos = {int(p): i for i, p in enumerate(pins)}
