@@ -98,3 +98,14 @@ def test_console_script_and_module():
         text=True,
     )
     assert res.returncode == 1 and "Traceback" not in res.stderr
+
+
+def test_solver_benchmark_runs(capsys):
+    """benchmarks/compare_solvers.py runs (it is not timed here)."""
+    import runpy
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "compare_solvers.py"
+    runpy.run_path(str(path), run_name="__main__")
+    out = capsys.readouterr().out
+    assert out.count("| quadruped-bending") == 2 and "infeasible case" in out

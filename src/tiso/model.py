@@ -627,8 +627,9 @@ class Robot:
             One of: an array of shape (num_bodies, 3|6) of body poses
             (x, y, gamma) or (x, y, z, phi_x, phi_y, phi_z), in m and rad;
             the same flattened, shape (num_bodies * (3|6),) like the original's
-            xi; a sequence with one entry per body, each a pose vector or a
-            homogeneous transform of shape (d+1, d+1); or a mapping of body
+            xi; a sequence with one entry per body, each a pose vector, a
+            homogeneous transform of shape (d+1, d+1), or a pair
+            (translation (d,), rotation matrix (d, d)); or a mapping of body
             name to such an entry.
 
         Returns
@@ -673,6 +674,8 @@ class Robot:
         out = np.empty((nb, d + 1, d + 1))
         for k, entry in enumerate(entries):
             where = f"`{name}` of body {self.bodies[k].name!r}"
+            if isinstance(entry, tuple | list) and len(entry) == 2:
+                entry = _transform_from_pair(entry, d, where)
             try:
                 e = np.asarray(entry, dtype=float)
             except (TypeError, ValueError) as err:
@@ -752,3 +755,21 @@ def _check_unique(names: list[str], what: str) -> None:
 
 def _plural(what: str) -> str:
     return {"body": "bodies"}.get(what, what + "s")
+
+
+def _transform_from_pair(entry: Sequence[Any], d: int, where: str) -> FloatArray:
+    """Homogeneous transform from (translation (d,), rotation matrix (d, d))."""
+    try:
+        t = np.asarray(entry[0], dtype=float)
+        R = np.asarray(entry[1], dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ModelError(f"{where}: (translation, rotation) must be numbers") from err
+    if t.shape != (d,) or R.shape != (d, d):
+        raise ModelError(
+            f"{where}: a (translation, rotation) pair needs shapes ({d},) and ({d}, {d}),"
+            f" got {t.shape} and {R.shape}"
+        )
+    T = np.eye(d + 1)
+    T[:d, :d] = R
+    T[:d, d] = t
+    return T
