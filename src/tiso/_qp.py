@@ -94,7 +94,7 @@ class _Scaled:
         self.lb = lb / self.d
         self.ub = ub / self.d
         self.n = P.shape[0]
-        self.rank, self.keep = _independent_rows(self.A)
+        self.rank, self.keep, self.Q, self.R = _independent_rows(self.A)
         self.Ak = self.A[self.keep]
         self.bk = self.b[self.keep]
         self.relax = np.ones(self.n)  # cost of relaxing each bound (diagnosis)
@@ -108,15 +108,22 @@ class _Scaled:
         return lam
 
 
-def _independent_rows(A: FloatArray) -> tuple[int, IntArray]:
+def _independent_rows(A: FloatArray) -> tuple[int, IntArray, FloatArray, FloatArray]:
+    """Rank, a maximal set of independent rows of A and their factor.
+
+    QR with column pivoting of A^T: A[keep]^T = Q_r R_r, so the minimum-norm
+    solution of A[keep] x = b is Q_r R_r^-T b.
+    """
+    n = A.shape[1]
+    empty = (0, np.zeros(0, dtype=np.int64), np.zeros((n, 0)), np.zeros((0, 0)))
     if A.shape[0] == 0:
-        return 0, np.zeros(0, dtype=np.int64)
-    _, R, piv = scipy.linalg.qr(A.T, mode="economic", pivoting=True)
+        return empty
+    Q, R, piv = scipy.linalg.qr(A.T, mode="economic", pivoting=True)
     diag = np.abs(np.diag(R))
     if diag.size == 0 or diag[0] == 0.0:
-        return 0, np.zeros(0, dtype=np.int64)
+        return empty
     rank = int(np.count_nonzero(diag > 1e-10 * diag[0]))
-    return rank, np.sort(piv[:rank]).astype(np.int64)
+    return rank, piv[:rank].astype(np.int64), Q[:, :rank], R[:rank, :rank]
 
 
 def solve_qp(
@@ -218,7 +225,7 @@ def _check_equalities(S: _Scaled, tol: float) -> QPResult | None:
     """Consistency of A x = b (all rows), with the minimum-norm solution."""
     A, b = S.A, S.b
     if S.rank:
-        x0 = np.linalg.lstsq(S.Ak, S.bk, rcond=None)[0]
+        x0 = S.Q @ scipy.linalg.solve_triangular(S.R, S.bk, trans="T")
     else:
         x0 = np.zeros(S.n)
     r = A @ x0 - b

@@ -674,7 +674,11 @@ class Robot:
         out = np.empty((nb, d + 1, d + 1))
         for k, entry in enumerate(entries):
             where = f"`{name}` of body {self.bodies[k].name!r}"
-            if isinstance(entry, tuple | list) and len(entry) == 2:
+            if (
+                isinstance(entry, tuple | list)
+                and len(entry) == 2
+                and np.ndim(entry[1]) == 2
+            ):
                 entry = _transform_from_pair(entry, d, where)
             try:
                 e = np.asarray(entry, dtype=float)
