@@ -109,3 +109,52 @@ def test_solver_benchmark_runs(capsys):
     runpy.run_path(str(path), run_name="__main__")
     out = capsys.readouterr().out
     assert out.count("| quadruped-bending") == 2 and "infeasible case" in out
+
+
+def test_results_files_are_readable_by_others(tmp_path):
+    import os
+    import stat
+
+    old = os.umask(0o022)
+    try:
+        assert main(["run", "particle-box", "--out", str(tmp_path)]) == 0
+    finally:
+        os.umask(old)
+    for f in tmp_path.iterdir():
+        assert stat.S_IMODE(f.stat().st_mode) == 0o644, f.name
+    assert not any(
+        p.name.startswith(".") for p in tmp_path.iterdir()
+    )  # no temp files left
+
+
+def test_bad_output_folder_fails_before_solving(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["run", "quadruped-bending", "--out", str(blocker / "sub")]) == 1
+    captured = capsys.readouterr()
+    assert captured.out == ""  # nothing solved or printed
+    assert (
+        "cannot create output folder" in captured.err
+        and "Not a directory" in captured.err
+    )
+
+
+def test_no_rest_lengths_file_without_stiffness(tmp_path):
+    assert main(["run", "quadruped-lattice", "--out", str(tmp_path)]) == 0
+    assert not (tmp_path / "rest_lengths.csv").exists()
+    assert (
+        "retractions"
+        not in json.loads((tmp_path / "results.json").read_text())["units"]
+    )
+
+
+def test_example_names_are_case_insensitive(tmp_path):
+    assert main(["run", "Spine2D-Single", "--out", str(tmp_path)]) == 0
+
+
+def test_pipe_closed_early_still_writes_results(tmp_path):
+    cmd = f"{sys.executable} -m tiso run quadruped-bending --out {tmp_path} | head -1"
+    res = subprocess.run(cmd, shell=True, capture_output=True, text=True)
+    assert res.stdout.startswith("quadruped-bending")
+    assert "Broken pipe" not in res.stderr
+    assert (tmp_path / "results.json").exists()

@@ -997,7 +997,7 @@ def test_min_rest_length_above_cable_length_is_bounds_conflict() -> None:
     r = tiso.Robot([frame(), box()], cab)
     with pytest.raises(
         tiso.InfeasibleError,
-        match=r"bounds conflict: for cable\(s\) 'left' \(length 1\.118 m, u_min 2 m",
+        match=r"bounds conflict: .* for cable\(s\) 'left' \(length 1\.118 m, u_min 2 m",
     ) as info:
         tiso.solve_inverse_statics(r, POSE)
     assert info.value.kind == "bounds_conflict"
@@ -1011,7 +1011,7 @@ def test_max_tension_below_minimum_force_density_is_bounds_conflict(
 ) -> None:
     with pytest.raises(
         tiso.InfeasibleError,
-        match=r"bounds conflict: for cable\(s\) 'left' \(max tension 1 N",
+        match=r"bounds conflict: .* for cable\(s\) 'left' \(max tension 1 N",
     ) as info:
         tiso.solve_inverse_statics(rob, POSE, min_force_density=50.0, max_tension=1.0)
     assert info.value.kind == "bounds_conflict"
@@ -1087,7 +1087,7 @@ def test_trajectory_keeps_going_past_an_infeasible_pose(rob: tiso.Robot) -> None
     assert traj.status == ("optimal", "infeasible", "optimal")
     assert traj.failed == [1]
     assert re.search(
-        r"bounds conflict: for cable\(s\) 'left' .*'right'", traj.messages[1]
+        r"bounds conflict: .* for cable\(s\) 'left' .*'right'", traj.messages[1]
     )
     assert np.isnan(traj.force_densities[1]).all()
     assert np.isfinite(traj.force_densities[[0, 2]]).all()
@@ -1143,7 +1143,7 @@ def test_trajectory_strict_raises_with_failed_indices(rob: tiso.Robot) -> None:
         pytest.param(
             np.zeros((2, 3)),
             {},
-            r"`poses\[0\]` must have shape \(2, 3\) .* got \(3,\)",
+            r"`poses` is a single pose; a trajectory is a sequence of poses, shape \(T, 2, 3\)",
             id="single-pose-not-trajectory",
         ),
         pytest.param(
@@ -1517,7 +1517,7 @@ def test_compat_2d_rejects(kwargs: dict[str, Any], match: str) -> None:
 def test_compat_2d_u_min_above_length_is_bounds_conflict() -> None:
     with pytest.raises(
         tiso.InfeasibleError,
-        match=r"bounds conflict: for cable\(s\) 'cable 1' \(length 1\.118 m, u_min 5 m",
+        match=r"bounds conflict: .* for cable\(s\) 'cable 1' \(length 1\.118 m, u_min 5 m",
     ) as info:
         compat.rbiso_2d(**{**BASE_2D, "kappa": 100.0, "u_min": 5.0})
     assert info.value.kind == "bounds_conflict"

@@ -291,3 +291,26 @@ def test_rotation_matrix_pose_accepted():
     )
     np.testing.assert_allclose(a.force_densities, b.force_densities, rtol=1e-12)
     np.testing.assert_allclose(a.force_densities, c.force_densities, rtol=1e-12)
+
+
+def test_anchored_bodies_may_be_left_out_of_a_mapping():
+    robot = hanging_bar(0.3)
+    a = tiso.solve_inverse_statics(robot, ZERO_2D, objective="2-norm")
+    b = tiso.solve_inverse_statics(robot, {"bar": [0, 0, 0]}, objective="2-norm")
+    np.testing.assert_allclose(a.tensions, b.tensions, rtol=1e-15)
+    with pytest.raises(tiso.ModelError, match=r"no pose for bodies \['bar'\]"):
+        tiso.solve_inverse_statics(robot, {"frame": [0, 0, 0]}, objective="2-norm")
+
+
+def test_short_reprs():
+    ex = tiso.load_example("spine2d-hardware")
+    traj = ex.solve()
+    assert repr(traj).startswith(
+        "TrajectorySolution(50 poses, 4 cables, status {'optimal': 50}"
+    )
+    assert repr(traj.solutions[0]).startswith(
+        "StaticsSolution(status='optimal', 4 cables"
+    )
+    assert repr(traj.solutions[0].problem).startswith(
+        "StaticsProblem(4 cables, 3 equilibrium rows"
+    )

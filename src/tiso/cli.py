@@ -11,6 +11,7 @@ full and exits with status 3.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 import warnings
@@ -20,7 +21,7 @@ import numpy as np
 
 from . import __version__
 from .exceptions import ReactionsNotUniqueWarning, TensegrityError
-from .io import write_results
+from .io import check_output_folder, write_results
 from .robots import EXAMPLE_NAMES, Example, list_examples, load_example
 from .trajectory import TrajectorySolution
 
@@ -40,33 +41,36 @@ def _cmd_examples(args: argparse.Namespace) -> int:
 
 
 def _binding_summary(ex: Example, traj: TrajectorySolution) -> list[str]:
-    lines = []
+    """One line per kind of bound: the cables at it, with how many poses."""
     labels = {
         "min_force_density": "at min force density",
         "min_rest_length": "at min rest length",
         "max_tension": "at max tension",
     }
     ok = [t for t in range(traj.num_poses) if traj.status[t] == "optimal"]
+    lines = []
     for key, label in labels.items():
         counts: dict[int, int] = {}
         for t in ok:
             for i, a in enumerate(traj.active_bounds[t]):
                 if a == key:
                     counts[i] = counts.get(i, 0) + 1
-        if counts:
+        if not counts:
+            continue
+        names = ex.robot.cable_names
+        if len(ok) == 1:
+            shown = ", ".join(names[i] for i in sorted(counts))
+        else:
             shown = ", ".join(
-                f"{ex.robot.cable_names[i]}"
-                + ("" if n == len(ok) else f" ({n}/{len(ok)})")
-                for i, n in sorted(counts.items())[:12]
+                f"{names[i]} {n}/{len(ok)}" for i, n in sorted(counts.items())
             )
-            more = f" and {len(counts) - 12} more" if len(counts) > 12 else ""
-            every = " (every pose unless noted)" if len(ok) > 1 else ""
-            lines.append(f"  {label}{every}: {shown}{more}")
+        lines.append(f"  {label}: {shown}")
     return lines or ["  no bound is binding"]
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     ex = load_example(args.name)
+    out = check_output_folder(args.out)  # fail before solving, not after
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
         t0 = time.perf_counter()
@@ -82,15 +86,24 @@ def _cmd_run(args: argparse.Namespace) -> int:
     retractions = None
     if ex.calibration_lengths is not None:
         retractions = traj.retractions(ex.calibration_lengths)
+    files = write_results(
+        out,
+        ex.robot,
+        traj,
+        poses=ex.poses,
+        retractions=retractions,
+        meta={"example": ex.name, "source": ex.source, "options": ex.options},
+    )
     r = ex.robot
     solved = traj.num_poses - len(traj.failed)
+    T = traj.num_poses
     print(f"{ex.name}: {ex.summary}")
     print(
-        f"  {traj.num_poses} pose{'s' if traj.num_poses != 1 else ''}, {r.num_cables} cables, {r.num_bodies} bodies"
+        f"  {T} pose{'s' if T != 1 else ''}, {r.num_cables} cables, {r.num_bodies} bodies"
         f" ({r.free_bodies.size} balanced), {r.dimension}D"
     )
     print(
-        f"  solved {solved}/{traj.num_poses} poses in {elapsed * 1e3:.1f} ms ({elapsed / traj.num_poses * 1e3:.2f} ms per pose)"
+        f"  solved {solved}/{T} poses in {elapsed * 1e3:.1f} ms ({elapsed / T * 1e3:.2f} ms per pose)"
     )
     if solved:
         t, i = np.unravel_index(np.nanargmax(traj.tensions), traj.tensions.shape)
@@ -102,23 +115,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
         )
         if retractions is not None:
             print(
-                f"  motor retractions {np.nanmin(retractions) * 1e3:.1f} to {np.nanmax(retractions) * 1e3:.1f} mm from the calibration pose"
+                f"  motor retractions {np.nanmin(retractions) * 1e3:.1f} to"
+                f" {np.nanmax(retractions) * 1e3:.1f} mm from the calibration pose"
             )
-        print("  binding bounds:")
+        print("  binding bounds (cable poses/total):" if T > 1 else "  binding bounds:")
         for line in _binding_summary(ex, traj):
             print(line)
     for note in notes:
         print(f"  note: {note}")
-    for t in traj.failed[:10]:
+    for t in traj.failed:
         print(f"  pose {t}: {traj.status[t]}: {traj.messages[t]}")
-    files = write_results(
-        args.out,
-        r,
-        traj,
-        poses=ex.poses,
-        retractions=retractions,
-        meta={"example": ex.name, "source": ex.source, "options": ex.options},
-    )
     print(f"  wrote {', '.join(str(f) for f in files)}")
     return EXIT_POSES_FAILED if traj.failed else 0
 
@@ -164,10 +170,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     try:
         return int(args.func(args))
+    except BrokenPipeError:
+        # the reader (e.g. `| head`) went away; results are already written
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except (TensegrityError, OSError) as err:
         if args.debug:
             raise
-        print(f"tiso: error: {err}", file=sys.stderr)
+        msg = (
+            f"{err.strerror}: {err.filename!r}"
+            if isinstance(err, OSError) and err.strerror
+            else str(err)
+        )
+        print(f"tiso: error: {msg}", file=sys.stderr)
         return EXIT_ERROR
 
 

@@ -21,7 +21,7 @@ from .exceptions import ModelError
 from .model import Robot
 from .trajectory import TrajectorySolution
 
-__all__ = ["results_to_dict", "write_atomic", "write_results"]
+__all__ = ["check_output_folder", "results_to_dict", "write_atomic", "write_results"]
 
 
 def write_atomic(path: str | os.PathLike[str], text: str) -> Path:
@@ -31,11 +31,40 @@ def write_atomic(path: str | os.PathLike[str], text: str) -> Path:
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
             fh.write(text)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; use the usual mode
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def check_output_folder(out_dir: str | os.PathLike[str]) -> Path:
+    """Make `out_dir` (and parents) and check it is a writable folder.
+
+    Raises
+    ------
+    ModelError
+        With a one-line reason, before any work is done.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ModelError(f"output folder {str(out)!r} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ModelError(
+            f"cannot create output folder {str(out)!r}: {err.strerror or err}"
+        ) from None
+    if not os.access(out, os.W_OK):
+        raise ModelError(f"output folder {str(out)!r} is not writable")
+    return out
 
 
 def _nan_to_none(a: Any) -> Any:
@@ -86,7 +115,6 @@ def results_to_dict(
             "cable_lengths": "m",
             "rest_lengths": "m",
             "node_coordinates": "m",
-            "retractions": "m",
             "equilibrium_residuals": "N or N m",
             "poses": "m, rad",
         },
@@ -95,6 +123,7 @@ def results_to_dict(
         out["poses"] = np.asarray(poses, dtype=float).tolist()
     if retractions is not None:
         out["retractions"] = _nan_to_none(retractions)
+        out["units"]["retractions"] = "m"
     return out
 
 
@@ -120,8 +149,9 @@ def write_results(
 ) -> list[Path]:
     """Write ``results.json`` and one CSV per quantity into `out_dir`.
 
-    CSV files (``tensions.csv``, ``force_densities.csv``, ``rest_lengths.csv``,
-    ``cable_lengths.csv`` and, when given, ``retractions.csv``) have a header
+    CSV files (``tensions.csv``, ``force_densities.csv``, ``cable_lengths.csv``,
+    ``rest_lengths.csv`` when some cable has a stiffness, and ``retractions.csv``
+    when given) have a header
     ``pose,status,<cable names>`` and one row per pose (0-based); failed
     poses and cables without stiffness have empty cells.
 
@@ -130,19 +160,17 @@ def write_results(
     list of Path
         The files written.
     """
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ModelError(f"output folder {str(out)!r} exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_output_folder(out_dir)
     data = results_to_dict(robot, traj, poses=poses, retractions=retractions, meta=meta)
     files = [write_atomic(out / "results.json", json.dumps(data, indent=1) + "\n")]
     names = list(robot.cable_names)
     tables = {
         "tensions": traj.tensions,
         "force_densities": traj.force_densities,
-        "rest_lengths": traj.rest_lengths,
         "cable_lengths": traj.cable_lengths,
     }
+    if not np.isnan(robot.stiffness).all():  # no rest lengths without stiffness
+        tables["rest_lengths"] = traj.rest_lengths
     if retractions is not None:
         tables["retractions"] = np.asarray(retractions, dtype=float)
     for key, values in tables.items():

@@ -630,7 +630,8 @@ class Robot:
             xi; a sequence with one entry per body, each a pose vector, a
             homogeneous transform of shape (d+1, d+1), or a pair
             (translation (d,), rotation matrix (d, d)); or a mapping of body
-            name to such an entry.
+            name to such an entry (anchored bodies left out of a mapping get
+            the identity pose, so their nodes stay where they were given).
 
         Returns
         -------
@@ -638,7 +639,9 @@ class Robot:
         """
         d, p, nb = self.dimension, self.pose_size, self.num_bodies
         if isinstance(poses, Mapping):
-            missing = [b.name for b in self.bodies if b.name not in poses]
+            missing = [
+                b.name for b in self.bodies if b.name not in poses and not b.anchored
+            ]
             extra = [k for k in poses if k not in self._body_index]  # type: ignore[attr-defined]
             if extra:
                 raise ModelError(
@@ -646,8 +649,12 @@ class Robot:
                     f"{_suggest(str(extra[0]), self._body_index)}"  # type: ignore[attr-defined]
                 )
             if missing:
-                raise ModelError(f"`{name}` has no pose for bodies {missing}")
-            entries = [poses[b.name] for b in self.bodies]
+                raise ModelError(
+                    f"`{name}` has no pose for bodies {missing} (only anchored bodies may be"
+                    " left out of a mapping)"
+                )
+            # an anchored body left out of a mapping stays where its nodes are given
+            entries = [poses.get(b.name, np.zeros(p)) for b in self.bodies]
         else:
             try:
                 arr = np.asarray(poses, dtype=float)

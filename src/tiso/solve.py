@@ -50,7 +50,7 @@ OBJECTIVES = ("energy", "2-norm")
 MOMENT_REFERENCES = ("body", "origin")
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class StaticsProblem:
     """The inverse statics QP of one pose, in plain arrays (no solver involved).
 
@@ -111,8 +111,15 @@ class StaticsProblem:
         """s."""
         return int(self.lengths.size)
 
+    def __repr__(self) -> str:
+        rows, s = self.A_b.shape
+        return (
+            f"StaticsProblem({s} cables, {rows} equilibrium rows, objective={self.objective!r},"
+            f" {int(np.isfinite(self.upper).sum())} upper bounds)"
+        )
 
-@dataclass(frozen=True, eq=False)
+
+@dataclass(frozen=True, eq=False, repr=False)
 class StaticsSolution:
     """Optimal cable force densities for one pose, checked before return.
 
@@ -171,6 +178,15 @@ class StaticsSolution:
     def success(self) -> bool:
         """Always True: a solution is only returned when verified."""
         return self.status == "optimal"
+
+    def __repr__(self) -> str:
+        bound = sum(1 for a in self.active_bounds if a)
+        return (
+            f"StaticsSolution(status={self.status!r}, {self.force_densities.size} cables,"
+            f" largest tension {float(np.max(self.tensions)):.4g} N, {bound} at a bound,"
+            f" residual {self.equilibrium_residual:.2g}, solver={self.solver!r},"
+            f" {self.solve_time * 1e3:.2f} ms)"
+        )
 
     @property
     def objective_value(self) -> float:
@@ -280,6 +296,7 @@ def _resolve_bounds(
         missing = [names[int(i)] for i in np.flatnonzero(need_k)]
         raise ModelError(
             f"min_rest_length needs a stiffness; cables without one: {missing[:5]}"
+            f"{_more(missing, 5)}"
         )
     if np.any(f_max <= 0):
         raise ModelError(f"max_tension must be > 0, got {f_max[f_max <= 0].tolist()}")
@@ -624,6 +641,10 @@ def _names(problem: StaticsProblem, idx: Any, limit: int = 6) -> str:
     return out + (f" and {len(idx) - limit} more" if len(idx) > limit else "")
 
 
+def _more(idx: Any, shown: int) -> str:
+    return f" and {len(idx) - shown} more" if len(idx) > shown else ""
+
+
 def _infeasible_message(problem: StaticsProblem, res: _qp.QPResult) -> str:
     if res.kind == "equilibrium":
         rows = (
@@ -651,23 +672,25 @@ def _infeasible_message(problem: StaticsProblem, res: _qp.QPResult) -> str:
                     f"{name!r} (max tension {problem.max_tension[i]:.4g} N allows q <="
                     f" {problem.upper[i]:.4g} N/m < c = {problem.lower[i]:.4g} N/m)"
                 )
+        more = _more(res.indices, 6)
         return (
-            "bounds conflict: for cable(s) "
-            + ", ".join(parts)
-            + " the upper limit on the"
-            " force density is below the minimum force density; lower the minimum"
-            " rest length / minimum force density or raise the tension limit"
+            "bounds conflict: the upper limit on the force density is below the minimum"
+            " force density for cable(s) "
+            + "; ".join(parts)
+            + more
+            + ". Lower the minimum"
+            " rest length or the minimum force density, or raise the tension limit."
         )
     if res.kind == "min_force_density":
         amounts = ", ".join(
             f"{problem.cable_names[i]!r} by {a:.3g} N/m"
             for i, a in zip(res.indices[:6], res.amounts[:6], strict=False)
-        )
+        ) + _more(res.indices, 6)
         return (
             "minimum force density cannot be met: holding this pose needs cable(s)"
             f" {_names(problem, res.indices)} below their minimum force density c or in"
-            f" compression (at least {amounts}). Lower min_force_density for them, add cables,"
-            " or change the pose."
+            f" compression (one smallest shortfall, counted in tension: {amounts})."
+            " Lower min_force_density for them, add cables, or change the pose."
         )
     if res.kind == "bounds":
         kinds = sorted({problem.upper_source[i] for i in res.indices})
@@ -682,11 +705,11 @@ def _infeasible_message(problem: StaticsProblem, res: _qp.QPResult) -> str:
         amounts = ", ".join(
             f"{problem.cable_names[i]!r} needs {a * problem.lengths[i]:.3g} N more"
             for i, a in zip(res.indices[:6], res.amounts[:6], strict=False)
-        )
+        ) + _more(res.indices, 6)
         return (
             f"{label or 'upper bound'} cannot be met: with every cable at or above its minimum"
             f" force density, cable(s) {_names(problem, res.indices)} must exceed their limit"
-            f" ({amounts}). Relax those limits (stiffer cables, smaller u_min, stronger"
+            f" (one smallest relaxation, counted in tension: {amounts}). Relax those limits (stiffer cables, smaller u_min, stronger"
             " actuators), lower min_force_density, or change the pose."
         )
     return f"infeasible ({res.kind or 'reason unknown'})"

@@ -363,11 +363,17 @@ def pinned_reactions(
     )
     if np.abs(residual).max(initial=0.0) > 1e-9 * scale:
         names = ", ".join(robot.node_names[p] for p in pins)
+        remedies = ["pin more nodes", "spread them out"]
+        if robot.frictionless:
+            remedies.append("allow friction")
+        if robot.reaction_groups:
+            remedies.append("drop or change equal_reactions")
         raise InfeasibleError(
             f"the pinned nodes ({names}) cannot balance the loads: no reactions"
-            f"{' against gravity' if robot.frictionless else ''} give zero total force and"
-            f" moment (residual {np.abs(residual).max():.3g}); pin more nodes, spread them"
-            " out, or allow friction",
+            f"{' against gravity' if robot.frictionless else ''}"
+            f"{' with the equal_reactions groups' if robot.reaction_groups else ''} give zero"
+            f" total force and moment (residual {np.abs(residual).max():.3g});"
+            f" {', '.join(remedies[:-1])} or {remedies[-1]}",
             kind="reactions",
         )
     unique = rank == G.shape[1]

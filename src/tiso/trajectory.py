@@ -39,7 +39,7 @@ __all__ = ["TrajectorySolution", "solve_trajectory"]
 STATUSES = ("optimal", "infeasible", "invalid", "solver_error")
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class TrajectorySolution:
     """Results of every pose of a trajectory, stacked on a leading time axis.
 
@@ -82,6 +82,13 @@ class TrajectorySolution:
     def num_poses(self) -> int:
         """T."""
         return len(self.status)
+
+    def __repr__(self) -> str:
+        counts = {s: self.status.count(s) for s in STATUSES if s in self.status}
+        return (
+            f"TrajectorySolution({self.num_poses} poses, {len(self.cable_names)} cables,"
+            f" status {counts}, {self.solve_time * 1e3:.1f} ms)"
+        )
 
     @property
     def failed(self) -> list[int]:
@@ -140,6 +147,14 @@ def _check_trajectory(poses: Any) -> list[Any]:
     return items
 
 
+def _looks_like_one_pose(robot: Robot, poses: Any) -> bool:
+    try:
+        robot.check_poses(poses)
+    except ModelError:
+        return False
+    return True
+
+
 def solve_trajectory(
     robot: Robot,
     poses: Any,
@@ -178,6 +193,12 @@ def solve_trajectory(
     """
     t0 = time.perf_counter()
     items = _check_trajectory(poses)
+    if _looks_like_one_pose(robot, poses) and not _looks_like_one_pose(robot, items[0]):
+        raise ModelError(
+            "`poses` is a single pose; a trajectory is a sequence of poses, shape"
+            f" (T, {robot.num_bodies}, {robot.pose_size}): pass [pose], or use"
+            " solve_inverse_statics"
+        )
     T = len(items)
     s, n, d = robot.num_cables, robot.num_nodes, robot.dimension
     ext = None

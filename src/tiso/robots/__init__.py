@@ -109,6 +109,8 @@ def load_example(name: str) -> Example:
         For an unknown name (the message lists the valid ones).
     """
     reg = _registry()
+    if isinstance(name, str) and name.lower() in reg:
+        name = name.lower()
     if name not in reg:
         import difflib
 
