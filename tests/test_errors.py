@@ -802,9 +802,9 @@ def test_zero_length_cable_is_pose_error(rob: tiso.Robot) -> None:
             id="min-force-density-nan",
         ),
         pytest.param(
-            {"min_rest_length": [0.1, NAN, 0.1, 0.1]},
-            r"`min_rest_length` must not contain NaN",
-            id="min-rest-length-nan",
+            {"min_rest_length": [0.1, INF, 0.1, 0.1]},
+            r"`min_rest_length` must not contain inf",
+            id="min-rest-length-inf",
         ),
         pytest.param(
             {"max_tension": NAN},
@@ -895,22 +895,26 @@ def test_zero_length_cable_is_pose_error(rob: tiso.Robot) -> None:
             id="solver-unknown",
         ),
         pytest.param(
-            {"tol": 0.0}, r"`tol` must be a number in \(0, 1\), got 0\.0", id="tol-zero"
+            {"tol": 0.0},
+            r"`tol` must be a number in \(0, 1e-4\], got 0\.0",
+            id="tol-zero",
         ),
         pytest.param(
-            {"tol": -1e-9}, r"`tol` must be a number in \(0, 1\)", id="tol-negative"
+            {"tol": -1e-9}, r"`tol` must be a number in \(0, 1e-4\]", id="tol-negative"
         ),
         pytest.param(
             {"tol": 2.0},
-            r"`tol` must be a number in \(0, 1\), got 2\.0",
+            r"`tol` must be a number in \(0, 1e-4\], got 2\.0",
             id="tol-too-big",
         ),
         pytest.param(
-            {"tol": NAN}, r"`tol` must be a number in \(0, 1\), got nan", id="tol-nan"
+            {"tol": NAN},
+            r"`tol` must be a number in \(0, 1e-4\], got nan",
+            id="tol-nan",
         ),
         pytest.param(
             {"tol": "1e-9"},
-            r"`tol` must be a number in \(0, 1\), got '1e-9'",
+            r"`tol` must be a number in \(0, 1e-4\], got '1e-9'",
             id="tol-string",
         ),
         pytest.param(
@@ -967,7 +971,9 @@ def problem(rob: tiso.Robot) -> tiso.StaticsProblem:
             id="solver-unknown",
         ),
         pytest.param(
-            {"tol": 1.0}, r"`tol` must be a number in \(0, 1\), got 1\.0", id="tol-one"
+            {"tol": 1.0},
+            r"`tol` must be a number in \(0, 1e-4\], got 1\.0",
+            id="tol-one",
         ),
         pytest.param(
             {"warm_start": np.zeros(3)},
@@ -1173,7 +1179,7 @@ def test_trajectory_strict_raises_with_failed_indices(rob: tiso.Robot) -> None:
         pytest.param(
             np.zeros((2, 2, 3)),
             {"tol": 5},
-            r"`tol` must be a number in \(0, 1\), got 5",
+            r"`tol` must be a number in \(0, 1e-4\], got 5",
             id="tol",
         ),
         pytest.param(

@@ -314,3 +314,27 @@ def test_short_reprs():
     assert repr(traj.solutions[0].problem).startswith(
         "StaticsProblem(4 cables, 3 equilibrium rows"
     )
+
+
+def test_nan_in_min_rest_length_leaves_that_cable_free():
+    robot = _particle_pair()
+    sol = tiso.solve_inverse_statics(robot, ZERO_2D, min_rest_length=[0.995, np.nan])
+    assert sol.active_bounds == ("min_rest_length", "")
+    assert np.isinf(sol.problem.upper[1])
+
+
+def test_active_bounds_are_judged_relative_to_the_bound():
+    """A cable 1e-6 (relative) above its bound is not reported as at the bound."""
+    robot = _particle_pair()
+    q0 = G / 5  # 2-norm answer of the short cable with no bound
+    free = tiso.solve_inverse_statics(
+        robot, ZERO_2D, objective="2-norm", min_force_density=[q0 * (1 - 1e-6), 0]
+    )
+    assert free.active_bounds == ("", "")
+    held = tiso.solve_inverse_statics(
+        robot, ZERO_2D, objective="2-norm", min_force_density=[q0 * (1 + 1e-6), 0]
+    )
+    assert held.active_bounds == ("min_force_density", "")
+    assert held.bound_multipliers[0] < 0 and free.bound_multipliers[0] == pytest.approx(
+        0, abs=1e-12
+    )

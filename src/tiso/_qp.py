@@ -46,7 +46,7 @@ SOLVERS = ("auto", "daqp", "clarabel")
 class QPResult:
     """Outcome of :func:`solve_qp` in the caller's (unscaled) units."""
 
-    status: str  # "optimal" or "infeasible"
+    status: str  # "optimal", "infeasible" or "error" (no verified answer)
     x: FloatArray | None = None
     eq_multipliers: FloatArray | None = None  # lambda, shape (m_eq,)
     bound_multipliers: FloatArray | None = None  # nu: < 0 at lower, > 0 at upper
@@ -97,6 +97,23 @@ class _Scaled:
         self.rank, self.keep, self.Q, self.R = _independent_rows(self.A)
         self.Ak = self.A[self.keep]
         self.bk = self.b[self.keep]
+        # the minimum-norm solution of the kept rows: Q_r R_r^-T b
+        if self.rank:
+            x0 = self.Q @ scipy.linalg.solve_triangular(self.R, self.bk, trans="T")
+        else:
+            x0 = np.zeros(self.n)
+        # normalise the size of x, so that the solvers' absolute tolerances
+        # mean the same for mN and kN problems: x = sigma * d * x_hat
+        finite_lb = np.abs(self.lb[np.isfinite(self.lb)])
+        sigma = max(
+            float(np.abs(x0).max(initial=0.0)), float(finite_lb.max(initial=0.0))
+        )
+        self.sigma = sigma if sigma > 0 and np.isfinite(sigma) else 1.0
+        self.x0 = x0 / self.sigma
+        self.b = self.b / self.sigma
+        self.bk = self.bk / self.sigma
+        self.lb = self.lb / self.sigma
+        self.ub = self.ub / self.sigma
         self.relax = np.ones(self.n)  # cost of relaxing each bound (diagnosis)
 
     def Px(self, x: FloatArray) -> FloatArray:
@@ -171,11 +188,11 @@ def solve_qp(
     if result.status == "optimal":
         assert result.x is not None and result.eq_multipliers is not None
         nu = -(S.Px(result.x) + S.A.T @ result.eq_multipliers)
-        result.x = S.d * result.x
-        result.bound_multipliers = nu / S.d
-        result.eq_multipliers = S.rho * result.eq_multipliers
+        result.x = S.sigma * S.d * result.x
+        result.bound_multipliers = S.sigma * nu / S.d
+        result.eq_multipliers = S.sigma * S.rho * result.eq_multipliers
     elif result.kind in ("min_force_density", "bounds") and result.amounts.size:
-        result.amounts = result.amounts * S.d[result.indices]
+        result.amounts = result.amounts * S.sigma * S.d[result.indices]
     return result
 
 
@@ -203,9 +220,10 @@ def _solve_scaled(
         else:
             res = _solve_clarabel(S, time_limit, tol)
         if res.status == "optimal":
-            checks = _certify(S, res.x, res.eq_multipliers, tol)  # type: ignore[arg-type]
-            if checks is not None:
-                res.checks = checks
+            assert res.x is not None and res.eq_multipliers is not None
+            cert = _certify(S, res.x, res.eq_multipliers, tol)
+            if cert is not None:
+                res.checks, res.eq_multipliers = cert
                 return res
             notes.append(f"{name}: answer failed verification")
         elif res.status == "infeasible":
@@ -218,16 +236,18 @@ def _solve_scaled(
             )
         else:
             notes.append(f"{name}: {res.message}")
+    # no backend gave a verified answer: an infeasible problem can look like
+    # this (e.g. DAQP cycling), so let the LP decide before giving up
+    diag = _diagnose(S, tol, time_limit)
+    if diag is not None:
+        diag.solver = "highs"
+        return diag
     return QPResult(status="error", message="; ".join(notes))
 
 
 def _check_equalities(S: _Scaled, tol: float) -> QPResult | None:
     """Consistency of A x = b (all rows), with the minimum-norm solution."""
-    A, b = S.A, S.b
-    if S.rank:
-        x0 = S.Q @ scipy.linalg.solve_triangular(S.R, S.bk, trans="T")
-    else:
-        x0 = np.zeros(S.n)
+    A, b, x0 = S.A, S.b, S.x0
     r = A @ x0 - b
     scale = max(
         float(np.abs(b).max(initial=0.0)),
@@ -242,7 +262,7 @@ def _check_equalities(S: _Scaled, tol: float) -> QPResult | None:
         status="infeasible",
         kind="equilibrium",
         indices=order,
-        amounts=r[order] / S.rho[order],
+        amounts=r[order] * S.sigma / S.rho[order],
     )
 
 
@@ -263,7 +283,15 @@ def _solve_daqp(
     A = np.ascontiguousarray(S.Ak) if m else np.zeros((0, n))
     try:
         x, _, flag, info = daqp.solve(
-            H, np.zeros(n), A, bu, bl, sense, iter_limit=20 * (n + m) + 1000
+            H,
+            np.zeros(n),
+            A,
+            bu,
+            bl,
+            sense,
+            iter_limit=20 * (n + m) + 1000,
+            primal_tol=1e-10,  # x is normalised to O(1), see _Scaled
+            time_limit=time_limit,
         )
     except Exception as err:  # pragma: no cover - defensive: backend crash
         return QPResult(status="error", solver="daqp", message=f"daqp raised {err!r}")
@@ -366,15 +394,23 @@ def _polish(
     rhs_st = -P[np.ix_(F, ~F)] @ x[~F]
     nf, m = int(F.sum()), S.rank
     KKT = np.block([[P[np.ix_(F, F)], A_F.T], [A_F, np.zeros((m, m))]])
-    sol = np.linalg.lstsq(KKT, np.concatenate([rhs_st, rhs_eq]), rcond=None)[0]
+    rhs = np.concatenate([rhs_st, rhs_eq])
+    try:
+        sol = np.linalg.solve(KKT, rhs)
+    except np.linalg.LinAlgError:  # dependent active constraints: least squares
+        sol = np.linalg.lstsq(KKT, rhs, rcond=None)[0]
     x[F] = sol[:nf]
     return x, S.full_multipliers(sol[nf:])
 
 
 def _certify(
     S: _Scaled, x: FloatArray, lam: FloatArray, tol: float
-) -> dict[str, float] | None:
-    """KKT certificate in the scaled space; None if it fails."""
+) -> tuple[dict[str, float], FloatArray] | None:
+    """KKT certificate in the scaled space: (checks, multipliers), or None.
+
+    The multipliers returned are the ones that passed: the solver's, or if
+    those fail, multipliers recovered independently by least squares.
+    """
     tiny = 1e-300
     r = S.A @ x - S.b
     eq_scale = max(
@@ -405,8 +441,9 @@ def _certify(
         checks = _dual_check(S, x, lam2, at_lo, at_up, tol)
         if checks is None:
             return None
+        lam = lam2
     checks.update(equality_residual=eq_res, bound_violation=viol)
-    return checks
+    return checks, lam
 
 
 def _dual_check(
@@ -478,7 +515,11 @@ def _significant(z: FloatArray, n: int, tol: float) -> IntArray:
     x, t = z[:n], z[n:]
     floor = 1e-6 * max(float(np.abs(x).max(initial=0.0)), 1e-300)
     idx = np.flatnonzero(t > 1e3 * tol * np.maximum(np.abs(x), floor))
-    return idx[np.argsort(-t[idx])].astype(np.int64)
+    if idx.size == 0:
+        return idx.astype(np.int64)
+    # largest first; ties (to 9 digits) in cable order
+    key = np.round(t[idx] / t[idx].max(), 9)
+    return idx[np.lexsort((idx, -key))].astype(np.int64)
 
 
 def _diagnose(S: _Scaled, tol: float, time_limit: float) -> QPResult | None:

@@ -746,7 +746,7 @@ class Robot:
         ell = np.linalg.norm(
             X[self.cable_nodes[:, 0]] - X[self.cable_nodes[:, 1]], axis=1
         )
-        scale = max(1.0, float(np.abs(X).max(initial=0.0)))
+        scale = max(float(np.abs(X - X.mean(axis=0)).max(initial=0.0)), 1e-300)
         bad = np.flatnonzero(ell <= 1e-12 * scale)
         if bad.size:
             names = ", ".join(repr(self.cable_names[i]) for i in bad[:5])

@@ -36,7 +36,7 @@ from . import _qp
 from ._typing import FloatArray
 from .exceptions import InfeasibleError, ModelError, SolverError
 from .model import Robot
-from .statics import balance_matrix, body_points, gravity_loads, pinned_reactions
+from .statics import balance_matrix, body_points, external_loads
 
 __all__ = [
     "StaticsProblem",
@@ -197,7 +197,13 @@ class StaticsSolution:
 
 # --------------------------------------------------------------------------- build
 def _per_cable(
-    value: Any, s: int, name: str, *, default: float, allow_inf: bool = False
+    value: Any,
+    s: int,
+    name: str,
+    *,
+    default: float,
+    allow_inf: bool = False,
+    allow_nan: bool = False,
 ) -> FloatArray:
     """Broadcast a scalar or (s,) array; None gives `default`."""
     if value is None:
@@ -214,8 +220,12 @@ def _per_cable(
         raise ModelError(
             f"`{name}` must be a scalar or have shape ({s},), got shape {arr.shape}"
         )
-    if np.any(np.isnan(arr)) or (not allow_inf and np.any(np.isinf(arr))):
-        what = "NaN" if allow_inf else "NaN or inf"
+    if (not allow_nan and np.any(np.isnan(arr))) or (
+        not allow_inf and np.any(np.isinf(arr))
+    ):
+        what = " or ".join(
+            w for w, ok in (("NaN", allow_nan), ("inf", allow_inf)) if not ok
+        )
         raise ModelError(f"`{name}` must not contain {what}, got {arr.tolist()}")
     return arr
 
@@ -349,6 +359,7 @@ def build_inverse_statics(
         c in N/m (default 0) for cables that have none of their own.
     min_rest_length : float or ndarray, shape (s,), optional
         u_min in m for cables that have none of their own; needs stiffness.
+        NaN entries leave those cables without the bound.
     max_tension : float or ndarray, shape (s,), optional
         Largest tension in N for cables that have none of their own.
     external_forces : ndarray, shape (n, d), optional
@@ -407,7 +418,10 @@ def _build_from_coordinates(
     lengths = robot.check_cable_lengths(X)
     kappa = np.asarray(robot.stiffness)
     c = _per_cable(min_force_density, s, "min_force_density", default=0.0)
-    u = _per_cable(min_rest_length, s, "min_rest_length", default=np.nan)
+    # NaN in a min_rest_length array leaves that cable without the bound
+    u = _per_cable(
+        min_rest_length, s, "min_rest_length", default=np.nan, allow_nan=True
+    )
     f = _per_cable(max_tension, s, "max_tension", default=np.inf, allow_inf=True)
     own_c = np.array(
         [
@@ -430,7 +444,7 @@ def _build_from_coordinates(
     lower, upper, source = _resolve_bounds(lengths, kappa, c, u, f, names)
     weights, objective_name = _objective_weights(objective, lengths, kappa, names)
 
-    P = gravity_loads(robot) + robot.load_vectors
+    extra = None
     if external_forces is not None:
         try:
             extra = np.asarray(external_forces, dtype=float)
@@ -444,11 +458,7 @@ def _build_from_coordinates(
             )
         if not np.all(np.isfinite(extra)):
             raise ModelError("`external_forces` must be finite")
-        P = P + extra
-    unique = None
-    if robot.pinned_nodes.size:
-        R, unique = pinned_reactions(robot, X, P)
-        P = P + R
+    P, unique = external_loads(robot, X, extra)
     points = body_points(robot, X) if moment_reference == "body" else None
     A_b, p_b = balance_matrix(robot, X, P, moment_points=points)
     return StaticsProblem(
@@ -491,7 +501,8 @@ def solve_problem(
     solver : {"auto", "daqp", "clarabel"}, optional
         "auto" (default) tries DAQP, then Clarabel.
     tol : float, optional
-        Relative tolerance of the verification (residual, bounds, KKT).
+        Relative tolerance of the verification (residual, bounds, KKT), at
+        most 1e-4 (default 1e-9).
     warm_start : ndarray, shape (s,), optional
         -1/0/+1 per cable: the active bounds of a nearby pose.
     time_limit : float, optional
@@ -507,11 +518,11 @@ def solve_problem(
     if solver not in _qp.SOLVERS:
         raise ModelError(f"`solver` must be one of {_qp.SOLVERS}, got {solver!r}")
     try:
-        tol_ok = 0 < float(tol) < 1
+        tol_ok = 0 < float(tol) <= 1e-4
     except (TypeError, ValueError):
         tol_ok = False
     if not tol_ok or isinstance(tol, bool | str):
-        raise ModelError(f"`tol` must be a number in (0, 1), got {tol!r}")
+        raise ModelError(f"`tol` must be a number in (0, 1e-4], got {tol!r}")
     tol = float(tol)
     try:
         limit_ok = float(time_limit) > 0
@@ -565,9 +576,14 @@ def solve_problem(
         float((np.abs(problem.A_b) @ np.abs(q)).max(initial=0.0)),
         1e-300,
     )
-    qs = max(float(np.abs(q).max()), 1e-300)
-    at_lo = q - problem.lower <= 1e-7 * qs
-    at_up = problem.upper - q <= 1e-7 * qs
+    # at a bound: within the certificate's tolerance of it, relative to the
+    # bound itself (with a floor for bounds at zero)
+    floor = 1e-3 * max(float(np.abs(q).max()), 1e-300)
+    with np.errstate(invalid="ignore"):
+        at_lo = q - problem.lower <= 10 * tol * np.maximum(np.abs(problem.lower), floor)
+        at_up = np.isfinite(problem.upper) & (
+            problem.upper - q <= 10 * tol * np.maximum(np.abs(problem.upper), floor)
+        )
     active = tuple(
         problem.upper_source[i]
         if at_up[i]

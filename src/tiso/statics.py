@@ -164,7 +164,7 @@ def statics_matrices(robot: Robot, pose: Any) -> StaticsMatrices:
     W_f = np.kron(np.eye(d), W)
     A = equilibrium_matrix(C, X)
     B = moment_arm_matrix(X)
-    p = external_loads(robot, X).T.reshape(-1)
+    p = external_loads(robot, X)[0].T.reshape(-1)
     A_f = K @ W_f @ A @ H
     p_f = K @ W_f @ p
     if d == 2:
@@ -281,15 +281,24 @@ def gravity_loads(robot: Robot) -> FloatArray:
 
 def external_loads(
     robot: Robot, X: FloatArray, extra: FloatArray | None = None
-) -> FloatArray:
-    """All external forces on the nodes in N, shape (n, d): gravity, the
-    robot's loads, `extra` and the pre-solved reactions at pinned nodes."""
+) -> tuple[FloatArray, bool | None]:
+    """All external forces on the nodes in N: gravity, the robot's loads,
+    `extra` (shape (n, d), already checked) and the pre-solved reactions at
+    pinned nodes.
+
+    Returns
+    -------
+    P : ndarray, shape (n, d)
+    reactions_unique : bool or None
+        Whether the pinned reactions were unique; None without pinned nodes.
+    """
     P = gravity_loads(robot) + robot.load_vectors
     if extra is not None:
         P = P + extra
-    if robot.pinned_nodes.size:
-        P = P + pinned_reactions(robot, X, P)[0]
-    return P
+    if not robot.pinned_nodes.size:
+        return P, None
+    R, unique = pinned_reactions(robot, X, P)
+    return P + R, unique
 
 
 def pinned_reactions(
