@@ -269,9 +269,13 @@ def balance_matrix(
 
 def body_points(robot: Robot, X: FloatArray) -> FloatArray:
     """A point on each balanced body (the mean of its nodes), shape (b, d)."""
-    return np.array(
-        [X[robot.body_of_node == k].mean(axis=0) for k in robot.free_bodies]
-    )
+    row = np.full(robot.num_bodies, -1)
+    row[robot.free_bodies] = np.arange(robot.free_bodies.size)
+    body = row[robot.body_of_node]
+    kept = body >= 0
+    sums = np.zeros((robot.free_bodies.size, X.shape[1]))
+    np.add.at(sums, body[kept], X[kept])
+    return sums / robot.eta[:, None]
 
 
 def gravity_loads(robot: Robot) -> FloatArray:
