@@ -47,13 +47,7 @@ from .solve import (
     _resolve_bounds,
     solve_problem,
 )
-from .statics import (
-    bar_removal_matrix,
-    compounding_matrix,
-    equilibrium_matrix,
-    moment_arm_matrix,
-    selection_matrix,
-)
+from .statics import bar_removal_matrix, paper_matrices
 
 __all__ = ["rbiso_2d", "rbiso_3d"]
 
@@ -89,7 +83,7 @@ def _integer(value: Any, name: str, low: int, high: int | None = None) -> int:
 
 def _connectivity(C: Any) -> FloatArray:
     try:
-        C = np.asarray(C, dtype=float)
+        C = np.asarray(C, dtype=np.float64)
     except (TypeError, ValueError) as err:
         raise ModelError(f"`C` must be a numeric matrix, got {C!r}") from err
     if C.ndim != 2 or C.size == 0:
@@ -107,7 +101,8 @@ def _connectivity(C: Any) -> FloatArray:
             f"`C` row {i + 1} must have exactly one +1 and one -1 (a member between two nodes),"
             f" got {C[i].tolist()}"
         )
-    return C
+    out: FloatArray = C
+    return out
 
 
 def _common(
@@ -192,26 +187,17 @@ def _common(
             raise ModelError(f"`R` must have shape ({s}, {s}), got {Rm.shape}")
         weights, _ = _objective_weights(Rm, ell, k_arr, cable_names, name="R")
     # the paper's matrices
-    W = selection_matrix(w)
-    K_tilde, K = compounding_matrix(eta_v, d)
-    W_f = np.kron(np.eye(d), W)
-    A = equilibrium_matrix(C, X)
-    B = moment_arm_matrix(X)
-    p = P.T.reshape(-1)
-    A_f = K @ W_f @ A @ H
-    p_f = K @ W_f @ p
-    Km = K_tilde @ W if d == 2 else K @ W_f
-    A_m = Km @ B @ A @ H
-    p_m = Km @ B @ p
+    M = paper_matrices(C, X, P, w, eta_v, s)
+    A_f, A_m, p_f, p_m = M.A_f, M.A_m, M.p_f, M.p_m
     zero = np.flatnonzero(~np.any(A_f != 0, axis=0))
     if zero.size:
         raise ModelError(
             f"cable(s) {(zero + 1).tolist()} reach no balanced body: every column of A_f is"
             " zero there; check `w` and `b`"
         )
-    Ab, pb = np.vstack([A_f, A_m]), np.concatenate([p_f, p_m])
+    Ab, pb = M.A_b, M.p_b
     # row-equivalent: moments about a point of each body (better conditioned)
-    pts = (K_tilde @ (W @ X)) / eta_v[:, None]
+    pts = (M.K_tilde @ (M.W @ X)) / eta_v[:, None]
     A_c, p_c = _shift_moments(A_f, A_m, p_f, p_m, pts)
     labels = tuple(
         [f"force F{names[a]} on body {k + 1}" for a in range(d) for k in range(b)]

@@ -366,7 +366,9 @@ class Robot:
     gravity_vector: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
+        def set_(key: str, value: Any) -> None:
+            object.__setattr__(self, key, value)
+
         for field_name in ("bodies", "cables"):
             value = getattr(self, field_name)
             if isinstance(value, str | bytes) or not isinstance(value, Iterable):
@@ -736,16 +738,18 @@ class Robot:
 
     def cable_lengths(self, pose: Any) -> FloatArray:
         """Length of every cable in m, shape (s,), for one pose."""
-        X = self.node_coordinates(pose)
-        return np.linalg.norm(
+        return self.lengths_from_coordinates(self.node_coordinates(pose))
+
+    def lengths_from_coordinates(self, X: FloatArray) -> FloatArray:
+        """Cable lengths in m, shape (s,), for node coordinates X, shape (n, d)."""
+        ell: FloatArray = np.linalg.norm(
             X[self.cable_nodes[:, 0]] - X[self.cable_nodes[:, 1]], axis=1
         )
+        return ell
 
     def check_cable_lengths(self, X: FloatArray) -> FloatArray:
         """Cable lengths for node coordinates X; raise PoseError on a zero length."""
-        ell = np.linalg.norm(
-            X[self.cable_nodes[:, 0]] - X[self.cable_nodes[:, 1]], axis=1
-        )
+        ell = self.lengths_from_coordinates(X)
         scale = max(float(np.abs(X - X.mean(axis=0)).max(initial=0.0)), 1e-300)
         bad = np.flatnonzero(ell <= 1e-12 * scale)
         if bad.size:

@@ -39,7 +39,8 @@ def matrix_from_euler_zyx(angles: ArrayLike) -> FloatArray:
     Rx = np.array([[1.0, 0.0, 0.0], [0.0, cx, -sx], [0.0, sx, cx]])
     Ry = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
     Rz = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
-    return Rz @ Ry @ Rx
+    R: FloatArray = Rz @ Ry @ Rx
+    return R
 
 
 def euler_zyx_from_matrix(R: ArrayLike) -> FloatArray:

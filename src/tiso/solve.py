@@ -621,11 +621,12 @@ def solve_inverse_statics(
     solver: str = "auto",
     tol: float = 1e-9,
     moment_reference: str = "body",
+    time_limit: float = 30.0,
 ) -> StaticsSolution:
     """Find the optimal cable force densities that hold one pose still.
 
     Takes the arguments of :func:`build_inverse_statics` and
-    :func:`solve_problem`. The solution returned has been verified:
+    :func:`solve_problem` (`solver`, `tol`, `time_limit`). The solution returned has been verified:
     equilibrium residual, bounds and KKT optimality, each to `tol`.
 
     Raises
@@ -648,7 +649,7 @@ def solve_inverse_statics(
         external_forces=external_forces,
         moment_reference=moment_reference,
     )
-    return solve_problem(problem, solver=solver, tol=tol)
+    return solve_problem(problem, solver=solver, tol=tol, time_limit=time_limit)
 
 
 def _names(problem: StaticsProblem, idx: Any, limit: int = 6) -> str:

@@ -38,6 +38,7 @@ __all__ = [
     "equilibrium_matrix",
     "external_loads",
     "moment_arm_matrix",
+    "paper_matrices",
     "pinned_reactions",
     "selection_matrix",
     "statics_matrices",
@@ -62,7 +63,8 @@ def bar_removal_matrix(s: int, r: int) -> FloatArray:
 def selection_matrix(w: ArrayLike) -> FloatArray:
     """W, the rows of I_n where w is 1, shape (h, n) (anchor removal)."""
     w = np.asarray(w, dtype=bool)
-    return np.eye(w.size)[w]
+    W: FloatArray = np.eye(w.size)[w]
+    return W
 
 
 def compounding_matrix(eta: ArrayLike, d: int) -> tuple[FloatArray, FloatArray]:
@@ -156,15 +158,40 @@ def statics_matrices(robot: Robot, pose: Any) -> StaticsMatrices:
     ((10, 8), (6, 4), 3)
     """
     X = robot.node_coordinates(pose)
-    d, s, r = robot.dimension, robot.num_cables, robot.num_bars
-    C = connectivity_matrix(robot)
-    H = bar_removal_matrix(s, r)
-    W = selection_matrix(robot.free_nodes)
-    K_tilde, K = compounding_matrix(robot.eta, d)
+    P = external_loads(robot, X)[0]
+    return paper_matrices(
+        connectivity_matrix(robot), X, P, robot.free_nodes, robot.eta, robot.num_cables
+    )
+
+
+def paper_matrices(
+    C: FloatArray, X: FloatArray, P: FloatArray, w: ArrayLike, eta: ArrayLike, s: int
+) -> StaticsMatrices:
+    """The paper's matrices from plain arrays, by the paper's own products.
+
+    Parameters
+    ----------
+    C : ndarray, shape (m, n)
+        Connectivity, cables first.
+    X : ndarray, shape (n, d)
+        Node coordinates in m.
+    P : ndarray, shape (n, d)
+        External nodal forces in N.
+    w : array-like of 0/1, shape (n,)
+        0 for anchor nodes.
+    eta : array-like of int, shape (b,)
+        Nodes per balanced body (the kept nodes, in order).
+    s : int
+        Number of cables.
+    """
+    d = X.shape[1]
+    H = bar_removal_matrix(s, C.shape[0] - s)
+    W = selection_matrix(w)
+    K_tilde, K = compounding_matrix(eta, d)
     W_f = np.kron(np.eye(d), W)
     A = equilibrium_matrix(C, X)
     B = moment_arm_matrix(X)
-    p = external_loads(robot, X)[0].T.reshape(-1)
+    p = P.T.reshape(-1)
     A_f = K @ W_f @ A @ H
     p_f = K @ W_f @ p
     if d == 2:

@@ -169,6 +169,7 @@ def solve_trajectory(
     moment_reference: str = "body",
     warm_start: bool = True,
     strict: bool = False,
+    time_limit: float = 30.0,
 ) -> TrajectorySolution:
     """Solve inverse statics at every pose of a trajectory.
 
@@ -177,8 +178,8 @@ def solve_trajectory(
     robot : Robot
     poses : array-like, shape (T, num_bodies, 3|6), or a sequence of poses
         Each pose as accepted by :meth:`Robot.check_poses`.
-    objective, min_force_density, min_rest_length, max_tension, solver, tol, moment_reference
-        As for :func:`solve_inverse_statics`.
+    objective, min_force_density, min_rest_length, max_tension, solver, tol, moment_reference, time_limit
+        As for :func:`solve_inverse_statics` (the time limit is per solver call).
     external_forces : ndarray, shape (n, d) or (T, n, d), optional
         Extra nodal forces in N, constant or per pose.
     warm_start : bool, optional
@@ -249,6 +250,7 @@ def solve_trajectory(
                 solver=solver,
                 tol=tol,
                 warm_start=previous if warm_start else None,
+                time_limit=time_limit,
             )
             status.append("optimal")
             messages.append(sol.message)
