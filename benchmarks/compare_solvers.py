@@ -43,7 +43,9 @@ def main() -> None:
     warnings.simplefilter("ignore", tiso.ReactionsNotUniqueWarning)
     for s in SOLVERS:  # warm up imports and caches so the first row is fair
         time_poses(tiso.load_example("spine2d-single"), s)
-    print("| example | s | median µs/pose daqp | clarabel | ratio | max rel residual daqp | clarabel | max rel Δq |")
+    print(
+        "| example | s | median µs/pose daqp | clarabel | ratio | max rel residual daqp | clarabel | max rel Δq |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for ex in tiso.list_examples():
         res = {s: time_poses(ex, s) for s in SOLVERS}
@@ -68,7 +70,9 @@ def main() -> None:
         for s in SOLVERS:
             traj = ex.solve(solver=s, **extra)
             counts[s] = sum(st == "infeasible" for st in traj.status)
-        print(f"| {name} {extra} | {ex.num_poses} | {counts['daqp']} | {counts['clarabel']} |")
+        print(
+            f"| {name} {extra} | {ex.num_poses} | {counts['daqp']} | {counts['clarabel']} |"
+        )
 
 
 if __name__ == "__main__":
