@@ -20,6 +20,7 @@ def test_examples_lists_one_line_each(capsys):
     assert [line.split()[0] for line in lines] == list(tiso.EXAMPLE_NAMES)
 
 
+@pytest.mark.filterwarnings("ignore::tiso.ReactionsNotUniqueWarning")
 @pytest.mark.parametrize("name", tiso.EXAMPLE_NAMES)
 def test_run_writes_results(tmp_path, capsys, name):
     out = tmp_path / "res"

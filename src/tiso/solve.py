@@ -444,20 +444,7 @@ def _build_from_coordinates(
     lower, upper, source = _resolve_bounds(lengths, kappa, c, u, f, names)
     weights, objective_name = _objective_weights(objective, lengths, kappa, names)
 
-    extra = None
-    if external_forces is not None:
-        try:
-            extra = np.asarray(external_forces, dtype=float)
-        except (TypeError, ValueError) as err:
-            raise ModelError(
-                f"`external_forces` must be numbers, got {external_forces!r}"
-            ) from err
-        if extra.shape != (n, d):
-            raise ModelError(
-                f"`external_forces` must have shape ({n}, {d}), got {extra.shape}"
-            )
-        if not np.all(np.isfinite(extra)):
-            raise ModelError("`external_forces` must be finite")
+    extra = check_external_forces(external_forces, [(n, d)])
     P, unique = external_loads(robot, X, extra)
     points = body_points(robot, X) if moment_reference == "body" else None
     A_b, p_b = balance_matrix(robot, X, P, moment_points=points)
@@ -482,6 +469,24 @@ def _build_from_coordinates(
         reactions_unique=unique,
         build_time=time.perf_counter() - t0,
     )
+
+
+def check_external_forces(
+    value: Any, shapes: list[tuple[int, ...]]
+) -> FloatArray | None:
+    """Validate extra nodal forces (N): numbers, one of `shapes`, finite."""
+    if value is None:
+        return None
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ModelError(f"`external_forces` must be numbers, got {value!r}") from err
+    if arr.shape not in shapes:
+        want = " or ".join(str(s) for s in shapes)
+        raise ModelError(f"`external_forces` must have shape {want}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ModelError("`external_forces` must be finite")
+    return arr
 
 
 # --------------------------------------------------------------------------- solve

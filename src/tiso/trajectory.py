@@ -32,7 +32,12 @@ from .exceptions import (
     TrajectoryError,
 )
 from .model import Robot
-from .solve import StaticsSolution, _build_from_coordinates, solve_problem
+from .solve import (
+    StaticsSolution,
+    _build_from_coordinates,
+    check_external_forces,
+    solve_problem,
+)
 
 __all__ = ["TrajectorySolution", "solve_trajectory"]
 
@@ -202,18 +207,7 @@ def solve_trajectory(
         )
     T = len(items)
     s, n, d = robot.num_cables, robot.num_nodes, robot.dimension
-    ext = None
-    if external_forces is not None:
-        try:
-            ext = np.asarray(external_forces, dtype=float)
-        except (TypeError, ValueError) as err:
-            raise ModelError(
-                f"`external_forces` must be numbers, got {external_forces!r}"
-            ) from err
-    if ext is not None and ext.shape not in ((n, d), (T, n, d)):
-        raise ModelError(
-            f"`external_forces` must have shape ({n}, {d}) or ({T}, {n}, {d}), got {ext.shape}"
-        )
+    ext = check_external_forces(external_forces, [(n, d), (T, n, d)])
     q = np.full((T, s), np.nan)
     lengths = np.full((T, s), np.nan)
     coords = np.full((T, n, d), np.nan)
