@@ -14,6 +14,7 @@ rest length above its minimum, with the least elastic energy.
 from __future__ import annotations
 
 from . import compat, generators
+from .check import ModelReport, check_robot
 from .exceptions import (
     InfeasibleError,
     ModelError,
@@ -23,6 +24,7 @@ from .exceptions import (
     TensegrityError,
     TrajectoryError,
 )
+from .files import FileError, load, robot_schema, save
 from .model import Body, Cable, Robot
 from .robots import EXAMPLE_NAMES, Example, list_examples, load_example
 from .rotations import (
@@ -48,8 +50,10 @@ __all__ = [
     "Body",
     "Cable",
     "Example",
+    "FileError",
     "InfeasibleError",
     "ModelError",
+    "ModelReport",
     "PoseError",
     "ReactionsNotUniqueWarning",
     "Robot",
@@ -62,14 +66,18 @@ __all__ = [
     "TrajectorySolution",
     "__version__",
     "build_inverse_statics",
+    "check_robot",
     "compat",
     "euler_zyx_from_matrix",
     "generators",
     "list_examples",
+    "load",
     "load_example",
     "matrix_from_euler_zyx",
     "pinned_reactions",
     "pose_from_transform",
+    "robot_schema",
+    "save",
     "solve_inverse_statics",
     "solve_problem",
     "solve_trajectory",

@@ -1,7 +1,10 @@
 """The ``tiso`` command line: a thin shell over the library.
 
     tiso examples                      list the built-in examples
-    tiso run NAME --out DIR            solve one, print a summary, write results
+    tiso run NAME|FILE --out DIR       solve one, print a summary, write results
+    tiso solve FILE [--pose K] [--out DIR]
+    tiso check FILE [--pose K]         validate a robot file and report on it
+    tiso schema                        print the JSON Schema of robot files
 
 tiso's own errors become one line on stderr and exit status 1 (``--debug``
 shows the traceback); a trajectory in which some pose failed is written in
@@ -11,19 +14,23 @@ full and exits with status 3.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
 from . import __version__
-from .exceptions import ReactionsNotUniqueWarning, TensegrityError
+from .check import check_robot
+from .exceptions import ModelError, ReactionsNotUniqueWarning, TensegrityError
+from .files import FORMAT_VERSION, example_to_dict, load, robot_schema
 from .io import check_output_folder, write_results
 from .robots import EXAMPLE_NAMES, Example, list_examples, load_example
-from .trajectory import TrajectorySolution
+from .trajectory import TrajectorySolution, solve_trajectory
 
 EXIT_ERROR = 1
 EXIT_POSES_FAILED = 3
@@ -68,13 +75,29 @@ def _binding_summary(ex: Example, traj: TrajectorySolution) -> list[str]:
     return lines or ["  no bound is binding"]
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
-    ex = load_example(args.name)
-    out = check_output_folder(args.out)  # fail before solving, not after
+def _load_target(target: str) -> Example:
+    """A built-in example by name, or a robot file by path."""
+    path = Path(target)
+    if path.suffix.lower() in (".toml", ".json") or path.exists():
+        return load(path)
+    return load_example(target)
+
+
+def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -> int:
+    poses = ex.poses
+    pose_index = getattr(args, "pose", None)
+    if pose_index is not None:
+        if not 0 <= pose_index < ex.num_poses:
+            raise ModelError(
+                f"--pose must be in 0..{ex.num_poses - 1}, got {pose_index}"
+            )
+        poses = ex.poses[pose_index : pose_index + 1]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
         t0 = time.perf_counter()
-        traj = ex.solve(solver=args.solver)
+        traj = solve_trajectory(
+            ex.robot, poses, **{**ex.options, "solver": args.solver}, progress=None
+        )
         elapsed = time.perf_counter() - t0
     notes = sorted(
         {
@@ -86,18 +109,27 @@ def _cmd_run(args: argparse.Namespace) -> int:
     retractions = None
     if ex.calibration_lengths is not None:
         retractions = traj.retractions(ex.calibration_lengths)
-    files = write_results(
-        out,
-        ex.robot,
-        traj,
-        poses=ex.poses,
-        retractions=retractions,
-        meta={"example": ex.name, "source": ex.source, "options": ex.options},
-    )
+    files = []
+    if out is not None:
+        inputs = example_to_dict(ex)
+        files = write_results(
+            out,
+            ex.robot,
+            traj,
+            poses=poses,
+            retractions=retractions,
+            meta={
+                "example": ex.name,
+                "source": ex.source,
+                "options": _jsonable(ex.options),
+                "pose_index": pose_index,
+            },
+            inputs=inputs,
+        )
     r = ex.robot
     solved = traj.num_poses - len(traj.failed)
     T = traj.num_poses
-    print(f"{ex.name}: {ex.summary}")
+    print(f"{ex.name}: {ex.summary}" if ex.summary else ex.name)
     print(
         f"  {T} pose{'s' if T != 1 else ''}, {r.num_cables} cables, {r.num_bodies} bodies"
         f" ({r.free_bodies.size} balanced), {r.dimension}D"
@@ -106,9 +138,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"  solved {solved}/{T} poses in {elapsed * 1e3:.1f} ms ({elapsed / T * 1e3:.2f} ms per pose)"
     )
     if solved:
-        t, i = np.unravel_index(np.nanargmax(traj.tensions), traj.tensions.shape)
+        tmax, imax = (
+            int(v)
+            for v in np.unravel_index(np.nanargmax(traj.tensions), traj.tensions.shape)
+        )
+        first = pose_index if pose_index is not None else 0
         print(
-            f"  largest tension {traj.tensions[t, i]:.4g} N (cable {r.cable_names[i]}, pose {t})"
+            f"  largest tension {traj.tensions[tmax, imax]:.4g} N (cable {r.cable_names[imax]}, pose {tmax + first})"
         )
         print(
             f"  largest equilibrium residual {np.nanmax(traj.equilibrium_residuals):.2g} N"
@@ -125,8 +161,56 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"  note: {note}")
     for t in traj.failed:
         print(f"  pose {t}: {traj.status[t]}: {traj.messages[t]}")
-    print(f"  wrote {', '.join(str(f) for f in files)}")
+    if T == 1 and solved and out is None:
+        print(f"  {'cable':<12} {'tension N':>12} {'q N/m':>12} {'rest m':>10}  bound")
+        for i, name in enumerate(r.cable_names):
+            u = traj.rest_lengths[0, i]
+            print(
+                f"  {name:<12} {traj.tensions[0, i]:>12.6g} {traj.force_densities[0, i]:>12.6g}"
+                f" {'' if np.isnan(u) else f'{u:.6g}':>10}  {traj.active_bounds[0][i]}"
+            )
+    if files:
+        print(f"  wrote {', '.join(str(f) for f in files)}")
     return EXIT_POSES_FAILED if traj.failed else 0
+
+
+def _jsonable(options: dict[str, object]) -> dict[str, object]:
+    return {
+        k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in options.items()
+    }
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    ex = _load_target(args.name)
+    out = check_output_folder(args.out)  # fail before solving, not after
+    return _solve_and_report(ex, args, out)
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    ex = load(args.file)
+    out = check_output_folder(args.out) if args.out else None
+    return _solve_and_report(ex, args, out)
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    ex = _load_target(args.file)
+    report = check_robot(ex, pose_index=args.pose)
+    print(
+        f"{args.file}: valid robot file (format {FORMAT_VERSION})"
+        if Path(args.file).exists()
+        else args.file
+    )
+    print(report.format())
+    return (
+        0
+        if report.holds and all(b.balanced for b in report.bodies)
+        else EXIT_POSES_FAILED
+    )
+
+
+def _cmd_schema(args: argparse.Namespace) -> int:
+    print(json.dumps(robot_schema(), indent=2))
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -140,24 +224,47 @@ def build_parser() -> argparse.ArgumentParser:
         "--debug", action="store_true", help="show the traceback of an error"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    def solver_arg(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--solver",
+            default="auto",
+            choices=["auto", "daqp", "clarabel"],
+            help="QP solver (default: auto)",
+        )
+
     p = sub.add_parser("examples", help="list the built-in examples, one line each")
     p.set_defaults(func=_cmd_examples)
-    p = sub.add_parser("run", help="solve a built-in example and write its results")
-    p.add_argument("name", help="example name (see `tiso examples`)")
+    p = sub.add_parser(
+        "run", help="solve a built-in example or a robot file and write its results"
+    )
+    p.add_argument(
+        "name", help="example name (see `tiso examples`) or path of a robot file"
+    )
+    p.add_argument(
+        "--out", "-o", required=True, metavar="DIR", help="folder for the results files"
+    )
+    solver_arg(p)
+    p.set_defaults(func=_cmd_run)
+    p = sub.add_parser("solve", help="solve the pose(s) of a robot file")
+    p.add_argument("file", help="robot file (.toml or .json)")
+    p.add_argument("--pose", type=int, metavar="K", help="solve only pose K (0-based)")
     p.add_argument(
         "--out",
         "-o",
-        required=True,
         metavar="DIR",
-        help="folder for results.json and the CSV files",
+        help="folder for the results files (default: print only)",
     )
+    solver_arg(p)
+    p.set_defaults(func=_cmd_solve)
+    p = sub.add_parser("check", help="validate a robot file and report on the model")
+    p.add_argument("file", help="robot file (.toml or .json), or an example name")
     p.add_argument(
-        "--solver",
-        default="auto",
-        choices=["auto", "daqp", "clarabel"],
-        help="QP solver (default: auto)",
+        "--pose", type=int, default=0, metavar="K", help="pose to check (default 0)"
     )
-    p.set_defaults(func=_cmd_run)
+    p.set_defaults(func=_cmd_check)
+    p = sub.add_parser("schema", help="print the JSON Schema of robot files")
+    p.set_defaults(func=_cmd_schema)
     return parser
 
 

@@ -138,6 +138,24 @@ def _csv_table(names: list[str], values: np.ndarray, status: tuple[str, ...]) ->
     return buf.getvalue()
 
 
+def _combined_csv(
+    names: list[str], tables: dict[str, np.ndarray], status: tuple[str, ...]
+) -> str:
+    """One row per pose; per cable, one column per quantity (``HB1.tension``)."""
+    buf = _io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    keys = list(tables)
+    w.writerow(["pose", "status", *(f"{n}.{k}" for n in names for k in keys)])
+    for t in range(len(status)):
+        row: list[Any] = [t, status[t]]
+        for i in range(len(names)):
+            for k in keys:
+                v = float(tables[k][t, i])
+                row.append("" if math.isnan(v) else repr(v))
+        w.writerow(row)
+    return buf.getvalue()
+
+
 def write_results(
     out_dir: str | os.PathLike[str],
     robot: Robot,
@@ -146,14 +164,23 @@ def write_results(
     poses: Any = None,
     retractions: Any = None,
     meta: dict[str, Any] | None = None,
+    inputs: dict[str, Any] | None = None,
 ) -> list[Path]:
-    """Write ``results.json`` and one CSV per quantity into `out_dir`.
+    """Write the results of a trajectory into `out_dir`, every file atomically.
 
-    CSV files (``tensions.csv``, ``force_densities.csv``, ``cable_lengths.csv``,
-    ``rest_lengths.csv`` when some cable has a stiffness, and ``retractions.csv``
-    when given) have a header
-    ``pose,status,<cable names>`` and one row per pose (0-based); failed
-    poses and cables without stiffness have empty cells.
+    * ``results.json``: everything (arrays as lists of T lists in cable order,
+      null for NaN), with `meta` and, when given, the `inputs` (the robot
+      file's content) that produced it;
+    * ``results.csv``: one row per pose (0-based) with ``pose``, ``status``
+      and, per cable, ``<cable>.tension``, ``.force_density``,
+      ``.rest_length`` (when some cable has a stiffness) and ``.retraction``
+      (when given); reads straight into pandas;
+    * one CSV per quantity (``tensions.csv``, ``force_densities.csv``,
+      ``cable_lengths.csv``, ``rest_lengths.csv``, ``retractions.csv``) with
+      header ``pose,status,<cable names>``, for spreadsheets and controllers;
+    * ``results.npz``: the same arrays for numpy.
+
+    Failed poses and cables without stiffness have empty cells (NaN in NPZ).
 
     Returns
     -------
@@ -162,14 +189,25 @@ def write_results(
     """
     out = check_output_folder(out_dir)
     data = results_to_dict(robot, traj, poses=poses, retractions=retractions, meta=meta)
+    if inputs is not None:
+        data["inputs"] = inputs
     files = [write_atomic(out / "results.json", json.dumps(data, indent=1) + "\n")]
     names = list(robot.cable_names)
+    has_rest = not np.isnan(robot.stiffness).all()
+    per_cable = {"tension": traj.tensions, "force_density": traj.force_densities}
+    if has_rest:
+        per_cable["rest_length"] = traj.rest_lengths
+    if retractions is not None:
+        per_cable["retraction"] = np.asarray(retractions, dtype=float)
+    files.append(
+        write_atomic(out / "results.csv", _combined_csv(names, per_cable, traj.status))
+    )
     tables = {
         "tensions": traj.tensions,
         "force_densities": traj.force_densities,
         "cable_lengths": traj.cable_lengths,
     }
-    if not np.isnan(robot.stiffness).all():  # no rest lengths without stiffness
+    if has_rest:  # no rest lengths without stiffness
         tables["rest_lengths"] = traj.rest_lengths
     if retractions is not None:
         tables["retractions"] = np.asarray(retractions, dtype=float)
@@ -177,4 +215,35 @@ def write_results(
         files.append(
             write_atomic(out / f"{key}.csv", _csv_table(names, values, traj.status))
         )
+    files.append(_write_npz(out / "results.npz", robot, traj, tables, poses))
     return files
+
+
+def _write_npz(
+    path: Path,
+    robot: Robot,
+    traj: TrajectorySolution,
+    tables: dict[str, Any],
+    poses: Any,
+) -> Path:
+    arrays: dict[str, Any] = {k: np.asarray(v, dtype=float) for k, v in tables.items()}
+    arrays.update(
+        node_coordinates=np.asarray(traj.node_coordinates),
+        equilibrium_residuals=np.asarray(traj.equilibrium_residuals),
+        status=np.array(traj.status),
+        cable_names=np.array(robot.cable_names),
+        node_names=np.array(robot.node_names),
+    )
+    if poses is not None:
+        arrays["poses"] = np.asarray(poses, dtype=float)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path

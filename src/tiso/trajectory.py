@@ -160,6 +160,19 @@ def _looks_like_one_pose(robot: Robot, poses: Any) -> bool:
     return True
 
 
+def _progress_bar(total: int, progress: bool | None) -> Any:
+    if progress is False:
+        return None
+    import sys
+
+    from tqdm import tqdm
+
+    if progress is None and not sys.stderr.isatty():
+        return None
+    # delay: a bar appears only for runs longer than about a second
+    return tqdm(total=total, unit="pose", delay=0.0 if progress else 1.0, leave=False)
+
+
 def solve_trajectory(
     robot: Robot,
     poses: Any,
@@ -175,6 +188,7 @@ def solve_trajectory(
     warm_start: bool = True,
     strict: bool = False,
     time_limit: float = 30.0,
+    progress: bool | None = False,
 ) -> TrajectorySolution:
     """Solve inverse statics at every pose of a trajectory.
 
@@ -192,6 +206,10 @@ def solve_trajectory(
     strict : bool, optional
         Raise :class:`TrajectoryError` at the end if any pose failed (the
         error carries the full solution). Default False: report per pose.
+    progress : bool or None, optional
+        Show a progress bar on stderr (tqdm): True always, None only when
+        stderr is a terminal and the run takes more than about a second,
+        False (default) never.
 
     Returns
     -------
@@ -217,7 +235,10 @@ def solve_trajectory(
     active: list[tuple[str, ...]] = []
     solutions: list[StaticsSolution | None] = []
     previous: np.ndarray | None = None
+    bar = _progress_bar(T, progress)
     for t, pose in enumerate(items):
+        if bar is not None:
+            bar.update(1)
         transforms = robot.check_poses(pose, name=f"poses[{t}]")
         coords[t] = robot._coordinates_from_transforms(transforms)
         lengths[t] = np.linalg.norm(
@@ -276,6 +297,8 @@ def solve_trajectory(
                 0,
             ),
         )
+    if bar is not None:
+        bar.close()
     kappa = np.asarray(robot.stiffness)
     F = q * lengths
     with np.errstate(invalid="ignore"):

@@ -1,0 +1,202 @@
+"""A model report: sizes, the rank of the equilibrium rows, and whether the cables can hold each body.
+
+>>> import tiso
+>>> report = tiso.check_robot(tiso.load_example("spine2d-bending"))
+>>> report.rank, report.redundancy, report.holds
+(12, 4, True)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .exceptions import InfeasibleError, ModelError, SolverError
+from .robots import Example
+from .solve import build_inverse_statics, solve_problem
+
+__all__ = ["BodyReport", "ModelReport", "check_robot"]
+
+
+@dataclass(frozen=True)
+class BodyReport:
+    """One balanced body.
+
+    Attributes
+    ----------
+    name : str
+    num_nodes, num_cables : int
+        Its nodes, and the cables attached to it.
+    rank, full_rank : int
+        Rank of its own force and moment rows, and the most they can have
+        (3 in 2D, 6 in 3D; fewer for a point body). Below full rank the body
+        is a mechanism: some loads on it cannot be balanced by any cables.
+    balanced : bool
+        Whether cable forces of some sign can balance its actual loads.
+    """
+
+    name: str
+    num_nodes: int
+    num_cables: int
+    rank: int
+    full_rank: int
+    balanced: bool
+
+
+@dataclass(frozen=True)
+class ModelReport:
+    """What ``tiso check`` prints; see :func:`check_robot`.
+
+    Attributes
+    ----------
+    name : str
+    dimension, num_bodies, num_balanced, num_nodes, num_cables, num_bars : int
+    eta : dict of str to int
+        Nodes per balanced body.
+    pose_index, num_poses : int
+        The pose checked, and how many the motion has.
+    rows, rank, redundancy : int
+        Equilibrium rows, their rank, and s - rank (independent self-stress
+        states: how much pretension the design can carry).
+    bodies : list of BodyReport
+    holds : bool
+        Whether tensions within the bounds exist at the pose checked.
+    message : str
+        Why not, when they do not.
+    """
+
+    name: str
+    dimension: int
+    num_bodies: int
+    num_balanced: int
+    num_nodes: int
+    num_cables: int
+    num_bars: int
+    eta: dict[str, int]
+    pose_index: int
+    num_poses: int
+    rows: int
+    rank: int
+    redundancy: int
+    bodies: list[BodyReport] = field(default_factory=list)
+    holds: bool = True
+    message: str = ""
+
+    def format(self) -> str:
+        """The report as text, a line per fact."""
+        lines = [
+            f"{self.name}: {self.dimension}D, {self.num_bodies} bodies ({self.num_balanced} balanced,"
+            f" {self.num_bodies - self.num_balanced} anchored), {self.num_nodes} nodes,"
+            f" {self.num_cables} cables, {self.num_bars} bars",
+            "  eta (nodes per balanced body): "
+            + ", ".join(f"{k} {v}" for k, v in self.eta.items()),
+            f"  pose {self.pose_index} of {self.num_poses}: equilibrium rows {self.rows}, rank {self.rank},"
+            f" redundancy s - rank = {self.redundancy}",
+            f"  {'body':<16} {'nodes':>5} {'cables':>6} {'rank':>6}  loads balanced",
+        ]
+        for b in self.bodies:
+            flag = "yes" if b.balanced else "NO"
+            mech = (
+                ""
+                if b.rank == b.full_rank
+                else "  (mechanism: some loads cannot be resisted)"
+            )
+            lines.append(
+                f"  {b.name:<16} {b.num_nodes:>5} {b.num_cables:>6} {b.rank:>3}/{b.full_rank:<2}  {flag}{mech}"
+            )
+        if self.holds:
+            lines.append("  tensions within the bounds exist at this pose: yes")
+        else:
+            lines.append(
+                f"  tensions within the bounds exist at this pose: NO: {self.message}"
+            )
+        return "\n".join(lines)
+
+
+def check_robot(
+    example: Example, *, pose_index: int = 0, **options: Any
+) -> ModelReport:
+    """Report on a robot at one pose of its motion.
+
+    Parameters
+    ----------
+    example : Example
+        A robot with its motion and solve settings (e.g. from :func:`tiso.load`).
+    pose_index : int, optional
+        Which pose to check (default the first).
+    **options
+        Override the example's solve settings.
+
+    Raises
+    ------
+    ModelError
+        If `pose_index` is out of range.
+    """
+    robot = example.robot
+    T = example.num_poses
+    if not (isinstance(pose_index, int) and 0 <= pose_index < T):
+        raise ModelError(f"pose index must be in 0..{T - 1}, got {pose_index!r}")
+    opts = {**example.options, **options}
+    pose = example.poses[pose_index]
+    problem = build_inverse_statics(robot, pose, **opts)
+    A = problem.A_b
+    rank = int(np.linalg.matrix_rank(A)) if A.size else 0
+    free = robot.free_bodies
+    b = free.size
+    d = robot.dimension
+    per = 3 if d == 2 else 6
+    scale = np.abs(A).max(initial=0.0)
+    # consistency of each body's rows, from the least-squares fit of all rows
+    q_ls = np.linalg.lstsq(A, problem.p_b, rcond=None)[0]
+    resid = np.abs(A @ q_ls - problem.p_b)
+    tol = 1e-8 * max(
+        np.abs(problem.p_b).max(initial=0.0),
+        scale * np.abs(q_ls).max(initial=0.0),
+        1e-300,
+    )
+    bodies = []
+    ends = robot.body_of_node[robot.cable_nodes]
+    for k, body_index in enumerate(free):
+        body = robot.bodies[body_index]
+        rows = [a * b + k for a in range(per)]
+        sub = A[rows]
+        point = len(body.node_names) == 1
+        bodies.append(
+            BodyReport(
+                name=body.name,
+                num_nodes=len(body.node_names),
+                num_cables=int(np.count_nonzero(np.any(ends == body_index, axis=1))),
+                rank=int(np.linalg.matrix_rank(sub, tol=1e-10 * max(scale, 1e-300)))
+                if sub.size
+                else 0,
+                full_rank=d if point else per,
+                balanced=bool(np.all(resid[rows] <= tol)),
+            )
+        )
+    holds, message = True, ""
+    try:
+        solve_problem(problem)
+    except (InfeasibleError, SolverError) as err:
+        holds, message = False, str(err)
+    return ModelReport(
+        name=example.name,
+        dimension=d,
+        num_bodies=robot.num_bodies,
+        num_balanced=b,
+        num_nodes=robot.num_nodes,
+        num_cables=robot.num_cables,
+        num_bars=robot.num_bars,
+        eta={
+            robot.bodies[i].name: int(e) for i, e in zip(free, robot.eta, strict=True)
+        },
+        pose_index=pose_index,
+        num_poses=T,
+        rows=int(A.shape[0]),
+        rank=rank,
+        redundancy=robot.num_cables - rank,
+        bodies=bodies,
+        holds=holds,
+        message=message,
+    )

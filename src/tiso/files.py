@@ -1,0 +1,834 @@
+"""Robot files: a robot, its loads, solve settings and motion in one TOML or JSON file.
+
+The format (version 1) is documented in ``docs/robot-files.md`` and by its
+JSON Schema (``tiso schema``), which is also what validates a file. Every
+number is SI unless written as a string with a unit (``"4.79 lbf/in"``).
+Errors name the file, the field path (``cables[3].to``) and, for TOML, the
+line.
+
+>>> import tiso, tempfile, pathlib
+>>> ex = tiso.load_example("spine2d-hardware")
+>>> path = pathlib.Path(tempfile.mkdtemp()) / "rig.toml"
+>>> _ = ex.save(path)
+>>> again = tiso.load(path)
+>>> again.robot.cable_names, again.num_poses
+(('HB', 'HT', 'SB', 'ST'), 50)
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+import re
+import tomllib
+from collections.abc import Mapping, Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import generators
+from ._typing import FloatArray
+from .exceptions import ModelError
+from .model import Body, Cable, Robot
+from .robots import Example
+from .units import to_si
+
+__all__ = [
+    "FileError",
+    "FORMAT_VERSION",
+    "load",
+    "save",
+    "robot_schema",
+    "example_to_dict",
+]
+
+FORMAT_VERSION = 1
+
+
+class FileError(ModelError):
+    """A robot file is malformed.
+
+    Attributes
+    ----------
+    path : str
+        The file.
+    field : str
+        Where in it, e.g. ``"cables[3].to"`` ("" for the whole file).
+    line : int or None
+        The line (TOML files, where it can be found).
+    """
+
+    def __init__(
+        self, message: str, *, path: str, field: str = "", line: int | None = None
+    ):
+        where = f"{path}:{line}" if line else path
+        text = f"{where}: {field}: {message}" if field else f"{where}: {message}"
+        super().__init__(text)
+        self.path, self.field, self.line, self.reason = path, field, line, message
+
+
+def robot_schema() -> dict[str, Any]:
+    """The JSON Schema of robot files (format 1), as a dict."""
+    text = (
+        resources.files("tiso.schema")
+        .joinpath("robot-1.json")
+        .read_text(encoding="utf-8")
+    )
+    out: dict[str, Any] = json.loads(text)
+    return out
+
+
+# ----------------------------------------------------------------------------- paths
+def _field(path: Sequence[Any]) -> str:
+    out = ""
+    for p in path:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out
+
+
+def _find_line(text: str, path: Sequence[Any]) -> int | None:
+    """Best-effort line of a field in a TOML file (1-based), or None."""
+    lines = text.splitlines()
+    header = re.compile(r"^\s*\[")
+
+    def key_line(start: int, key: str) -> int | None:
+        pat = re.compile(rf'^\s*(?:"{re.escape(key)}"|{re.escape(key)})\s*=')
+        for i in range(start, len(lines)):
+            if i > start and header.match(lines[i]):
+                return None
+            if pat.match(lines[i]):
+                return i + 1
+        return None
+
+    if not path:
+        return None
+    head = str(path[0])
+    if len(path) >= 2 and isinstance(path[1], int):
+        pat = re.compile(rf"^\s*\[\[\s*{re.escape(head)}\s*\]\]")
+        hits = [i for i, line in enumerate(lines) if pat.match(line)]
+        if path[1] < len(hits):
+            start = hits[path[1]]
+            if len(path) >= 3 and isinstance(path[2], str):
+                return key_line(start, path[2]) or start + 1
+            return start + 1
+        return key_line(0, head)
+    pat = re.compile(rf"^\s*\[\s*{re.escape(head)}\s*\]")
+    hits = [i for i, line in enumerate(lines) if pat.match(line)]
+    if hits:
+        if len(path) >= 2 and isinstance(path[1], str):
+            return key_line(hits[0], path[1]) or hits[0] + 1
+        return hits[0] + 1
+    return key_line(0, head)
+
+
+class _Reader:
+    """Turns the parsed document into model objects, with located errors."""
+
+    def __init__(self, doc: dict[str, Any], path: str, text: str, toml: bool):
+        self.doc, self.path, self.text, self.toml = doc, path, text, toml
+
+    def fail(self, message: str, where: Sequence[Any] = ()) -> FileError:
+        line = _find_line(self.text, where) if self.toml else None
+        return FileError(message, path=self.path, field=_field(where), line=line)
+
+    def q(self, value: Any, kind: str, where: Sequence[Any]) -> float:
+        try:
+            return to_si(value, kind, _field(where))
+        except ModelError as err:
+            msg = str(err).split(": ", 1)[1] if ": " in str(err) else str(err)
+            raise self.fail(msg, where) from None
+
+    def vec(
+        self, value: Any, kinds: Sequence[str], where: Sequence[Any]
+    ) -> list[float]:
+        if not isinstance(value, list) or len(value) != len(kinds):
+            raise self.fail(
+                f"expected a list of {len(kinds)} numbers, got {value!r}", where
+            )
+        return [
+            self.q(v, k, [*where, i])
+            for i, (v, k) in enumerate(zip(value, kinds, strict=True))
+        ]
+
+
+# ----------------------------------------------------------------------------- load
+def load(path: str | Path) -> Example:
+    """Read a robot file (``.toml`` or ``.json``).
+
+    Returns
+    -------
+    Example
+        The robot, its poses (one pose if the file has no motion: all bodies
+        at the identity), the solve settings and the calibration pose.
+
+    Raises
+    ------
+    FileError
+        (a ModelError) naming the file, the field and, where possible, the line.
+    """
+    p = Path(path)
+    name = str(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise FileError("no such file", path=name) from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise FileError(f"cannot read it: {err}", path=name) from None
+    toml = p.suffix.lower() != ".json"
+    try:
+        doc = tomllib.loads(text) if toml else json.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        m = re.search(r"line (\d+)", str(err))
+        raise FileError(
+            f"not valid TOML: {err}", path=name, line=int(m.group(1)) if m else None
+        ) from None
+    except json.JSONDecodeError as err:
+        raise FileError(
+            f"not valid JSON: {err.msg}", path=name, line=err.lineno
+        ) from None
+    if not isinstance(doc, dict):
+        raise FileError("the file must hold a table/object at the top", path=name)
+    return example_from_dict(doc, path=name, text=text, toml=toml)
+
+
+def _validate(doc: dict[str, Any], r: _Reader) -> None:
+    import jsonschema
+
+    if "tiso" not in doc:
+        raise r.fail(
+            "missing the format version: put `tiso = 1` at the top of the file"
+        )
+    if doc.get("tiso") != FORMAT_VERSION:
+        raise r.fail(
+            f"unsupported format version {doc.get('tiso')!r} (this tiso reads {FORMAT_VERSION})",
+            ["tiso"],
+        )
+    validator = jsonschema.Draft202012Validator(robot_schema())
+    errors = sorted(
+        validator.iter_errors(doc),
+        key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))),
+    )
+    if not errors:
+        return
+    err = jsonschema.exceptions.best_match(errors)
+    where = list(err.absolute_path)
+    msg = err.message
+    if err.validator == "additionalProperties":
+        extra = re.findall(r"'([^']+)'", msg)
+        allowed = list(err.schema.get("properties", {}))
+        hint = difflib.get_close_matches(extra[0], allowed, n=1) if extra else []
+        msg = (
+            f"unknown field {extra[0]!r}"
+            + (
+                f"; did you mean {hint[0]!r}?"
+                if hint
+                else f" (allowed: {', '.join(allowed)})"
+            )
+            if extra
+            else msg
+        )
+    elif err.validator == "required":
+        msg = msg.replace("is a required property", "is missing")
+    elif err.validator in ("oneOf", "anyOf"):
+        msg = f"{err.instance!r} is not valid here"
+        desc = err.schema.get("description")
+        if desc:
+            msg += f" (expected {desc})"
+    raise r.fail(msg, where)
+
+
+def example_from_dict(
+    doc: dict[str, Any], *, path: str = "<dict>", text: str = "", toml: bool = False
+) -> Example:
+    """Build an :class:`Example` from a parsed robot file (see :func:`load`)."""
+    r = _Reader(doc, path, text, toml)
+    _validate(doc, r)
+    bodies = _bodies(r)
+    d = bodies[0].dimension if bodies else 2
+    nodes = {b.name: b.node_names for b in bodies}
+    cables = _cables(r, nodes)
+    gravity = doc.get("gravity", {})
+    sup = doc.get("supports", {})
+    for key in ("pinned",):
+        for i, ref in enumerate(sup.get(key, [])):
+            _check_ref(r, ref, nodes, ["supports", key, i])
+    for gi, group in enumerate(sup.get("equal_reactions", [])):
+        for i, ref in enumerate(group):
+            _check_ref(r, ref, nodes, ["supports", "equal_reactions", gi, i])
+    loads = {}
+    for ref, f in doc.get("loads", {}).items():
+        _check_ref(r, ref, nodes, ["loads", ref])
+        loads[ref] = r.vec(f, ["force"] * d, ["loads", ref])
+    try:
+        robot = Robot(
+            bodies,
+            cables,
+            gravity=r.q(gravity.get("g", 9.81), "acceleration", ["gravity", "g"]),
+            gravity_direction=(
+                r.vec(
+                    gravity["direction"],
+                    ["dimensionless"] * d,
+                    ["gravity", "direction"],
+                )
+                if "direction" in gravity
+                else None
+            ),
+            loads=loads or None,
+            pinned=sup.get("pinned", ()),
+            frictionless=sup.get("frictionless", False),
+            equal_reactions=sup.get("equal_reactions", ()),
+            name=doc.get("name", ""),
+        )
+    except FileError:
+        raise
+    except ModelError as err:
+        raise r.fail(str(err)) from None
+    options = _options(r, doc.get("solve", {}))
+    poses, calibration = _motion(r, robot, doc.get("motion", {}))
+    return Example(
+        name=doc.get("name", Path(path).stem),
+        summary=doc.get("description", doc.get("name", "")),
+        robot=robot,
+        poses=poses,
+        options=options,
+        source=path,
+        calibration_pose=calibration,
+    )
+
+
+def _check_ref(
+    r: _Reader, ref: Any, nodes: Mapping[str, Sequence[str]], where: Sequence[Any]
+) -> None:
+    parts = str(ref).split(".")
+    if len(parts) != 2:
+        raise r.fail(f"expected 'body.node', got {ref!r}", where)
+    body, node = parts
+    if body not in nodes:
+        close = difflib.get_close_matches(body, list(nodes), n=3)
+        hint = (
+            f"; did you mean {', '.join(map(repr, close))}?"
+            if close
+            else f" (bodies: {', '.join(nodes)})"
+        )
+        raise r.fail(f"unknown body {body!r}{hint}", where)
+    if node not in nodes[body]:
+        close = difflib.get_close_matches(node, list(nodes[body]), n=3)
+        hint = (
+            f"; did you mean {', '.join(repr(f'{body}.{c}') for c in close)}?"
+            if close
+            else f" (its nodes: {', '.join(nodes[body])})"
+        )
+        raise r.fail(f"body {body!r} has no node {node!r}{hint}", where)
+
+
+def _bodies(r: _Reader) -> list[Body]:
+    out: list[Body] = []
+    raw_by_name: dict[str, dict[str, Any]] = {}
+    seen: set[str] = set()
+    for i, raw in enumerate(r.doc["bodies"]):
+        where = ["bodies", i]
+        name = raw["name"]
+        if name in seen:
+            raise r.fail(f"duplicate body name {name!r}", [*where, "name"])
+        seen.add(name)
+        spec = dict(raw)
+        if "like" in raw:
+            if raw["like"] not in raw_by_name:
+                close = difflib.get_close_matches(raw["like"], list(raw_by_name), n=1)
+                hint = (
+                    f"; did you mean {close[0]!r}?"
+                    if close
+                    else " (it must be an earlier body)"
+                )
+                raise r.fail(
+                    f"`like` names unknown body {raw['like']!r}{hint}", [*where, "like"]
+                )
+            base = raw_by_name[raw["like"]]
+            spec = {
+                **{
+                    k: v
+                    for k, v in base.items()
+                    if k in ("nodes", "bars", "mass", "masses")
+                },
+                **raw,
+            }
+            spec.pop("like")
+        if "nodes" not in spec:
+            raise r.fail("a body needs `nodes` (or `like` an earlier body)", where)
+        raw_by_name[name] = spec
+        dims = {len(v) if isinstance(v, list) else 0 for v in spec["nodes"].values()}
+        d = dims.pop() if len(dims) == 1 else 0
+        if d not in (2, 3):
+            raise r.fail(
+                "every node needs 2 (2D) or 3 (3D) coordinates", [*where, "nodes"]
+            )
+        nodes = {
+            n: r.vec(v, ["length"] * d, [*where, "nodes", n])
+            for n, v in spec["nodes"].items()
+        }
+        masses: dict[str, float] | None = None
+        mass: float | None = None
+        if "mass" in spec and "masses" in spec:
+            raise r.fail("give `mass` or `masses`, not both", where)
+        if isinstance(spec.get("mass"), dict):
+            at = spec["mass"]["at"]
+            if at not in nodes:
+                close = difflib.get_close_matches(at, list(nodes), n=1)
+                raise r.fail(
+                    f"unknown node {at!r}"
+                    + (f"; did you mean {close[0]!r}?" if close else ""),
+                    [*where, "mass", "at"],
+                )
+            masses = {at: r.q(spec["mass"]["value"], "mass", [*where, "mass", "value"])}
+        elif "mass" in spec:
+            mass = r.q(spec["mass"], "mass", [*where, "mass"])
+        if "masses" in spec:
+            masses = {
+                n: r.q(v, "mass", [*where, "masses", n])
+                for n, v in spec["masses"].items()
+            }
+        try:
+            out.append(
+                Body(
+                    name,
+                    nodes,
+                    bars=[tuple(b) for b in spec.get("bars", [])],
+                    masses=masses,
+                    mass=mass,
+                    anchored=bool(spec.get("anchored", False)),
+                )
+            )
+        except ModelError as err:
+            msg = re.sub(rf"^body {re.escape(repr(name))}: ", "", str(err))
+            field = (
+                [*where, "bars"]
+                if "bars[" in msg
+                else ([*where, "masses"] if "mass" in msg else where)
+            )
+            raise r.fail(msg, field) from None
+    return out
+
+
+_BOUNDS = (
+    ("stiffness", "stiffness"),
+    ("min_force_density", "force_density"),
+    ("min_rest_length", "length"),
+    ("max_tension", "force"),
+)
+
+
+def _cable_kwargs(
+    r: _Reader,
+    raw: Mapping[str, Any],
+    where: Sequence[Any],
+    defaults: Mapping[str, float] | None = None,
+) -> dict[str, Any]:
+    out: dict[str, Any] = dict(defaults or {})
+    for key, kind in _BOUNDS:
+        if key in raw:
+            out[key] = r.q(raw[key], kind, [*where, key])
+    return out
+
+
+def _cables(r: _Reader, nodes: Mapping[str, Sequence[str]]) -> list[Cable]:
+    out: list[Cable] = []
+    names: dict[str, str] = {}
+
+    def add(
+        name: str, a: str, b: str, kw: dict[str, Any], where: Sequence[Any]
+    ) -> None:
+        if name in names:
+            raise r.fail(
+                f"duplicate cable name {name!r} (also at {names[name]})", where
+            )
+        names[name] = _field(where)
+        for end, ref in (("from", a), ("to", b)):
+            _check_ref(r, ref, nodes, [*where, end] if where[0] == "cables" else where)
+        if a.split(".")[0] == b.split(".")[0]:
+            raise r.fail(
+                f"cable {name!r} joins two nodes of body {a.split('.')[0]!r}: a cable must join different bodies",
+                where,
+            )
+        try:
+            out.append(Cable(name, a, b, **kw))
+        except ModelError as err:
+            raise r.fail(re.sub(r"^cable '[^']*': ", "", str(err)), where) from None
+
+    for si, cset in enumerate(r.doc.get("cable_sets", [])):
+        where = ["cable_sets", si]
+        chain = cset["bodies"]
+        for j, body in enumerate(chain):
+            if body not in nodes:
+                close = difflib.get_close_matches(body, list(nodes), n=1)
+                raise r.fail(
+                    f"unknown body {body!r}"
+                    + (f"; did you mean {close[0]!r}?" if close else ""),
+                    [*where, "bodies", j],
+                )
+        prefix = cset.get("node_prefix", {})
+        set_kw = _cable_kwargs(r, cset, where)
+        for k in range(1, len(chain)):
+            a, b = chain[k - 1], chain[k]
+            for ci, spec in enumerate(cset["cables"]):
+                cw = [*where, "cables", ci]
+                label = spec["name"]
+                name = label.replace("{k}", str(k)) if "{k}" in label else f"{label}{k}"
+                kw = _cable_kwargs(r, spec, cw, set_kw)
+                add(
+                    name,
+                    f"{a}.{prefix.get(a, '')}{spec['from']}",
+                    f"{b}.{prefix.get(b, '')}{spec['to']}",
+                    kw,
+                    cw,
+                )
+    for i, raw in enumerate(r.doc.get("cables", [])):
+        where = ["cables", i]
+        add(raw["name"], raw["from"], raw["to"], _cable_kwargs(r, raw, where), where)
+    if not out:
+        raise r.fail("the robot has no cables: add [[cables]] or [[cable_sets]]")
+    return out
+
+
+def _options(r: _Reader, raw: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if "objective" in raw:
+        out["objective"] = (
+            raw["objective"]
+            if isinstance(raw["objective"], str)
+            else np.asarray(raw["objective"], dtype=float)
+        )
+    for key, kind in (
+        ("min_force_density", "force_density"),
+        ("min_rest_length", "length"),
+        ("max_tension", "force"),
+    ):
+        if key in raw:
+            out[key] = r.q(raw[key], kind, ["solve", key])
+    return out
+
+
+def _pose_array(r: _Reader, robot: Robot, raw: Any, where: Sequence[Any]) -> FloatArray:
+    """One pose as pose vectors, shape (num_bodies, 3|6).
+
+    Each body's entry is a pose vector (numbers or unit strings) or a
+    homogeneous transform; anchored bodies left out of a table get zeros.
+    """
+    from .rotations import check_rotation_matrix, pose_from_transform
+
+    d, p = robot.dimension, robot.pose_size
+    kinds = ["length"] * d + ["angle"] * (p - d)
+    names = [b.name for b in robot.bodies]
+    if isinstance(raw, dict):
+        unknown = [k for k in raw if k not in names]
+        if unknown:
+            close = difflib.get_close_matches(unknown[0], names, n=1)
+            raise r.fail(
+                f"unknown body {unknown[0]!r}"
+                + (f"; did you mean {close[0]!r}?" if close else ""),
+                [*where, unknown[0]],
+            )
+        missing = [b.name for b in robot.bodies if b.name not in raw and not b.anchored]
+        if missing:
+            raise r.fail(
+                f"no pose for bodies {missing} (only anchored bodies may be left out)",
+                where,
+            )
+        entries = [raw.get(n) for n in names]
+    elif isinstance(raw, list) and len(raw) == robot.num_bodies:
+        entries = list(raw)
+    else:
+        raise r.fail(
+            f"a pose is a table of body name -> pose, or a list of {robot.num_bodies} body poses",
+            where,
+        )
+    out = np.zeros((robot.num_bodies, p))
+    for k, e in enumerate(entries):
+        w = [*where, names[k] if isinstance(raw, dict) else k]
+        if e is None:
+            continue
+        if isinstance(e, list) and e and all(isinstance(row, list) for row in e):
+            T = (
+                np.asarray(e, dtype=float)
+                if all(len(row) == d + 1 for row in e)
+                else None
+            )
+            if T is None or T.shape != (d + 1, d + 1) or not np.all(np.isfinite(T)):
+                raise r.fail(f"a transform must be {d + 1} x {d + 1} finite numbers", w)
+            try:
+                check_rotation_matrix(T[:d, :d], name="its rotation")
+            except ValueError as err:
+                raise r.fail(str(err), w) from None
+            out[k] = pose_from_transform(T)
+        else:
+            out[k] = r.vec(e, kinds, w)
+    return out
+
+
+def _motion(
+    r: _Reader, robot: Robot, raw: Mapping[str, Any]
+) -> tuple[FloatArray, FloatArray | None]:
+    where = ["motion"]
+    kinds = [k for k in ("poses", "keyframes", "generator") if k in raw]
+    if len(kinds) > 1:
+        raise r.fail(
+            f"give one of poses, keyframes or generator, not {' and '.join(kinds)}",
+            where,
+        )
+    calibration = None
+    if "calibration" in raw:
+        calibration = _pose_array(r, robot, raw["calibration"], [*where, "calibration"])
+    if not kinds:
+        return np.zeros((1, robot.num_bodies, robot.pose_size)), calibration
+    if "poses" in raw:
+        poses = [
+            _pose_array(r, robot, p, [*where, "poses", t])
+            for t, p in enumerate(raw["poses"])
+        ]
+        return np.array(poses), calibration
+    if "keyframes" in raw:
+        keys = raw["keyframes"]
+        frames = []
+        for i, kf in enumerate(keys):
+            frames.append(
+                _pose_array(r, robot, kf["pose"], [*where, "keyframes", i, "pose"])
+            )
+        at = np.array(
+            [kf.get("at", float(i)) for i, kf in enumerate(keys)], dtype=float
+        )
+        if np.any(np.diff(at) <= 0):
+            raise r.fail("keyframe times `at` must increase", [*where, "keyframes"])
+        steps = int(raw.get("steps", len(keys)))
+        times = np.linspace(at[0], at[-1], steps)
+        F = np.array(frames)
+        sampled = np.empty((steps, *F.shape[1:]))
+        for idx in np.ndindex(*F.shape[1:]):
+            sampled[(slice(None), *idx)] = np.interp(times, at, F[(slice(None), *idx)])
+        return sampled, calibration
+    return _generated(r, robot, raw["generator"]), calibration
+
+
+#: generator -> parameters: name -> kind ("length", "angle", "int", "dimensionless", or (kind, n) vectors)
+GENERATORS: dict[str, dict[str, Any]] = {
+    "bend_two_bodies_2d": {
+        "start": ("length", 2),
+        "angle0": "angle",
+        "sweep_min": "angle",
+        "sweep_max": "angle",
+        "center": ("length", 2),
+        "num_poses": "int",
+    },
+    "bend_chain_2d": {
+        "step": ("length", 2),
+        "angle0": "angle",
+        "sweep_min": "angle",
+        "sweep_max": "angle",
+        "center": ("length", 2),
+        "num_poses": "int",
+        "num_bodies": "int",
+        "ratio": "dimensionless",
+    },
+    "straight_chain_3d": {
+        "step": ("length", 3),
+        "rotation": ("angle", 3),
+        "num_moving": "int",
+    },
+    "arc_x_3d": {
+        "x0": "length",
+        "xf": "length",
+        "height": "length",
+        "num_bodies": "int",
+    },
+    "arc_x_steps_3d": {
+        "x0": "length",
+        "xf": "length",
+        "height0": "length",
+        "height_final": "length",
+        "num_bodies": "int",
+        "num_poses": "int",
+    },
+}
+_OPTIONAL = {"bend_chain_2d": {"ratio"}}
+
+
+def _generated(r: _Reader, robot: Robot, raw: Mapping[str, Any]) -> FloatArray:
+    where = ["motion", "generator"]
+    kind = raw["type"]
+    spec = GENERATORS[kind]
+    unknown = [k for k in raw if k != "type" and k not in spec]
+    if unknown:
+        close = difflib.get_close_matches(unknown[0], list(spec), n=1)
+        raise r.fail(
+            f"unknown parameter {unknown[0]!r} of {kind}"
+            + (
+                f"; did you mean {close[0]!r}?"
+                if close
+                else f" (parameters: {', '.join(spec)})"
+            ),
+            [*where, unknown[0]],
+        )
+    args: dict[str, Any] = {}
+    for key, k in spec.items():
+        if key not in raw:
+            if key in _OPTIONAL.get(kind, set()):
+                continue
+            raise r.fail(
+                f"{kind} needs parameter {key!r} (parameters: {', '.join(spec)})", where
+            )
+        w = [*where, key]
+        if k == "int":
+            if (
+                not isinstance(raw[key], int)
+                or isinstance(raw[key], bool)
+                or raw[key] < 1
+            ):
+                raise r.fail(f"expected a positive integer, got {raw[key]!r}", w)
+            args[key] = raw[key]
+        elif isinstance(k, tuple):
+            args[key] = r.vec(raw[key], [k[0]] * k[1], w)
+        else:
+            args[key] = r.q(raw[key], k, w)
+    out = np.asarray(getattr(generators, kind)(**args), dtype=float)
+    if out.ndim == 2:
+        out = out[None]
+    if out.shape[1:] != (robot.num_bodies, robot.pose_size):
+        raise r.fail(
+            f"{kind} makes poses of {out.shape[1]} bodies, but the robot has {robot.num_bodies}",
+            where,
+        )
+    return out
+
+
+# ----------------------------------------------------------------------------- save
+def _num(x: float) -> float | int:
+    return float(x)
+
+
+def robot_to_dict(robot: Robot) -> dict[str, Any]:
+    """A robot as a format-1 document (explicit bodies and cables, SI numbers)."""
+    doc: dict[str, Any] = {"tiso": FORMAT_VERSION}
+    if robot.name:
+        doc["name"] = robot.name
+    g = np.asarray(robot.gravity_vector)
+    default_dir = np.zeros(robot.dimension)
+    default_dir[-1] = -1.0
+    grav: dict[str, Any] = {"g": float(robot.gravity)}
+    if robot.gravity > 0 and not np.allclose(
+        g / robot.gravity, default_dir, rtol=0, atol=0
+    ):
+        grav["direction"] = [float(v) for v in g / robot.gravity]
+    doc["gravity"] = grav
+    bodies = []
+    for b in robot.bodies:
+        body: dict[str, Any] = {"name": b.name}
+        if b.anchored:
+            body["anchored"] = True
+        body["nodes"] = {
+            n: [float(v) for v in c]
+            for n, c in zip(b.node_names, b.local_coordinates, strict=True)
+        }
+        if b.bars:
+            body["bars"] = [list(bar) for bar in b.bars]
+        masses = {
+            n: float(m)
+            for n, m in zip(b.node_names, b.node_masses, strict=True)
+            if m != 0
+        }
+        if masses:
+            body["masses"] = masses
+        bodies.append(body)
+    doc["bodies"] = bodies
+    cables = []
+    for c in robot.cables:
+        cab: dict[str, Any] = {"name": c.name, "from": _ref(c.start), "to": _ref(c.end)}
+        for key, _ in _BOUNDS:
+            v = getattr(c, key)
+            if v is not None:
+                cab[key] = float(v)
+        cables.append(cab)
+    doc["cables"] = cables
+    sup: dict[str, Any] = {}
+    if robot.pinned_nodes.size:
+        sup["pinned"] = [robot.node_names[i] for i in robot.pinned_nodes]
+        sup["frictionless"] = robot.frictionless
+        if robot.reaction_groups:
+            sup["equal_reactions"] = [
+                [robot.node_names[i] for i in g] for g in robot.reaction_groups
+            ]
+        doc["supports"] = sup
+    loads = {
+        robot.node_names[j]: [float(v) for v in robot.load_vectors[j]]
+        for j in np.flatnonzero(np.any(robot.load_vectors != 0, axis=1))
+    }
+    if loads:
+        doc["loads"] = loads
+    return doc
+
+
+def _ref(ref: Any) -> str:
+    return ref if isinstance(ref, str) else f"{ref[0]}.{ref[1]}"
+
+
+def example_to_dict(ex: Example) -> dict[str, Any]:
+    """An example (robot, settings, motion) as a format-1 document."""
+    doc = robot_to_dict(ex.robot)
+    doc["name"] = ex.name
+    if ex.summary:
+        doc["description"] = ex.summary
+    opts: dict[str, Any] = {}
+    for k, v in ex.options.items():
+        opts[k] = (
+            v
+            if isinstance(v, str)
+            else (np.asarray(v, dtype=float).tolist() if np.ndim(v) else float(v))
+        )
+    if opts:
+        doc["solve"] = opts
+    names = [b.name for b in ex.robot.bodies]
+    motion: dict[str, Any] = {
+        "poses": [
+            {n: [float(v) for v in p] for n, p in zip(names, pose, strict=True)}
+            for pose in ex.poses
+        ]
+    }
+    if ex.calibration_pose is not None:
+        motion["calibration"] = {
+            n: [float(v) for v in p]
+            for n, p in zip(names, ex.calibration_pose, strict=True)
+        }
+    doc["motion"] = motion
+    return doc
+
+
+def save(obj: Example | Robot, path: str | Path) -> Path:
+    """Write a robot or an example to a ``.toml`` or ``.json`` file, atomically.
+
+    The file holds every body, node, cable and pose explicitly in SI units,
+    so :func:`load` gives back the same model exactly.
+    """
+    from .io import write_atomic
+
+    p = Path(path)
+    doc = example_to_dict(obj) if isinstance(obj, Example) else robot_to_dict(obj)
+    if p.suffix.lower() == ".json":
+        text = json.dumps(doc, indent=1) + "\n"
+    else:
+        import tomli_w
+
+        text = tomli_w.dumps(doc)
+    if any(isinstance(v, float) and not math.isfinite(v) for v in _floats(doc)):
+        raise ModelError("cannot save a model with non-finite numbers")
+    return write_atomic(p, text)
+
+
+def _floats(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        for v in obj.values():
+            yield from _floats(v)
+    elif isinstance(obj, list):
+        for v in obj:
+            yield from _floats(v)
+    elif isinstance(obj, float):
+        yield obj

@@ -1,0 +1,1 @@
+"""The JSON Schema of tiso robot files (shipped as package data)."""
