@@ -23,3 +23,30 @@ def test_readme_commands_are_the_ci_commands():
     assert "pip install . && tiso run quadruped-bending --out results" in text
     assert 'pip install ".[test]" && python -m pytest' in text
     assert '".[test]"' in ci and "-m pytest" in ci
+
+
+def test_readme_robot_file_is_the_example_and_solves(tmp_path, capsys):
+    from tiso.cli import main
+
+    text = README.read_text()
+    block = re.findall(r"```toml\n(.*?)```", text, flags=re.S)[0]
+    example = README.parent / "examples" / "hanging-bar.toml"
+    assert block == example.read_text()
+    assert main(["check", str(example)]) == 0
+    assert main(["solve", str(example), "--out", str(tmp_path)]) == 0
+    assert "solved 5/5 poses" in capsys.readouterr().out
+
+
+def test_readme_error_example_is_what_tiso_prints(tmp_path, capsys, monkeypatch):
+    from tiso.cli import main
+
+    example = (README.parent / "examples" / "hanging-bar.toml").read_text()
+    broken = example.replace(
+        'to = "bar.l"\nstiffness = 840', 'to = "bar.left"\nstiffness = 840'
+    )
+    assert broken != example
+    (tmp_path / "robot.toml").write_text(broken)
+    monkeypatch.chdir(tmp_path)
+    assert main(["check", "robot.toml"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert f"`{err}`" in README.read_text()

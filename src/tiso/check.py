@@ -89,7 +89,7 @@ class ModelReport:
         lines = [
             f"{self.name}: {self.dimension}D, {self.num_bodies} bodies ({self.num_balanced} balanced,"
             f" {self.num_bodies - self.num_balanced} anchored), {self.num_nodes} nodes,"
-            f" {self.num_cables} cables, {self.num_bars} bars",
+            f" {self.num_cables} cables, {self.num_bars} bar{'' if self.num_bars == 1 else 's'}",
             "  eta (nodes per balanced body): "
             + ", ".join(f"{k} {v}" for k, v in self.eta.items()),
             f"  pose {self.pose_index} of {self.num_poses}: equilibrium rows {self.rows}, rank {self.rank},"

@@ -129,6 +129,7 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
     r = ex.robot
     solved = traj.num_poses - len(traj.failed)
     T = traj.num_poses
+    first = pose_index if pose_index is not None else 0  # index of traj's pose 0
     print(f"{ex.name}: {ex.summary}" if ex.summary else ex.name)
     print(
         f"  {T} pose{'s' if T != 1 else ''}, {r.num_cables} cables, {r.num_bodies} bodies"
@@ -142,7 +143,6 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
             int(v)
             for v in np.unravel_index(np.nanargmax(traj.tensions), traj.tensions.shape)
         )
-        first = pose_index if pose_index is not None else 0
         print(
             f"  largest tension {traj.tensions[tmax, imax]:.4g} N (cable {r.cable_names[imax]}, pose {tmax + first})"
         )
@@ -160,7 +160,7 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
     for note in notes:
         print(f"  note: {note}")
     for t in traj.failed:
-        print(f"  pose {t}: {traj.status[t]}: {traj.messages[t]}")
+        print(f"  pose {t + first}: {traj.status[t]}: {traj.messages[t]}")
     if T == 1 and solved and out is None:
         print(f"  {'cable':<12} {'tension N':>12} {'q N/m':>12} {'rest m':>10}  bound")
         for i, name in enumerate(r.cable_names):
