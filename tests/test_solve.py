@@ -338,3 +338,12 @@ def test_active_bounds_are_judged_relative_to_the_bound():
     assert held.bound_multipliers[0] < 0 and free.bound_multipliers[0] == pytest.approx(
         0, abs=1e-12
     )
+
+
+def test_progress_bar_only_when_asked_or_on_a_terminal(capsys):
+    ex = tiso.load_example("spine2d-hardware")
+    ex.solve(progress=True)
+    assert "pose" in capsys.readouterr().err  # tqdm's bar, e.g. "50/50 [..., pose/s]"
+    ex.solve(progress=None)  # stderr is not a terminal under pytest
+    ex.solve()
+    assert capsys.readouterr().err == ""
