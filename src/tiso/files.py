@@ -347,14 +347,10 @@ def _bodies(r: _Reader) -> list[Body]:
                     f"`like` names unknown body {raw['like']!r}{hint}", [*where, "like"]
                 )
             base = raw_by_name[raw["like"]]
-            spec = {
-                **{
-                    k: v
-                    for k, v in base.items()
-                    if k in ("nodes", "bars", "mass", "masses")
-                },
-                **raw,
-            }
+            copied = ("nodes", "bars", "mass", "masses")
+            if "mass" in raw or "masses" in raw:  # its own masses replace the copied ones
+                copied = ("nodes", "bars")
+            spec = {**{k: v for k, v in base.items() if k in copied}, **raw}
             spec.pop("like")
         if "nodes" not in spec:
             raise r.fail("a body needs `nodes` (or `like` an earlier body)", where)

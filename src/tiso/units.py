@@ -1,7 +1,8 @@
 """Numbers with units in robot files: SI by default, or a string with a unit.
 
-``"4.79 lbf/in"``, ``"10 cm"`` and ``"15 deg"`` are converted exactly (with
-pint's definitions) to N/m, m and rad. A bare number is taken in SI units
+``"4.79 lbf/in"``, ``"10 cm"`` and ``"15 deg"`` are converted with pint's
+exact unit definitions to N/m, m and rad (in floating point, so e.g.
+``"2.2 cm"`` is 0.022000000000000002). A bare number is taken in SI units
 (angles in radians).
 """
 
