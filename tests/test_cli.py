@@ -159,3 +159,18 @@ def test_pipe_closed_early_still_writes_results(tmp_path):
     assert res.stdout.startswith("quadruped-bending")
     assert "Broken pipe" not in res.stderr
     assert (tmp_path / "results.json").exists()
+
+
+@pytest.mark.filterwarnings("ignore::tiso.ReactionsNotUniqueWarning")
+@pytest.mark.parametrize("name", tiso.EXAMPLE_NAMES)
+def test_run_file_equals_run_name(tmp_path, name):
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / f"{name}.toml"
+    assert main(["run", name, "--out", str(tmp_path / "a")]) == 0
+    assert main(["run", str(path), "--out", str(tmp_path / "b")]) == 0
+    a = json.loads((tmp_path / "a" / "results.json").read_text())
+    b = json.loads((tmp_path / "b" / "results.json").read_text())
+    for key in ("tensions", "force_densities", "rest_lengths", "cable_lengths", "status"):
+        assert a[key] == b[key], key
+    assert a.get("retractions") == b.get("retractions")
