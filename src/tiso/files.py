@@ -89,39 +89,94 @@ def _field(path: Sequence[Any]) -> str:
     return out
 
 
-def _find_line(text: str, path: Sequence[Any]) -> int | None:
-    """Best-effort line of a field in a TOML file (1-based), or None."""
+_HEADER = re.compile(r"^\s*(\[\[?)\s*([^\]]+?)\s*\]\]?")
+_ASSIGN = re.compile(
+    r'^\s*((?:"[^"]*"|[A-Za-z0-9_-]+)(?:\s*\.\s*(?:"[^"]*"|[A-Za-z0-9_-]+))*)\s*='
+)
+
+
+def _split_key(key: str) -> tuple[str, ...]:
+    parts = re.findall(r'"([^"]*)"|([A-Za-z0-9_-]+)', key)
+    return tuple(a or b for a, b in parts)
+
+
+def _depth_change(line: str) -> int:
+    """Net bracket depth of a line, ignoring strings and comments."""
+    depth, quote = 0, ""
+    for ch in line:
+        if quote:
+            if ch == quote:
+                quote = ""
+        elif ch in "\"'":
+            quote = ch
+        elif ch == "#":
+            break
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+    return depth
+
+
+def toml_line_map(text: str) -> dict[tuple[Any, ...], int]:
+    """Field path -> line (1-based) of a TOML document, as far as a line scan can tell.
+
+    Knows tables and arrays of tables (dotted too, and nested in arrays of
+    tables), keys, and the elements of multi-line arrays one per line.
+    """
+    out: dict[tuple[Any, ...], int] = {}
+    counters: dict[tuple[str, ...], int] = {}
+    table: tuple[Any, ...] = ()
+
+    def resolve(keys: tuple[str, ...]) -> tuple[Any, ...]:
+        path: list[Any] = []
+        for n in range(1, len(keys) + 1):
+            path.append(keys[n - 1])
+            if keys[:n] in counters and n < len(keys):
+                path.append(counters[keys[:n]])
+        return tuple(path)
+
     lines = text.splitlines()
-    header = re.compile(r"^\s*\[")
+    n = 0
+    while n < len(lines):
+        line = lines[n]
+        m = _HEADER.match(line)
+        if m and not _ASSIGN.match(line):
+            keys = _split_key(m.group(2))
+            if m.group(1) == "[[":
+                counters[keys] = counters.get(keys, -1) + 1
+                table = (*resolve(keys), counters[keys])
+            else:
+                table = resolve(keys)
+            out.setdefault(table, n + 1)
+            n += 1
+            continue
+        a = _ASSIGN.match(line)
+        if a:
+            key = (*table, *_split_key(a.group(1)))
+            out.setdefault(key, n + 1)
+            depth = _depth_change(line[a.end() :])
+            index = 0
+            while depth > 0 and n + 1 < len(lines):  # a multi-line array or table
+                n += 1
+                stripped = lines[n].lstrip()
+                if depth == 1 and stripped[:1] in "[{\"'0123456789-+" and stripped[:1]:
+                    out.setdefault((*key, index), n + 1)
+                    index += 1
+                depth += _depth_change(lines[n])
+        n += 1
+    return out
 
-    def key_line(start: int, key: str) -> int | None:
-        pat = re.compile(rf'^\s*(?:"{re.escape(key)}"|{re.escape(key)})\s*=')
-        for i in range(start, len(lines)):
-            if i > start and header.match(lines[i]):
-                return None
-            if pat.match(lines[i]):
-                return i + 1
-        return None
 
-    if not path:
-        return None
-    head = str(path[0])
-    if len(path) >= 2 and isinstance(path[1], int):
-        pat = re.compile(rf"^\s*\[\[\s*{re.escape(head)}\s*\]\]")
-        hits = [i for i, line in enumerate(lines) if pat.match(line)]
-        if path[1] < len(hits):
-            start = hits[path[1]]
-            if len(path) >= 3 and isinstance(path[2], str):
-                return key_line(start, path[2]) or start + 1
-            return start + 1
-        return key_line(0, head)
-    pat = re.compile(rf"^\s*\[\s*{re.escape(head)}\s*\]")
-    hits = [i for i, line in enumerate(lines) if pat.match(line)]
-    if hits:
-        if len(path) >= 2 and isinstance(path[1], str):
-            return key_line(hits[0], path[1]) or hits[0] + 1
-        return hits[0] + 1
-    return key_line(0, head)
+def _find_line(text: str, path: Sequence[Any]) -> int | None:
+    """Line of a field in a TOML file (1-based): of the field itself or of the
+    nearest enclosing table or key that a line scan can find; None if none."""
+    known = toml_line_map(text)
+    for n in range(len(path), 0, -1):
+        line = known.get(tuple(path[:n]))
+        if line is not None:
+            return line
+    return None
 
 
 class _Reader:
@@ -230,6 +285,8 @@ def _validate(doc: dict[str, Any], r: _Reader) -> None:
             if extra
             else msg
         )
+        if extra:
+            where = [*where, extra[0]]  # so that the line is the unknown key's
     elif err.validator == "required":
         msg = msg.replace("is a required property", "is missing")
     elif err.validator in ("oneOf", "anyOf"):
@@ -347,8 +404,8 @@ def _bodies(r: _Reader) -> list[Body]:
                     f"`like` names unknown body {raw['like']!r}{hint}", [*where, "like"]
                 )
             base = raw_by_name[raw["like"]]
-            copied = ("nodes", "bars", "mass", "masses")
-            if "mass" in raw or "masses" in raw:  # its own masses replace the copied ones
+            copied: tuple[str, ...] = ("nodes", "bars", "mass", "masses")
+            if "mass" in raw or "masses" in raw:  # its own masses replace these
                 copied = ("nodes", "bars")
             spec = {**{k: v for k, v in base.items() if k in copied}, **raw}
             spec.pop("like")
@@ -399,12 +456,27 @@ def _bodies(r: _Reader) -> list[Body]:
             )
         except ModelError as err:
             msg = re.sub(rf"^body {re.escape(repr(name))}: ", "", str(err))
-            field = (
-                [*where, "bars"]
-                if "bars[" in msg
-                else ([*where, "masses"] if "mass" in msg else where)
-            )
+            node = re.search(r"mass of node '([^']+)'", msg)
+            if "bars[" in msg:
+                field = [*where, "bars", int(re.search(r"bars\[(\d+)\]", msg).group(1))]  # type: ignore[union-attr]
+            elif node:
+                field = [
+                    *where,
+                    "mass" if "mass" in spec and "masses" not in spec else "masses",
+                    node.group(1),
+                ]
+            elif msg.startswith("mass"):
+                field = [*where, "mass"]
+            else:
+                field = where
             raise r.fail(msg, field) from None
+    for i, b in enumerate(out):
+        if b.dimension != out[0].dimension:
+            raise r.fail(
+                f"body {b.name!r} is {b.dimension}D but {out[0].name!r} is {out[0].dimension}D:"
+                " every body needs the same number of coordinates",
+                ["bodies", i, "nodes"],
+            )
     return out
 
 
@@ -594,6 +666,8 @@ def _motion(
         at = np.array(
             [kf.get("at", float(i)) for i, kf in enumerate(keys)], dtype=float
         )
+        if not np.all(np.isfinite(at)):
+            raise r.fail("keyframe times `at` must be finite", [*where, "keyframes"])
         if np.any(np.diff(at) <= 0):
             raise r.fail("keyframe times `at` must increase", [*where, "keyframes"])
         steps = int(raw.get("steps", len(keys)))
