@@ -46,6 +46,8 @@ __all__ = [
 ]
 
 FORMAT_VERSION = 1
+#: the most poses a file may ask for (a guard against typos like 1e9 steps)
+MAX_POSES = 1_000_000
 
 
 class FileError(ModelError):
@@ -173,7 +175,11 @@ def _find_line(text: str, path: Sequence[Any]) -> int | None:
     nearest enclosing table or key that a line scan can find; None if none."""
     known = toml_line_map(text)
     for n in range(len(path), 0, -1):
-        line = known.get(tuple(path[:n]))
+        prefix = tuple(path[:n])
+        line = known.get(prefix)
+        if line is None:  # e.g. [motion.generator] but no [motion]: first line inside
+            inside = [v for k, v in known.items() if k[:n] == prefix]
+            line = min(inside) if inside else None
         if line is not None:
             return line
     return None
@@ -319,11 +325,29 @@ def example_from_dict(
     for ref, f in doc.get("loads", {}).items():
         _check_ref(r, ref, nodes, ["loads", ref])
         loads[ref] = r.vec(f, ["force"] * d, ["loads", ref])
+    g = r.q(gravity.get("g", 9.81), "acceleration", ["gravity", "g"])
+    if g < 0:
+        raise r.fail(
+            f"g must be >= 0 (set its sense with `direction`), got {g}",
+            ["gravity", "g"],
+        )
+    if "direction" in gravity:
+        direction = r.vec(
+            gravity["direction"], ["dimensionless"] * d, ["gravity", "direction"]
+        )
+        if not any(direction):
+            raise r.fail(
+                "the direction of gravity must not be zero", ["gravity", "direction"]
+            )
+    pins = sup.get("pinned", [])
+    for i, ref in enumerate(pins):
+        if ref in pins[:i]:
+            raise r.fail(f"{ref!r} is pinned twice", ["supports", "pinned", i])
     try:
         robot = Robot(
             bodies,
             cables,
-            gravity=r.q(gravity.get("g", 9.81), "acceleration", ["gravity", "g"]),
+            gravity=g,
             gravity_direction=(
                 r.vec(
                     gravity["direction"],
@@ -343,7 +367,7 @@ def example_from_dict(
         raise
     except ModelError as err:
         raise r.fail(str(err)) from None
-    options = _options(r, doc.get("solve", {}))
+    options = _options(r, doc.get("solve", {}), robot.num_cables)
     poses, calibration = _motion(r, robot, doc.get("motion", {}))
     return Example(
         name=doc.get("name", Path(path).stem),
@@ -537,6 +561,12 @@ def _cables(r: _Reader, nodes: Mapping[str, Sequence[str]]) -> list[Cable]:
                     [*where, "bodies", j],
                 )
         prefix = cset.get("node_prefix", {})
+        for body in prefix:
+            if body not in chain:
+                raise r.fail(
+                    f"node_prefix names {body!r}, which is not in this set's bodies",
+                    [*where, "node_prefix", body],
+                )
         set_kw = _cable_kwargs(r, cset, where)
         for k in range(1, len(chain)):
             a, b = chain[k - 1], chain[k]
@@ -560,21 +590,31 @@ def _cables(r: _Reader, nodes: Mapping[str, Sequence[str]]) -> list[Cable]:
     return out
 
 
-def _options(r: _Reader, raw: Mapping[str, Any]) -> dict[str, Any]:
+def _options(r: _Reader, raw: Mapping[str, Any], num_cables: int) -> dict[str, Any]:
     out: dict[str, Any] = {}
     if "objective" in raw:
-        out["objective"] = (
-            raw["objective"]
-            if isinstance(raw["objective"], str)
-            else np.asarray(raw["objective"], dtype=float)
-        )
-    for key, kind in (
-        ("min_force_density", "force_density"),
-        ("min_rest_length", "length"),
-        ("max_tension", "force"),
+        obj = raw["objective"]
+        if isinstance(obj, str):
+            out["objective"] = obj
+        else:
+            w = np.asarray(obj, dtype=float)
+            if w.shape != (num_cables,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
+                raise r.fail(
+                    f"objective weights must be {num_cables} finite numbers > 0 (one per"
+                    f" cable), got {obj!r}",
+                    ["solve", "objective"],
+                )
+            out["objective"] = w
+    for key, kind, lowest in (
+        ("min_force_density", "force_density", ">= 0"),
+        ("min_rest_length", "length", ">= 0"),
+        ("max_tension", "force", "> 0"),
     ):
         if key in raw:
-            out[key] = r.q(raw[key], kind, ["solve", key])
+            v = r.q(raw[key], kind, ["solve", key])
+            if v < 0 or (lowest == "> 0" and v == 0):
+                raise r.fail(f"must be {lowest}, got {v:g}", ["solve", key])
+            out[key] = v
     return out
 
 
@@ -625,6 +665,11 @@ def _pose_array(r: _Reader, robot: Robot, raw: Any, where: Sequence[Any]) -> Flo
             )
             if T is None or T.shape != (d + 1, d + 1) or not np.all(np.isfinite(T)):
                 raise r.fail(f"a transform must be {d + 1} x {d + 1} finite numbers", w)
+            if not np.array_equal(T[d], np.eye(d + 1)[d]):
+                raise r.fail(
+                    f"the last row of a transform must be {np.eye(d + 1)[d].tolist()}",
+                    w,
+                )
             try:
                 check_rotation_matrix(T[:d, :d], name="its rotation")
             except ValueError as err:
@@ -666,11 +711,20 @@ def _motion(
         at = np.array(
             [kf.get("at", float(i)) for i, kf in enumerate(keys)], dtype=float
         )
-        if not np.all(np.isfinite(at)):
-            raise r.fail("keyframe times `at` must be finite", [*where, "keyframes"])
-        if np.any(np.diff(at) <= 0):
-            raise r.fail("keyframe times `at` must increase", [*where, "keyframes"])
+        for i in range(len(at)):
+            if not np.isfinite(at[i]):
+                raise r.fail(
+                    "a keyframe time `at` must be finite",
+                    [*where, "keyframes", i, "at"],
+                )
+            if i and at[i] <= at[i - 1]:
+                raise r.fail(
+                    f"keyframe times `at` must increase ({at[i - 1]:g} then {at[i]:g})",
+                    [*where, "keyframes", i, "at"],
+                )
         steps = int(raw.get("steps", len(keys)))
+        if steps > MAX_POSES:
+            raise r.fail(f"at most {MAX_POSES} poses, got {steps}", [*where, "steps"])
         times = np.linspace(at[0], at[-1], steps)
         F = np.array(frames)
         sampled = np.empty((steps, *F.shape[1:]))
@@ -749,17 +803,20 @@ def _generated(r: _Reader, robot: Robot, raw: Mapping[str, Any]) -> FloatArray:
             )
         w = [*where, key]
         if k == "int":
-            if (
-                not isinstance(raw[key], int)
-                or isinstance(raw[key], bool)
-                or raw[key] < 1
-            ):
-                raise r.fail(f"expected a positive integer, got {raw[key]!r}", w)
+            v = raw[key]
+            if not isinstance(v, int) or isinstance(v, bool) or not 1 <= v <= MAX_POSES:
+                raise r.fail(f"expected an integer from 1 to {MAX_POSES}, got {v!r}", w)
             args[key] = raw[key]
         elif isinstance(k, tuple):
             args[key] = r.vec(raw[key], [k[0]] * k[1], w)
         else:
             args[key] = r.q(raw[key], k, w)
+    gen_d = 2 if kind.endswith("_2d") else 3
+    if gen_d != robot.dimension:
+        raise r.fail(
+            f"{kind} makes {gen_d}D poses, but the robot is {robot.dimension}D",
+            [*where, "type"],
+        )
     out = np.asarray(getattr(generators, kind)(**args), dtype=float)
     if out.ndim == 2:
         out = out[None]

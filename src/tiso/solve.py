@@ -537,6 +537,18 @@ def solve_problem(
         raise ModelError(
             f"`time_limit` must be a number of seconds > 0, got {time_limit!r}"
         )
+    for what, arr in (
+        ("A_b", problem.A_b),
+        ("p_b", problem.p_b),
+        ("weights", problem.weights),
+        ("lower", problem.lower),
+        ("upper", np.nan_to_num(problem.upper, posinf=0.0)),
+    ):
+        if not np.all(np.isfinite(arr)):
+            raise ModelError(
+                f"the problem's {what} holds values that are not finite numbers: a"
+                " coordinate, mass, load or stiffness is too large (or NaN)"
+            )
     if warm_start is not None:
         warm_start = np.asarray(warm_start, dtype=float)
         if warm_start.shape != (problem.num_cables,):

@@ -1,9 +1,9 @@
 """Numbers with units in robot files: SI by default, or a string with a unit.
 
 ``"4.79 lbf/in"``, ``"10 cm"`` and ``"15 deg"`` are converted with pint's
-exact unit definitions to N/m, m and rad (in floating point, so e.g.
-``"2.2 cm"`` is 0.022000000000000002). A bare number is taken in SI units
-(angles in radians).
+unit definitions to N/m, m and rad, in exact rational arithmetic and rounded
+once at the end (so ``"2.2 cm"`` is 0.022; angles involve pi, which is a
+float). A bare number is taken in SI units (angles in radians).
 """
 
 from __future__ import annotations
@@ -31,9 +31,13 @@ DIMENSIONS = {
 
 @functools.cache
 def _registry() -> Any:
+    import fractions
+
     import pint
 
-    return pint.UnitRegistry()
+    # exact rational arithmetic: "2.2 cm" is 0.022 and "4.79 lbf/in" is the
+    # correctly rounded value of 4.79 * 4.4482216152605 / 0.0254 N/m
+    return pint.UnitRegistry(non_int_type=fractions.Fraction)
 
 
 def to_si(value: Any, kind: str, where: str) -> float:
@@ -64,30 +68,21 @@ def to_si(value: Any, kind: str, where: str) -> float:
         import pint
 
         ureg = _registry()
+        q = None
         try:
             q = ureg.Quantity(value.strip())
-        except (
-            pint.errors.PintError,
-            ValueError,
-            TypeError,
-            AttributeError,
-            SyntaxError,
-            KeyError,
-        ) as err:
-            raise ModelError(
-                f"{where}: cannot read {value!r} as {words}: {err}".rstrip()
-            ) from None
-        if not isinstance(q, ureg.Quantity):  # a bare number in a string
-            q = ureg.Quantity(float(q), "")
-        try:
-            out = float(q.to(unit).magnitude) if unit else float(q.to("").magnitude)
+            if not isinstance(q, ureg.Quantity):  # a bare number in a string
+                q = ureg.Quantity(q, "")
+            out = float((q.to(unit) if unit else q.to("")).magnitude)
         except pint.errors.DimensionalityError:
             raise ModelError(
-                f"{where}: {value!r} is not {words} (its unit is {q.units:~})"
+                f"{where}: {value!r} is not {words} (its unit is"
+                f" {format(q.units, '~') if q is not None else '?'})"
             ) from None
-        except (TypeError, ValueError) as err:
+        except Exception as err:  # pint's parser raises many kinds: all mean unreadable
+            reason = str(err) or type(err).__name__
             raise ModelError(
-                f"{where}: cannot read {value!r} as {words}: {err}"
+                f"{where}: cannot read {value!r} as {words}: {reason}"
             ) from None
     else:
         raise ModelError(

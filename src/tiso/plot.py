@@ -1,0 +1,989 @@
+"""Pictures of robots, their cable tensions and their motions (matplotlib).
+
+matplotlib is imported inside the functions, so ``import tiso`` does not
+import it and never selects a backend. ``plot_*`` functions draw into the
+Axes they are given (a new figure is made when `ax` is None) and return it;
+nothing here calls ``plt.show()``. Functions that write files make their own
+figures without pyplot and write atomically.
+
+Every artist that stands for a part of the robot has a ``gid``, so a picture
+can be inspected: ``"cable:<name>"`` and ``"bar:<i>"`` for the lines,
+``"nodes"``, ``"anchored_nodes"`` and ``"pinned_nodes"`` for the node
+markers, ``"node_label:<i>"`` and ``"cable_label:<name>"`` for the labels.
+
+Examples
+--------
+>>> import tiso
+>>> from tiso.plot import plot_robot
+>>> ex = tiso.load_example("spine2d-bending")
+>>> traj = ex.solve()
+>>> ax = plot_robot(ex.robot, traj.solutions[-1])
+>>> len(ax.lines) == ex.robot.num_cables + ex.robot.num_bars
+True
+>>> import matplotlib.pyplot as plt
+>>> plt.close(ax.figure)
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._typing import FloatArray
+from .exceptions import ModelError
+from .model import Robot
+
+__all__ = [
+    "BOUND_CODES",
+    "animate",
+    "cable_sets",
+    "paper_figures",
+    "plot_active_bounds",
+    "plot_robot",
+    "plot_tensions",
+]
+
+#: Codes of the image drawn by :func:`plot_active_bounds`; a failed pose is 4.
+BOUND_CODES = {"": 0, "min_force_density": 1, "min_rest_length": 2, "max_tension": 3}
+_FAILED_CODE = 4
+_BOUND_NAMES = {
+    "": "no bound",
+    "min_force_density": "at min. force density",
+    "min_rest_length": "at min. rest length",
+    "max_tension": "at max. tension",
+}
+#: line style and midpoint marker of a cable at each bound
+_BOUND_STYLES: dict[str, tuple[Any, str]] = {
+    "": ("-", ""),
+    "min_force_density": ("--", ""),
+    "min_rest_length": (":", "o"),
+    "max_tension": ("-.", "X"),
+}
+_BOUND_COLORS = ("#f2f2f2", "tab:blue", "tab:orange", "tab:red", "0.35")
+#: colours of the cable sets, after the original's plotCableTensions (r g b m c y k)
+_SET_COLORS = (
+    "tab:red",
+    "tab:green",
+    "tab:blue",
+    "m",
+    "tab:cyan",
+    "tab:olive",
+    "k",
+    "tab:orange",
+    "tab:brown",
+    "tab:purple",
+    "tab:gray",
+    "tab:pink",
+)
+_SET_MARKERS = ("s", "o", "v", "^", "D", "P", "X", "*", "<", ">", "h", "p")
+_QUANTITIES = {
+    "tensions": "tension (N)",
+    "force_densities": "force density (N/m)",
+    "rest_lengths": "rest length (m)",
+    "retractions": "retraction (m)",
+}
+_NO_TENSION = (0.6, 0.6, 0.6, 1.0)
+_CABLE_RED = "tab:red"
+_FRAME_SIZE = (6.4, 4.8)
+
+
+# --------------------------------------------------------------------- helpers
+def _rgba(color: Any) -> tuple[float, float, float, float]:
+    from matplotlib.colors import to_rgba
+
+    r, g, b, a = to_rgba(color)
+    return (r, g, b, a)
+
+
+def _check_coordinates(robot: Robot, X: Any, what: str) -> FloatArray:
+    try:
+        arr = np.asarray(X, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ModelError(f"`{what}` must be numbers, got {type(X).__name__}") from err
+    want = (robot.num_nodes, robot.dimension)
+    if arr.shape != want:
+        raise ModelError(f"`{what}` must have shape {want}, got {arr.shape}")
+    return arr
+
+
+def _check_per_cable(robot: Robot, values: Any, what: str) -> FloatArray:
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ModelError(f"`{what}` must be numbers, got {values!r}") from err
+    if arr.shape != (robot.num_cables,):
+        raise ModelError(
+            f"`{what}` must have shape ({robot.num_cables},), got {arr.shape}"
+        )
+    return arr
+
+
+def _check_bounds(robot: Robot, active_bounds: Any) -> tuple[str, ...]:
+    if active_bounds is None:
+        return ("",) * robot.num_cables
+    if isinstance(active_bounds, str):
+        raise ModelError(
+            f"`active_bounds` must be a sequence of one entry per cable, got {active_bounds!r}"
+        )
+    out = tuple("" if a is None else a for a in active_bounds)
+    if len(out) != robot.num_cables:
+        raise ModelError(
+            f"`active_bounds` must have {robot.num_cables} entries (one per cable),"
+            f" got {len(out)}"
+        )
+    for i, a in enumerate(out):
+        if a not in BOUND_CODES:
+            raise ModelError(
+                f"active_bounds[{i}] must be one of {sorted(BOUND_CODES)}, got {a!r}"
+            )
+    return out
+
+
+def _check_traj(robot: Robot, traj: Any) -> None:
+    names = getattr(traj, "cable_names", None)
+    if names is None or not hasattr(traj, "tensions"):
+        raise ModelError(
+            f"`traj` must be a tiso.TrajectorySolution, got {type(traj).__name__}"
+        )
+    if tuple(names) != robot.cable_names:
+        raise ModelError(
+            "`traj` does not belong to `robot`: its cables are"
+            f" {list(names)[:4]}..., the robot's {list(robot.cable_names)[:4]}..."
+        )
+
+
+def _new_axes(dimension: int) -> Any:
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure()
+    return fig.add_subplot(projection="3d" if dimension == 3 else None)
+
+
+def _check_axes(ax: Any, dimension: int) -> Any:
+    if ax is None:
+        return _new_axes(dimension)
+    is_3d = getattr(ax, "name", "") == "3d"
+    if dimension == 3 and not is_3d:
+        raise ModelError(
+            "a 3D robot needs a 3D Axes (e.g. fig.add_subplot(projection='3d')),"
+            f" got a {getattr(ax, 'name', type(ax).__name__)!r} Axes"
+        )
+    if dimension == 2 and is_3d:
+        raise ModelError("a 2D robot needs a 2D Axes, got a 3D Axes")
+    return ax
+
+
+def cable_sets(robot: Robot) -> list[tuple[tuple[int, int], list[int]]]:
+    """Group the cables by the unordered pair of bodies they join.
+
+    Parameters
+    ----------
+    robot : Robot
+
+    Returns
+    -------
+    list of ((int, int), list of int)
+        ``((body_a, body_b), cable_indices)`` for each set, in the order in
+        which the sets first appear among the cables; ``body_a < body_b``.
+    """
+    groups: dict[tuple[int, int], list[int]] = {}
+    for i, (j, k) in enumerate(robot.cable_nodes):
+        a, b = int(robot.body_of_node[j]), int(robot.body_of_node[k])
+        groups.setdefault((min(a, b), max(a, b)), []).append(i)
+    return list(groups.items())
+
+
+def _set_colors(count: int) -> list[tuple[float, float, float, float]]:
+    colors = [_rgba(c) for c in _SET_COLORS[:count]]
+    if count > len(colors):
+        import matplotlib
+
+        extra = count - len(colors)
+        hsv = matplotlib.colormaps["hsv"]
+        colors += [_rgba(hsv((i + 0.5) / extra)) for i in range(extra)]
+    return colors
+
+
+def _cable_set_styles(
+    robot: Robot,
+) -> tuple[list[tuple[float, float, float, float]], list[str], list[int]]:
+    """Colour, marker and set index of every cable."""
+    sets = cable_sets(robot)
+    palette = _set_colors(len(sets))
+    colors: list[Any] = [None] * robot.num_cables
+    markers = [""] * robot.num_cables
+    set_of = [0] * robot.num_cables
+    for g, (_, members) in enumerate(sets):
+        for j, i in enumerate(members):
+            colors[i] = palette[g]
+            markers[i] = _SET_MARKERS[j % len(_SET_MARKERS)]
+            set_of[i] = g
+    return colors, markers, set_of
+
+
+def _draw_robot(
+    ax: Any,
+    robot: Robot,
+    X: FloatArray,
+    cable_colors: Sequence[Any],
+    *,
+    active_bounds: Sequence[str] | None = None,
+    labels: bool = False,
+    label_cables: Sequence[int] | None = None,
+    bar_color: Any = "k",
+    node_color: Any = "tab:blue",
+    markers: bool = True,
+    gid_prefix: str = "",
+    zorder: float = 2.0,
+) -> None:
+    """Draw bars, cables and nodes of one pose into `ax` (no legend or colorbar)."""
+    d = robot.dimension
+    bounds = active_bounds if active_bounds is not None else ("",) * robot.num_cables
+    lw_bar = 3.0 if d == 2 else 2.5
+    for i, (j, k) in enumerate(robot.bar_nodes):
+        pts = X[[j, k]].T
+        ax.plot(
+            *pts,
+            color=bar_color,
+            linewidth=lw_bar,
+            solid_capstyle="round",
+            zorder=zorder,
+            gid=f"{gid_prefix}bar:{i}",
+        )
+    for i, (j, k) in enumerate(robot.cable_nodes):
+        a, b = X[j], X[k]
+        pts = np.array([a, 0.5 * (a + b), b]).T
+        style, marker = _BOUND_STYLES[bounds[i]]
+        ax.plot(
+            *pts,
+            color=cable_colors[i],
+            linestyle=style,
+            linewidth=1.6,
+            marker=marker or None,
+            markevery=[1],
+            markersize=6,
+            markerfacecolor="white" if marker == "o" else cable_colors[i],
+            zorder=zorder + 1,
+            gid=f"{gid_prefix}cable:{robot.cable_names[i]}",
+        )
+    if not markers:
+        return
+    kw: dict[str, Any] = {"depthshade": False} if d == 3 else {}
+    ax.scatter(
+        *X.T,
+        s=18,
+        color=node_color,
+        edgecolors="k",
+        linewidths=0.5,
+        zorder=zorder + 2,
+        gid=f"{gid_prefix}nodes",
+        **kw,
+    )
+    anchored = np.flatnonzero(~robot.free_nodes)
+    if anchored.size:
+        ax.scatter(
+            *X[anchored].T,
+            s=70,
+            marker="^",
+            color="tab:green",
+            edgecolors="k",
+            linewidths=0.6,
+            zorder=zorder + 3,
+            gid=f"{gid_prefix}anchored_nodes",
+            **kw,
+        )
+    pinned = np.asarray(robot.pinned_nodes, dtype=int)
+    if pinned.size:
+        ax.scatter(
+            *X[pinned].T,
+            s=70,
+            marker="v",
+            color="tab:orange",
+            edgecolors="k",
+            linewidths=0.6,
+            zorder=zorder + 3,
+            gid=f"{gid_prefix}pinned_nodes",
+            **kw,
+        )
+    if labels:
+        span = float(np.ptp(X, axis=0).max()) or 1.0
+        off = np.full(d, 0.015 * span)
+        for j in range(robot.num_nodes):
+            ax.text(
+                *(X[j] + off),
+                str(j),
+                fontsize=8,
+                color="k",
+                zorder=zorder + 4,
+                gid=f"{gid_prefix}node_label:{j}",
+            )
+        which = range(robot.num_cables) if label_cables is None else label_cables
+        for i in which:
+            j, k = robot.cable_nodes[i]
+            mid = 0.5 * (X[j] + X[k]) + off
+            ax.text(
+                *mid,
+                robot.cable_names[i],
+                fontsize=8,
+                color=_rgba(cable_colors[i])[:3],
+                zorder=zorder + 4,
+                gid=f"{gid_prefix}cable_label:{robot.cable_names[i]}",
+            )
+
+
+def _finish_axes(ax: Any, dimension: int) -> None:
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    if dimension == 3:
+        from matplotlib.ticker import MaxNLocator
+
+        ax.set_zlabel("z (m)")
+        ax.set_aspect("equal")
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+            axis.set_major_locator(MaxNLocator(nbins=4))
+    else:
+        ax.set_aspect("equal", adjustable="datalim")
+
+
+def _legend_handles(
+    robot: Robot, bounds: Sequence[str], *, with_nodes: bool = True
+) -> list[Any]:
+    from matplotlib.lines import Line2D
+
+    handles: list[Any] = []
+    for kind in ("min_force_density", "min_rest_length", "max_tension"):
+        if kind in bounds:
+            style, marker = _BOUND_STYLES[kind]
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    color="0.3",
+                    linestyle=style,
+                    marker=marker or None,
+                    markerfacecolor="white" if marker == "o" else "0.3",
+                    label=_BOUND_NAMES[kind],
+                )
+            )
+    if with_nodes and (~robot.free_nodes).any():
+        handles.append(
+            Line2D(
+                [],
+                [],
+                linestyle="",
+                marker="^",
+                color="tab:green",
+                markeredgecolor="k",
+                label="anchored node",
+            )
+        )
+    if with_nodes and robot.pinned_nodes.size:
+        handles.append(
+            Line2D(
+                [],
+                [],
+                linestyle="",
+                marker="v",
+                color="tab:orange",
+                markeredgecolor="k",
+                label="pinned node",
+            )
+        )
+    return handles
+
+
+def _tension_colors(
+    tensions: FloatArray, norm: Any, cmap: Any
+) -> list[tuple[float, float, float, float]]:
+    """Colour of every cable: its tension on `cmap`, grey where NaN."""
+    return [_rgba(cmap(norm(F))) if np.isfinite(F) else _NO_TENSION for F in tensions]
+
+
+def _tension_norm(values: ArrayLike) -> Any:
+    from matplotlib.colors import Normalize
+
+    arr = np.asarray(values, dtype=float)
+    top = float(np.nanmax(arr)) if np.isfinite(arr).any() else 0.0
+    return Normalize(vmin=0.0, vmax=top if top > 0 else 1.0)
+
+
+# ------------------------------------------------------------------ plot_robot
+def plot_robot(
+    robot: Robot,
+    coordinates_or_solution: Any,
+    *,
+    tensions: ArrayLike | None = None,
+    active_bounds: Sequence[str] | None = None,
+    ax: Any = None,
+    labels: bool = False,
+    cmap: Any = "viridis",
+    colorbar: bool = True,
+    title: str | None = None,
+) -> Any:
+    """Draw one pose of a robot: bars, nodes and cables coloured by tension.
+
+    Bars are thick black lines and nodes dots; nodes of anchored bodies get a
+    green triangle and pinned nodes (feet) an orange downward triangle. With
+    tensions, each cable's colour is its tension on `cmap` from 0 to the
+    largest tension (a colorbar labelled "tension (N)" shows the scale);
+    without, cables are red. A cable at a bound is drawn dashed (minimum
+    force density), dotted with a hollow circle at its middle (minimum rest
+    length) or dash-dotted with a cross (maximum tension), and the legend
+    names each kind present.
+
+    Parameters
+    ----------
+    robot : Robot
+    coordinates_or_solution : array-like, shape (n, d), or StaticsSolution
+        Node coordinates in m, or a solution whose problem's coordinates,
+        tensions and active bounds are drawn.
+    tensions : array-like, shape (s,), optional
+        Cable tensions in N (NaN draws a cable grey). Taken from the
+        solution when one is given and this is None.
+    active_bounds : sequence of str, length s, optional
+        Per cable "", "min_force_density", "min_rest_length" or
+        "max_tension". Taken from the solution when one is given.
+    ax : matplotlib Axes, optional
+        Where to draw; a 3D robot needs a 3D Axes. A new figure when None.
+    labels : bool, optional
+        Write node numbers (0-based global indices) and cable names.
+    cmap : str or Colormap, optional
+        Colormap of the tensions (default "viridis").
+    colorbar : bool, optional
+        Add a colorbar when tensions are drawn (default True).
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib Axes
+
+    Raises
+    ------
+    ModelError
+        If the coordinates, tensions or bounds do not fit the robot, or a
+        3D robot is given a 2D Axes.
+    """
+    import matplotlib
+    from matplotlib.cm import ScalarMappable
+
+    d = robot.dimension
+    problem = getattr(coordinates_or_solution, "problem", None)
+    if problem is not None and hasattr(coordinates_or_solution, "tensions"):
+        if problem.coordinates is None:
+            raise ModelError("the solution's problem has no node coordinates to draw")
+        X = _check_coordinates(robot, problem.coordinates, "solution coordinates")
+        if tensions is None:
+            tensions = coordinates_or_solution.tensions
+        if active_bounds is None:
+            active_bounds = coordinates_or_solution.active_bounds
+    else:
+        X = _check_coordinates(robot, coordinates_or_solution, "coordinates")
+    F = None if tensions is None else _check_per_cable(robot, tensions, "tensions")
+    bounds = _check_bounds(robot, active_bounds)
+    ax = _check_axes(ax, d)
+    cm = matplotlib.colormaps[cmap] if isinstance(cmap, str) else cmap
+    norm = _tension_norm(F if F is not None else [0.0])
+    colors: list[Any] = (
+        [_CABLE_RED] * robot.num_cables if F is None else _tension_colors(F, norm, cm)
+    )
+    _draw_robot(ax, robot, X, colors, active_bounds=bounds, labels=labels)
+    _finish_axes(ax, d)
+    handles = _legend_handles(robot, bounds)
+    if handles:
+        ax.legend(handles=handles, loc="best", fontsize="small")
+    if F is not None and colorbar:
+        sm = ScalarMappable(norm=norm, cmap=cm)
+        ax.figure.colorbar(
+            sm, ax=ax, label="tension (N)", shrink=0.8, pad=0.15 if d == 3 else 0.05
+        )
+    if title is not None:
+        ax.set_title(title)
+    return ax
+
+
+# ---------------------------------------------------------------- plot_tensions
+def _quantity(
+    traj: Any, quantity: str, calibration_lengths: ArrayLike | None
+) -> FloatArray:
+    if quantity not in _QUANTITIES:
+        raise ModelError(
+            f"`quantity` must be one of {', '.join(map(repr, _QUANTITIES))}, got {quantity!r}"
+        )
+    if quantity == "retractions":
+        if calibration_lengths is None:
+            raise ModelError(
+                "quantity='retractions' needs `calibration_lengths` (cable lengths in m"
+                " at the calibration pose, e.g. Example.calibration_lengths)"
+            )
+        values: FloatArray = traj.retractions(calibration_lengths)
+        return values
+    out: FloatArray = np.asarray(getattr(traj, quantity), dtype=float)
+    return out
+
+
+def plot_tensions(
+    traj: Any,
+    robot: Robot,
+    *,
+    quantity: str = "tensions",
+    calibration_lengths: ArrayLike | None = None,
+    ax: Any = None,
+) -> Any:
+    """Plot one quantity of every cable over the poses of a trajectory.
+
+    As the paper's Figs. 4 and 5 (the original's plotCableTensions): the x
+    axis is the pose index (0-based), each set of cables between the same
+    two bodies has one colour (red, green, blue, magenta, ... in the order
+    the sets first appear) and each cable within its set one marker. The
+    legend, above the axes, has one row per set. Failed poses are shaded.
+
+    Parameters
+    ----------
+    traj : TrajectorySolution
+    robot : Robot
+        The robot `traj` was solved for.
+    quantity : {"tensions", "force_densities", "rest_lengths", "retractions"}
+        What to plot, in N, N/m, m and m. Retractions (``l0 - u``, see
+        :meth:`TrajectorySolution.retractions`) need `calibration_lengths`.
+    calibration_lengths : array-like, shape (s,), optional
+        Cable lengths at the calibration pose, in m.
+    ax : matplotlib Axes, optional
+        A new figure when None.
+
+    Returns
+    -------
+    matplotlib Axes
+
+    Raises
+    ------
+    ModelError
+        For an unknown quantity, missing calibration lengths, or a
+        trajectory of another robot.
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    _check_traj(robot, traj)
+    values = _quantity(traj, quantity, calibration_lengths)
+    if ax is None:
+        ax = plt.figure(figsize=(7.0, 4.5)).add_subplot()
+    T = values.shape[0]
+    x = np.arange(T)
+    colors, markers, _ = _cable_set_styles(robot)
+    handles: dict[int, Any] = {}
+    for i, name in enumerate(robot.cable_names):
+        (line,) = ax.plot(
+            x,
+            values[:, i],
+            color=colors[i],
+            marker=markers[i],
+            markersize=5,
+            linewidth=0.8,
+            alpha=0.85,
+            label=name,
+            gid=f"cable:{name}",
+        )
+        handles[i] = line
+    for t in getattr(traj, "failed", []):
+        ax.axvspan(t - 0.5, t + 0.5, color="0.88", zorder=0, gid=f"failed:{t}")
+    sets = cable_sets(robot)
+    sizes = {len(m) for _, m in sets}
+    if len(sizes) == 1 and len(sets) > 1:
+        # one row per set: the legend fills column by column
+        width = sizes.pop()
+        order = [sets[g][1][j] for j in range(width) for g in range(len(sets))]
+        ncol = width
+    else:
+        order = list(range(robot.num_cables))
+        ncol = min(robot.num_cables, 8)
+    ax.legend(
+        handles=[handles[i] for i in order],
+        ncol=ncol,
+        loc="lower center",
+        bbox_to_anchor=(0.5, 1.01),
+        fontsize="x-small",
+        frameon=False,
+        columnspacing=1.0,
+        handletextpad=0.3,
+        borderaxespad=0.0,
+    )
+    ax.set_xlabel("pose index")
+    ax.set_ylabel(_QUANTITIES[quantity])
+    ax.set_xlim(-0.5, T - 0.5)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+# ----------------------------------------------------------- plot_active_bounds
+def plot_active_bounds(traj: Any, robot: Robot, *, ax: Any = None) -> Any:
+    """Show which bound each cable is at in each pose, as a small image.
+
+    Rows are cables (in robot order, first at the top) and columns poses
+    (0-based). The image's values are the codes of :data:`BOUND_CODES`
+    (0 none, 1 minimum force density, 2 minimum rest length, 3 maximum
+    tension) and 4 for a pose that failed; its array has shape (s, T).
+
+    Parameters
+    ----------
+    traj : TrajectorySolution
+    robot : Robot
+    ax : matplotlib Axes, optional
+        A new figure when None.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+
+    _check_traj(robot, traj)
+    T, s = len(traj.active_bounds), robot.num_cables
+    codes = np.zeros((s, T), dtype=int)
+    failed = set(getattr(traj, "failed", []))
+    for t, row in enumerate(traj.active_bounds):
+        if t in failed:
+            codes[:, t] = _FAILED_CODE
+            continue
+        codes[:, t] = [BOUND_CODES[a] for a in row]
+    if ax is None:
+        ax = plt.figure(
+            figsize=(max(4.0, 2.5 + 0.2 * T), max(3.0, 1 + 0.18 * s))
+        ).add_subplot()
+    cmap = ListedColormap(list(_BOUND_COLORS))
+    norm = BoundaryNorm(np.arange(-0.5, len(_BOUND_COLORS)), cmap.N)
+    ax.imshow(
+        codes,
+        cmap=cmap,
+        norm=norm,
+        aspect="auto",
+        interpolation="nearest",
+        gid="active_bounds",
+    )
+    ax.set_xticks(np.arange(T)[:: max(1, T // 20)])
+    step = max(1, s // 40)
+    ax.set_yticks(np.arange(s)[::step])
+    ax.set_yticklabels(robot.cable_names[::step], fontsize="x-small")
+    ax.set_xticks(np.arange(-0.5, T), minor=True)
+    ax.set_yticks(np.arange(-0.5, s), minor=True)
+    ax.grid(which="minor", color="white", linewidth=0.5)
+    ax.tick_params(which="minor", length=0)
+    ax.set_xlabel("pose index")
+    ax.set_ylabel("cable")
+    names = [_BOUND_NAMES[k] for k in BOUND_CODES] + ["pose failed"]
+    shown = list(range(len(BOUND_CODES))) + ([_FAILED_CODE] if failed else [])
+    ax.legend(
+        handles=[
+            Patch(facecolor=_BOUND_COLORS[c], edgecolor="0.5", label=names[c])
+            for c in shown
+        ],
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        fontsize="small",
+        frameon=False,
+    )
+    return ax
+
+
+# ---------------------------------------------------------------------- files
+def _atomic_write(path: Path, write: Callable[[str], None]) -> Path:
+    """Call ``write(tmp)`` for a temporary file beside `path`, then move it there."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(
+        dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix
+    )
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def _save_figure(fig: Any, path: Path) -> Path:
+    fmt = path.suffix.lstrip(".").lower()
+    return _atomic_write(
+        path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=150, bbox_inches="tight")
+    )
+
+
+def _limits(coords: FloatArray) -> tuple[FloatArray, FloatArray]:
+    flat = coords.reshape(-1, coords.shape[-1])
+    flat = flat[np.isfinite(flat).all(axis=1)]
+    if flat.size == 0:
+        raise ModelError("the trajectory has no finite node coordinates to draw")
+    lo, hi = flat.min(axis=0), flat.max(axis=0)
+    pad = 0.05 * max(float((hi - lo).max()), 1e-9)
+    return lo - pad, hi + pad
+
+
+def _set_limits(ax: Any, lo: FloatArray, hi: FloatArray) -> None:
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    if lo.size == 3:
+        ax.set_zlim(lo[2], hi[2])
+
+
+def animate(
+    robot: Robot,
+    traj: Any,
+    path: str | os.PathLike[str],
+    *,
+    fps: float = 10,
+    dpi: float = 80,
+) -> Path:
+    """Write a trajectory as an animated GIF (or an MP4 with ffmpeg).
+
+    Each frame is one pose, with cables coloured by tension on one colour
+    scale for the whole trajectory (0 to the largest tension of any pose) and
+    cables at a bound styled as in :func:`plot_robot`. A pose that failed is
+    drawn with grey cables and its status in the title. Frames are 6.4 by
+    4.8 inches, so ``512 x 384`` pixels at the default dpi of 80. The file is
+    written to a temporary file in the same folder and then moved into
+    place, so `path` is either the old file or the whole new one.
+
+    Parameters
+    ----------
+    robot : Robot
+    traj : TrajectorySolution
+    path : str or path-like
+        Ends in ``.gif`` (written with Pillow) or ``.mp4`` (needs ffmpeg).
+    fps : float, optional
+        Frames (poses) per second.
+    dpi : float, optional
+        Pixels per inch of the frames.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    ModelError
+        For another suffix, an MP4 without ffmpeg on the PATH, or a
+        trajectory of another robot.
+    """
+    import matplotlib
+    from matplotlib import animation
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.figure import Figure
+
+    out = Path(path)
+    suffix = out.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ModelError(f"`path` must end in .gif or .mp4, got {str(out)!r}")
+    if suffix == ".mp4" and shutil.which("ffmpeg") is None:
+        raise ModelError(
+            "writing an .mp4 needs ffmpeg on the PATH, which was not found;"
+            " install ffmpeg or write a .gif"
+        )
+    for what, value in (("fps", fps), ("dpi", dpi)):
+        if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
+            raise ModelError(f"`{what}` must be a positive number, got {value!r}")
+    _check_traj(robot, traj)
+    coords = np.asarray(traj.node_coordinates, dtype=float)
+    if coords.shape[1:] != (robot.num_nodes, robot.dimension):
+        raise ModelError(
+            f"`traj.node_coordinates` must have shape (T, {robot.num_nodes},"
+            f" {robot.dimension}), got {coords.shape}"
+        )
+    d, T = robot.dimension, coords.shape[0]
+    lo, hi = _limits(coords)
+    F_all = np.asarray(traj.tensions, dtype=float)
+    norm = _tension_norm(F_all)
+    cm = matplotlib.colormaps["viridis"]
+    status = tuple(traj.status)
+
+    fig = Figure(figsize=_FRAME_SIZE, dpi=dpi)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(projection="3d" if d == 3 else None)
+    fig.colorbar(
+        ScalarMappable(norm=norm, cmap=cm),
+        ax=ax,
+        label="tension (N)",
+        shrink=0.8,
+        pad=0.15 if d == 3 else 0.05,
+    )
+
+    def frame(t: int) -> None:
+        ax.cla()
+        ok = status[t] == "optimal"
+        colors: list[Any] = (
+            _tension_colors(F_all[t], norm, cm)
+            if ok
+            else [_NO_TENSION] * robot.num_cables
+        )
+        bounds = traj.active_bounds[t] if ok else None
+        _draw_robot(ax, robot, coords[t], colors, active_bounds=bounds)
+        _set_limits(ax, lo, hi)
+        _finish_axes(ax, d)
+        if d == 2:
+            ax.set_aspect("equal", adjustable="box")
+        handles = _legend_handles(robot, bounds or (), with_nodes=False)
+        if handles:
+            ax.legend(handles=handles, loc="upper left", fontsize="x-small")
+        ax.set_title(f"pose {t} of {T - 1}" + ("" if ok else f" ({status[t]})"))
+
+    writers: Any = animation  # the stubs want an int fps; a float works
+    writer = (
+        writers.PillowWriter(fps=fps)
+        if suffix == ".gif"
+        else writers.FFMpegWriter(fps=fps)
+    )
+
+    def write(tmp: str) -> None:
+        with writer.saving(fig, tmp, dpi):
+            for t in range(T):
+                frame(t)
+                writer.grab_frame()
+
+    return _atomic_write(out, write)
+
+
+# --------------------------------------------------------------- paper figures
+def paper_figures(out_dir: str | os.PathLike[str]) -> list[Path]:
+    """Draw the paper's simulation figures from the built-in examples.
+
+    Fig. 1: the quadruped (``quadruped-bending``) in its first (extension)
+    and last (flexion) pose, cables coloured by tension on one scale.
+    Fig. 2: the labelled two-vertebra spine (``spine2d-single``): blue
+    nodes, black bars, red cables, node numbers and cable names.
+    Fig. 3: the bending 2D spine (``spine2d-bending``), initial pose in grey
+    and final pose with cables coloured by cable set, labelled in one set.
+    Fig. 4 and Fig. 5: cable tensions over the motion of the 2D spine and
+    of the quadruped (:func:`plot_tensions`).
+
+    Parameters
+    ----------
+    out_dir : str or path-like
+        Folder for the files (created if missing).
+
+    Returns
+    -------
+    list of pathlib.Path
+        ``fig1_quadruped_poses``, ``fig2_spine2d_labelled``,
+        ``fig3_spine2d_bending``, ``fig4_spine2d_tensions`` and
+        ``fig5_quadruped_tensions``, each as ``.png`` then ``.svg``.
+    """
+    import matplotlib
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.figure import Figure
+
+    from .robots import load_example
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths: list[Path] = []
+
+    def save(fig: Any, stem: str) -> None:
+        for ext in (".png", ".svg"):
+            paths.append(_save_figure(fig, out / f"{stem}{ext}"))
+
+    # Fig. 1: quadruped extension and flexion
+    quad = load_example("quadruped-bending")
+    qtraj = quad.solve()
+    robot = quad.robot
+    cm = matplotlib.colormaps["viridis"]
+    ends = (0, qtraj.num_poses - 1)
+    norm = _tension_norm(qtraj.tensions[list(ends)])
+    fig = Figure(figsize=(6.4, 7.0), layout="constrained")
+    axes = [fig.add_subplot(2, 1, k + 1, projection="3d") for k in range(2)]
+    lo, hi = _limits(qtraj.node_coordinates[list(ends)])
+    for ax, t, name in zip(axes, ends, ("extension", "flexion"), strict=True):
+        _draw_robot(
+            ax,
+            robot,
+            qtraj.node_coordinates[t],
+            _tension_colors(qtraj.tensions[t], norm, cm),
+            active_bounds=qtraj.active_bounds[t],
+        )
+        _set_limits(ax, lo, hi)
+        _finish_axes(ax, 3)
+        ax.view_init(elev=20, azim=-70)
+        ax.set_title(f"{name} (pose {t})")
+    axes[0].legend(
+        handles=_legend_handles(
+            robot, qtraj.active_bounds[0] + qtraj.active_bounds[-1]
+        ),
+        loc="upper left",
+        fontsize="small",
+    )
+    fig.colorbar(
+        ScalarMappable(norm=norm, cmap=cm),
+        ax=axes,
+        label="tension (N)",
+        location="bottom",
+        shrink=0.6,
+        aspect=30,
+    )
+    save(fig, "fig1_quadruped_poses")
+
+    # Fig. 2: the labelled two-vertebra spine
+    single = load_example("spine2d-single")
+    fig = Figure(figsize=(6.4, 4.0), layout="constrained")
+    ax = fig.add_subplot()
+    plot_robot(
+        single.robot,
+        single.robot.node_coordinates(single.poses[0]),
+        ax=ax,
+        labels=True,
+        title="two-vertebra tensegrity spine",
+    )
+    save(fig, "fig2_spine2d_labelled")
+
+    # Fig. 3: the bending 2D spine, initial pose grey
+    bend = load_example("spine2d-bending")
+    btraj = bend.solve()
+    robot = bend.robot
+    set_colors, _, _ = _cable_set_styles(robot)
+    fig = Figure(figsize=(6.4, 4.5), layout="constrained")
+    ax = fig.add_subplot()
+    first, last = 0, btraj.num_poses - 1
+    grey = (0.7, 0.7, 0.7, 1.0)
+    _draw_robot(
+        ax,
+        robot,
+        btraj.node_coordinates[first],
+        [grey] * robot.num_cables,
+        bar_color=grey,
+        node_color=grey,
+        markers=True,
+        gid_prefix="initial:",
+        zorder=1.0,
+    )
+    _draw_robot(
+        ax,
+        robot,
+        btraj.node_coordinates[last],
+        set_colors,
+        labels=True,
+        label_cables=cable_sets(robot)[0][1],
+        zorder=5.0,
+    )
+    _finish_axes(ax, 2)
+    ax.legend(handles=_legend_handles(robot, ()), loc="upper left", fontsize="small")
+    ax.set_title(f"bending 2D spine: pose {first} (grey) and pose {last}")
+    save(fig, "fig3_spine2d_bending")
+
+    # Fig. 4 and 5: tensions over the motions
+    for traj, rob, stem in (
+        (btraj, bend.robot, "fig4_spine2d_tensions"),
+        (qtraj, quad.robot, "fig5_quadruped_tensions"),
+    ):
+        fig = Figure(figsize=(7.0, 4.8), layout="constrained")
+        plot_tensions(traj, rob, ax=fig.add_subplot())
+        save(fig, stem)
+    return paths

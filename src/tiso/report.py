@@ -1,0 +1,705 @@
+"""A self-contained HTML report of a solved trajectory.
+
+One file that opens offline in any browser: plotly.js is embedded, and the
+page makes no network request (no CDN, no web fonts, no MathJax). It holds
+
+- a view of the robot (3D, or a plane for a 2D robot) with a pose slider;
+  cables are coloured by tension on one colour scale shared by every pose,
+  bars are black, and hovering a cable's midpoint shows its name, tension,
+  force density and rest length;
+- the tension, rest length and (when given) motor retraction of every cable
+  over the trajectory, one line per cable;
+- a summary table of the run and the messages of the poses that failed.
+
+Examples
+--------
+>>> import tempfile, pathlib
+>>> import tiso
+>>> from tiso.report import write_report
+>>> ex = tiso.load_example("spine2d-bending")
+>>> traj = ex.solve()
+>>> with tempfile.TemporaryDirectory() as tmp:
+...     path = write_report(pathlib.Path(tmp) / "spine.html", ex.robot, traj,
+...                         title=ex.name, summary=ex.summary)
+...     "HB1" in path.read_text(encoding="utf-8")
+True
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._typing import FloatArray
+from .exceptions import ModelError
+from .model import Robot
+from .trajectory import STATUSES, TrajectorySolution
+
+__all__ = ["write_report"]
+
+#: Colour scale of the cable tensions (low to high).
+TENSION_COLORSCALE = "Viridis"
+#: Colour of a cable at a pose that was not solved.
+UNSOLVED_COLOR = "rgb(170, 170, 170)"
+
+# The page's div ids (stable, so that scripts and tests can find the plots).
+ROBOT_DIV = "tiso-robot"
+TENSIONS_DIV = "tiso-tensions"
+REST_LENGTHS_DIV = "tiso-rest-lengths"
+RETRACTIONS_DIV = "tiso-retractions"
+
+_PLOTLY_CONFIG: dict[str, Any] = {
+    "displaylogo": False,
+    "showSendToCloud": False,
+    "typesetMath": False,
+    "responsive": True,
+    "toImageButtonOptions": {"format": "png", "scale": 2},
+}
+
+_CSS = """
+body { font-family: system-ui, -apple-system, "Segoe UI", Helvetica, Arial,
+       sans-serif; margin: 1.5rem auto; max-width: 1200px; padding: 0 1rem;
+       color: #222; }
+h1 { margin-bottom: 0.2rem; }
+p.summary { margin-top: 0; color: #555; }
+table.summary { border-collapse: collapse; margin: 0.5rem 0 1rem; }
+table.summary th, table.summary td { border-bottom: 1px solid #ddd;
+       padding: 0.25rem 0.8rem; text-align: left; }
+table.summary th { font-weight: 600; }
+table.summary td { font-variant-numeric: tabular-nums; }
+ul.failed li { margin-bottom: 0.3rem; }
+.note { color: #555; }
+"""
+
+
+def _fmt(x: float) -> str:
+    """A number with four significant figures, or an em dash for NaN."""
+    return "—" if not math.isfinite(x) else f"{x:.4g}"
+
+
+def _values(a: ArrayLike) -> list[float | None]:
+    """Plain floats for JSON, with NaN as None (a gap in plotly)."""
+    return [None if not math.isfinite(v) else float(v) for v in np.ravel(a)]
+
+
+def _check_inputs(
+    robot: Robot, traj: TrajectorySolution, retractions: ArrayLike | None
+) -> FloatArray | None:
+    if not isinstance(robot, Robot):
+        raise ModelError(f"`robot` must be a tiso.Robot, got {type(robot).__name__}")
+    if not isinstance(traj, TrajectorySolution):
+        raise ModelError(
+            f"`traj` must be a tiso.TrajectorySolution, got {type(traj).__name__}"
+        )
+    if tuple(traj.cable_names) != tuple(robot.cable_names):
+        raise ModelError(
+            "`traj` was not solved for `robot`: its cables are"
+            f" {list(traj.cable_names)}, the robot's are {list(robot.cable_names)}"
+        )
+    T, s = traj.num_poses, robot.num_cables
+    want = (T, robot.num_nodes, robot.dimension)
+    if traj.node_coordinates.shape != want:
+        raise ModelError(
+            f"`traj.node_coordinates` must have shape {want} for this robot,"
+            f" got {traj.node_coordinates.shape}"
+        )
+    if retractions is None:
+        return None
+    try:
+        r = np.asarray(retractions, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ModelError(f"`retractions` must be numbers, got {retractions!r}") from err
+    if r.shape != (T, s):
+        raise ModelError(f"`retractions` must have shape ({T}, {s}), got {r.shape}")
+    return r
+
+
+# ------------------------------------------------------------------ robot view
+def _segments(points: FloatArray, pairs: Any) -> list[list[float | None]]:
+    """Coordinates of line segments, separated by None, one list per axis."""
+    out: list[list[float | None]] = [[] for _ in range(points.shape[1])]
+    for a, b in pairs:
+        for k in range(points.shape[1]):
+            out[k] += _values([points[a, k], points[b, k]]) + [None]
+    return out
+
+
+def _axes_of(coords: Sequence[Any], d: int) -> dict[str, Any]:
+    """Trace coordinate keys (x, y and, in 3D, z) from per-axis lists."""
+    return {key: coords[k] for k, key in enumerate("xyz"[:d])}
+
+
+def _cable_hover(
+    name: str, status: str, F: float, q: float, u: float, ell: float, bound: str
+) -> str:
+    name = html.escape(name)
+    if status != "optimal":
+        return f"<b>{name}</b><br>not solved ({html.escape(status)})<br>length {_fmt(ell)} m"
+    rest = f"{_fmt(u)} m" if math.isfinite(u) else "— (no stiffness)"
+    text = (
+        f"<b>{name}</b><br>tension {_fmt(F)} N<br>force density {_fmt(q)} N/m"
+        f"<br>rest length {rest}<br>length {_fmt(ell)} m"
+    )
+    if bound:
+        text += f"<br>at bound: {html.escape(bound)}"
+    return text
+
+
+def _pose_traces(
+    robot: Robot,
+    traj: TrajectorySolution,
+    t: int,
+    cmax: float,
+) -> list[dict[str, Any]]:
+    """The traces that change from pose to pose: cables, bars, nodes, midpoints."""
+    import plotly.colors
+
+    d = robot.dimension
+    X = traj.node_coordinates[t]
+    status = traj.status[t]
+    F = traj.tensions[t]
+    traces: list[dict[str, Any]] = []
+    for i, (a, b) in enumerate(robot.cable_nodes):
+        solved = status == "optimal" and math.isfinite(F[i])
+        color = (
+            plotly.colors.sample_colorscale(
+                TENSION_COLORSCALE, [min(max(F[i] / cmax, 0.0), 1.0)]
+            )[0]
+            if solved
+            else UNSOLVED_COLOR
+        )
+        traces.append(
+            {
+                **_axes_of([_values(X[[a, b], k]) for k in range(d)], d),
+                "line": {
+                    "color": color,
+                    "width": 4 if d == 3 else 3,
+                    "dash": "solid" if solved else "dash",
+                },
+            }
+        )
+    traces.append(_axes_of(_segments(X, robot.bar_nodes), d))
+    traces.append(_axes_of([_values(X[:, k]) for k in range(d)], d))
+    mid = 0.5 * (X[robot.cable_nodes[:, 0]] + X[robot.cable_nodes[:, 1]])
+    hover = [
+        _cable_hover(
+            name,
+            status,
+            float(F[i]),
+            float(traj.force_densities[t, i]),
+            float(traj.rest_lengths[t, i]),
+            float(traj.cable_lengths[t, i]),
+            traj.active_bounds[t][i],
+        )
+        for i, name in enumerate(robot.cable_names)
+    ]
+    traces.append(
+        {
+            **_axes_of([_values(mid[:, k]) for k in range(d)], d),
+            "hovertext": hover,
+            # NaN (null in JSON): a number array that plotly accepts as colours
+            "marker": {"color": [float(v) for v in F]},
+        }
+    )
+    return traces
+
+
+def _pose_title(traj: TrajectorySolution, t: int) -> str:
+    status = traj.status[t]
+    if status != "optimal":
+        return f"pose {t}: {status}"
+    return f"pose {t}: largest tension {_fmt(float(np.nanmax(traj.tensions[t])))} N"
+
+
+def _robot_figure(robot: Robot, traj: TrajectorySolution) -> Any:
+    import plotly.graph_objects as go
+
+    d, s, T = robot.dimension, robot.num_cables, traj.num_poses
+    finite = traj.tensions[np.isfinite(traj.tensions)]
+    cmax = float(finite.max()) if finite.size and finite.max() > 0 else 1.0
+    Scatter = go.Scatter3d if d == 3 else go.Scatter
+    trace_type = "scatter3d" if d == 3 else "scatter"
+    first = _pose_traces(robot, traj, 0, cmax)
+
+    traces: list[Any] = []
+    for i, name in enumerate(robot.cable_names):
+        traces.append(
+            Scatter(
+                **first[i],
+                mode="lines",
+                name=html.escape(name),
+                hoverinfo="skip",
+                showlegend=False,
+            )
+        )
+    traces.append(
+        Scatter(
+            **first[s],
+            mode="lines",
+            name="bars",
+            line={"color": "black", "width": 7 if d == 3 else 5},
+            hoverinfo="skip",
+            showlegend=False,
+        )
+    )
+    anchored = ~np.asarray(robot.free_nodes)
+    pinned = np.zeros(robot.num_nodes, dtype=bool)
+    pinned[robot.pinned_nodes] = True
+    kind = np.where(pinned, "pinned", np.where(anchored, "anchored", ""))
+    traces.append(
+        Scatter(
+            **first[s + 1],
+            mode="markers",
+            name="nodes",
+            text=[
+                html.escape(n) + (f" ({k})" if k else "")
+                for n, k in zip(robot.node_names, kind, strict=True)
+            ],
+            hovertemplate="%{text}<extra></extra>",
+            marker={
+                "size": 4 if d == 3 else 7,
+                "color": np.where(pinned | anchored, "#c0392b", "#333333").tolist(),
+                "symbol": np.where(
+                    pinned, "diamond", np.where(anchored, "square", "circle")
+                ).tolist(),
+            },
+            showlegend=False,
+        )
+    )
+    traces.append(
+        Scatter(
+            **{k: v for k, v in first[s + 2].items() if k != "marker"},
+            mode="markers",
+            name="cable midpoints",
+            hovertemplate="%{hovertext}<extra></extra>",
+            marker={
+                "color": first[s + 2]["marker"]["color"],
+                "colorscale": TENSION_COLORSCALE,
+                "cmin": 0.0,
+                "cmax": cmax,
+                "size": 4 if d == 3 else 8,
+                "line": {"color": "white", "width": 0 if d == 3 else 1},
+                "showscale": True,
+                "colorbar": {"title": {"text": "tension (N)"}},
+            },
+            showlegend=False,
+        )
+    )
+    frames = []
+    for t in range(T):
+        frames.append(
+            go.Frame(
+                name=f"pose {t}",
+                data=[
+                    {"type": trace_type, **trace}
+                    for trace in _pose_traces(robot, traj, t, cmax)
+                ],
+                traces=list(range(s + 3)),
+                layout={"title": {"text": _pose_title(traj, t)}},
+            )
+        )
+
+    X = traj.node_coordinates.reshape(-1, d)
+    X = X[np.all(np.isfinite(X), axis=1)]
+    lo, hi = X.min(axis=0), X.max(axis=0)
+    span = float(max((hi - lo).max(), 1e-9))
+    lo, hi = lo - 0.05 * span, hi + 0.05 * span
+    ranges = [[float(lo[k]), float(hi[k])] for k in range(d)]
+
+    animate = {
+        "mode": "immediate",
+        "frame": {"duration": 0, "redraw": True},
+        "transition": {"duration": 0},
+    }
+    steps = [
+        {
+            "label": str(t) if traj.status[t] == "optimal" else f"{t}✗",
+            "method": "animate",
+            "args": [[f"pose {t}"], animate],
+        }
+        for t in range(T)
+    ]
+    layout: dict[str, Any] = {
+        "title": {"text": _pose_title(traj, 0)},
+        "height": 640,
+        "margin": {"l": 10, "r": 10, "t": 50, "b": 10},
+        "hovermode": "closest",
+        "template": "plotly_white",
+        "sliders": [
+            {
+                "active": 0,
+                "currentvalue": {"prefix": "pose ", "visible": True},
+                "pad": {"t": 20, "b": 10},
+                "len": 0.9,
+                "x": 0.1,
+                "steps": steps,
+            }
+        ],
+        "updatemenus": [
+            {
+                "type": "buttons",
+                "direction": "left",
+                "showactive": False,
+                "x": 0.0,
+                "y": 0.0,
+                "xanchor": "left",
+                "yanchor": "top",
+                "pad": {"t": 45},
+                "buttons": [
+                    {
+                        "label": "▶",
+                        "method": "animate",
+                        "args": [
+                            None,
+                            {
+                                **animate,
+                                "frame": {"duration": 250, "redraw": True},
+                                "fromcurrent": True,
+                            },
+                        ],
+                    },
+                    {
+                        "label": "❚❚",
+                        "method": "animate",
+                        "args": [[None], animate],
+                    },
+                ],
+            }
+        ],
+    }
+    axis_titles = ["x (m)", "y (m)", "z (m)"]
+    if d == 3:
+        spans = [r[1] - r[0] for r in ranges]
+        biggest = max(spans)
+        layout["scene"] = {
+            "camera": {"eye": {"x": 0.9, "y": -1.25, "z": 0.6}},
+            "aspectmode": "manual",
+            "aspectratio": dict(zip("xyz", [v / biggest for v in spans], strict=True)),
+            **{
+                f"{key}axis": {"range": ranges[k], "title": {"text": axis_titles[k]}}
+                for k, key in enumerate("xyz")
+            },
+        }
+    else:
+        layout["xaxis"] = {"range": ranges[0], "title": {"text": axis_titles[0]}}
+        layout["yaxis"] = {
+            "range": ranges[1],
+            "title": {"text": axis_titles[1]},
+            "scaleanchor": "x",
+            "scaleratio": 1,
+        }
+    return go.Figure(data=traces, frames=frames, layout=layout)
+
+
+# ------------------------------------------------------------- time charts
+def _palette(s: int) -> list[str]:
+    import plotly.colors
+
+    colors = list(plotly.colors.qualitative.Dark24)
+    return [colors[i % len(colors)] for i in range(s)]
+
+
+def _time_figure(
+    robot: Robot,
+    traj: TrajectorySolution,
+    values: FloatArray,
+    *,
+    ylabel: str,
+    unit: str,
+) -> Any:
+    import plotly.graph_objects as go
+
+    T = traj.num_poses
+    poses = list(range(T))
+    colors = _palette(robot.num_cables)
+    traces = [
+        go.Scatter(
+            x=poses,
+            y=_values(values[:, i]),
+            mode="lines+markers" if T < 60 else "lines",
+            name=html.escape(name),
+            line={"color": colors[i], "width": 2},
+            marker={"size": 4},
+            hovertemplate=f"%{{fullData.name}}<br>pose %{{x}}<br>%{{y:.4g}} {unit}<extra></extra>",
+        )
+        for i, name in enumerate(robot.cable_names)
+    ]
+    shapes = [
+        {
+            "type": "rect",
+            "xref": "x",
+            "yref": "paper",
+            "x0": t - 0.5,
+            "x1": t + 0.5,
+            "y0": 0,
+            "y1": 1,
+            "fillcolor": "rgba(200, 30, 30, 0.12)",
+            "line": {"width": 0},
+            "layer": "below",
+        }
+        for t in traj.failed
+    ]
+    layout = {
+        "height": 460,
+        "margin": {"l": 60, "r": 10, "t": 20, "b": 50},
+        "template": "plotly_white",
+        "hovermode": "closest",
+        "xaxis": {"title": {"text": "pose"}, "range": [-0.5, T - 0.5]},
+        "yaxis": {"title": {"text": ylabel}},
+        "shapes": shapes,
+        "legend": {"title": {"text": "cable"}},
+    }
+    return go.Figure(data=traces, layout=layout)
+
+
+# ------------------------------------------------------------------ summary
+def _argmax(a: FloatArray) -> tuple[int, ...] | None:
+    if not np.isfinite(a).any():
+        return None
+    idx = np.unravel_index(int(np.nanargmax(a)), a.shape)
+    return tuple(int(i) for i in idx)
+
+
+def _summary_rows(robot: Robot, traj: TrajectorySolution) -> list[tuple[str, str]]:
+    T = traj.num_poses
+    anchored = sum(b.anchored for b in robot.bodies)
+    solved = traj.status.count("optimal")
+    rows = [
+        ("robot", html.escape(robot.name) if robot.name else "—"),
+        ("dimension", f"{robot.dimension}D"),
+        ("poses", str(T)),
+        ("cables", str(robot.num_cables)),
+        (
+            "bodies",
+            f"{robot.num_bodies}" + (f" ({anchored} anchored)" if anchored else ""),
+        ),
+        ("nodes", str(robot.num_nodes)),
+        ("bars", str(robot.num_bars)),
+        ("solved poses", f"{solved} of {T}"),
+    ]
+    at = _argmax(traj.tensions)
+    if at is None:
+        rows.append(("largest tension", "—"))
+    else:
+        t, i = at
+        rows.append(
+            (
+                "largest tension",
+                f"{_fmt(float(traj.tensions[t, i]))} N"
+                f" (cable {html.escape(robot.cable_names[i])}, pose {t})",
+            )
+        )
+    with np.errstate(invalid="ignore"):
+        low = np.where(np.isfinite(traj.tensions), traj.tensions, np.inf)
+    if np.isfinite(low).any():
+        t, i = (int(v) for v in np.unravel_index(int(np.argmin(low)), low.shape))
+        rows.append(
+            (
+                "smallest tension",
+                f"{_fmt(float(traj.tensions[t, i]))} N"
+                f" (cable {html.escape(robot.cable_names[i])}, pose {t})",
+            )
+        )
+    else:
+        rows.append(("smallest tension", "—"))
+    at = _argmax(traj.equilibrium_residuals)
+    rows.append(
+        (
+            "largest residual",
+            "—"
+            if at is None
+            else f"{_fmt(float(traj.equilibrium_residuals[at[0]]))} N or N·m"
+            f" (pose {at[0]})",
+        )
+    )
+    rows.append(("solve time", f"{_fmt(traj.solve_time)} s"))
+    for status in STATUSES:
+        rows.append((f"status {status}", str(traj.status.count(status))))
+    return rows
+
+
+def _summary_html(robot: Robot, traj: TrajectorySolution) -> str:
+    rows = "\n".join(
+        f'<tr><th scope="row">{k}</th><td>{v}</td></tr>'
+        for k, v in _summary_rows(robot, traj)
+    )
+    table = f'<table class="summary" id="tiso-summary">\n{rows}\n</table>'
+    if traj.failed:
+        items = "\n".join(
+            f"<li><b>pose {t}</b> ({html.escape(traj.status[t])}):"
+            f" {html.escape(traj.messages[t])}</li>"
+            for t in traj.failed
+        )
+        failed = (
+            f"<h3>Failed poses ({len(traj.failed)})</h3>\n"
+            f'<ul class="failed" id="tiso-failed">\n{items}\n</ul>'
+        )
+    else:
+        failed = '<p class="note" id="tiso-failed">Every pose was solved.</p>'
+    return f"{table}\n{failed}"
+
+
+# ------------------------------------------------------------------ the page
+def _figure_html(fig: Any, div_id: str, *, with_plotlyjs: bool) -> str:
+    import plotly.io as pio
+
+    return str(
+        pio.to_html(
+            fig,
+            config=_PLOTLY_CONFIG,
+            auto_play=False,
+            include_plotlyjs=with_plotlyjs,
+            include_mathjax=False,
+            full_html=False,
+            div_id=div_id,
+            default_height=f"{fig.layout.height}px",
+        )
+    )
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def write_report(
+    path: str | os.PathLike[str],
+    robot: Robot,
+    traj: TrajectorySolution,
+    *,
+    title: str | None = None,
+    retractions: ArrayLike | None = None,
+    summary: str | None = None,
+) -> Path:
+    """Write a self-contained HTML report of a solved trajectory.
+
+    The file embeds plotly.js and makes no network request, so it opens
+    offline. It shows the robot at every pose (a slider and a play button
+    move through the poses; cables coloured by tension, hover a cable's
+    midpoint for its tension, force density and rest length), the tension and
+    rest length of every cable over the trajectory (and the retractions, when
+    given), a summary table of the run and the messages of the failed poses.
+    The file is written atomically (a temporary file in the same folder, then
+    renamed), so a reader never sees half a report.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The HTML file to write (its folder must exist); replaced if present.
+    robot : Robot
+    traj : TrajectorySolution
+        A trajectory solved for `robot` (e.g. by :func:`tiso.solve_trajectory`).
+    title : str, optional
+        The page's heading; default the robot's name.
+    retractions : array-like, shape (T, s), optional
+        Motor retractions in m, e.g. ``traj.retractions(ex.calibration_lengths)``;
+        charted when given.
+    summary : str, optional
+        One line under the heading, e.g. an example's ``summary``.
+
+    Returns
+    -------
+    Path
+        `path`.
+
+    Raises
+    ------
+    ModelError
+        If `traj` was not solved for `robot`, or `retractions` has the wrong
+        shape.
+    """
+    r = _check_inputs(robot, traj, retractions)
+    path = Path(path)
+    heading = title if title is not None else (robot.name or "tiso report")
+
+    figures = [
+        (
+            "Robot",
+            "Cables are coloured by tension (one scale for every pose), bars are"
+            " black; anchored and pinned nodes are red. Move the slider to change"
+            " the pose; hover a cable's midpoint for its values.",
+            _robot_figure(robot, traj),
+            ROBOT_DIV,
+        ),
+        (
+            "Tensions",
+            "Cable tension at every pose, in N. Shaded poses were not solved.",
+            _time_figure(robot, traj, traj.tensions, ylabel="tension (N)", unit="N"),
+            TENSIONS_DIV,
+        ),
+    ]
+    if np.isfinite(traj.rest_lengths).any():
+        figures.append(
+            (
+                "Rest lengths",
+                "Cable rest length at every pose, in m (cables without a"
+                " stiffness have none).",
+                _time_figure(
+                    robot, traj, traj.rest_lengths, ylabel="rest length (m)", unit="m"
+                ),
+                REST_LENGTHS_DIV,
+            )
+        )
+    else:
+        figures.append(
+            (
+                "Rest lengths",
+                "No cable has a stiffness, so there are no rest lengths.",
+                None,
+                REST_LENGTHS_DIV,
+            )
+        )
+    if r is not None:
+        figures.append(
+            (
+                "Retractions",
+                "Motor retraction of every cable relative to the calibration"
+                " pose, in m (positive: shorter than at calibration).",
+                _time_figure(robot, traj, r, ylabel="retraction (m)", unit="m"),
+                RETRACTIONS_DIV,
+            )
+        )
+
+    parts = [
+        "<!doctype html>",
+        '<html lang="en">',
+        "<head>",
+        '<meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        '<meta name="generator" content="tiso">',
+        f"<title>{html.escape(heading)}</title>",
+        f"<style>{_CSS}</style>",
+        "</head>",
+        "<body>",
+        f"<h1>{html.escape(heading)}</h1>",
+    ]
+    if summary:
+        parts.append(f'<p class="summary">{html.escape(summary)}</p>')
+    parts += ["<h2>Summary</h2>", _summary_html(robot, traj)]
+    for k, (name, note, fig, div_id) in enumerate(figures):
+        parts += [f"<h2>{name}</h2>", f'<p class="note">{note}</p>']
+        if fig is not None:
+            parts.append(_figure_html(fig, div_id, with_plotlyjs=k == 0))
+    parts += ["</body>", "</html>", ""]
+    _write_atomic(path, "\n".join(parts))
+    return path
