@@ -171,6 +171,47 @@ def test_run_file_equals_run_name(tmp_path, name):
     assert main(["run", str(path), "--out", str(tmp_path / "b")]) == 0
     a = json.loads((tmp_path / "a" / "results.json").read_text())
     b = json.loads((tmp_path / "b" / "results.json").read_text())
-    for key in ("tensions", "force_densities", "rest_lengths", "cable_lengths", "status"):
+    for key in (
+        "tensions",
+        "force_densities",
+        "rest_lengths",
+        "cable_lengths",
+        "status",
+    ):
         assert a[key] == b[key], key
     assert a.get("retractions") == b.get("retractions")
+
+
+def test_run_with_plot_then_redraw(tmp_path, capsys):
+    import os
+
+    out = tmp_path / "res"
+    assert main(["run", "spine2d-bending", "--out", str(out), "--plot"]) == 0
+    expected = {
+        "robot.png",
+        "robot.svg",
+        "tensions.png",
+        "force_densities.png",
+        "rest_lengths.png",
+        "bounds.png",
+        "animation.gif",
+        "report.html",
+    }
+    assert expected <= {p.name for p in out.iterdir()}
+    html = (out / "report.html").read_text()
+    assert "HB1" in html and "spine2d-bending" in html
+    os.utime(out / "tensions.png", ns=(0, 0))
+    capsys.readouterr()
+    assert main(["plot", str(out)]) == 0  # redrawn from results.json alone
+    assert (out / "tensions.png").stat().st_mtime_ns != 0
+    assert "report.html" in capsys.readouterr().out
+
+
+def test_plot_needs_results(tmp_path, capsys):
+    assert main(["plot", str(tmp_path)]) == 1
+    assert "results.json" in capsys.readouterr().err
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "hanging-bar.toml"
+    assert main(["solve", str(example), "--plot"]) == 1
+    assert "--plot needs --out" in capsys.readouterr().err

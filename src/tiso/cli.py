@@ -4,6 +4,7 @@
     tiso run NAME|FILE --out DIR       solve one, print a summary, write results
     tiso solve FILE [--pose K] [--out DIR]
     tiso check FILE [--pose K]         validate a robot file and report on it
+    tiso plot DIR                      redraw figures and report.html from saved results
     tiso schema                        print the JSON Schema of robot files
 
 tiso's own errors become one line on stderr and exit status 1 (``--debug``
@@ -169,6 +170,18 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
                 f"  {name:<12} {traj.tensions[0, i]:>12.6g} {traj.force_densities[0, i]:>12.6g}"
                 f" {'' if np.isnan(u) else f'{u:.6g}':>10}  {traj.active_bounds[0][i]}"
             )
+    if out is not None and getattr(args, "plot", False):
+        from .plot import write_figures
+
+        files += write_figures(
+            out,
+            r,
+            traj,
+            retractions=retractions,
+            calibration_lengths=ex.calibration_lengths,
+            title=ex.name,
+            summary=ex.summary,
+        )
     if files:
         print(f"  wrote {', '.join(str(f) for f in files)}")
     return EXIT_POSES_FAILED if traj.failed else 0
@@ -187,6 +200,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_solve(args: argparse.Namespace) -> int:
+    if args.plot and not args.out:
+        raise ModelError("--plot needs --out DIR (the folder for the figures)")
     ex = load(args.file)
     out = check_output_folder(args.out) if args.out else None
     return _solve_and_report(ex, args, out)
@@ -206,6 +221,24 @@ def _cmd_check(args: argparse.Namespace) -> int:
         if report.holds and all(b.balanced for b in report.bodies)
         else EXIT_POSES_FAILED
     )
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from .io import read_results
+    from .plot import write_figures
+
+    ex, traj, retractions = read_results(args.dir)
+    files = write_figures(
+        args.dir,
+        ex.robot,
+        traj,
+        retractions=retractions,
+        calibration_lengths=ex.calibration_lengths if retractions is not None else None,
+        title=ex.name,
+        summary=ex.summary,
+    )
+    print(f"{ex.name}: wrote {', '.join(str(f) for f in files)}")
+    return 0
 
 
 def _cmd_schema(args: argparse.Namespace) -> int:
@@ -244,6 +277,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out", "-o", required=True, metavar="DIR", help="folder for the results files"
     )
+    p.add_argument(
+        "--plot",
+        action="store_true",
+        help="also write figures (PNG, SVG), an animation and report.html",
+    )
     solver_arg(p)
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("solve", help="solve the pose(s) of a robot file")
@@ -255,6 +293,11 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="folder for the results files (default: print only)",
     )
+    p.add_argument(
+        "--plot",
+        action="store_true",
+        help="also write figures, an animation and report.html (needs --out)",
+    )
     solver_arg(p)
     p.set_defaults(func=_cmd_solve)
     p = sub.add_parser("check", help="validate a robot file and report on the model")
@@ -263,6 +306,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--pose", type=int, default=0, metavar="K", help="pose to check (default 0)"
     )
     p.set_defaults(func=_cmd_check)
+    p = sub.add_parser(
+        "plot", help="redraw the figures and report.html of a results folder"
+    )
+    p.add_argument("dir", help="a folder written by `tiso run` or `tiso solve --out`")
+    p.set_defaults(func=_cmd_plot)
     p = sub.add_parser("schema", help="print the JSON Schema of robot files")
     p.set_defaults(func=_cmd_schema)
     return parser

@@ -21,7 +21,13 @@ from .exceptions import ModelError
 from .model import Robot
 from .trajectory import TrajectorySolution
 
-__all__ = ["check_output_folder", "results_to_dict", "write_atomic", "write_results"]
+__all__ = [
+    "check_output_folder",
+    "read_results",
+    "results_to_dict",
+    "write_atomic",
+    "write_results",
+]
 
 
 def write_atomic(path: str | os.PathLike[str], text: str) -> Path:
@@ -247,3 +253,73 @@ def _write_npz(
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def _nan_array(values: Any) -> np.ndarray:
+    return np.array(
+        [[np.nan if v is None else v for v in row] for row in values], dtype=float
+    ).reshape(len(values), -1)
+
+
+def read_results(
+    out_dir: str | os.PathLike[str],
+) -> tuple[Any, TrajectorySolution, Any]:
+    """Read back what :func:`write_results` wrote (for redrawing figures).
+
+    Returns
+    -------
+    example : Example
+        The robot, motion and settings that produced the results.
+    traj : TrajectorySolution
+        The saved results (without the per-pose solution objects).
+    retractions : ndarray, shape (T, s), or None
+
+    Raises
+    ------
+    ModelError
+        If the folder has no readable ``results.json`` with its inputs.
+    """
+    from .files import example_from_dict
+
+    path = Path(out_dir) / "results.json"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ModelError(
+            f"{str(path)!r} does not exist: run `tiso run` or `tiso solve` with --out first"
+        ) from None
+    except (OSError, ValueError) as err:
+        raise ModelError(f"cannot read {str(path)!r}: {err}") from None
+    if not isinstance(data, dict) or "inputs" not in data:
+        raise ModelError(
+            f"{str(path)!r} has no `inputs` (the robot): it was not written by `tiso run`/`tiso solve`"
+        )
+    example = example_from_dict(data["inputs"], path=str(path))
+    try:
+        q = _nan_array(data["force_densities"])
+        lengths = _nan_array(data["cable_lengths"])
+        traj = TrajectorySolution(
+            cable_names=tuple(data["cable_names"]),
+            force_densities=q,
+            tensions=_nan_array(data["tensions"]),
+            cable_lengths=lengths,
+            rest_lengths=_nan_array(data["rest_lengths"]),
+            node_coordinates=np.asarray(data["node_coordinates"], dtype=float),
+            status=tuple(data["status"]),
+            messages=tuple(data["messages"]),
+            active_bounds=tuple(tuple(a) for a in data["active_bounds"]),
+            equilibrium_residuals=np.array(
+                [np.nan if v is None else v for v in data["equilibrium_residuals"]],
+                dtype=float,
+            ),
+            solutions=(None,) * len(data["status"]),
+            solve_time=0.0,
+        )
+        retractions = _nan_array(data["retractions"]) if "retractions" in data else None
+    except (KeyError, TypeError, ValueError) as err:
+        raise ModelError(f"{str(path)!r} is incomplete or damaged: {err!r}") from None
+    if traj.cable_names != example.robot.cable_names:
+        raise ModelError(
+            f"{str(path)!r}: its results and its inputs name different cables"
+        )
+    return example, traj, retractions

@@ -704,6 +704,9 @@ def _atomic_write(path: Path, write: Callable[[str], None]) -> Path:
     os.close(fd)
     try:
         write(tmp)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes it private; use the usual mode
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -987,3 +990,86 @@ def paper_figures(out_dir: str | os.PathLike[str]) -> list[Path]:
         plot_tensions(traj, rob, ax=fig.add_subplot())
         save(fig, stem)
     return paths
+
+
+def write_figures(
+    out_dir: str | os.PathLike[str],
+    robot: Robot,
+    traj: Any,
+    *,
+    retractions: ArrayLike | None = None,
+    calibration_lengths: ArrayLike | None = None,
+    title: str | None = None,
+    summary: str | None = None,
+) -> list[Path]:
+    """Every picture of a solved trajectory, as ``tiso run --plot`` writes them.
+
+    Into `out_dir`: ``robot.png``/``.svg`` (the first solved pose; the
+    first and last for a trajectory), ``tensions``, ``force_densities``,
+    ``rest_lengths`` (when some cable has a stiffness), ``retractions`` (when
+    calibration lengths are given) and ``bounds`` as PNG and SVG,
+    ``animation.gif`` (more than one pose) and the offline ``report.html``.
+
+    Returns
+    -------
+    list of Path
+    """
+    from matplotlib.figure import Figure
+
+    from .report import write_report
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    _check_traj(robot, traj)
+    files: list[Path] = []
+    solved = [t for t, s in enumerate(traj.status) if s == "optimal"]
+    shown = solved[:1] + (solved[-1:] if len(solved) > 1 else []) or [0]
+    fig = Figure(figsize=(6.4 * len(shown), 5.2), layout="constrained")
+    for k, t in enumerate(shown):
+        ax = fig.add_subplot(
+            1, len(shown), k + 1, projection="3d" if robot.dimension == 3 else None
+        )
+        plot_robot(
+            robot,
+            traj.node_coordinates[t],
+            tensions=None if t not in solved else traj.tensions[t],
+            active_bounds=None if t not in solved else traj.active_bounds[t],
+            ax=ax,
+            title=f"{title or robot.name or 'robot'}, pose {t}",
+        )
+    files += [_save_figure(fig, out / f"robot.{ext}") for ext in ("png", "svg")]
+    quantities = ["tensions", "force_densities"]
+    if not np.isnan(np.asarray(robot.stiffness, dtype=float)).all():
+        quantities.append("rest_lengths")
+    if calibration_lengths is not None:
+        quantities.append("retractions")
+    for quantity in quantities:
+        fig = Figure(figsize=(8, 5), layout="constrained")
+        plot_tensions(
+            traj,
+            robot,
+            quantity=quantity,
+            calibration_lengths=calibration_lengths,
+            ax=fig.add_subplot(),
+        )
+        files += [
+            _save_figure(fig, out / f"{quantity}.{ext}") for ext in ("png", "svg")
+        ]
+    fig = Figure(
+        figsize=(8, max(3.0, 0.22 * robot.num_cables + 1.5)), layout="constrained"
+    )
+    plot_active_bounds(traj, robot, ax=fig.add_subplot())
+    files += [_save_figure(fig, out / f"bounds.{ext}") for ext in ("png", "svg")]
+    if traj.num_poses > 1:
+        files.append(animate(robot, traj, out / "animation.gif"))
+    files.append(
+        write_report(
+            out / "report.html",
+            robot,
+            traj,
+            title=title,
+            retractions=retractions,
+            summary=summary,
+        )
+    )
+    return files

@@ -166,23 +166,20 @@ def _pose_traces(
     X = traj.node_coordinates[t]
     status = traj.status[t]
     F = traj.tensions[t]
+    solved = (status == "optimal") & np.isfinite(F)
+    scale = plotly.colors.sample_colorscale(
+        TENSION_COLORSCALE, np.clip(np.where(solved, F, 0.0) / cmax, 0.0, 1.0).tolist()
+    )
     traces: list[dict[str, Any]] = []
     for i, (a, b) in enumerate(robot.cable_nodes):
-        solved = status == "optimal" and math.isfinite(F[i])
-        color = (
-            plotly.colors.sample_colorscale(
-                TENSION_COLORSCALE, [min(max(F[i] / cmax, 0.0), 1.0)]
-            )[0]
-            if solved
-            else UNSOLVED_COLOR
-        )
+        color = scale[i] if solved[i] else UNSOLVED_COLOR
         traces.append(
             {
                 **_axes_of([_values(X[[a, b], k]) for k in range(d)], d),
                 "line": {
                     "color": color,
                     "width": 4 if d == 3 else 3,
-                    "dash": "solid" if solved else "dash",
+                    "dash": "solid" if solved[i] else "dash",
                 },
             }
         )
