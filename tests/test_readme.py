@@ -50,3 +50,10 @@ def test_readme_error_example_is_what_tiso_prints(tmp_path, capsys, monkeypatch)
     assert main(["check", "robot.toml"]) == 1
     err = capsys.readouterr().err.strip()
     assert f"`{err}`" in README.read_text()
+
+
+def test_readme_figures_exist():
+    images = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", README.read_text())
+    assert len(images) == 5
+    for rel in images:
+        assert (README.parent / rel).stat().st_size > 10_000, rel

@@ -26,6 +26,15 @@ from .exceptions import (
 )
 from .files import FileError, load, robot_schema, save
 from .model import Body, Cable, Robot
+from .plot import (
+    animate,
+    paper_figures,
+    plot_active_bounds,
+    plot_robot,
+    plot_tensions,
+    write_figures,
+)
+from .report import write_report
 from .robots import EXAMPLE_NAMES, Example, list_examples, load_example
 from .rotations import (
     euler_zyx_from_matrix,
@@ -65,6 +74,7 @@ __all__ = [
     "TrajectoryError",
     "TrajectorySolution",
     "__version__",
+    "animate",
     "build_inverse_statics",
     "check_robot",
     "compat",
@@ -74,7 +84,11 @@ __all__ = [
     "load",
     "load_example",
     "matrix_from_euler_zyx",
+    "paper_figures",
     "pinned_reactions",
+    "plot_active_bounds",
+    "plot_robot",
+    "plot_tensions",
     "pose_from_transform",
     "robot_schema",
     "save",
@@ -83,4 +97,6 @@ __all__ = [
     "solve_trajectory",
     "statics_matrices",
     "transform_from_pose",
+    "write_figures",
+    "write_report",
 ]
