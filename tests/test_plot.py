@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import shutil
 import subprocess
 import sys
 import warnings
@@ -486,3 +487,36 @@ def test_import_tiso_does_not_import_matplotlib():
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     )
     assert out.stdout.strip() == "False"
+
+
+@pytest.mark.skipif(
+    shutil.which("ffmpeg") is None,
+    reason="ffmpeg is not installed (.ci/run installs it)",
+)
+def test_animate_mp4_with_ffmpeg(tmp_path):
+    import subprocess
+
+    ex = tiso.load_example("spine2d-bending")
+    traj = ex.solve()
+    path = animate(ex.robot, traj, tmp_path / "motion.mp4", fps=10)
+    probe = subprocess.run(
+        [
+            "ffprobe",
+            "-v",
+            "error",
+            "-count_frames",
+            "-select_streams",
+            "v:0",
+            "-show_entries",
+            "stream=nb_read_frames,width,height",
+            "-of",
+            "csv=p=0",
+            str(path),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    width, height, frames = (int(v) for v in probe.stdout.strip().split(","))
+    assert frames == traj.num_poses and width > 100 and height > 100
+    assert [p.name for p in tmp_path.iterdir()] == ["motion.mp4"]
