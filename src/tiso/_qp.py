@@ -178,8 +178,22 @@ def solve_qp(
         diagnosis (e.g. cable lengths, so that relaxations count in N).
     """
     t0 = time.perf_counter()
-    S = _Scaled(P, A, b, lb, ub)
-    S.relax = np.ones(S.n) if relax_weights is None else relax_weights * S.d
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            S = _Scaled(P, A, b, lb, ub)
+    except (ValueError, np.linalg.LinAlgError) as err:  # inf/NaN from overflow
+        return QPResult(status="error", message=f"the problem cannot be scaled: {err}")
+    if relax_weights is not None:
+        relax = relax_weights * S.d
+        if np.all(np.isfinite(relax)) and relax.max(initial=0.0) > 0:
+            S.relax = relax
+    finite = [np.isfinite(a).all() for a in (S.A, S.b, S.lb, S.x0, S.d)]
+    if not all(finite) or np.isnan(S.ub).any():
+        return QPResult(
+            status="error",
+            message="the scaled problem is not finite: coordinates, masses, loads or"
+            " stiffnesses are too large or too small to represent",
+        )
     result = _solve_scaled(
         S, solver=solver, warm_start=warm_start, tol=tol, time_limit=time_limit
     )
