@@ -12,6 +12,7 @@ import json
 import math
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +27,7 @@ __all__ = [
     "read_results",
     "results_to_dict",
     "write_atomic",
+    "write_atomic_with",
     "write_results",
 ]
 
@@ -38,6 +40,30 @@ def write_atomic(path: str | os.PathLike[str], text: str) -> Path:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
             fh.write(text)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; use the usual mode
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_atomic_with(
+    path: str | os.PathLike[str], write: Callable[[str], None]
+) -> Path:
+    """Call ``write(tmp)`` for a temporary file beside `path`, then rename it to `path`.
+
+    For writers that need a file name (numpy, matplotlib, Pillow). The
+    temporary name keeps the suffix, the file gets the usual permissions, and
+    on any failure the temporary file is removed and `path` is left as it was.
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(
+        dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix
+    )
+    os.close(fd)
+    try:
+        write(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -242,17 +268,12 @@ def _write_npz(
     )
     if poses is not None:
         arrays["poses"] = np.asarray(poses, dtype=float)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
+
+    def write(tmp: str) -> None:
         with open(tmp, "wb") as fh:
             np.savez(fh, **arrays)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+
+    return write_atomic_with(path, write)
 
 
 def _nan_array(values: Any) -> np.ndarray:

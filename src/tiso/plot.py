@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -697,22 +696,10 @@ def plot_active_bounds(traj: Any, robot: Robot, *, ax: Any = None) -> Any:
 # ---------------------------------------------------------------------- files
 def _atomic_write(path: Path, write: Callable[[str], None]) -> Path:
     """Call ``write(tmp)`` for a temporary file beside `path`, then move it there."""
+    from .io import write_atomic_with
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(
-        dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix
-    )
-    os.close(fd)
-    try:
-        write(tmp)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes it private; use the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return write_atomic_with(path, write)
 
 
 def _save_figure(fig: Any, path: Path) -> Path:

@@ -30,7 +30,6 @@ from __future__ import annotations
 import html
 import math
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -40,6 +39,7 @@ from numpy.typing import ArrayLike
 
 from ._typing import FloatArray
 from .exceptions import ModelError
+from .io import write_atomic
 from .model import Robot
 from .trajectory import STATUSES, TrajectorySolution
 
@@ -562,23 +562,6 @@ def _figure_html(fig: Any, div_id: str, *, with_plotlyjs: bool) -> str:
     )
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
 def write_report(
     path: str | os.PathLike[str],
     robot: Robot,
@@ -698,5 +681,5 @@ def write_report(
         if fig is not None:
             parts.append(_figure_html(fig, div_id, with_plotlyjs=k == 0))
     parts += ["</body>", "</html>", ""]
-    _write_atomic(path, "\n".join(parts))
+    write_atomic(path, "\n".join(parts))
     return path
