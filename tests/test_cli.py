@@ -215,3 +215,25 @@ def test_plot_needs_results(tmp_path, capsys):
     example = Path(__file__).resolve().parents[1] / "examples" / "hanging-bar.toml"
     assert main(["solve", str(example), "--plot"]) == 1
     assert "--plot needs --out" in capsys.readouterr().err
+
+
+def test_one_pose_keeps_its_index_and_stale_files_go(tmp_path):
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "hanging-bar.toml"
+    out = tmp_path / "res"
+    assert main(["run", "spine2d-hardware", "--out", str(out)]) == 0
+    assert (out / "retractions.csv").exists()
+    assert main(["solve", str(example), "--pose", "4", "--out", str(out)]) == 0
+    assert not (out / "retractions.csv").exists()  # the rig's, stale now
+    with open(out / "tensions.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert [r[0] for r in rows[1:]] == ["4"]
+    assert json.loads((out / "results.json").read_text())["pose_indices"] == [4]
+    assert list(np.load(out / "results.npz")["pose_indices"]) == [4]
+
+
+def test_save_needs_a_known_suffix(tmp_path):
+    with pytest.raises(tiso.ModelError, match=r"\.toml or \.json"):
+        tiso.load_example("spine2d-single").save(tmp_path / "robot.yaml")
+    assert not list(tmp_path.iterdir())

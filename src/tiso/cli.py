@@ -79,6 +79,10 @@ def _binding_summary(ex: Example, traj: TrajectorySolution) -> list[str]:
 def _load_target(target: str) -> Example:
     """A built-in example by name, or a robot file by path."""
     path = Path(target)
+    if target.lower() in EXAMPLE_NAMES and path.suffix == "":
+        return load_example(
+            target
+        )  # a built-in name wins over a stray file of that name
     if path.suffix.lower() in (".toml", ".json") or path.exists():
         return load(path)
     return load_example(target)
@@ -126,6 +130,7 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
                 "pose_index": pose_index,
             },
             inputs=inputs,
+            first_pose=pose_index or 0,
         )
     r = ex.robot
     solved = traj.num_poses - len(traj.failed)
@@ -148,7 +153,8 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
             f"  largest tension {traj.tensions[tmax, imax]:.4g} N (cable {r.cable_names[imax]}, pose {tmax + first})"
         )
         print(
-            f"  largest equilibrium residual {np.nanmax(traj.equilibrium_residuals):.2g} N"
+            f"  largest equilibrium residual {np.nanmax(traj.equilibrium_residuals):.2g}"
+            " (N or N m)"
         )
         if retractions is not None:
             print(
@@ -170,6 +176,12 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
                 f"  {name:<12} {traj.tensions[0, i]:>12.6g} {traj.force_densities[0, i]:>12.6g}"
                 f" {'' if np.isnan(u) else f'{u:.6g}':>10}  {traj.active_bounds[0][i]}"
             )
+    if out is not None and not getattr(args, "plot", False):
+        from .io import FIGURE_FILES, remove_stale_outputs
+
+        remove_stale_outputs(
+            out, [], FIGURE_FILES
+        )  # an earlier run's figures are stale
     if out is not None and getattr(args, "plot", False):
         from .plot import write_figures
 
@@ -209,13 +221,17 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 
 def _cmd_check(args: argparse.Namespace) -> int:
     ex = _load_target(args.file)
-    report = check_robot(ex, pose_index=args.pose)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ReactionsNotUniqueWarning)
+        report = check_robot(ex, pose_index=args.pose)
     print(
         f"{args.file}: valid robot file (format {FORMAT_VERSION})"
         if Path(args.file).exists()
         else args.file
     )
     print(report.format())
+    for note in sorted({str(w.message) for w in caught}):
+        print(f"  note: {note}")
     return (
         0
         if report.holds and all(b.balanced for b in report.bodies)

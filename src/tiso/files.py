@@ -938,6 +938,8 @@ def save(obj: Example | Robot, path: str | Path) -> Path:
     from .io import write_atomic
 
     p = Path(path)
+    if p.suffix.lower() not in (".toml", ".json"):
+        raise ModelError(f"robot files end in .toml or .json, got {str(p)!r}")
     doc = example_to_dict(obj) if isinstance(obj, Example) else robot_to_dict(obj)
     if p.suffix.lower() == ".json":
         text = json.dumps(doc, indent=1) + "\n"

@@ -148,6 +148,7 @@ def results_to_dict(
             "rest_lengths": "m",
             "node_coordinates": "m",
             "equilibrium_residuals": "N or N m",
+            "stiffness": "N/m",
             "poses": "m, rad",
         },
     }
@@ -159,19 +160,28 @@ def results_to_dict(
     return out
 
 
-def _csv_table(names: list[str], values: np.ndarray, status: tuple[str, ...]) -> str:
+def _csv_table(
+    names: list[str], values: np.ndarray, status: tuple[str, ...], first: int = 0
+) -> str:
     buf = _io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["pose", "status", *names])
     for t, row in enumerate(values):
         w.writerow(
-            [t, status[t], *("" if math.isnan(v) else repr(float(v)) for v in row)]
+            [
+                t + first,
+                status[t],
+                *("" if math.isnan(v) else repr(float(v)) for v in row),
+            ]
         )
     return buf.getvalue()
 
 
 def _combined_csv(
-    names: list[str], tables: dict[str, np.ndarray], status: tuple[str, ...]
+    names: list[str],
+    tables: dict[str, np.ndarray],
+    status: tuple[str, ...],
+    first: int = 0,
 ) -> str:
     """One row per pose; per cable, one column per quantity (``HB1.tension``)."""
     buf = _io.StringIO()
@@ -179,7 +189,7 @@ def _combined_csv(
     keys = list(tables)
     w.writerow(["pose", "status", *(f"{n}.{k}" for n in names for k in keys)])
     for t in range(len(status)):
-        row: list[Any] = [t, status[t]]
+        row: list[Any] = [t + first, status[t]]
         for i in range(len(names)):
             for k in keys:
                 v = float(tables[k][t, i])
@@ -197,6 +207,7 @@ def write_results(
     retractions: Any = None,
     meta: dict[str, Any] | None = None,
     inputs: dict[str, Any] | None = None,
+    first_pose: int = 0,
 ) -> list[Path]:
     """Write the results of a trajectory into `out_dir`, every file atomically.
 
@@ -213,6 +224,10 @@ def write_results(
     * ``results.npz``: the same arrays for numpy.
 
     Failed poses and cables without stiffness have empty cells (NaN in NPZ).
+    `first_pose` is the index of the first pose written (``tiso solve --pose K``
+    writes one pose, numbered K); earlier results files of tiso's own in the
+    folder that this run does not write again are removed, so that nothing
+    stale is left beside the new results.
 
     Returns
     -------
@@ -223,6 +238,7 @@ def write_results(
     data = results_to_dict(robot, traj, poses=poses, retractions=retractions, meta=meta)
     if inputs is not None:
         data["inputs"] = inputs
+    data["pose_indices"] = list(range(first_pose, first_pose + traj.num_poses))
     files = [write_atomic(out / "results.json", json.dumps(data, indent=1) + "\n")]
     names = list(robot.cable_names)
     has_rest = not np.isnan(robot.stiffness).all()
@@ -232,7 +248,10 @@ def write_results(
     if retractions is not None:
         per_cable["retraction"] = np.asarray(retractions, dtype=float)
     files.append(
-        write_atomic(out / "results.csv", _combined_csv(names, per_cable, traj.status))
+        write_atomic(
+            out / "results.csv",
+            _combined_csv(names, per_cable, traj.status, first_pose),
+        )
     )
     tables = {
         "tensions": traj.tensions,
@@ -245,10 +264,51 @@ def write_results(
         tables["retractions"] = np.asarray(retractions, dtype=float)
     for key, values in tables.items():
         files.append(
-            write_atomic(out / f"{key}.csv", _csv_table(names, values, traj.status))
+            write_atomic(
+                out / f"{key}.csv", _csv_table(names, values, traj.status, first_pose)
+            )
         )
-    files.append(_write_npz(out / "results.npz", robot, traj, tables, poses))
+    files.append(
+        _write_npz(out / "results.npz", robot, traj, tables, poses, first_pose)
+    )
+    remove_stale_outputs(out, files, RESULT_FILES)
     return files
+
+
+#: files that write_results may write
+RESULT_FILES = (
+    "results.json",
+    "results.csv",
+    "results.npz",
+    "tensions.csv",
+    "force_densities.csv",
+    "cable_lengths.csv",
+    "rest_lengths.csv",
+    "retractions.csv",
+)
+#: files that tiso.write_figures may write
+FIGURE_FILES = tuple(
+    f"{stem}.{ext}"
+    for stem in (
+        "robot",
+        "tensions",
+        "force_densities",
+        "rest_lengths",
+        "retractions",
+        "bounds",
+    )
+    for ext in ("png", "svg")
+) + ("animation.gif", "report.html")
+
+
+def remove_stale_outputs(
+    out: Path, written: list[Path], candidates: tuple[str, ...]
+) -> None:
+    """Delete tiso's own output files in `out` that this run did not write."""
+    keep = {Path(p).name for p in written}
+    for name in candidates:
+        if name not in keep:
+            (out / name).unlink(missing_ok=True)
 
 
 def _write_npz(
@@ -257,6 +317,7 @@ def _write_npz(
     traj: TrajectorySolution,
     tables: dict[str, Any],
     poses: Any,
+    first_pose: int = 0,
 ) -> Path:
     arrays: dict[str, Any] = {k: np.asarray(v, dtype=float) for k, v in tables.items()}
     arrays.update(
@@ -265,6 +326,7 @@ def _write_npz(
         status=np.array(traj.status),
         cable_names=np.array(robot.cable_names),
         node_names=np.array(robot.node_names),
+        pose_indices=np.arange(first_pose, first_pose + traj.num_poses),
     )
     if poses is not None:
         arrays["poses"] = np.asarray(poses, dtype=float)

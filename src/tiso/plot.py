@@ -1059,4 +1059,7 @@ def write_figures(
             summary=summary,
         )
     )
+    from .io import FIGURE_FILES, remove_stale_outputs
+
+    remove_stale_outputs(out, files, FIGURE_FILES)  # e.g. an earlier run's retractions
     return files
