@@ -274,6 +274,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
+    def output_args(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--plot",
+            action="store_true",
+            help="also write figures (PNG, SVG), an animation and report.html into DIR",
+        )
+        solver_arg(p)
+
     def solver_arg(p: argparse.ArgumentParser) -> None:
         p.add_argument(
             "--solver",
@@ -293,12 +301,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out", "-o", required=True, metavar="DIR", help="folder for the results files"
     )
-    p.add_argument(
-        "--plot",
-        action="store_true",
-        help="also write figures (PNG, SVG), an animation and report.html",
-    )
-    solver_arg(p)
+    output_args(p)
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("solve", help="solve the pose(s) of a robot file")
     p.add_argument("file", help="robot file (.toml or .json)")
@@ -309,12 +312,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="folder for the results files (default: print only)",
     )
-    p.add_argument(
-        "--plot",
-        action="store_true",
-        help="also write figures, an animation and report.html (needs --out)",
-    )
-    solver_arg(p)
+    output_args(p)
     p.set_defaults(func=_cmd_solve)
     p = sub.add_parser("check", help="validate a robot file and report on the model")
     p.add_argument("file", help="robot file (.toml or .json), or an example name")

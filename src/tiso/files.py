@@ -829,10 +829,6 @@ def _generated(r: _Reader, robot: Robot, raw: Mapping[str, Any]) -> FloatArray:
 
 
 # ----------------------------------------------------------------------------- save
-def _num(x: float) -> float | int:
-    return float(x)
-
-
 def robot_to_dict(robot: Robot) -> dict[str, Any]:
     """A robot as a format-1 document (explicit bodies and cables, SI numbers)."""
     doc: dict[str, Any] = {"tiso": FORMAT_VERSION}

@@ -285,32 +285,23 @@ def _draw_robot(
         gid=f"{gid_prefix}nodes",
         **kw,
     )
-    anchored = np.flatnonzero(~robot.free_nodes)
-    if anchored.size:
-        ax.scatter(
-            *X[anchored].T,
-            s=70,
-            marker="^",
-            color="tab:green",
-            edgecolors="k",
-            linewidths=0.6,
-            zorder=zorder + 3,
-            gid=f"{gid_prefix}anchored_nodes",
-            **kw,
-        )
-    pinned = np.asarray(robot.pinned_nodes, dtype=int)
-    if pinned.size:
-        ax.scatter(
-            *X[pinned].T,
-            s=70,
-            marker="v",
-            color="tab:orange",
-            edgecolors="k",
-            linewidths=0.6,
-            zorder=zorder + 3,
-            gid=f"{gid_prefix}pinned_nodes",
-            **kw,
-        )
+    special = (
+        (np.flatnonzero(~robot.free_nodes), "^", "tab:green", "anchored_nodes"),
+        (np.asarray(robot.pinned_nodes, dtype=int), "v", "tab:orange", "pinned_nodes"),
+    )
+    for nodes, marker, color, gid in special:
+        if nodes.size:
+            ax.scatter(
+                *X[nodes].T,
+                s=70,
+                marker=marker,
+                color=color,
+                edgecolors="k",
+                linewidths=0.6,
+                zorder=zorder + 3,
+                gid=f"{gid_prefix}{gid}",
+                **kw,
+            )
     if labels:
         span = float(np.ptp(X, axis=0).max()) or 1.0
         off = np.full(d, 0.015 * span)
