@@ -48,7 +48,7 @@ def _check_size(num_bodies: object, dimension: object) -> tuple[int, int]:
         raise ModelError(
             f"`num_bodies` must be a whole number >= 1 (free vertebrae), got {num_bodies!r}"
         )
-    return int(num_bodies), int(dimension)  # type: ignore[call-overload]
+    return int(num_bodies), int(dimension)
 
 
 def vertebra_chain(
