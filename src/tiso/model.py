@@ -423,6 +423,14 @@ class Robot:
             ]
         )
         set_("body_of_node", body_of_node)
+        free = np.array(
+            [k for k, b in enumerate(bodies) if not b.anchored], dtype=np.int64
+        )
+        free.setflags(write=False)
+        set_("_free_bodies", free)
+        eta = np.array([len(bodies[k].node_names) for k in free], dtype=np.int64)
+        eta.setflags(write=False)
+        set_("_eta", eta)
 
         cable_nodes = np.empty((len(cables), 2), dtype=np.int64)
         for i, c in enumerate(cables):
@@ -561,16 +569,14 @@ class Robot:
     @property
     def free_bodies(self) -> IntArray:
         """Indices of the bodies that are balanced (not anchored), shape (b,)."""
-        return np.array(
-            [k for k, b in enumerate(self.bodies) if not b.anchored], dtype=np.int64
-        )
+        out: IntArray = self._free_bodies  # type: ignore[attr-defined]
+        return out
 
     @property
     def eta(self) -> IntArray:
         """Nodes per balanced body, shape (b,) (the paper's eta after anchor removal)."""
-        return np.array(
-            [len(self.bodies[k].node_names) for k in self.free_bodies], dtype=np.int64
-        )
+        out: IntArray = self._eta  # type: ignore[attr-defined]
+        return out
 
     @property
     def pose_size(self) -> int:

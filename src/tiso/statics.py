@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._typing import FloatArray
+from ._typing import FloatArray, IntArray
 from .exceptions import InfeasibleError, ModelError, ReactionsNotUniqueWarning
 from .model import Robot
 
@@ -224,16 +224,78 @@ def paper_matrices(
 
 
 def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Row-wise cross product; in 2D the scalar z-component, shape (k, 1)."""
-    if a.shape[1] == 2:
-        return (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])[:, None]
-    return np.column_stack(
+    """Cross product over the last axis; in 2D the z-component, shape (..., 1)."""
+    if a.shape[-1] == 2:
+        return (a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])[..., None]
+    return np.stack(
         [
-            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
-        ]
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
     )
+
+
+@dataclass(frozen=True)
+class _BalancePattern:
+    """Where each cable end's force and moment go in A_b (pose independent).
+
+    For each end (j with sign +1, k with sign -1) of the cables whose node
+    lies on a balanced body: the cables, their nodes, the bodies' row in the
+    body list and the flat row index of every force / moment component.
+    """
+
+    num_rows: int
+    ends: tuple[tuple[IntArray, IntArray, IntArray, IntArray, float], ...]
+    kept_nodes: IntArray  # nodes of balanced bodies, grouped by body
+    starts: IntArray  # first position of each balanced body in kept_nodes
+    node_body: IntArray  # body row of each kept node
+
+
+_PATTERNS: dict[int, tuple[Robot, _BalancePattern]] = {}
+
+
+def _balance_pattern(robot: Robot) -> _BalancePattern:
+    cached = _PATTERNS.get(id(robot))
+    if cached is not None and cached[0] is robot:
+        return cached[1]
+    d = robot.dimension
+    free = robot.free_bodies
+    b = free.size
+    nm = 1 if d == 2 else 3
+    row_of_body = np.full(robot.num_bodies, -1)
+    row_of_body[free] = np.arange(b)
+    body = row_of_body[robot.body_of_node]  # -1 for anchored nodes
+    cols = np.arange(robot.num_cables)
+    ends = []
+    for end, sign in ((0, 1.0), (1, -1.0)):
+        nodes = robot.cable_nodes[:, end]
+        keep = body[nodes] >= 0
+        bk = body[nodes[keep]]
+        # rows: force axis a -> a*b + body; moment component c -> d*b + c*b + body
+        rows = np.concatenate(
+            [a * b + bk[:, None] for a in range(d)]
+            + [d * b + c * b + bk[:, None] for c in range(nm)],
+            axis=1,
+        )
+        ends.append((cols[keep], nodes[keep], bk, rows, sign))
+    kept_nodes = np.flatnonzero(body >= 0)  # nodes are stored body by body
+    node_body = body[kept_nodes]
+    starts = np.searchsorted(node_body, np.arange(b))
+    pattern = _BalancePattern((d + nm) * b, tuple(ends), kept_nodes, starts, node_body)
+    if len(_PATTERNS) > 64:
+        _PATTERNS.clear()
+    _PATTERNS[id(robot)] = (robot, pattern)
+    return pattern
+
+
+def _sum_per_body(pattern: _BalancePattern, values: FloatArray) -> FloatArray:
+    """Sum (..., kept nodes, k) per balanced body: shape (..., b, k)."""
+    if not pattern.starts.size:
+        return np.zeros((*values.shape[:-2], 0, values.shape[-1]))
+    out: FloatArray = np.add.reduceat(values, pattern.starts, axis=-2)
+    return out
 
 
 def balance_matrix(
@@ -242,67 +304,80 @@ def balance_matrix(
     P: FloatArray,
     *,
     moment_points: FloatArray | None = None,
-) -> tuple[FloatArray, FloatArray]:
+    sparse: bool = False,
+) -> tuple[Any, FloatArray]:
     r"""Assemble :math:`A_b` and :math:`p_b` directly from the cable vectors.
 
     Row order is the paper's: every balanced body's force along x, then y,
     (then z), then the moments (2D: one per body; 3D: all Mx, all My, all Mz).
+    Work and memory grow with the number of cables (O(s) nonzeros).
 
     Parameters
     ----------
     robot : Robot
-    X : ndarray, shape (n, d)
-        Node coordinates in m.
-    P : ndarray, shape (n, d)
+    X : ndarray, shape (n, d) or (T, n, d)
+        Node coordinates in m, of one pose or of T poses.
+    P : ndarray, shape (n, d) or (T, n, d)
         External force on every node in N.
-    moment_points : ndarray, shape (b, d), optional
+    moment_points : ndarray, shape (b, d) or (T, b, d), optional
         The point of each balanced body about which its moments are taken;
         default the world origin (the paper's choice).
+    sparse : bool, optional
+        Return A_b as a ``scipy.sparse.csr_array`` (one pose only).
 
     Returns
     -------
-    A_b : ndarray, shape (3b or 6b, s)
-    p_b : ndarray, shape (3b or 6b,)
+    A_b : ndarray, shape ([T,] 3b or 6b, s), or csr_array
+    p_b : ndarray, shape ([T,] 3b or 6b)
     """
-    d = robot.dimension
-    free = robot.free_bodies
-    b = free.size
-    row_of_body = np.full(robot.num_bodies, -1)
-    row_of_body[free] = np.arange(b)
-    body = row_of_body[robot.body_of_node]  # -1 for anchored nodes
-    c = np.zeros((b, d)) if moment_points is None else moment_points
+    X = np.asarray(X, dtype=float)
+    P = np.asarray(P, dtype=float)
+    single = X.ndim == 2
+    if single:
+        X, P = X[None], P[None]
+        if moment_points is not None:
+            moment_points = moment_points[None]
+    T, s = X.shape[0], robot.num_cables
+    pat = _balance_pattern(robot)
+    b = pat.starts.size
+    c = np.zeros((T, b, X.shape[2])) if moment_points is None else moment_points
     j, k = robot.cable_nodes[:, 0], robot.cable_nodes[:, 1]
-    delta = X[j] - X[k]  # (s, d): the node-j column of A is +delta, node k -delta
-    s = delta.shape[0]
-    nm = 1 if d == 2 else 3
-    A_f = np.zeros((d, b, s))
-    A_m = np.zeros((nm, b, s))
-    cols = np.arange(s)
-    for ends, sign in ((j, 1.0), (k, -1.0)):
-        bj = body[ends]
-        keep = bj >= 0
-        bk, ck = bj[keep], cols[keep]
-        f = sign * delta[keep]
-        A_f[:, bk, ck] += f.T
-        A_m[:, bk, ck] += _cross(X[ends[keep]] - c[bk], f).T
-    kept = body >= 0
-    p_f = np.zeros((d, b))
-    p_m = np.zeros((nm, b))
-    np.add.at(p_f.T, body[kept], P[kept])
-    np.add.at(p_m.T, body[kept], _cross(X[kept] - c[body[kept]], P[kept]))
-    A_b = np.vstack([A_f.reshape(d * b, s), A_m.reshape(nm * b, s)])
-    return A_b, np.concatenate([p_f.reshape(-1), p_m.reshape(-1)])
+    delta = X[:, j] - X[:, k]  # (T, s, d): node j gets +delta, node k -delta
+    blocks = []
+    for cols, nodes, bk, rows, sign in pat.ends:
+        f = sign * delta[:, cols]
+        m = _cross(X[:, nodes] - c[:, bk], f)
+        blocks.append((rows, cols, np.concatenate([f, m], axis=2)))
+    Xk, Pk = X[:, pat.kept_nodes], P[:, pat.kept_nodes]
+    p_f = _sum_per_body(pat, Pk)  # (T, b, d)
+    p_m = _sum_per_body(pat, _cross(Xk - c[:, pat.node_body], Pk))
+    p_b = np.concatenate(
+        [p_f.transpose(0, 2, 1).reshape(T, -1), p_m.transpose(0, 2, 1).reshape(T, -1)],
+        axis=1,
+    )
+    if sparse:
+        if not single:
+            raise ValueError("a sparse A_b is built for one pose at a time")
+        import scipy.sparse as sp
+
+        rows = np.concatenate([r.ravel() for r, _, _ in blocks])
+        cols = np.concatenate([np.repeat(cl, r.shape[1]) for r, cl, _ in blocks])
+        vals = np.concatenate([v[0].ravel() for _, _, v in blocks])
+        A = sp.csr_array(sp.coo_array((vals, (rows, cols)), shape=(pat.num_rows, s)))
+        return A, p_b[0]
+    A_b = np.zeros((T, pat.num_rows * s))
+    for rows, cols, vals in blocks:  # a cable joins two different bodies, so
+        A_b[:, (rows * s + cols[:, None]).ravel()] += vals.reshape(T, -1)  # no clash
+    A_b = A_b.reshape(T, pat.num_rows, s)
+    return (A_b[0], p_b[0]) if single else (A_b, p_b)
 
 
 def body_points(robot: Robot, X: FloatArray) -> FloatArray:
-    """A point on each balanced body (the mean of its nodes), shape (b, d)."""
-    row = np.full(robot.num_bodies, -1)
-    row[robot.free_bodies] = np.arange(robot.free_bodies.size)
-    body = row[robot.body_of_node]
-    kept = body >= 0
-    sums = np.zeros((robot.free_bodies.size, X.shape[1]))
-    np.add.at(sums, body[kept], X[kept])
-    return sums / robot.eta[:, None]
+    """A point on each balanced body (the mean of its nodes), shape ([T,] b, d)."""
+    pat = _balance_pattern(robot)
+    sums = _sum_per_body(pat, X[..., pat.kept_nodes, :])
+    out: FloatArray = sums / robot.eta[:, None]
+    return out
 
 
 def gravity_loads(robot: Robot) -> FloatArray:
@@ -332,6 +407,66 @@ def external_loads(
     return P + R, unique
 
 
+def reaction_system(
+    robot: Robot, X: FloatArray, P_ext: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The linear system G rho = rhs of the pinned reactions, for T poses.
+
+    The reaction at pinned node k is ``rho_k @ basis``; the rows say that
+    reactions and loads have zero total force and zero total moment (about
+    the pins' centre: the same equations, well conditioned far from the
+    origin), then that the equal_reactions groups are equal.
+
+    Parameters
+    ----------
+    X, P_ext : ndarray, shape (T, n, d)
+        Node coordinates in m and external loads in N.
+
+    Returns
+    -------
+    G : ndarray, shape (T, rows, v * k)
+    rhs : ndarray, shape (T, rows)
+    basis : ndarray, shape (k, d)
+        Directions of each reaction (k = 1 frictionless, else d).
+    """
+    T, d = X.shape[0], robot.dimension
+    pins = robot.pinned_nodes
+    v = pins.size
+    centre = X[:, pins].mean(axis=1, keepdims=True)  # (T, 1, d)
+    Xv = X[:, pins] - centre
+    if robot.frictionless:
+        g = robot.gravity_vector
+        if not np.any(g):
+            raise ModelError("frictionless pinned nodes need gravity to define 'up'")
+        basis = (-g / np.linalg.norm(g))[None, :]  # each reaction is rho_k * up
+    else:
+        basis = np.eye(d)
+    nb = basis.shape[0]
+    # column k * nb + a: reaction direction basis[a] at pin k
+    Gf = np.broadcast_to(np.tile(basis.T, (1, v)), (T, d, v * nb))
+    Gm = _cross(np.repeat(Xv, nb, axis=1), np.tile(basis, (v, 1))[None]).transpose(
+        0, 2, 1
+    )
+    rhs = np.concatenate(
+        [-P_ext.sum(axis=1), -_cross(X - centre, P_ext).sum(axis=1)], axis=1
+    )
+    pos = {int(p): i for i, p in enumerate(pins)}
+    equal = []
+    for group in robot.reaction_groups:
+        first = pos[group[0]]
+        for other in group[1:]:
+            E = np.zeros((nb, v * nb))
+            E[:, first * nb : (first + 1) * nb] = np.eye(nb)
+            E[:, pos[other] * nb : (pos[other] + 1) * nb] = -np.eye(nb)
+            equal.append(E)
+    rows = [Gf, Gm]
+    if equal:
+        E_all = np.vstack(equal)
+        rows.append(np.broadcast_to(E_all, (T, *E_all.shape)))
+        rhs = np.concatenate([rhs, np.zeros((T, E_all.shape[0]))], axis=1)
+    return np.concatenate(rows, axis=1), rhs, basis
+
+
 def pinned_reactions(
     robot: Robot, X: FloatArray, P_ext: FloatArray
 ) -> tuple[FloatArray, bool]:
@@ -356,44 +491,10 @@ def pinned_reactions(
         If no reactions at the pinned nodes can balance the loads (kind
         ``"reactions"``).
     """
-    d = robot.dimension
+    G, rhs_all, basis = reaction_system(robot, X[None], P_ext[None])
+    G, rhs_all = G[0], rhs_all[0]
     pins = robot.pinned_nodes
-    v = pins.size
-    # moments about the pins' centre: the same equations, well conditioned far
-    # from the world origin
-    centre = X[pins].mean(axis=0)
-    Xv = X[pins] - centre
-    if robot.frictionless:
-        g = robot.gravity_vector
-        if not np.any(g):
-            raise ModelError("frictionless pinned nodes need gravity to define 'up'")
-        up = -g / np.linalg.norm(g)
-        basis = up[None, :]  # each reaction is rho_k * up
-    else:
-        basis = np.eye(d)
-    nb = basis.shape[0]
-    # unknowns rho (v, nb); reaction r_k = rho_k @ basis
-    Gf = np.zeros((d, v * nb))
-    Gm = np.zeros((1 if d == 2 else 3, v * nb))
-    for k in range(v):
-        for a in range(nb):
-            col = k * nb + a
-            Gf[:, col] = basis[a]
-            Gm[:, col] = _cross(Xv[k : k + 1], basis[a : a + 1])[0]
-    rhs = np.concatenate([-P_ext.sum(axis=0), -_cross(X - centre, P_ext).sum(axis=0)])
-    rows = [Gf, Gm]
-    rhs_rows = [rhs]
-    pos = {int(p): i for i, p in enumerate(pins)}
-    for group in robot.reaction_groups:
-        first = pos[group[0]]
-        for other in group[1:]:
-            E = np.zeros((nb, v * nb))
-            E[:, first * nb : (first + 1) * nb] = np.eye(nb)
-            E[:, pos[other] * nb : (pos[other] + 1) * nb] = -np.eye(nb)
-            rows.append(E)
-            rhs_rows.append(np.zeros(nb))
-    G = np.vstack(rows)
-    rhs_all = np.concatenate(rhs_rows)
+    v, nb = pins.size, basis.shape[0]
     rho, _, rank, _ = np.linalg.lstsq(G, rhs_all, rcond=None)
     residual = G @ rho - rhs_all
     scale = max(
