@@ -365,10 +365,10 @@ def balance_matrix(
         vals = np.concatenate([v[0].ravel() for _, _, v in blocks])
         A = sp.csr_array(sp.coo_array((vals, (rows, cols)), shape=(pat.num_rows, s)))
         return A, p_b[0]
-    A_b = np.zeros((T, pat.num_rows * s))
+    flat = np.zeros((T, pat.num_rows * s))
     for rows, cols, vals in blocks:  # a cable joins two different bodies, so
-        A_b[:, (rows * s + cols[:, None]).ravel()] += vals.reshape(T, -1)  # no clash
-    A_b = A_b.reshape(T, pat.num_rows, s)
+        flat[:, (rows * s + cols[:, None]).ravel()] += vals.reshape(T, -1)  # no clash
+    A_b = flat.reshape(T, pat.num_rows, s)
     return (A_b[0], p_b[0]) if single else (A_b, p_b)
 
 
