@@ -39,7 +39,9 @@ What is modelled
   ``implicitfast`` (damping is integrated implicitly). A robot on
   frictionless supports may slide along them (and turn about the vertical)
   at no cost; that rigid motion is removed before drift is measured and
-  reported on its own.
+  reported on its own. Likewise a one-node body (a particle) has no
+  orientation, and a bar in 3D none about its own line: that turn is not
+  counted.
 * Extra nodal loads (``Robot(loads=...)``) are not part of the file; they
   are applied by :func:`simulate_mujoco` as body forces.
 
@@ -785,6 +787,7 @@ def simulate_mujoco(
     measured = final
     if robot.frictionless and robot.pinned_nodes.size:
         measured, slide = _remove_support_motion(robot, final, target)
+    measured = _remove_spin(robot, measured, target)
     t_err = np.linalg.norm(measured[:, :d, d] - target[:, :d, d], axis=1)
     # angle between the rotations, well conditioned near zero
     chord = np.linalg.norm(measured[:, :d, :d] - target[:, :d, :d], axis=(1, 2))
@@ -829,6 +832,52 @@ def simulate_mujoco(
         message=message,
         support_motion=slide,
     )
+
+
+def _remove_spin(robot: Robot, final: FloatArray, target: FloatArray) -> FloatArray:
+    """Undo the turn of a one-node body about its node and of a bar about its line.
+
+    Such a turn moves none of the body's nodes, so no cable resists it and
+    the body has no orientation to hold there; it is removed before the
+    errors are measured (a 3D body with collinear nodes keeps the rest of its
+    rotation).
+    """
+    d = robot.dimension
+    out = final.copy()
+    for k, body in enumerate(robot.bodies):
+        a = body.local_coordinates
+        c = a.mean(axis=0)
+        _, sv, Vt = np.linalg.svd(a - c)
+        size = float(np.abs(a - c).max(initial=0.0))
+        point = a.shape[0] == 1 or sv[0] <= 1e-9 * max(size, 1e-300)
+        line = d == 3 and not point and (sv.size < 2 or sv[1] <= 1e-9 * sv[0])
+        if not (point or line):
+            continue
+        Rf, Rt = final[k, :d, :d], target[k, :d, :d]
+        if point:
+            R = Rt
+        else:
+            # swing-twist: keep the swing of Rt^T Rf, drop its twist about the line
+            axis = Vt[0]
+            Q = Rt.T @ Rf
+            w = math.sqrt(max(0.0, 1.0 + float(np.trace(Q)))) / 2
+            v = (
+                np.array([Q[2, 1] - Q[1, 2], Q[0, 2] - Q[2, 0], Q[1, 0] - Q[0, 1]])
+                / (4 * w)
+                if w > 1e-9
+                else np.zeros(3)
+            )
+            p = float(v @ axis)
+            n = math.hypot(w, p)
+            twist = 2 * math.atan2(p, w) if n > 1e-12 else 0.0
+            W = np.array(
+                [[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]]
+            )
+            Tw = np.eye(3) + math.sin(twist) * W + (1 - math.cos(twist)) * W @ W
+            R = Rf @ Tw.T
+        out[k, :d, :d] = R
+        out[k, :d, d] = final[k, :d, d] + Rf @ c - R @ c
+    return out
 
 
 def _remove_support_motion(
