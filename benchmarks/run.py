@@ -1,0 +1,1600 @@
+"""Benchmark harness: tiso against the bare solvers and the user's routes.
+
+Run::
+
+    python benchmarks/run.py [--quick] [--out benchmarks/] [--only SECTION,...]
+                             [--cap SECONDS]
+
+It times, on the same problems and in one run:
+
+* tiso's public API (``solve_inverse_statics`` per pose; ``solve_trajectory``
+  for trajectories, with ``workers=1`` on one core and, if tiso has a
+  ``workers`` argument, with every core);
+* the floor: DAQP called directly on matrices built, scaled and row-reduced
+  before the clock starts (``daqp.solve`` with H = I after scaling, equality
+  rows of sense 5), and Clarabel the same way on sparse matrices;
+* the route a user would write: cvxpy + CLARABEL, problem built from A_b and
+  p_b at every pose (construction counted), and a variant that compiles a
+  problem of Parameters once and only sets their values per pose;
+* scipy (SLSQP, trust-constr) where the problem is small.
+
+For every method it reports the median time per pose (median over repeats,
+after a warm-up, then median over poses), the ratio to tiso, and accuracy:
+the largest relative equilibrium residual, the largest bound violation
+(relative to the size of q), the objective gap to the most accurate answer
+(tiso's verified one) and whether its status was right.
+
+Sections (``--only``): ``examples`` (the nine built-in examples), ``chains``
+(2D and 3D vertebra chains of N = 10, 100, 1000, 10000 bodies), ``trajectories``
+(``quadruped-bending`` resampled to T = 1000 and 10000 poses, a 3D chain of 10
+with T = 1000 and 10000), ``infeasible`` (poses with no valid tensions). A run
+with ``--only`` keeps the other sections of an earlier ``results.json`` in
+``--out`` and rewrites ``results.md``, ``results.json`` and ``scaling.png``.
+
+Every measurement runs in a forked copy of this process (warm-up and timing
+both happen there), so one that overruns its cap is killed and reported as
+"over cap" instead of hanging the run; a method whose time at the next size
+is estimated to exceed the cap is skipped and says so. Times are one run on
+one machine; this is not part of the test suite (tests/test_benchmarks.py
+only checks that ``--quick`` runs and that the accuracy columns are computed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import json
+import os
+import pickle
+import platform
+import resource
+import select
+import signal
+import statistics
+import subprocess
+import sys
+import time
+import traceback
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+import tiso
+from tiso.robots.chain import chain_example
+
+SECTIONS = ("examples", "chains", "trajectories", "infeasible")
+CHAIN_SIZES = (10, 100, 1000, 10000)
+TRAJECTORY_SIZES = (1000, 10000)
+#: memory limit (address space) of each measuring process, bytes
+MEMORY_LIMIT = int(0.75 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+#: largest dense matrices (bytes) handed to a dense solver
+DENSE_LIMIT = 4e9
+HAS_WORKERS = "workers" in inspect.signature(tiso.solve_trajectory).parameters
+ALL_CORES = len(os.sched_getaffinity(0))
+ONE_CORE = {min(os.sched_getaffinity(0))}
+
+
+# ============================================================================ cases
+@dataclass
+class Case:
+    """One problem set: a robot, the poses to time, and the solve settings."""
+
+    section: str
+    name: str
+    robot: Any
+    poses: np.ndarray  # (K, bodies, 3|6): all poses of the set
+    options: dict[str, Any]
+    trajectory: bool = False
+    expect: str = "optimal"  # or "infeasible"
+    feasible_options: dict[str, Any] | None = (
+        None  # infeasible cases: without the limit
+    )
+    cores: str = "1"  # "1" (pinned to one core) or "all"
+    note: str = ""
+
+    @property
+    def s(self) -> int:
+        return int(self.robot.num_cables)
+
+    @property
+    def num_poses(self) -> int:
+        return int(len(self.poses))
+
+
+def resample(poses: np.ndarray, T: int) -> np.ndarray:
+    """Poses interpolated linearly, coordinate by coordinate, to T poses."""
+    u = np.linspace(0.0, 1.0, len(poses))
+    un = np.linspace(0.0, 1.0, T)
+    flat = poses.reshape(len(poses), -1)
+    out = np.stack([np.interp(un, u, flat[:, k]) for k in range(flat.shape[1])], 1)
+    return out.reshape((T, *poses.shape[1:]))
+
+
+def _tight_tension(robot: Any, pose: Any, options: dict[str, Any]) -> float:
+    """A tension limit just above what the minimum force density alone needs."""
+    problem = tiso.build_inverse_statics(robot, pose, **options)
+    return float(1.01 * np.max(problem.lower * problem.lengths))
+
+
+def build_cases(sections: list[str], quick: bool) -> list[Case]:
+    """The problem sets of the requested sections."""
+    cases: list[Case] = []
+    if "examples" in sections:
+        names = ("spine2d-single", "quadruped-bending") if quick else tiso.EXAMPLE_NAMES
+        for name in names:
+            ex = tiso.load_example(name)
+            poses = np.asarray(ex.poses)[:3] if quick else np.asarray(ex.poses)
+            cases.append(Case("examples", name, ex.robot, poses, dict(ex.options)))
+    if "chains" in sections:
+        sizes = (10,) if quick else CHAIN_SIZES
+        for d in (2, 3):
+            for n in sizes:
+                ex = chain_example(n, d)
+                cases.append(
+                    Case(
+                        "chains",
+                        f"chain{d}d-{n}",
+                        ex.robot,
+                        np.asarray(ex.poses),
+                        dict(ex.options),
+                        cores="all",
+                        note=f"N = {n}",
+                    )
+                )
+    if "trajectories" in sections:
+        sizes = (50,) if quick else TRAJECTORY_SIZES
+        ex = tiso.load_example("quadruped-bending")
+        for T in sizes:
+            cases.append(
+                Case(
+                    "trajectories",
+                    f"quadruped-bending T={T}",
+                    ex.robot,
+                    resample(np.asarray(ex.poses), T),
+                    dict(ex.options),
+                    trajectory=True,
+                    note="20 poses interpolated linearly",
+                )
+            )
+        for T in (20,) if quick else TRAJECTORY_SIZES:
+            ch = chain_example(10, 3, num_poses=T)
+            cases.append(
+                Case(
+                    "trajectories",
+                    f"chain3d-10 T={T}",
+                    ch.robot,
+                    np.asarray(ch.poses),
+                    dict(ch.options),
+                    trajectory=True,
+                )
+            )
+    if "infeasible" in sections:
+        specs: list[tuple[str, Any, dict[str, Any], str]] = []
+        ex = tiso.load_example("spine2d-hardware")
+        specs.append(("spine2d-hardware", ex, {"max_tension": 1.0}, "max_tension 1 N"))
+        ex = tiso.load_example("particle-fourcable")
+        specs.append(
+            ("particle-fourcable", ex, {"max_tension": 2.0}, "max_tension 2 N")
+        )
+        if not quick:
+            ex = tiso.load_example("spine2d-bending")
+            specs.append(
+                ("spine2d-bending", ex, {"min_rest_length": 0.15}, "u_min 0.15 m")
+            )
+            ex = tiso.load_example("quadruped-bending")
+            f = _tight_tension(ex.robot, ex.poses[0], ex.options)
+            specs.append(
+                ("quadruped-bending", ex, {"max_tension": f}, f"max_tension {f:.3g} N")
+            )
+            for n in (10, 100):
+                ch = chain_example(n, 3)
+                f = _tight_tension(ch.robot, ch.poses[0], ch.options)
+                specs.append(
+                    (f"chain3d-{n}", ch, {"max_tension": f}, f"max_tension {f:.3g} N")
+                )
+        for name, ex, extra, what in specs:
+            poses = np.asarray(ex.poses)[:3]
+            cases.append(
+                Case(
+                    "infeasible",
+                    f"{name} ({what})",
+                    ex.robot,
+                    poses,
+                    {**ex.options, **extra},
+                    expect="infeasible",
+                    feasible_options=dict(ex.options),
+                )
+            )
+    return cases
+
+
+# ========================================================================= accuracy
+def accuracy(problem: Any, q: np.ndarray, q_ref: np.ndarray | None) -> dict[str, float]:
+    """Accuracy of force densities `q` for one built problem.
+
+    Returns the relative equilibrium residual max|A_b q - p_b| / max(|p_b|,
+    |A_b||q|), the bound violation max(lower - q, q - upper, 0) / max|q|, the
+    objective and, given a reference answer, the relative objective gap
+    (f(q) - f(q_ref)) / |f(q_ref)| and max|q - q_ref| / max|q_ref|.
+    """
+    q = np.asarray(q, dtype=float)
+    A, p = problem.A_b, problem.p_b
+    r = np.abs(A @ q - p)
+    absA = abs(A) if sp.issparse(A) else np.abs(A)
+    scale = max(
+        float(np.abs(p).max(initial=0.0)),
+        float((absA @ np.abs(q)).max(initial=0.0)),
+        1e-300,
+    )
+    qs = max(float(np.abs(q).max(initial=0.0)), 1e-300)
+    with np.errstate(invalid="ignore"):
+        viol = max(
+            float(np.max(problem.lower - q, initial=0.0)),
+            float(np.max(np.where(np.isfinite(problem.upper), q - problem.upper, 0.0))),
+            0.0,
+        )
+    out = {
+        "rel_residual": float(r.max(initial=0.0)) / scale,
+        "bound_violation": viol / qs,
+        "objective": objective(problem, q),
+    }
+    if q_ref is not None:
+        f_ref = objective(problem, q_ref)
+        out["objective_gap"] = (out["objective"] - f_ref) / max(abs(f_ref), 1e-300)
+        out["max_dq"] = float(np.abs(q - q_ref).max()) / max(
+            float(np.abs(q_ref).max()), 1e-300
+        )
+    return out
+
+
+def objective(problem: Any, q: np.ndarray) -> float:
+    """1/2 q^T R q."""
+    R = problem.weights
+    return float(0.5 * (q @ (R * q) if np.ndim(R) == 1 else q @ (R @ q)))
+
+
+# ========================================================================== methods
+def _dense(A: Any) -> np.ndarray:
+    return np.asarray(A.toarray() if sp.issparse(A) else A, dtype=float)
+
+
+class Scaled:
+    """A problem scaled for a bare solver, built before the clock starts.
+
+    x = sigma * d * x_hat with d = diag(R)^(-1/2), so the weight is I; equality
+    rows have unit infinity norm; dependent rows are dropped (QR with column
+    pivoting) for s <= 2000 (above, the chains' full row rank is assumed).
+    """
+
+    def __init__(self, problem: Any, dense: bool):
+        R = np.asarray(problem.weights)
+        if R.ndim != 1:
+            raise ValueError("a bare solve here needs a diagonal weight")
+        self.d = 1.0 / np.sqrt(R)
+        A = problem.A_b
+        if sp.issparse(A):
+            A = sp.csr_matrix(A) @ sp.diags(self.d)
+            norms = np.asarray(abs(A).max(axis=1).todense()).ravel()
+        else:
+            A = np.asarray(A) * self.d[None, :]
+            norms = np.abs(A).max(axis=1, initial=0.0)
+        keep = norms > 1e-12 * norms.max(initial=0.0)
+        rho = 1.0 / np.where(keep, norms, 1.0)
+        A = (sp.diags(rho) @ A).tocsr() if sp.issparse(A) else rho[:, None] * A
+        b = rho * np.asarray(problem.p_b)
+        rows = np.flatnonzero(keep)
+        if problem.num_cables <= 2000:
+            import scipy.linalg
+
+            Ad = _dense(A)[rows]
+            _, Rq, piv = scipy.linalg.qr(Ad.T, mode="economic", pivoting=True)
+            diag = np.abs(np.diag(Rq))
+            rank = int(np.count_nonzero(diag > 1e-10 * diag.max(initial=0.0)))
+            rows = np.sort(rows[piv[:rank]])
+        A = A[rows]
+        b = b[rows]
+        lb = problem.lower / self.d
+        ub = problem.upper / self.d
+        finite = np.abs(lb[np.isfinite(lb)])
+        self.sigma = max(float(finite.max(initial=0.0)), 1e-300)
+        if self.sigma <= 1e-300:
+            self.sigma = 1.0
+        self.A = _dense(A) if dense else sp.csc_matrix(A)
+        self.b, self.lb, self.ub = b / self.sigma, lb / self.sigma, ub / self.sigma
+        self.n = problem.num_cables
+
+    def unscale(self, x: np.ndarray) -> np.ndarray:
+        return self.sigma * self.d * np.asarray(x, dtype=float)
+
+
+@dataclass
+class Method:
+    """A way of solving one pose: prepare (untimed), then solve (timed)."""
+
+    label: str
+    kind: str  # "tiso", "tiso-trajectory", "bare", "user", "scipy"
+    max_s: int | None = None  # not run above this many cables (with reason)
+    max_s_reason: str = ""
+    sample: int | None = None  # poses timed at most (evenly spaced)
+    cores: str | None = None  # override the case's cores
+    needs_problem: bool = True
+    dense_bytes: Any = None  # callable(s, rows) -> bytes of dense matrices
+    options: dict[str, Any] = field(default_factory=dict)
+
+    def prepare(self, case: Case, pose: Any, problem: Any) -> Any:
+        return PREPARE[self.label](self, case, pose, problem)
+
+    def solve(self, prepared: Any) -> tuple[str, np.ndarray | None, str]:
+        return SOLVE[self.label](self, prepared)
+
+
+# ---- tiso
+def _tiso_prepare(m: Method, case: Case, pose: Any, problem: Any) -> Any:
+    return case.robot, pose, case.options
+
+
+def _tiso_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, str]:
+    robot, pose, options = prep
+    try:
+        sol = tiso.solve_inverse_statics(robot, pose, **options)
+    except tiso.InfeasibleError as err:
+        return "infeasible", None, err.kind
+    except tiso.SolverError as err:
+        return "error", None, str(err)[:120]
+    return "optimal", sol.force_densities, sol.solver
+
+
+def _tiso_problem_prepare(m: Method, case: Case, pose: Any, problem: Any) -> Any:
+    return problem
+
+
+def _tiso_problem_solve(m: Method, problem: Any) -> tuple[str, np.ndarray | None, str]:
+    try:
+        sol = tiso.solve_problem(problem)
+    except tiso.InfeasibleError as err:
+        return "infeasible", None, err.kind
+    except tiso.SolverError as err:
+        return "error", None, str(err)[:120]
+    return "optimal", sol.force_densities, sol.solver
+
+
+# ---- bare DAQP / Clarabel on prebuilt matrices
+def _daqp_prepare(m: Method, case: Case, pose: Any, problem: Any) -> Any:
+    S = Scaled(problem, dense=True)
+    n, k = S.n, S.A.shape[0]
+    sense = np.zeros(n + k, dtype=np.int32)
+    sense[n:] = 5
+    bu = np.concatenate([np.where(np.isfinite(S.ub), S.ub, 1e30), S.b])
+    bl = np.concatenate([np.where(np.isfinite(S.lb), S.lb, -1e30), S.b])
+    args = (np.eye(n), np.zeros(n), np.ascontiguousarray(S.A), bu, bl, sense)
+    return S, args
+
+
+def _daqp_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, str]:
+    import daqp
+
+    S, (H, f, A, bu, bl, sense) = prep
+    x, _, flag, _ = daqp.solve(
+        H,
+        f,
+        A,
+        bu,
+        bl,
+        sense,
+        primal_tol=1e-10,
+        iter_limit=20 * (H.shape[0] + A.shape[0]) + 1000,
+        time_limit=m.options["time_limit"],
+    )
+    if flag in (1, 2):
+        return "optimal", S.unscale(x), ""
+    if flag == -1:
+        return "infeasible", None, "exit flag -1"
+    return "error", None, f"exit flag {flag}"
+
+
+def _clarabel_prepare(m: Method, case: Case, pose: Any, problem: Any) -> Any:
+    import clarabel
+
+    S = Scaled(problem, dense=False)
+    n, k = S.n, S.A.shape[0]
+    lo = np.flatnonzero(np.isfinite(S.lb))
+    up = np.flatnonzero(np.isfinite(S.ub))
+    eye = sp.eye(n, format="csr")
+    A = sp.vstack([S.A, -eye[lo], eye[up]], format="csc")
+    b = np.concatenate([S.b, -S.lb[lo], S.ub[up]])
+    cones = [clarabel.ZeroConeT(k), clarabel.NonnegativeConeT(lo.size + up.size)]
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.time_limit = m.options["time_limit"]
+    return S, (sp.eye(n, format="csc"), np.zeros(n), A, b, cones, settings)
+
+
+def _clarabel_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, str]:
+    import clarabel
+
+    S, args = prep
+    sol = clarabel.DefaultSolver(*args).solve()
+    status = str(sol.status)
+    if status in ("Solved", "AlmostSolved"):
+        return "optimal", S.unscale(sol.x), status
+    if "Infeasible" in status:
+        return "infeasible", None, status
+    return "error", None, status
+
+
+# ---- cvxpy + CLARABEL (the user's route)
+def _cvxpy_prepare(m: Method, case: Case, pose: Any, problem: Any) -> Any:
+    return problem
+
+
+def _cvxpy_solve(m: Method, problem: Any) -> tuple[str, np.ndarray | None, str]:
+    import cvxpy as cp
+
+    w = np.asarray(problem.weights)
+    x = cp.Variable(problem.num_cables)
+    up = np.flatnonzero(np.isfinite(problem.upper))
+    cons = [problem.A_b @ x == problem.p_b, x >= problem.lower]
+    if up.size:
+        cons.append(x[up] <= problem.upper[up])
+    prob = cp.Problem(
+        cp.Minimize(0.5 * cp.sum_squares(cp.multiply(np.sqrt(w), x))), cons
+    )
+    return _cvxpy_result(prob, x, m.options["time_limit"])
+
+
+def _cvxpy_result(
+    prob: Any, x: Any, limit: float
+) -> tuple[str, np.ndarray | None, str]:
+    import cvxpy as cp
+
+    try:
+        prob.solve(solver=cp.CLARABEL, time_limit=limit)
+    except cp.error.SolverError as err:
+        return "error", None, str(err)[:120]
+    if prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        return "optimal", np.asarray(x.value, dtype=float), prob.status
+    if prob.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+        return "infeasible", None, prob.status
+    return "error", None, str(prob.status)
+
+
+class _ParamProblem:
+    """A cvxpy problem of Parameters, compiled at its first solve."""
+
+    def __init__(self, problem: Any):
+        import cvxpy as cp
+
+        rows, s = problem.A_b.shape
+        self.up = np.flatnonzero(np.isfinite(problem.upper))
+        self.A = cp.Parameter((rows, s))
+        self.p = cp.Parameter(rows)
+        self.sw = cp.Parameter(s, nonneg=True)
+        self.lo = cp.Parameter(s)
+        self.hi = cp.Parameter(self.up.size)
+        self.x = cp.Variable(s)
+        cons = [self.A @ self.x == self.p, self.x >= self.lo]
+        if self.up.size:
+            cons.append(self.x[self.up] <= self.hi)
+        self.prob = cp.Problem(
+            cp.Minimize(0.5 * cp.sum_squares(cp.multiply(self.sw, self.x))), cons
+        )
+
+
+def _cvxpy_param_prepare(m: Method, case: Case, pose: Any, problem: Any) -> Any:
+    key = id(case)
+    pp = m.options.setdefault("_compiled", {}).get(key)
+    up = np.flatnonzero(np.isfinite(problem.upper))
+    if pp is None or not np.array_equal(pp.up, up):
+        pp = _ParamProblem(problem)
+        m.options["_compiled"][key] = pp
+    return pp, problem
+
+
+def _cvxpy_param_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, str]:
+    pp, problem = prep
+    pp.A.value = _dense(problem.A_b)
+    pp.p.value = problem.p_b
+    pp.sw.value = np.sqrt(problem.weights)
+    pp.lo.value = problem.lower
+    if pp.up.size:
+        pp.hi.value = problem.upper[pp.up]
+    return _cvxpy_result(pp.prob, pp.x, m.options["time_limit"])
+
+
+# ---- scipy
+def _scipy_prepare(m: Method, case: Case, pose: Any, problem: Any) -> Any:
+    return problem
+
+
+def _scipy_solve(m: Method, problem: Any) -> tuple[str, np.ndarray | None, str]:
+    from scipy.optimize import Bounds, LinearConstraint, minimize
+
+    w = np.asarray(problem.weights)
+    A, p = _dense(problem.A_b), problem.p_b
+    x0 = np.asarray(problem.lower, dtype=float).copy()
+    bounds = Bounds(problem.lower, problem.upper)
+
+    def f(x: np.ndarray) -> float:
+        return float(0.5 * x @ (w * x))
+
+    def g(x: np.ndarray) -> np.ndarray:
+        return w * x
+
+    if m.label == "scipy SLSQP":
+        cons: Any = {"type": "eq", "fun": lambda x: A @ x - p, "jac": lambda x: A}
+        opts = {"maxiter": 1000, "ftol": 1e-12}
+        res = minimize(
+            f, x0, jac=g, bounds=bounds, constraints=cons, method="SLSQP", options=opts
+        )
+    else:
+        cons = LinearConstraint(A, p, p)
+        opts = {"maxiter": 2000, "gtol": 1e-10, "xtol": 1e-12}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = minimize(
+                f,
+                x0,
+                jac=g,
+                hess=lambda x: np.diag(w),
+                bounds=bounds,
+                constraints=cons,
+                method="trust-constr",
+                options=opts,
+            )
+    if res.success:
+        return "optimal", np.asarray(res.x, dtype=float), str(res.message)[:60]
+    return "failed", np.asarray(res.x, dtype=float), str(res.message)[:60]
+
+
+PREPARE = {
+    "tiso (public API)": _tiso_prepare,
+    "tiso solve_problem (prebuilt)": _tiso_problem_prepare,
+    "daqp (prebuilt, floor)": _daqp_prepare,
+    "clarabel (prebuilt, sparse)": _clarabel_prepare,
+    "cvxpy+clarabel (per pose)": _cvxpy_prepare,
+    "cvxpy+clarabel (Parameters)": _cvxpy_param_prepare,
+    "scipy SLSQP": _scipy_prepare,
+    "scipy trust-constr": _scipy_prepare,
+    "tiso per pose (solve_inverse_statics)": _tiso_prepare,
+}
+SOLVE = {
+    "tiso (public API)": _tiso_solve,
+    "tiso solve_problem (prebuilt)": _tiso_problem_solve,
+    "daqp (prebuilt, floor)": _daqp_solve,
+    "clarabel (prebuilt, sparse)": _clarabel_solve,
+    "cvxpy+clarabel (per pose)": _cvxpy_solve,
+    "cvxpy+clarabel (Parameters)": _cvxpy_param_solve,
+    "scipy SLSQP": _scipy_solve,
+    "scipy trust-constr": _scipy_solve,
+    "tiso per pose (solve_inverse_statics)": _tiso_solve,
+}
+
+
+def methods_for(case: Case, cap: float, quick: bool) -> list[Method]:
+    """The methods timed on a case, in order (tiso first: it is the reference)."""
+    limit = {"time_limit": cap}
+    few = 3 if quick else (5 if case.section != "trajectories" else 20)
+    daqp_bytes = lambda s, rows: 8.0 * (s * s + rows * s)  # noqa: E731
+    m: list[Method] = []
+    if case.trajectory:
+        m.append(
+            Method("tiso solve_trajectory", "tiso-trajectory", needs_problem=False)
+        )
+        m.append(
+            Method(
+                "tiso per pose (solve_inverse_statics)",
+                "tiso",
+                needs_problem=False,
+            )
+        )
+    else:
+        m.append(Method("tiso (public API)", "tiso", needs_problem=False))
+        m.append(Method("tiso solve_problem (prebuilt)", "tiso"))
+    m += [
+        Method(
+            "daqp (prebuilt, floor)",
+            "bare",
+            dense_bytes=daqp_bytes,
+            options=dict(limit),
+        ),
+        Method(
+            "clarabel (prebuilt, sparse)",
+            "bare",
+            sample=None if case.s <= 1000 else few,
+            options=dict(limit),
+        ),
+        Method("cvxpy+clarabel (per pose)", "user", sample=few, options=dict(limit)),
+        Method(
+            "cvxpy+clarabel (Parameters)",
+            "user",
+            sample=4 * few,
+            max_s=1000,
+            max_s_reason="dense Parameter A_b",
+            options=dict(limit),
+        ),
+        Method(
+            "scipy SLSQP",
+            "scipy",
+            sample=few,
+            max_s=2000,
+            max_s_reason="dense, small s only",
+        ),
+    ]
+    if not quick and not case.trajectory:
+        m.append(
+            Method(
+                "scipy trust-constr",
+                "scipy",
+                sample=3,
+                max_s=200,
+                max_s_reason="small s only",
+            )
+        )
+    return m
+
+
+# ====================================================================== measuring
+def _peak_reset() -> None:
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+    except OSError:
+        pass
+
+
+def _rss_kb(field_name: str) -> int:
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith(field_name + ":"):
+                return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+def run_capped(fn: Any, timeout: float, cpus: set[int] | None) -> dict[str, Any]:
+    """Run fn() in a forked child, killed after `timeout` s; its result or why not."""
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # child
+        os.close(r)
+        out: dict[str, Any]
+        try:
+            if cpus:
+                os.sched_setaffinity(0, cpus)
+            resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
+            warnings.simplefilter("ignore")
+            _peak_reset()
+            base = _rss_kb("VmRSS")
+            value = fn()
+            out = {
+                "ok": True,
+                "value": value,
+                "peak_rss_mb": _rss_kb("VmHWM") / 1024,
+                "extra_rss_mb": (_rss_kb("VmHWM") - base) / 1024,
+            }
+        except MemoryError:
+            out = {"ok": False, "error": "MemoryError (over the memory limit)"}
+        except BaseException as err:  # noqa: BLE001 - reported, never raised
+            tb = traceback.format_exc(limit=3).strip().splitlines()
+            out = {
+                "ok": False,
+                "error": f"{type(err).__name__}: {err}"[:200],
+                "tb": tb[-3:],
+            }
+        try:
+            data = pickle.dumps(out)
+        except Exception as err:  # noqa: BLE001
+            data = pickle.dumps({"ok": False, "error": f"unpicklable result: {err}"})
+        with os.fdopen(w, "wb") as f:
+            f.write(data)
+        os._exit(0)
+    os.close(w)
+    chunks: list[bytes] = []
+    deadline = time.monotonic() + timeout
+    timed_out = False
+    with os.fdopen(r, "rb", buffering=0) as f:
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                timed_out = True
+                break
+            ready, _, _ = select.select([f], [], [], left)
+            if ready:
+                chunk = f.read(1 << 20)
+                if not chunk:
+                    break
+                chunks.append(chunk)
+    if timed_out:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        return {"ok": False, "over_cap": True, "error": f"over cap (> {timeout:.0f} s)"}
+    _, status = os.waitpid(pid, 0)
+    if not chunks:
+        sig = os.WTERMSIG(status) if os.WIFSIGNALED(status) else None
+        return {"ok": False, "error": f"worker died (signal {sig}; out of memory?)"}
+    return pickle.loads(b"".join(chunks))
+
+
+def _sample(n: int, k: int | None) -> np.ndarray:
+    if k is None or k >= n:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, k).round().astype(int))
+
+
+def _timing_body(
+    m: Method,
+    case: Case,
+    idx: np.ndarray,
+    problems: list[Any] | None,
+    reps: int,
+    cap: float,
+) -> dict[str, Any]:
+    """Inside the child: prepare (untimed), warm up, time every pose `reps` times."""
+    prepared = [
+        m.prepare(case, case.poses[i], None if problems is None else problems[i])
+        for i in idx
+    ]
+    t_start = time.perf_counter()
+    m.solve(prepared[0])  # warm-up
+    times, status, qs, notes = [], [], [], []
+    for j, prep in enumerate(prepared):
+        ts = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            st, q, note = m.solve(prep)
+            ts.append(time.perf_counter() - t0)
+            if time.perf_counter() - t_start > cap:
+                break
+        times.append(statistics.median(ts))
+        status.append(st)
+        qs.append(q)
+        notes.append(note)
+        if time.perf_counter() - t_start > cap and j + 1 < len(prepared):
+            break
+    return {"times": times, "status": status, "q": qs, "notes": notes}
+
+
+def _trajectory_body(case: Case, workers: int | None, cap: float) -> dict[str, Any]:
+    """Inside the child: solve_trajectory over every pose, repeated within the cap."""
+    kw = dict(case.options)
+    if workers is not None:
+        kw["workers"] = workers
+    tiso.solve_trajectory(case.robot, case.poses[: min(10, case.num_poses)], **kw)
+    runs: list[float] = []
+    t_start = time.perf_counter()
+    traj = None
+    while True:
+        t0 = time.perf_counter()
+        traj = tiso.solve_trajectory(case.robot, case.poses, **kw)
+        runs.append(time.perf_counter() - t0)
+        spent = time.perf_counter() - t_start
+        if len(runs) >= 3 or spent + runs[-1] > cap:
+            break
+    return {
+        "runs": runs,
+        "status": list(traj.status),
+        "q": np.asarray(traj.force_densities),
+    }
+
+
+def _reps(est: float | None, quick: bool) -> int:
+    if quick:
+        return 2
+    if est is None or est < 0.01:
+        return 7
+    return 3 if est < 1.0 else 1
+
+
+def _problems_for(
+    case: Case, idx: np.ndarray, cap: float
+) -> tuple[list[Any] | None, str]:
+    """Built problems for the poses in idx (or why they could not be built)."""
+    problems: list[Any] = [None] * case.num_poses
+
+    def alarm(*_: Any) -> None:
+        raise TimeoutError
+
+    old = signal.signal(signal.SIGALRM, alarm)
+    signal.alarm(int(max(cap, 1)) * 2)
+    try:
+        for i in idx:
+            problems[i] = tiso.build_inverse_statics(
+                case.robot, case.poses[i], **case.options
+            )
+    except TimeoutError:
+        return None, f"matrices not built within {2 * cap:.0f} s"
+    except MemoryError:
+        return None, "matrices do not fit in memory (dense A_b)"
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+    return problems, ""
+
+
+# ==================================================================== the run
+def _record(case: Case, method: str, **kw: Any) -> dict[str, Any]:
+    rec = {
+        "section": case.section,
+        "problem": case.name,
+        "s": case.s,
+        "poses": case.num_poses,
+        "method": method,
+        "cores": case.cores,
+        "state": "ok",
+        "note": "",
+    }
+    rec.update(kw)
+    return rec
+
+
+def _summarise(
+    case: Case,
+    m: Method,
+    out: dict[str, Any],
+    idx: np.ndarray,
+    problems: list[Any] | None,
+    ref: dict[int, np.ndarray],
+    cores: str,
+) -> dict[str, Any]:
+    """Times and accuracy of one method on one case, as a record."""
+    value = out["value"]
+    n = len(value["times"])
+    idx = idx[:n]
+    expect = case.expect
+    right = sum(st == expect for st in value["status"])
+    acc: dict[str, list[float]] = {}
+    for i, st, q in zip(idx, value["status"], value["q"], strict=True):
+        if q is None or problems is None or problems[i] is None:
+            continue
+        if expect == "optimal" and st not in ("optimal", "failed"):
+            continue
+        a = accuracy(problems[i], q, ref.get(int(i)))
+        for k, v in a.items():
+            acc.setdefault(k, []).append(v)
+    med = statistics.median(value["times"])
+    rec = _record(
+        case,
+        m.label,
+        cores=cores,
+        timed_poses=n,
+        median_s=med,
+        poses_per_s=1.0 / med if med > 0 else None,
+        status_right=f"{right}/{n}",
+        statuses=sorted(set(value["status"])),
+        peak_rss_mb=out.get("peak_rss_mb"),
+        extra_rss_mb=out.get("extra_rss_mb"),
+    )
+    for k in ("rel_residual", "bound_violation", "max_dq"):
+        if k in acc:
+            rec[k] = float(np.max(acc[k]))
+    if "objective_gap" in acc:
+        gaps = np.asarray(acc["objective_gap"])
+        rec["objective_gap"] = float(gaps[np.argmax(np.abs(gaps))])
+    if n < len(_sample(case.num_poses, m.sample)):
+        rec["note"] = f"stopped at the cap after {n} poses"
+    elif n < case.num_poses:
+        rec["note"] = f"sample of {n} of {case.num_poses} poses"
+    bad = [
+        nt
+        for st, nt in zip(value["status"], value["notes"], strict=True)
+        if st != expect
+    ]
+    if bad:
+        rec["note"] = (rec["note"] + "; " if rec["note"] else "") + f"status: {bad[0]}"
+    return rec
+
+
+def run_case(
+    case: Case, cap: float, quick: bool, history: dict[Any, Any], log: Any
+) -> list[dict[str, Any]]:
+    """Time every method on one case; records in the order timed."""
+    records: list[dict[str, Any]] = []
+    ref: dict[int, np.ndarray] = {}
+    problems: list[Any] | None = None
+    built_reason = ""
+    hard = cap + max(30.0, 0.5 * cap)
+    rows = None
+    for m in methods_for(case, cap, quick):
+        cores = m.cores or case.cores
+        cpus = ONE_CORE if cores == "1" else None
+        key = (case.section, m.label, case.name.split("-")[0], case.trajectory)
+        # ---- skips, never silent
+        if m.max_s is not None and case.s > m.max_s:
+            records.append(
+                _record(
+                    case,
+                    m.label,
+                    state="skipped",
+                    note=f"not run above s = {m.max_s} ({m.max_s_reason})",
+                )
+            )
+            continue
+        prev = history.get(key)
+        if prev is not None and case.section == "chains":
+            s0, t0 = prev
+            if t0 is None:
+                records.append(
+                    _record(
+                        case, m.label, state="skipped", note=f"over cap at s = {s0}"
+                    )
+                )
+                continue
+            est = t0 * (case.s / s0) ** 1.0
+            if est > cap:
+                records.append(
+                    _record(
+                        case,
+                        m.label,
+                        state="skipped",
+                        note=f"skipped (est. {est:.0f} s > cap {cap:.0f} s)",
+                    )
+                )
+                history[key] = (case.s, None)
+                continue
+        if m.needs_problem and problems is None:
+            if built_reason:
+                records.append(
+                    _record(case, m.label, state="skipped", note=built_reason)
+                )
+                continue
+            log(f"  building matrices for {case.name} ...")
+            allidx = np.arange(case.num_poses)
+            problems, built_reason = _problems_for(case, allidx, cap)
+            if problems is None:
+                records.append(
+                    _record(case, m.label, state="skipped", note=built_reason)
+                )
+                continue
+            rows = problems[0].A_b.shape[0]
+        if m.dense_bytes is not None and rows is not None:
+            need = m.dense_bytes(case.s, rows)
+            if need > DENSE_LIMIT:
+                records.append(
+                    _record(
+                        case,
+                        m.label,
+                        state="skipped",
+                        note=f"dense H and A_b need {need / 1e9:.0f} GB",
+                    )
+                )
+                continue
+        t_run = time.perf_counter()
+        if m.kind == "tiso-trajectory":
+            variants = [(1, "1")]
+            if HAS_WORKERS and ALL_CORES > 1:
+                variants.append((ALL_CORES, "all"))
+            for workers, vcores in variants:
+                label = (
+                    f"tiso solve_trajectory (workers={workers})"
+                    if HAS_WORKERS
+                    else "tiso solve_trajectory (no workers argument)"
+                )
+                out = run_capped(
+                    lambda w=workers: _trajectory_body(
+                        case, w if HAS_WORKERS else None, cap
+                    ),
+                    hard,
+                    ONE_CORE if vcores == "1" else None,
+                )
+                records.append(_trajectory_record(case, label, out, vcores, problems))
+                log(f"  {label}: {_brief(records[-1])}")
+            continue
+        idx = _sample(case.num_poses, m.sample)
+        est = history.get(("est", case.name))
+        reps = _reps(est, quick) if m.kind != "scipy" else 1
+        if case.trajectory:
+            reps = 1
+        out = run_capped(
+            lambda m=m, idx=idx, reps=reps, problems=problems: _timing_body(
+                m, case, idx, problems, reps, cap
+            ),
+            hard,
+            cpus,
+        )
+        if not out["ok"]:
+            state = "over cap" if out.get("over_cap") else "error"
+            records.append(
+                _record(case, m.label, cores=cores, state=state, note=out["error"])
+            )
+            if case.section == "chains":
+                history[key] = (case.s, None)
+            log(f"  {m.label}: {state}: {out['error']}")
+            continue
+        if m.kind == "tiso":
+            for i, st, q in zip(
+                idx, out["value"]["status"], out["value"]["q"], strict=False
+            ):
+                if st == "optimal" and q is not None:
+                    ref[int(i)] = q
+            history[("est", case.name)] = statistics.median(out["value"]["times"])
+        if problems is None and m.kind == "tiso" and not built_reason:
+            # accuracy of tiso itself needs the matrices: build them now
+            problems, built_reason = _problems_for(case, np.arange(case.num_poses), cap)
+            if problems is not None:
+                rows = problems[0].A_b.shape[0]
+        rec = _summarise(case, m, out, idx, problems, ref, cores)
+        rec["rows"] = rows
+        records.append(rec)
+        if case.section == "chains":
+            history[key] = (case.s, rec["median_s"])
+        log(f"  {m.label}: {_brief(rec)} ({time.perf_counter() - t_run:.1f} s)")
+    # ratios to tiso
+    base = next(
+        (
+            r
+            for r in records
+            if r["method"]
+            in (
+                "tiso (public API)",
+                "tiso solve_trajectory (workers=1)",
+                "tiso solve_trajectory (no workers argument)",
+            )
+            and r.get("median_s")
+        ),
+        None,
+    )
+    for r in records:
+        r["rows"] = rows
+        if base is not None and r.get("median_s"):
+            r["ratio_to_tiso"] = r["median_s"] / base["median_s"]
+    if case.trajectory:
+        _trajectory_accuracy(case, records, ref, problems)
+    if case.expect == "infeasible" and case.feasible_options is not None:
+        records.append(_feasible_twin(case, cap, hard, log))
+    return records
+
+
+def _feasible_twin(case: Case, cap: float, hard: float, log: Any) -> dict[str, Any]:
+    """tiso on the same poses with the limit removed: the infeasible case's yardstick."""
+    twin = Case(
+        case.section, case.name, case.robot, case.poses, case.feasible_options or {}
+    )
+    m = Method("tiso (public API)", "tiso", needs_problem=False)
+    idx = np.arange(case.num_poses)
+    out = run_capped(
+        lambda: _timing_body(m, twin, idx, None, _reps(None, False), cap),
+        hard,
+        ONE_CORE,
+    )
+    label = "tiso, same poses feasible (limit removed)"
+    if not out["ok"]:
+        return _record(case, label, state="error", note=out["error"])
+    times = out["value"]["times"]
+    rec = _record(
+        case,
+        label,
+        timed_poses=len(times),
+        median_s=statistics.median(times),
+        status_right=f"{sum(s == 'optimal' for s in out['value']['status'])}/{len(times)}",
+        note="yardstick: status right = optimal",
+    )
+    log(f"  {label}: {_brief(rec)}")
+    return rec
+
+
+def _trajectory_record(
+    case: Case, label: str, out: dict[str, Any], cores: str, problems: list[Any] | None
+) -> dict[str, Any]:
+    if not out["ok"]:
+        state = "over cap" if out.get("over_cap") else "error"
+        return _record(case, label, cores=cores, state=state, note=out["error"])
+    v = out["value"]
+    total = statistics.median(v["runs"])
+    right = sum(st == "optimal" for st in v["status"])
+    return _record(
+        case,
+        label,
+        cores=cores,
+        timed_poses=case.num_poses,
+        total_s=total,
+        runs=len(v["runs"]),
+        median_s=total / case.num_poses,
+        poses_per_s=case.num_poses / total,
+        status_right=f"{right}/{case.num_poses}",
+        peak_rss_mb=out.get("peak_rss_mb"),
+        extra_rss_mb=out.get("extra_rss_mb"),
+        _q=v["q"],
+        note=f"median of {len(v['runs'])} runs of the whole trajectory",
+    )
+
+
+def _trajectory_accuracy(
+    case: Case,
+    records: list[dict[str, Any]],
+    ref: dict[int, np.ndarray],
+    problems: list[Any] | None,
+) -> None:
+    """Accuracy of the solve_trajectory rows against the single-pose solves."""
+    for r in records:
+        q = r.pop("_q", None)
+        if q is None or problems is None or not ref:
+            continue
+        res, viol, dq, gap = [], [], [], []
+        for t in range(case.num_poses):
+            if t not in ref or problems[t] is None or not np.all(np.isfinite(q[t])):
+                continue
+            a = accuracy(problems[t], q[t], ref[t])
+            res.append(a["rel_residual"])
+            viol.append(a["bound_violation"])
+            dq.append(a["max_dq"])
+            gap.append(a["objective_gap"])
+        if dq:
+            r["rel_residual"] = max(res)
+            r["bound_violation"] = max(viol)
+            r["max_dq"] = max(dq)
+            r["objective_gap"] = gap[int(np.argmax(np.abs(gap)))]
+            r["note"] += f"; compared with the single-pose solve at {len(dq)} poses"
+
+
+def _brief(rec: dict[str, Any]) -> str:
+    if rec.get("median_s") is None:
+        return f"{rec['state']} {rec['note']}"
+    return (
+        f"{_fmt_time(rec['median_s'])}/pose, residual {rec.get('rel_residual', float('nan')):.1e},"
+        f" status {rec.get('status_right')}"
+    )
+
+
+# ===================================================================== reporting
+def _fmt_time(t: float | None) -> str:
+    if t is None:
+        return "—"
+    if t < 1e-3:
+        return f"{t * 1e6:.1f} µs"
+    if t < 1.0:
+        return f"{t * 1e3:.2f} ms"
+    return f"{t:.2f} s"
+
+
+def _fmt(x: Any, spec: str = ".1e") -> str:
+    if x is None or (isinstance(x, float) and not np.isfinite(x)):
+        return "—"
+    return format(x, spec)
+
+
+def machine_info() -> dict[str, Any]:
+    """CPU, cores, memory, library versions and the tiso commit measured."""
+    model = platform.processor() or ""
+    try:
+        for line in subprocess.run(
+            ["lscpu"], capture_output=True, text=True, check=False
+        ).stdout.splitlines():
+            if line.startswith("Model name:"):
+                model = line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    versions = {"python": platform.python_version()}
+    from importlib import metadata
+
+    for mod in ("tiso", "numpy", "scipy", "daqp", "clarabel", "cvxpy"):
+        try:
+            versions[mod] = metadata.version(mod)
+        except metadata.PackageNotFoundError:
+            versions[mod] = "not installed"
+    root = Path(__file__).resolve().parents[1]
+
+    def git(*args: str) -> str:
+        try:
+            return subprocess.run(
+                ["git", *args], cwd=root, capture_output=True, text=True, check=False
+            ).stdout.strip()
+        except OSError:
+            return ""
+
+    dirty = git("status", "--porcelain", "--", "src")
+    return {
+        "cpu": model,
+        "cores": os.cpu_count(),
+        "memory_gb": round(
+            os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30, 1
+        ),
+        "versions": versions,
+        "tiso_commit": git("rev-parse", "--short", "HEAD")
+        + (" (src/ modified)" if dirty else ""),
+        "workers_argument": HAS_WORKERS,
+        "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+    }
+
+
+def _find(
+    records: list[dict[str, Any]], problem: str, method_prefix: str
+) -> dict[str, Any] | None:
+    for r in records:
+        if r["problem"] == problem and r["method"].startswith(method_prefix):
+            return r
+    return None
+
+
+def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The targets of issue 5, item 5: measured value and met / missed."""
+    out: list[dict[str, Any]] = []
+
+    def add(target: str, measured: str, met: bool | None) -> None:
+        out.append(
+            {
+                "target": target,
+                "measured": measured,
+                "met": "not measured" if met is None else ("met" if met else "missed"),
+            }
+        )
+
+    # 1. quadruped-bending T=10000
+    q = _find(
+        records, "quadruped-bending T=10000", "tiso solve_trajectory (workers=1)"
+    ) or _find(
+        records, "quadruped-bending T=10000", "tiso solve_trajectory (no workers"
+    )
+    if q is None or q.get("poses_per_s") is None:
+        add(
+            "quadruped-bending T = 10,000: ≥ 50,000 poses/s on one core",
+            q["note"] if q else "—",
+            None if q is None else False,
+        )
+    else:
+        add(
+            "quadruped-bending T = 10,000: ≥ 50,000 poses/s on one core",
+            f"{q['poses_per_s']:,.0f} poses/s ({_fmt_time(q['total_s'])} for 10,000 poses)",
+            q["poses_per_s"] >= 50000,
+        )
+        dq = q.get("max_dq")
+        add(
+            "… every pose equal to the single-pose exact solve to 1e-9 relative",
+            f"max relative difference {_fmt(dq)}; status {q['status_right']}",
+            None
+            if dq is None
+            else bool(
+                dq <= 1e-9
+                and q["status_right"].split("/")[0] == q["status_right"].split("/")[1]
+            ),
+        )
+    # 2. small single poses
+    small = [
+        r["problem"]
+        for r in records
+        if r["section"] in ("examples", "chains")
+        and r["method"] == "tiso (public API)"
+        and r["s"] <= 100
+        and r.get("median_s")
+    ]
+    worst_daqp, worst_cvx = None, None
+    for p in small:
+        t = _find(records, p, "tiso (public API)")
+        d = _find(records, p, "daqp (prebuilt")
+        c = _find(records, p, "cvxpy+clarabel (per pose)")
+        if d and d.get("median_s"):
+            ratio = t["median_s"] / d["median_s"]
+            if worst_daqp is None or ratio > worst_daqp[0]:
+                worst_daqp = (ratio, p)
+        if c and c.get("median_s"):
+            speed = c["median_s"] / t["median_s"]
+            if worst_cvx is None or speed < worst_cvx[0]:
+                worst_cvx = (speed, p)
+    if worst_daqp:
+        add(
+            "single pose, public API, s ≤ 100: ≤ 2× bare daqp on prebuilt matrices",
+            f"worst {worst_daqp[0]:.1f}× ({worst_daqp[1]}), over {len(small)} problems",
+            worst_daqp[0] <= 2.0,
+        )
+    else:
+        add(
+            "single pose, public API, s ≤ 100: ≤ 2× bare daqp on prebuilt matrices",
+            "—",
+            None,
+        )
+    if worst_cvx:
+        add(
+            "single pose, public API, s ≤ 100: ≥ 20× faster than cvxpy+clarabel",
+            f"worst {worst_cvx[0]:.1f}× faster ({worst_cvx[1]})",
+            worst_cvx[0] >= 20.0,
+        )
+    else:
+        add(
+            "single pose, public API, s ≤ 100: ≥ 20× faster than cvxpy+clarabel",
+            "—",
+            None,
+        )
+    # 3. chains
+    for n, limit, mem in ((1000, 0.1, None), (10000, 2.0, 2048.0)):
+        r = _find(records, f"chain3d-{n}", "tiso (public API)")
+        label = (
+            f"3D chain of {n:,} bodies (s = {8 * n:,}): ≤ {limit:g} s per pose, exact"
+            + (", memory ≤ 2 GB" if mem else "")
+        )
+        if r is None:
+            add(label, "—", None)
+            continue
+        if r.get("median_s") is None:
+            add(label, f"{r['state']}: {r['note']}", False)
+            continue
+        exact = (
+            r.get("rel_residual") is not None
+            and r["rel_residual"] <= 1e-9
+            and r["status_right"].startswith("1/")
+        )
+        text = f"{_fmt_time(r['median_s'])}, residual {_fmt(r.get('rel_residual'))}"
+        ok = r["median_s"] <= limit and exact
+        if mem:
+            extra = r.get("extra_rss_mb")
+            text += f", memory {_fmt(extra, '.0f')} MB above the process's start (peak RSS {_fmt(r.get('peak_rss_mb'), '.0f')} MB)"
+            ok = ok and extra is not None and extra <= mem
+        add(label, text, ok)
+    # 4. infeasible
+    worst = None
+    for r in records:
+        if (
+            r["section"] != "infeasible"
+            or r["method"] != "tiso (public API)"
+            or not r.get("median_s")
+        ):
+            continue
+        twin = _find(records, r["problem"], "tiso, same poses feasible")
+        if twin and twin.get("median_s"):
+            ratio = r["median_s"] / twin["median_s"]
+            if worst is None or ratio > worst[0]:
+                worst = (ratio, r["problem"], r["status_right"])
+    if worst:
+        add(
+            "infeasible pose reported in ≤ 10× the time of a feasible one of the same size",
+            f"worst {worst[0]:.1f}× ({worst[1]}; reported infeasible {worst[2]})",
+            worst[0] <= 10.0,
+        )
+    else:
+        add(
+            "infeasible pose reported in ≤ 10× the time of a feasible one of the same size",
+            "—",
+            None,
+        )
+    tiso_rows = [r for r in records if r["method"].startswith("tiso")]
+    hung = [r for r in tiso_rows if r["state"] == "over cap"]
+    add(
+        "nothing ever hangs (every solver call has a limit)",
+        f"{len(hung)} of {len(tiso_rows)} tiso measurements over the harness cap"
+        + (
+            ": " + ", ".join(f"{r['problem']} {r['method']}" for r in hung[:4])
+            if hung
+            else ""
+        )
+        + "; competitors run with a time limit and in a killable worker",
+        not hung,
+    )
+    return out
+
+
+SECTION_TITLES = {
+    "examples": "The nine examples (single poses)",
+    "chains": "Vertebra chains (single pose, bent by 30°)",
+    "trajectories": "Trajectories",
+    "infeasible": "Infeasible poses",
+}
+
+
+def write_markdown(
+    path: Path,
+    info: dict[str, Any],
+    records: list[dict[str, Any]],
+    cap: float,
+    quick: bool,
+) -> None:
+    v = info["versions"]
+    lines = [
+        "# Benchmark results",
+        "",
+        "Written by `python benchmarks/run.py"
+        + (" --quick" if quick else "")
+        + "`; do not edit by hand. Times are medians from one run on one machine.",
+        "",
+        f"* Machine: {info['cpu']}, {info['cores']} cores, {info['memory_gb']} GiB",
+        f"* tiso {v['tiso']} at commit {info['tiso_commit']} (`workers` argument:"
+        f" {'yes' if info['workers_argument'] else 'no'}); Python {v['python']},"
+        f" numpy {v['numpy']}, scipy {v['scipy']}, daqp {v['daqp']},"
+        f" clarabel {v['clarabel']}, cvxpy {v['cvxpy']}",
+        f"* Run {info['date']}; cap {cap:.0f} s per problem and method.",
+    ]
+    if info.get("sections"):
+        lines.append(
+            "* Sections measured: "
+            + "; ".join(f"{s} at {c}" for s, c in info["sections"].items())
+        )
+    lines += [
+        "",
+        "How to read: *per pose* is the median over poses of the median over"
+        " repeats (after a warm-up), for the public API including building the"
+        " matrices from the pose; *prebuilt* methods get matrices built, scaled and"
+        " row-reduced before the clock starts. *× tiso* is the time over tiso's."
+        " *residual* is the largest max|A_b q − p_b| / max(|p_b|, |A_b||q|) over"
+        " the timed poses; *bound viol.* the largest bound violation over max|q|;"
+        " *obj. gap* the signed relative objective gap to tiso's verified answer"
+        " (largest in size; negative only with a violated constraint); *Δq* the"
+        " largest max|q − q_tiso| / max|q_tiso|; *status* how many poses got the"
+        " right status (optimal, or infeasible for the infeasible cases)."
+        " *cores* 1: the worker was pinned to one core.",
+        "",
+        "## Targets (issue 5, item 5)",
+        "",
+        "| target | measured | |",
+        "|---|---|---|",
+    ]
+    for t in targets(records):
+        lines.append(f"| {t['target']} | {t['measured']} | **{t['met']}** |")
+    for section in SECTIONS:
+        recs = [r for r in records if r["section"] == section]
+        if not recs:
+            continue
+        lines += ["", f"## {SECTION_TITLES[section]}", ""]
+        if section == "trajectories":
+            lines.append(
+                "| problem | s | method | cores | poses/s | per pose | × tiso | residual | bound viol. | obj. gap | Δq | status | note |"
+            )
+            lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+        else:
+            lines.append(
+                "| problem | s | method | cores | per pose | × tiso | residual | bound viol. | obj. gap | Δq | status | note |"
+            )
+            lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+        for r in recs:
+            if r["state"] != "ok":
+                time_cell = f"**{r['state']}**"
+            else:
+                time_cell = _fmt_time(r.get("median_s"))
+            cells = [r["problem"], str(r["s"]), r["method"], r.get("cores", "")]
+            if section == "trajectories":
+                cells.append(_fmt(r.get("poses_per_s"), ",.0f"))
+            cells += [
+                time_cell,
+                _fmt(r.get("ratio_to_tiso"), ".2f"),
+                _fmt(r.get("rel_residual")),
+                _fmt(r.get("bound_violation")),
+                _fmt(r.get("objective_gap"), ".1e"),
+                _fmt(r.get("max_dq")),
+                r.get("status_right", "—"),
+                r.get("note", "").replace("|", "/"),
+            ]
+            lines.append("| " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "![time per pose against the number of cables](scaling.png)",
+        "",
+    ]
+    path.write_text("\n".join(lines))
+
+
+def plot_scaling(path: Path, records: list[dict[str, Any]]) -> None:
+    """Log-log median time per pose against s, one line per method."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    single = [
+        r
+        for r in records
+        if r["section"] in ("examples", "chains") and r.get("median_s")
+    ]
+    methods = list(dict.fromkeys(r["method"] for r in single))
+    for k, method in enumerate(methods):
+        color = f"C{k % 10}"
+        pts = sorted(
+            (r["s"], r["median_s"])
+            for r in single
+            if r["method"] == method and r["section"] == "examples"
+        )
+        if pts:
+            ax.plot(*zip(*pts, strict=True), "o", color=color, alpha=0.5, ms=4)
+        for d, style in (("2d", "--"), ("3d", "-")):
+            pts = sorted(
+                (r["s"], r["median_s"])
+                for r in single
+                if r["method"] == method and r["problem"].startswith(f"chain{d}")
+            )
+            if pts:
+                ax.plot(
+                    *zip(*pts, strict=True),
+                    style,
+                    marker=".",
+                    color=color,
+                    label=method if d == "3d" else None,
+                )
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("number of cables s")
+    ax.set_ylabel("median time per pose (s)")
+    ax.set_title("Single-pose solve time (chains: 3D solid, 2D dashed; examples: dots)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+# ============================================================================= main
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark; see the module docstring."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--quick", action="store_true", help="tiny sizes only (seconds)"
+    )
+    parser.add_argument(
+        "--out", default=str(Path(__file__).parent), help="output folder"
+    )
+    parser.add_argument(
+        "--only", default="", help=f"comma-separated sections of {SECTIONS}"
+    )
+    parser.add_argument(
+        "--cap",
+        type=float,
+        default=None,
+        help="seconds per problem and method (default 60; 10 with --quick)",
+    )
+    args = parser.parse_args(argv)
+    sections = [s.strip() for s in args.only.split(",") if s.strip()] or list(SECTIONS)
+    unknown = [s for s in sections if s not in SECTIONS]
+    if unknown:
+        parser.error(f"unknown section(s) {unknown}; choose from {', '.join(SECTIONS)}")
+    cap = args.cap if args.cap is not None else (10.0 if args.quick else 60.0)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    warnings.simplefilter("ignore", tiso.ReactionsNotUniqueWarning)
+    # a matrix too large for this machine raises MemoryError instead of swapping
+    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
+
+    def log(msg: str) -> None:
+        print(msg, flush=True)
+
+    info = machine_info()
+    log(
+        f"tiso {info['tiso_commit']} on {info['cpu']} ({info['cores']} cores); cap {cap:.0f} s"
+    )
+    import cvxpy  # noqa: F401 - import once here, not in the first timed worker
+
+    records: list[dict[str, Any]] = []
+    history: dict[Any, Any] = {}
+    for case in build_cases(sections, args.quick):
+        log(f"{case.section}: {case.name} (s = {case.s}, {case.num_poses} poses)")
+        records += run_case(case, cap, args.quick, history, log)
+    # keep other sections of an earlier run
+    json_path = out / "results.json"
+    sections_meta = {s: info["tiso_commit"] + " " + info["date"] for s in sections}
+    if args.only and json_path.exists():
+        try:
+            old = json.loads(json_path.read_text())
+            kept = [r for r in old.get("records", []) if r["section"] not in sections]
+            records = kept + records
+            for s, v in old.get("machine", {}).get("sections", {}).items():
+                if s not in sections:
+                    sections_meta[s] = v
+        except (ValueError, KeyError):
+            pass
+    order = {s: k for k, s in enumerate(SECTIONS)}
+    records.sort(key=lambda r: order[r["section"]])
+    info["sections"] = {s: sections_meta[s] for s in SECTIONS if s in sections_meta}
+    clean = [{k: v for k, v in r.items() if not k.startswith("_")} for r in records]
+    doc = {
+        "machine": info,
+        "cap_s": cap,
+        "quick": args.quick,
+        "targets": targets(clean),
+        "records": clean,
+    }
+    json_path.write_text(json.dumps(doc, indent=1, default=_json_default))
+    write_markdown(out / "results.md", info, clean, cap, args.quick)
+    plot_scaling(out / "scaling.png", clean)
+    log(f"wrote {out / 'results.md'}, {json_path}, {out / 'scaling.png'}")
+    return 0
+
+
+def _json_default(x: Any) -> Any:
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    return str(x)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,113 @@
+"""The benchmark harness runs on a tiny size and computes its accuracy columns.
+
+Timings are not checked: they are the harness's output, not a test.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tiso
+
+ROOT = Path(__file__).resolve().parents[1]
+HARNESS = ROOT / "benchmarks" / "run.py"
+
+pytest.importorskip("cvxpy")
+
+
+def _harness():
+    spec = importlib.util.spec_from_file_location("tiso_benchmark_run", HARNESS)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look themselves up here
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench")
+    # a separate process: the harness limits its own memory and forks workers
+    proc = subprocess.run(
+        [sys.executable, str(HARNESS), "--quick", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    return out
+
+
+def test_quick_run_writes_its_outputs(quick_run):
+    doc = json.loads((quick_run / "results.json").read_text())
+    assert doc["quick"] is True
+    assert {"cpu", "cores", "versions", "tiso_commit"} <= set(doc["machine"])
+    sections = {r["section"] for r in doc["records"]}
+    assert sections == {"examples", "chains", "trajectories", "infeasible"}
+    md = (quick_run / "results.md").read_text()
+    assert "## Targets" in md and "| tiso (public API) |" in md
+    png = (quick_run / "scaling.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_quick_run_fills_accuracy_and_status(quick_run):
+    records = json.loads((quick_run / "results.json").read_text())["records"]
+    ok = [r for r in records if r["state"] == "ok"]
+    assert ok, "no measurement succeeded"
+    for r in ok:
+        assert r["median_s"] > 0
+        num, den = (int(x) for x in r["status_right"].split("/"))
+        assert 0 <= num <= den
+    for r in ok:
+        if r["section"] != "infeasible" and r["method"].startswith("tiso"):
+            # tiso's own answers are the reference: verified, so tiny residuals
+            assert r["rel_residual"] < 1e-9, r
+            assert r["status_right"].split("/")[0] == r["status_right"].split("/")[1]
+    floor = [r for r in ok if r["method"].startswith("daqp") and "max_dq" in r]
+    assert floor and all(np.isfinite(r["objective_gap"]) for r in floor)
+    infeasible = [
+        r
+        for r in ok
+        if r["section"] == "infeasible" and r["method"] == "tiso (public API)"
+    ]
+    assert infeasible
+    for r in infeasible:  # every infeasible pose reported as such
+        num, den = r["status_right"].split("/")
+        assert num == den, r
+
+
+def test_accuracy_sees_a_perturbed_answer():
+    run = _harness()
+    ex = tiso.load_example("quadruped-bending")
+    problem = tiso.build_inverse_statics(ex.robot, ex.poses[0], **ex.options)
+    q = tiso.solve_problem(problem).force_densities
+    exact = run.accuracy(problem, q, q)
+    assert exact["rel_residual"] < 1e-12
+    assert exact["bound_violation"] < 1e-12
+    assert exact["objective_gap"] == 0.0 and exact["max_dq"] == 0.0
+    rng = np.random.default_rng(0)
+    bad = q * (1 + 1e-3 * rng.standard_normal(q.size))
+    off = run.accuracy(problem, bad, q)
+    assert off["rel_residual"] > 1e-6
+    assert off["max_dq"] > 1e-5 and off["objective_gap"] != 0.0
+    below = q.copy()
+    below[0] = problem.lower[0] - 1.0
+    assert run.accuracy(problem, below, q)["bound_violation"] > 0.0
+
+
+def test_only_rejects_an_unknown_section(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, str(HARNESS), "--only", "nope", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert proc.returncode == 2 and "unknown section" in proc.stderr
