@@ -25,6 +25,7 @@ from .exceptions import (
     TrajectoryError,
 )
 from .files import FileError, load, robot_schema, save
+from .forward import ForwardSolution, solve_forward_statics
 from .model import Body, Cable, Robot
 from .plot import (
     animate,
@@ -51,6 +52,15 @@ from .solve import (
 )
 from .statics import StaticsMatrices, pinned_reactions, statics_matrices
 from .trajectory import TrajectorySolution, solve_trajectory
+from .verify import (
+    MonteCarloResult,
+    PoseCheck,
+    VerifyReport,
+    monte_carlo,
+    plot_mean_path,
+    plot_pose_errors,
+    verify_solution,
+)
 
 __version__ = "0.1.0"
 
@@ -60,9 +70,12 @@ __all__ = [
     "Cable",
     "Example",
     "FileError",
+    "ForwardSolution",
     "InfeasibleError",
     "ModelError",
     "ModelReport",
+    "MonteCarloResult",
+    "PoseCheck",
     "PoseError",
     "ReactionsNotUniqueWarning",
     "Robot",
@@ -73,6 +86,7 @@ __all__ = [
     "TensegrityError",
     "TrajectoryError",
     "TrajectorySolution",
+    "VerifyReport",
     "__version__",
     "animate",
     "build_inverse_statics",
@@ -84,19 +98,24 @@ __all__ = [
     "load",
     "load_example",
     "matrix_from_euler_zyx",
+    "monte_carlo",
     "paper_figures",
     "pinned_reactions",
     "plot_active_bounds",
+    "plot_mean_path",
+    "plot_pose_errors",
     "plot_robot",
     "plot_tensions",
     "pose_from_transform",
     "robot_schema",
     "save",
+    "solve_forward_statics",
     "solve_inverse_statics",
     "solve_problem",
     "solve_trajectory",
     "statics_matrices",
     "transform_from_pose",
+    "verify_solution",
     "write_figures",
     "write_report",
 ]

@@ -5,11 +5,16 @@
     tiso solve FILE [--pose K] [--out DIR]
     tiso check FILE [--pose K]         validate a robot file and report on it
     tiso plot DIR                      redraw figures and report.html from saved results
+    tiso verify DIR|FILE [--engine statics|mujoco] [--noise NAME=SIZE ...]
+                                       check that the rest lengths hold every pose
+    tiso export-mujoco FILE --pose K -o robot.xml
+                                       the robot in one pose as a MuJoCo model
     tiso schema                        print the JSON Schema of robot files
 
 tiso's own errors become one line on stderr and exit status 1 (``--debug``
 shows the traceback); a trajectory in which some pose failed is written in
-full and exits with status 3.
+full and exits with status 3, as does ``tiso verify`` when a pose does not
+hold.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -257,6 +263,141 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _stiffness_arg(args: argparse.Namespace) -> float | None:
+    if getattr(args, "stiffness", None) is None:
+        return None
+    from .units import to_si
+
+    k = to_si(args.stiffness, "stiffness", "--stiffness")
+    if not k > 0:
+        raise ModelError(f"--stiffness must be > 0, got {args.stiffness!r}")
+    return k
+
+
+def _verify_inputs(
+    args: argparse.Namespace,
+) -> tuple[Example, np.ndarray, Any, list[int], Path | None]:
+    """The robot, poses, solution, pose indices and results folder to verify."""
+    from types import SimpleNamespace
+
+    target = Path(args.target)
+    pose_index = args.pose
+    if target.is_dir():
+        from .io import read_results
+
+        ex, saved, _ = read_results(target)
+        traj: Any = saved
+        data = json.loads((target / "results.json").read_text(encoding="utf-8"))
+        poses = np.asarray(data.get("poses", ex.poses), dtype=float)
+        indices = list(data.get("pose_indices", range(traj.num_poses)))
+        if poses.shape[0] != traj.num_poses or len(indices) != traj.num_poses:
+            raise ModelError(f"{str(target)!r}: its poses and results do not match")
+        if pose_index is not None:
+            if pose_index not in indices:
+                raise ModelError(
+                    f"--pose {pose_index} is not in {str(target)!r} (it has poses"
+                    f" {indices[0]}..{indices[-1]})"
+                )
+            t = indices.index(pose_index)
+            traj = SimpleNamespace(
+                tensions=traj.tensions[t : t + 1],
+                cable_lengths=traj.cable_lengths[t : t + 1],
+                status=traj.status[t : t + 1],
+                messages=traj.messages[t : t + 1],
+            )
+            poses, indices = poses[t : t + 1], [pose_index]
+        return ex, poses, traj, indices, target
+    ex = _load_target(args.target)
+    poses = np.asarray(ex.poses, dtype=float)
+    indices = list(range(ex.num_poses))
+    if pose_index is not None:
+        if not 0 <= pose_index < ex.num_poses:
+            raise ModelError(
+                f"--pose must be in 0..{ex.num_poses - 1}, got {pose_index}"
+            )
+        poses, indices = poses[pose_index : pose_index + 1], [pose_index]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
+        traj = solve_trajectory(
+            ex.robot, poses, **{**ex.options, "solver": args.solver}, progress=None
+        )
+    return ex, poses, traj, indices, None
+
+
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from .verify import monte_carlo, parse_noise, verify_solution
+
+    noise = parse_noise(args.noise)
+    if args.samples < 1:
+        raise ModelError(f"--samples must be at least 1, got {args.samples}")
+    if args.plot and not noise:
+        raise ModelError("--plot draws the Monte Carlo errors: give --noise too")
+    stiffness = _stiffness_arg(args)
+    ex, poses, traj, indices, folder = _verify_inputs(args)
+    out = args.out if args.out else folder
+    if args.plot and out is None:
+        raise ModelError("--plot needs --out DIR (the folder for the figures)")
+    out_dir = check_output_folder(out) if args.plot and out is not None else None
+    report = verify_solution(
+        ex.robot,
+        poses,
+        traj,
+        stiffness=stiffness,
+        engine=args.engine,
+        pose_indices=indices,
+    )
+    print(f"{ex.name}: {ex.summary}" if ex.summary else ex.name)
+    print(report.table())
+    print(report.summary())
+    if noise:
+        mc = monte_carlo(
+            ex.robot,
+            poses,
+            traj,
+            resolution=noise.get("resolution", 0.0),
+            offset=noise.get("offset", 0.0),
+            stiffness_error=noise.get("stiffness_error", 0.0),
+            samples=args.samples,
+            seed=args.seed,
+            stiffness=stiffness,
+            engine=args.engine,
+            pose_indices=indices,
+        )
+        print(mc.summary())
+        if out_dir is not None:
+            from .verify import write_pose_error_figures
+
+            files = write_pose_error_figures(out_dir, mc)
+            print(f"  wrote {', '.join(str(f) for f in files)}")
+    return 0 if report.held else EXIT_POSES_FAILED
+
+
+def _cmd_export_mujoco(args: argparse.Namespace) -> int:
+    from .forward import check_stiffness
+    from .solve import solve_inverse_statics
+
+    try:
+        from . import mjcf
+    except ImportError as err:  # pragma: no cover - tiso.mjcf ships with tiso
+        raise ModelError(
+            f"MuJoCo export is not available ({err}); install tiso[mujoco]"
+        ) from None
+    ex = _load_target(args.file)
+    if not 0 <= args.pose < ex.num_poses:
+        raise ModelError(f"--pose must be in 0..{ex.num_poses - 1}, got {args.pose}")
+    kappa = check_stiffness(ex.robot, _stiffness_arg(args))
+    pose = ex.poses[args.pose]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
+        sol = solve_inverse_statics(
+            ex.robot, pose, **{**ex.options, "solver": args.solver}
+        )
+    u = sol.cable_lengths - sol.tensions / kappa
+    path = mjcf.write_mjcf(ex.robot, pose, u, args.out, stiffness=kappa)
+    print(f"{ex.name}: pose {args.pose} with its rest lengths; wrote {path}")
+    return 0
+
+
 def _cmd_schema(args: argparse.Namespace) -> int:
     print(json.dumps(robot_schema(), indent=2))
     return 0
@@ -325,6 +466,72 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("dir", help="a folder written by `tiso run` or `tiso solve --out`")
     p.set_defaults(func=_cmd_plot)
+    p = sub.add_parser(
+        "verify",
+        help="check that the solved rest lengths hold every pose (forward statics or MuJoCo)",
+    )
+    p.add_argument(
+        "target",
+        metavar="DIR|FILE",
+        help="a results folder of `tiso run`/`tiso solve --out`, or a robot file or"
+        " example name (solved first)",
+    )
+    p.add_argument(
+        "--engine",
+        default="statics",
+        choices=["statics", "mujoco"],
+        help="forward statics (default; tolerance 1e-6 m and rad) or a damped MuJoCo"
+        " simulation (1 mm, 0.1 deg)",
+    )
+    p.add_argument("--pose", type=int, metavar="K", help="verify only pose K")
+    p.add_argument(
+        "--stiffness",
+        metavar="N/m",
+        help="stiffness of cables that have none (e.g. 840 or '4.79 lbf/in')",
+    )
+    p.add_argument(
+        "--noise",
+        action="append",
+        default=[],
+        metavar="NAME=SIZE",
+        help="also run a Monte Carlo with rest-length errors: resolution=0.1mm (motor"
+        " grid), offset=1mm (calibration, std), stiffness=5%% (std); repeatable",
+    )
+    p.add_argument(
+        "--samples", type=int, default=100, help="Monte Carlo runs (default 100)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed (default 0)")
+    p.add_argument(
+        "--plot",
+        action="store_true",
+        help="write the Monte Carlo's pose_errors and mean_path figures (PNG, SVG)",
+    )
+    p.add_argument(
+        "--out",
+        "-o",
+        metavar="DIR",
+        help="folder for the figures (default: the results folder verified)",
+    )
+    solver_arg(p)
+    p.set_defaults(func=_cmd_verify)
+    p = sub.add_parser(
+        "export-mujoco",
+        help="write the robot in one pose, with its solved rest lengths, as MuJoCo MJCF",
+    )
+    p.add_argument("file", help="robot file (.toml or .json), or an example name")
+    p.add_argument(
+        "--pose", type=int, default=0, metavar="K", help="pose to export (default 0)"
+    )
+    p.add_argument(
+        "--out", "-o", required=True, metavar="FILE", help="the MJCF file (.xml)"
+    )
+    p.add_argument(
+        "--stiffness",
+        metavar="N/m",
+        help="stiffness of cables that have none (e.g. 840 or '4.79 lbf/in')",
+    )
+    solver_arg(p)
+    p.set_defaults(func=_cmd_export_mujoco)
     p = sub.add_parser("schema", help="print the JSON Schema of robot files")
     p.set_defaults(func=_cmd_schema)
     return parser

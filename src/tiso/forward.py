@@ -618,7 +618,7 @@ def check_stiffness(robot: Robot, stiffness: Any) -> FloatArray:
         more = f" and {missing.size - 5} more" if missing.size > 5 else ""
         raise ModelError(
             f"cable(s) {names}{more} have no stiffness: forward statics needs one"
-            " (pass `stiffness=` in N/m)"
+            " (pass `stiffness=` in N/m; on the command line, --stiffness)"
         )
     if not np.all(np.isfinite(kappa)) or np.any(kappa <= 0):
         raise ModelError(
