@@ -24,12 +24,14 @@ True
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import ArrayLike
 
 from . import _qp
@@ -47,6 +49,8 @@ __all__ = [
 ]
 
 OBJECTIVES = ("energy", "2-norm")
+#: From this many cables on, problems are built and solved sparse by default.
+SPARSE_MIN_CABLES = 500
 MOMENT_REFERENCES = ("body", "origin")
 
 
@@ -314,15 +318,45 @@ def _resolve_bounds(
         ub_u = np.where(has_u, kappa * (lengths - u_min) / lengths, np.inf)
     ub_f = f_max / lengths
     upper = np.minimum(ub_u, ub_f)
-    source = tuple(
-        ""
-        if not np.isfinite(upper[i])
-        else ("min_rest_length" if ub_u[i] <= ub_f[i] else "max_tension")
-        for i in range(lengths.size)
+    source = np.where(
+        ~np.isfinite(upper),
+        "",
+        np.where(ub_u <= ub_f, "min_rest_length", "max_tension"),
     )
-    return c.copy(), upper, source
+    return c.copy(), upper, tuple(source.tolist())
 
 
+def _cable_limits(
+    robot: Robot, min_force_density: Any, min_rest_length: Any, max_tension: Any
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Per-cable c (N/m), u_min (m, NaN: none) and tension limit (N, inf: none).
+
+    A cable's own value wins over the argument, which wins over the default.
+    """
+    s = robot.num_cables
+    c = _per_cable(min_force_density, s, "min_force_density", default=0.0)
+    # NaN in a min_rest_length array leaves that cable without the bound
+    u = _per_cable(
+        min_rest_length, s, "min_rest_length", default=np.nan, allow_nan=True
+    )
+    f = _per_cable(max_tension, s, "max_tension", default=np.inf, allow_inf=True)
+    own = np.array(
+        [
+            [
+                np.nan if v is None else v
+                for v in (cb.min_force_density, cb.min_rest_length, cb.max_tension)
+            ]
+            for cb in robot.cables
+        ],
+        dtype=float,
+    ).reshape(s, 3)
+    c = np.where(np.isnan(own[:, 0]), c, own[:, 0])
+    u = np.where(np.isnan(own[:, 1]), u, own[:, 1])
+    f = np.where(np.isnan(own[:, 2]), f, own[:, 2])
+    return c, u, f
+
+
+@functools.lru_cache(maxsize=32)
 def _row_labels(robot: Robot) -> tuple[str, ...]:
     names = [robot.bodies[k].name for k in robot.free_bodies]
     axes = ["x", "y"] if robot.dimension == 2 else ["x", "y", "z"]
@@ -343,6 +377,7 @@ def build_inverse_statics(
     max_tension: float | ArrayLike | None = None,
     external_forces: ArrayLike | None = None,
     moment_reference: str = "body",
+    sparse: bool | None = None,
 ) -> StaticsProblem:
     """Build the inverse statics QP of one pose, without solving it.
 
@@ -368,6 +403,11 @@ def build_inverse_statics(
         Take each body's moments about the mean of its nodes (default; the
         same solution, better conditioned) or about the world origin (the
         paper's A_b exactly).
+    sparse : bool, optional
+        Build A_b as a ``scipy.sparse.csr_array`` and solve with the sparse
+        solver, whose time and memory grow with the number of cables, not
+        its square. Default: sparse from :data:`SPARSE_MIN_CABLES` cables on
+        (never with a full weight matrix).
 
     Returns
     -------
@@ -393,6 +433,7 @@ def build_inverse_statics(
         max_tension=max_tension,
         external_forces=external_forces,
         moment_reference=moment_reference,
+        sparse=sparse,
         t0=t0,
     )
 
@@ -408,6 +449,7 @@ def _build_from_coordinates(
     external_forces: Any,
     moment_reference: str,
     t0: float,
+    sparse: bool | None = None,
 ) -> StaticsProblem:
     if moment_reference not in MOMENT_REFERENCES:
         raise ModelError(
@@ -417,37 +459,19 @@ def _build_from_coordinates(
     names = robot.cable_names
     lengths = robot.check_cable_lengths(X)
     kappa = np.asarray(robot.stiffness)
-    c = _per_cable(min_force_density, s, "min_force_density", default=0.0)
-    # NaN in a min_rest_length array leaves that cable without the bound
-    u = _per_cable(
-        min_rest_length, s, "min_rest_length", default=np.nan, allow_nan=True
-    )
-    f = _per_cable(max_tension, s, "max_tension", default=np.inf, allow_inf=True)
-    own_c = np.array(
-        [
-            np.nan if cb.min_force_density is None else cb.min_force_density
-            for cb in robot.cables
-        ]
-    )
-    own_u = np.array(
-        [
-            np.nan if cb.min_rest_length is None else cb.min_rest_length
-            for cb in robot.cables
-        ]
-    )
-    own_f = np.array(
-        [np.nan if cb.max_tension is None else cb.max_tension for cb in robot.cables]
-    )
-    c = np.where(np.isnan(own_c), c, own_c)
-    u = np.where(np.isnan(own_u), u, own_u)
-    f = np.where(np.isnan(own_f), f, own_f)
+    c, u, f = _cable_limits(robot, min_force_density, min_rest_length, max_tension)
     lower, upper, source = _resolve_bounds(lengths, kappa, c, u, f, names)
     weights, objective_name = _objective_weights(objective, lengths, kappa, names)
 
     extra = check_external_forces(external_forces, [(n, d)])
     P, unique = external_loads(robot, X, extra)
     points = body_points(robot, X) if moment_reference == "body" else None
-    A_b, p_b = balance_matrix(robot, X, P, moment_points=points)
+    if sparse not in (None, True, False):
+        raise ModelError(f"`sparse` must be True, False or None, got {sparse!r}")
+    use_sparse = (s >= SPARSE_MIN_CABLES) if sparse is None else sparse
+    A_b, p_b = balance_matrix(
+        robot, X, P, moment_points=points, sparse=use_sparse and weights.ndim == 1
+    )
     return StaticsProblem(
         A_b=A_b,
         p_b=p_b,
@@ -537,8 +561,9 @@ def solve_problem(
         raise ModelError(
             f"`time_limit` must be a number of seconds > 0, got {time_limit!r}"
         )
+    A_values = problem.A_b.data if sp.issparse(problem.A_b) else problem.A_b
     for what, arr in (
-        ("A_b", problem.A_b),
+        ("A_b", A_values),
         ("p_b", problem.p_b),
         ("weights", problem.weights),
         ("lower", problem.lower),
@@ -555,18 +580,37 @@ def solve_problem(
             raise ModelError(
                 f"`warm_start` must have shape ({problem.num_cables},), got {warm_start.shape}"
             )
-    res = _qp.solve_qp(
-        problem.weights,
-        problem.A_b,
-        problem.p_b,
-        problem.lower,
-        problem.upper,
-        solver=solver,
-        warm_start=warm_start,
-        tol=tol,
-        time_limit=time_limit,
-        relax_weights=problem.lengths,
-    )
+    if sp.issparse(problem.A_b):
+        from ._sparse_qp import solve_qp_sparse
+
+        if problem.weights.ndim != 1:
+            raise ModelError(
+                "a sparse problem needs a diagonal objective (weights (s,))"
+            )
+        res = solve_qp_sparse(
+            problem.weights,
+            problem.A_b,
+            problem.p_b,
+            problem.lower,
+            problem.upper,
+            warm_start=warm_start,
+            tol=tol,
+            time_limit=time_limit,
+            relax_weights=problem.lengths,
+        )
+    else:
+        res = _qp.solve_qp(
+            problem.weights,
+            problem.A_b,
+            problem.p_b,
+            problem.lower,
+            problem.upper,
+            solver=solver,
+            warm_start=warm_start,
+            tol=tol,
+            time_limit=time_limit,
+            relax_weights=problem.lengths,
+        )
     if res.status == "infeasible":
         raise InfeasibleError(
             _infeasible_message(problem, res),
@@ -583,29 +627,71 @@ def solve_problem(
         and res.bound_multipliers is not None
         and res.eq_multipliers is not None
     )
-    q = res.x
-    F = q * problem.lengths
-    with np.errstate(invalid="ignore"):
-        u = problem.lengths - F / problem.stiffness
-    r = problem.A_b @ q - problem.p_b
+    return solution_from_arrays(
+        problem,
+        res.x,
+        res.eq_multipliers,
+        res.bound_multipliers,
+        checks=res.checks,
+        solver=res.solver,
+        iterations=res.iterations,
+        solve_time=res.solve_time,
+        tol=tol,
+    )
+
+
+def residuals(A_b: Any, p_b: FloatArray, q: FloatArray) -> tuple[float, float]:
+    """max |A_b q - p_b| and the same relative to the size of the terms."""
+    r = A_b @ q - p_b
+    absA = abs(A_b) if sp.issparse(A_b) else np.abs(A_b)
     scale = max(
-        float(np.abs(problem.p_b).max(initial=0.0)),
-        float((np.abs(problem.A_b) @ np.abs(q)).max(initial=0.0)),
+        float(np.abs(p_b).max(initial=0.0)),
+        float((absA @ np.abs(q)).max(initial=0.0)),
         1e-300,
     )
-    # at a bound: within the certificate's tolerance of it, relative to the
-    # bound itself (with a floor for bounds at zero)
-    floor = 1e-3 * max(float(np.abs(q).max()), 1e-300)
+    worst = float(np.abs(r).max(initial=0.0))
+    return worst, worst / scale
+
+
+def active_bound_codes(
+    q: FloatArray, lower: FloatArray, upper: FloatArray, tol: float
+) -> np.ndarray:
+    """-1 at a lower, +1 at an upper bound, 0 off them; shape of q ((s,) or (T, s)).
+
+    At a bound means within ten times the certificate's tolerance of it,
+    relative to the bound itself, with a floor for bounds at zero.
+    """
+    floor = 1e-3 * np.maximum(np.abs(q).max(axis=-1, keepdims=True), 1e-300)
     with np.errstate(invalid="ignore"):
-        at_lo = q - problem.lower <= 10 * tol * np.maximum(np.abs(problem.lower), floor)
-        at_up = np.isfinite(problem.upper) & (
-            problem.upper - q <= 10 * tol * np.maximum(np.abs(problem.upper), floor)
+        at_lo = q - lower <= 10 * tol * np.maximum(np.abs(lower), floor)
+        at_up = np.isfinite(upper) & (
+            upper - q <= 10 * tol * np.maximum(np.abs(upper), floor)
         )
+    return np.where(at_up, 1, np.where(at_lo, -1, 0)).astype(np.int8)
+
+
+def solution_from_arrays(
+    problem: StaticsProblem,
+    q: FloatArray,
+    eq_multipliers: FloatArray,
+    bound_multipliers: FloatArray,
+    *,
+    checks: dict[str, float],
+    solver: str,
+    iterations: int,
+    solve_time: float,
+    tol: float,
+) -> StaticsSolution:
+    """A StaticsSolution from certified force densities and multipliers."""
+    F = q * problem.lengths
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = problem.lengths - F / problem.stiffness
+    worst, relative = residuals(problem.A_b, problem.p_b, q)
+    codes = active_bound_codes(q, problem.lower, problem.upper, tol)
+    source = problem.upper_source
     active = tuple(
-        problem.upper_source[i]
-        if at_up[i]
-        else ("min_force_density" if at_lo[i] else "")
-        for i in range(q.size)
+        source[i] if c > 0 else ("min_force_density" if c < 0 else "")
+        for i, c in enumerate(codes.tolist())
     )
     return StaticsSolution(
         problem=problem,
@@ -614,14 +700,14 @@ def solve_problem(
         cable_lengths=problem.lengths,
         rest_lengths=u,
         active_bounds=active,
-        equilibrium_residual=float(np.abs(r).max(initial=0.0)),
-        relative_residual=float(np.abs(r).max(initial=0.0)) / scale,
-        eq_multipliers=res.eq_multipliers,
-        bound_multipliers=res.bound_multipliers,
-        checks=res.checks,
-        solver=res.solver,
-        iterations=res.iterations,
-        solve_time=res.solve_time,
+        equilibrium_residual=worst,
+        relative_residual=relative,
+        eq_multipliers=eq_multipliers,
+        bound_multipliers=bound_multipliers,
+        checks=checks,
+        solver=solver,
+        iterations=iterations,
+        solve_time=solve_time,
         build_time=problem.build_time,
     )
 
@@ -639,6 +725,7 @@ def solve_inverse_statics(
     tol: float = 1e-9,
     moment_reference: str = "body",
     time_limit: float = 30.0,
+    sparse: bool | None = None,
 ) -> StaticsSolution:
     """Find the optimal cable force densities that hold one pose still.
 
@@ -665,6 +752,7 @@ def solve_inverse_statics(
         max_tension=max_tension,
         external_forces=external_forces,
         moment_reference=moment_reference,
+        sparse=sparse,
     )
     return solve_problem(problem, solver=solver, tol=tol, time_limit=time_limit)
 
