@@ -311,6 +311,10 @@ def pose_errors(
 
 
 # ------------------------------------------------------------------ the model
+#: relative distance from its rest length below which a cable is at it
+BOUNDARY = 1e-9
+
+
 class _Energy:
     """Potential energy of the robot and its derivatives in the free coordinates.
 
@@ -473,9 +477,13 @@ class _Energy:
         return out
 
     def derivatives(
-        self, z: FloatArray, hessian: bool = True
+        self, z: FloatArray, hessian: bool = True, boundary_taut: bool = False
     ) -> tuple[float, FloatArray, FloatArray | None, FloatArray]:
-        """Energy, gradient (nz,), Hessian (nz, nz) and node coordinates."""
+        """Energy, gradient (nz,), Hessian (nz, nz) and node coordinates.
+
+        The Hessian of a cable exactly at its rest length is one-sided; it is
+        taken from the slack side unless `boundary_taut`.
+        """
         X, J, H2, dX = self.kinematics(z, second=hessian)
         G, ell, stretch, T, e = self.node_gradient(X)
         nodes = self.moving_nodes
@@ -487,6 +495,8 @@ class _Energy:
         j, k = self.robot.cable_nodes[:, 0], self.robot.cable_nodes[:, 1]
         D = Jg[j] - Jg[k]  # (s, d, nz)
         taut = stretch > 0
+        if boundary_taut:
+            taut |= np.abs(ell - self.u) <= BOUNDARY * np.maximum(ell, self.u)
         Id = np.eye(self.d)
         ee = e[:, :, None] * e[:, None, :]
         geo = np.where(taut, T / np.where(ell > 0, ell, 1.0), 0.0)
@@ -943,9 +953,22 @@ def solve_forward_statics(
     scale = max(float(np.abs(eig).max(initial=0.0)), 1e-300)
     stable = bool(eig.size == 0 or eig[0] > 1e-9 * scale)
     problems: list[str] = []
+    boundary = np.flatnonzero(np.abs(ell - u) <= BOUNDARY * np.maximum(ell, u))
+    marginal = False
+    if not stable and boundary.size:
+        # cables exactly at their rest length: stiff one way, slack the other
+        z0 = np.zeros(model.nz)
+        _, _, H_t, _ = model.derivatives(z0, boundary_taut=True)
+        _, _, H_s, _ = model.derivatives(z0)
+        assert H_t is not None and H_s is not None
+        Kt = Z.T @ (HL + V.T @ (H_t - H_s) @ V) @ Z
+        eig_t = np.linalg.eigvalsh(0.5 * (Kt + Kt.T))
+        marginal = bool(
+            eig_t[0] > 1e-9 * max(float(np.abs(eig_t).max(initial=0.0)), 1e-300)
+        )
     names = robot.cable_names
     slack = tuple(
-        names[i] for i in np.flatnonzero(ell - u <= 1e-12 * np.maximum(ell, u))
+        names[i] for i in np.flatnonzero(ell - u <= BOUNDARY * np.maximum(ell, u))
     )
     negative = [names[i] for i in np.flatnonzero(u <= 0)]
     if negative:
@@ -989,7 +1012,14 @@ def solve_forward_statics(
         problems.append(
             f"not converged (unbalanced force {proj:.3g} N after {iterations} iterations)"
         )
-    if not stable:
+    if marginal:
+        who = ", ".join(robot.cable_names[i] for i in boundary[:5])
+        problems.append(
+            f"marginal: a strict minimum only while cable(s) {who}, exactly at their"
+            f" rest length, stay taut (smallest stiffness with them slack {eig[0]:.3g}"
+            " N/m)"
+        )
+    elif not stable:
         kind = (
             "unstable: the stiffness matrix has a negative eigenvalue"
             if eig[0] < -1e-9 * scale
