@@ -1,0 +1,326 @@
+"""verify_solution, monte_carlo, their pictures and the verify / export-mujoco commands."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+
+import tiso
+from tiso.cli import main
+from tiso.verify import parse_noise, write_pose_error_figures
+
+SPRING = 838.8575  # N/m
+
+
+@pytest.fixture(scope="module")
+def hardware():
+    ex = tiso.load_example("spine2d-hardware")
+    return ex, ex.solve()
+
+
+def inverted_pendulum_example() -> tiso.Example:
+    frame = tiso.Body("frame", {"a": (0.0, 1.0)}, anchored=True)
+    bar = tiso.Body(
+        "bar",
+        {"bottom": (0.0, 0.0), "top": (0.0, 0.5)},
+        bars=[("bottom", "top")],
+        masses={"top": 1.0},
+    )
+    robot = tiso.Robot(
+        [frame, bar],
+        [tiso.Cable("c", "frame.a", "bar.bottom", stiffness=1e3)],
+        name="inverted",
+    )
+    poses = np.zeros((2, 2, 3))
+    poses[1, 1, 1] = -0.05
+    return tiso.Example(
+        "inverted",
+        "a bar standing on its string",
+        robot,
+        poses,
+        {"objective": "2-norm"},
+    )
+
+
+# ---------------------------------------------------------------- verify_solution
+def test_verify_trajectory_holds(hardware):
+    ex, traj = hardware
+    report = tiso.verify_solution(ex.robot, ex.poses[::10], traj.rest_lengths[::10])
+    assert report.held and report.failed == []
+    assert report.engine == "statics" and report.translation_tol == 1e-6
+    assert report.translation_errors.shape == (5, 2)
+    assert report.max_translation_error <= 1e-6
+    assert "5/5 poses held" in report.summary()
+    table = report.table().splitlines()
+    assert len(table) == 1 + 5 and "vertebra" in table[1]
+    assert all(p.stable and p.min_eigenvalue > 0 for p in report.poses)
+
+
+def test_verify_from_a_solution_without_stiffness():
+    """quadruped: no stiffness of its own; rest lengths from tensions and a spring."""
+    ex = tiso.load_example("quadruped-bending")
+    traj = ex.solve()
+    poses = ex.poses[[0, 19]]
+    with pytest.raises(tiso.ModelError, match="no stiffness"):
+        tiso.verify_solution(ex.robot, poses, traj.tensions[[0, 19]])
+    sub = tiso.solve_trajectory(ex.robot, poses, **ex.options)
+    report = tiso.verify_solution(
+        ex.robot, poses, sub, stiffness=SPRING, pose_indices=[0, 19]
+    )
+    assert report.held, report.table()
+    assert [p.index for p in report.poses] == [0, 19]
+
+
+def test_verify_reports_unstable_and_failed_poses():
+    ex = inverted_pendulum_example()
+    traj = ex.solve()
+    report = tiso.verify_solution(ex.robot, ex.poses, traj)
+    assert not report.held and report.failed == [0, 1]
+    assert all(p.stable is False for p in report.poses)
+    assert "unstable" in report.table()
+    # a pose whose inverse statics failed is reported, not tried
+    u = traj.rest_lengths.copy()
+    u[1] = np.nan
+    report = tiso.verify_solution(ex.robot, ex.poses, u)
+    assert "no rest lengths" in report.poses[1].message
+    assert np.isnan(report.poses[1].translation_error).all()
+
+
+def test_verify_a_disturbed_rest_length_fails(hardware):
+    ex, traj = hardware
+    u = traj.rest_lengths[:2].copy()
+    u[1, 2] += 1e-3
+    report = tiso.verify_solution(ex.robot, ex.poses[:2], u)
+    assert report.failed == [1]
+    assert report.poses[1].translation_error[1] > 1e-5
+    loose = tiso.verify_solution(ex.robot, ex.poses[:2], u, translation_tol=0.05)
+    assert loose.poses[1].translation_error[1] < 0.05
+    assert loose.held == (loose.poses[1].rotation_error[1] <= 1e-6)
+
+
+def test_verify_bad_arguments(hardware):
+    ex, traj = hardware
+    with pytest.raises(tiso.ModelError, match="engine"):
+        tiso.verify_solution(ex.robot, ex.poses, traj, engine="bullet")
+    with pytest.raises(tiso.ModelError, match="single pose"):
+        tiso.verify_solution(ex.robot, ex.poses[0], traj.rest_lengths[0])
+    with pytest.raises(tiso.ModelError, match="shape"):
+        tiso.verify_solution(ex.robot, ex.poses[:3], traj.rest_lengths[:2])
+
+
+def test_mujoco_engine(hardware):
+    pytest.importorskip("mujoco")
+    pytest.importorskip("tiso.mjcf")
+    ex, traj = hardware
+    report = tiso.verify_solution(
+        ex.robot, ex.poses[:1], traj.rest_lengths[:1], engine="mujoco"
+    )
+    assert report.engine == "mujoco" and report.translation_tol == 1e-3
+    assert report.held, report.table()
+    assert report.poses[0].stable is None
+
+
+# ---------------------------------------------------------------- Monte Carlo
+def test_monte_carlo_is_reproducible_and_sized(hardware):
+    ex, traj = hardware
+    poses, u = ex.poses[:4], traj.rest_lengths[:4]
+    kw = {"resolution": 1e-4, "offset": 2e-4, "stiffness_error": 0.02, "samples": 3}
+    a = tiso.monte_carlo(ex.robot, poses, u, seed=7, **kw)
+    b = tiso.monte_carlo(ex.robot, poses, u, seed=7, **kw)
+    c = tiso.monte_carlo(ex.robot, poses, u, seed=8, **kw)
+    np.testing.assert_array_equal(a.translation_errors, b.translation_errors)
+    assert not np.array_equal(a.translation_errors, c.translation_errors)
+    assert a.translation_errors.shape == (3, 4, 2)
+    assert a.errors.shape == a.poses.shape == (3, 4, 2, 3)
+    assert a.translation_mean.shape == a.rotation_std.shape == (4, 2)
+    assert a.held.all()
+    assert np.all(a.translation_errors[:, :, 0] == 0)  # the frame does not move
+    assert 1e-6 < a.translation_mean[:, 1].mean() < 1e-2
+    # the signed components agree with the distances
+    np.testing.assert_allclose(
+        np.linalg.norm(a.errors[..., :2], axis=-1), a.translation_errors, atol=1e-15
+    )
+    assert a.node_error("vertebra.c").shape == (3, 4)
+    assert "3 runs of 4 poses, seed 7" in a.summary()
+
+
+def test_monte_carlo_without_errors_gives_none(hardware):
+    ex, traj = hardware
+    mc = tiso.monte_carlo(ex.robot, ex.poses[:2], traj.rest_lengths[:2], samples=2)
+    assert np.nanmax(mc.translation_errors) <= 1e-9
+
+
+def test_monte_carlo_error_grows_with_its_cause(hardware):
+    ex, traj = hardware
+    poses, u = ex.poses[:3], traj.rest_lengths[:3]
+    small = tiso.monte_carlo(ex.robot, poses, u, offset=1e-4, samples=4, seed=1)
+    large = tiso.monte_carlo(ex.robot, poses, u, offset=1e-3, samples=4, seed=1)
+    # same draws, ten times the size: about ten times the error (nearly linear)
+    ratio = large.translation_mean[:, 1] / small.translation_mean[:, 1]
+    assert np.all((ratio > 7) & (ratio < 13)), ratio
+
+
+def test_monte_carlo_resolution_is_a_bounded_rounding(hardware):
+    """With resolution r, every rest length moves by at most r/2."""
+    ex, traj = hardware
+    u = traj.rest_lengths[:1]
+    r = 1e-3
+    mc = tiso.monte_carlo(ex.robot, ex.poses[:1], u, resolution=r, samples=6, seed=2)
+    # the pose moves as the rest lengths do: bounded by the worst rounding
+    f = tiso.solve_forward_statics(ex.robot, u[0] + r / 2, ex.poses[0])
+    bound = 4 * np.linalg.norm(f.pose[1, :2] - ex.poses[0][1, :2])
+    assert 0 < mc.translation_errors[:, 0, 1].max() <= bound
+
+
+def test_monte_carlo_bad_arguments(hardware):
+    ex, traj = hardware
+    with pytest.raises(tiso.ModelError, match="samples"):
+        tiso.monte_carlo(ex.robot, ex.poses[:1], traj.rest_lengths[:1], samples=0)
+    with pytest.raises(tiso.ModelError, match="offset"):
+        tiso.monte_carlo(ex.robot, ex.poses[:1], traj.rest_lengths[:1], offset=-1)
+    with pytest.raises(tiso.ModelError, match="0.3"):
+        tiso.monte_carlo(
+            ex.robot, ex.poses[:1], traj.rest_lengths[:1], stiffness_error=0.5
+        )
+
+
+def test_parse_noise():
+    assert parse_noise(["resolution=0.1mm", "offset=2 mm", "stiffness=5%"]) == {
+        "resolution": pytest.approx(1e-4),
+        "offset": pytest.approx(2e-3),
+        "stiffness_error": pytest.approx(0.05),
+    }
+    assert parse_noise(["offset=0.001"]) == {"offset": 0.001}
+    for bad in ("resolution", "speed=1", "offset=1 kg", "stiffness=x"):
+        with pytest.raises(tiso.ModelError):
+            parse_noise([bad])
+
+
+def test_pictures(tmp_path, hardware):
+    import matplotlib.pyplot as plt
+
+    ex, traj = hardware
+    mc = tiso.monte_carlo(
+        ex.robot, ex.poses[:5], traj.rest_lengths[:5], offset=5e-4, samples=3
+    )
+    axes = tiso.plot_pose_errors(mc)
+    assert len(axes) == 3 and axes[0].get_ylabel() == "x error (mm)"
+    band = axes[0].collections[0].get_paths()[0].vertices
+    assert np.ptp(band[:, 1]) > 0  # the standard deviation is drawn
+    np.testing.assert_allclose(
+        axes[0].lines[0].get_ydata(), mc.error_mean[:, 1, 0] * 1e3
+    )
+    plt.close(axes[0].figure)
+    ax = tiso.plot_mean_path(mc)
+    assert ax.get_xlabel() == "x (mm)"
+    plt.close(ax.figure)
+    with pytest.raises(tiso.ModelError, match="unknown body"):
+        tiso.plot_pose_errors(mc, "tail")
+    files = write_pose_error_figures(tmp_path, mc)
+    assert sorted(f.name for f in files) == [
+        "mean_path.png",
+        "mean_path.svg",
+        "pose_errors.png",
+        "pose_errors.svg",
+    ]
+    assert all(f.stat().st_size > 1000 for f in files)
+
+
+# ---------------------------------------------------------------- command line
+def test_cli_verify_example(capsys):
+    assert main(["verify", "spine2d-single"]) == 0
+    out = capsys.readouterr().out
+    assert "1/1 pose held" in out and "v2" in out and "min eig" in out
+
+
+def test_cli_verify_results_folder(tmp_path, capsys):
+    out = tmp_path / "res"
+    assert main(["run", "spine2d-hardware", "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["verify", str(out), "--pose", "7"]) == 0
+    text = capsys.readouterr().out
+    assert "1/1 pose held" in text and "\n   7  vertebra" in text
+    code = main(
+        [
+            "verify",
+            str(out),
+            "--pose",
+            "7",
+            "--noise",
+            "resolution=0.1mm",
+            "--noise",
+            "offset=0.2mm",
+            "--samples",
+            "3",
+            "--seed",
+            "4",
+            "--plot",
+        ]
+    )
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "3 runs of 1 pose, seed 4" in text and "vertebra: translation" in text
+    assert (out / "pose_errors.png").exists() and (out / "mean_path.svg").exists()
+    assert main(["verify", str(out), "--pose", "99"]) == 1
+
+
+def test_cli_verify_needs_stiffness_and_takes_it(capsys):
+    assert main(["verify", "quadruped-lattice"]) == 1
+    assert "--stiffness" in capsys.readouterr().err
+    assert main(["verify", "quadruped-lattice", "--stiffness", "4.79 lbf/in"]) == 0
+    assert "1/1 pose held" in capsys.readouterr().out
+
+
+def test_cli_verify_exits_3_when_a_pose_does_not_hold(tmp_path, capsys):
+    path = tmp_path / "inverted.toml"
+    inverted_pendulum_example().save(path)
+    assert main(["verify", str(path)]) == 3
+    out = capsys.readouterr().out
+    assert "0/2 poses held" in out and "unstable" in out and "NO" in out
+
+
+def test_cli_verify_user_errors(tmp_path, capsys):
+    assert main(["verify", "spine2d-single", "--noise", "speed=1"]) == 1
+    assert main(["verify", "spine2d-single", "--plot"]) == 1
+    assert main(["verify", "spine2d-single", "--pose", "3"]) == 1
+    assert main(["verify", str(tmp_path)]) == 1  # no results.json
+    err = capsys.readouterr().err
+    assert err.count("tiso: error:") == 4
+
+
+def test_cli_export_mujoco(tmp_path, capsys):
+    pytest.importorskip("tiso.mjcf")
+    path = tmp_path / "robot.xml"
+    assert (
+        main(["export-mujoco", "spine2d-hardware", "--pose", "3", "-o", str(path)]) == 0
+    )
+    assert "wrote" in capsys.readouterr().out
+    text = path.read_text()
+    assert text.lstrip().startswith("<mujoco")
+    assert (
+        main(["export-mujoco", "spine2d-hardware", "--pose", "50", "-o", str(path)])
+        == 1
+    )
+
+
+@pytest.mark.parametrize("command", ["verify", "export-mujoco"])
+def test_cli_help(command, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([command, "--help"])
+    assert exc.value.code == 0
+    assert "--pose" in capsys.readouterr().out
+
+
+def test_results_folder_inputs_round_trip(tmp_path):
+    """What tiso verify reads from a folder is what was solved."""
+    out = tmp_path / "res"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["solve", "examples/hanging-bar.toml", "--out", str(out)]) == 0
+    data = json.loads((out / "results.json").read_text())
+    ex = tiso.load("examples/hanging-bar.toml")
+    np.testing.assert_allclose(data["poses"], ex.poses)
+    assert main(["verify", str(out)]) == 0
