@@ -319,6 +319,7 @@ class Method:
     kind: str  # "tiso", "tiso-trajectory", "bare", "user", "scipy"
     max_s: int | None = None  # not run above this many cables (with reason)
     max_s_reason: str = ""
+    growth: float = 1.0  # time ~ s**growth, to estimate the next chain size
     sample: int | None = None  # poses timed at most (evenly spaced)
     cores: str | None = None  # override the case's cores
     needs_problem: bool = True
@@ -599,6 +600,7 @@ def methods_for(case: Case, cap: float, quick: bool) -> list[Method]:
             "daqp (prebuilt, floor)",
             "bare",
             dense_bytes=daqp_bytes,
+            growth=3.0,
             options=dict(limit),
         ),
         Method(
@@ -614,6 +616,7 @@ def methods_for(case: Case, cap: float, quick: bool) -> list[Method]:
             sample=4 * few,
             max_s=1000,
             max_s_reason="dense Parameter A_b",
+            growth=2.0,
             options=dict(limit),
         ),
         Method(
@@ -622,6 +625,7 @@ def methods_for(case: Case, cap: float, quick: bool) -> list[Method]:
             sample=few,
             max_s=2000,
             max_s_reason="dense, small s only",
+            growth=3.0,
         ),
     ]
     if not quick and not case.trajectory:
@@ -632,6 +636,7 @@ def methods_for(case: Case, cap: float, quick: bool) -> list[Method]:
                 sample=3,
                 max_s=200,
                 max_s_reason="small s only",
+                growth=3.0,
             )
         )
     return m
@@ -924,7 +929,7 @@ def run_case(
                     )
                 )
                 continue
-            est = t0 * (case.s / s0) ** 1.0
+            est = t0 * (case.s / s0) ** m.growth
             if est > cap:
                 records.append(
                     _record(
@@ -1186,7 +1191,15 @@ def machine_info() -> dict[str, Any]:
         except OSError:
             return ""
 
-    dirty = git("status", "--porcelain", "--", "src")
+    where = Path(tiso.__file__).resolve()
+    if root in where.parents:
+        dirty = git("status", "--porcelain", "--", "src")
+        commit = git("rev-parse", "--short", "HEAD") + (
+            " (src/ modified)" if dirty else ""
+        )
+    else:  # e.g. an exported commit on PYTHONPATH
+        commit = os.environ.get("TISO_BENCH_COMMIT", "unknown")
+        commit += f" (imported from {where.parent})"
     return {
         "cpu": model,
         "cores": os.cpu_count(),
@@ -1194,8 +1207,7 @@ def machine_info() -> dict[str, Any]:
             os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30, 1
         ),
         "versions": versions,
-        "tiso_commit": git("rev-parse", "--short", "HEAD")
-        + (" (src/ modified)" if dirty else ""),
+        "tiso_commit": commit,
         "workers_argument": HAS_WORKERS,
         "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
     }
@@ -1413,6 +1425,25 @@ def write_markdown(
         " largest max|q − q_tiso| / max|q_tiso|; *status* how many poses got the"
         " right status (optimal, or infeasible for the infeasible cases)."
         " *cores* 1: the worker was pinned to one core.",
+        "",
+        "Methods: *tiso (public API)* is `solve_inverse_statics(robot, pose, **options)`"
+        " (build, scale, solve, verify); *tiso solve_problem (prebuilt)* the same on a"
+        " built `StaticsProblem`; *daqp (prebuilt, floor)* is `daqp.solve` alone on"
+        " the scaled, row-reduced QP (H = I, equality rows of sense 5), i.e. the"
+        " floor for that solver; *clarabel (prebuilt, sparse)* is Clarabel alone on"
+        " the same scaled problem as sparse matrices (default settings, time limit);"
+        " *cvxpy+clarabel (per pose)* builds a cvxpy problem from A_b and p_b and"
+        " solves it with CLARABEL at every pose, construction counted; *(Parameters)*"
+        " compiles a problem of Parameters once (not timed) and times setting them and"
+        " solving; *scipy* gets A_b and p_b as built (dependent rows included, as a"
+        " user would pass them), x0 = the lower bounds, analytic derivatives. Slow"
+        " methods are timed on an evenly spaced sample of poses (noted). Every"
+        " measurement runs in a forked copy of the harness (warm-up and timing both"
+        " there), killed at the cap plus a margin and then reported as *over cap*; a"
+        " method estimated to exceed the cap at the next chain size (time ∝ s^k, k = 1"
+        " for sparse and per-pose routes, 2 for cvxpy Parameters, 3 for dense solvers)"
+        " is *skipped* with the estimate. Memory is the worker's peak RSS above its"
+        " RSS at the start.",
         "",
         "## Targets (issue 5, item 5)",
         "",
