@@ -1195,7 +1195,9 @@ def machine_info() -> dict[str, Any]:
     if root in where.parents:
         dirty = git("status", "--porcelain", "--", "src")
         commit = git("rev-parse", "--short", "HEAD") + (
-            " (src/ modified)" if dirty else ""
+            f" + uncommitted src/ changes (tree digest {_src_digest(where.parent)})"
+            if dirty
+            else ""
         )
     else:  # e.g. an exported commit on PYTHONPATH
         commit = os.environ.get("TISO_BENCH_COMMIT", "unknown")
@@ -1211,6 +1213,30 @@ def machine_info() -> dict[str, Any]:
         "workers_argument": HAS_WORKERS,
         "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
     }
+
+
+def _src_digest(package: Path) -> str:
+    """Short hash of the package's source files as imported."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for f in sorted(package.rglob("*.py")):
+        h.update(str(f.relative_to(package)).encode() + b"\0" + f.read_bytes())
+    return h.hexdigest()[:10]
+
+
+def preload_tiso() -> None:
+    """Import every tiso module now, so that all workers run the same code."""
+    import importlib
+    import pkgutil
+
+    for mod in pkgutil.walk_packages(tiso.__path__, "tiso."):
+        if mod.name.endswith("__main__"):
+            continue
+        try:
+            importlib.import_module(mod.name)
+        except ImportError:  # an optional dependency that is not installed
+            pass
 
 
 def _find(
@@ -1577,6 +1603,7 @@ def main(argv: list[str] | None = None) -> int:
     def log(msg: str) -> None:
         print(msg, flush=True)
 
+    preload_tiso()
     info = machine_info()
     log(
         f"tiso {info['tiso_commit']} on {info['cpu']} ({info['cores']} cores); cap {cap:.0f} s"
