@@ -1211,6 +1211,7 @@ def machine_info() -> dict[str, Any]:
         "versions": versions,
         "tiso_commit": commit,
         "workers_argument": HAS_WORKERS,
+        "load_average_at_start": [round(x, 2) for x in os.getloadavg()],
         "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
     }
 
@@ -1431,7 +1432,14 @@ def write_markdown(
         f" {'yes' if info['workers_argument'] else 'no'}); Python {v['python']},"
         f" numpy {v['numpy']}, scipy {v['scipy']}, daqp {v['daqp']},"
         f" clarabel {v['clarabel']}, cvxpy {v['cvxpy']}",
-        f"* Run {info['date']}; cap {cap:.0f} s per problem and method.",
+        f"* Run {info['date']}; cap {cap:.0f} s per problem and method"
+        + (
+            f"; load average (1, 5, 15 min) {info['load_average_at_start']} at the"
+            f" start, {info.get('load_average_at_end')} at the end (other work on"
+            " the machine shows here)."
+            if "load_average_at_start" in info
+            else "."
+        ),
     ]
     if info.get("sections"):
         lines.append(
@@ -1588,7 +1596,24 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="seconds per problem and method (default 60; 10 with --quick)",
     )
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="rewrite results.md and scaling.png from --out's results.json, timing nothing",
+    )
     args = parser.parse_args(argv)
+    if args.report_only:
+        out = Path(args.out)
+        doc = json.loads((out / "results.json").read_text())
+        write_markdown(
+            out / "results.md",
+            doc["machine"],
+            doc["records"],
+            doc["cap_s"],
+            doc["quick"],
+        )
+        plot_scaling(out / "scaling.png", doc["records"])
+        return 0
     sections = [s.strip() for s in args.only.split(",") if s.strip()] or list(SECTIONS)
     unknown = [s for s in sections if s not in SECTIONS]
     if unknown:
@@ -1631,6 +1656,7 @@ def main(argv: list[str] | None = None) -> int:
     order = {s: k for k, s in enumerate(SECTIONS)}
     records.sort(key=lambda r: order[r["section"]])
     info["sections"] = {s: sections_meta[s] for s in SECTIONS if s in sections_meta}
+    info["load_average_at_end"] = [round(x, 2) for x in os.getloadavg()]
     clean = [{k: v for k, v in r.items() if not k.startswith("_")} for r in records]
     doc = {
         "machine": info,
