@@ -274,10 +274,10 @@ def test_trajectory_reports_per_pose_and_keeps_going():
 def test_trajectory_equals_single_pose_solves():
     ex = tiso.load_example("spine2d-hardware")
     traj = ex.solve()
-    for t in (0, 17, 49):
+    for t in (0, 17, 49):  # batched or not, both are certified to tol = 1e-9
         sol = tiso.solve_inverse_statics(ex.robot, ex.poses[t], **ex.options)
         np.testing.assert_allclose(
-            traj.force_densities[t], sol.force_densities, rtol=1e-12
+            traj.force_densities[t], sol.force_densities, rtol=1e-9
         )
 
 

@@ -43,6 +43,31 @@ def matrix_from_euler_zyx(angles: ArrayLike) -> FloatArray:
     return R
 
 
+def matrices_from_euler_zyx(angles: ArrayLike) -> FloatArray:
+    """Rotation matrices R = Rz Ry Rx for many angle triples, shape (..., 3, 3).
+
+    Parameters
+    ----------
+    angles : array-like, shape (..., 3)
+        (phi_x, phi_y, phi_z) in rad.
+    """
+    a = np.asarray(angles, dtype=float)
+    cx, sx = np.cos(a[..., 0]), np.sin(a[..., 0])
+    cy, sy = np.cos(a[..., 1]), np.sin(a[..., 1])
+    cz, sz = np.cos(a[..., 2]), np.sin(a[..., 2])
+    R = np.empty((*a.shape[:-1], 3, 3))
+    R[..., 0, 0] = cz * cy
+    R[..., 0, 1] = cz * sy * sx - sz * cx
+    R[..., 0, 2] = cz * sy * cx + sz * sx
+    R[..., 1, 0] = sz * cy
+    R[..., 1, 1] = sz * sy * sx + cz * cx
+    R[..., 1, 2] = sz * sy * cx - cz * sx
+    R[..., 2, 0] = -sy
+    R[..., 2, 1] = cy * sx
+    R[..., 2, 2] = cy * cx
+    return R
+
+
 def euler_zyx_from_matrix(R: ArrayLike) -> FloatArray:
     """Angles (phi_x, phi_y, phi_z) in rad with R = Rz Ry Rx, shape (3,).
 

@@ -365,9 +365,12 @@ def balance_matrix(
         vals = np.concatenate([v[0].ravel() for _, _, v in blocks])
         A = sp.csr_array(sp.coo_array((vals, (rows, cols)), shape=(pat.num_rows, s)))
         return A, p_b[0]
-    flat = np.zeros((T, pat.num_rows * s))
-    for rows, cols, vals in blocks:  # a cable joins two different bodies, so
-        flat[:, (rows * s + cols[:, None]).ravel()] += vals.reshape(T, -1)  # no clash
+    # a cable joins two different bodies, so no two entries share a place
+    idx = np.concatenate([(r * s + cl[:, None]).ravel() for r, cl, _ in blocks])
+    vals = np.concatenate([v.reshape(T, -1) for _, _, v in blocks], axis=1)
+    size = pat.num_rows * s
+    flat = np.zeros(T * size)
+    flat[(np.arange(T)[:, None] * size + idx[None, :]).ravel()] = vals.ravel()
     A_b = flat.reshape(T, pat.num_rows, s)
     return (A_b[0], p_b[0]) if single else (A_b, p_b)
 

@@ -15,7 +15,9 @@ Examples
 
 from __future__ import annotations
 
+import os
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -23,11 +25,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._typing import FloatArray
+from . import _batch, rotations
+from ._typing import FloatArray, IntArray
 from .exceptions import (
     InfeasibleError,
     ModelError,
     PoseError,
+    ReactionsNotUniqueWarning,
     SolverError,
     TrajectoryError,
 )
@@ -35,7 +39,10 @@ from .model import Robot
 from .solve import (
     StaticsSolution,
     _build_from_coordinates,
+    _cable_limits,
+    active_bound_codes,
     check_external_forces,
+    solution_from_arrays,
     solve_problem,
 )
 
@@ -65,7 +72,9 @@ class TrajectorySolution:
     active_bounds : tuple of tuple of str, shape (T, s)
     equilibrium_residuals : ndarray, shape (T,)
         max |A_b q - p_b| per pose in N or N m (NaN where failed).
-    solutions : tuple of StaticsSolution or None, length T
+    solutions : sequence of StaticsSolution or None, length T
+        None where a pose failed; the solutions of poses solved in a batch
+        are assembled when first looked at.
     solve_time : float
         Seconds for the whole trajectory.
     """
@@ -80,7 +89,7 @@ class TrajectorySolution:
     messages: tuple[str, ...]
     active_bounds: tuple[tuple[str, ...], ...]
     equilibrium_residuals: FloatArray
-    solutions: tuple[StaticsSolution | None, ...]
+    solutions: Sequence[StaticsSolution | None]
     solve_time: float
 
     @property
@@ -173,6 +182,364 @@ def _progress_bar(total: int, progress: bool | None) -> Any:
     return tqdm(total=total, unit="pose", delay=0.0 if progress else 1.0, leave=False)
 
 
+def _check_workers(workers: Any) -> int:
+    if workers is None:
+        return os.cpu_count() or 1
+    if (
+        isinstance(workers, bool)
+        or not isinstance(workers, int | np.integer)
+        or workers < 1
+    ):
+        raise ModelError(
+            f"`workers` must be a whole number >= 1 or None, got {workers!r}"
+        )
+    return int(workers)
+
+
+#: Matrix entries assembled at a time along a trajectory (memory bound).
+ASSEMBLY_ELEMENTS = 1 << 18
+
+#: Fewest poses per worker process worth the cost of starting it.
+MIN_POSES_PER_WORKER = 2000
+
+
+def _chunks(T: int, workers: int) -> list[tuple[int, int]]:
+    k = max(1, min(workers, T // MIN_POSES_PER_WORKER))
+    edges = np.linspace(0, T, k + 1).round().astype(int)
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+
+
+def _solve_chunk(job: tuple[Any, ...]) -> _Outcome:
+    robot, X, ext, (options, solver, tol, time_limit, warm_start, batch) = job
+    return _solve_range(
+        robot, X, ext, options, solver, tol, time_limit, warm_start, batch, None
+    )
+
+
+def _solve_parallel(
+    robot: Robot,
+    X: FloatArray,
+    ext: FloatArray | None,
+    args: tuple[Any, ...],
+    chunks: list[tuple[int, int]],
+) -> _Outcome:
+    """Solve contiguous parts of the trajectory in worker processes."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    jobs = [
+        (robot, X[a:b], ext if ext is None or ext.ndim == 2 else ext[a:b], args)
+        for a, b in chunks
+    ]
+    with ProcessPoolExecutor(max_workers=len(chunks)) as pool:
+        parts = list(pool.map(_solve_chunk, jobs))
+    return _Outcome(
+        q=np.concatenate([p.q for p in parts]),
+        eq_multipliers=np.concatenate([p.eq_multipliers for p in parts]),
+        bound_multipliers=np.concatenate([p.bound_multipliers for p in parts]),
+        checks=np.concatenate([p.checks for p in parts]),
+        iterations=np.concatenate([p.iterations for p in parts]),
+        residuals=np.concatenate([p.residuals for p in parts]),
+        status=[s for p in parts for s in p.status],
+        messages=[s for p in parts for s in p.messages],
+        active=[a for p in parts for a in p.active],
+        solutions=[s for p in parts for s in p.solutions],
+        batched=np.concatenate([p.batched for p in parts]),
+    )
+
+
+def _coordinates(robot: Robot, poses: Any, items: list[Any]) -> FloatArray:
+    """Node coordinates of every pose, shape (T, n, d); one vectorised pass
+    for an array of pose vectors, else pose by pose."""
+    nb, p, d = robot.num_bodies, robot.pose_size, robot.dimension
+    arr = None
+    if isinstance(poses, np.ndarray) or (
+        isinstance(poses, Sequence) and not isinstance(poses[0], Mapping)
+    ):
+        try:
+            arr = np.asarray(poses, dtype=float)
+        except (TypeError, ValueError):
+            arr = None
+    if arr is not None and arr.ndim == 2 and arr.shape[1] == nb * p:
+        arr = arr.reshape(len(arr), nb, p)
+    if arr is not None and arr.shape[1:] == (nb, p) and np.isfinite(arr).all():
+        return batch_coordinates(robot, arr)
+    X = np.empty((len(items), robot.num_nodes, d))
+    for t, pose in enumerate(items):
+        X[t] = robot._coordinates_from_transforms(
+            robot.check_poses(pose, name=f"poses[{t}]")
+        )
+    return X
+
+
+def batch_coordinates(robot: Robot, poses: FloatArray) -> FloatArray:
+    """World coordinates of every node for T poses, shape (T, n, d).
+
+    Parameters
+    ----------
+    poses : ndarray, shape (T, num_bodies, 3|6)
+        Finite pose vectors, R = Rz Ry Rx as for one pose.
+    """
+    d = robot.dimension
+    b = robot.body_of_node
+    local = np.concatenate([body.local_coordinates for body in robot.bodies])
+    if d == 2:
+        g = poses[..., 2]
+        c, s = np.cos(g), np.sin(g)
+        R = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+    else:
+        R = rotations.matrices_from_euler_zyx(poses[..., 3:])
+    out: FloatArray = poses[:, b, :d].copy()
+    for j in range(d):  # X = R local + t, as d * d products of (T, n) arrays
+        out += R[..., j][:, b] * local[None, :, None, j]
+    return out
+
+
+class _Solutions(Sequence[StaticsSolution | None]):
+    """Per-pose solutions; those of the batched path are built when asked for."""
+
+    def __init__(self, explicit: list[StaticsSolution | None], build: Any) -> None:
+        self._explicit = explicit
+        self._build = build
+
+    def __len__(self) -> int:
+        return len(self._explicit)
+
+    def __getitem__(self, index: Any) -> Any:
+        if isinstance(index, slice):
+            return tuple(self[i] for i in range(*index.indices(len(self))))
+        t = range(len(self))[index]
+        if self._explicit[t] is None and self._build is not None:
+            self._explicit[t] = self._build(t)
+        return self._explicit[t]
+
+    def __repr__(self) -> str:
+        return f"<{len(self)} solutions>"
+
+
+def _codes_from(sol: StaticsSolution) -> IntArray:
+    """-1/0/+1 per cable: the bounds that hold with a nonzero multiplier."""
+    nu = sol.bound_multipliers
+    big = np.abs(nu) > 1e-6 * max(float(np.abs(nu).max(initial=0.0)), 1e-300)
+    act = np.array([a != "" for a in sol.active_bounds], dtype=bool)
+    return np.where(act & big, np.sign(nu), 0).astype(np.int8)
+
+
+def _warm_codes(sol: StaticsSolution) -> FloatArray:
+    return np.array(
+        [
+            -1.0 if a == "min_force_density" else (1.0 if a else 0.0)
+            for a in sol.active_bounds
+        ]
+    )
+
+
+@dataclass
+class _Outcome:
+    q: FloatArray
+    eq_multipliers: FloatArray
+    bound_multipliers: FloatArray
+    checks: FloatArray
+    iterations: IntArray
+    residuals: FloatArray
+    status: list[str]
+    messages: list[str]
+    active: list[tuple[str, ...]]
+    solutions: list[StaticsSolution | None]
+    batched: np.ndarray
+
+
+def _solve_range(
+    robot: Robot,
+    X: FloatArray,
+    ext: FloatArray | None,
+    options: dict[str, Any],
+    solver: str,
+    tol: float,
+    time_limit: float,
+    warm_start: bool,
+    batch: bool,
+    bar: Any,
+) -> _Outcome:
+    """Solve poses X (T, n, d): batched where it certifies, else one by one."""
+    T, s = X.shape[0], robot.num_cables
+    m = int(_batch_rows(robot))
+    out = _Outcome(
+        q=np.full((T, s), np.nan),
+        eq_multipliers=np.full((T, m), np.nan),
+        bound_multipliers=np.full((T, s), np.nan),
+        checks=np.full((T, 3), np.nan),
+        iterations=np.zeros(T, dtype=np.int64),
+        residuals=np.full(T, np.nan),
+        status=[""] * T,
+        messages=[""] * T,
+        active=[("",) * s] * T,
+        solutions=[None] * T,
+        batched=np.zeros(T, dtype=bool),
+    )
+    state: dict[str, Any] = {"warm": None, "guess": None}
+
+    def ext_of(t: int) -> FloatArray | None:
+        return None if ext is None else (ext if ext.ndim == 2 else ext[t])
+
+    def exact(t: int) -> None:
+        sol = None
+        try:
+            problem = _build_from_coordinates(
+                robot,
+                X[t],
+                external_forces=ext_of(t),
+                t0=time.perf_counter(),
+                **options,
+            )
+            sol = solve_problem(
+                problem,
+                solver=solver,
+                tol=tol,
+                warm_start=state["warm"] if warm_start else None,
+                time_limit=time_limit,
+            )
+            out.status[t], out.messages[t] = "optimal", sol.message
+        except PoseError as err:
+            out.status[t], out.messages[t] = "invalid", str(err)
+        except InfeasibleError as err:
+            err.pose_index = t
+            out.status[t], out.messages[t] = "infeasible", str(err)
+        except SolverError as err:
+            out.status[t], out.messages[t] = "solver_error", str(err)
+        out.solutions[t] = sol
+        if sol is not None:
+            out.q[t] = sol.force_densities
+            out.residuals[t] = sol.equilibrium_residual
+            out.active[t] = sol.active_bounds
+            state["warm"] = _warm_codes(sol)
+            state["guess"] = _codes_from(sol)
+        if bar is not None:
+            bar.update(1)
+
+    weights = options["objective"]
+    diagonal = isinstance(weights, str) or np.ndim(weights) == 1
+    if not (batch and solver == "auto" and diagonal) or T == 1:
+        for t in range(T):
+            exact(t)
+        return out
+    limits = _cable_limits(
+        robot,
+        options["min_force_density"],
+        options["min_rest_length"],
+        options["max_tension"],
+    )
+    exact(0)  # validates every option the way a single pose does
+    block = max(1, ASSEMBLY_ELEMENTS // max(m * s, 1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
+        for start in range(1, T, block):
+            stop = min(start + block, T)
+            _solve_block(
+                robot, X, ext, options, limits, start, stop, tol, exact, state, out, bar
+            )
+    return out
+
+
+def _batch_rows(robot: Robot) -> int:
+    d = robot.dimension
+    return int(robot.free_bodies.size * (3 if d == 2 else 6))
+
+
+def _solve_block(
+    robot: Robot,
+    X: FloatArray,
+    ext: FloatArray | None,
+    options: dict[str, Any],
+    limits: tuple[FloatArray, FloatArray, FloatArray],
+    start: int,
+    stop: int,
+    tol: float,
+    exact: Any,
+    state: dict[str, Any],
+    out: _Outcome,
+    bar: Any,
+) -> None:
+    sl = slice(start, stop)
+    bp = _batch.assemble(
+        robot,
+        X[sl],
+        weights=np.asarray(options["objective"], dtype=float)
+        if not isinstance(options["objective"], str)
+        else options["objective"],
+        limits=limits,
+        external_forces=None if ext is None else (ext if ext.ndim == 2 else ext[sl]),
+        moment_reference=options["moment_reference"],
+    )
+    if bp.reactions_unique is not None and not bp.reactions_unique.all():
+        warnings.warn(
+            "the reactions at the pinned nodes are not unique in some poses; the"
+            " minimum-norm reactions are used. Add equal_reactions or frictionless to"
+            " make them unique.",
+            ReactionsNotUniqueWarning,
+            stacklevel=4,
+        )
+    pending = np.arange(stop - start)
+    window = 64
+    while pending.size:
+        guess = state["guess"]
+        if guess is not None:
+            cand = pending[bp.usable[pending]][:window]
+            if cand.size:
+                res = _batch.solve_batch(
+                    bp.A[cand],
+                    bp.b[cand],
+                    bp.weights[cand],
+                    bp.lower[cand],
+                    bp.upper[cand],
+                    guess=guess,
+                    tol=tol,
+                    max_iterations=3,
+                    keep=state.get("keep"),
+                )
+                state["keep"] = res.keep
+                done = cand[res.solved]
+                _record(out, bp, start, done, res, tol)
+                if bar is not None and done.size:
+                    bar.update(int(done.size))
+                pending = pending[~np.isin(pending, done)]
+                grow = done.size >= 0.75 * cand.size
+                window = min(2 * window, 1 << 16) if grow else max(8, window // 2)
+        if pending.size:  # the first pose the guess did not fit: solve it alone
+            exact(start + int(pending[0]))
+            pending = pending[1:]
+
+
+def _record(
+    out: _Outcome,
+    bp: Any,
+    start: int,
+    done: IntArray,
+    res: Any,
+    tol: float,
+) -> None:
+    if not done.size:
+        return
+    rows = start + done
+    q = res.x[res.solved]
+    out.q[rows] = q
+    out.eq_multipliers[rows] = res.eq_multipliers[res.solved]
+    out.bound_multipliers[rows] = res.bound_multipliers[res.solved]
+    out.checks[rows] = res.checks[res.solved]
+    out.iterations[rows] = res.iterations[res.solved]
+    out.batched[rows] = True
+    out.residuals[rows] = res.residuals[res.solved]
+    codes = active_bound_codes(q, bp.lower[done], bp.upper[done], tol)
+    labels = np.where(
+        codes > 0,
+        np.where(bp.upper_is_rest_length[done], "min_rest_length", "max_tension"),
+        np.where(codes < 0, "min_force_density", ""),
+    ).tolist()
+    for i, t in enumerate(rows.tolist()):
+        out.status[t] = "optimal"
+        out.messages[t] = "optimal solution found and verified"
+        out.active[t] = tuple(labels[i])
+
+
 def solve_trajectory(
     robot: Robot,
     poses: Any,
@@ -189,6 +556,8 @@ def solve_trajectory(
     strict: bool = False,
     time_limit: float = 30.0,
     progress: bool | None = False,
+    batch: bool = True,
+    workers: int | None = 1,
 ) -> TrajectorySolution:
     """Solve inverse statics at every pose of a trajectory.
 
@@ -210,6 +579,16 @@ def solve_trajectory(
         Show a progress bar on stderr (tqdm): True always, None only when
         stderr is a terminal and the run takes more than about a second,
         False (default) never.
+    batch : bool, optional
+        Solve the poses together (default True): all poses' matrices are
+        assembled in one vectorised pass and solved by a batched active-set
+        method seeded with the active bounds of exactly solved poses; each
+        answer passes the same certificate as a single pose, and every pose
+        that does not is solved on its own. False: one pose at a time.
+        Either way the force densities agree to the tolerance.
+    workers : int or None, optional
+        Processes to spread a long trajectory over (default 1; None: one per
+        CPU core). Each solves a contiguous part of the poses.
 
     Returns
     -------
@@ -224,81 +603,73 @@ def solve_trajectory(
             " solve_inverse_statics"
         )
     T = len(items)
-    s, n, d = robot.num_cables, robot.num_nodes, robot.dimension
+    n, d = robot.num_nodes, robot.dimension
     ext = check_external_forces(external_forces, [(n, d), (T, n, d)])
-    q = np.full((T, s), np.nan)
-    lengths = np.full((T, s), np.nan)
-    coords = np.full((T, n, d), np.nan)
-    res = np.full(T, np.nan)
-    status: list[str] = []
-    messages: list[str] = []
-    active: list[tuple[str, ...]] = []
-    solutions: list[StaticsSolution | None] = []
-    previous: np.ndarray | None = None
-    bar = _progress_bar(T, progress)
-    for t, pose in enumerate(items):
-        if bar is not None:
-            bar.update(1)
-        transforms = robot.check_poses(pose, name=f"poses[{t}]")
-        coords[t] = robot._coordinates_from_transforms(transforms)
-        lengths[t] = np.linalg.norm(
-            coords[t][robot.cable_nodes[:, 0]] - coords[t][robot.cable_nodes[:, 1]],
-            axis=1,
-        )
-        sol = None
+    workers = _check_workers(workers)
+    X = _coordinates(robot, poses, items)
+    lengths = np.linalg.norm(
+        X[:, robot.cable_nodes[:, 0]] - X[:, robot.cable_nodes[:, 1]], axis=2
+    )
+    options: dict[str, Any] = dict(
+        objective=objective,
+        min_force_density=min_force_density,
+        min_rest_length=min_rest_length,
+        max_tension=max_tension,
+        moment_reference=moment_reference,
+    )
+    args = (options, solver, tol, time_limit, warm_start, batch)
+    chunks = _chunks(T, workers)
+    if len(chunks) > 1:
+        outcome = _solve_parallel(robot, X, ext, args, chunks)
+    else:
+        bar = _progress_bar(T, progress)
         try:
+            outcome = _solve_range(
+                robot, X, ext, options, solver, tol, time_limit, warm_start, batch, bar
+            )
+        finally:
+            if bar is not None:
+                bar.close()
+    q = outcome.q
+    res = outcome.residuals
+    status, messages, active = outcome.status, outcome.messages, outcome.active
+    per_pose = (time.perf_counter() - t0) / T
+
+    def build(t: int) -> StaticsSolution | None:
+        if not outcome.batched[t]:
+            return None
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
             problem = _build_from_coordinates(
                 robot,
-                coords[t],
-                objective=objective,
-                min_force_density=min_force_density,
-                min_rest_length=min_rest_length,
-                max_tension=max_tension,
+                X[t],
                 external_forces=None
                 if ext is None
                 else (ext if ext.ndim == 2 else ext[t]),
-                moment_reference=moment_reference,
                 t0=time.perf_counter(),
+                **options,
             )
-            sol = solve_problem(
-                problem,
-                solver=solver,
-                tol=tol,
-                warm_start=previous if warm_start else None,
-                time_limit=time_limit,
+        checks = dict(
+            zip(
+                ("equality_residual", "bound_violation", "stationarity"),
+                outcome.checks[t].tolist(),
+                strict=True,
             )
-            status.append("optimal")
-            messages.append(sol.message)
-        except PoseError as err:
-            status.append("invalid")
-            messages.append(str(err))
-        except InfeasibleError as err:
-            err.pose_index = t
-            status.append("infeasible")
-            messages.append(str(err))
-        except SolverError as err:
-            status.append("solver_error")
-            messages.append(str(err))
-        solutions.append(sol)
-        if sol is None:
-            active.append(("",) * s)
-            continue
-        q[t] = sol.force_densities
-        res[t] = sol.equilibrium_residual
-        active.append(sol.active_bounds)
-        previous = np.where(
-            np.array([a == "min_force_density" for a in sol.active_bounds]),
-            -1,
-            np.where(
-                np.array(
-                    [a in ("min_rest_length", "max_tension") for a in sol.active_bounds]
-                ),
-                1,
-                0,
-            ),
         )
-    if bar is not None:
-        bar.close()
+        return solution_from_arrays(
+            problem,
+            q[t],
+            outcome.eq_multipliers[t],
+            outcome.bound_multipliers[t],
+            checks=checks,
+            solver="batch-active-set",
+            iterations=int(outcome.iterations[t]),
+            solve_time=per_pose,
+            tol=tol,
+        )
+
+    solutions = _Solutions(outcome.solutions, build)
+    coords = X
     kappa = np.asarray(robot.stiffness)
     F = q * lengths
     with np.errstate(invalid="ignore"):
@@ -314,7 +685,7 @@ def solve_trajectory(
         messages=tuple(messages),
         active_bounds=tuple(active),
         equilibrium_residuals=res,
-        solutions=tuple(solutions),
+        solutions=solutions,
         solve_time=time.perf_counter() - t0,
     )
     if strict and out.failed:
