@@ -346,7 +346,8 @@ def assemble(
     """
     kappa = np.asarray(robot.stiffness, dtype=float)
     j, k = robot.cable_nodes[:, 0], robot.cable_nodes[:, 1]
-    lengths = np.linalg.norm(X[:, j] - X[:, k], axis=2)
+    delta = X[:, j] - X[:, k]
+    lengths = np.sqrt(np.einsum("tsd,tsd->ts", delta, delta))
     centred = X - X.mean(axis=1, keepdims=True)
     scale = np.maximum(np.abs(centred).max(axis=(1, 2), initial=0.0), 1e-300)
     usable = ~(lengths <= 1e-12 * scale[:, None]).any(axis=1)
@@ -386,19 +387,24 @@ def _batched_reactions(
     G, rhs, basis = reaction_system(robot, X, P)
     k, u = G.shape[1:]
     rho = None
-    if k < u:  # fewer equations than unknowns: try the normal equations
-        N = G @ G.transpose(0, 2, 1)
-        try:
-            L = np.linalg.cholesky(N)
-        except np.linalg.LinAlgError:
-            L = None
-        if L is not None:
-            diag = np.abs(np.diagonal(L, axis1=1, axis2=2))
-            # well conditioned (rank k): minimum norm rho = G^T (G G^T)^-1 rhs
-            if (diag.min(axis=1) > 1e-6 * diag.max(axis=1)).all():
+    # well-conditioned full-rank systems by their normal equations (one small
+    # Cholesky per pose); anything else by SVD, as lstsq would
+    wide = k < u
+    N = G @ G.transpose(0, 2, 1) if wide else G.transpose(0, 2, 1) @ G
+    try:
+        L = np.linalg.cholesky(N)
+    except np.linalg.LinAlgError:
+        L = None
+    if L is not None:
+        diag = np.abs(np.diagonal(L, axis1=1, axis2=2))
+        if (diag.min(axis=1) > 1e-3 * diag.max(axis=1)).all():
+            if wide:  # minimum norm: rho = G^T (G G^T)^-1 rhs
                 z = np.linalg.solve(N, rhs[..., None])[..., 0]
                 rho = np.einsum("tki,tk->ti", G, z)
-                unique = np.zeros(len(X), dtype=bool)
+            else:  # the unique least-squares solution
+                rho = np.linalg.solve(N, np.einsum("tki,tk->ti", G, rhs)[..., None])
+                rho = rho[..., 0]
+            unique = np.full(len(X), not wide)
     if rho is None:
         U, S, Vt = np.linalg.svd(G, full_matrices=False)
         # the rank lstsq would use: singular values above eps * max(shape) * largest

@@ -288,9 +288,16 @@ def batch_coordinates(robot: Robot, poses: FloatArray) -> FloatArray:
         R = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
     else:
         R = rotations.matrices_from_euler_zyx(poses[..., 3:])
-    out: FloatArray = poses[:, b, :d].copy()
-    for j in range(d):  # X = R local + t, as d * d products of (T, n) arrays
-        out += R[..., j][:, b] * local[None, :, None, j]
+    if robot.num_bodies > 64:  # many bodies: one gather, one product
+        out: FloatArray = (R[:, b] @ local[None, :, :, None])[..., 0]
+        return out + poses[:, b, :d]
+    out = np.empty((poses.shape[0], robot.num_nodes, d))
+    start = 0
+    for k, body in enumerate(robot.bodies):  # few bodies: a product per body
+        L = body.local_coordinates
+        stop = start + len(L)
+        out[:, start:stop] = L @ R[:, k].transpose(0, 2, 1) + poses[:, k, None, :d]
+        start = stop
     return out
 
 
