@@ -13,9 +13,9 @@ import warnings
 
 import numpy as np
 import pytest
-from test_properties import DIMS, SEEDS, make_case, perturbed_trajectory
 
 import tiso
+from test_properties import DIMS, SEEDS, make_case, perturbed_trajectory
 from tiso import _batch, statics, trajectory
 from tiso.robots.chain import chain_example
 
