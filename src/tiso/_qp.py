@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.lapack
 import scipy.optimize
 import scipy.sparse as sp
 
@@ -99,7 +100,10 @@ class _Scaled:
         self.bk = self.b[self.keep]
         # the minimum-norm solution of the kept rows: Q_r R_r^-T b
         if self.rank:
-            x0 = self.Q @ scipy.linalg.solve_triangular(self.R, self.bk, trans="T")
+            z, info = scipy.linalg.lapack.dtrtrs(self.R, self.bk, lower=0, trans=1)
+            if info != 0:  # pragma: no cover - R has a nonzero diagonal
+                raise np.linalg.LinAlgError(f"dtrtrs failed ({info})")
+            x0 = self.Q @ z
         else:
             x0 = np.zeros(self.n)
         # normalise the size of x, so that the solvers' absolute tolerances
@@ -135,12 +139,21 @@ def _independent_rows(A: FloatArray) -> tuple[int, IntArray, FloatArray, FloatAr
     empty = (0, np.zeros(0, dtype=np.int64), np.zeros((n, 0)), np.zeros((0, 0)))
     if A.shape[0] == 0:
         return empty
-    Q, R, piv = scipy.linalg.qr(A.T, mode="economic", pivoting=True)
-    diag = np.abs(np.diag(R))
+    # LAPACK directly (geqp3 / orgqr): scipy.linalg.qr's checks cost more
+    # than the factorisation on these small matrices
+    qr, jpvt, tau, _, info = scipy.linalg.lapack.dgeqp3(np.array(A.T, order="F"))
+    if info != 0:  # pragma: no cover - LAPACK argument error
+        raise np.linalg.LinAlgError(f"dgeqp3 failed ({info})")
+    k = min(A.shape)
+    diag = np.abs(np.diagonal(qr)[:k])
     if diag.size == 0 or diag[0] == 0.0:
         return empty
     rank = int(np.count_nonzero(diag > 1e-10 * diag[0]))
-    return rank, piv[:rank].astype(np.int64), Q[:, :rank], R[:rank, :rank]
+    Q, _, info = scipy.linalg.lapack.dorgqr(qr[:, :k], tau[:k])
+    if info != 0:  # pragma: no cover
+        raise np.linalg.LinAlgError(f"dorgqr failed ({info})")
+    R = np.triu(qr[:rank, :rank])
+    return rank, (jpvt[:rank] - 1).astype(np.int64), Q[:, :rank], R
 
 
 def solve_qp(

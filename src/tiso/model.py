@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike
 
 from ._typing import BoolArray, FloatArray, IntArray
 from .exceptions import ModelError, PoseError
-from .rotations import check_rotation_matrix, transform_from_pose
+from .rotations import check_rotation_matrix, transform_from_pose, transforms_from_poses
 
 __all__ = ["Body", "Cable", "Robot", "NodeRef"]
 
@@ -676,6 +676,8 @@ class Robot:
                 arr = None
             if arr is not None and arr.shape == (nb * p,):
                 arr = arr.reshape(nb, p)
+            if arr is not None and arr.shape == (nb, p) and np.isfinite(arr).all():
+                return transforms_from_poses(arr)  # the common case, vectorised
             if arr is not None and arr.shape == (nb, p):
                 entries = list(arr)
             elif arr is not None and arr.shape == (nb, d + 1, d + 1):

@@ -113,6 +113,26 @@ def transform_from_pose(pose: ArrayLike) -> FloatArray:
     raise ValueError(f"a pose has 3 (2D) or 6 (3D) entries, got shape {pose.shape}")
 
 
+def transforms_from_poses(poses: ArrayLike) -> FloatArray:
+    """Homogeneous transforms for many pose vectors, shape (..., d + 1, d + 1).
+
+    Parameters
+    ----------
+    poses : array-like, shape (..., 3) in 2D or (..., 6) in 3D
+    """
+    p = np.asarray(poses, dtype=float)
+    d = 2 if p.shape[-1] == 3 else 3
+    T = np.zeros((*p.shape[:-1], d + 1, d + 1))
+    if d == 2:
+        c, s = np.cos(p[..., 2]), np.sin(p[..., 2])
+        T[..., 0, 0], T[..., 0, 1], T[..., 1, 0], T[..., 1, 1] = c, -s, s, c
+    else:
+        T[..., :3, :3] = matrices_from_euler_zyx(p[..., 3:])
+    T[..., :d, d] = p[..., :d]
+    T[..., d, d] = 1.0
+    return T
+
+
 def check_rotation_matrix(R: FloatArray, name: str = "`rotation`") -> None:
     """Raise ValueError unless R is orthonormal with determinant +1."""
     d = R.shape[0]

@@ -432,11 +432,39 @@ def reaction_system(
     basis : ndarray, shape (k, d)
         Directions of each reaction (k = 1 frictionless, else d).
     """
-    T, d = X.shape[0], robot.dimension
+    T = X.shape[0]
     pins = robot.pinned_nodes
-    v = pins.size
+    basis, Gf, tiled, E = _reaction_pattern(robot)
     centre = X[:, pins].mean(axis=1, keepdims=True)  # (T, 1, d)
     Xv = X[:, pins] - centre
+    nb = basis.shape[0]
+    # column k * nb + a: reaction direction basis[a] at pin k
+    Gm = _cross(np.repeat(Xv, nb, axis=1), tiled[None]).transpose(0, 2, 1)
+    rhs = np.concatenate(
+        [-P_ext.sum(axis=1), -_cross(X - centre, P_ext).sum(axis=1)], axis=1
+    )
+    rows = [np.broadcast_to(Gf, (T, *Gf.shape)), Gm]
+    if E is not None:
+        rows.append(np.broadcast_to(E, (T, *E.shape)))
+        rhs = np.concatenate([rhs, np.zeros((T, E.shape[0]))], axis=1)
+    return np.concatenate(rows, axis=1), rhs, basis
+
+
+_REACTION_PATTERNS: dict[int, tuple[Robot, tuple[Any, ...]]] = {}
+
+
+def _reaction_pattern(
+    robot: Robot,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+    """Pose-independent parts of the reaction system: the reaction directions
+    (k, d), the force rows (d, v k), each column's direction (v k, d) and the
+    equal_reactions rows (or None)."""
+    cached = _REACTION_PATTERNS.get(id(robot))
+    if cached is not None and cached[0] is robot:
+        return cached[1]
+    d = robot.dimension
+    pins = robot.pinned_nodes
+    v = pins.size
     if robot.frictionless:
         g = robot.gravity_vector
         if not np.any(g):
@@ -445,14 +473,8 @@ def reaction_system(
     else:
         basis = np.eye(d)
     nb = basis.shape[0]
-    # column k * nb + a: reaction direction basis[a] at pin k
-    Gf = np.broadcast_to(np.tile(basis.T, (1, v)), (T, d, v * nb))
-    Gm = _cross(np.repeat(Xv, nb, axis=1), np.tile(basis, (v, 1))[None]).transpose(
-        0, 2, 1
-    )
-    rhs = np.concatenate(
-        [-P_ext.sum(axis=1), -_cross(X - centre, P_ext).sum(axis=1)], axis=1
-    )
+    Gf = np.tile(basis.T, (1, v))
+    tiled = np.tile(basis, (v, 1))
     pos = {int(p): i for i, p in enumerate(pins)}
     equal = []
     for group in robot.reaction_groups:
@@ -462,12 +484,11 @@ def reaction_system(
             E[:, first * nb : (first + 1) * nb] = np.eye(nb)
             E[:, pos[other] * nb : (pos[other] + 1) * nb] = -np.eye(nb)
             equal.append(E)
-    rows = [Gf, Gm]
-    if equal:
-        E_all = np.vstack(equal)
-        rows.append(np.broadcast_to(E_all, (T, *E_all.shape)))
-        rhs = np.concatenate([rhs, np.zeros((T, E_all.shape[0]))], axis=1)
-    return np.concatenate(rows, axis=1), rhs, basis
+    pattern = (basis, Gf, tiled, np.vstack(equal) if equal else None)
+    if len(_REACTION_PATTERNS) > 64:
+        _REACTION_PATTERNS.clear()
+    _REACTION_PATTERNS[id(robot)] = (robot, pattern)
+    return pattern
 
 
 def pinned_reactions(
