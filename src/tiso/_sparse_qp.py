@@ -1,0 +1,996 @@
+r"""The sparse QP adapter: :func:`tiso._qp.solve_qp` for large robots.
+
+It solves the same problem,
+
+.. math::
+
+    \min_x \tfrac12 x^\top P x \quad \text{s.t.} \quad A x = b,\quad
+    l \le x \le u,
+
+for a positive diagonal P (a vector) and a ``scipy.sparse`` A, and returns
+the same :class:`tiso._qp.QPResult`, with the same certificate and the same
+infeasibility diagnosis. Work and memory grow with the nonzeros of A: no
+dense (s, s) or (m, s) array is formed anywhere.
+
+Pipeline
+--------
+1. Scale as :class:`tiso._qp._Scaled` (columns by P^(-1/2), rows to unit
+   infinity norm, x to unit size), so the weight is the identity.
+2. Factor the normal matrix A A^T, after a reverse Cuthill-McKee ordering
+   as a band (LAPACK) when its bandwidth is small, else by sparse LU. Rows
+   whose pivot vanishes are linearly dependent: they are dropped, and the
+   minimum-norm solution of the kept rows shows whether they were
+   consistent.
+3. From `warm_start` (a nearby solution's active set): the exact solution
+   with those bounds held (:func:`_polish`), if it certifies.
+4. A Mehrotra interior point on the normal equations A D A^T. From a
+   residual of 1e-6 on, the bounds it is clearly at are held and the exact
+   solution on that active set is tried (:func:`_polish_from`); a Farkas
+   certificate in its multipliers proves infeasibility early. If it fails,
+   Clarabel (sparse), polished the same way.
+5. Certify as :func:`tiso._qp._certify`, and confirm an infeasibility claim
+   by the LPs of :func:`tiso._qp._diagnose`, built sparse for HiGHS.
+
+Every step checks one deadline, so a call never runs much past
+`time_limit`.
+
+Known limit (work in progress): on long chains (2D N >= 500, 3D N >= 500)
+the interior point stalls near a relative residual of 1e-11 (its normal
+matrix loses rank at the degenerate optimum) and the polish on its active
+set does not certify, so those end in Clarabel or in "error".
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+import scipy.sparse as sp
+import scipy.sparse.linalg
+from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+from ._qp import QPResult, _significant
+from ._typing import FloatArray
+
+__all__ = ["solve_qp_sparse"]
+
+#: The normal matrix is factored as a band when its bandwidth (after
+#: reverse Cuthill-McKee) is at most this, else by sparse LU.
+BAND_LIMIT = 64
+#: A row whose Cholesky pivot is below this fraction of its diagonal is
+#: taken as a linear combination of the rows before it.
+DEPENDENT_PIVOT = 1e-10
+
+BoolArray = np.ndarray[Any, np.dtype[np.bool_]]
+
+
+class _TimeUp(Exception):
+    """The deadline of the call has passed."""
+
+
+# ----------------------------------------------------------------- linear algebra
+class _Factor:
+    """A factor of A_F A_F^T + mu I: solves, and pivots for rank detection."""
+
+    def __init__(
+        self,
+        solve: Any,
+        pivots: FloatArray,
+        diagonal: FloatArray,
+    ):
+        self._solve = solve
+        #: pivot / diagonal entry for each row (in the rows' own order)
+        self.ratios = pivots / np.maximum(diagonal, 1e-300)
+
+    def solve(self, rhs: FloatArray) -> FloatArray:
+        out: FloatArray = self._solve(rhs)
+        return out
+
+
+class _Normal:
+    """The matrices A diag(w) A^T + mu I for one sparse A (m, s).
+
+    After a reverse Cuthill-McKee ordering of the rows, the rows of every
+    column lie within the bandwidth u of each other, so A diag(w) A^T is a
+    band of width u for every w. When u is small (a chain of bodies: 5 in
+    2D, 11 in 3D) the products of each column's entries are laid out once,
+    as a sparse matrix M with A diag(w) A^T = band(M w), and the band is
+    factored by LAPACK's banded Cholesky (O(m u^2)); otherwise the matrix is
+    formed and factored by sparse LU.
+    """
+
+    def __init__(self, A: sp.csc_array, *, banded: bool | None = None):
+        self.m, self.s = A.shape
+        absA = abs(A)
+        graph = sp.csr_array(absA @ absA.T)
+        perm = reverse_cuthill_mckee(graph, symmetric_mode=True).astype(np.int64)
+        Ap = sp.csc_array(A[perm])
+        Ap.sort_indices()
+        ptr, ind = Ap.indptr, Ap.indices
+        full = np.flatnonzero(np.diff(ptr) > 0)
+        span = ind[ptr[full + 1] - 1] - ind[ptr[full]] if full.size else ind[:0]
+        self.bandwidth = int(span.max(initial=0))
+        self.banded = self.bandwidth <= BAND_LIMIT if banded is None else banded
+        self.perm = perm
+        self.A = A
+        self.M = self._band_products(Ap) if self.banded else None
+
+    def _band_products(self, Ap: sp.csc_array) -> sp.csc_array:
+        """M (K, s): column j holds a_ij a_kj at the band position of (i, k)."""
+        u, m = self.bandwidth, self.m
+        ptr, ind, dat = Ap.indptr, Ap.indices, Ap.data
+        count = np.diff(ptr)
+        pairs = count * (count + 1) // 2
+        out_ptr = np.concatenate([[0], np.cumsum(pairs)])
+        pos = np.empty(int(out_ptr[-1]), dtype=np.int64)
+        val = np.empty(int(out_ptr[-1]))
+        for k in np.unique(count[count > 0]):
+            cols = np.flatnonzero(count == k)
+            e = ptr[cols][:, None] + np.arange(k)
+            R, V = ind[e], dat[e]
+            i1, i2 = np.triu_indices(k)  # rows sorted: R[:, i1] <= R[:, i2]
+            dest = (out_ptr[cols][:, None] + np.arange(i1.size)).ravel()
+            pos[dest] = ((u + R[:, i1] - R[:, i2]) * m + R[:, i2]).ravel()
+            val[dest] = (V[:, i1] * V[:, i2]).ravel()
+        return sp.csc_array((val, pos, out_ptr), shape=((u + 1) * m, self.s))
+
+    def factor(self, w: FloatArray, mu: float = 0.0) -> _Factor:
+        """Factor A diag(w) A^T + mu I; LinAlgError if not positive definite."""
+        perm = self.perm
+        if self.M is not None:
+            ab = (self.M @ w).reshape(self.bandwidth + 1, self.m)
+            ab[-1] += mu
+            cb = scipy.linalg.cholesky_banded(ab, lower=False, check_finite=False)
+            pivots = np.empty(self.m)
+            diagonal = np.empty(self.m)
+            pivots[perm] = cb[-1] ** 2
+            diagonal[perm] = ab[-1]
+
+            def solve(rhs: FloatArray) -> FloatArray:
+                y = np.empty_like(rhs)
+                y[perm] = scipy.linalg.cho_solve_banded(
+                    (cb, False), rhs[perm], check_finite=False
+                )
+                return y
+
+            return _Factor(solve, pivots, diagonal)
+        N = sp.csc_array(
+            self.A @ sp.diags_array(w) @ self.A.T
+            + mu * sp.eye_array(self.m, format="csc")
+        )
+        try:
+            lu = scipy.sparse.linalg.splu(
+                N,
+                permc_spec="MMD_AT_PLUS_A",
+                diag_pivot_thresh=0.0,
+                options={"SymmetricMode": True},
+            )
+        except RuntimeError as err:  # "Factor is exactly singular"
+            raise np.linalg.LinAlgError(str(err)) from err
+        u = lu.U.diagonal()
+        if not np.all(u > 0):
+            raise np.linalg.LinAlgError("the normal matrix is not positive definite")
+        # L U = Pr N Pc: pivot k belongs to row k' with perm_r[k'] = k
+        pivots = u[lu.perm_r]
+        return _Factor(lu.solve, pivots, N.diagonal())
+
+
+# ------------------------------------------------------------------------ scaling
+class _SparseScaled:
+    """The problem after scaling and row reduction, as :class:`_qp._Scaled`."""
+
+    def __init__(
+        self,
+        P: FloatArray,
+        A: sp.csr_array,
+        b: FloatArray,
+        lb: FloatArray,
+        ub: FloatArray,
+        *,
+        banded: bool | None = None,
+    ):
+        self.diagonal = True
+        self.d = 1.0 / np.sqrt(P)
+        Ad = sp.csr_array(A @ sp.diags_array(self.d))
+        m, n = Ad.shape
+        rownorm = np.asarray(abs(Ad).max(axis=1).toarray()).ravel() if m else P[:0]
+        top = float(rownorm.max(initial=0.0))
+        # rows that are rounding noise (e.g. a point body's moments about itself)
+        self.zero_rows = rownorm <= 1e-12 * top
+        safe = np.where(self.zero_rows, 1.0, rownorm)
+        self.rho = np.where(self.zero_rows, 1.0 / max(top, 1e-300), 1.0 / safe)
+        rho = np.where(self.zero_rows, 0.0, self.rho)
+        self.A = sp.csr_array(sp.diags_array(rho) @ Ad)
+        self.A.eliminate_zeros()
+        self.absA = abs(self.A)
+        self.b = self.rho * b
+        self.lb = lb / self.d
+        self.ub = ub / self.d
+        self.n = n
+        self.relax = np.ones(n)  # cost of relaxing each bound (diagnosis)
+        # independent rows, and the minimum-norm solution of them
+        keep = np.flatnonzero(~self.zero_rows)
+        self.normal: _Normal | None = None
+        self.y0 = np.zeros(0)
+        x0 = np.zeros(n)
+        for _ in range(3):
+            if keep.size == 0:
+                self.normal = None
+                break
+            normal = _Normal(sp.csc_array(self.A[keep]), banded=banded)
+            try:
+                fac = normal.factor(np.ones(n))
+                dependent = fac.ratios <= DEPENDENT_PIVOT
+            except np.linalg.LinAlgError:
+                fac = None
+                dependent = np.ones(keep.size, dtype=bool)
+            if fac is not None and not dependent.any():
+                self.normal = normal
+                y = fac.solve(self.b[keep])
+                Ak = normal.A
+                for _ in range(2):  # iterative refinement
+                    y = y + fac.solve(self.b[keep] - Ak @ (Ak.T @ y))
+                self.y0 = y
+                x0 = Ak.T @ y
+                break
+            # a small shift keeps the factor defined; dependent rows then
+            # show a pivot of the order of the shift
+            reg = normal.factor(np.ones(n), 1e-12)
+            drop = reg.ratios <= 1e-8
+            if not drop.any():  # cannot tell which: drop the smallest pivot
+                drop = reg.ratios <= reg.ratios.min()
+            keep = keep[~drop]
+        else:  # pragma: no cover - three rounds of dropping rows did not settle
+            raise np.linalg.LinAlgError("could not find independent rows")
+        self.keep = keep.astype(np.int64)
+        self.rank = int(keep.size)
+        self.Ak = self.normal.A if self.normal is not None else sp.csc_array((0, n))
+        self.Akt = sp.csr_array(self.Ak.T)
+        self.absAk = abs(self.Ak)
+        self.bk = self.b[keep]
+        # normalise the size of x, as _Scaled: x = sigma * d * x_hat
+        finite_lb = np.abs(self.lb[np.isfinite(self.lb)])
+        sigma = max(
+            float(np.abs(x0).max(initial=0.0)), float(finite_lb.max(initial=0.0))
+        )
+        self.sigma = sigma if sigma > 0 and np.isfinite(sigma) else 1.0
+        self.x0 = x0 / self.sigma
+        self.y0 = self.y0 / self.sigma
+        self.b = self.b / self.sigma
+        self.bk = self.bk / self.sigma
+        self.lb = self.lb / self.sigma
+        self.ub = self.ub / self.sigma
+
+    def full_multipliers(self, lam_keep: FloatArray) -> FloatArray:
+        lam = np.zeros(self.A.shape[0])
+        lam[self.keep] = lam_keep
+        return lam
+
+
+# --------------------------------------------------------------------------- API
+def solve_qp_sparse(
+    P: FloatArray,
+    A: Any,
+    b: FloatArray,
+    lb: FloatArray,
+    ub: FloatArray,
+    *,
+    warm_start: FloatArray | None = None,
+    tol: float = 1e-9,
+    time_limit: float = 30.0,
+    relax_weights: FloatArray | None = None,
+    banded: bool | None = None,
+) -> QPResult:
+    """Solve and certify the QP for a sparse A; see the module docstring.
+
+    The answer means what :func:`tiso._qp.solve_qp`'s means: the same
+    statuses, multipliers (eq_multipliers shape (m,), zero on dropped rows;
+    bound_multipliers shape (s,), < 0 at a lower and > 0 at an upper
+    bound), checks, and infeasibility kinds, indices and amounts.
+
+    Parameters
+    ----------
+    P : ndarray, shape (s,)
+        Weight: a positive diagonal.
+    A : scipy.sparse array or matrix, shape (m, s)
+    b : ndarray, shape (m,)
+    lb, ub : ndarray, shape (s,)
+        Bounds (ub may hold +inf).
+    warm_start : ndarray, shape (s,), optional
+        -1 / 0 / +1 per variable: which bound was active at a nearby solution.
+    tol : float
+        Relative tolerance of the certificate.
+    time_limit : float
+        Seconds allowed to the whole call.
+    relax_weights : ndarray, shape (s,), optional
+        Cost per unit of x of relaxing a bound, for the infeasibility
+        diagnosis (e.g. cable lengths, so that relaxations count in N).
+    banded : bool, optional
+        Force (True) or forbid (False) the banded factorisation; by default
+        it is used when the bandwidth is at most :data:`BAND_LIMIT`.
+
+    Returns
+    -------
+    QPResult
+
+    Raises
+    ------
+    ValueError
+        If the shapes disagree or P is not a positive vector.
+    """
+    t0 = time.perf_counter()
+    deadline = t0 + float(time_limit)
+    P, A, b, lb, ub = _check_inputs(P, A, b, lb, ub)
+    try:
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            S = _SparseScaled(P, A, b, lb, ub, banded=banded)
+    except (ValueError, np.linalg.LinAlgError) as err:  # inf/NaN from overflow
+        return QPResult(status="error", message=f"the problem cannot be scaled: {err}")
+    if relax_weights is not None:
+        relax = np.asarray(relax_weights, dtype=float) * S.d
+        if np.all(np.isfinite(relax)) and relax.max(initial=0.0) > 0:
+            S.relax = relax
+    finite = [np.isfinite(a).all() for a in (S.A.data, S.b, S.lb, S.x0, S.d)]
+    if not all(finite) or np.isnan(S.ub).any():
+        return QPResult(
+            status="error",
+            message="the scaled problem is not finite: coordinates, masses, loads or"
+            " stiffnesses are too large or too small to represent",
+        )
+    try:
+        result = _solve_scaled(S, warm_start, tol, deadline)
+    except _TimeUp:
+        result = QPResult(
+            status="error", message=f"time limit of {time_limit} s reached"
+        )
+    result.rank = S.rank
+    result.solve_time = time.perf_counter() - t0
+    if result.status == "optimal":
+        assert result.x is not None and result.eq_multipliers is not None
+        nu = -(result.x + S.A.T @ result.eq_multipliers)
+        result.x = S.sigma * S.d * result.x
+        result.bound_multipliers = S.sigma * nu / S.d
+        result.eq_multipliers = S.sigma * S.rho * result.eq_multipliers
+    elif result.kind in ("min_force_density", "bounds") and result.amounts.size:
+        result.amounts = result.amounts * S.sigma * S.d[result.indices]
+    return result
+
+
+def _check_inputs(
+    P: Any, A: Any, b: Any, lb: Any, ub: Any
+) -> tuple[FloatArray, sp.csr_array, FloatArray, FloatArray, FloatArray]:
+    P = np.asarray(P, dtype=float)
+    if P.ndim != 1:
+        raise ValueError(f"`P` must be a vector of shape (s,), got shape {P.shape}")
+    s = P.size
+    A = sp.csr_array(A, dtype=float)
+    m = A.shape[0]
+    if A.shape[1] != s:
+        raise ValueError(f"`A` must have shape (m, {s}), got {A.shape}")
+    b = np.asarray(b, dtype=float)
+    if b.shape != (m,):
+        raise ValueError(f"`b` must have shape ({m},), got {b.shape}")
+    lb = np.asarray(lb, dtype=float)
+    ub = np.asarray(ub, dtype=float)
+    for name, v in (("lb", lb), ("ub", ub)):
+        if v.shape != (s,):
+            raise ValueError(f"`{name}` must have shape ({s},), got {v.shape}")
+    if not np.all(P > 0) or not np.all(np.isfinite(P)):
+        raise ValueError("`P` must be positive and finite")
+    return P, A, b, lb, ub
+
+
+def _check_time(deadline: float) -> None:
+    if time.perf_counter() > deadline:
+        raise _TimeUp
+
+
+def _solve_scaled(
+    S: _SparseScaled,
+    warm_start: FloatArray | None,
+    tol: float,
+    deadline: float,
+) -> QPResult:
+    # 1. the equalities alone
+    eq = _check_equalities(S, tol)
+    if eq is not None:
+        return eq
+    conflict = np.flatnonzero(S.lb > S.ub)
+    if conflict.size:
+        return QPResult(status="infeasible", kind="bounds_conflict", indices=conflict)
+    notes: list[str] = []
+    # 2. the active set of a nearby solution, made exact
+    if warm_start is not None:
+        ws = np.asarray(warm_start)
+        at_lo = (ws < 0) & np.isfinite(S.lb)
+        at_up = (ws > 0) & np.isfinite(S.ub)
+        done = _polish(S, at_lo, at_up, None, tol)
+        if done is not None:
+            done.solver = "active-set"
+            return done
+    # 3. interior point, made exact on the active set it finds
+    res = _solve_ipm(S, tol, deadline)
+    if res.status == "optimal":
+        return res
+    if res.status == "infeasible":
+        diag = _diagnose(S, tol, deadline)
+        if diag is not None:
+            diag.solver = "ipm"
+            return diag
+        notes.append("ipm: reported infeasible, but an LP found a feasible point")
+    else:
+        notes.append(f"ipm: {res.message}")
+    # 4. Clarabel, made exact on its active set
+    res, active = _solve_clarabel(S, deadline)
+    if res.status == "optimal":
+        assert active is not None
+        done = _polish(S, active < 0, active > 0, res.eq_multipliers, tol)
+        if done is not None:
+            done.solver = "clarabel"
+            done.iterations = res.iterations
+            return done
+        done = _verified(S, res, tol)
+        if done is not None:
+            return done
+        notes.append("clarabel: answer failed verification")
+    elif res.status == "infeasible":
+        diag = _diagnose(S, tol, deadline)
+        if diag is not None:
+            diag.solver = "clarabel"
+            return diag
+        notes.append("clarabel: reported infeasible, but an LP found a feasible point")
+    else:
+        notes.append(f"clarabel: {res.message}")
+    # no backend gave a verified answer: let the LP decide before giving up
+    diag = _diagnose(S, tol, deadline)
+    if diag is not None:
+        diag.solver = "highs"
+        return diag
+    return QPResult(status="error", message="; ".join(notes))
+
+
+def _verified(S: _SparseScaled, res: QPResult, tol: float) -> QPResult | None:
+    """`res` with its checks if it is optimal and certified, else None."""
+    if res.status != "optimal":
+        return None
+    assert res.x is not None and res.eq_multipliers is not None
+    cert = _certify(S, res.x, res.eq_multipliers, tol)
+    if cert is None:
+        return None
+    res.checks, res.eq_multipliers = cert
+    return res
+
+
+def _check_equalities(S: _SparseScaled, tol: float) -> QPResult | None:
+    """Consistency of A x = b (all rows), with the minimum-norm solution."""
+    r = S.A @ S.x0 - S.b
+    scale = max(
+        float(np.abs(S.b).max(initial=0.0)),
+        float((S.absA @ np.abs(S.x0)).max(initial=0.0)),
+        1e-300,
+    )
+    bad = np.flatnonzero(np.abs(r) > 1e3 * tol * scale)
+    if bad.size == 0:
+        return None
+    order = bad[np.argsort(-np.abs(r[bad]))]
+    return QPResult(
+        status="infeasible",
+        kind="equilibrium",
+        indices=order,
+        amounts=r[order] * S.sigma / S.rho[order],
+    )
+
+
+def _polish(
+    S: _SparseScaled,
+    at_lo: BoolArray,
+    at_up: BoolArray,
+    lam_hint: FloatArray | None,
+    tol: float,
+    x_out: list[FloatArray] | None = None,
+) -> QPResult | None:
+    """The exact solution with the given bounds held active, if it certifies.
+
+    The solution is appended to `x_out` (if given) whether or not it does.
+
+    The free part is the minimum-norm solution of A_F x_F = b - A_act x_act,
+    x_F = A_F^T y with (A_F A_F^T) y = rhs, by iterated Tikhonov (a small
+    shift keeps the factor defined where A_F has lost rank). The multipliers
+    are `lam_hint` (those of the method that found the active set, full
+    shape (m,)) if -y fails: where A_F has lost rank the multipliers are not
+    unique, and -y (the least-norm ones) may have a wrong sign.
+    """
+    if S.normal is None:
+        x = np.clip(np.zeros(S.n), S.lb, S.ub)
+        lam_k = np.zeros(0)
+    else:
+        A, At = S.Ak, S.Akt
+        xa = np.where(at_lo, S.lb, np.where(at_up, S.ub, 0.0))
+        w = (~(at_lo | at_up)).astype(float)
+        rhs = S.bk - A @ xa
+        try:
+            fac = S.normal.factor(w, 1e-13)
+        except np.linalg.LinAlgError:
+            return None
+        y = np.zeros(S.rank)
+        scale = max(float(np.abs(S.bk).max(initial=0.0)), 1e-300)
+        last = np.inf
+        for _ in range(12):
+            res = rhs - A @ (w * (At @ y))
+            size = float(np.abs(res).max(initial=0.0))
+            if size <= 1e-15 * scale or size > 0.5 * last:
+                break
+            last = size
+            y = y + fac.solve(res)
+        x = xa + w * (At @ y)
+        lam_k = -y
+    if x_out is not None:
+        x_out.append(x)
+    candidates = [S.full_multipliers(lam_k)]
+    if lam_hint is not None:
+        candidates.append(lam_hint)
+    for i, lam in enumerate(candidates):
+        cert = _certify(S, x, lam, tol, recover=i == len(candidates) - 1)
+        if cert is not None:
+            checks, lam_ok = cert
+            return QPResult(status="optimal", x=x, eq_multipliers=lam_ok, checks=checks)
+    return None
+
+
+def _polish_from(
+    S: _SparseScaled,
+    at_lo: BoolArray,
+    at_up: BoolArray,
+    lam_keep: FloatArray,
+    tol: float,
+    *,
+    rounds: int = 8,
+) -> QPResult | None:
+    """:func:`_polish` from a partial active set, holding the bounds it violates.
+
+    A bound whose multiplier is zero (weakly active) can be held or left
+    free: the optimum is the same. One that is strictly active but left free
+    is violated by the exact solution, and is held in the next round.
+    """
+    at_lo, at_up = at_lo.copy(), at_up.copy()
+    lam = S.full_multipliers(lam_keep)
+    for _ in range(rounds):
+        x_out: list[FloatArray] = []
+        done = _polish(S, at_lo, at_up, lam, tol, x_out)
+        if done is not None:
+            return done
+        if not x_out:
+            return None
+        x = x_out[0]
+        xs = max(float(np.abs(x).max(initial=0.0)), 1e-300)
+        below = ~at_lo & (x < S.lb - tol * xs)
+        above = ~at_up & (x > S.ub + tol * xs)
+        if not (below.any() or above.any()):
+            return None
+        at_lo |= below
+        at_up |= above
+    return None
+
+
+# ------------------------------------------------------------------ interior point
+def _solve_ipm(
+    S: _SparseScaled, tol: float, deadline: float, *, max_iter: int = 80
+) -> QPResult:
+    """Mehrotra predictor-corrector interior point on the normal equations.
+
+    From a residual of 1e-6 on, each time it has fallen a hundredfold, the
+    bounds the iterate is closer to than their multipliers are taken as the
+    active set and :func:`_polish` tries to make the answer exact. Returns a
+    certified "optimal" result, "infeasible" (a Farkas certificate in the
+    multipliers), or "error".
+    """
+    if S.normal is None:
+        done = _polish(S, np.zeros(S.n, bool), np.zeros(S.n, bool), None, tol)
+        return done or QPResult(status="error", message="no answer")
+    A, At, b, lb, ub = S.Ak, S.Akt, S.bk, S.lb, S.ub
+    m = S.rank
+    normal = S.normal
+    hl, hu = np.isfinite(lb), np.isfinite(ub)
+    nc = max(int(hl.sum() + hu.sum()), 1)
+    lbf = np.where(hl, lb, 0.0)
+    ubf = np.where(hu, ub, 0.0)
+    # start: the minimum-norm point pushed inside the box
+    theta = np.minimum(1.0, 0.25 * np.where(hl & hu, ub - lb, np.inf))
+    x = S.x0.copy()
+    x = np.where(hl, np.maximum(x, lb + theta), x)
+    x = np.where(hu, np.minimum(x, ub - theta), x)
+    zl = hl.astype(float)
+    zu = hu.astype(float)
+    gl = np.where(hl, x - lbf, 1.0)  # the gaps are variables of their own,
+    gu = np.where(hu, ubf - x, 1.0)  # so that they stay positive when tiny
+    lam = np.zeros(m)
+    scale_b = 1.0 + float(np.abs(b).max(initial=0.0))
+    next_try = 1e-6
+    it = 0
+    for it in range(max_iter):  # noqa: B007 - the count is reported
+        _check_time(deadline)
+        Atl = At @ lam
+        rd = x + Atl - zl + zu
+        rp = A @ x - b
+        rl = np.where(hl, x - lbf - gl, 0.0)
+        ru = np.where(hu, ubf - x - gu, 0.0)
+        mu = float((gl * zl * hl).sum() + (gu * zu * hu).sum()) / nc
+        xs = 1.0 + float(np.abs(x).max(initial=0.0))
+        err = max(
+            float(np.abs(rp).max(initial=0.0)) / scale_b,
+            float(np.abs(rd).max(initial=0.0)) / xs,
+            float(max(np.abs(rl).max(initial=0.0), np.abs(ru).max(initial=0.0))) / xs,
+            mu / xs,
+        )
+        if err <= next_try:
+            # clearly at a bound: gap far below its multiplier; the rest
+            # (weakly active bounds among them) start free
+            done = _polish_from(
+                S, hl & (gl < 1e-3 * zl), hu & (gu < 1e-3 * zu), lam, tol
+            )
+            if done is not None:
+                done.solver, done.iterations = "ipm", it
+                return done
+            if err <= 1e-14:
+                break
+            next_try = err * 1e-2
+        if it > 3 and _farkas(lam, -Atl, lb, ub, b):
+            return QPResult(status="infeasible", solver="ipm", iterations=it)
+        if xs > 1e12 or float(np.abs(lam).max(initial=0.0)) > 1e14:
+            break
+        D = 1.0 / (1.0 + zl / gl + zu / gu)
+        try:
+            fac = normal.factor(D)
+        except np.linalg.LinAlgError:
+            try:
+                fac = normal.factor(D, 1e-10)
+            except np.linalg.LinAlgError:
+                break
+        state = _IPMState(A, At, fac, D, rd, rp, rl, ru, gl, gu, zl, zu, hl, hu)
+        # predictor: the affine step
+        dx, _, dgl, dgu, dzl, dzu = state.direction(gl * zl * hl, gu * zu * hu)
+        a = state.longest(dgl, dgu, dzl, dzu)
+        mu_aff = (
+            float(
+                ((gl + a * dgl) * (zl + a * dzl) * hl).sum()
+                + ((gu + a * dgu) * (zu + a * dzu) * hu).sum()
+            )
+            / nc
+        )
+        sigma = (mu_aff / mu) ** 3 if mu > 0 else 0.0
+        # corrector, with the second-order terms of the affine step
+        rcl = np.where(hl, gl * zl + dgl * dzl - sigma * mu, 0.0)
+        rcu = np.where(hu, gu * zu + dgu * dzu - sigma * mu, 0.0)
+        dx, dlam, dgl, dgu, dzl, dzu = state.direction(rcl, rcu)
+        a = min(1.0, 0.995 * state.longest(dgl, dgu, dzl, dzu))
+        x = x + a * dx
+        lam = lam + a * dlam
+        gl = np.where(hl, gl + a * dgl, 1.0)
+        gu = np.where(hu, gu + a * dgu, 1.0)
+        zl = zl + a * dzl
+        zu = zu + a * dzu
+    return QPResult(
+        status="error",
+        solver="ipm",
+        message=f"no verified answer after {it} interior-point steps",
+        iterations=it,
+    )
+
+
+class _IPMState:
+    """One interior-point iterate and the factor of its normal matrix."""
+
+    def __init__(
+        self,
+        A: sp.csc_array,
+        At: sp.csr_array,
+        fac: _Factor,
+        D: FloatArray,
+        rd: FloatArray,
+        rp: FloatArray,
+        rl: FloatArray,
+        ru: FloatArray,
+        gl: FloatArray,
+        gu: FloatArray,
+        zl: FloatArray,
+        zu: FloatArray,
+        hl: BoolArray,
+        hu: BoolArray,
+    ):
+        self.A, self.At, self.fac, self.D = A, At, fac, D
+        self.rd, self.rp, self.rl, self.ru = rd, rp, rl, ru
+        self.gl, self.gu, self.zl, self.zu = gl, gu, zl, zu
+        self.hl, self.hu = hl, hu
+
+    def direction(self, rcl: FloatArray, rcu: FloatArray) -> tuple[FloatArray, ...]:
+        """Newton step (dx, dlam, dgl, dgu, dzl, dzu) for the residuals.
+
+        With dgl = dx + rl, dgu = -dx + ru and zl dgl + gl dzl = -rcl,
+        zu dgu + gu dzu = -rcu: dx (1 + zl/gl + zu/gu) + A^T dlam = h and
+        A dx = -rp, so (A D A^T) dlam = A D h + rp.
+        """
+        gl, gu, zl, zu = self.gl, self.gu, self.zl, self.zu
+        cl = rcl + zl * self.rl
+        cu = rcu + zu * self.ru
+        h = -self.rd - cl / gl + cu / gu
+        dlam = self.fac.solve(self.A @ (self.D * h) + self.rp)
+        dx = self.D * (h - self.At @ dlam)
+        dzl = np.where(self.hl, (-cl - zl * dx) / gl, 0.0)
+        dzu = np.where(self.hu, (-cu + zu * dx) / gu, 0.0)
+        dgl = np.where(self.hl, dx + self.rl, 0.0)
+        dgu = np.where(self.hu, -dx + self.ru, 0.0)
+        return dx, dlam, dgl, dgu, dzl, dzu
+
+    def longest(
+        self, dgl: FloatArray, dgu: FloatArray, dzl: FloatArray, dzu: FloatArray
+    ) -> float:
+        """Largest step in (0, 1] that keeps gaps and multipliers >= 0."""
+        a = 1.0
+        for g, dg, has in (
+            (self.gl, dgl, self.hl),
+            (self.gu, dgu, self.hu),
+            (self.zl, dzl, self.hl),
+            (self.zu, dzu, self.hu),
+        ):
+            neg = has & (dg < 0)
+            if neg.any():
+                a = min(a, float((-g[neg] / dg[neg]).min()))
+        return a
+
+
+def _farkas(
+    y: FloatArray, w_neg: FloatArray, lb: FloatArray, ub: FloatArray, b: FloatArray
+) -> bool:
+    """Whether y proves A x = b infeasible in the box: min_box (A^T y)^T x > b^T y.
+
+    `w_neg` is -A^T y.
+    """
+    w = -w_neg
+    with np.errstate(invalid="ignore"):
+        lo = np.where(w > 0, w * lb, np.where(w < 0, w * ub, 0.0))
+    if not np.all(np.isfinite(lo)):
+        return False
+    lhs = float(lo.sum())
+    rhs = float(b @ y)
+    size = float(np.abs(lo).sum()) + abs(rhs)
+    return lhs - rhs > 1e-9 * size and size > 0
+
+
+# ------------------------------------------------------------------ interior point
+def _solve_clarabel(
+    S: _SparseScaled, deadline: float
+) -> tuple[QPResult, FloatArray | None]:
+    """Clarabel on the sparse problem, and the active set it found (-1/0/+1)."""
+    import clarabel
+
+    n, m = S.n, S.rank
+    remaining = deadline - time.perf_counter()
+    if remaining <= 0:
+        raise _TimeUp
+    lo = np.flatnonzero(np.isfinite(S.lb))
+    up = np.flatnonzero(np.isfinite(S.ub))
+    eye = sp.eye_array(n, format="csr")
+    A = sp.csc_matrix(sp.vstack([S.Ak, -eye[lo], eye[up]], format="csc"))
+    bvec = np.concatenate([S.bk, -S.lb[lo], S.ub[up]])
+    P = sp.csc_matrix(sp.eye_array(n, format="csc"))
+    cones = []
+    if m:
+        cones.append(clarabel.ZeroConeT(m))
+    if lo.size + up.size:
+        cones.append(clarabel.NonnegativeConeT(lo.size + up.size))
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.time_limit = remaining
+    settings.max_iter = 200
+    settings.tol_gap_abs = settings.tol_gap_rel = 1e-11
+    settings.tol_feas = 1e-11
+    settings.tol_ktratio = 1e-9
+    try:
+        sol = clarabel.DefaultSolver(P, np.zeros(n), A, bvec, cones, settings).solve()
+    except Exception as err:  # pragma: no cover - defensive: backend crash
+        return (
+            QPResult(
+                status="error", solver="clarabel", message=f"clarabel raised {err!r}"
+            ),
+            None,
+        )
+    status = str(sol.status)
+    if status in ("Solved", "AlmostSolved"):
+        x = np.asarray(sol.x, dtype=float)
+        zc = np.asarray(sol.z, dtype=float)
+        xs = max(float(np.abs(x).max(initial=0.0)), 1.0)
+        active = np.zeros(n)
+        near_lo = (x[lo] - S.lb[lo] <= 1e-6 * xs) & (zc[m : m + lo.size] > 0)
+        near_up = (S.ub[up] - x[up] <= 1e-6 * xs) & (zc[m + lo.size :] > 0)
+        active[lo[near_lo]] = -1.0
+        active[up[near_up]] = 1.0
+        res = QPResult(
+            status="optimal",
+            x=x,
+            eq_multipliers=S.full_multipliers(zc[:m]),
+            solver="clarabel",
+            iterations=int(sol.iterations),
+        )
+        return res, active
+    if "PrimalInfeasible" in status:
+        res = QPResult(
+            status="infeasible", solver="clarabel", iterations=int(sol.iterations)
+        )
+        return res, None
+    res = QPResult(status="error", solver="clarabel", message=f"status {status}")
+    return res, None
+
+
+# -------------------------------------------------------------------- certificate
+def _certify(
+    S: _SparseScaled,
+    x: FloatArray,
+    lam: FloatArray,
+    tol: float,
+    *,
+    recover: bool = True,
+) -> tuple[dict[str, float], FloatArray] | None:
+    """KKT certificate in the scaled space, as :func:`tiso._qp._certify`.
+
+    If `lam` fails and `recover` is set, the least-squares multipliers of
+    the free variables are tried (the dense adapter's bounded least squares
+    would cost O(s^2) here).
+    """
+    tiny = 1e-300
+    r = S.A @ x - S.b
+    eq_scale = max(
+        float(np.abs(S.b).max(initial=0.0)),
+        float((S.absA @ np.abs(x)).max(initial=0.0)),
+        tiny,
+    )
+    eq_res = float(np.abs(r).max(initial=0.0)) / eq_scale
+    xs = max(
+        float(np.abs(x).max(initial=0.0)),
+        float(np.abs(S.lb[np.isfinite(S.lb)]).max(initial=0.0)),
+        tiny,
+    )
+    gap_lo = x - S.lb
+    gap_up = S.ub - x
+    viol = (
+        max(float((-gap_lo).max(initial=0.0)), float((-gap_up).max(initial=0.0))) / xs
+    )
+    if eq_res > tol or viol > tol:
+        return None
+    at_lo = gap_lo <= 1e3 * tol * xs
+    at_up = gap_up <= 1e3 * tol * xs
+    checks = _dual_check(S, x, lam, at_lo, at_up, tol)
+    if checks is None:
+        lam2 = _multipliers_on_free(S, x, at_lo, at_up) if recover else None
+        if lam2 is None:
+            return None
+        checks = _dual_check(S, x, lam2, at_lo, at_up, tol)
+        if checks is None:
+            return None
+        lam = lam2
+    checks.update(equality_residual=eq_res, bound_violation=viol)
+    return checks, lam
+
+
+def _dual_check(
+    S: _SparseScaled,
+    x: FloatArray,
+    lam: FloatArray,
+    at_lo: BoolArray,
+    at_up: BoolArray,
+    tol: float,
+) -> dict[str, float] | None:
+    nu = -(x + S.A.T @ lam)
+    ns = max(
+        float(np.abs(x).max(initial=0.0)),
+        float((S.absA.T @ np.abs(lam)).max(initial=0.0)),
+        1e-300,
+    )
+    # nu must vanish off the bounds, be <= 0 at a lower and >= 0 at an upper bound
+    wrong = np.where(
+        at_lo & at_up,
+        0.0,
+        np.where(
+            at_lo,
+            np.maximum(nu, 0.0),
+            np.where(at_up, np.maximum(-nu, 0.0), np.abs(nu)),
+        ),
+    )
+    stat = float(wrong.max(initial=0.0)) / ns
+    if stat > 1e3 * tol:
+        return None
+    return {"stationarity": stat}
+
+
+def _multipliers_on_free(
+    S: _SparseScaled, x: FloatArray, at_lo: BoolArray, at_up: BoolArray
+) -> FloatArray | None:
+    """Least-squares multipliers from the free variables: A_F^T lambda = -x_F."""
+    if S.normal is None:
+        return S.full_multipliers(np.zeros(0))
+    free = ~(at_lo | at_up)
+    try:
+        fac = S.normal.factor(free.astype(float), 1e-12)
+    except np.linalg.LinAlgError:
+        return None
+    rhs = -(S.Ak @ np.where(free, x, 0.0))
+    lam = fac.solve(rhs)
+    for _ in range(3):  # iterated Tikhonov: towards the least-squares solution
+        AF_lam = S.Akt @ lam
+        lam = lam + fac.solve(rhs - S.Ak @ np.where(free, AF_lam, 0.0))
+    return S.full_multipliers(lam)
+
+
+# ---------------------------------------------------------------------- diagnosis
+def _diagnose(S: _SparseScaled, tol: float, deadline: float) -> QPResult | None:
+    """Confirm infeasibility by LPs, as :func:`tiso._qp._diagnose`, built sparse.
+
+    Returns None if the LP finds the problem feasible after all.
+    """
+    n, m = S.n, S.rank
+    remaining = deadline - time.perf_counter()
+    if remaining <= 0:
+        raise _TimeUp
+    A_eq = sp.csr_array(sp.hstack([S.Ak, sp.csr_array((m, n))]))
+    eye = sp.eye_array(n, format="csr")
+    opts = {"time_limit": remaining, "presolve": True}
+    c = np.concatenate([np.zeros(n), S.relax / S.relax.max()])
+    # LP1: x + t >= lb (upper bounds ignored): can the lower bounds be met at all?
+    A_ub = sp.csr_array(sp.hstack([-eye, -eye]))
+    lb_fin = np.where(np.isfinite(S.lb), S.lb, -1e30)
+    bounds = np.zeros((2 * n, 2))
+    bounds[:n] = [-np.inf, np.inf]
+    bounds[n:] = [0.0, np.inf]
+    res = scipy.optimize.linprog(
+        c,
+        A_ub=A_ub,
+        b_ub=-lb_fin,
+        A_eq=A_eq,
+        b_eq=S.bk,
+        bounds=bounds,
+        method="highs",
+        options=opts,
+    )
+    if res.status == 0:
+        idx = _significant(res.x, n, tol)
+        if idx.size:
+            t = res.x[n:]
+            return QPResult(
+                status="infeasible",
+                kind="min_force_density",
+                indices=idx,
+                amounts=t[idx],
+            )
+    # LP2: lb <= x <= ub + t: which upper bounds must be relaxed?
+    remaining = deadline - time.perf_counter()
+    if remaining <= 0:
+        raise _TimeUp
+    opts["time_limit"] = remaining
+    A_ub = sp.csr_array(sp.hstack([eye, -eye]))
+    ub_fin = np.where(np.isfinite(S.ub), S.ub, 1e30)
+    bounds[:n, 0] = S.lb  # -inf where there is none
+    res2 = scipy.optimize.linprog(
+        c,
+        A_ub=A_ub,
+        b_ub=ub_fin,
+        A_eq=A_eq,
+        b_eq=S.bk,
+        bounds=bounds,
+        method="highs",
+        options=opts,
+    )
+    if res2.status == 0:
+        idx = _significant(res2.x, n, tol)
+        if idx.size:
+            t = res2.x[n:]
+            return QPResult(
+                status="infeasible", kind="bounds", indices=idx, amounts=t[idx]
+            )
+    if res.status == 2 or res2.status == 2:
+        # the equalities themselves are inconsistent
+        return QPResult(status="infeasible", kind="equilibrium")
+    if res.status == 1 or res2.status == 1:  # HiGHS ran out of time
+        raise _TimeUp
+    return None

@@ -1,0 +1,281 @@
+"""The sparse QP adapter agrees with the dense one (tiso._qp.solve_qp)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import tiso
+from tiso import _qp
+from tiso._sparse_qp import solve_qp_sparse
+from tiso.robots.chain import chain_example
+from tiso.statics import body_points, external_loads
+
+
+def sparse_chain_problem(num_bodies: int, dimension: int) -> tuple:
+    """The chain's energy QP with a sparse A_b, from balance_matrix's arithmetic.
+
+    Returns (weights, A_b, p_b, lower, upper, lengths).
+    """
+    ex = chain_example(num_bodies, dimension=dimension, num_poses=1)
+    robot = ex.robot
+    X = robot._coordinates_from_transforms(robot.check_poses(ex.poses[0]))
+    P, _ = external_loads(robot, X, None)
+    c = body_points(robot, X)
+    d = robot.dimension
+    b = robot.free_bodies.size
+    row_of_body = np.full(robot.num_bodies, -1)
+    row_of_body[robot.free_bodies] = np.arange(b)
+    body = row_of_body[robot.body_of_node]
+    j, k = robot.cable_nodes[:, 0], robot.cable_nodes[:, 1]
+    delta = X[j] - X[k]
+    s = delta.shape[0]
+    nm = 1 if d == 2 else 3
+
+    def cross(a: np.ndarray, f: np.ndarray) -> np.ndarray:
+        if d == 2:
+            return (a[:, 0] * f[:, 1] - a[:, 1] * f[:, 0])[:, None]
+        return np.cross(a, f)
+
+    rows, cols, vals = [], [], []
+    for ends, sign in ((j, 1.0), (k, -1.0)):
+        keep = body[ends] >= 0
+        bk, ck = body[ends][keep], np.flatnonzero(keep)
+        f = sign * delta[keep]
+        mom = cross(X[ends[keep]] - c[bk], f)
+        for a in range(d):
+            rows.append(a * b + bk)
+            cols.append(ck)
+            vals.append(f[:, a])
+        for a in range(nm):
+            rows.append((d + a) * b + bk)
+            cols.append(ck)
+            vals.append(mom[:, a])
+    A = sp.csr_array(
+        sp.coo_array(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            shape=((d + nm) * b, s),
+        )
+    )
+    kept = body >= 0
+    p_f = np.zeros((d, b))
+    p_m = np.zeros((nm, b))
+    np.add.at(p_f.T, body[kept], P[kept])
+    np.add.at(p_m.T, body[kept], cross(X[kept] - c[body[kept]], P[kept]))
+    p = np.concatenate([p_f.ravel(), p_m.ravel()])
+    L = np.linalg.norm(delta, axis=1)
+    kappa = np.asarray(robot.stiffness, dtype=float)
+    return L**2 / kappa, A, p, np.full(s, 0.5), np.full(s, np.inf), L
+
+
+def dense(A: object) -> np.ndarray:
+    return A.toarray() if sp.issparse(A) else np.asarray(A)  # type: ignore[union-attr]
+
+
+def both(P, A, b, lb, ub, **kw):  # type: ignore[no-untyped-def]
+    ref = _qp.solve_qp(P, dense(A), b, lb, ub, **kw)
+    res = solve_qp_sparse(P, sp.csr_array(A), b, lb, ub, **kw)
+    return ref, res
+
+
+def assert_kkt(P, A, b, lb, ub, res, tol=1e-7):  # type: ignore[no-untyped-def]
+    """Stationarity and multiplier signs in the caller's units."""
+    x, lam, nu = res.x, res.eq_multipliers, res.bound_multipliers
+    A = sp.csr_array(A)
+    eq_scale = max(np.abs(b).max(), (abs(A) @ np.abs(x)).max())
+    assert np.abs(A @ x - b).max() <= 1e-9 * eq_scale
+    assert np.all(x >= lb - 1e-9 * np.abs(x).max())
+    assert np.all(x <= ub + 1e-9 * np.abs(x).max())
+    scale = np.abs(P * x).max() + (abs(A).T @ np.abs(lam)).max()
+    np.testing.assert_allclose(P * x + A.T @ lam + nu, 0.0, atol=tol * scale)
+    xs = np.abs(x).max()
+    at_lo = x - lb <= 1e-6 * xs
+    at_up = ub - x <= 1e-6 * xs
+    assert np.all(nu[~at_lo & ~at_up] == pytest.approx(0.0, abs=tol * scale))
+    assert np.all(nu[at_lo & ~at_up] <= tol * scale)
+    assert np.all(nu[at_up & ~at_lo] >= -tol * scale)
+
+
+def assert_same_optimum(ref, res, unique_multipliers: bool):  # type: ignore[no-untyped-def]
+    assert ref.status == res.status == "optimal", (ref.message, res.message)
+    np.testing.assert_allclose(res.x, ref.x, rtol=0, atol=1e-9 * np.abs(ref.x).max())
+    if unique_multipliers:
+        scale = np.abs(ref.bound_multipliers).max()
+        np.testing.assert_allclose(
+            res.bound_multipliers, ref.bound_multipliers, rtol=0, atol=1e-8 * scale
+        )
+    assert res.checks["equality_residual"] <= 1e-9
+    assert res.checks["bound_violation"] <= 1e-9
+    assert res.rank == ref.rank
+
+
+# ---------------------------------------------------------------------- chains
+@pytest.mark.parametrize(
+    ("num_bodies", "dimension"), [(10, 2), (50, 2), (120, 2), (10, 3), (60, 3)]
+)
+def test_chain_agrees_with_dense(num_bodies: int, dimension: int) -> None:
+    ex = chain_example(num_bodies, dimension=dimension, num_poses=1)
+    pb = tiso.build_inverse_statics(ex.robot, ex.poses[0], **ex.options)
+    args = (pb.weights, pb.A_b, pb.p_b, pb.lower, pb.upper)
+    ref, res = both(*args, relax_weights=pb.lengths)
+    # the 2D chain's free cables have full row rank (unique multipliers);
+    # the 3D chain's optimum is dual degenerate
+    assert_same_optimum(ref, res, unique_multipliers=dimension == 2)
+    assert_kkt(*args, res)
+
+
+def test_sparse_builder_is_build_inverse_statics() -> None:
+    ex = chain_example(7, dimension=3, num_poses=1)
+    pb = tiso.build_inverse_statics(ex.robot, ex.poses[0], **ex.options)
+    P, A, b, lb, ub, L = sparse_chain_problem(7, 3)
+    np.testing.assert_allclose(A.toarray(), dense(pb.A_b), atol=1e-15)
+    np.testing.assert_allclose(b, pb.p_b, atol=1e-15)
+    np.testing.assert_allclose(P, pb.weights)
+    np.testing.assert_allclose(L, pb.lengths)
+
+
+@pytest.mark.parametrize("dimension", [2, 3])
+def test_warm_start_gives_the_same_answer(dimension: int) -> None:
+    P, A, b, lb, ub, L = sparse_chain_problem(40, dimension)
+    cold = solve_qp_sparse(P, A, b, lb, ub, relax_weights=L)
+    ws = np.where(cold.x - lb <= 1e-9 * lb, -1.0, 0.0)
+    warm = solve_qp_sparse(P, A, b, lb, ub, relax_weights=L, warm_start=ws)
+    assert warm.status == "optimal"
+    np.testing.assert_allclose(warm.x, cold.x, rtol=0, atol=1e-9 * cold.x.max())
+    # a wrong warm start still gives the optimum
+    wrong = solve_qp_sparse(P, A, b, lb, ub, warm_start=-np.ones(lb.size))
+    np.testing.assert_allclose(wrong.x, cold.x, rtol=0, atol=1e-9 * cold.x.max())
+
+
+def test_banded_and_sparse_lu_agree() -> None:
+    P, A, b, lb, ub, L = sparse_chain_problem(30, 3)
+    band = solve_qp_sparse(P, A, b, lb, ub, banded=True)
+    lu = solve_qp_sparse(P, A, b, lb, ub, banded=False)
+    assert band.status == lu.status == "optimal"
+    np.testing.assert_allclose(band.x, lu.x, rtol=0, atol=1e-9 * band.x.max())
+
+
+def test_max_tension_makes_a_chain_infeasible() -> None:
+    ex = chain_example(12, dimension=2, num_poses=1)
+    pb = tiso.build_inverse_statics(ex.robot, ex.poses[0], **ex.options)
+    ok = solve_qp_sparse(pb.weights, pb.A_b, pb.p_b, pb.lower, pb.upper)
+    upper = 0.8 * (ok.x * pb.lengths).max() / pb.lengths
+    ref, res = both(
+        pb.weights, pb.A_b, pb.p_b, pb.lower, upper, relax_weights=pb.lengths
+    )
+    assert ref.status == res.status == "infeasible"
+    assert ref.kind == res.kind == "bounds"
+    np.testing.assert_array_equal(res.indices, ref.indices)
+    np.testing.assert_allclose(res.amounts, ref.amounts, rtol=1e-6)
+
+
+@pytest.mark.xfail(
+    reason="long chains (2D N >= 500, 3D N >= 1000): the interior point stalls"
+    " near 1e-11 and the exact polish on its active set does not certify",
+    strict=False,
+)
+def test_large_chain_is_solved() -> None:
+    P, A, b, lb, ub, L = sparse_chain_problem(1000, 3)
+    res = solve_qp_sparse(P, A, b, lb, ub, relax_weights=L, time_limit=10.0)
+    assert res.status == "optimal", res.message
+    assert_kkt(P, A, b, lb, ub, res)
+
+
+# ------------------------------------------------------------ random problems
+def random_problem(rng: np.random.Generator, m: int = 20, s: int = 60):  # type: ignore[no-untyped-def]
+    """A feasible sparse problem: b = A x_feas for x_feas above the bounds."""
+    A = sp.random_array((m, s), density=0.15, rng=rng, format="csr")
+    A = sp.csr_array(A + sp.eye_array(m, s))  # no empty rows, full row rank
+    x_feas = rng.uniform(0.5, 2.0, s)
+    P = rng.uniform(0.5, 3.0, s)
+    lb = np.full(s, 0.4)
+    ub = np.full(s, np.inf)
+    return P, A, A @ x_feas, lb, ub, x_feas
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_problems_agree(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    P, A, b, lb, ub, x_feas = random_problem(rng)
+    b = b + rng.normal(0, 1.0, b.size)  # move the optimum onto some bounds
+    if seed % 2:  # upper bounds that bind
+        ub = np.full(lb.size, np.inf)
+        ub[::3] = 1.2
+    ref, res = both(P, A, b, lb, ub)
+    if ref.status == "infeasible":
+        assert res.status == "infeasible" and res.kind == ref.kind
+        return
+    assert_same_optimum(ref, res, unique_multipliers=False)
+    assert_kkt(P, A, b, lb, ub, res)
+
+
+def test_redundant_rows() -> None:
+    rng = np.random.default_rng(7)
+    P, A, b, lb, ub, _ = random_problem(rng)
+    A2 = sp.csr_array(sp.vstack([A, A[[2, 5]] * 3.0, A[[0]] + A[[1]]]))
+    b2 = np.concatenate([b, 3.0 * b[[2, 5]], b[[0]] + b[[1]]])
+    ref, res = both(P, A2, b2, lb, ub)
+    assert_same_optimum(ref, res, unique_multipliers=False)
+    assert res.rank == A.shape[0]
+    assert_kkt(P, A2, b2, lb, ub, res)
+
+
+def test_inconsistent_rows_are_equilibrium() -> None:
+    rng = np.random.default_rng(8)
+    P, A, b, lb, ub, _ = random_problem(rng)
+    A2 = sp.csr_array(sp.vstack([A, A[[3]]]))
+    b2 = np.concatenate([b, b[[3]] + 1.0])
+    ref, res = both(P, A2, b2, lb, ub)
+    assert ref.status == res.status == "infeasible"
+    assert ref.kind == res.kind == "equilibrium"
+    assert set(res.indices) <= {3, A.shape[0]}
+
+
+def test_infeasible_by_lower_bounds() -> None:
+    rng = np.random.default_rng(9)
+    P, A, b, lb, ub, x_feas = random_problem(rng)
+    # one row of ones fixes the total: lower bounds that exceed it
+    A2 = sp.csr_array(sp.vstack([A, sp.csr_array(np.ones((1, lb.size)))]))
+    b2 = np.concatenate([b, [x_feas.sum()]])
+    lb2 = lb.copy()
+    lb2[[4, 9, 30]] = x_feas.sum() / 2
+    w = rng.uniform(1.0, 2.0, lb.size)
+    ref, res = both(P, A2, b2, lb2, ub, relax_weights=w)
+    assert ref.status == res.status == "infeasible"
+    assert ref.kind == res.kind == "min_force_density"
+    np.testing.assert_array_equal(res.indices, ref.indices)
+    np.testing.assert_allclose(res.amounts, ref.amounts, rtol=1e-6)
+
+
+def test_infeasible_by_upper_bounds() -> None:
+    rng = np.random.default_rng(10)
+    P, A, b, lb, ub, x_feas = random_problem(rng)
+    A2 = sp.csr_array(sp.vstack([A, sp.csr_array(np.ones((1, lb.size)))]))
+    b2 = np.concatenate([b, [x_feas.sum()]])
+    ub2 = np.full(lb.size, 0.45)
+    w = rng.uniform(1.0, 2.0, lb.size)
+    ref, res = both(P, A2, b2, lb, ub2, relax_weights=w)
+    assert ref.status == res.status == "infeasible"
+    assert ref.kind == res.kind == "bounds"
+    np.testing.assert_array_equal(res.indices, ref.indices)
+    np.testing.assert_allclose(res.amounts, ref.amounts, rtol=1e-6)
+
+
+def test_bounds_conflict() -> None:
+    rng = np.random.default_rng(11)
+    P, A, b, lb, ub, _ = random_problem(rng)
+    ub = np.full(lb.size, np.inf)
+    ub[[3, 17]] = 0.1
+    ref, res = both(P, A, b, lb, ub)
+    assert ref.kind == res.kind == "bounds_conflict"
+    np.testing.assert_array_equal(res.indices, ref.indices)
+
+
+def test_malformed_input() -> None:
+    with pytest.raises(ValueError, match="`b` must have shape"):
+        solve_qp_sparse(
+            np.ones(3), sp.eye_array(3), np.ones(2), np.zeros(3), np.ones(3)
+        )
+    with pytest.raises(ValueError, match="`P` must be a vector"):
+        solve_qp_sparse(np.eye(3), sp.eye_array(3), np.ones(3), np.zeros(3), np.ones(3))
