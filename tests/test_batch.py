@@ -155,7 +155,7 @@ def test_batched_reactions_equal_single_pose(name: str) -> None:
     ex = tiso.load_example(name)
     X = trajectory.batch_coordinates(ex.robot, np.asarray(ex.poses))
     P = np.broadcast_to(statics.gravity_loads(ex.robot), X.shape).copy()
-    R, ok, unique = _batch._batched_reactions(ex.robot, X, P)
+    R, ok, unique, _ = statics.reactions(ex.robot, X, P)
     assert ok.all()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", tiso.ReactionsNotUniqueWarning)

@@ -36,7 +36,7 @@ import numpy as np
 from ._qp import _independent_rows
 from ._typing import FloatArray, IntArray
 from .model import Robot
-from .statics import balance_matrix, body_points, gravity_loads, reaction_system
+from .statics import balance_matrix, body_points, gravity_loads, reactions
 
 #: Matrix entries per block of poses: small enough to stay in cache.
 BLOCK_ELEMENTS = 1 << 18
@@ -368,60 +368,9 @@ def assemble(
         P += external_forces
     unique = None
     if robot.pinned_nodes.size:
-        R, ok, unique = _batched_reactions(robot, X, P)
+        R, ok, unique, _ = reactions(robot, X, P)
         P += R
         usable &= ok
     points = body_points(robot, X) if moment_reference == "body" else None
     A, b = balance_matrix(robot, X, P, moment_points=points)
     return BatchProblems(A, b, w, lower, upper, ub_u <= ub_f, lengths, usable, unique)
-
-
-def _batched_reactions(
-    robot: Robot, X: FloatArray, P: FloatArray
-) -> tuple[FloatArray, np.ndarray, np.ndarray]:
-    """Minimum-norm pinned reactions of every pose, as statics.pinned_reactions.
-
-    Returns the reactions (T, n, d), whether they balance the loads (T,)
-    and whether they are unique (T,).
-    """
-    G, rhs, basis = reaction_system(robot, X, P)
-    k, u = G.shape[1:]
-    rho = None
-    # well-conditioned full-rank systems by their normal equations (one small
-    # Cholesky per pose); anything else by SVD, as lstsq would
-    wide = k < u
-    N = G @ G.transpose(0, 2, 1) if wide else G.transpose(0, 2, 1) @ G
-    try:
-        L = np.linalg.cholesky(N)
-    except np.linalg.LinAlgError:
-        L = None
-    if L is not None:
-        diag = np.abs(np.diagonal(L, axis1=1, axis2=2))
-        if (diag.min(axis=1) > 1e-3 * diag.max(axis=1)).all():
-            if wide:  # minimum norm: rho = G^T (G G^T)^-1 rhs
-                z = np.linalg.solve(N, rhs[..., None])[..., 0]
-                rho = np.einsum("tki,tk->ti", G, z)
-            else:  # the unique least-squares solution
-                rho = np.linalg.solve(N, np.einsum("tki,tk->ti", G, rhs)[..., None])
-                rho = rho[..., 0]
-            unique = np.full(len(X), not wide)
-    if rho is None:
-        U, S, Vt = np.linalg.svd(G, full_matrices=False)
-        # the rank lstsq would use: singular values above eps * max(shape) * largest
-        cut = np.finfo(float).eps * max(k, u) * S[:, :1]
-        inv = np.where(S > cut, 1.0 / np.where(S > cut, S, 1.0), 0.0)
-        rho = np.einsum("tji,tj,tkj,tk->ti", Vt, inv, U, rhs)
-        unique = (S > cut).sum(axis=1) == u
-    residual = np.einsum("tki,ti->tk", G, rho) - rhs
-    size = np.maximum(
-        np.maximum(
-            np.abs(rhs).max(axis=1),
-            np.abs(G).max(axis=(1, 2)) * np.abs(rho).max(axis=1),
-        ),
-        1e-300,
-    )
-    ok = np.abs(residual).max(axis=1) <= 1e-9 * size
-    pins = robot.pinned_nodes
-    R = np.zeros_like(P)
-    R[:, pins] = rho.reshape(len(X), pins.size, basis.shape[0]) @ basis
-    return R, ok, unique

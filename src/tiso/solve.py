@@ -326,6 +326,23 @@ def _resolve_bounds(
     return c.copy(), upper, tuple(source.tolist())
 
 
+@functools.lru_cache(maxsize=32)
+def _own_limits(robot: Robot) -> FloatArray:
+    """Each cable's own c, u_min and tension limit, shape (s, 3), NaN where unset."""
+    own = np.array(
+        [
+            [
+                np.nan if v is None else v
+                for v in (cb.min_force_density, cb.min_rest_length, cb.max_tension)
+            ]
+            for cb in robot.cables
+        ],
+        dtype=float,
+    ).reshape(robot.num_cables, 3)
+    own.setflags(write=False)
+    return own
+
+
 def _cable_limits(
     robot: Robot, min_force_density: Any, min_rest_length: Any, max_tension: Any
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -340,16 +357,7 @@ def _cable_limits(
         min_rest_length, s, "min_rest_length", default=np.nan, allow_nan=True
     )
     f = _per_cable(max_tension, s, "max_tension", default=np.inf, allow_inf=True)
-    own = np.array(
-        [
-            [
-                np.nan if v is None else v
-                for v in (cb.min_force_density, cb.min_rest_length, cb.max_tension)
-            ]
-            for cb in robot.cables
-        ],
-        dtype=float,
-    ).reshape(s, 3)
+    own = _own_limits(robot)
     c = np.where(np.isnan(own[:, 0]), c, own[:, 0])
     u = np.where(np.isnan(own[:, 1]), u, own[:, 1])
     f = np.where(np.isnan(own[:, 2]), f, own[:, 2])

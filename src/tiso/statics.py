@@ -491,6 +491,69 @@ def _reaction_pattern(
     return pattern
 
 
+def reactions(
+    robot: Robot, X: FloatArray, P: FloatArray
+) -> tuple[FloatArray, np.ndarray, np.ndarray, FloatArray]:
+    """Minimum-norm reactions at the pinned nodes of T poses (see pinned_reactions).
+
+    Parameters
+    ----------
+    X, P : ndarray, shape (T, n, d)
+        Node coordinates in m and external loads in N.
+
+    Returns
+    -------
+    R : ndarray, shape (T, n, d)
+        Reactions in N, zero at nodes that are not pinned.
+    ok : ndarray of bool, shape (T,)
+        Whether they balance the loads.
+    unique : ndarray of bool, shape (T,)
+    residual : ndarray, shape (T,)
+        Largest residual of the balance, N or N m.
+    """
+    G, rhs, basis = reaction_system(robot, X, P)
+    k, u = G.shape[1:]
+    rho = None
+    # well-conditioned full-rank systems by their normal equations (one small
+    # Cholesky per pose); anything else by SVD, as lstsq would
+    wide = k < u
+    N = G @ G.transpose(0, 2, 1) if wide else G.transpose(0, 2, 1) @ G
+    try:
+        L = np.linalg.cholesky(N)
+    except np.linalg.LinAlgError:
+        L = None
+    if L is not None:
+        diag = np.abs(np.diagonal(L, axis1=1, axis2=2))
+        if (diag.min(axis=1) > 1e-3 * diag.max(axis=1)).all():
+            if wide:  # minimum norm: rho = G^T (G G^T)^-1 rhs
+                z = np.linalg.solve(N, rhs[..., None])[..., 0]
+                rho = np.einsum("tki,tk->ti", G, z)
+            else:  # the unique least-squares solution
+                rho = np.linalg.solve(N, np.einsum("tki,tk->ti", G, rhs)[..., None])
+                rho = rho[..., 0]
+            unique = np.full(len(X), not wide)
+    if rho is None:
+        U, S, Vt = np.linalg.svd(G, full_matrices=False)
+        # the rank lstsq would use: singular values above eps * max(shape) * largest
+        cut = np.finfo(float).eps * max(k, u) * S[:, :1]
+        inv = np.where(S > cut, 1.0 / np.where(S > cut, S, 1.0), 0.0)
+        rho = np.einsum("tji,tj,tkj,tk->ti", Vt, inv, U, rhs)
+        unique = (S > cut).sum(axis=1) == u
+    residual = np.einsum("tki,ti->tk", G, rho) - rhs
+    size = np.maximum(
+        np.maximum(
+            np.abs(rhs).max(axis=1),
+            np.abs(G).max(axis=(1, 2)) * np.abs(rho).max(axis=1),
+        ),
+        1e-300,
+    )
+    worst = np.abs(residual).max(axis=1)
+    pins = robot.pinned_nodes
+    R = np.zeros_like(P)
+    R[:, pins] = rho.reshape(len(X), pins.size, basis.shape[0]) @ basis
+    return R, worst <= 1e-9 * size, unique, worst
+
+
 def pinned_reactions(
     robot: Robot, X: FloatArray, P_ext: FloatArray
 ) -> tuple[FloatArray, bool]:
@@ -515,18 +578,10 @@ def pinned_reactions(
         If no reactions at the pinned nodes can balance the loads (kind
         ``"reactions"``).
     """
-    G, rhs_all, basis = reaction_system(robot, X[None], P_ext[None])
-    G, rhs_all = G[0], rhs_all[0]
+    R, ok, unique, residual = reactions(robot, X[None], P_ext[None])
     pins = robot.pinned_nodes
-    v, nb = pins.size, basis.shape[0]
-    rho, _, rank, _ = np.linalg.lstsq(G, rhs_all, rcond=None)
-    residual = G @ rho - rhs_all
-    scale = max(
-        float(np.abs(rhs_all).max(initial=0.0)),
-        float(np.abs(G).max() * np.abs(rho).max(initial=0.0)),
-        1e-300,
-    )
-    if np.abs(residual).max(initial=0.0) > 1e-9 * scale:
+    v = pins.size
+    if not ok[0]:
         names = ", ".join(robot.node_names[p] for p in pins)
         remedies = ["pin more nodes", "spread them out"]
         if robot.frictionless:
@@ -537,12 +592,13 @@ def pinned_reactions(
             f"the pinned nodes ({names}) cannot balance the loads: no reactions"
             f"{' against gravity' if robot.frictionless else ''}"
             f"{' with the equal_reactions groups' if robot.reaction_groups else ''} give zero"
-            f" total force and moment (residual {np.abs(residual).max():.3g});"
+            f" total force and moment (residual {residual[0]:.3g});"
             f" {', '.join(remedies[:-1])} or {remedies[-1]}",
             kind="reactions",
         )
-    unique = rank == G.shape[1]
-    if not unique:
+    if not unique[0]:
+        G = reaction_system(robot, X[None], P_ext[None])[0][0]
+        rank = int(np.linalg.matrix_rank(G))
         warnings.warn(
             f"the reactions at the {v} pinned nodes are not unique ({rank} independent"
             f" equations for {G.shape[1]} unknowns); the minimum-norm reactions are used."
@@ -550,6 +606,4 @@ def pinned_reactions(
             ReactionsNotUniqueWarning,
             stacklevel=3,
         )
-    R = np.zeros_like(P_ext)
-    R[pins] = rho.reshape(v, nb) @ basis
-    return R, bool(unique)
+    return R[0], bool(unique[0])
