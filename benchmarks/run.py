@@ -920,7 +920,8 @@ def run_case(
             )
             continue
         prev = history.get(key)
-        if prev is not None and case.section == "chains":
+        # tiso itself is always tried (with the cap): it is what is measured
+        if prev is not None and case.section == "chains" and m.kind != "tiso":
             s0, t0 = prev
             if t0 is None:
                 records.append(
