@@ -466,6 +466,24 @@ class _Energy:
         np.add.at(G, k, -T[:, None] * e)
         return G, ell, stretch, T, e
 
+    def motion_space(self, J: FloatArray) -> FloatArray:
+        """Orthonormal basis (nz, r) of the motions that move some node.
+
+        Block diagonal: each body's own row space of dX/dz.
+        """
+        p = self.p
+        slots = self.slot_of_node[self.moving_nodes]
+        blocks = [
+            _row_space(J[slots == slot].reshape(-1, p))
+            for slot in range(self.moving.size)
+        ]
+        V = np.zeros((self.nz, sum(b.shape[1] for b in blocks)))
+        col = 0
+        for slot, b in enumerate(blocks):
+            V[slot * p : (slot + 1) * p, col : col + b.shape[1]] = b
+            col += b.shape[1]
+        return V
+
     def _global_jacobian(self, J: FloatArray) -> FloatArray:
         """dX/dz for all nodes, shape (n, d, nz) (zero for anchored nodes)."""
         n, d, p = self.robot.num_nodes, self.d, self.p
@@ -503,7 +521,8 @@ class _Energy:
         Kc = (np.where(taut, self.kappa, 0.0))[:, None, None] * ee + geo[
             :, None, None
         ] * (Id[None] - ee)
-        Hz = np.einsum("sdz,sde,sey->zy", D, Kc, D)
+        KD = np.einsum("sde,sey->sdy", Kc, D)
+        Hz = D.reshape(-1, self.nz).T @ KD.reshape(-1, self.nz)
         assert H2 is not None
         p = self.p
         slots = self.slot_of_node[nodes]
@@ -858,7 +877,7 @@ def solve_forward_statics(
         constraint Jacobian, multipliers, projected gradient, violation."""
         z0 = np.zeros(model.nz)
         _, J, *_ = model.kinematics(z0, second=False)
-        V = _row_space(model._global_jacobian(J).reshape(-1, model.nz))
+        V = model.motion_space(J)
         _, g, H, X = model.derivatives(z0)
         assert H is not None
         gy, Hy = V.T @ g, V.T @ H @ V
