@@ -12,12 +12,17 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 
 from .exceptions import InfeasibleError, ModelError, SolverError
 from .robots import Example
 from .solve import build_inverse_statics, solve_problem
 
 __all__ = ["BodyReport", "ModelReport", "check_robot"]
+
+
+#: Largest robot whose equilibrium rows tiso check analyses (dense rank, O(s^3)).
+DENSE_ANALYSIS_CABLES = 4000
 
 
 @dataclass(frozen=True)
@@ -141,7 +146,13 @@ def check_robot(
     opts = {**example.options, **options}
     pose = example.poses[pose_index]
     problem = build_inverse_statics(robot, pose, **opts)
-    A = problem.A_b
+    if robot.num_cables > DENSE_ANALYSIS_CABLES:
+        raise ModelError(
+            f"tiso check analyses the equilibrium rows densely, up to"
+            f" {DENSE_ANALYSIS_CABLES} cables; this robot has {robot.num_cables} (solve it"
+            " with tiso solve, which uses the sparse solver)"
+        )
+    A = problem.A_b.toarray() if sp.issparse(problem.A_b) else problem.A_b
     rank = int(np.linalg.matrix_rank(A)) if A.size else 0
     free = robot.free_bodies
     b = free.size

@@ -51,6 +51,8 @@ __all__ = [
 OBJECTIVES = ("energy", "2-norm")
 #: From this many cables on, problems are built and solved sparse by default.
 SPARSE_MIN_CABLES = 500
+#: A sparse problem the sparse solver could not certify is tried densely up to this size.
+DENSE_FALLBACK_CABLES = 1500
 MOMENT_REFERENCES = ("body", "origin")
 
 
@@ -60,9 +62,10 @@ class StaticsProblem:
 
     Attributes
     ----------
-    A_b : ndarray, shape (rows, s)
+    A_b : ndarray or scipy.sparse.csr_array, shape (rows, s)
         Equilibrium rows: forces of every balanced body along each axis, then
-        moments (about `moment_points`, or the world origin if None).
+        moments (about `moment_points`, or the world origin if None). Sparse
+        for large problems (see `sparse` of :func:`build_inverse_statics`).
     p_b : ndarray, shape (rows,)
         In N and N m.
     weights : ndarray, shape (s,) or (s, s)
@@ -90,7 +93,7 @@ class StaticsProblem:
         Seconds spent building.
     """
 
-    A_b: FloatArray
+    A_b: Any  # ndarray, or scipy.sparse.csr_array for a sparse problem
     p_b: FloatArray
     weights: FloatArray
     lower: FloatArray
@@ -606,6 +609,21 @@ def solve_problem(
             time_limit=time_limit,
             relax_weights=problem.lengths,
         )
+        if res.status == "error" and problem.num_cables <= DENSE_FALLBACK_CABLES:
+            dense = _qp.solve_qp(
+                problem.weights,
+                problem.A_b.toarray(),
+                problem.p_b,
+                problem.lower,
+                problem.upper,
+                solver=solver,
+                warm_start=warm_start,
+                tol=tol,
+                time_limit=time_limit,
+                relax_weights=problem.lengths,
+            )
+            if dense.status != "error":
+                res = dense
     else:
         res = _qp.solve_qp(
             problem.weights,

@@ -37,6 +37,7 @@ from .exceptions import (
 )
 from .model import Robot
 from .solve import (
+    SPARSE_MIN_CABLES,
     StaticsSolution,
     _build_from_coordinates,
     _cable_limits,
@@ -425,7 +426,8 @@ def _solve_range(
 
     weights = options["objective"]
     diagonal = isinstance(weights, str) or np.ndim(weights) == 1
-    if not (batch and solver == "auto" and diagonal) or T == 1:
+    small = s < SPARSE_MIN_CABLES  # large problems are solved sparse, one by one
+    if not (batch and solver == "auto" and diagonal and small) or T == 1:
         for t in range(T):
             exact(t)
         return out
