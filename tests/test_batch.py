@@ -1,6 +1,6 @@
 """The batched trajectory path equals the single-pose path, pose by pose.
 
-``solve_trajectory(batch=True)`` (the default) assembles every pose at once
+``solve_trajectory(batch=True)`` (the default for long trajectories) assembles every pose at once
 and solves them with a batched active-set method; ``batch=False`` solves and
 certifies each pose on its own. Both must give the same status for every
 pose and the same force densities to the certificate's tolerance, including
@@ -52,7 +52,7 @@ def test_examples_batched_equals_single_pose(name: str) -> None:
     poses = resample(ex.poses, 60) if ex.num_poses > 1 else ex.poses
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", tiso.ReactionsNotUniqueWarning)
-        fast = tiso.solve_trajectory(ex.robot, poses, **ex.options)
+        fast = tiso.solve_trajectory(ex.robot, poses, batch=True, **ex.options)
         slow = tiso.solve_trajectory(ex.robot, poses, batch=False, **ex.options)
     assert_same(fast, slow)
     assert fast.success
@@ -78,7 +78,7 @@ def test_random_trajectories_with_changing_and_infeasible_poses(
         "min_rest_length": np.zeros(case.robot.num_cables),
         "max_tension": np.maximum(first.tensions * 1.02, 1e-3),
     }
-    fast = tiso.solve_trajectory(case.robot, poses, **opts)
+    fast = tiso.solve_trajectory(case.robot, poses, batch=True, **opts)
     slow = tiso.solve_trajectory(case.robot, poses, batch=False, **opts)
     assert_same(fast, slow)
     for t in range(len(poses)):  # and each against a fresh single-pose solve
@@ -102,6 +102,7 @@ def test_random_trajectories_exercise_changes_and_failures() -> None:
             traj = tiso.solve_trajectory(
                 case.robot,
                 poses,
+                batch=True,
                 **{
                     **case.opts,
                     "min_rest_length": np.zeros(case.robot.num_cables),
@@ -116,7 +117,7 @@ def test_random_trajectories_exercise_changes_and_failures() -> None:
 
 def test_lazy_solutions_are_certified_solutions() -> None:
     ex = tiso.load_example("spine2d-bending")
-    traj = ex.solve()
+    traj = ex.solve(batch=True)
     sol = traj.solutions[7]
     assert sol.solver == "batch-active-set"
     assert sol.relative_residual < 1e-12
@@ -132,12 +133,22 @@ def test_lazy_solutions_are_certified_solutions() -> None:
 def test_workers_split_the_trajectory(monkeypatch: pytest.MonkeyPatch) -> None:
     ex = chain_example(4, dimension=2, num_poses=30)
     monkeypatch.setattr(trajectory, "MIN_POSES_PER_WORKER", 10)
-    one = tiso.solve_trajectory(ex.robot, ex.poses, **ex.options)
-    two = tiso.solve_trajectory(ex.robot, ex.poses, workers=2, **ex.options)
+    one = tiso.solve_trajectory(ex.robot, ex.poses, batch=True, **ex.options)
+    two = tiso.solve_trajectory(ex.robot, ex.poses, batch=True, workers=2, **ex.options)
     assert_same(two, one)
     assert two.solutions[29].problem.num_cables == 16
     with pytest.raises(tiso.ModelError, match="`workers`"):
         tiso.solve_trajectory(ex.robot, ex.poses, workers=0)
+    with pytest.raises(tiso.ModelError, match="`batch`"):
+        tiso.solve_trajectory(ex.robot, ex.poses, batch="yes")
+
+
+def test_batching_is_the_default_for_long_trajectories() -> None:
+    ex = tiso.load_example("spine2d-hardware")
+    short = ex.solve()
+    long = tiso.solve_trajectory(ex.robot, resample(ex.poses, 120), **ex.options)
+    assert all(s.solver != "batch-active-set" for s in short.solutions)
+    assert sum(s.solver == "batch-active-set" for s in long.solutions) > 100
 
 
 @pytest.mark.parametrize("name", ["quadruped-bending", "spine3d-straight"])

@@ -197,6 +197,10 @@ def _check_workers(workers: Any) -> int:
     return int(workers)
 
 
+#: Fewest poses for which solve_trajectory batches by default: below, the
+#: exactly solved seed poses cost more than the batch saves.
+BATCH_MIN_POSES = 100
+
 #: Matrix entries assembled at a time along a trajectory (memory bound).
 ASSEMBLY_ELEMENTS = 1 << 18
 
@@ -565,7 +569,7 @@ def solve_trajectory(
     strict: bool = False,
     time_limit: float = 30.0,
     progress: bool | None = False,
-    batch: bool = True,
+    batch: bool | None = None,
     workers: int | None = 1,
 ) -> TrajectorySolution:
     """Solve inverse statics at every pose of a trajectory.
@@ -588,13 +592,15 @@ def solve_trajectory(
         Show a progress bar on stderr (tqdm): True always, None only when
         stderr is a terminal and the run takes more than about a second,
         False (default) never.
-    batch : bool, optional
-        Solve the poses together (default True): all poses' matrices are
-        assembled in one vectorised pass and solved by a batched active-set
-        method seeded with the active bounds of exactly solved poses; each
-        answer passes the same certificate as a single pose, and every pose
-        that does not is solved on its own. False: one pose at a time.
-        Either way the force densities agree to the tolerance.
+    batch : bool or None, optional
+        Solve the poses together: all poses' matrices are assembled in one
+        vectorised pass and solved by a batched active-set method seeded
+        with the active bounds of exactly solved poses; each answer passes
+        the same certificate as a single pose, and every pose that does not
+        is solved on its own. False: one pose at a time. None (default):
+        together from :data:`BATCH_MIN_POSES` poses on, for robots below
+        ``SPARSE_MIN_CABLES`` cables. Either way the force densities agree
+        to the tolerance.
     workers : int or None, optional
         Processes to spread a long trajectory over (default 1; None: one per
         CPU core). Each solves a contiguous part of the poses.
@@ -626,6 +632,10 @@ def solve_trajectory(
         max_tension=max_tension,
         moment_reference=moment_reference,
     )
+    if batch not in (None, True, False):
+        raise ModelError(f"`batch` must be True, False or None, got {batch!r}")
+    if batch is None:
+        batch = T >= BATCH_MIN_POSES
     args = (options, solver, tol, time_limit, warm_start, batch)
     chunks = _chunks(T, workers)
     if len(chunks) > 1:
