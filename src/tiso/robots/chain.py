@@ -8,8 +8,10 @@ so a chain has s = 4N (2D) or 8N (3D) cables and 3N or 6N equilibrium rows.
 The chain lies along +x and bends in the vertical plane: vertebra k sits on
 a circular arc through the base, turned by k/N of the bend angle, so every
 pair of neighbours is bent by the same amount (a bend, not a rotation of the
-whole chain about the origin). The total mass is fixed, so vertebrae get
-lighter as the chain grows and the tensions near the base stay bounded.
+whole chain about the origin). By default the vertebrae weigh 1/N² kg each,
+so that the moment of the weight about the base, and with it the largest
+tension, stays the same however long the chain: the stretch of every cable
+stays small against its length and a rest length >= 0 is always possible.
 
 Examples
 --------
@@ -55,7 +57,7 @@ def vertebra_chain(
     num_bodies: int,
     dimension: int = 3,
     *,
-    total_mass: float = 1.0,
+    total_mass: float | None = None,
     stiffness: float | None = None,
 ) -> Robot:
     """An anchored base and `num_bodies` free vertebrae, cabled like the spines.
@@ -65,8 +67,9 @@ def vertebra_chain(
     num_bodies : int
         N, the number of free vertebrae (the chain has N + 1 bodies).
     dimension : {2, 3}
-    total_mass : float
-        Mass of all free vertebrae together, kg (each gets total_mass / N).
+    total_mass : float, optional
+        Mass of all free vertebrae together, kg (each gets total_mass / N);
+        default 1 / N.
     stiffness : float, optional
         Cable stiffness in N/m (default 838.9 in 2D, the spine's, and 1000 in 3D).
 
@@ -77,7 +80,7 @@ def vertebra_chain(
     """
     n, d = _check_size(num_bodies, dimension)
     kappa = STIFFNESS[d] if stiffness is None else float(stiffness)
-    mass = float(total_mass) / n
+    mass = (1.0 / n if total_mass is None else float(total_mass)) / n
     if d == 2:
         bodies = [
             spine_2d.vertebra(f"v{k}", anchored=k == 0, mass=mass) for k in range(n + 1)
@@ -140,12 +143,12 @@ def chain_example(
     *,
     num_poses: int = 1,
     bend: float = np.pi / 6,
-    total_mass: float = 1.0,
+    total_mass: float | None = None,
 ) -> Example:
     """A chain and a motion bending it from straight to `bend` (rad) in `num_poses` poses.
 
     With one pose, the chain is bent by `bend`. Options: energy objective,
-    c = 0.5 N/m (every cable taut), no rest-length bound.
+    c = 0.5 N/m (every cable taut), rest lengths >= 0.
     """
     n, d = _check_size(num_bodies, dimension)
     robot = vertebra_chain(n, d, total_mass=total_mass)
@@ -155,6 +158,6 @@ def chain_example(
         f"{d}D chain of {n} free vertebrae, {num_poses} pose(s)",
         robot,
         chain_poses(n, d, bends),
-        {"objective": "energy", "min_force_density": 0.5},
+        {"objective": "energy", "min_force_density": 0.5, "min_rest_length": 0.0},
         source="synthetic (tiso.robots.chain)",
     )
