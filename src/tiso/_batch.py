@@ -147,12 +147,15 @@ def _solve_block(
     with np.errstate(all="ignore"):
         d = 1.0 / np.sqrt(w)
         Ad = A * d[:, None, :]
-        rownorm = np.abs(Ad).max(axis=2)
+        absAd = np.abs(Ad)
+        rownorm = absAd.max(axis=2)
         top = rownorm.max(axis=1, keepdims=True)
         zero = rownorm <= 1e-12 * top
         rho = np.where(zero, 1.0 / np.maximum(top, 1e-300), 1.0 / rownorm)
         As = rho[:, :, None] * Ad
         As[zero] = 0.0
+        absAs = np.multiply(absAd, rho[:, :, None], out=absAd)
+        absAs[zero] = 0.0
         bs = rho * b
         lo_b = lower / d
         up_b = upper / d
@@ -195,10 +198,10 @@ def _solve_block(
         AF = Ap * free[:, None, :]
         N = AF @ Ap.transpose(0, 2, 1)
         z = _solve_stack(N, r)
-        yp = y_fix + np.einsum("tms,tm->ts", AF, z)
+        g = np.einsum("tms,tm->ts", Ap, z)  # A^T z
+        yp = np.where(free, g, y_fix)
         # nu = -(y + A^T lambda) with lambda = -z: zero on the free set
-        nu = np.einsum("tms,tm->ts", Ap, z) - yp
-        nu[free] = 0.0
+        nu = np.where(free, 0.0, g - yp)
         ok = np.isfinite(yp).all(axis=1) & np.isfinite(nu).all(axis=1)
         # a band of rounding size around each bound and around nu = 0, so
         # that weakly active bounds (at the bound with nu = 0: dependent
@@ -226,8 +229,9 @@ def _solve_block(
     lam[:, keep] = -mu[idx]
     everyone = idx.size == n_block
     A_idx = As if everyone else As[idx]
+    absA_idx = absAs if everyone else absAs[idx]
     checks, resid = _certify(
-        A_idx, bs[idx], y[idx], lam, lo_b[idx], up_b[idx], rho[idx], tol
+        A_idx, absA_idx, bs[idx], y[idx], lam, lo_b[idx], up_b[idx], rho[idx], tol
     )
     good = np.isfinite(checks).all(axis=1)
     idx, lam, checks, resid = idx[good], lam[good], checks[good], resid[good]
@@ -247,6 +251,7 @@ def _solve_block(
 
 def _certify(
     A: FloatArray,
+    absA: FloatArray,
     b: FloatArray,
     y: FloatArray,
     lam: FloatArray,
@@ -262,7 +267,6 @@ def _certify(
     equality residual in the unscaled rows (rows were multiplied by rho).
     """
     tiny = 1e-300
-    absA = np.abs(A)
     r = np.einsum("tms,ts->tm", A, y) - b
     eq_scale = np.maximum(
         np.maximum(
