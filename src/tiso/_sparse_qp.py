@@ -24,24 +24,26 @@ Pipeline
 3. From `warm_start` (a nearby solution's active set): the exact solution
    with those bounds held (:func:`_polish`), if it certifies.
 4. A Mehrotra interior point on the normal equations A D A^T. From a
-   residual of 1e-6 on, the bounds it is clearly at are held and the exact
-   solution on that active set is tried (:func:`_polish_from`); a Farkas
-   certificate in its multipliers proves infeasibility early. If it fails,
-   Clarabel (sparse), polished the same way.
+   residual of 1e-6 on, each time the residual or mu has fallen tenfold,
+   the bounds whose multiplier clearly exceeds their gap (the dual
+   criterion) are held and :func:`_polish` makes the answer exact: a
+   primal-dual active-set method whose solves use the normal matrix of the
+   free columns with a tiny relative shift (it is singular at the dual
+   degenerate optima of long chains, where fewer cables are free than there
+   are rows, but consistent). A Farkas certificate in the multipliers
+   proves infeasibility early. If it fails, Clarabel (sparse), polished the
+   same way.
 5. Certify as :func:`tiso._qp._certify`, and confirm an infeasibility claim
-   by the LPs of :func:`tiso._qp._diagnose`, built sparse for HiGHS.
+   by the LPs of :func:`tiso._qp._diagnose`, written with bounds only for
+   HiGHS's interior point.
 
 Every step checks one deadline, so a call never runs much past
 `time_limit`.
-
-Known limit (work in progress): on long chains (2D N >= 500, 3D N >= 500)
-the interior point stalls near a relative residual of 1e-11 (its normal
-matrix loses rank at the degenerate optimum) and the polish on its active
-set does not certify, so those end in Clarabel or in "error".
 """
 
 from __future__ import annotations
 
+import copy
 import time
 from typing import Any
 
@@ -63,6 +65,11 @@ BAND_LIMIT = 64
 #: A row whose Cholesky pivot is below this fraction of its diagonal is
 #: taken as a linear combination of the rows before it.
 DEPENDENT_PIVOT = 1e-10
+#: The interior point first tries the exact polish at this residual.
+START_POLISH = 1e-6
+#: A bound is held in the polish when its interior-point multiplier exceeds
+#: its gap by this factor.
+HOLD_RATIO = 10.0
 
 BoolArray = np.ndarray[Any, np.dtype[np.bool_]]
 
@@ -250,6 +257,8 @@ class _SparseScaled:
         self.Ak = self.normal.A if self.normal is not None else sp.csc_array((0, n))
         self.Akt = sp.csr_array(self.Ak.T)
         self.absAk = abs(self.Ak)
+        self.Ak2 = sp.csc_array(self.Ak.multiply(self.Ak))  # diag(A w A^T) = Ak2 w
+        self.mean_diag = float(self.Ak2.sum()) / max(self.rank, 1)
         self.bk = self.b[keep]
         # normalise the size of x, as _Scaled: x = sigma * d * x_hat
         finite_lb = np.abs(self.lb[np.isfinite(self.lb)])
@@ -484,95 +493,128 @@ def _check_equalities(S: _SparseScaled, tol: float) -> QPResult | None:
     )
 
 
+#: Relative shift of the normal matrix in the exact solves: it keeps the
+#: Cholesky factor defined where A_F has more rows than columns (dual
+#: degenerate optima) and leaves x_F = A_F^T z unchanged along its null space.
+SHIFT = 1e-14
+
+
+def _active_solve(
+    S: _SparseScaled, at_lo: BoolArray, at_up: BoolArray
+) -> tuple[FloatArray, _Factor, FloatArray, FloatArray] | None:
+    """x with the given bounds held; the factor, free weights and z.
+
+    The free part is x_F = A_F^T z with (A_F A_F^T + eps I) z = rhs, eps a
+    tiny multiple of the mean diagonal, refined while the residual falls.
+    """
+    A, At = S.Ak, S.Akt
+    assert S.normal is not None
+    xa = np.where(at_lo, S.lb, np.where(at_up, S.ub, 0.0))
+    w = (~(at_lo | at_up)).astype(float)
+    rhs = S.bk - A @ xa
+    # (a floor for an A_F without columns: z is then arbitrary)
+    mean_diag = max(float((S.Ak2 @ w).mean()), 1e-8 * S.mean_diag)
+    fac = None
+    for shift in (SHIFT, 1e-12, 1e-10):
+        try:
+            fac = S.normal.factor(w, shift * max(mean_diag, 1e-300))
+            break
+        except np.linalg.LinAlgError:
+            continue
+    if fac is None:
+        return None
+    z = fac.solve(rhs)
+    scale = max(float(np.abs(S.bk).max(initial=0.0)), 1e-300)
+    last = np.inf
+    for _ in range(4):  # iterative refinement
+        res = rhs - A @ (w * (At @ z))
+        size = float(np.abs(res).max(initial=0.0))
+        if size <= 1e-15 * scale or size > 0.5 * last:
+            break
+        last = size
+        z = z + fac.solve(res)
+    return xa + w * (At @ z), fac, w, z
+
+
 def _polish(
     S: _SparseScaled,
     at_lo: BoolArray,
     at_up: BoolArray,
     lam_hint: FloatArray | None,
     tol: float,
-    x_out: list[FloatArray] | None = None,
+    *,
+    rounds: int = 6,
 ) -> QPResult | None:
-    """The exact solution with the given bounds held active, if it certifies.
+    """The exact solution from a guess of the held bounds, if it certifies.
 
-    The solution is appended to `x_out` (if given) whether or not it does.
+    A primal-dual active-set method (Hintermueller, Ito and Kunisch 2002),
+    as :func:`tiso._batch._solve_block`: each round solves the equality
+    QP with the held bounds (:func:`_active_solve`), and then a free
+    variable below its bound is held, and a held bound is freed only if its
+    multiplier has clearly the wrong sign. Weakly active bounds left free
+    come out at the bound, within the certificate's tolerance.
 
-    The free part is the minimum-norm solution of A_F x_F = b - A_act x_act,
-    x_F = A_F^T y with (A_F A_F^T) y = rhs, by iterated Tikhonov (a small
-    shift keeps the factor defined where A_F has lost rank). The multipliers
-    are `lam_hint` (those of the method that found the active set, full
-    shape (m,)) if -y fails: where A_F has lost rank the multipliers are not
-    unique, and -y (the least-norm ones) may have a wrong sign.
+    Where A_F has more rows than columns the multipliers are not unique and
+    z (of the shifted solve) is arbitrary along A_F^T's null space. They
+    are therefore the ones closest to `lam_hint` (full shape (m,), from the
+    method that found the set; default -z) that satisfy stationarity on the
+    free set, A_F^T lam = -x_F: lam = lam_hint + (A_F A_F^T)^+ A_F g with
+    g = -x_F - A_F^T lam_hint, by the same factor. The rounding it amplifies
+    along the null space is a multiple of g, not of lam.
     """
     if S.normal is None:
         x = np.clip(np.zeros(S.n), S.lb, S.ub)
-        lam_k = np.zeros(0)
-    else:
-        A, At = S.Ak, S.Akt
-        xa = np.where(at_lo, S.lb, np.where(at_up, S.ub, 0.0))
-        w = (~(at_lo | at_up)).astype(float)
-        rhs = S.bk - A @ xa
-        try:
-            fac = S.normal.factor(w, 1e-13)
-        except np.linalg.LinAlgError:
+        cert = _certify(S, x, S.full_multipliers(np.zeros(0)), tol)
+        if cert is None:
             return None
-        y = np.zeros(S.rank)
-        scale = max(float(np.abs(S.bk).max(initial=0.0)), 1e-300)
-        last = np.inf
-        for _ in range(12):
-            res = rhs - A @ (w * (At @ y))
-            size = float(np.abs(res).max(initial=0.0))
-            if size <= 1e-15 * scale or size > 0.5 * last:
-                break
-            last = size
-            y = y + fac.solve(res)
-        x = xa + w * (At @ y)
-        lam_k = -y
-    if x_out is not None:
-        x_out.append(x)
-    candidates = [S.full_multipliers(lam_k)]
-    if lam_hint is not None:
-        candidates.append(lam_hint)
-    for i, lam in enumerate(candidates):
-        cert = _certify(S, x, lam, tol, recover=i == len(candidates) - 1)
+        return QPResult(status="optimal", x=x, eq_multipliers=cert[1], checks=cert[0])
+    at_lo = at_lo & np.isfinite(S.lb)
+    at_up = at_up & np.isfinite(S.ub) & ~at_lo
+    A, At = S.Ak, S.Akt
+    hint = None if lam_hint is None else lam_hint[S.keep]
+    seen: set[bytes] = set()
+    best: QPResult | None = None
+    for r in range(rounds):
+        solved = _active_solve(S, at_lo, at_up)
+        if solved is None:
+            return best
+        x, fac, w, z = solved
+        lam = -z if hint is None else hint.copy()
+        for _ in range(2):
+            g = w * (-x - At @ lam)
+            lam = lam + fac.solve(A @ g)
+        last = r == rounds - 1
+        cert = _certify(S, x, S.full_multipliers(lam), tol, recover=last)
+        if cert is None and hint is not None and not last:
+            cert = _certify(S, x, S.full_multipliers(-z), tol, recover=False)
         if cert is not None:
             checks, lam_ok = cert
-            return QPResult(status="optimal", x=x, eq_multipliers=lam_ok, checks=checks)
-    return None
-
-
-def _polish_from(
-    S: _SparseScaled,
-    at_lo: BoolArray,
-    at_up: BoolArray,
-    lam_keep: FloatArray,
-    tol: float,
-    *,
-    rounds: int = 8,
-) -> QPResult | None:
-    """:func:`_polish` from a partial active set, holding the bounds it violates.
-
-    A bound whose multiplier is zero (weakly active) can be held or left
-    free: the optimum is the same. One that is strictly active but left free
-    is violated by the exact solution, and is held in the next round.
-    """
-    at_lo, at_up = at_lo.copy(), at_up.copy()
-    lam = S.full_multipliers(lam_keep)
-    for _ in range(rounds):
-        x_out: list[FloatArray] = []
-        done = _polish(S, at_lo, at_up, lam, tol, x_out)
-        if done is not None:
-            return done
-        if not x_out:
-            return None
-        x = x_out[0]
+            found = QPResult(
+                status="optimal", x=x, eq_multipliers=lam_ok, checks=checks
+            )
+            if best is None or checks["stationarity"] < best.checks["stationarity"]:
+                best = found
+            # certified; one more round if held bounds have multipliers of
+            # the wrong sign beyond rounding (the certificate allows 1e3 tol)
+            if checks["stationarity"] <= tol:
+                return best
+        # the active-set update, with a band of rounding size
+        nu = -(x + At @ lam)
         xs = max(float(np.abs(x).max(initial=0.0)), 1e-300)
-        below = ~at_lo & (x < S.lb - tol * xs)
-        above = ~at_up & (x > S.ub + tol * xs)
-        if not (below.any() or above.any()):
-            return None
-        at_lo |= below
-        at_up |= above
-    return None
+        ns = max(xs, float((S.absAk.T @ np.abs(lam)).max(initial=0.0)))
+        band, nu_band = 1e-3 * tol * xs, tol * ns
+        free = w > 0
+        new_lo = np.where(at_lo, nu < nu_band, free & (S.lb - x > band))
+        new_up = np.where(at_up, nu > -nu_band, free & (x - S.ub > band)) & ~new_lo
+        if (new_lo == at_lo).all() and (new_up == at_up).all():
+            return best
+        key = np.packbits(new_lo).tobytes() + np.packbits(new_up).tobytes()
+        if key in seen:  # cycling
+            return best
+        seen.add(key)
+        at_lo, at_up = new_lo, new_up
+        hint = lam
+    return best
 
 
 # ------------------------------------------------------------------ interior point
@@ -608,7 +650,8 @@ def _solve_ipm(
     gu = np.where(hu, ubf - x, 1.0)  # so that they stay positive when tiny
     lam = np.zeros(m)
     scale_b = 1.0 + float(np.abs(b).max(initial=0.0))
-    next_try = 1e-6
+    next_err, next_mu = START_POLISH, np.inf
+    kept: QPResult | None = None
     it = 0
     for it in range(max_iter):  # noqa: B007 - the count is reported
         _check_time(deadline)
@@ -625,18 +668,35 @@ def _solve_ipm(
             float(max(np.abs(rl).max(initial=0.0), np.abs(ru).max(initial=0.0))) / xs,
             mu / xs,
         )
-        if err <= next_try:
-            # clearly at a bound: gap far below its multiplier; the rest
-            # (weakly active bounds among them) start free
-            done = _polish_from(
-                S, hl & (gl < 1e-3 * zl), hu & (gu < 1e-3 * zu), lam, tol
+        # the residual stalls where the normal matrix loses rank, while mu
+        # goes on falling and separates the active bounds: try again after
+        # a tenfold fall of either
+        if err <= START_POLISH and (err <= next_err or mu <= next_mu):
+            # held: the bounds whose multiplier clearly exceeds their gap
+            # (the dual criterion); weakly active ones (both small) stay free
+            done = _polish(
+                S,
+                hl & (zl > HOLD_RATIO * gl),
+                hu & (zu > HOLD_RATIO * gu),
+                S.full_multipliers(lam),
+                tol,
+                rounds=4,
             )
             if done is not None:
                 done.solver, done.iterations = "ipm", it
-                return done
-            if err <= 1e-14:
+                # a clean certificate ends it; one that passes only by the
+                # certificate's margin is kept while the iterate improves
+                if done.checks["stationarity"] <= tol:
+                    return done
+                if kept is None or (
+                    done.checks["stationarity"] < kept.checks["stationarity"]
+                ):
+                    kept = done
+            if err <= 1e-14 or mu <= 1e-30 * xs:
                 break
-            next_try = err * 1e-2
+            next_err, next_mu = err * 0.1, mu * 0.1
+        elif kept is not None and err > START_POLISH:
+            break  # the iterate diverges
         if it > 3 and _farkas(lam, -Atl, lb, ub, b):
             return QPResult(status="infeasible", solver="ipm", iterations=it)
         if xs > 1e12 or float(np.abs(lam).max(initial=0.0)) > 1e14:
@@ -672,6 +732,8 @@ def _solve_ipm(
         gu = np.where(hu, gu + a * dgu, 1.0)
         zl = zl + a * dzl
         zu = zu + a * dzu
+    if kept is not None:
+        return kept
     return QPResult(
         status="error",
         solver="ipm",
@@ -840,6 +902,8 @@ def _certify(
     would cost O(s^2) here).
     """
     tiny = 1e-300
+    if not (np.isfinite(x).all() and np.isfinite(lam).all()):
+        return None
     r = S.A @ x - S.b
     eq_scale = max(
         float(np.abs(S.b).max(initial=0.0)),
@@ -857,7 +921,7 @@ def _certify(
     viol = (
         max(float((-gap_lo).max(initial=0.0)), float((-gap_up).max(initial=0.0))) / xs
     )
-    if eq_res > tol or viol > tol:
+    if not (eq_res <= tol and viol <= tol):  # NaN fails too
         return None
     at_lo = gap_lo <= 1e3 * tol * xs
     at_up = gap_up <= 1e3 * tol * xs
@@ -899,7 +963,7 @@ def _dual_check(
         ),
     )
     stat = float(wrong.max(initial=0.0)) / ns
-    if stat > 1e3 * tol:
+    if not stat <= 1e3 * tol:
         return None
     return {"stationarity": stat}
 
@@ -927,36 +991,28 @@ def _multipliers_on_free(
 def _diagnose(S: _SparseScaled, tol: float, deadline: float) -> QPResult | None:
     """Confirm infeasibility by LPs, as :func:`tiso._qp._diagnose`, built sparse.
 
-    Returns None if the LP finds the problem feasible after all.
+    The LPs are the dense adapter's, written with bounds only (no
+    inequality rows) and solved by HiGHS's interior point with crossover:
+    LP1 (x + t >= lb) as y = x + t >= lb, t >= 0, A (y - t) = b; LP2
+    (lb <= x <= ub + t) as lb <= y <= ub, t >= 0, A (y + t) = b (at its
+    optimum y = min(x, ub) >= lb, so nothing is lost). Returns None if the
+    LP finds the problem feasible after all.
     """
-    n, m = S.n, S.rank
-    remaining = deadline - time.perf_counter()
-    if remaining <= 0:
-        raise _TimeUp
-    A_eq = sp.csr_array(sp.hstack([S.Ak, sp.csr_array((m, n))]))
-    eye = sp.eye_array(n, format="csr")
-    opts = {"time_limit": remaining, "presolve": True}
+    n = S.n
     c = np.concatenate([np.zeros(n), S.relax / S.relax.max()])
-    # LP1: x + t >= lb (upper bounds ignored): can the lower bounds be met at all?
-    A_ub = sp.csr_array(sp.hstack([-eye, -eye]))
-    lb_fin = np.where(np.isfinite(S.lb), S.lb, -1e30)
     bounds = np.zeros((2 * n, 2))
-    bounds[:n] = [-np.inf, np.inf]
     bounds[n:] = [0.0, np.inf]
-    res = scipy.optimize.linprog(
-        c,
-        A_ub=A_ub,
-        b_ub=-lb_fin,
-        A_eq=A_eq,
-        b_eq=S.bk,
-        bounds=bounds,
-        method="highs",
-        options=opts,
-    )
+    # LP1 (upper bounds ignored): can the lower bounds be met at all? If
+    # the QP without upper bounds certifies, LP1's relaxations are all zero
+    bounds[:n, 0] = np.where(np.isfinite(S.lb), S.lb, -np.inf)
+    bounds[:n, 1] = np.inf
+    res = scipy.optimize.OptimizeResult(status=0, x=np.zeros(2 * n))
+    if not (np.isfinite(S.ub).any() and _lower_bounds_feasible(S, tol, deadline)):
+        res = _lp(c, sp.csr_array(sp.hstack([S.Ak, -S.Ak])), S.bk, bounds, deadline)
     if res.status == 0:
-        idx = _significant(res.x, n, tol)
+        y, t = res.x[:n], res.x[n:]
+        idx = _significant(np.concatenate([y - t, t]), n, tol)
         if idx.size:
-            t = res.x[n:]
             return QPResult(
                 status="infeasible",
                 kind="min_force_density",
@@ -964,27 +1020,12 @@ def _diagnose(S: _SparseScaled, tol: float, deadline: float) -> QPResult | None:
                 amounts=t[idx],
             )
     # LP2: lb <= x <= ub + t: which upper bounds must be relaxed?
-    remaining = deadline - time.perf_counter()
-    if remaining <= 0:
-        raise _TimeUp
-    opts["time_limit"] = remaining
-    A_ub = sp.csr_array(sp.hstack([eye, -eye]))
-    ub_fin = np.where(np.isfinite(S.ub), S.ub, 1e30)
-    bounds[:n, 0] = S.lb  # -inf where there is none
-    res2 = scipy.optimize.linprog(
-        c,
-        A_ub=A_ub,
-        b_ub=ub_fin,
-        A_eq=A_eq,
-        b_eq=S.bk,
-        bounds=bounds,
-        method="highs",
-        options=opts,
-    )
+    bounds[:n, 1] = np.where(np.isfinite(S.ub), S.ub, np.inf)
+    res2 = _lp(c, sp.csr_array(sp.hstack([S.Ak, S.Ak])), S.bk, bounds, deadline)
     if res2.status == 0:
-        idx = _significant(res2.x, n, tol)
+        y, t = res2.x[:n], res2.x[n:]
+        idx = _significant(np.concatenate([y + t, t]), n, tol)
         if idx.size:
-            t = res2.x[n:]
             return QPResult(
                 status="infeasible", kind="bounds", indices=idx, amounts=t[idx]
             )
@@ -994,3 +1035,31 @@ def _diagnose(S: _SparseScaled, tol: float, deadline: float) -> QPResult | None:
     if res.status == 1 or res2.status == 1:  # HiGHS ran out of time
         raise _TimeUp
     return None
+
+
+def _lower_bounds_feasible(S: _SparseScaled, tol: float, deadline: float) -> bool:
+    """Whether the QP with the upper bounds dropped is solved and certified."""
+    S_lo = copy.copy(S)
+    S_lo.ub = np.full(S.n, np.inf)
+    return _solve_ipm(S_lo, tol, deadline).status == "optimal"
+
+
+def _lp(
+    c: FloatArray,
+    A_eq: sp.csr_array,
+    b_eq: FloatArray,
+    bounds: FloatArray,
+    deadline: float,
+) -> scipy.optimize.OptimizeResult:
+    """min c^T v s.t. A_eq v = b_eq and the bounds, by HiGHS's interior point."""
+    remaining = deadline - time.perf_counter()
+    if remaining <= 0:
+        raise _TimeUp
+    return scipy.optimize.linprog(
+        c,
+        A_eq=A_eq,
+        b_eq=b_eq,
+        bounds=bounds,
+        method="highs-ipm",
+        options={"time_limit": remaining, "presolve": True},
+    )
