@@ -1349,7 +1349,12 @@ def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
             add(label, "—", None)
             continue
         if r.get("median_s") is None:
-            add(label, f"{r['state']}: {r['note']}", False)
+            # a skip is not a measurement; over cap or an error is a miss
+            add(
+                label,
+                f"{r['state']}: {r['note']}",
+                None if r["state"] == "skipped" else False,
+            )
             continue
         exact = (
             r.get("rel_residual") is not None
