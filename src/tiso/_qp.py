@@ -556,7 +556,7 @@ def _diagnose(S: _Scaled, tol: float, time_limit: float) -> QPResult | None:
     """
     n, m = S.n, S.rank
     A_eq = np.hstack([S.Ak, np.zeros((m, n))])
-    opts = {"time_limit": time_limit, "presolve": True}
+    opts = {"time_limit": time_limit}  # each option costs scipy a check
     c = np.concatenate([np.zeros(n), S.relax / S.relax.max()])
     # LP1: x + t >= lb (upper bounds ignored): can the lower bounds be met at all?
     A_ub = np.hstack([-np.eye(n), -np.eye(n)])
