@@ -170,16 +170,50 @@ def test_max_tension_makes_a_chain_infeasible() -> None:
     np.testing.assert_allclose(res.amounts, ref.amounts, rtol=1e-6)
 
 
-@pytest.mark.xfail(
-    reason="long chains (2D N >= 500, 3D N >= 1000): the interior point stalls"
-    " near 1e-11 and the exact polish on its active set does not certify",
-    strict=False,
-)
-def test_large_chain_is_solved() -> None:
-    P, A, b, lb, ub, L = sparse_chain_problem(1000, 3)
-    res = solve_qp_sparse(P, A, b, lb, ub, relax_weights=L, time_limit=10.0)
+def chain_qp(num_bodies: int, dimension: int) -> tuple:
+    """(weights, A_b, p_b, lower, upper, lengths) of build_inverse_statics."""
+    ex = chain_example(num_bodies, dimension=dimension, num_poses=1)
+    pb = tiso.build_inverse_statics(ex.robot, ex.poses[0], **ex.options)
+    return pb.weights, pb.A_b, pb.p_b, pb.lower, pb.upper, pb.lengths
+
+
+@pytest.mark.parametrize("dimension", [2, 3])
+def test_long_chain_is_solved(dimension: int) -> None:
+    # the 3D optimum is dual degenerate: fewer cables are free than there are
+    # rows, so the free columns' normal matrix is singular (but consistent)
+    P, A, b, lb, ub, L = chain_qp(1000, dimension)
+    assert sp.issparse(A)
+    res = solve_qp_sparse(P, A, b, lb, ub, relax_weights=L, time_limit=20.0)
     assert res.status == "optimal", res.message
+    assert max(res.checks.values()) <= 1e-9
     assert_kkt(P, A, b, lb, ub, res)
+
+
+def test_long_chain_agrees_with_dense() -> None:
+    # the dense adapter takes ~80 s at N = 300 (2 loaded cores) and ~8 s at
+    # N = 120, whose optimum is dual degenerate as well
+    P, A, b, lb, ub, L = chain_qp(120, 3)
+    ref, res = both(P, A, b, lb, ub, relax_weights=L)
+    assert_same_optimum(ref, res, unique_multipliers=False)
+    assert_kkt(P, A, b, lb, ub, res)
+
+
+def test_long_chain_max_tension_is_infeasible() -> None:
+    P, A, b, lb, ub, L = chain_qp(1000, 3)
+    ok = solve_qp_sparse(P, A, b, lb, ub, relax_weights=L)
+    upper = 0.8 * (ok.x * L).max() / L
+    res = solve_qp_sparse(P, A, b, lb, upper, relax_weights=L, time_limit=30.0)
+    # the kind the dense path reports for the same construction (see
+    # test_max_tension_makes_a_chain_infeasible, where both are compared)
+    assert res.status == "infeasible"
+    assert res.kind == "bounds"
+    assert res.indices.size and np.all(res.amounts > 0)
+    # relaxing the reported bounds by the reported amounts makes it feasible
+    relaxed = upper.copy()
+    relaxed[res.indices] += res.amounts * (1 + 1e-6)
+    again = solve_qp_sparse(P, A, b, lb, relaxed, relax_weights=L)
+    assert again.status == "optimal", again.message
+    assert_kkt(P, A, b, lb, relaxed, again)
 
 
 # ------------------------------------------------------------ random problems
