@@ -63,8 +63,10 @@ __all__ = ["solve_qp_sparse"]
 #: reverse Cuthill-McKee) is at most this, else by sparse LU.
 BAND_LIMIT = 64
 #: A row whose Cholesky pivot is below this fraction of its diagonal is
-#: taken as a linear combination of the rows before it.
-DEPENDENT_PIVOT = 1e-10
+#: taken as a linear combination of the rows before it. Independent rows
+#: can come close: the tip of a chain of 10,000 bodies has a pivot ratio of
+#: 1e-11 (its compliance grows like a cantilever's, N^3).
+DEPENDENT_PIVOT = 1e-13
 #: The interior point first tries the exact polish at this residual.
 START_POLISH = 1e-6
 #: A bound is held in the polish when its interior-point multiplier exceeds
@@ -238,15 +240,21 @@ class _SparseScaled:
                 self.normal = normal
                 y = fac.solve(self.b[keep])
                 Ak = normal.A
-                for _ in range(2):  # iterative refinement
-                    y = y + fac.solve(self.b[keep] - Ak @ (Ak.T @ y))
+                last = np.inf
+                for _ in range(10):  # iterative refinement, while it helps
+                    res = self.b[keep] - Ak @ (Ak.T @ y)
+                    size = float(np.abs(res).max(initial=0.0))
+                    if size > 0.5 * last:
+                        break
+                    last = size
+                    y = y + fac.solve(res)
                 self.y0 = y
                 x0 = Ak.T @ y
                 break
             # a small shift keeps the factor defined; dependent rows then
             # show a pivot of the order of the shift
-            reg = normal.factor(np.ones(n), 1e-12)
-            drop = reg.ratios <= 1e-8
+            reg = normal.factor(np.ones(n), 1e-15)
+            drop = reg.ratios <= 1e2 * DEPENDENT_PIVOT
             if not drop.any():  # cannot tell which: drop the smallest pivot
                 drop = reg.ratios <= reg.ratios.min()
             keep = keep[~drop]
