@@ -469,12 +469,14 @@ def _solve_scaled(
     return QPResult(status="error", message="; ".join(notes))
 
 
-def _verified(S: _SparseScaled, res: QPResult, tol: float) -> QPResult | None:
+def _verified(
+    S: _SparseScaled, res: QPResult, tol: float, *, recover: bool = True
+) -> QPResult | None:
     """`res` with its checks if it is optimal and certified, else None."""
     if res.status != "optimal":
         return None
     assert res.x is not None and res.eq_multipliers is not None
-    cert = _certify(S, res.x, res.eq_multipliers, tol)
+    cert = _certify(S, res.x, res.eq_multipliers, tol, recover=recover)
     if cert is None:
         return None
     res.checks, res.eq_multipliers = cert
@@ -680,16 +682,30 @@ def _solve_ipm(
         # goes on falling and separates the active bounds: try again after
         # a tenfold fall of either
         if err <= START_POLISH and (err <= next_err or mu <= next_mu):
-            # held: the bounds whose multiplier clearly exceeds their gap
-            # (the dual criterion); weakly active ones (both small) stay free
-            done = _polish(
+            # the iterate itself, where the polish's solve is too ill
+            # conditioned (a long chain's tip) and the iterate is exact enough
+            done = _verified(
                 S,
-                hl & (zl > HOLD_RATIO * gl),
-                hu & (zu > HOLD_RATIO * gu),
-                S.full_multipliers(lam),
+                QPResult(status="optimal", x=x, eq_multipliers=S.full_multipliers(lam)),
                 tol,
-                rounds=4,
+                recover=False,
             )
+            if done is None or done.checks["stationarity"] > tol:
+                # held: the bounds whose multiplier clearly exceeds their gap
+                # (the dual criterion); weakly active ones (both small) stay free
+                polished = _polish(
+                    S,
+                    hl & (zl > HOLD_RATIO * gl),
+                    hu & (zu > HOLD_RATIO * gu),
+                    S.full_multipliers(lam),
+                    tol,
+                    rounds=4,
+                )
+                if polished is not None and (
+                    done is None
+                    or polished.checks["stationarity"] < done.checks["stationarity"]
+                ):
+                    done = polished
             if done is not None:
                 done.solver, done.iterations = "ipm", it
                 # a clean certificate ends it; one that passes only by the
