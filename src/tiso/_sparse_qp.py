@@ -128,29 +128,49 @@ class _Normal:
         self.M = self._band_products(Ap) if self.banded else None
 
     def _band_products(self, Ap: sp.csc_array) -> sp.csc_array:
-        """M (K, s): column j holds a_ij a_kj at the band position of (i, k)."""
+        """M (K, s): column j holds a_ij a_kj at the band position of (i, k).
+
+        The columns of M are those of A sorted by their number of entries
+        (:attr:`order`), so that each count fills one contiguous block.
+        """
         u, m = self.bandwidth, self.m
         ptr, ind, dat = Ap.indptr, Ap.indices, Ap.data
         count = np.diff(ptr)
-        pairs = count * (count + 1) // 2
+        order = np.argsort(count, kind="stable")
+        self.order = order
+        sorted_count = count[order]
+        pairs = sorted_count * (sorted_count + 1) // 2
         out_ptr = np.concatenate([[0], np.cumsum(pairs)])
-        pos = np.empty(int(out_ptr[-1]), dtype=np.int64)
+        size = (u + 1) * m
+        itype = np.int32 if size < 2**31 - 1 and out_ptr[-1] < 2**31 - 1 else np.int64
+        pos = np.empty(int(out_ptr[-1]), dtype=itype)
         val = np.empty(int(out_ptr[-1]))
-        for k in np.unique(count[count > 0]):
-            cols = np.flatnonzero(count == k)
-            e = ptr[cols][:, None] + np.arange(k)
-            R, V = ind[e], dat[e]
+        top = int(sorted_count[-1]) if sorted_count.size else 0
+        bounds = np.searchsorted(sorted_count, np.arange(top + 2))
+        for k in range(1, bounds.size - 1):
             i1, i2 = np.triu_indices(k)  # rows sorted: R[:, i1] <= R[:, i2]
-            dest = (out_ptr[cols][:, None] + np.arange(i1.size)).ravel()
-            pos[dest] = ((u + R[:, i1] - R[:, i2]) * m + R[:, i2]).ravel()
-            val[dest] = (V[:, i1] * V[:, i2]).ravel()
-        return sp.csc_array((val, pos, out_ptr), shape=((u + 1) * m, self.s))
+            # in blocks of columns, so that the temporaries stay small and
+            # are reused rather than freshly mapped
+            for lo in range(int(bounds[k]), int(bounds[k + 1]), 4096):
+                hi = min(lo + 4096, int(bounds[k + 1]))
+                e = ptr[order[lo:hi]][:, None] + np.arange(k)
+                R, V = ind[e], dat[e]
+                p = pos[out_ptr[lo] : out_ptr[hi]].reshape(hi - lo, i1.size)
+                R2 = R[:, i2]
+                np.subtract(R[:, i1], R2, out=p, casting="unsafe")
+                np.add(p, u, out=p)
+                np.multiply(p, m, out=p)
+                np.add(p, R2, out=p, casting="unsafe")
+                v = val[out_ptr[lo] : out_ptr[hi]].reshape(hi - lo, i1.size)
+                np.multiply(V[:, i1], V[:, i2], out=v)
+        ptr_out = out_ptr.astype(itype)
+        return sp.csc_array((val, pos, ptr_out), shape=(size, self.s))
 
     def factor(self, w: FloatArray, mu: float = 0.0) -> _Factor:
         """Factor A diag(w) A^T + mu I; LinAlgError if not positive definite."""
         perm = self.perm
         if self.M is not None:
-            ab = (self.M @ w).reshape(self.bandwidth + 1, self.m)
+            ab = (self.M @ w[self.order]).reshape(self.bandwidth + 1, self.m)
             ab[-1] += mu
             cb = scipy.linalg.cholesky_banded(ab, lower=False, check_finite=False)
             pivots = np.empty(self.m)
