@@ -682,6 +682,7 @@ def _solve_ipm(
     scale_b = 1.0 + float(np.abs(b).max(initial=0.0))
     next_err, next_mu = START_POLISH, np.inf
     kept: QPResult | None = None
+    polish_failed = False
     it = 0
     for it in range(max_iter):  # noqa: B007 - the count is reported
         _check_time(deadline)
@@ -713,14 +714,20 @@ def _solve_ipm(
             if done is None or done.checks["stationarity"] > tol:
                 # held: the bounds whose multiplier clearly exceeds their gap
                 # (the dual criterion); weakly active ones (both small) stay free
-                polished = _polish(
-                    S,
-                    hl & (zl > HOLD_RATIO * gl),
-                    hu & (zu > HOLD_RATIO * gu),
-                    S.full_multipliers(lam),
-                    tol,
-                    rounds=4,
-                )
+                # a failed polish is not retried while the iterate certifies
+                # (a long chain's: the dual criterion holds its lightly loaded
+                # tip cables, whose gaps and multipliers are both tiny)
+                polished = None
+                if done is None or not polish_failed:
+                    polished = _polish(
+                        S,
+                        hl & (zl > HOLD_RATIO * gl),
+                        hu & (zu > HOLD_RATIO * gu),
+                        S.full_multipliers(lam),
+                        tol,
+                        rounds=4 if done is None else 2,
+                    )
+                    polish_failed = polished is None
                 if polished is not None and (
                     done is None
                     or polished.checks["stationarity"] < done.checks["stationarity"]
