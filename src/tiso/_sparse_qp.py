@@ -73,6 +73,10 @@ START_POLISH = 1e-6
 #: its gap by this factor.
 HOLD_RATIO = 10.0
 
+#: Clarabel, the fallback, gets this share of the time left, so that the
+#: diagnosis LPs that follow a failure still have theirs.
+CLARABEL_SHARE = 0.5
+
 BoolArray = np.ndarray[Any, np.dtype[np.bool_]]
 
 
@@ -896,7 +900,7 @@ def _solve_clarabel(
         cones.append(clarabel.NonnegativeConeT(lo.size + up.size))
     settings = clarabel.DefaultSettings()
     settings.verbose = False
-    settings.time_limit = remaining
+    settings.time_limit = CLARABEL_SHARE * remaining
     settings.max_iter = 200
     settings.tol_gap_abs = settings.tol_gap_rel = 1e-11
     settings.tol_feas = 1e-11
