@@ -25,14 +25,20 @@ Pipeline
    with those bounds held (:func:`_polish`), if it certifies.
 4. A Mehrotra interior point on the normal equations A D A^T. From a
    residual of 1e-6 on, each time the residual or mu has fallen tenfold,
-   the bounds whose multiplier clearly exceeds their gap (the dual
-   criterion) are held and :func:`_polish` makes the answer exact: a
-   primal-dual active-set method whose solves use the normal matrix of the
-   free columns with a tiny relative shift (it is singular at the dual
-   degenerate optima of long chains, where fewer cables are free than there
-   are rows, but consistent). A Farkas certificate in the multipliers
-   proves infeasibility early. If it fails, Clarabel (sparse), polished the
-   same way.
+   the iterate itself is certified; unless that certificate is clean, the
+   bounds whose multiplier clearly exceeds their gap (the dual criterion)
+   are held and :func:`_polish` makes the answer exact: a primal-dual
+   active-set method whose solves use the normal matrix of the free
+   columns with a tiny relative shift (it is singular at the dual
+   degenerate optima of long chains, where fewer cables are free than
+   there are rows, but consistent). On a chain of 10,000 bodies the polish
+   fails (the dual criterion holds the lightly loaded tip cables, whose
+   gaps and multipliers are both tiny, and the shifted solve loses its
+   accuracy at pivot ratios of 1e-11), and the certified iterate is the
+   answer: inside the box, within the certificate's tolerance of its
+   active bounds rather than on them.
+   A Farkas certificate in the multipliers proves infeasibility early. If
+   it fails, Clarabel (sparse, half the time left), polished the same way.
 5. Certify as :func:`tiso._qp._certify`, and confirm an infeasibility claim
    by the LPs of :func:`tiso._qp._diagnose`, written with bounds only for
    HiGHS's interior point.
@@ -657,11 +663,13 @@ def _solve_ipm(
 ) -> QPResult:
     """Mehrotra predictor-corrector interior point on the normal equations.
 
-    From a residual of 1e-6 on, each time it has fallen a hundredfold, the
-    bounds the iterate is closer to than their multipliers are taken as the
-    active set and :func:`_polish` tries to make the answer exact. Returns a
-    certified "optimal" result, "infeasible" (a Farkas certificate in the
-    multipliers), or "error".
+    From a residual of 1e-6 on, each time it or mu has fallen tenfold, the
+    iterate is certified as it is, and unless that is clean, the bounds
+    whose multiplier clearly exceeds their gap are taken as the active set
+    and :func:`_polish` tries to make the answer exact (not retried after a
+    failure while the iterate certifies). Returns a certified "optimal"
+    result, "infeasible" (a Farkas certificate in the multipliers), or
+    "error".
     """
     if S.normal is None:
         done = _polish(S, np.zeros(S.n, bool), np.zeros(S.n, bool), None, tol)
