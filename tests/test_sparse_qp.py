@@ -189,12 +189,12 @@ def test_long_chain_is_solved(dimension: int) -> None:
     assert_kkt(P, A, b, lb, ub, res)
 
 
-def test_very_long_chain_is_solved() -> None:
-    # N = 10,000 (2D): the tip's normal-matrix pivots are ~1e-11 of the
-    # base's, so the active-set polish fails; the interior-point iterate
-    # itself certifies (~0.5 s on 2 loaded cores; the 3D chain, ~1.7 s, is
-    # left to the benchmarks)
-    P, A, b, lb, ub, L = chain_qp(10000, 2)
+@pytest.mark.parametrize("dimension", [2, 3])
+def test_very_long_chain_is_solved(dimension: int) -> None:
+    # N = 10,000: the tip's normal-matrix pivots are ~1e-11 of the base's,
+    # and the active-set polish fails; the interior-point iterate itself
+    # certifies (solve ~0.3 s in 2D, ~1.2 s in 3D on 2 cores)
+    P, A, b, lb, ub, L = chain_qp(10000, dimension)
     res = solve_qp_sparse(P, A, b, lb, ub, relax_weights=L, time_limit=20.0)
     assert res.status == "optimal", res.message
     assert max(res.checks.values()) <= 1e-9
