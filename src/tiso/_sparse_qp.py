@@ -79,6 +79,13 @@ START_POLISH = 1e-6
 #: its gap by this factor.
 HOLD_RATIO = 10.0
 
+#: The interior point gives up when neither mu nor its residual has halved
+#: in this many steps.
+STALL = 8
+#: When neither backend gave a verified answer, the diagnosis LPs run
+#: only if at least this share of the time is left (Clarabel finished well
+#: within its share).
+LAST_LP_SHARE = 0.5
 #: Clarabel, the fallback, gets this share of the time left, so that the
 #: diagnosis LPs that follow a failure still have theirs.
 CLARABEL_SHARE = 0.5
@@ -441,6 +448,7 @@ def _solve_scaled(
     tol: float,
     deadline: float,
 ) -> QPResult:
+    start = time.perf_counter()
     # 1. the equalities alone
     eq = _check_equalities(S, tol)
     if eq is not None:
@@ -491,11 +499,16 @@ def _solve_scaled(
         notes.append("clarabel: reported infeasible, but an LP found a feasible point")
     else:
         notes.append(f"clarabel: {res.message}")
-    # no backend gave a verified answer: let the LP decide before giving up
-    diag = _diagnose(S, tol, deadline)
-    if diag is not None:
-        diag.solver = "highs"
-        return diag
+    # no backend gave a verified answer: let the LP decide before giving up,
+    # if a good share of the time is left (HiGHS can run far past its time
+    # limit: 68 s for a limit of 12 s on a chain of 20,000 bodies)
+    if deadline - time.perf_counter() >= LAST_LP_SHARE * (deadline - start):
+        diag = _diagnose(S, tol, deadline)
+        if diag is not None:
+            diag.solver = "highs"
+            return diag
+    else:
+        notes.append("the diagnosis LPs were skipped: too little time left")
     return QPResult(status="error", message="; ".join(notes))
 
 
@@ -695,6 +708,7 @@ def _solve_ipm(
     next_err, next_mu = START_POLISH, np.inf
     kept: QPResult | None = None
     polish_failed = False
+    history: list[tuple[float, float]] = []
     it = 0
     for it in range(max_iter):  # noqa: B007 - the count is reported
         _check_time(deadline)
@@ -762,6 +776,14 @@ def _solve_ipm(
             break  # the iterate diverges
         if it > 3 and _farkas(lam, -Atl, lb, ub, b):
             return QPResult(status="infeasible", solver="ipm", iterations=it)
+        # stalled: neither mu nor the residual has halved in STALL steps (a
+        # chain of 20,000 bodies, whose normal matrix is beyond double's
+        # precision at the tip, would otherwise spend every step it has)
+        history.append((err, mu))
+        if len(history) > STALL:
+            old_err, old_mu = history.pop(0)
+            if err > 0.5 * old_err and mu > 0.5 * old_mu:
+                break
         if xs > 1e12 or float(np.abs(lam).max(initial=0.0)) > 1e14:
             break
         D = 1.0 / (1.0 + zl / gl + zu / gu)
