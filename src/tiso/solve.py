@@ -50,7 +50,7 @@ __all__ = [
 
 OBJECTIVES = ("energy", "2-norm")
 #: From this many cables on, problems are built and solved sparse by default.
-SPARSE_MIN_CABLES = 500
+SPARSE_MIN_CABLES = 200
 #: A sparse problem the sparse solver could not certify is tried densely up to this size.
 DENSE_FALLBACK_CABLES = 1500
 MOMENT_REFERENCES = ("body", "origin")
