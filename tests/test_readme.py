@@ -54,6 +54,6 @@ def test_readme_error_example_is_what_tiso_prints(tmp_path, capsys, monkeypatch)
 
 def test_readme_figures_exist():
     images = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", README.read_text())
-    assert len(images) == 5
+    assert len(images) == 6  # the paper's five figures and the benchmark's plot
     for rel in images:
         assert (README.parent / rel).stat().st_size > 10_000, rel
