@@ -144,7 +144,7 @@ def test_stiffness_override_and_missing_stiffness():
         to_mjcf(ex.robot, pose, 0.9 * ell)
     root = parse(to_mjcf(ex.robot, pose, 0.9 * ell, stiffness=500.0))
     assert {t.get("stiffness") for t in root.iter("spatial")} == {"500.0"}
-    with pytest.raises(ModelError, match=r"`stiffness` must be one number or have"):
+    with pytest.raises(ModelError, match=r"`stiffness` must be a number or have"):
         to_mjcf(ex.robot, pose, 0.9 * ell, stiffness=[1.0, 2.0])
     with pytest.raises(ModelError, match=r"`stiffness` must be finite and > 0"):
         to_mjcf(ex.robot, pose, 0.9 * ell, stiffness=-1.0)

@@ -70,7 +70,13 @@ from .model import Robot
 from .rotations import pose_from_transform
 from .statics import gravity_loads
 
-__all__ = ["ForwardSolution", "check_stiffness", "pose_errors", "solve_forward_statics"]
+__all__ = [
+    "ForwardSolution",
+    "check_rest_lengths",
+    "check_stiffness",
+    "pose_errors",
+    "solve_forward_statics",
+]
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -592,22 +598,40 @@ class _Pins:
         return out
 
 
-def _check_rest_lengths(robot: Robot, rest_lengths: Any) -> FloatArray:
+def check_rest_lengths(
+    robot: Robot, rest_lengths: Any, *, positive: bool = False
+) -> FloatArray:
+    """Rest lengths in m, shape (s,), finite (and > 0 with `positive`).
+
+    Raises
+    ------
+    ModelError
+        Naming the cables at fault; a NaN (a cable without stiffness has no
+        rest length) gets a hint.
+    """
     s = robot.num_cables
     try:
         u = np.asarray(rest_lengths, dtype=float)
     except (TypeError, ValueError) as err:
         raise ModelError(
-            f"`rest_lengths` must be numbers, got {rest_lengths!r}"
+            f"`rest_lengths` must be numbers, got {type(rest_lengths).__name__}"
         ) from err
     if u.shape != (s,):
-        raise ModelError(f"`rest_lengths` must have shape ({s},), got {u.shape}")
-    if not np.all(np.isfinite(u)):
-        bad = [robot.cable_names[i] for i in np.flatnonzero(~np.isfinite(u))[:5]]
         raise ModelError(
-            f"`rest_lengths` must be finite; not for cable(s) {', '.join(bad)}"
-            " (a cable without stiffness has no rest length: give `stiffness`)"
+            f"`rest_lengths` must have shape ({s},) (one per cable), got {u.shape}"
         )
+    bad = np.flatnonzero(~np.isfinite(u) | ((u <= 0) if positive else False))
+    if bad.size:
+        names = ", ".join(f"{robot.cable_names[i]!r} ({u[i]:.4g})" for i in bad[:5])
+        more = f" and {bad.size - 5} more" if bad.size > 5 else ""
+        hint = (
+            " (NaN: that cable has no stiffness, so no rest length; give the robot"
+            " stiffnesses, or pass `stiffness=` and rest lengths computed with it)"
+            if np.isnan(u[bad]).any()
+            else ""
+        )
+        want = "finite and > 0" if positive else "finite"
+        raise ModelError(f"`rest_lengths` must be {want}, got {names}{more}{hint}")
     return u
 
 
@@ -765,7 +789,7 @@ def solve_forward_statics(
 
     from .solve import check_external_forces
 
-    u = _check_rest_lengths(robot, rest_lengths)
+    u = check_rest_lengths(robot, rest_lengths)
     kappa = check_stiffness(robot, stiffness)
     n, d = robot.num_nodes, robot.dimension
     extra = check_external_forces(external_forces, [(n, d)])

@@ -73,6 +73,7 @@ from numpy.typing import ArrayLike
 
 from ._typing import FloatArray
 from .exceptions import ModelError
+from .forward import check_rest_lengths, check_stiffness
 from .io import write_atomic
 from .model import Robot
 from .rotations import pose_from_transform
@@ -154,63 +155,6 @@ class MujocoResult:
 
 
 # ----------------------------------------------------------------- checking
-def _check_rest_lengths(robot: Robot, rest_lengths: Any) -> FloatArray:
-    s = robot.num_cables
-    try:
-        u = np.asarray(rest_lengths, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise ModelError(
-            f"`rest_lengths` must be numbers, got {type(rest_lengths).__name__}"
-        ) from err
-    if u.shape != (s,):
-        raise ModelError(
-            f"`rest_lengths` must have shape ({s},) (one per cable), got {u.shape}"
-        )
-    bad = np.flatnonzero(~np.isfinite(u) | (u <= 0))
-    if bad.size:
-        names = ", ".join(f"{robot.cable_names[i]!r} ({u[i]:.4g})" for i in bad[:5])
-        more = f" and {bad.size - 5} more" if bad.size > 5 else ""
-        hint = (
-            " (NaN: that cable has no stiffness; give the robot stiffnesses, or pass"
-            " `stiffness=` and rest lengths computed with it)"
-            if np.isnan(u[bad]).any()
-            else ""
-        )
-        raise ModelError(
-            f"`rest_lengths` must be finite and > 0, got {names}{more}{hint}"
-        )
-    return u
-
-
-def _check_stiffness(robot: Robot, stiffness: Any) -> FloatArray:
-    s = robot.num_cables
-    if stiffness is None:
-        kappa = np.asarray(robot.stiffness, dtype=float)
-        missing = [robot.cable_names[i] for i in np.flatnonzero(np.isnan(kappa))]
-        if missing:
-            raise ModelError(
-                f"cables {missing[:5]}{' ...' if len(missing) > 5 else ''} have no"
-                " stiffness: give them one, or pass `stiffness=` (N/m, one number or"
-                f" one per cable, shape ({s},))"
-            )
-        return kappa
-    try:
-        kappa = np.asarray(stiffness, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise ModelError(
-            f"`stiffness` must be numbers, got {type(stiffness).__name__}"
-        ) from err
-    if kappa.ndim == 0:
-        kappa = np.full(s, float(kappa))
-    if kappa.shape != (s,):
-        raise ModelError(
-            f"`stiffness` must be one number or have shape ({s},), got {kappa.shape}"
-        )
-    if not np.all(np.isfinite(kappa) & (kappa > 0)):
-        raise ModelError(f"`stiffness` must be finite and > 0 (N/m), got {kappa}")
-    return kappa
-
-
 def _check_positive(value: Any, name: str, unit: str) -> float | None:
     if value is None:
         return None
@@ -365,8 +309,8 @@ def _build_mjcf(
     T = robot.check_poses(pose)
     X = robot._coordinates_from_transforms(T)
     robot.check_cable_lengths(X)
-    u = _check_rest_lengths(robot, rest_lengths)
-    kappa = _check_stiffness(robot, stiffness)
+    u = check_rest_lengths(robot, rest_lengths, positive=True)
+    kappa = check_stiffness(robot, stiffness)
     zeta = _check_positive(damping, "damping", "damping ratio")
     zeta = DAMPING_RATIO if zeta is None else zeta
     dt = _check_positive(timestep, "timestep", "s")
