@@ -591,6 +591,21 @@ def solve_problem(
             raise ModelError(
                 f"`warm_start` must have shape ({problem.num_cables},), got {warm_start.shape}"
             )
+
+    def dense(A: FloatArray) -> _qp.QPResult:
+        return _qp.solve_qp(
+            problem.weights,
+            A,
+            problem.p_b,
+            problem.lower,
+            problem.upper,
+            solver=solver,
+            warm_start=warm_start,
+            tol=tol,
+            time_limit=time_limit,
+            relax_weights=problem.lengths,
+        )
+
     if sp.issparse(problem.A_b):
         from ._sparse_qp import solve_qp_sparse
 
@@ -610,33 +625,10 @@ def solve_problem(
             relax_weights=problem.lengths,
         )
         if res.status == "error" and problem.num_cables <= DENSE_FALLBACK_CABLES:
-            dense = _qp.solve_qp(
-                problem.weights,
-                problem.A_b.toarray(),
-                problem.p_b,
-                problem.lower,
-                problem.upper,
-                solver=solver,
-                warm_start=warm_start,
-                tol=tol,
-                time_limit=time_limit,
-                relax_weights=problem.lengths,
-            )
-            if dense.status != "error":
-                res = dense
+            retry = dense(problem.A_b.toarray())
+            res = retry if retry.status != "error" else res
     else:
-        res = _qp.solve_qp(
-            problem.weights,
-            problem.A_b,
-            problem.p_b,
-            problem.lower,
-            problem.upper,
-            solver=solver,
-            warm_start=warm_start,
-            tol=tol,
-            time_limit=time_limit,
-            relax_weights=problem.lengths,
-        )
+        res = dense(problem.A_b)
     if res.status == "infeasible":
         raise InfeasibleError(
             _infeasible_message(problem, res),
