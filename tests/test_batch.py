@@ -9,6 +9,7 @@ poses where the active bounds change and poses that are infeasible.
 
 from __future__ import annotations
 
+import pickle
 import warnings
 
 import numpy as np
@@ -128,6 +129,11 @@ def test_lazy_solutions_are_certified_solutions() -> None:
     assert sol.checks["stationarity"] <= 1e-6
     assert traj.solutions[7] is sol  # built once
     assert len(traj.solutions[2:5]) == 3 and len(list(traj.solutions)) == 20
+    copy = pickle.loads(pickle.dumps(traj))  # a closure inside, pickled as a tuple
+    assert isinstance(copy.solutions, tuple) and len(copy.solutions) == 20
+    np.testing.assert_array_equal(
+        copy.solutions[7].force_densities, sol.force_densities
+    )
 
 
 def test_workers_split_the_trajectory(monkeypatch: pytest.MonkeyPatch) -> None:

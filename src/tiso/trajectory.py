@@ -327,6 +327,10 @@ class _Solutions(Sequence[StaticsSolution | None]):
     def __repr__(self) -> str:
         return f"<{len(self)} solutions>"
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        # pickled (or deep-copied) as the plain tuple of every solution
+        return (tuple, (tuple(self),))
+
 
 def _codes_from(sol: StaticsSolution) -> IntArray:
     """-1/0/+1 per cable: the bounds that hold with a nonzero multiplier."""
