@@ -423,6 +423,9 @@ class Robot:
             ]
         )
         set_("body_of_node", body_of_node)
+        local = np.concatenate([b.local_coordinates for b in bodies])
+        local.setflags(write=False)
+        set_("_local_coordinates", local)
         free = np.array(
             [k for k, b in enumerate(bodies) if not b.anchored], dtype=np.int64
         )
@@ -742,12 +745,10 @@ class Robot:
 
     def _coordinates_from_transforms(self, T: FloatArray) -> FloatArray:
         d = self.dimension
-        out = np.empty((self.num_nodes, d))
-        start = 0
-        for k, b in enumerate(self.bodies):
-            a = b.local_coordinates
-            out[start : start + len(a)] = a @ T[k, :d, :d].T + T[k, :d, d]
-            start += len(a)
+        b = self.body_of_node
+        local = self._local_coordinates  # type: ignore[attr-defined]
+        # x = R local + t for every node at once, R and t of the node's body
+        out: FloatArray = np.einsum("nij,nj->ni", T[b, :d, :d], local) + T[b, :d, d]
         return out
 
     def cable_lengths(self, pose: Any) -> FloatArray:
