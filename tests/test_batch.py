@@ -206,3 +206,16 @@ def test_a_wrong_guess_never_gives_a_wrong_answer() -> None:
             assert rel_diff(res.x[t], exact[t]) <= RTOL
         assert np.isnan(res.x[~res.solved]).all()
     assert 0 < solved < 20 * len(probs)  # some guesses fit, some do not
+
+
+def test_batched_trajectory_warns_about_reactions_and_checks_options() -> None:
+    """Even with pose 0 invalid: non-unique reactions warn, bad options raise."""
+    ex = tiso.load_example("spine2d-single")
+    poses = np.repeat(ex.poses, 150, axis=0)
+    poses[:, 1, 2] += np.linspace(0, 0.2, 150)
+    poses[0, 1] = poses[0, 0]  # zero-length cables
+    with pytest.warns(tiso.ReactionsNotUniqueWarning, match="not unique in 149 poses"):
+        traj = tiso.solve_trajectory(ex.robot, poses, batch=True, **ex.options)
+    assert traj.status[0] == "invalid" and traj.status.count("optimal") == 149
+    with pytest.raises(tiso.ModelError, match="`objective` weights must have shape"):
+        tiso.solve_trajectory(ex.robot, poses, batch=True, objective=np.ones(3))

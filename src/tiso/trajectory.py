@@ -41,6 +41,8 @@ from .solve import (
     StaticsSolution,
     _build_from_coordinates,
     _cable_limits,
+    _objective_weights,
+    _resolve_bounds,
     active_bound_codes,
     check_external_forces,
     solution_from_arrays,
@@ -445,15 +447,27 @@ def _solve_range(
         options["min_rest_length"],
         options["max_tension"],
     )
-    exact(0)  # validates every option the way a single pose does
+    # every option checked as a single pose checks it, even if pose 0 is invalid
+    kappa, names = np.asarray(robot.stiffness), robot.cable_names
+    _resolve_bounds(np.ones(s), kappa, *limits, names)
+    _objective_weights(options["objective"], np.ones(s), kappa, names)
+    exact(0)
     block = max(1, ASSEMBLY_ELEMENTS // max(m * s, 1))
-    with warnings.catch_warnings():
+    with warnings.catch_warnings():  # pose by pose solves warn once, below
         warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
         for start in range(1, T, block):
             stop = min(start + block, T)
             _solve_block(
                 robot, X, ext, options, limits, start, stop, tol, exact, state, out, bar
             )
+    if state.get("not_unique"):
+        warnings.warn(
+            f"the reactions at the pinned nodes are not unique in {state['not_unique']}"
+            " poses; the minimum-norm reactions are used. Add equal_reactions or"
+            " frictionless to make them unique.",
+            ReactionsNotUniqueWarning,
+            stacklevel=4,
+        )
     return out
 
 
@@ -487,14 +501,9 @@ def _solve_block(
         external_forces=None if ext is None else (ext if ext.ndim == 2 else ext[sl]),
         moment_reference=options["moment_reference"],
     )
-    if bp.reactions_unique is not None and not bp.reactions_unique.all():
-        warnings.warn(
-            "the reactions at the pinned nodes are not unique in some poses; the"
-            " minimum-norm reactions are used. Add equal_reactions or frictionless to"
-            " make them unique.",
-            ReactionsNotUniqueWarning,
-            stacklevel=4,
-        )
+    if bp.reactions_unique is not None:
+        not_unique = int(np.count_nonzero(~bp.reactions_unique & bp.usable))
+        state["not_unique"] = state.get("not_unique", 0) + not_unique
     pending = np.arange(stop - start)
     window = 64
     while pending.size:
