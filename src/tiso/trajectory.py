@@ -616,7 +616,8 @@ def solve_trajectory(
         to the tolerance.
     workers : int or None, optional
         Processes to spread a long trajectory over (default 1; None: one per
-        CPU core). Each solves a contiguous part of the poses.
+        CPU core). Each solves a contiguous part of at least
+        :data:`MIN_POSES_PER_WORKER` poses; no progress bar is shown then.
 
     Returns
     -------
