@@ -505,7 +505,7 @@ def _solve_block(
         not_unique = int(np.count_nonzero(~bp.reactions_unique & bp.usable))
         state["not_unique"] = state.get("not_unique", 0) + not_unique
     pending = np.arange(stop - start)
-    window = 64
+    window = state.get("window", 64)  # carried over from the previous block
     while pending.size:
         guess = state["guess"]
         if guess is not None:
@@ -530,6 +530,7 @@ def _solve_block(
                 pending = pending[~np.isin(pending, done)]
                 grow = done.size >= 0.75 * cand.size
                 window = min(2 * window, 1 << 16) if grow else max(8, window // 2)
+                state["window"] = window
         if pending.size:  # the first pose the guess did not fit: solve it alone
             exact(start + int(pending[0]))
             pending = pending[1:]
