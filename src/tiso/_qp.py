@@ -106,13 +106,7 @@ class _Scaled:
             x0 = self.Q @ z
         else:
             x0 = np.zeros(self.n)
-        # normalise the size of x, so that the solvers' absolute tolerances
-        # mean the same for mN and kN problems: x = sigma * d * x_hat
-        finite_lb = np.abs(self.lb[np.isfinite(self.lb)])
-        sigma = max(
-            float(np.abs(x0).max(initial=0.0)), float(finite_lb.max(initial=0.0))
-        )
-        self.sigma = sigma if sigma > 0 and np.isfinite(sigma) else 1.0
+        self.sigma = size_of_x(x0, self.lb)
         self.x0 = x0 / self.sigma
         self.b = self.b / self.sigma
         self.bk = self.bk / self.sigma
@@ -127,6 +121,15 @@ class _Scaled:
         lam = np.zeros(self.A.shape[0])
         lam[self.keep] = lam_keep
         return lam
+
+
+def size_of_x(x0: FloatArray, lb: FloatArray) -> float:
+    """sigma, the size x is divided by (x = sigma * d * x_hat), so that the
+    solvers' absolute tolerances mean the same for mN and kN problems: the
+    largest of the minimum-norm solution and the finite lower bounds."""
+    finite_lb = np.abs(lb[np.isfinite(lb)])
+    sigma = max(float(np.abs(x0).max(initial=0.0)), float(finite_lb.max(initial=0.0)))
+    return sigma if sigma > 0 and np.isfinite(sigma) else 1.0
 
 
 def _independent_rows(A: FloatArray) -> tuple[int, IntArray, FloatArray, FloatArray]:

@@ -60,7 +60,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
-from ._qp import QPResult, _significant
+from ._qp import QPResult, _significant, size_of_x
 from ._typing import FloatArray
 
 __all__ = ["solve_qp_sparse"]
@@ -305,12 +305,7 @@ class _SparseScaled:
         self.Ak2 = sp.csc_array(self.Ak.multiply(self.Ak))  # diag(A w A^T) = Ak2 w
         self.mean_diag = float(self.Ak2.sum()) / max(self.rank, 1)
         self.bk = self.b[keep]
-        # normalise the size of x, as _Scaled: x = sigma * d * x_hat
-        finite_lb = np.abs(self.lb[np.isfinite(self.lb)])
-        sigma = max(
-            float(np.abs(x0).max(initial=0.0)), float(finite_lb.max(initial=0.0))
-        )
-        self.sigma = sigma if sigma > 0 and np.isfinite(sigma) else 1.0
+        self.sigma = size_of_x(x0, self.lb)  # as _Scaled: x = sigma * d * x_hat
         self.x0 = x0 / self.sigma
         self.y0 = self.y0 / self.sigma
         self.b = self.b / self.sigma

@@ -18,6 +18,7 @@ the nodes, stacked by axis, and a positive force density is tension.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -253,13 +254,8 @@ class _BalancePattern:
     node_body: IntArray  # body row of each kept node
 
 
-_PATTERNS: dict[int, tuple[Robot, _BalancePattern]] = {}
-
-
+@functools.lru_cache(maxsize=64)  # robots are immutable and hash by identity
 def _balance_pattern(robot: Robot) -> _BalancePattern:
-    cached = _PATTERNS.get(id(robot))
-    if cached is not None and cached[0] is robot:
-        return cached[1]
     d = robot.dimension
     free = robot.free_bodies
     b = free.size
@@ -283,11 +279,7 @@ def _balance_pattern(robot: Robot) -> _BalancePattern:
     kept_nodes = np.flatnonzero(body >= 0)  # nodes are stored body by body
     node_body = body[kept_nodes]
     starts = np.searchsorted(node_body, np.arange(b))
-    pattern = _BalancePattern((d + nm) * b, tuple(ends), kept_nodes, starts, node_body)
-    if len(_PATTERNS) > 64:
-        _PATTERNS.clear()
-    _PATTERNS[id(robot)] = (robot, pattern)
-    return pattern
+    return _BalancePattern((d + nm) * b, tuple(ends), kept_nodes, starts, node_body)
 
 
 def _sum_per_body(pattern: _BalancePattern, values: FloatArray) -> FloatArray:
@@ -450,18 +442,13 @@ def reaction_system(
     return np.concatenate(rows, axis=1), rhs, basis
 
 
-_REACTION_PATTERNS: dict[int, tuple[Robot, tuple[Any, ...]]] = {}
-
-
+@functools.lru_cache(maxsize=64)
 def _reaction_pattern(
     robot: Robot,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
     """Pose-independent parts of the reaction system: the reaction directions
     (k, d), the force rows (d, v k), each column's direction (v k, d) and the
     equal_reactions rows (or None)."""
-    cached = _REACTION_PATTERNS.get(id(robot))
-    if cached is not None and cached[0] is robot:
-        return cached[1]
     d = robot.dimension
     pins = robot.pinned_nodes
     v = pins.size
@@ -484,11 +471,7 @@ def _reaction_pattern(
             E[:, first * nb : (first + 1) * nb] = np.eye(nb)
             E[:, pos[other] * nb : (pos[other] + 1) * nb] = -np.eye(nb)
             equal.append(E)
-    pattern = (basis, Gf, tiled, np.vstack(equal) if equal else None)
-    if len(_REACTION_PATTERNS) > 64:
-        _REACTION_PATTERNS.clear()
-    _REACTION_PATTERNS[id(robot)] = (robot, pattern)
-    return pattern
+    return basis, Gf, tiled, np.vstack(equal) if equal else None
 
 
 def reactions(

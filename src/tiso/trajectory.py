@@ -185,6 +185,11 @@ def _progress_bar(total: int, progress: bool | None) -> Any:
     return tqdm(total=total, unit="pose", delay=0.0 if progress else 1.0, leave=False)
 
 
+def _forces_at(ext: FloatArray | None, t: int | slice) -> FloatArray | None:
+    """The extra nodal forces of pose(s) t: constant (n, d) or per pose (T, n, d)."""
+    return ext if ext is None or ext.ndim == 2 else ext[t]
+
+
 def _check_workers(workers: Any) -> int:
     if workers is None:
         return os.cpu_count() or 1
@@ -233,10 +238,7 @@ def _solve_parallel(
     """Solve contiguous parts of the trajectory in worker processes."""
     from concurrent.futures import ProcessPoolExecutor
 
-    jobs = [
-        (robot, X[a:b], ext if ext is None or ext.ndim == 2 else ext[a:b], args)
-        for a, b in chunks
-    ]
+    jobs = [(robot, X[a:b], _forces_at(ext, slice(a, b)), args) for a, b in chunks]
     with ProcessPoolExecutor(max_workers=len(chunks)) as pool:
         parts = list(pool.map(_solve_chunk, jobs))
     return _Outcome(
@@ -396,16 +398,13 @@ def _solve_range(
     )
     state: dict[str, Any] = {"warm": None, "guess": None}
 
-    def ext_of(t: int) -> FloatArray | None:
-        return None if ext is None else (ext if ext.ndim == 2 else ext[t])
-
     def exact(t: int) -> None:
         sol = None
         try:
             problem = _build_from_coordinates(
                 robot,
                 X[t],
-                external_forces=ext_of(t),
+                external_forces=_forces_at(ext, t),
                 t0=time.perf_counter(),
                 **options,
             )
@@ -498,7 +497,7 @@ def _solve_block(
         if not isinstance(options["objective"], str)
         else options["objective"],
         limits=limits,
-        external_forces=None if ext is None else (ext if ext.ndim == 2 else ext[sl]),
+        external_forces=_forces_at(ext, sl),
         moment_reference=options["moment_reference"],
     )
     if bp.reactions_unique is not None:
@@ -677,9 +676,7 @@ def solve_trajectory(
             problem = _build_from_coordinates(
                 robot,
                 X[t],
-                external_forces=None
-                if ext is None
-                else (ext if ext.ndim == 2 else ext[t]),
+                external_forces=_forces_at(ext, t),
                 t0=time.perf_counter(),
                 **options,
             )

@@ -36,6 +36,7 @@ from ._typing import FloatArray
 from .exceptions import ModelError, TensegrityError
 from .forward import check_stiffness, pose_errors, solve_forward_statics
 from .model import Robot
+from .solve import _per_cable as per_cable
 
 __all__ = [
     "ENGINES",
@@ -575,19 +576,9 @@ def _describe(values: FloatArray, factor: float, unit: str) -> str:
 
 
 def _per_cable(value: Any, s: int, name: str) -> FloatArray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise ModelError(
-            f"`{name}` must be a number or numbers, got {value!r}"
-        ) from err
-    if arr.ndim == 0:
-        arr = np.full(s, float(arr))
-    if arr.shape != (s,):
-        raise ModelError(
-            f"`{name}` must be a number or have shape ({s},), got {arr.shape}"
-        )
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+    """A size per cable (scalar or (s,)), finite and >= 0."""
+    arr = per_cable(value, s, name, default=0.0)
+    if np.any(arr < 0):
         raise ModelError(f"`{name}` must be finite and >= 0, got {value!r}")
     return arr
 
