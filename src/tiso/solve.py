@@ -564,14 +564,7 @@ def solve_problem(
     if not tol_ok or isinstance(tol, bool | str):
         raise ModelError(f"`tol` must be a number in (0, 1e-4], got {tol!r}")
     tol = float(tol)
-    try:
-        limit_ok = float(time_limit) > 0
-    except (TypeError, ValueError):
-        limit_ok = False
-    if not limit_ok:
-        raise ModelError(
-            f"`time_limit` must be a number of seconds > 0, got {time_limit!r}"
-        )
+    _check_time_limit(time_limit)
     A_values = problem.A_b.data if sp.issparse(problem.A_b) else problem.A_b
     for what, arr in (
         ("A_b", A_values),
@@ -656,6 +649,17 @@ def solve_problem(
         solve_time=res.solve_time,
         tol=tol,
     )
+
+
+def _check_time_limit(time_limit: Any) -> None:
+    try:
+        limit_ok = float(time_limit) > 0
+    except (TypeError, ValueError):
+        limit_ok = False
+    if not limit_ok:
+        raise ModelError(
+            f"`time_limit` must be a number of seconds > 0, got {time_limit!r}"
+        )
 
 
 def residuals(A_b: Any, p_b: FloatArray, q: FloatArray) -> tuple[float, float]:
@@ -761,6 +765,61 @@ def solve_inverse_statics(
     SolverError
         If no solver returned a verified answer.
     """
+    t0 = time.perf_counter()
+    if (
+        solver == "auto"
+        and (sparse is None or sparse is False)
+        and robot.num_cables < SPARSE_MIN_CABLES
+        and moment_reference in MOMENT_REFERENCES
+    ):
+        tol = _compiled.check_tol(tol)
+        if type(time_limit) is not float or not time_limit > 0:
+            _check_time_limit(time_limit)
+        plan = _compiled.plan_for(
+            robot,
+            objective,
+            min_force_density,
+            min_rest_length,
+            max_tension,
+            moment_reference,
+        )
+        if plan is not None:
+            extra = None
+            if external_forces is not None:
+                extra = check_external_forces(
+                    external_forces, [(robot.num_nodes, robot.dimension)]
+                )
+            sol = _compiled.solve_pose(robot, pose, plan, extra, tol, t0)
+            if sol is not None:
+                return sol
+            sol = _solve_inverse_statics(
+                robot, pose, objective, min_force_density, min_rest_length,
+                max_tension, external_forces, solver, tol, moment_reference,
+                time_limit, sparse,
+            )  # fmt: skip
+            _compiled.remember(plan, sol)
+            return sol
+    return _solve_inverse_statics(
+        robot, pose, objective, min_force_density, min_rest_length, max_tension,
+        external_forces, solver, tol, moment_reference, time_limit, sparse,
+    )  # fmt: skip
+
+
+def _solve_inverse_statics(
+    robot: Robot,
+    pose: Any,
+    objective: Any,
+    min_force_density: Any,
+    min_rest_length: Any,
+    max_tension: Any,
+    external_forces: Any,
+    solver: str,
+    tol: float,
+    moment_reference: str,
+    time_limit: float,
+    sparse: bool | None,
+) -> StaticsSolution:
+    """The Python path: build the problem, then solve it with DAQP or Clarabel."""
     problem = build_inverse_statics(
         robot,
         pose,
@@ -853,3 +912,6 @@ def _infeasible_message(problem: StaticsProblem, res: _qp.QPResult) -> str:
             " actuators), lower min_force_density, or change the pose."
         )
     return f"infeasible ({res.kind or 'reason unknown'})"
+
+
+from . import _compiled  # noqa: E402  (it builds on this module)

@@ -25,7 +25,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import _batch, rotations
+from . import _compiled, rotations
+from ._qp import SOLVERS
 from ._typing import FloatArray, IntArray
 from .exceptions import (
     InfeasibleError,
@@ -40,10 +41,7 @@ from .solve import (
     SPARSE_MIN_CABLES,
     StaticsSolution,
     _build_from_coordinates,
-    _cable_limits,
-    _objective_weights,
-    _resolve_bounds,
-    active_bound_codes,
+    _check_time_limit,
     check_external_forces,
     solution_from_arrays,
     solve_problem,
@@ -204,13 +202,6 @@ def _check_workers(workers: Any) -> int:
     return int(workers)
 
 
-#: Fewest poses for which solve_trajectory batches by default: below, the
-#: exactly solved seed poses cost more than the batch saves.
-BATCH_MIN_POSES = 100
-
-#: Matrix entries assembled at a time along a trajectory (memory bound).
-ASSEMBLY_ELEMENTS = 1 << 18
-
 #: Fewest poses per worker process worth the cost of starting it.
 MIN_POSES_PER_WORKER = 2000
 
@@ -336,14 +327,6 @@ class _Solutions(Sequence[StaticsSolution | None]):
         return (tuple, (tuple(self),))
 
 
-def _codes_from(sol: StaticsSolution) -> IntArray:
-    """-1/0/+1 per cable: the bounds that hold with a nonzero multiplier."""
-    nu = sol.bound_multipliers
-    big = np.abs(nu) > 1e-6 * max(float(np.abs(nu).max(initial=0.0)), 1e-300)
-    act = np.array([a != "" for a in sol.active_bounds], dtype=bool)
-    return np.where(act & big, np.sign(nu), 0).astype(np.int8)
-
-
 def _warm_codes(sol: StaticsSolution) -> FloatArray:
     return np.array(
         [
@@ -382,7 +365,7 @@ def _solve_range(
 ) -> _Outcome:
     """Solve poses X (T, n, d): batched where it certifies, else one by one."""
     T, s = X.shape[0], robot.num_cables
-    m = int(_batch_rows(robot))
+    m = int(robot.free_bodies.size * (3 if robot.dimension == 2 else 6))
     out = _Outcome(
         q=np.full((T, s), np.nan),
         eq_multipliers=np.full((T, m), np.nan),
@@ -396,7 +379,7 @@ def _solve_range(
         solutions=[None] * T,
         batched=np.zeros(T, dtype=bool),
     )
-    state: dict[str, Any] = {"warm": None, "guess": None}
+    state: dict[str, Any] = {"warm": None}
 
     def exact(t: int) -> None:
         sol = None
@@ -429,39 +412,32 @@ def _solve_range(
             out.residuals[t] = sol.equilibrium_residual
             out.active[t] = sol.active_bounds
             state["warm"] = _warm_codes(sol)
-            state["guess"] = _codes_from(sol)
         if bar is not None:
             bar.update(1)
 
     weights = options["objective"]
     diagonal = isinstance(weights, str) or np.ndim(weights) == 1
     small = s < SPARSE_MIN_CABLES  # large problems are solved sparse, one by one
-    if not (batch and solver == "auto" and diagonal and small) or T == 1:
+    plan = None
+    if batch and solver == "auto" and diagonal and small:
+        plan = _compiled.plan_for(
+            robot,
+            options["objective"],
+            options["min_force_density"],
+            options["min_rest_length"],
+            options["max_tension"],
+            options["moment_reference"],
+        )
+    if plan is None:
         for t in range(T):
             exact(t)
         return out
-    limits = _cable_limits(
-        robot,
-        options["min_force_density"],
-        options["min_rest_length"],
-        options["max_tension"],
-    )
-    # every option checked as a single pose checks it, even if pose 0 is invalid
-    kappa, names = np.asarray(robot.stiffness), robot.cable_names
-    _resolve_bounds(np.ones(s), kappa, *limits, names)
-    _objective_weights(options["objective"], np.ones(s), kappa, names)
-    exact(0)
-    block = max(1, ASSEMBLY_ELEMENTS // max(m * s, 1))
     with warnings.catch_warnings():  # pose by pose solves warn once, below
         warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
-        for start in range(1, T, block):
-            stop = min(start + block, T)
-            _solve_block(
-                robot, X, ext, options, limits, start, stop, tol, exact, state, out, bar
-            )
-    if state.get("not_unique"):
+        not_unique = _solve_compiled(plan, X, ext, tol, exact, out, bar)
+    if not_unique:
         warnings.warn(
-            f"the reactions at the pinned nodes are not unique in {state['not_unique']}"
+            f"the reactions at the pinned nodes are not unique in {not_unique}"
             " poses; the minimum-norm reactions are used. Add equal_reactions or"
             " frictionless to make them unique.",
             ReactionsNotUniqueWarning,
@@ -470,100 +446,62 @@ def _solve_range(
     return out
 
 
-def _batch_rows(robot: Robot) -> int:
-    d = robot.dimension
-    return int(robot.free_bodies.size * (3 if d == 2 else 6))
+#: Poses per kernel call along a trajectory (the progress bar moves between).
+BLOCK_POSES = 4096
 
 
-def _solve_block(
-    robot: Robot,
+def _solve_compiled(
+    plan: _compiled.Plan,
     X: FloatArray,
     ext: FloatArray | None,
-    options: dict[str, Any],
-    limits: tuple[FloatArray, FloatArray, FloatArray],
-    start: int,
-    stop: int,
     tol: float,
     exact: Any,
-    state: dict[str, Any],
     out: _Outcome,
     bar: Any,
-) -> None:
-    sl = slice(start, stop)
-    bp = _batch.assemble(
-        robot,
-        X[sl],
-        weights=np.asarray(options["objective"], dtype=float)
-        if not isinstance(options["objective"], str)
-        else options["objective"],
-        limits=limits,
-        external_forces=_forces_at(ext, sl),
-        moment_reference=options["moment_reference"],
-    )
-    if bp.reactions_unique is not None:
-        not_unique = int(np.count_nonzero(~bp.reactions_unique & bp.usable))
-        state["not_unique"] = state.get("not_unique", 0) + not_unique
-    pending = np.arange(stop - start)
-    window = state.get("window", 64)  # carried over from the previous block
-    while pending.size:
-        guess = state["guess"]
-        if guess is not None:
-            cand = pending[bp.usable[pending]][:window]
-            if cand.size:
-                res = _batch.solve_batch(
-                    bp.A[cand],
-                    bp.b[cand],
-                    bp.weights[cand],
-                    bp.lower[cand],
-                    bp.upper[cand],
-                    guess=guess,
-                    tol=tol,
-                    max_iterations=3,
-                    keep=state.get("keep"),
-                )
-                state["keep"] = res.keep
-                done = cand[res.solved]
-                _record(out, bp, start, done, res, tol)
-                if bar is not None and done.size:
-                    bar.update(int(done.size))
-                pending = pending[~np.isin(pending, done)]
-                grow = done.size >= 0.75 * cand.size
-                window = min(2 * window, 1 << 16) if grow else max(8, window // 2)
-                state["window"] = window
-        if pending.size:  # the first pose the guess did not fit: solve it alone
-            exact(start + int(pending[0]))
-            pending = pending[1:]
-
-
-def _record(
-    out: _Outcome,
-    bp: Any,
-    start: int,
-    done: IntArray,
-    res: Any,
-    tol: float,
-) -> None:
-    if not done.size:
-        return
-    rows = start + done
-    q = res.x[res.solved]
-    out.q[rows] = q
-    out.eq_multipliers[rows] = res.eq_multipliers[res.solved]
-    out.bound_multipliers[rows] = res.bound_multipliers[res.solved]
-    out.checks[rows] = res.checks[res.solved]
-    out.iterations[rows] = res.iterations[res.solved]
-    out.batched[rows] = True
-    out.residuals[rows] = res.residuals[res.solved]
-    codes = active_bound_codes(q, bp.lower[done], bp.upper[done], tol)
-    labels = np.where(
-        codes > 0,
-        np.where(bp.upper_is_rest_length[done], "min_rest_length", "max_tension"),
-        np.where(codes < 0, "min_force_density", ""),
-    ).tolist()
-    for i, t in enumerate(rows.tolist()):
-        out.status[t] = "optimal"
-        out.messages[t] = "optimal solution found and verified"
-        out.active[t] = tuple(labels[i])
+) -> int:
+    """Solve poses with the compiled kernel, each from the previous pose's
+    active bounds; a pose it leaves unsolved is solved alone (and the kernel
+    goes on from its bounds), as is every invalid one. Returns how many
+    solved poses had reactions that were not unique."""
+    T, s, m = X.shape[0], plan.s, plan.m
+    c = 5 * s + m
+    not_unique = 0
+    t = 0
+    while t < T:
+        stop = min(T, t + BLOCK_POSES)
+        if ext is None:
+            E = _compiled._NONE
+        elif ext.ndim == 2:
+            E = np.ascontiguousarray(ext)[None]
+        else:
+            E = np.ascontiguousarray(ext[t:stop])
+        res, codes, _, done = _compiled._run(
+            plan, X[t:stop], E, tol, False, stop_at_failure=True
+        )
+        res, codes = res[:done], codes[:done]
+        ok = codes[:, s] == 0
+        rows = t + np.flatnonzero(ok)
+        out.q[rows] = res[ok, :s]
+        out.bound_multipliers[rows] = res[ok, 4 * s : 5 * s]
+        out.eq_multipliers[rows] = res[ok, 5 * s : c]
+        out.checks[rows] = res[ok, c : c + 3]
+        out.residuals[rows] = res[ok, c + 3]
+        out.iterations[rows] = res[ok, c + 5]
+        out.batched[rows] = True
+        not_unique += int(np.count_nonzero(res[ok, c + 6] == 1))
+        for i, row in zip(np.flatnonzero(ok).tolist(), rows.tolist(), strict=True):
+            out.status[row] = "optimal"
+            out.messages[row] = "optimal solution found and verified"
+            out.active[row] = plan.active_labels(codes[i, :s], _compiled._ACTIVE)
+        if bar is not None:
+            bar.update(int(ok.sum()))
+        for i in np.flatnonzero(~ok).tolist():  # invalid, or the one left unsolved
+            exact(t + i)
+            sol = out.solutions[t + i]
+            if sol is not None:
+                _compiled.remember(plan, sol)
+        t += done
+    return not_unique
 
 
 def solve_trajectory(
@@ -606,14 +544,15 @@ def solve_trajectory(
         stderr is a terminal and the run takes more than about a second,
         False (default) never.
     batch : bool or None, optional
-        Solve the poses together: all poses' matrices are assembled in one
-        vectorised pass and solved by a batched active-set method seeded
-        with the active bounds of exactly solved poses; each answer passes
-        the same certificate as a single pose, and every pose that does not
-        is solved on its own. False: one pose at a time. None (default):
-        together from :data:`BATCH_MIN_POSES` poses on, for robots below
-        ``SPARSE_MIN_CABLES`` cables. Either way the force densities agree
-        to the tolerance.
+        Solve the poses in one pass of the compiled kernel
+        (:mod:`tiso._kernel`): each pose is built, solved by an active-set
+        method started from the previous pose's active bounds, and passes
+        the same certificate as a single pose; a pose it leaves unsolved is
+        solved on its own (and the kernel goes on from its bounds), as is
+        every invalid pose. False: one pose at a time with DAQP. None
+        (default) or True: the kernel, for a diagonal objective, solver
+        "auto" and robots below ``SPARSE_MIN_CABLES`` cables. Either way
+        the force densities agree to the tolerance.
     workers : int or None, optional
         Processes to spread a long trajectory over (default 1; None: one per
         CPU core). Each solves a contiguous part of at least
@@ -634,6 +573,10 @@ def solve_trajectory(
     T = len(items)
     n, d = robot.num_nodes, robot.dimension
     ext = check_external_forces(external_forces, [(n, d), (T, n, d)])
+    if solver not in SOLVERS:
+        raise ModelError(f"`solver` must be one of {SOLVERS}, got {solver!r}")
+    tol = _compiled.check_tol(tol)
+    _check_time_limit(time_limit)
     workers = _check_workers(workers)
     X = _coordinates(robot, poses, items)
     lengths = np.linalg.norm(
@@ -649,7 +592,7 @@ def solve_trajectory(
     if batch not in (None, True, False):
         raise ModelError(f"`batch` must be True, False or None, got {batch!r}")
     if batch is None:
-        batch = T >= BATCH_MIN_POSES
+        batch = True
     args = (options, solver, tol, time_limit, warm_start, batch)
     chunks = _chunks(T, workers)
     if len(chunks) > 1:
@@ -693,7 +636,7 @@ def solve_trajectory(
             outcome.eq_multipliers[t],
             outcome.bound_multipliers[t],
             checks=checks,
-            solver="batch-active-set",
+            solver=_compiled.SOLVER_NAME,
             iterations=int(outcome.iterations[t]),
             solve_time=per_pose,
             tol=tol,

@@ -1,0 +1,469 @@
+"""The compiled path: what stays fixed for a robot and options, and the calls
+into :mod:`tiso._kernel` for one pose or many.
+
+A :class:`Plan` holds every pose-independent array the kernel needs (cable
+ends, where each column's nonzeros go, resolved per-cable limits, the
+reaction basis, the independent rows). It is built once per robot and set
+of options and cached; it also remembers the last pose's active bounds, so
+that repeated single-pose calls (a control loop) start from them.
+
+Everything here either returns an answer the kernel certified or None /
+a nonzero status, in which case the caller takes the Python path, which
+solves with DAQP or Clarabel and explains failures.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import _qp
+from ._typing import FloatArray, IntArray
+from .exceptions import ModelError, ReactionsNotUniqueWarning
+from .model import Robot
+from .solve import (
+    StaticsProblem,
+    StaticsSolution,
+    _cable_limits,
+    _objective_weights,
+    _resolve_bounds,
+    _row_labels,
+)
+from .statics import _balance_pattern, _reaction_pattern
+
+#: Active-set rounds allowed per pose before it is left to the Python path.
+MAX_ITERATIONS = 30
+
+SOLVER_NAME = "active-set"
+
+#: Labels by code: the source of an upper bound, and an active bound
+#: (index -1 is the lower bound).
+_UPPER = ("", "min_rest_length", "max_tension")
+_ACTIVE = ("", "min_rest_length", "max_tension", "min_force_density")
+
+
+@dataclass(eq=False)
+class Plan:
+    """Pose-independent inputs of the kernel for one robot and set of options
+    (packed as :func:`tiso._kernel.solve_poses` takes them)."""
+
+    robot: Robot
+    s: int
+    m: int
+    ints: IntArray
+    floats: FloatArray
+    entry_rows: IntArray
+    use_points: bool
+    kappa: FloatArray
+    c: FloatArray
+    u: FloatArray
+    f: FloatArray
+    objective: str
+    pins: int
+    reaction_rows: int  # equations of the reaction system
+    reaction_unknowns: int
+    n: int
+    d: int
+    b: int
+    pose_shape: tuple[int, int]
+    kept: IntArray | None = None  # found on the first pose solved
+    guess: np.ndarray | None = None  # the last pose's active bounds
+    labels: dict[tuple[int, bytes], tuple[str, ...]] = field(default_factory=dict)
+
+    @property
+    def width(self) -> int:
+        """Columns of the kernel's float output per pose."""
+        return 5 * self.s + self.m + 7
+
+    @property
+    def full_size(self) -> int:
+        s, m = self.s, self.m
+        return m * s + m + 4 * s + (self.n + self.b) * self.d
+
+    def active_labels(
+        self, codes: np.ndarray, names: tuple[str, ...]
+    ) -> tuple[str, ...]:
+        """Labels per cable of a row of int8 codes (cached: few patterns recur)."""
+        key = (id(names), codes.tobytes())
+        got = self.labels.get(key)
+        if got is None:
+            if len(self.labels) > 4096:
+                self.labels.clear()
+            got = self.labels[key] = tuple([names[k] for k in codes.tolist()])
+        return got
+
+
+def _key(value: Any) -> Any:
+    """A hashable stand-in for an option value (None, number, str or array)."""
+    if value is None or isinstance(value, str | bool | int | float):
+        return (type(value).__name__, value)
+    arr = np.asarray(value)
+    return ("array", arr.dtype.str, arr.shape, arr.tobytes())
+
+
+def plan_for(
+    robot: Robot,
+    objective: Any,
+    min_force_density: Any,
+    min_rest_length: Any,
+    max_tension: Any,
+    moment_reference: str,
+) -> Plan | None:
+    """The cached plan for these options; None where the kernel does not apply
+    (a full weight matrix). Raises ModelError for bad options, as the Python
+    path would."""
+    plans = _plans(robot)
+    raw = (objective, min_force_density, min_rest_length, max_tension, moment_reference)
+    try:
+        return plans[raw]
+    except (KeyError, TypeError):
+        pass
+    try:
+        key = tuple(_key(v) for v in raw[:4]) + (moment_reference,)
+    except (TypeError, ValueError):
+        return None
+    if key not in plans:
+        plans[key] = _build_plan(robot, *raw)
+    plan = plans[key]
+    try:
+        plans[raw] = plan
+    except TypeError:  # arrays in the options: only the value key
+        pass
+    return plan
+
+
+@functools.lru_cache(maxsize=64)  # robots are immutable and hash by identity
+def _plans(robot: Robot) -> dict[Any, Plan | None]:
+    return {}
+
+
+def _build_plan(
+    robot: Robot,
+    objective: Any,
+    min_force_density: Any,
+    min_rest_length: Any,
+    max_tension: Any,
+    moment_reference: str,
+) -> Plan | None:
+    s, d, n = robot.num_cables, robot.dimension, robot.num_nodes
+    names = robot.cable_names
+    kappa = np.asarray(robot.stiffness, dtype=float).copy()
+    c, u, f = _cable_limits(robot, min_force_density, min_rest_length, max_tension)
+    _resolve_bounds(np.ones(s), kappa, c, u, f, names)  # the same errors
+    weights, name = _objective_weights(objective, np.ones(s), kappa, names)
+    if weights.ndim != 1:
+        return None
+    if isinstance(objective, str):
+        mode, weights = (0 if objective == "energy" else 1), np.ones(s)
+    else:
+        mode = 2
+    pat = _balance_pattern(robot)
+    nm = 1 if d == 2 else 3
+    half = d + nm
+    entry_rows = np.full((s, 2 * half), -1, dtype=np.int64)
+    for end, (cols, _, _, rows, _) in enumerate(pat.ends):
+        entry_rows[cols, end * half : (end + 1) * half] = rows
+    free = robot.free_bodies
+    row_of_body = np.full(robot.num_bodies, -1, dtype=np.int64)
+    row_of_body[free] = np.arange(free.size)
+    node_row = row_of_body[robot.body_of_node]
+    P0 = robot.node_masses[:, None] * robot.gravity_vector[None, :] + robot.load_vectors
+    pins = robot.pinned_nodes.astype(np.int64)
+    if pins.size:
+        basis, _, _, E_rows = _reaction_pattern(robot)
+        E = np.zeros((0, pins.size * basis.shape[0])) if E_rows is None else E_rows
+    else:
+        basis, E = np.zeros((0, d)), np.zeros((0, 0))
+    use_points = moment_reference == "body"
+    header = [s, n, d, free.size, robot.num_bodies, pins.size, basis.shape[0]]
+    header += [E.shape[0], mode, int(use_points), 0]
+    ints = np.concatenate(
+        [
+            np.asarray(header, dtype=np.int64),
+            robot.cable_nodes[:, 0],
+            robot.cable_nodes[:, 1],
+            node_row,
+            pins,
+            robot.body_of_node,
+        ]
+    ).astype(np.int64)
+    local = robot._local_coordinates  # type: ignore[attr-defined]
+    floats = np.concatenate(
+        [
+            kappa,
+            c,
+            u,
+            f,
+            np.asarray(weights, dtype=float),
+            np.asarray(robot.eta, dtype=float),
+            np.ravel(P0),
+            np.ravel(basis),
+            np.ravel(E),
+            np.ravel(local),
+        ]  # fmt: skip
+    ).astype(float)
+    for a in (kappa, c, u, f, ints, floats, entry_rows):
+        a.setflags(write=False)
+    return Plan(
+        robot=robot,
+        s=s,
+        m=pat.num_rows,
+        ints=ints,
+        floats=floats,
+        entry_rows=entry_rows,
+        use_points=use_points,
+        kappa=kappa,
+        c=c,
+        u=u,
+        f=f,
+        objective=name,
+        pins=int(pins.size),
+        reaction_rows=d + nm + E.shape[0],
+        reaction_unknowns=int(pins.size * basis.shape[0]),
+        n=n,
+        d=d,
+        b=int(free.size),
+        pose_shape=(robot.num_bodies, robot.pose_size),
+    )
+
+
+def _kernel() -> Any:
+    global _KERNEL
+    if _KERNEL is None:
+        from . import _kernel as module
+
+        _KERNEL = module
+    return _KERNEL
+
+
+_KERNEL: Any = None
+_NONE = np.zeros((0, 0, 0))
+
+
+def _run(
+    plan: Plan,
+    X: FloatArray,
+    ext: FloatArray,
+    tol: float,
+    full: bool,
+    poses: FloatArray | None = None,
+    max_iterations: int = MAX_ITERATIONS,
+    guess: np.ndarray | None = None,
+    kept: IntArray | None = None,
+    stop_at_failure: bool = False,
+) -> tuple[FloatArray, np.ndarray, FloatArray, int]:
+    """One kernel call: (out, codes, full, poses done), see _kernel.solve_poses.
+    Starts from `guess` (default: the plan's last active bounds, updated)."""
+    T = X.shape[0]
+    out = np.empty((T, plan.width))
+    codes = np.empty((T, plan.s + 1), dtype=np.int8)
+    F = np.empty(plan.full_size if full else 0)
+    if kept is None:
+        kept = plan.kept if plan.kept is not None else _find_kept(plan, X, ext, poses)
+    if guess is None:
+        if plan.guess is None:
+            plan.guess = np.zeros(plan.s, dtype=np.int8)
+        guess = plan.guess
+    done = _kernel().solve_poses(
+        _NONE if poses is None else poses, X, ext, plan.ints, plan.floats,
+        plan.entry_rows, kept, guess, tol, max_iterations, stop_at_failure, out,
+        codes, F,
+    )  # fmt: skip
+    return out, codes, F, done
+
+
+def _find_kept(
+    plan: Plan, X: FloatArray, ext: FloatArray, poses: FloatArray | None
+) -> IntArray:
+    """Positions of independent rows (-1: dependent), from one pose's scaled A_b
+    (as tiso._qp does), remembered in the plan; every row is still checked by
+    the certificate. A pose that cannot be assembled keeps every row (and
+    leaves the choice to a later pose)."""
+    every = np.arange(plan.m, dtype=np.int64)
+    _, codes, F, _ = _run(
+        plan, X[:1], ext[:1], 1e-9, True, None if poses is None else poses[:1],
+        0, np.zeros(plan.s, dtype=np.int8), every,
+    )  # fmt: skip
+    if codes[0, plan.s] != _kernel().UNSOLVED:
+        return every
+    A, b, lower, upper, w = _full_parts(plan, F)[:5]
+    with np.errstate(all="ignore"):
+        S = _qp._Scaled(w, A, b, lower, upper)
+    kept = np.full(plan.m, -1, dtype=np.int64)
+    kept[np.sort(S.keep)] = np.arange(S.keep.size)
+    plan.kept = kept
+    return kept
+
+
+def _full_parts(plan: Plan, F: FloatArray) -> tuple[FloatArray, ...]:
+    """Views of the kernel's pose-0 arrays: A_b, p_b, lower, upper, weights,
+    upper-bound source, loads, moment points."""
+    s, m, n, d = plan.s, plan.m, plan.n, plan.d
+    o = m * s
+    q = o + m
+    return (
+        F[:o].reshape(m, s),
+        F[o:q],
+        F[q : q + s],
+        F[q + s : q + 2 * s],
+        F[q + 2 * s : q + 3 * s],
+        F[q + 3 * s : q + 4 * s],
+        F[q + 4 * s : q + 4 * s + n * d].reshape(n, d),
+        F[q + 4 * s + n * d :].reshape(plan.b, d),
+    )
+
+
+def coordinates(robot: Robot, poses: FloatArray) -> FloatArray:
+    """Node coordinates (T, n, d) of finite pose vectors (T, bodies, 3|6)."""
+    X = np.empty((poses.shape[0], robot.num_nodes, robot.dimension))
+    local = np.ascontiguousarray(robot._local_coordinates, dtype=np.float64)  # type: ignore[attr-defined]
+    _kernel().pose_coordinates(
+        np.ascontiguousarray(poses, dtype=np.float64), local, robot.body_of_node, X
+    )
+    return X
+
+
+def solve_pose(
+    robot: Robot,
+    pose: Any,
+    plan: Plan,
+    ext: FloatArray | None,
+    tol: float,
+    t0: float,
+) -> StaticsSolution | None:
+    """One pose through the kernel; None where the Python path must decide."""
+    shape = plan.pose_shape
+    arr: Any = pose
+    if not (isinstance(pose, np.ndarray) and pose.dtype == np.float64):
+        arr = None
+        if not isinstance(pose, Mapping):
+            try:
+                arr = np.asarray(pose, dtype=float)
+            except (TypeError, ValueError):
+                arr = None
+    X = np.empty((1, plan.n, plan.d))
+    poses = None
+    if arr is not None and (
+        arr.shape == shape or (arr.ndim == 1 and arr.size == shape[0] * shape[1])
+    ):
+        poses = np.ascontiguousarray(arr).reshape(1, *shape)
+    else:
+        X[0] = robot._coordinates_from_transforms(robot.check_poses(pose))
+    E = _NONE if ext is None else np.ascontiguousarray(ext)[None]
+    t1 = time.perf_counter()
+    out, codes, F, _ = _run(plan, X, E, tol, True, poses)
+    s, m = plan.s, plan.m
+    if codes[0, s] != 0:
+        return None  # (non-finite poses end here too: check_poses explains)
+    row = out[0]
+    c = 5 * s + m
+    unique = row[c + 6]
+    if unique == 1:
+        _warn_not_unique(plan, 1)
+    A, p_b, lower, upper, w, source, P, points = _full_parts(plan, F)
+    lengths = row[3 * s : 4 * s]
+    problem = _new(
+        StaticsProblem,
+        A_b=A,
+        p_b=p_b,
+        weights=w,
+        lower=lower,
+        upper=upper,
+        upper_source=plan.active_labels(source.astype(np.int8), _UPPER),
+        lengths=lengths,
+        stiffness=plan.kappa,
+        min_force_density=plan.c,
+        min_rest_length=plan.u,
+        max_tension=plan.f,
+        cable_names=robot.cable_names,
+        row_labels=_row_labels(robot),
+        objective=plan.objective,
+        coordinates=X[0],
+        loads=P,
+        moment_points=points if plan.use_points else None,
+        reactions_unique=None if not plan.pins else bool(unique == 0),
+        build_time=t1 - t0,
+    )
+    sol: StaticsSolution = _new(
+        StaticsSolution,
+        problem=problem,
+        force_densities=row[:s],
+        tensions=row[s : 2 * s],
+        cable_lengths=lengths,
+        rest_lengths=row[2 * s : 3 * s],
+        active_bounds=plan.active_labels(codes[0, :s], _ACTIVE),
+        equilibrium_residual=float(row[c + 3]),
+        relative_residual=float(row[c + 4]),
+        eq_multipliers=row[5 * s : c],
+        bound_multipliers=row[4 * s : 5 * s],
+        checks={
+            "stationarity": float(row[c + 2]),
+            "equality_residual": float(row[c]),
+            "bound_violation": float(row[c + 1]),
+        },
+        status="optimal",
+        message="optimal solution found and verified",
+        solver=SOLVER_NAME,
+        iterations=int(row[c + 5]),
+        solve_time=time.perf_counter() - t1,
+        build_time=t1 - t0,
+    )
+    return sol
+
+
+def _new(cls: Any, **fields: Any) -> Any:
+    """An instance of a frozen dataclass from all its fields, without the cost
+    of its generated __init__ (one setattr per field)."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(fields)
+    return obj
+
+
+def guess_from(sol: StaticsSolution) -> np.ndarray:
+    """-1/0/+1 per cable: the bounds of a solution that hold with a nonzero
+    multiplier (weakly active bounds count as free)."""
+    nu = sol.bound_multipliers
+    big = np.abs(nu) > 1e-6 * max(float(np.abs(nu).max(initial=0.0)), 1e-300)
+    act = np.array([a != "" for a in sol.active_bounds], dtype=bool)
+    out: np.ndarray = np.where(act & big, np.sign(nu), 0).astype(np.int8)
+    return out
+
+
+def remember(plan: Plan, sol: StaticsSolution) -> None:
+    """Start the plan's next kernel call from this solution's active bounds."""
+    plan.guess = guess_from(sol)
+
+
+def _warn_not_unique(plan: Plan, poses: int, stacklevel: int = 4) -> None:
+    what = (
+        f"in {poses} poses"
+        if poses > 1
+        else f"({plan.reaction_rows} independent equations for"
+        f" {plan.reaction_unknowns} unknowns)"
+    )
+    warnings.warn(
+        f"the reactions at the {plan.pins} pinned nodes are not unique {what}; the"
+        " minimum-norm reactions are used. Add equal_reactions or frictionless to"
+        " make them unique.",
+        ReactionsNotUniqueWarning,
+        stacklevel=stacklevel,
+    )
+
+
+def check_tol(tol: Any) -> float:
+    """`tol` as a float in (0, 1e-4]; ModelError otherwise."""
+    if type(tol) is float and 0 < tol <= 1e-4:
+        return tol
+    try:
+        ok = 0 < float(tol) <= 1e-4
+    except (TypeError, ValueError):
+        ok = False
+    if not ok or isinstance(tol, bool | str):
+        raise ModelError(f"`tol` must be a number in (0, 1e-4], got {tol!r}")
+    return float(tol)

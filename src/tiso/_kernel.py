@@ -1,0 +1,840 @@
+r"""The compiled per-pose pipeline: build, solve and certify in one pass.
+
+For each pose this does, in machine code (numba), what the Python path does
+with dozens of numpy calls: node coordinates, cable lengths, bounds and
+weights, pinned reactions, the balance rows :math:`A_b q = p_b`, scaling,
+the QP and its certificate. The QP
+
+.. math::
+
+    \min_y \tfrac12 |y|^2 \quad\text{s.t.}\quad \tilde A y = \tilde b,\quad
+    \tilde l \le y \le \tilde u
+
+(scaled variables y = q / d, d = diag(R)^(-1/2), rows of unit norm) is
+solved by the primal-dual active-set method of Hintermüller, Ito and
+Kunisch (2002): for the current guess of the active bounds, the equality
+QP has :math:`y_F = \tilde A_F^\top z` with
+:math:`\tilde A_F \tilde A_F^\top z = \tilde b - \tilde A y_{\mathcal A}`,
+one small Cholesky factorisation on the independent rows; the guess is
+updated from the primal and dual residuals until it repeats itself. A
+trajectory's poses start from the previous pose's active bounds, so most
+poses take one factorisation.
+
+Each column of A_b has nonzeros only in the rows of the (at most) two
+bodies its cable joins, so the matrix is held as its nonzeros per column
+(``entry_rows``) and never formed densely unless asked for.
+
+Every pose that converges is certified with exactly the conditions of
+:func:`tiso._qp.solve_qp` (equality residual on all rows, bounds, KKT
+signs, each to the relative tolerance). A pose that does not (not
+converged, singular, infeasible, invalid) gets a nonzero status and is
+solved by the Python path, which explains failures. Nothing here returns an
+unverified answer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+#: Status codes of :func:`solve_poses`.
+OK, UNSOLVED, BAD_LENGTH, BOUNDS_CONFLICT, BAD_REACTIONS, NOT_FINITE = range(6)
+
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+@_jit
+def pose_coordinates(poses, local, body_of_node, X):
+    """Node coordinates X (T, n, d) of pose vectors (T, bodies, 3|6).
+
+    2D poses are (x, y, gamma); 3D (x, y, z, phi_x, phi_y, phi_z) with
+    R = Rz Ry Rx, as :func:`tiso.rotations.transforms_from_poses`.
+    """
+    T, nb = poses.shape[0], poses.shape[1]
+    d = X.shape[2]
+    R = np.empty((nb, 3, 3))
+    for t in range(T):
+        for k in range(nb):
+            p = poses[t, k]
+            if d == 2:
+                c, s = math.cos(p[2]), math.sin(p[2])
+                R[k, 0, 0], R[k, 0, 1], R[k, 1, 0], R[k, 1, 1] = c, -s, s, c
+            else:
+                cx, sx = math.cos(p[3]), math.sin(p[3])
+                cy, sy = math.cos(p[4]), math.sin(p[4])
+                cz, sz = math.cos(p[5]), math.sin(p[5])
+                R[k, 0, 0] = cz * cy
+                R[k, 0, 1] = cz * sy * sx - sz * cx
+                R[k, 0, 2] = cz * sy * cx + sz * sx
+                R[k, 1, 0] = sz * cy
+                R[k, 1, 1] = sz * sy * sx + cz * cx
+                R[k, 1, 2] = sz * sy * cx - cz * sx
+                R[k, 2, 0] = -sy
+                R[k, 2, 1] = cy * sx
+                R[k, 2, 2] = cy * cx
+        for i in range(X.shape[1]):
+            k = body_of_node[i]
+            for a in range(d):
+                acc = 0.0
+                for e in range(d):
+                    acc += R[k, a, e] * local[i, e]
+                X[t, i, a] = acc + poses[t, k, a]
+
+
+@_jit
+def _cross_into(a, b, out, d):
+    """a x b (3D) or its z component (2D) into out[0:1|3]."""
+    if d == 2:
+        out[0] = a[0] * b[1] - a[1] * b[0]
+    else:
+        out[0] = a[1] * b[2] - a[2] * b[1]
+        out[1] = a[2] * b[0] - a[0] * b[2]
+        out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@_jit
+def _cholesky(N, L, m):
+    """Lower factor of N[:m, :m] into L; False if N is not positive definite."""
+    for i in range(m):
+        for j in range(i + 1):
+            acc = N[i, j]
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            if i == j:
+                if not acc > 0.0:
+                    return False
+                L[i, i] = math.sqrt(acc)
+            else:
+                L[i, j] = acc / L[j, j]
+    return True
+
+
+@_jit
+def _cholesky_solve(L, r, z, m):
+    """z = (L L^T)^-1 r."""
+    for i in range(m):
+        acc = r[i]
+        for k in range(i):
+            acc -= L[i, k] * z[k]
+        z[i] = acc / L[i, i]
+    for i in range(m - 1, -1, -1):
+        acc = z[i]
+        for k in range(i + 1, m):
+            acc -= L[k, i] * z[k]
+        z[i] = acc / L[i, i]
+
+
+@_jit
+def _reactions(Xt, P, pins, basis, E, G, rhs, N, L, w1, w2, rho, d):
+    """Minimum-norm pinned reactions added to P (see tiso.statics.reactions).
+
+    Returns 0 (unique), 1 (not unique) or -1: the well-conditioned normal
+    equations do not apply, or the reactions do not balance the loads.
+    """
+    v, nk, ne = pins.size, basis.shape[0], E.shape[0]
+    nm = 1 if d == 2 else 3
+    k = d + nm + ne
+    u = v * nk
+    centre = np.zeros(3)
+    for p in range(v):
+        for a in range(d):
+            centre[a] += Xt[pins[p], a]
+    for a in range(d):
+        centre[a] /= v
+    arm = np.zeros(3)
+    mom = np.zeros(3)
+    for p in range(v):
+        for a in range(d):
+            arm[a] = Xt[pins[p], a] - centre[a]
+        for c in range(nk):
+            col = p * nk + c
+            for a in range(d):
+                G[a, col] = basis[c, a]
+            _cross_into(arm, basis[c], mom, d)
+            for a in range(nm):
+                G[d + a, col] = mom[a]
+            for e in range(ne):
+                G[d + nm + e, col] = E[e, col]
+    for r in range(k):
+        rhs[r] = 0.0
+    for i in range(Xt.shape[0]):
+        for a in range(d):
+            arm[a] = Xt[i, a] - centre[a]
+            rhs[a] -= P[i, a]
+        _cross_into(arm, P[i], mom, d)
+        for a in range(nm):
+            rhs[d + a] -= mom[a]
+    wide = k < u
+    size = k if wide else u
+    for i in range(size):
+        for j in range(size):
+            acc = 0.0
+            if wide:
+                for c in range(u):
+                    acc += G[i, c] * G[j, c]
+            else:
+                for r in range(k):
+                    acc += G[r, i] * G[r, j]
+            N[i, j] = acc
+    if not _cholesky(N, L, size):
+        return -1
+    lo, hi = np.inf, 0.0
+    for i in range(size):
+        lo = min(lo, abs(L[i, i]))
+        hi = max(hi, abs(L[i, i]))
+    if not lo > 1e-3 * hi:
+        return -1
+    if wide:  # rho = G^T (G G^T)^-1 rhs
+        _cholesky_solve(L, rhs, w1, size)
+        for c in range(u):
+            acc = 0.0
+            for r in range(k):
+                acc += G[r, c] * w1[r]
+            rho[c] = acc
+    else:  # the unique least-squares solution
+        for c in range(u):
+            acc = 0.0
+            for r in range(k):
+                acc += G[r, c] * rhs[r]
+            w2[c] = acc
+        _cholesky_solve(L, w2, rho, size)
+    worst, big_g, big_rho, big_rhs = 0.0, 0.0, 0.0, 0.0
+    for c in range(u):
+        big_rho = max(big_rho, abs(rho[c]))
+    for r in range(k):
+        acc = -rhs[r]
+        for c in range(u):
+            acc += G[r, c] * rho[c]
+            big_g = max(big_g, abs(G[r, c]))
+        worst = max(worst, abs(acc))
+        big_rhs = max(big_rhs, abs(rhs[r]))
+    if not worst <= 1e-9 * max(big_rhs, big_g * big_rho, 1e-300):
+        return -1
+    for p in range(v):
+        for c in range(nk):
+            for a in range(d):
+                P[pins[p], a] += rho[p * nk + c] * basis[c, a]
+    return 1 if wide else 0
+
+
+@_jit
+def _normal_matrix(cp, cv, cn, free, N, mk):
+    """N = A_F A_F^T on the independent rows; column i of A has the cn[i]
+    nonzeros cv[i, :] in rows cp[i, :]."""
+    for p in range(mk):
+        for p2 in range(mk):
+            N[p, p2] = 0.0
+    for i in range(cn.size):
+        if not free[i]:
+            continue
+        for e in range(cn[i]):
+            p, v = cp[i, e], cv[i, e]
+            for e2 in range(cn[i]):
+                N[p, cp[i, e2]] += v * cv[i, e2]
+
+
+@_jit
+def _factor(N, L, mk, shift):
+    """Cholesky of N + shift I, the shift raised until the factorisation
+    succeeds (dependent active constraints)."""
+    for _ in range(4):
+        for p in range(mk):
+            N[p, p] += shift
+        ok = _cholesky(N, L, mk)
+        for p in range(mk):
+            N[p, p] -= shift
+        if ok:
+            return True
+        shift *= 1e3
+    return False
+
+
+@_jit
+def _solve_refined(N, L, r, z, work, mk, steps):
+    """z = N^-1 r with L the factor of N + shift I, refined against N itself:
+    each step shrinks the error by shift / eigenvalue on N's range, while the
+    part along a null space (dependent rows) stays of rounding size / shift."""
+    _cholesky_solve(L, r, z, mk)
+    for _ in range(steps):
+        for p in range(mk):
+            acc = r[p]
+            for p2 in range(mk):
+                acc -= N[p, p2] * z[p2]
+            work[p] = acc
+        _cholesky_solve(L, work, work, mk)
+        for p in range(mk):
+            z[p] += work[p]
+
+
+@_jit
+def _transpose_times(cp, cv, cn, z, g):
+    """g = A_k^T z over the independent rows."""
+    for i in range(cn.size):
+        acc = 0.0
+        for e in range(cn[i]):
+            acc += cv[i, e] * z[cp[i, e]]
+        g[i] = acc
+
+
+@_jit
+def _dual_value(bk, z, dz, step, g, h, lo, up, mk):
+    """theta(z + step dz) = b^T z' + sum_i min over lo <= y <= up of (y^2/2 - g'_i y)."""
+    val = 0.0
+    for p in range(mk):
+        val += bk[p] * (z[p] + step * dz[p])
+    for i in range(g.size):
+        gi = g[i] + step * h[i]
+        yi = min(max(gi, lo[i]), up[i])
+        val += 0.5 * yi * yi - gi * yi
+    return val
+
+
+@_jit
+def _solve_poses(
+    X,
+    P0,
+    ext,
+    cable_j,
+    cable_k,
+    node_row,
+    eta,
+    use_points,
+    entry_rows,
+    kept,
+    kappa,
+    c_min,
+    u_min,
+    f_max,
+    weight_mode,
+    weights,
+    pins,
+    basis,
+    E,
+    guess,
+    tol,
+    max_iterations,
+    stop_at_failure,
+    q,
+    tensions,
+    rest,
+    eq_mult,
+    bound_mult,
+    checks,
+    residual,
+    relative,
+    status,
+    iterations,
+    codes,
+    lengths,
+    unique,
+    full,
+):
+    """The kernel of :func:`solve_poses` on unpacked arguments."""
+    T, n, d = X.shape[0], X.shape[1], X.shape[2]
+    s = cable_j.size
+    b = eta.size
+    nm = 1 if d == 2 else 3
+    m = (d + nm) * b
+    ne = entry_rows.shape[1]
+    half = d + nm
+    mk = 0
+    for row in range(m):
+        if kept[row] >= 0:
+            mk += 1
+    v = pins.size
+    nk = basis.shape[0]
+    krows = d + nm + E.shape[0]
+    ku = max(krows, v * nk, 1)
+    G = np.zeros((max(krows, 1), max(v * nk, 1)))
+    rhs = np.zeros(ku)
+    Nr = np.zeros((ku, ku))
+    Lr = np.zeros((ku, ku))
+    w1 = np.zeros(ku)
+    w2 = np.zeros(ku)
+    rho_r = np.zeros(ku)
+
+    P = np.empty((n, d))
+    pts = np.zeros((max(b, 1), d))
+    vals = np.zeros((s, ne))
+    sv = np.zeros((s, ne))
+    bvec = np.zeros(m)
+    bs = np.zeros(m)
+    rown = np.zeros(m)
+    rho = np.zeros(m)
+    zero_row = np.zeros(m, dtype=np.bool_)
+    ell = np.zeros(s)
+    lo = np.zeros(s)
+    up = np.zeros(s)
+    src = np.zeros(s, dtype=np.int8)
+    w = np.zeros(s)
+    dcol = np.zeros(s)
+    lo_s = np.zeros(s)
+    up_s = np.zeros(s)
+    y = np.zeros(s)
+    yfix = np.zeros(s)
+    g = np.zeros(s)
+    nu = np.zeros(s)
+    at_lo = np.zeros(s, dtype=np.bool_)
+    at_up = np.zeros(s, dtype=np.bool_)
+    free = np.zeros(s, dtype=np.bool_)
+    h = np.zeros(s)
+    mk1 = max(mk, 1)
+    N = np.zeros((mk1, mk1))
+    L = np.zeros((mk1, mk1))
+    r = np.zeros(mk1)
+    z = np.zeros(mk1)
+    dz = np.zeros(mk1)
+    w3 = np.zeros(mk1)
+    bk = np.zeros(mk1)
+    cp = np.zeros((s, ne), dtype=np.int64)
+    cv = np.zeros((s, ne))
+    cn = np.zeros(s, dtype=np.int64)
+    lam = np.zeros(m)
+    res_all = np.zeros(m)
+    scale_all = np.zeros(m)
+    arm = np.zeros(3)
+    f = np.zeros(3)
+    mom = np.zeros(3)
+    cur = guess.copy()
+
+    for t in range(T):
+        Xt = X[t]
+        iterations[t] = 0
+        unique[t] = -1
+        # -- lengths (a zero length is the Python path's PoseError)
+        spread = 0.0
+        for a in range(d):
+            mean = 0.0
+            for i in range(n):
+                mean += Xt[i, a]
+            mean /= n
+            for i in range(n):
+                spread = max(spread, abs(Xt[i, a] - mean))
+        spread = max(spread, 1e-300)
+        bad = False
+        for i in range(s):
+            acc = 0.0
+            for a in range(d):
+                delta = Xt[cable_j[i], a] - Xt[cable_k[i], a]
+                acc += delta * delta
+            ell[i] = math.sqrt(acc)
+            lengths[t, i] = ell[i]
+            if ell[i] <= 1e-12 * spread:
+                bad = True
+        if bad:
+            status[t] = BAD_LENGTH
+            continue
+        # -- bounds and weights
+        for i in range(s):
+            lo[i] = c_min[i]
+            ub_u = np.inf
+            if not math.isnan(u_min[i]):
+                ub_u = kappa[i] * (ell[i] - u_min[i]) / ell[i]
+            ub_f = f_max[i] / ell[i]
+            up[i] = min(ub_u, ub_f)
+            src[i] = 0
+            if up[i] < np.inf:
+                src[i] = 1 if ub_u <= ub_f else 2
+            if weight_mode == 0:
+                w[i] = ell[i] * ell[i] / kappa[i]
+            elif weight_mode == 1:
+                w[i] = 1.0
+            else:
+                w[i] = weights[i]
+            if up[i] < lo[i]:
+                bad = True
+        if bad:
+            status[t] = BOUNDS_CONFLICT
+            continue
+        # -- loads, pinned reactions
+        te = t if ext.shape[0] == T else 0
+        for i in range(n):
+            for a in range(d):
+                P[i, a] = P0[i, a] + (ext[te, i, a] if ext.shape[0] > 0 else 0.0)
+        if v:
+            got = _reactions(Xt, P, pins, basis, E, G, rhs, Nr, Lr, w1, w2, rho_r, d)
+            if got < 0:
+                status[t] = BAD_REACTIONS
+                continue
+            unique[t] = got
+        # -- moment points, balance rows
+        for k in range(b):
+            for a in range(d):
+                pts[k, a] = 0.0
+        if use_points:
+            for i in range(n):
+                k = node_row[i]
+                if k >= 0:
+                    for a in range(d):
+                        pts[k, a] += Xt[i, a]
+            for k in range(b):
+                for a in range(d):
+                    pts[k, a] /= eta[k]
+        for row in range(m):
+            bvec[row] = 0.0
+        for i in range(n):
+            k = node_row[i]
+            if k < 0:
+                continue
+            for a in range(d):
+                bvec[a * b + k] += P[i, a]
+                arm[a] = Xt[i, a] - pts[k, a]
+            _cross_into(arm, P[i], mom, d)
+            for a in range(nm):
+                bvec[d * b + a * b + k] += mom[a]
+        for i in range(s):
+            for end in range(2):
+                node = cable_j[i] if end == 0 else cable_k[i]
+                if entry_rows[i, end * half] < 0:
+                    for e in range(half):
+                        vals[i, end * half + e] = 0.0
+                    continue
+                k = node_row[node]
+                sign = 1.0 if end == 0 else -1.0
+                for a in range(d):
+                    f[a] = sign * (Xt[cable_j[i], a] - Xt[cable_k[i], a])
+                    arm[a] = Xt[node, a] - pts[k, a]
+                _cross_into(arm, f, mom, d)
+                for a in range(d):
+                    vals[i, end * half + a] = f[a]
+                for a in range(nm):
+                    vals[i, end * half + d + a] = mom[a]
+        # -- scaling: unit weights, rows of unit infinity norm
+        for row in range(m):
+            rown[row] = 0.0
+        for i in range(s):
+            dcol[i] = 1.0 / math.sqrt(w[i])
+            for e in range(ne):
+                row = entry_rows[i, e]
+                if row >= 0:
+                    rown[row] = max(rown[row], abs(vals[i, e] * dcol[i]))
+        top = 0.0
+        for row in range(m):
+            top = max(top, rown[row])
+        for row in range(m):
+            zero_row[row] = rown[row] <= 1e-12 * top
+            rho[row] = 1.0 / max(top, 1e-300) if zero_row[row] else 1.0 / rown[row]
+            bs[row] = rho[row] * bvec[row]
+        finite = True
+        for row in range(m):
+            finite = finite and math.isfinite(bs[row])
+        for i in range(s):
+            for e in range(ne):
+                row = entry_rows[i, e]
+                if row >= 0 and not zero_row[row]:
+                    sv[i, e] = vals[i, e] * dcol[i] * rho[row]
+                    finite = finite and math.isfinite(sv[i, e])
+                else:
+                    sv[i, e] = 0.0
+            lo_s[i] = lo[i] / dcol[i]
+            up_s[i] = up[i] / dcol[i]
+            finite = finite and math.isfinite(lo_s[i]) and not math.isnan(up_s[i])
+        if not finite:
+            status[t] = NOT_FINITE
+            continue
+        if full.size and t == 0:  # A_b, p_b, bounds, weights, source, loads, points
+            for row in range(m * s):
+                full[row] = 0.0
+            for i in range(s):
+                for e in range(ne):
+                    row = entry_rows[i, e]
+                    if row >= 0:
+                        full[row * s + i] = vals[i, e]
+            o = m * s
+            for row in range(m):
+                full[o + row] = bvec[row]
+            o += m
+            for i in range(s):
+                full[o + i] = lo[i]
+                full[o + s + i] = up[i]
+                full[o + 2 * s + i] = w[i]
+                full[o + 3 * s + i] = src[i]
+            o += 4 * s
+            for i in range(n):
+                for a in range(d):
+                    full[o + i * d + a] = P[i, a]
+            o += n * d
+            for k in range(b):
+                for a in range(d):
+                    full[o + k * d + a] = pts[k, a]
+        # -- the nonzeros of each column in the independent rows
+        base = 0.0  # mean diagonal of A_k A_k^T: the scale of every shift
+        for i in range(s):
+            cnt = 0
+            for e in range(ne):
+                row = entry_rows[i, e]
+                if row >= 0 and kept[row] >= 0 and sv[i, e] != 0.0:
+                    cp[i, cnt] = kept[row]
+                    cv[i, cnt] = sv[i, e]
+                    base += sv[i, e] * sv[i, e]
+                    cnt += 1
+            cn[i] = cnt
+        base = max(base / mk1, 1e-300)
+        for row in range(m):
+            if kept[row] >= 0:
+                bk[kept[row]] = bs[row]
+        # -- start: the equality QP of the guessed active bounds (cold: none)
+        for i in range(s):
+            at_lo[i] = cur[i] < 0 and math.isfinite(lo_s[i])
+            at_up[i] = cur[i] > 0 and math.isfinite(up_s[i]) and not at_lo[i]
+            yfix[i] = lo_s[i] if at_lo[i] else (up_s[i] if at_up[i] else 0.0)
+            free[i] = not (at_lo[i] or at_up[i])
+        for p in range(mk):
+            r[p] = bk[p]
+        for i in range(s):
+            if not free[i]:
+                for e in range(cn[i]):
+                    r[cp[i, e]] -= cv[i, e] * yfix[i]
+        _normal_matrix(cp, cv, cn, free, N, mk)
+        if _factor(N, L, mk, 1e-11 * base):
+            _solve_refined(N, L, r, z, dz, mk, 1)
+        else:
+            for p in range(mk):
+                z[p] = 0.0
+        # -- semismooth Newton on the dual: y = clip(A^T z), ascent on theta(z)
+        converged = False
+        for it in range(max_iterations):
+            iterations[t] = it + 1
+            _transpose_times(cp, cv, cn, z, g)
+            for i in range(s):
+                y[i] = min(max(g[i], lo_s[i]), up_s[i])
+                free[i] = lo_s[i] < g[i] < up_s[i]
+            for p in range(mk):
+                r[p] = bk[p]
+                dz[p] = abs(bk[p])
+            for i in range(s):
+                for e in range(cn[i]):
+                    r[cp[i, e]] -= cv[i, e] * y[i]
+                    dz[cp[i, e]] += abs(cv[i, e] * y[i])
+            worst, size = 0.0, 0.0
+            for p in range(mk):
+                worst = max(worst, abs(r[p]))
+                size = max(size, dz[p])
+            if not math.isfinite(worst):
+                break
+            if worst <= 0.1 * tol * max(size, 1e-300):
+                converged = True
+                break
+            _normal_matrix(cp, cv, cn, free, N, mk)
+            if not _factor(N, L, mk, 1e-12 * base):
+                break
+            _solve_refined(N, L, r, dz, w3, mk, 1)
+            _transpose_times(cp, cv, cn, dz, h)
+            slope = 0.0
+            for p in range(mk):
+                slope += r[p] * dz[p]
+            theta0 = _dual_value(bk, z, dz, 0.0, g, h, lo_s, up_s, mk)
+            step = 1.0
+            for _ in range(40):
+                theta = _dual_value(bk, z, dz, step, g, h, lo_s, up_s, mk)
+                if theta >= theta0 + 1e-4 * step * slope:
+                    break
+                step *= 0.5
+            for p in range(mk):
+                z[p] += step * dz[p]
+        if not converged:
+            status[t] = UNSOLVED
+            if stop_at_failure:
+                return t + 1
+            continue
+        for i in range(s):
+            at_lo[i] = g[i] <= lo_s[i]
+            at_up[i] = g[i] >= up_s[i] and not at_lo[i]
+        # -- the certificate, on every row (as tiso._qp._certify)
+        for row in range(m):
+            lam[row] = -z[kept[row]] if kept[row] >= 0 else 0.0
+            res_all[row] = -bs[row]
+            scale_all[row] = 0.0
+        ns = 0.0
+        for i in range(s):
+            acc = 0.0
+            acc_abs = 0.0
+            for e in range(ne):
+                row = entry_rows[i, e]
+                if row >= 0:
+                    res_all[row] += sv[i, e] * y[i]
+                    scale_all[row] += abs(sv[i, e]) * abs(y[i])
+                    acc += sv[i, e] * lam[row]
+                    acc_abs += abs(sv[i, e]) * abs(lam[row])
+            nu[i] = -(y[i] + acc)
+            ns = max(ns, abs(y[i]), acc_abs)
+        ns = max(ns, 1e-300)
+        finite = True
+        for i in range(s):
+            finite = finite and math.isfinite(y[i]) and math.isfinite(nu[i])
+        if not finite:
+            status[t] = UNSOLVED
+            if stop_at_failure:
+                return t + 1
+            continue
+        eq_scale, worst = 0.0, 0.0
+        for row in range(m):
+            eq_scale = max(eq_scale, abs(bs[row]), scale_all[row])
+            worst = max(worst, abs(res_all[row]))
+        eq_res = worst / max(eq_scale, 1e-300)
+        xs = 0.0
+        for i in range(s):
+            xs = max(xs, abs(y[i]))
+            if math.isfinite(lo_s[i]):
+                xs = max(xs, abs(lo_s[i]))
+        xs = max(xs, 1e-300)
+        viol, stat = 0.0, 0.0
+        for i in range(s):
+            gap_lo = y[i] - lo_s[i]
+            gap_up = up_s[i] - y[i]
+            viol = max(viol, -gap_lo, -gap_up)
+            near_lo = gap_lo <= 1e3 * tol * xs
+            near_up = gap_up <= 1e3 * tol * xs
+            if near_lo and near_up:
+                wrong = 0.0
+            elif near_lo:
+                wrong = max(nu[i], 0.0)
+            elif near_up:
+                wrong = max(-nu[i], 0.0)
+            else:
+                wrong = abs(nu[i])
+            stat = max(stat, wrong)
+        viol = max(viol, 0.0) / xs
+        stat /= ns
+        if not (eq_res <= tol and viol <= tol and stat <= 1e3 * tol):
+            status[t] = UNSOLVED
+            if stop_at_failure:
+                return t + 1
+            continue
+        # -- certified: the answer in the caller's units
+        status[t] = OK
+        checks[t, 0], checks[t, 1], checks[t, 2] = eq_res, viol, stat
+        qmax = 0.0
+        for i in range(s):
+            q[t, i] = dcol[i] * y[i]
+            tensions[t, i] = q[t, i] * ell[i]
+            rest[t, i] = ell[i] - tensions[t, i] / kappa[i]
+            bound_mult[t, i] = nu[i] / dcol[i]
+            qmax = max(qmax, abs(q[t, i]))
+            cur[i] = -1 if at_lo[i] else (1 if at_up[i] else 0)
+        worst, size = 0.0, 0.0
+        for row in range(m):
+            eq_mult[t, row] = rho[row] * lam[row]
+            worst = max(worst, abs(res_all[row]) / rho[row])
+            size = max(size, abs(bvec[row]))
+        for row in range(m):
+            res_all[row] = 0.0
+        for i in range(s):
+            for e in range(ne):
+                row = entry_rows[i, e]
+                if row >= 0:
+                    res_all[row] += abs(vals[i, e]) * abs(q[t, i])
+        for row in range(m):
+            size = max(size, res_all[row])
+        residual[t] = worst
+        relative[t] = worst / max(size, 1e-300)
+        # active bounds as tiso.solve.active_bound_codes labels them
+        floor = 1e-3 * max(qmax, 1e-300)
+        for i in range(s):
+            code = 0
+            if q[t, i] - lo[i] <= 10 * tol * max(abs(lo[i]), floor):
+                code = -1
+            if up[i] < np.inf and up[i] - q[t, i] <= 10 * tol * max(abs(up[i]), floor):
+                code = src[i]
+            codes[t, i] = code
+        for i in range(s):
+            guess[i] = cur[i]
+    return T
+
+
+#: Columns of the float output per pose after the 5 s + m of the vectors.
+EXTRA_COLUMNS = 7
+HEADER = 11  # integers ahead of the index arrays in ``ints``
+
+
+@_jit
+def solve_poses(
+    poses, X, ext, ints, floats, entry_rows, kept, guess, tol, max_iterations,
+    stop_at_failure, out, codes, full,
+):  # fmt: skip
+    """Solve and certify the inverse statics QP of T poses; see the module docstring.
+
+    Parameters
+    ----------
+    poses : ndarray, shape (T, bodies, 3|6) or (0, ...)
+        Pose vectors; if given, X is computed from them (else X is input).
+    X : ndarray, shape (T, n, d)
+        Node coordinates in m.
+    ext : ndarray, shape (T, n, d), (1, n, d) or (0, n, d)
+        Extra nodal loads in N, per pose, constant or none.
+    ints : ndarray of int64
+        s, n, d, b, bodies, v, k, e, weight mode (0 energy, 1 unit, 2 given),
+        moments about body points (0/1), 0; then cable end nodes j and k (s
+        each), each node's balanced-body row (n, -1: anchored), the pinned
+        nodes (v) and each node's body (n).
+    floats : ndarray of float64
+        stiffness, c, u_min (NaN: none), tension limit (inf: none) and
+        weights (s each); nodes per balanced body (b); constant loads
+        (n d); reaction basis (k d); equal_reactions rows (e v k); node
+        coordinates in their bodies' frames (n d).
+    entry_rows : ndarray of int64, shape (s, 2 (d + nm))
+        The row of each nonzero of a column of A_b (end j's forces and
+        moments, then end k's; -1: none).
+    kept : ndarray of int64, shape (m,)
+        Position of each row among the independent rows (-1: dropped).
+    guess : ndarray of int8, shape (s,)
+        Active bounds to start from (-1 lower, +1 upper); overwritten with
+        each certified pose's.
+    out : ndarray, shape (T, 5 s + m + 7)
+        Per pose: q, tensions, rest lengths, lengths, bound multipliers (< 0
+        at a lower bound), equality multipliers, then the checks (3: equality
+        residual, bound violation, stationarity), max |A_b q - p_b|, the
+        relative residual, iterations and reactions (0 unique, 1 not, -1
+        none).
+    codes : ndarray of int8, shape (T, s + 1)
+        Per pose: each cable's active bound (0 none, -1 lower, 1 u_min, 2
+        tension limit), then the status (:data:`OK`, ...).
+    full : ndarray, shape (m s + m + 4 s + n d + b d,) or (0,)
+        For pose 0: A_b, p_b, lower and upper bounds, weights, the source of
+        each upper bound (0, 1 u_min, 2 tension limit), loads and moment
+        points.
+
+    Returns
+    -------
+    int
+        Poses done: T, or with ``stop_at_failure`` one past the first pose
+        left unsolved (the caller solves it and goes on from its bounds).
+    """
+    s, n, d, b = ints[0], ints[1], ints[2], ints[3]
+    v, k, e = ints[5], ints[6], ints[7]
+    o = HEADER
+    cable_j = ints[o : o + s]
+    cable_k = ints[o + s : o + 2 * s]
+    node_row = ints[o + 2 * s : o + 2 * s + n]
+    pins = ints[o + 2 * s + n : o + 2 * s + n + v]
+    body_of_node = ints[o + 2 * s + n + v : o + 2 * s + 2 * n + v]
+    kappa = floats[0:s]
+    c_min = floats[s : 2 * s]
+    u_min = floats[2 * s : 3 * s]
+    f_max = floats[3 * s : 4 * s]
+    weights = floats[4 * s : 5 * s]
+    o = 5 * s
+    eta = floats[o : o + b]
+    o += b
+    P0 = floats[o : o + n * d].reshape(n, d)
+    o += n * d
+    basis = floats[o : o + k * d].reshape(k, d)
+    o += k * d
+    E = floats[o : o + e * v * k].reshape(e, v * k)
+    o += e * v * k
+    local = floats[o : o + n * d].reshape(n, d)
+    if poses.shape[0]:
+        pose_coordinates(poses, local, body_of_node, X)
+    m = out.shape[1] - 5 * s - EXTRA_COLUMNS
+    c = 5 * s + m
+    return _solve_poses(
+        X, P0, ext, cable_j, cable_k, node_row, eta, ints[9] == 1, entry_rows,
+        kept, kappa, c_min, u_min, f_max, ints[8], weights, pins, basis, E,
+        guess, tol, max_iterations, stop_at_failure,
+        out[:, 0:s], out[:, s : 2 * s], out[:, 2 * s : 3 * s],
+        out[:, 5 * s : 5 * s + m], out[:, 4 * s : 5 * s],
+        out[:, c : c + 3], out[:, c + 3], out[:, c + 4], codes[:, s], out[:, c + 5],
+        codes[:, 0:s], out[:, 3 * s : 4 * s], out[:, c + 6], full,
+    )  # fmt: skip

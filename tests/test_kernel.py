@@ -1,0 +1,360 @@
+"""The compiled kernel equals the Python (DAQP) path, pose by pose.
+
+``solve_trajectory(batch=True)`` (the default) and ``solve_inverse_statics``
+(solver "auto") build, solve and certify each pose in the compiled kernel;
+``batch=False`` and ``solver="daqp"`` take the Python path. Both must give
+the same status for every pose and the same force densities to the
+certificate's tolerance, including poses where the active bounds change and
+poses that are infeasible.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pickle
+import warnings
+
+import numpy as np
+import pytest
+
+import tiso
+from test_properties import DIMS, SEEDS, make_case, perturbed_trajectory
+from tiso import _compiled, _kernel, statics, trajectory
+from tiso.robots.chain import chain_example
+
+RTOL = 1e-9
+
+
+def rel_diff(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest difference relative to the largest entry of the reference."""
+    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
+
+
+def resample(poses: np.ndarray, T: int) -> np.ndarray:
+    """T poses interpolated linearly along a trajectory's pose vectors."""
+    s = np.linspace(0, len(poses) - 1, T)
+    i = np.minimum(s.astype(int), len(poses) - 2)
+    w = (s - i)[:, None, None]
+    return (1 - w) * poses[i] + w * poses[i + 1]
+
+
+def assert_same(fast: tiso.TrajectorySolution, slow: tiso.TrajectorySolution) -> None:
+    assert fast.status == slow.status
+    for t, st in enumerate(slow.status):
+        if st == "optimal":
+            assert rel_diff(fast.force_densities[t], slow.force_densities[t]) <= RTOL
+            assert fast.active_bounds[t] == slow.active_bounds[t], t
+        else:
+            assert np.isnan(fast.force_densities[t]).all()
+            assert fast.messages[t] == slow.messages[t]
+
+
+@pytest.mark.parametrize("name", tiso.EXAMPLE_NAMES)
+def test_examples_batched_equals_single_pose(name: str) -> None:
+    ex = tiso.load_example(name)
+    poses = resample(ex.poses, 60) if ex.num_poses > 1 else ex.poses
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tiso.ReactionsNotUniqueWarning)
+        fast = tiso.solve_trajectory(ex.robot, poses, batch=True, **ex.options)
+        slow = tiso.solve_trajectory(ex.robot, poses, batch=False, **ex.options)
+    assert_same(fast, slow)
+    assert fast.success
+    if ex.num_poses > 1:  # the batch did the work, not the fallback
+        solvers = [fast.solutions[t].solver for t in range(len(poses))]
+        assert solvers.count(_compiled.SOLVER_NAME) >= len(poses) // 2
+
+
+@pytest.mark.parametrize("pinned", [False, True])
+@pytest.mark.parametrize("dim", DIMS)
+@pytest.mark.parametrize("seed", SEEDS[:5])
+def test_random_trajectories_with_changing_and_infeasible_poses(
+    seed: int, dim: int, pinned: bool
+) -> None:
+    case = make_case(seed, dim, pinned)
+    rng = np.random.default_rng([seed, dim, int(pinned), 11])
+    poses = perturbed_trajectory(case, rng, T=40)
+    # tension limits at the first pose's tensions: along the walk some
+    # cables hit them (active set changes), some poses cannot be held
+    first = tiso.solve_inverse_statics(case.robot, poses[0], **case.opts)
+    opts = {
+        **case.opts,
+        "min_rest_length": np.zeros(case.robot.num_cables),
+        "max_tension": np.maximum(first.tensions * 1.02, 1e-3),
+    }
+    fast = tiso.solve_trajectory(case.robot, poses, batch=True, **opts)
+    slow = tiso.solve_trajectory(case.robot, poses, batch=False, **opts)
+    assert_same(fast, slow)
+    for t in range(len(poses)):  # and each against a fresh single-pose solve
+        try:
+            single = tiso.solve_inverse_statics(case.robot, poses[t], **opts)
+        except tiso.InfeasibleError:
+            assert fast.status[t] == "infeasible"
+            continue
+        assert rel_diff(fast.force_densities[t], single.force_densities) <= RTOL
+
+
+def test_random_trajectories_exercise_changes_and_failures() -> None:
+    """The cases above are not trivial: bounds change and some poses fail."""
+    changes = failures = 0
+    for seed in SEEDS[:5]:
+        for dim in DIMS:
+            case = make_case(seed, dim, False)
+            rng = np.random.default_rng([seed, dim, 0, 11])
+            poses = perturbed_trajectory(case, rng, T=40)
+            first = tiso.solve_inverse_statics(case.robot, poses[0], **case.opts)
+            traj = tiso.solve_trajectory(
+                case.robot,
+                poses,
+                batch=True,
+                **{
+                    **case.opts,
+                    "min_rest_length": np.zeros(case.robot.num_cables),
+                    "max_tension": np.maximum(first.tensions * 1.02, 1e-3),
+                },
+            )
+            ok = [t for t in range(40) if traj.status[t] == "optimal"]
+            changes += len({traj.active_bounds[t] for t in ok}) > 1
+            failures += len(traj.failed) > 0
+    assert changes >= 3 and failures >= 2, (changes, failures)
+
+
+def test_lazy_solutions_are_certified_solutions() -> None:
+    ex = tiso.load_example("spine2d-bending")
+    traj = ex.solve(batch=True)
+    sol = traj.solutions[7]
+    assert sol.solver == _compiled.SOLVER_NAME
+    assert sol.relative_residual < 1e-12
+    assert sol.active_bounds == traj.active_bounds[7]
+    np.testing.assert_array_equal(sol.force_densities, traj.force_densities[7])
+    single = tiso.solve_inverse_statics(ex.robot, ex.poses[7], **ex.options)
+    assert rel_diff(sol.bound_multipliers, single.bound_multipliers) <= 1e-7
+    assert sol.checks["stationarity"] <= 1e-6
+    assert traj.solutions[7] is sol  # built once
+    assert len(traj.solutions[2:5]) == 3 and len(list(traj.solutions)) == 20
+    copy = pickle.loads(pickle.dumps(traj))  # a closure inside, pickled as a tuple
+    assert isinstance(copy.solutions, tuple) and len(copy.solutions) == 20
+    np.testing.assert_array_equal(
+        copy.solutions[7].force_densities, sol.force_densities
+    )
+
+
+def test_workers_split_the_trajectory(monkeypatch: pytest.MonkeyPatch) -> None:
+    ex = chain_example(4, dimension=2, num_poses=30)
+    monkeypatch.setattr(trajectory, "MIN_POSES_PER_WORKER", 10)
+    one = tiso.solve_trajectory(ex.robot, ex.poses, batch=True, **ex.options)
+    two = tiso.solve_trajectory(ex.robot, ex.poses, batch=True, workers=2, **ex.options)
+    assert_same(two, one)
+    assert two.solutions[29].problem.num_cables == 16
+    with pytest.raises(tiso.ModelError, match="`workers`"):
+        tiso.solve_trajectory(ex.robot, ex.poses, workers=0)
+    with pytest.raises(tiso.ModelError, match="`batch`"):
+        tiso.solve_trajectory(ex.robot, ex.poses, batch="yes")
+
+
+def test_the_kernel_is_the_default() -> None:
+    ex = tiso.load_example("spine2d-hardware")
+    traj = ex.solve()
+    assert all(s.solver == _compiled.SOLVER_NAME for s in traj.solutions)
+    slow = tiso.solve_trajectory(ex.robot, ex.poses, batch=False, **ex.options)
+    assert all(s.solver == "daqp" for s in slow.solutions)
+    sol = tiso.solve_inverse_statics(ex.robot, ex.poses[3], **ex.options)
+    assert sol.solver == _compiled.SOLVER_NAME
+    ref = tiso.solve_inverse_statics(ex.robot, ex.poses[3], solver="daqp", **ex.options)
+    assert ref.solver == "daqp"
+    assert rel_diff(sol.force_densities, ref.force_densities) <= RTOL
+
+
+@pytest.mark.parametrize("name", ["quadruped-bending", "spine3d-straight"])
+def test_batch_coordinates_equal_single_pose(name: str) -> None:
+    ex = tiso.load_example(name)
+    X = trajectory.batch_coordinates(ex.robot, np.asarray(ex.poses))
+    for t, pose in enumerate(ex.poses):
+        np.testing.assert_allclose(
+            X[t], ex.robot.node_coordinates(pose), rtol=0, atol=1e-15
+        )
+
+
+@pytest.mark.parametrize("name", ["quadruped-bending", "spine2d-single"])
+def test_batched_reactions_equal_single_pose(name: str) -> None:
+    ex = tiso.load_example(name)
+    X = trajectory.batch_coordinates(ex.robot, np.asarray(ex.poses))
+    P = np.broadcast_to(statics.gravity_loads(ex.robot), X.shape).copy()
+    R, ok, unique, _ = statics.reactions(ex.robot, X, P)
+    assert ok.all()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tiso.ReactionsNotUniqueWarning)
+        for t in range(len(X)):
+            R1, u1 = statics.pinned_reactions(ex.robot, X[t], P[t])
+            np.testing.assert_allclose(R[t], R1, rtol=0, atol=1e-12 * np.abs(R1).max())
+            assert unique[t] == u1
+
+
+def test_a_wrong_guess_never_gives_a_wrong_answer() -> None:
+    """Whatever the guess, a pose is either certified and right, or left unsolved."""
+    ex = tiso.load_example("spine2d-bending")
+    sols = [
+        tiso.solve_inverse_statics(ex.robot, p, solver="daqp", **ex.options)
+        for p in ex.poses
+    ]
+    exact = np.stack([s.force_densities for s in sols])
+    plan = _compiled.plan_for(ex.robot, "energy", 0.5, 0.01, None, "body")
+    assert plan is not None
+    poses = np.asarray(ex.poses)
+    X = np.empty((len(poses), ex.robot.num_nodes, 2))
+    right = _compiled.guess_from(sols[10])
+    rng = np.random.default_rng(3)
+    solved = 0
+    for k in range(20):  # the right guess with 0 to 7 entries changed at random
+        for t in range(len(poses)):
+            guess = right.copy()
+            flip = rng.choice(guess.size, size=k % 8, replace=False)
+            guess[flip] = rng.integers(-1, 2, size=flip.size)
+            out, codes, _, _ = _compiled._run(
+                plan, X[t : t + 1], _compiled._NONE, 1e-9, False,
+                poses[t : t + 1], max_iterations=2, guess=guess,
+            )  # fmt: skip
+            if codes[0, plan.s] == _kernel.OK:
+                solved += 1
+                assert rel_diff(out[0, : plan.s], exact[t]) <= RTOL
+            else:
+                assert codes[0, plan.s] == _kernel.UNSOLVED
+    assert 0 < solved < 20 * len(poses)  # some guesses fit, some do not
+
+
+@pytest.mark.parametrize("name", tiso.EXAMPLE_NAMES)
+def test_single_pose_kernel_equals_python_path(name: str) -> None:
+    ex = tiso.load_example(name)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tiso.ReactionsNotUniqueWarning)
+        for pose in ex.poses[:5]:
+            fast = tiso.solve_inverse_statics(ex.robot, pose, **ex.options)
+            slow = tiso.solve_inverse_statics(
+                ex.robot, pose, solver="daqp", **ex.options
+            )
+            assert fast.solver == _compiled.SOLVER_NAME
+            assert rel_diff(fast.force_densities, slow.force_densities) <= RTOL
+            assert fast.active_bounds == slow.active_bounds
+            for f in ("tensions", "cable_lengths", "rest_lengths"):
+                a, b = getattr(fast, f), getattr(slow, f)
+                size = float(np.abs(np.nan_to_num(b)).max())
+                np.testing.assert_allclose(a, b, rtol=1e-8, atol=1e-9 * size)
+            assert fast.relative_residual <= 1e-12
+            assert set(fast.checks) == set(slow.checks)
+            assert max(fast.checks.values()) <= 1e-6
+            # the multipliers may differ (dependent active constraints), but
+            # they satisfy the same stationarity
+            P, Q = fast.problem, slow.problem
+            R = P.weights * fast.force_densities
+            stat = R + P.A_b.T @ fast.eq_multipliers + fast.bound_multipliers
+            assert np.abs(stat).max() <= 1e-7 * max(np.abs(R).max(), 1.0)
+            for f in ("A_b", "p_b", "weights", "lower", "upper", "lengths",
+                      "coordinates", "loads"):  # fmt: skip
+                np.testing.assert_allclose(
+                    getattr(P, f), getattr(Q, f), rtol=1e-12, atol=1e-12
+                )
+            for f in ("upper_source", "objective", "reactions_unique", "row_labels",
+                      "cable_names"):  # fmt: skip
+                assert getattr(P, f) == getattr(Q, f), f
+            assert (P.moment_points is None) == (Q.moment_points is None)
+
+
+def test_kernel_solutions_have_every_field() -> None:
+    ex = tiso.load_example("quadruped-bending")
+    sol = tiso.solve_inverse_statics(ex.robot, ex.poses[0], **ex.options)
+    assert sol.solver == _compiled.SOLVER_NAME
+    for obj in (sol, sol.problem):
+        names = {f.name for f in dataclasses.fields(obj)}
+        assert set(vars(obj)) == names
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sol.status = "x"  # type: ignore[misc]
+    assert "active-set" in repr(sol) and sol.success and sol.objective_value > 0
+
+
+def test_kernel_takes_every_pose_form_and_keeps_the_errors() -> None:
+    ex = tiso.load_example("spine3d-straight")
+    robot, pose = ex.robot, np.asarray(ex.poses[0])
+    ref = tiso.solve_inverse_statics(robot, pose, solver="daqp", **ex.options)
+    forms = [
+        pose,
+        pose.ravel(),
+        pose.tolist(),
+        {b.name: pose[k] for k, b in enumerate(robot.bodies)},
+        robot.check_poses(pose),
+        np.asfortranarray(pose),
+        pose.astype(np.float32).astype(float),
+    ]
+    for form in forms:
+        sol = tiso.solve_inverse_statics(robot, form, **ex.options)
+        assert sol.solver == _compiled.SOLVER_NAME
+        assert rel_diff(sol.force_densities, ref.force_densities) <= 1e-7
+    bad = pose.copy()
+    bad[1, 0] = np.nan
+    with pytest.raises(tiso.ModelError, match="finite"):
+        tiso.solve_inverse_statics(robot, bad, **ex.options)
+    with pytest.raises(tiso.ModelError, match="shape"):
+        tiso.solve_inverse_statics(robot, pose[:2], **ex.options)
+    with pytest.raises(tiso.ModelError, match="`tol`"):
+        tiso.solve_inverse_statics(robot, pose, tol=0.1, **ex.options)
+    with pytest.raises(tiso.ModelError, match="`time_limit`"):
+        tiso.solve_inverse_statics(robot, pose, time_limit=-1, **ex.options)
+    with pytest.raises(tiso.ModelError, match="min_force_density"):
+        tiso.solve_inverse_statics(robot, pose, min_force_density=-1.0)
+    n, d = robot.num_nodes, robot.dimension
+    push = np.zeros((n, d))
+    push[-1, 2] = 0.5
+    sol = tiso.solve_inverse_statics(robot, pose, external_forces=push, **ex.options)
+    ref = tiso.solve_inverse_statics(
+        robot, pose, external_forces=push, solver="daqp", **ex.options
+    )
+    assert sol.solver == _compiled.SOLVER_NAME
+    assert rel_diff(sol.force_densities, ref.force_densities) <= RTOL
+
+
+def test_infeasible_single_pose_raises_the_python_paths_error() -> None:
+    ex = tiso.load_example("spine2d-hardware")
+    opts = dict(ex.options, max_tension=1.0)
+    with pytest.raises(tiso.InfeasibleError) as fast:
+        tiso.solve_inverse_statics(ex.robot, ex.poses[0], **opts)
+    with pytest.raises(tiso.InfeasibleError) as slow:
+        tiso.solve_inverse_statics(ex.robot, ex.poses[0], solver="daqp", **opts)
+    assert str(fast.value) == str(slow.value)
+    assert fast.value.kind == slow.value.kind
+
+
+def test_plans_are_cached_and_remember_the_active_bounds() -> None:
+    ex = tiso.load_example("quadruped-bending")
+    o = ex.options
+    a = _compiled.plan_for(
+        ex.robot, o["objective"], o["min_force_density"], None, None, "body"
+    )
+    b = _compiled.plan_for(
+        ex.robot, o["objective"], o["min_force_density"], None, None, "body"
+    )
+    c = _compiled.plan_for(
+        ex.robot, o["objective"], np.full(32, 25.0), None, None, "body"
+    )
+    d = _compiled.plan_for(
+        ex.robot, o["objective"], np.full(32, 25.0), None, None, "body"
+    )
+    assert a is b and c is d and a is not c
+    assert a is not None and a.ints.flags.writeable is False
+    tiso.solve_inverse_statics(ex.robot, ex.poses[4], **o)
+    sol = tiso.solve_inverse_statics(ex.robot, ex.poses[4], **o)
+    assert sol.iterations == 1  # started from the previous call's bounds
+    w = _compiled.plan_for(
+        ex.robot, np.ones((32, 32)) + np.eye(32), 25.0, None, None, "body"
+    )
+    assert w is None  # a full weight matrix: the Python path
+
+
+def test_batched_trajectory_warns_about_reactions_and_checks_options() -> None:
+    """Even with pose 0 invalid: non-unique reactions warn, bad options raise."""
+    ex = tiso.load_example("spine2d-single")
+    poses = np.repeat(ex.poses, 150, axis=0)
+    poses[:, 1, 2] += np.linspace(0, 0.2, 150)
+    poses[0, 1] = poses[0, 0]  # zero-length cables
+    with pytest.warns(tiso.ReactionsNotUniqueWarning, match="not unique in 149 poses"):
+        traj = tiso.solve_trajectory(ex.robot, poses, batch=True, **ex.options)
+    assert traj.status[0] == "invalid" and traj.status.count("optimal") == 149
+    with pytest.raises(tiso.ModelError, match="`objective` weights must have shape"):
+        tiso.solve_trajectory(ex.robot, poses, batch=True, objective=np.ones(3))
