@@ -127,7 +127,7 @@ def _cholesky_solve(L, r, z, m):
 
 
 @_jit
-def _reactions(Xt, P, pins, basis, E, G, rhs, N, L, w1, w2, rho, d):
+def _reactions(Xt, P, pins, basis, E, G, rhs, N, L, w1, w2, rho, small, d):
     """Minimum-norm pinned reactions added to P (see tiso.statics.reactions).
 
     Returns 0 (unique), 1 (not unique) or -1: the well-conditioned normal
@@ -137,14 +137,14 @@ def _reactions(Xt, P, pins, basis, E, G, rhs, N, L, w1, w2, rho, d):
     nm = 1 if d == 2 else 3
     k = d + nm + ne
     u = v * nk
-    centre = np.zeros(3)
+    centre, arm, mom = small[0], small[1], small[2]
+    for a in range(3):
+        centre[a] = 0.0
     for p in range(v):
         for a in range(d):
             centre[a] += Xt[pins[p], a]
     for a in range(d):
         centre[a] /= v
-    arm = np.zeros(3)
-    mom = np.zeros(3)
     for p in range(v):
         for a in range(d):
             arm[a] = Xt[pins[p], a] - centre[a]
@@ -221,10 +221,10 @@ def _reactions(Xt, P, pins, basis, E, G, rhs, N, L, w1, w2, rho, d):
 
 @_jit
 def _normal_matrix(cp, cv, cn, free, N, mk):
-    """N = A_F A_F^T on the independent rows; column i of A has the cn[i]
-    nonzeros cv[i, :] in rows cp[i, :]."""
+    """The lower triangle of N = A_F A_F^T on the independent rows; column i
+    of A has the cn[i] nonzeros cv[i, :] in rows cp[i, :]."""
     for p in range(mk):
-        for p2 in range(mk):
+        for p2 in range(p + 1):
             N[p, p2] = 0.0
     for i in range(cn.size):
         if not free[i]:
@@ -232,7 +232,9 @@ def _normal_matrix(cp, cv, cn, free, N, mk):
         for e in range(cn[i]):
             p, v = cp[i, e], cv[i, e]
             for e2 in range(cn[i]):
-                N[p, cp[i, e2]] += v * cv[i, e2]
+                p2 = cp[i, e2]
+                if p2 <= p:
+                    N[p, p2] += v * cv[i, e2]
 
 
 @_jit
@@ -258,10 +260,12 @@ def _solve_refined(N, L, r, z, work, mk, steps):
     part along a null space (dependent rows) stays of rounding size / shift."""
     _cholesky_solve(L, r, z, mk)
     for _ in range(steps):
-        for p in range(mk):
+        for p in range(mk):  # r - N z, N given by its lower triangle
             acc = r[p]
-            for p2 in range(mk):
+            for p2 in range(p + 1):
                 acc -= N[p, p2] * z[p2]
+            for p2 in range(p + 1, mk):
+                acc -= N[p2, p] * z[p2]
             work[p] = acc
         _cholesky_solve(L, work, work, mk)
         for p in range(mk):
@@ -354,6 +358,7 @@ def _solve_poses(
     w1 = np.zeros(ku)
     w2 = np.zeros(ku)
     rho_r = np.zeros(ku)
+    small = np.zeros((3, 3))
 
     P = np.empty((n, d))
     pts = np.zeros((max(b, 1), d))
@@ -454,7 +459,9 @@ def _solve_poses(
             for a in range(d):
                 P[i, a] = P0[i, a] + (ext[te, i, a] if ext.shape[0] > 0 else 0.0)
         if v:
-            got = _reactions(Xt, P, pins, basis, E, G, rhs, Nr, Lr, w1, w2, rho_r, d)
+            got = _reactions(
+                Xt, P, pins, basis, E, G, rhs, Nr, Lr, w1, w2, rho_r, small, d
+            )
             if got < 0:
                 status[t] = BAD_REACTIONS
                 continue

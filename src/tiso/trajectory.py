@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import _compiled, rotations
+from . import _compiled
 from ._qp import SOLVERS
 from ._typing import FloatArray, IntArray
 from .exceptions import (
@@ -244,6 +244,7 @@ def _solve_parallel(
         active=[a for p in parts for a in p.active],
         solutions=[s for p in parts for s in p.solutions],
         batched=np.concatenate([p.batched for p in parts]),
+        lengths=np.concatenate([p.lengths for p in parts]),
     )
 
 
@@ -279,26 +280,7 @@ def batch_coordinates(robot: Robot, poses: FloatArray) -> FloatArray:
     poses : ndarray, shape (T, num_bodies, 3|6)
         Finite pose vectors, R = Rz Ry Rx as for one pose.
     """
-    d = robot.dimension
-    b = robot.body_of_node
-    local = np.concatenate([body.local_coordinates for body in robot.bodies])
-    if d == 2:
-        g = poses[..., 2]
-        c, s = np.cos(g), np.sin(g)
-        R = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
-    else:
-        R = rotations.matrices_from_euler_zyx(poses[..., 3:])
-    if robot.num_bodies > 64:  # many bodies: one gather, one product
-        out: FloatArray = (R[:, b] @ local[None, :, :, None])[..., 0]
-        return out + poses[:, b, :d]
-    out = np.empty((poses.shape[0], robot.num_nodes, d))
-    start = 0
-    for k, body in enumerate(robot.bodies):  # few bodies: a product per body
-        L = body.local_coordinates
-        stop = start + len(L)
-        out[:, start:stop] = L @ R[:, k].transpose(0, 2, 1) + poses[:, k, None, :d]
-        start = stop
-    return out
+    return _compiled.coordinates(robot, poses)
 
 
 class _Solutions(Sequence[StaticsSolution | None]):
@@ -349,6 +331,7 @@ class _Outcome:
     active: list[tuple[str, ...]]
     solutions: list[StaticsSolution | None]
     batched: np.ndarray
+    lengths: FloatArray
 
 
 def _solve_range(
@@ -378,6 +361,7 @@ def _solve_range(
         active=[("",) * s] * T,
         solutions=[None] * T,
         batched=np.zeros(T, dtype=bool),
+        lengths=np.full((T, s), np.nan),
     )
     state: dict[str, Any] = {"warm": None}
 
@@ -429,6 +413,9 @@ def _solve_range(
             options["moment_reference"],
         )
     if plan is None:
+        out.lengths = np.linalg.norm(
+            X[:, robot.cable_nodes[:, 0]] - X[:, robot.cable_nodes[:, 1]], axis=2
+        )
         for t in range(T):
             exact(t)
         return out
@@ -479,6 +466,7 @@ def _solve_compiled(
             plan, X[t:stop], E, tol, False, stop_at_failure=True
         )
         res, codes = res[:done], codes[:done]
+        out.lengths[t : t + done] = res[:, 3 * s : 4 * s]
         ok = codes[:, s] == 0
         rows = t + np.flatnonzero(ok)
         out.q[rows] = res[ok, :s]
@@ -489,10 +477,19 @@ def _solve_compiled(
         out.iterations[rows] = res[ok, c + 5]
         out.batched[rows] = True
         not_unique += int(np.count_nonzero(res[ok, c + 6] == 1))
-        for i, row in zip(np.flatnonzero(ok).tolist(), rows.tolist(), strict=True):
-            out.status[row] = "optimal"
-            out.messages[row] = "optimal solution found and verified"
-            out.active[row] = plan.active_labels(codes[i, :s], _compiled._ACTIVE)
+        if rows.size:  # one label tuple per run of poses with the same bounds
+            C = codes[ok, :s]
+            change = np.ones(len(C), dtype=bool)
+            change[1:] = (C[1:] != C[:-1]).any(axis=1)
+            labels = [
+                plan.active_labels(C[i], _compiled._ACTIVE)
+                for i in np.flatnonzero(change).tolist()
+            ]
+            which = np.cumsum(change) - 1
+            for row, k in zip(rows.tolist(), which.tolist(), strict=True):
+                out.status[row] = "optimal"
+                out.messages[row] = "optimal solution found and verified"
+                out.active[row] = labels[k]
         if bar is not None:
             bar.update(int(ok.sum()))
         for i in np.flatnonzero(~ok).tolist():  # invalid, or the one left unsolved
@@ -579,9 +576,6 @@ def solve_trajectory(
     _check_time_limit(time_limit)
     workers = _check_workers(workers)
     X = _coordinates(robot, poses, items)
-    lengths = np.linalg.norm(
-        X[:, robot.cable_nodes[:, 0]] - X[:, robot.cable_nodes[:, 1]], axis=2
-    )
     options: dict[str, Any] = dict(
         objective=objective,
         min_force_density=min_force_density,
@@ -607,6 +601,7 @@ def solve_trajectory(
             if bar is not None:
                 bar.close()
     q = outcome.q
+    lengths = outcome.lengths
     res = outcome.residuals
     status, messages, active = outcome.status, outcome.messages, outcome.active
     per_pose = (time.perf_counter() - t0) / T
