@@ -336,8 +336,13 @@ def solve_pose(
     ext: FloatArray | None,
     tol: float,
     t0: float,
-) -> StaticsSolution | None:
-    """One pose through the kernel; None where the Python path must decide."""
+) -> tuple[StaticsSolution | None, StaticsProblem | None]:
+    """One pose through the kernel: (solution, problem) if it was certified;
+    (None, problem) if the kernel built the problem but left it unsolved or
+    found conflicting bounds (the caller solves it with solve_problem, which
+    also explains infeasibility);
+    (None, None) if the pose could not be built (the Python path raises the
+    right error)."""
     shape = plan.pose_shape
     arr: Any = pose
     if not (isinstance(pose, np.ndarray) and pose.dtype == np.float64):
@@ -359,8 +364,10 @@ def solve_pose(
     t1 = time.perf_counter()
     out, codes, F, _ = _run(plan, X, E, tol, True, poses)
     s, m = plan.s, plan.m
-    if codes[0, s] != 0:
-        return None  # (non-finite poses end here too: check_poses explains)
+    status = codes[0, s]
+    K = _kernel()
+    if status not in (K.OK, K.UNSOLVED, K.BOUNDS_CONFLICT):
+        return None, None  # (non-finite poses end here too: check_poses explains)
     row = out[0]
     c = 5 * s + m
     unique = row[c + 6]
@@ -390,6 +397,8 @@ def solve_pose(
         reactions_unique=None if not plan.pins else bool(unique == 0),
         build_time=t1 - t0,
     )
+    if status != K.OK:
+        return None, problem
     sol: StaticsSolution = _new(
         StaticsSolution,
         problem=problem,
@@ -414,7 +423,7 @@ def solve_pose(
         solve_time=time.perf_counter() - t1,
         build_time=t1 - t0,
     )
-    return sol
+    return sol, problem
 
 
 def _new(cls: Any, **fields: Any) -> Any:

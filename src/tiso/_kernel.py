@@ -450,9 +450,7 @@ def _solve_poses(
                 w[i] = weights[i]
             if up[i] < lo[i]:
                 bad = True
-        if bad:
-            status[t] = BOUNDS_CONFLICT
-            continue
+        conflict = bad  # reported once the problem is built (for its message)
         # -- loads, pinned reactions
         te = t if ext.shape[0] == T else 0
         for i in range(n):
@@ -566,6 +564,9 @@ def _solve_poses(
             for k in range(b):
                 for a in range(d):
                     full[o + k * d + a] = pts[k, a]
+        if conflict:
+            status[t] = BOUNDS_CONFLICT
+            continue
         # -- the nonzeros of each column in the independent rows
         base = 0.0  # mean diagonal of A_k A_k^T: the scale of every shift
         for i in range(s):

@@ -789,14 +789,17 @@ def solve_inverse_statics(
                 extra = check_external_forces(
                     external_forces, [(robot.num_nodes, robot.dimension)]
                 )
-            sol = _compiled.solve_pose(robot, pose, plan, extra, tol, t0)
+            sol, problem = _compiled.solve_pose(robot, pose, plan, extra, tol, t0)
             if sol is not None:
                 return sol
-            sol = _solve_inverse_statics(
-                robot, pose, objective, min_force_density, min_rest_length,
-                max_tension, external_forces, solver, tol, moment_reference,
-                time_limit, sparse,
-            )  # fmt: skip
+            if problem is not None:  # built but not certified: DAQP, Clarabel, LP
+                sol = solve_problem(problem, tol=tol, time_limit=time_limit)
+            else:  # the pose could not be built: the Python path says why
+                sol = _solve_inverse_statics(
+                    robot, pose, objective, min_force_density, min_rest_length,
+                    max_tension, external_forces, solver, tol, moment_reference,
+                    time_limit, sparse,
+                )  # fmt: skip
             _compiled.remember(plan, sol)
             return sol
     return _solve_inverse_statics(
