@@ -595,8 +595,8 @@ def _polish(
 ) -> QPResult | None:
     """The exact solution from a guess of the held bounds, if it certifies.
 
-    A primal-dual active-set method (Hintermueller, Ito and Kunisch 2002),
-    as :func:`tiso._batch._solve_block`: each round solves the equality
+    A primal-dual active-set method (Hintermueller, Ito and Kunisch 2002):
+    each round solves the equality
     QP with the held bounds (:func:`_active_solve`), and then a free
     variable below its bound is held, and a held bound is freed only if its
     multiplier has clearly the wrong sign. Weakly active bounds left free

@@ -1,8 +1,10 @@
 """Inverse statics along a trajectory of poses.
 
-Built on the single-pose solve: every pose is solved and verified by
-:func:`tiso.solve_problem`, warm-started from the previous pose's active
-bounds. A pose that fails does not stop the run: its status says why.
+Built on the single-pose solve: every pose is solved and verified with the
+same certificate, warm-started from the previous pose's active bounds, by
+the compiled kernel (:mod:`tiso._kernel`) or pose by pose with
+:func:`tiso.solve_problem`. A pose that fails does not stop the run: its
+status says why.
 
 Examples
 --------
