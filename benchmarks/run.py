@@ -74,6 +74,12 @@ MEMORY_LIMIT = int(0.75 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES
 #: largest dense matrices (bytes) handed to a dense solver
 DENSE_LIMIT = 4e9
 HAS_WORKERS = "workers" in inspect.signature(tiso.solve_trajectory).parameters
+try:  # older commits have no compiled path
+    import tiso._compiled
+
+    HAS_FORGET = hasattr(tiso._compiled, "forget")
+except ImportError:
+    HAS_FORGET = False
 ALL_CORES = len(os.sched_getaffinity(0))
 ONE_CORE = {min(os.sched_getaffinity(0))}
 
@@ -349,6 +355,11 @@ def _tiso_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, str]:
     return "optimal", sol.force_densities, sol.solver
 
 
+def _tiso_cold_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, str]:
+    tiso._compiled.forget(prep[0])  # no active bounds remembered from a call before
+    return _tiso_solve(m, prep)
+
+
 def _tiso_problem_prepare(m: Method, case: Case, pose: Any, problem: Any) -> Any:
     return problem
 
@@ -553,6 +564,7 @@ def _scipy_solve(m: Method, problem: Any) -> tuple[str, np.ndarray | None, str]:
 
 PREPARE = {
     "tiso (public API)": _tiso_prepare,
+    "tiso (public API, cold start)": _tiso_prepare,
     "tiso solve_problem (prebuilt)": _tiso_problem_prepare,
     "daqp (prebuilt, floor)": _daqp_prepare,
     "clarabel (prebuilt, sparse)": _clarabel_prepare,
@@ -564,6 +576,7 @@ PREPARE = {
 }
 SOLVE = {
     "tiso (public API)": _tiso_solve,
+    "tiso (public API, cold start)": _tiso_cold_solve,
     "tiso solve_problem (prebuilt)": _tiso_problem_solve,
     "daqp (prebuilt, floor)": _daqp_solve,
     "clarabel (prebuilt, sparse)": _clarabel_solve,
@@ -594,6 +607,10 @@ def methods_for(case: Case, cap: float, quick: bool) -> list[Method]:
         )
     else:
         m.append(Method("tiso (public API)", "tiso", needs_problem=False))
+        if HAS_FORGET:
+            m.append(
+                Method("tiso (public API, cold start)", "tiso", needs_problem=False)
+            )
         m.append(Method("tiso solve_problem (prebuilt)", "tiso"))
     m += [
         Method(
@@ -1292,51 +1309,45 @@ def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 and q["status_right"].split("/")[0] == q["status_right"].split("/")[1]
             ),
         )
-    # 2. small single poses
-    small = [
-        r["problem"]
-        for r in records
-        if r["section"] in ("examples", "chains")
-        and r["method"] == "tiso (public API)"
-        and r["s"] <= 100
-        and r.get("median_s")
-    ]
-    worst_daqp, worst_cvx = None, None
-    for p in small:
-        t = _find(records, p, "tiso (public API)")
-        d = _find(records, p, "daqp (prebuilt")
-        c = _find(records, p, "cvxpy+clarabel (per pose)")
-        if d and d.get("median_s"):
-            ratio = t["median_s"] / d["median_s"]
-            if worst_daqp is None or ratio > worst_daqp[0]:
-                worst_daqp = (ratio, p)
-        if c and c.get("median_s"):
-            speed = c["median_s"] / t["median_s"]
-            if worst_cvx is None or speed < worst_cvx[0]:
-                worst_cvx = (speed, p)
-    if worst_daqp:
+    # 2. small single poses: repeated (the kernel starts from the previous
+    # call's active bounds, as in a control loop) and cold (from none)
+    for method, how in (
+        ("tiso (public API)", "repeated"),
+        ("tiso (public API, cold start)", "cold start"),
+    ):
+        small = [
+            r["problem"]
+            for r in records
+            if r["section"] in ("examples", "chains")
+            and r["method"] == method
+            and r["s"] <= 100
+            and r.get("median_s")
+        ]
+        worst_daqp, worst_cvx = None, None
+        for p in small:
+            t = _find(records, p, method)
+            d = _find(records, p, "daqp (prebuilt")
+            c = _find(records, p, "cvxpy+clarabel (per pose)")
+            if d and d.get("median_s"):
+                ratio = t["median_s"] / d["median_s"]
+                if worst_daqp is None or ratio > worst_daqp[0]:
+                    worst_daqp = (ratio, p)
+            if c and c.get("median_s"):
+                speed = c["median_s"] / t["median_s"]
+                if worst_cvx is None or speed < worst_cvx[0]:
+                    worst_cvx = (speed, p)
+        label = f"single pose ({how}), public API, s ≤ 100:"
         add(
-            "single pose, public API, s ≤ 100: ≤ 2× bare daqp on prebuilt matrices",
-            f"worst {worst_daqp[0]:.1f}× ({worst_daqp[1]}), over {len(small)} problems",
-            worst_daqp[0] <= 2.0,
+            f"{label} ≤ 2× bare daqp on prebuilt matrices",
+            f"worst {worst_daqp[0]:.1f}× ({worst_daqp[1]}), over {len(small)} problems"
+            if worst_daqp
+            else "—",
+            worst_daqp[0] <= 2.0 if worst_daqp else None,
         )
-    else:
         add(
-            "single pose, public API, s ≤ 100: ≤ 2× bare daqp on prebuilt matrices",
-            "—",
-            None,
-        )
-    if worst_cvx:
-        add(
-            "single pose, public API, s ≤ 100: ≥ 20× faster than cvxpy+clarabel",
-            f"worst {worst_cvx[0]:.1f}× faster ({worst_cvx[1]})",
-            worst_cvx[0] >= 20.0,
-        )
-    else:
-        add(
-            "single pose, public API, s ≤ 100: ≥ 20× faster than cvxpy+clarabel",
-            "—",
-            None,
+            f"{label} ≥ 20× faster than cvxpy+clarabel",
+            f"worst {worst_cvx[0]:.1f}× faster ({worst_cvx[1]})" if worst_cvx else "—",
+            worst_cvx[0] >= 20.0 if worst_cvx else None,
         )
     # 3. chains
     for n, limit, mem in ((1000, 0.1, None), (10000, 2.0, 2048.0)):
@@ -1467,7 +1478,11 @@ def write_markdown(
         " *cores* 1: the worker was pinned to one core.",
         "",
         "Methods: *tiso (public API)* is `solve_inverse_statics(robot, pose, **options)`"
-        " (build, scale, solve, verify); *tiso solve_problem (prebuilt)* the same on a"
+        " (build, scale, solve, verify), timed on repeated calls with each pose, so"
+        " that below 200 cables the compiled kernel starts from the active bounds of"
+        " the call before (as in a control loop); *(cold start)* the same with those"
+        " bounds forgotten before every call; *tiso solve_problem (prebuilt)* the"
+        " Python path (DAQP, Clarabel) on a"
         " built `StaticsProblem`; *daqp (prebuilt, floor)* is `daqp.solve` alone on"
         " the scaled, row-reduced QP (H = I, equality rows of sense 5), i.e. the"
         " floor for that solver; *clarabel (prebuilt, sparse)* is Clarabel alone on"

@@ -434,6 +434,14 @@ def _new(cls: Any, **fields: Any) -> Any:
     return obj
 
 
+def forget(robot: Robot) -> None:
+    """Drop the active bounds every plan of this robot remembers, so that its
+    next kernel call starts cold (for benchmarks and tests)."""
+    for plan in _plans(robot).values():
+        if plan is not None:
+            plan.guess = None
+
+
 def guess_from(sol: StaticsSolution) -> np.ndarray:
     """-1/0/+1 per cable: the bounds of a solution that hold with a nonzero
     multiplier (weakly active bounds count as free)."""
