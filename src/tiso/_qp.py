@@ -22,7 +22,10 @@ Pipeline
    point) followed by an exact active-set polish.
 4. Certify: equality residual, bounds, and the KKT conditions with
    multipliers of the right sign. An infeasibility claim is confirmed by an
-   independent LP (HiGHS) that also says which bounds must be relaxed.
+   independent LP that also says which bounds must be relaxed: DAQP for
+   small problems, its answer used only if certified optimal (primal and
+   dual feasibility, complementary slackness) and unique in what it
+   reports, else HiGHS.
 
 Every solver call has an iteration and time limit, so nothing hangs.
 """
@@ -555,58 +558,329 @@ def _significant(z: FloatArray, n: int, tol: float) -> IntArray:
 def _diagnose(S: _Scaled, tol: float, time_limit: float) -> QPResult | None:
     """Confirm infeasibility with an LP and find which bounds must be relaxed.
 
+    Two LPs in z = (x, t), each minimising the weighted relaxation c^T t
+    (c > 0, the relaxation weights over their largest) with A x = b and t >= 0:
+    LP1 ``x + t >= lb`` (upper bounds ignored), LP2 ``lb <= x <= ub + t``. A
+    positive optimum (a significant t, see :func:`_significant`) proves the
+    problem infeasible and says which bounds to relax. Small problems (at
+    most :data:`DAQP_LP_MAX` cables) solve them with DAQP, whose answer is
+    used only if it is certified and settles the report (see
+    :func:`_relaxation_lp_daqp`); everything else goes to HiGHS.
+
     Returns None if the LP finds the problem feasible after all.
     """
-    n, m = S.n, S.rank
-    A_eq = np.hstack([S.Ak, np.zeros((m, n))])
-    opts = {"time_limit": time_limit}  # each option costs scipy a check
-    c = np.concatenate([np.zeros(n), S.relax / S.relax.max()])
+    n = S.n
+    c = S.relax / S.relax.max()
     # LP1: x + t >= lb (upper bounds ignored): can the lower bounds be met at all?
-    A_ub = np.hstack([-np.eye(n), -np.eye(n)])
-    lb_fin = np.where(np.isfinite(S.lb), S.lb, -1e30)
-    res = scipy.optimize.linprog(
-        c,
-        A_ub=A_ub,
-        b_ub=-lb_fin,
-        A_eq=A_eq,
-        b_eq=S.bk,
-        bounds=[(None, None)] * n + [(0, None)] * n,
-        method="highs",
-        options=opts,
-    )
-    if res.status == 0:
-        idx = _significant(res.x, n, tol)
+    status, z = _relaxation_lp(S, False, c, tol, time_limit)
+    if status == 0:
+        assert z is not None
+        idx = _significant(z, n, tol)
         if idx.size:
-            t = res.x[n:]
             return QPResult(
                 status="infeasible",
                 kind="min_force_density",
                 indices=idx,
-                amounts=t[idx],
+                amounts=z[n:][idx],
             )
     # LP2: lb <= x <= ub + t: which upper bounds must be relaxed?
-    A_ub = np.hstack([np.eye(n), -np.eye(n)])
-    ub_fin = np.where(np.isfinite(S.ub), S.ub, 1e30)
-    res2 = scipy.optimize.linprog(
-        c,
+    status2, z2 = _relaxation_lp(S, True, c, tol, time_limit)
+    if status2 == 0:
+        assert z2 is not None
+        idx = _significant(z2, n, tol)
+        if idx.size:
+            return QPResult(
+                status="infeasible", kind="bounds", indices=idx, amounts=z2[n:][idx]
+            )
+    if status == 2 or status2 == 2:  # the equalities themselves are inconsistent
+        return QPResult(status="infeasible", kind="equilibrium")
+    return None
+
+
+#: Problems with at most this many cables solve the diagnosis LPs with DAQP
+#: first: HiGHS's setup alone costs milliseconds, DAQP's dense work grows as
+#: the cube of the size (measured on 3D chains, both LPs: 0.7 ms against
+#: 3.8 ms at 32 cables, 2.6 against 5.2 at 64, 7.5 against 6.2 at 96).
+DAQP_LP_MAX = 64
+
+_BIG = 1e30  # DAQP's infinity
+#: Relative tolerance of the LP certificate (primal feasibility, stationarity,
+#: dual feasibility, complementary slackness); DAQP's answers on some 700
+#: random and example LPs meet it with a margin of 40 (stationarity) or more.
+_LP_TOL = 1e-11
+#: Multipliers above this (relative) hold their constraint on the optimal face.
+_LP_STRONG = 1e-9
+#: How far HiGHS's relaxations, over their largest, may be from the exact ones
+#: (measured: 6e-12 at most over some 500 relaxations of random and example
+#: cases, where DAQP's, moved onto the face, are exact to rounding).
+_LP_ROUND = 1e-11
+
+
+def _relaxation_lp(
+    S: _Scaled, upper: bool, c: FloatArray, tol: float, time_limit: float
+) -> tuple[int, FloatArray | None]:
+    """(status, z) of LP1 (``upper`` False) or LP2 of :func:`_diagnose`.
+
+    status as scipy's linprog: 0 optimal (z = (x, t)), 2 infeasible, other
+    codes for the rest (z then None). DAQP first for small problems; HiGHS
+    if DAQP is not used or its answer does not qualify.
+    """
+    if S.n <= DAQP_LP_MAX and np.all(c > 0) and np.all(np.isfinite(c)):
+        z = _relaxation_lp_daqp(S, upper, c, tol, time_limit)
+        if z is not None:
+            return 0, z
+    return _relaxation_lp_highs(S, upper, c, time_limit)
+
+
+def _relaxation_lp_highs(
+    S: _Scaled, upper: bool, c: FloatArray, time_limit: float
+) -> tuple[int, FloatArray | None]:
+    """The diagnosis LP by HiGHS (scipy's linprog)."""
+    n, m = S.n, S.rank
+    A_eq = np.hstack([S.Ak, np.zeros((m, n))])
+    opts = {"time_limit": time_limit}  # each option costs scipy a check
+    cost = np.concatenate([np.zeros(n), c])
+    if not upper:
+        A_ub = np.hstack([-np.eye(n), -np.eye(n)])
+        b_ub = -np.where(np.isfinite(S.lb), S.lb, -1e30)
+        bounds = [(None, None)] * n + [(0, None)] * n
+    else:
+        A_ub = np.hstack([np.eye(n), -np.eye(n)])
+        b_ub = np.where(np.isfinite(S.ub), S.ub, 1e30)
+        bounds = [(lo if np.isfinite(lo) else None, None) for lo in S.lb] + [
+            (0, None)
+        ] * n
+    res = scipy.optimize.linprog(
+        cost,
         A_ub=A_ub,
-        b_ub=ub_fin,
+        b_ub=b_ub,
         A_eq=A_eq,
         b_eq=S.bk,
-        bounds=[(lo if np.isfinite(lo) else None, None) for lo in S.lb]
-        + [(0, None)] * n,
+        bounds=bounds,
         method="highs",
         options=opts,
     )
-    if res2.status == 0:
-        idx = _significant(res2.x, n, tol)
-        if idx.size:
-            t = res2.x[n:]
-            return QPResult(
-                status="infeasible", kind="bounds", indices=idx, amounts=t[idx]
-            )
+    return int(res.status), (
+        np.asarray(res.x, dtype=float) if res.status == 0 else None
+    )
+
+
+def _relaxation_lp_daqp(
+    S: _Scaled, upper: bool, c: FloatArray, tol: float, time_limit: float
+) -> FloatArray | None:
+    """The diagnosis LP by DAQP, as z = (x, t); None unless it qualifies.
+
+    DAQP solves the LP as a QP with H = 0 by proximal-point iterations, in
+    w with the simple bounds first:
+
+    * LP1 in w = (s, t), s = x + t: bounds s >= lb, t >= 0 and the rows
+      A (s - t) = b, so that every inequality is a bound;
+    * LP2 in w = (x, t): bounds x >= lb, t >= 0, the rows A x = b and
+      x_i - t_i <= ub_i for each finite ub_i.
+
+    The answer qualifies if, moved exactly onto its optimal face by
+    :func:`_lp_face`, :func:`_lp_certificate` proves it optimal, the dual
+    bound proves a positive relaxation (if one is reported), and
+    :func:`_lp_settled` shows that every other optimum (HiGHS's, say)
+    reports the same cables in the same order with the same amounts.
+    """
+    import daqp
+
+    n, m = S.n, S.rank
+    N = 2 * n
+    lb = np.where(np.isfinite(S.lb), S.lb, -_BIG)
+    f = np.concatenate([np.zeros(n), c])
+    if not upper:
+        C = np.hstack([S.Ak, -S.Ak])
+        lo = np.concatenate([lb, np.zeros(n), S.bk])
+        up = np.concatenate([np.full(N, _BIG), S.bk])
+    else:
+        fin = np.flatnonzero(np.isfinite(S.ub))
+        rows = m + np.arange(fin.size)
+        C = np.zeros((m + fin.size, N))
+        C[:m, :n] = S.Ak
+        C[rows, fin] = 1.0
+        C[rows, n + fin] = -1.0
+        lo = np.concatenate([lb, np.zeros(n), S.bk, np.full(fin.size, -_BIG)])
+        up = np.concatenate([np.full(N, _BIG), S.bk, S.ub[fin]])
+    sense = np.zeros(lo.size, dtype=np.int32)
+    sense[N : N + m] = 5
+    try:
+        w, _, flag, info = daqp.solve(
+            np.zeros((N, N)),
+            f,
+            C,
+            up,
+            lo,
+            sense,
+            eps_prox=1e-2,
+            iter_limit=20 * (N + C.shape[0]) + 1000,
+            primal_tol=1e-12,  # x is normalised to O(1), see _Scaled
+            time_limit=time_limit,
+        )
+    except Exception:  # pragma: no cover - defensive: backend crash
+        return None
+    if flag != 1:
+        return None
+    w = np.asarray(w, dtype=float)
+    lam = np.asarray(info["lam"], dtype=float)
+    if w.shape != (N,) or lam.shape != lo.shape:
+        return None
+    w, null = _lp_face(C, lo, up, w, lam)
+    bound = _lp_certificate(C, lo, up, f, w, lam)
+    if bound is None:
+        return None
+    z = w if upper else np.concatenate([w[:n] - w[n:], w[n:]])
+    idx = _significant(z, n, tol)
+    if idx.size and not bound > 0:
+        return None  # a positive relaxation must be proven by the dual bound
+    if not _lp_settled(z, idx, null, tol):
+        return None
+    return z
+
+
+def _lp_certificate(
+    C: FloatArray,
+    lo: FloatArray,
+    up: FloatArray,
+    f: FloatArray,
+    w: FloatArray,
+    lam: FloatArray,
+) -> float | None:
+    """Certificate of an LP optimum: the dual bound on the optimum, or None.
+
+    The LP is min f^T w s.t. lo <= (w, C w) <= up, entries beyond +-1e30
+    meaning none; lam holds the multipliers of (w, C w) with DAQP's signs
+    (f + lam_w + C^T lam_C = 0, lam > 0 at an upper, < 0 at a lower bound).
+    Checked one by one, each relative to the size of its terms (to
+    :data:`_LP_TOL`): primal feasibility, stationarity, dual feasibility (no
+    multiplier pushes on a missing bound) and complementary slackness (each
+    multiplier times the gap to its bound). Together they prove w optimal;
+    the dual bound -sum(max(lam, 0) up + min(lam, 0) lo), a lower bound on
+    f^T w' for every feasible w', is then the optimum too.
+    """
+    N = w.size
+    if not (np.isfinite(w).all() and np.isfinite(lam).all()):
+        return None
+    v = np.concatenate([w, C @ w])
+    has_lo = lo > -_BIG
+    has_up = up < _BIG
+    gap_lo = np.where(has_lo, v - lo, 0.0)
+    gap_up = np.where(has_up, up - v, 0.0)
+    ps = max(
+        1.0, float(np.abs(w).max()), float((np.abs(C) @ np.abs(w)).max(initial=0.0))
+    )
+    if min(float(gap_lo.min()), float(gap_up.min())) < -_LP_TOL * ps:
+        return None  # primal infeasible
+    lam_C = lam[N:]
+    ds = max(
+        float(np.abs(f).max()),
+        float(np.abs(lam[:N]).max()),
+        float((np.abs(C.T) @ np.abs(lam_C)).max(initial=0.0)),
+        1e-300,
+    )
+    if float(np.abs(f + lam[:N] + C.T @ lam_C).max()) > _LP_TOL * ds:
+        return None  # not stationary
+    pos = np.maximum(lam, 0.0)
+    neg = np.maximum(-lam, 0.0)
     if (
-        res.status == 2 or res2.status == 2
-    ):  # the equalities themselves are inconsistent
-        return QPResult(status="infeasible", kind="equilibrium")
-    return None
+        max(float(pos[~has_up].max(initial=0.0)), float(neg[~has_lo].max(initial=0.0)))
+        > _LP_TOL * ds
+    ):
+        return None  # dual infeasible
+    if (
+        max(float((pos * gap_up).max()), float((neg * gap_lo).max()))
+        > _LP_TOL * ds * ps
+    ):
+        return None  # not complementary
+    return float(neg[has_lo] @ lo[has_lo] - pos[has_up] @ up[has_up])
+
+
+def _lp_face(
+    C: FloatArray, lo: FloatArray, up: FloatArray, w: FloatArray, lam: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """w moved onto the affine hull of its optimal face, and the hull's directions.
+
+    The hull is where the equalities and the constraints with clearly nonzero
+    multipliers (complementary slackness holds them tight at every optimum)
+    hold with equality: bounds fix their variables, the rows E w_free = e
+    leave the null space of E. w moves there by the least change (pivoted QR),
+    which makes the parts of w that the face determines exact to rounding.
+    Returns (w, Z), the rows of Z an orthonormal basis of the hull's
+    directions (none: the optimum is unique).
+    """
+    N = w.size
+    strong = np.abs(lam) > _LP_STRONG * max(float(np.abs(lam).max()), 1e-300)
+    # (a multiplier that pushes on a missing bound fails the certificate)
+    target = np.where(lam < 0, lo, up)
+    hold = (lo == up) | (strong & (np.abs(target) < _BIG))
+    w = w.copy()
+    fixed = hold[:N]
+    w[fixed] = target[:N][fixed]
+    free = np.flatnonzero(~fixed)
+    rows = hold[N:]
+    null = np.zeros((free.size, N))
+    null[:, free] = np.eye(free.size)
+    if free.size and rows.any():
+        # pivoted QR of E^T (as _independent_rows): E[keep] = R_r^T Q_r^T, and
+        # the rest of Q spans the null space of E
+        ET = np.zeros((free.size, max(free.size, int(rows.sum()))), order="F")
+        ET[:, : rows.sum()] = C[rows][:, free].T
+        qr, jpvt, tau, _, info = scipy.linalg.lapack.dgeqp3(ET)
+        if info != 0:  # pragma: no cover - LAPACK argument error
+            raise np.linalg.LinAlgError(f"dgeqp3 failed ({info})")
+        k = min(free.size, int(rows.sum()))
+        diag = np.abs(np.diagonal(qr)[:k])
+        rank = int(np.count_nonzero(diag > 1e-9 * diag[0])) if k else 0
+        Q, _, info = scipy.linalg.lapack.dorgqr(qr[:, : free.size], tau[:k])
+        if info != 0:  # pragma: no cover
+            raise np.linalg.LinAlgError(f"dorgqr failed ({info})")
+        residual = (target[N:][rows] - C[rows] @ w)[jpvt[:rank] - 1]
+        y, info = scipy.linalg.lapack.dtrtrs(
+            qr[:rank, :rank], residual, lower=0, trans=1
+        )
+        if info != 0:  # pragma: no cover - R_r has a nonzero diagonal
+            raise np.linalg.LinAlgError(f"dtrtrs failed ({info})")
+        w[free] += Q[:, :rank] @ y
+        null = null[: free.size - rank]
+        null[:, free] = Q[:, rank:].T
+    return w, null
+
+
+def _lp_settled(z: FloatArray, idx: IntArray, null: FloatArray, tol: float) -> bool:
+    """Whether every optimum of a certified diagnosis LP reports as z does.
+
+    idx are the significant relaxations of z (:func:`_significant`), null
+    the directions of the optimal face's affine hull (:func:`_lp_face`). If
+    none of them moves t, t is the same at every optimum, and so is x_i
+    wherever t_i > 0 (its coupling row is tight there, since c_i > 0). Then
+    every optimum has the same significant relaxations in the same order,
+    unless
+
+    * a relaxation lies within rounding of its threshold, counting the
+      threshold's floor (1e-6 of the largest |x|) as anywhere within a
+      factor 1e3 of z's where x itself is not unique;
+    * two near-equal relaxations may or may not round to a tie (to
+      :data:`_LP_ROUND`).
+
+    Returns False in these cases and where t is not unique.
+    """
+    n = z.size // 2
+    if null.shape[0] and float(np.abs(null[:, n:]).max()) > 1e-9:
+        return False  # the relaxations are not unique
+    ax = np.abs(z[:n])
+    t = z[n:]
+    big = max(float(ax.max()), 1e-300)
+    spread = 1e3 if null.shape[0] else 1.0
+    low = 1e3 * tol * np.maximum(ax, 1e-6 * big / spread) * (1.0 - 1e-6)
+    high = 1e3 * tol * np.maximum(ax, 1e-6 * big * spread) * (1.0 + 1e-6)
+    if np.any((t > low) & (t <= high)):
+        return False  # too close to the threshold
+    if idx.size > 1:
+        r = t[idx] / t[idx].max()
+        fragile = np.round(r - _LP_ROUND, 9) != np.round(r + _LP_ROUND, 9)
+        if fragile.any():
+            near = np.abs(r[:, None] - r[None, fragile]) < 2e-9
+            if np.count_nonzero(near) > np.count_nonzero(fragile):
+                return False  # a near tie that rounding may make or break
+    return True
