@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import pickle
 import warnings
+from typing import Any
 
 import numpy as np
 import pytest
@@ -358,3 +359,163 @@ def test_batched_trajectory_warns_about_reactions_and_checks_options() -> None:
     assert traj.status[0] == "invalid" and traj.status.count("optimal") == 149
     with pytest.raises(tiso.ModelError, match="`objective` weights must have shape"):
         tiso.solve_trajectory(ex.robot, poses, batch=True, objective=np.ones(3))
+
+
+# ---- from a review of the kernel path: each of these once went wrong
+
+
+def test_an_option_object_changed_in_place_is_read_again() -> None:
+    class Limit:
+        def __init__(self, v: np.ndarray) -> None:
+            self.v = v
+
+        def __array__(self, dtype: Any = None, copy: Any = None) -> np.ndarray:
+            return np.asarray(self.v, dtype=dtype)
+
+    ex = tiso.load_example("spine2d-bending")
+    lim = Limit(np.full(16, 0.5))
+    tiso.solve_inverse_statics(ex.robot, ex.poses[5], min_force_density=lim)
+    lim.v[:] = 5.0
+    sol = tiso.solve_inverse_statics(ex.robot, ex.poses[5], min_force_density=lim)
+    assert sol.force_densities.min() >= 5.0 - 1e-9
+    np.testing.assert_array_equal(sol.problem.min_force_density, 5.0)
+
+
+def test_overflow_is_an_error_not_an_answer() -> None:
+    s = 1e155
+    frame = tiso.Body(
+        "frame",
+        {"left": [-0.5 * s, s], "right": [0.5 * s, s], "east": [s, 0], "west": [-s, 0]},
+        anchored=True,
+    )
+    bar = tiso.Body("bar", {"l": [-0.4 * s, 0], "r": [0.4 * s, 0]}, mass=2.0)
+    pairs = [("left", "l"), ("right", "r"), ("east", "r"), ("west", "l")]
+    robot = tiso.Robot(
+        [frame, bar],
+        [tiso.Cable(a, f"frame.{a}", f"bar.{b}", stiffness=840.0) for a, b in pairs],
+    )
+    pose = [[0, 0, 0], [0, 0, 0]]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # numpy's, on the Python path
+        with pytest.raises(tiso.ModelError) as fast:
+            tiso.solve_inverse_statics(robot, pose, objective="2-norm")
+        with pytest.raises(tiso.ModelError) as slow:
+            tiso.solve_inverse_statics(robot, pose, objective="2-norm", solver="daqp")
+    assert str(fast.value) == str(slow.value)
+
+
+def test_editing_a_trajectory_does_not_change_its_solutions() -> None:
+    ex = tiso.load_example("spine2d-bending")
+    traj = ex.solve()
+    q5 = traj.force_densities[5].copy()
+    traj.force_densities[5] *= 2
+    traj.node_coordinates[5] += 1.0
+    sol = traj.solutions[5]
+    np.testing.assert_array_equal(sol.force_densities, q5)
+    assert sol.relative_residual < 1e-12
+
+
+def test_a_degenerate_first_pose_does_not_keep_later_poses_off_the_kernel() -> None:
+    frame = tiso.Body(
+        "frame",
+        {"a1": [-1, 1], "a2": [1, 1], "a3": [0, -1], "a4": [0, 1]},
+        anchored=True,
+    )
+    bar = tiso.Body("bar", {"l": [-0.1, 0], "m": [0, 0], "r": [0.1, 0]}, mass=1.0)
+    ends = [(1, "l"), (2, "r"), (3, "m"), (4, "m")]
+    robot = tiso.Robot(
+        [frame, bar],
+        [
+            tiso.Cable(f"c{i}", f"frame.a{i}", f"bar.{n}", stiffness=500.0)
+            for i, n in ends
+        ],
+    )
+    o = dict(objective="2-norm", min_force_density=0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:  # concurrent lines of action: rank 2
+            tiso.solve_inverse_statics(robot, [[0, 0, 0], [0, 0, 0]], **o)
+        except tiso.InfeasibleError:
+            pass
+    poses = [[[0, 0, 0], [0.01 * k, 0.02, 0.05 * k]] for k in range(1, 6)]
+    sols = [tiso.solve_inverse_statics(robot, p, **o) for p in poses]
+    assert sols[-1].solver == _compiled.SOLVER_NAME
+
+
+def test_many_option_sets_stay_on_the_kernel_and_bounded() -> None:
+    ex = tiso.load_example("spine2d-hardware")
+    for k in range(_compiled.MAX_PLANS + 8):
+        c = np.full(4, 0.5 + 0.01 * k)
+        sol = tiso.solve_inverse_statics(
+            ex.robot, ex.poses[0], **dict(ex.options, min_force_density=c)
+        )
+        assert sol.solver == _compiled.SOLVER_NAME
+        assert sol.force_densities.min() >= c[0] - 1e-9
+    st = _compiled._structures(ex.robot)["body"]
+    assert len(st.plans) <= _compiled.MAX_PLANS
+
+
+def test_a_loose_tolerance_still_solves_to_rounding() -> None:
+    ex = tiso.load_example("spine3d-straight")
+    rng = np.random.default_rng(0)
+    poses = np.asarray(ex.poses[0]) + 1e-7 * rng.standard_normal((50, 5, 6))
+    o = dict(objective="2-norm", min_force_density=3.0, tol=1e-7)
+    fast = tiso.solve_trajectory(ex.robot, poses, **o)
+    slow = tiso.solve_trajectory(ex.robot, poses, batch=False, **o)
+    assert fast.success and slow.success
+    assert rel_diff(fast.force_densities, slow.force_densities) <= 1e-10
+
+
+def test_with_two_bad_arguments_the_python_paths_error_is_raised() -> None:
+    ex = tiso.load_example("spine2d-bending")
+    bad = np.array(ex.poses[0], dtype=float)
+    bad[1, 0] = np.nan
+    for kwargs in (dict(min_force_density=-1.0), dict(tol=5.0), dict(time_limit=-1)):
+        with pytest.raises(tiso.ModelError) as fast:
+            tiso.solve_inverse_statics(ex.robot, bad, **kwargs)
+        with pytest.raises(tiso.ModelError) as slow:
+            tiso.solve_inverse_statics(ex.robot, bad, solver="daqp", **kwargs)
+        assert str(fast.value) == str(slow.value)
+
+
+def test_reactions_warning_counts_poses_left_to_the_python_path() -> None:
+    ex = tiso.load_example("spine2d-single")
+    poses = np.repeat(ex.poses, 20, axis=0)
+    with pytest.warns(tiso.ReactionsNotUniqueWarning, match="not unique in 20 poses"):
+        traj = tiso.solve_trajectory(
+            ex.robot, poses, **dict(ex.options, max_tension=1e-3)
+        )
+    assert traj.status.count("infeasible") == 20
+
+
+def test_batch_coordinates_checks_its_input() -> None:
+    ex = tiso.load_example("spine3d-straight")
+    with pytest.raises(tiso.ModelError, match="shape"):
+        trajectory.batch_coordinates(ex.robot, np.zeros((4, 5, 3)))
+    with pytest.raises(tiso.ModelError, match="shape"):
+        trajectory.batch_coordinates(ex.robot, np.zeros((4, 2, 6)))
+
+
+def test_kernel_problems_own_writable_arrays() -> None:
+    ex = tiso.load_example("spine2d-bending")
+    a = tiso.solve_inverse_statics(ex.robot, ex.poses[0], **ex.options)
+    b = tiso.solve_inverse_statics(ex.robot, ex.poses[1], **ex.options)
+    for f in (
+        "min_force_density",
+        "min_rest_length",
+        "max_tension",
+        "stiffness",
+        "A_b",
+    ):
+        x, y = getattr(a.problem, f), getattr(b.problem, f)
+        assert x.flags.writeable and not np.shares_memory(x, y), f
+    assert not np.shares_memory(a.force_densities, b.force_densities)
+
+
+def test_warm_start_false_starts_every_pose_cold() -> None:
+    ex = tiso.load_example("quadruped-bending")
+    traj = tiso.solve_trajectory(ex.robot, ex.poses, warm_start=False, **ex.options)
+    for t in (0, 5, 11):
+        _compiled.forget(ex.robot)
+        cold = tiso.solve_inverse_statics(ex.robot, ex.poses[t], **ex.options)
+        assert traj.solutions[t].iterations == cold.iterations

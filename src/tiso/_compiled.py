@@ -17,6 +17,7 @@ from __future__ import annotations
 import functools
 import time
 import warnings
+from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -49,31 +50,28 @@ _ACTIVE = ("", "min_rest_length", "max_tension", "min_force_density")
 
 
 @dataclass(eq=False)
-class Plan:
-    """Pose-independent inputs of the kernel for one robot and set of options
-    (packed as :func:`tiso._kernel.solve_poses` takes them)."""
+class Structure:
+    """What the kernel needs that depends only on the robot and the moment
+    reference, and what it learns along the way (shared by every set of
+    options: a design sweep over limits starts from the last bounds too)."""
 
     robot: Robot
     s: int
     m: int
-    ints: IntArray
-    floats: FloatArray
-    entry_rows: IntArray
-    use_points: bool
-    kappa: FloatArray
-    c: FloatArray
-    u: FloatArray
-    f: FloatArray
-    objective: str
-    pins: int
-    reaction_rows: int  # equations of the reaction system
-    reaction_unknowns: int
     n: int
     d: int
     b: int
     pose_shape: tuple[int, int]
-    kept: IntArray | None = None  # found on the first pose solved
-    guess: np.ndarray | None = None  # the last pose's active bounds
+    ints: IntArray  # see _kernel.solve_poses; the weight-mode slot is per plan
+    tail: FloatArray  # the floats after the per-cable ones
+    entry_rows: IntArray
+    use_points: bool
+    pins: int
+    reaction_rows: int  # equations of the reaction system
+    reaction_unknowns: int
+    kept: IntArray | None = None  # independent rows, from the first pose built
+    guess: np.ndarray | None = None  # the last certified pose's active bounds
+    plans: OrderedDict[Any, Plan | None] = field(default_factory=OrderedDict)
     labels: dict[tuple[int, bytes], tuple[str, ...]] = field(default_factory=dict)
 
     @property
@@ -99,9 +97,39 @@ class Plan:
         return got
 
 
+@dataclass(eq=False)
+class Plan:
+    """The kernel's inputs for one robot and set of options: the structure,
+    and the resolved per-cable limits and weights (packed as
+    :func:`tiso._kernel.solve_poses` takes them)."""
+
+    structure: Structure
+    ints: IntArray
+    floats: FloatArray
+    kappa: FloatArray
+    c: FloatArray
+    u: FloatArray
+    f: FloatArray
+    objective: str
+
+    def __getattr__(self, name: str) -> Any:  # s, m, kept, guess, ... of the structure
+        return getattr(self.structure, name)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in ("kept", "guess"):
+            setattr(self.structure, name, value)
+        else:
+            object.__setattr__(self, name, value)
+
+
+#: Option sets remembered per robot (least recently used dropped first).
+MAX_PLANS = 32
+_PRIMITIVE = (type(None), str, bool, int, float)
+
+
 def _key(value: Any) -> Any:
     """A hashable stand-in for an option value (None, number, str or array)."""
-    if value is None or isinstance(value, str | bool | int | float):
+    if type(value) in _PRIMITIVE:
         return (type(value).__name__, value)
     arr = np.asarray(value)
     return ("array", arr.dtype.str, arr.shape, arr.tobytes())
@@ -118,51 +146,35 @@ def plan_for(
     """The cached plan for these options; None where the kernel does not apply
     (a full weight matrix). Raises ModelError for bad options, as the Python
     path would."""
-    plans = _plans(robot)
-    raw = (objective, min_force_density, min_rest_length, max_tension, moment_reference)
-    try:
-        return plans[raw]
-    except (KeyError, TypeError):
-        pass
-    try:
-        key = tuple(_key(v) for v in raw[:4]) + (moment_reference,)
-    except (TypeError, ValueError):
-        return None
-    if key not in plans:
-        plans[key] = _build_plan(robot, *raw)
-    plan = plans[key]
-    try:
-        plans[raw] = plan
-    except TypeError:  # arrays in the options: only the value key
-        pass
+    st = _structures(robot).get(moment_reference)
+    if st is None:
+        st = _structures(robot)[moment_reference] = _structure(robot, moment_reference)
+    raw = (objective, min_force_density, min_rest_length, max_tension)
+    if all(type(v) in _PRIMITIVE for v in raw):  # values, not objects: their own key
+        key: Any = raw
+    else:
+        try:
+            key = tuple(_key(v) for v in raw)
+        except (TypeError, ValueError):
+            return None
+    plans = st.plans
+    if key in plans:
+        plans.move_to_end(key)
+        return plans[key]
+    plan = _plan(st, *raw)
+    plans[key] = plan
+    if len(plans) > MAX_PLANS:
+        plans.popitem(last=False)
     return plan
 
 
 @functools.lru_cache(maxsize=64)  # robots are immutable and hash by identity
-def _plans(robot: Robot) -> dict[Any, Plan | None]:
+def _structures(robot: Robot) -> dict[str, Structure]:
     return {}
 
 
-def _build_plan(
-    robot: Robot,
-    objective: Any,
-    min_force_density: Any,
-    min_rest_length: Any,
-    max_tension: Any,
-    moment_reference: str,
-) -> Plan | None:
+def _structure(robot: Robot, moment_reference: str) -> Structure:
     s, d, n = robot.num_cables, robot.dimension, robot.num_nodes
-    names = robot.cable_names
-    kappa = np.asarray(robot.stiffness, dtype=float).copy()
-    c, u, f = _cable_limits(robot, min_force_density, min_rest_length, max_tension)
-    _resolve_bounds(np.ones(s), kappa, c, u, f, names)  # the same errors
-    weights, name = _objective_weights(objective, np.ones(s), kappa, names)
-    if weights.ndim != 1:
-        return None
-    if isinstance(objective, str):
-        mode, weights = (0 if objective == "energy" else 1), np.ones(s)
-    else:
-        mode = 2
     pat = _balance_pattern(robot)
     nm = 1 if d == 2 else 3
     half = d + nm
@@ -182,7 +194,7 @@ def _build_plan(
         basis, E = np.zeros((0, d)), np.zeros((0, 0))
     use_points = moment_reference == "body"
     header = [s, n, d, free.size, robot.num_bodies, pins.size, basis.shape[0]]
-    header += [E.shape[0], mode, int(use_points), 0]
+    header += [E.shape[0], 0, int(use_points), 0]
     ints = np.concatenate(
         [
             np.asarray(header, dtype=np.int64),
@@ -194,13 +206,8 @@ def _build_plan(
         ]
     ).astype(np.int64)
     local = robot._local_coordinates  # type: ignore[attr-defined]
-    floats = np.concatenate(
+    tail = np.concatenate(
         [
-            kappa,
-            c,
-            u,
-            f,
-            np.asarray(weights, dtype=float),
             np.asarray(robot.eta, dtype=float),
             np.ravel(P0),
             np.ravel(basis),
@@ -208,29 +215,54 @@ def _build_plan(
             np.ravel(local),
         ]  # fmt: skip
     ).astype(float)
-    for a in (kappa, c, u, f, ints, floats, entry_rows):
+    for a in (ints, tail, entry_rows):
         a.setflags(write=False)
-    return Plan(
+    return Structure(
         robot=robot,
         s=s,
         m=pat.num_rows,
-        ints=ints,
-        floats=floats,
-        entry_rows=entry_rows,
-        use_points=use_points,
-        kappa=kappa,
-        c=c,
-        u=u,
-        f=f,
-        objective=name,
-        pins=int(pins.size),
-        reaction_rows=d + nm + E.shape[0],
-        reaction_unknowns=int(pins.size * basis.shape[0]),
         n=n,
         d=d,
         b=int(free.size),
         pose_shape=(robot.num_bodies, robot.pose_size),
+        ints=ints,
+        tail=tail,
+        entry_rows=entry_rows,
+        use_points=use_points,
+        pins=int(pins.size),
+        reaction_rows=d + nm + E.shape[0],
+        reaction_unknowns=int(pins.size * basis.shape[0]),
     )
+
+
+def _plan(
+    st: Structure,
+    objective: Any,
+    min_force_density: Any,
+    min_rest_length: Any,
+    max_tension: Any,
+) -> Plan | None:
+    robot = st.robot
+    s = st.s
+    names = robot.cable_names
+    kappa = np.asarray(robot.stiffness, dtype=float).copy()
+    c, u, f = _cable_limits(robot, min_force_density, min_rest_length, max_tension)
+    _resolve_bounds(np.ones(s), kappa, c, u, f, names)  # the same errors
+    weights, name = _objective_weights(objective, np.ones(s), kappa, names)
+    if weights.ndim != 1:
+        return None
+    if isinstance(objective, str):
+        mode, weights = (0 if objective == "energy" else 1), np.ones(s)
+    else:
+        mode = 2
+    ints = st.ints.copy()
+    ints[8] = mode
+    floats = np.concatenate(
+        [kappa, c, u, f, np.asarray(weights, dtype=float), st.tail]
+    ).astype(float)
+    for a in (kappa, c, u, f, ints, floats):
+        a.setflags(write=False)
+    return Plan(st, ints, floats, kappa, c, u, f, name)
 
 
 def _kernel() -> Any:
@@ -257,23 +289,26 @@ def _run(
     guess: np.ndarray | None = None,
     kept: IntArray | None = None,
     stop_at_failure: bool = False,
+    chain: bool = True,
 ) -> tuple[FloatArray, np.ndarray, FloatArray, int]:
     """One kernel call: (out, codes, full, poses done), see _kernel.solve_poses.
-    Starts from `guess` (default: the plan's last active bounds, updated)."""
+    Starts from `guess` (default: the structure's last active bounds, updated
+    in place)."""
+    st = plan.structure
     T = X.shape[0]
-    out = np.empty((T, plan.width))
-    codes = np.empty((T, plan.s + 1), dtype=np.int8)
-    F = np.empty(plan.full_size if full else 0)
+    out = np.empty((T, st.width))
+    codes = np.empty((T, st.s + 1), dtype=np.int8)
+    F = np.empty(st.full_size if full else 0)
     if kept is None:
-        kept = plan.kept if plan.kept is not None else _find_kept(plan, X, ext, poses)
+        kept = st.kept if st.kept is not None else _find_kept(plan, X, ext, poses)
     if guess is None:
-        if plan.guess is None:
-            plan.guess = np.zeros(plan.s, dtype=np.int8)
-        guess = plan.guess
+        if st.guess is None:
+            st.guess = np.zeros(st.s, dtype=np.int8)
+        guess = st.guess
     done = _kernel().solve_poses(
         _NONE if poses is None else poses, X, ext, plan.ints, plan.floats,
-        plan.entry_rows, kept, guess, tol, max_iterations, stop_at_failure, out,
-        codes, F,
+        st.entry_rows, kept, guess, tol, max_iterations, stop_at_failure, chain,
+        out, codes, F,
     )  # fmt: skip
     return out, codes, F, done
 
@@ -304,7 +339,8 @@ def _find_kept(
 def _full_parts(plan: Plan, F: FloatArray) -> tuple[FloatArray, ...]:
     """Views of the kernel's pose-0 arrays: A_b, p_b, lower, upper, weights,
     upper-bound source, loads, moment points."""
-    s, m, n, d = plan.s, plan.m, plan.n, plan.d
+    st = plan.structure
+    s, m, n, d = st.s, st.m, st.n, st.d
     o = m * s
     q = o + m
     return (
@@ -315,7 +351,7 @@ def _full_parts(plan: Plan, F: FloatArray) -> tuple[FloatArray, ...]:
         F[q + 2 * s : q + 3 * s],
         F[q + 3 * s : q + 4 * s],
         F[q + 4 * s : q + 4 * s + n * d].reshape(n, d),
-        F[q + 4 * s + n * d :].reshape(plan.b, d),
+        F[q + 4 * s + n * d :].reshape(st.b, d),
     )
 
 
@@ -343,7 +379,8 @@ def solve_pose(
     also explains infeasibility);
     (None, None) if the pose could not be built (the Python path raises the
     right error)."""
-    shape = plan.pose_shape
+    st = plan.structure
+    shape = st.pose_shape
     arr: Any = pose
     if not (isinstance(pose, np.ndarray) and pose.dtype == np.float64):
         arr = None
@@ -352,7 +389,7 @@ def solve_pose(
                 arr = np.asarray(pose, dtype=float)
             except (TypeError, ValueError):
                 arr = None
-    X = np.empty((1, plan.n, plan.d))
+    X = np.empty((1, st.n, st.d))
     poses = None
     if arr is not None and (
         arr.shape == shape or (arr.ndim == 1 and arr.size == shape[0] * shape[1])
@@ -363,7 +400,7 @@ def solve_pose(
     E = _NONE if ext is None else np.ascontiguousarray(ext)[None]
     t1 = time.perf_counter()
     out, codes, F, _ = _run(plan, X, E, tol, True, poses)
-    s, m = plan.s, plan.m
+    s, m = st.s, st.m
     status = codes[0, s]
     K = _kernel()
     if status not in (K.OK, K.UNSOLVED, K.BOUNDS_CONFLICT):
@@ -382,19 +419,19 @@ def solve_pose(
         weights=w,
         lower=lower,
         upper=upper,
-        upper_source=plan.active_labels(source.astype(np.int8), _UPPER),
+        upper_source=st.active_labels(source.astype(np.int8), _UPPER),
         lengths=lengths,
-        stiffness=plan.kappa,
-        min_force_density=plan.c,
-        min_rest_length=plan.u,
-        max_tension=plan.f,
+        stiffness=plan.kappa.copy(),
+        min_force_density=plan.c.copy(),
+        min_rest_length=plan.u.copy(),
+        max_tension=plan.f.copy(),
         cable_names=robot.cable_names,
         row_labels=_row_labels(robot),
         objective=plan.objective,
         coordinates=X[0],
         loads=P,
-        moment_points=points if plan.use_points else None,
-        reactions_unique=None if not plan.pins else bool(unique == 0),
+        moment_points=points if st.use_points else None,
+        reactions_unique=None if not st.pins else bool(unique == 0),
         build_time=t1 - t0,
     )
     if status != K.OK:
@@ -406,7 +443,7 @@ def solve_pose(
         tensions=row[s : 2 * s],
         cable_lengths=lengths,
         rest_lengths=row[2 * s : 3 * s],
-        active_bounds=plan.active_labels(codes[0, :s], _ACTIVE),
+        active_bounds=st.active_labels(codes[0, :s], _ACTIVE),
         equilibrium_residual=float(row[c + 3]),
         relative_residual=float(row[c + 4]),
         eq_multipliers=row[5 * s : c],
@@ -437,9 +474,8 @@ def _new(cls: Any, **fields: Any) -> Any:
 def forget(robot: Robot) -> None:
     """Drop the active bounds every plan of this robot remembers, so that its
     next kernel call starts cold (for benchmarks and tests)."""
-    for plan in _plans(robot).values():
-        if plan is not None:
-            plan.guess = None
+    for st in _structures(robot).values():
+        st.guess = None
 
 
 def guess_from(sol: StaticsSolution) -> np.ndarray:
@@ -453,19 +489,30 @@ def guess_from(sol: StaticsSolution) -> np.ndarray:
 
 
 def remember(plan: Plan, sol: StaticsSolution) -> None:
-    """Start the plan's next kernel call from this solution's active bounds."""
+    """After the Python path solved a pose the kernel did not: start the next
+    kernel call from its active bounds, and take more independent rows if
+    this pose has more than the plan's (the first pose was degenerate)."""
     plan.guess = guess_from(sol)
+    P = sol.problem
+    if plan.kept is not None and isinstance(P.A_b, np.ndarray):
+        with np.errstate(all="ignore"):
+            S = _qp._Scaled(P.weights, P.A_b, P.p_b, P.lower, P.upper)
+        if S.keep.size > int(np.count_nonzero(plan.kept >= 0)):
+            kept = np.full(plan.m, -1, dtype=np.int64)
+            kept[np.sort(S.keep)] = np.arange(S.keep.size)
+            plan.kept = kept
 
 
 def _warn_not_unique(plan: Plan, poses: int, stacklevel: int = 4) -> None:
+    st = plan.structure
     what = (
         f"in {poses} poses"
         if poses > 1
-        else f"({plan.reaction_rows} independent equations for"
-        f" {plan.reaction_unknowns} unknowns)"
+        else f"({st.reaction_rows} independent equations for"
+        f" {st.reaction_unknowns} unknowns)"
     )
     warnings.warn(
-        f"the reactions at the {plan.pins} pinned nodes are not unique {what}; the"
+        f"the reactions at the {st.pins} pinned nodes are not unique {what}; the"
         " minimum-norm reactions are used. Add equal_reactions or frictionless to"
         " make them unique.",
         ReactionsNotUniqueWarning,

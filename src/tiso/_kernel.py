@@ -11,25 +11,33 @@ the QP and its certificate. The QP
     \tilde l \le y \le \tilde u
 
 (scaled variables y = q / d, d = diag(R)^(-1/2), rows of unit norm) is
-solved by the primal-dual active-set method of Hintermüller, Ito and
-Kunisch (2002): for the current guess of the active bounds, the equality
-QP has :math:`y_F = \tilde A_F^\top z` with
-:math:`\tilde A_F \tilde A_F^\top z = \tilde b - \tilde A y_{\mathcal A}`,
-one small Cholesky factorisation on the independent rows; the guess is
-updated from the primal and dual residuals until it repeats itself. A
-trajectory's poses start from the previous pose's active bounds, so most
-poses take one factorisation.
+solved on its dual: with :math:`y(z) = \mathrm{clip}(\tilde A^\top z,
+\tilde l, \tilde u)` the dual function
+:math:`\theta(z) = \tilde b^\top z + \sum_i \min_{l_i \le y_i \le u_i}
+(y_i^2/2 - (\tilde A^\top z)_i y_i)` is concave with gradient
+:math:`\tilde b - \tilde A y(z)`, and a semismooth Newton method (steps
+:math:`\tilde A_F \tilde A_F^\top \Delta z = \tilde b - \tilde A y(z)`
+over the free cables F, on the independent rows, by a Cholesky
+factorisation with a small shift; Armijo backtracking) drives the gradient
+to rounding size (1e-13 relative; a loose ``tol`` accepts an iterate below
+0.1 tol at which a full Newton step stopped helping), in at most
+``max_iterations`` steps. It starts from
+the equality QP of a guess of the active bounds: along a trajectory the
+previous pose's, so most poses take one factorisation. Bound multipliers
+come out with the right sign by construction (y is z's projection).
 
 Each column of A_b has nonzeros only in the rows of the (at most) two
 bodies its cable joins, so the matrix is held as its nonzeros per column
 (``entry_rows``) and never formed densely unless asked for.
 
-Every pose that converges is certified with exactly the conditions of
-:func:`tiso._qp.solve_qp` (equality residual on all rows, bounds, KKT
-signs, each to the relative tolerance). A pose that does not (not
-converged, singular, infeasible, invalid) gets a nonzero status and is
-solved by the Python path, which explains failures. Nothing here returns an
-unverified answer.
+Every pose that converges is certified with the conditions of
+:func:`tiso._qp._certify` (equality residual on all rows, bounds, KKT
+signs, each to the relative tolerance; NaN fails), after a check that
+everything assembled is finite (overflow is the Python path's error). A
+pose that does not pass (not converged, singular, infeasible, invalid,
+not finite) gets a nonzero status and is solved by the Python path, which
+explains failures (and there the multipliers are also recovered by least
+squares). Nothing unverified is returned.
 """
 
 from __future__ import annotations
@@ -320,6 +328,7 @@ def _solve_poses(
     tol,
     max_iterations,
     stop_at_failure,
+    chain,
     q,
     tensions,
     rest,
@@ -403,6 +412,7 @@ def _solve_poses(
     f = np.zeros(3)
     mom = np.zeros(3)
     cur = guess.copy()
+    first = guess.copy()
 
     for t in range(T):
         Xt = X[t]
@@ -506,6 +516,18 @@ def _solve_poses(
                     vals[i, end * half + a] = f[a]
                 for a in range(nm):
                     vals[i, end * half + d + a] = mom[a]
+        # -- overflow (huge coordinates, loads or stiffnesses) is the Python
+        # path's ModelError, never a wrong answer
+        finite = True
+        for row in range(m):
+            finite = finite and math.isfinite(bvec[row])
+        for i in range(s):
+            finite = finite and math.isfinite(w[i]) and w[i] > 0.0
+            for e in range(ne):
+                finite = finite and math.isfinite(vals[i, e])
+        if not finite:
+            status[t] = NOT_FINITE
+            continue
         # -- scaling: unit weights, rows of unit infinity norm
         for row in range(m):
             rown[row] = 0.0
@@ -518,6 +540,9 @@ def _solve_poses(
         top = 0.0
         for row in range(m):
             top = max(top, rown[row])
+        if not math.isfinite(top):
+            status[t] = NOT_FINITE
+            continue
         for row in range(m):
             zero_row[row] = rown[row] <= 1e-12 * top
             rho[row] = 1.0 / max(top, 1e-300) if zero_row[row] else 1.0 / rown[row]
@@ -584,6 +609,9 @@ def _solve_poses(
             if kept[row] >= 0:
                 bk[kept[row]] = bs[row]
         # -- start: the equality QP of the guessed active bounds (cold: none)
+        if not chain:
+            for i in range(s):
+                cur[i] = first[i]
         for i in range(s):
             at_lo[i] = cur[i] < 0 and math.isfinite(lo_s[i])
             at_up[i] = cur[i] > 0 and math.isfinite(up_s[i]) and not at_lo[i]
@@ -603,6 +631,8 @@ def _solve_poses(
                 z[p] = 0.0
         # -- semismooth Newton on the dual: y = clip(A^T z), ascent on theta(z)
         converged = False
+        previous = np.inf
+        last_step = 0.0
         for it in range(max_iterations):
             iterations[t] = it + 1
             _transpose_times(cp, cv, cn, z, g)
@@ -620,11 +650,20 @@ def _solve_poses(
             for p in range(mk):
                 worst = max(worst, abs(r[p]))
                 size = max(size, dz[p])
-            if not math.isfinite(worst):
+                if not math.isfinite(r[p]):
+                    worst = np.nan
+            rel = worst / max(size, 1e-300)
+            if not math.isfinite(rel):
                 break
-            if worst <= 0.1 * tol * max(size, 1e-300):
+            # to rounding, whatever tol is (so that answers do not depend on
+            # the starting guess); a loose tol accepts an iterate at which a
+            # full Newton step (the active set found) no longer helps: the
+            # conditioning's floor
+            stalled = last_step == 1.0 and rel >= 0.1 * previous
+            if rel <= 1e-13 or (rel <= 0.1 * tol and stalled):
                 converged = True
                 break
+            previous = rel
             _normal_matrix(cp, cv, cn, free, N, mk)
             if not _factor(N, L, mk, 1e-12 * base):
                 break
@@ -640,6 +679,7 @@ def _solve_poses(
                 if theta >= theta0 + 1e-4 * step * slope:
                     break
                 step *= 0.5
+            last_step = step
             for p in range(mk):
                 z[p] += step * dz[p]
         if not converged:
@@ -760,7 +800,7 @@ HEADER = 11  # integers ahead of the index arrays in ``ints``
 @_jit
 def solve_poses(
     poses, X, ext, ints, floats, entry_rows, kept, guess, tol, max_iterations,
-    stop_at_failure, out, codes, full,
+    stop_at_failure, chain, out, codes, full,
 ):  # fmt: skip
     """Solve and certify the inverse statics QP of T poses; see the module docstring.
 
@@ -790,6 +830,9 @@ def solve_poses(
     guess : ndarray of int8, shape (s,)
         Active bounds to start from (-1 lower, +1 upper); overwritten with
         each certified pose's.
+    chain : bool
+        Start each pose from the previous certified pose's active bounds
+        (else every pose from ``guess`` as given).
     out : ndarray, shape (T, 5 s + m + 7)
         Per pose: q, tensions, rest lengths, lengths, bound multipliers (< 0
         at a lower bound), equality multipliers, then the checks (3: equality
@@ -840,7 +883,7 @@ def solve_poses(
     return _solve_poses(
         X, P0, ext, cable_j, cable_k, node_row, eta, ints[9] == 1, entry_rows,
         kept, kappa, c_min, u_min, f_max, ints[8], weights, pins, basis, E,
-        guess, tol, max_iterations, stop_at_failure,
+        guess, tol, max_iterations, stop_at_failure, chain,
         out[:, 0:s], out[:, s : 2 * s], out[:, 2 * s : 3 * s],
         out[:, 5 * s : 5 * s + m], out[:, 4 * s : 5 * s],
         out[:, c : c + 3], out[:, c + 3], out[:, c + 4], codes[:, s], out[:, c + 5],

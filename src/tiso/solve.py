@@ -772,32 +772,36 @@ def solve_inverse_statics(
         and robot.num_cables < SPARSE_MIN_CABLES
         and moment_reference in MOMENT_REFERENCES
     ):
-        tol = _compiled.check_tol(tol)
-        if type(time_limit) is not float or not time_limit > 0:
-            _check_time_limit(time_limit)
-        plan = _compiled.plan_for(
-            robot,
-            objective,
-            min_force_density,
-            min_rest_length,
-            max_tension,
-            moment_reference,
-        )
-        if plan is not None:
+        try:
+            tol_ = _compiled.check_tol(tol)
+            if type(time_limit) is not float or not time_limit > 0:
+                _check_time_limit(time_limit)
+            plan = _compiled.plan_for(
+                robot,
+                objective,
+                min_force_density,
+                min_rest_length,
+                max_tension,
+                moment_reference,
+            )
             extra = None
-            if external_forces is not None:
+            if plan is not None and external_forces is not None:
                 extra = check_external_forces(
                     external_forces, [(robot.num_nodes, robot.dimension)]
                 )
-            sol, problem = _compiled.solve_pose(robot, pose, plan, extra, tol, t0)
+            if plan is not None:
+                sol, problem = _compiled.solve_pose(robot, pose, plan, extra, tol_, t0)
+        except ModelError:
+            plan = None  # the Python path raises the error it meets first
+        if plan is not None:
             if sol is not None:
                 return sol
             if problem is not None:  # built but not certified: DAQP, Clarabel, LP
-                sol = solve_problem(problem, tol=tol, time_limit=time_limit)
+                sol = solve_problem(problem, tol=tol_, time_limit=time_limit)
             else:  # the pose could not be built: the Python path says why
                 sol = _solve_inverse_statics(
                     robot, pose, objective, min_force_density, min_rest_length,
-                    max_tension, external_forces, solver, tol, moment_reference,
+                    max_tension, external_forces, solver, tol_, moment_reference,
                     time_limit, sparse,
                 )  # fmt: skip
             _compiled.remember(plan, sol)

@@ -282,7 +282,15 @@ def batch_coordinates(robot: Robot, poses: FloatArray) -> FloatArray:
     poses : ndarray, shape (T, num_bodies, 3|6)
         Finite pose vectors, R = Rz Ry Rx as for one pose.
     """
-    return _compiled.coordinates(robot, poses)
+    arr = np.asarray(poses, dtype=float)
+    want = (robot.num_bodies, robot.pose_size)
+    if arr.ndim != 3 or arr.shape[1:] != want:
+        raise ModelError(
+            f"`poses` must have shape (T, {want[0]}, {want[1]}), got {arr.shape}"
+        )
+    if not np.isfinite(arr).all():
+        raise ModelError("`poses` must be finite")
+    return _compiled.coordinates(robot, arr)
 
 
 class _Solutions(Sequence[StaticsSolution | None]):
@@ -423,7 +431,7 @@ def _solve_range(
         return out
     with warnings.catch_warnings():  # pose by pose solves warn once, below
         warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
-        not_unique = _solve_compiled(plan, X, ext, tol, exact, out, bar)
+        not_unique = _solve_compiled(plan, X, ext, tol, warm_start, exact, out, bar)
     if not_unique:
         warnings.warn(
             f"the reactions at the pinned nodes are not unique in {not_unique}"
@@ -444,6 +452,7 @@ def _solve_compiled(
     X: FloatArray,
     ext: FloatArray | None,
     tol: float,
+    warm_start: bool,
     exact: Any,
     out: _Outcome,
     bar: Any,
@@ -465,8 +474,10 @@ def _solve_compiled(
         else:
             E = np.ascontiguousarray(ext[t:stop])
         res, codes, _, done = _compiled._run(
-            plan, X[t:stop], E, tol, False, stop_at_failure=True
-        )
+            plan, X[t:stop], E, tol, False, stop_at_failure=True,
+            guess=None if warm_start else np.zeros(s, dtype=np.int8),
+            chain=warm_start,
+        )  # fmt: skip
         res, codes = res[:done], codes[:done]
         out.lengths[t : t + done] = res[:, 3 * s : 4 * s]
         ok = codes[:, s] == 0
@@ -478,7 +489,8 @@ def _solve_compiled(
         out.residuals[rows] = res[ok, c + 3]
         out.iterations[rows] = res[ok, c + 5]
         out.batched[rows] = True
-        not_unique += int(np.count_nonzero(res[ok, c + 6] == 1))
+        # every pose built, certified or not (those left over warn, silenced)
+        not_unique += int(np.count_nonzero(res[:, c + 6] == 1))
         if rows.size:  # one label tuple per run of poses with the same bounds
             C = codes[ok, :s]
             change = np.ones(len(C), dtype=bool)
@@ -497,7 +509,7 @@ def _solve_compiled(
         for i in np.flatnonzero(~ok).tolist():  # invalid, or the one left unsolved
             exact(t + i)
             sol = out.solutions[t + i]
-            if sol is not None:
+            if sol is not None and warm_start:
                 _compiled.remember(plan, sol)
         t += done
     return not_unique
@@ -534,7 +546,9 @@ def solve_trajectory(
     external_forces : ndarray, shape (n, d) or (T, n, d), optional
         Extra nodal forces in N, constant or per pose.
     warm_start : bool, optional
-        Start each pose from the previous pose's active bounds (default True).
+        Start each pose from the previous pose's active bounds (default
+        True; the compiled kernel starts the first pose from those of the
+        last pose it solved for this robot). False: every pose from none.
     strict : bool, optional
         Raise :class:`TrajectoryError` at the end if any pose failed (the
         error carries the full solution). Default False: report per pose.
@@ -548,10 +562,12 @@ def solve_trajectory(
         method started from the previous pose's active bounds, and passes
         the same certificate as a single pose; a pose it leaves unsolved is
         solved on its own (and the kernel goes on from its bounds), as is
-        every invalid pose. False: one pose at a time with DAQP. None
-        (default) or True: the kernel, for a diagonal objective, solver
-        "auto" and robots below ``SPARSE_MIN_CABLES`` cables. Either way
-        the force densities agree to the tolerance.
+        every invalid pose. False: one pose at a time on the Python path
+        (DAQP, then Clarabel). None (default) or True: the kernel, for a
+        diagonal objective, solver "auto" and robots below
+        ``SPARSE_MIN_CABLES`` cables. Either way every answer passes the
+        same certificate, and the kernel's are solved to rounding whatever
+        the tolerance.
     workers : int or None, optional
         Processes to spread a long trajectory over (default 1; None: one per
         CPU core). Each solves a contiguous part of at least
@@ -640,14 +656,15 @@ def solve_trajectory(
         )
 
     solutions = _Solutions(outcome.solutions, build)
-    coords = X
+    # the lazily built solutions read q and X: give the caller copies to edit
+    coords = X.copy()
     kappa = np.asarray(robot.stiffness)
     F = q * lengths
     with np.errstate(invalid="ignore"):
         u = lengths - F / kappa[None, :]
     out = TrajectorySolution(
         cable_names=robot.cable_names,
-        force_densities=q,
+        force_densities=q.copy(),
         tensions=F,
         cable_lengths=lengths,
         rest_lengths=u,
