@@ -21,10 +21,17 @@ over the free cables F, on the independent rows, by a Cholesky
 factorisation with a small shift; Armijo backtracking) drives the gradient
 to rounding size (1e-13 relative; a loose ``tol`` accepts an iterate below
 0.1 tol at which a full Newton step stopped helping), in at most
-``max_iterations`` steps. It starts from
-the equality QP of a guess of the active bounds: along a trajectory the
-previous pose's, so most poses take one factorisation. Bound multipliers
-come out with the right sign by construction (y is z's projection).
+``max_iterations`` steps. Bound multipliers come out with the right sign by
+construction (y is z's projection).
+
+It starts from a guess of the active bounds (along a trajectory the
+previous pose's) with the primal-dual active-set method of Hintermüller,
+Ito and Kunisch (2002): solve the equality QP of the guess, update every
+bound at once from the primal and dual residuals, until the guess repeats
+(at most :data:`HIK_ROUNDS` rounds). With a right guess that is one
+factorisation; from no guess it settles in a few rounds where the Newton
+method alone would change a bound or two per step. If it does not settle,
+the Newton method starts from its first round.
 
 Each column of A_b has nonzeros only in the rows of the (at most) two
 bodies its cable joins, so the matrix is held as its nonzeros per column
@@ -46,6 +53,9 @@ import math
 
 import numba
 import numpy as np
+
+#: Rounds of the primal-dual active-set start before the Newton method.
+HIK_ROUNDS = 25
 
 #: Status codes of :func:`solve_poses`.
 OK, UNSOLVED, BAD_LENGTH, BOUNDS_CONFLICT, BAD_REACTIONS, NOT_FINITE = range(6)
@@ -615,26 +625,63 @@ def _solve_poses(
         for i in range(s):
             at_lo[i] = cur[i] < 0 and math.isfinite(lo_s[i])
             at_up[i] = cur[i] > 0 and math.isfinite(up_s[i]) and not at_lo[i]
-            yfix[i] = lo_s[i] if at_lo[i] else (up_s[i] if at_up[i] else 0.0)
-            free[i] = not (at_lo[i] or at_up[i])
+        # -- primal-dual active set (Hintermueller, Ito and Kunisch 2002):
+        # solve the equality QP of the guess, update every bound at once from
+        # the primal and dual residuals, until the guess repeats (one round
+        # with a right guess). If it does not settle, the Newton method
+        # below starts again from the first round's z.
+        rounds, settled = 0, False
         for p in range(mk):
-            r[p] = bk[p]
-        for i in range(s):
-            if not free[i]:
-                for e in range(cn[i]):
-                    r[cp[i, e]] -= cv[i, e] * yfix[i]
-        _normal_matrix(cp, cv, cn, free, N, mk)
-        if _factor(N, L, mk, 1e-11 * base):
-            _solve_refined(N, L, r, z, dz, mk, 1)
-        else:
+            w3[p] = 0.0
+        for _ in range(min(max_iterations, HIK_ROUNDS)):
+            rounds += 1
+            for i in range(s):
+                yfix[i] = lo_s[i] if at_lo[i] else (up_s[i] if at_up[i] else 0.0)
+                free[i] = not (at_lo[i] or at_up[i])
             for p in range(mk):
-                z[p] = 0.0
+                r[p] = bk[p]
+            for i in range(s):
+                if not free[i]:
+                    for e in range(cn[i]):
+                        r[cp[i, e]] -= cv[i, e] * yfix[i]
+            _normal_matrix(cp, cv, cn, free, N, mk)
+            if not _factor(N, L, mk, 1e-11 * base):
+                break
+            _solve_refined(N, L, r, z, dz, mk, 1)
+            if rounds == 1:
+                for p in range(mk):
+                    w3[p] = z[p]
+            _transpose_times(cp, cv, cn, z, g)
+            xs = 0.0
+            for i in range(s):
+                y[i] = g[i] if free[i] else yfix[i]
+                xs = max(xs, abs(y[i]))
+            band = 1e-3 * tol * max(xs, 1e-300)  # weakly active bounds stay put
+            settled = True
+            for i in range(s):
+                nu_i = g[i] - y[i]  # 0 on the free set
+                lo_next = math.isfinite(lo_s[i]) and (
+                    nu_i < band if at_lo[i] else lo_s[i] - y[i] > band
+                )
+                up_next = (
+                    math.isfinite(up_s[i])
+                    and (nu_i > -band if at_up[i] else y[i] - up_s[i] > band)
+                    and not lo_next
+                )
+                if lo_next != at_lo[i] or up_next != at_up[i]:
+                    settled = False
+                at_lo[i], at_up[i] = lo_next, up_next
+            if settled:
+                break
+        if not settled:
+            for p in range(mk):
+                z[p] = w3[p]
         # -- semismooth Newton on the dual: y = clip(A^T z), ascent on theta(z)
         converged = False
         previous = np.inf
         last_step = 0.0
         for it in range(max_iterations):
-            iterations[t] = it + 1
+            iterations[t] = rounds + it
             _transpose_times(cp, cv, cn, z, g)
             for i in range(s):
                 y[i] = min(max(g[i], lo_s[i]), up_s[i])
