@@ -762,7 +762,13 @@ def _timing_body(
         for i in idx
     ]
     t_start = time.perf_counter()
-    m.solve(prepared[0])  # warm-up
+    # warm-up: until 20 ms or 30 calls, so that a forked child's first
+    # writes to the pages it shares with the parent (copy on write, about a
+    # microsecond a page) are not timed
+    for _ in range(30):
+        m.solve(prepared[0])
+        if time.perf_counter() - t_start > 0.02:
+            break
     times, status, qs, notes = [], [], [], []
     for j, prep in enumerate(prepared):
         ts = []
@@ -808,7 +814,7 @@ def _reps(est: float | None, quick: bool) -> int:
     if quick:
         return 2
     if est is None or est < 0.01:
-        return 7
+        return 15
     return 3 if est < 1.0 else 1
 
 
@@ -1466,7 +1472,7 @@ def write_markdown(
     lines += [
         "",
         "How to read: *per pose* is the median over poses of the median over"
-        " repeats (after a warm-up), for the public API including building the"
+        " repeats (after a warm-up of up to 30 calls or 20 ms), for the public API including building the"
         " matrices from the pose; *prebuilt* methods get matrices built, scaled and"
         " row-reduced before the clock starts. *× tiso* is the time over tiso's."
         " *residual* is the largest max|A_b q − p_b| / max(|p_b|, |A_b||q|) over"
