@@ -42,6 +42,7 @@ only checks that ``--quick`` runs and that the accuracy columns are computed).
 from __future__ import annotations
 
 import argparse
+import gc
 import inspect
 import json
 import os
@@ -684,6 +685,9 @@ def run_capped(fn: Any, timeout: float, cpus: set[int] | None) -> dict[str, Any]
     pid = os.fork()
     if pid == 0:  # child
         os.close(r)
+        # the harness's own objects (results so far, other libraries) are not
+        # what is measured: keep the garbage collector from scanning them
+        gc.freeze()
         out: dict[str, Any]
         try:
             if cpus:
@@ -1499,7 +1503,7 @@ def write_markdown(
         " solving; *scipy* gets A_b and p_b as built (dependent rows included, as a"
         " user would pass them), x0 = the lower bounds, analytic derivatives. Slow"
         " methods are timed on an evenly spaced sample of poses (noted). Every"
-        " measurement runs in a forked copy of the harness (warm-up and timing both"
+        " measurement runs in a forked copy of the harness (its own objects frozen out of the garbage collector; warm-up and timing both"
         " there), killed at the cap plus a margin and then reported as *over cap*; a"
         " method estimated to exceed the cap at the next chain size (time ∝ s^k, k = 1"
         " for sparse and per-pose routes, 2 for cvxpy Parameters, 3 for dense solvers)"

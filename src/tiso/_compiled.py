@@ -1,15 +1,17 @@
 """The compiled path: what stays fixed for a robot and options, and the calls
 into :mod:`tiso._kernel` for one pose or many.
 
-A :class:`Plan` holds every pose-independent array the kernel needs (cable
-ends, where each column's nonzeros go, resolved per-cable limits, the
-reaction basis, the independent rows). It is built once per robot and set
-of options and cached; it also remembers the last pose's active bounds, so
-that repeated single-pose calls (a control loop) start from them.
+A :class:`Structure` holds what depends only on the robot and the moment
+reference (cable ends, where each column's nonzeros go, the reaction basis,
+the independent rows) and remembers the last certified pose's active
+bounds, so that repeated single-pose calls (a control loop) and the next
+trajectory start from them. A :class:`Plan` adds one set of options (the
+resolved per-cable limits and weights); plans are cached per structure,
+the last :data:`MAX_PLANS` of them.
 
-Everything here either returns an answer the kernel certified or None /
-a nonzero status, in which case the caller takes the Python path, which
-solves with DAQP or Clarabel and explains failures.
+Everything here either returns an answer the kernel certified, or the
+problem it built, or a nonzero status; then the caller takes the Python
+path, which solves with DAQP or Clarabel and explains failures.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import numpy as np
 
 from . import _qp
 from ._typing import FloatArray, IntArray
-from .exceptions import ModelError, ReactionsNotUniqueWarning
+from .exceptions import ReactionsNotUniqueWarning
 from .model import Robot
 from .solve import (
     StaticsProblem,
@@ -38,7 +40,7 @@ from .solve import (
 )
 from .statics import _balance_pattern, _reaction_pattern
 
-#: Active-set rounds allowed per pose before it is left to the Python path.
+#: Newton steps allowed per pose before it is left to the Python path.
 MAX_ITERATIONS = 30
 
 SOLVER_NAME = "active-set"
@@ -518,16 +520,3 @@ def _warn_not_unique(plan: Plan, poses: int, stacklevel: int = 4) -> None:
         ReactionsNotUniqueWarning,
         stacklevel=stacklevel,
     )
-
-
-def check_tol(tol: Any) -> float:
-    """`tol` as a float in (0, 1e-4]; ModelError otherwise."""
-    if type(tol) is float and 0 < tol <= 1e-4:
-        return tol
-    try:
-        ok = 0 < float(tol) <= 1e-4
-    except (TypeError, ValueError):
-        ok = False
-    if not ok or isinstance(tol, bool | str):
-        raise ModelError(f"`tol` must be a number in (0, 1e-4], got {tol!r}")
-    return float(tol)

@@ -557,13 +557,7 @@ def solve_problem(
     """
     if solver not in _qp.SOLVERS:
         raise ModelError(f"`solver` must be one of {_qp.SOLVERS}, got {solver!r}")
-    try:
-        tol_ok = 0 < float(tol) <= 1e-4
-    except (TypeError, ValueError):
-        tol_ok = False
-    if not tol_ok or isinstance(tol, bool | str):
-        raise ModelError(f"`tol` must be a number in (0, 1e-4], got {tol!r}")
-    tol = float(tol)
+    tol = check_tol(tol)
     _check_time_limit(time_limit)
     A_values = problem.A_b.data if sp.issparse(problem.A_b) else problem.A_b
     for what, arr in (
@@ -649,6 +643,19 @@ def solve_problem(
         solve_time=res.solve_time,
         tol=tol,
     )
+
+
+def check_tol(tol: Any) -> float:
+    """`tol` as a float in (0, 1e-4]; ModelError otherwise."""
+    if type(tol) is float and 0 < tol <= 1e-4:
+        return tol
+    try:
+        ok = 0 < float(tol) <= 1e-4
+    except (TypeError, ValueError):
+        ok = False
+    if not ok or isinstance(tol, bool | str):
+        raise ModelError(f"`tol` must be a number in (0, 1e-4], got {tol!r}")
+    return float(tol)
 
 
 def _check_time_limit(time_limit: Any) -> None:
@@ -773,7 +780,7 @@ def solve_inverse_statics(
         and moment_reference in MOMENT_REFERENCES
     ):
         try:
-            tol_ = _compiled.check_tol(tol)
+            tol_ = check_tol(tol)
             if type(time_limit) is not float or not time_limit > 0:
                 _check_time_limit(time_limit)
             plan = _compiled.plan_for(

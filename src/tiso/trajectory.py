@@ -45,6 +45,7 @@ from .solve import (
     _build_from_coordinates,
     _check_time_limit,
     check_external_forces,
+    check_tol,
     solution_from_arrays,
     solve_problem,
 )
@@ -491,19 +492,26 @@ def _solve_compiled(
         out.batched[rows] = True
         # every pose built, certified or not (those left over warn, silenced)
         not_unique += int(np.count_nonzero(res[:, c + 6] == 1))
-        if rows.size:  # one label tuple per run of poses with the same bounds
-            C = codes[ok, :s]
-            change = np.ones(len(C), dtype=bool)
-            change[1:] = (C[1:] != C[:-1]).any(axis=1)
-            labels = [
-                plan.active_labels(C[i], _compiled._ACTIVE)
-                for i in np.flatnonzero(change).tolist()
-            ]
-            which = np.cumsum(change) - 1
-            for row, k in zip(rows.tolist(), which.tolist(), strict=True):
-                out.status[row] = "optimal"
-                out.messages[row] = "optimal solution found and verified"
-                out.active[row] = labels[k]
+        if rows.size:  # runs of consecutive certified poses with equal bounds
+            C = codes[:, :s]
+            starts = np.ones(done, dtype=bool)
+            starts[1:] = ~ok[:-1] | (C[1:] != C[:-1]).any(axis=1)
+            starts &= ok
+            ends = np.ones(done, dtype=bool)
+            ends[:-1] = ~ok[1:] | starts[1:]
+            ends &= ok
+            for a, b in zip(
+                np.flatnonzero(starts).tolist(),
+                np.flatnonzero(ends).tolist(),
+                strict=True,
+            ):  # whole runs at once: no Python object per pose
+                n_run = b + 1 - a
+                label = plan.active_labels(C[a], _compiled._ACTIVE)
+                out.status[t + a : t + b + 1] = ["optimal"] * n_run
+                out.messages[t + a : t + b + 1] = [
+                    "optimal solution found and verified"
+                ] * n_run
+                out.active[t + a : t + b + 1] = [label] * n_run
         if bar is not None:
             bar.update(int(ok.sum()))
         for i in np.flatnonzero(~ok).tolist():  # invalid, or the one left unsolved
@@ -590,7 +598,7 @@ def solve_trajectory(
     ext = check_external_forces(external_forces, [(n, d), (T, n, d)])
     if solver not in SOLVERS:
         raise ModelError(f"`solver` must be one of {SOLVERS}, got {solver!r}")
-    tol = _compiled.check_tol(tol)
+    tol = check_tol(tol)
     _check_time_limit(time_limit)
     workers = _check_workers(workers)
     X = _coordinates(robot, poses, items)
