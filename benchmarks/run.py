@@ -769,9 +769,11 @@ def _timing_body(
     # warm-up: until 20 ms or 30 calls, so that a forked child's first
     # writes to the pages it shares with the parent (copy on write, about a
     # microsecond a page) are not timed
+    m.solve(prepared[0])
+    t_warm = time.perf_counter()
     for _ in range(30):
         m.solve(prepared[0])
-        if time.perf_counter() - t_start > 0.02:
+        if time.perf_counter() - t_warm > 0.02:
             break
     times, status, qs, notes = [], [], [], []
     for j, prep in enumerate(prepared):
@@ -1646,6 +1648,9 @@ def main(argv: list[str] | None = None) -> int:
         plot_scaling(out / "scaling.png", doc["records"])
         return 0
     sections = [s.strip() for s in args.only.split(",") if s.strip()] or list(SECTIONS)
+    # load (or compile) tiso's kernel here, once, so that no timed child pays for it
+    ex = tiso.load_example("quadruped-bending")
+    tiso.solve_trajectory(ex.robot, ex.poses, **ex.options)
     unknown = [s for s in sections if s not in SECTIONS]
     if unknown:
         parser.error(f"unknown section(s) {unknown}; choose from {', '.join(SECTIONS)}")
