@@ -214,11 +214,11 @@ def test_a_wrong_guess_never_gives_a_wrong_answer() -> None:
                 plan, X[t : t + 1], _compiled._NONE, 1e-9, False,
                 poses[t : t + 1], max_iterations=2, guess=guess,
             )  # fmt: skip
-            if codes[0, plan.s] == _kernel.OK:
+            if codes[0, plan.structure.s] == _kernel.OK:
                 solved += 1
-                assert rel_diff(out[0, : plan.s], exact[t]) <= RTOL
+                assert rel_diff(out[0, : plan.structure.s], exact[t]) <= RTOL
             else:
-                assert codes[0, plan.s] == _kernel.UNSOLVED
+                assert codes[0, plan.structure.s] == _kernel.UNSOLVED
     assert 0 < solved < 20 * len(poses)  # some guesses fit, some do not
 
 

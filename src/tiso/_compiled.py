@@ -114,15 +114,6 @@ class Plan:
     f: FloatArray
     objective: str
 
-    def __getattr__(self, name: str) -> Any:  # s, m, kept, guess, ... of the structure
-        return getattr(self.structure, name)
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        if name in ("kept", "guess"):
-            setattr(self.structure, name, value)
-        else:
-            object.__setattr__(self, name, value)
-
 
 #: Option sets remembered per robot (least recently used dropped first).
 MAX_PLANS = 32
@@ -319,22 +310,29 @@ def _find_kept(
     plan: Plan, X: FloatArray, ext: FloatArray, poses: FloatArray | None
 ) -> IntArray:
     """Positions of independent rows (-1: dependent), from one pose's scaled A_b
-    (as tiso._qp does), remembered in the plan; every row is still checked by
-    the certificate. A pose that cannot be assembled keeps every row (and
-    leaves the choice to a later pose)."""
-    every = np.arange(plan.m, dtype=np.int64)
+    (as tiso._qp does), remembered in the structure; every row is still
+    checked by the certificate. A pose that cannot be assembled keeps every
+    row (and leaves the choice to a later pose)."""
+    st = plan.structure
+    every = np.arange(st.m, dtype=np.int64)
     _, codes, F, _ = _run(
         plan, X[:1], ext[:1], 1e-9, True, None if poses is None else poses[:1],
-        0, np.zeros(plan.s, dtype=np.int8), every,
+        0, np.zeros(st.s, dtype=np.int8), every,
     )  # fmt: skip
-    if codes[0, plan.s] != _kernel().UNSOLVED:
+    if codes[0, st.s] != _kernel().UNSOLVED:
         return every
     A, b, lower, upper, w = _full_parts(plan, F)[:5]
+    st.kept = _independent_rows(st.m, w, A, b, lower, upper)
+    return st.kept
+
+
+def _independent_rows(m: int, *problem: FloatArray) -> IntArray:
+    """Position of each of the m rows among the independent rows that
+    tiso._qp keeps for (weights, A_b, p_b, lower, upper), -1 if dropped."""
     with np.errstate(all="ignore"):
-        S = _qp._Scaled(w, A, b, lower, upper)
-    kept = np.full(plan.m, -1, dtype=np.int64)
+        S = _qp._Scaled(*problem)
+    kept = np.full(m, -1, dtype=np.int64)
     kept[np.sort(S.keep)] = np.arange(S.keep.size)
-    plan.kept = kept
     return kept
 
 
@@ -493,16 +491,14 @@ def guess_from(sol: StaticsSolution) -> np.ndarray:
 def remember(plan: Plan, sol: StaticsSolution) -> None:
     """After the Python path solved a pose the kernel did not: start the next
     kernel call from its active bounds, and take more independent rows if
-    this pose has more than the plan's (the first pose was degenerate)."""
-    plan.guess = guess_from(sol)
+    this pose has more than the structure's (the first pose was degenerate)."""
+    st = plan.structure
+    st.guess = guess_from(sol)
     P = sol.problem
-    if plan.kept is not None and isinstance(P.A_b, np.ndarray):
-        with np.errstate(all="ignore"):
-            S = _qp._Scaled(P.weights, P.A_b, P.p_b, P.lower, P.upper)
-        if S.keep.size > int(np.count_nonzero(plan.kept >= 0)):
-            kept = np.full(plan.m, -1, dtype=np.int64)
-            kept[np.sort(S.keep)] = np.arange(S.keep.size)
-            plan.kept = kept
+    if st.kept is not None and isinstance(P.A_b, np.ndarray):
+        kept = _independent_rows(st.m, P.weights, P.A_b, P.p_b, P.lower, P.upper)
+        if np.count_nonzero(kept >= 0) > np.count_nonzero(st.kept >= 0):
+            st.kept = kept
 
 
 def _warn_not_unique(plan: Plan, poses: int, stacklevel: int = 4) -> None:

@@ -659,6 +659,9 @@ def check_tol(tol: Any) -> float:
 
 
 def _check_time_limit(time_limit: Any) -> None:
+    """ModelError unless `time_limit` is a number of seconds > 0."""
+    if type(time_limit) is float and time_limit > 0:
+        return
     try:
         limit_ok = float(time_limit) > 0
     except (TypeError, ValueError):
@@ -781,8 +784,7 @@ def solve_inverse_statics(
     ):
         try:
             tol_ = check_tol(tol)
-            if type(time_limit) is not float or not time_limit > 0:
-                _check_time_limit(time_limit)
+            _check_time_limit(time_limit)
             plan = _compiled.plan_for(
                 robot,
                 objective,

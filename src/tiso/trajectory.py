@@ -462,7 +462,8 @@ def _solve_compiled(
     active bounds; a pose it leaves unsolved is solved alone (and the kernel
     goes on from its bounds), as is every invalid one. Returns how many
     solved poses had reactions that were not unique."""
-    T, s, m = X.shape[0], plan.s, plan.m
+    st = plan.structure
+    T, s, m = X.shape[0], st.s, st.m
     c = 5 * s + m
     not_unique = 0
     t = 0
@@ -506,7 +507,7 @@ def _solve_compiled(
                 strict=True,
             ):  # whole runs at once: no Python object per pose
                 n_run = b + 1 - a
-                label = plan.active_labels(C[a], _compiled._ACTIVE)
+                label = st.active_labels(C[a], _compiled._ACTIVE)
                 out.status[t + a : t + b + 1] = ["optimal"] * n_run
                 out.messages[t + a : t + b + 1] = [
                     "optimal solution found and verified"
