@@ -10,6 +10,7 @@ poses that are infeasible.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import pickle
 import warnings
@@ -263,12 +264,57 @@ def test_kernel_solutions_have_every_field() -> None:
     ex = tiso.load_example("quadruped-bending")
     sol = tiso.solve_inverse_statics(ex.robot, ex.poses[0], **ex.options)
     assert sol.solver == _compiled.SOLVER_NAME
-    for obj in (sol, sol.problem):
-        names = {f.name for f in dataclasses.fields(obj)}
-        assert set(vars(obj)) == names
+    assert set(vars(sol)) == {f.name for f in dataclasses.fields(sol)}
+    # the problem is assembled when a field is first read, all fields at once
+    problem = sol.problem
+    assert isinstance(problem, tiso.StaticsProblem)
+    assert set(vars(problem)) == {"_parts"}
+    assert problem.loads is not None and problem.coordinates is not None
+    assert set(vars(problem)) == {f.name for f in dataclasses.fields(problem)}
     with pytest.raises(dataclasses.FrozenInstanceError):
         sol.status = "x"  # type: ignore[misc]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        problem.objective = "x"  # type: ignore[misc]
     assert "active-set" in repr(sol) and sol.success and sol.objective_value > 0
+
+
+@pytest.mark.parametrize("how", ["pickle", "copy", "deepcopy", "replace", "repr"])
+def test_kernel_problems_before_their_first_read_act_as_problems(how: str) -> None:
+    # every way of taking a problem apart or copying it sees every field,
+    # equal to those of the Python path's problem for the same pose
+    ex = tiso.load_example("spine2d-bending")
+    pose = ex.poses[3]
+    ref = tiso.build_inverse_statics(ex.robot, pose, **ex.options)
+    problem = tiso.solve_inverse_statics(ex.robot, pose, **ex.options).problem
+    assert set(vars(problem)) == {"_parts"}
+    if how == "pickle":
+        got = pickle.loads(pickle.dumps(problem))
+        assert type(got) is tiso.StaticsProblem
+    elif how == "copy":
+        got = copy.copy(problem)
+    elif how == "deepcopy":
+        got = copy.deepcopy(problem)
+    elif how == "replace":
+        got = dataclasses.replace(problem, objective="custom")
+        assert got.objective == "custom"
+    else:
+        assert "16 cables" in repr(problem)
+        got = problem
+    for f in dataclasses.fields(ref):
+        a, b = getattr(got, f.name), getattr(ref, f.name)
+        if f.name in ("build_time", "objective"):
+            continue
+        if isinstance(b, np.ndarray):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=f.name)
+        else:
+            assert a == b, f.name
+    # and a solve of it gives the same answer
+    again = tiso.solve_problem(got)
+    np.testing.assert_allclose(
+        again.force_densities,
+        tiso.solve_problem(ref).force_densities,
+        rtol=1e-9,
+    )
 
 
 def test_kernel_takes_every_pose_form_and_keeps_the_errors() -> None:
@@ -338,7 +384,7 @@ def test_plans_are_cached_and_remember_the_active_bounds() -> None:
         ex.robot, o["objective"], np.full(32, 25.0), None, None, "body"
     )
     assert a is b and c is d and a is not c
-    assert a is not None and a.ints.flags.writeable is False
+    assert a is not None and a.kappa.flags.writeable is False
     tiso.solve_inverse_statics(ex.robot, ex.poses[4], **o)
     sol = tiso.solve_inverse_statics(ex.robot, ex.poses[4], **o)
     assert sol.iterations == 1  # started from the previous call's bounds

@@ -16,6 +16,7 @@ path, which solves with DAQP or Clarabel and explains failures.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import time
 import warnings
@@ -39,9 +40,6 @@ from .solve import (
     _row_labels,
 )
 from .statics import _balance_pattern, _reaction_pattern
-
-#: Newton steps allowed per pose before it is left to the Python path.
-MAX_ITERATIONS = 30
 
 SOLVER_NAME = "active-set"
 
@@ -74,28 +72,48 @@ class Structure:
     kept: IntArray | None = None  # independent rows, from the first pose built
     guess: np.ndarray | None = None  # the last certified pose's active bounds
     plans: OrderedDict[Any, Plan | None] = field(default_factory=OrderedDict)
-    labels: dict[tuple[int, bytes], tuple[str, ...]] = field(default_factory=dict)
+    labels: dict[bytes, tuple[str, ...]] = field(default_factory=dict)  # of _ACTIVE
+    upper_labels: dict[bytes, tuple[str, ...]] = field(default_factory=dict)
+    # one pose's shapes, and where its output's scalars start (the hot path
+    # reads them)
+    X_shape: tuple[int, int, int] = field(init=False)
+    out_shape: tuple[int, int] = field(init=False)
+    codes_shape: tuple[int, int] = field(init=False)
+    c: int = field(init=False)
+    full_size: int = field(init=False)
+    buffer_size: int = field(init=False)  # of one pose's output (solve_pose)
+
+    def __post_init__(self) -> None:
+        self.full_size = self._full_size()
+        self.buffer_size = self.width + self.full_size + self.n * self.d
+        self.c = 5 * self.s + self.m
+        self.X_shape = (1, self.n, self.d)
+        self.out_shape = (1, self.width)
+        self.codes_shape = (1, self.s + 1)
 
     @property
     def width(self) -> int:
         """Columns of the kernel's float output per pose."""
         return 5 * self.s + self.m + 7
 
-    @property
-    def full_size(self) -> int:
+    def _full_size(self) -> int:
+        """Length of the kernel's pose-0 arrays (see _full_parts)."""
         s, m = self.s, self.m
         return m * s + m + 4 * s + (self.n + self.b) * self.d
 
     def active_labels(
         self, codes: np.ndarray, names: tuple[str, ...]
     ) -> tuple[str, ...]:
-        """Labels per cable of a row of int8 codes (cached: few patterns recur)."""
-        key = (id(names), codes.tobytes())
-        got = self.labels.get(key)
+        """Labels per cable of int8 codes, the first s of them (a pose's row
+        may go on with its status); cached: few patterns recur."""
+        cache = self.labels if names is _ACTIVE else self.upper_labels
+        key = codes.tobytes()
+        got = cache.get(key)
         if got is None:
-            if len(self.labels) > 4096:
-                self.labels.clear()
-            got = self.labels[key] = tuple([names[k] for k in codes.tolist()])
+            if len(cache) > 4096:
+                cache.clear()
+            row = codes.ravel()[: self.s].tolist()
+            got = cache[key] = tuple([names[k] for k in row])
         return got
 
 
@@ -113,11 +131,13 @@ class Plan:
     u: FloatArray
     f: FloatArray
     objective: str
+    packed: IntArray | None = None  # see _pack
+    packed_kept: IntArray | None = None
 
 
 #: Option sets remembered per robot (least recently used dropped first).
 MAX_PLANS = 32
-_PRIMITIVE = (type(None), str, bool, int, float)
+_PRIMITIVE = frozenset((type(None), str, bool, int, float))
 
 
 def _key(value: Any) -> Any:
@@ -139,12 +159,31 @@ def plan_for(
     """The cached plan for these options; None where the kernel does not apply
     (a full weight matrix). Raises ModelError for bad options, as the Python
     path would."""
-    st = _structures(robot).get(moment_reference)
+    last = _LAST
+    if (
+        last[0] is robot
+        and last[1] is moment_reference
+        and last[2] is objective
+        and last[3] is min_force_density
+        and last[4] is min_rest_length
+        and last[5] is max_tension
+    ):  # the same objects as the call before, all immutable (a control loop)
+        plan: Plan | None = last[6]
+        return plan
+    structures = _structures(robot)
+    st = structures.get(moment_reference)
     if st is None:
-        st = _structures(robot)[moment_reference] = _structure(robot, moment_reference)
+        st = structures[moment_reference] = _structure(robot, moment_reference)
     raw = (objective, min_force_density, min_rest_length, max_tension)
-    if all(type(v) in _PRIMITIVE for v in raw):  # values, not objects: their own key
-        key: Any = raw
+    if (
+        type(objective) in _PRIMITIVE
+        and type(min_force_density) in _PRIMITIVE
+        and type(min_rest_length) in _PRIMITIVE
+        and type(max_tension) in _PRIMITIVE
+    ):  # values, not objects: their own key (with their types: 1 == 1.0 == True)
+        key: Any = (
+            *raw, type(min_force_density), type(min_rest_length), type(max_tension)
+        )  # fmt: skip
     else:
         try:
             key = tuple(_key(v) for v in raw)
@@ -153,12 +192,24 @@ def plan_for(
     plans = st.plans
     if key in plans:
         plans.move_to_end(key)
-        return plans[key]
-    plan = _plan(st, *raw)
-    plans[key] = plan
-    if len(plans) > MAX_PLANS:
-        plans.popitem(last=False)
+        plan = plans[key]
+    else:
+        plan = _plan(st, *raw)
+        plans[key] = plan
+        if len(plans) > MAX_PLANS:
+            plans.popitem(last=False)
+    if type(key[0]) is not tuple:  # primitive options (not arrays): remembered
+        _remember_last((robot, moment_reference, *raw, plan))
     return plan
+
+
+#: The arguments and plan of the last call of plan_for with primitive options.
+_LAST: tuple[Any, ...] = (None,) * 7
+
+
+def _remember_last(last: tuple[Any, ...]) -> None:
+    global _LAST
+    _LAST = last
 
 
 @functools.lru_cache(maxsize=64)  # robots are immutable and hash by identity
@@ -253,8 +304,8 @@ def _plan(
     floats = np.concatenate(
         [kappa, c, u, f, np.asarray(weights, dtype=float), st.tail]
     ).astype(float)
-    for a in (kappa, c, u, f, ints, floats):
-        a.setflags(write=False)
+    for a in (kappa, c, u, f):
+        a.setflags(write=False)  # (ints and floats are the kernel's, never shown)
     return Plan(st, ints, floats, kappa, c, u, f, name)
 
 
@@ -278,7 +329,7 @@ def _run(
     tol: float,
     full: bool,
     poses: FloatArray | None = None,
-    max_iterations: int = MAX_ITERATIONS,
+    max_iterations: int | None = None,
     guess: np.ndarray | None = None,
     kept: IntArray | None = None,
     stop_at_failure: bool = False,
@@ -298,7 +349,10 @@ def _run(
         if st.guess is None:
             st.guess = np.zeros(st.s, dtype=np.int8)
         guess = st.guess
-    done = _kernel().solve_poses(
+    K = _kernel()
+    if max_iterations is None:
+        max_iterations = K.MAX_ITERATIONS
+    done = K.solve_poses(
         _NONE if poses is None else poses, X, ext, plan.ints, plan.floats,
         st.entry_rows, kept, guess, tol, max_iterations, stop_at_failure, chain,
         out, codes, F,
@@ -378,89 +432,206 @@ def solve_pose(
     found conflicting bounds (the caller solves it with solve_problem, which
     also explains infeasibility);
     (None, None) if the pose could not be built (the Python path raises the
-    right error)."""
+    right error).
+
+    This is the hot path of a control loop, written for a few microseconds:
+    the solution's arrays are views of the kernel's output, and its problem
+    (A_b, bounds, labels) is assembled from the kernel's copy when first
+    read (:class:`_KernelProblem`).
+    """
     st = plan.structure
-    shape = st.pose_shape
-    arr: Any = pose
-    if not (isinstance(pose, np.ndarray) and pose.dtype == np.float64):
+    E = _NO_LOADS if ext is None else np.ascontiguousarray(ext, dtype=np.float64)
+    if not (
+        type(pose) is np.ndarray
+        and pose.dtype == np.float64
+        and pose.shape == st.pose_shape
+        and pose.flags.c_contiguous
+    ):
         arr = None
         if not isinstance(pose, Mapping):
             try:
                 arr = np.asarray(pose, dtype=float)
             except (TypeError, ValueError):
                 arr = None
-    X = np.empty((1, st.n, st.d))
-    poses = None
-    if arr is not None and (
-        arr.shape == shape or (arr.ndim == 1 and arr.size == shape[0] * shape[1])
-    ):
-        poses = np.ascontiguousarray(arr).reshape(1, *shape)
-    else:
-        X[0] = robot._coordinates_from_transforms(robot.check_poses(pose))
-    E = _NONE if ext is None else np.ascontiguousarray(ext)[None]
+        if arr is None or not (
+            arr.shape == st.pose_shape
+            or (arr.ndim == 1 and arr.size == st.pose_shape[0] * st.pose_shape[1])
+        ):  # transforms, or a mapping of them
+            buf, codes, t1 = _solve_coordinates(robot, pose, plan, E, tol)
+            return _result(plan, buf, codes, t0, t1)
+        pose = np.ascontiguousarray(arr).reshape(st.pose_shape)
+    kept = st.kept
+    if kept is None:  # (every row, without remembering, if this pose is invalid)
+        kept = _find_kept(
+            plan, np.empty(st.X_shape), E[None] if E.size else _NONE, pose[None]
+        )
+    guess = st.guess
+    if guess is None:
+        guess = st.guess = np.zeros(st.s, dtype=np.int8)
+    buf = np.empty(st.buffer_size)
+    codes = np.empty(st.codes_shape, dtype=np.int8)
     t1 = time.perf_counter()
-    out, codes, F, _ = _run(plan, X, E, tol, True, poses)
-    s, m = st.s, st.m
-    status = codes[0, s]
-    K = _kernel()
-    if status not in (K.OK, K.UNSOLVED, K.BOUNDS_CONFLICT):
+    packed = plan.packed
+    if packed is None or plan.packed_kept is not kept:
+        packed = _pack(plan, kept)
+    K = _KERNEL or _kernel()
+    K.solve_pose(pose, E, packed, plan.floats, guess, tol, buf, codes)
+    return _result(plan, buf, codes, t0, t1)
+
+
+_NO_LOADS = np.zeros((0, 0))
+
+
+def _pack(plan: Plan, kept: IntArray) -> IntArray:
+    """The plan's integers with the structure's entry rows and the
+    independent rows `kept` after them, as _kernel.solve_pose takes them
+    (kept until the independent rows change)."""
+    plan.packed = np.concatenate([plan.ints, plan.structure.entry_rows.ravel(), kept])
+    plan.packed_kept = kept
+    return plan.packed
+
+
+def _solve_coordinates(
+    robot: Robot, pose: Any, plan: Plan, E: FloatArray, tol: float
+) -> tuple[FloatArray, np.ndarray, float]:
+    """The kernel on a pose given as transforms, by its node coordinates
+    (errors from check_poses): solve_pose's buffer, codes and start time."""
+    st = plan.structure
+    buf = np.empty(st.buffer_size)
+    X = buf[st.width + st.full_size :].reshape(st.X_shape)
+    X[0] = robot._coordinates_from_transforms(robot.check_poses(pose))
+    t1 = time.perf_counter()
+    out, codes, F, _ = _run(plan, X, E[None] if E.size else _NONE, tol, True)
+    buf[: st.width] = out[0]
+    buf[st.width : st.width + st.full_size] = F
+    return buf, codes, t1
+
+
+def _result(
+    plan: Plan, buf: FloatArray, codes: np.ndarray, t0: float, t1: float
+) -> tuple[StaticsSolution | None, StaticsProblem | None]:
+    """solve_pose's answer from the kernel's output for one pose (buf: its
+    row, the pose-0 arrays and the node coordinates)."""
+    st = plan.structure
+    s = st.s
+    status = codes.item(s)
+    K = _KERNEL or _kernel()
+    if status != K.OK and status != K.UNSOLVED and status != K.BOUNDS_CONFLICT:
         return None, None  # (non-finite poses end here too: check_poses explains)
-    row = out[0]
-    c = 5 * s + m
-    unique = row[c + 6]
+    eq_res, viol, stat, worst, relative, its, unique = buf[st.c : st.width].tolist()
     if unique == 1:
-        _warn_not_unique(plan, 1)
-    A, p_b, lower, upper, w, source, P, points = _full_parts(plan, F)
-    lengths = row[3 * s : 4 * s]
-    problem = _new(
-        StaticsProblem,
+        _warn_not_unique(plan, 1, stacklevel=5)
+    problem = object.__new__(_KernelProblem)
+    problem.__dict__["_parts"] = (plan, buf, unique, t1 - t0)
+    if status != K.OK:
+        return None, problem
+    sol: StaticsSolution = object.__new__(StaticsSolution)
+    fields = {  # (a literal: half the cost of dict(...) at this size)
+        "problem": problem,
+        "force_densities": buf[:s],
+        "tensions": buf[s : 2 * s],
+        "cable_lengths": buf[3 * s : 4 * s],
+        "rest_lengths": buf[2 * s : 3 * s],
+        "active_bounds": st.active_labels(codes, _ACTIVE),
+        "equilibrium_residual": worst,
+        "relative_residual": relative,
+        "eq_multipliers": buf[5 * s : st.c],
+        "bound_multipliers": buf[4 * s : 5 * s],
+        "checks": {
+            "stationarity": stat,
+            "equality_residual": eq_res,
+            "bound_violation": viol,
+        },
+        "status": "optimal",
+        "message": "optimal solution found and verified",
+        "solver": SOLVER_NAME,
+        "iterations": int(its),
+        "solve_time": time.perf_counter() - t1,
+        "build_time": t1 - t0,
+    }
+    object.__setattr__(sol, "__dict__", fields)  # (frozen: no update by field)
+    return sol, problem
+
+
+_PROBLEM_FIELDS = frozenset(f.name for f in dataclasses.fields(StaticsProblem))
+
+
+class _KernelProblem(StaticsProblem):
+    """A :class:`~tiso.solve.StaticsProblem` of the compiled path, which
+    assembles its fields from the kernel's output when one is first read
+    (a control loop that reads only the tensions never pays for them).
+
+    It behaves as a StaticsProblem in every way (pickled or copied, it
+    becomes one).
+    """
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (_restore, (StaticsProblem, self._fields()))
+
+    def _fields(self) -> dict[str, Any]:
+        return {name: getattr(self, name) for name in _PROBLEM_FIELDS}
+
+
+class _LazyField:
+    """A field of _KernelProblem: assembled (all of them at once) when one
+    is first read; set as usual (so that dataclasses.replace works)."""
+
+    def __init__(self, name: str):
+        self.name = name
+
+    def __get__(self, obj: Any, owner: Any = None) -> Any:
+        if obj is None:
+            return self
+        d = obj.__dict__
+        if self.name not in d:
+            parts = d.pop("_parts", None)
+            if parts is None:
+                raise AttributeError(self.name)
+            d.update(_problem_fields(*parts))
+        return d[self.name]
+
+    def __set__(self, obj: Any, value: Any) -> None:
+        obj.__dict__[self.name] = value
+
+
+for _name in _PROBLEM_FIELDS:  # (data descriptors: they win over class defaults)
+    setattr(_KernelProblem, _name, _LazyField(_name))
+
+
+def _restore(cls: Any, fields: dict[str, Any]) -> Any:
+    return _new(cls, **fields)
+
+
+def _problem_fields(
+    plan: Plan, buf: FloatArray, unique: float, build_time: float
+) -> dict[str, Any]:
+    """The fields of a StaticsProblem from the kernel's output for one pose."""
+    st = plan.structure
+    s, o = st.s, st.width
+    A, p_b, lower, upper, w, source, P, points = _full_parts(
+        plan, buf[o : o + st.full_size]
+    )
+    return dict(
         A_b=A,
         p_b=p_b,
         weights=w,
         lower=lower,
         upper=upper,
         upper_source=st.active_labels(source.astype(np.int8), _UPPER),
-        lengths=lengths,
+        lengths=buf[3 * s : 4 * s],
         stiffness=plan.kappa.copy(),
         min_force_density=plan.c.copy(),
         min_rest_length=plan.u.copy(),
         max_tension=plan.f.copy(),
-        cable_names=robot.cable_names,
-        row_labels=_row_labels(robot),
+        cable_names=st.robot.cable_names,
+        row_labels=_row_labels(st.robot),
         objective=plan.objective,
-        coordinates=X[0],
+        coordinates=buf[o + st.full_size :].reshape(st.n, st.d),
         loads=P,
         moment_points=points if st.use_points else None,
         reactions_unique=None if not st.pins else bool(unique == 0),
-        build_time=t1 - t0,
+        build_time=build_time,
     )
-    if status != K.OK:
-        return None, problem
-    sol: StaticsSolution = _new(
-        StaticsSolution,
-        problem=problem,
-        force_densities=row[:s],
-        tensions=row[s : 2 * s],
-        cable_lengths=lengths,
-        rest_lengths=row[2 * s : 3 * s],
-        active_bounds=st.active_labels(codes[0, :s], _ACTIVE),
-        equilibrium_residual=float(row[c + 3]),
-        relative_residual=float(row[c + 4]),
-        eq_multipliers=row[5 * s : c],
-        bound_multipliers=row[4 * s : 5 * s],
-        checks={
-            "stationarity": float(row[c + 2]),
-            "equality_residual": float(row[c]),
-            "bound_violation": float(row[c + 1]),
-        },
-        status="optimal",
-        message="optimal solution found and verified",
-        solver=SOLVER_NAME,
-        iterations=int(row[c + 5]),
-        solve_time=time.perf_counter() - t1,
-        build_time=t1 - t0,
-    )
-    return sol, problem
 
 
 def _new(cls: Any, **fields: Any) -> Any:
@@ -503,16 +674,22 @@ def remember(plan: Plan, sol: StaticsSolution) -> None:
 
 def _warn_not_unique(plan: Plan, poses: int, stacklevel: int = 4) -> None:
     st = plan.structure
+    warnings.warn(
+        _not_unique_message(st.pins, st.reaction_rows, st.reaction_unknowns, poses),
+        ReactionsNotUniqueWarning,
+        stacklevel=stacklevel,
+    )
+
+
+@functools.lru_cache(maxsize=256)  # (a control loop warns at every call)
+def _not_unique_message(pins: int, rows: int, unknowns: int, poses: int) -> str:
     what = (
         f"in {poses} poses"
         if poses > 1
-        else f"({st.reaction_rows} independent equations for"
-        f" {st.reaction_unknowns} unknowns)"
+        else f"({rows} independent equations for {unknowns} unknowns)"
     )
-    warnings.warn(
-        f"the reactions at the {st.pins} pinned nodes are not unique {what}; the"
+    return (
+        f"the reactions at the {pins} pinned nodes are not unique {what}; the"
         " minimum-norm reactions are used. Add equal_reactions or frictionless to"
-        " make them unique.",
-        ReactionsNotUniqueWarning,
-        stacklevel=stacklevel,
+        " make them unique."
     )

@@ -57,6 +57,10 @@ import numpy as np
 #: Rounds of the primal-dual active-set start before the Newton method.
 HIK_ROUNDS = 25
 
+#: Newton steps allowed per pose (of :func:`solve_pose`; the callers of
+#: :func:`solve_poses` pass theirs) before it is left to the Python path.
+MAX_ITERATIONS = 30
+
 #: Status codes of :func:`solve_poses`.
 OK, UNSOLVED, BAD_LENGTH, BOUNDS_CONFLICT, BAD_REACTIONS, NOT_FINITE = range(6)
 
@@ -314,6 +318,18 @@ def _dual_value(bk, z, dz, step, g, h, lo, up, mk):
 
 
 @_jit
+def _vec(buf, o, size):
+    """buf[o:o + size] and the offset after it."""
+    return buf[o : o + size], o + size
+
+
+@_jit
+def _mat(buf, o, rows, cols):
+    """buf[o:o + rows cols] as a (rows, cols) array, and the offset after it."""
+    return buf[o : o + rows * cols].reshape((rows, cols)), o + rows * cols
+
+
+@_jit
 def _solve_poses(
     X,
     P0,
@@ -370,59 +386,72 @@ def _solve_poses(
     nk = basis.shape[0]
     krows = d + nm + E.shape[0]
     ku = max(krows, v * nk, 1)
-    G = np.zeros((max(krows, 1), max(v * nk, 1)))
-    rhs = np.zeros(ku)
-    Nr = np.zeros((ku, ku))
-    Lr = np.zeros((ku, ku))
-    w1 = np.zeros(ku)
-    w2 = np.zeros(ku)
-    rho_r = np.zeros(ku)
-    small = np.zeros((3, 3))
-
-    P = np.empty((n, d))
-    pts = np.zeros((max(b, 1), d))
-    vals = np.zeros((s, ne))
-    sv = np.zeros((s, ne))
-    bvec = np.zeros(m)
-    bs = np.zeros(m)
-    rown = np.zeros(m)
-    rho = np.zeros(m)
-    zero_row = np.zeros(m, dtype=np.bool_)
-    ell = np.zeros(s)
-    lo = np.zeros(s)
-    up = np.zeros(s)
-    src = np.zeros(s, dtype=np.int8)
-    w = np.zeros(s)
-    dcol = np.zeros(s)
-    lo_s = np.zeros(s)
-    up_s = np.zeros(s)
-    y = np.zeros(s)
-    yfix = np.zeros(s)
-    g = np.zeros(s)
-    nu = np.zeros(s)
-    at_lo = np.zeros(s, dtype=np.bool_)
-    at_up = np.zeros(s, dtype=np.bool_)
-    free = np.zeros(s, dtype=np.bool_)
-    h = np.zeros(s)
     mk1 = max(mk, 1)
-    N = np.zeros((mk1, mk1))
-    L = np.zeros((mk1, mk1))
-    r = np.zeros(mk1)
-    z = np.zeros(mk1)
-    dz = np.zeros(mk1)
-    w3 = np.zeros(mk1)
-    bk = np.zeros(mk1)
-    cp = np.zeros((s, ne), dtype=np.int64)
-    cv = np.zeros((s, ne))
-    cn = np.zeros(s, dtype=np.int64)
-    lam = np.zeros(m)
-    res_all = np.zeros(m)
-    scale_all = np.zeros(m)
-    arm = np.zeros(3)
-    f = np.zeros(3)
-    mom = np.zeros(3)
-    cur = guess.copy()
-    first = guess.copy()
+    # every work array is a view into one buffer per type (one allocation
+    # each: at a few cables the allocations, not the arithmetic, would cost)
+    gr, gc = max(krows, 1), max(v * nk, 1)
+    nf = gr * gc + 2 * ku * ku + 4 * ku + 18 + n * d + max(b, 1) * d
+    nf += 3 * s * ne + 7 * m + 12 * s + 2 * mk1 * mk1 + 5 * mk1
+    wf = np.zeros(nf)
+    G, o = _mat(wf, 0, gr, gc)
+    Nr, o = _mat(wf, o, ku, ku)
+    Lr, o = _mat(wf, o, ku, ku)
+    rhs, o = _vec(wf, o, ku)
+    w1, o = _vec(wf, o, ku)
+    w2, o = _vec(wf, o, ku)
+    rho_r, o = _vec(wf, o, ku)
+    small, o = _mat(wf, o, 3, 3)
+    P, o = _mat(wf, o, n, d)
+    pts, o = _mat(wf, o, max(b, 1), d)
+    vals, o = _mat(wf, o, s, ne)
+    sv, o = _mat(wf, o, s, ne)
+    cv, o = _mat(wf, o, s, ne)
+    bvec, o = _vec(wf, o, m)
+    bs, o = _vec(wf, o, m)
+    rown, o = _vec(wf, o, m)
+    rho, o = _vec(wf, o, m)
+    lam, o = _vec(wf, o, m)
+    res_all, o = _vec(wf, o, m)
+    scale_all, o = _vec(wf, o, m)
+    ell, o = _vec(wf, o, s)
+    lo, o = _vec(wf, o, s)
+    up, o = _vec(wf, o, s)
+    w, o = _vec(wf, o, s)
+    dcol, o = _vec(wf, o, s)
+    lo_s, o = _vec(wf, o, s)
+    up_s, o = _vec(wf, o, s)
+    y, o = _vec(wf, o, s)
+    yfix, o = _vec(wf, o, s)
+    g, o = _vec(wf, o, s)
+    nu, o = _vec(wf, o, s)
+    h, o = _vec(wf, o, s)
+    N, o = _mat(wf, o, mk1, mk1)
+    L, o = _mat(wf, o, mk1, mk1)
+    r, o = _vec(wf, o, mk1)
+    z, o = _vec(wf, o, mk1)
+    dz, o = _vec(wf, o, mk1)
+    w3, o = _vec(wf, o, mk1)
+    bk, o = _vec(wf, o, mk1)
+    arm, o = _vec(wf, o, 3)
+    f, o = _vec(wf, o, 3)
+    mom, o = _vec(wf, o, 3)
+    wi = np.zeros(s * ne + s, dtype=np.int64)
+    cp, o2 = _mat(wi, 0, s, ne)
+    cn, o2 = _vec(wi, o2, s)
+    wb = np.zeros(m + 3 * s, dtype=np.bool_)
+    zero_row, o3 = _vec(wb, 0, m)
+    at_lo, o3 = _vec(wb, o3, s)
+    at_up, o3 = _vec(wb, o3, s)
+    free, o3 = _vec(wb, o3, s)
+    w8 = np.zeros(3 * s, dtype=np.int8)
+    src, o4 = _vec(w8, 0, s)
+    cur, o4 = _vec(w8, o4, s)
+    first, o4 = _vec(w8, o4, s)
+    if o != nf or o2 != wi.size or o3 != wb.size or o4 != w8.size:
+        raise AssertionError("work buffers miscounted")
+    for i in range(s):
+        cur[i] = guess[i]
+        first[i] = guess[i]
 
     for t in range(T):
         Xt = X[t]
@@ -935,4 +964,47 @@ def solve_poses(
         out[:, 5 * s : 5 * s + m], out[:, 4 * s : 5 * s],
         out[:, c : c + 3], out[:, c + 3], out[:, c + 4], codes[:, s], out[:, c + 5],
         codes[:, 0:s], out[:, 3 * s : 4 * s], out[:, c + 6], full,
+    )  # fmt: skip
+
+
+@_jit
+def solve_pose(pose, ext, packed, floats, guess, tol, buf, codes):
+    """:func:`solve_poses` for one pose, with fewer arguments (a call's cost
+    at a few cables is mostly its arguments': ~0.1 us each) and one output
+    buffer.
+
+    Parameters
+    ----------
+    pose : ndarray, shape (bodies, 3|6)
+    ext : ndarray, shape (n, d) or (0, 0)
+        Extra nodal loads in N, or none.
+    packed : ndarray of int64
+        ``ints`` of :func:`solve_poses`, then ``entry_rows`` (row by row)
+        and ``kept``.
+    floats, guess, tol
+        As :func:`solve_poses` (``max_iterations`` is :data:`MAX_ITERATIONS`).
+    buf : ndarray, shape (5 s + m + 7 + m s + m + 4 s + n d + b d + n d,)
+        Out: the pose's row of ``out``, then ``full``, then the node
+        coordinates (n, d).
+    codes : ndarray of int8, shape (1, s + 1)
+    """
+    s, n, d, b, v = packed[0], packed[1], packed[2], packed[3], packed[5]
+    half = d + (1 if d == 2 else 3)
+    m = half * b
+    o = HEADER + 2 * s + 2 * n + v
+    entry_rows = packed[o : o + s * 2 * half].reshape((s, 2 * half))
+    kept = packed[o + s * 2 * half : o + s * 2 * half + m]
+    width = 5 * s + m + EXTRA_COLUMNS
+    size = m * s + m + 4 * s + (n + b) * d
+    out = buf[:width].reshape((1, width))
+    full = buf[width : width + size]
+    X = buf[width + size : width + size + n * d].reshape((1, n, d))
+    if ext.size:
+        E = ext.reshape((1, n, d))
+    else:
+        E = np.zeros((0, n, d))
+    return solve_poses(
+        pose.reshape((1, pose.shape[0], pose.shape[1])), X, E, packed, floats,
+        entry_rows, kept, guess, tol, MAX_ITERATIONS, False, True, out, codes,
+        full,
     )  # fmt: skip
