@@ -62,9 +62,11 @@ def highs_calls(mp: pytest.MonkeyPatch) -> list[bool]:
 
 
 def by_highs(inputs: Inputs) -> _qp.QPResult | None:
-    """The diagnosis with HiGHS for both LPs."""
+    """The diagnosis with HiGHS for both LPs (LP1 too where the QP without
+    upper bounds would show that the lower bounds can be met)."""
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(_qp, "DAQP_LP_MAX", -1)
+        mp.setattr(_qp, "_lower_bounds_met", lambda *args: False)
         return _qp._diagnose(*inputs)
 
 
@@ -440,12 +442,61 @@ def test_a_wrong_daqp_answer_falls_back_to_highs(
     inputs = diagnosis_inputs(ex.robot, ex.poses[0], **{**ex.options, **extra})
     assert inputs is not None
     want = by_highs(inputs)
+    met: list[bool] = []
+    real = _qp._lower_bounds_met
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(daqp, "solve", corrupt(kind))
+        mp.setattr(_qp, "_lower_bounds_met", lambda *a: met.append(real(*a)) or met[-1])
         calls = highs_calls(mp)
         got = _qp._diagnose(*inputs)
-    assert calls == [False, True]  # HiGHS solved both LPs
+    # HiGHS solved both LPs, or LP2 alone where the QP of the lower bounds
+    # (no costs to change; multipliers recovered by the certificate) proved
+    # LP1's optimum zero
+    assert calls == ([True] if met == [True] else [False, True])
+    if kind in ("iteration limit", "short answer", "raises"):
+        assert met == [False]  # such an answer never passes
     assert_same(got, want)
+
+
+@pytest.mark.parametrize(("name", "extra"), EXAMPLES, ids=[e[0] for e in EXAMPLES])
+def test_lp1_is_skipped_where_the_lower_bounds_can_be_met(
+    name: str, extra: dict[str, float]
+) -> None:
+    # these cases break an upper bound: the QP without upper bounds proves
+    # LP1's optimum zero, and the report is the one LP1 would have led to
+    ex = tiso.load_example(name)
+    inputs = diagnosis_inputs(ex.robot, ex.poses[0], **{**ex.options, **extra})
+    assert inputs is not None
+    S, tol, limit = inputs
+    assert _qp._lower_bounds_met(S, tol, limit)
+    lp1: list[bool] = []
+    real = _qp._relaxation_lp
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(
+            _qp,
+            "_relaxation_lp",
+            lambda S, upper, *rest: lp1.append(upper) or real(S, upper, *rest),
+        )
+        got = _qp._diagnose(*inputs)
+    assert lp1 == [True]
+    assert got is not None and got.kind == "bounds"
+    assert_same(got, by_highs(inputs))
+
+
+def test_lower_bounds_that_cannot_be_met_are_not_skipped() -> None:
+    # a minimum force density the two cables cannot both have, with upper
+    # bounds (else LP1 is not even tried): LP1 names the cable
+    inputs = diagnosis_inputs(
+        two_cable_particle(),
+        np.zeros((2, 3)),
+        objective="2-norm",
+        min_force_density=[10.0, 0.0],
+        max_tension=1e6,
+    )
+    assert inputs is not None
+    assert not _qp._lower_bounds_met(*inputs)
+    got = _qp._diagnose(*inputs)
+    assert got is not None and got.kind == "min_force_density"
 
 
 def test_a_positive_relaxation_needs_a_positive_dual_bound() -> None:

@@ -30,8 +30,12 @@ Ito and Kunisch (2002): solve the equality QP of the guess, update every
 bound at once from the primal and dual residuals, until the guess repeats
 (at most :data:`HIK_ROUNDS` rounds). With a right guess that is one
 factorisation; from no guess it settles in a few rounds where the Newton
-method alone would change a bound or two per step. If it does not settle,
-the Newton method starts from its first round.
+method alone would change a bound or two per step. If it does not settle
+(or comes back to the guess of two rounds before: a cycle, as on an
+infeasible problem), the Newton method starts from its first round, and
+gives up after :data:`NEWTON_STALL` steps that do not halve the residual
+(an infeasible problem's stays put), so that a pose with no answer costs a
+few dozen factorisations at most before the Python path explains it.
 
 Each column of A_b has nonzeros only in the rows of the (at most) two
 bodies its cable joins, so the matrix is held as its nonzeros per column
@@ -56,6 +60,10 @@ import numpy as np
 
 #: Rounds of the primal-dual active-set start before the Newton method.
 HIK_ROUNDS = 25
+
+#: Newton steps without halving the residual after which a pose is left to
+#: the Python path (an infeasible pose stalls from the first step).
+NEWTON_STALL = 8
 
 #: Newton steps allowed per pose (of :func:`solve_pose`; the callers of
 #: :func:`solve_poses` pass theirs) before it is left to the Python path.
@@ -438,11 +446,13 @@ def _solve_poses(
     wi = np.zeros(s * ne + s, dtype=np.int64)
     cp, o2 = _mat(wi, 0, s, ne)
     cn, o2 = _vec(wi, o2, s)
-    wb = np.zeros(m + 3 * s, dtype=np.bool_)
+    wb = np.zeros(m + 5 * s, dtype=np.bool_)
     zero_row, o3 = _vec(wb, 0, m)
     at_lo, o3 = _vec(wb, o3, s)
     at_up, o3 = _vec(wb, o3, s)
     free, o3 = _vec(wb, o3, s)
+    was_lo, o3 = _vec(wb, o3, s)  # the active-set start's guess two rounds before
+    was_up, o3 = _vec(wb, o3, s)
     w8 = np.zeros(3 * s, dtype=np.int8)
     src, o4 = _vec(w8, 0, s)
     cur, o4 = _vec(w8, o4, s)
@@ -687,6 +697,7 @@ def _solve_poses(
                 xs = max(xs, abs(y[i]))
             band = 1e-3 * tol * max(xs, 1e-300)  # weakly active bounds stay put
             settled = True
+            cycle = rounds > 1  # back to the guess of two rounds before
             for i in range(s):
                 nu_i = g[i] - y[i]  # 0 on the free set
                 lo_next = math.isfinite(lo_s[i]) and (
@@ -699,8 +710,11 @@ def _solve_poses(
                 )
                 if lo_next != at_lo[i] or up_next != at_up[i]:
                     settled = False
+                if lo_next != was_lo[i] or up_next != was_up[i]:
+                    cycle = False
+                was_lo[i], was_up[i] = at_lo[i], at_up[i]
                 at_lo[i], at_up[i] = lo_next, up_next
-            if settled:
+            if settled or cycle:  # (a cycle: an infeasible problem, mostly)
                 break
         if not settled:
             for p in range(mk):
@@ -709,6 +723,7 @@ def _solve_poses(
         converged = False
         previous = np.inf
         last_step = 0.0
+        best, since = np.inf, 0
         for it in range(max_iterations):
             iterations[t] = rounds + it
             _transpose_times(cp, cv, cn, z, g)
@@ -739,6 +754,14 @@ def _solve_poses(
             if rel <= 1e-13 or (rel <= 0.1 * tol and stalled):
                 converged = True
                 break
+            # no halving of the residual in NEWTON_STALL steps: infeasible, or
+            # too hard to be worth more steps (the Python path takes it)
+            if rel < 0.5 * best:
+                best, since = rel, 0
+            else:
+                since += 1
+                if since >= NEWTON_STALL:
+                    break
             previous = rel
             _normal_matrix(cp, cv, cn, free, N, mk)
             if not _factor(N, L, mk, 1e-12 * base):

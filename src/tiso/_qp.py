@@ -32,6 +32,7 @@ Every solver call has an iteration and time limit, so nothing hangs.
 
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass, field
 
@@ -338,10 +339,15 @@ def _solve_daqp(
     }
     it = int(info.get("iterations", 0))
     if flag in (1, 2):
+        x = np.asarray(x, dtype=float)
         lam = np.asarray(info["lam"], dtype=float)
+        if x.shape != (n,) or lam.shape != (n + m,):
+            return QPResult(
+                status="error", solver="daqp", message="daqp's answer has a wrong size"
+            )
         return QPResult(
             status="optimal",
-            x=np.asarray(x, dtype=float),
+            x=x,
             eq_multipliers=S.full_multipliers(lam[n:]),
             solver="daqp",
             iterations=it,
@@ -572,8 +578,12 @@ def _diagnose(S: _Scaled, tol: float, time_limit: float) -> QPResult | None:
     n = S.n
     c = S.relax / S.relax.max()
     # LP1: x + t >= lb (upper bounds ignored): can the lower bounds be met at all?
-    status, z = _relaxation_lp(S, False, c, tol, time_limit)
-    if status == 0:
+    # (if the QP without upper bounds has a certified answer, they can: LP1's
+    # optimum is 0, and the QP is far cheaper than the LP)
+    status, z = 0, None
+    if not (np.isfinite(S.ub).any() and _lower_bounds_met(S, tol, time_limit)):
+        status, z = _relaxation_lp(S, False, c, tol, time_limit)
+    if status == 0 and z is not None:
         assert z is not None
         idx = _significant(z, n, tol)
         if idx.size:
@@ -595,6 +605,18 @@ def _diagnose(S: _Scaled, tol: float, time_limit: float) -> QPResult | None:
     if status == 2 or status2 == 2:  # the equalities themselves are inconsistent
         return QPResult(status="infeasible", kind="equilibrium")
     return None
+
+
+def _lower_bounds_met(S: _Scaled, tol: float, time_limit: float) -> bool:
+    """Whether some x has A x = b and x >= lb: the QP without its upper
+    bounds, solved by DAQP and certified."""
+    T = copy.copy(S)
+    T.ub = np.full(S.n, np.inf)
+    res = _solve_daqp(T, None, time_limit)
+    if res.status != "optimal":
+        return False
+    assert res.x is not None and res.eq_multipliers is not None
+    return _certify(T, res.x, res.eq_multipliers, tol) is not None
 
 
 #: Problems with at most this many cables solve the diagnosis LPs with DAQP
