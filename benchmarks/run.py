@@ -42,6 +42,7 @@ only checks that ``--quick`` runs and that the accuracy columns are computed).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import gc
 import inspect
 import json
@@ -345,7 +346,9 @@ def _tiso_prepare(m: Method, case: Case, pose: Any, problem: Any) -> Any:
     return case.robot, pose, case.options
 
 
-def _tiso_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, str]:
+def _tiso_solve(
+    m: Method, prep: Any, read_all: bool = False
+) -> tuple[str, np.ndarray | None, str]:
     robot, pose, options = prep
     try:
         sol = tiso.solve_inverse_statics(robot, pose, **options)
@@ -353,7 +356,15 @@ def _tiso_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, str]:
         return "infeasible", None, err.kind
     except tiso.SolverError as err:
         return "error", None, str(err)[:120]
+    if read_all:  # every field of the solution and of its problem
+        for obj in (sol, sol.problem):
+            for f in dataclasses.fields(obj):
+                getattr(obj, f.name)
     return "optimal", sol.force_densities, sol.solver
+
+
+def _tiso_all_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, str]:
+    return _tiso_solve(m, prep, read_all=True)
 
 
 def _tiso_cold_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, str]:
@@ -566,6 +577,7 @@ def _scipy_solve(m: Method, problem: Any) -> tuple[str, np.ndarray | None, str]:
 PREPARE = {
     "tiso (public API)": _tiso_prepare,
     "tiso (public API, cold start)": _tiso_prepare,
+    "tiso (public API, every field read)": _tiso_prepare,
     "tiso solve_problem (prebuilt)": _tiso_problem_prepare,
     "daqp (prebuilt, floor)": _daqp_prepare,
     "clarabel (prebuilt, sparse)": _clarabel_prepare,
@@ -578,6 +590,7 @@ PREPARE = {
 SOLVE = {
     "tiso (public API)": _tiso_solve,
     "tiso (public API, cold start)": _tiso_cold_solve,
+    "tiso (public API, every field read)": _tiso_all_solve,
     "tiso solve_problem (prebuilt)": _tiso_problem_solve,
     "daqp (prebuilt, floor)": _daqp_solve,
     "clarabel (prebuilt, sparse)": _clarabel_solve,
@@ -611,6 +624,12 @@ def methods_for(case: Case, cap: float, quick: bool) -> list[Method]:
         if HAS_FORGET:
             m.append(
                 Method("tiso (public API, cold start)", "tiso", needs_problem=False)
+            )
+        if case.s <= 100:  # what a lazily built problem costs when it is read
+            m.append(
+                Method(
+                    "tiso (public API, every field read)", "tiso", needs_problem=False
+                )
             )
         m.append(Method("tiso solve_problem (prebuilt)", "tiso"))
     m += [
@@ -1326,6 +1345,7 @@ def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
     for method, how in (
         ("tiso (public API)", "repeated"),
         ("tiso (public API, cold start)", "cold start"),
+        ("tiso (public API, every field read)", "repeated, every field read"),
     ):
         small = [
             r["problem"]
@@ -1493,7 +1513,10 @@ def write_markdown(
         " (build, scale, solve, verify), timed on repeated calls with each pose, so"
         " that below 200 cables the compiled kernel starts from the active bounds of"
         " the call before (as in a control loop); *(cold start)* the same with those"
-        " bounds forgotten before every call; *tiso solve_problem (prebuilt)* the"
+        " bounds forgotten before every call; *(every field read)* the same, then"
+        " every field of the solution and of its problem read (the compiled path"
+        " assembles the problem's A_b, bounds and labels when one is first read);"
+        " *tiso solve_problem (prebuilt)* the"
         " Python path (DAQP, Clarabel) on a"
         " built `StaticsProblem`; *daqp (prebuilt, floor)* is `daqp.solve` alone on"
         " the scaled, row-reduced QP (H = I, equality rows of sense 5), i.e. the"
