@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import pickle
+import threading
 import warnings
 from typing import Any
 
@@ -276,6 +277,34 @@ def test_kernel_solutions_have_every_field() -> None:
     with pytest.raises(dataclasses.FrozenInstanceError):
         problem.objective = "x"  # type: ignore[misc]
     assert "active-set" in repr(sol) and sol.success and sol.objective_value > 0
+
+
+def test_kernel_problems_read_by_threads_at_once_see_every_field() -> None:
+    ex = tiso.load_example("quadruped-bending")
+    problems = [
+        tiso.solve_inverse_statics(ex.robot, pose, **ex.options).problem
+        for pose in ex.poses
+    ]
+    names = [f.name for f in dataclasses.fields(tiso.StaticsProblem)]
+    errors: list[BaseException] = []
+    start = threading.Barrier(4)
+
+    def read(offset: int) -> None:
+        start.wait()
+        try:
+            for P in problems:
+                for name in names[offset:] + names[:offset]:
+                    getattr(P, name)
+        except BaseException as err:  # noqa: BLE001 - reported below
+            errors.append(err)
+
+    threads = [threading.Thread(target=read, args=(k,)) for k in range(4)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert errors == []
+    assert all("_parts" not in vars(P) for P in problems)
 
 
 @pytest.mark.parametrize("how", ["pickle", "copy", "deepcopy", "replace", "repr"])

@@ -584,10 +584,11 @@ class _LazyField:
             return self
         d = obj.__dict__
         if self.name not in d:
-            parts = d.pop("_parts", None)
+            parts = d.get("_parts")
             if parts is None:
                 raise AttributeError(self.name)
             d.update(_problem_fields(*parts))
+            d.pop("_parts", None)  # (after: a thread reading meanwhile finds either)
         return d[self.name]
 
     def __set__(self, obj: Any, value: Any) -> None:
