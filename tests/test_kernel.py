@@ -276,7 +276,32 @@ def test_kernel_solutions_have_every_field() -> None:
         sol.status = "x"  # type: ignore[misc]
     with pytest.raises(dataclasses.FrozenInstanceError):
         problem.objective = "x"  # type: ignore[misc]
+    fresh = tiso.solve_inverse_statics(ex.robot, ex.poses[1], **ex.options).problem
+    for name in ("note", "_parts", "A_b"):  # frozen as the Python path's, read or not
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(fresh, name, None)
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            delattr(fresh, name)
+    assert fresh.A_b.shape == (30, 32)
     assert "active-set" in repr(sol) and sol.success and sol.objective_value > 0
+
+
+def test_a_pose_just_inside_its_limits_stays_on_the_kernel() -> None:
+    # from a review: a feasible pose whose Newton steps go slowly (the same
+    # free set, the residual not halving) for a while before they converge
+    ex = tiso.load_example("particle-box")
+    f = [13.30040824056443, 58.61025693426017, 12.774763721218909, 6.495746713805517,
+         6.870519101772338, 9.855919430257366, 10.29179035407026, 8.507747786366942]  # fmt: skip
+    opts = {"objective": "2-norm", "min_force_density": 0.0, "max_tension": f}
+    _compiled.forget(ex.robot)
+    sol = tiso.solve_inverse_statics(ex.robot, ex.poses[0], **opts)
+    ref = tiso.solve_inverse_statics(ex.robot, ex.poses[0], solver="daqp", **opts)
+    assert sol.solver == _compiled.SOLVER_NAME
+    q_ref = ref.force_densities
+    np.testing.assert_allclose(
+        sol.force_densities, q_ref, rtol=0, atol=1e-9 * np.abs(q_ref).max()
+    )
+    assert sol.active_bounds == ref.active_bounds
 
 
 def test_kernel_problems_read_by_threads_at_once_see_every_field() -> None:

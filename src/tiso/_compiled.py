@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import threading
 import time
 import warnings
 from collections import OrderedDict
@@ -568,6 +569,12 @@ class _KernelProblem(StaticsProblem):
     def __reduce__(self) -> tuple[Any, ...]:
         return (_restore, (StaticsProblem, self._fields()))
 
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise dataclasses.FrozenInstanceError(f"cannot assign to field {name!r}")
+
+    def __delattr__(self, name: str) -> None:
+        raise dataclasses.FrozenInstanceError(f"cannot delete field {name!r}")
+
     def _fields(self) -> dict[str, Any]:
         return {name: getattr(self, name) for name in _PROBLEM_FIELDS}
 
@@ -584,16 +591,20 @@ class _LazyField:
             return self
         d = obj.__dict__
         if self.name not in d:
-            parts = d.get("_parts")
-            if parts is None:
-                raise AttributeError(self.name)
-            d.update(_problem_fields(*parts))
-            d.pop("_parts", None)  # (after: a thread reading meanwhile finds either)
+            with _ASSEMBLY:  # once, whichever thread reads first
+                if self.name not in d:
+                    parts = d.get("_parts")
+                    if parts is None:
+                        raise AttributeError(self.name)
+                    d.update(_problem_fields(*parts))
+                    del d["_parts"]
         return d[self.name]
 
     def __set__(self, obj: Any, value: Any) -> None:
         obj.__dict__[self.name] = value
 
+
+_ASSEMBLY = threading.Lock()
 
 for _name in _PROBLEM_FIELDS:  # (data descriptors: they win over class defaults)
     setattr(_KernelProblem, _name, _LazyField(_name))

@@ -33,9 +33,10 @@ factorisation; from no guess it settles in a few rounds where the Newton
 method alone would change a bound or two per step. If it does not settle
 (or comes back to the guess of two rounds before: a cycle, as on an
 infeasible problem), the Newton method starts from its first round, and
-gives up after :data:`NEWTON_STALL` steps that do not halve the residual
-(an infeasible problem's stays put), so that a pose with no answer costs a
-few dozen factorisations at most before the Python path explains it.
+gives up after :data:`NEWTON_STALL` steps that neither halve the residual
+nor reach a new free set (an infeasible problem's goes round in circles),
+so that a pose with no answer costs a few dozen factorisations at most
+before the Python path explains it.
 
 Each column of A_b has nonzeros only in the rows of the (at most) two
 bodies its cable joins, so the matrix is held as its nonzeros per column
@@ -61,9 +62,10 @@ import numpy as np
 #: Rounds of the primal-dual active-set start before the Newton method.
 HIK_ROUNDS = 25
 
-#: Newton steps without halving the residual after which a pose is left to
-#: the Python path (an infeasible pose stalls from the first step).
-NEWTON_STALL = 8
+#: Newton steps on a free set already seen one or two steps before, without
+#: halving the residual, after which a pose is left to the Python path (an
+#: infeasible pose goes round in circles from its first steps).
+NEWTON_STALL = 14
 
 #: Newton steps allowed per pose (of :func:`solve_pose`; the callers of
 #: :func:`solve_poses` pass theirs) before it is left to the Python path.
@@ -724,12 +726,16 @@ def _solve_poses(
         previous = np.inf
         last_step = 0.0
         best, since = np.inf, 0
+        h1, h2 = -1, -1  # the free sets of the last two steps, hashed
         for it in range(max_iterations):
             iterations[t] = rounds + it
             _transpose_times(cp, cv, cn, z, g)
+            key = 17
             for i in range(s):
                 y[i] = min(max(g[i], lo_s[i]), up_s[i])
                 free[i] = lo_s[i] < g[i] < up_s[i]
+                if free[i]:
+                    key = (key * 1000003) ^ (i + 1)  # (wraps: int64)
             for p in range(mk):
                 r[p] = bk[p]
                 dz[p] = abs(bk[p])
@@ -754,14 +760,17 @@ def _solve_poses(
             if rel <= 1e-13 or (rel <= 0.1 * tol and stalled):
                 converged = True
                 break
-            # no halving of the residual in NEWTON_STALL steps: infeasible, or
-            # too hard to be worth more steps (the Python path takes it)
+            # NEWTON_STALL steps on free sets seen one or two steps before,
+            # without halving the residual: going round in circles, as on an
+            # infeasible problem (the Python path takes it). Steps to new
+            # free sets are progress, however slow.
             if rel < 0.5 * best:
                 best, since = rel, 0
-            else:
+            elif key == h1 or key == h2:
                 since += 1
                 if since >= NEWTON_STALL:
                     break
+            h1, h2 = key, h1
             previous = rel
             _normal_matrix(cp, cv, cn, free, N, mk)
             if not _factor(N, L, mk, 1e-12 * base):
