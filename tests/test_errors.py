@@ -985,6 +985,16 @@ def problem(rob: tiso.Robot) -> tiso.StaticsProblem:
             r"`time_limit`",
             id="time-limit-negative",
         ),
+        pytest.param(
+            {"time_limit": "3"},
+            r"`time_limit` must be a number of seconds > 0, got '3'",
+            id="time-limit-string",
+        ),
+        pytest.param(
+            {"time_limit": True},
+            r"`time_limit` must be a number of seconds > 0, got True",
+            id="time-limit-bool",
+        ),
     ],
 )
 def test_solve_problem_rejects(
@@ -992,6 +1002,16 @@ def test_solve_problem_rejects(
 ) -> None:
     with pytest.raises(tiso.ModelError, match=match):
         tiso.solve_problem(problem, **kwargs)
+
+
+@pytest.mark.parametrize("solver", ["auto", "daqp"])
+@pytest.mark.parametrize("limit", ["3", True, 0, -1.0, None])
+def test_both_paths_reject_a_bad_time_limit(
+    rob: tiso.Robot, solver: str, limit: Any
+) -> None:
+    # the compiled path (auto) and the Python path (daqp) alike
+    with pytest.raises(tiso.ModelError, match=r"`time_limit` must be a number"):
+        tiso.solve_inverse_statics(rob, POSE, solver=solver, time_limit=limit)
 
 
 # --------------------------------------------------------------------------- infeasible

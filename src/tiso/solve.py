@@ -663,7 +663,7 @@ def _check_time_limit(time_limit: Any) -> None:
     if type(time_limit) is float and time_limit > 0:
         return
     try:
-        limit_ok = float(time_limit) > 0
+        limit_ok = float(time_limit) > 0 and not isinstance(time_limit, bool | str)
     except (TypeError, ValueError):
         limit_ok = False
     if not limit_ok:
