@@ -48,6 +48,14 @@ def diagnosis_inputs(robot: tiso.Robot, pose: np.ndarray, **opts: Any) -> Inputs
     return seen[-1] if seen else None
 
 
+def example_inputs(name: str, extra: dict[str, float]) -> Inputs:
+    """diagnosis_inputs of an example's first pose with its options and `extra`."""
+    ex = tiso.load_example(name)
+    inputs = diagnosis_inputs(ex.robot, ex.poses[0], **{**ex.options, **extra})
+    assert inputs is not None
+    return inputs
+
+
 def highs_calls(mp: pytest.MonkeyPatch) -> list[bool]:
     """Record each HiGHS LP (its ``upper`` flag) from now on."""
     calls: list[bool] = []
@@ -111,12 +119,10 @@ EXAMPLES = [
 def test_examples_with_tight_limits_need_no_highs(
     name: str, extra: dict[str, float]
 ) -> None:
-    ex = tiso.load_example(name)
-    inputs = diagnosis_inputs(ex.robot, ex.poses[0], **{**ex.options, **extra})
-    assert inputs is not None
+    inputs = example_inputs(name, extra)
     got, calls = fast_and_reference(inputs)
     assert got is not None and got.kind == "bounds"
-    assert calls == []  # DAQP answered both LPs
+    assert calls == []  # DAQP answered every LP
 
 
 def largest_tension(ex: tiso.Example, pose: int) -> float:
@@ -438,9 +444,7 @@ def corrupt(kind: str) -> Callable[..., Any]:
 def test_a_wrong_daqp_answer_falls_back_to_highs(
     kind: str, name: str, extra: dict[str, float]
 ) -> None:
-    ex = tiso.load_example(name)
-    inputs = diagnosis_inputs(ex.robot, ex.poses[0], **{**ex.options, **extra})
-    assert inputs is not None
+    inputs = example_inputs(name, extra)
     want = by_highs(inputs)
     met: list[bool] = []
     real = _qp._lower_bounds_met
@@ -464,9 +468,7 @@ def test_lp1_is_skipped_where_the_lower_bounds_can_be_met(
 ) -> None:
     # these cases break an upper bound: the QP without upper bounds proves
     # LP1's optimum zero, and the report is the one LP1 would have led to
-    ex = tiso.load_example(name)
-    inputs = diagnosis_inputs(ex.robot, ex.poses[0], **{**ex.options, **extra})
-    assert inputs is not None
+    inputs = example_inputs(name, extra)
     S, tol, limit = inputs
     assert _qp._lower_bounds_met(S, tol, limit)
     lp1: list[bool] = []

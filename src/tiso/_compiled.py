@@ -78,29 +78,20 @@ class Structure:
     # one pose's shapes, and where its output's scalars start (the hot path
     # reads them)
     X_shape: tuple[int, int, int] = field(init=False)
-    out_shape: tuple[int, int] = field(init=False)
     codes_shape: tuple[int, int] = field(init=False)
-    c: int = field(init=False)
-    full_size: int = field(init=False)
+    c: int = field(init=False)  # where a pose's output row has its scalars
+    width: int = field(init=False)  # of a pose's output row
+    full_size: int = field(init=False)  # of the pose-0 arrays (see _full_parts)
     buffer_size: int = field(init=False)  # of one pose's output (solve_pose)
 
     def __post_init__(self) -> None:
-        self.full_size = self._full_size()
-        self.buffer_size = self.width + self.full_size + self.n * self.d
-        self.c = 5 * self.s + self.m
-        self.X_shape = (1, self.n, self.d)
-        self.out_shape = (1, self.width)
-        self.codes_shape = (1, self.s + 1)
-
-    @property
-    def width(self) -> int:
-        """Columns of the kernel's float output per pose."""
-        return 5 * self.s + self.m + 7
-
-    def _full_size(self) -> int:
-        """Length of the kernel's pose-0 arrays (see _full_parts)."""
         s, m = self.s, self.m
-        return m * s + m + 4 * s + (self.n + self.b) * self.d
+        self.c = 5 * s + m
+        self.width = self.c + 7  # (_kernel.EXTRA_COLUMNS)
+        self.full_size = m * s + m + 4 * s + (self.n + self.b) * self.d
+        self.buffer_size = self.width + self.full_size + self.n * self.d
+        self.X_shape = (1, self.n, self.d)
+        self.codes_shape = (1, s + 1)
 
     def active_labels(
         self, codes: np.ndarray, names: tuple[str, ...]
@@ -160,6 +151,7 @@ def plan_for(
     """The cached plan for these options; None where the kernel does not apply
     (a full weight matrix). Raises ModelError for bad options, as the Python
     path would."""
+    global _LAST
     last = _LAST
     if (
         last[0] is robot
@@ -200,17 +192,12 @@ def plan_for(
         if len(plans) > MAX_PLANS:
             plans.popitem(last=False)
     if type(key[0]) is not tuple:  # primitive options (not arrays): remembered
-        _remember_last((robot, moment_reference, *raw, plan))
+        _LAST = (robot, moment_reference, *raw, plan)
     return plan
 
 
 #: The arguments and plan of the last call of plan_for with primitive options.
 _LAST: tuple[Any, ...] = (None,) * 7
-
-
-def _remember_last(last: tuple[Any, ...]) -> None:
-    global _LAST
-    _LAST = last
 
 
 @functools.lru_cache(maxsize=64)  # robots are immutable and hash by identity

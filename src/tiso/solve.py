@@ -783,11 +783,8 @@ def solve_inverse_statics(
         and moment_reference in MOMENT_REFERENCES
     ):
         try:
-            if type(tol) is float and type(time_limit) is float and time_limit > 0:
-                tol_ = tol if 0 < tol <= 1e-4 else check_tol(tol)
-            else:  # (the checks, without two calls in the common case)
-                tol_ = check_tol(tol)
-                _check_time_limit(time_limit)
+            tol_ = check_tol(tol)
+            _check_time_limit(time_limit)
             plan = _compiled.plan_for(
                 robot,
                 objective,
