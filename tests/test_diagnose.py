@@ -30,7 +30,9 @@ Inputs = tuple[Any, float, float]  # (_Scaled, tol, time_limit) of one diagnosis
 
 # --------------------------------------------------------------------------- helpers
 def diagnosis_inputs(robot: tiso.Robot, pose: np.ndarray, **opts: Any) -> Inputs | None:
-    """What solve_inverse_statics passes to _diagnose; None if it never does."""
+    """What the Python path (solve_problem) passes to _diagnose; None if it
+    never does. (solve_inverse_statics diagnoses most small problems in
+    compiled code: see test_kernel_diagnose.py.)"""
     seen: list[Inputs] = []
     real = _qp._diagnose
 
@@ -42,7 +44,7 @@ def diagnosis_inputs(robot: tiso.Robot, pose: np.ndarray, **opts: Any) -> Inputs
         warnings.simplefilter("ignore")  # e.g. reactions not unique
         mp.setattr(_qp, "_diagnose", spy)
         try:
-            tiso.solve_inverse_statics(robot, pose, **opts)
+            tiso.solve_problem(tiso.build_inverse_statics(robot, pose, **opts))
         except tiso.InfeasibleError:
             pass
     return seen[-1] if seen else None
@@ -214,19 +216,30 @@ def perturbed(
     return robot, opts
 
 
-@functools.cache
-def random_inputs(seed: int, dim: int, pinned: bool) -> tuple[Inputs, ...]:
-    """The diagnoses of some infeasible variants of one random case."""
+def random_variants(
+    seed: int, dim: int, pinned: bool, salt: int
+) -> list[tuple[tiso.Robot, np.ndarray, dict[str, np.ndarray]]]:
+    """Six infeasible (mostly) variants of one random case, drawn with
+    `salt`: (robot, pose, options), less cut robots that are not robots."""
     case = make_case(seed, dim, pinned)
     sol = case.solve()
-    rng = np.random.default_rng([seed, dim, int(pinned), 7])
+    rng = np.random.default_rng([seed, dim, int(pinned), salt])
     out = []
     for j in range(6):
         try:
             robot, opts = perturbed(case, sol, rng, j % 3)
         except tiso.ModelError:  # a cut robot that is not a robot
             continue
-        inputs = diagnosis_inputs(robot, case.pose, **opts)
+        out.append((robot, case.pose, opts))
+    return out
+
+
+@functools.cache
+def random_inputs(seed: int, dim: int, pinned: bool) -> tuple[Inputs, ...]:
+    """The diagnoses of some infeasible variants of one random case."""
+    out = []
+    for robot, pose, opts in random_variants(seed, dim, pinned, 7):
+        inputs = diagnosis_inputs(robot, pose, **opts)
         if inputs is not None:
             out.append(inputs)
     return tuple(out)

@@ -641,6 +641,36 @@ def _new(cls: Any, **fields: Any) -> Any:
     return obj
 
 
+def diagnose(plan: Plan, problem: StaticsProblem, tol: float) -> _qp.QPResult | None:
+    """The compiled diagnosis (:func:`tiso._kernel_diagnose.diagnose`) of a
+    dense problem of this plan that the kernel left unsolved: the Python
+    path's report ("bounds" or "bounds_conflict"), or None where the Python
+    path must decide (it is not sure, or the problem is of another kind)."""
+    kept = plan.structure.kept
+    A = problem.A_b
+    if kept is None or not isinstance(A, np.ndarray) or problem.weights.ndim != 1:
+        return None
+    s = problem.num_cables
+    idx = np.empty(s, dtype=np.int64)
+    amounts = np.empty(s)
+    from . import _kernel_diagnose as D  # (numba: not loaded by `import tiso`)
+
+    code, count = D.diagnose(
+        np.ascontiguousarray(A, dtype=np.float64), problem.p_b, problem.lower,
+        problem.upper, problem.weights, problem.lengths, kept, tol, idx, amounts,
+    )  # fmt: skip
+    if code == D.UNKNOWN:
+        return None
+    bounds = code == D.BOUNDS
+    return _qp.QPResult(
+        status="infeasible",
+        kind="bounds" if bounds else "bounds_conflict",
+        indices=idx[:count],
+        amounts=amounts[:count] if bounds else np.zeros(0),
+        solver=SOLVER_NAME,
+    )
+
+
 def forget(robot: Robot) -> None:
     """Drop the active bounds every plan of this robot remembers, so that its
     next kernel call starts cold (for benchmarks and tests)."""

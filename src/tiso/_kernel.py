@@ -328,6 +328,26 @@ def _dual_value(bk, z, dz, step, g, h, lo, up, mk):
 
 
 @_jit
+def _farkas(bk, z, g, lo, up, mk):
+    """Whether z proves {y : A_k y = b_k, lo <= y <= up} empty (g = A_k^T z):
+    every such y has b_k^T z = g^T y <= sum_i max over lo_i <= y_i <= up_i of
+    g_i y_i, so a b_k^T z above that bound (beyond rounding) is a proof.
+    The dual iterates of an infeasible problem grow along such a z."""
+    lhs, size = 0.0, 0.0
+    for p in range(mk):
+        lhs += bk[p] * z[p]
+        size += abs(bk[p] * z[p])
+    for i in range(g.size):
+        bound = up[i] if g[i] > 0.0 else lo[i]
+        if g[i] != 0.0:
+            if not math.isfinite(bound):
+                return False
+            lhs -= g[i] * bound
+            size += abs(g[i] * bound)
+    return lhs > 1e-9 * size
+
+
+@_jit
 def _vec(buf, o, size):
     """buf[o:o + size] and the offset after it."""
     return buf[o : o + size], o + size
@@ -671,7 +691,7 @@ def _solve_poses(
         # the primal and dual residuals, until the guess repeats (one round
         # with a right guess). If it does not settle, the Newton method
         # below starts again from the first round's z.
-        rounds, settled = 0, False
+        rounds, settled, proven = 0, False, False
         for p in range(mk):
             w3[p] = 0.0
         for _ in range(min(max_iterations, HIK_ROUNDS)):
@@ -693,6 +713,9 @@ def _solve_poses(
                 for p in range(mk):
                     w3[p] = z[p]
             _transpose_times(cp, cv, cn, z, g)
+            if _farkas(bk, z, g, lo_s, up_s, mk):
+                proven = True
+                break
             xs = 0.0
             for i in range(s):
                 y[i] = g[i] if free[i] else yfix[i]
@@ -727,7 +750,8 @@ def _solve_poses(
         last_step = 0.0
         best, since = np.inf, 0
         h1, h2 = -1, -1  # the free sets of the last two steps, hashed
-        for it in range(max_iterations):
+        iterations[t] = rounds
+        for it in range(0 if proven else max_iterations):
             iterations[t] = rounds + it
             _transpose_times(cp, cv, cn, z, g)
             key = 17
@@ -750,8 +774,8 @@ def _solve_poses(
                 if not math.isfinite(r[p]):
                     worst = np.nan
             rel = worst / max(size, 1e-300)
-            if not math.isfinite(rel):
-                break
+            if not math.isfinite(rel) or (it and _farkas(bk, z, g, lo_s, up_s, mk)):
+                break  # (proven infeasible: the Python path explains it)
             # to rounding, whatever tol is (so that answers do not depend on
             # the starting guess); a loose tol accepts an iterate at which a
             # full Newton step (the active set found) no longer helps: the

@@ -617,14 +617,7 @@ def solve_problem(
     else:
         res = dense(problem.A_b)
     if res.status == "infeasible":
-        raise InfeasibleError(
-            _infeasible_message(problem, res),
-            kind=res.kind,
-            cables=[problem.cable_names[i] for i in res.indices]
-            if res.kind != "equilibrium"
-            else [],
-            problem=problem,
-        )
+        raise _infeasible_error(problem, res)
     if res.status != "optimal":
         raise SolverError(f"no solver returned a verified solution ({res.message})")
     assert (
@@ -806,6 +799,9 @@ def solve_inverse_statics(
             if sol is not None:
                 return sol
             if problem is not None:  # built but not certified: DAQP, Clarabel, LP
+                report = _compiled.diagnose(plan, problem, tol_)
+                if report is not None:  # (infeasible, as the Python path says)
+                    raise _infeasible_error(problem, report)
                 sol = solve_problem(problem, tol=tol_, time_limit=time_limit)
             else:  # the pose could not be built: the Python path says why
                 sol = _solve_inverse_statics(
@@ -858,6 +854,18 @@ def _names(problem: StaticsProblem, idx: Any, limit: int = 6) -> str:
 
 def _more(idx: Any, shown: int) -> str:
     return f" and {len(idx) - shown} more" if len(idx) > shown else ""
+
+
+def _infeasible_error(problem: StaticsProblem, res: _qp.QPResult) -> InfeasibleError:
+    """The error that reports an infeasible problem's diagnosis."""
+    return InfeasibleError(
+        _infeasible_message(problem, res),
+        kind=res.kind,
+        cables=[problem.cable_names[i] for i in res.indices]
+        if res.kind != "equilibrium"
+        else [],
+        problem=problem,
+    )
 
 
 def _infeasible_message(problem: StaticsProblem, res: _qp.QPResult) -> str:

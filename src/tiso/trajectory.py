@@ -44,6 +44,7 @@ from .solve import (
     StaticsSolution,
     _build_from_coordinates,
     _check_time_limit,
+    _infeasible_error,
     check_external_forces,
     check_tol,
     solution_from_arrays,
@@ -375,6 +376,19 @@ def _solve_range(
         lengths=np.full((T, s), np.nan),
     )
     state: dict[str, Any] = {"warm": None}
+    weights = options["objective"]
+    diagonal = isinstance(weights, str) or np.ndim(weights) == 1
+    small = s < SPARSE_MIN_CABLES  # large problems are solved sparse, one by one
+    plan = None
+    if batch and solver == "auto" and diagonal and small:
+        plan = _compiled.plan_for(
+            robot,
+            options["objective"],
+            options["min_force_density"],
+            options["min_rest_length"],
+            options["max_tension"],
+            options["moment_reference"],
+        )
 
     def exact(t: int) -> None:
         sol = None
@@ -386,6 +400,9 @@ def _solve_range(
                 t0=time.perf_counter(),
                 **options,
             )
+            report = None if plan is None else _compiled.diagnose(plan, problem, tol)
+            if report is not None:  # (infeasible, as solve_problem would say)
+                raise _infeasible_error(problem, report)
             sol = solve_problem(
                 problem,
                 solver=solver,
@@ -410,19 +427,6 @@ def _solve_range(
         if bar is not None:
             bar.update(1)
 
-    weights = options["objective"]
-    diagonal = isinstance(weights, str) or np.ndim(weights) == 1
-    small = s < SPARSE_MIN_CABLES  # large problems are solved sparse, one by one
-    plan = None
-    if batch and solver == "auto" and diagonal and small:
-        plan = _compiled.plan_for(
-            robot,
-            options["objective"],
-            options["min_force_density"],
-            options["min_rest_length"],
-            options["max_tension"],
-            options["moment_reference"],
-        )
     if plan is None:
         out.lengths = np.linalg.norm(
             X[:, robot.cable_nodes[:, 0]] - X[:, robot.cable_nodes[:, 1]], axis=2
