@@ -152,6 +152,69 @@ def test_two_cable_particle_needs_the_tension_it_lacks() -> None:
     assert_report_matches(got, reference(problem))
 
 
+def three_cable_particle() -> tiso.Robot:
+    """A point mass held by 'up' (vertical), 'left' and 'right' (horizontal)."""
+    frame = tiso.Body(
+        "frame", {"u": (0.0, 1.0), "l": (-1.0, 0.0), "r": (1.0, 0.0)}, anchored=True
+    )
+    return tiso.Robot(
+        [frame, tiso.Body.point("p", (0.0, 0.0), mass=1.0)],
+        [
+            tiso.Cable("up", "frame.u", "p.p"),
+            tiso.Cable("left", "frame.l", "p.p"),
+            tiso.Cable("right", "frame.r", "p.p"),
+        ],
+    )
+
+
+@pytest.mark.parametrize(
+    ("tol", "c_up"),
+    [(1e-18, 9.81 * (1 + 1e-13)), (1e-20, 1.0)],
+    ids=["lower-bound-missed-by-1e-13", "exact-equilibrium"],
+)
+def test_a_tolerance_near_rounding_is_left_to_the_python_path(
+    tol: float, c_up: float
+) -> None:
+    """At tol ~1e-18 the Python path's thresholds are at rounding level: the
+    first case's lower bound (missed by 1e-13) is its "min_force_density",
+    the second its "equilibrium"; the compiled diagnosis (which would say
+    "bounds") does not answer below MIN_TOL, so the public path agrees."""
+    opts: dict[str, Any] = {
+        "objective": "2-norm",
+        "tol": tol,
+        "min_force_density": [c_up, 1.0, 2.0],
+        "max_tension": [np.inf, 1.5, np.inf],
+    }
+    robot, pose = three_cable_particle(), np.zeros((2, 3))
+    build = {k: v for k, v in opts.items() if k != "tol"}
+    assert (
+        compiled_report(tiso.build_inverse_statics(robot, pose, **build), tol) is None
+    )
+    want = outcome(
+        lambda: tiso.solve_problem(
+            tiso.build_inverse_statics(robot, pose, **build), tol=tol
+        )
+    )
+    assert want[0] == "infeasible" and want[1] != "bounds"
+    assert_same_outcome(outcome(tiso.solve_inverse_statics, robot, pose, **opts), want)
+
+
+def test_an_amount_at_a_rounding_boundary_prints_the_same() -> None:
+    """The two-cable particle short of 3.005 N per cable: the compiled amount
+    is 3.0050000000000017, the Python path's 3.005; both print as 3 N."""
+    top = tiso.Body("frame", {"a": (-1.0, 1.0), "b": (1.0, 1.0)}, anchored=True)
+    robot = tiso.Robot(
+        [top, tiso.Body.point("p", (0.0, 0.0), mass=1.0)],
+        [tiso.Cable("left", "frame.a", "p.p"), tiso.Cable("right", "frame.b", "p.p")],
+    )
+    opts = {"objective": "2-norm", "max_tension": 3.9317175234400317}
+    want = python_path(robot, np.zeros((2, 3)), **opts)
+    assert "'left' needs 3 N more" in want[3]
+    assert_same_outcome(
+        outcome(tiso.solve_inverse_statics, robot, np.zeros((2, 3)), **opts), want
+    )
+
+
 def test_conflicting_bounds_are_named_in_cable_order() -> None:
     ex = tiso.load_example("spine2d-bending")
     problem = tiso.build_inverse_statics(

@@ -34,9 +34,12 @@ method alone would change a bound or two per step. If it does not settle
 (or comes back to the guess of two rounds before: a cycle, as on an
 infeasible problem), the Newton method starts from its first round, and
 gives up after :data:`NEWTON_STALL` steps that neither halve the residual
-nor reach a new free set (an infeasible problem's goes round in circles),
-so that a pose with no answer costs a few dozen factorisations at most
-before the Python path explains it.
+nor reach a new free set (an infeasible problem's goes round in circles).
+Both stop at once where a dual iterate z proves the QP infeasible (a
+Farkas certificate: :math:`\tilde b^\top z` above the largest value of
+:math:`(\tilde A^\top z)^\top y` over the bounds), which most infeasible
+poses give in the first rounds; the pose is then left unsolved, and
+:mod:`tiso._kernel_diagnose` (or the Python path) explains it.
 
 Each column of A_b has nonzeros only in the rows of the (at most) two
 bodies its cable joins, so the matrix is held as its nonzeros per column
@@ -328,11 +331,13 @@ def _dual_value(bk, z, dz, step, g, h, lo, up, mk):
 
 
 @_jit
-def _farkas(bk, z, g, lo, up, mk):
+def _farkas(bk, z, g, lo, up, mk, tol):
     """Whether z proves {y : A_k y = b_k, lo <= y <= up} empty (g = A_k^T z):
     every such y has b_k^T z = g^T y <= sum_i max over lo_i <= y_i <= up_i of
-    g_i y_i, so a b_k^T z above that bound (beyond rounding) is a proof.
-    The dual iterates of an infeasible problem grow along such a z."""
+    g_i y_i, so a b_k^T z above that bound (beyond rounding, and beyond
+    `tol` relative: a pose infeasible by less is the certificate's to
+    judge) is a proof. The dual iterates of an infeasible problem grow
+    along such a z."""
     lhs, size = 0.0, 0.0
     for p in range(mk):
         lhs += bk[p] * z[p]
@@ -344,7 +349,7 @@ def _farkas(bk, z, g, lo, up, mk):
                 return False
             lhs -= g[i] * bound
             size += abs(g[i] * bound)
-    return lhs > 1e-9 * size
+    return lhs > max(tol, 1e-9) * size
 
 
 @_jit
@@ -713,7 +718,7 @@ def _solve_poses(
                 for p in range(mk):
                     w3[p] = z[p]
             _transpose_times(cp, cv, cn, z, g)
-            if _farkas(bk, z, g, lo_s, up_s, mk):
+            if _farkas(bk, z, g, lo_s, up_s, mk, tol):
                 proven = True
                 break
             xs = 0.0
@@ -774,7 +779,9 @@ def _solve_poses(
                 if not math.isfinite(r[p]):
                     worst = np.nan
             rel = worst / max(size, 1e-300)
-            if not math.isfinite(rel) or (it and _farkas(bk, z, g, lo_s, up_s, mk)):
+            if not math.isfinite(rel) or (
+                it and _farkas(bk, z, g, lo_s, up_s, mk, tol)
+            ):
                 break  # (proven infeasible: the Python path explains it)
             # to rounding, whatever tol is (so that answers do not depend on
             # the starting guess); a loose tol accepts an iterate at which a

@@ -62,6 +62,9 @@ LP_ROUND = 1e-11
 #: The relaxation needed, over what a certified QP answer may violate, above
 #: which the QP surely has no certified answer.
 QP_MARGIN = 100.0
+#: Below this ``tol`` the Python path's thresholds (1e3 tol, relative) come
+#: near rounding, where its decisions depend on its own rounding: left to it.
+MIN_TOL = 1e-12
 
 
 @_jit
@@ -254,6 +257,8 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
         reported, or (:data:`UNKNOWN`, 0): left to the Python path.
     """
     m, s = A.shape
+    if not tol >= MIN_TOL:
+        return UNKNOWN, 0
     # -- scaling (as tiso._qp._Scaled)
     d = np.empty(s)
     for i in range(s):

@@ -868,6 +868,13 @@ def _infeasible_error(problem: StaticsProblem, res: _qp.QPResult) -> InfeasibleE
     )
 
 
+def _digits(amount: float) -> str:
+    """An amount to 3 significant digits, rounded to 12 first: two exact
+    answers that differ by rounding (the compiled and the Python diagnosis)
+    print the same, even at a boundary such as 3.005."""
+    return f"{float(f'{amount:.12g}'):.3g}"
+
+
 def _infeasible_message(problem: StaticsProblem, res: _qp.QPResult) -> str:
     if res.kind == "equilibrium":
         rows = (
@@ -906,7 +913,7 @@ def _infeasible_message(problem: StaticsProblem, res: _qp.QPResult) -> str:
         )
     if res.kind == "min_force_density":
         amounts = ", ".join(
-            f"{problem.cable_names[i]!r} by {a:.3g} N/m"
+            f"{problem.cable_names[i]!r} by {_digits(a)} N/m"
             for i, a in zip(res.indices[:6], res.amounts[:6], strict=False)
         ) + _more(res.indices, 6)
         return (
@@ -926,7 +933,7 @@ def _infeasible_message(problem: StaticsProblem, res: _qp.QPResult) -> str:
             if k
         )
         amounts = ", ".join(
-            f"{problem.cable_names[i]!r} needs {a * problem.lengths[i]:.3g} N more"
+            f"{problem.cable_names[i]!r} needs {_digits(a * problem.lengths[i])} N more"
             for i, a in zip(res.indices[:6], res.amounts[:6], strict=False)
         ) + _more(res.indices, 6)
         return (
