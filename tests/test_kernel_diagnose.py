@@ -269,7 +269,8 @@ def test_public_errors_equal_the_python_paths(
     name: str, extra: dict[str, float]
 ) -> None:
     """solve_inverse_statics raises the Python path's error (kind, cables,
-    message), and (where the kernel kept its rows) from the compiled report."""
+    message), from the compiled report (spine2d-bending conflicts at every
+    pose: its independent rows come from a conflicting one)."""
     ex = tiso.load_example(name)
     opts = {**ex.options, **extra}
     poses = np.asarray(ex.poses)[:3]
@@ -280,9 +281,7 @@ def test_public_errors_equal_the_python_paths(
             assert want[0] == "infeasible"
             got = outcome(tiso.solve_inverse_statics, ex.robot, pose, **opts)
             assert_same_outcome(got, want)
-    assert reports.asked == len(poses)
-    if name != "spine2d-bending":  # (every pose conflicts: no rows kept yet)
-        assert reports.given == len(poses)
+    assert reports.asked == reports.given == len(poses)
 
 
 def test_the_kernel_stops_at_a_proof_of_infeasibility() -> None:

@@ -354,15 +354,16 @@ def _find_kept(
     """Positions of independent rows (-1: dependent), from one pose's scaled A_b
     (as tiso._qp does), remembered in the structure; every row is still
     checked by the certificate. A pose that cannot be assembled keeps every
-    row (and leaves the choice to a later pose)."""
+    row (and leaves the choice to a later pose); one with conflicting bounds
+    is assembled (and its rows are what the compiled diagnosis needs)."""
     st = plan.structure
     every = np.arange(st.m, dtype=np.int64)
     _, codes, F, _ = _run(
         plan, X[:1], ext[:1], 1e-9, True, None if poses is None else poses[:1],
         0, np.zeros(st.s, dtype=np.int8), every,
     )  # fmt: skip
-    if codes[0, st.s] != _kernel().UNSOLVED:
-        return every
+    if codes[0, st.s] not in (_kernel().UNSOLVED, _kernel().BOUNDS_CONFLICT):
+        return every  # (not assembled)
     A, b, lower, upper, w = _full_parts(plan, F)[:5]
     st.kept = _independent_rows(st.m, w, A, b, lower, upper)
     return st.kept
