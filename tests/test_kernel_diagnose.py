@@ -23,6 +23,7 @@ from test_diagnose import random_variants
 from test_properties import DIMS
 from tiso import _compiled, _qp
 from tiso import _kernel_diagnose as D
+from tiso.solve import _format_amount
 
 pytestmark = pytest.mark.filterwarnings("ignore::tiso.ReactionsNotUniqueWarning")
 
@@ -177,8 +178,8 @@ def test_a_tolerance_near_rounding_is_left_to_the_python_path(
 ) -> None:
     """At tol ~1e-18 the Python path's thresholds are at rounding level: the
     first case's lower bound (missed by 1e-13) is its "min_force_density",
-    the second its "equilibrium"; the compiled diagnosis (which would say
-    "bounds") does not answer below MIN_TOL, so the public path agrees."""
+    the second its "equilibrium" (the compiled diagnosis said "bounds" in
+    both before it left tol below MIN_TOL to the Python path)."""
     opts: dict[str, Any] = {
         "objective": "2-norm",
         "tol": tol,
@@ -199,6 +200,46 @@ def test_a_tolerance_near_rounding_is_left_to_the_python_path(
     assert_same_outcome(outcome(tiso.solve_inverse_statics, robot, pose, **opts), want)
 
 
+@pytest.mark.parametrize("tol", [D.MIN_TOL, 1e-9, 1e-6, 1e-4])
+def test_the_compiled_diagnosis_answers_from_min_tol_on(tol: float) -> None:
+    """'left' (limit 1.5 N) must balance 'right' (at least 2 N/m over 1 m):
+    a "bounds" report, the Python path's, at every tol from MIN_TOL."""
+    opts: dict[str, Any] = {
+        "objective": "2-norm",
+        "min_force_density": [1.0, 1.0, 2.0],
+        "max_tension": [np.inf, 1.5, np.inf],
+    }
+    robot, pose = three_cable_particle(), np.zeros((2, 3))
+    problem = tiso.build_inverse_statics(robot, pose, **opts)
+    got = compiled_report(problem, tol)
+    assert got is not None
+    assert_report_matches(got, reference(problem, tol))
+    np.testing.assert_allclose(got[2], [0.5], rtol=1e-12)  # 2 N - 1.5 N, over 1 m
+
+
+@pytest.mark.parametrize("tol", [1e-4, 1e-6, 1e-12])
+def test_random_limits_at_other_tolerances(tol: float) -> None:
+    """The public path against the Python path at loose and tight tol (the
+    QP margin and the thresholds scale with it)."""
+    rng = np.random.default_rng([int(-np.log10(tol)), 5])
+    compared = 0
+    for name in ("spine2d-hardware", "quadruped-bending", "particle-box"):
+        ex = tiso.load_example(name)
+        for _ in range(6):
+            pose, limits = random_tension_limits(ex, rng)
+            opts = {**ex.options, "max_tension": limits, "tol": tol}
+            build = {k: v for k, v in opts.items() if k != "tol"}
+            want = outcome(
+                lambda ex=ex, pose=pose, build=build: tiso.solve_problem(
+                    tiso.build_inverse_statics(ex.robot, pose, **build), tol=tol
+                )
+            )
+            got = outcome(tiso.solve_inverse_statics, ex.robot, pose, **opts)
+            assert_same_outcome(got, want)
+            compared += want[0] == "infeasible"
+    assert compared >= 6
+
+
 def test_an_amount_at_a_rounding_boundary_prints_the_same() -> None:
     """The two-cable particle short of 3.005 N per cable: the compiled amount
     is 3.0050000000000017, the Python path's 3.005; both print as 3 N."""
@@ -210,9 +251,18 @@ def test_an_amount_at_a_rounding_boundary_prints_the_same() -> None:
     opts = {"objective": "2-norm", "max_tension": 3.9317175234400317}
     want = python_path(robot, np.zeros((2, 3)), **opts)
     assert "'left' needs 3 N more" in want[3]
-    assert_same_outcome(
-        outcome(tiso.solve_inverse_statics, robot, np.zeros((2, 3)), **opts), want
-    )
+    with pytest.MonkeyPatch.context() as mp:
+        reports = Reports(mp)
+        got = outcome(tiso.solve_inverse_statics, robot, np.zeros((2, 3)), **opts)
+    assert reports.given == 1  # (the compiled report, printed)
+    assert_same_outcome(got, want)
+
+
+def test_amounts_that_differ_in_their_last_bits_print_the_same() -> None:
+    a, b = 3.005, 3.0050000000000017  # (the Python and compiled amounts above)
+    assert f"{a:.3g}" == "3" and f"{b:.3g}" == "3.01"  # the last bits decide
+    assert _format_amount(a) == _format_amount(b) == "3"
+    assert _format_amount(0.012345678) == "0.0123"
 
 
 def test_conflicting_bounds_are_named_in_cable_order() -> None:
@@ -224,6 +274,40 @@ def test_conflicting_bounds_are_named_in_cable_order() -> None:
     assert got is not None and got[0] == "bounds_conflict"
     assert np.all(np.diff(got[1]) > 0)
     assert_report_matches(got, reference(problem))
+
+
+def test_the_simplex_does_not_cycle_on_beales_lp() -> None:
+    """Beale's (1955) LP, on which Dantzig's rule with the first row on ties
+    cycles from the slack basis: min -3/4 x4 + 150 x5 - 1/50 x6 + 6 x7 with
+    three rows; the optimum is -1/20 (x4 = 1/25, x6 = 1)."""
+    T = np.array(
+        [
+            [0.25, -60.0, -1 / 25, 9.0],
+            [0.5, -90.0, -1 / 50, 3.0],
+            [0.0, 0.0, 1.0, 0.0],
+        ]
+    )
+    cost = np.array([-0.75, 150.0, -1 / 50, 6.0])
+    # columns 0-3: x4..x7; the slacks x1..x3 (4-6) are the basis, never re-entering
+    xB = np.array([0.0, 0.0, 1.0])
+    basis = np.array([4, 5, 6])
+    basic = np.array([False] * 4 + [True] * 3)
+    at_up = np.zeros(7, dtype=bool)
+    U = np.full(7, np.inf)
+    dj = cost.copy()
+    assert D._simplex(T, xB, basis, basic, at_up, U, dj, 100, -1) == 0
+    value = np.zeros(7)
+    value[basis] = xB
+    assert np.all(dj >= -1e-12)
+    np.testing.assert_allclose(value[:4] @ cost, -0.05, rtol=1e-12)
+    np.testing.assert_allclose(value[[0, 2]], [0.04, 1.0], rtol=1e-12)
+
+
+def test_the_lp_constants_are_the_python_paths() -> None:
+    """(copies: numba freezes a module's globals when it compiles)"""
+    assert D.LP_TOL == _qp._LP_TOL
+    assert D.LP_STRONG == _qp._LP_STRONG
+    assert D.LP_ROUND == _qp._LP_ROUND
 
 
 # --------------------------------------------------------------------------- examples
@@ -295,6 +379,7 @@ def test_the_kernel_stops_at_a_proof_of_infeasibility() -> None:
     )  # fmt: skip
     assert plan is not None
     pose = np.ascontiguousarray(ex.poses[0], dtype=float)
+    _compiled.forget(ex.robot)  # (from no guess: no early exit but the proof's)
     sol, problem = _compiled.solve_pose(ex.robot, pose, plan, None, 1e-9, 0.0)
     assert sol is None and problem is not None
     buf = problem.__dict__["_parts"][1]
@@ -361,4 +446,3 @@ def test_random_robots_give_the_python_paths_outcome() -> None:
                 compared += want[0] == "infeasible"
     assert compared >= 100
     assert reports.given >= 0.3 * compared
-    print(f"{compared} infeasible, {reports.given} answered in compiled code")

@@ -649,8 +649,13 @@ def diagnose(plan: Plan, problem: StaticsProblem, tol: float) -> _qp.QPResult | 
     path must decide (it is not sure, or the problem is of another kind)."""
     kept = plan.structure.kept
     A = problem.A_b
-    if kept is None or not isinstance(A, np.ndarray) or problem.weights.ndim != 1:
-        return None
+    if (
+        kept is None
+        or not isinstance(A, np.ndarray)
+        or A.shape != (kept.size, plan.structure.s)
+        or problem.weights.ndim != 1
+    ):
+        return None  # (the kernel's arrays unchecked: sizes must match)
     s = problem.num_cables
     idx = np.empty(s, dtype=np.int64)
     amounts = np.empty(s)
@@ -668,7 +673,7 @@ def diagnose(plan: Plan, problem: StaticsProblem, tol: float) -> _qp.QPResult | 
         kind="bounds" if bounds else "bounds_conflict",
         indices=idx[:count],
         amounts=amounts[:count] if bounds else np.zeros(0),
-        solver=SOLVER_NAME,
+        solver="simplex",
     )
 
 

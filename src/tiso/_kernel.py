@@ -779,10 +779,11 @@ def _solve_poses(
                 if not math.isfinite(r[p]):
                     worst = np.nan
             rel = worst / max(size, 1e-300)
-            if not math.isfinite(rel) or (
-                it and _farkas(bk, z, g, lo_s, up_s, mk, tol)
-            ):
-                break  # (proven infeasible: the Python path explains it)
+            if not math.isfinite(rel):
+                break
+            if it and _farkas(bk, z, g, lo_s, up_s, mk, tol):
+                break  # proven infeasible: left to the diagnosis (the first
+                # z, the active-set start's, was checked there)
             # to rounding, whatever tol is (so that answers do not depend on
             # the starting guess); a loose tol accepts an iterate at which a
             # full Newton step (the active set found) no longer helps: the

@@ -4,10 +4,13 @@ When the kernel (:mod:`tiso._kernel`) gives up on a pose, the Python path
 (:func:`tiso._qp._diagnose`) proves it infeasible and names the cables with
 a DAQP QP, up to two LPs, a certificate and the optimal face: several
 hundred microseconds of numpy calls even at four cables. This module does
-the same for the common case in compiled code, on the problem the kernel
-built (A_b, p_b, bounds, weights), and answers only where its answer is
-provably the one the Python path would give; everywhere else it says
-"don't know" and the Python path runs as before.
+the same in compiled code for the common kinds (broken upper bounds:
+"bounds", and "bounds_conflict"), on a dense problem with diagonal weights
+(the one the kernel built: A_b, p_b, bounds, weights), and answers only
+where its checks show the answer to be the one the Python path gives (to
+rounding in the amounts); everywhere else, at a ``tol`` below
+:data:`MIN_TOL` and for the other kinds it says "don't know" and the
+Python path runs as before.
 
 Scaled as :class:`tiso._qp._Scaled` (x = q / d, d = w^(-1/2), rows of unit
 infinity norm, the kernel's independent rows), it checks, in the Python
@@ -23,8 +26,8 @@ path's order:
 
    in the equivalent bounded form x = l + v + t with 0 <= v <= u - l,
    t >= 0 (the same optimal set: at an optimum t_i > 0 only where v_i is at
-   its upper bound), solved exactly by a two-phase bounded-variable simplex
-   method on a dense tableau (its phase 1 finds whether the lower bounds
+   its upper bound), solved by a two-phase bounded-variable simplex method
+   on a dense tableau (its phase 1 finds whether the lower bounds
    alone can be met: if not, don't know, the Python path reports
    "min_force_density"); the final basis is refactorised and the answer
    certified afresh: primal feasibility on every row, dual feasibility of
@@ -35,7 +38,13 @@ only if, as :func:`tiso._qp._lp_settled` requires of DAQP's, every optimum
 of the LP reports the same (the relaxations do not move along the optimal
 face, none is near its significance threshold, no near tie), and if the
 relaxation needed is far above what a certified QP answer may violate
-(so that the Python path, which first tries the QP, cannot find one).
+(:data:`QP_MARGIN`: the Python path first tries the QP, and must not find
+one). Where the Python path takes HiGHS's LP answer (above 64 cables, or
+where DAQP's does not qualify), the two agree to HiGHS's rounding (about
+1e-11 of the largest relaxation).
+
+Its jitted helpers are all in this module (numba's cache does not see
+edits to functions it calls from another file).
 """
 
 from __future__ import annotations
@@ -44,8 +53,6 @@ import math
 
 import numba
 import numpy as np
-
-from ._kernel import _cholesky, _cholesky_solve
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
@@ -59,8 +66,9 @@ LP_TOL = 1e-11
 LP_STRONG = 1e-9
 #: Rounding margin of the relaxations' ties (as tiso._qp._LP_ROUND).
 LP_ROUND = 1e-11
-#: The relaxation needed, over what a certified QP answer may violate, above
-#: which the QP surely has no certified answer.
+#: How far the relaxation needed must exceed what a certified QP answer of
+#: the LP answer's size may violate (a margin for answers of other sizes:
+#: the Python path tries the QP first, and must find it infeasible too).
 QP_MARGIN = 100.0
 #: Below this ``tol`` the Python path's thresholds (1e3 tol, relative) come
 #: near rounding, where its decisions depend on its own rounding: left to it.
@@ -125,14 +133,16 @@ def _lu_solve(B, piv, k, r, transpose):
 
 
 @_jit
-def _simplex(T, xB, basis, basic, at_up, U, dj, allowed, limit, artificial):
-    """Bounded-variable primal simplex on the tableau T (k rows) in place.
+def _simplex(T, xB, basis, basic, at_up, U, dj, limit, artificial):
+    """Bounded-variable primal simplex on the tableau T (k rows, a column
+    per variable that may enter) in place.
 
-    Minimises over the columns marked ``allowed``; nonbasic variables sit at
-    0 or (``at_up``) at their upper bound U; ``basic`` marks the columns in
-    ``basis``; dj are the reduced costs, updated with the tableau. Dantzig's
-    rule, Bland's (first column, lowest basic column) after a run of
-    degenerate steps, so that it cannot cycle. In phase 1 (columns from
+    Nonbasic variables sit at 0 or (``at_up``) at their upper bound U (U and
+    ``at_up``, ``basic`` also cover the artificials, which are basic only);
+    ``basis`` holds the basic variable of each row, xB its value; dj the
+    reduced costs, updated with the tableau. Dantzig's rule; Bland's (first
+    column, lowest basic variable) while steps stay degenerate, against
+    cycling; ``limit`` steps at most. In phase 1 (variables from
     ``artificial`` on are the artificials; -1: phase 2) it stops once they
     are all zero. A column that would move without bound at a reduced cost
     of rounding size ends it as optimal (the caller certifies the answer
@@ -157,7 +167,7 @@ def _simplex(T, xB, basis, basic, at_up, U, dj, allowed, limit, artificial):
         eps = 1e-13 * cmax
         j, best = -1, 0.0
         for c in range(N):
-            if not allowed[c] or basic[c]:
+            if basic[c]:
                 continue
             gain = dj[c] if at_up[c] else -dj[c]
             if gain > eps and gain > best:
@@ -231,11 +241,11 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
     Parameters
     ----------
     A : ndarray, shape (m, s)
-        A_b as built (N/m per column).
+        A_b as built (force rows in m, moment rows in m^2: times q in N/m).
     b : ndarray, shape (m,)
-        p_b.
+        p_b, in N and N m.
     lo, up : ndarray, shape (s,)
-        Bounds on the force densities (up may be inf).
+        Bounds on the force densities in N/m (up may be inf).
     w : ndarray, shape (s,)
         Objective weights (positive).
     lengths : ndarray, shape (s,)
@@ -294,21 +304,18 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
         bk[p] = bs[rows[p]]
     # -- 1. the equalities on every row, by the minimum-norm solution of the
     # kept rows (a clear pass only: anything else is the Python path's)
-    G = np.zeros((k, k))
+    G = np.empty((k, k))
     for p in range(k):
         for q in range(p + 1):
             acc = 0.0
             for i in range(s):
                 acc += Ak[p, i] * Ak[q, i]
-            G[p, q] = acc
-    L = np.zeros((k, k))
-    if not _cholesky(G, L, k):
-        return UNKNOWN, 0
-    for p in range(k):
-        if not L[p, p] > 1e-6 * math.sqrt(G[p, p]):
-            return UNKNOWN, 0  # nearly dependent rows
-    z = np.empty(k)
-    _cholesky_solve(L, bk, z, k)
+            G[p, q] = G[q, p] = acc
+    piv = np.zeros(k, dtype=np.int64)
+    if not _lu(G, piv, k):
+        return UNKNOWN, 0  # (the kept rows are dependent at this pose)
+    z = bk.copy()
+    _lu_solve(G, piv, k, z, False)
     x0 = np.zeros(s)
     for p in range(k):
         for i in range(s):
@@ -368,7 +375,7 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
     N = s + nt
     W = N + k
     U = np.empty(W)
-    f = np.zeros(W)
+    f = np.zeros(N)
     cable = np.empty(N, dtype=np.int64)
     for i in range(s):
         U[i] = us[i] - ls[i]
@@ -378,33 +385,32 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
         f[s + q] = cost[fin[q]]
         cable[s + q] = fin[q]
     for p in range(k):
-        U[N + p] = np.inf  # (0 once phase 1 is done: they leave for good)
+        U[N + p] = np.inf  # (the artificials: they leave, and never return)
+    r0 = np.empty(k)  # the rows' right-hand side in (v, t): b - A l
+    for p in range(k):
+        r0[p] = bk[p]
+        for i in range(s):
+            r0[p] -= Ak[p, i] * ls[i]
     T = np.zeros((k, N))  # (the artificials' columns are never needed)
     xB = np.empty(k)
     basis = np.empty(k, dtype=np.int64)
     for p in range(k):
-        rhs = bk[p]
-        for i in range(s):
-            rhs -= Ak[p, i] * ls[i]
-        sgn = 1.0 if rhs >= 0.0 else -1.0
+        sgn = 1.0 if r0[p] >= 0.0 else -1.0
         for c in range(N):
             T[p, c] = sgn * Ak[p, cable[c]]
-        xB[p] = abs(rhs)
+        xB[p] = abs(r0[p])
         basis[p] = N + p
     at_up = np.zeros(W, dtype=np.bool_)
     basic = np.zeros(W, dtype=np.bool_)
-    allowed = np.zeros(W, dtype=np.bool_)
-    for c in range(N):
-        allowed[c] = True
     for p in range(k):
         basic[N + p] = True
     # phase 1: can A x = b, x >= l be met at all (t unbounded)?
-    dj = np.zeros(W)
+    dj = np.zeros(N)
     for c in range(N):
         for p in range(k):
             dj[c] -= T[p, c]
     limit = 50 * W + 100
-    if _simplex(T, xB, basis, basic, at_up, U, dj, allowed, limit, N) != 0:
+    if _simplex(T, xB, basis, basic, at_up, U, dj, limit, N) != 0:
         return UNKNOWN, 0
     infeas, size = 0.0, 1.0
     for p in range(k):
@@ -414,7 +420,6 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
     if not infeas <= 1e-12 * size:
         return UNKNOWN, 0  # (the lower bounds cannot be met: Python's LP1)
     for p in range(k):
-        U[N + p] = 0.0
         if basis[p] < N:
             continue
         # drive the artificial out of the basis: a degenerate pivot (x_B
@@ -440,7 +445,7 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
         if fb != 0.0:
             for c in range(N):
                 dj[c] -= fb * T[p, c]
-    if _simplex(T, xB, basis, basic, at_up, U, dj, allowed, limit, -1) != 0:
+    if _simplex(T, xB, basis, basic, at_up, U, dj, limit, -1) != 0:
         return UNKNOWN, 0
     # -- the answer afresh from its basis: values, duals, reduced costs
     M = np.empty((k, N))
@@ -451,15 +456,10 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
     for p in range(k):
         for q in range(k):
             B[p, q] = M[p, basis[q]]
-    piv = np.zeros(k, dtype=np.int64)
-    if k and not _lu(B, piv, k):
+    if not _lu(B, piv, k):
         return UNKNOWN, 0
     val = np.zeros(N)
-    rhs = np.empty(k)
-    for p in range(k):
-        rhs[p] = bk[p]
-        for i in range(s):
-            rhs[p] -= Ak[p, i] * ls[i]
+    rhs = r0.copy()
     for c in range(N):
         if at_up[c] and not basic[c]:
             val[c] = U[c]
@@ -473,7 +473,7 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
         y[p] = f[basis[p]]
     _lu_solve(B, piv, k, y, True)
     red = np.empty(N)
-    ds = 1.0  # (the largest cost)
+    ds = 1.0  # (the scale of the costs, which are at most 1)
     for c in range(N):
         acc, size = f[c], 0.0
         for p in range(k):
@@ -509,7 +509,7 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
         return UNKNOWN, 0
     primal, bound = 0.0, 0.0
     for p in range(k):
-        bound += rhs_of(bk, Ak, ls, p) * y[p]
+        bound += r0[p] * y[p]
     dmax = 0.0
     for c in range(N):
         primal += f[c] * val[c]
@@ -561,11 +561,12 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
         dx[cable[c]] += 1.0
         if c >= s:
             dt[cable[c]] += 1.0
-        norm, tmax = 0.0, 0.0
+        # (each direction has its own unit entry, c: a combination's t moves
+        # by at most the sum of its weights times the largest tmax)
+        tmax = 0.0
         for i in range(s):
-            norm += dx[i] * dx[i] + dt[i] * dt[i]
             tmax = max(tmax, abs(dt[i]))
-        if tmax > 1e-9 * math.sqrt(norm):
+        if tmax > 1e-9:
             return UNKNOWN, 0  # the relaxations are not unique
     big = 1e-300
     for i in range(s):
@@ -606,12 +607,3 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
         i = idx[p]
         amounts[p] = t[i] * sigma * d[i]
     return BOUNDS, count
-
-
-@_jit
-def rhs_of(bk, Ak, ls, p):
-    """Row p's right-hand side of the LP in (v, t): b_p - A_p l."""
-    acc = bk[p]
-    for i in range(ls.size):
-        acc -= Ak[p, i] * ls[i]
-    return acc

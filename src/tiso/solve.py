@@ -798,11 +798,8 @@ def solve_inverse_statics(
         if plan is not None:
             if sol is not None:
                 return sol
-            if problem is not None:  # built but not certified: DAQP, Clarabel, LP
-                report = _compiled.diagnose(plan, problem, tol_)
-                if report is not None:  # (infeasible, as the Python path says)
-                    raise _infeasible_error(problem, report)
-                sol = solve_problem(problem, tol=tol_, time_limit=time_limit)
+            if problem is not None:  # built but not certified
+                sol = _solve_uncertified(plan, problem, tol=tol_, time_limit=time_limit)
             else:  # the pose could not be built: the Python path says why
                 sol = _solve_inverse_statics(
                     robot, pose, objective, min_force_density, min_rest_length,
@@ -815,6 +812,19 @@ def solve_inverse_statics(
         robot, pose, objective, min_force_density, min_rest_length, max_tension,
         external_forces, solver, tol, moment_reference, time_limit, sparse,
     )  # fmt: skip
+
+
+def _solve_uncertified(
+    plan: Any, problem: StaticsProblem, **options: Any
+) -> StaticsSolution:
+    """A problem of a compiled plan that the kernel did not certify: raise
+    the compiled diagnosis's report where it has one (the report
+    solve_problem would give), else :func:`solve_problem` with `options`
+    (DAQP, Clarabel, the LP diagnosis)."""
+    report = _compiled.diagnose(plan, problem, options["tol"])
+    if report is not None:
+        raise _infeasible_error(problem, report)
+    return solve_problem(problem, **options)
 
 
 def _solve_inverse_statics(
@@ -868,10 +878,12 @@ def _infeasible_error(problem: StaticsProblem, res: _qp.QPResult) -> InfeasibleE
     )
 
 
-def _digits(amount: float) -> str:
-    """An amount to 3 significant digits, rounded to 12 first: two exact
-    answers that differ by rounding (the compiled and the Python diagnosis)
-    print the same, even at a boundary such as 3.005."""
+def _format_amount(amount: float) -> str:
+    """An amount as text, to 3 significant digits after rounding to 12: two
+    answers that differ in their last bits (the compiled and the Python
+    diagnosis) print the same at a boundary such as 3.005 (where the last
+    bits would decide between 3 and 3.01), unless they differ there at the
+    12th digit."""
     return f"{float(f'{amount:.12g}'):.3g}"
 
 
@@ -913,7 +925,7 @@ def _infeasible_message(problem: StaticsProblem, res: _qp.QPResult) -> str:
         )
     if res.kind == "min_force_density":
         amounts = ", ".join(
-            f"{problem.cable_names[i]!r} by {_digits(a)} N/m"
+            f"{problem.cable_names[i]!r} by {_format_amount(a)} N/m"
             for i, a in zip(res.indices[:6], res.amounts[:6], strict=False)
         ) + _more(res.indices, 6)
         return (
@@ -933,7 +945,7 @@ def _infeasible_message(problem: StaticsProblem, res: _qp.QPResult) -> str:
             if k
         )
         amounts = ", ".join(
-            f"{problem.cable_names[i]!r} needs {_digits(a * problem.lengths[i])} N more"
+            f"{problem.cable_names[i]!r} needs {_format_amount(a * problem.lengths[i])} N more"
             for i, a in zip(res.indices[:6], res.amounts[:6], strict=False)
         ) + _more(res.indices, 6)
         return (

@@ -22,6 +22,7 @@ import time
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -44,7 +45,7 @@ from .solve import (
     StaticsSolution,
     _build_from_coordinates,
     _check_time_limit,
-    _infeasible_error,
+    _solve_uncertified,
     check_external_forces,
     check_tol,
     solution_from_arrays,
@@ -400,10 +401,8 @@ def _solve_range(
                 t0=time.perf_counter(),
                 **options,
             )
-            report = None if plan is None else _compiled.diagnose(plan, problem, tol)
-            if report is not None:  # (infeasible, as solve_problem would say)
-                raise _infeasible_error(problem, report)
-            sol = solve_problem(
+            solve = solve_problem if plan is None else partial(_solve_uncertified, plan)
+            sol = solve(
                 problem,
                 solver=solver,
                 tol=tol,
