@@ -445,4 +445,4 @@ def test_random_robots_give_the_python_paths_outcome() -> None:
                 assert_same_outcome(got, want)
                 compared += want[0] == "infeasible"
     assert compared >= 100
-    assert reports.given >= 0.3 * compared
+    assert reports.given >= 0.8 * compared  # (102 of 105 when written)
