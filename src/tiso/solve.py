@@ -815,7 +815,7 @@ def solve_inverse_statics(
 
 
 def _solve_uncertified(
-    plan: Any, problem: StaticsProblem, **options: Any
+    plan: _compiled.Plan, problem: StaticsProblem, **options: Any
 ) -> StaticsSolution:
     """A problem of a compiled plan that the kernel did not certify: raise
     the compiled diagnosis's report where it has one (the report
