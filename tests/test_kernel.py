@@ -619,3 +619,57 @@ def test_warm_start_false_starts_every_pose_cold() -> None:
         _compiled.forget(ex.robot)
         cold = tiso.solve_inverse_statics(ex.robot, ex.poses[t], **ex.options)
         assert traj.solutions[t].iterations == cold.iterations
+
+
+def test_the_kernel_checks_the_size_of_its_work_space() -> None:
+    ex = tiso.load_example("quadruped-bending")
+    sol = tiso.solve_inverse_statics(ex.robot, ex.poses[0], **ex.options)
+    plan = _compiled.plan_for(ex.robot, *(ex.options.get(k) for k in (
+        "objective", "min_force_density", "min_rest_length", "max_tension"
+    )), "body")  # fmt: skip
+    assert plan is not None and plan.packed is not None
+    st = plan.structure
+    need = _kernel.work_bytes(plan.ints, plan.packed_kept)
+    assert need == plan.work_bytes > 0
+
+    def run(size: int) -> np.ndarray:
+        buf = np.empty(st.buffer_size)
+        codes = np.empty(st.codes_shape, dtype=np.int8)
+        work = np.full(size, 255, dtype=np.uint8)  # (it is zeroed inside)
+        _kernel.solve_pose(
+            ex.poses[0], _compiled._NO_LOADS, plan.packed, plan.floats,
+            np.zeros(st.s, dtype=np.int8), 1e-9, buf, codes, work,
+        )  # fmt: skip
+        assert codes[0, st.s] == _kernel.OK
+        return buf[: st.s]
+
+    np.testing.assert_array_equal(run(need), sol.force_densities)
+    with pytest.raises(ValueError, match="work buffer too small"):
+        run(need - 1)
+
+
+def test_threads_solving_one_robot_at_once_get_every_pose_right() -> None:
+    ex = tiso.load_example("quadruped-bending")
+    poses = resample(ex.poses, 200)
+    ref = [tiso.solve_inverse_statics(ex.robot, p, **ex.options) for p in poses]
+    results: dict[int, list[np.ndarray]] = {}
+    start = threading.Barrier(4)
+
+    def solve(k: int) -> None:
+        start.wait()
+        order = range(len(poses))[::-1] if k % 2 else range(len(poses))
+        got = [np.empty(0)] * len(poses)
+        for t in order:
+            sol = tiso.solve_inverse_statics(ex.robot, poses[t], **ex.options)
+            got[t] = sol.force_densities
+        results[k] = got
+
+    threads = [threading.Thread(target=solve, args=(k,)) for k in range(4)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert sorted(results) == [0, 1, 2, 3]
+    for got in results.values():
+        for q, r in zip(got, ref, strict=True):
+            assert rel_diff(q, r.force_densities) <= RTOL

@@ -125,6 +125,7 @@ class Plan:
     objective: str
     packed: IntArray | None = None  # see _pack
     packed_kept: IntArray | None = None
+    work_bytes: int = 0  # the kernel's work space for packed_kept
 
 
 #: Option sets remembered per robot (least recently used dropped first).
@@ -340,10 +341,11 @@ def _run(
     K = _kernel()
     if max_iterations is None:
         max_iterations = K.MAX_ITERATIONS
+    work = np.empty(K.work_bytes(plan.ints, kept), dtype=np.uint8)
     done = K.solve_poses(
         _NONE if poses is None else poses, X, ext, plan.ints, plan.floats,
         st.entry_rows, kept, guess, tol, max_iterations, stop_at_failure, chain,
-        out, codes, F,
+        out, codes, F, work,
     )  # fmt: skip
     return out, codes, F, done
 
@@ -403,8 +405,9 @@ def coordinates(robot: Robot, poses: FloatArray) -> FloatArray:
     X = np.empty((poses.shape[0], robot.num_nodes, robot.dimension))
     local = np.ascontiguousarray(robot._local_coordinates, dtype=np.float64)  # type: ignore[attr-defined]
     _kernel().pose_coordinates(
-        np.ascontiguousarray(poses, dtype=np.float64), local, robot.body_of_node, X
-    )
+        np.ascontiguousarray(poses, dtype=np.float64), local, robot.body_of_node, X,
+        np.empty((poses.shape[1], 3, 3)),
+    )  # fmt: skip
     return X
 
 
@@ -463,8 +466,9 @@ def solve_pose(
     packed = plan.packed
     if packed is None or plan.packed_kept is not kept:
         packed = _pack(plan, kept)
+    work = np.empty(plan.work_bytes, dtype=np.uint8)
     K = _KERNEL or _kernel()
-    K.solve_pose(pose, E, packed, plan.floats, guess, tol, buf, codes)
+    K.solve_pose(pose, E, packed, plan.floats, guess, tol, buf, codes, work)
     return _result(plan, buf, codes, t0, t1)
 
 
@@ -474,9 +478,11 @@ _NO_LOADS = np.zeros((0, 0))
 def _pack(plan: Plan, kept: IntArray) -> IntArray:
     """The plan's integers with the structure's entry rows and the
     independent rows `kept` after them, as _kernel.solve_pose takes them
-    (kept until the independent rows change)."""
+    (kept until the independent rows change), and the size of its work
+    space."""
     plan.packed = np.concatenate([plan.ints, plan.structure.entry_rows.ravel(), kept])
     plan.packed_kept = kept
+    plan.work_bytes = _kernel().work_bytes(plan.ints, kept)
     return plan.packed
 
 

@@ -77,19 +77,24 @@ MAX_ITERATIONS = 30
 #: Status codes of :func:`solve_poses`.
 OK, UNSOLVED, BAD_LENGTH, BOUNDS_CONFLICT, BAD_REACTIONS, NOT_FINITE = range(6)
 
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+#: Every function here runs without numba's reference counting (``_nrt``
+#: False): nothing is allocated inside, every work array is a view into the
+#: caller's ``work`` buffer (:func:`work_bytes`). With it, each array passed
+#: to a helper or carved from a buffer cost an atomic increment and
+#: decrement, which measured more than half of a 4-cable pose's time.
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 
 
 @_jit
-def pose_coordinates(poses, local, body_of_node, X):
+def pose_coordinates(poses, local, body_of_node, X, R):
     """Node coordinates X (T, n, d) of pose vectors (T, bodies, 3|6).
 
     2D poses are (x, y, gamma); 3D (x, y, z, phi_x, phi_y, phi_z) with
-    R = Rz Ry Rx, as :func:`tiso.rotations.transforms_from_poses`.
+    R = Rz Ry Rx, as :func:`tiso.rotations.transforms_from_poses`. R
+    (bodies, 3, 3) is work space.
     """
     T, nb = poses.shape[0], poses.shape[1]
     d = X.shape[2]
-    R = np.empty((nb, 3, 3))
     for t in range(T):
         for k in range(nb):
             p = poses[t, k]
@@ -365,6 +370,38 @@ def _mat(buf, o, rows, cols):
 
 
 @_jit
+def _work_sizes(s, n, d, b, v, nk, e, mk):
+    """Sizes of :func:`_solve_poses`'s work arrays: (floats, int64s, bools,
+    int8s) for s cables, n nodes, dimension d, b balanced bodies, v pinned
+    nodes of nk reaction directions, e equal_reactions rows and mk
+    independent rows."""
+    nm = 1 if d == 2 else 3
+    m = (d + nm) * b
+    ne = 2 * (d + nm)
+    krows = d + nm + e
+    ku = max(krows, v * nk, 1)
+    mk1 = max(mk, 1)
+    gr, gc = max(krows, 1), max(v * nk, 1)
+    nf = gr * gc + 2 * ku * ku + 4 * ku + 18 + n * d + max(b, 1) * d
+    nf += 3 * s * ne + 7 * m + 12 * s + 2 * mk1 * mk1 + 5 * mk1
+    return nf, s * ne + s, m + 5 * s, 3 * s
+
+
+@_jit
+def work_bytes(ints, kept):
+    """Bytes of the ``work`` buffer that :func:`solve_poses` needs, for its
+    ``ints`` and ``kept`` (any contents: it is zeroed)."""
+    mk = 0
+    for row in range(kept.size):
+        if kept[row] >= 0:
+            mk += 1
+    nf, ni, nb, n8 = _work_sizes(
+        ints[0], ints[1], ints[2], ints[3], ints[5], ints[6], ints[7], mk
+    )
+    return 72 * ints[4] + 8 * (nf + ni) + (nb + 7) // 8 * 8 + n8
+
+
+@_jit
 def _solve_poses(
     X,
     P0,
@@ -404,6 +441,7 @@ def _solve_poses(
     lengths,
     unique,
     full,
+    work,
 ):
     """The kernel of :func:`solve_poses` on unpacked arguments."""
     T, n, d = X.shape[0], X.shape[1], X.shape[2]
@@ -422,12 +460,18 @@ def _solve_poses(
     krows = d + nm + E.shape[0]
     ku = max(krows, v * nk, 1)
     mk1 = max(mk, 1)
-    # every work array is a view into one buffer per type (one allocation
-    # each: at a few cables the allocations, not the arithmetic, would cost)
     gr, gc = max(krows, 1), max(v * nk, 1)
-    nf = gr * gc + 2 * ku * ku + 4 * ku + 18 + n * d + max(b, 1) * d
-    nf += 3 * s * ne + 7 * m + 12 * s + 2 * mk1 * mk1 + 5 * mk1
-    wf = np.zeros(nf)
+    # every work array is a view into the caller's buffer, one section per
+    # type (see work_bytes), zeroed
+    nf, ni, nb, n8 = _work_sizes(s, n, d, b, v, nk, E.shape[0], mk)
+    at_i = 8 * nf
+    at_b = at_i + 8 * ni
+    at_8 = at_b + (nb + 7) // 8 * 8
+    if work.size < at_8 + n8:
+        raise ValueError("work buffer too small")
+    for i in range(at_8 + n8):
+        work[i] = 0
+    wf = work[:at_i].view(np.float64)
     G, o = _mat(wf, 0, gr, gc)
     Nr, o = _mat(wf, o, ku, ku)
     Lr, o = _mat(wf, o, ku, ku)
@@ -470,17 +514,17 @@ def _solve_poses(
     arm, o = _vec(wf, o, 3)
     f, o = _vec(wf, o, 3)
     mom, o = _vec(wf, o, 3)
-    wi = np.zeros(s * ne + s, dtype=np.int64)
+    wi = work[at_i:at_b].view(np.int64)
     cp, o2 = _mat(wi, 0, s, ne)
     cn, o2 = _vec(wi, o2, s)
-    wb = np.zeros(m + 5 * s, dtype=np.bool_)
+    wb = work[at_b : at_b + nb].view(np.bool_)
     zero_row, o3 = _vec(wb, 0, m)
     at_lo, o3 = _vec(wb, o3, s)
     at_up, o3 = _vec(wb, o3, s)
     free, o3 = _vec(wb, o3, s)
     was_lo, o3 = _vec(wb, o3, s)  # the active-set start's guess two rounds before
     was_up, o3 = _vec(wb, o3, s)
-    w8 = np.zeros(3 * s, dtype=np.int8)
+    w8 = work[at_8 : at_8 + n8].view(np.int8)
     src, o4 = _vec(w8, 0, s)
     cur, o4 = _vec(w8, o4, s)
     first, o4 = _vec(w8, o4, s)
@@ -940,7 +984,7 @@ HEADER = 11  # integers ahead of the index arrays in ``ints``
 @_jit
 def solve_poses(
     poses, X, ext, ints, floats, entry_rows, kept, guess, tol, max_iterations,
-    stop_at_failure, chain, out, codes, full,
+    stop_at_failure, chain, out, codes, full, work,
 ):  # fmt: skip
     """Solve and certify the inverse statics QP of T poses; see the module docstring.
 
@@ -986,6 +1030,8 @@ def solve_poses(
         For pose 0: A_b, p_b, lower and upper bounds, weights, the source of
         each upper bound (0, 1 u_min, 2 tension limit), loads and moment
         points.
+    work : ndarray of uint8, shape (:func:`work_bytes` (ints, kept),)
+        Work space (nothing is allocated inside).
 
     Returns
     -------
@@ -1016,8 +1062,10 @@ def solve_poses(
     E = floats[o : o + e * v * k].reshape(e, v * k)
     o += e * v * k
     local = floats[o : o + n * d].reshape(n, d)
+    nr = 72 * ints[4]  # (bytes of the rotations, ahead of the rest)
     if poses.shape[0]:
-        pose_coordinates(poses, local, body_of_node, X)
+        R = work[:nr].view(np.float64).reshape((ints[4], 3, 3))
+        pose_coordinates(poses, local, body_of_node, X, R)
     m = out.shape[1] - 5 * s - EXTRA_COLUMNS
     c = 5 * s + m
     return _solve_poses(
@@ -1027,12 +1075,12 @@ def solve_poses(
         out[:, 0:s], out[:, s : 2 * s], out[:, 2 * s : 3 * s],
         out[:, 5 * s : 5 * s + m], out[:, 4 * s : 5 * s],
         out[:, c : c + 3], out[:, c + 3], out[:, c + 4], codes[:, s], out[:, c + 5],
-        codes[:, 0:s], out[:, 3 * s : 4 * s], out[:, c + 6], full,
+        codes[:, 0:s], out[:, 3 * s : 4 * s], out[:, c + 6], full, work[nr:],
     )  # fmt: skip
 
 
 @_jit
-def solve_pose(pose, ext, packed, floats, guess, tol, buf, codes):
+def solve_pose(pose, ext, packed, floats, guess, tol, buf, codes, work):
     """:func:`solve_poses` for one pose, with fewer arguments (a call's cost
     at a few cables is mostly its arguments': ~0.1 us each) and one output
     buffer.
@@ -1051,6 +1099,8 @@ def solve_pose(pose, ext, packed, floats, guess, tol, buf, codes):
         Out: the pose's row of ``out``, then ``full``, then the node
         coordinates (n, d).
     codes : ndarray of int8, shape (1, s + 1)
+    work : ndarray of uint8
+        Work space, :func:`work_bytes` (``ints``, ``kept``) bytes.
     """
     s, n, d, b, v = packed[0], packed[1], packed[2], packed[3], packed[5]
     half = d + (1 if d == 2 else 3)
@@ -1066,9 +1116,9 @@ def solve_pose(pose, ext, packed, floats, guess, tol, buf, codes):
     if ext.size:
         E = ext.reshape((1, n, d))
     else:
-        E = np.zeros((0, n, d))
+        E = ext.reshape((0, n, d))  # (no allocation)
     return solve_poses(
         pose.reshape((1, pose.shape[0], pose.shape[1])), X, E, packed, floats,
         entry_rows, kept, guess, tol, MAX_ITERATIONS, False, True, out, codes,
-        full,
+        full, work,
     )  # fmt: skip
