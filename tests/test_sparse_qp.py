@@ -325,3 +325,101 @@ def test_malformed_input() -> None:
         )
     with pytest.raises(ValueError, match="`P` must be a vector"):
         solve_qp_sparse(np.eye(3), sp.eye_array(3), np.ones(3), np.zeros(3), np.ones(3))
+
+
+# ----------------------------------------- the relaxation LP on the band
+def reports_both_ways(
+    monkeypatch: pytest.MonkeyPatch,
+    P,
+    A,
+    b,
+    lb,
+    ub,
+    L,  # type: ignore[no-untyped-def]
+) -> tuple[_qp.QPResult, _qp.QPResult, int]:
+    """The report with the banded LP, the report with HiGHS alone, and how
+    many banded LPs gave an answer."""
+    from tiso import _sparse_qp
+
+    original = _sparse_qp._lp_banded
+    answered = []
+
+    def counted(*args, **kwargs):  # type: ignore[no-untyped-def]
+        res = original(*args, **kwargs)
+        answered.append(res is not None)
+        return res
+
+    monkeypatch.setattr(_sparse_qp, "_lp_banded", counted)
+    fast = solve_qp_sparse(P, A, b, lb, ub, relax_weights=L)
+    monkeypatch.setattr(_sparse_qp, "_lp_banded", lambda *a, **k: None)
+    slow = solve_qp_sparse(P, A, b, lb, ub, relax_weights=L)
+    monkeypatch.setattr(_sparse_qp, "_lp_banded", original)
+    return fast, slow, sum(answered)
+
+
+@pytest.mark.parametrize(
+    ("num_bodies", "dimension", "factor"),
+    [(60, 2, 0.8), (60, 2, 0.5), (30, 3, 0.8), (30, 3, 1.01), (100, 3, 1.01)],
+)
+def test_banded_relaxation_lp_reports_as_highs_alone(
+    monkeypatch: pytest.MonkeyPatch, num_bodies: int, dimension: int, factor: float
+) -> None:
+    P, A, b, lb, ub, L = chain_qp(num_bodies, dimension)
+    if factor > 1:  # just above what the minimum force density alone needs
+        upper = factor * (lb * L).max() / L
+    else:  # below the feasible solution's largest tension
+        ok = solve_qp_sparse(P, A, b, lb, ub, relax_weights=L)
+        upper = factor * (ok.x * L).max() / L
+    fast, slow, answered = reports_both_ways(monkeypatch, P, A, b, lb, upper, L)
+    assert answered == 1  # (the banded LP answered: HiGHS alone was not asked)
+    assert fast.status == slow.status == "infeasible"
+    assert fast.kind == slow.kind == "bounds"
+    np.testing.assert_array_equal(fast.indices, slow.indices)
+    np.testing.assert_allclose(fast.amounts, slow.amounts, rtol=1e-9)
+
+
+def test_random_limits_on_a_chain_report_as_highs_alone(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    rng = np.random.default_rng(7)
+    P, A, b, lb, ub, L = chain_qp(40, 3)
+    ok = solve_qp_sparse(P, A, b, lb, ub, relax_weights=L)
+    tension = ok.x * L
+    used = 0
+    for _ in range(6):
+        upper = rng.uniform(0.3, 1.2, L.size) * tension.max() / L
+        fast, slow, answered = reports_both_ways(monkeypatch, P, A, b, lb, upper, L)
+        used += answered
+        assert fast.status == slow.status
+        assert fast.kind == slow.kind
+        if fast.status == "infeasible" and fast.kind == "bounds":
+            np.testing.assert_array_equal(fast.indices, slow.indices)
+            np.testing.assert_allclose(fast.amounts, slow.amounts, rtol=1e-9)
+    assert used >= 4
+
+
+def test_the_lp_certificate_rejects_wrong_answers() -> None:
+    from tiso._sparse_qp import _lp_certified
+
+    # min x1 + 2 x2 s.t. x1 + x2 = 1, x >= 0: x = (1, 0), y = 1
+    A = sp.csc_array(np.array([[1.0, 1.0]]))
+    b, c = np.array([1.0]), np.array([1.0, 2.0])
+    lb, ub = np.zeros(2), np.full(2, np.inf)
+    assert _lp_certified(A, b, c, lb, ub, np.array([1.0, 0.0]), np.array([1.0]))
+    # what HiGHS's crossover calls optimal from a start with wrong duals
+    assert not _lp_certified(A, b, c, lb, ub, np.array([0.0, 0.0]), np.array([0.0]))
+    # feasible, not optimal (x2's reduced cost 2 - y < 0 off its bound)
+    assert not _lp_certified(A, b, c, lb, ub, np.array([0.0, 1.0]), np.array([2.0]))
+    # optimal x, duals of the wrong sign
+    assert not _lp_certified(A, b, c, lb, ub, np.array([1.0, 0.0]), np.array([3.0]))
+    assert not _lp_certified(A, b, c, lb, ub, np.array([np.nan, 0.0]), np.array([1.0]))
+
+
+def test_the_banded_relaxation_lp_prints_nothing(
+    capfd: pytest.CaptureFixture[str],
+) -> None:
+    P, A, b, lb, ub, L = chain_qp(30, 3)
+    res = solve_qp_sparse(P, A, b, lb, 1.01 * (lb * L).max() / L, relax_weights=L)
+    assert res.status == "infeasible"
+    out, err = capfd.readouterr()
+    assert out == err == ""

@@ -41,7 +41,11 @@ Pipeline
    it fails, Clarabel (sparse, half the time left), polished the same way.
 5. Certify as :func:`tiso._qp._certify`, and confirm an infeasibility claim
    by the LPs of :func:`tiso._qp._diagnose`, written with bounds only for
-   HiGHS's interior point.
+   HiGHS's interior point. On a banded problem the second LP (which upper
+   bounds to relax) is first solved by a Mehrotra interior point on the
+   same banded normal matrix, whose iterate HiGHS's crossover turns into
+   an optimal vertex, certified here (:func:`_lp_banded`): a tenth of
+   HiGHS's own time on a chain of 100 bodies.
 
 Every step checks one deadline, so a call never runs much past
 `time_limit`.
@@ -122,10 +126,9 @@ class _Normal:
     After a reverse Cuthill-McKee ordering of the rows, the rows of every
     column lie within the bandwidth u of each other, so A diag(w) A^T is a
     band of width u for every w. When u is small (a chain of bodies: 5 in
-    2D, 11 in 3D) the products of each column's entries are laid out once,
-    as a sparse matrix M with A diag(w) A^T = band(M w), and the band is
-    factored by LAPACK's banded Cholesky (O(m u^2)); otherwise the matrix is
-    formed and factored by sparse LU.
+    2D, 11 in 3D) the band is formed from A's columns in compiled code
+    (:mod:`tiso._kernel_band`) and factored by LAPACK's banded Cholesky
+    (O(m u^2)); otherwise the matrix is formed and factored by sparse LU.
     """
 
     def __init__(self, A: sp.csc_array, *, banded: bool | None = None):
@@ -142,53 +145,18 @@ class _Normal:
         self.banded = self.bandwidth <= BAND_LIMIT if banded is None else banded
         self.perm = perm
         self.A = A
-        self.M = self._band_products(Ap) if self.banded else None
-
-    def _band_products(self, Ap: sp.csc_array) -> sp.csc_array:
-        """M (K, s): column j holds a_ij a_kj at the band position of (i, k).
-
-        The columns of M are those of A sorted by their number of entries
-        (:attr:`order`), so that each count fills one contiguous block.
-        """
-        u, m = self.bandwidth, self.m
-        ptr, ind, dat = Ap.indptr, Ap.indices, Ap.data
-        count = np.diff(ptr)
-        order = np.argsort(count, kind="stable")
-        self.order = order
-        sorted_count = count[order]
-        pairs = sorted_count * (sorted_count + 1) // 2
-        out_ptr = np.concatenate([[0], np.cumsum(pairs)])
-        size = (u + 1) * m
-        itype = np.int32 if size < 2**31 - 1 and out_ptr[-1] < 2**31 - 1 else np.int64
-        pos = np.empty(int(out_ptr[-1]), dtype=itype)
-        val = np.empty(int(out_ptr[-1]))
-        top = int(sorted_count[-1]) if sorted_count.size else 0
-        bounds = np.searchsorted(sorted_count, np.arange(top + 2))
-        for k in range(1, bounds.size - 1):
-            i1, i2 = np.triu_indices(k)  # rows sorted: R[:, i1] <= R[:, i2]
-            # in blocks of columns, so that the temporaries stay small and
-            # are reused rather than freshly mapped
-            for lo in range(int(bounds[k]), int(bounds[k + 1]), 4096):
-                hi = min(lo + 4096, int(bounds[k + 1]))
-                e = ptr[order[lo:hi]][:, None] + np.arange(k)
-                R, V = ind[e], dat[e]
-                p = pos[out_ptr[lo] : out_ptr[hi]].reshape(hi - lo, i1.size)
-                R2 = R[:, i2]
-                np.subtract(R[:, i1], R2, out=p, casting="unsafe")
-                np.add(p, u, out=p)
-                np.multiply(p, m, out=p)
-                np.add(p, R2, out=p, casting="unsafe")
-                v = val[out_ptr[lo] : out_ptr[hi]].reshape(hi - lo, i1.size)
-                np.multiply(V[:, i1], V[:, i2], out=v)
-        ptr_out = out_ptr.astype(itype)
-        return sp.csc_array((val, pos, ptr_out), shape=(size, self.s))
+        self.Ap = Ap if self.banded else None  # (the rows in band order)
 
     def factor(self, w: FloatArray, mu: float = 0.0) -> _Factor:
         """Factor A diag(w) A^T + mu I; LinAlgError if not positive definite."""
         perm = self.perm
-        if self.M is not None:
-            ab = (self.M @ w[self.order]).reshape(self.bandwidth + 1, self.m)
-            ab[-1] += mu
+        if self.Ap is not None:
+            from ._kernel_band import band_normal_matrix
+
+            Ap = self.Ap
+            abt = np.empty((self.m, self.bandwidth + 1))
+            band_normal_matrix(Ap.indptr, Ap.indices, Ap.data, w, mu, abt)
+            ab = abt.T  # (Fortran order, as LAPACK takes it)
             cb = scipy.linalg.cholesky_banded(ab, lower=False, check_finite=False)
             pivots = np.empty(self.m)
             diagonal = np.empty(self.m)
@@ -790,28 +758,7 @@ def _solve_ipm(
             except np.linalg.LinAlgError:
                 break
         state = _IPMState(A, At, fac, D, rd, rp, rl, ru, gl, gu, zl, zu, hl, hu)
-        # predictor: the affine step
-        dx, _, dgl, dgu, dzl, dzu = state.direction(gl * zl * hl, gu * zu * hu)
-        a = state.longest(dgl, dgu, dzl, dzu)
-        mu_aff = (
-            float(
-                ((gl + a * dgl) * (zl + a * dzl) * hl).sum()
-                + ((gu + a * dgu) * (zu + a * dzu) * hu).sum()
-            )
-            / nc
-        )
-        sigma = (mu_aff / mu) ** 3 if mu > 0 else 0.0
-        # corrector, with the second-order terms of the affine step
-        rcl = np.where(hl, gl * zl + dgl * dzl - sigma * mu, 0.0)
-        rcu = np.where(hu, gu * zu + dgu * dzu - sigma * mu, 0.0)
-        dx, dlam, dgl, dgu, dzl, dzu = state.direction(rcl, rcu)
-        a = min(1.0, 0.995 * state.longest(dgl, dgu, dzl, dzu))
-        x = x + a * dx
-        lam = lam + a * dlam
-        gl = np.where(hl, gl + a * dgl, 1.0)
-        gu = np.where(hu, gu + a * dgu, 1.0)
-        zl = zl + a * dzl
-        zu = zu + a * dzu
+        x, lam, gl, gu, zl, zu = state.mehrotra_step(x, lam, mu, nc)
     if kept is not None:
         return kept
     return QPResult(
@@ -865,6 +812,37 @@ class _IPMState:
         dgl = np.where(self.hl, dx + self.rl, 0.0)
         dgu = np.where(self.hu, -dx + self.ru, 0.0)
         return dx, dlam, dgl, dgu, dzl, dzu
+
+    def mehrotra_step(
+        self, x: FloatArray, lam: FloatArray, mu: float, nc: int
+    ) -> tuple[FloatArray, ...]:
+        """The next iterate (x, lam, gl, gu, zl, zu): Mehrotra's predictor
+        (the affine step), centring sigma = (mu_aff / mu)^3 and corrector
+        (with the affine step's second-order terms), 0.995 of the longest
+        step. `nc` counts the finite bounds."""
+        gl, gu, zl, zu, hl, hu = self.gl, self.gu, self.zl, self.zu, self.hl, self.hu
+        dx, _, dgl, dgu, dzl, dzu = self.direction(gl * zl * hl, gu * zu * hu)
+        a = self.longest(dgl, dgu, dzl, dzu)
+        mu_aff = (
+            float(
+                ((gl + a * dgl) * (zl + a * dzl) * hl).sum()
+                + ((gu + a * dgu) * (zu + a * dzu) * hu).sum()
+            )
+            / nc
+        )
+        sigma = (mu_aff / mu) ** 3 if mu > 0 else 0.0
+        rcl = np.where(hl, gl * zl + dgl * dzl - sigma * mu, 0.0)
+        rcu = np.where(hu, gu * zu + dgu * dzu - sigma * mu, 0.0)
+        dx, dlam, dgl, dgu, dzl, dzu = self.direction(rcl, rcu)
+        a = min(1.0, 0.995 * self.longest(dgl, dgu, dzl, dzu))
+        return (
+            x + a * dx,
+            lam + a * dlam,
+            np.where(hl, gl + a * dgl, 1.0),
+            np.where(hu, gu + a * dgu, 1.0),
+            zl + a * dzl,
+            zu + a * dzu,
+        )
 
     def longest(
         self, dgl: FloatArray, dgu: FloatArray, dzl: FloatArray, dzu: FloatArray
@@ -1101,7 +1079,12 @@ def _diagnose(S: _SparseScaled, tol: float, deadline: float) -> QPResult | None:
             )
     # LP2: lb <= x <= ub + t: which upper bounds must be relaxed?
     bounds[:n, 1] = np.where(np.isfinite(S.ub), S.ub, np.inf)
-    res2 = _lp(c, sp.csr_array(sp.hstack([S.Ak, S.Ak])), S.bk, bounds, deadline)
+    A2 = sp.csc_array(sp.hstack([S.Ak, S.Ak]))
+    res2 = None
+    if S.normal is not None and S.normal.Ap is not None:
+        res2 = _lp_banded(S, A2, c, bounds, deadline)
+    if res2 is None:
+        res2 = _lp(c, sp.csr_array(A2), S.bk, bounds, deadline)
     if res2.status == 0:
         y, t = res2.x[:n], res2.x[n:]
         idx = _significant(np.concatenate([y + t, t]), n, tol)
@@ -1122,6 +1105,173 @@ def _lower_bounds_feasible(S: _SparseScaled, tol: float, deadline: float) -> boo
     S_lo = copy.copy(S)
     S_lo.ub = np.full(S.n, np.inf)
     return _solve_ipm(S_lo, tol, deadline).status == "optimal"
+
+
+#: The banded interior point of the relaxation LP hands its iterate to
+#: HiGHS's crossover once mu and the residuals are below this.
+LP_HANDOVER = 1e-7
+#: ... or after this many steps.
+LP_MAX_ITER = 60
+
+
+def _lp_banded(
+    S: _SparseScaled,
+    A2: sp.csc_array,
+    c: FloatArray,
+    bounds: FloatArray,
+    deadline: float,
+) -> scipy.optimize.OptimizeResult | None:
+    """LP2 of :func:`_diagnose` (v = (y, t), A2 = [A A]) by a Mehrotra
+    interior point on the banded normal matrix, made a vertex by HiGHS.
+
+    The normal matrix A2 D A2^T = A (D_y + D_t) A^T has the QP's band, so
+    each step costs what a QP step does; HiGHS's own interior point takes
+    about ten times as long on a chain of 100 bodies, and its simplex
+    longer. From a near-optimal iterate (mu and the residuals below
+    :data:`LP_HANDOVER`) HiGHS's crossover finds an optimal basis, whose
+    vertex is the answer, as HiGHS's interior point with crossover gives
+    it (:func:`_lp`). None where this does not get there (highspy missing,
+    a factor that fails, no convergence, crossover not optimal): the caller
+    then asks :func:`_lp`.
+    """
+    try:
+        import highspy
+        from highspy._core import _Highs  # (highspy.Highs prints a banner)
+    except ImportError:  # pragma: no cover - a dependency; a private class
+        return None
+    normal = S.normal
+    assert normal is not None
+    n, m = S.n, S.rank
+    lb, ub = bounds[:, 0], bounds[:, 1]
+    hl, hu = np.isfinite(lb), np.isfinite(ub)
+    if not np.all(hl | hu):
+        return None
+    A2t = sp.csr_array(A2.T)
+    b = S.bk
+    nc = int(hl.sum() + hu.sum())
+    lbf, ubf = np.where(hl, lb, 0.0), np.where(hu, ub, 0.0)
+    # start: the minimum-norm point inside the box, every relaxation at 1
+    theta = np.minimum(1.0, 0.25 * np.where(hl & hu, ub - lb, np.inf))
+    v = np.concatenate([S.x0, np.ones(n)])
+    v = np.where(hl, np.maximum(v, lb + theta), v)
+    v = np.where(hu, np.minimum(v, ub - theta), v)
+    zl, zu = hl.astype(float), hu.astype(float)
+    gl, gu = np.where(hl, v - lbf, 1.0), np.where(hu, ubf - v, 1.0)
+    lam = np.zeros(m)
+    scale_b = 1.0 + float(np.abs(b).max(initial=0.0))
+    scale_c = 1.0 + float(np.abs(c).max(initial=0.0))
+    for _ in range(LP_MAX_ITER):
+        _check_time(deadline)
+        rd = c + A2t @ lam - zl + zu
+        rp = A2 @ v - b
+        rl = np.where(hl, v - lbf - gl, 0.0)
+        ru = np.where(hu, ubf - v - gu, 0.0)
+        mu = float((gl * zl * hl).sum() + (gu * zu * hu).sum()) / nc
+        err = max(
+            float(np.abs(rp).max(initial=0.0)) / scale_b,
+            float(np.abs(rd).max(initial=0.0)) / scale_c,
+            mu / scale_c,
+        )
+        if err <= LP_HANDOVER:
+            break
+        D = 1.0 / (zl / gl + zu / gu)
+        w = D[:n] + D[n:]
+        fac = None
+        for shift in (0.0, 1e-12, 1e-9):  # (singular at a degenerate vertex)
+            try:
+                fac = normal.factor(w, shift * float((S.Ak2 @ w).mean()))
+                break
+            except np.linalg.LinAlgError:
+                continue
+        if fac is None:
+            return None
+        state = _IPMState(A2, A2t, fac, D, rd, rp, rl, ru, gl, gu, zl, zu, hl, hu)
+        v, lam, gl, gu, zl, zu = state.mehrotra_step(v, lam, mu, nc)
+    else:
+        return None
+    remaining = deadline - time.perf_counter()
+    if remaining <= 0:
+        raise _TimeUp
+    inf = highspy.kHighsInf
+    h = _Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("time_limit", remaining)
+    lp = highspy.HighsLp()
+    lp.num_col_, lp.num_row_ = 2 * n, m
+    lp.col_cost_ = c
+    lp.col_lower_ = np.where(hl, lb, -inf)
+    lp.col_upper_ = np.where(hu, ub, inf)
+    lp.row_lower_ = lp.row_upper_ = b
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_ = A2.indptr
+    lp.a_matrix_.index_ = A2.indices
+    lp.a_matrix_.value_ = A2.data
+    h.passModel(lp)
+    # (a run, stopped at once, first: HiGHS 1.16's crossover alone uses its
+    # task scheduler before anything has started it, and crashes)
+    h.setOptionValue("presolve", "off")
+    h.setOptionValue("solver", "simplex")
+    h.setOptionValue("simplex_iteration_limit", 0)
+    h.run()
+    h.setOptionValue("simplex_iteration_limit", 2**31 - 1)
+    sol = highspy.HighsSolution()
+    sol.value_valid = sol.dual_valid = True
+    sol.col_value = v
+    sol.row_value = A2 @ v
+    sol.col_dual = zl - zu  # (HiGHS: c - A^T y, with y = -lam)
+    sol.row_dual = -lam
+    if h.crossover(sol) != highspy.HighsStatus.kOk:
+        return None
+    if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+        return None
+    out = h.getSolution()
+    x = np.asarray(out.col_value, dtype=float)
+    y = np.asarray(out.row_dual, dtype=float)
+    if (
+        x.shape != (2 * n,)
+        or y.shape != (m,)
+        or not _lp_certified(A2, b, c, lb, ub, x, y)
+    ):
+        return None  # (crossover trusts its start: its answer is checked)
+    return scipy.optimize.OptimizeResult(status=0, x=x)
+
+
+#: Relative tolerance of the certificate of :func:`_lp_banded`'s answer.
+LP_CERT_TOL = 1e-9
+
+
+def _lp_certified(
+    A: sp.csc_array,
+    b: FloatArray,
+    c: FloatArray,
+    lb: FloatArray,
+    ub: FloatArray,
+    x: FloatArray,
+    y: FloatArray,
+) -> bool:
+    """Whether x and the row duals y are optimal for min c^T x s.t. A x = b,
+    lb <= x <= ub: primal feasibility, and reduced costs d = c - A^T y of
+    the right sign at each bound (zero between them), each to
+    :data:`LP_CERT_TOL` of the size of its terms."""
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        return False
+    absA = abs(A)
+    size = max(
+        float((absA @ np.abs(x)).max(initial=0.0)), float(np.abs(b).max()), 1e-300
+    )
+    if float(np.abs(A @ x - b).max(initial=0.0)) > LP_CERT_TOL * size:
+        return False
+    eps = LP_CERT_TOL * max(float(np.abs(x).max(initial=0.0)), 1e-300)
+    if np.any(x < lb - eps) or np.any(x > ub + eps):
+        return False
+    d = c - A.T @ y
+    deps = LP_CERT_TOL * max(
+        float((absA.T @ np.abs(y)).max(initial=0.0)), float(np.abs(c).max()), 1e-300
+    )
+    at_lo = x - lb <= eps
+    at_up = (ub - x <= eps) & ~at_lo
+    bad = np.where(at_lo, d < -deps, np.where(at_up, d > deps, np.abs(d) > deps))
+    return not bool(bad.any())
 
 
 def _lp(
