@@ -217,21 +217,29 @@ def _simplex(T, xB, basis, basic, at_up, U, dj, limit, artificial):
 
 @_jit
 def _pivot(T, dj, r, j):
-    """Pivot the tableau (and the reduced costs, if given) on T[r, j]."""
+    """Pivot the tableau (and the reduced costs, if given) on T[r, j].
+
+    The pivot row is copied first: updating the other rows from a separate
+    array lets the compiler vectorise the loop (it cannot tell that row r
+    is not row i), which halves a pivot's time at 60 x 160.
+    """
     k, N = T.shape
     p = T[r, j]
+    row = np.empty(N)
     for c in range(N):
         T[r, c] /= p
+        row[c] = T[r, c]
     for i in range(k):
         if i != r:
             f = T[i, j]
             if f != 0.0:
+                Ti = T[i]
                 for c in range(N):
-                    T[i, c] -= f * T[r, c]
+                    Ti[c] -= f * row[c]
     if dj.size:
         f = dj[j]
         for c in range(N):
-            dj[c] -= f * T[r, c]
+            dj[c] -= f * row[c]
 
 
 @_jit
@@ -304,13 +312,22 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
         bk[p] = bs[rows[p]]
     # -- 1. the equalities on every row, by the minimum-norm solution of the
     # kept rows (a clear pass only: anything else is the Python path's)
-    G = np.empty((k, k))
+    G = np.zeros((k, k))  # A_k A_k^T, from each column's few nonzeros
+    nz = np.empty(k, dtype=np.int64)
+    for i in range(s):
+        cnt = 0
+        for p in range(k):
+            if Ak[p, i] != 0.0:
+                nz[cnt] = p
+                cnt += 1
+        for a in range(cnt):
+            p = nz[a]
+            for e in range(a + 1):
+                q = nz[e]
+                G[p, q] += Ak[p, i] * Ak[q, i]
     for p in range(k):
-        for q in range(p + 1):
-            acc = 0.0
-            for i in range(s):
-                acc += Ak[p, i] * Ak[q, i]
-            G[p, q] = G[q, p] = acc
+        for q in range(p):
+            G[q, p] = G[p, q]
     piv = np.zeros(k, dtype=np.int64)
     if not _lu(G, piv, k):
         return UNKNOWN, 0  # (the kept rows are dependent at this pose)
