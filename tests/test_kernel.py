@@ -627,17 +627,18 @@ def test_the_kernel_checks_the_size_of_its_work_space() -> None:
     plan = _compiled.plan_for(ex.robot, *(ex.options.get(k) for k in (
         "objective", "min_force_density", "min_rest_length", "max_tension"
     )), "body")  # fmt: skip
-    assert plan is not None and plan.packed is not None
+    assert plan is not None and plan.packing is not None
     st = plan.structure
-    need = _kernel.work_bytes(plan.ints, plan.packed_kept)
-    assert need == plan.work_bytes > 0
+    kept, packed, nbytes = plan.packing
+    need = _kernel.work_bytes(plan.ints, kept)
+    assert need == nbytes > 0
 
     def run(size: int) -> np.ndarray:
         buf = np.empty(st.buffer_size)
         codes = np.empty(st.codes_shape, dtype=np.int8)
         work = np.full(size, 255, dtype=np.uint8)  # (it is zeroed inside)
         _kernel.solve_pose(
-            ex.poses[0], _compiled._NO_LOADS, plan.packed, plan.floats,
+            ex.poses[0], _compiled._NO_LOADS, packed, plan.floats,
             np.zeros(st.s, dtype=np.int8), 1e-9, buf, codes, work,
         )  # fmt: skip
         assert codes[0, st.s] == _kernel.OK
@@ -673,3 +674,43 @@ def test_threads_solving_one_robot_at_once_get_every_pose_right() -> None:
     for got in results.values():
         for q, r in zip(got, ref, strict=True):
             assert rel_diff(q, r.force_densities) <= RTOL
+
+
+def test_threads_meeting_a_fresh_robot_and_an_invalid_pose_get_every_pose_right() -> (
+    None
+):
+    # before the robot has its independent rows, an invalid pose packs every
+    # row for its call; the others pack the independent ones: each call must
+    # use its own packing's work space
+    ex = tiso.load_example("quadruped-bending")
+    poses = resample(ex.poses, 40)
+    ref = [tiso.solve_inverse_statics(ex.robot, p, **ex.options) for p in poses]
+    bad = poses[0].copy()
+    bad[1, 0] = np.nan  # (not assembled)
+    options = ex.options
+    errors: list[BaseException] = []
+    for _ in range(20):
+        fresh = tiso.load_example("quadruped-bending")  # (no rows chosen yet)
+        start = threading.Barrier(3)
+
+        def solve(k: int, robot: tiso.Robot, start: threading.Barrier) -> None:
+            start.wait()
+            try:
+                for t in range(len(poses)):
+                    if k == 0 and t % 4 == 0:
+                        with pytest.raises(tiso.ModelError):
+                            tiso.solve_inverse_statics(robot, bad, **options)
+                    sol = tiso.solve_inverse_statics(robot, poses[t], **options)
+                    assert rel_diff(sol.force_densities, ref[t].force_densities) <= RTOL
+            except BaseException as err:  # noqa: BLE001 - reported below
+                errors.append(err)
+
+        threads = [
+            threading.Thread(target=solve, args=(k, fresh.robot, start))
+            for k in range(3)
+        ]
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join()
+    assert errors == []

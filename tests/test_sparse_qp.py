@@ -408,7 +408,7 @@ def test_the_lp_certificate_rejects_wrong_answers() -> None:
     assert _lp_certified(A, b, c, lb, ub, np.array([1.0, 0.0]), np.array([1.0]))
     # what HiGHS's crossover calls optimal from a start with wrong duals
     assert not _lp_certified(A, b, c, lb, ub, np.array([0.0, 0.0]), np.array([0.0]))
-    # feasible, not optimal (x2's reduced cost 2 - y < 0 off its bound)
+    # feasible, not optimal (x1's reduced cost 1 - y < 0 at its lower bound)
     assert not _lp_certified(A, b, c, lb, ub, np.array([0.0, 1.0]), np.array([2.0]))
     # optimal x, duals of the wrong sign
     assert not _lp_certified(A, b, c, lb, ub, np.array([1.0, 0.0]), np.array([3.0]))
@@ -423,3 +423,37 @@ def test_the_banded_relaxation_lp_prints_nothing(
     assert res.status == "infeasible"
     out, err = capfd.readouterr()
     assert out == err == ""
+
+
+def test_the_lp_certificate_at_upper_and_fixed_bounds() -> None:
+    from tiso._sparse_qp import _lp_certified
+
+    # min -2 x1 + x2 s.t. x1 - x2 = 0.5, 0 <= x1 <= 1, 0 <= x2 <= 2, that is
+    # min -x1 - 0.5: x = (1, 0.5), y = -1 (x2 between its bounds: d2 = 1 + y
+    # = 0; x1 at its upper bound: d1 = -2 - y = -1 <= 0)
+    A = sp.csc_array(np.array([[1.0, -1.0]]))
+    b, c = np.array([0.5]), np.array([-2.0, 1.0])
+    lb, ub = np.zeros(2), np.array([1.0, 2.0])
+    x = np.array([1.0, 0.5])
+    assert _lp_certified(A, b, c, lb, ub, x, np.array([-1.0]))
+    assert not _lp_certified(A, b, c, lb, ub, x, np.array([-0.5]))  # d2 != 0
+    assert not _lp_certified(A, b, c, lb, ub, x, np.array([-3.0]))  # d1 > 0
+    above = np.array([1.0 + 1e-6, 0.5 + 1e-6])  # (past x1's upper bound)
+    assert not _lp_certified(A, b, c, lb, ub, above, np.array([-1.0]))
+    # a fixed variable takes a reduced cost of either sign
+    lb2, ub2 = np.array([1.0, 0.0]), np.array([1.0, 2.0])
+    assert _lp_certified(A, b, np.array([5.0, 1.0]), lb2, ub2, x, np.array([-1.0]))
+    assert _lp_certified(A, b, np.array([-5.0, 1.0]), lb2, ub2, x, np.array([-1.0]))
+
+
+def test_a_fixed_relaxation_variable_leaves_the_lp_to_highs(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    P, A, b, lb, ub, L = chain_qp(30, 3)
+    upper = 1.01 * (lb * L).max() / L
+    upper[0] = lb[0]  # (cable 0 fixed at its lower bound)
+    fast, slow, answered = reports_both_ways(monkeypatch, P, A, b, lb, upper, L)
+    assert answered == 0
+    assert fast.status == slow.status == "infeasible"
+    assert fast.kind == slow.kind
+    np.testing.assert_array_equal(fast.indices, slow.indices)

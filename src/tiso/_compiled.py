@@ -123,9 +123,9 @@ class Plan:
     u: FloatArray
     f: FloatArray
     objective: str
-    packed: IntArray | None = None  # see _pack
-    packed_kept: IntArray | None = None
-    work_bytes: int = 0  # the kernel's work space for packed_kept
+    #: (kept, packed integers, work space in bytes) of the last _pack, one
+    #: tuple so that a thread never sees one call's packing with another's size
+    packing: tuple[IntArray, IntArray, int] | None = None
 
 
 #: Option sets remembered per robot (least recently used dropped first).
@@ -463,27 +463,26 @@ def solve_pose(
     buf = np.empty(st.buffer_size)
     codes = np.empty(st.codes_shape, dtype=np.int8)
     t1 = time.perf_counter()
-    packed = plan.packed
-    if packed is None or plan.packed_kept is not kept:
-        packed = _pack(plan, kept)
-    work = np.empty(plan.work_bytes, dtype=np.uint8)
+    packing = plan.packing
+    if packing is None or packing[0] is not kept:
+        packing = _pack(plan, kept)
+    work = np.empty(packing[2], dtype=np.uint8)
     K = _KERNEL or _kernel()
-    K.solve_pose(pose, E, packed, plan.floats, guess, tol, buf, codes, work)
+    K.solve_pose(pose, E, packing[1], plan.floats, guess, tol, buf, codes, work)
     return _result(plan, buf, codes, t0, t1)
 
 
 _NO_LOADS = np.zeros((0, 0))
 
 
-def _pack(plan: Plan, kept: IntArray) -> IntArray:
-    """The plan's integers with the structure's entry rows and the
-    independent rows `kept` after them, as _kernel.solve_pose takes them
-    (kept until the independent rows change), and the size of its work
-    space."""
-    plan.packed = np.concatenate([plan.ints, plan.structure.entry_rows.ravel(), kept])
-    plan.packed_kept = kept
-    plan.work_bytes = _kernel().work_bytes(plan.ints, kept)
-    return plan.packed
+def _pack(plan: Plan, kept: IntArray) -> tuple[IntArray, IntArray, int]:
+    """(kept, packed, bytes): the plan's integers with the structure's entry
+    rows and the independent rows `kept` after them, as _kernel.solve_pose
+    takes them, and the size of its work space; remembered in the plan
+    until the independent rows change."""
+    packed = np.concatenate([plan.ints, plan.structure.entry_rows.ravel(), kept])
+    plan.packing = (kept, packed, int(_kernel().work_bytes(plan.ints, kept)))
+    return plan.packing
 
 
 def _solve_coordinates(

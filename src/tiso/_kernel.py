@@ -1064,6 +1064,8 @@ def solve_poses(
     local = floats[o : o + n * d].reshape(n, d)
     nr = 72 * ints[4]  # (bytes of the rotations, ahead of the rest)
     if poses.shape[0]:
+        if poses.shape[1] != ints[4] or work.size < nr:  # (no bounds checks)
+            raise ValueError("poses or work buffer of the wrong size")
         R = work[:nr].view(np.float64).reshape((ints[4], 3, 3))
         pose_coordinates(poses, local, body_of_node, X, R)
     m = out.shape[1] - 5 * s - EXTRA_COLUMNS

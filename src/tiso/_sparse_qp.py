@@ -654,6 +654,8 @@ def _solve_ipm(
     m = S.rank
     normal = S.normal
     hl, hu = np.isfinite(lb), np.isfinite(ub)
+    if np.any(hl & hu & (ub <= lb)):  # (its gaps would start at zero: NaN)
+        return QPResult(status="error", solver="ipm", message="a fixed cable")
     nc = max(int(hl.sum() + hu.sum()), 1)
     lbf = np.where(hl, lb, 0.0)
     ubf = np.where(hu, ub, 0.0)
@@ -1144,8 +1146,8 @@ def _lp_banded(
     n, m = S.n, S.rank
     lb, ub = bounds[:, 0], bounds[:, 1]
     hl, hu = np.isfinite(lb), np.isfinite(ub)
-    if not np.all(hl | hu):
-        return None
+    if not np.all(hl | hu) or np.any(hl & hu & (ub - lb <= 1e-12 * np.abs(ub))):
+        return None  # (a free or fixed variable: no interior to start from)
     A2t = sp.csr_array(A2.T)
     b = S.bk
     nc = int(hl.sum() + hu.sum())
@@ -1170,8 +1172,12 @@ def _lp_banded(
         err = max(
             float(np.abs(rp).max(initial=0.0)) / scale_b,
             float(np.abs(rd).max(initial=0.0)) / scale_c,
+            float(np.abs(rl).max(initial=0.0)) / scale_b,
+            float(np.abs(ru).max(initial=0.0)) / scale_b,
             mu / scale_c,
         )
+        if not np.isfinite(err):
+            return None
         if err <= LP_HANDOVER:
             break
         D = 1.0 / (zl / gl + zu / gu)
@@ -1192,41 +1198,44 @@ def _lp_banded(
     remaining = deadline - time.perf_counter()
     if remaining <= 0:
         raise _TimeUp
-    inf = highspy.kHighsInf
-    h = _Highs()
-    h.setOptionValue("output_flag", False)
-    h.setOptionValue("time_limit", remaining)
-    lp = highspy.HighsLp()
-    lp.num_col_, lp.num_row_ = 2 * n, m
-    lp.col_cost_ = c
-    lp.col_lower_ = np.where(hl, lb, -inf)
-    lp.col_upper_ = np.where(hu, ub, inf)
-    lp.row_lower_ = lp.row_upper_ = b
-    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-    lp.a_matrix_.start_ = A2.indptr
-    lp.a_matrix_.index_ = A2.indices
-    lp.a_matrix_.value_ = A2.data
-    h.passModel(lp)
-    # (a run, stopped at once, first: HiGHS 1.16's crossover alone uses its
-    # task scheduler before anything has started it, and crashes)
-    h.setOptionValue("presolve", "off")
-    h.setOptionValue("solver", "simplex")
-    h.setOptionValue("simplex_iteration_limit", 0)
-    h.run()
-    h.setOptionValue("simplex_iteration_limit", 2**31 - 1)
-    sol = highspy.HighsSolution()
-    sol.value_valid = sol.dual_valid = True
-    sol.col_value = v
-    sol.row_value = A2 @ v
-    sol.col_dual = zl - zu  # (HiGHS: c - A^T y, with y = -lam)
-    sol.row_dual = -lam
-    if h.crossover(sol) != highspy.HighsStatus.kOk:
+    try:
+        inf = highspy.kHighsInf
+        h = _Highs()
+        h.setOptionValue("output_flag", False)
+        h.setOptionValue("time_limit", remaining)
+        lp = highspy.HighsLp()
+        lp.num_col_, lp.num_row_ = 2 * n, m
+        lp.col_cost_ = c
+        lp.col_lower_ = np.where(hl, lb, -inf)
+        lp.col_upper_ = np.where(hu, ub, inf)
+        lp.row_lower_ = lp.row_upper_ = b
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+        lp.a_matrix_.start_ = A2.indptr
+        lp.a_matrix_.index_ = A2.indices
+        lp.a_matrix_.value_ = A2.data
+        h.passModel(lp)
+        # (a run, stopped at once, first: HiGHS 1.16's crossover alone uses its
+        # task scheduler before anything has started it, and crashes)
+        h.setOptionValue("presolve", "off")
+        h.setOptionValue("solver", "simplex")
+        h.setOptionValue("simplex_iteration_limit", 0)
+        h.run()
+        h.setOptionValue("simplex_iteration_limit", 2**31 - 1)
+        sol = highspy.HighsSolution()
+        sol.value_valid = sol.dual_valid = True
+        sol.col_value = v
+        sol.row_value = A2 @ v
+        sol.col_dual = zl - zu  # (HiGHS: c - A^T y, with y = -lam)
+        sol.row_dual = -lam
+        if h.crossover(sol) != highspy.HighsStatus.kOk:
+            return None
+        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            return None
+        out = h.getSolution()
+        x = np.asarray(out.col_value, dtype=float)
+        y = np.asarray(out.row_dual, dtype=float)
+    except Exception:  # noqa: BLE001 - any trouble in HiGHS: its own LP instead
         return None
-    if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-        return None
-    out = h.getSolution()
-    x = np.asarray(out.col_value, dtype=float)
-    y = np.asarray(out.row_dual, dtype=float)
     if (
         x.shape != (2 * n,)
         or y.shape != (m,)
@@ -1251,26 +1260,29 @@ def _lp_certified(
 ) -> bool:
     """Whether x and the row duals y are optimal for min c^T x s.t. A x = b,
     lb <= x <= ub: primal feasibility, and reduced costs d = c - A^T y of
-    the right sign at each bound (zero between them), each to
-    :data:`LP_CERT_TOL` of the size of its terms."""
+    the right sign at each bound (zero between them; any at a fixed
+    variable), each to :data:`LP_CERT_TOL` of the size of its own terms
+    (a row's |A| |x|, a variable's |x_i| with a floor of 1e-6 of the
+    largest, a column's |c_i| + |A_i|^T |y|)."""
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         return False
     absA = abs(A)
-    size = max(
-        float((absA @ np.abs(x)).max(initial=0.0)), float(np.abs(b).max()), 1e-300
-    )
-    if float(np.abs(A @ x - b).max(initial=0.0)) > LP_CERT_TOL * size:
+    row_size = np.maximum(absA @ np.abs(x), np.abs(b))
+    if np.any(np.abs(A @ x - b) > LP_CERT_TOL * row_size):
         return False
-    eps = LP_CERT_TOL * max(float(np.abs(x).max(initial=0.0)), 1e-300)
+    big = float(np.abs(x).max(initial=0.0))
+    eps = LP_CERT_TOL * np.maximum(np.abs(x), max(1e-6 * big, 1e-300))
     if np.any(x < lb - eps) or np.any(x > ub + eps):
         return False
     d = c - A.T @ y
-    deps = LP_CERT_TOL * max(
-        float((absA.T @ np.abs(y)).max(initial=0.0)), float(np.abs(c).max()), 1e-300
-    )
+    deps = LP_CERT_TOL * np.maximum(np.abs(c) + absA.T @ np.abs(y), 1e-300)
     at_lo = x - lb <= eps
-    at_up = (ub - x <= eps) & ~at_lo
-    bad = np.where(at_lo, d < -deps, np.where(at_up, d > deps, np.abs(d) > deps))
+    at_up = ub - x <= eps
+    bad = np.where(
+        at_lo & at_up,
+        False,
+        np.where(at_lo, d < -deps, np.where(at_up, d > deps, np.abs(d) > deps)),
+    )
     return not bool(bad.any())
 
 
