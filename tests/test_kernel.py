@@ -265,7 +265,30 @@ def test_kernel_solutions_have_every_field() -> None:
     ex = tiso.load_example("quadruped-bending")
     sol = tiso.solve_inverse_statics(ex.robot, ex.poses[0], **ex.options)
     assert sol.solver == _compiled.SOLVER_NAME
-    assert set(vars(sol)) == {f.name for f in dataclasses.fields(sol)}
+    # its arrays are views of one output row, each made when first read
+    arrays = {"force_densities", "tensions", "rest_lengths", "cable_lengths"}
+    arrays |= {"bound_multipliers", "eq_multipliers"}
+    names = {f.name for f in dataclasses.fields(sol)}
+    assert set(vars(sol)) == (names - arrays) | {"_row"}
+    assert sol.tensions is sol.tensions
+    np.testing.assert_allclose(sol.tensions, sol.force_densities * sol.cable_lengths)
+    for name in arrays:
+        assert getattr(sol, name).base is sol.force_densities.base
+    assert set(vars(sol)) == names | {"_row"}
+    assert sol.eq_multipliers.shape == (30,) and sol.bound_multipliers.shape == (32,)
+    for name in ("tensions", "_row"):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(sol, name, None)
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            delattr(sol, name)
+    unread = tiso.solve_inverse_statics(ex.robot, ex.poses[1], **ex.options)
+    for copied in (pickle.loads(pickle.dumps(unread)), copy.deepcopy(unread)):
+        assert type(copied) is tiso.StaticsSolution
+        assert set(vars(copied)) == names
+        np.testing.assert_array_equal(copied.rest_lengths, unread.rest_lengths)
+    replaced = dataclasses.replace(unread, iterations=99)
+    assert replaced.iterations == 99
+    np.testing.assert_array_equal(replaced.tensions, unread.tensions)
     # the problem is assembled when a field is first read, all fields at once
     problem = sol.problem
     assert isinstance(problem, tiso.StaticsProblem)
@@ -629,7 +652,7 @@ def test_the_kernel_checks_the_size_of_its_work_space() -> None:
     )), "body")  # fmt: skip
     assert plan is not None and plan.packing is not None
     st = plan.structure
-    kept, packed, nbytes = plan.packing
+    kept, packed, nbytes, _ = plan.packing
     need = _kernel.work_bytes(plan.ints, kept)
     assert need == nbytes > 0
 

@@ -123,9 +123,10 @@ class Plan:
     u: FloatArray
     f: FloatArray
     objective: str
-    #: (kept, packed integers, work space in bytes) of the last _pack, one
-    #: tuple so that a thread never sees one call's packing with another's size
-    packing: tuple[IntArray, IntArray, int] | None = None
+    #: (kept, packed integers, work space in bytes, spare work spaces) of the
+    #: last _pack, one tuple so that a thread never sees one call's packing
+    #: with another's size
+    packing: tuple[IntArray, IntArray, int, list[Any]] | None = None
 
 
 #: Option sets remembered per robot (least recently used dropped first).
@@ -461,27 +462,35 @@ def solve_pose(
     if guess is None:
         guess = st.guess = np.zeros(st.s, dtype=np.int8)
     buf = np.empty(st.buffer_size)
-    codes = np.empty(st.codes_shape, dtype=np.int8)
     t1 = time.perf_counter()
     packing = plan.packing
     if packing is None or packing[0] is not kept:
         packing = _pack(plan, kept)
-    work = np.empty(packing[2], dtype=np.uint8)
+    spare = packing[3]
+    try:  # (list.pop and append are atomic: each call has its own)
+        work, codes = spare.pop()
+    except IndexError:
+        work = np.empty(packing[2], dtype=np.uint8)
+        codes = np.empty(st.codes_shape, dtype=np.int8)
     K = _KERNEL or _kernel()
     K.solve_pose(pose, E, packing[1], plan.floats, guess, tol, buf, codes, work)
-    return _result(plan, buf, codes, t0, t1)
+    got = _result(plan, buf, codes, t0, t1)
+    spare.append((work, codes))  # (codes are read by then: _result copies)
+    return got
 
 
 _NO_LOADS = np.zeros((0, 0))
 
 
-def _pack(plan: Plan, kept: IntArray) -> tuple[IntArray, IntArray, int]:
-    """(kept, packed, bytes): the plan's integers with the structure's entry
-    rows and the independent rows `kept` after them, as _kernel.solve_pose
-    takes them, and the size of its work space; remembered in the plan
-    until the independent rows change."""
+def _pack(plan: Plan, kept: IntArray) -> tuple[IntArray, IntArray, int, list[Any]]:
+    """(kept, packed, bytes, spare): the plan's integers with the
+    structure's entry rows and the independent rows `kept` after them, as
+    _kernel.solve_pose takes them, the size of its work space, and a list
+    of (work space, codes) pairs that calls take and give back (one per
+    thread at most); remembered in the plan until the independent rows
+    change."""
     packed = np.concatenate([plan.ints, plan.structure.entry_rows.ravel(), kept])
-    plan.packing = (kept, packed, int(_kernel().work_bytes(plan.ints, kept)))
+    plan.packing = (kept, packed, int(_kernel().work_bytes(plan.ints, kept)), [])
     return plan.packing
 
 
@@ -519,18 +528,13 @@ def _result(
     problem.__dict__["_parts"] = (plan, buf, unique, t1 - t0)
     if status != K.OK:
         return None, problem
-    sol: StaticsSolution = object.__new__(StaticsSolution)
+    sol: StaticsSolution = object.__new__(_KernelSolution)
     fields = {  # (a literal: half the cost of dict(...) at this size)
         "problem": problem,
-        "force_densities": buf[:s],
-        "tensions": buf[s : 2 * s],
-        "cable_lengths": buf[3 * s : 4 * s],
-        "rest_lengths": buf[2 * s : 3 * s],
+        "_row": (buf, s, st.c),  # (the arrays: views made when first read)
         "active_bounds": st.active_labels(codes, _ACTIVE),
         "equilibrium_residual": worst,
         "relative_residual": relative,
-        "eq_multipliers": buf[5 * s : st.c],
-        "bound_multipliers": buf[4 * s : 5 * s],
         "checks": {
             "stationarity": stat,
             "equality_residual": eq_res,
@@ -548,6 +552,56 @@ def _result(
 
 
 _PROBLEM_FIELDS = frozenset(f.name for f in dataclasses.fields(StaticsProblem))
+_SOLUTION_FIELDS = tuple(f.name for f in dataclasses.fields(StaticsSolution))
+
+
+class _KernelSolution(StaticsSolution):
+    """A :class:`~tiso.solve.StaticsSolution` of the compiled path, whose
+    arrays are views of the kernel's output row, each made when first read
+    (most callers read one or two; six views cost ~0.6 us at every call).
+
+    It behaves as a StaticsSolution in every way (pickled or copied, it
+    becomes one).
+    """
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        fields = {name: getattr(self, name) for name in _SOLUTION_FIELDS}
+        return (_restore, (StaticsSolution, fields))
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise dataclasses.FrozenInstanceError(f"cannot assign to field {name!r}")
+
+    def __delattr__(self, name: str) -> None:
+        raise dataclasses.FrozenInstanceError(f"cannot delete field {name!r}")
+
+
+class _RowView:
+    """An array field of _KernelSolution: its part of the output row
+    (columns start s to stop s, stop None: the equality multipliers up to
+    the scalars), made at the first read and kept in the instance (a
+    non-data descriptor: the instance's own value wins after that)."""
+
+    def __init__(self, name: str, start: int, stop: int | None):
+        self.name, self.start, self.stop = name, start, stop
+
+    def __get__(self, obj: Any, owner: Any = None) -> Any:
+        if obj is None:
+            return self
+        buf, s, c = obj.__dict__["_row"]
+        view = buf[self.start * s : c if self.stop is None else self.stop * s]
+        obj.__dict__[self.name] = view
+        return view
+
+
+for _view in (
+    _RowView("force_densities", 0, 1),
+    _RowView("tensions", 1, 2),
+    _RowView("rest_lengths", 2, 3),
+    _RowView("cable_lengths", 3, 4),
+    _RowView("bound_multipliers", 4, 5),
+    _RowView("eq_multipliers", 5, None),
+):
+    setattr(_KernelSolution, _view.name, _view)
 
 
 class _KernelProblem(StaticsProblem):
