@@ -19,7 +19,10 @@ It times, on the same problems and in one run:
 * scipy (SLSQP, trust-constr) where the problem is small.
 
 For every method it reports the median time per pose (median over repeats,
-after a warm-up, then median over poses), the ratio to tiso, and accuracy:
+after a warm-up, then median over poses; a repeat of a call faster than
+:data:`BATCH` seconds times a batch of calls lasting about that long, so
+that one repeat of a few-microsecond call spans milliseconds, not one
+timer reading), the ratio to tiso, and accuracy:
 the largest relative equilibrium residual, the largest bound violation
 (relative to the size of q), the objective gap to the most accurate answer
 (tiso's verified one) and whether its status was right.
@@ -771,6 +774,12 @@ def _sample(n: int, k: int | None) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, k).round().astype(int))
 
 
+#: A repeat of a call faster than this (seconds, judged from the warm-up)
+#: times a batch of calls lasting about this long, and takes their mean.
+BATCH = 0.002
+BATCH_MAX_CALLS = 1000
+
+
 def _timing_body(
     m: Method,
     case: Case,
@@ -790,17 +799,22 @@ def _timing_body(
     # microsecond a page) are not timed
     m.solve(prepared[0])
     t_warm = time.perf_counter()
+    calls = 0
     for _ in range(30):
         m.solve(prepared[0])
+        calls += 1
         if time.perf_counter() - t_warm > 0.02:
             break
+    per_call = (time.perf_counter() - t_warm) / calls
+    batch = max(1, min(BATCH_MAX_CALLS, int(BATCH / max(per_call, 1e-9))))
     times, status, qs, notes = [], [], [], []
     for j, prep in enumerate(prepared):
         ts = []
         for _ in range(reps):
             t0 = time.perf_counter()
-            st, q, note = m.solve(prep)
-            ts.append(time.perf_counter() - t0)
+            for _ in range(batch):
+                st, q, note = m.solve(prep)
+            ts.append((time.perf_counter() - t0) / batch)
             if time.perf_counter() - t_start > cap:
                 break
         times.append(statistics.median(ts))
@@ -1498,7 +1512,8 @@ def write_markdown(
     lines += [
         "",
         "How to read: *per pose* is the median over poses of the median over"
-        " repeats (after a warm-up of up to 30 calls or 20 ms), for the public API including building the"
+        " repeats (after a warm-up of up to 30 calls or 20 ms; a repeat of a call under 2 ms is the mean"
+        " of a batch of calls lasting about 2 ms), for the public API including building the"
         " matrices from the pose; *prebuilt* methods get matrices built, scaled and"
         " row-reduced before the clock starts. *× tiso* is the time over tiso's."
         " *residual* is the largest max|A_b q − p_b| / max(|p_b|, |A_b||q|) over"
