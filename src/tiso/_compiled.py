@@ -589,8 +589,8 @@ class _RowView:
             return self
         buf, s, c = obj.__dict__["_row"]
         view = buf[self.start * s : c if self.stop is None else self.stop * s]
-        obj.__dict__[self.name] = view
-        return view
+        # (setdefault is atomic: threads reading at once all get the first)
+        return obj.__dict__.setdefault(self.name, view)
 
 
 for _view in (

@@ -1112,7 +1112,10 @@ def _lower_bounds_feasible(S: _SparseScaled, tol: float, deadline: float) -> boo
 #: The banded interior point of the relaxation LP hands its iterate to
 #: HiGHS's crossover once mu and the residuals are below this.
 LP_HANDOVER = 1e-7
-#: ... or after this many steps.
+#: ... or, once the residual has stopped halving (in STALL steps), below
+#: this (crossover starts from there; its vertex is certified all the same).
+LP_STALLED_HANDOVER = 1e-4
+#: It gives up after this many steps.
 LP_MAX_ITER = 60
 
 
@@ -1162,6 +1165,7 @@ def _lp_banded(
     lam = np.zeros(m)
     scale_b = 1.0 + float(np.abs(b).max(initial=0.0))
     scale_c = 1.0 + float(np.abs(c).max(initial=0.0))
+    history: list[float] = []
     for _ in range(LP_MAX_ITER):
         _check_time(deadline)
         rd = c + A2t @ lam - zl + zu
@@ -1180,6 +1184,14 @@ def _lp_banded(
             return None
         if err <= LP_HANDOVER:
             break
+        # stalled (degenerate optima keep the residual from falling): hand
+        # over what it has if it is near enough, else leave the LP to HiGHS
+        history.append(err)
+        if len(history) > STALL and err > 0.5 * history.pop(0):
+            if err <= LP_STALLED_HANDOVER:
+                break
+            if err <= 1e-2:  # (early steps may go slowly: not a stall)
+                return None
         D = 1.0 / (zl / gl + zu / gu)
         w = D[:n] + D[n:]
         fac = None
