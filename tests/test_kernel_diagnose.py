@@ -295,7 +295,7 @@ def test_the_simplex_does_not_cycle_on_beales_lp() -> None:
     at_up = np.zeros(7, dtype=bool)
     U = np.full(7, np.inf)
     dj = cost.copy()
-    assert D._simplex(T, xB, basis, basic, at_up, U, dj, 100, -1) == 0
+    assert D._simplex(T, xB, basis, basic, at_up, U, dj, 100, -1, np.empty(4)) == 0
     value = np.zeros(7)
     value[basis] = xB
     assert np.all(dj >= -1e-12)

@@ -475,7 +475,7 @@ def solve_pose(
     K = _KERNEL or _kernel()
     K.solve_pose(pose, E, packing[1], plan.floats, guess, tol, buf, codes, work)
     got = _result(plan, buf, codes, t0, t1)
-    spare.append((work, codes))  # (codes are read by then: _result copies)
+    spare.append((work, codes))  # (_result keeps neither)
     return got
 
 

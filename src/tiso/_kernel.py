@@ -374,7 +374,8 @@ def _work_sizes(s, n, d, b, v, nk, e, mk):
     """Sizes of :func:`_solve_poses`'s work arrays: (floats, int64s, bools,
     int8s) for s cables, n nodes, dimension d, b balanced bodies, v pinned
     nodes of nk reaction directions, e equal_reactions rows and mk
-    independent rows."""
+    independent rows; then the shapes they are carved by (the reaction
+    system's rows gr and columns gc, its square size ku, mk at least 1)."""
     nm = 1 if d == 2 else 3
     m = (d + nm) * b
     ne = 2 * (d + nm)
@@ -384,7 +385,7 @@ def _work_sizes(s, n, d, b, v, nk, e, mk):
     gr, gc = max(krows, 1), max(v * nk, 1)
     nf = gr * gc + 2 * ku * ku + 4 * ku + 18 + n * d + max(b, 1) * d
     nf += 3 * s * ne + 7 * m + 12 * s + 2 * mk1 * mk1 + 5 * mk1
-    return nf, s * ne + s, m + 5 * s, 3 * s
+    return nf, s * ne + s, m + 5 * s, 3 * s, gr, gc, ku, mk1
 
 
 @_jit
@@ -397,7 +398,7 @@ def work_bytes(ints, kept):
             mk += 1
     nf, ni, nb, n8 = _work_sizes(
         ints[0], ints[1], ints[2], ints[3], ints[5], ints[6], ints[7], mk
-    )
+    )[:4]
     return 72 * ints[4] + 8 * (nf + ni) + (nb + 7) // 8 * 8 + n8
 
 
@@ -457,13 +458,9 @@ def _solve_poses(
             mk += 1
     v = pins.size
     nk = basis.shape[0]
-    krows = d + nm + E.shape[0]
-    ku = max(krows, v * nk, 1)
-    mk1 = max(mk, 1)
-    gr, gc = max(krows, 1), max(v * nk, 1)
     # every work array is a view into the caller's buffer, one section per
     # type (see work_bytes), zeroed
-    nf, ni, nb, n8 = _work_sizes(s, n, d, b, v, nk, E.shape[0], mk)
+    nf, ni, nb, n8, gr, gc, ku, mk1 = _work_sizes(s, n, d, b, v, nk, E.shape[0], mk)
     at_i = 8 * nf
     at_b = at_i + 8 * ni
     at_8 = at_b + (nb + 7) // 8 * 8

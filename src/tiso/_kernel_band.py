@@ -3,10 +3,11 @@ r"""The banded normal matrix of the sparse path, in compiled code.
 :class:`tiso._sparse_qp._Normal` factors :math:`A\,\mathrm{diag}(w)\,A^\top
 + \mu I` at every interior-point step. After its reverse Cuthill-McKee
 ordering every column of A has its rows within the bandwidth u of each
-other, so the matrix is a band, formed here straight from A's columns in
-LAPACK's upper band storage (what :func:`scipy.linalg.cholesky_banded`
-takes): one pass over each column's pairs of entries (at most 12 entries,
-78 pairs, in 3D), with nothing laid out beforehand.
+other, so the matrix is a band, formed here straight from A's columns as
+the transpose of LAPACK's upper band storage (whose transpose view is what
+:func:`scipy.linalg.cholesky_banded` takes, without a copy): one pass over
+each column's pairs of entries (at most 12 entries, 78 pairs, in 3D), with
+nothing laid out beforehand.
 """
 
 from __future__ import annotations

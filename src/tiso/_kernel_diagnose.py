@@ -133,7 +133,7 @@ def _lu_solve(B, piv, k, r, transpose):
 
 
 @_jit
-def _simplex(T, xB, basis, basic, at_up, U, dj, limit, artificial):
+def _simplex(T, xB, basis, basic, at_up, U, dj, limit, artificial, row):
     """Bounded-variable primal simplex on the tableau T (k rows, a column
     per variable that may enter) in place.
 
@@ -146,7 +146,8 @@ def _simplex(T, xB, basis, basic, at_up, U, dj, limit, artificial):
     ``artificial`` on are the artificials; -1: phase 2) it stops once they
     are all zero. A column that would move without bound at a reduced cost
     of rounding size ends it as optimal (the caller certifies the answer
-    afresh). Returns 0 optimal, 1 unbounded, 2 out of iterations.
+    afresh). ``row`` (N) is work space for :func:`_pivot`. Returns 0
+    optimal, 1 unbounded, 2 out of iterations.
     """
     k, N = T.shape
     degenerate = 0
@@ -207,7 +208,7 @@ def _simplex(T, xB, basis, basic, at_up, U, dj, limit, artificial):
             continue
         leaving = basis[r]
         at_up[leaving] = sgn * T[r, j] < 0  # left at the bound it reached
-        _pivot(T, dj, r, j)
+        _pivot(T, dj, r, j, row)
         xB[r] = U[j] - theta if at_up[j] else theta
         at_up[j] = False
         basic[leaving], basic[j] = False, True
@@ -216,16 +217,15 @@ def _simplex(T, xB, basis, basic, at_up, U, dj, limit, artificial):
 
 
 @_jit
-def _pivot(T, dj, r, j):
+def _pivot(T, dj, r, j, row):
     """Pivot the tableau (and the reduced costs, if given) on T[r, j].
 
-    The pivot row is copied first: updating the other rows from a separate
-    array lets the compiler vectorise the loop (it cannot tell that row r
-    is not row i), which halves a pivot's time at 60 x 160.
+    The pivot row is copied into ``row`` (N) first: updating the other rows
+    from a separate array lets the compiler vectorise the loop (it cannot
+    tell that row r is not row i), which halves a pivot's time at 60 x 160.
     """
     k, N = T.shape
     p = T[r, j]
-    row = np.empty(N)
     for c in range(N):
         T[r, c] /= p
         row[c] = T[r, c]
@@ -423,11 +423,12 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
         basic[N + p] = True
     # phase 1: can A x = b, x >= l be met at all (t unbounded)?
     dj = np.zeros(N)
+    row = np.empty(N)  # (the pivots' work space)
     for c in range(N):
         for p in range(k):
             dj[c] -= T[p, c]
     limit = 50 * W + 100
-    if _simplex(T, xB, basis, basic, at_up, U, dj, limit, N) != 0:
+    if _simplex(T, xB, basis, basic, at_up, U, dj, limit, N, row) != 0:
         return UNKNOWN, 0
     infeas, size = 0.0, 1.0
     for p in range(k):
@@ -448,7 +449,7 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
                 j, best = c, abs(T[p, c])
         if j < 0 or best < 1e-7:
             return UNKNOWN, 0  # (dependent rows at this pose)
-        _pivot(T, np.zeros(0), p, j)
+        _pivot(T, np.zeros(0), p, j, row)
         basic[basis[p]], basic[j] = False, True
         at_up[basis[p]] = False
         basis[p] = j
@@ -462,7 +463,7 @@ def diagnose(A, b, lo, up, w, lengths, kept, tol, idx, amounts):
         if fb != 0.0:
             for c in range(N):
                 dj[c] -= fb * T[p, c]
-    if _simplex(T, xB, basis, basic, at_up, U, dj, limit, -1) != 0:
+    if _simplex(T, xB, basis, basic, at_up, U, dj, limit, -1, row) != 0:
         return UNKNOWN, 0
     # -- the answer afresh from its basis: values, duals, reduced costs
     M = np.empty((k, N))

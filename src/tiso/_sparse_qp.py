@@ -44,8 +44,8 @@ Pipeline
    HiGHS's interior point. On a banded problem the second LP (which upper
    bounds to relax) is first solved by a Mehrotra interior point on the
    same banded normal matrix, whose iterate HiGHS's crossover turns into
-   an optimal vertex, certified here (:func:`_lp_banded`): a tenth of
-   HiGHS's own time on a chain of 100 bodies.
+   an optimal vertex, certified here (:func:`_lp_banded`): about 20 ms
+   against HiGHS's 150-170 ms on a 3D chain of 100 bodies (800 cables).
 
 Every step checks one deadline, so a call never runs much past
 `time_limit`.
@@ -660,14 +660,7 @@ def _solve_ipm(
     lbf = np.where(hl, lb, 0.0)
     ubf = np.where(hu, ub, 0.0)
     # start: the minimum-norm point pushed inside the box
-    theta = np.minimum(1.0, 0.25 * np.where(hl & hu, ub - lb, np.inf))
-    x = S.x0.copy()
-    x = np.where(hl, np.maximum(x, lb + theta), x)
-    x = np.where(hu, np.minimum(x, ub - theta), x)
-    zl = hl.astype(float)
-    zu = hu.astype(float)
-    gl = np.where(hl, x - lbf, 1.0)  # the gaps are variables of their own,
-    gu = np.where(hu, ubf - x, 1.0)  # so that they stay positive when tiny
+    x, gl, gu, zl, zu = _interior_start(S.x0, lb, ub, hl, hu)
     lam = np.zeros(m)
     scale_b = 1.0 + float(np.abs(b).max(initial=0.0))
     next_err, next_mu = START_POLISH, np.inf
@@ -769,6 +762,22 @@ def _solve_ipm(
         message=f"no verified answer after {it} interior-point steps",
         iterations=it,
     )
+
+
+def _interior_start(
+    x0: FloatArray, lb: FloatArray, ub: FloatArray, hl: BoolArray, hu: BoolArray
+) -> tuple[FloatArray, ...]:
+    """An interior point's start (x, gl, gu, zl, zu): x0 pushed inside the
+    box lb <= x <= ub (by up to 1, or a quarter of a bound's width), its
+    gaps to the finite bounds (hl, hu; 1 for the others) and unit
+    multipliers. The gaps are variables of their own, so that they stay
+    positive when tiny."""
+    theta = np.minimum(1.0, 0.25 * np.where(hl & hu, ub - lb, np.inf))
+    x = np.where(hl, np.maximum(x0, lb + theta), x0)
+    x = np.where(hu, np.minimum(x, ub - theta), x)
+    gl = np.where(hl, x - np.where(hl, lb, 0.0), 1.0)
+    gu = np.where(hu, np.where(hu, ub, 0.0) - x, 1.0)
+    return x, gl, gu, hl.astype(float), hu.astype(float)
 
 
 class _IPMState:
@@ -1130,9 +1139,9 @@ def _lp_banded(
     interior point on the banded normal matrix, made a vertex by HiGHS.
 
     The normal matrix A2 D A2^T = A (D_y + D_t) A^T has the QP's band, so
-    each step costs what a QP step does; HiGHS's own interior point takes
-    about ten times as long on a chain of 100 bodies, and its simplex
-    longer. From a near-optimal iterate (mu and the residuals below
+    each step costs what a QP step does (13-24 ms in all, and 5 ms of
+    crossover, on a 3D chain of 100 bodies, where HiGHS's interior point
+    with crossover took 174 ms and its simplex 151 ms). From a near-optimal iterate (mu and the residuals below
     :data:`LP_HANDOVER`) HiGHS's crossover finds an optimal basis, whose
     vertex is the answer, as HiGHS's interior point with crossover gives
     it (:func:`_lp`). None where this does not get there (highspy missing,
@@ -1156,12 +1165,8 @@ def _lp_banded(
     nc = int(hl.sum() + hu.sum())
     lbf, ubf = np.where(hl, lb, 0.0), np.where(hu, ub, 0.0)
     # start: the minimum-norm point inside the box, every relaxation at 1
-    theta = np.minimum(1.0, 0.25 * np.where(hl & hu, ub - lb, np.inf))
-    v = np.concatenate([S.x0, np.ones(n)])
-    v = np.where(hl, np.maximum(v, lb + theta), v)
-    v = np.where(hu, np.minimum(v, ub - theta), v)
-    zl, zu = hl.astype(float), hu.astype(float)
-    gl, gu = np.where(hl, v - lbf, 1.0), np.where(hu, ubf - v, 1.0)
+    start = np.concatenate([S.x0, np.ones(n)])
+    v, gl, gu, zl, zu = _interior_start(start, lb, ub, hl, hu)
     lam = np.zeros(m)
     scale_b = 1.0 + float(np.abs(b).max(initial=0.0))
     scale_c = 1.0 + float(np.abs(c).max(initial=0.0))
