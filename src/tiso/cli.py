@@ -32,10 +32,11 @@ from typing import Any
 import numpy as np
 
 from . import __version__
+from ._atomic import check_output_folder
 from .check import check_robot
 from .exceptions import ModelError, ReactionsNotUniqueWarning, TensegrityError
 from .files import FORMAT_VERSION, example_to_dict, load, robot_schema
-from .io import check_output_folder, write_results
+from .io import write_results
 from .robots import EXAMPLE_NAMES, Example, list_examples, load_example
 from .trajectory import TrajectorySolution, solve_trajectory
 

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from . import generators
+from ._atomic import write_atomic
 from ._typing import FloatArray
 from .exceptions import ModelError
 from .model import Body, Cable, Robot
@@ -931,8 +932,6 @@ def save(obj: Example | Robot, path: str | Path) -> Path:
     The file holds every body, node, cable and pose explicitly in SI units,
     so :func:`load` gives back the same model exactly.
     """
-    from .io import write_atomic
-
     p = Path(path)
     if p.suffix.lower() not in (".toml", ".json"):
         raise ModelError(f"robot files end in .toml or .json, got {str(p)!r}")

@@ -1,7 +1,8 @@
 """Writing results: JSON with everything, CSV for spreadsheets and motor controllers.
 
 Every file is written atomically (to a temporary file in the same folder,
-then renamed), so an interrupted run never leaves a half-written file.
+then renamed, by :mod:`tiso._atomic`), so an interrupted run never leaves a
+half-written file.
 """
 
 from __future__ import annotations
@@ -11,17 +12,18 @@ import io as _io
 import json
 import math
 import os
-import tempfile
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ._atomic import check_output_folder, write_atomic, write_atomic_with
 from .exceptions import ModelError
 from .model import Robot
 from .trajectory import TrajectorySolution
 
+# check_output_folder, write_atomic and write_atomic_with live in tiso._atomic
+# (below both this module and tiso.files); they stay here for `tiso.io` users.
 __all__ = [
     "check_output_folder",
     "read_results",
@@ -30,73 +32,6 @@ __all__ = [
     "write_atomic_with",
     "write_results",
 ]
-
-
-def write_atomic(path: str | os.PathLike[str], text: str) -> Path:
-    """Write `text` to `path` atomically; returns the path."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; use the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def write_atomic_with(
-    path: str | os.PathLike[str], write: Callable[[str], None]
-) -> Path:
-    """Call ``write(tmp)`` for a temporary file beside `path`, then rename it to `path`.
-
-    For writers that need a file name (numpy, matplotlib, Pillow). The
-    temporary name keeps the suffix, the file gets the usual permissions, and
-    on any failure the temporary file is removed and `path` is left as it was.
-    """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(
-        dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix
-    )
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def check_output_folder(out_dir: str | os.PathLike[str]) -> Path:
-    """Make `out_dir` (and parents) and check it is a writable folder.
-
-    Raises
-    ------
-    ModelError
-        With a one-line reason, before any work is done.
-    """
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ModelError(f"output folder {str(out)!r} exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise ModelError(
-            f"cannot create output folder {str(out)!r}: {err.strerror or err}"
-        ) from None
-    if not os.access(out, os.W_OK):
-        raise ModelError(f"output folder {str(out)!r} is not writable")
-    return out
 
 
 def _nan_to_none(a: Any) -> Any:

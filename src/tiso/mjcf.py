@@ -71,10 +71,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._atomic import write_atomic
 from ._typing import FloatArray
 from .exceptions import ModelError
 from .forward import check_rest_lengths, check_stiffness
-from .io import write_atomic
 from .model import Robot
 from .rotations import pose_from_transform
 

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._atomic import write_atomic_with
 from ._typing import FloatArray
 from .exceptions import ModelError
 from .model import Robot
@@ -687,8 +688,6 @@ def plot_active_bounds(traj: Any, robot: Robot, *, ax: Any = None) -> Any:
 # ---------------------------------------------------------------------- files
 def _atomic_write(path: Path, write: Callable[[str], None]) -> Path:
     """Call ``write(tmp)`` for a temporary file beside `path`, then move it there."""
-    from .io import write_atomic_with
-
     path.parent.mkdir(parents=True, exist_ok=True)
     return write_atomic_with(path, write)
 

@@ -37,9 +37,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._atomic import write_atomic
 from ._typing import FloatArray
 from .exceptions import ModelError
-from .io import write_atomic
 from .model import Robot
 from .trajectory import STATUSES, TrajectorySolution
 

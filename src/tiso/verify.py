@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._atomic import check_output_folder, write_atomic_with
 from ._typing import FloatArray
 from .exceptions import ModelError, TensegrityError
 from .forward import check_stiffness, pose_errors, solve_forward_statics
@@ -946,8 +947,6 @@ def write_pose_error_figures(
     list of Path
     """
     from matplotlib.figure import Figure
-
-    from .io import check_output_folder, write_atomic_with
 
     out = check_output_folder(out_dir)
     files = []
