@@ -235,5 +235,5 @@ def test_one_pose_keeps_its_index_and_stale_files_go(tmp_path):
 
 def test_save_needs_a_known_suffix(tmp_path):
     with pytest.raises(tiso.ModelError, match=r"\.toml or \.json"):
-        tiso.load_example("spine2d-single").save(tmp_path / "robot.yaml")
+        tiso.save(tiso.load_example("spine2d-single"), tmp_path / "robot.yaml")
     assert not list(tmp_path.iterdir())

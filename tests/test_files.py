@@ -1190,8 +1190,8 @@ def test_known_crash_is_a_clean_error(tmp_path, text, suffix):
 @pytest.mark.parametrize("name", tiso.EXAMPLE_NAMES)
 def test_round_trip_examples(tmp_path, name, suffix):
     ex = tiso.load_example(name)
-    first = tiso.load(ex.save(tmp_path / f"a{suffix}"))
-    second = tiso.load(first.save(tmp_path / f"b{suffix}"))
+    first = tiso.load(tiso.save(ex, tmp_path / f"a{suffix}"))
+    second = tiso.load(tiso.save(first, tmp_path / f"b{suffix}"))
     for got in (first, second):
         assert robot_to_dict(got.robot) == robot_to_dict(ex.robot)
         assert got.poses.shape == ex.poses.shape
@@ -1214,7 +1214,7 @@ def test_round_trip_examples(tmp_path, name, suffix):
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_round_trip_hand_written(tmp_path, name, suffix):
     ex = tiso.load(write(tmp_path, ROBOTS[name]))
-    again = tiso.load(ex.save(tmp_path / f"again{suffix}"))
+    again = tiso.load(tiso.save(ex, tmp_path / f"again{suffix}"))
     assert robot_to_dict(again.robot) == robot_to_dict(ex.robot)
     assert np.array_equal(again.poses, ex.poses)
     assert example_to_dict(again) == example_to_dict(ex)
@@ -1231,7 +1231,7 @@ def test_save_refuses_non_finite(tmp_path):
     ex = tiso.load(write(tmp_path, BASE))
     bad = tiso.Example(ex.name, ex.summary, ex.robot, ex.poses * np.nan)
     with pytest.raises(tiso.ModelError, match="non-finite"):
-        bad.save(tmp_path / "bad.toml")
+        tiso.save(bad, tmp_path / "bad.toml")
     assert not list(tmp_path.glob("bad*")) and not list(tmp_path.glob(".bad*"))
 
 
@@ -1764,11 +1764,11 @@ def test_results_json_dumps_failing_writes_nothing(tmp_path, capsys, monkeypatch
 def test_save_failing_midway_keeps_the_old_file(tmp_path, monkeypatch):
     ex = tiso.load(write(tmp_path, BASE))
     target = tmp_path / "saved.toml"
-    ex.save(target)
+    tiso.save(ex, target)
     before = target.read_bytes()
     _break_text_writes(monkeypatch)
     with pytest.raises(OSError):
-        tiso.load_example("spine2d-single").save(target)
+        tiso.save(tiso.load_example("spine2d-single"), target)
     monkeypatch.undo()
     assert target.read_bytes() == before
     assert _leftovers(tmp_path) == []
@@ -1778,6 +1778,6 @@ def test_save_failing_midway_keeps_the_old_file(tmp_path, monkeypatch):
 def test_save_failing_midway_leaves_no_new_file(tmp_path, monkeypatch):
     _break_text_writes(monkeypatch)
     with pytest.raises(OSError):
-        tiso.load_example("spine2d-single").save(tmp_path / "new.json")
+        tiso.save(tiso.load_example("spine2d-single"), tmp_path / "new.json")
     monkeypatch.undo()
     assert list(tmp_path.iterdir()) == []

@@ -276,7 +276,7 @@ def test_cli_verify_needs_stiffness_and_takes_it(capsys):
 
 def test_cli_verify_exits_3_when_a_pose_does_not_hold(tmp_path, capsys):
     path = tmp_path / "inverted.toml"
-    inverted_pendulum_example().save(path)
+    tiso.save(inverted_pendulum_example(), path)
     assert main(["verify", str(path)]) == 3
     out = capsys.readouterr().out
     assert "0/2 poses held" in out and "unstable" in out and "NO" in out

@@ -9,7 +9,7 @@ line.
 >>> import tiso, tempfile, pathlib
 >>> ex = tiso.load_example("spine2d-hardware")
 >>> path = pathlib.Path(tempfile.mkdtemp()) / "rig.toml"
->>> _ = ex.save(path)
+>>> _ = tiso.save(ex, path)
 >>> again = tiso.load(path)
 >>> again.robot.cable_names, again.num_poses
 (('HB', 'HT', 'SB', 'ST'), 50)

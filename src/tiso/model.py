@@ -542,12 +542,6 @@ class Robot:
         ):
             arr.setflags(write=False)
 
-    def save(self, path: Any) -> Any:
-        """Write this robot (no motion) to a ``.toml`` or ``.json`` robot file."""
-        from .files import save
-
-        return save(self, path)
-
     # ------------------------------------------------------------------ sizes
     @property
     def num_nodes(self) -> int:

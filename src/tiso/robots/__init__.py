@@ -59,12 +59,6 @@ class Example:
             return None
         return self.robot.cable_lengths(self.calibration_pose)
 
-    def save(self, path: Any) -> Any:
-        """Write this example to a robot file (``.toml`` or ``.json``); see :func:`tiso.save`."""
-        from ..files import save
-
-        return save(self, path)
-
     def solve(self, **overrides: Any) -> Any:
         """Solve the whole motion with the original's settings (overridable).
 
