@@ -29,7 +29,8 @@ from numpy.typing import ArrayLike
 from .._typing import FloatArray
 from ..exceptions import ModelError
 from ..model import Cable, Robot
-from . import Example, spine_2d, spine_3d
+from . import spine_2d, spine_3d
+from ._example import Example
 
 __all__ = ["chain_example", "chain_poses", "vertebra_chain"]
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import Body, Cable, Robot
-from . import Example
+from ._example import Example
 
 
 def build(

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..generators import arc_x_3d, arc_x_steps_3d
 from ..model import Body, Robot
-from . import Example
+from ._example import Example
 from .spine_3d import NODE_NAMES, cable_set, horizontal_frame
 
 BAR_END = 0.142  # m, CAD 2019-07-23

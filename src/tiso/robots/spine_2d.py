@@ -14,7 +14,7 @@ import numpy as np
 
 from ..generators import bend_chain_2d, bend_two_bodies_2d
 from ..model import Body, Cable, Robot
-from . import Example
+from ._example import Example
 
 #: N/m per lbf/in, the original's conversion factor.
 LBF_PER_IN = 175.126835

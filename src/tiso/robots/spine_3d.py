@@ -12,7 +12,7 @@ import numpy as np
 
 from ..generators import straight_chain_3d
 from ..model import Body, Cable, Robot
-from . import Example
+from ._example import Example
 
 BAR_END = 0.5  # m
 CABLE_SET = (

@@ -1,0 +1,69 @@
+"""The Example type (``tiso.Example``): a robot with its motion and solve settings.
+
+A module of its own, so that the builders (``spine_2d`` and the rest), which
+make Examples, stand below the package's registry, which imports them; the
+package hands it on as ``tiso.robots.Example``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from .._typing import FloatArray
+from ..model import Robot
+
+__all__ = ["Example"]
+
+
+@dataclass(frozen=True, eq=False)
+class Example:
+    """A robot together with its motion and the solve settings of the original.
+
+    Attributes
+    ----------
+    name : str
+    summary : str
+        One line.
+    robot : Robot
+    poses : ndarray, shape (T, num_bodies, 3|6)
+        Body poses in m and rad.
+    options : dict
+        Keyword arguments for :func:`tiso.solve_trajectory` (objective and
+        bounds as the original used them).
+    source : str
+        The original script.
+    calibration_pose : ndarray, shape (num_bodies, 3|6), or None
+        Pose at which motor retractions are zero (hardware rig only).
+    """
+
+    name: str
+    summary: str
+    robot: Robot
+    poses: FloatArray
+    options: dict[str, Any] = field(default_factory=dict)
+    source: str = ""
+    calibration_pose: FloatArray | None = None
+
+    @property
+    def num_poses(self) -> int:
+        """T."""
+        return int(self.poses.shape[0])
+
+    @property
+    def calibration_lengths(self) -> FloatArray | None:
+        """Cable lengths at the calibration pose in m, shape (s,), or None."""
+        if self.calibration_pose is None:
+            return None
+        return self.robot.cable_lengths(self.calibration_pose)
+
+    def solve(self, **overrides: Any) -> Any:
+        """Solve the whole motion with the original's settings (overridable).
+
+        Returns
+        -------
+        TrajectorySolution
+        """
+        from ..trajectory import solve_trajectory
+
+        return solve_trajectory(self.robot, self.poses, **{**self.options, **overrides})
