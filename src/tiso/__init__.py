@@ -14,6 +14,7 @@ rest length above its minimum, with the least elastic energy.
 from __future__ import annotations
 
 from . import compat, generators
+from ._version import __version__
 from .check import ModelReport, check_robot
 from .exceptions import (
     InfeasibleError,
@@ -61,8 +62,6 @@ from .verify import (
     plot_pose_errors,
     verify_solution,
 )
-
-__version__ = "0.1.0"
 
 __all__ = [
     "EXAMPLE_NAMES",

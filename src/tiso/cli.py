@@ -31,8 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
 from ._atomic import check_output_folder
+from ._version import __version__
 from .check import check_robot
 from .exceptions import ModelError, ReactionsNotUniqueWarning, TensegrityError
 from .files import FORMAT_VERSION, example_to_dict, load, robot_schema

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from ._atomic import check_output_folder, write_atomic, write_atomic_with
+from ._version import __version__
 from .exceptions import ModelError
 from .model import Robot
 from .trajectory import TrajectorySolution
@@ -56,8 +57,6 @@ def results_to_dict(
 
     Arrays are lists of T lists in the robot's cable (or node) order.
     """
-    from . import __version__
-
     out: dict[str, Any] = {
         "tiso_version": __version__,
         **(meta or {}),
