@@ -35,6 +35,7 @@ from ._typing import FloatArray
 from .exceptions import ModelError
 from .model import Body, Cable, Robot
 from .robots import Example
+from .rotations import check_rotation_matrix, pose_from_transform
 from .units import to_si
 
 __all__ = [
@@ -625,8 +626,6 @@ def _pose_array(r: _Reader, robot: Robot, raw: Any, where: Sequence[Any]) -> Flo
     Each body's entry is a pose vector (numbers or unit strings) or a
     homogeneous transform; anchored bodies left out of a table get zeros.
     """
-    from .rotations import check_rotation_matrix, pose_from_transform
-
     d, p = robot.dimension, robot.pose_size
     kinds = ["length"] * d + ["angle"] * (p - d)
     names = [b.name for b in robot.bodies]

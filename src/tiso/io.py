@@ -20,6 +20,7 @@ import numpy as np
 from ._atomic import check_output_folder, write_atomic, write_atomic_with
 from ._version import __version__
 from .exceptions import ModelError
+from .files import example_from_dict
 from .model import Robot
 from .trajectory import TrajectorySolution
 
@@ -296,8 +297,6 @@ def read_results(
     ModelError
         If the folder has no readable ``results.json`` with its inputs.
     """
-    from .files import example_from_dict
-
     path = Path(out_dir) / "results.json"
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
