@@ -7,7 +7,6 @@ import pytest
 import scipy.sparse as sp
 
 import tiso
-from tiso import statics
 from tiso.robots.chain import chain_example, chain_poses, vertebra_chain
 
 
@@ -55,11 +54,10 @@ def test_chain_rejects_bad_sizes() -> None:
 @pytest.mark.parametrize("dim", [2, 3])
 def test_sparse_balance_matrix_equals_dense(dim: int) -> None:
     ex = chain_example(9, dim)
-    X = ex.robot.node_coordinates(ex.poses[0])
-    P = statics.gravity_loads(ex.robot)
-    points = statics.body_points(ex.robot, X)
-    A, b = statics.balance_matrix(ex.robot, X, P, moment_points=points)
-    S, b2 = statics.balance_matrix(ex.robot, X, P, moment_points=points, sparse=True)
+    dense = tiso.build_inverse_statics(ex.robot, ex.poses[0], sparse=False)
+    sparse = tiso.build_inverse_statics(ex.robot, ex.poses[0], sparse=True)
+    A, b = dense.A_b, dense.p_b
+    S, b2 = sparse.A_b, sparse.p_b
     assert sp.issparse(S)
     np.testing.assert_array_equal(S.toarray(), A)
     np.testing.assert_array_equal(b2, b)
@@ -86,7 +84,7 @@ def test_sparse_build_and_solve_equal_dense() -> None:
 
 
 def test_sparse_is_the_default_for_large_robots() -> None:
-    ex = chain_example(tiso.solve.SPARSE_MIN_CABLES // 8 + 1, 3)
+    ex = chain_example(tiso.problem.SPARSE_MIN_CABLES // 8 + 1, 3)
     problem = tiso.build_inverse_statics(ex.robot, ex.poses[0], **ex.options)
     assert sp.issparse(problem.A_b)
     small = chain_example(10, 3)

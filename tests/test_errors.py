@@ -891,7 +891,7 @@ def test_zero_length_cable_is_pose_error(rob: tiso.Robot) -> None:
         ),
         pytest.param(
             {"solver": "gurobi"},
-            r"`solver` must be one of \('auto', 'daqp', 'clarabel'\), got 'gurobi'",
+            r"`solver` must be one of \('auto', 'active-set', 'daqp', 'clarabel'\), got 'gurobi'",
             id="solver-unknown",
         ),
         pytest.param(

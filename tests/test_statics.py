@@ -91,11 +91,9 @@ def test_energy_weights_are_the_originals(core_cases):
             np.asarray(c["len"], float),
             np.broadcast_to(np.asarray(c["kappa"], float), (c["s"],)),
         )
-        from tiso.solve import _objective_weights
+        from tiso.kernel import ENERGY, cable_weight
 
-        w, name = _objective_weights(
-            "energy", ell, kappa, [str(i) for i in range(c["s"])]
-        )
+        w = cable_weight(ell, kappa, ENERGY, 0.0)
         np.testing.assert_allclose(np.diag(w), c["out"], rtol=1e-14)
 
 
@@ -156,16 +154,18 @@ def test_straight_chain_generator(core_cases):
 
 
 def test_direct_assembly_equals_paper_products():
-    """balance_matrix (used by the solver) is the paper's K W_f (B) A H."""
+    """The solver's assembly (the pose kernel, moments about the origin) is
+    the paper's K W_f (B) A H."""
     for ex in tiso.list_examples():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", tiso.ReactionsNotUniqueWarning)
             for pose in ex.poses[:3]:
                 M = tiso.statics_matrices(ex.robot, pose)
-                P = M.p.reshape(ex.robot.dimension, -1).T
-                A_b, p_b = statics.balance_matrix(ex.robot, M.coordinates, P)
-                np.testing.assert_allclose(A_b, M.A_b, atol=1e-13)
-                np.testing.assert_allclose(p_b, M.p_b, atol=1e-13)
+                problem = tiso.build_inverse_statics(
+                    ex.robot, pose, objective="2-norm", moment_reference="origin"
+                )
+                np.testing.assert_allclose(problem.A_b, M.A_b, atol=1e-13)
+                np.testing.assert_allclose(problem.p_b, M.p_b, atol=1e-13)
 
 
 def test_moment_about_body_points_is_row_equivalent():

@@ -36,6 +36,7 @@ from .plot import (
     plot_tensions,
     write_figures,
 )
+from .problem import StaticsProblem, build_inverse_statics
 from .report import write_report
 from .robots import EXAMPLE_NAMES, Example, list_examples, load_example
 from .rotations import (
@@ -44,13 +45,8 @@ from .rotations import (
     pose_from_transform,
     transform_from_pose,
 )
-from .solve import (
-    StaticsProblem,
-    StaticsSolution,
-    build_inverse_statics,
-    solve_inverse_statics,
-    solve_problem,
-)
+from .solution import StaticsSolution
+from .solve import solve_inverse_statics, solve_problem
 from .statics import StaticsMatrices, pinned_reactions, statics_matrices
 from .trajectory import TrajectorySolution, solve_trajectory
 from .verify import (

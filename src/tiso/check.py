@@ -15,8 +15,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from .exceptions import InfeasibleError, ModelError, SolverError
+from .problem import build_inverse_statics
 from .robots import Example
-from .solve import build_inverse_statics, solve_problem
+from .solve import solve_problem
 
 __all__ = ["BodyReport", "ModelReport", "check_robot"]
 

@@ -40,13 +40,10 @@ from numpy.typing import ArrayLike
 
 from ._typing import FloatArray
 from .exceptions import ModelError
-from .solve import (
-    StaticsProblem,
-    _objective_weights,
-    _per_cable,
-    _resolve_bounds,
-    solve_problem,
-)
+from .kernel import cable_bounds
+from .plan import UPPER_SOURCES, check_limits, objective_weights, per_cable
+from .problem import StaticsProblem
+from .solve import solve_problem
 from .statics import bar_removal_matrix, paper_matrices
 
 __all__ = ["rbiso_2d", "rbiso_3d"]
@@ -162,20 +159,23 @@ def _common(
         raise ModelError(f"`q_min` must be a finite scalar >= 0, got {q_min!r}")
     k_arr = np.full(s, np.nan)
     if kappa is not None:
-        k_arr = _per_cable(kappa, s, "kappa", default=np.nan)
+        k_arr = per_cable(kappa, s, "kappa", default=np.nan)
         if not np.all(np.isfinite(k_arr)) or np.any(k_arr <= 0):
             raise ModelError(
                 f"`kappa` must be finite and > 0, got {np.asarray(kappa).tolist()}"
             )
     u_arr = np.full(s, np.nan)
     if kappa is not None and u_min is not None:
-        u_arr = _per_cable(u_min, s, "u_min", default=np.nan)
+        u_arr = per_cable(u_min, s, "u_min", default=np.nan)
         if np.any(u_arr < 0):
             raise ModelError(f"`u_min` must be >= 0, got {np.asarray(u_min).tolist()}")
     cable_names = tuple(f"cable {i + 1}" for i in range(s))
-    lower, upper, source = _resolve_bounds(
-        ell, k_arr, np.full(s, q_min), u_arr, np.full(s, np.inf), cable_names
-    )
+    c_arr, f_arr = np.full(s, q_min), np.full(s, np.inf)
+    check_limits(c_arr, u_arr, f_arr, k_arr, cable_names)
+    with np.errstate(invalid="ignore"):
+        lower, upper, src = cable_bounds(ell, k_arr, c_arr, u_arr, f_arr)
+    lower, upper = np.array(lower, dtype=float), np.asarray(upper, dtype=float)
+    source = tuple(UPPER_SOURCES[int(k)] for k in np.asarray(src).tolist())
     if R is None:
         weights: Any = np.ones(s)
     else:
@@ -185,7 +185,7 @@ def _common(
             raise ModelError(f"`R` must be a numeric matrix, got {R!r}") from err
         if Rm.shape != (s, s):
             raise ModelError(f"`R` must have shape ({s}, {s}), got {Rm.shape}")
-        weights, _ = _objective_weights(Rm, ell, k_arr, cable_names, name="R")
+        _, weights = objective_weights(Rm, k_arr, cable_names, name="R")
     # the paper's matrices
     M = paper_matrices(C, X, P, w, eta_v, s)
     A_f, A_m, p_f, p_m = M.A_f, M.A_m, M.p_f, M.p_m

@@ -7,6 +7,7 @@ or pose from a bug.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 
@@ -42,22 +43,89 @@ class InfeasibleError(TensegrityError):
         The problem that could not be solved, for inspection.
     pose_index : int or None
         Index of the pose within a trajectory, where there is one.
+
+    Notes
+    -----
+    Where the infeasibility was proven without saying why (a Farkas
+    certificate), the explanation (a linear program, see
+    :mod:`tiso.diagnosis`) runs when the message, `kind` or `cables` is
+    first read, so that raising costs detection only.
     """
 
     def __init__(
         self,
-        message: str,
+        message: str | None = None,
         *,
         kind: str = "infeasible",
         cables: list[str] | None = None,
         problem: Any = None,
         pose_index: int | None = None,
+        explain: Callable[[], tuple[str, str, list[str]]] | None = None,
     ) -> None:
         super().__init__(message)
-        self.kind = kind
-        self.cables = list(cables or [])
-        self.problem = problem
+        self._message = message
+        self._kind = kind
+        self._cables = list(cables or [])
+        self._explain = explain
+        self._problem = problem
         self.pose_index = pose_index
+
+    @property
+    def problem(self) -> Any:
+        """The problem that could not be solved (built when first read,
+        where it was not at hand)."""
+        if callable(self._problem):
+            self._problem = self._problem()
+        return self._problem
+
+    @problem.setter
+    def problem(self, value: Any) -> None:
+        self._problem = value
+
+    def _explained(self) -> None:
+        explain, self._explain = self._explain, None
+        if explain is not None:
+            self._message, self._kind, self._cables = explain()
+            self.args = (self._message,)
+
+    def __str__(self) -> str:
+        self._explained()
+        return str(self._message)
+
+    @property
+    def kind(self) -> str:
+        """Which constraint cannot be met (see the class docstring)."""
+        self._explained()
+        return self._kind
+
+    @kind.setter
+    def kind(self, value: str) -> None:
+        self._kind = value
+
+    @property
+    def cables(self) -> list[str]:
+        """The cables whose bounds would have to be relaxed, where known."""
+        self._explained()
+        return self._cables
+
+    @cables.setter
+    def cables(self, value: list[str]) -> None:
+        self._cables = list(value)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        self._explained()
+        return (
+            _infeasible,
+            (self._message, self._kind, self._cables, self.problem, self.pose_index),
+        )
+
+
+def _infeasible(
+    message: str, kind: str, cables: list[str], problem: Any, pose_index: int | None
+) -> InfeasibleError:
+    return InfeasibleError(
+        message, kind=kind, cables=cables, problem=problem, pose_index=pose_index
+    )
 
 
 class SolverError(TensegrityError):

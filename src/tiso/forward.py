@@ -787,7 +787,7 @@ def solve_forward_statics(
     """
     from scipy import optimize
 
-    from .solve import check_external_forces
+    from .problem import check_external_forces
 
     u = check_rest_lengths(robot, rest_lengths)
     kappa = check_stiffness(robot, stiffness)

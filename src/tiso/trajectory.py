@@ -1,10 +1,13 @@
 """Inverse statics along a trajectory of poses.
 
-Built on the single-pose solve: every pose is solved and verified with the
-same certificate, warm-started from the previous pose's active bounds, by
-the compiled kernel (:mod:`tiso._kernel`) or pose by pose with
-:func:`tiso.solve_problem`. A pose that fails does not stop the run: its
-status says why.
+Every pose is formulated and certified by the pose kernel (the one
+formulation and certificate of :mod:`tiso.kernel`), in one vectorised pass
+over the poses, each solved from the previous pose's active bounds: by
+DAQP pose after pose (the numpy route), or by the kernel's own Newton
+method compiled (:mod:`tiso.engine`). A pose neither certifies goes
+through the single-pose loop of :func:`tiso.solve_problem`'s backends.
+A pose that fails does not stop the run: its status says why, and the
+message of an infeasible pose is explained when first read.
 
 Examples
 --------
@@ -20,17 +23,16 @@ from __future__ import annotations
 import os
 import time
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from functools import partial
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import _compiled
-from ._qp import SOLVERS
-from ._typing import FloatArray, IntArray
+from . import kernel as K
+from ._typing import FloatArray
+from .engine import Output, formulate_pose, run_poses, use_compiled
 from .exceptions import (
     InfeasibleError,
     ModelError,
@@ -40,116 +42,24 @@ from .exceptions import (
     TrajectoryError,
 )
 from .model import Robot
-from .solve import (
+from .plan import ACTIVE_LABELS, Plan, plan_for
+from .problem import (
     SPARSE_MIN_CABLES,
-    StaticsSolution,
-    _build_from_coordinates,
-    _check_time_limit,
-    _solve_uncertified,
     check_external_forces,
+    check_formulation,
+    problem_from_work,
+)
+from .solution import STATUSES, StaticsSolution, TrajectorySolution
+from .solve import (
+    Pose,
+    check_solver,
+    check_time_limit,
     check_tol,
-    solution_from_arrays,
-    solve_problem,
+    solution_from_row,
+    solve_pose,
 )
 
 __all__ = ["TrajectorySolution", "solve_trajectory"]
-
-STATUSES = ("optimal", "infeasible", "invalid", "solver_error")
-
-
-@dataclass(frozen=True, eq=False, repr=False)
-class TrajectorySolution:
-    """Results of every pose of a trajectory, stacked on a leading time axis.
-
-    Rows of poses that failed are NaN.
-
-    Attributes
-    ----------
-    cable_names : tuple of str, length s
-    force_densities, tensions, cable_lengths, rest_lengths : ndarray, shape (T, s)
-        In N/m, N, m, m. Rest lengths are NaN where a cable has no stiffness.
-        Cable lengths are filled in for every valid pose, failed or not.
-    node_coordinates : ndarray, shape (T, n, d)
-        In m.
-    status : tuple of str, length T
-        "optimal", "infeasible", "invalid" (the pose itself is unusable, e.g.
-        a zero-length cable) or "solver_error".
-    messages : tuple of str, length T
-    active_bounds : tuple of tuple of str, shape (T, s)
-    equilibrium_residuals : ndarray, shape (T,)
-        max |A_b q - p_b| per pose in N or N m (NaN where failed).
-    solutions : sequence of StaticsSolution or None, length T
-        None where a pose failed; the solutions of poses solved in a batch
-        are assembled when first looked at.
-    solve_time : float
-        Seconds for the whole trajectory.
-    """
-
-    cable_names: tuple[str, ...]
-    force_densities: FloatArray
-    tensions: FloatArray
-    cable_lengths: FloatArray
-    rest_lengths: FloatArray
-    node_coordinates: FloatArray
-    status: tuple[str, ...]
-    messages: tuple[str, ...]
-    active_bounds: tuple[tuple[str, ...], ...]
-    equilibrium_residuals: FloatArray
-    solutions: Sequence[StaticsSolution | None]
-    solve_time: float
-
-    @property
-    def num_poses(self) -> int:
-        """T."""
-        return len(self.status)
-
-    def __repr__(self) -> str:
-        counts = {s: self.status.count(s) for s in STATUSES if s in self.status}
-        return (
-            f"TrajectorySolution({self.num_poses} poses, {len(self.cable_names)} cables,"
-            f" status {counts}, {self.solve_time * 1e3:.1f} ms)"
-        )
-
-    @property
-    def failed(self) -> list[int]:
-        """Indices of the poses that were not solved."""
-        return [t for t, s in enumerate(self.status) if s != "optimal"]
-
-    @property
-    def success(self) -> bool:
-        """Whether every pose was solved."""
-        return not self.failed
-
-    def retractions(self, calibration_lengths: ArrayLike) -> FloatArray:
-        """Motor retraction of every cable relative to a calibration pose, in m.
-
-        The retraction is ``l0 - u``: how much shorter than its length at the
-        calibration pose (where it was attached slack, rest length = length)
-        the cable's rest length must be. Positive means retracted. This is the
-        original tiso's ``stretchOptAdj = F/kappa + len0 - l`` (there in cm).
-
-        Parameters
-        ----------
-        calibration_lengths : array-like, shape (s,)
-            Cable lengths at the calibration pose, in m.
-
-        Returns
-        -------
-        ndarray, shape (T, s)
-        """
-        try:
-            l0 = np.asarray(calibration_lengths, dtype=float)
-        except (TypeError, ValueError) as err:
-            raise ModelError(
-                f"`calibration_lengths` must be numbers, got {calibration_lengths!r}"
-            ) from err
-        if l0.shape == (len(self.cable_names),) and not np.all(np.isfinite(l0)):
-            raise ModelError(f"`calibration_lengths` must be finite, got {l0.tolist()}")
-        if l0.shape != (len(self.cable_names),):
-            raise ModelError(
-                f"`calibration_lengths` must have shape ({len(self.cable_names)},), got {l0.shape}"
-            )
-        return l0[None, :] - self.rest_lengths
 
 
 def _check_trajectory(poses: Any) -> list[Any]:
@@ -217,42 +127,6 @@ def _chunks(T: int, workers: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 
 
-def _solve_chunk(job: tuple[Any, ...]) -> _Outcome:
-    robot, X, ext, (options, solver, tol, time_limit, warm_start, batch) = job
-    return _solve_range(
-        robot, X, ext, options, solver, tol, time_limit, warm_start, batch, None
-    )
-
-
-def _solve_parallel(
-    robot: Robot,
-    X: FloatArray,
-    ext: FloatArray | None,
-    args: tuple[Any, ...],
-    chunks: list[tuple[int, int]],
-) -> _Outcome:
-    """Solve contiguous parts of the trajectory in worker processes."""
-    from concurrent.futures import ProcessPoolExecutor
-
-    jobs = [(robot, X[a:b], _forces_at(ext, slice(a, b)), args) for a, b in chunks]
-    with ProcessPoolExecutor(max_workers=len(chunks)) as pool:
-        parts = list(pool.map(_solve_chunk, jobs))
-    return _Outcome(
-        q=np.concatenate([p.q for p in parts]),
-        eq_multipliers=np.concatenate([p.eq_multipliers for p in parts]),
-        bound_multipliers=np.concatenate([p.bound_multipliers for p in parts]),
-        checks=np.concatenate([p.checks for p in parts]),
-        iterations=np.concatenate([p.iterations for p in parts]),
-        residuals=np.concatenate([p.residuals for p in parts]),
-        status=[s for p in parts for s in p.status],
-        messages=[s for p in parts for s in p.messages],
-        active=[a for p in parts for a in p.active],
-        solutions=[s for p in parts for s in p.solutions],
-        batched=np.concatenate([p.batched for p in parts]),
-        lengths=np.concatenate([p.lengths for p in parts]),
-    )
-
-
 def _coordinates(robot: Robot, poses: Any, items: list[Any]) -> FloatArray:
     """Node coordinates of every pose, shape (T, n, d); one vectorised pass
     for an array of pose vectors, else pose by pose."""
@@ -293,238 +167,182 @@ def batch_coordinates(robot: Robot, poses: FloatArray) -> FloatArray:
         )
     if not np.isfinite(arr).all():
         raise ModelError("`poses` must be finite")
-    return _compiled.coordinates(robot, arr)
+    from .rotations import transforms_from_poses
+
+    Tr = transforms_from_poses(arr)  # (T, bodies, d + 1, d + 1)
+    d = robot.dimension
+    b = robot.body_of_node
+    local = robot._local_coordinates  # type: ignore[attr-defined]
+    out: FloatArray = (
+        np.einsum("tnij,nj->tni", Tr[:, b, :d, :d], local) + Tr[:, :, :d, d][:, b]
+    )
+    return out
 
 
-class _Solutions(Sequence[StaticsSolution | None]):
-    """Per-pose solutions; those of the batched path are built when asked for."""
+class _Lazy(Sequence[Any]):
+    """A sequence whose entries are made when first read (a pose's
+    solution, an infeasible pose's explanation); pickled or copied as the
+    plain tuple of every entry."""
 
-    def __init__(self, explicit: list[StaticsSolution | None], build: Any) -> None:
-        self._explicit = explicit
-        self._build = build
+    def __init__(self, values: list[Any], make: Callable[[int], Any] | None) -> None:
+        self._values = values
+        self._make = make
+        self._missing = [v is None for v in values]
 
     def __len__(self) -> int:
-        return len(self._explicit)
+        return len(self._values)
 
     def __getitem__(self, index: Any) -> Any:
         if isinstance(index, slice):
             return tuple(self[i] for i in range(*index.indices(len(self))))
         t = range(len(self))[index]
-        if self._explicit[t] is None and self._build is not None:
-            self._explicit[t] = self._build(t)
-        return self._explicit[t]
+        if self._missing[t] and self._make is not None:
+            self._values[t] = self._make(t)
+            self._missing[t] = False
+        return self._values[t]
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Sequence) and not isinstance(other, str):
+            return tuple(self) == tuple(other)
+        return NotImplemented
+
+    def __hash__(self) -> int:
+        return hash(tuple(self))
 
     def __repr__(self) -> str:
-        return f"<{len(self)} solutions>"
+        return repr(tuple(self))
 
     def __reduce__(self) -> tuple[Any, ...]:
-        # pickled (or deep-copied) as the plain tuple of every solution
         return (tuple, (tuple(self),))
-
-
-def _warm_codes(sol: StaticsSolution) -> FloatArray:
-    return np.array(
-        [
-            -1.0 if a == "min_force_density" else (1.0 if a else 0.0)
-            for a in sol.active_bounds
-        ]
-    )
 
 
 @dataclass
 class _Outcome:
-    q: FloatArray
-    eq_multipliers: FloatArray
-    bound_multipliers: FloatArray
-    checks: FloatArray
-    iterations: IntArray
-    residuals: FloatArray
+    """What the passes over a trajectory found, pose by pose."""
+
+    rows: FloatArray  # kernel output rows (T, width)
     status: list[str]
-    messages: list[str]
-    active: list[tuple[str, ...]]
+    messages: list[str | None]  # None: explained when first read
+    errors: dict[int, InfeasibleError]
     solutions: list[StaticsSolution | None]
-    batched: np.ndarray
-    lengths: FloatArray
+    solver: list[str]
 
 
 def _solve_range(
-    robot: Robot,
+    plan: Plan,
     X: FloatArray,
     ext: FloatArray | None,
-    options: dict[str, Any],
     solver: str,
     tol: float,
     time_limit: float,
     warm_start: bool,
     batch: bool,
+    compiled: bool,
     bar: Any,
-) -> _Outcome:
-    """Solve poses X (T, n, d): batched where it certifies, else one by one."""
-    T, s = X.shape[0], robot.num_cables
-    m = int(robot.free_bodies.size * (3 if robot.dimension == 2 else 6))
-    out = _Outcome(
-        q=np.full((T, s), np.nan),
-        eq_multipliers=np.full((T, m), np.nan),
-        bound_multipliers=np.full((T, s), np.nan),
-        checks=np.full((T, 3), np.nan),
-        iterations=np.zeros(T, dtype=np.int64),
-        residuals=np.full(T, np.nan),
+) -> tuple[_Outcome, int]:
+    """Solve poses X (T, n, d); (outcome, poses whose reactions were not unique)."""
+    T, s, m = X.shape[0], plan.num_cables, plan.num_rows
+    width = K.output_width(s, m)
+    o = 6 * s + m
+    outcome = _Outcome(
+        rows=np.full((T, width), np.nan),
         status=[""] * T,
         messages=[""] * T,
-        active=[("",) * s] * T,
+        errors={},
         solutions=[None] * T,
-        batched=np.zeros(T, dtype=bool),
-        lengths=np.full((T, s), np.nan),
+        solver=[""] * T,
     )
-    state: dict[str, Any] = {"warm": None}
-    weights = options["objective"]
-    diagonal = isinstance(weights, str) or np.ndim(weights) == 1
-    small = s < SPARSE_MIN_CABLES  # large problems are solved sparse, one by one
-    plan = None
-    if batch and solver == "auto" and diagonal and small:
-        plan = _compiled.plan_for(
-            robot,
-            options["objective"],
-            options["min_force_density"],
-            options["min_rest_length"],
-            options["max_tension"],
-            options["moment_reference"],
+    fast = batch and plan.diagonal and solver in ("auto", "active-set", "daqp")
+    if fast:
+        route_compiled = compiled and solver in ("auto", "active-set")
+        out = run_poses(
+            plan, X, ext, None, tol, compiled=route_compiled, chain=warm_start
         )
-
-    def exact(t: int) -> None:
-        sol = None
-        try:
-            problem = _build_from_coordinates(
-                robot,
-                X[t],
-                external_forces=_forces_at(ext, t),
-                t0=time.perf_counter(),
-                **options,
+        outcome.rows[:] = out.rows
+        status = out.status
+        label = "active-set" if route_compiled else "daqp"
+    else:
+        status = np.full(T, K.UNSOLVED)
+        label = ""
+    ok = status == K.OK
+    for t in np.flatnonzero(ok).tolist():
+        outcome.status[t] = "optimal"
+        outcome.messages[t] = "optimal solution found and verified"
+        outcome.solver[t] = label
+    not_unique = int(np.count_nonzero(outcome.rows[:, o + K.UNIQUE] == 0.0))
+    if bar is not None:
+        bar.update(int(ok.sum()))
+    previous: Any = None
+    for t in range(T):
+        if ok[t]:
+            previous = (
+                None
+                if not warm_start
+                else np.sign(outcome.rows[t, K.OUT_CODES * s : (K.OUT_CODES + 1) * s])
             )
-            solve = solve_problem if plan is None else partial(_solve_uncertified, plan)
-            sol = solve(
-                problem,
-                solver=solver,
-                tol=tol,
-                warm_start=state["warm"] if warm_start else None,
-                time_limit=time_limit,
-            )
-            out.status[t], out.messages[t] = "optimal", sol.message
-        except PoseError as err:
-            out.status[t], out.messages[t] = "invalid", str(err)
-        except InfeasibleError as err:
-            err.pose_index = t
-            out.status[t], out.messages[t] = "infeasible", str(err)
-        except SolverError as err:
-            out.status[t], out.messages[t] = "solver_error", str(err)
-        out.solutions[t] = sol
+            continue
+        _solve_one(plan, X[t], _forces_at(ext, t), int(status[t]), outcome, t, solver, tol, time_limit, previous)  # fmt: skip
+        sol = outcome.solutions[t]
         if sol is not None:
-            out.q[t] = sol.force_densities
-            out.residuals[t] = sol.equilibrium_residual
-            out.active[t] = sol.active_bounds
-            state["warm"] = _warm_codes(sol)
+            if not fast:
+                not_unique += int(sol.problem.reactions_unique is False)
+            if warm_start:
+                previous = np.sign(
+                    outcome.rows[t, K.OUT_CODES * s : (K.OUT_CODES + 1) * s]
+                )
         if bar is not None:
             bar.update(1)
-
-    if plan is None:
-        out.lengths = np.linalg.norm(
-            X[:, robot.cable_nodes[:, 0]] - X[:, robot.cable_nodes[:, 1]], axis=2
-        )
-        for t in range(T):
-            exact(t)
-        return out
-    with warnings.catch_warnings():  # pose by pose solves warn once, below
-        warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
-        not_unique = _solve_compiled(plan, X, ext, tol, warm_start, exact, out, bar)
-    if not_unique:
-        warnings.warn(
-            f"the reactions at the pinned nodes are not unique in {not_unique}"
-            " poses; the minimum-norm reactions are used. Add equal_reactions or"
-            " frictionless to make them unique.",
-            ReactionsNotUniqueWarning,
-            stacklevel=4,
-        )
-    return out
+    return outcome, not_unique
 
 
-#: Poses per kernel call along a trajectory (the progress bar moves between).
-BLOCK_POSES = 4096
-
-
-def _solve_compiled(
-    plan: _compiled.Plan,
+def _solve_one(
+    plan: Plan,
     X: FloatArray,
     ext: FloatArray | None,
+    status: int,
+    outcome: _Outcome,
+    t: int,
+    solver: str,
     tol: float,
-    warm_start: bool,
-    exact: Any,
-    out: _Outcome,
-    bar: Any,
-) -> int:
-    """Solve poses with the compiled kernel, each from the previous pose's
-    active bounds; a pose it leaves unsolved is solved alone (and the kernel
-    goes on from its bounds), as is every invalid one. Returns how many
-    solved poses had reactions that were not unique."""
-    st = plan.structure
-    T, s, m = X.shape[0], st.s, st.m
-    c = 5 * s + m
-    not_unique = 0
-    t = 0
-    while t < T:
-        stop = min(T, t + BLOCK_POSES)
-        if ext is None:
-            E = _compiled._NONE
-        elif ext.ndim == 2:
-            E = np.ascontiguousarray(ext)[None]
-        else:
-            E = np.ascontiguousarray(ext[t:stop])
-        res, codes, _, done = _compiled._run(
-            plan, X[t:stop], E, tol, False, stop_at_failure=True,
-            guess=None if warm_start else np.zeros(s, dtype=np.int8),
-            chain=warm_start,
-        )  # fmt: skip
-        res, codes = res[:done], codes[:done]
-        out.lengths[t : t + done] = res[:, 3 * s : 4 * s]
-        ok = codes[:, s] == 0
-        rows = t + np.flatnonzero(ok)
-        out.q[rows] = res[ok, :s]
-        out.bound_multipliers[rows] = res[ok, 4 * s : 5 * s]
-        out.eq_multipliers[rows] = res[ok, 5 * s : c]
-        out.checks[rows] = res[ok, c : c + 3]
-        out.residuals[rows] = res[ok, c + 3]
-        out.iterations[rows] = res[ok, c + 5]
-        out.batched[rows] = True
-        # every pose built, certified or not (those left over warn, silenced)
-        not_unique += int(np.count_nonzero(res[:, c + 6] == 1))
-        if rows.size:  # runs of consecutive certified poses with equal bounds
-            C = codes[:, :s]
-            starts = np.ones(done, dtype=bool)
-            starts[1:] = ~ok[:-1] | (C[1:] != C[:-1]).any(axis=1)
-            starts &= ok
-            ends = np.ones(done, dtype=bool)
-            ends[:-1] = ~ok[1:] | starts[1:]
-            ends &= ok
-            for a, b in zip(
-                np.flatnonzero(starts).tolist(),
-                np.flatnonzero(ends).tolist(),
-                strict=True,
-            ):  # whole runs at once: no Python object per pose
-                n_run = b + 1 - a
-                label = st.active_labels(C[a], _compiled._ACTIVE)
-                out.status[t + a : t + b + 1] = ["optimal"] * n_run
-                out.messages[t + a : t + b + 1] = [
-                    "optimal solution found and verified"
-                ] * n_run
-                out.active[t + a : t + b + 1] = [label] * n_run
-        if bar is not None:
-            bar.update(int(ok.sum()))
-        for i in np.flatnonzero(~ok).tolist():  # invalid, or the one left unsolved
-            exact(t + i)
-            sol = out.solutions[t + i]
-            if sol is not None and warm_start:
-                _compiled.remember(plan, sol)
-        t += done
-    return not_unique
+    time_limit: float,
+    guess: Any,
+) -> None:
+    """A pose the batched pass left: by the single-pose loop (every
+    backend, the diagnosis), recorded in `outcome`."""
+    t0 = time.perf_counter()
+    if status == K.INFEASIBLE:  # proven by the kernel: explained when read
+        outcome.status[t] = "infeasible"
+        outcome.messages[t] = None
+        return
+    try:
+        fstatus, unique, W = formulate_pose(plan, X, ext)
+        check_formulation(plan, X, fstatus, W)
+        pose = Pose(
+            plan,
+            W,
+            fstatus,
+            lambda: problem_from_work(plan, X, W, unique, sparse=False, t0=t0),
+        )
+        sol = solve_pose(
+            pose, solver=solver, tol=tol, warm_start=guess, time_limit=time_limit
+        )
+        outcome.rows[t] = np.asarray(pose.out)
+        outcome.rows[
+            t, K.OUT_ELL * plan.num_cables : (K.OUT_ELL + 1) * plan.num_cables
+        ] = W[0][K.ELL][: plan.num_cables]
+        outcome.status[t], outcome.messages[t] = "optimal", sol.message
+        outcome.solutions[t] = sol
+        outcome.solver[t] = sol.solver
+    except PoseError as err:
+        outcome.status[t], outcome.messages[t] = "invalid", str(err)
+    except InfeasibleError as err:
+        err.pose_index = t
+        outcome.status[t], outcome.messages[t] = "infeasible", None
+        outcome.errors[t] = err
+    except SolverError as err:
+        outcome.status[t], outcome.messages[t] = "solver_error", str(err)
+    except ModelError as err:  # numbers that overflow in this pose
+        outcome.status[t], outcome.messages[t] = "invalid", str(err)
 
 
 def solve_trajectory(
@@ -545,6 +363,7 @@ def solve_trajectory(
     progress: bool | None = False,
     batch: bool | None = None,
     workers: int | None = 1,
+    compiled: bool | None = None,
 ) -> TrajectorySolution:
     """Solve inverse statics at every pose of a trajectory.
 
@@ -559,8 +378,7 @@ def solve_trajectory(
         Extra nodal forces in N, constant or per pose.
     warm_start : bool, optional
         Start each pose from the previous pose's active bounds (default
-        True; the compiled kernel starts the first pose from those of the
-        last pose it solved for this robot). False: every pose from none.
+        True). False: every pose from none.
     strict : bool, optional
         Raise :class:`TrajectoryError` at the end if any pose failed (the
         error carries the full solution). Default False: report per pose.
@@ -569,21 +387,18 @@ def solve_trajectory(
         stderr is a terminal and the run takes more than about a second,
         False (default) never.
     batch : bool or None, optional
-        Solve the poses in one pass of the compiled kernel
-        (:mod:`tiso._kernel`): each pose is built, solved by an active-set
-        method started from the previous pose's active bounds, and passes
-        the same certificate as a single pose; a pose it leaves unsolved is
-        solved on its own (and the kernel goes on from its bounds), as is
-        every invalid pose. False: one pose at a time on the Python path
-        (DAQP, then Clarabel). None (default) or True: the kernel, for a
-        diagonal objective, solver "auto" and robots below
-        ``SPARSE_MIN_CABLES`` cables. Either way every answer passes the
-        same certificate, and the kernel's are solved to rounding whatever
-        the tolerance.
+        Formulate and certify the poses in one vectorised pass (None, the
+        default, or True); False: one pose at a time through the
+        single-pose loop. Either way every answer passes the same
+        certificate.
     workers : int or None, optional
         Processes to spread a long trajectory over (default 1; None: one per
         CPU core). Each solves a contiguous part of at least
         :data:`MIN_POSES_PER_WORKER` poses; no progress bar is shown then.
+    compiled : bool or None, optional
+        Solve on the compiled route (the pose kernel compiled by numba,
+        about 15 us a pose; compiled once per install): True, False, or
+        None (default) for long jobs (:func:`tiso.engine.use_compiled`).
 
     Returns
     -------
@@ -598,94 +413,181 @@ def solve_trajectory(
             " solve_inverse_statics"
         )
     T = len(items)
-    n, d = robot.num_nodes, robot.dimension
+    n, d, s = robot.num_nodes, robot.dimension, robot.num_cables
     ext = check_external_forces(external_forces, [(n, d), (T, n, d)])
-    if solver not in SOLVERS:
-        raise ModelError(f"`solver` must be one of {SOLVERS}, got {solver!r}")
+    solver = check_solver(solver)
     tol = check_tol(tol)
-    _check_time_limit(time_limit)
+    time_limit = check_time_limit(time_limit)
     workers = _check_workers(workers)
-    X = _coordinates(robot, poses, items)
-    options: dict[str, Any] = dict(
+    if batch not in (None, True, False):
+        raise ModelError(f"`batch` must be True, False or None, got {batch!r}")
+    plan = plan_for(
+        robot,
         objective=objective,
         min_force_density=min_force_density,
         min_rest_length=min_rest_length,
         max_tension=max_tension,
         moment_reference=moment_reference,
     )
-    if batch not in (None, True, False):
-        raise ModelError(f"`batch` must be True, False or None, got {batch!r}")
-    if batch is None:
-        batch = True
-    args = (options, solver, tol, time_limit, warm_start, batch)
+    go_compiled = use_compiled(compiled, T, s)
+    X = _coordinates(robot, poses, items)
+    batch_ = batch is not False and s < SPARSE_MIN_CABLES
+    args = (solver, tol, time_limit, warm_start, batch_, go_compiled)
     chunks = _chunks(T, workers)
-    if len(chunks) > 1:
-        outcome = _solve_parallel(robot, X, ext, args, chunks)
-    else:
-        bar = _progress_bar(T, progress)
-        try:
-            outcome = _solve_range(
-                robot, X, ext, options, solver, tol, time_limit, warm_start, batch, bar
-            )
-        finally:
-            if bar is not None:
-                bar.close()
-    q = outcome.q
-    lengths = outcome.lengths
-    res = outcome.residuals
-    status, messages, active = outcome.status, outcome.messages, outcome.active
-    per_pose = (time.perf_counter() - t0) / T
+    with warnings.catch_warnings():  # pose by pose solves warn once, below
+        warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
+        if len(chunks) > 1:
+            outcome, not_unique = _solve_parallel(plan, X, ext, args, chunks)
+        else:
+            bar = _progress_bar(T, progress)
+            try:
+                outcome, not_unique = _solve_range(
+                    plan, X, ext, solver, tol, time_limit, warm_start, batch_,
+                    go_compiled, bar,
+                )  # fmt: skip
+            finally:
+                if bar is not None:
+                    bar.close()
+    if not_unique:
+        warnings.warn(
+            f"the reactions at the pinned nodes are not unique in {not_unique}"
+            " poses; the minimum-norm reactions are used. Add equal_reactions or"
+            " frictionless to make them unique.",
+            ReactionsNotUniqueWarning,
+            stacklevel=2,
+        )
+    return _assemble(plan, X, ext, outcome, tol, time_limit, t0, strict)
 
-    def build(t: int) -> StaticsSolution | None:
-        if not outcome.batched[t]:
+
+def _solve_parallel(
+    plan: Plan,
+    X: FloatArray,
+    ext: FloatArray | None,
+    args: tuple[Any, ...],
+    chunks: list[tuple[int, int]],
+) -> tuple[_Outcome, int]:
+    """Solve contiguous parts of the trajectory in worker processes."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    jobs = [(plan, X[a:b], _forces_at(ext, slice(a, b)), args) for a, b in chunks]
+    with ProcessPoolExecutor(max_workers=len(chunks)) as pool:
+        parts = list(pool.map(_solve_chunk, jobs))
+    offsets = [a for a, _ in chunks]
+    errors: dict[int, InfeasibleError] = {}
+    for (part, _), a in zip(parts, offsets, strict=True):
+        for t, err in part.errors.items():
+            err.pose_index = a + t
+            errors[a + t] = err
+    return (
+        _Outcome(
+            rows=np.concatenate([p.rows for p, _ in parts]),
+            status=[v for p, _ in parts for v in p.status],
+            messages=[v for p, _ in parts for v in p.messages],
+            errors=errors,
+            solutions=[v for p, _ in parts for v in p.solutions],
+            solver=[v for p, _ in parts for v in p.solver],
+        ),
+        sum(k for _, k in parts),
+    )
+
+
+def _solve_chunk(job: tuple[Any, ...]) -> tuple[_Outcome, int]:
+    plan, X, ext, args = job
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
+        solver, tol, time_limit, warm_start, batch, compiled = args
+        return _solve_range(
+            plan, X, ext, solver, tol, time_limit, warm_start, batch, compiled, None
+        )
+
+
+def _assemble(
+    plan: Plan,
+    X: FloatArray,
+    ext: FloatArray | None,
+    outcome: _Outcome,
+    tol: float,
+    time_limit: float,
+    t0: float,
+    strict: bool,
+) -> TrajectorySolution:
+    robot = plan.robot
+    T, s, m = X.shape[0], plan.num_cables, plan.num_rows
+    rows = outcome.rows
+    o = 6 * s + m
+    solved = np.array([st == "optimal" for st in outcome.status])
+    q = np.where(solved[:, None], rows[:, :s], np.nan)
+    F = np.where(solved[:, None], rows[:, s : 2 * s], np.nan)
+    lengths = rows[:, K.OUT_ELL * s : (K.OUT_ELL + 1) * s].copy()
+    with np.errstate(invalid="ignore"):
+        u = np.where(solved[:, None], lengths - F / plan.stiffness[None, :], np.nan)
+    residuals = np.where(solved, rows[:, o + K.RESIDUAL], np.nan)
+    codes = np.where(
+        solved[:, None], rows[:, K.OUT_CODES * s : (K.OUT_CODES + 1) * s], 0.0
+    )
+    labels: dict[bytes, tuple[str, ...]] = {}
+    active = []
+    for row in codes.astype(np.int8):
+        key = row.tobytes()
+        got = labels.get(key)
+        if got is None:
+            got = labels[key] = tuple(ACTIVE_LABELS[c] for c in row.tolist())
+        active.append(got)
+    per_pose = (time.perf_counter() - t0) / T
+    errors = outcome.errors
+
+    def error_of(t: int) -> InfeasibleError:
+        err = errors.get(t)
+        if err is None:  # proven infeasible by the kernel: explain now
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
+                status, unique, W = formulate_pose(plan, X[t], _forces_at(ext, t))
+                pose = Pose(
+                    plan,
+                    W,
+                    status,
+                    lambda: problem_from_work(plan, X[t], W, unique, sparse=False),
+                )
+                try:
+                    solve_pose(
+                        pose,
+                        solver="auto",
+                        tol=tol,
+                        warm_start=None,
+                        time_limit=time_limit,
+                        proven=True,
+                    )
+                except InfeasibleError as found:
+                    err = found
+            assert err is not None
+            err.pose_index = t
+            errors[t] = err
+        return err
+
+    def message(t: int) -> str:
+        return str(error_of(t))
+
+    def solution(t: int) -> StaticsSolution | None:
+        if outcome.status[t] != "optimal":
             return None
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
-            problem = _build_from_coordinates(
-                robot,
-                X[t],
-                external_forces=_forces_at(ext, t),
-                t0=time.perf_counter(),
-                **options,
-            )
-        checks = dict(
-            zip(
-                ("equality_residual", "bound_violation", "stationarity"),
-                outcome.checks[t].tolist(),
-                strict=True,
-            )
-        )
-        return solution_from_arrays(
-            problem,
-            q[t],
-            outcome.eq_multipliers[t],
-            outcome.bound_multipliers[t],
-            checks=checks,
-            solver=_compiled.SOLVER_NAME,
-            iterations=int(outcome.iterations[t]),
-            solve_time=per_pose,
-            tol=tol,
-        )
+            status, unique, W = formulate_pose(plan, X[t], _forces_at(ext, t))
+            problem = problem_from_work(plan, X[t], W, unique, sparse=False)
+        return solution_from_row(plan, rows[t], problem, outcome.solver[t], per_pose)
 
-    solutions = _Solutions(outcome.solutions, build)
-    # the lazily built solutions read q and X: give the caller copies to edit
-    coords = X.copy()
-    kappa = np.asarray(robot.stiffness)
-    F = q * lengths
-    with np.errstate(invalid="ignore"):
-        u = lengths - F / kappa[None, :]
     out = TrajectorySolution(
         cable_names=robot.cable_names,
-        force_densities=q.copy(),
+        force_densities=q,
         tensions=F,
         cable_lengths=lengths,
         rest_lengths=u,
-        node_coordinates=coords,
-        status=tuple(status),
-        messages=tuple(messages),
+        node_coordinates=X.copy(),
+        status=tuple(outcome.status),
+        messages=_Lazy(list(outcome.messages), message),  # type: ignore[arg-type]
         active_bounds=tuple(active),
-        equilibrium_residuals=res,
-        solutions=solutions,
+        equilibrium_residuals=residuals,
+        solutions=_Lazy(list(outcome.solutions), solution),
         solve_time=time.perf_counter() - t0,
     )
     if strict and out.failed:
@@ -696,3 +598,7 @@ def solve_trajectory(
             failed=out.failed,
         )
     return out
+
+
+__all__ += ["STATUSES"]
+_ = Output  # (the engine's output rows, read by name above)

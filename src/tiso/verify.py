@@ -37,7 +37,7 @@ from ._typing import FloatArray
 from .exceptions import ModelError, TensegrityError
 from .forward import check_stiffness, pose_errors, solve_forward_statics
 from .model import Robot
-from .solve import _per_cable as per_cable
+from .plan import per_cable
 
 __all__ = [
     "ENGINES",

@@ -1,0 +1,163 @@
+"""The compiled route: :mod:`tiso.kernel` compiled by numba.
+
+Nothing here is a second copy of the kernel: numba compiles the kernel's
+own functions (:func:`numba.extending.register_jitable`), with the lane
+primitives given their scalar meaning (:func:`numba.extending.overload`).
+The compiled code is cached on disk by numba (``cache=True``), keyed by
+``tiso/kernel.py`` itself, so an edit there (or a new install) compiles
+afresh; the first use after that says so on stderr, once, if it takes
+more than a second.
+
+Importing this module imports numba (about 0.3 s); :mod:`tiso.engine`
+imports it only for jobs that take the compiled route.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+from typing import Any
+
+import numba
+import numpy as np
+from numba.extending import overload, register_jitable
+
+from . import kernel as K
+from ._typing import FloatArray
+
+__all__ = ["solve_poses"]
+
+
+def _scalar_primitives():  # type: ignore[no-untyped-def]
+    """Give the lane primitives their meaning on scalars (numba matches an
+    overload's parameters to the implementation's, annotations included,
+    so neither carries any)."""
+
+    @overload(K.where)
+    def _where(c, a, b):  # type: ignore[no-untyped-def]
+        return lambda c, a, b: a if c else b
+
+    @overload(K.maximum)
+    def _maximum(a, b):  # type: ignore[no-untyped-def]
+        def impl(a, b):  # type: ignore[no-untyped-def]
+            if a != a or b != b:
+                return math.nan
+            return a if a > b else b
+
+        return impl
+
+    @overload(K.minimum)
+    def _minimum(a, b):  # type: ignore[no-untyped-def]
+        def impl(a, b):  # type: ignore[no-untyped-def]
+            if a != a or b != b:
+                return math.nan
+            return a if a < b else b
+
+        return impl
+
+    @overload(K.sqrt)
+    def _sqrt(x):  # type: ignore[no-untyped-def]
+        return lambda x: math.sqrt(x) if x >= 0.0 else math.nan
+
+    @overload(K.isfinite)
+    def _isfinite(x):  # type: ignore[no-untyped-def]
+        return lambda x: math.isfinite(x)
+
+    @overload(K.negate)
+    def _negate(c):  # type: ignore[no-untyped-def]
+        return lambda c: not c
+
+    @overload(K.every)
+    def _every(c):  # type: ignore[no-untyped-def]
+        return lambda c: c
+
+    @overload(K.some)
+    def _some(c):  # type: ignore[no-untyped-def]
+        return lambda c: c
+
+    @overload(K.cos)
+    def _cos(x):  # type: ignore[no-untyped-def]
+        return lambda x: math.cos(x)
+
+    @overload(K.sin)
+    def _sin(x):  # type: ignore[no-untyped-def]
+        return lambda x: math.sin(x)
+
+
+_scalar_primitives()  # type: ignore[no-untyped-call]
+for _f in K.FUNCTIONS:
+    register_jitable(_f)
+
+_solve_poses = numba.njit(cache=True, error_model="numpy")(K.solve_poses)
+_READY = False
+_LOCK = threading.Lock()
+
+
+def _compile_once(args: tuple[Any, ...]) -> None:
+    """The first call in a process loads the compiled kernel (or compiles
+    it: once per install); a note goes to stderr if that takes over 1 s."""
+    global _READY
+    with _LOCK:
+        if _READY:
+            return
+        note = threading.Timer(
+            1.0,
+            lambda: print(
+                "tiso: compiling the pose kernel (once per install, about a"
+                " minute at most)...",
+                file=sys.stderr,
+                flush=True,
+            ),
+        )
+        note.daemon = True
+        t0 = time.perf_counter()
+        note.start()
+        try:
+            _solve_poses(*args)
+        finally:
+            note.cancel()
+        if time.perf_counter() - t0 > 1.0:
+            print(
+                f"tiso: pose kernel ready ({time.perf_counter() - t0:.0f} s)",
+                file=sys.stderr,
+                flush=True,
+            )
+        _READY = True
+
+
+def solve_poses(
+    plan: Any,
+    Xs: FloatArray,
+    ext: FloatArray | None,
+    guess: list[int],
+    tol: float,
+    max_steps: int,
+    chain: bool,
+) -> FloatArray:
+    """Output rows (T, width) of poses Xs (T, n d), compiled."""
+    SI, SF = plan.arrays
+    T = Xs.shape[0]
+    nd = Xs.shape[1]
+    if ext is None:
+        E = np.zeros((1, 0))
+    elif ext.ndim == 2:
+        E = np.ascontiguousarray(ext.reshape(1, nd), dtype=np.float64)
+    else:
+        E = np.ascontiguousarray(ext.reshape(T, nd), dtype=np.float64)
+    lengths = K.work_sizes(plan.SI)
+    counts = (K.WS_ROWS, K.WE_ROWS, K.WM_ROWS, K.WN_ROWS, K.WMM_ROWS, K.WR_ROWS)
+    W = [np.zeros((rows, size)) for rows, size in zip(counts, lengths, strict=False)]
+    W.append(np.zeros((K.WB_ROWS, lengths[-1]), dtype=np.bool_))
+    outs = np.zeros((T, K.output_width(plan.num_cables, plan.num_rows)))
+    g = np.asarray(guess, dtype=np.int64)
+    args = (
+        SI, SF, np.ascontiguousarray(Xs, dtype=np.float64), E, g, float(tol),
+        int(max_steps), bool(chain), *W, outs,
+    )  # fmt: skip
+    if not _READY:
+        _compile_once(args)
+    else:
+        _solve_poses(*args)  # type: ignore[arg-type]
+    return outs

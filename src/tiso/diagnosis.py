@@ -1,0 +1,170 @@
+"""Why a pose has no valid tensions: the one diagnosis of an infeasible QP.
+
+A pose is *detected* infeasible cheaply: conflicting bounds are seen at
+once, and a dual iterate of the kernel's Newton method is a Farkas
+certificate for most others (:func:`tiso.kernel.farkas`). This module
+*explains* it, by one linear program, solved by HiGHS through
+:func:`scipy.optimize.linprog`, dense or sparse alike: with t >= 0 the
+relaxation of each cable's bound (weighted by the cable's length, so that
+relaxations count in newtons),
+
+* LP1: min sum_i c_i t_i over A x = b, x + t >= l (the upper bounds left
+  out): can the minimum force densities be met at all?
+* LP2: min sum_i c_i t_i over A x = b, l <= x <= u + t: which upper
+  bounds (a minimum rest length or a tension limit) must give way?
+
+A positive optimum proves the pose infeasible and names the cables with
+one smallest relaxation; an LP with no solution at all means that no cable
+forces, of any sign, balance the loads. The explanation is computed when
+first asked for (:class:`tiso.InfeasibleError` computes its message
+lazily), so that a trajectory or a map with many infeasible poses costs
+detection only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ._typing import FloatArray, IntArray
+from .solvers import Scaled
+
+__all__ = ["Diagnosis", "diagnose"]
+
+KINDS = ("equilibrium", "bounds_conflict", "min_force_density", "bounds")
+
+
+@dataclass
+class Diagnosis:
+    """What cannot be met: the kind (see :data:`KINDS`), the cables (for
+    "equilibrium": the rows, worst first) and the relaxation of each in
+    N/m (one smallest set; empty for the other kinds)."""
+
+    kind: str
+    indices: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    amounts: FloatArray = field(default_factory=lambda: np.zeros(0))
+
+
+def diagnose(
+    S: Scaled,
+    d: FloatArray,
+    lengths: FloatArray,
+    tol: float,
+    time_limit: float = 30.0,
+    *,
+    proven: bool = False,
+) -> Diagnosis | None:
+    """Explain the scaled problem S (y = q / (d sigma)); None if it is feasible
+    after all (unless `proven`: a Farkas certificate showed it is not, and
+    then the largest relaxations are reported even where they are below
+    the significance that `tol` sets)."""
+    conflict = np.flatnonzero(S.lo > S.up)
+    if conflict.size:
+        return Diagnosis("bounds_conflict", conflict.astype(np.int64))
+    relax = lengths * d
+    c = (
+        relax / relax.max()
+        if np.all(np.isfinite(relax)) and relax.max() > 0
+        else np.ones_like(d)
+    )
+    status1, z1 = _relaxation(S, False, c, time_limit)
+    if status1 == 2:
+        return Diagnosis("equilibrium", _unbalanced_rows(S))
+    found = None
+    if status1 == 0 and z1 is not None:
+        idx = significant(z1, S.num_cables, tol)
+        if idx.size:
+            return Diagnosis(
+                "min_force_density", idx, z1[S.num_cables :][idx] * d[idx] * S.sigma
+            )
+        found = ("min_force_density", z1)
+    status2, z2 = _relaxation(S, True, c, time_limit)
+    if status2 == 2:
+        return Diagnosis("equilibrium", _unbalanced_rows(S))
+    if status2 == 0 and z2 is not None:
+        idx = significant(z2, S.num_cables, tol)
+        if idx.size:
+            return Diagnosis("bounds", idx, z2[S.num_cables :][idx] * d[idx] * S.sigma)
+        if proven and np.isfinite(S.up).any():
+            found = ("bounds", z2)
+    if proven and found is not None:  # tiny but proven: the largest relaxations
+        kind, z = found
+        idx = significant(z, S.num_cables, 1e-16)
+        if idx.size:
+            return Diagnosis(kind, idx, z[S.num_cables :][idx] * d[idx] * S.sigma)
+    return None
+
+
+def significant(z: FloatArray, n: int, tol: float) -> IntArray:
+    """Relaxations t (z[n:]) that are not rounding noise, largest first.
+
+    Each is judged against its own variable x (z[:n]), with a floor at 1e-6
+    of the largest |x|, so that one loose bound elsewhere cannot hide it.
+    """
+    x, t = z[:n], z[n:]
+    floor = 1e-6 * max(float(np.abs(x).max(initial=0.0)), 1e-300)
+    idx = np.flatnonzero(t > 1e3 * tol * np.maximum(np.abs(x), floor))
+    if idx.size == 0:
+        return idx.astype(np.int64)
+    # largest first; ties (to 9 digits) in cable order
+    key = np.round(t[idx] / t[idx].max(), 9)
+    out: IntArray = idx[np.lexsort((idx, -key))].astype(np.int64)
+    return out
+
+
+def _relaxation(
+    S: Scaled, upper: bool, c: FloatArray, time_limit: float
+) -> tuple[int, FloatArray | None]:
+    """(status, z) of LP1 (`upper` False) or LP2: status as linprog's (0
+    optimal, z = (x, t); 2 infeasible; others: z None)."""
+    import scipy.optimize
+    import scipy.sparse as sp
+
+    n = S.num_cables
+    k = S.A.shape[0]
+    eye = sp.eye(n, format="csr")
+    A_eq = sp.hstack([sp.csr_array(S.A), sp.csr_array((k, n))], format="csr")
+    cost = np.concatenate([np.zeros(n), c])
+    if not upper:  # x + t >= lb
+        A_ub = sp.hstack([-eye, -eye], format="csr")
+        b_ub = -np.where(np.isfinite(S.lo), S.lo, -1e30)
+        bounds = [(None, None)] * n + [(0, None)] * n
+    else:  # x - t <= ub, x >= lb
+        A_ub = sp.hstack([eye, -eye], format="csr")
+        b_ub = np.where(np.isfinite(S.up), S.up, 1e30)
+        bounds = [(lo if np.isfinite(lo) else None, None) for lo in S.lo] + [
+            (0, None)
+        ] * n
+    res: Any = scipy.optimize.linprog(
+        cost,
+        A_ub=A_ub,
+        b_ub=b_ub,
+        A_eq=A_eq,
+        b_eq=S.b,
+        bounds=bounds,
+        method="highs",
+        options={"time_limit": time_limit},
+    )
+    if res.status == 0:
+        return 0, np.asarray(res.x, dtype=float)
+    return int(res.status), None
+
+
+def _unbalanced_rows(S: Scaled) -> IntArray:
+    """The rows (equilibrium row numbers) of A y = b that no y satisfies,
+    worst first: where the least-squares solution leaves a residual."""
+    import scipy.sparse as sp
+
+    if sp.issparse(S.A):
+        import scipy.sparse.linalg
+
+        y = scipy.sparse.linalg.lsqr(S.A, S.b, atol=1e-14, btol=1e-14)[0]
+    else:
+        y = np.linalg.lstsq(S.A, S.b, rcond=None)[0]
+    r = S.A @ y - S.b
+    size = max(float(np.abs(S.b).max(initial=0.0)), 1e-300)
+    bad = np.flatnonzero(np.abs(r) > 1e-9 * size)
+    out: IntArray = S.kept[bad[np.argsort(-np.abs(r[bad]))]].astype(np.int64)
+    return out

@@ -1,0 +1,213 @@
+"""Running the pose kernel: one pose on Python floats, a batch of poses on
+numpy lanes, or many poses compiled.
+
+The three routes run the same functions of :mod:`tiso.kernel` and agree
+to rounding; they differ in speed only:
+
+=========  ==========================================  ======================
+route      what runs                                   good for
+=========  ==========================================  ======================
+scalar     the kernel on Python floats, one pose       a single pose
+lanes      the kernel on numpy vectors over poses      a batch of poses
+compiled   the kernel compiled by numba, pose by pose  long jobs, control loops
+=========  ==========================================  ======================
+
+The compiled route compiles once per install (:mod:`tiso._numba`, which
+says so on stderr) and is used where it is asked for (``compiled=True``)
+or where a job is large enough to repay it (:func:`use_compiled`).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+
+from . import kernel as K
+from ._typing import FloatArray
+from .exceptions import ModelError
+from .plan import Plan, work_space
+
+__all__ = ["Output", "run_pose", "run_poses", "use_compiled", "work_space"]
+
+#: Poses per call of the lanes route (memory grows with it).
+LANES = 4096
+#: A job of at least this many poses times cables goes compiled by default
+#: (where numba is installed): about where compiling once repays itself
+#: against the lanes route.
+COMPILED_MIN_WORK = 2_000_000
+
+
+def use_compiled(compiled: Any, poses: int, cables: int) -> bool:
+    """Whether a job takes the compiled route: `compiled` True or False as
+    asked, None (default) for jobs of :data:`COMPILED_MIN_WORK` or more
+    pose-cables; TISO_COMPILED=0/1 in the environment overrides None."""
+    if compiled is None:
+        env = os.environ.get("TISO_COMPILED", "")
+        if env in ("0", "1"):
+            return env == "1"
+        return poses * cables >= COMPILED_MIN_WORK and _numba_available()
+    if compiled is True or compiled is False:
+        return compiled
+    raise ModelError(f"`compiled` must be True, False or None, got {compiled!r}")
+
+
+def _numba_available() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("numba") is not None
+
+
+class Output:
+    """Output rows of poses (shape (T, width)), read by name."""
+
+    def __init__(self, plan: Plan, rows: FloatArray):
+        self.rows = rows
+        self.s = plan.num_cables
+        self.m = plan.num_rows
+
+    def vector(self, which: int) -> FloatArray:
+        """One of the OUT_* vectors, shape (T, s) (OUT_LAM: (T, m))."""
+        s = self.s
+        if which == K.OUT_LAM:
+            return self.rows[:, 6 * s : 6 * s + self.m]
+        return self.rows[:, which * s : (which + 1) * s]
+
+    def scalar(self, which: int) -> FloatArray:
+        """One of the scalars (EQ_RES ... UNIQUE), shape (T,)."""
+        return self.rows[:, 6 * self.s + self.m + which]
+
+    @property
+    def status(self) -> np.ndarray:
+        """The kernel's status of every pose, shape (T,)."""
+        return self.scalar(K.STATUS).astype(np.int64)
+
+
+def _flat_guess(plan: Plan, guess: Any) -> list[int]:
+    s = plan.num_cables
+    if guess is None:
+        return [0] * s
+    return [int(v) for v in np.sign(np.asarray(guess, dtype=float)).tolist()]
+
+
+def run_pose(
+    plan: Plan,
+    X: FloatArray,
+    ext: FloatArray | None,
+    guess: Any,
+    tol: float,
+    max_steps: int = K.MAX_STEPS,
+) -> tuple[list[float], tuple[Any, ...]]:
+    """One pose on Python floats: its output row and the work space (which
+    holds the pose's problem: see :func:`tiso.problem.problem_from_work`)."""
+    W = work_space(plan, None)
+    out = [0.0] * K.output_width(plan.num_cables, plan.num_rows)
+    extl = [] if ext is None else [float(v) for v in np.ravel(ext)]
+    WS, WE, WM, WN, WMM, WR, WB = W
+    K.solve_pose(
+        plan.SI, plan.SF, [float(v) for v in np.ravel(X)], extl,
+        _flat_guess(plan, guess), tol, max_steps, WS, WE, WM, WN, WMM, WR, WB, out,
+    )  # fmt: skip
+    return out, W
+
+
+def formulate_pose(
+    plan: Plan, X: FloatArray, ext: FloatArray | None
+) -> tuple[int, float, tuple[Any, ...]]:
+    """Only the formulation of one pose: (status, unique, work space)."""
+    W = work_space(plan, None)
+    extl = [] if ext is None else [float(v) for v in np.ravel(ext)]
+    status, unique = K.formulate(
+        plan.SI, plan.SF, [float(v) for v in np.ravel(X)], extl, W[0], W[1], W[2], W[3], W[5]
+    )  # fmt: skip
+    return int(status), float(unique), W
+
+
+def run_poses(
+    plan: Plan,
+    X: FloatArray,
+    ext: FloatArray | None,
+    guess: Any,
+    tol: float,
+    *,
+    compiled: bool,
+    chain: bool = True,
+    max_steps: int = K.MAX_STEPS,
+) -> Output:
+    """Poses X (T, n, d) with extra forces `ext` ((n, d), (T, n, d) or
+    None), by the lanes or the compiled route, from the active bounds
+    `guess` ((s,) codes or None); compiled with `chain`, each pose starts
+    from the last certified pose's bounds."""
+    T = X.shape[0]
+    nd = plan.robot.num_nodes * plan.robot.dimension
+    width = K.output_width(plan.num_cables, plan.num_rows)
+    if compiled:
+        from . import _numba
+
+        return Output(plan, _numba.solve_poses(plan, X.reshape(T, nd), ext, _flat_guess(plan, guess), tol, max_steps, chain))  # fmt: skip
+    rows = np.empty((T, width))
+    g: Any = None if guess is None else np.sign(np.asarray(guess, dtype=float))
+    for a in range(0, T, LANES):
+        b = min(T, a + LANES)
+        Xl = X[a:b].reshape(b - a, nd).T
+        if ext is None:
+            el: Any = []
+        elif ext.ndim == 2:
+            el = ext.reshape(nd).tolist()
+        else:
+            el = ext[a:b].reshape(b - a, nd).T
+        with np.errstate(all="ignore"):
+            rows[a:b] = _solve_lanes(plan, Xl, el, g, tol, chain).T
+        done = Output(plan, rows[a:b])
+        ok = np.flatnonzero(done.status == K.OK)
+        if chain and ok.size:  # the next batch from this one's last answer
+            g = np.sign(done.vector(K.OUT_CODES)[ok[-1]])
+    return Output(plan, rows)
+
+
+def _solve_lanes(
+    plan: Plan, Xl: FloatArray, el: Any, guess: Any, tol: float, chain: bool
+) -> FloatArray:
+    """The kernel's formulation and certificate on lanes (the columns of
+    Xl), the QP of each lane by DAQP, each from the last lane's active
+    bounds where `chain`. Returns the output rows as columns (width,
+    lanes); a lane DAQP leaves unsolved is UNSOLVED."""
+    from .solvers import daqp_
+
+    SI, SF = plan.SI, plan.SF
+    s, m = plan.num_cables, plan.num_rows
+    T = Xl.shape[1]
+    WS, WE, WM, WN, WMM, WR, WB = work_space(plan, T)
+    out = np.zeros((K.output_width(s, m), T))
+    status, unique = K.formulate(SI, SF, Xl, el, WS, WE, WM, WN, WR)
+    out[K.OUT_ELL * s : (K.OUT_ELL + 1) * s] = WS[K.ELL]
+    out[6 * s + m + K.UNIQUE] = unique
+    live = K.prepare(SI, status, WS, WE, WM, out)
+    lanes = np.flatnonzero(live)
+    kept = np.asarray(SI[K.KEPT], dtype=np.int64)
+    y, lam, ok, steps = daqp_.solve_lanes(
+        entry_rows(SI, kept), WE[K.SV][:, lanes], WM[K.BS][kept][:, lanes],
+        WM[K.ZERO][kept][:, lanes], WS[K.LOS][:, lanes], WS[K.UPS][:, lanes],
+        guess, chain,
+    )  # fmt: skip
+    qp_status = np.full(T, K.UNSOLVED)
+    qp_status[lanes[ok]] = K.OK
+    WS[K.Y][:, lanes] = y
+    WM[K.ZT][:] = 0.0
+    WM[K.ZT][kept[:, None], lanes[None, :]] = lam
+    iterations = np.zeros(T)
+    iterations[lanes] = steps
+    K.certify_answer(SI, SF, live, qp_status, iterations, tol, WS[K.Y], WS, WE, WM, out)
+    return out
+
+
+def entry_rows(SI: Any, kept: Any) -> np.ndarray:
+    """Each column entry's position among the rows `kept` (-1 elsewhere),
+    shape (s, ne)."""
+    s, ne, m = int(SI[K.SIZES][K.S_]), int(SI[K.SIZES][K.NE_]), int(SI[K.SIZES][K.M_])
+    position = np.full(m + 1, -1, dtype=np.int64)
+    position[kept] = np.arange(kept.size)
+    rows = np.asarray(SI[K.ENTRY_ROWS][: s * ne], dtype=np.int64)
+    out: np.ndarray = position[np.where(rows >= 0, rows, m)].reshape(s, ne)
+    return out

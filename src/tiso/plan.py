@@ -1,0 +1,543 @@
+"""A robot and one set of solve options, as the pose kernel reads them.
+
+:func:`plan_for` checks the options once (the per-cable limits, the
+objective, the moment reference) and packs the robot's structure with
+them into the rows that :mod:`tiso.kernel` takes (:attr:`Plan.SI`,
+:attr:`Plan.SF`). A plan depends only on its inputs, which are immutable,
+so plans are cached by value: a control loop or a trajectory pays for the
+checks once.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from . import kernel as K
+from ._typing import FloatArray, IntArray
+from .exceptions import ModelError
+from .model import Robot
+
+__all__ = [
+    "MOMENT_REFERENCES",
+    "OBJECTIVES",
+    "Plan",
+    "ProblemRows",
+    "plan_for",
+    "work_space",
+]
+
+OBJECTIVES = ("energy", "2-norm")
+MOMENT_REFERENCES = ("body", "origin")
+#: Labels of an upper bound's source, by the kernel's SRC code.
+UPPER_SOURCES = ("", "min_rest_length", "max_tension")
+#: Labels of an active bound, by the kernel's code (-1: the lower bound).
+ACTIVE_LABELS = ("", "min_rest_length", "max_tension", "min_force_density")
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A robot with resolved options, in the kernel's layout.
+
+    Attributes
+    ----------
+    robot : Robot
+    moment_reference : {"body", "origin"}
+    objective : str
+        "energy", "2-norm" or "weights".
+    weights : ndarray, shape (s,) or (s, s)
+        Given weights (ones for the named objectives).
+    stiffness, min_force_density, min_rest_length, max_tension : ndarray, shape (s,)
+        Per cable, as resolved (NaN / inf where absent).
+    SI, SF : list of list
+        The kernel's integer and float rows (see :mod:`tiso.kernel`).
+    """
+
+    robot: Robot
+    moment_reference: str
+    objective: str
+    weights: FloatArray
+    stiffness: FloatArray
+    min_force_density: FloatArray
+    min_rest_length: FloatArray
+    max_tension: FloatArray
+    SI: list[list[int]]
+    SF: list[list[float]]
+
+    @property
+    def num_cables(self) -> int:
+        """s."""
+        return self.robot.num_cables
+
+    @property
+    def num_rows(self) -> int:
+        """m, the equilibrium rows."""
+        return int(self.SI[K.SIZES][K.M_])
+
+    @property
+    def diagonal(self) -> bool:
+        """Whether the objective's weight is diagonal (the kernel's QP)."""
+        return self.weights.ndim == 1
+
+    @functools.cached_property
+    def arrays(self) -> tuple[IntArray, FloatArray]:
+        """SI and SF as padded 2D arrays (the compiled route's)."""
+        return _padded(self.SI, np.int64), _padded(self.SF, np.float64)
+
+    @functools.cached_property
+    def row_labels(self) -> tuple[str, ...]:
+        """What each equilibrium row balances, in row order."""
+        robot = self.robot
+        names = [robot.bodies[k].name for k in robot.free_bodies]
+        axes = ["x", "y"] if robot.dimension == 2 else ["x", "y", "z"]
+        moments = ["M"] if robot.dimension == 2 else ["Mx", "My", "Mz"]
+        return tuple(
+            [f"force F{a} on body {n!r}" for a in axes for n in names]
+            + [f"moment {m} on body {n!r}" for m in moments for n in names]
+        )
+
+
+def _padded(rows: list[list[Any]], dtype: Any) -> Any:
+    width = max(1, max(len(r) for r in rows))
+    out = np.zeros((len(rows), width), dtype=dtype)
+    for k, r in enumerate(rows):
+        out[k, : len(r)] = r
+    out.setflags(write=False)
+    return out
+
+
+def work_space(plan: Plan | ProblemRows, lanes: int | None) -> tuple[Any, ...]:
+    """The kernel's work rows: lists of floats (lanes None) or arrays of
+    shape (rows, size, lanes)."""
+    lengths = K.work_sizes(plan.SI)
+    counts = (K.WS_ROWS, K.WE_ROWS, K.WM_ROWS, K.WN_ROWS, K.WMM_ROWS, K.WR_ROWS)
+    if lanes is None:
+        W: list[Any] = [
+            [[0.0] * size for _ in range(rows)]
+            for rows, size in zip(counts, lengths, strict=False)
+        ]
+        W.append([[False] * lengths[-1] for _ in range(K.WB_ROWS)])
+        return tuple(W)
+    W = [
+        np.zeros((rows, size, lanes))
+        for rows, size in zip(counts, lengths, strict=False)
+    ]
+    W.append(np.zeros((K.WB_ROWS, lengths[-1], lanes), dtype=bool))
+    return tuple(W)
+
+
+# ------------------------------------------------------------------- options
+def per_cable(
+    value: Any,
+    s: int,
+    name: str,
+    *,
+    default: float,
+    allow_inf: bool = False,
+    allow_nan: bool = False,
+) -> FloatArray:
+    """Broadcast a scalar or (s,) array; None gives `default`."""
+    if value is None:
+        return np.full(s, default)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ModelError(
+            f"`{name}` must be a number or shape ({s},), got {value!r}"
+        ) from err
+    if arr.ndim == 0:
+        arr = np.full(s, float(arr))
+    if arr.shape != (s,):
+        raise ModelError(
+            f"`{name}` must be a scalar or have shape ({s},), got shape {arr.shape}"
+        )
+    if (not allow_nan and np.any(np.isnan(arr))) or (
+        not allow_inf and np.any(np.isinf(arr))
+    ):
+        what = " or ".join(
+            w for w, ok in (("NaN", allow_nan), ("inf", allow_inf)) if not ok
+        )
+        raise ModelError(f"`{name}` must not contain {what}, got {arr.tolist()}")
+    return arr
+
+
+def objective_weights(
+    objective: Any, kappa: FloatArray, names: Sequence[str], name: str = "objective"
+) -> tuple[str, FloatArray]:
+    """(objective name, given weights): "energy" (needs every stiffness),
+    "2-norm", or weights of shape (s,) or (s, s) (symmetric positive
+    definite; a diagonal matrix becomes its diagonal)."""
+    s = kappa.size
+    label = "`objective` matrix R" if name == "objective" else f"`{name}`"
+    if isinstance(objective, str):
+        if objective == "energy":
+            missing = [names[int(i)] for i in np.flatnonzero(np.isnan(kappa))]
+            if missing:
+                raise ModelError(
+                    "objective 'energy' needs a stiffness for every cable; missing for"
+                    f" {missing[:5]}{' ...' if len(missing) > 5 else ''} (give stiffness, or"
+                    " use objective='2-norm')"
+                )
+            return "energy", np.ones(s)
+        if objective == "2-norm":
+            return "2-norm", np.ones(s)
+        raise ModelError(
+            f"`objective` must be one of {OBJECTIVES} or an array of weights, got {objective!r}"
+        )
+    try:
+        W = np.asarray(objective, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ModelError(
+            f"`{name}` weights must be numbers, got {objective!r}"
+        ) from err
+    if W.shape == (s,):
+        if not np.all(np.isfinite(W)) or np.any(W <= 0):
+            raise ModelError(
+                f"`{name}` weights must be finite and > 0, got {W.tolist()}"
+            )
+        return "weights", W.copy()
+    if W.shape == (s, s):
+        if not np.all(np.isfinite(W)):
+            raise ModelError(f"{label} must be finite")
+        if not np.allclose(W, W.T, rtol=1e-10, atol=1e-14 * np.abs(W).max()):
+            raise ModelError(f"{label} must be symmetric")
+        try:
+            np.linalg.cholesky(W)
+        except np.linalg.LinAlgError:
+            raise ModelError(
+                f"{label} must be positive definite (the optimum is then unique)"
+            ) from None
+        if np.count_nonzero(W - np.diag(np.diag(W))) == 0:
+            return "weights", np.diag(W).copy()
+        return "weights", W.copy()
+    raise ModelError(
+        f"`{name}` weights must have shape ({s},) or ({s}, {s}), got shape {W.shape}"
+    )
+
+
+@functools.lru_cache(maxsize=32)
+def _own_limits(robot: Robot) -> FloatArray:
+    """Each cable's own c, u_min and tension limit, shape (s, 3), NaN where unset."""
+    own = np.array(
+        [
+            [
+                np.nan if v is None else v
+                for v in (cb.min_force_density, cb.min_rest_length, cb.max_tension)
+            ]
+            for cb in robot.cables
+        ],
+        dtype=float,
+    ).reshape(robot.num_cables, 3)
+    own.setflags(write=False)
+    return own
+
+
+def cable_limits(
+    robot: Robot, min_force_density: Any, min_rest_length: Any, max_tension: Any
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Per-cable c (N/m), u_min (m, NaN: none) and tension limit (N, inf:
+    none), checked. A cable's own value wins over the argument, which wins
+    over the default."""
+    s = robot.num_cables
+    names = robot.cable_names
+    c = per_cable(min_force_density, s, "min_force_density", default=0.0)
+    # NaN in a min_rest_length array leaves that cable without the bound
+    u = per_cable(min_rest_length, s, "min_rest_length", default=np.nan, allow_nan=True)
+    f = per_cable(max_tension, s, "max_tension", default=np.inf, allow_inf=True)
+    own = _own_limits(robot)
+    c = np.where(np.isnan(own[:, 0]), c, own[:, 0])
+    u = np.where(np.isnan(own[:, 1]), u, own[:, 1])
+    f = np.where(np.isnan(own[:, 2]), f, own[:, 2])
+    check_limits(c, u, f, np.asarray(robot.stiffness, dtype=float), names)
+    return c, u, f
+
+
+def check_limits(
+    c: FloatArray, u: FloatArray, f: FloatArray, kappa: FloatArray, names: Sequence[str]
+) -> None:
+    """ModelError for limits that no pose can use: c < 0, u_min < 0, u_min
+    without a stiffness, a tension limit <= 0."""
+    if np.any(c < 0):
+        i = int(np.flatnonzero(c < 0)[0])
+        raise ModelError(
+            f"min_force_density must be >= 0 (cables only pull), got {c[i]} for cable {names[i]!r}"
+        )
+    has_u = ~np.isnan(u)
+    if np.any(u[has_u] < 0):
+        raise ModelError(f"min_rest_length must be >= 0, got {u[has_u].min()}")
+    need_k = has_u & np.isnan(kappa)
+    if np.any(need_k):
+        missing = [names[int(i)] for i in np.flatnonzero(need_k)]
+        more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
+        raise ModelError(
+            f"min_rest_length needs a stiffness; cables without one: {missing[:5]}{more}"
+        )
+    if np.any(f <= 0):
+        raise ModelError(f"max_tension must be > 0, got {f[f <= 0].tolist()}")
+
+
+# --------------------------------------------------------------------- plans
+_PRIMITIVE = frozenset((type(None), str, bool, int, float))
+
+
+def _key(value: Any) -> Any:
+    """A hashable stand-in for an option value (None, number, str or array)."""
+    if type(value) in _PRIMITIVE:
+        return (type(value).__name__, value)
+    arr = np.asarray(value)
+    return ("array", arr.dtype.str, arr.shape, arr.tobytes())
+
+
+def plan_for(
+    robot: Robot,
+    *,
+    objective: Any = "energy",
+    min_force_density: Any = None,
+    min_rest_length: Any = None,
+    max_tension: Any = None,
+    moment_reference: str = "body",
+) -> Plan:
+    """The plan of a robot and options (cached by their values).
+
+    Raises
+    ------
+    ModelError
+        For malformed options.
+    """
+    if moment_reference not in MOMENT_REFERENCES:
+        raise ModelError(
+            f"`moment_reference` must be one of {MOMENT_REFERENCES}, got {moment_reference!r}"
+        )
+    try:
+        key = (
+            _key(objective),
+            _key(min_force_density),
+            _key(min_rest_length),
+            _key(max_tension),
+            moment_reference,
+        )
+    except (TypeError, ValueError):
+        key = None  # (unhashable or not numbers: the checks below say why)
+    if key is None:
+        return _plan(robot, objective, min_force_density, min_rest_length, max_tension, moment_reference)  # fmt: skip
+    return _cached_plan(robot, key, objective, min_force_density, min_rest_length, max_tension, moment_reference)  # fmt: skip
+
+
+def _cached_plan(robot: Robot, key: Any, *args: Any) -> Plan:
+    cache = _plans(robot)
+    plan = cache.get(key)
+    if plan is None:
+        plan = _plan(robot, *args)
+        if len(cache) >= 32:
+            cache.pop(next(iter(cache)))
+        cache[key] = plan
+    return plan
+
+
+@functools.lru_cache(maxsize=64)  # robots are immutable and hash by identity
+def _plans(robot: Robot) -> dict[Any, Plan]:
+    return {}
+
+
+def _plan(
+    robot: Robot,
+    objective: Any,
+    min_force_density: Any,
+    min_rest_length: Any,
+    max_tension: Any,
+    moment_reference: str,
+) -> Plan:
+    kappa = np.asarray(robot.stiffness, dtype=float).copy()
+    c, u, f = cable_limits(robot, min_force_density, min_rest_length, max_tension)
+    name, weights = objective_weights(objective, kappa, robot.cable_names)
+    SI, SF = structure_rows(robot, moment_reference)
+    mode = {"energy": K.ENERGY, "2-norm": K.TWO_NORM}.get(name, K.GIVEN)
+    SI[K.SIZES][K.MODE_] = mode
+    diag = weights if weights.ndim == 1 else np.diag(weights)
+    SF[K.KAPPA] = kappa.tolist()
+    SF[K.C_MIN] = c.tolist()
+    SF[K.U_MIN] = u.tolist()
+    SF[K.F_MAX] = f.tolist()
+    SF[K.WEIGHTS] = diag.tolist()
+    for a in (kappa, c, u, f, weights):
+        a.setflags(write=False)
+    return Plan(robot, moment_reference, name, weights, kappa, c, u, f, SI, SF)
+
+
+def structure_rows(
+    robot: Robot, moment_reference: str
+) -> tuple[list[list[int]], list[list[float]]]:
+    """The kernel's rows for a robot (the options' rows left empty)."""
+    s, n, d = robot.num_cables, robot.num_nodes, robot.dimension
+    nm = 1 if d == 2 else 3
+    half = d + nm
+    free = robot.free_bodies
+    b = int(free.size)
+    row_of_body = np.full(robot.num_bodies, -1, dtype=np.int64)
+    row_of_body[free] = np.arange(b)
+    node_row = row_of_body[robot.body_of_node]
+    entry_rows = np.full((s, 2, half), -1, dtype=np.int64)
+    for end in range(2):
+        k = node_row[robot.cable_nodes[:, end]]
+        on = k >= 0
+        for a in range(d):
+            entry_rows[on, end, a] = a * b + k[on]
+        for c in range(nm):
+            entry_rows[on, end, d + c] = d * b + c * b + k[on]
+    pins = robot.pinned_nodes.astype(np.int64)
+    basis, E = np.zeros((0, d)), np.zeros((0, 0))
+    if pins.size:
+        if robot.frictionless:
+            g = robot.gravity_vector
+            if not np.any(g):
+                raise ModelError(
+                    "frictionless pinned nodes need gravity to define 'up'"
+                )
+            basis = (-g / np.linalg.norm(g))[None, :]  # each reaction is rho_k * up
+        else:
+            basis = np.eye(d)
+        nb_ = basis.shape[0]
+        v = pins.size
+        pos = {int(p): i for i, p in enumerate(pins)}
+        rows = []
+        for group in robot.reaction_groups:
+            first = pos[group[0]]
+            for other in group[1:]:
+                Er = np.zeros((nb_, v * nb_))
+                Er[:, first * nb_ : (first + 1) * nb_] = np.eye(nb_)
+                Er[:, pos[other] * nb_ : (pos[other] + 1) * nb_] = -np.eye(nb_)
+                rows.append(Er)
+        E = np.vstack(rows) if rows else np.zeros((0, v * nb_))
+    header = [0] * 13
+    header[K.S_], header[K.N_], header[K.D_], header[K.B_] = s, n, d, b
+    header[K.NB_], header[K.V_] = robot.num_bodies, int(pins.size)
+    header[K.NK_], header[K.NEQ_] = int(basis.shape[0]), int(E.shape[0])
+    header[K.POINTS_] = int(moment_reference == "body")
+    header[K.M_], header[K.NE_] = half * b, 2 * half
+    # rows known dependent before any pose: a body whose nodes coincide has
+    # no moments; where pinned reactions balance the whole robot, the last
+    # body's rows follow from the others'
+    dropped: set[int] = set()
+    local = np.asarray(robot._local_coordinates)  # type: ignore[attr-defined]
+    for row, body in enumerate(free.tolist()):
+        pts = local[robot.body_of_node == body]
+        if np.ptp(pts, axis=0).max(initial=0.0) == 0.0:
+            dropped.update(d * b + c * b + row for c in range(nm))
+    if pins.size and b:
+        dropped.update(a * b + b - 1 for a in range(half))
+    kept = [r for r in range(half * b) if r not in dropped]
+    position = {r: q for q, r in enumerate(kept)}
+    qp_rows = [position.get(int(r), -1) if r >= 0 else -1 for r in entry_rows.ravel()]
+    header[K.MQ_] = len(kept)
+    entries, starts = [], [0]
+    for i in range(s):  # each column's entries in kept rows, by row
+        own = [e for e in range(i * 2 * half, (i + 1) * 2 * half) if qp_rows[e] >= 0]
+        entries += sorted(own, key=lambda e: qp_rows[e])
+        starts.append(len(entries))
+    SI: list[list[int]] = [[] for _ in range(11)]
+    SI[K.SIZES] = header
+    SI[K.CABLE_J] = robot.cable_nodes[:, 0].tolist()
+    SI[K.CABLE_K] = robot.cable_nodes[:, 1].tolist()
+    SI[K.NODE_ROW] = node_row.tolist()
+    SI[K.BODY_OF_NODE] = robot.body_of_node.tolist()
+    SI[K.PINS] = pins.tolist()
+    SI[K.ENTRY_ROWS] = entry_rows.ravel().tolist()
+    SI[K.QP_ROWS] = qp_rows
+    SI[K.KEPT] = kept
+    SI[K.QP_ENTRIES] = entries
+    SI[K.QP_START] = starts
+    P0 = robot.node_masses[:, None] * robot.gravity_vector[None, :] + robot.load_vectors
+    SF: list[list[float]] = [[] for _ in range(10)]
+    SF[K.LOCAL] = np.ravel(robot._local_coordinates).tolist()  # type: ignore[attr-defined]
+    SF[K.LOADS0] = np.ravel(P0).tolist()
+    SF[K.ETA] = np.asarray(robot.eta, dtype=float).tolist()
+    SF[K.BASIS] = np.ravel(basis).tolist()
+    SF[K.EQUAL] = np.ravel(E).tolist()
+    return SI, SF
+
+
+@dataclass(frozen=True, eq=False)
+class ProblemRows:
+    """The kernel's rows of a given StaticsProblem (any A_b): what
+    :class:`Plan` is for a robot, for :func:`tiso.solve_problem`."""
+
+    SI: list[list[int]]
+    SF: list[list[float]]
+    weights: FloatArray
+    objective: str
+
+    @property
+    def num_cables(self) -> int:
+        """s."""
+        return int(self.SI[K.SIZES][K.S_])
+
+    @property
+    def num_rows(self) -> int:
+        """m, the equilibrium rows."""
+        return int(self.SI[K.SIZES][K.M_])
+
+    @property
+    def diagonal(self) -> bool:
+        """Whether the objective's weight is diagonal."""
+        return self.weights.ndim == 1
+
+
+def problem_rows(problem: Any) -> tuple[ProblemRows, tuple[Any, ...]]:
+    """The kernel's rows and work space (Python lists, as the scalar route
+    uses them) of a StaticsProblem: A_b's nonzeros column by column, p_b,
+    the bounds and weights, filled in as the formulation would."""
+    A = problem.A_b
+    m, s = A.shape
+    if hasattr(A, "tocsc"):
+        C = A.tocsc()
+        C.sort_indices()
+        col_rows = [C.indices[C.indptr[i] : C.indptr[i + 1]] for i in range(s)]
+        col_vals = [C.data[C.indptr[i] : C.indptr[i + 1]] for i in range(s)]
+    else:
+        A = np.asarray(A, dtype=float)
+        col_rows = [np.flatnonzero(A[:, i]) for i in range(s)]
+        col_vals = [A[r, i] for i, r in enumerate(col_rows)]
+    ne = max(1, max(len(r) for r in col_rows))
+    rows = np.full((s, ne), -1, dtype=np.int64)
+    vals = np.zeros((s, ne))
+    for i in range(s):
+        rows[i, : len(col_rows[i])] = col_rows[i]
+        vals[i, : len(col_rows[i])] = col_vals[i]
+    header = [0] * 13
+    header[K.S_], header[K.M_], header[K.NE_], header[K.MQ_] = s, m, ne, m
+    header[K.MODE_] = K.GIVEN
+    entries, starts = [], [0]
+    for i in range(s):
+        own = [i * ne + e for e in range(len(col_rows[i]))]
+        entries += own  # (csc and flatnonzero list rows in order)
+        starts.append(len(entries))
+    SI: list[list[int]] = [[] for _ in range(11)]
+    SI[K.SIZES] = header
+    SI[K.ENTRY_ROWS] = rows.ravel().tolist()
+    SI[K.QP_ROWS] = rows.ravel().tolist()
+    SI[K.KEPT] = list(range(m))
+    SI[K.QP_ENTRIES] = entries
+    SI[K.QP_START] = starts
+    weights = np.asarray(problem.weights, dtype=float)
+    diag = weights if weights.ndim == 1 else np.diag(weights)
+    SF: list[list[float]] = [[] for _ in range(10)]
+    SF[K.KAPPA] = np.asarray(problem.stiffness, dtype=float).tolist()
+    SF[K.WEIGHTS] = diag.tolist()
+    rows_ = ProblemRows(SI, SF, weights, str(problem.objective))
+    W = work_space(rows_, None)
+    WS, WE, WM = W[0], W[1], W[2]
+    WE[K.VALS][: s * ne] = vals.ravel().tolist()
+    WM[K.PB][:m] = np.asarray(problem.p_b, dtype=float).tolist()
+    WS[K.LO][:s] = np.asarray(problem.lower, dtype=float).tolist()
+    WS[K.UP][:s] = np.asarray(problem.upper, dtype=float).tolist()
+    WS[K.SRC][:s] = [
+        float(UPPER_SOURCES.index(x)) if x in UPPER_SOURCES else 0.0
+        for x in problem.upper_source
+    ]
+    WS[K.WGT][:s] = diag.tolist()
+    WS[K.ELL][:s] = np.asarray(problem.lengths, dtype=float).tolist()
+    return rows_, W
