@@ -127,37 +127,65 @@ def _compile_once(args: tuple[Any, ...]) -> None:
         _READY = True
 
 
+def ready(plan: Any) -> None:
+    """Load (or compile, once per install) the compiled kernel, by a call
+    without poses."""
+    if not _READY:
+        nd = plan.robot.num_nodes * plan.robot.dimension
+        solve_poses(plan, np.zeros((0, nd)), None, None, 1e-9, 1, True)
+
+
 def solve_poses(
     plan: Any,
     Xs: FloatArray,
     ext: FloatArray | None,
-    guess: list[int],
+    guess: Any,
     tol: float,
     max_steps: int,
     chain: bool,
+    from_poses: bool = False,
 ) -> FloatArray:
-    """Output rows (T, width) of poses Xs (T, n d), compiled."""
+    """Output rows (T, width) of poses Xs: node coordinates (T, n d), or
+    pose vectors (T, nb p) with `from_poses`, compiled."""
     SI, SF = plan.arrays
     T = Xs.shape[0]
-    nd = Xs.shape[1]
     if ext is None:
-        E = np.zeros((1, 0))
-    elif ext.ndim == 2:
-        E = np.ascontiguousarray(ext.reshape(1, nd), dtype=np.float64)
+        E = _NO_LOADS
     else:
-        E = np.ascontiguousarray(ext.reshape(T, nd), dtype=np.float64)
-    lengths = K.work_sizes(plan.SI)
-    counts = (K.WS_ROWS, K.WE_ROWS, K.WM_ROWS, K.WN_ROWS, K.WMM_ROWS, K.WR_ROWS)
-    W = [np.zeros((rows, size)) for rows, size in zip(counts, lengths, strict=False)]
-    W.append(np.zeros((K.WB_ROWS, lengths[-1]), dtype=np.bool_))
-    outs = np.zeros((T, K.output_width(plan.num_cables, plan.num_rows)))
-    g = np.asarray(guess, dtype=np.int64)
-    args = (
-        SI, SF, np.ascontiguousarray(Xs, dtype=np.float64), E, g, float(tol),
-        int(max_steps), bool(chain), *W, outs,
-    )  # fmt: skip
-    if not _READY:
-        _compile_once(args)
-    else:
-        _solve_poses(*args)  # type: ignore[arg-type]
+        E = np.ascontiguousarray(ext.reshape(-1 if ext.ndim == 3 else 1, ext.shape[-2] * ext.shape[-1]), dtype=np.float64)  # fmt: skip
+    if not (Xs.dtype == np.float64 and Xs.flags.c_contiguous):
+        Xs = np.ascontiguousarray(Xs, dtype=np.float64)
+    F, B = _work(plan)
+    outs = np.empty((T, plan.output_width))
+    g = (
+        np.zeros(plan.num_cables)
+        if guess is None
+        else np.array(guess, dtype=np.float64)
+    )
+    args = (SI, SF, Xs, E, g, float(tol), int(max_steps), chain, from_poses, F, B, outs)
+    try:
+        if not _READY:
+            _compile_once(args)
+        else:
+            _solve_poses(*args)
+    finally:
+        _spare(plan).append((F, B))  # (list append and pop are atomic)
     return outs
+
+
+_NO_LOADS = np.zeros((1, 0))
+
+
+def _work(plan: Any) -> tuple[FloatArray, Any]:
+    """A work space of the plan's size, from the plan's spares (one per
+    thread at a time) or new."""
+    try:
+        return _spare(plan).pop()
+    except IndexError:
+        nf, nb = K.flat_sizes(plan.SI)
+        return np.zeros(max(nf, 1)), np.zeros(max(nb, 1), dtype=np.bool_)
+
+
+def _spare(plan: Any) -> list[tuple[FloatArray, Any]]:
+    spare: list[tuple[FloatArray, Any]] = plan.scratch
+    return spare

@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 
 from .exceptions import InfeasibleError, ModelError, SolverError
 from .problem import build_inverse_statics
@@ -153,7 +152,7 @@ def check_robot(
             f" {DENSE_ANALYSIS_CABLES} cables; this robot has {robot.num_cables} (solve it"
             " with tiso solve, which uses the sparse solver)"
         )
-    A = problem.A_b.toarray() if sp.issparse(problem.A_b) else problem.A_b
+    A = problem.A_b.toarray() if hasattr(problem.A_b, "toarray") else problem.A_b
     rank = int(np.linalg.matrix_rank(A)) if A.size else 0
     free = robot.free_bodies
     b = free.size

@@ -23,7 +23,6 @@ import argparse
 import json
 import os
 import sys
-import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -95,6 +94,13 @@ def _load_target(target: str) -> Example:
     return load_example(target)
 
 
+def _per_pose(seconds: float) -> str:
+    """A time per pose in the unit that suits it."""
+    if seconds < 1e-3:
+        return f"{seconds * 1e6:.1f} us"
+    return f"{seconds * 1e3:.2f} ms"
+
+
 def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -> int:
     poses = ex.poses
     pose_index = getattr(args, "pose", None)
@@ -106,11 +112,10 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
         poses = ex.poses[pose_index : pose_index + 1]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
-        t0 = time.perf_counter()
         traj = solve_trajectory(
             ex.robot, poses, **{**ex.options, "solver": args.solver}, progress=None
         )
-        elapsed = time.perf_counter() - t0
+        elapsed = traj.solve_time
     notes = sorted(
         {
             str(w.message)
@@ -148,8 +153,14 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
         f"  {T} pose{'s' if T != 1 else ''}, {r.num_cables} cables, {r.num_bodies} bodies"
         f" ({r.free_bodies.size} balanced), {r.dimension}D"
     )
+    setup = (
+        f"; setup {traj.setup_time * 1e3:.1f} ms"
+        if traj.setup_time < 1.0
+        else f"; setup {traj.setup_time:.1f} s"
+    )
     print(
-        f"  solved {solved}/{T} poses in {elapsed * 1e3:.1f} ms ({elapsed / T * 1e3:.2f} ms per pose)"
+        f"  solved {solved}/{T} poses in {elapsed * 1e3:.1f} ms"
+        f" ({_per_pose(elapsed / T)} per pose{setup})"
     )
     if solved:
         tmax, imax = (

@@ -145,7 +145,10 @@ def run_poses(
     if compiled:
         from . import _numba
 
-        return Output(plan, _numba.solve_poses(plan, X.reshape(T, nd), ext, _flat_guess(plan, guess), tol, max_steps, chain))  # fmt: skip
+        rows = _numba.solve_poses(
+            plan, X.reshape(T, nd), ext, _flat_guess(plan, guess), tol, max_steps, chain
+        )
+        return Output(plan, rows)
     rows = np.empty((T, width))
     g: Any = None if guess is None else np.sign(np.asarray(guess, dtype=float))
     for a in range(0, T, LANES):

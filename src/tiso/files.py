@@ -23,7 +23,6 @@ import math
 import re
 import tomllib
 from collections.abc import Mapping, Sequence
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -76,8 +75,10 @@ class FileError(ModelError):
 
 def robot_schema() -> dict[str, Any]:
     """The JSON Schema of robot files (format 1), as a dict."""
+    import importlib.resources  # (imports email, zipfile ...: only when asked)
+
     text = (
-        resources.files("tiso.schema")
+        importlib.resources.files("tiso.schema")
         .joinpath("robot-1.json")
         .read_text(encoding="utf-8")
     )

@@ -67,6 +67,8 @@ def results_to_dict(
         "node_names": list(robot.node_names),
         "body_names": [b.name for b in robot.bodies],
         "stiffness": [None if math.isnan(k) else float(k) for k in robot.stiffness],
+        "solve_time": traj.solve_time,
+        "setup_time": traj.setup_time,
         "status": list(traj.status),
         "messages": list(traj.messages),
         "force_densities": _nan_to_none(traj.force_densities),
@@ -85,6 +87,8 @@ def results_to_dict(
             "equilibrium_residuals": "N or N m",
             "stiffness": "N/m",
             "poses": "m, rad",
+            "solve_time": "s",
+            "setup_time": "s",
         },
     }
     if poses is not None:
@@ -329,7 +333,8 @@ def read_results(
                 dtype=float,
             ),
             solutions=(None,) * len(data["status"]),
-            solve_time=0.0,
+            solve_time=float(data.get("solve_time", 0.0)),
+            setup_time=float(data.get("setup_time", 0.0)),
         )
         retractions = _nan_array(data["retractions"]) if "retractions" in data else None
     except (KeyError, TypeError, ValueError) as err:

@@ -1066,25 +1066,35 @@ def certify_answer(
 
 def solve_poses(
     SI: Any, SF: Any, Xs: Any, exts: Any, guess: Any, tol: float, max_steps: int,
-    chain: bool, WS: Any, WE: Any, WM: Any, WN: Any, WMM: Any, WR: Any, WB: Any,
-    outs: Any,
+    chain: bool, from_poses: bool, F: Any, B: Any, outs: Any,
 ) -> None:  # fmt: skip
-    """:func:`solve_pose` for poses one after another (the compiled route):
-    node coordinates Xs (T, n d), extra forces exts (T, n d) per pose, (1,
-    n d) for all or (1, 0) for none, output rows outs (T, width). With
-    `chain`, each pose starts from the active bounds of the last certified
-    one (`guess` is updated in place), else every pose from `guess`."""
+    """:func:`solve_pose` for poses one after another (the compiled route).
+
+    Xs (T, n d) holds node coordinates, or with `from_poses` pose vectors
+    (T, nb p); extra forces exts (T, n d) per pose, (1, n d) for all or (1,
+    0) for none; output rows outs (T, width). With `chain`, each pose
+    starts from the active bounds of the last certified one (`guess` is
+    updated in place), else every pose from `guess`. F and B are the work
+    space, flat (floats and booleans: :func:`flat_sizes`)."""
+    WS, WE, WM, WN, WMM, WR, WB = flat_work(SI, F, B)
     s, m = sizes(SI)[0], sizes(SI)[4]
     o = 6 * s + m
     first = guess.copy()
+    X = WN[XN]
+    nd = sizes(SI)[1] * sizes(SI)[2]
     for t in range(Xs.shape[0]):
         if not chain:
             for i in range(s):
                 guess[i] = first[i]
         ext = exts[t] if exts.shape[0] > 1 else exts[0]
         row = outs[t]
+        if from_poses:
+            node_coordinates(SI, SF, Xs[t], X)
+        else:
+            for e in range(nd):
+                X[e] = Xs[t, e]
         solve_pose(
-            SI, SF, Xs[t], ext, guess, tol, max_steps, WS, WE, WM, WN, WMM, WR, WB, row
+            SI, SF, X, ext, guess, tol, max_steps, WS, WE, WM, WN, WMM, WR, WB, row
         )  # fmt: skip
         if row[o + STATUS] == OK:
             for i in range(s):
@@ -1092,35 +1102,41 @@ def solve_poses(
                 guess[i] = -1 if c < 0 else (1 if c > 0 else 0)
 
 
-#: Every function the compiled route compiles (the primitives aside).
-FUNCTIONS = (
-    sizes,
-    reaction_sizes,
-    cholesky,
-    cholesky_solve,
-    refined_solve,
-    node_coordinates,
-    rotation_zyx,
-    cross,
-    moment,
-    formulate,
-    cable_bounds,
-    cable_weight,
-    pinned_reactions,
-    scale,
-    transpose_times,
-    normal_matrix,
-    dual_value,
-    solve_qp,
-    line_search,
-    relative_rows,
-    farkas,
-    certify,
-    write_answer,
-    rest_lengths,
-    solve_pose,
-    solve_formulated,
-    prepare,
-    finish,
-    certify_answer,
+def flat_sizes(SI: Any) -> tuple[int, int]:
+    """Entries of the flat work space (floats, booleans) of :func:`flat_work`."""
+    ls, le, lm, ln, lmm, lr, lb = work_sizes(SI)
+    floats = WS_ROWS * ls + WE_ROWS * le + WM_ROWS * lm + WN_ROWS * ln
+    return floats + WMM_ROWS * lmm + WR_ROWS * lr, WB_ROWS * lb
+
+
+def flat_work(SI: Any, F: Any, B: Any) -> tuple[Any, ...]:
+    """The work rows WS, WE, WM, WN, WMM, WR, WB as views of flat buffers."""
+    ls, le, lm, ln, lmm, lr, lb = work_sizes(SI)
+    o = 0
+    WS = F[o : o + WS_ROWS * ls].reshape((WS_ROWS, ls))
+    o += WS_ROWS * ls
+    WE = F[o : o + WE_ROWS * le].reshape((WE_ROWS, le))
+    o += WE_ROWS * le
+    WM = F[o : o + WM_ROWS * lm].reshape((WM_ROWS, lm))
+    o += WM_ROWS * lm
+    WN = F[o : o + WN_ROWS * ln].reshape((WN_ROWS, ln))
+    o += WN_ROWS * ln
+    WMM = F[o : o + WMM_ROWS * lmm].reshape((WMM_ROWS, lmm))
+    o += WMM_ROWS * lmm
+    WR = F[o : o + WR_ROWS * lr].reshape((WR_ROWS, lr))
+    WB = B[: WB_ROWS * lb].reshape((WB_ROWS, lb))
+    return WS, WE, WM, WN, WMM, WR, WB
+
+
+#: Every function the compiled route compiles (all of this module's but
+#: the primitives, which get their scalar meaning there, and the entry
+#: point): numba compiles a function it calls only if registered.
+FUNCTIONS = tuple(
+    f
+    for f in list(globals().values())
+    if callable(f)
+    and getattr(f, "__module__", None) == __name__
+    and f.__class__.__name__ == "function"
+    and f not in PRIMITIVES
+    and f is not solve_poses
 )

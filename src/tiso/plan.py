@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -55,6 +55,13 @@ class Plan:
         Per cable, as resolved (NaN / inf where absent).
     SI, SF : list of list
         The kernel's integer and float rows (see :mod:`tiso.kernel`).
+    scratch : list
+        Work space of the compiled route, reused from call to call (a
+        buffer is taken out while in use, so threads never share one).
+    notes : dict
+        Texts made once per plan (a warning's).
+    labels : dict
+        Active-bound labels by code pattern (few recur).
     """
 
     robot: Robot
@@ -67,21 +74,29 @@ class Plan:
     max_tension: FloatArray
     SI: list[list[int]]
     SF: list[list[float]]
+    scratch: list[Any] = field(default_factory=list, repr=False)
+    notes: dict[str, str] = field(default_factory=dict, repr=False)
+    labels: dict[bytes, tuple[str, ...]] = field(default_factory=dict, repr=False)
 
-    @property
+    @functools.cached_property
     def num_cables(self) -> int:
         """s."""
         return self.robot.num_cables
 
-    @property
+    @functools.cached_property
     def num_rows(self) -> int:
         """m, the equilibrium rows."""
         return int(self.SI[K.SIZES][K.M_])
 
-    @property
+    @functools.cached_property
     def diagonal(self) -> bool:
         """Whether the objective's weight is diagonal (the kernel's QP)."""
         return self.weights.ndim == 1
+
+    @functools.cached_property
+    def output_width(self) -> int:
+        """Entries of a pose's output row."""
+        return K.output_width(self.num_cables, self.num_rows)
 
     @functools.cached_property
     def arrays(self) -> tuple[IntArray, FloatArray]:
@@ -308,6 +323,17 @@ def plan_for(
     ModelError
         For malformed options.
     """
+    last = _LAST
+    if (
+        last[0] is robot
+        and last[1] is objective
+        and last[2] is min_force_density
+        and last[3] is min_rest_length
+        and last[4] is max_tension
+        and last[5] is moment_reference
+    ):  # the same objects as the call before (a control loop)
+        plan: Plan = last[6]
+        return plan
     if moment_reference not in MOMENT_REFERENCES:
         raise ModelError(
             f"`moment_reference` must be one of {MOMENT_REFERENCES}, got {moment_reference!r}"
@@ -324,7 +350,19 @@ def plan_for(
         key = None  # (unhashable or not numbers: the checks below say why)
     if key is None:
         return _plan(robot, objective, min_force_density, min_rest_length, max_tension, moment_reference)  # fmt: skip
-    return _cached_plan(robot, key, objective, min_force_density, min_rest_length, max_tension, moment_reference)  # fmt: skip
+    plan = _cached_plan(robot, key, objective, min_force_density, min_rest_length, max_tension, moment_reference)  # fmt: skip
+    if all(type(v) in _PRIMITIVE for v in (objective, min_force_density, min_rest_length, max_tension)):  # fmt: skip
+        _remember(robot, objective, min_force_density, min_rest_length, max_tension, moment_reference, plan)  # fmt: skip
+    return plan
+
+
+#: The arguments (immutable ones only) and plan of the last call of plan_for.
+_LAST: tuple[Any, ...] = (None,) * 7
+
+
+def _remember(*last: Any) -> None:
+    global _LAST
+    _LAST = last
 
 
 def _cached_plan(robot: Robot, key: Any, *args: Any) -> Plan:
@@ -469,6 +507,7 @@ class ProblemRows:
     SF: list[list[float]]
     weights: FloatArray
     objective: str
+    labels: dict[bytes, tuple[str, ...]] = field(default_factory=dict, repr=False)
 
     @property
     def num_cables(self) -> int:

@@ -24,6 +24,8 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
+import threading
 import time
 import warnings
 from dataclasses import dataclass
@@ -44,7 +46,12 @@ from .exceptions import (
 from .model import Robot
 from .plan import UPPER_SOURCES, Plan, plan_for
 
-__all__ = ["StaticsProblem", "build_inverse_statics", "check_external_forces"]
+__all__ = [
+    "DeferredProblem",
+    "StaticsProblem",
+    "build_inverse_statics",
+    "check_external_forces",
+]
 
 #: From this many cables on, problems are built and solved sparse by default.
 SPARSE_MIN_CABLES = 200
@@ -269,21 +276,29 @@ def reactions_error(robot: Robot, X: FloatArray) -> InfeasibleError:
     )
 
 
-def warn_not_unique(plan: Plan, W: tuple[Any, ...], stacklevel: int = 4) -> None:
-    """ReactionsNotUniqueWarning, with the rank of the reaction system the
-    kernel built (in W)."""
-    SI = plan.SI
-    s, n, d, b, m, ne, nb, v, nk, neq = K.sizes(SI)
-    kr, u, _ = K.reaction_sizes(d, v, nk, neq)
-    G = np.asarray(W[5][K.GR][: kr * u]).reshape(kr, u)
-    rank = int(np.linalg.matrix_rank(G))
-    warnings.warn(
-        f"the reactions at the {v} pinned nodes are not unique ({rank} independent"
-        f" equations for {u} unknowns); the minimum-norm reactions are used."
-        " Add equal_reactions or frictionless to make them unique.",
-        ReactionsNotUniqueWarning,
-        stacklevel=stacklevel,
-    )
+def warn_not_unique(
+    plan: Plan, W: tuple[Any, ...] | None, stacklevel: int = 4, pose: Any = None
+) -> None:
+    """ReactionsNotUniqueWarning, with the rank of the reaction system that
+    the kernel built (in W; else, once per plan, of the pose vector `pose`)."""
+    text = plan.notes.get("not unique")
+    if text is None or W is not None:
+        if W is None:
+            X = plan.robot.node_coordinates(
+                np.reshape(pose, (plan.robot.num_bodies, -1))
+            )
+            W = formulate_pose(plan, X, None)[2]
+        s, n, d, b, m, ne, nb, v, nk, neq = K.sizes(plan.SI)
+        kr, u, _ = K.reaction_sizes(d, v, nk, neq)
+        G = np.asarray(W[5][K.GR][: kr * u]).reshape(kr, u)
+        rank = int(np.linalg.matrix_rank(G))
+        text = (
+            f"the reactions at the {v} pinned nodes are not unique ({rank} independent"
+            f" equations for {u} unknowns); the minimum-norm reactions are used."
+            " Add equal_reactions or frictionless to make them unique."
+        )
+        plan.notes.setdefault("not unique", text)
+    warnings.warn(text, ReactionsNotUniqueWarning, stacklevel=stacklevel)
 
 
 def problem_from_work(
@@ -342,3 +357,66 @@ def problem_from_work(
         build_time=time.perf_counter()
         - (t0 if t0 is not None else time.perf_counter()),
     )
+
+
+class DeferredProblem(StaticsProblem):
+    """A StaticsProblem formulated when one of its fields is first read.
+
+    The compiled route solves and certifies a pose without building its
+    StaticsProblem (a control loop that reads only the tensions never pays
+    for it); the problem is formulated again, by the same kernel on Python
+    floats, when asked for. It is a StaticsProblem in every other way, and
+    pickled or copied it becomes a plain one.
+    """
+
+    def __init__(self, make: Any = None, **fields: Any) -> None:
+        if make is None:  # (dataclasses.replace: every field given)
+            StaticsProblem.__init__(self, **fields)
+        else:
+            object.__setattr__(self, "_make", make)
+
+    def _resolve(self) -> None:
+        with _FORMULATING:
+            make = self.__dict__.pop("_make", None)
+            if make is not None:
+                self.__dict__.update(_fields_of(make()))
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        self._resolve()
+        return (_plain, (_fields_of(self),))
+
+    def __repr__(self) -> str:
+        self._resolve()
+        return StaticsProblem.__repr__(self)
+
+
+class _Deferred:
+    """A field of DeferredProblem: read, it formulates the problem first."""
+
+    def __init__(self, name: str):
+        self.name = name
+
+    def __get__(self, obj: Any, owner: Any = None) -> Any:
+        if obj is None:
+            return self
+        d = obj.__dict__
+        if self.name not in d:
+            obj._resolve()
+        return d[self.name]
+
+    def __set__(self, obj: Any, value: Any) -> None:
+        obj.__dict__[self.name] = value
+
+
+_FORMULATING = threading.Lock()
+_FIELDS = tuple(f.name for f in dataclasses.fields(StaticsProblem))
+for _name in _FIELDS:  # (data descriptors: they win over the class's defaults)
+    setattr(DeferredProblem, _name, _Deferred(_name))
+
+
+def _fields_of(problem: StaticsProblem) -> dict[str, Any]:
+    return {name: problem.__dict__[name] for name in _FIELDS}
+
+
+def _plain(fields: dict[str, Any]) -> StaticsProblem:
+    return StaticsProblem(**fields)

@@ -119,7 +119,11 @@ class TrajectorySolution:
         None where a pose failed; the solutions of poses solved in a batch
         are assembled when first looked at.
     solve_time : float
-        Seconds for the whole trajectory.
+        Seconds spent solving the poses (after the setup).
+    setup_time : float
+        Seconds spent before the first pose: checking the inputs, the
+        plan, and on the compiled route loading (or, once per install,
+        compiling) the kernel.
     """
 
     cable_names: tuple[str, ...]
@@ -134,6 +138,7 @@ class TrajectorySolution:
     equilibrium_residuals: FloatArray
     solutions: Sequence[StaticsSolution | None]
     solve_time: float
+    setup_time: float = 0.0
 
     @property
     def num_poses(self) -> int:

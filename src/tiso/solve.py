@@ -20,7 +20,7 @@ True
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -29,11 +29,13 @@ from numpy.typing import ArrayLike
 from . import kernel as K
 from ._typing import FloatArray
 from .diagnosis import Diagnosis, diagnose
-from .engine import formulate_pose, run_poses, use_compiled
+from .engine import formulate_pose, use_compiled
 from .exceptions import InfeasibleError, ModelError, SolverError
 from .model import Robot
 from .plan import ACTIVE_LABELS, Plan, plan_for, problem_rows
 from .problem import (
+    SPARSE_MIN_CABLES,
+    DeferredProblem,
     StaticsProblem,
     check_external_forces,
     check_formulation,
@@ -95,6 +97,9 @@ def warm_codes(warm_start: Any, s: int) -> np.ndarray | None:
     if warm_start is None:
         return None
     if isinstance(warm_start, StaticsSolution):
+        codes: np.ndarray | None = warm_start.__dict__.get("_codes")
+        if codes is not None and codes.size == s:
+            return codes
         return codes_of(warm_start.active_bounds)
     try:
         codes = np.sign(np.asarray(warm_start, dtype=float))
@@ -415,33 +420,62 @@ def solution_of(pose: Pose, solver: str, solve_time: float) -> StaticsSolution:
 
 
 def solution_from_row(
-    plan: Plan, row: FloatArray, problem: StaticsProblem, solver: str, solve_time: float
+    plan: Any,
+    row: FloatArray,
+    problem: StaticsProblem,
+    solver: str,
+    solve_time: float,
+    build_time: float | None = None,
+    owned: bool = False,
 ) -> StaticsSolution:
-    """A StaticsSolution from a pose's output row (see :mod:`tiso.kernel`)."""
+    """A StaticsSolution from a pose's output row (see :mod:`tiso.kernel`);
+    its arrays view a copy of the row (the row itself if `owned`)."""
     s, m = plan.num_cables, plan.num_rows
     o = 6 * s + m
-    codes = row[K.OUT_CODES * s : (K.OUT_CODES + 1) * s].astype(np.int64).tolist()
-    return StaticsSolution(
-        problem=problem,
-        force_densities=row[:s].copy(),
-        tensions=row[s : 2 * s].copy(),
-        cable_lengths=row[K.OUT_ELL * s : (K.OUT_ELL + 1) * s].copy(),
-        rest_lengths=row[K.OUT_U * s : (K.OUT_U + 1) * s].copy(),
-        active_bounds=tuple(ACTIVE_LABELS[c] for c in codes),
-        equilibrium_residual=float(row[o + K.RESIDUAL]),
-        relative_residual=float(row[o + K.RELATIVE]),
-        eq_multipliers=row[6 * s : 6 * s + m].copy(),
-        bound_multipliers=row[K.OUT_NU * s : (K.OUT_NU + 1) * s].copy(),
-        checks={
-            "equality_residual": float(row[o + K.EQ_RES]),
-            "bound_violation": float(row[o + K.BOUND_VIOL]),
-            "stationarity": float(row[o + K.STATIONARITY]),
-        },
-        solver=solver,
-        iterations=int(row[o + K.STEPS]),
-        solve_time=solve_time,
-        build_time=problem.build_time,
+    r = row if owned else row.copy()
+    eq, viol, stat, res, rel, _, steps, _ = r[o : o + K.OUT_SCALARS].tolist()
+    codes = r[K.OUT_CODES * s : (K.OUT_CODES + 1) * s]
+    sol: StaticsSolution = object.__new__(StaticsSolution)
+    sol.__dict__.update(
+        {  # (the frozen dataclass's fields, without its __init__'s cost)
+            "problem": problem,
+            "force_densities": r[:s],
+            "tensions": r[s : 2 * s],
+            "cable_lengths": r[K.OUT_ELL * s : (K.OUT_ELL + 1) * s],
+            "rest_lengths": r[K.OUT_U * s : (K.OUT_U + 1) * s],
+            "active_bounds": active_labels(plan, codes),
+            "equilibrium_residual": res,
+            "relative_residual": rel,
+            "eq_multipliers": r[6 * s : 6 * s + m],
+            "bound_multipliers": r[K.OUT_NU * s : (K.OUT_NU + 1) * s],
+            "checks": {
+                "equality_residual": eq,
+                "bound_violation": viol,
+                "stationarity": stat,
+            },
+            "status": "optimal",
+            "message": VERIFIED,
+            "solver": solver,
+            "iterations": int(steps),
+            "solve_time": solve_time,
+            "build_time": problem.build_time if build_time is None else build_time,
+            "_codes": codes,  # (a warm start's, see warm_codes)
+        }
     )
+    return sol
+
+
+def active_labels(plan: Any, codes: FloatArray) -> tuple[str, ...]:
+    """The active-bound labels of the kernel's codes (few patterns recur:
+    cached per plan)."""
+    key = codes.tobytes()
+    cache: dict[bytes, tuple[str, ...]] = plan.labels
+    got = cache.get(key)
+    if got is None:
+        if len(cache) > 4096:
+            cache.clear()
+        got = cache[key] = tuple(ACTIVE_LABELS[int(c)] for c in codes.tolist())
+    return got
 
 
 # ------------------------------------------------------------------ the API
@@ -567,20 +601,17 @@ def solve_inverse_statics(
         max_tension=max_tension,
         moment_reference=moment_reference,
     )
-    X = robot.node_coordinates(pose)
-    extra = check_external_forces(external_forces, [(robot.num_nodes, robot.dimension)])
-    codes = warm_codes(warm_start, robot.num_cables)
-    from .problem import SPARSE_MIN_CABLES
-
     large = plan.diagonal and (
         (robot.num_cables >= SPARSE_MIN_CABLES) if sparse is None else sparse
     )
     fast = solver in ("auto", "active-set") and plan.diagonal and not large
     if fast and use_compiled(compiled, 1, 0):
-        out = run_poses(plan, X[None], extra, codes, tol, compiled=True)
-        if int(out.status[0]) == K.OK:
-            problem = _problem_of(plan, X, extra, t0)
-            return solution_from_row(plan, out.rows[0], problem, "active-set", time.perf_counter() - t0)  # fmt: skip
+        sol = _compiled_pose(plan, pose, external_forces, warm_start, tol, t0)
+        if sol is not None:
+            return sol
+    X = robot.node_coordinates(pose)
+    extra = check_external_forces(external_forces, [(robot.num_nodes, robot.dimension)])
+    codes = warm_codes(warm_start, robot.num_cables)
     status, unique, W = formulate_pose(plan, X, extra)
     check_formulation(plan, X, status, W)
     if unique == 0.0:
@@ -595,6 +626,72 @@ def solve_inverse_statics(
     return solve_pose(
         one, solver=solver, tol=tol, warm_start=codes, time_limit=time_limit
     )
+
+
+def _compiled_pose(
+    plan: Plan, pose: Any, external_forces: Any, warm_start: Any, tol: float, t0: float
+) -> StaticsSolution | None:
+    """One pose on the compiled route, given as pose vectors: its certified
+    solution (the problem formulated when first read), or None where the
+    pose is given otherwise or the kernel left it (the numpy route says why
+    or solves it)."""
+    robot = plan.robot
+    shape = (robot.num_bodies, robot.pose_size)
+    if type(pose) is np.ndarray and pose.dtype == np.float64 and pose.shape == shape:
+        vector = pose.reshape(1, -1)
+    else:
+        if isinstance(pose, Mapping):
+            return None
+        try:
+            vector = np.asarray(pose, dtype=float)
+        except (TypeError, ValueError):
+            return None
+        if vector.size != shape[0] * shape[1] or vector.ndim not in (1, 2):
+            return None
+        if vector.ndim == 2 and vector.shape != shape:
+            return None
+        vector = vector.reshape(1, -1)
+    extra = (
+        None
+        if external_forces is None
+        else check_external_forces(
+            external_forces, [(robot.num_nodes, robot.dimension)]
+        )
+    )
+    codes = warm_codes(warm_start, robot.num_cables)
+    rows = _compiled().solve_poses(
+        plan, vector, extra, codes, tol, K.MAX_STEPS, True, True
+    )
+    row = rows[0]
+    o = 6 * plan.num_cables + plan.num_rows
+    if row[o + K.STATUS] != K.OK:
+        return None
+    if row[o + K.UNIQUE] == 0.0:
+        warn_not_unique(plan, None, pose=vector[0])
+    pose_now = vector[0].reshape(shape).copy()
+
+    def problem() -> StaticsProblem:
+        X = robot.node_coordinates(pose_now)
+        status, unique, W = formulate_pose(plan, X, extra)
+        return problem_from_work(plan, X, W, unique, sparse=False, t0=t0)
+
+    t1 = time.perf_counter()
+    return solution_from_row(
+        plan, row, DeferredProblem(problem), "active-set", t1 - t0, 0.0, owned=True
+    )
+
+
+def _compiled() -> Any:
+    """tiso._numba, imported at the first compiled solve (numba is slow to import)."""
+    global _NUMBA
+    if _NUMBA is None:
+        from . import _numba
+
+        _NUMBA = _numba
+    return _NUMBA
+
+
+_NUMBA: Any = None
 
 
 def _problem_of(

@@ -86,14 +86,12 @@ def _looks_like_one_pose(robot: Robot, poses: Any) -> bool:
 
 
 def _progress_bar(total: int, progress: bool | None) -> Any:
-    if progress is False:
-        return None
     import sys
 
-    from tqdm import tqdm
-
-    if progress is None and not sys.stderr.isatty():
+    if progress is False or (progress is None and not sys.stderr.isatty()):
         return None
+    from tqdm import tqdm  # (an import of 0.1 s: only for a bar that shows)
+
     # delay: a bar appears only for runs longer than about a second
     return tqdm(total=total, unit="pose", delay=0.0 if progress else 1.0, leave=False)
 
@@ -431,6 +429,11 @@ def solve_trajectory(
     )
     go_compiled = use_compiled(compiled, T, s)
     X = _coordinates(robot, poses, items)
+    if go_compiled and plan.diagonal and solver in ("auto", "active-set"):
+        from . import _numba
+
+        _numba.ready(plan)  # (loaded, or compiled once per install: setup)
+    t1 = time.perf_counter()
     batch_ = batch is not False and s < SPARSE_MIN_CABLES
     args = (solver, tol, time_limit, warm_start, batch_, go_compiled)
     chunks = _chunks(T, workers)
@@ -456,7 +459,7 @@ def solve_trajectory(
             ReactionsNotUniqueWarning,
             stacklevel=2,
         )
-    return _assemble(plan, X, ext, outcome, tol, time_limit, t0, strict)
+    return _assemble(plan, X, ext, outcome, tol, time_limit, t0, t1, strict)
 
 
 def _solve_parallel(
@@ -509,6 +512,7 @@ def _assemble(
     tol: float,
     time_limit: float,
     t0: float,
+    t1: float,
     strict: bool,
 ) -> TrajectorySolution:
     robot = plan.robot
@@ -533,7 +537,7 @@ def _assemble(
         if got is None:
             got = labels[key] = tuple(ACTIVE_LABELS[c] for c in row.tolist())
         active.append(got)
-    per_pose = (time.perf_counter() - t0) / T
+    per_pose = (time.perf_counter() - t1) / T
     errors = outcome.errors
 
     def error_of(t: int) -> InfeasibleError:
@@ -588,7 +592,8 @@ def _assemble(
         active_bounds=tuple(active),
         equilibrium_residuals=residuals,
         solutions=_Lazy(list(outcome.solutions), solution),
-        solve_time=time.perf_counter() - t0,
+        solve_time=time.perf_counter() - t1,
+        setup_time=t1 - t0,
     )
     if strict and out.failed:
         lines = "; ".join(f"pose {t}: {out.messages[t]}" for t in out.failed[:5])
