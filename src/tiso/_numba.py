@@ -147,14 +147,7 @@ def solve_poses(
 ) -> FloatArray:
     """Output rows (T, width) of poses Xs: node coordinates (T, n d), or
     pose vectors (T, nb p) with `from_poses`, compiled."""
-    SI, SF = plan.arrays
     T = Xs.shape[0]
-    if ext is None:
-        E = _NO_LOADS
-    else:
-        E = np.ascontiguousarray(ext.reshape(-1 if ext.ndim == 3 else 1, ext.shape[-2] * ext.shape[-1]), dtype=np.float64)  # fmt: skip
-    if not (Xs.dtype == np.float64 and Xs.flags.c_contiguous):
-        Xs = np.ascontiguousarray(Xs, dtype=np.float64)
     F, B = _work(plan)
     outs = np.empty((T, plan.output_width))
     g = (
@@ -162,15 +155,67 @@ def solve_poses(
         if guess is None
         else np.array(guess, dtype=np.float64)
     )
-    args = (SI, SF, Xs, E, g, float(tol), int(max_steps), chain, from_poses, F, B, outs)
     try:
-        if not _READY:
-            _compile_once(args)
-        else:
-            _solve_poses(*args)
+        _call(
+            plan,
+            K.SOLVE,
+            Xs,
+            ext,
+            g,
+            tol,
+            max_steps,
+            chain,
+            from_poses,
+            True,
+            F,
+            B,
+            outs,
+        )
     finally:
-        _spare(plan).append((F, B))  # (list append and pop are atomic)
+        plan.scratch.append((F, B))  # (list append and pop are atomic)
     return outs
+
+
+def formulate(
+    plan: Any, X: FloatArray, ext: FloatArray | None
+) -> tuple[tuple[Any, ...], FloatArray, tuple[FloatArray, Any]]:
+    """One pose (node coordinates X, shape (n, d)) formulated and scaled,
+    compiled, for a backend of its own (no dense QP's work space): the work
+    rows, the output row (lengths, status, unique) and the flat buffers
+    (for :func:`certify`)."""
+    nf, nb = K.flat_sizes(plan.arrays[0], False)
+    F, B = np.zeros(max(nf, 1)), np.zeros(max(nb, 1), dtype=np.bool_)
+    outs = np.zeros((1, plan.output_width))
+    _call(plan, K.FORMULATE, X.reshape(1, -1), ext, np.zeros(plan.num_cables), 1e-9, 0, True, False, False, F, B, outs)  # fmt: skip
+    return K.flat_work(plan.arrays[0], F, B, False), outs[0], (F, B)
+
+
+def certify(plan: Any, flat: tuple[FloatArray, Any], row: FloatArray, tol: float, unit: bool) -> None:  # fmt: skip
+    """Certify and write (into `row`) the answer left in the flat work
+    space of :func:`formulate` (P y in WS[YT] unless `unit` weights)."""
+    F, B = flat
+    outs = row.reshape(1, -1)
+    nd = plan.robot.num_nodes * plan.robot.dimension
+    _call(plan, K.CERTIFY, np.zeros((1, nd)), None, np.zeros(plan.num_cables), tol, 0, True, unit, False, F, B, outs)  # fmt: skip
+
+
+def _call(
+    plan: Any, mode: int, Xs: FloatArray, ext: FloatArray | None, g: FloatArray,
+    tol: float, max_steps: int, chain: bool, from_poses: bool, dense: bool,
+    F: FloatArray, B: Any, outs: FloatArray,
+) -> None:  # fmt: skip
+    SI, SF = plan.arrays
+    if ext is None:
+        E = _NO_LOADS
+    else:
+        E = np.ascontiguousarray(ext.reshape(-1 if ext.ndim == 3 else 1, ext.shape[-2] * ext.shape[-1]), dtype=np.float64)  # fmt: skip
+    if not (Xs.dtype == np.float64 and Xs.flags.c_contiguous):
+        Xs = np.ascontiguousarray(Xs, dtype=np.float64)
+    args = (mode, SI, SF, Xs, E, g, float(tol), int(max_steps), chain, from_poses, dense, F, B, outs)  # fmt: skip
+    if not _READY:
+        _compile_once(args)
+    else:
+        _solve_poses(*args)
 
 
 _NO_LOADS = np.zeros((1, 0))
@@ -180,12 +225,8 @@ def _work(plan: Any) -> tuple[FloatArray, Any]:
     """A work space of the plan's size, from the plan's spares (one per
     thread at a time) or new."""
     try:
-        return _spare(plan).pop()
+        work: tuple[FloatArray, Any] = plan.scratch.pop()
+        return work
     except IndexError:
-        nf, nb = K.flat_sizes(plan.SI)
+        nf, nb = K.flat_sizes(plan.arrays[0])
         return np.zeros(max(nf, 1)), np.zeros(max(nb, 1), dtype=np.bool_)
-
-
-def _spare(plan: Any) -> list[tuple[FloatArray, Any]]:
-    spare: list[tuple[FloatArray, Any]] = plan.scratch
-    return spare

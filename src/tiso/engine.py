@@ -37,17 +37,22 @@ LANES = 4096
 #: (where numba is installed): about where compiling once repays itself
 #: against the lanes route.
 COMPILED_MIN_WORK = 2_000_000
+#: A robot of at least this many cables goes compiled by default: its
+#: formulation and certificate on Python floats take a second or more.
+COMPILED_MIN_CABLES = 2000
 
 
 def use_compiled(compiled: Any, poses: int, cables: int) -> bool:
     """Whether a job takes the compiled route: `compiled` True or False as
     asked, None (default) for jobs of :data:`COMPILED_MIN_WORK` or more
-    pose-cables; TISO_COMPILED=0/1 in the environment overrides None."""
+    pose-cables or robots of :data:`COMPILED_MIN_CABLES` or more cables;
+    TISO_COMPILED=0/1 in the environment overrides None."""
     if compiled is None:
         env = os.environ.get("TISO_COMPILED", "")
         if env in ("0", "1"):
             return env == "1"
-        return poses * cables >= COMPILED_MIN_WORK and _numba_available()
+        large = poses * cables >= COMPILED_MIN_WORK or cables >= COMPILED_MIN_CABLES
+        return large and _numba_available()
     if compiled is True or compiled is False:
         return compiled
     raise ModelError(f"`compiled` must be True, False or None, got {compiled!r}")
@@ -113,10 +118,10 @@ def run_pose(
 
 
 def formulate_pose(
-    plan: Plan, X: FloatArray, ext: FloatArray | None
+    plan: Plan, X: FloatArray, ext: FloatArray | None, dense: bool = True
 ) -> tuple[int, float, tuple[Any, ...]]:
     """Only the formulation of one pose: (status, unique, work space)."""
-    W = work_space(plan, None)
+    W = work_space(plan, None, dense)
     extl = [] if ext is None else [float(v) for v in np.ravel(ext)]
     status, unique = K.formulate(
         plan.SI, plan.SF, [float(v) for v in np.ravel(X)], extl, W[0], W[1], W[2], W[3], W[5]

@@ -68,6 +68,9 @@ OK, UNSOLVED, INFEASIBLE, BAD_LENGTH, BOUNDS_CONFLICT, BAD_REACTIONS, NOT_FINITE
 #: Newton steps taken in full (the first, from the guess) before the line
 #: search starts.
 FULL_STEPS = 1
+#: Newton steps without halving the residual after which an answer within
+#: a tenth of the tolerance is taken as converged (the conditioning's floor).
+STALL = 3
 #: Newton steps allowed per pose before it is left to the other backends.
 MAX_STEPS = 40
 #: Shift of the normal matrix, relative to the mean of its diagonal.
@@ -212,12 +215,13 @@ def reaction_sizes(d: int, v: int, nk: int, neq: int) -> tuple[int, int, int]:
     return rows, v * nk, rows
 
 
-def work_sizes(SI: Any) -> tuple[int, ...]:
-    """Row lengths of WS, WE, WM, WN, WMM, WR, WB for this robot."""
+def work_sizes(SI: Any, dense: bool = True) -> tuple[int, ...]:
+    """Row lengths of WS, WE, WM, WN, WMM, WR, WB for this robot (WMM, the
+    normal matrix of the dense QP, only where `dense`)."""
     s, n, d, b, m, ne, _, v, nk, neq = sizes(SI)
     kr, u, ku = reaction_sizes(d, v, nk, neq)
     mr = max(kr * u, ku * ku, kr, u, 1) if v else 1
-    return (s, s * ne, max(m, 1), n * d, max(m * m, 1), mr, s)
+    return (s, s * ne, max(m, 1), n * d, max(m * m, 1) if dense else 1, mr, s)
 
 
 # ----------------------------------------------------------- small algebra
@@ -729,8 +733,8 @@ def solve_qp(
     done = negate(live)
     status = where(live, UNSOLVED, OK)
     steps = where(live, 0.0, 0.0)
-    previous = INF
-    last_full = False
+    best = where(live, INF, INF)  # (the lowest residual so far, and the steps
+    since = where(live, 0.0, 0.0)  # since it last halved)
     first = 1 if resume else 0
     for it in range(first, max_steps + 1):
         if it == 0:  # the guess's bounds fixed, the rest free (z = 0)
@@ -759,15 +763,17 @@ def solve_qp(
         rel = relative_rows(k, res, own, zq)
         if it > 0:
             proof = farkas(k, s, bq, z, g, lo, up, tol)
-            stalled = last_full & (rel >= 0.1 * previous)
-            converged = (rel <= 1e-13) | ((rel <= 0.1 * tol) & stalled)
+            since = where(rel <= 0.5 * best, 0.0, since + 1.0)
+            best = minimum(best, rel)
+            # to rounding; or, where the conditioning stops it short of that
+            # (no halving in STALL steps), within a tenth of tol
+            converged = (rel <= 1e-13) | ((rel <= 0.1 * tol) & (since >= STALL))
             finished = negate(done) & (converged | proof)
             status = where(finished, where(converged, OK, INFEASIBLE), status)
             steps = where(finished, 1.0 * it, steps)
             done = done | finished | negate(isfinite(rel))
             if every(done) or it == max_steps:
                 break
-        previous = rel
         # the Newton step (A_F A_F^T + mu I) dz = b - A y
         normal_matrix(SI, k, sv, free, N)
         ok = cholesky(N, L, k, shift)
@@ -780,7 +786,6 @@ def solve_qp(
             step = 1.0
         else:
             step = line_search(SI, rows, k, sv, WS, WM, done)
-        last_full = step == 1.0
         for q in range(k):
             z[q] = where(done, z[q], z[q] + step * dz[q])
     status = where(done, status, UNSOLVED)
@@ -1064,25 +1069,42 @@ def certify_answer(
     out[o + STATIONARITY] = stat
 
 
+#: What :func:`solve_poses` does: solve poses; only formulate (and scale)
+#: pose 0; or only certify and write the answer left in the work space.
+SOLVE, FORMULATE, CERTIFY = range(3)
+
+
 def solve_poses(
-    SI: Any, SF: Any, Xs: Any, exts: Any, guess: Any, tol: float, max_steps: int,
-    chain: bool, from_poses: bool, F: Any, B: Any, outs: Any,
+    mode: int, SI: Any, SF: Any, Xs: Any, exts: Any, guess: Any, tol: float,
+    max_steps: int, chain: bool, from_poses: bool, dense: bool, F: Any, B: Any,
+    outs: Any,
 ) -> None:  # fmt: skip
-    """:func:`solve_pose` for poses one after another (the compiled route).
+    """The compiled route's one entry point: :func:`solve_pose` for poses
+    one after another (`mode` SOLVE), or for pose 0 only the formulation
+    (FORMULATE) or only the certificate of an answer put into the work
+    space by another backend (CERTIFY: y in WS[Y], the rows' multipliers
+    in WM[ZT], P y in WS[YT], or y itself where `from_poses`, which then
+    means unit weights).
 
     Xs (T, n d) holds node coordinates, or with `from_poses` pose vectors
     (T, nb p); extra forces exts (T, n d) per pose, (1, n d) for all or (1,
     0) for none; output rows outs (T, width). With `chain`, each pose
     starts from the active bounds of the last certified one (`guess` is
     updated in place), else every pose from `guess`. F and B are the work
-    space, flat (floats and booleans: :func:`flat_sizes`)."""
-    WS, WE, WM, WN, WMM, WR, WB = flat_work(SI, F, B)
+    space, flat (floats and booleans: :func:`flat_sizes`; `dense` where it
+    holds the dense QP's normal matrix)."""
+    WS, WE, WM, WN, WMM, WR, WB = flat_work(SI, F, B, dense)
     s, m = sizes(SI)[0], sizes(SI)[4]
     o = 6 * s + m
+    if mode == CERTIFY:
+        Py = WS[Y] if from_poses else WS[YT]
+        row = outs[0]
+        certify_answer(SI, SF, True, OK, row[o + STEPS], tol, Py, WS, WE, WM, row)
+        return
     first = guess.copy()
     X = WN[XN]
     nd = sizes(SI)[1] * sizes(SI)[2]
-    for t in range(Xs.shape[0]):
+    for t in range(Xs.shape[0] if mode == SOLVE else min(Xs.shape[0], 1)):
         if not chain:
             for i in range(s):
                 guess[i] = first[i]
@@ -1093,6 +1115,13 @@ def solve_poses(
         else:
             for e in range(nd):
                 X[e] = Xs[t, e]
+        if mode == FORMULATE:
+            status, unique = formulate(SI, SF, X, ext, WS, WE, WM, WN, WR)
+            for i in range(s):
+                row[OUT_ELL * s + i] = WS[ELL][i]
+            row[o + UNIQUE] = unique
+            prepare(SI, status, WS, WE, WM, row)
+            return
         solve_pose(
             SI, SF, X, ext, guess, tol, max_steps, WS, WE, WM, WN, WMM, WR, WB, row
         )  # fmt: skip
@@ -1102,16 +1131,16 @@ def solve_poses(
                 guess[i] = -1 if c < 0 else (1 if c > 0 else 0)
 
 
-def flat_sizes(SI: Any) -> tuple[int, int]:
+def flat_sizes(SI: Any, dense: bool = True) -> tuple[int, int]:
     """Entries of the flat work space (floats, booleans) of :func:`flat_work`."""
-    ls, le, lm, ln, lmm, lr, lb = work_sizes(SI)
+    ls, le, lm, ln, lmm, lr, lb = work_sizes(SI, dense)
     floats = WS_ROWS * ls + WE_ROWS * le + WM_ROWS * lm + WN_ROWS * ln
     return floats + WMM_ROWS * lmm + WR_ROWS * lr, WB_ROWS * lb
 
 
-def flat_work(SI: Any, F: Any, B: Any) -> tuple[Any, ...]:
+def flat_work(SI: Any, F: Any, B: Any, dense: bool = True) -> tuple[Any, ...]:
     """The work rows WS, WE, WM, WN, WMM, WR, WB as views of flat buffers."""
-    ls, le, lm, ln, lmm, lr, lb = work_sizes(SI)
+    ls, le, lm, ln, lmm, lr, lb = work_sizes(SI, dense)
     o = 0
     WS = F[o : o + WS_ROWS * ls].reshape((WS_ROWS, ls))
     o += WS_ROWS * ls

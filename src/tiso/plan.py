@@ -59,7 +59,8 @@ class Plan:
         Work space of the compiled route, reused from call to call (a
         buffer is taken out while in use, so threads never share one).
     notes : dict
-        Texts made once per plan (a warning's).
+        What is made once per plan: a warning's text, the sparse solver's
+        ordering of the rows.
     labels : dict
         Active-bound labels by code pattern (few recur).
     """
@@ -75,7 +76,7 @@ class Plan:
     SI: list[list[int]]
     SF: list[list[float]]
     scratch: list[Any] = field(default_factory=list, repr=False)
-    notes: dict[str, str] = field(default_factory=dict, repr=False)
+    notes: dict[Any, Any] = field(default_factory=dict, repr=False)
     labels: dict[bytes, tuple[str, ...]] = field(default_factory=dict, repr=False)
 
     @functools.cached_property
@@ -125,10 +126,13 @@ def _padded(rows: list[list[Any]], dtype: Any) -> Any:
     return out
 
 
-def work_space(plan: Plan | ProblemRows, lanes: int | None) -> tuple[Any, ...]:
+def work_space(
+    plan: Plan | ProblemRows, lanes: int | None, dense: bool = True
+) -> tuple[Any, ...]:
     """The kernel's work rows: lists of floats (lanes None) or arrays of
-    shape (rows, size, lanes)."""
-    lengths = K.work_sizes(plan.SI)
+    shape (rows, size, lanes); the dense QP's normal matrix only where
+    `dense`."""
+    lengths = K.work_sizes(plan.SI, dense)
     counts = (K.WS_ROWS, K.WE_ROWS, K.WM_ROWS, K.WN_ROWS, K.WMM_ROWS, K.WR_ROWS)
     if lanes is None:
         W: list[Any] = [

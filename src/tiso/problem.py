@@ -317,7 +317,7 @@ def problem_from_work(
     s, m, d = plan.num_cables, plan.num_rows, robot.dimension
     ne = int(plan.SI[K.SIZES][K.NE_])
     rows = np.asarray(plan.SI[K.ENTRY_ROWS], dtype=np.int64)
-    vals = np.asarray(WE[K.VALS][: s * ne], dtype=float)
+    vals = np.array(WE[K.VALS][: s * ne], dtype=float)
     cols = np.repeat(np.arange(s), ne)
     on = rows >= 0
     use_sparse = (s >= SPARSE_MIN_CABLES) if sparse is None else sparse
@@ -330,17 +330,17 @@ def problem_from_work(
     else:
         A = np.zeros((m, s))
         A[rows[on], cols[on]] = vals[on]
-    src = np.asarray(WS[K.SRC][:s], dtype=float).astype(np.int64)
-    weights = plan.weights if plan.objective != "energy" else np.asarray(WS[K.WGT][:s])
+    src = np.array(WS[K.SRC][:s], dtype=float).astype(np.int64)
+    weights = plan.weights if plan.objective != "energy" else np.array(WS[K.WGT][:s])
     b = robot.free_bodies.size
     return StaticsProblem(
         A_b=A,
-        p_b=np.asarray(WM[K.PB][:m], dtype=float),
+        p_b=np.array(WM[K.PB][:m], dtype=float),
         weights=np.array(weights, dtype=float),
-        lower=np.asarray(WS[K.LO][:s], dtype=float),
-        upper=np.asarray(WS[K.UP][:s], dtype=float),
+        lower=np.array(WS[K.LO][:s], dtype=float),
+        upper=np.array(WS[K.UP][:s], dtype=float),
         upper_source=tuple(UPPER_SOURCES[k] for k in src.tolist()),
-        lengths=np.asarray(WS[K.ELL][:s], dtype=float),
+        lengths=np.array(WS[K.ELL][:s], dtype=float),
         stiffness=plan.stiffness.copy(),
         min_force_density=plan.min_force_density.copy(),
         min_rest_length=plan.min_rest_length.copy(),
@@ -349,8 +349,8 @@ def problem_from_work(
         row_labels=plan.row_labels,
         objective=plan.objective,
         coordinates=np.array(X, dtype=float),
-        loads=np.asarray(WN[K.PN][: robot.num_nodes * d], dtype=float).reshape(-1, d),
-        moment_points=np.asarray(WN[K.PTS][: b * d], dtype=float).reshape(b, d)
+        loads=np.array(WN[K.PN][: robot.num_nodes * d], dtype=float).reshape(-1, d),
+        moment_points=np.array(WN[K.PTS][: b * d], dtype=float).reshape(b, d)
         if plan.moment_reference == "body"
         else None,
         reactions_unique=None if unique < 0 else bool(unique == 1.0),

@@ -51,6 +51,9 @@ __all__ = ["SOLVERS", "solve_inverse_statics", "solve_problem"]
 #: own Newton method first, then DAQP, then Clarabel; else DAQP first.
 SOLVERS = ("auto", "active-set", "daqp", "clarabel")
 VERIFIED = "optimal solution found and verified"
+#: Multipliers that fail the certificate are recovered by (dense) bounded
+#: least squares up to this many cables.
+LEAST_SQUARES_MAX_CABLES = 500
 #: A sparse problem no sparse backend certified is tried densely up to this size.
 DENSE_FALLBACK_CABLES = 1500
 
@@ -133,13 +136,19 @@ class Pose:
         status: int,
         problem: StaticsProblem | Callable[[], StaticsProblem],
         sparse: bool = False,
+        compiled: Any = None,
     ):
         self.plan = plan
         self.sparse = sparse
         self.SI, self.SF = plan.SI, plan.SF
         self.W = W
         self.status = status
-        self.out = [0.0] * K.output_width(plan.num_cables, plan.num_rows)
+        self.compiled = compiled  # (the flat work and output row of the compiled route)
+        self.out: Any = (
+            [0.0] * K.output_width(plan.num_cables, plan.num_rows)
+            if compiled is None
+            else compiled[1]
+        )
         self._problem = problem
 
     @property
@@ -157,11 +166,13 @@ class Pose:
         WS, WE, WM = self.W[0], self.W[1], self.W[2]
         SI = self.SI
         s, ne = self.plan.num_cables, int(SI[K.SIZES][K.NE_])
-        kept = [r for r in SI[K.KEPT] if noise or WM[K.ZERO][r] < 0.5]
-        position = np.full(self.plan.num_rows, -1, dtype=np.int64)
-        position[kept] = np.arange(len(kept))
-        rows = position[np.asarray(SI[K.ENTRY_ROWS], dtype=np.int64)[: s * ne]]
-        rows[np.asarray(SI[K.ENTRY_ROWS][: s * ne]) < 0] = -1
+        kept_all = np.asarray(SI[K.KEPT][: int(SI[K.SIZES][K.MQ_])], dtype=np.int64)
+        zero = np.asarray(WM[K.ZERO][: self.plan.num_rows])
+        kept = kept_all if noise else kept_all[zero[kept_all] < 0.5]
+        position = np.full(self.plan.num_rows + 1, -1, dtype=np.int64)
+        position[kept] = np.arange(kept.size)
+        entry = np.asarray(SI[K.ENTRY_ROWS][: s * ne], dtype=np.int64)
+        rows = position[np.where(entry >= 0, entry, self.plan.num_rows)]
         vals = np.asarray(WE[K.SV][: s * ne], dtype=float)
         cols = np.repeat(np.arange(s), ne)
         on = rows >= 0
@@ -169,10 +180,10 @@ class Pose:
             import scipy.sparse as sp
 
             A: Any = sp.csc_array(
-                sp.coo_array((vals[on], (rows[on], cols[on])), shape=(len(kept), s))
+                sp.coo_array((vals[on], (rows[on], cols[on])), shape=(kept.size, s))
             )
         else:
-            A = np.zeros((len(kept), s))
+            A = np.zeros((kept.size, s))
             np.add.at(A, (rows[on], cols[on]), vals[on])
         P = None
         if not self.plan.diagonal:
@@ -188,7 +199,7 @@ class Pose:
         sigma = sigma if sigma > 0 and np.isfinite(sigma) else 1.0
         return Scaled(
             A=A, b=b / sigma, lo=lo / sigma, up=up / sigma, P=P,
-            kept=np.asarray(kept, dtype=np.int64), sigma=sigma,
+            kept=kept, sigma=sigma,
         )  # fmt: skip
 
     def certify(self, res: Result, tol: float, S: Scaled) -> bool:
@@ -199,18 +210,20 @@ class Pose:
         WS, WE, WM = self.W[0], self.W[1], self.W[2]
         m = self.plan.num_rows
         y_ = S.sigma * res.y
+        lam_full = np.zeros(m)
+        lam_full[S.kept] = S.sigma * res.lam
+        if self.compiled is not None:
+            return self._certify_compiled(y_, lam_full, S, tol)
         y = [float(v) for v in y_]
         WS[K.Y][: len(y)] = y
         Py = y if S.P is None else [float(v) for v in S.P @ y_]
-        lam_full = np.zeros(m)
-        lam_full[S.kept] = S.sigma * res.lam
         for attempt in range(2):
             lam = lam_full.tolist()
             eq, viol, stat, passed = K.certify(
                 self.SI, WE[K.SV], WM[K.BS], WM[K.ZERO], WS[K.LOS], WS[K.UPS],
                 WS[K.Y], Py, lam, tol, WS, WM,
             )  # fmt: skip
-            if passed or attempt:
+            if passed or attempt or S.num_cables > LEAST_SQUARES_MAX_CABLES:
                 break
             recovered = multipliers_by_least_squares(
                 S, res.y, np.asarray(Py) / S.sigma, tol
@@ -229,6 +242,21 @@ class Pose:
         self.out[o + K.STATIONARITY] = stat
         self.out[o + K.STEPS] = float(res.iterations)
         return True
+
+    def _certify_compiled(
+        self, y: FloatArray, lam: FloatArray, S: Scaled, tol: float
+    ) -> bool:
+        from . import _numba
+
+        WS, WM = self.W[0], self.W[2]
+        s = self.plan.num_cables
+        WS[K.Y][:s] = y
+        WM[K.ZT][: lam.size] = lam
+        if S.P is not None:
+            WS[K.YT][:s] = S.P @ y
+        flat, row = self.compiled[2], self.out
+        _numba.certify(self.plan, flat, row, tol, S.P is None)
+        return bool(row[6 * s + self.plan.num_rows + K.STATUS] == K.OK)
 
     def newton(self, guess: Any, tol: float, S: Scaled) -> Result:
         """The kernel's Newton method on this pose (on Python floats), from
@@ -310,18 +338,23 @@ def solve_pose(
         raise infeasible_error(
             pose.problem, Diagnosis("bounds_conflict", np.flatnonzero(up < lo))
         )
-    live = K.prepare(pose.SI, pose.status, pose.W[0], pose.W[1], pose.W[2], pose.out)
+    if pose.compiled is None:
+        live = K.prepare(
+            pose.SI, pose.status, pose.W[0], pose.W[1], pose.W[2], pose.out
+        )
+    else:  # (scaled by the compiled formulation)
+        live = int(pose.out[o + K.STATUS]) == K.OK
     if not live:
         raise ModelError(
             "the problem holds values that are not finite numbers: a coordinate,"
             " mass, load or stiffness is too large (or NaN)"
         )
     S = pose.scaled()
-    S_all = pose.scaled(noise=True)  # (the diagnosis sees every row)
+    S_all = _Rows(pose)  # (the diagnosis sees every row)
     d = np.asarray(pose.W[0][K.DCOL][: pose.plan.num_cables])
     lengths = np.asarray(pose.W[0][K.ELL][: pose.plan.num_cables])
     if proven:
-        raise lazy_infeasible(pose, S_all, d, lengths, tol, time_limit)
+        raise lazy_infeasible(pose, S_all(), d, lengths, tol, time_limit)
     first = "sparse" if pose.sparse else "daqp"
     names = [first, "clarabel"] if solver == "auto" else [solver]
     if solver == "active-set" and not pose.plan.diagonal:
@@ -354,7 +387,12 @@ def solve_pose(
             return solution_of(pose, res.solver, time.perf_counter() - t0)
         if res.status == "infeasible":
             found = diagnose(
-                S_all, d, lengths, tol, time_limit, proven=bool(res.extra.get("proven"))
+                S_all(),
+                d,
+                lengths,
+                tol,
+                time_limit,
+                proven=bool(res.extra.get("proven")),
             )
             if found is not None:
                 raise infeasible_error(pose.problem, found)
@@ -367,11 +405,25 @@ def solve_pose(
             notes.append(f"{name}: {res.message}")
     # no backend gave a verified answer: an infeasible problem can look like
     # this (e.g. DAQP cycling), so the diagnosis decides before giving up
-    found = diagnose(S_all, d, lengths, tol, time_limit)
+    found = diagnose(S_all(), d, lengths, tol, time_limit)
     if found is not None:
         raise infeasible_error(pose.problem, found)
     pose.out[o + K.STATUS] = float(K.UNSOLVED)
     raise SolverError(f"no solver returned a verified solution ({'; '.join(notes)})")
+
+
+class _Rows:
+    """A pose's scaled QP with the rows of rounding noise, made when the
+    diagnosis first needs it."""
+
+    def __init__(self, pose: Pose):
+        self.pose = pose
+        self._S: Scaled | None = None
+
+    def __call__(self) -> Scaled:
+        if self._S is None:
+            self._S = self.pose.scaled(noise=True)
+        return self._S
 
 
 def _backend(
@@ -390,7 +442,9 @@ def _backend(
     if name == "sparse" or (name == "active-set" and pose.sparse):
         from .solvers import sparse
 
-        return sparse.solve(S, warm_start, tol, time_limit)
+        return sparse.solve(
+            S, warm_start, tol, time_limit, getattr(pose.plan, "notes", None)
+        )
     return pose.newton(warm_start, tol, S)
 
 
@@ -612,7 +666,16 @@ def solve_inverse_statics(
     X = robot.node_coordinates(pose)
     extra = check_external_forces(external_forces, [(robot.num_nodes, robot.dimension)])
     codes = warm_codes(warm_start, robot.num_cables)
-    status, unique, W = formulate_pose(plan, X, extra)
+    flat = None
+    if large and use_compiled(compiled, 1, robot.num_cables):
+        from . import _numba
+
+        W, row, buffers = _numba.formulate(plan, X, extra)
+        o = 6 * plan.num_cables + plan.num_rows
+        status, unique = int(row[o + K.STATUS]), float(row[o + K.UNIQUE])
+        flat = (W, row, buffers)
+    else:
+        status, unique, W = formulate_pose(plan, X, extra, dense=not large)
     check_formulation(plan, X, status, W)
     if unique == 0.0:
         warn_not_unique(plan, W)
@@ -622,6 +685,7 @@ def solve_inverse_statics(
         status,
         lambda: problem_from_work(plan, X, W, unique, sparse=large, t0=t0),
         sparse=large,
+        compiled=flat,
     )
     return solve_pose(
         one, solver=solver, tol=tol, warm_start=codes, time_limit=time_limit

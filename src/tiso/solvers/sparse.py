@@ -33,59 +33,92 @@ __all__ = ["Normal", "solve"]
 BAND_LIMIT = 64
 #: Newton steps allowed.
 MAX_STEPS = 200
+#: Steps without halving the residual after which an answer within a tenth
+#: of the tolerance is taken (as :data:`tiso.kernel.STALL`).
+STALL = 3
+#: Refinement steps at most of every solve with the normal matrix.
+REFINE = 6
 #: Shift of the normal matrix, relative to the mean of its diagonal.
-SHIFT = 1e-12
+SHIFT = 1e-15
 
 
-class Normal:
-    """The matrices A diag(w) A^T + mu I of one sparse A (k, s), factored.
-
-    The band of every such matrix has the same pattern, so the position of
-    each column's products in LAPACK's band storage is found once.
-    """
+class Pattern:
+    """What the normal matrices of one sparsity pattern of A (k, s, CSC,
+    indices sorted) share: a reverse Cuthill-McKee ordering of the rows,
+    after which A diag(w) A^T is a band for every w, and where each
+    column's products go in LAPACK's band storage. (The pattern is the
+    robot's: a plan keeps it from pose to pose.)"""
 
     def __init__(self, A: Any):
-        A = sp.csc_array(A)
         self.k, self.s = A.shape
-        absA = abs(A)
-        graph = sp.csr_array(absA @ absA.T)
+        pattern = sp.csc_array((np.ones(A.nnz), A.indices, A.indptr), shape=A.shape)
+        graph = sp.csr_array(pattern @ pattern.T)
         perm = reverse_cuthill_mckee(graph, symmetric_mode=True).astype(np.int64)
         inverse = np.empty_like(perm)
         inverse[perm] = np.arange(perm.size)
-        Ap = sp.csc_array(A[perm])
-        Ap.sort_indices()
-        ptr, ind = Ap.indptr, Ap.indices
+        self.perm = perm
+        # each column's entries in the new row order: A.data[order]
+        ptr, rows = A.indptr, inverse[A.indices]
+        col = np.repeat(np.arange(self.s), np.diff(ptr))
+        self.order = np.lexsort((rows, col))
+        ind = rows[self.order]
         counts = np.diff(ptr)
         full = np.flatnonzero(counts > 0)
         span = ind[ptr[full + 1] - 1] - ind[ptr[full]] if full.size else ind[:0]
         self.bandwidth = int(span.max(initial=0))
-        self.perm = perm
-        self.A = A
         self.banded = self.bandwidth <= BAND_LIMIT
         if self.banded:  # every pair (i, j) of a column's rows, i <= j
             u = self.bandwidth
-            col = np.repeat(np.arange(self.s), counts)
             e = np.arange(ind.size)
-            last = ptr[col + 1]
-            # pairs e <= e2 within each column
-            reps = last - e
+            reps = ptr[col + 1] - e
             a = np.repeat(e, reps)
             b = a + (np.arange(a.size) - np.repeat(np.cumsum(reps) - reps, reps))
             i, j = ind[a], ind[b]
-            self._pairs = (a, b, col[a])
-            self._index = (u + i - j) * self.k + j  # upper band storage
-            self._data = Ap.data
-            self._size = (u + 1) * self.k
+            self.pairs = (a, b, col[a])
+            self.index = (u + i - j) * self.k + j  # upper band storage
+            self.size = (u + 1) * self.k
+
+
+def pattern_of(A: Any, cache: dict[Any, Any] | None) -> Pattern:
+    """The Pattern of A (CSC, sorted), from `cache` where it was seen."""
+    if cache is None:
+        return Pattern(A)
+    key = ("pattern", A.shape, A.indptr.tobytes(), A.indices.tobytes())
+    got: Pattern | None = cache.get(key)
+    if got is None:
+        if len(cache) > 16:
+            cache.clear()
+        got = cache[key] = Pattern(A)
+    return got
+
+
+class Normal:
+    """The matrices A diag(w) A^T + mu I of one sparse A (k, s), factored:
+    after the Pattern's ordering as a band by LAPACK's banded Cholesky,
+    else by sparse LU."""
+
+    def __init__(self, A: Any, cache: dict[Any, Any] | None = None):
+        A = sp.csc_array(A)
+        A.sort_indices()
+        self.A = A
+        self.k, self.s = A.shape
+        pat = self.pattern = pattern_of(A, cache)
+        self.perm = pat.perm
+        self.banded = pat.banded
+        self.bandwidth = pat.bandwidth
+        if pat.banded:  # band = B w: B sums each column's products into place
+            data = A.data[pat.order]
+            a, b, c = pat.pairs
+            self._band = sp.csr_array(
+                (data[a] * data[b], (pat.index, c)), shape=(pat.size, self.s)
+            )
 
     def factor(self, w: FloatArray, mu: float) -> Any:
         """A solver of (A diag(w) A^T + mu I) x = r, or None where the
         factorisation fails (not positive definite)."""
         perm = self.perm
         if self.banded:
-            a, b, c = self._pairs
-            vals = self._data[a] * self._data[b] * w[c]
-            ab = np.bincount(self._index, weights=vals, minlength=self._size)
-            ab = ab.reshape(self.bandwidth + 1, self.k)
+            ab = (self._band @ w).reshape(self.bandwidth + 1, self.k)
             ab[-1] += mu
             try:
                 cb = scipy.linalg.cholesky_banded(ab, lower=False, check_finite=False)
@@ -123,6 +156,7 @@ def solve(
     warm_start: Any = None,
     tol: float = 1e-9,
     time_limit: float = 30.0,
+    cache: dict[Any, Any] | None = None,
 ) -> Result:
     """The scaled QP S (sparse A, unit weights): the semismooth Newton
     method from the active bounds `warm_start` (-1/0/+1 per cable), or,
@@ -131,15 +165,17 @@ def solve(
     from any guess, and the Newton method from none would cross it a few
     bounds at a time)."""
     deadline = time.perf_counter() + time_limit
-    normal = Normal(S.A)
-    z0 = None
-    if warm_start is None:
-        z0 = interior_point(S, normal, deadline)
-    res = newton(S, normal, warm_start, z0, tol, deadline)
-    if res.status == "error" and z0 is not None:  # from the interior point's bounds
-        guess = None
-        if res.y is not None:
-            guess = np.where(res.y <= S.lo, -1, np.where(res.y >= S.up, 1, 0))
+    normal = Normal(S.A, cache)
+    if warm_start is not None:
+        res = newton(S, normal, warm_start, None, tol, deadline)
+        if res.status != "error":
+            return res
+    start = interior_point(S, normal, deadline)
+    if start is None:
+        return newton(S, normal, None, None, tol, deadline)
+    guess, z0 = start
+    res = newton(S, normal, None, z0, tol, deadline)  # from its multipliers
+    if res.status == "error":  # from its bounds
         res = newton(S, normal, guess, None, tol, deadline)
     return res
 
@@ -168,7 +204,7 @@ def newton(
         z = np.asarray(z0, dtype=float).copy()
         first = 1
     g = np.zeros(s)
-    previous, last_full = np.inf, False
+    best, since = np.inf, 0
     for it in range(first, MAX_STEPS + 1):
         if it > 0:
             g = At @ z
@@ -184,22 +220,36 @@ def newton(
                 return Result(
                     "infeasible", "sparse", iterations=it, extra={"proven": True}
                 )
-            stalled = last_full and rel >= 0.1 * previous
-            if rel <= 1e-13 or (rel <= 0.1 * tol and stalled):
+            since = 0 if rel <= 0.5 * best else since + 1
+            best = min(best, rel)
+            if rel <= 1e-13 or (rel <= tol and since >= STALL):
                 return Result("optimal", "sparse", y, -z, it)
+            if since >= STALL and rel <= 1e-6:
+                # the normal equations' floor, short of the tolerance, on a
+                # free set that has stopped changing: the equality QP of that
+                # set by its augmented system, whose LU does not square the
+                # conditioning
+                exact = augmented(A, free, y, b)
+                if exact is not None:
+                    ya, za = exact
+                    ra = b - A @ ya
+                    own_a = np.abs(b) + absA @ np.abs(ya)
+                    rel_a = float(
+                        np.max(np.abs(ra) / np.maximum(own_a, 1e-300), initial=0.0)
+                    )
+                    if rel_a <= tol:
+                        return Result("optimal", "sparse", ya, -za, it)
             if it == MAX_STEPS or time.perf_counter() > deadline:
                 break
-        previous = rel
         w = free.astype(float)
         solve_ = normal.factor(w, mu) or normal.factor(w, 1e6 * mu)
         if solve_ is None:
             return Result(
                 "error", "sparse", message="the normal matrix could not be factored"
             )
-        dz = solve_(r)
-        dz = dz + solve_(r - A @ ((At @ dz) * w))  # refined against A_F A_F^T
+        dz = _refined(solve_, A, At, w, r)
         step = 1.0
-        if it > 0:
+        if it > 0 and not _full_step_helps(A, At, absA, b, lo, up, z + dz, rel):
             h = At @ dz
             slope = float(r @ dz)
             theta0 = _dual_value(b, z, dz, 0.0, g, h, lo, up)
@@ -210,21 +260,29 @@ def newton(
                 ):
                     break
                 step *= 0.5
-        last_full = step == 1.0
         z = z + step * dz
     return Result("error", "sparse", y, -z, MAX_STEPS, message="no convergence")
 
 
 #: The interior point stops at this residual (the Newton method finishes).
-IPM_TOL = 1e-8
+IPM_TOL = 1e-10
 IPM_MAX_STEPS = 80
+IPM_STALL = 4
 
 
-def interior_point(S: Scaled, normal: Normal, deadline: float) -> FloatArray | None:
-    """A dual start for the Newton method: Mehrotra's predictor-corrector
+#: A bound whose interior-point multiplier exceeds its gap this many times
+#: is taken as active.
+HOLD = 10.0
+
+
+def interior_point(
+    S: Scaled, normal: Normal, deadline: float
+) -> tuple[np.ndarray, FloatArray] | None:
+    """A start for the Newton method: Mehrotra's predictor-corrector
     interior point on the normal equations A D A^T, stopped at a residual
-    of IPM_TOL; z = -lambda of its last iterate (None if it stalls first:
-    the Newton method then starts from no guess)."""
+    of IPM_TOL. Returns the bounds it finds active (-1/0/+1: the
+    multiplier exceeds the gap HOLD times) and the dual z = -lambda of its
+    last iterate; None if it cannot factor."""
     A = sp.csc_array(S.A)
     At = sp.csr_array(A.T)
     k, s = A.shape
@@ -234,8 +292,11 @@ def interior_point(S: Scaled, normal: Normal, deadline: float) -> FloatArray | N
         return None
     nc = max(int(hl.sum() + hu.sum()), 1)
     lbf, ubf = np.where(hl, lb, 0.0), np.where(hu, ub, 0.0)
-    # start: inside the box, unit multipliers
-    x0 = np.clip(np.zeros(s), np.where(hl, lb, -np.inf), np.where(hu, ub, np.inf))
+    # start: the minimum-norm solution of A x = b pushed inside the box,
+    # unit multipliers
+    base = float((A.multiply(A)).sum()) / max(k, 1)
+    solve0 = normal.factor(np.ones(s), SHIFT * max(base, 1e-300))
+    x0 = np.zeros(s) if solve0 is None else At @ _refined(solve0, A, At, np.ones(s), b)
     theta = np.minimum(1.0, 0.25 * np.where(hl & hu, ub - lb, np.inf))
     x = np.where(hl, np.maximum(x0, lb + theta), x0)
     x = np.where(hu, np.minimum(x, ub - theta), x)
@@ -244,7 +305,7 @@ def interior_point(S: Scaled, normal: Normal, deadline: float) -> FloatArray | N
     zl, zu = hl.astype(float), hu.astype(float)
     lam = np.zeros(k)
     scale_b = 1.0 + float(np.abs(b).max(initial=0.0))
-    base = float((A.multiply(A)).sum()) / max(k, 1)
+    history: list[float] = []
     for _ in range(IPM_MAX_STEPS):
         if time.perf_counter() > deadline:
             return None
@@ -261,6 +322,13 @@ def interior_point(S: Scaled, normal: Normal, deadline: float) -> FloatArray | N
         )
         if err <= IPM_TOL:
             break
+        # stalled (the residual not halved in IPM_STALL steps, where the
+        # normal matrix runs out of precision): the Newton method goes on
+        # from here
+        history.append(err)
+        if len(history) > IPM_STALL:
+            if err > 0.5 * history.pop(0) and err <= 1e-6:
+                break
         D = 1.0 / (1.0 + zl / gl + zu / gu)
         solve_ = normal.factor(D, SHIFT * max(base, 1e-300))
         if solve_ is None:
@@ -285,8 +353,9 @@ def interior_point(S: Scaled, normal: Normal, deadline: float) -> FloatArray | N
         x, lam = x + a * dx, lam + a * dlam
         gl, gu = np.where(hl, gl + a * dgl, 1.0), np.where(hu, gu + a * dgu, 1.0)
         zl, zu = zl + a * dzl, zu + a * dzu
+    guess = np.where(hl & (zl > HOLD * gl), -1, np.where(hu & (zu > HOLD * gu), 1, 0))
     out: FloatArray = -lam
-    return out
+    return guess, out
 
 
 def _direction(
@@ -317,6 +386,65 @@ def _longest(*pairs: tuple[FloatArray, FloatArray, Any]) -> float:
         if neg.any():
             a = min(a, float((-v[neg] / dv[neg]).min()))
     return a
+
+
+def augmented(
+    A: Any, free: np.ndarray, y: FloatArray, b: FloatArray
+) -> tuple[FloatArray, FloatArray] | None:
+    """The equality QP with the cables off `free` held where y has them:
+    min 1/2 |y_F|^2 over A_F y_F = b - A_B y_B, by sparse LU of its
+    augmented system [[I, A_F^T], [A_F, 0]] [y_F; -z] = [0; r]. Returns
+    (y, z), or None if the system is singular."""
+    k, s = A.shape
+    F = np.flatnonzero(free)
+    yB = np.where(free, 0.0, y)
+    r = b - A @ yB
+    AF = sp.csc_array(A[:, F])
+    K = sp.block_array(
+        [[sp.eye_array(F.size, format="csc"), AF.T], [AF, None]], format="csc"
+    )
+    try:
+        lu = scipy.sparse.linalg.splu(K)
+    except RuntimeError:  # singular
+        return None
+    sol = lu.solve(np.concatenate([np.zeros(F.size), r]))
+    if not np.all(np.isfinite(sol)):
+        return None
+    out = yB.copy()
+    out[F] = sol[: F.size]
+    return out, -sol[F.size :]
+
+
+def _refined(solve_: Any, A: Any, At: Any, w: FloatArray, r: FloatArray) -> FloatArray:
+    """x = (A_F A_F^T)^-1 r by the shifted factor `solve_`, refined against
+    A_F A_F^T itself while the residual keeps halving (up to REFINE times):
+    on a long chain the normal matrix is ill conditioned enough that one
+    step leaves the rows' residuals above the certificate's tolerance."""
+    x = solve_(r)
+    last = np.inf
+    for _ in range(REFINE):
+        res = r - A @ ((At @ x) * w)
+        size = float(np.abs(res).max(initial=0.0))
+        if not size < 0.5 * last:
+            break
+        last = size
+        x = x + solve_(res)
+    out: FloatArray = x
+    return out
+
+
+def _full_step_helps(
+    A: Any, At: Any, absA: Any, b: FloatArray, lo: FloatArray, up: FloatArray,
+    z: FloatArray, rel: float,
+) -> bool:  # fmt: skip
+    """Whether the full Newton step lowers the residual (rows against their
+    own terms): the active-set method's step, taken whole where it helps
+    (the line search on the dual would cross the kinks a few at a time)."""
+    y = np.clip(At @ z, lo, up)
+    r = b - A @ y
+    own = np.abs(b) + absA @ np.abs(y)
+    new = float(np.max(np.abs(r) / np.maximum(own, 1e-300), initial=0.0))
+    return bool(np.isfinite(new) and new < 0.5 * rel)
 
 
 def _dual_value(
