@@ -385,6 +385,9 @@ def solve_pose(
                 return solution_of(pose, "clarabel", time.perf_counter() - t0)
         if res.status == "optimal" and pose.certify(res, tol, S):
             return solution_of(pose, res.solver, time.perf_counter() - t0)
+        if res.status == "infeasible" and res.extra.get("proven"):
+            # a Farkas certificate: detected; explained when first read
+            raise lazy_infeasible(pose, S_all(), d, lengths, tol, time_limit)
         if res.status == "infeasible":
             found = diagnose(
                 S_all(),
@@ -728,6 +731,8 @@ def _compiled_pose(
     )
     row = rows[0]
     o = 6 * plan.num_cables + plan.num_rows
+    if row[o + K.STATUS] == K.INFEASIBLE:  # proven: explained when first read
+        raise _proven_infeasible(plan, vector[0].reshape(shape).copy(), extra, tol)
     if row[o + K.STATUS] != K.OK:
         return None
     if row[o + K.UNIQUE] == 0.0:
@@ -743,6 +748,34 @@ def _compiled_pose(
     return solution_from_row(
         plan, row, DeferredProblem(problem), "active-set", t1 - t0, 0.0, owned=True
     )
+
+
+def _proven_infeasible(
+    plan: Plan, pose: FloatArray, extra: FloatArray | None, tol: float
+) -> InfeasibleError:
+    """The error for a pose the compiled kernel proved infeasible: its
+    problem and explanation made on the numpy route when first read."""
+    cache: dict[str, InfeasibleError] = {}
+
+    def found() -> InfeasibleError:
+        if "err" not in cache:
+            X = plan.robot.node_coordinates(pose)
+            status, unique, W = formulate_pose(plan, X, extra)
+            one = Pose(
+                plan, W, status, lambda: problem_from_work(plan, X, W, unique)
+            )
+            try:
+                solve_pose(one, solver="auto", tol=tol, warm_start=None,
+                           time_limit=30.0, proven=True)  # fmt: skip
+            except InfeasibleError as err:
+                cache["err"] = err
+        return cache["err"]
+
+    def explain() -> tuple[str, str, list[str]]:
+        err = found()
+        return str(err), err.kind, err.cables
+
+    return InfeasibleError(explain=explain, problem=lambda: found().problem)
 
 
 def _compiled() -> Any:
