@@ -669,8 +669,27 @@ def solve_inverse_statics(
     X = robot.node_coordinates(pose)
     extra = check_external_forces(external_forces, [(robot.num_nodes, robot.dimension)])
     codes = warm_codes(warm_start, robot.num_cables)
+    one = formulated_pose(plan, X, extra, large=large, compiled=compiled, t0=t0)
+    return solve_pose(
+        one, solver=solver, tol=tol, warm_start=codes, time_limit=time_limit
+    )
+
+
+def formulated_pose(
+    plan: Plan,
+    X: FloatArray,
+    extra: FloatArray | None,
+    *,
+    large: bool,
+    compiled: bool | None = None,
+    t0: float | None = None,
+    warn: bool = True,
+) -> Pose:
+    """A pose formulated by the kernel, ready for :func:`solve_pose`: on
+    Python floats, or (a large robot on the compiled route) compiled; raises
+    for a pose that cannot be formulated. `large`: the sparse backends."""
     flat = None
-    if large and use_compiled(compiled, 1, robot.num_cables):
+    if large and use_compiled(compiled, 1, plan.num_cables):
         from . import _numba
 
         W, row, buffers = _numba.formulate(plan, X, extra)
@@ -680,18 +699,15 @@ def solve_inverse_statics(
     else:
         status, unique, W = formulate_pose(plan, X, extra, dense=not large)
     check_formulation(plan, X, status, W)
-    if unique == 0.0:
+    if unique == 0.0 and warn:
         warn_not_unique(plan, W)
-    one = Pose(
+    return Pose(
         plan,
         W,
         status,
         lambda: problem_from_work(plan, X, W, unique, sparse=large, t0=t0),
         sparse=large,
         compiled=flat,
-    )
-    return solve_pose(
-        one, solver=solver, tol=tol, warm_start=codes, time_limit=time_limit
     )
 
 
@@ -761,9 +777,7 @@ def _proven_infeasible(
         if "err" not in cache:
             X = plan.robot.node_coordinates(pose)
             status, unique, W = formulate_pose(plan, X, extra)
-            one = Pose(
-                plan, W, status, lambda: problem_from_work(plan, X, W, unique)
-            )
+            one = Pose(plan, W, status, lambda: problem_from_work(plan, X, W, unique))
             try:
                 solve_pose(one, solver="auto", tol=tol, warm_start=None,
                            time_limit=30.0, proven=True)  # fmt: skip

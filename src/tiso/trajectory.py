@@ -46,7 +46,6 @@ from .plan import ACTIVE_LABELS, Plan, plan_for
 from .problem import (
     SPARSE_MIN_CABLES,
     check_external_forces,
-    check_formulation,
     problem_from_work,
 )
 from .solution import STATUSES, StaticsSolution, TrajectorySolution
@@ -55,6 +54,7 @@ from .solve import (
     check_solver,
     check_time_limit,
     check_tol,
+    formulated_pose,
     solution_from_row,
     solve_pose,
 )
@@ -279,7 +279,7 @@ def _solve_range(
                 else np.sign(outcome.rows[t, K.OUT_CODES * s : (K.OUT_CODES + 1) * s])
             )
             continue
-        _solve_one(plan, X[t], _forces_at(ext, t), int(status[t]), outcome, t, solver, tol, time_limit, previous)  # fmt: skip
+        _solve_one(plan, X[t], _forces_at(ext, t), int(status[t]), outcome, t, solver, tol, time_limit, previous, compiled)  # fmt: skip
         sol = outcome.solutions[t]
         if sol is not None:
             if not fast:
@@ -304,6 +304,7 @@ def _solve_one(
     tol: float,
     time_limit: float,
     guess: Any,
+    compiled: bool,
 ) -> None:
     """A pose the batched pass left: by the single-pose loop (every
     backend, the diagnosis), recorded in `outcome`."""
@@ -313,21 +314,16 @@ def _solve_one(
         outcome.messages[t] = None
         return
     try:
-        fstatus, unique, W = formulate_pose(plan, X, ext)
-        check_formulation(plan, X, fstatus, W)
-        pose = Pose(
-            plan,
-            W,
-            fstatus,
-            lambda: problem_from_work(plan, X, W, unique, sparse=False, t0=t0),
+        large = plan.diagonal and plan.num_cables >= SPARSE_MIN_CABLES
+        pose = formulated_pose(
+            plan, X, ext, large=large, compiled=compiled, t0=t0, warn=False
         )
         sol = solve_pose(
             pose, solver=solver, tol=tol, warm_start=guess, time_limit=time_limit
         )
+        s = plan.num_cables
         outcome.rows[t] = np.asarray(pose.out)
-        outcome.rows[
-            t, K.OUT_ELL * plan.num_cables : (K.OUT_ELL + 1) * plan.num_cables
-        ] = W[0][K.ELL][: plan.num_cables]
+        outcome.rows[t, K.OUT_ELL * s : (K.OUT_ELL + 1) * s] = pose.W[0][K.ELL][:s]
         outcome.status[t], outcome.messages[t] = "optimal", sol.message
         outcome.solutions[t] = sol
         outcome.solver[t] = sol.solver

@@ -250,16 +250,7 @@ def newton(
         dz = _refined(solve_, A, At, w, r)
         step = 1.0
         if it > 0 and not _full_step_helps(A, At, absA, b, lo, up, z + dz, rel):
-            h = At @ dz
-            slope = float(r @ dz)
-            theta0 = _dual_value(b, z, dz, 0.0, g, h, lo, up)
-            for _ in range(40):
-                if (
-                    _dual_value(b, z, dz, step, g, h, lo, up)
-                    >= theta0 + 1e-4 * step * slope
-                ):
-                    break
-                step *= 0.5
+            step = _exact_step(b, dz, g, At @ dz, lo, up)
         z = z + step * dz
     return Result("error", "sparse", y, -z, MAX_STEPS, message="no convergence")
 
@@ -393,21 +384,33 @@ def augmented(
 ) -> tuple[FloatArray, FloatArray] | None:
     """The equality QP with the cables off `free` held where y has them:
     min 1/2 |y_F|^2 over A_F y_F = b - A_B y_B, by sparse LU of its
-    augmented system [[I, A_F^T], [A_F, 0]] [y_F; -z] = [0; r]. Returns
-    (y, z), or None if the system is singular."""
+    augmented system [[I, A_F^T], [A_F, -delta I]] [y_F; -z] = [0; r]
+    (delta tiny: the matrix is quasi-definite, so the LU never meets a zero
+    pivot where rows are dependent), refined against delta = 0. Returns
+    (y, z), or None if the LU fails."""
     k, s = A.shape
     F = np.flatnonzero(free)
     yB = np.where(free, 0.0, y)
     r = b - A @ yB
     AF = sp.csc_array(A[:, F])
+    delta = 1e-14
     K = sp.block_array(
-        [[sp.eye_array(F.size, format="csc"), AF.T], [AF, None]], format="csc"
+        [
+            [sp.eye_array(F.size, format="csc"), AF.T],
+            [AF, -delta * sp.eye_array(k, format="csc")],
+        ],
+        format="csc",
     )
     try:
         lu = scipy.sparse.linalg.splu(K)
     except RuntimeError:  # singular
         return None
-    sol = lu.solve(np.concatenate([np.zeros(F.size), r]))
+    rhs = np.concatenate([np.zeros(F.size), r])
+    sol = lu.solve(rhs)
+    for _ in range(2):  # refined against the system without delta
+        res = rhs - K @ sol
+        res[F.size :] -= delta * sol[F.size :]
+        sol = sol + lu.solve(res)
     if not np.all(np.isfinite(sol)):
         return None
     out = yB.copy()
@@ -431,6 +434,55 @@ def _refined(solve_: Any, A: Any, At: Any, w: FloatArray, r: FloatArray) -> Floa
         x = x + solve_(res)
     out: FloatArray = x
     return out
+
+
+def _exact_step(
+    b: FloatArray, dz: FloatArray, g: FloatArray, h: FloatArray, lo: FloatArray,
+    up: FloatArray,
+) -> float:  # fmt: skip
+    """The step t > 0 that maximises the dual function along dz exactly.
+
+    theta(z + t dz) is concave and piecewise quadratic in t, its slope
+    b^T dz - h^T clip(g + t h, lo, up) piecewise linear and falling: the
+    slope changes at each cable's kinks, where g_i + t h_i meets a bound.
+    Walking the kinks in order finds where the slope reaches zero (an
+    Armijo search would stop at the first few kinks, and cross a free set
+    of many cables a few at a time). Returns 1 where the maximum lies
+    beyond every kink or where the slope is not positive."""
+    y0 = np.clip(g, lo, up)
+    slope = float(b @ dz - h @ y0)
+    if not slope > 0:
+        return 1.0
+    moving = h != 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_lo = np.where(moving, (lo - g) / h, np.inf)
+        t_up = np.where(moving, (up - g) / h, np.inf)
+    # each kink ahead (t > 0) toggles a cable between free (its h_i^2 in
+    # the slope's fall rate) and held: a free cable leaves at its first; a
+    # held one enters at its first and, past the other bound, leaves at its
+    # second
+    free0 = (lo < g) & (g < up)
+    with np.errstate(invalid="ignore"):
+        first = np.where((t_lo > 0) & ((t_lo <= t_up) | ~(t_up > 0)), t_lo, t_up)
+        second = np.where(first == t_lo, t_up, t_lo)
+    one = moving & (first > 0) & np.isfinite(first)
+    two = one & ~free0 & (second > first) & np.isfinite(second)
+    h2 = h * h
+    t_k = np.concatenate([first[one], second[two]])
+    d_k = np.concatenate([np.where(free0[one], -h2[one], h2[one]), -h2[two]])
+    order = np.argsort(t_k, kind="stable")
+    t_k, d_k = t_k[order], d_k[order]
+    rate = float(np.sum(h[free0] ** 2))  # the slope falls at this rate now
+    t_prev = 0.0
+    for tb, dr in zip(t_k.tolist(), d_k.tolist(), strict=True):
+        if rate > 0 and slope - rate * (tb - t_prev) <= 0:
+            return t_prev + slope / rate
+        slope -= rate * (tb - t_prev)
+        rate += dr
+        t_prev = tb
+    if rate > 0:
+        return t_prev + slope / rate
+    return max(t_prev, 1.0)
 
 
 def _full_step_helps(
