@@ -4,13 +4,14 @@ numpy lanes, or many poses compiled.
 The three routes run the same functions of :mod:`tiso.kernel` and agree
 to rounding; they differ in speed only:
 
-=========  ==========================================  ======================
-route      what runs                                   good for
-=========  ==========================================  ======================
-scalar     the kernel on Python floats, one pose       a single pose
-lanes      the kernel on numpy vectors over poses      a batch of poses
-compiled   the kernel compiled by numba, pose by pose  long jobs, control loops
-=========  ==========================================  ======================
+=========  ===========================================  =======================
+route      what runs                                    good for
+=========  ===========================================  =======================
+scalar     the kernel on Python floats (QP: DAQP)       a single pose
+lanes      the kernel on numpy vectors over poses       a batch of poses
+           (QP: DAQP, pose after pose)
+compiled   the kernel compiled by numba, its own QP     long jobs, control loops
+=========  ===========================================  =======================
 
 The compiled route compiles once per install (:mod:`tiso._numba`, which
 says so on stderr) and is used where it is asked for (``compiled=True``)

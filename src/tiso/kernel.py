@@ -14,23 +14,25 @@ weights, loads and pinned reactions, the balance rows :math:`A_b q = p_b`
 (y = q / d with d = diag(R)^(-1/2), rows of unit infinity norm) and the
 certificate of an answer (every row's residual against that row's own
 terms, every cable's bounds and stationarity against that cable's own
-terms). The same functions run
+terms). The same functions run (:mod:`tiso.engine`)
 
-* on Python floats (one pose; lists as arrays): :func:`tiso.solve_inverse_statics`
-  and :func:`tiso.build_inverse_statics` for a single pose, no compilation;
-* on numpy "lanes" (every value a vector over a batch of poses, the pose
-  axis last): a trajectory or a map of poses, vectorised by numpy;
-* compiled by numba (:mod:`tiso._compiled`), one pose after another, when a
-  job is large enough to repay the compilation (or when asked).
+* on Python floats, one pose (lists as arrays): the formulation and the
+  certificate of :func:`tiso.solve_inverse_statics` and
+  :func:`tiso.build_inverse_statics`, nothing to compile (the QP there is
+  DAQP's);
+* on numpy "lanes", every value a vector over a batch of poses (the pose
+  axis last): the formulation and certificate of a trajectory's poses at
+  once;
+* compiled by numba (:mod:`tiso._numba`), everything, the QP included,
+  pose after pose: a control loop, a long job.
 
 So that one text serves all three, the code follows a few rules: no branch
 on a value that depends on the pose (:func:`where` selects instead, and a
 loop ends early only when :func:`every` lane is done); accumulators start
 as Python floats and never update an array element in place through a
 local name; the few operations that differ between a float and a vector
-go through the lane primitives below (:func:`where`, :func:`maximum`,
-:func:`minimum`, :func:`sqrt`, :func:`isfinite`, :func:`negate`,
-:func:`every`), which :mod:`tiso._compiled` gives numba's scalar meaning.
+go through the lane primitives (:data:`PRIMITIVES`), which
+:mod:`tiso._numba` gives numba's scalar meaning.
 
 The QP is solved on its dual: with :math:`y(z) = \mathrm{clip}(\tilde
 A^\top z, \tilde l, \tilde u)` the dual function
@@ -45,8 +47,8 @@ guess costs one factorisation (the first step of the primal-dual
 active-set method of Hintermüller, Ito and Kunisch, 2002); after that an
 Armijo line search on :math:`\theta` (the full step first) makes the
 method converge from anywhere: taken in full, the steps of that method
-can run away where few cables are free. A cable
-at a bound is exactly at it (y is z's projection), and the bound
+can run away where few cables are free. A cable at a bound is exactly
+at it (y is z's projection), and the bound
 multipliers have the right sign by construction. A dual iterate z with
 :math:`\tilde b^\top z` above the bounds' support of :math:`\tilde A^\top
 z` proves the QP infeasible (a Farkas certificate), which most infeasible
@@ -155,7 +157,7 @@ def sin(x: Any) -> Any:
     return math.sin(x) if x.__class__ is float else np.sin(x)
 
 
-#: The primitives whose compiled meaning :mod:`tiso._compiled` supplies.
+#: The primitives whose compiled meaning :mod:`tiso._numba` supplies.
 PRIMITIVES = (where, maximum, minimum, sqrt, isfinite, negate, every, some, cos, sin)
 
 
