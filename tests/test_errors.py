@@ -896,25 +896,32 @@ def test_zero_length_cable_is_pose_error(rob: tiso.Robot) -> None:
         ),
         pytest.param(
             {"tol": 0.0},
-            r"`tol` must be a number in \(0, 1e-4\], got 0\.0",
+            r"`tol` must be a number in \[1e-12, 1e-4\] \(.*\), got 0\.0",
             id="tol-zero",
         ),
         pytest.param(
-            {"tol": -1e-9}, r"`tol` must be a number in \(0, 1e-4\]", id="tol-negative"
+            {"tol": -1e-9},
+            r"`tol` must be a number in \[1e-12, 1e-4\] \(.*\)",
+            id="tol-negative",
         ),
         pytest.param(
             {"tol": 2.0},
-            r"`tol` must be a number in \(0, 1e-4\], got 2\.0",
+            r"`tol` must be a number in \[1e-12, 1e-4\] \(.*\), got 2\.0",
             id="tol-too-big",
         ),
         pytest.param(
+            {"tol": 1e-16},
+            r"`tol` must be a number in \[1e-12, 1e-4\] \(.*double precision.*\), got 1e-16",
+            id="tol-below-rounding",
+        ),
+        pytest.param(
             {"tol": NAN},
-            r"`tol` must be a number in \(0, 1e-4\], got nan",
+            r"`tol` must be a number in \[1e-12, 1e-4\] \(.*\), got nan",
             id="tol-nan",
         ),
         pytest.param(
             {"tol": "1e-9"},
-            r"`tol` must be a number in \(0, 1e-4\], got '1e-9'",
+            r"`tol` must be a number in \[1e-12, 1e-4\] \(.*\), got '1e-9'",
             id="tol-string",
         ),
         pytest.param(
@@ -972,7 +979,7 @@ def problem(rob: tiso.Robot) -> tiso.StaticsProblem:
         ),
         pytest.param(
             {"tol": 1.0},
-            r"`tol` must be a number in \(0, 1e-4\], got 1\.0",
+            r"`tol` must be a number in \[1e-12, 1e-4\] \(.*\), got 1\.0",
             id="tol-one",
         ),
         pytest.param(
@@ -1199,7 +1206,7 @@ def test_trajectory_strict_raises_with_failed_indices(rob: tiso.Robot) -> None:
         pytest.param(
             np.zeros((2, 2, 3)),
             {"tol": 5},
-            r"`tol` must be a number in \(0, 1e-4\], got 5",
+            r"`tol` must be a number in \[1e-12, 1e-4\] \(.*\), got 5",
             id="tol",
         ),
         pytest.param(

@@ -18,6 +18,7 @@ from ._version import __version__
 from .check import ModelReport, check_robot
 from .exceptions import (
     InfeasibleError,
+    LoadIgnoredWarning,
     ModelError,
     PoseError,
     ReactionsNotUniqueWarning,
@@ -72,6 +73,7 @@ __all__ = [
     "MonteCarloResult",
     "PoseCheck",
     "PoseError",
+    "LoadIgnoredWarning",
     "ReactionsNotUniqueWarning",
     "Robot",
     "SolverError",

@@ -90,7 +90,7 @@ _scalar_primitives()  # type: ignore[no-untyped-call]
 for _f in K.FUNCTIONS:
     register_jitable(_f)
 
-_solve_poses = numba.njit(cache=True, error_model="numpy")(K.solve_poses)
+_solve_poses = numba.njit(cache=True, nogil=True, error_model="numpy")(K.solve_poses)
 _READY = False
 _LOCK = threading.Lock()
 
@@ -105,8 +105,8 @@ def _compile_once(args: tuple[Any, ...]) -> None:
         note = threading.Timer(
             1.0,
             lambda: print(
-                "tiso: compiling the pose kernel (once per install, about a"
-                " minute at most)...",
+                "tiso: preparing the pose kernel (compiled once per install,"
+                " about a minute at most; loaded from numba's cache after that)...",
                 file=sys.stderr,
                 flush=True,
             ),
@@ -211,6 +211,15 @@ def _call(
         E = np.ascontiguousarray(ext.reshape(-1 if ext.ndim == 3 else 1, ext.shape[-2] * ext.shape[-1]), dtype=np.float64)  # fmt: skip
     if not (Xs.dtype == np.float64 and Xs.flags.c_contiguous):
         Xs = np.ascontiguousarray(Xs, dtype=np.float64)
+    # numba compiles the kernel once per signature, and an array's
+    # read-only flag is part of it: inputs go in read-only (as a view, so
+    # the caller's array is untouched), whatever the caller passed
+    if Xs.flags.writeable:
+        Xs = Xs.view()
+        Xs.setflags(write=False)
+    if E.flags.writeable:
+        E = E.view()
+        E.setflags(write=False)
     args = (mode, SI, SF, Xs, E, g, float(tol), int(max_steps), chain, from_poses, dense, F, B, outs)  # fmt: skip
     if not _READY:
         _compile_once(args)
@@ -219,6 +228,7 @@ def _call(
 
 
 _NO_LOADS = np.zeros((1, 0))
+_NO_LOADS.setflags(write=False)
 
 
 def _work(plan: Any) -> tuple[FloatArray, Any]:

@@ -155,3 +155,8 @@ class TrajectoryError(TensegrityError):
 
 class ReactionsNotUniqueWarning(UserWarning):
     """The reactions at pinned nodes are not unique; the minimum-norm is used."""
+
+
+class LoadIgnoredWarning(UserWarning):
+    """Forces were given on nodes of an anchored body, which holds itself:
+    they change no tension and are left out."""

@@ -792,7 +792,7 @@ def solve_forward_statics(
     u = check_rest_lengths(robot, rest_lengths)
     kappa = check_stiffness(robot, stiffness)
     n, d = robot.num_nodes, robot.dimension
-    extra = check_external_forces(external_forces, [(n, d)])
+    extra = check_external_forces(external_forces, [(n, d)], robot)
     if not (isinstance(tol, int | float) and 0 < tol < 1):
         raise ModelError(f"`tol` must be a number in (0, 1), got {tol!r}")
     if not isinstance(max_iterations, int) or max_iterations < 1:

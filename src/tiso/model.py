@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -33,7 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._typing import BoolArray, FloatArray, IntArray
-from .exceptions import ModelError, PoseError
+from .exceptions import LoadIgnoredWarning, ModelError, PoseError
 from .rotations import check_rotation_matrix, transform_from_pose, transforms_from_poses
 
 __all__ = ["Body", "Cable", "Robot", "NodeRef"]
@@ -49,11 +50,32 @@ def _check_name(value: Any, what: str) -> str:
     return value
 
 
+def as_floats(value: Any, what: str) -> FloatArray:
+    """`value` as an array of floats. Complex numbers, strings and booleans
+    raise ModelError naming `what` (numpy would drop an imaginary part or
+    read "2" as 2.0); values numpy cannot read as numbers at all (ragged
+    nesting, None) raise its TypeError or ValueError."""
+    arr = value if type(value) is np.ndarray else np.asarray(value)
+    kind = arr.dtype.kind
+    if kind in "cbUS":
+        got = (
+            repr(value)
+            if arr.size <= 6
+            else f"{type(value).__name__} of shape {arr.shape}, dtype {arr.dtype}"
+        )
+        real = "real numbers" if kind == "c" else "numbers"
+        raise ModelError(f"{what} must be {real}, got {got}")
+    floats: FloatArray = arr.astype(float, copy=False)
+    return floats
+
+
 def _check_finite_vector(
     value: Any, what: str, length: int | None = None
 ) -> FloatArray:
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = as_floats(value, what)
+    except ModelError:
+        raise
     except (TypeError, ValueError) as err:
         raise ModelError(f"{what} must be numbers, got {value!r}") from err
     if arr.ndim != 1 or (length is not None and arr.shape != (length,)):
@@ -69,6 +91,9 @@ def _check_optional_positive(
 ) -> float | None:
     if value is None:
         return None
+    if isinstance(value, bool | str | bytes | complex | np.bool_ | np.complexfloating):
+        # (float() would read True as 1 and "2" as 2: a mistake, not a mass)
+        raise ModelError(f"{what} must be a number, got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError) as err:
@@ -494,6 +519,7 @@ class Robot:
                 j = self.node_index(ref, f"loads[{ref!r}]")
                 loads[j] += _check_finite_vector(f, f"loads[{ref!r}]", d)
         set_("load_vectors", loads)
+        self.warn_anchored_loads(loads, "`loads`", stacklevel=4)
 
         if isinstance(self.pinned, str):
             raise ModelError(
@@ -581,6 +607,33 @@ class Robot:
         return 3 if self.dimension == 2 else 6
 
     # -------------------------------------------------------------- look-ups
+    def warn_anchored_loads(
+        self, forces: FloatArray, what: str, stacklevel: int = 3
+    ) -> None:
+        """Warn (:class:`LoadIgnoredWarning`, naming the nodes) where
+        `forces`, shape (..., n, d), puts a force on a node of an anchored
+        body: an anchored body holds itself, so the force changes nothing.
+        """
+        anchored = np.repeat(
+            [b.anchored for b in self.bodies], [len(b.node_names) for b in self.bodies]
+        )
+        if not anchored.any():
+            return
+        loaded = np.any(
+            forces != 0,
+            axis=tuple(i for i in range(forces.ndim) if i != forces.ndim - 2),
+        )
+        hit = np.flatnonzero(anchored & loaded)
+        if hit.size:
+            names = [f"{b.name}.{node}" for b in self.bodies for node in b.node_names]
+            warnings.warn(
+                f"{what} puts forces on nodes of anchored bodies"
+                f" {[names[int(j)] for j in hit]}: an anchored body holds itself,"
+                " so they change no tension and are left out",
+                LoadIgnoredWarning,
+                stacklevel=stacklevel,
+            )
+
     def node_index(self, ref: Any, where: str = "node") -> int:
         """Global 0-based index of a node given as ``"body.node"`` or ``(body, node)``.
 
@@ -668,7 +721,9 @@ class Robot:
             entries = [poses.get(b.name, np.zeros(p)) for b in self.bodies]
         else:
             try:
-                arr = np.asarray(poses, dtype=float)
+                arr = as_floats(poses, f"`{name}`")
+            except ModelError:
+                raise
             except (TypeError, ValueError):
                 arr = None
             if arr is not None and arr.shape == (nb * p,):
@@ -701,7 +756,9 @@ class Robot:
             ):
                 entry = _transform_from_pair(entry, d, where)
             try:
-                e = np.asarray(entry, dtype=float)
+                e = as_floats(entry, where)
+            except ModelError:
+                raise
             except (TypeError, ValueError) as err:
                 raise ModelError(f"{where} must be numbers, got {entry!r}") from err
             if not np.all(np.isfinite(e)):

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -20,7 +20,7 @@ import numpy as np
 from . import kernel as K
 from ._typing import FloatArray, IntArray
 from .exceptions import ModelError
-from .model import Robot
+from .model import Robot, as_floats
 
 __all__ = [
     "MOMENT_REFERENCES",
@@ -78,6 +78,15 @@ class Plan:
     scratch: list[Any] = field(default_factory=list, repr=False)
     notes: dict[Any, Any] = field(default_factory=dict, repr=False)
     labels: dict[bytes, tuple[str, ...]] = field(default_factory=dict, repr=False)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The fields (for a worker process): neither the work space nor
+        what is derived, which the worker makes as the parent did (so that
+        its arrays have the same flags, and the compiled kernel the same
+        signature)."""
+        state = {f.name: getattr(self, f.name) for f in fields(self)}
+        state.update(scratch=[], notes={}, labels={})
+        return state
 
     @functools.cached_property
     def num_cables(self) -> int:
@@ -163,12 +172,24 @@ def per_cable(
     if value is None:
         return np.full(s, default)
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = as_floats(value, f"`{name}`")
+    except ModelError:
+        if np.iscomplexobj(value):
+            raise
+        raise ModelError(
+            f"`{name}` must be a number or shape ({s},), got {value!r}"
+        ) from None
     except (TypeError, ValueError) as err:
         raise ModelError(
             f"`{name}` must be a number or shape ({s},), got {value!r}"
         ) from err
     if arr.ndim == 0:
+        if np.isnan(arr) and allow_nan:
+            raise ModelError(
+                f"`{name}` must be a number or None (no bound), got nan (NaN is"
+                f" allowed only inside an array of shape ({s},), where it leaves"
+                " that cable without the bound)"
+            )
         arr = np.full(s, float(arr))
     if arr.shape != (s,):
         raise ModelError(

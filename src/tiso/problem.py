@@ -43,7 +43,7 @@ from .exceptions import (
     PoseError,
     ReactionsNotUniqueWarning,
 )
-from .model import Robot
+from .model import Robot, as_floats
 from .plan import UPPER_SOURCES, Plan, plan_for
 
 __all__ = [
@@ -128,13 +128,16 @@ class StaticsProblem:
 
 
 def check_external_forces(
-    value: Any, shapes: list[tuple[int, ...]]
+    value: Any, shapes: list[tuple[int, ...]], robot: Robot | None = None
 ) -> FloatArray | None:
-    """Validate extra nodal forces (N): numbers, one of `shapes`, finite."""
+    """Validate extra nodal forces (N): numbers, one of `shapes`, finite;
+    warn where they fall on an anchored body of `robot`."""
     if value is None:
         return None
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = as_floats(value, "`external_forces`")
+    except ModelError:
+        raise
     except (TypeError, ValueError) as err:
         raise ModelError(f"`external_forces` must be numbers, got {value!r}") from err
     if arr.shape not in shapes:
@@ -142,6 +145,8 @@ def check_external_forces(
         raise ModelError(f"`external_forces` must have shape {want}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ModelError("`external_forces` must be finite")
+    if robot is not None:
+        robot.warn_anchored_loads(arr, "`external_forces`", stacklevel=4)
     return arr
 
 
@@ -211,7 +216,9 @@ def build_inverse_statics(
         moment_reference=moment_reference,
     )
     X = robot.node_coordinates(pose)
-    extra = check_external_forces(external_forces, [(robot.num_nodes, robot.dimension)])
+    extra = check_external_forces(
+        external_forces, [(robot.num_nodes, robot.dimension)], robot
+    )
     return formulated_problem(plan, X, extra, sparse=sparse, t0=t0)
 
 

@@ -31,7 +31,7 @@ from ._typing import FloatArray
 from .diagnosis import Diagnosis, diagnose
 from .engine import formulate_pose, use_compiled
 from .exceptions import InfeasibleError, ModelError, SolverError
-from .model import Robot
+from .model import Robot, as_floats
 from .plan import ACTIVE_LABELS, Plan, plan_for, problem_rows
 from .problem import (
     SPARSE_MIN_CABLES,
@@ -59,16 +59,27 @@ DENSE_FALLBACK_CABLES = 1500
 
 
 # ----------------------------------------------------------------- arguments
+#: The tolerances a certificate can be asked for (as the message says): below TOL_MIN, rounding
+#: in double precision (the bounds are met to 1e-12 of a cable's size)
+#: decides, not the solver; above TOL_MAX an answer is no longer exact.
+TOL_MIN, TOL_MAX = 1e-12, 1e-4
+
+
 def check_tol(tol: Any) -> float:
-    """`tol` as a float in (0, 1e-4]; ModelError otherwise."""
-    if type(tol) is float and 0 < tol <= 1e-4:
+    """`tol` as a float in [:data:`TOL_MIN`, :data:`TOL_MAX`]; ModelError
+    otherwise."""
+    if type(tol) is float and TOL_MIN <= tol <= TOL_MAX:
         return tol
     try:
-        ok = 0 < float(tol) <= 1e-4
+        ok = TOL_MIN <= float(tol) <= TOL_MAX
     except (TypeError, ValueError):
         ok = False
     if not ok or isinstance(tol, bool | str):
-        raise ModelError(f"`tol` must be a number in (0, 1e-4], got {tol!r}")
+        raise ModelError(
+            "`tol` must be a number in [1e-12, 1e-4] (the"
+            f" tolerances an answer can be certified to in double precision;"
+            f" default 1e-9), got {tol!r}"
+        )
     return float(tol)
 
 
@@ -150,6 +161,13 @@ class Pose:
             else compiled[1]
         )
         self._problem = problem
+        # the least tol an answer inside the bounds has met (for a message
+        # when none meets the tol asked for)
+        self.reached = float("inf")
+
+    def _reached(self, eq: float, viol: float, stat: float) -> None:
+        if viol <= K.ROUNDING and np.isfinite(eq) and np.isfinite(stat):
+            self.reached = min(self.reached, max(float(eq), float(stat)))
 
     @property
     def problem(self) -> StaticsProblem:
@@ -223,6 +241,7 @@ class Pose:
                 self.SI, WE[K.SV], WM[K.BS], WM[K.ZERO], WS[K.LOS], WS[K.UPS],
                 WS[K.Y], Py, lam, tol, WS, WM,
             )  # fmt: skip
+            self._reached(eq, viol, stat)
             if passed or attempt or S.num_cables > LEAST_SQUARES_MAX_CABLES:
                 break
             recovered = multipliers_by_least_squares(
@@ -256,6 +275,8 @@ class Pose:
             WS[K.YT][:s] = S.P @ y
         flat, row = self.compiled[2], self.out
         _numba.certify(self.plan, flat, row, tol, S.P is None)
+        o = 6 * s + self.plan.num_rows
+        self._reached(row[o + K.EQ_RES], row[o + K.BOUND_VIOL], row[o + K.STATIONARITY])
         return bool(row[6 * s + self.plan.num_rows + K.STATUS] == K.OK)
 
     def newton(self, guess: Any, tol: float, S: Scaled) -> Result:
@@ -412,7 +433,7 @@ def solve_pose(
     if found is not None:
         raise infeasible_error(pose.problem, found)
     pose.out[o + K.STATUS] = float(K.UNSOLVED)
-    raise SolverError(f"no solver returned a verified solution ({'; '.join(notes)})")
+    raise SolverError(unsolved_message(notes, pose.reached, tol))
 
 
 class _Rows:
@@ -536,6 +557,27 @@ def active_labels(plan: Any, codes: FloatArray) -> tuple[str, ...]:
 
 
 # ------------------------------------------------------------------ the API
+def unsolved_message(notes: list[str], reached: float, tol: float) -> str:
+    """Why no answer was returned, and what to try: where an answer met
+    the certificate to a looser tolerance than `tol`, that tolerance."""
+    text = f"no solver returned a verified solution ({'; '.join(notes)})"
+    if tol < reached <= 1e-4:
+        text += (
+            f"; the best answer inside the bounds meets equilibrium and"
+            f" optimality to {reached:.1e} but not to tol={tol:g}: rounding in"
+            f" double precision limits how exactly this pose can be solved;"
+            f" pass tol >= {_round_up(reached):g}"
+        )
+    elif tol < 1e-9 and reached == float("inf"):
+        text += f"; tol={tol:g} is tighter than the default 1e-9, which may be reached"
+    return text
+
+
+def _round_up(x: float) -> float:
+    """The power of ten at or above `x`."""
+    return float(10.0 ** np.ceil(np.log10(x)))
+
+
 def solve_problem(
     problem: StaticsProblem,
     *,
@@ -667,7 +709,9 @@ def solve_inverse_statics(
         if sol is not None:
             return sol
     X = robot.node_coordinates(pose)
-    extra = check_external_forces(external_forces, [(robot.num_nodes, robot.dimension)])
+    extra = check_external_forces(
+        external_forces, [(robot.num_nodes, robot.dimension)], robot
+    )
     codes = warm_codes(warm_start, robot.num_cables)
     one = formulated_pose(plan, X, extra, large=large, compiled=compiled, t0=t0)
     return solve_pose(
@@ -726,7 +770,9 @@ def _compiled_pose(
         if isinstance(pose, Mapping):
             return None
         try:
-            vector = np.asarray(pose, dtype=float)
+            vector = as_floats(pose, "`pose`")
+        except ModelError:
+            raise
         except (TypeError, ValueError):
             return None
         if vector.size != shape[0] * shape[1] or vector.ndim not in (1, 2):
@@ -738,7 +784,7 @@ def _compiled_pose(
         None
         if external_forces is None
         else check_external_forces(
-            external_forces, [(robot.num_nodes, robot.dimension)]
+            external_forces, [(robot.num_nodes, robot.dimension)], robot
         )
     )
     codes = warm_codes(warm_start, robot.num_cables)

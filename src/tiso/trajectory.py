@@ -41,7 +41,7 @@ from .exceptions import (
     SolverError,
     TrajectoryError,
 )
-from .model import Robot
+from .model import Robot, as_floats
 from .plan import ACTIVE_LABELS, Plan, plan_for
 from .problem import (
     SPARSE_MIN_CABLES,
@@ -134,7 +134,9 @@ def _coordinates(robot: Robot, poses: Any, items: list[Any]) -> FloatArray:
         isinstance(poses, Sequence) and not isinstance(poses[0], Mapping)
     ):
         try:
-            arr = np.asarray(poses, dtype=float)
+            arr = as_floats(poses, "`poses`")
+        except ModelError:
+            raise
         except (TypeError, ValueError):
             arr = None
     if arr is not None and arr.ndim == 2 and arr.shape[1] == nb * p:
@@ -157,7 +159,7 @@ def batch_coordinates(robot: Robot, poses: FloatArray) -> FloatArray:
     poses : ndarray, shape (T, num_bodies, 3|6)
         Finite pose vectors, R = Rz Ry Rx as for one pose.
     """
-    arr = np.asarray(poses, dtype=float)
+    arr = as_floats(poses, "`poses`")
     want = (robot.num_bodies, robot.pose_size)
     if arr.ndim != 3 or arr.shape[1:] != want:
         raise ModelError(
@@ -408,7 +410,7 @@ def solve_trajectory(
         )
     T = len(items)
     n, d, s = robot.num_nodes, robot.dimension, robot.num_cables
-    ext = check_external_forces(external_forces, [(n, d), (T, n, d)])
+    ext = check_external_forces(external_forces, [(n, d), (T, n, d)], robot)
     solver = check_solver(solver)
     tol = check_tol(tol)
     time_limit = check_time_limit(time_limit)
@@ -465,12 +467,20 @@ def _solve_parallel(
     args: tuple[Any, ...],
     chunks: list[tuple[int, int]],
 ) -> tuple[_Outcome, int]:
-    """Solve contiguous parts of the trajectory in worker processes."""
-    from concurrent.futures import ProcessPoolExecutor
+    """Solve contiguous parts of the trajectory in workers: threads where
+    the compiled kernel solves the poses (it runs without the GIL, so
+    threads start at once and share the compiled code), processes
+    elsewhere."""
+    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
     jobs = [(plan, X[a:b], _forces_at(ext, slice(a, b)), args) for a, b in chunks]
-    with ProcessPoolExecutor(max_workers=len(chunks)) as pool:
-        parts = list(pool.map(_solve_chunk, jobs))
+    solver, _, _, _, batch, compiled = args
+    if batch and compiled and solver in ("auto", "active-set"):
+        with ThreadPoolExecutor(max_workers=len(chunks)) as threads:
+            parts = list(threads.map(_solve_chunk_here, jobs))
+    else:
+        with ProcessPoolExecutor(max_workers=len(chunks)) as pool:
+            parts = list(pool.map(_solve_chunk, jobs))
     offsets = [a for a, _ in chunks]
     errors: dict[int, InfeasibleError] = {}
     for (part, _), a in zip(parts, offsets, strict=True):
@@ -487,6 +497,16 @@ def _solve_parallel(
             solver=[v for p, _ in parts for v in p.solver],
         ),
         sum(k for _, k in parts),
+    )
+
+
+def _solve_chunk_here(job: tuple[Any, ...]) -> tuple[_Outcome, int]:
+    """A worker thread's part (warnings are the caller's: the filters are
+    process-wide)."""
+    plan, X, ext, args = job
+    solver, tol, time_limit, warm_start, batch, compiled = args
+    return _solve_range(
+        plan, X, ext, solver, tol, time_limit, warm_start, batch, compiled, None
     )
 
 
