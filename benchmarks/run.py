@@ -2,14 +2,18 @@
 
 Run::
 
-    python benchmarks/run.py [--quick] [--out benchmarks/] [--only SECTION,...]
-                             [--cap SECONDS]
+    python benchmarks/run.py [--quick [--compiled]] [--out benchmarks/]
+                             [--only SECTION,...] [--cap SECONDS]
 
 It times, on the same problems and in one run:
 
-* tiso's public API (``solve_inverse_statics`` per pose; ``solve_trajectory``
-  for trajectories, with ``workers=1`` on one core and, if tiso has a
-  ``workers`` argument, with every core);
+* tiso's public API: a control loop (``solve_inverse_statics(robot, pose,
+  **options, compiled=True, warm_start=sol)``, each call from the solution
+  of the call before), the same without the warm start, the same with every
+  field of the solution and its problem read, and the default (numpy) route;
+  robots of 200 cables or more (sparse) by the call as it is;
+  ``solve_trajectory`` on the compiled route (``compiled=True``) and on the
+  default route, with ``workers=1`` on one core and with every core;
 * the floor: DAQP called directly on matrices built, scaled and row-reduced
   before the clock starts (``daqp.solve`` with H = I after scaling, equality
   rows of sense 5), and Clarabel the same way on sparse matrices;
@@ -17,6 +21,9 @@ It times, on the same problems and in one run:
   p_b at every pose (construction counted), and a variant that compiles a
   problem of Parameters once and only sets their values per pose;
 * scipy (SLSQP, trust-constr) where the problem is small.
+
+The compiled kernel is loaded (or compiled, once per install) in this
+process before any timing, so no timed call pays for it.
 
 For every method it reports the median time per pose (median over repeats,
 after a warm-up, then median over poses; a repeat of a call faster than
@@ -33,6 +40,10 @@ Sections (``--only``): ``examples`` (the nine built-in examples), ``chains``
 with T = 1000 and 10000), ``infeasible`` (poses with no valid tensions). A run
 with ``--only`` keeps the other sections of an earlier ``results.json`` in
 ``--out`` and rewrites ``results.md``, ``results.json`` and ``scaling.png``.
+
+``--quick`` runs tiny sizes and compiles nothing: the compiled-route
+methods are recorded as skipped (``--compiled`` times them too, compiling
+the kernel first where this install has not).
 
 Every measurement runs in a forked copy of this process (warm-up and timing
 both happen there), so one that overruns its cap is killed and reported as
@@ -69,6 +80,7 @@ import numpy as np
 import scipy.sparse as sp
 
 import tiso
+import tiso.problem
 from tiso.robots.chain import chain_example
 
 SECTIONS = ("examples", "chains", "trajectories", "infeasible")
@@ -79,12 +91,14 @@ MEMORY_LIMIT = int(0.75 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES
 #: largest dense matrices (bytes) handed to a dense solver
 DENSE_LIMIT = 4e9
 HAS_WORKERS = "workers" in inspect.signature(tiso.solve_trajectory).parameters
-try:  # older commits have no compiled path
-    import tiso._compiled
-
-    HAS_FORGET = hasattr(tiso._compiled, "forget")
-except ImportError:
-    HAS_FORGET = False
+#: whether this tiso's public functions take `compiled` (older commits do not)
+HAS_COMPILED = (
+    "compiled" in inspect.signature(tiso.solve_inverse_statics).parameters
+    and "compiled" in inspect.signature(tiso.solve_trajectory).parameters
+)
+#: robots of this many cables or more are solved sparse: their public-API
+#: call is timed as it is (no compiled single pose, no warm start)
+SPARSE_MIN_CABLES = int(getattr(tiso.problem, "SPARSE_MIN_CABLES", 200))
 ALL_CORES = len(os.sched_getaffinity(0))
 ONE_CORE = {min(os.sched_getaffinity(0))}
 
@@ -336,43 +350,52 @@ class Method:
     needs_problem: bool = True
     dense_bytes: Any = None  # callable(s, rows) -> bytes of dense matrices
     options: dict[str, Any] = field(default_factory=dict)
+    # tiso's public API: keyword arguments of every call, whether each call
+    # starts from the solution of the call before (warm_start=), whether
+    # every field of the solution and of its problem is read after it
+    call: dict[str, Any] = field(default_factory=dict)
+    warm: bool = False
+    read_all: bool = False
+    #: runs on the compiled route (left out of --quick unless --compiled)
+    compiled: bool = False
+    #: per-process state of the timed calls (the last solution)
+    state: dict[str, Any] = field(default_factory=dict)
 
     def prepare(self, case: Case, pose: Any, problem: Any) -> Any:
         return PREPARE[self.label](self, case, pose, problem)
 
-    def solve(self, prepared: Any) -> tuple[str, np.ndarray | None, str]:
+    def solve(self, prepared: Any) -> tuple[str, np.ndarray | None, Any]:
         return SOLVE[self.label](self, prepared)
 
 
 # ---- tiso
 def _tiso_prepare(m: Method, case: Case, pose: Any, problem: Any) -> Any:
-    return case.robot, pose, case.options
+    return case.robot, pose, {**case.options, **m.call}
 
 
-def _tiso_solve(
-    m: Method, prep: Any, read_all: bool = False
-) -> tuple[str, np.ndarray | None, str]:
+def _tiso_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, Any]:
+    """One public-API call; with `m.warm` started from the call before's
+    solution (a control loop: the same pose again, or the previous pose)."""
     robot, pose, options = prep
     try:
-        sol = tiso.solve_inverse_statics(robot, pose, **options)
+        if m.warm:
+            sol = tiso.solve_inverse_statics(
+                robot, pose, **options, warm_start=m.state.get("last")
+            )
+            m.state["last"] = sol
+        else:
+            sol = tiso.solve_inverse_statics(robot, pose, **options)
     except tiso.InfeasibleError as err:
-        return "infeasible", None, err.kind
+        # its kind is read after the clock stops: on the compiled route the
+        # explanation is made only when it is first read
+        return "infeasible", None, lambda err=err: err.kind
     except tiso.SolverError as err:
         return "error", None, str(err)[:120]
-    if read_all:  # every field of the solution and of its problem
+    if m.read_all:  # every field of the solution and of its problem
         for obj in (sol, sol.problem):
             for f in dataclasses.fields(obj):
                 getattr(obj, f.name)
     return "optimal", sol.force_densities, sol.solver
-
-
-def _tiso_all_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, str]:
-    return _tiso_solve(m, prep, read_all=True)
-
-
-def _tiso_cold_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, str]:
-    tiso._compiled.forget(prep[0])  # no active bounds remembered from a call before
-    return _tiso_solve(m, prep)
 
 
 def _tiso_problem_prepare(m: Method, case: Case, pose: Any, problem: Any) -> Any:
@@ -383,7 +406,7 @@ def _tiso_problem_solve(m: Method, problem: Any) -> tuple[str, np.ndarray | None
     try:
         sol = tiso.solve_problem(problem)
     except tiso.InfeasibleError as err:
-        return "infeasible", None, err.kind
+        return "infeasible", None, lambda err=err: err.kind
     except tiso.SolverError as err:
         return "error", None, str(err)[:120]
     return "optimal", sol.force_densities, sol.solver
@@ -513,11 +536,11 @@ class _ParamProblem:
 
 def _cvxpy_param_prepare(m: Method, case: Case, pose: Any, problem: Any) -> Any:
     key = id(case)
-    pp = m.options.setdefault("_compiled", {}).get(key)
+    pp = m.state.setdefault("param_problems", {}).get(key)
     up = np.flatnonzero(np.isfinite(problem.upper))
     if pp is None or not np.array_equal(pp.up, up):
         pp = _ParamProblem(problem)
-        m.options["_compiled"][key] = pp
+        m.state["param_problems"][key] = pp
     return pp, problem
 
 
@@ -577,10 +600,20 @@ def _scipy_solve(m: Method, problem: Any) -> tuple[str, np.ndarray | None, str]:
     return "failed", np.asarray(res.x, dtype=float), str(res.message)[:60]
 
 
+#: the tiso methods: label -> (call keywords, warm start, every field read, compiled)
+TISO_METHODS: dict[str, tuple[dict[str, Any], bool, bool, bool]] = {
+    # a control loop: compiled, each call from the solution of the call before
+    "tiso (public API)": ({"compiled": True}, True, False, True),
+    "tiso (public API, cold start)": ({"compiled": True}, False, False, True),
+    "tiso (public API, every field read)": ({"compiled": True}, True, True, True),
+    # what a user gets without asking for the compiled route
+    "tiso (numpy route)": ({}, False, False, False),
+    # trajectories, pose by pose: the control loop, and the default route
+    "tiso per pose (compiled, warm start)": ({"compiled": True}, True, False, True),
+    "tiso per pose (numpy route)": ({}, False, False, False),
+}
 PREPARE = {
-    "tiso (public API)": _tiso_prepare,
-    "tiso (public API, cold start)": _tiso_prepare,
-    "tiso (public API, every field read)": _tiso_prepare,
+    **{label: _tiso_prepare for label in TISO_METHODS},
     "tiso solve_problem (prebuilt)": _tiso_problem_prepare,
     "daqp (prebuilt, floor)": _daqp_prepare,
     "clarabel (prebuilt, sparse)": _clarabel_prepare,
@@ -588,12 +621,9 @@ PREPARE = {
     "cvxpy+clarabel (Parameters)": _cvxpy_param_prepare,
     "scipy SLSQP": _scipy_prepare,
     "scipy trust-constr": _scipy_prepare,
-    "tiso per pose (solve_inverse_statics)": _tiso_prepare,
 }
 SOLVE = {
-    "tiso (public API)": _tiso_solve,
-    "tiso (public API, cold start)": _tiso_cold_solve,
-    "tiso (public API, every field read)": _tiso_all_solve,
+    **{label: _tiso_solve for label in TISO_METHODS},
     "tiso solve_problem (prebuilt)": _tiso_problem_solve,
     "daqp (prebuilt, floor)": _daqp_solve,
     "clarabel (prebuilt, sparse)": _clarabel_solve,
@@ -601,8 +631,36 @@ SOLVE = {
     "cvxpy+clarabel (Parameters)": _cvxpy_param_solve,
     "scipy SLSQP": _scipy_solve,
     "scipy trust-constr": _scipy_solve,
-    "tiso per pose (solve_inverse_statics)": _tiso_solve,
 }
+
+
+def tiso_method(label: str, plain: bool = False, **kw: Any) -> Method:
+    """One of :data:`TISO_METHODS` as a Method; `plain`: the call as it is
+    (no `compiled`, no warm start), for robots solved sparse."""
+    call, warm, read_all, compiled = TISO_METHODS[label]
+    if plain:
+        call, warm, compiled = {}, False, False
+    return Method(
+        label,
+        "tiso",
+        needs_problem=False,
+        call=dict(call),
+        warm=warm,
+        read_all=read_all,
+        compiled=compiled,
+        **kw,
+    )
+
+
+def baseline_method(case: Case, with_compiled: bool) -> Method:
+    """The tiso method the others are compared with on a single-pose case:
+    the control loop, the sparse public API for large robots, or (the
+    compiled route left out) the numpy route."""
+    if case.s >= SPARSE_MIN_CABLES:
+        return tiso_method("tiso (public API)", plain=True)
+    if with_compiled:
+        return tiso_method("tiso (public API)")
+    return tiso_method("tiso (numpy route)")
 
 
 def methods_for(case: Case, cap: float, quick: bool) -> list[Method]:
@@ -615,25 +673,23 @@ def methods_for(case: Case, cap: float, quick: bool) -> list[Method]:
         m.append(
             Method("tiso solve_trajectory", "tiso-trajectory", needs_problem=False)
         )
+        m.append(tiso_method("tiso per pose (compiled, warm start)"))
+        # the default single-pose route on a sample: the independent
+        # reference at those poses (it comes after, so its answers are kept)
         m.append(
-            Method(
-                "tiso per pose (solve_inverse_statics)",
-                "tiso",
-                needs_problem=False,
+            tiso_method(
+                "tiso per pose (numpy route)", sample=None if quick else 10 * few
             )
         )
+    elif case.s >= SPARSE_MIN_CABLES:  # sparse: the public API as it is
+        m.append(tiso_method("tiso (public API)", plain=True))
     else:
-        m.append(Method("tiso (public API)", "tiso", needs_problem=False))
-        if HAS_FORGET:
-            m.append(
-                Method("tiso (public API, cold start)", "tiso", needs_problem=False)
-            )
-        if case.s <= 100:  # what a lazily built problem costs when it is read
-            m.append(
-                Method(
-                    "tiso (public API, every field read)", "tiso", needs_problem=False
-                )
-            )
+        m.append(tiso_method("tiso (public API)"))
+        m.append(tiso_method("tiso (public API, cold start)"))
+        if case.s <= 100:  # what a deferred problem costs when it is read
+            m.append(tiso_method("tiso (public API, every field read)"))
+        m.append(tiso_method("tiso (numpy route)"))
+    if not case.trajectory:
         m.append(Method("tiso solve_problem (prebuilt)", "tiso"))
     m += [
         Method(
@@ -823,27 +879,41 @@ def _timing_body(
         notes.append(note)
         if time.perf_counter() - t_start > cap and j + 1 < len(prepared):
             break
+    # notes made only when read (an infeasible pose's kind), now the clock is off
+    notes = [nt() if callable(nt) else nt for nt in notes]
     return {"times": times, "status": status, "q": qs, "notes": notes}
 
 
-def _trajectory_body(case: Case, workers: int | None, cap: float) -> dict[str, Any]:
-    """Inside the child: solve_trajectory over every pose, repeated within the cap."""
+def _trajectory_body(
+    case: Case, workers: int | None, compiled: bool | None, cap: float
+) -> dict[str, Any]:
+    """Inside the child: solve_trajectory over every pose, repeated within the
+    cap, after an untimed warm-up on 10 poses (which loads the compiled
+    kernel on the compiled route: its compile is not timed)."""
     kw = dict(case.options)
     if workers is not None:
         kw["workers"] = workers
+    if compiled is not None:
+        kw["compiled"] = compiled
     tiso.solve_trajectory(case.robot, case.poses[: min(10, case.num_poses)], **kw)
     runs: list[float] = []
+    setup: list[float] = []
+    solve: list[float] = []
     t_start = time.perf_counter()
     traj = None
     while True:
         t0 = time.perf_counter()
         traj = tiso.solve_trajectory(case.robot, case.poses, **kw)
         runs.append(time.perf_counter() - t0)
+        setup.append(float(getattr(traj, "setup_time", float("nan"))))
+        solve.append(float(traj.solve_time))
         spent = time.perf_counter() - t_start
         if len(runs) >= 3 or spent + runs[-1] > cap:
             break
     return {
         "runs": runs,
+        "setup_time": setup,
+        "solve_time": solve,
         "status": list(traj.status),
         "q": np.asarray(traj.force_densities),
     }
@@ -956,21 +1026,41 @@ def _summarise(
     return rec
 
 
+#: why a compiled method was not run
+COMPILED_LEFT_OUT = (
+    "compiled route left out of --quick (its first use after an install"
+    " compiles the kernel, up to a minute); --compiled includes it"
+)
+NO_COMPILED_ARGUMENT = "this tiso has no `compiled` argument"
+
+
 def run_case(
-    case: Case, cap: float, quick: bool, history: dict[Any, Any], log: Any
+    case: Case,
+    cap: float,
+    quick: bool,
+    history: dict[Any, Any],
+    log: Any,
+    with_compiled: bool = True,
 ) -> list[dict[str, Any]]:
-    """Time every method on one case; records in the order timed."""
+    """Time every method on one case; records in the order timed.
+
+    `with_compiled` False: the methods on the compiled route are recorded as
+    skipped (a --quick run compiles nothing)."""
     records: list[dict[str, Any]] = []
     ref: dict[int, np.ndarray] = {}
     problems: list[Any] | None = None
     built_reason = ""
     hard = cap + max(30.0, 0.5 * cap)
     rows = None
+    left_out = NO_COMPILED_ARGUMENT if not HAS_COMPILED else COMPILED_LEFT_OUT
     for m in methods_for(case, cap, quick):
         cores = m.cores or case.cores
         cpus = ONE_CORE if cores == "1" else None
         key = (case.section, m.label, case.name.split("-")[0], case.trajectory)
         # ---- skips, never silent
+        if m.compiled and not (with_compiled and HAS_COMPILED):
+            records.append(_record(case, m.label, state="skipped", note=left_out))
+            continue
         if m.max_s is not None and case.s > m.max_s:
             records.append(
                 _record(
@@ -1033,24 +1123,34 @@ def run_case(
                 continue
         t_run = time.perf_counter()
         if m.kind == "tiso-trajectory":
-            variants = [(1, "1")]
+            workers_ = [(1, "1")]
             if HAS_WORKERS and ALL_CORES > 1:
-                variants.append((ALL_CORES, "all"))
-            for workers, vcores in variants:
-                label = (
-                    f"tiso solve_trajectory (workers={workers})"
-                    if HAS_WORKERS
-                    else "tiso solve_trajectory (no workers argument)"
-                )
-                out = run_capped(
-                    lambda w=workers: _trajectory_body(
-                        case, w if HAS_WORKERS else None, cap
-                    ),
-                    hard,
-                    ONE_CORE if vcores == "1" else None,
-                )
-                records.append(_trajectory_record(case, label, out, vcores, problems))
-                log(f"  {label}: {_brief(records[-1])}")
+                workers_.append((ALL_CORES, "all"))
+            for route, compiled in (("compiled=True", True), ("default route", None)):
+                for workers, vcores in workers_:
+                    label = trajectory_label(route, workers)
+                    if compiled and not (with_compiled and HAS_COMPILED):
+                        records.append(
+                            _record(
+                                case,
+                                label,
+                                cores=vcores,
+                                state="skipped",
+                                note=left_out,
+                            )
+                        )
+                        continue
+                    out = run_capped(
+                        lambda w=workers, c=compiled: _trajectory_body(
+                            case, w if HAS_WORKERS else None, c, cap
+                        ),
+                        hard,
+                        ONE_CORE if vcores == "1" else None,
+                    )
+                    records.append(
+                        _trajectory_record(case, label, out, vcores, problems)
+                    )
+                    log(f"  {label}: {_brief(records[-1])}")
             continue
         idx = _sample(case.num_poses, m.sample)
         est = history.get(("est", case.name))
@@ -1091,21 +1191,15 @@ def run_case(
         if case.section == "chains":
             history[key] = (case.s, rec["median_s"])
         log(f"  {m.label}: {_brief(rec)} ({time.perf_counter() - t_run:.1f} s)")
-    # ratios to tiso
-    base = next(
-        (
-            r
-            for r in records
-            if r["method"]
-            in (
-                "tiso (public API)",
-                "tiso solve_trajectory (workers=1)",
-                "tiso solve_trajectory (no workers argument)",
-            )
-            and r.get("median_s")
-        ),
-        None,
-    )
+    # ratios to tiso: the control loop (or trajectory) compiled, else the
+    # default route
+    base = None
+    for label in BASELINES:
+        base = next(
+            (r for r in records if r["method"] == label and r.get("median_s")), None
+        )
+        if base is not None:
+            break
     for r in records:
         r["rows"] = rows
         if base is not None and r.get("median_s"):
@@ -1113,16 +1207,36 @@ def run_case(
     if case.trajectory:
         _trajectory_accuracy(case, records, ref, problems)
     if case.expect == "infeasible" and case.feasible_options is not None:
-        records.append(_feasible_twin(case, cap, hard, log))
+        m = baseline_method(case, with_compiled and HAS_COMPILED)
+        records.append(_feasible_twin(case, m, cap, hard, log))
     return records
 
 
-def _feasible_twin(case: Case, cap: float, hard: float, log: Any) -> dict[str, Any]:
-    """tiso on the same poses with the limit removed: the infeasible case's yardstick."""
+def trajectory_label(route: str, workers: int) -> str:
+    """The method label of solve_trajectory on a route ("compiled=True" or
+    "default route") with a number of workers."""
+    if not HAS_WORKERS:
+        return f"tiso solve_trajectory ({route}, no workers argument)"
+    return f"tiso solve_trajectory ({route}, workers={workers})"
+
+
+#: the methods that others are compared with (× tiso), first found
+BASELINES = (
+    "tiso (public API)",
+    trajectory_label("compiled=True", 1),
+    "tiso (numpy route)",
+    trajectory_label("default route", 1),
+)
+
+
+def _feasible_twin(
+    case: Case, m: Method, cap: float, hard: float, log: Any
+) -> dict[str, Any]:
+    """tiso (method `m`) on the same poses with the limit removed: the
+    infeasible case's yardstick."""
     twin = Case(
         case.section, case.name, case.robot, case.poses, case.feasible_options or {}
     )
-    m = Method("tiso (public API)", "tiso", needs_problem=False)
     idx = np.arange(case.num_poses)
     out = run_capped(
         lambda: _timing_body(m, twin, idx, None, _reps(None, False), cap),
@@ -1139,7 +1253,7 @@ def _feasible_twin(case: Case, cap: float, hard: float, log: Any) -> dict[str, A
         timed_poses=len(times),
         median_s=statistics.median(times),
         status_right=f"{sum(s == 'optimal' for s in out['value']['status'])}/{len(times)}",
-        note="yardstick: status right = optimal",
+        note=f"yardstick, timed as {m.label}: status right = optimal",
     )
     log(f"  {label}: {_brief(rec)}")
     return rec
@@ -1166,9 +1280,28 @@ def _trajectory_record(
         status_right=f"{right}/{case.num_poses}",
         peak_rss_mb=out.get("peak_rss_mb"),
         extra_rss_mb=out.get("extra_rss_mb"),
+        setup_s=_median_or_none(v.get("setup_time")),
+        solve_s=_median_or_none(v.get("solve_time")),
         _q=v["q"],
-        note=f"median of {len(v['runs'])} runs of the whole trajectory",
+        note=f"median of {len(v['runs'])} runs of the whole trajectory"
+        + _setup_note(v),
     )
+
+
+def _median_or_none(xs: list[float] | None) -> float | None:
+    xs = [x for x in xs or () if np.isfinite(x)]
+    return statistics.median(xs) if xs else None
+
+
+def _setup_note(v: dict[str, Any]) -> str:
+    """TrajectorySolution.setup_time apart from solve_time, where recorded."""
+    setup, solve = (
+        _median_or_none(v.get("setup_time")),
+        _median_or_none(v.get("solve_time")),
+    )
+    if setup is None or solve is None:
+        return ""
+    return f" (setup_time {_fmt_time(setup)}, solve_time {_fmt_time(solve)})"
 
 
 def _trajectory_accuracy(
@@ -1289,6 +1422,19 @@ def _src_digest(package: Path) -> str:
     return h.hexdigest()[:10]
 
 
+def ready_compiled() -> None:
+    """Load (or compile) the compiled kernel in this process, for every way
+    the harness calls it, so that the forked children inherit it: a
+    trajectory (poses as node coordinates) and single poses given as
+    read-only arrays (the examples' poses) and as writable ones (numba
+    compiles each of these once per install)."""
+    ex = tiso.load_example("quadruped-bending")
+    pose = np.asarray(ex.poses[0])
+    for p in (pose, np.array(pose)):
+        tiso.solve_inverse_statics(ex.robot, p, **ex.options, compiled=True)
+    tiso.solve_trajectory(ex.robot, ex.poses[:2], **ex.options, compiled=True)
+
+
 def preload_tiso() -> None:
     """Import every tiso module now, so that all workers run the same code."""
     import importlib
@@ -1313,54 +1459,75 @@ def _find(
 
 
 def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The targets of issue 5, item 5: measured value and met / missed."""
+    """The targets of issue 14, item 6: measured value and met / missed
+    (or "reported": measured, with no target)."""
     out: list[dict[str, Any]] = []
 
-    def add(target: str, measured: str, met: bool | None) -> None:
+    def add(target: str, measured: str, met: bool | str | None) -> None:
         out.append(
             {
                 "target": target,
                 "measured": measured,
-                "met": "not measured" if met is None else ("met" if met else "missed"),
+                "met": met
+                if isinstance(met, str)
+                else ("not measured" if met is None else ("met" if met else "missed")),
             }
         )
 
-    # 1. quadruped-bending T=10000
-    q = _find(
-        records, "quadruped-bending T=10000", "tiso solve_trajectory (workers=1)"
-    ) or _find(
-        records, "quadruped-bending T=10000", "tiso solve_trajectory (no workers"
-    )
+    def unmeasured(r: dict[str, Any] | None) -> tuple[str, bool | None]:
+        """A row without a time: a skip is not a measurement; over cap or an
+        error is a miss."""
+        if r is None:
+            return "—", None
+        return f"{r['state']}: {r['note']}", None if r["state"] == "skipped" else False
+
+    def all_right(r: dict[str, Any]) -> bool:
+        num, _, den = str(r.get("status_right", "")).partition("/")
+        return bool(num) and num == den
+
+    # 1. quadruped-bending T=10000, compiled (the target) and the default route
+    big = "quadruped-bending T=10000"
+    label = "quadruped-bending T = 10,000 (solve_trajectory, compiled=True): ≥ 50,000 poses/s on one core"
+    q = _find(records, big, trajectory_label("compiled=True", 1))
     if q is None or q.get("poses_per_s") is None:
-        add(
-            "quadruped-bending T = 10,000: ≥ 50,000 poses/s on one core",
-            q["note"] if q else "—",
-            None if q is None else False,
-        )
+        add(label, *unmeasured(q))
     else:
         add(
-            "quadruped-bending T = 10,000: ≥ 50,000 poses/s on one core",
-            f"{q['poses_per_s']:,.0f} poses/s ({_fmt_time(q['total_s'])} for 10,000 poses)",
+            label,
+            f"{q['poses_per_s']:,.0f} poses/s ({_fmt_time(q['total_s'])} for 10,000 poses"
+            + (f"; setup_time {_fmt_time(q['setup_s'])}" if q.get("setup_s") else "")
+            + ")",
             q["poses_per_s"] >= 50000,
         )
         dq = q.get("max_dq")
         add(
             "… every pose equal to the single-pose exact solve to 1e-9 relative",
             f"max relative difference {_fmt(dq)}; status {q['status_right']}",
-            None
-            if dq is None
-            else bool(
-                dq <= 1e-9
-                and q["status_right"].split("/")[0] == q["status_right"].split("/")[1]
-            ),
+            None if dq is None else bool(dq <= 1e-9 and all_right(q)),
         )
-    # 2. small single poses: repeated (the kernel starts from the previous
-    # call's active bounds, as in a control loop) and cold (from none)
+    d = _find(records, big, trajectory_label("default route", 1))
+    label = "… the same on the default route (compiled=None), one core"
+    if d is None or d.get("poses_per_s") is None:
+        text, _ = unmeasured(d)
+        add(label, text, "reported" if d is not None else None)
+    else:
+        add(
+            label,
+            f"{d['poses_per_s']:,.0f} poses/s ({_fmt_time(d['total_s'])});"
+            f" max relative difference to the single-pose solve {_fmt(d.get('max_dq'))};"
+            f" status {d['status_right']}",
+            "reported",
+        )
+    # 2. small single poses: the control loop (compiled, each call from the
+    # solution of the call before), cold (compiled, no warm start), every
+    # field read; the numpy route (the default) reported beside them
     for method, how in (
-        ("tiso (public API)", "repeated"),
-        ("tiso (public API, cold start)", "cold start"),
-        ("tiso (public API, every field read)", "repeated, every field read"),
+        ("tiso (public API)", "control loop: compiled, warm start"),
+        ("tiso (public API, cold start)", "compiled, cold start"),
+        ("tiso (public API, every field read)", "control loop, every field read"),
+        ("tiso (numpy route)", "numpy route, the default"),
     ):
+        report = method == "tiso (numpy route)"
         small = [
             r["problem"]
             for r in records
@@ -1383,6 +1550,17 @@ def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 if worst_cvx is None or speed < worst_cvx[0]:
                     worst_cvx = (speed, p)
         label = f"single pose ({how}), public API, s ≤ 100:"
+        if report:  # no target: what a user gets without compiling
+            add(
+                f"{label} against bare daqp and cvxpy+clarabel",
+                f"worst {worst_daqp[0]:.1f}× daqp ({worst_daqp[1]}); worst"
+                f" {worst_cvx[0]:.1f}× faster than cvxpy ({worst_cvx[1]});"
+                f" over {len(small)} problems"
+                if worst_daqp and worst_cvx
+                else "—",
+                "reported" if worst_daqp and worst_cvx else None,
+            )
+            continue
         add(
             f"{label} ≤ 2× bare daqp on prebuilt matrices",
             f"worst {worst_daqp[0]:.1f}× ({worst_daqp[1]}), over {len(small)} problems"
@@ -1402,16 +1580,8 @@ def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
             f"3D chain of {n:,} bodies (s = {8 * n:,}): ≤ {limit:g} s per pose, exact"
             + (", memory ≤ 2 GB" if mem else "")
         )
-        if r is None:
-            add(label, "—", None)
-            continue
-        if r.get("median_s") is None:
-            # a skip is not a measurement; over cap or an error is a miss
-            add(
-                label,
-                f"{r['state']}: {r['note']}",
-                None if r["state"] == "skipped" else False,
-            )
+        if r is None or r.get("median_s") is None:
+            add(label, *unmeasured(r))
             continue
         exact = (
             r.get("rel_residual") is not None
@@ -1462,7 +1632,7 @@ def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
             else ""
         )
         + "; competitors run with a time limit and in a killable worker",
-        not hung,
+        not hung if tiso_rows else None,
     )
     return out
 
@@ -1524,14 +1694,25 @@ def write_markdown(
         " right status (optimal, or infeasible for the infeasible cases)."
         " *cores* 1: the worker was pinned to one core.",
         "",
-        "Methods: *tiso (public API)* is `solve_inverse_statics(robot, pose, **options)`"
-        " (build, scale, solve, verify), timed on repeated calls with each pose, so"
-        " that below 200 cables the compiled kernel starts from the active bounds of"
-        " the call before (as in a control loop); *(cold start)* the same with those"
-        " bounds forgotten before every call; *(every field read)* the same, then"
-        " every field of the solution and of its problem read (the compiled path"
-        " assembles the problem's A_b, bounds and labels when one is first read);"
-        " *tiso solve_problem (prebuilt)* the"
+        "Methods: *tiso (public API)* is a control loop:"
+        " `solve_inverse_statics(robot, pose, **options, compiled=True,"
+        " warm_start=sol)` (build, scale, solve, verify; the numba-compiled pose"
+        " kernel), each timed call started from the solution of the call before"
+        " on the same pose set (the same pose repeated, or the previous pose),"
+        " the kernel loaded before the clock starts (its compile is never"
+        " timed); from 200 cables on (sparse) it is the call as it is, without"
+        " `compiled` or a warm start. *(cold start)* is `compiled=True` without"
+        " a warm start; *(every field read)* the control loop, then every field"
+        " of the solution and of its problem read (the compiled route formulates"
+        " the problem only when a field is first read); *tiso (numpy route)* the"
+        " call with the default `compiled` and no warm start: what a user gets"
+        " without compiling (kernel on Python floats, DAQP). Trajectories:"
+        " `solve_trajectory(..., compiled=True)` (after an untimed warm-up that"
+        " loads the kernel) and the default route (`compiled=None`: numpy lanes"
+        " and DAQP at these sizes), each with 1 worker and with every core;"
+        " *tiso per pose* is the control loop over the trajectory's poses and the"
+        " numpy route on a sample (the independent single-pose reference at those"
+        " poses). *tiso solve_problem (prebuilt)* is the"
         " Python path (DAQP, Clarabel) on a"
         " built `StaticsProblem`; *daqp (prebuilt, floor)* is `daqp.solve` alone on"
         " the scaled, row-reduced QP (H = I, equality rows of sense 5), i.e. the"
@@ -1550,7 +1731,7 @@ def write_markdown(
         " is *skipped* with the estimate. Memory is the worker's peak RSS above its"
         " RSS at the start.",
         "",
-        "## Targets (issue 5, item 5)",
+        "## Targets (issue 14, item 6)",
         "",
         "| target | measured | |",
         "|---|---|---|",
@@ -1642,7 +1823,8 @@ def plot_scaling(path: Path, records: list[dict[str, Any]]) -> None:
     ax.set_ylabel("median time per pose (s)")
     ax.set_title("Single-pose solve time (chains: 3D solid, 2D dashed; examples: dots)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -1668,6 +1850,12 @@ def main(argv: list[str] | None = None) -> int:
         help="seconds per problem and method (default 60; 10 with --quick)",
     )
     parser.add_argument(
+        "--compiled",
+        action="store_true",
+        help="with --quick: time the compiled route too (compiles the kernel"
+        " first if this install has not: up to a minute)",
+    )
+    parser.add_argument(
         "--report-only",
         action="store_true",
         help="rewrite results.md and scaling.png from --out's results.json, timing nothing",
@@ -1685,13 +1873,19 @@ def main(argv: list[str] | None = None) -> int:
         )
         plot_scaling(out / "scaling.png", doc["records"])
         return 0
-    sections = [s.strip() for s in args.only.split(",") if s.strip()] or list(SECTIONS)
-    # load (or compile) tiso's kernel here, once, so that no timed child pays for it
-    ex = tiso.load_example("quadruped-bending")
-    tiso.solve_trajectory(ex.robot, ex.poses, **ex.options)
-    unknown = [s for s in sections if s not in SECTIONS]
+    named = [s.strip() for s in args.only.split(",") if s.strip()]
+    unknown = [s for s in named if s not in SECTIONS]
     if unknown:
         parser.error(f"unknown section(s) {unknown}; choose from {', '.join(SECTIONS)}")
+    sections = named or list(SECTIONS)
+    notes = []
+    with_compiled = HAS_COMPILED and (args.compiled or not args.quick)
+    if args.quick and not with_compiled and HAS_COMPILED:
+        notes.append("compiled route left out of --quick (--compiled includes it)")
+    if os.environ.pop("TISO_COMPILED", None) is not None:
+        notes.append(
+            "TISO_COMPILED unset: the default route is measured as a user gets it"
+        )
     cap = args.cap if args.cap is not None else (10.0 if args.quick else 60.0)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -1707,13 +1901,20 @@ def main(argv: list[str] | None = None) -> int:
     log(
         f"tiso {info['tiso_commit']} on {info['cpu']} ({info['cores']} cores); cap {cap:.0f} s"
     )
+    for note in notes:
+        log(f"note: {note}")
+    if with_compiled:
+        # load (or compile) the kernel here, once, so that no child pays for it
+        t0 = time.perf_counter()
+        ready_compiled()
+        log(f"compiled kernel ready in {time.perf_counter() - t0:.1f} s (not timed)")
     import cvxpy  # noqa: F401 - import once here, not in the first timed worker
 
     records: list[dict[str, Any]] = []
     history: dict[Any, Any] = {}
     for case in build_cases(sections, args.quick):
         log(f"{case.section}: {case.name} (s = {case.s}, {case.num_poses} poses)")
-        records += run_case(case, cap, args.quick, history, log)
+        records += run_case(case, cap, args.quick, history, log, with_compiled)
     # keep other sections of an earlier run
     json_path = out / "results.json"
     sections_meta = {s: info["tiso_commit"] + " " + info["date"] for s in sections}

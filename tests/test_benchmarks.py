@@ -1,12 +1,16 @@
 """The benchmark harness runs on a tiny size and computes its accuracy columns.
 
-Timings are not checked: they are the harness's output, not a test.
+Timings are not checked: they are the harness's output, not a test. The
+quick run compiles nothing (its numba cache is an empty folder, and stays
+so) and gets a cap far above what any of its measurements takes, so that
+neither a slow machine nor a cold cache changes what it writes.
 """
 
 from __future__ import annotations
 
 import importlib.util
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -31,34 +35,75 @@ def _harness():
 
 
 @pytest.fixture(scope="module")
+def harness():
+    return _harness()
+
+
+@pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench")
+    cache = tmp_path_factory.mktemp("numba-cache")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    env.pop("TISO_COMPILED", None)
     # a separate process: the harness limits its own memory and forks workers
     proc = subprocess.run(
-        [sys.executable, str(HARNESS), "--quick", "--out", str(out)],
+        [sys.executable, str(HARNESS), "--quick", "--cap", "600", "--out", str(out)],
         capture_output=True,
         text=True,
-        timeout=120,
+        env=env,
+        timeout=3600,  # a hang guard, not a speed check
         check=False,
     )
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    return out
+    return out, proc.stdout, cache
 
 
 def test_quick_run_writes_its_outputs(quick_run):
-    doc = json.loads((quick_run / "results.json").read_text())
+    out, _, _ = quick_run
+    doc = json.loads((out / "results.json").read_text())
     assert doc["quick"] is True
     assert {"cpu", "cores", "versions", "tiso_commit"} <= set(doc["machine"])
     sections = {r["section"] for r in doc["records"]}
     assert sections == {"examples", "chains", "trajectories", "infeasible"}
-    md = (quick_run / "results.md").read_text()
-    assert "## Targets" in md and "| tiso (public API) |" in md
-    png = (quick_run / "scaling.png").read_bytes()
+    md = (out / "results.md").read_text()
+    assert "## Targets (issue 14, item 6)" in md
+    assert "| tiso (numpy route) |" in md and "| tiso (public API) |" in md
+    png = (out / "scaling.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_quick_run_compiles_nothing_and_says_so(quick_run, harness):
+    out, stdout, cache = quick_run
+    assert not list(cache.rglob("*.nb[ic]")), "the quick run compiled the kernel"
+    assert "compiled route left out of --quick" in stdout
+    records = json.loads((out / "results.json").read_text())["records"]
+    compiled = [
+        r
+        for r in records
+        if r["method"]
+        in (
+            "tiso (public API)",
+            "tiso (public API, cold start)",
+            "tiso (public API, every field read)",
+            "tiso per pose (compiled, warm start)",
+        )
+        or "compiled=True" in r["method"]
+    ]
+    assert compiled
+    for r in compiled:
+        assert r["state"] == "skipped", r
+        assert r["note"] == harness.COMPILED_LEFT_OUT
+    # the default route is measured, and is what the others are compared with
+    numpy_route = [r for r in records if r["method"] == "tiso (numpy route)"]
+    assert numpy_route and all(r["state"] == "ok" for r in numpy_route)
+    for r in numpy_route:
+        if r["section"] in ("examples", "chains"):
+            assert r["ratio_to_tiso"] == 1.0
+
+
 def test_quick_run_fills_accuracy_and_status(quick_run):
-    records = json.loads((quick_run / "results.json").read_text())["records"]
+    out, _, _ = quick_run
+    records = json.loads((out / "results.json").read_text())["records"]
     ok = [r for r in records if r["state"] == "ok"]
     assert ok, "no measurement succeeded"
     for r in ok:
@@ -75,16 +120,18 @@ def test_quick_run_fills_accuracy_and_status(quick_run):
     infeasible = [
         r
         for r in ok
-        if r["section"] == "infeasible" and r["method"] == "tiso (public API)"
+        if r["section"] == "infeasible" and r["method"] == "tiso (numpy route)"
     ]
     assert infeasible
     for r in infeasible:  # every infeasible pose reported as such
         num, den = r["status_right"].split("/")
         assert num == den, r
+    twins = [r for r in ok if r["method"].startswith("tiso, same poses feasible")]
+    assert twins and all("tiso (numpy route)" in r["note"] for r in twins)
 
 
-def test_accuracy_sees_a_perturbed_answer():
-    run = _harness()
+def test_accuracy_sees_a_perturbed_answer(harness):
+    run = harness
     ex = tiso.load_example("quadruped-bending")
     problem = tiso.build_inverse_statics(ex.robot, ex.poses[0], **ex.options)
     q = tiso.solve_problem(problem).force_densities
@@ -107,7 +154,7 @@ def test_only_rejects_an_unknown_section(tmp_path):
         [sys.executable, str(HARNESS), "--only", "nope", "--out", str(tmp_path)],
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=600,
         check=False,
     )
     assert proc.returncode == 2 and "unknown section" in proc.stderr
