@@ -81,6 +81,7 @@ import scipy.sparse as sp
 
 import tiso
 import tiso.problem
+import tiso.trajectory
 from tiso.robots.chain import chain_example
 
 SECTIONS = ("examples", "chains", "trajectories", "infeasible")
@@ -1427,12 +1428,23 @@ def ready_compiled() -> None:
     the harness calls it, so that the forked children inherit it: a
     trajectory (poses as node coordinates) and single poses given as
     read-only arrays (the examples' poses) and as writable ones (numba
-    compiles each of these once per install)."""
+    compiles each of these once per install), and compile the variant that
+    trajectory workers use."""
     ex = tiso.load_example("quadruped-bending")
     pose = np.asarray(ex.poses[0])
     for p in (pose, np.array(pose)):
         tiso.solve_inverse_statics(ex.robot, p, **ex.options, compiled=True)
     tiso.solve_trajectory(ex.robot, ex.poses[:2], **ex.options, compiled=True)
+    if HAS_WORKERS and ALL_CORES > 1:
+        # worker processes get the plan pickled (its arrays writable, not
+        # read-only): numba compiles that variant once per install too, in
+        # the workers, so one trajectory long enough to be split runs here;
+        # loading it from numba's cache in each worker stays in the timings
+        per = int(getattr(tiso.trajectory, "MIN_POSES_PER_WORKER", 2000))
+        poses = resample(np.asarray(ex.poses), 2 * per)
+        tiso.solve_trajectory(
+            ex.robot, poses, **ex.options, compiled=True, workers=ALL_CORES
+        )
 
 
 def preload_tiso() -> None:
