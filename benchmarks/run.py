@@ -20,10 +20,15 @@ It times, on the same problems and in one run:
 * the route a user would write: cvxpy + CLARABEL, problem built from A_b and
   p_b at every pose (construction counted), and a variant that compiles a
   problem of Parameters once and only sets their values per pose;
-* scipy (SLSQP, trust-constr) where the problem is small.
+* scipy (SLSQP, trust-constr) where the problem is small;
+* a new user's first use, by whole processes: a fresh venv and ``pip
+  install`` of this repository, the README's main job cold and warm,
+  ``import tiso``, ``tiso --version``, and the first 10,000-pose trajectory
+  compiled from an empty numba cache against the numpy route.
 
 The compiled kernel is loaded (or compiled, once per install) in this
-process before any timing, so no timed call pays for it.
+process before any timing, so no timed call pays for it; only the section
+``firstuse`` times a compile, on purpose.
 
 For every method it reports the median time per pose (median over repeats,
 after a warm-up, then median over poses; a repeat of a call faster than
@@ -37,13 +42,16 @@ the largest relative equilibrium residual, the largest bound violation
 Sections (``--only``): ``examples`` (the nine built-in examples), ``chains``
 (2D and 3D vertebra chains of N = 10, 100, 1000, 10000 bodies), ``trajectories``
 (``quadruped-bending`` resampled to T = 1000 and 10000 poses, a 3D chain of 10
-with T = 1000 and 10000), ``infeasible`` (poses with no valid tensions). A run
-with ``--only`` keeps the other sections of an earlier ``results.json`` in
-``--out`` and rewrites ``results.md``, ``results.json`` and ``scaling.png``.
+with T = 1000 and 10000), ``infeasible`` (poses with no valid tensions),
+``firstuse`` (whole processes in a fresh venv; needs pip to reach its
+index). A run with ``--only`` keeps the other sections of an earlier
+``results.json`` in ``--out`` and rewrites ``results.md``, ``results.json``
+and ``scaling.png``.
 
 ``--quick`` runs tiny sizes and compiles nothing: the compiled-route
 methods are recorded as skipped (``--compiled`` times them too, compiling
-the kernel first where this install has not).
+the kernel first where this install has not) and ``firstuse`` is left out
+unless ``--only`` names it.
 
 Every measurement runs in a forked copy of this process (warm-up and timing
 both happen there), so one that overruns its cap is killed and reported as
@@ -65,10 +73,12 @@ import pickle
 import platform
 import resource
 import select
+import shutil
 import signal
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 import traceback
 import warnings
@@ -84,7 +94,7 @@ import tiso.problem
 import tiso.trajectory
 from tiso.robots.chain import chain_example
 
-SECTIONS = ("examples", "chains", "trajectories", "infeasible")
+SECTIONS = ("examples", "chains", "trajectories", "infeasible", "firstuse")
 CHAIN_SIZES = (10, 100, 1000, 10000)
 TRAJECTORY_SIZES = (1000, 10000)
 #: memory limit (address space) of each measuring process, bytes
@@ -1342,6 +1352,357 @@ def _brief(rec: dict[str, Any]) -> str:
     )
 
 
+# ====================================================================== first use
+#: runs of each repeated first-use measurement (the median is reported)
+FIRSTUSE_RUNS = 5
+#: poses of the first trajectory after an install
+FIRSTUSE_POSES = 10000
+#: seconds each first-use step may take (pip downloads and builds)
+FIRSTUSE_TIMEOUT = {"venv": 300.0, "pip": 1200.0, "run": 300.0, "trajectory": 900.0}
+#: the README's main job
+MAIN_JOB = ("run", "quadruped-bending", "--out")
+
+#: a fresh process's first trajectory: argv T, compiled (True/False/None),
+#: where to save the force densities; prints one JSON line
+FIRST_TRAJECTORY = r"""
+import json, sys, time
+t0 = time.perf_counter()
+import numpy as np
+import tiso
+ex = tiso.load_example("quadruped-bending")
+T = int(sys.argv[1])
+compiled = {"True": True, "False": False, "None": None}[sys.argv[2]]
+P = np.asarray(ex.poses)
+u, un = np.linspace(0.0, 1.0, len(P)), np.linspace(0.0, 1.0, T)
+flat = P.reshape(len(P), -1)
+poses = np.stack([np.interp(un, u, flat[:, k]) for k in range(flat.shape[1])], 1)
+poses = poses.reshape((T, *P.shape[1:]))
+t1 = time.perf_counter()
+traj = tiso.solve_trajectory(ex.robot, poses, **ex.options, compiled=compiled)
+t2 = time.perf_counter()
+np.save(sys.argv[3], traj.force_densities)
+print(json.dumps({
+    "import_s": t1 - t0, "call_s": t2 - t1,
+    "setup_time": getattr(traj, "setup_time", None), "solve_time": traj.solve_time,
+    "optimal": sum(st == "optimal" for st in traj.status), "poses": T,
+}))
+"""
+
+#: the main job once more, untimed, to say which heavy modules it imports
+MAIN_JOB_MODULES = r"""
+import sys
+from tiso.cli import main
+out = sys.argv[1]
+try:
+    main(["run", "quadruped-bending", "--out", out])
+finally:
+    heavy = {"numba", "llvmlite", "matplotlib", "plotly", "tqdm", "cvxpy", "PIL"}
+    found = sorted(heavy & {m.split(".")[0] for m in sys.modules})
+    print("heavy modules:", " ".join(found) or "none")
+"""
+
+
+def child_env(**extra: str) -> dict[str, str]:
+    """The environment of a user's shell for a child process: this one's,
+    without what the harness or this machine sets that a user would not
+    have (PYTHONPATH, PYTHONDONTWRITEBYTECODE: a user's pip install writes
+    .pyc files and imports are timed with them; TISO_COMPILED,
+    NUMBA_CACHE_DIR, VIRTUAL_ENV), plus `extra`."""
+    drop = {
+        "PYTHONPATH",
+        "PYTHONDONTWRITEBYTECODE",
+        "PYTHONHOME",
+        "TISO_COMPILED",
+        "NUMBA_CACHE_DIR",
+        "VIRTUAL_ENV",
+    }
+    env = {k: v for k, v in os.environ.items() if k not in drop}
+    env.update(extra)
+    return env
+
+
+def timed_process(
+    cmd: list[str], env: dict[str, str], cwd: Path, timeout: float
+) -> dict[str, Any]:
+    """Run `cmd` to its end; its wall time (start to exit), status and output."""
+    t0 = time.perf_counter()
+    try:
+        proc = subprocess.run(
+            cmd,
+            env=env,
+            cwd=cwd,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            check=False,
+        )
+    except subprocess.TimeoutExpired:
+        return {
+            "ok": False,
+            "over_cap": True,
+            "wall_s": time.perf_counter() - t0,
+            "error": f"over cap (> {timeout:.0f} s)",
+            "stdout": "",
+            "stderr": "",
+        }
+    except OSError as err:
+        return {"ok": False, "error": f"{type(err).__name__}: {err}"[:200]}
+    wall = time.perf_counter() - t0
+    ok = proc.returncode == 0
+    tail = (proc.stderr.strip() or proc.stdout.strip()).splitlines()[-3:]
+    return {
+        "ok": ok,
+        "wall_s": wall,
+        "rc": proc.returncode,
+        "stdout": proc.stdout,
+        "stderr": proc.stderr,
+        "error": "" if ok else f"exit status {proc.returncode}: " + " / ".join(tail),
+    }
+
+
+def _firstuse_record(problem: str, method: str, **kw: Any) -> dict[str, Any]:
+    rec = {
+        "section": "firstuse",
+        "problem": problem,
+        "s": None,
+        "poses": None,
+        "method": method,
+        "cores": "all",
+        "state": "ok",
+        "note": "",
+    }
+    rec.update(kw)
+    return rec
+
+
+def _runs_record(
+    problem: str, method: str, runs: list[dict[str, Any]], note: str = ""
+) -> dict[str, Any]:
+    """A record of repeated processes: the median wall time, or why not."""
+    bad = next((r for r in runs if not r["ok"]), None)
+    if bad is not None:
+        state = "over cap" if bad.get("over_cap") else "error"
+        return _firstuse_record(problem, method, state=state, note=bad["error"][:300])
+    walls = [r["wall_s"] for r in runs]
+    if len(walls) > 1:
+        note = (note + "; " if note else "") + (
+            f"median of {len(walls)} (range {_fmt_time(min(walls))} to"
+            f" {_fmt_time(max(walls))})"
+        )
+    return _firstuse_record(
+        problem,
+        method,
+        wall_s=statistics.median(walls),
+        runs_s=walls,
+        note=note,
+    )
+
+
+def _numba_files(folder: Path) -> int:
+    return sum(1 for f in folder.rglob("*.nb[ic]")) if folder.exists() else 0
+
+
+def run_firstuse(log: Any) -> list[dict[str, Any]]:
+    """A new user's first use, by whole processes (wall time, start to exit):
+    a fresh venv, `pip install` of this repository (timed apart), the
+    README's main job cold and warm, `import tiso` and `tiso --version`, and
+    the first 10,000-pose trajectory compiled (numba cache empty, compile
+    included) against the same trajectory on the numpy route."""
+    root = Path(__file__).resolve().parents[1]
+    work = Path(tempfile.mkdtemp(prefix="tiso-firstuse-"))
+    recs: list[dict[str, Any]] = []
+    venv_label = "fresh venv"
+
+    def add(rec: dict[str, Any]) -> None:
+        recs.append(rec)
+        if rec.get("wall_s") is not None:
+            shown = _fmt_time(rec["wall_s"])
+        else:
+            shown = "" if rec["state"] == "ok" else rec["state"]
+        log("  " + " ".join(x for x in (f"{rec['method']}:", shown, rec["note"]) if x))
+
+    try:
+        # a user's fresh matplotlib configuration too (a first import builds
+        # its font cache there, if the job imports matplotlib)
+        env = child_env(MPLCONFIGDIR=str(work / "mplconfig"))
+        venv = work / "venv"
+        py, tiso_bin = venv / "bin" / "python", venv / "bin" / "tiso"
+        r = timed_process(
+            [sys.executable, "-m", "venv", str(venv)],
+            env,
+            work,
+            FIRSTUSE_TIMEOUT["venv"],
+        )
+        add(
+            _runs_record(
+                venv_label, "python -m venv", [r], f"Python {platform.python_version()}"
+            )
+        )
+        installed = False
+        why = "python -m venv failed"
+        if r["ok"]:
+            r = timed_process(
+                [str(py), "-m", "pip", "install", "--quiet", str(root)],
+                env,
+                work,
+                FIRSTUSE_TIMEOUT["pip"],
+            )
+            add(
+                _runs_record(
+                    venv_label,
+                    "pip install <repo>",
+                    [r],
+                    "pip's configured index, find-links and cache; not part of the main job's time",
+                )
+            )
+            installed = r["ok"]
+            why = "pip install failed"
+        site = next(iter(sorted(venv.glob("lib/python*/site-packages/tiso"))), None)
+        if installed and site is not None:
+            out_dir = str(work / "results")
+            job = [str(tiso_bin), *MAIN_JOB, out_dir]
+            shipped = _numba_files(site)
+            cold = timed_process(job, env, work, FIRSTUSE_TIMEOUT["run"])
+            made = _numba_files(site) - shipped
+            compiling = "compiling the pose kernel" in cold.get("stderr", "")
+            check = timed_process(
+                [str(py), "-c", MAIN_JOB_MODULES, str(work / "results-modules")],
+                env,
+                work,
+                FIRSTUSE_TIMEOUT["run"],
+            )
+            modules = [
+                line.split(":", 1)[1].strip()
+                for line in check.get("stdout", "").splitlines()
+                if line.startswith("heavy modules:")
+            ]
+            note = (
+                (
+                    "compiled nothing"
+                    if not (made or compiling)
+                    else f"COMPILED: {made} numba cache files written"
+                )
+                + (f"; heavy modules imported: {modules[-1]}" if modules else "")
+                + (
+                    f"; {shipped} numba cache files shipped in the install"
+                    if shipped
+                    else ""
+                )
+            )
+            rec = _runs_record(
+                venv_label, "main job, cold (first run after install)", [cold], note
+            )
+            rec["compiled_anything"] = bool(made or compiling)
+            add(rec)
+            warm = [
+                timed_process(job, env, work, FIRSTUSE_TIMEOUT["run"])
+                for _ in range(FIRSTUSE_RUNS)
+            ]
+            add(
+                _runs_record(venv_label, "main job, warm (second and later runs)", warm)
+            )
+            imp = [
+                timed_process([str(py), "-c", "import tiso"], env, work, 60.0)
+                for _ in range(FIRSTUSE_RUNS)
+            ]
+            add(_runs_record(venv_label, "python -c 'import tiso'", imp))
+            ver = [
+                timed_process([str(tiso_bin), "--version"], env, work, 60.0)
+                for _ in range(FIRSTUSE_RUNS)
+            ]
+            add(_runs_record(venv_label, "tiso --version", ver))
+            tpy, tenv, where = str(py), env, "fresh process in the fresh venv"
+        else:
+            why = why if not installed else "no tiso in the venv's site-packages"
+            for method in (
+                "main job, cold (first run after install)",
+                "main job, warm (second and later runs)",
+                "python -c 'import tiso'",
+                "tiso --version",
+            ):
+                add(_firstuse_record(venv_label, method, state="error", note=why))
+            tpy = sys.executable
+            tenv = child_env(
+                PYTHONPATH=str(root / "src"), MPLCONFIGDIR=str(work / "mplconfig")
+            )
+            where = f"fresh process of the harness's Python on {root / 'src'} ({why})"
+        _first_trajectory(work, tpy, tenv, where, add)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return recs
+
+
+def _first_trajectory(
+    work: Path, py: str, env: dict[str, str], where: str, add: Any
+) -> None:
+    """The first FIRSTUSE_POSES-pose trajectory: compiled with an empty numba
+    cache, compiled again from that cache, and on the numpy route."""
+    problem = f"quadruped-bending T={FIRSTUSE_POSES}"
+    cache = work / "numba-cache"
+    cache.mkdir()
+    runs = (
+        ("compiled=True, empty numba cache (compile included)", "True", cache),
+        ("compiled=True, the same cache again (loaded)", "True", cache),
+        ("compiled=False (numpy route)", "False", work / "numba-cache-numpy"),
+    )
+    out: list[dict[str, Any]] = []
+    qs: dict[str, np.ndarray] = {}
+    for label, flag, folder in runs:
+        folder.mkdir(exist_ok=True)
+        before = _numba_files(folder)
+        save = work / f"q-{len(out)}.npy"
+        r = timed_process(
+            [py, "-c", FIRST_TRAJECTORY, str(FIRSTUSE_POSES), flag, str(save)],
+            {**env, "NUMBA_CACHE_DIR": str(folder)},
+            work,
+            FIRSTUSE_TIMEOUT["trajectory"],
+        )
+        rec = _runs_record(problem, label, [r], where)
+        rec["s"], rec["poses"] = 32, FIRSTUSE_POSES
+        if r["ok"]:
+            try:
+                inside = json.loads(r["stdout"].strip().splitlines()[-1])
+            except (ValueError, IndexError):
+                inside = {}
+            rec.update({f"child_{k}": v for k, v in inside.items()})
+            written = _numba_files(folder) - before
+            rec["numba_files_written"] = written
+            rec["status_right"] = f"{inside.get('optimal')}/{FIRSTUSE_POSES}"
+            parts = [
+                f"import and poses {_fmt_time(inside.get('import_s'))}",
+                f"solve_trajectory {_fmt_time(inside.get('call_s'))}"
+                f" (setup_time {_fmt_time(inside.get('setup_time'))},"
+                f" solve_time {_fmt_time(inside.get('solve_time'))})",
+                f"{written} numba cache files written",
+                f"status {rec['status_right']}",
+            ]
+            rec["note"] = "; ".join([where, *parts])
+            qs[label] = np.load(save)
+        add(rec)
+        out.append(rec)
+    first, numpy_route = out[0], out[2]
+    if first.get("wall_s") and numpy_route.get("wall_s"):
+        ratio = first["wall_s"] / numpy_route["wall_s"]
+        first["ratio_to_numpy_route"] = ratio
+        q0, q2 = qs.get(runs[0][0]), qs.get(runs[2][0])
+        if q0 is not None and q2 is not None:
+            scale = max(float(np.nanmax(np.abs(q2))), 1e-300)
+            first["max_dq_to_numpy_route"] = float(np.nanmax(np.abs(q0 - q2))) / scale
+        add(
+            _firstuse_record(
+                problem,
+                "ratio: first compiled trajectory / numpy route",
+                ratio=ratio,
+                note=f"{ratio:.2f}× (whole processes)"
+                + (
+                    f"; force densities equal to {first['max_dq_to_numpy_route']:.1e} relative"
+                    if "max_dq_to_numpy_route" in first
+                    else ""
+                ),
+            )
+        )
+
+
 # ===================================================================== reporting
 def _fmt_time(t: float | None) -> str:
     if t is None:
@@ -1633,7 +1994,13 @@ def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
             "—",
             None,
         )
-    tiso_rows = [r for r in records if r["method"].startswith("tiso")]
+    # 5. first use, whole processes
+    out += firstuse_targets(records)
+    tiso_rows = [
+        r
+        for r in records
+        if r["method"].startswith("tiso") and r["section"] != "firstuse"
+    ]
     hung = [r for r in tiso_rows if r["state"] == "over cap"]
     add(
         "nothing ever hangs (every solver call has a limit)",
@@ -1649,11 +2016,82 @@ def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+def firstuse_targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The first-use rows of the targets table (section firstuse)."""
+    out: list[dict[str, Any]] = []
+    fu = {r["method"]: r for r in records if r["section"] == "firstuse"}
+
+    def row(target: str, method: str, limit: float | None, extra: str = "") -> None:
+        r = fu.get(method)
+        if r is None:
+            measured, met = "—", "not measured"
+        elif r.get("wall_s") is None:
+            measured = f"{r['state']}: {r['note']}"
+            met = "not measured" if r["state"] == "skipped" else "missed"
+        else:
+            measured = _fmt_time(r["wall_s"]) + extra
+            if limit is None:
+                met = "reported"
+            else:
+                ok = r["wall_s"] <= limit and not r.get("compiled_anything")
+                met = "met" if ok else "missed"
+        out.append({"target": target, "measured": measured, "met": met})
+
+    pip = fu.get("pip install <repo>")
+    cold = fu.get("main job, cold (first run after install)")
+    row(
+        "README's main job (`tiso run quadruped-bending --out DIR`), first run"
+        " in a fresh venv: ≤ 10 s, compiling nothing",
+        "main job, cold (first run after install)",
+        10.0,
+        (f" ({cold['note']})" if cold and cold.get("note") else "")
+        + (
+            f"; `pip install` before it {_fmt_time(pip['wall_s'])}, not counted"
+            if pip and pip.get("wall_s")
+            else ""
+        ),
+    )
+    row(
+        "… the main job warm (second and later runs, median of 5): ≤ 0.5 s",
+        "main job, warm (second and later runs)",
+        0.5,
+    )
+    row("`import tiso` (median of 5): ≤ 0.25 s", "python -c 'import tiso'", 0.25)
+    row("`tiso --version` (median of 5): ≤ 0.3 s", "tiso --version", 0.3)
+    first = fu.get("compiled=True, empty numba cache (compile included)")
+    numpy_route = fu.get("compiled=False (numpy route)")
+    label = (
+        f"first {FIRSTUSE_POSES:,}-pose quadruped-bending trajectory after install:"
+        " compiled=True (empty numba cache, compile included) vs the numpy route"
+    )
+    if first and numpy_route and first.get("wall_s") and numpy_route.get("wall_s"):
+        out.append(
+            {
+                "target": label,
+                "measured": f"{_fmt_time(first['wall_s'])} vs"
+                f" {_fmt_time(numpy_route['wall_s'])}"
+                f" ({first['wall_s'] / numpy_route['wall_s']:.1f}×; whole processes)",
+                "met": "reported",
+            }
+        )
+    else:
+        bad = next((r for r in (first, numpy_route) if r is not None), None)
+        out.append(
+            {
+                "target": label,
+                "measured": f"{bad['state']}: {bad['note']}" if bad else "—",
+                "met": "not measured",
+            }
+        )
+    return out
+
+
 SECTION_TITLES = {
     "examples": "The nine examples (single poses)",
     "chains": "Vertebra chains (single pose, bent by 30°)",
     "trajectories": "Trajectories",
     "infeasible": "Infeasible poses",
+    "firstuse": "First use (whole processes, a fresh venv)",
 }
 
 
@@ -1741,7 +2179,12 @@ def write_markdown(
         " method estimated to exceed the cap at the next chain size (time ∝ s^k, k = 1"
         " for sparse and per-pose routes, 2 for cvxpy Parameters, 3 for dense solvers)"
         " is *skipped* with the estimate. Memory is the worker's peak RSS above its"
-        " RSS at the start.",
+        " RSS at the start. *First use* times whole processes (start to exit) in a"
+        " fresh venv with this repository `pip install`ed into it, in an"
+        " environment without the harness's PYTHONPATH and PYTHONDONTWRITEBYTECODE"
+        " (a user's install writes .pyc files) and with an empty matplotlib"
+        " configuration; its first trajectory runs with NUMBA_CACHE_DIR pointed"
+        " at an empty folder, so the compiled route compiles there.",
         "",
         "## Targets (issue 14, item 6)",
         "",
@@ -1755,6 +2198,9 @@ def write_markdown(
         if not recs:
             continue
         lines += ["", f"## {SECTION_TITLES[section]}", ""]
+        if section == "firstuse":
+            lines += _firstuse_table(recs)
+            continue
         if section == "trajectories":
             lines.append(
                 "| problem | s | method | cores | poses/s | per pose | × tiso | residual | bound viol. | obj. gap | Δq | status | note |"
@@ -1790,6 +2236,20 @@ def write_markdown(
         "",
     ]
     path.write_text("\n".join(lines))
+
+
+def _firstuse_table(recs: list[dict[str, Any]]) -> list[str]:
+    lines = ["| what | step | time | note |", "|---|---|---|---|"]
+    for r in recs:
+        if r["state"] != "ok":
+            cell = f"**{r['state']}**"
+        elif r.get("ratio") is not None:
+            cell = f"{r['ratio']:.2f}×"
+        else:
+            cell = _fmt_time(r.get("wall_s"))
+        note = r.get("note", "").replace("|", "/")
+        lines.append(f"| {r['problem']} | {r['method']} | {cell} | {note} |")
+    return lines
 
 
 def plot_scaling(path: Path, records: list[dict[str, Any]]) -> None:
@@ -1891,6 +2351,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown section(s) {unknown}; choose from {', '.join(SECTIONS)}")
     sections = named or list(SECTIONS)
     notes = []
+    if args.quick and "firstuse" in sections and "firstuse" not in named:
+        # it builds a venv and compiles the kernel from scratch (minutes)
+        sections.remove("firstuse")
+        notes.append("firstuse left out of --quick (name it: --only firstuse)")
     with_compiled = HAS_COMPILED and (args.compiled or not args.quick)
     if args.quick and not with_compiled and HAS_COMPILED:
         notes.append("compiled route left out of --quick (--compiled includes it)")
@@ -1915,7 +2379,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     for note in notes:
         log(f"note: {note}")
-    if with_compiled:
+    if with_compiled and set(sections) - {"firstuse"}:
         # load (or compile) the kernel here, once, so that no child pays for it
         t0 = time.perf_counter()
         ready_compiled()
@@ -1927,6 +2391,9 @@ def main(argv: list[str] | None = None) -> int:
     for case in build_cases(sections, args.quick):
         log(f"{case.section}: {case.name} (s = {case.s}, {case.num_poses} poses)")
         records += run_case(case, cap, args.quick, history, log, with_compiled)
+    if "firstuse" in sections:
+        log("firstuse: whole processes in a fresh venv")
+        records += run_firstuse(log)
     # keep other sections of an earlier run
     json_path = out / "results.json"
     sections_meta = {s: info["tiso_commit"] + " " + info["date"] for s in sections}

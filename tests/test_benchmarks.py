@@ -2,8 +2,9 @@
 
 Timings are not checked: they are the harness's output, not a test. The
 quick run compiles nothing (its numba cache is an empty folder, and stays
-so) and gets a cap far above what any of its measurements takes, so that
-neither a slow machine nor a cold cache changes what it writes.
+so), builds no venv, and gets a cap far above what any of its measurements
+takes, so that neither a slow machine nor a cold cache changes what it
+writes.
 """
 
 from __future__ import annotations
@@ -64,6 +65,7 @@ def test_quick_run_writes_its_outputs(quick_run):
     assert doc["quick"] is True
     assert {"cpu", "cores", "versions", "tiso_commit"} <= set(doc["machine"])
     sections = {r["section"] for r in doc["records"]}
+    # firstuse builds a venv: left out of --quick unless --only names it
     assert sections == {"examples", "chains", "trajectories", "infeasible"}
     md = (out / "results.md").read_text()
     assert "## Targets (issue 14, item 6)" in md
@@ -76,6 +78,7 @@ def test_quick_run_compiles_nothing_and_says_so(quick_run, harness):
     out, stdout, cache = quick_run
     assert not list(cache.rglob("*.nb[ic]")), "the quick run compiled the kernel"
     assert "compiled route left out of --quick" in stdout
+    assert "firstuse left out of --quick" in stdout
     records = json.loads((out / "results.json").read_text())["records"]
     compiled = [
         r
@@ -158,3 +161,73 @@ def test_only_rejects_an_unknown_section(tmp_path):
         check=False,
     )
     assert proc.returncode == 2 and "unknown section" in proc.stderr
+
+
+def test_child_processes_get_a_users_environment(harness, monkeypatch):
+    for name in ("PYTHONDONTWRITEBYTECODE", "PYTHONPATH", "TISO_COMPILED"):
+        monkeypatch.setenv(name, "1")
+    env = harness.child_env(MPLCONFIGDIR="/somewhere")
+    assert not {"PYTHONDONTWRITEBYTECODE", "PYTHONPATH", "TISO_COMPILED"} & set(env)
+    assert env["MPLCONFIGDIR"] == "/somewhere" and env["PATH"] == os.environ["PATH"]
+
+
+def test_timed_process_reports_a_failure(harness, tmp_path):
+    env = harness.child_env()
+    r = harness.timed_process(
+        [sys.executable, "-c", "import sys; sys.exit('no luck')"], env, tmp_path, 60.0
+    )
+    assert not r["ok"] and r["rc"] == 1 and "no luck" in r["error"]
+    r = harness.timed_process(["/nonexistent/tiso"], env, tmp_path, 60.0)
+    assert not r["ok"] and "FileNotFoundError" in r["error"]
+
+
+def test_firstuse_records_a_failed_install(harness, monkeypatch):
+    """pip failing (no network, say) is recorded in the section, not raised."""
+    calls = []
+
+    def fake(cmd, env, cwd, timeout):
+        calls.append(cmd)
+        if cmd[1:3] == ["-m", "venv"]:
+            return {"ok": True, "wall_s": 1.0, "rc": 0, "stdout": "", "stderr": ""}
+        return {
+            "ok": False,
+            "wall_s": 0.5,
+            "rc": 1,
+            "stdout": "",
+            "stderr": "",
+            "error": "exit status 1: no network",
+        }
+
+    monkeypatch.setattr(harness, "timed_process", fake)
+    records = harness.run_firstuse(lambda msg: None)
+    by = {r["method"]: r for r in records}
+    assert by["python -m venv"]["state"] == "ok"
+    assert by["pip install <repo>"]["state"] == "error"
+    assert "no network" in by["pip install <repo>"]["note"]
+    cold = by["main job, cold (first run after install)"]
+    assert cold["state"] == "error" and "pip install failed" in cold["note"]
+    # the trajectories still ran (with the harness's own Python), here failing
+    assert any("compiled=True" in m for m in by)
+    rows = {t["target"]: t["met"] for t in harness.firstuse_targets(records)}
+    assert list(rows.values()) == ["missed"] * 4 + ["not measured"]
+
+
+def test_firstuse_targets(harness):
+    def rec(method, wall, **kw):
+        return harness._firstuse_record("fresh venv", method, wall_s=wall, **kw)
+
+    records = [
+        rec("pip install <repo>", 40.0),
+        rec("main job, cold (first run after install)", 3.0, compiled_anything=False),
+        rec("main job, warm (second and later runs)", 0.6),
+        rec("python -c 'import tiso'", 0.2),
+        rec("tiso --version", 0.1),
+        rec("compiled=True, empty numba cache (compile included)", 30.0),
+        rec("compiled=False (numpy route)", 2.0),
+    ]
+    rows = harness.firstuse_targets(records)
+    assert [t["met"] for t in rows] == ["met", "missed", "met", "met", "reported"]
+    assert "15.0×" in rows[-1]["measured"]
+    assert "not counted" in rows[0]["measured"]
+    records[1]["compiled_anything"] = True  # fast, but it compiled: a miss
+    assert harness.firstuse_targets(records)[0]["met"] == "missed"
