@@ -2,21 +2,33 @@
 
 Run::
 
-    python benchmarks/run.py [--quick] [--out benchmarks/] [--only SECTION,...]
-                             [--cap SECONDS]
+    python benchmarks/run.py [--quick [--compiled]] [--out benchmarks/]
+                             [--only SECTION,...] [--cap SECONDS]
 
 It times, on the same problems and in one run:
 
-* tiso's public API (``solve_inverse_statics`` per pose; ``solve_trajectory``
-  for trajectories, with ``workers=1`` on one core and, if tiso has a
-  ``workers`` argument, with every core);
+* tiso's public API: a control loop (``solve_inverse_statics(robot, pose,
+  **options, compiled=True, warm_start=sol)``, each call from the solution
+  of the call before), the same without the warm start, the same with every
+  field of the solution and its problem read, and the default (numpy) route;
+  robots of 200 cables or more (sparse) by the call as it is;
+  ``solve_trajectory`` on the compiled route (``compiled=True``) and on the
+  default route, with ``workers=1`` on one core and with every core;
 * the floor: DAQP called directly on matrices built, scaled and row-reduced
   before the clock starts (``daqp.solve`` with H = I after scaling, equality
   rows of sense 5), and Clarabel the same way on sparse matrices;
 * the route a user would write: cvxpy + CLARABEL, problem built from A_b and
   p_b at every pose (construction counted), and a variant that compiles a
   problem of Parameters once and only sets their values per pose;
-* scipy (SLSQP, trust-constr) where the problem is small.
+* scipy (SLSQP, trust-constr) where the problem is small;
+* a new user's first use, by whole processes: a fresh venv and ``pip
+  install`` of this repository, the README's main job cold and warm,
+  ``import tiso``, ``tiso --version``, and the first 10,000-pose trajectory
+  compiled from an empty numba cache against the numpy route.
+
+The compiled kernel is loaded (or compiled, once per install) in this
+process before any timing, so no timed call pays for it; only the section
+``firstuse`` times a compile, on purpose.
 
 For every method it reports the median time per pose (median over repeats,
 after a warm-up, then median over poses; a repeat of a call faster than
@@ -30,9 +42,16 @@ the largest relative equilibrium residual, the largest bound violation
 Sections (``--only``): ``examples`` (the nine built-in examples), ``chains``
 (2D and 3D vertebra chains of N = 10, 100, 1000, 10000 bodies), ``trajectories``
 (``quadruped-bending`` resampled to T = 1000 and 10000 poses, a 3D chain of 10
-with T = 1000 and 10000), ``infeasible`` (poses with no valid tensions). A run
-with ``--only`` keeps the other sections of an earlier ``results.json`` in
-``--out`` and rewrites ``results.md``, ``results.json`` and ``scaling.png``.
+with T = 1000 and 10000), ``infeasible`` (poses with no valid tensions),
+``firstuse`` (whole processes in a fresh venv; needs pip to reach its
+index). A run with ``--only`` keeps the other sections of an earlier
+``results.json`` in ``--out`` and rewrites ``results.md``, ``results.json``
+and ``scaling.png``.
+
+``--quick`` runs tiny sizes and compiles nothing: the compiled-route
+methods are recorded as skipped (``--compiled`` times them too, compiling
+the kernel first where this install has not) and ``firstuse`` is left out
+unless ``--only`` names it.
 
 Every measurement runs in a forked copy of this process (warm-up and timing
 both happen there), so one that overruns its cap is killed and reported as
@@ -54,10 +73,12 @@ import pickle
 import platform
 import resource
 import select
+import shutil
 import signal
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 import traceback
 import warnings
@@ -69,9 +90,11 @@ import numpy as np
 import scipy.sparse as sp
 
 import tiso
+import tiso.problem
+import tiso.trajectory
 from tiso.robots.chain import chain_example
 
-SECTIONS = ("examples", "chains", "trajectories", "infeasible")
+SECTIONS = ("examples", "chains", "trajectories", "infeasible", "firstuse")
 CHAIN_SIZES = (10, 100, 1000, 10000)
 TRAJECTORY_SIZES = (1000, 10000)
 #: memory limit (address space) of each measuring process, bytes
@@ -79,12 +102,14 @@ MEMORY_LIMIT = int(0.75 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES
 #: largest dense matrices (bytes) handed to a dense solver
 DENSE_LIMIT = 4e9
 HAS_WORKERS = "workers" in inspect.signature(tiso.solve_trajectory).parameters
-try:  # older commits have no compiled path
-    import tiso._compiled
-
-    HAS_FORGET = hasattr(tiso._compiled, "forget")
-except ImportError:
-    HAS_FORGET = False
+#: whether this tiso's public functions take `compiled` (older commits do not)
+HAS_COMPILED = (
+    "compiled" in inspect.signature(tiso.solve_inverse_statics).parameters
+    and "compiled" in inspect.signature(tiso.solve_trajectory).parameters
+)
+#: robots of this many cables or more are solved sparse: their public-API
+#: call is timed as it is (no compiled single pose, no warm start)
+SPARSE_MIN_CABLES = int(getattr(tiso.problem, "SPARSE_MIN_CABLES", 200))
 ALL_CORES = len(os.sched_getaffinity(0))
 ONE_CORE = {min(os.sched_getaffinity(0))}
 
@@ -336,43 +361,52 @@ class Method:
     needs_problem: bool = True
     dense_bytes: Any = None  # callable(s, rows) -> bytes of dense matrices
     options: dict[str, Any] = field(default_factory=dict)
+    # tiso's public API: keyword arguments of every call, whether each call
+    # starts from the solution of the call before (warm_start=), whether
+    # every field of the solution and of its problem is read after it
+    call: dict[str, Any] = field(default_factory=dict)
+    warm: bool = False
+    read_all: bool = False
+    #: runs on the compiled route (left out of --quick unless --compiled)
+    compiled: bool = False
+    #: per-process state of the timed calls (the last solution)
+    state: dict[str, Any] = field(default_factory=dict)
 
     def prepare(self, case: Case, pose: Any, problem: Any) -> Any:
         return PREPARE[self.label](self, case, pose, problem)
 
-    def solve(self, prepared: Any) -> tuple[str, np.ndarray | None, str]:
+    def solve(self, prepared: Any) -> tuple[str, np.ndarray | None, Any]:
         return SOLVE[self.label](self, prepared)
 
 
 # ---- tiso
 def _tiso_prepare(m: Method, case: Case, pose: Any, problem: Any) -> Any:
-    return case.robot, pose, case.options
+    return case.robot, pose, {**case.options, **m.call}
 
 
-def _tiso_solve(
-    m: Method, prep: Any, read_all: bool = False
-) -> tuple[str, np.ndarray | None, str]:
+def _tiso_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, Any]:
+    """One public-API call; with `m.warm` started from the call before's
+    solution (a control loop: the same pose again, or the previous pose)."""
     robot, pose, options = prep
     try:
-        sol = tiso.solve_inverse_statics(robot, pose, **options)
+        if m.warm:
+            sol = tiso.solve_inverse_statics(
+                robot, pose, **options, warm_start=m.state.get("last")
+            )
+            m.state["last"] = sol
+        else:
+            sol = tiso.solve_inverse_statics(robot, pose, **options)
     except tiso.InfeasibleError as err:
-        return "infeasible", None, err.kind
+        # its kind is read after the clock stops: on the compiled route the
+        # explanation is made only when it is first read
+        return "infeasible", None, lambda err=err: err.kind
     except tiso.SolverError as err:
         return "error", None, str(err)[:120]
-    if read_all:  # every field of the solution and of its problem
+    if m.read_all:  # every field of the solution and of its problem
         for obj in (sol, sol.problem):
             for f in dataclasses.fields(obj):
                 getattr(obj, f.name)
     return "optimal", sol.force_densities, sol.solver
-
-
-def _tiso_all_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, str]:
-    return _tiso_solve(m, prep, read_all=True)
-
-
-def _tiso_cold_solve(m: Method, prep: Any) -> tuple[str, np.ndarray | None, str]:
-    tiso._compiled.forget(prep[0])  # no active bounds remembered from a call before
-    return _tiso_solve(m, prep)
 
 
 def _tiso_problem_prepare(m: Method, case: Case, pose: Any, problem: Any) -> Any:
@@ -383,7 +417,7 @@ def _tiso_problem_solve(m: Method, problem: Any) -> tuple[str, np.ndarray | None
     try:
         sol = tiso.solve_problem(problem)
     except tiso.InfeasibleError as err:
-        return "infeasible", None, err.kind
+        return "infeasible", None, lambda err=err: err.kind
     except tiso.SolverError as err:
         return "error", None, str(err)[:120]
     return "optimal", sol.force_densities, sol.solver
@@ -513,11 +547,11 @@ class _ParamProblem:
 
 def _cvxpy_param_prepare(m: Method, case: Case, pose: Any, problem: Any) -> Any:
     key = id(case)
-    pp = m.options.setdefault("_compiled", {}).get(key)
+    pp = m.state.setdefault("param_problems", {}).get(key)
     up = np.flatnonzero(np.isfinite(problem.upper))
     if pp is None or not np.array_equal(pp.up, up):
         pp = _ParamProblem(problem)
-        m.options["_compiled"][key] = pp
+        m.state["param_problems"][key] = pp
     return pp, problem
 
 
@@ -577,10 +611,20 @@ def _scipy_solve(m: Method, problem: Any) -> tuple[str, np.ndarray | None, str]:
     return "failed", np.asarray(res.x, dtype=float), str(res.message)[:60]
 
 
+#: the tiso methods: label -> (call keywords, warm start, every field read, compiled)
+TISO_METHODS: dict[str, tuple[dict[str, Any], bool, bool, bool]] = {
+    # a control loop: compiled, each call from the solution of the call before
+    "tiso (public API)": ({"compiled": True}, True, False, True),
+    "tiso (public API, cold start)": ({"compiled": True}, False, False, True),
+    "tiso (public API, every field read)": ({"compiled": True}, True, True, True),
+    # what a user gets without asking for the compiled route
+    "tiso (numpy route)": ({}, False, False, False),
+    # trajectories, pose by pose: the control loop, and the default route
+    "tiso per pose (compiled, warm start)": ({"compiled": True}, True, False, True),
+    "tiso per pose (numpy route)": ({}, False, False, False),
+}
 PREPARE = {
-    "tiso (public API)": _tiso_prepare,
-    "tiso (public API, cold start)": _tiso_prepare,
-    "tiso (public API, every field read)": _tiso_prepare,
+    **{label: _tiso_prepare for label in TISO_METHODS},
     "tiso solve_problem (prebuilt)": _tiso_problem_prepare,
     "daqp (prebuilt, floor)": _daqp_prepare,
     "clarabel (prebuilt, sparse)": _clarabel_prepare,
@@ -588,12 +632,9 @@ PREPARE = {
     "cvxpy+clarabel (Parameters)": _cvxpy_param_prepare,
     "scipy SLSQP": _scipy_prepare,
     "scipy trust-constr": _scipy_prepare,
-    "tiso per pose (solve_inverse_statics)": _tiso_prepare,
 }
 SOLVE = {
-    "tiso (public API)": _tiso_solve,
-    "tiso (public API, cold start)": _tiso_cold_solve,
-    "tiso (public API, every field read)": _tiso_all_solve,
+    **{label: _tiso_solve for label in TISO_METHODS},
     "tiso solve_problem (prebuilt)": _tiso_problem_solve,
     "daqp (prebuilt, floor)": _daqp_solve,
     "clarabel (prebuilt, sparse)": _clarabel_solve,
@@ -601,8 +642,36 @@ SOLVE = {
     "cvxpy+clarabel (Parameters)": _cvxpy_param_solve,
     "scipy SLSQP": _scipy_solve,
     "scipy trust-constr": _scipy_solve,
-    "tiso per pose (solve_inverse_statics)": _tiso_solve,
 }
+
+
+def tiso_method(label: str, plain: bool = False, **kw: Any) -> Method:
+    """One of :data:`TISO_METHODS` as a Method; `plain`: the call as it is
+    (no `compiled`, no warm start), for robots solved sparse."""
+    call, warm, read_all, compiled = TISO_METHODS[label]
+    if plain:
+        call, warm, compiled = {}, False, False
+    return Method(
+        label,
+        "tiso",
+        needs_problem=False,
+        call=dict(call),
+        warm=warm,
+        read_all=read_all,
+        compiled=compiled,
+        **kw,
+    )
+
+
+def baseline_method(case: Case, with_compiled: bool) -> Method:
+    """The tiso method the others are compared with on a single-pose case:
+    the control loop, the sparse public API for large robots, or (the
+    compiled route left out) the numpy route."""
+    if case.s >= SPARSE_MIN_CABLES:
+        return tiso_method("tiso (public API)", plain=True)
+    if with_compiled:
+        return tiso_method("tiso (public API)")
+    return tiso_method("tiso (numpy route)")
 
 
 def methods_for(case: Case, cap: float, quick: bool) -> list[Method]:
@@ -615,25 +684,23 @@ def methods_for(case: Case, cap: float, quick: bool) -> list[Method]:
         m.append(
             Method("tiso solve_trajectory", "tiso-trajectory", needs_problem=False)
         )
+        m.append(tiso_method("tiso per pose (compiled, warm start)"))
+        # the default single-pose route on a sample: the independent
+        # reference at those poses (it comes after, so its answers are kept)
         m.append(
-            Method(
-                "tiso per pose (solve_inverse_statics)",
-                "tiso",
-                needs_problem=False,
+            tiso_method(
+                "tiso per pose (numpy route)", sample=None if quick else 10 * few
             )
         )
+    elif case.s >= SPARSE_MIN_CABLES:  # sparse: the public API as it is
+        m.append(tiso_method("tiso (public API)", plain=True))
     else:
-        m.append(Method("tiso (public API)", "tiso", needs_problem=False))
-        if HAS_FORGET:
-            m.append(
-                Method("tiso (public API, cold start)", "tiso", needs_problem=False)
-            )
-        if case.s <= 100:  # what a lazily built problem costs when it is read
-            m.append(
-                Method(
-                    "tiso (public API, every field read)", "tiso", needs_problem=False
-                )
-            )
+        m.append(tiso_method("tiso (public API)"))
+        m.append(tiso_method("tiso (public API, cold start)"))
+        if case.s <= 100:  # what a deferred problem costs when it is read
+            m.append(tiso_method("tiso (public API, every field read)"))
+        m.append(tiso_method("tiso (numpy route)"))
+    if not case.trajectory:
         m.append(Method("tiso solve_problem (prebuilt)", "tiso"))
     m += [
         Method(
@@ -823,27 +890,41 @@ def _timing_body(
         notes.append(note)
         if time.perf_counter() - t_start > cap and j + 1 < len(prepared):
             break
+    # notes made only when read (an infeasible pose's kind), now the clock is off
+    notes = [nt() if callable(nt) else nt for nt in notes]
     return {"times": times, "status": status, "q": qs, "notes": notes}
 
 
-def _trajectory_body(case: Case, workers: int | None, cap: float) -> dict[str, Any]:
-    """Inside the child: solve_trajectory over every pose, repeated within the cap."""
+def _trajectory_body(
+    case: Case, workers: int | None, compiled: bool | None, cap: float
+) -> dict[str, Any]:
+    """Inside the child: solve_trajectory over every pose, repeated within the
+    cap, after an untimed warm-up on 10 poses (which loads the compiled
+    kernel on the compiled route: its compile is not timed)."""
     kw = dict(case.options)
     if workers is not None:
         kw["workers"] = workers
+    if compiled is not None:
+        kw["compiled"] = compiled
     tiso.solve_trajectory(case.robot, case.poses[: min(10, case.num_poses)], **kw)
     runs: list[float] = []
+    setup: list[float] = []
+    solve: list[float] = []
     t_start = time.perf_counter()
     traj = None
     while True:
         t0 = time.perf_counter()
         traj = tiso.solve_trajectory(case.robot, case.poses, **kw)
         runs.append(time.perf_counter() - t0)
+        setup.append(float(getattr(traj, "setup_time", float("nan"))))
+        solve.append(float(traj.solve_time))
         spent = time.perf_counter() - t_start
         if len(runs) >= 3 or spent + runs[-1] > cap:
             break
     return {
         "runs": runs,
+        "setup_time": setup,
+        "solve_time": solve,
         "status": list(traj.status),
         "q": np.asarray(traj.force_densities),
     }
@@ -956,21 +1037,41 @@ def _summarise(
     return rec
 
 
+#: why a compiled method was not run
+COMPILED_LEFT_OUT = (
+    "compiled route left out of --quick (its first use after an install"
+    " compiles the kernel, up to a minute); --compiled includes it"
+)
+NO_COMPILED_ARGUMENT = "this tiso has no `compiled` argument"
+
+
 def run_case(
-    case: Case, cap: float, quick: bool, history: dict[Any, Any], log: Any
+    case: Case,
+    cap: float,
+    quick: bool,
+    history: dict[Any, Any],
+    log: Any,
+    with_compiled: bool = True,
 ) -> list[dict[str, Any]]:
-    """Time every method on one case; records in the order timed."""
+    """Time every method on one case; records in the order timed.
+
+    `with_compiled` False: the methods on the compiled route are recorded as
+    skipped (a --quick run compiles nothing)."""
     records: list[dict[str, Any]] = []
     ref: dict[int, np.ndarray] = {}
     problems: list[Any] | None = None
     built_reason = ""
     hard = cap + max(30.0, 0.5 * cap)
     rows = None
+    left_out = NO_COMPILED_ARGUMENT if not HAS_COMPILED else COMPILED_LEFT_OUT
     for m in methods_for(case, cap, quick):
         cores = m.cores or case.cores
         cpus = ONE_CORE if cores == "1" else None
         key = (case.section, m.label, case.name.split("-")[0], case.trajectory)
         # ---- skips, never silent
+        if m.compiled and not (with_compiled and HAS_COMPILED):
+            records.append(_record(case, m.label, state="skipped", note=left_out))
+            continue
         if m.max_s is not None and case.s > m.max_s:
             records.append(
                 _record(
@@ -1033,24 +1134,34 @@ def run_case(
                 continue
         t_run = time.perf_counter()
         if m.kind == "tiso-trajectory":
-            variants = [(1, "1")]
+            workers_ = [(1, "1")]
             if HAS_WORKERS and ALL_CORES > 1:
-                variants.append((ALL_CORES, "all"))
-            for workers, vcores in variants:
-                label = (
-                    f"tiso solve_trajectory (workers={workers})"
-                    if HAS_WORKERS
-                    else "tiso solve_trajectory (no workers argument)"
-                )
-                out = run_capped(
-                    lambda w=workers: _trajectory_body(
-                        case, w if HAS_WORKERS else None, cap
-                    ),
-                    hard,
-                    ONE_CORE if vcores == "1" else None,
-                )
-                records.append(_trajectory_record(case, label, out, vcores, problems))
-                log(f"  {label}: {_brief(records[-1])}")
+                workers_.append((ALL_CORES, "all"))
+            for route, compiled in (("compiled=True", True), ("default route", None)):
+                for workers, vcores in workers_:
+                    label = trajectory_label(route, workers)
+                    if compiled and not (with_compiled and HAS_COMPILED):
+                        records.append(
+                            _record(
+                                case,
+                                label,
+                                cores=vcores,
+                                state="skipped",
+                                note=left_out,
+                            )
+                        )
+                        continue
+                    out = run_capped(
+                        lambda w=workers, c=compiled: _trajectory_body(
+                            case, w if HAS_WORKERS else None, c, cap
+                        ),
+                        hard,
+                        ONE_CORE if vcores == "1" else None,
+                    )
+                    records.append(
+                        _trajectory_record(case, label, out, vcores, problems)
+                    )
+                    log(f"  {label}: {_brief(records[-1])}")
             continue
         idx = _sample(case.num_poses, m.sample)
         est = history.get(("est", case.name))
@@ -1091,21 +1202,15 @@ def run_case(
         if case.section == "chains":
             history[key] = (case.s, rec["median_s"])
         log(f"  {m.label}: {_brief(rec)} ({time.perf_counter() - t_run:.1f} s)")
-    # ratios to tiso
-    base = next(
-        (
-            r
-            for r in records
-            if r["method"]
-            in (
-                "tiso (public API)",
-                "tiso solve_trajectory (workers=1)",
-                "tiso solve_trajectory (no workers argument)",
-            )
-            and r.get("median_s")
-        ),
-        None,
-    )
+    # ratios to tiso: the control loop (or trajectory) compiled, else the
+    # default route
+    base = None
+    for label in BASELINES:
+        base = next(
+            (r for r in records if r["method"] == label and r.get("median_s")), None
+        )
+        if base is not None:
+            break
     for r in records:
         r["rows"] = rows
         if base is not None and r.get("median_s"):
@@ -1113,16 +1218,36 @@ def run_case(
     if case.trajectory:
         _trajectory_accuracy(case, records, ref, problems)
     if case.expect == "infeasible" and case.feasible_options is not None:
-        records.append(_feasible_twin(case, cap, hard, log))
+        m = baseline_method(case, with_compiled and HAS_COMPILED)
+        records.append(_feasible_twin(case, m, cap, hard, log))
     return records
 
 
-def _feasible_twin(case: Case, cap: float, hard: float, log: Any) -> dict[str, Any]:
-    """tiso on the same poses with the limit removed: the infeasible case's yardstick."""
+def trajectory_label(route: str, workers: int) -> str:
+    """The method label of solve_trajectory on a route ("compiled=True" or
+    "default route") with a number of workers."""
+    if not HAS_WORKERS:
+        return f"tiso solve_trajectory ({route}, no workers argument)"
+    return f"tiso solve_trajectory ({route}, workers={workers})"
+
+
+#: the methods that others are compared with (× tiso), first found
+BASELINES = (
+    "tiso (public API)",
+    trajectory_label("compiled=True", 1),
+    "tiso (numpy route)",
+    trajectory_label("default route", 1),
+)
+
+
+def _feasible_twin(
+    case: Case, m: Method, cap: float, hard: float, log: Any
+) -> dict[str, Any]:
+    """tiso (method `m`) on the same poses with the limit removed: the
+    infeasible case's yardstick."""
     twin = Case(
         case.section, case.name, case.robot, case.poses, case.feasible_options or {}
     )
-    m = Method("tiso (public API)", "tiso", needs_problem=False)
     idx = np.arange(case.num_poses)
     out = run_capped(
         lambda: _timing_body(m, twin, idx, None, _reps(None, False), cap),
@@ -1139,7 +1264,7 @@ def _feasible_twin(case: Case, cap: float, hard: float, log: Any) -> dict[str, A
         timed_poses=len(times),
         median_s=statistics.median(times),
         status_right=f"{sum(s == 'optimal' for s in out['value']['status'])}/{len(times)}",
-        note="yardstick: status right = optimal",
+        note=f"yardstick, timed as {m.label}: status right = optimal",
     )
     log(f"  {label}: {_brief(rec)}")
     return rec
@@ -1166,9 +1291,28 @@ def _trajectory_record(
         status_right=f"{right}/{case.num_poses}",
         peak_rss_mb=out.get("peak_rss_mb"),
         extra_rss_mb=out.get("extra_rss_mb"),
+        setup_s=_median_or_none(v.get("setup_time")),
+        solve_s=_median_or_none(v.get("solve_time")),
         _q=v["q"],
-        note=f"median of {len(v['runs'])} runs of the whole trajectory",
+        note=f"median of {len(v['runs'])} runs of the whole trajectory"
+        + _setup_note(v),
     )
+
+
+def _median_or_none(xs: list[float] | None) -> float | None:
+    xs = [x for x in xs or () if np.isfinite(x)]
+    return statistics.median(xs) if xs else None
+
+
+def _setup_note(v: dict[str, Any]) -> str:
+    """TrajectorySolution.setup_time apart from solve_time, where recorded."""
+    setup, solve = (
+        _median_or_none(v.get("setup_time")),
+        _median_or_none(v.get("solve_time")),
+    )
+    if setup is None or solve is None:
+        return ""
+    return f" (setup_time {_fmt_time(setup)}, solve_time {_fmt_time(solve)})"
 
 
 def _trajectory_accuracy(
@@ -1206,6 +1350,357 @@ def _brief(rec: dict[str, Any]) -> str:
         f"{_fmt_time(rec['median_s'])}/pose, residual {rec.get('rel_residual', float('nan')):.1e},"
         f" status {rec.get('status_right')}"
     )
+
+
+# ====================================================================== first use
+#: runs of each repeated first-use measurement (the median is reported)
+FIRSTUSE_RUNS = 5
+#: poses of the first trajectory after an install
+FIRSTUSE_POSES = 10000
+#: seconds each first-use step may take (pip downloads and builds)
+FIRSTUSE_TIMEOUT = {"venv": 300.0, "pip": 1200.0, "run": 300.0, "trajectory": 900.0}
+#: the README's main job
+MAIN_JOB = ("run", "quadruped-bending", "--out")
+
+#: a fresh process's first trajectory: argv T, compiled (True/False/None),
+#: where to save the force densities; prints one JSON line
+FIRST_TRAJECTORY = r"""
+import json, sys, time
+t0 = time.perf_counter()
+import numpy as np
+import tiso
+ex = tiso.load_example("quadruped-bending")
+T = int(sys.argv[1])
+compiled = {"True": True, "False": False, "None": None}[sys.argv[2]]
+P = np.asarray(ex.poses)
+u, un = np.linspace(0.0, 1.0, len(P)), np.linspace(0.0, 1.0, T)
+flat = P.reshape(len(P), -1)
+poses = np.stack([np.interp(un, u, flat[:, k]) for k in range(flat.shape[1])], 1)
+poses = poses.reshape((T, *P.shape[1:]))
+t1 = time.perf_counter()
+traj = tiso.solve_trajectory(ex.robot, poses, **ex.options, compiled=compiled)
+t2 = time.perf_counter()
+np.save(sys.argv[3], traj.force_densities)
+print(json.dumps({
+    "import_s": t1 - t0, "call_s": t2 - t1,
+    "setup_time": getattr(traj, "setup_time", None), "solve_time": traj.solve_time,
+    "optimal": sum(st == "optimal" for st in traj.status), "poses": T,
+}))
+"""
+
+#: the main job once more, untimed, to say which heavy modules it imports
+MAIN_JOB_MODULES = r"""
+import sys
+from tiso.cli import main
+out = sys.argv[1]
+try:
+    main(["run", "quadruped-bending", "--out", out])
+finally:
+    heavy = {"numba", "llvmlite", "matplotlib", "plotly", "tqdm", "cvxpy", "PIL"}
+    found = sorted(heavy & {m.split(".")[0] for m in sys.modules})
+    print("heavy modules:", " ".join(found) or "none")
+"""
+
+
+def child_env(**extra: str) -> dict[str, str]:
+    """The environment of a user's shell for a child process: this one's,
+    without what the harness or this machine sets that a user would not
+    have (PYTHONPATH, PYTHONDONTWRITEBYTECODE: a user's pip install writes
+    .pyc files and imports are timed with them; TISO_COMPILED,
+    NUMBA_CACHE_DIR, VIRTUAL_ENV), plus `extra`."""
+    drop = {
+        "PYTHONPATH",
+        "PYTHONDONTWRITEBYTECODE",
+        "PYTHONHOME",
+        "TISO_COMPILED",
+        "NUMBA_CACHE_DIR",
+        "VIRTUAL_ENV",
+    }
+    env = {k: v for k, v in os.environ.items() if k not in drop}
+    env.update(extra)
+    return env
+
+
+def timed_process(
+    cmd: list[str], env: dict[str, str], cwd: Path, timeout: float
+) -> dict[str, Any]:
+    """Run `cmd` to its end; its wall time (start to exit), status and output."""
+    t0 = time.perf_counter()
+    try:
+        proc = subprocess.run(
+            cmd,
+            env=env,
+            cwd=cwd,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            check=False,
+        )
+    except subprocess.TimeoutExpired:
+        return {
+            "ok": False,
+            "over_cap": True,
+            "wall_s": time.perf_counter() - t0,
+            "error": f"over cap (> {timeout:.0f} s)",
+            "stdout": "",
+            "stderr": "",
+        }
+    except OSError as err:
+        return {"ok": False, "error": f"{type(err).__name__}: {err}"[:200]}
+    wall = time.perf_counter() - t0
+    ok = proc.returncode == 0
+    tail = (proc.stderr.strip() or proc.stdout.strip()).splitlines()[-3:]
+    return {
+        "ok": ok,
+        "wall_s": wall,
+        "rc": proc.returncode,
+        "stdout": proc.stdout,
+        "stderr": proc.stderr,
+        "error": "" if ok else f"exit status {proc.returncode}: " + " / ".join(tail),
+    }
+
+
+def _firstuse_record(problem: str, method: str, **kw: Any) -> dict[str, Any]:
+    rec = {
+        "section": "firstuse",
+        "problem": problem,
+        "s": None,
+        "poses": None,
+        "method": method,
+        "cores": "all",
+        "state": "ok",
+        "note": "",
+    }
+    rec.update(kw)
+    return rec
+
+
+def _runs_record(
+    problem: str, method: str, runs: list[dict[str, Any]], note: str = ""
+) -> dict[str, Any]:
+    """A record of repeated processes: the median wall time, or why not."""
+    bad = next((r for r in runs if not r["ok"]), None)
+    if bad is not None:
+        state = "over cap" if bad.get("over_cap") else "error"
+        return _firstuse_record(problem, method, state=state, note=bad["error"][:300])
+    walls = [r["wall_s"] for r in runs]
+    if len(walls) > 1:
+        note = (note + "; " if note else "") + (
+            f"median of {len(walls)} (range {_fmt_time(min(walls))} to"
+            f" {_fmt_time(max(walls))})"
+        )
+    return _firstuse_record(
+        problem,
+        method,
+        wall_s=statistics.median(walls),
+        runs_s=walls,
+        note=note,
+    )
+
+
+def _numba_files(folder: Path) -> int:
+    return sum(1 for f in folder.rglob("*.nb[ic]")) if folder.exists() else 0
+
+
+def run_firstuse(log: Any) -> list[dict[str, Any]]:
+    """A new user's first use, by whole processes (wall time, start to exit):
+    a fresh venv, `pip install` of this repository (timed apart), the
+    README's main job cold and warm, `import tiso` and `tiso --version`, and
+    the first 10,000-pose trajectory compiled (numba cache empty, compile
+    included) against the same trajectory on the numpy route."""
+    root = Path(__file__).resolve().parents[1]
+    work = Path(tempfile.mkdtemp(prefix="tiso-firstuse-"))
+    recs: list[dict[str, Any]] = []
+    venv_label = "fresh venv"
+
+    def add(rec: dict[str, Any]) -> None:
+        recs.append(rec)
+        if rec.get("wall_s") is not None:
+            shown = _fmt_time(rec["wall_s"])
+        else:
+            shown = "" if rec["state"] == "ok" else rec["state"]
+        log("  " + " ".join(x for x in (f"{rec['method']}:", shown, rec["note"]) if x))
+
+    try:
+        # a user's fresh matplotlib configuration too (a first import builds
+        # its font cache there, if the job imports matplotlib)
+        env = child_env(MPLCONFIGDIR=str(work / "mplconfig"))
+        venv = work / "venv"
+        py, tiso_bin = venv / "bin" / "python", venv / "bin" / "tiso"
+        r = timed_process(
+            [sys.executable, "-m", "venv", str(venv)],
+            env,
+            work,
+            FIRSTUSE_TIMEOUT["venv"],
+        )
+        add(
+            _runs_record(
+                venv_label, "python -m venv", [r], f"Python {platform.python_version()}"
+            )
+        )
+        installed = False
+        why = "python -m venv failed"
+        if r["ok"]:
+            r = timed_process(
+                [str(py), "-m", "pip", "install", "--quiet", str(root)],
+                env,
+                work,
+                FIRSTUSE_TIMEOUT["pip"],
+            )
+            add(
+                _runs_record(
+                    venv_label,
+                    "pip install <repo>",
+                    [r],
+                    "pip's configured index, find-links and cache; not part of the main job's time",
+                )
+            )
+            installed = r["ok"]
+            why = "pip install failed"
+        site = next(iter(sorted(venv.glob("lib/python*/site-packages/tiso"))), None)
+        if installed and site is not None:
+            out_dir = str(work / "results")
+            job = [str(tiso_bin), *MAIN_JOB, out_dir]
+            shipped = _numba_files(site)
+            cold = timed_process(job, env, work, FIRSTUSE_TIMEOUT["run"])
+            made = _numba_files(site) - shipped
+            compiling = "compiling the pose kernel" in cold.get("stderr", "")
+            check = timed_process(
+                [str(py), "-c", MAIN_JOB_MODULES, str(work / "results-modules")],
+                env,
+                work,
+                FIRSTUSE_TIMEOUT["run"],
+            )
+            modules = [
+                line.split(":", 1)[1].strip()
+                for line in check.get("stdout", "").splitlines()
+                if line.startswith("heavy modules:")
+            ]
+            note = (
+                (
+                    "compiled nothing"
+                    if not (made or compiling)
+                    else f"COMPILED: {made} numba cache files written"
+                )
+                + (f"; heavy modules imported: {modules[-1]}" if modules else "")
+                + (
+                    f"; {shipped} numba cache files shipped in the install"
+                    if shipped
+                    else ""
+                )
+            )
+            rec = _runs_record(
+                venv_label, "main job, cold (first run after install)", [cold], note
+            )
+            rec["compiled_anything"] = bool(made or compiling)
+            add(rec)
+            warm = [
+                timed_process(job, env, work, FIRSTUSE_TIMEOUT["run"])
+                for _ in range(FIRSTUSE_RUNS)
+            ]
+            add(
+                _runs_record(venv_label, "main job, warm (second and later runs)", warm)
+            )
+            imp = [
+                timed_process([str(py), "-c", "import tiso"], env, work, 60.0)
+                for _ in range(FIRSTUSE_RUNS)
+            ]
+            add(_runs_record(venv_label, "python -c 'import tiso'", imp))
+            ver = [
+                timed_process([str(tiso_bin), "--version"], env, work, 60.0)
+                for _ in range(FIRSTUSE_RUNS)
+            ]
+            add(_runs_record(venv_label, "tiso --version", ver))
+            tpy, tenv, where = str(py), env, "fresh process in the fresh venv"
+        else:
+            why = why if not installed else "no tiso in the venv's site-packages"
+            for method in (
+                "main job, cold (first run after install)",
+                "main job, warm (second and later runs)",
+                "python -c 'import tiso'",
+                "tiso --version",
+            ):
+                add(_firstuse_record(venv_label, method, state="error", note=why))
+            tpy = sys.executable
+            tenv = child_env(
+                PYTHONPATH=str(root / "src"), MPLCONFIGDIR=str(work / "mplconfig")
+            )
+            where = f"fresh process of the harness's Python on {root / 'src'} ({why})"
+        _first_trajectory(work, tpy, tenv, where, add)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return recs
+
+
+def _first_trajectory(
+    work: Path, py: str, env: dict[str, str], where: str, add: Any
+) -> None:
+    """The first FIRSTUSE_POSES-pose trajectory: compiled with an empty numba
+    cache, compiled again from that cache, and on the numpy route."""
+    problem = f"quadruped-bending T={FIRSTUSE_POSES}"
+    cache = work / "numba-cache"
+    cache.mkdir()
+    runs = (
+        ("compiled=True, empty numba cache (compile included)", "True", cache),
+        ("compiled=True, the same cache again (loaded)", "True", cache),
+        ("compiled=False (numpy route)", "False", work / "numba-cache-numpy"),
+    )
+    out: list[dict[str, Any]] = []
+    qs: dict[str, np.ndarray] = {}
+    for label, flag, folder in runs:
+        folder.mkdir(exist_ok=True)
+        before = _numba_files(folder)
+        save = work / f"q-{len(out)}.npy"
+        r = timed_process(
+            [py, "-c", FIRST_TRAJECTORY, str(FIRSTUSE_POSES), flag, str(save)],
+            {**env, "NUMBA_CACHE_DIR": str(folder)},
+            work,
+            FIRSTUSE_TIMEOUT["trajectory"],
+        )
+        rec = _runs_record(problem, label, [r], where)
+        rec["s"], rec["poses"] = 32, FIRSTUSE_POSES
+        if r["ok"]:
+            try:
+                inside = json.loads(r["stdout"].strip().splitlines()[-1])
+            except (ValueError, IndexError):
+                inside = {}
+            rec.update({f"child_{k}": v for k, v in inside.items()})
+            written = _numba_files(folder) - before
+            rec["numba_files_written"] = written
+            rec["status_right"] = f"{inside.get('optimal')}/{FIRSTUSE_POSES}"
+            parts = [
+                f"import and poses {_fmt_time(inside.get('import_s'))}",
+                f"solve_trajectory {_fmt_time(inside.get('call_s'))}"
+                f" (setup_time {_fmt_time(inside.get('setup_time'))},"
+                f" solve_time {_fmt_time(inside.get('solve_time'))})",
+                f"{written} numba cache files written",
+                f"status {rec['status_right']}",
+            ]
+            rec["note"] = "; ".join([where, *parts])
+            qs[label] = np.load(save)
+        add(rec)
+        out.append(rec)
+    first, numpy_route = out[0], out[2]
+    if first.get("wall_s") and numpy_route.get("wall_s"):
+        ratio = first["wall_s"] / numpy_route["wall_s"]
+        first["ratio_to_numpy_route"] = ratio
+        q0, q2 = qs.get(runs[0][0]), qs.get(runs[2][0])
+        if q0 is not None and q2 is not None:
+            scale = max(float(np.nanmax(np.abs(q2))), 1e-300)
+            first["max_dq_to_numpy_route"] = float(np.nanmax(np.abs(q0 - q2))) / scale
+        add(
+            _firstuse_record(
+                problem,
+                "ratio: first compiled trajectory / numpy route",
+                ratio=ratio,
+                note=f"{ratio:.2f}× (whole processes)"
+                + (
+                    f"; force densities equal to {first['max_dq_to_numpy_route']:.1e} relative"
+                    if "max_dq_to_numpy_route" in first
+                    else ""
+                ),
+            )
+        )
 
 
 # ===================================================================== reporting
@@ -1289,6 +1784,30 @@ def _src_digest(package: Path) -> str:
     return h.hexdigest()[:10]
 
 
+def ready_compiled() -> None:
+    """Load (or compile) the compiled kernel in this process, for every way
+    the harness calls it, so that the forked children inherit it: a
+    trajectory (poses as node coordinates) and single poses given as
+    read-only arrays (the examples' poses) and as writable ones (numba
+    compiles each of these once per install), and compile the variant that
+    trajectory workers use."""
+    ex = tiso.load_example("quadruped-bending")
+    pose = np.asarray(ex.poses[0])
+    for p in (pose, np.array(pose)):
+        tiso.solve_inverse_statics(ex.robot, p, **ex.options, compiled=True)
+    tiso.solve_trajectory(ex.robot, ex.poses[:2], **ex.options, compiled=True)
+    if HAS_WORKERS and ALL_CORES > 1:
+        # worker processes get the plan pickled (its arrays writable, not
+        # read-only): numba compiles that variant once per install too, in
+        # the workers, so one trajectory long enough to be split runs here;
+        # loading it from numba's cache in each worker stays in the timings
+        per = int(getattr(tiso.trajectory, "MIN_POSES_PER_WORKER", 2000))
+        poses = resample(np.asarray(ex.poses), 2 * per)
+        tiso.solve_trajectory(
+            ex.robot, poses, **ex.options, compiled=True, workers=ALL_CORES
+        )
+
+
 def preload_tiso() -> None:
     """Import every tiso module now, so that all workers run the same code."""
     import importlib
@@ -1313,54 +1832,75 @@ def _find(
 
 
 def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The targets of issue 5, item 5: measured value and met / missed."""
+    """The targets of issue 14, item 6: measured value and met / missed
+    (or "reported": measured, with no target)."""
     out: list[dict[str, Any]] = []
 
-    def add(target: str, measured: str, met: bool | None) -> None:
+    def add(target: str, measured: str, met: bool | str | None) -> None:
         out.append(
             {
                 "target": target,
                 "measured": measured,
-                "met": "not measured" if met is None else ("met" if met else "missed"),
+                "met": met
+                if isinstance(met, str)
+                else ("not measured" if met is None else ("met" if met else "missed")),
             }
         )
 
-    # 1. quadruped-bending T=10000
-    q = _find(
-        records, "quadruped-bending T=10000", "tiso solve_trajectory (workers=1)"
-    ) or _find(
-        records, "quadruped-bending T=10000", "tiso solve_trajectory (no workers"
-    )
+    def unmeasured(r: dict[str, Any] | None) -> tuple[str, bool | None]:
+        """A row without a time: a skip is not a measurement; over cap or an
+        error is a miss."""
+        if r is None:
+            return "—", None
+        return f"{r['state']}: {r['note']}", None if r["state"] == "skipped" else False
+
+    def all_right(r: dict[str, Any]) -> bool:
+        num, _, den = str(r.get("status_right", "")).partition("/")
+        return bool(num) and num == den
+
+    # 1. quadruped-bending T=10000, compiled (the target) and the default route
+    big = "quadruped-bending T=10000"
+    label = "quadruped-bending T = 10,000 (solve_trajectory, compiled=True): ≥ 50,000 poses/s on one core"
+    q = _find(records, big, trajectory_label("compiled=True", 1))
     if q is None or q.get("poses_per_s") is None:
-        add(
-            "quadruped-bending T = 10,000: ≥ 50,000 poses/s on one core",
-            q["note"] if q else "—",
-            None if q is None else False,
-        )
+        add(label, *unmeasured(q))
     else:
         add(
-            "quadruped-bending T = 10,000: ≥ 50,000 poses/s on one core",
-            f"{q['poses_per_s']:,.0f} poses/s ({_fmt_time(q['total_s'])} for 10,000 poses)",
+            label,
+            f"{q['poses_per_s']:,.0f} poses/s ({_fmt_time(q['total_s'])} for 10,000 poses"
+            + (f"; setup_time {_fmt_time(q['setup_s'])}" if q.get("setup_s") else "")
+            + ")",
             q["poses_per_s"] >= 50000,
         )
         dq = q.get("max_dq")
         add(
             "… every pose equal to the single-pose exact solve to 1e-9 relative",
             f"max relative difference {_fmt(dq)}; status {q['status_right']}",
-            None
-            if dq is None
-            else bool(
-                dq <= 1e-9
-                and q["status_right"].split("/")[0] == q["status_right"].split("/")[1]
-            ),
+            None if dq is None else bool(dq <= 1e-9 and all_right(q)),
         )
-    # 2. small single poses: repeated (the kernel starts from the previous
-    # call's active bounds, as in a control loop) and cold (from none)
+    d = _find(records, big, trajectory_label("default route", 1))
+    label = "… the same on the default route (compiled=None), one core"
+    if d is None or d.get("poses_per_s") is None:
+        text, _ = unmeasured(d)
+        add(label, text, "reported" if d is not None else None)
+    else:
+        add(
+            label,
+            f"{d['poses_per_s']:,.0f} poses/s ({_fmt_time(d['total_s'])});"
+            f" max relative difference to the single-pose solve {_fmt(d.get('max_dq'))};"
+            f" status {d['status_right']}",
+            "reported",
+        )
+    # 2. small single poses: the control loop (compiled, each call from the
+    # solution of the call before), cold (compiled, no warm start), every
+    # field read; the numpy route (the default) reported beside them
     for method, how in (
-        ("tiso (public API)", "repeated"),
-        ("tiso (public API, cold start)", "cold start"),
-        ("tiso (public API, every field read)", "repeated, every field read"),
+        ("tiso (public API)", "control loop: compiled, warm start"),
+        ("tiso (public API, cold start)", "compiled, cold start"),
+        ("tiso (public API, every field read)", "control loop, every field read"),
+        ("tiso (numpy route)", "numpy route, the default"),
     ):
+        report = method == "tiso (numpy route)"
         small = [
             r["problem"]
             for r in records
@@ -1383,6 +1923,17 @@ def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 if worst_cvx is None or speed < worst_cvx[0]:
                     worst_cvx = (speed, p)
         label = f"single pose ({how}), public API, s ≤ 100:"
+        if report:  # no target: what a user gets without compiling
+            add(
+                f"{label} against bare daqp and cvxpy+clarabel",
+                f"worst {worst_daqp[0]:.1f}× daqp ({worst_daqp[1]}); worst"
+                f" {worst_cvx[0]:.1f}× faster than cvxpy ({worst_cvx[1]});"
+                f" over {len(small)} problems"
+                if worst_daqp and worst_cvx
+                else "—",
+                "reported" if worst_daqp and worst_cvx else None,
+            )
+            continue
         add(
             f"{label} ≤ 2× bare daqp on prebuilt matrices",
             f"worst {worst_daqp[0]:.1f}× ({worst_daqp[1]}), over {len(small)} problems"
@@ -1402,16 +1953,8 @@ def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
             f"3D chain of {n:,} bodies (s = {8 * n:,}): ≤ {limit:g} s per pose, exact"
             + (", memory ≤ 2 GB" if mem else "")
         )
-        if r is None:
-            add(label, "—", None)
-            continue
-        if r.get("median_s") is None:
-            # a skip is not a measurement; over cap or an error is a miss
-            add(
-                label,
-                f"{r['state']}: {r['note']}",
-                None if r["state"] == "skipped" else False,
-            )
+        if r is None or r.get("median_s") is None:
+            add(label, *unmeasured(r))
             continue
         exact = (
             r.get("rel_residual") is not None
@@ -1451,7 +1994,13 @@ def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
             "—",
             None,
         )
-    tiso_rows = [r for r in records if r["method"].startswith("tiso")]
+    # 5. first use, whole processes
+    out += firstuse_targets(records)
+    tiso_rows = [
+        r
+        for r in records
+        if r["method"].startswith("tiso") and r["section"] != "firstuse"
+    ]
     hung = [r for r in tiso_rows if r["state"] == "over cap"]
     add(
         "nothing ever hangs (every solver call has a limit)",
@@ -1462,8 +2011,78 @@ def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
             else ""
         )
         + "; competitors run with a time limit and in a killable worker",
-        not hung,
+        not hung if tiso_rows else None,
     )
+    return out
+
+
+def firstuse_targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The first-use rows of the targets table (section firstuse)."""
+    out: list[dict[str, Any]] = []
+    fu = {r["method"]: r for r in records if r["section"] == "firstuse"}
+
+    def row(target: str, method: str, limit: float | None, extra: str = "") -> None:
+        r = fu.get(method)
+        if r is None:
+            measured, met = "—", "not measured"
+        elif r.get("wall_s") is None:
+            measured = f"{r['state']}: {r['note']}"
+            met = "not measured" if r["state"] == "skipped" else "missed"
+        else:
+            measured = _fmt_time(r["wall_s"]) + extra
+            if limit is None:
+                met = "reported"
+            else:
+                ok = r["wall_s"] <= limit and not r.get("compiled_anything")
+                met = "met" if ok else "missed"
+        out.append({"target": target, "measured": measured, "met": met})
+
+    pip = fu.get("pip install <repo>")
+    cold = fu.get("main job, cold (first run after install)")
+    row(
+        "README's main job (`tiso run quadruped-bending --out DIR`), first run"
+        " in a fresh venv: ≤ 10 s, compiling nothing",
+        "main job, cold (first run after install)",
+        10.0,
+        (f" ({cold['note']})" if cold and cold.get("note") else "")
+        + (
+            f"; `pip install` before it {_fmt_time(pip['wall_s'])}, not counted"
+            if pip and pip.get("wall_s")
+            else ""
+        ),
+    )
+    row(
+        "… the main job warm (second and later runs, median of 5): ≤ 0.5 s",
+        "main job, warm (second and later runs)",
+        0.5,
+    )
+    row("`import tiso` (median of 5): ≤ 0.25 s", "python -c 'import tiso'", 0.25)
+    row("`tiso --version` (median of 5): ≤ 0.3 s", "tiso --version", 0.3)
+    first = fu.get("compiled=True, empty numba cache (compile included)")
+    numpy_route = fu.get("compiled=False (numpy route)")
+    label = (
+        f"first {FIRSTUSE_POSES:,}-pose quadruped-bending trajectory after install:"
+        " compiled=True (empty numba cache, compile included) vs the numpy route"
+    )
+    if first and numpy_route and first.get("wall_s") and numpy_route.get("wall_s"):
+        out.append(
+            {
+                "target": label,
+                "measured": f"{_fmt_time(first['wall_s'])} vs"
+                f" {_fmt_time(numpy_route['wall_s'])}"
+                f" ({first['wall_s'] / numpy_route['wall_s']:.1f}×; whole processes)",
+                "met": "reported",
+            }
+        )
+    else:
+        bad = next((r for r in (first, numpy_route) if r is not None), None)
+        out.append(
+            {
+                "target": label,
+                "measured": f"{bad['state']}: {bad['note']}" if bad else "—",
+                "met": "not measured",
+            }
+        )
     return out
 
 
@@ -1472,6 +2091,7 @@ SECTION_TITLES = {
     "chains": "Vertebra chains (single pose, bent by 30°)",
     "trajectories": "Trajectories",
     "infeasible": "Infeasible poses",
+    "firstuse": "First use (whole processes, a fresh venv)",
 }
 
 
@@ -1524,14 +2144,25 @@ def write_markdown(
         " right status (optimal, or infeasible for the infeasible cases)."
         " *cores* 1: the worker was pinned to one core.",
         "",
-        "Methods: *tiso (public API)* is `solve_inverse_statics(robot, pose, **options)`"
-        " (build, scale, solve, verify), timed on repeated calls with each pose, so"
-        " that below 200 cables the compiled kernel starts from the active bounds of"
-        " the call before (as in a control loop); *(cold start)* the same with those"
-        " bounds forgotten before every call; *(every field read)* the same, then"
-        " every field of the solution and of its problem read (the compiled path"
-        " assembles the problem's A_b, bounds and labels when one is first read);"
-        " *tiso solve_problem (prebuilt)* the"
+        "Methods: *tiso (public API)* is a control loop:"
+        " `solve_inverse_statics(robot, pose, **options, compiled=True,"
+        " warm_start=sol)` (build, scale, solve, verify; the numba-compiled pose"
+        " kernel), each timed call started from the solution of the call before"
+        " on the same pose set (the same pose repeated, or the previous pose),"
+        " the kernel loaded before the clock starts (its compile is never"
+        " timed); from 200 cables on (sparse) it is the call as it is, without"
+        " `compiled` or a warm start. *(cold start)* is `compiled=True` without"
+        " a warm start; *(every field read)* the control loop, then every field"
+        " of the solution and of its problem read (the compiled route formulates"
+        " the problem only when a field is first read); *tiso (numpy route)* the"
+        " call with the default `compiled` and no warm start: what a user gets"
+        " without compiling (kernel on Python floats, DAQP). Trajectories:"
+        " `solve_trajectory(..., compiled=True)` (after an untimed warm-up that"
+        " loads the kernel) and the default route (`compiled=None`: numpy lanes"
+        " and DAQP at these sizes), each with 1 worker and with every core;"
+        " *tiso per pose* is the control loop over the trajectory's poses and the"
+        " numpy route on a sample (the independent single-pose reference at those"
+        " poses). *tiso solve_problem (prebuilt)* is the"
         " Python path (DAQP, Clarabel) on a"
         " built `StaticsProblem`; *daqp (prebuilt, floor)* is `daqp.solve` alone on"
         " the scaled, row-reduced QP (H = I, equality rows of sense 5), i.e. the"
@@ -1548,9 +2179,14 @@ def write_markdown(
         " method estimated to exceed the cap at the next chain size (time ∝ s^k, k = 1"
         " for sparse and per-pose routes, 2 for cvxpy Parameters, 3 for dense solvers)"
         " is *skipped* with the estimate. Memory is the worker's peak RSS above its"
-        " RSS at the start.",
+        " RSS at the start. *First use* times whole processes (start to exit) in a"
+        " fresh venv with this repository `pip install`ed into it, in an"
+        " environment without the harness's PYTHONPATH and PYTHONDONTWRITEBYTECODE"
+        " (a user's install writes .pyc files) and with an empty matplotlib"
+        " configuration; its first trajectory runs with NUMBA_CACHE_DIR pointed"
+        " at an empty folder, so the compiled route compiles there.",
         "",
-        "## Targets (issue 5, item 5)",
+        "## Targets (issue 14, item 6)",
         "",
         "| target | measured | |",
         "|---|---|---|",
@@ -1562,6 +2198,9 @@ def write_markdown(
         if not recs:
             continue
         lines += ["", f"## {SECTION_TITLES[section]}", ""]
+        if section == "firstuse":
+            lines += _firstuse_table(recs)
+            continue
         if section == "trajectories":
             lines.append(
                 "| problem | s | method | cores | poses/s | per pose | × tiso | residual | bound viol. | obj. gap | Δq | status | note |"
@@ -1597,6 +2236,20 @@ def write_markdown(
         "",
     ]
     path.write_text("\n".join(lines))
+
+
+def _firstuse_table(recs: list[dict[str, Any]]) -> list[str]:
+    lines = ["| what | step | time | note |", "|---|---|---|---|"]
+    for r in recs:
+        if r["state"] != "ok":
+            cell = f"**{r['state']}**"
+        elif r.get("ratio") is not None:
+            cell = f"{r['ratio']:.2f}×"
+        else:
+            cell = _fmt_time(r.get("wall_s"))
+        note = r.get("note", "").replace("|", "/")
+        lines.append(f"| {r['problem']} | {r['method']} | {cell} | {note} |")
+    return lines
 
 
 def plot_scaling(path: Path, records: list[dict[str, Any]]) -> None:
@@ -1642,7 +2295,8 @@ def plot_scaling(path: Path, records: list[dict[str, Any]]) -> None:
     ax.set_ylabel("median time per pose (s)")
     ax.set_title("Single-pose solve time (chains: 3D solid, 2D dashed; examples: dots)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -1668,6 +2322,12 @@ def main(argv: list[str] | None = None) -> int:
         help="seconds per problem and method (default 60; 10 with --quick)",
     )
     parser.add_argument(
+        "--compiled",
+        action="store_true",
+        help="with --quick: time the compiled route too (compiles the kernel"
+        " first if this install has not: up to a minute)",
+    )
+    parser.add_argument(
         "--report-only",
         action="store_true",
         help="rewrite results.md and scaling.png from --out's results.json, timing nothing",
@@ -1685,13 +2345,23 @@ def main(argv: list[str] | None = None) -> int:
         )
         plot_scaling(out / "scaling.png", doc["records"])
         return 0
-    sections = [s.strip() for s in args.only.split(",") if s.strip()] or list(SECTIONS)
-    # load (or compile) tiso's kernel here, once, so that no timed child pays for it
-    ex = tiso.load_example("quadruped-bending")
-    tiso.solve_trajectory(ex.robot, ex.poses, **ex.options)
-    unknown = [s for s in sections if s not in SECTIONS]
+    named = [s.strip() for s in args.only.split(",") if s.strip()]
+    unknown = [s for s in named if s not in SECTIONS]
     if unknown:
         parser.error(f"unknown section(s) {unknown}; choose from {', '.join(SECTIONS)}")
+    sections = named or list(SECTIONS)
+    notes = []
+    if args.quick and "firstuse" in sections and "firstuse" not in named:
+        # it builds a venv and compiles the kernel from scratch (minutes)
+        sections.remove("firstuse")
+        notes.append("firstuse left out of --quick (name it: --only firstuse)")
+    with_compiled = HAS_COMPILED and (args.compiled or not args.quick)
+    if args.quick and not with_compiled and HAS_COMPILED:
+        notes.append("compiled route left out of --quick (--compiled includes it)")
+    if os.environ.pop("TISO_COMPILED", None) is not None:
+        notes.append(
+            "TISO_COMPILED unset: the default route is measured as a user gets it"
+        )
     cap = args.cap if args.cap is not None else (10.0 if args.quick else 60.0)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -1707,13 +2377,23 @@ def main(argv: list[str] | None = None) -> int:
     log(
         f"tiso {info['tiso_commit']} on {info['cpu']} ({info['cores']} cores); cap {cap:.0f} s"
     )
+    for note in notes:
+        log(f"note: {note}")
+    if with_compiled and set(sections) - {"firstuse"}:
+        # load (or compile) the kernel here, once, so that no child pays for it
+        t0 = time.perf_counter()
+        ready_compiled()
+        log(f"compiled kernel ready in {time.perf_counter() - t0:.1f} s (not timed)")
     import cvxpy  # noqa: F401 - import once here, not in the first timed worker
 
     records: list[dict[str, Any]] = []
     history: dict[Any, Any] = {}
     for case in build_cases(sections, args.quick):
         log(f"{case.section}: {case.name} (s = {case.s}, {case.num_poses} poses)")
-        records += run_case(case, cap, args.quick, history, log)
+        records += run_case(case, cap, args.quick, history, log, with_compiled)
+    if "firstuse" in sections:
+        log("firstuse: whole processes in a fresh venv")
+        records += run_firstuse(log)
     # keep other sections of an earlier run
     json_path = out / "results.json"
     sections_meta = {s: info["tiso_commit"] + " " + info["date"] for s in sections}
