@@ -1564,7 +1564,7 @@ def run_firstuse(log: Any) -> list[dict[str, Any]]:
             shipped = _numba_files(site)
             cold = timed_process(job, env, work, FIRSTUSE_TIMEOUT["run"])
             made = _numba_files(site) - shipped
-            compiling = "compiling the pose kernel" in cold.get("stderr", "")
+            compiling = "preparing the pose kernel" in cold.get("stderr", "")
             check = timed_process(
                 [str(py), "-c", MAIN_JOB_MODULES, str(work / "results-modules")],
                 env,
@@ -1785,22 +1785,17 @@ def _src_digest(package: Path) -> str:
 
 
 def ready_compiled() -> None:
-    """Load (or compile) the compiled kernel in this process, for every way
-    the harness calls it, so that the forked children inherit it: a
-    trajectory (poses as node coordinates) and single poses given as
-    read-only arrays (the examples' poses) and as writable ones (numba
-    compiles each of these once per install), and compile the variant that
-    trajectory workers use."""
+    """Load (or compile, once per install) the compiled kernel in this
+    process before anything is timed, so that no timing includes it: the
+    kernel has one signature, whichever way it is called (read-only or
+    writable poses, single poses or trajectories, worker threads), and
+    each of those ways runs once here."""
     ex = tiso.load_example("quadruped-bending")
     pose = np.asarray(ex.poses[0])
     for p in (pose, np.array(pose)):
         tiso.solve_inverse_statics(ex.robot, p, **ex.options, compiled=True)
     tiso.solve_trajectory(ex.robot, ex.poses[:2], **ex.options, compiled=True)
     if HAS_WORKERS and ALL_CORES > 1:
-        # worker processes get the plan pickled (its arrays writable, not
-        # read-only): numba compiles that variant once per install too, in
-        # the workers, so one trajectory long enough to be split runs here;
-        # loading it from numba's cache in each worker stays in the timings
         per = int(getattr(tiso.trajectory, "MIN_POSES_PER_WORKER", 2000))
         poses = resample(np.asarray(ex.poses), 2 * per)
         tiso.solve_trajectory(
