@@ -1,0 +1,309 @@
+"""Trajectories (tiso.trajectory): the batched pass equals pose by pose.
+
+``solve_trajectory`` formulates and certifies every pose on the kernel's
+lanes (DAQP per pose, each from the previous pose's active bounds) and
+leaves the poses it does not certify to the single-pose loop;
+``batch=False`` takes every pose through that loop. Both must give the
+same status, force densities, active bounds and messages, on poses where
+the active bounds change and on poses that fail; and the counts in the
+warnings must not depend on the route. (The compiled route is compared in
+test_kernel.py.)
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+import pytest
+
+import tiso
+from test_properties import DIMS, SEEDS, make_case, perturbed_trajectory
+from tiso import trajectory
+from tiso.robots.chain import chain_example
+
+RTOL = 1e-9
+
+
+def rel_diff(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest difference relative to the largest entry of the reference."""
+    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
+
+
+def resample(poses: np.ndarray, T: int) -> np.ndarray:
+    """T poses interpolated linearly along a trajectory's pose vectors."""
+    s = np.linspace(0, len(poses) - 1, T)
+    i = np.minimum(s.astype(int), len(poses) - 2)
+    w = (s - i)[:, None, None]
+    out: np.ndarray = (1 - w) * poses[i] + w * poses[i + 1]
+    return out
+
+
+def assert_same(fast: tiso.TrajectorySolution, slow: tiso.TrajectorySolution) -> None:
+    assert fast.status == slow.status
+    for t, st in enumerate(slow.status):
+        if st == "optimal":
+            assert rel_diff(fast.force_densities[t], slow.force_densities[t]) <= RTOL
+            assert fast.active_bounds[t] == slow.active_bounds[t], t
+        else:
+            assert np.isnan(fast.force_densities[t]).all()
+            assert fast.messages[t] == slow.messages[t]
+
+
+class Calls:
+    """Count the poses the batched pass leaves to the single-pose loop."""
+
+    def __init__(self, mp: pytest.MonkeyPatch) -> None:
+        self.count = 0
+        real = trajectory._solve_one
+
+        def spy(*args: Any, **kwargs: Any) -> Any:
+            self.count += 1
+            return real(*args, **kwargs)
+
+        mp.setattr(trajectory, "_solve_one", spy)
+
+
+@pytest.mark.filterwarnings("ignore::tiso.ReactionsNotUniqueWarning")
+@pytest.mark.parametrize("name", tiso.EXAMPLE_NAMES)
+def test_examples_batched_equal_pose_by_pose(
+    name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    ex = tiso.load_example(name)
+    poses = resample(np.asarray(ex.poses), 60) if ex.num_poses > 1 else ex.poses
+    calls = Calls(monkeypatch)
+    fast = tiso.solve_trajectory(ex.robot, poses, batch=True, **ex.options)
+    assert calls.count == 0  # the batch did the work, not the fallback
+    slow = tiso.solve_trajectory(ex.robot, poses, batch=False, **ex.options)
+    assert calls.count == len(poses)
+    assert_same(fast, slow)
+    assert fast.success
+    assert {fast.solutions[t].solver for t in range(len(poses))} == {"daqp"}
+    assert {slow.solutions[t].solver for t in range(len(poses))} == {"daqp"}
+
+
+def walk_options(case: Any, poses: np.ndarray) -> dict[str, Any]:
+    """Tension limits at the first pose's tensions (2% looser): along the
+    walk some cables hit them (the active bounds change), some poses cannot
+    be held."""
+    first = tiso.solve_inverse_statics(case.robot, poses[0], **case.opts)
+    return {
+        **case.opts,
+        "min_rest_length": np.zeros(case.robot.num_cables),
+        "max_tension": np.maximum(first.tensions * 1.02, 1e-3),
+    }
+
+
+@pytest.mark.parametrize("pinned", [False, True])
+@pytest.mark.parametrize("dim", DIMS)
+@pytest.mark.parametrize("seed", SEEDS[:5])
+def test_random_trajectories_with_changing_and_infeasible_poses(
+    seed: int, dim: int, pinned: bool
+) -> None:
+    case = make_case(seed, dim, pinned)
+    rng = np.random.default_rng([seed, dim, int(pinned), 11])
+    poses = perturbed_trajectory(case, rng, T=40)
+    opts = walk_options(case, poses)
+    fast = tiso.solve_trajectory(case.robot, poses, batch=True, **opts)
+    slow = tiso.solve_trajectory(case.robot, poses, batch=False, **opts)
+    cold = tiso.solve_trajectory(case.robot, poses, warm_start=False, **opts)
+    assert_same(fast, slow)
+    assert_same(cold, slow)
+    for t in range(len(poses)):  # and each against a fresh single-pose solve
+        try:
+            single = tiso.solve_inverse_statics(case.robot, poses[t], **opts)
+        except tiso.InfeasibleError as err:
+            assert fast.status[t] == "infeasible"
+            assert fast.messages[t] == str(err)
+            continue
+        assert rel_diff(fast.force_densities[t], single.force_densities) <= RTOL
+        assert fast.active_bounds[t] == single.active_bounds
+
+
+def test_random_trajectories_exercise_changes_and_failures() -> None:
+    """The cases above are not trivial: bounds change and some poses fail."""
+    changes = failures = 0
+    for seed in SEEDS[:5]:
+        for dim in DIMS:
+            case = make_case(seed, dim, False)
+            rng = np.random.default_rng([seed, dim, 0, 11])
+            poses = perturbed_trajectory(case, rng, T=40)
+            traj = tiso.solve_trajectory(
+                case.robot, poses, batch=True, **walk_options(case, poses)
+            )
+            ok = [t for t in range(40) if traj.status[t] == "optimal"]
+            changes += len({traj.active_bounds[t] for t in ok}) > 1
+            failures += len(traj.failed) > 0
+    assert changes >= 3 and failures >= 2, (changes, failures)
+
+
+def test_workers_split_the_trajectory(monkeypatch: pytest.MonkeyPatch) -> None:
+    ex = chain_example(4, dimension=2, num_poses=30)
+    monkeypatch.setattr(trajectory, "MIN_POSES_PER_WORKER", 10)
+    one = tiso.solve_trajectory(ex.robot, ex.poses, batch=True, **ex.options)
+    two = tiso.solve_trajectory(ex.robot, ex.poses, batch=True, workers=2, **ex.options)
+    assert_same(two, one)
+    assert two.solutions[29].problem.num_cables == 16
+    np.testing.assert_array_equal(two.force_densities, one.force_densities)
+    with pytest.raises(tiso.ModelError, match="`workers`"):
+        tiso.solve_trajectory(ex.robot, ex.poses, workers=0)
+    with pytest.raises(tiso.ModelError, match="`batch`"):
+        tiso.solve_trajectory(ex.robot, ex.poses, batch="yes")
+
+
+def test_workers_report_infeasible_poses_with_their_index(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    ex = tiso.load_example("spine2d-hardware")
+    poses = np.asarray(ex.poses)[:20]
+    monkeypatch.setattr(trajectory, "MIN_POSES_PER_WORKER", 10)
+    opts = {**ex.options, "max_tension": 1.0}
+    one = tiso.solve_trajectory(ex.robot, poses, **opts)
+    two = tiso.solve_trajectory(ex.robot, poses, workers=2, **opts)
+    assert two.status == one.status == ("infeasible",) * 20
+    assert list(two.messages) == list(one.messages)
+    with pytest.raises(tiso.TrajectoryError) as err:
+        tiso.solve_trajectory(ex.robot, poses, workers=2, strict=True, **opts)
+    assert err.value.failed == list(range(20))
+    assert "pose 0: maximum tension cannot be met" in str(err.value)
+
+
+@pytest.mark.parametrize("name", ["quadruped-bending", "spine3d-straight"])
+def test_batch_coordinates_equal_single_pose(name: str) -> None:
+    ex = tiso.load_example(name)
+    X = trajectory.batch_coordinates(ex.robot, np.asarray(ex.poses))
+    for t, pose in enumerate(ex.poses):
+        np.testing.assert_allclose(
+            X[t], ex.robot.node_coordinates(pose), rtol=0, atol=1e-15
+        )
+
+
+def test_batch_coordinates_checks_its_input() -> None:
+    ex = tiso.load_example("spine3d-straight")
+    with pytest.raises(tiso.ModelError, match="shape"):
+        trajectory.batch_coordinates(ex.robot, np.zeros((4, 5, 3)))
+    with pytest.raises(tiso.ModelError, match="shape"):
+        trajectory.batch_coordinates(ex.robot, np.zeros((4, 2, 6)))
+    bad = np.zeros((4, 5, 6))
+    bad[2, 1, 0] = np.nan
+    with pytest.raises(tiso.ModelError, match="finite"):
+        trajectory.batch_coordinates(ex.robot, bad)
+
+
+def test_a_loose_tolerance_still_solves_to_rounding() -> None:
+    ex = tiso.load_example("spine3d-straight")
+    rng = np.random.default_rng(0)
+    poses = np.asarray(ex.poses[0]) + 1e-7 * rng.standard_normal((50, 5, 6))
+    o: dict[str, Any] = {"objective": "2-norm", "min_force_density": 3.0, "tol": 1e-7}
+    fast = tiso.solve_trajectory(ex.robot, poses, **o)
+    slow = tiso.solve_trajectory(ex.robot, poses, batch=False, **o)
+    assert fast.success and slow.success
+    assert rel_diff(fast.force_densities, slow.force_densities) <= 1e-10
+    assert np.nanmax(fast.equilibrium_residuals) <= 1e-12 * np.nanmax(fast.tensions)
+
+
+def test_batched_trajectory_checks_options_even_with_pose_0_invalid() -> None:
+    ex = tiso.load_example("spine2d-single")
+    poses = np.repeat(ex.poses, 30, axis=0)
+    poses[:, 1, 2] += np.linspace(0, 0.2, 30)
+    poses[0, 1] = poses[0, 0]  # zero-length cables
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tiso.ReactionsNotUniqueWarning)
+        traj = tiso.solve_trajectory(ex.robot, poses, batch=True, **ex.options)
+    assert traj.status[0] == "invalid" and traj.status.count("optimal") == 29
+    assert "zero length" in traj.messages[0]
+    with pytest.raises(tiso.ModelError, match="`objective` weights must have shape"):
+        tiso.solve_trajectory(ex.robot, poses, batch=True, objective=np.ones(3))
+
+
+COUNT_BUG = "trajectory._solve_range counts"
+
+
+@pytest.mark.parametrize(
+    "batch",
+    [
+        pytest.param(
+            True,
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason=f"{COUNT_BUG} the kernel's UNIQUE flag of every pose"
+                " (np.count_nonzero(rows[:, UNIQUE] == 0)), the invalid one"
+                " included: 'not unique in 150 poses', batch=False says 149",
+            ),
+        ),
+        False,
+    ],
+)
+def test_the_warning_counts_the_valid_poses_whose_reactions_are_not_unique(
+    batch: bool,
+) -> None:
+    """150 poses of spine2d-single (two pins: reactions not unique), pose 0
+    invalid (zero-length cables): 149 poses counted, on either route."""
+    ex = tiso.load_example("spine2d-single")
+    poses = np.repeat(ex.poses, 150, axis=0)
+    poses[:, 1, 2] += np.linspace(0, 0.2, 150)
+    poses[0, 1] = poses[0, 0]
+    with pytest.warns(tiso.ReactionsNotUniqueWarning) as seen:
+        traj = tiso.solve_trajectory(ex.robot, poses, batch=batch, **ex.options)
+    assert traj.status[0] == "invalid" and traj.status.count("optimal") == 149
+    assert [str(w.message).split(";")[0] for w in seen] == [
+        "the reactions at the pinned nodes are not unique in 149 poses"
+    ]
+
+
+@pytest.mark.parametrize(
+    "batch",
+    [
+        True,
+        pytest.param(
+            False,
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason=f"{COUNT_BUG} pose by pose only the solved poses"
+                " (sol.problem.reactions_unique): 20 infeasible poses whose"
+                " reactions are not unique give no warning at all",
+            ),
+        ),
+    ],
+)
+def test_the_warning_counts_infeasible_poses_whose_reactions_are_not_unique(
+    batch: bool,
+) -> None:
+    ex = tiso.load_example("spine2d-single")
+    poses = np.repeat(ex.poses, 20, axis=0)
+    with pytest.warns(tiso.ReactionsNotUniqueWarning, match="not unique in 20 poses"):
+        traj = tiso.solve_trajectory(
+            ex.robot, poses, batch=batch, **dict(ex.options, max_tension=1e-3)
+        )
+    assert traj.status.count("infeasible") == 20
+    assert traj.messages[7].startswith("bounds conflict")
+
+
+def test_a_single_pose_is_not_a_trajectory() -> None:
+    ex = tiso.load_example("spine2d-bending")
+    with pytest.raises(tiso.ModelError, match="is a single pose"):
+        tiso.solve_trajectory(ex.robot, ex.poses[0], **ex.options)
+    with pytest.raises(tiso.ModelError, match="is empty"):
+        tiso.solve_trajectory(ex.robot, [], **ex.options)
+
+
+def test_external_forces_per_pose_equal_single_poses() -> None:
+    ex = chain_example(4, dimension=3, num_poses=20)
+    poses = np.asarray(ex.poses)
+    n, d = ex.robot.num_nodes, ex.robot.dimension
+    rng = np.random.default_rng(5)
+    forces = np.zeros((len(poses), n, d))
+    forces[:, -1] = rng.normal(scale=0.05, size=(len(poses), d))
+    for batch in (True, False):
+        traj = tiso.solve_trajectory(
+            ex.robot, poses, external_forces=forces, batch=batch, **ex.options
+        )
+        for t in (0, 9, 19):
+            if traj.status[t] != "optimal":
+                continue
+            single = tiso.solve_inverse_statics(
+                ex.robot, poses[t], external_forces=forces[t], **ex.options
+            )
+            assert rel_diff(traj.force_densities[t], single.force_densities) <= RTOL
+    assert traj.status.count("optimal") >= 10
