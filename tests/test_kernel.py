@@ -241,6 +241,39 @@ def test_compiled_trajectories_equal_the_lanes_and_pose_by_pose(
     assert {fast.solutions[t].solver for t in solved} == {"active-set"}
 
 
+def test_compiled_trajectories_explain_proven_poses_when_read(
+    compiled: None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Poses the kernel proved infeasible cost no diagnosis until their
+    message is read (once each); pickled, every message is there."""
+    import pickle
+
+    from tiso import solve
+
+    calls: list[int] = []
+    real = solve.diagnose
+
+    def spy(*args: Any, **kwargs: Any) -> Any:
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(solve, "diagnose", spy)
+    ex = tiso.load_example("spine2d-hardware")
+    poses = np.asarray(ex.poses)[:12]
+    opts = {**ex.options, "max_tension": 1.0}
+    traj = tiso.solve_trajectory(ex.robot, poses, compiled=True, **opts)
+    assert traj.status == ("infeasible",) * 12 and calls == []
+    first = traj.messages[3]
+    assert len(calls) == 1 and traj.messages[3] == first
+    assert len(calls) == 1
+    got = pickle.loads(pickle.dumps(traj))
+    assert len(calls) == 12
+    lanes = tiso.solve_trajectory(ex.robot, poses, compiled=False, **opts)
+    assert list(got.messages) == list(lanes.messages)
+    assert got.messages[3] == first and got.solutions == (None,) * 12
+    assert first.startswith("maximum tension cannot be met")
+
+
 def test_the_environment_picks_the_route(
     compiled: None, monkeypatch: pytest.MonkeyPatch
 ) -> None:
