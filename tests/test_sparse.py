@@ -1,0 +1,622 @@
+"""The sparse path (tiso.solvers.sparse) agrees with the dense one.
+
+Problems of many cables are built with a sparse A_b and solved by the
+semismooth Newton method on sparse matrices (an interior point gives its
+start); its answers pass the same certificate, and its infeasible
+problems get the same report, as the dense path's (DAQP). Chains of
+vertebrae are the long, badly scaled cases: the answer must be exact for
+the small cables at the tip as for the large ones at the base.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tracemalloc
+from typing import Any
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import tiso
+from tiso import solve
+from tiso import solvers as backends
+from tiso.robots.chain import chain_example
+from tiso.solvers import sparse
+
+
+# --------------------------------------------------------------------------- helpers
+def outcome(fn: Any, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+    try:
+        sol = fn(*args, **kwargs)
+    except tiso.InfeasibleError as err:
+        return ("infeasible", err.kind, tuple(err.cables), str(err))
+    except tiso.TensegrityError as err:
+        return (type(err).__name__, str(err))
+    return ("optimal", sol)
+
+
+def chain_problem(
+    num_bodies: int, dimension: int, sparse_: bool = True, **extra: Any
+) -> tiso.StaticsProblem:
+    """A chain's energy QP, as build_inverse_statics makes it."""
+    ex = chain_example(num_bodies, dimension=dimension, num_poses=1)
+    return tiso.build_inverse_statics(
+        ex.robot, ex.poses[0], sparse=sparse_, **{**ex.options, **extra}
+    )
+
+
+def dense_copy(problem: tiso.StaticsProblem) -> tiso.StaticsProblem:
+    return dataclasses.replace(problem, A_b=sp.csr_array(problem.A_b).toarray())
+
+
+def assert_kkt(problem: tiso.StaticsProblem, sol: tiso.StaticsSolution) -> None:
+    """Equilibrium, bounds, stationarity and multiplier signs in the
+    caller's units, each against its own terms."""
+    P, A, b = problem.weights, sp.csr_array(problem.A_b), problem.p_b
+    lb, ub = problem.lower, problem.upper
+    x, lam, nu = sol.force_densities, sol.eq_multipliers, sol.bound_multipliers
+    own = np.abs(b) + abs(A) @ np.abs(x)
+    assert np.all(np.abs(A @ x - b) <= 1e-9 * np.maximum(own, own.max() * 1e-12))
+    assert np.all(x >= lb - 1e-12 * np.abs(lb)) and np.all(x <= ub + 1e-12 * np.abs(ub))
+    scale = np.abs(P * x) + abs(A).T @ np.abs(lam)
+    stat = P * x + A.T @ lam + nu
+    assert np.all(np.abs(stat) <= 1e-9 * np.maximum(scale, scale.max() * 1e-12))
+    xs = np.abs(x).max()
+    at_lo = x - lb <= 1e-9 * np.maximum(np.abs(lb), xs)
+    at_up = ub - x <= 1e-9 * np.maximum(np.abs(ub), xs)
+    tol = 1e-9 * scale.max()
+    assert np.all(np.abs(nu[~at_lo & ~at_up]) <= tol)
+    assert np.all(nu[at_lo & ~at_up] <= tol)
+    assert np.all(nu[at_up & ~at_lo] >= -tol)
+
+
+def both(problem: tiso.StaticsProblem, **kw: Any) -> tuple[Any, Any]:
+    """(sparse, dense) outcomes of one problem."""
+    assert sp.issparse(problem.A_b)
+    return outcome(tiso.solve_problem, problem, **kw), outcome(
+        tiso.solve_problem, dense_copy(problem), **kw
+    )
+
+
+def assert_same_optimum(res: Any, ref: Any, unique_multipliers: bool) -> None:
+    assert res[0] == ref[0] == "optimal", (res[:2], ref[:2])
+    a, b = res[1], ref[1]
+    assert a.solver == "sparse" and b.solver == "daqp"
+    q = b.force_densities
+    np.testing.assert_allclose(
+        a.force_densities, q, rtol=0, atol=1e-9 * np.abs(q).max()
+    )
+    assert a.active_bounds == b.active_bounds
+    if unique_multipliers:
+        nu = b.bound_multipliers
+        np.testing.assert_allclose(
+            a.bound_multipliers, nu, rtol=0, atol=1e-8 * np.abs(nu).max()
+        )
+    assert max(a.checks.values()) <= 1e-9
+
+
+class Reports:
+    """Spy on the diagnosis: every report solve_pose gets."""
+
+    def __init__(self, mp: pytest.MonkeyPatch) -> None:
+        self.found: list[Any] = []
+        real = solve.diagnose
+
+        def spy(*args: Any, **kwargs: Any) -> Any:
+            got = real(*args, **kwargs)
+            self.found.append(got)
+            return got
+
+        mp.setattr(solve, "diagnose", spy)
+
+
+def same_report(
+    problem: tiso.StaticsProblem, mp: pytest.MonkeyPatch, **kw: Any
+) -> tuple[Any, ...]:
+    """The sparse and dense reports of an infeasible problem are one:
+    kind, cables, message and amounts."""
+    with mp.context() as m:
+        reports = Reports(m)
+        res, ref = both(problem, **kw)
+    assert res[0] == ref[0] == "infeasible", (res[:2], ref[:2])
+    assert res[1:] == ref[1:]
+    found = [f for f in reports.found if f is not None]
+    if res[1] in ("bounds", "min_force_density"):
+        a, b = found[0], found[-1]
+        np.testing.assert_array_equal(a.indices, b.indices)
+        np.testing.assert_allclose(a.amounts, b.amounts, rtol=1e-6)
+    return res
+
+
+# --------------------------------------------------------------------------- chains
+@pytest.mark.parametrize(
+    ("num_bodies", "dimension"),
+    [(10, 2), (50, 2), (120, 2), (10, 3), (60, 3), (120, 3)],
+)
+def test_chain_agrees_with_dense(num_bodies: int, dimension: int) -> None:
+    problem = chain_problem(num_bodies, dimension)
+    res, ref = both(problem)
+    # the 2D chain's free cables have full row rank (unique multipliers);
+    # the 3D chain's optimum is dual degenerate
+    assert_same_optimum(res, ref, unique_multipliers=dimension == 2)
+    assert_kkt(problem, res[1])
+
+
+def test_sparse_is_the_papers_products() -> None:
+    ex = chain_example(7, dimension=3, num_poses=1)
+    problem = tiso.build_inverse_statics(
+        ex.robot, ex.poses[0], sparse=True, moment_reference="origin", **ex.options
+    )
+    M = tiso.statics_matrices(ex.robot, ex.poses[0])
+    assert sp.issparse(problem.A_b)
+    np.testing.assert_allclose(problem.A_b.toarray(), M.A_b, atol=1e-15)
+    np.testing.assert_allclose(problem.p_b, M.p_b, atol=1e-15)
+    np.testing.assert_allclose(problem.lengths, M.lengths, rtol=1e-15)
+
+
+@pytest.mark.parametrize("dimension", [2, 3])
+def test_warm_start_gives_the_same_answer(dimension: int) -> None:
+    problem = chain_problem(40, dimension)
+    cold = tiso.solve_problem(problem)
+    warm = tiso.solve_problem(problem, warm_start=cold)
+    wrong = tiso.solve_problem(problem, warm_start=-np.ones(problem.num_cables))
+    assert warm.solver == "sparse"
+    for sol in (warm, wrong):  # (a wrong start may be finished by another backend)
+        q = cold.force_densities
+        np.testing.assert_allclose(sol.force_densities, q, rtol=0, atol=1e-9 * q.max())
+        assert sol.active_bounds == cold.active_bounds
+    assert warm.iterations <= 3
+
+
+def test_banded_and_sparse_lu_agree(monkeypatch: pytest.MonkeyPatch) -> None:
+    problem = chain_problem(30, 3)
+    band = tiso.solve_problem(problem)
+    seen: list[bool] = []
+    real = sparse.Normal.__init__
+
+    def spy(self: Any, A: Any) -> None:
+        real(self, A)
+        seen.append(self.banded)
+
+    monkeypatch.setattr(sparse.Normal, "__init__", spy)
+    monkeypatch.setattr(sparse, "BAND_LIMIT", -1)
+    lu = tiso.solve_problem(problem)
+    assert seen and not any(seen)
+    assert band.solver == lu.solver == "sparse"
+    q = band.force_densities
+    np.testing.assert_allclose(lu.force_densities, q, rtol=0, atol=1e-9 * q.max())
+
+
+def test_a_chain_of_many_cables_is_solved_sparse() -> None:
+    problem = chain_problem(600, 3)
+    assert sp.issparse(problem.A_b) and problem.num_cables == 4800
+    sol = tiso.solve_problem(problem)
+    assert sol.solver == "sparse"
+    assert max(sol.checks.values()) <= 1e-9
+    assert_kkt(problem, sol)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="solvers/sparse.newton stalls: on long 2D chains (>= ~300 bodies)"
+    " the per-row residual of its normal-equation steps (A_F A_F^T, shift"
+    " 1e-12, one refinement) stays near 5e-9, above tol, for all 200 steps"
+    " ('no convergence'); with more than DENSE_FALLBACK_CABLES cables no"
+    " dense backend takes over and the pose raises SolverError. The removed"
+    " sparse solver certified these chains (residual 3e-14).",
+)
+def test_a_long_2d_chain_is_solved() -> None:
+    problem = chain_problem(1000, 2)
+    sol = tiso.solve_problem(problem, time_limit=20.0)
+    assert max(sol.checks.values()) <= 1e-9
+    assert_kkt(problem, sol)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="plan.work_space allocates the dense normal matrix (WMM rows of"
+    " m * m entries, as Python lists) for every pose, sparse or not: building"
+    " a 10,000-body chain asks for 2 x 9e8 (2D) or 2 x 3.6e9 (3D) entries and"
+    " dies of memory (the removed sparse path solved it in 0.6 s)",
+)
+def test_building_a_chain_takes_memory_linear_in_its_length() -> None:
+    peaks = []
+    for n in (100, 400):
+        ex = chain_example(n, dimension=2, num_poses=1)
+        tiso.build_inverse_statics(ex.robot, ex.poses[0], **ex.options)  # (its plan)
+        tracemalloc.start()
+        try:
+            tiso.build_inverse_statics(ex.robot, ex.poses[0], **ex.options)
+            peaks.append(tracemalloc.get_traced_memory()[1])
+        finally:
+            tracemalloc.stop()
+    assert peaks[1] <= 8 * peaks[0], peaks  # 4x the cables: 4x the memory
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="solve.multipliers_by_least_squares densifies a sparse problem"
+    " (S.A.toarray(), np.eye(s)) and runs a dense BVLS with no time limit:"
+    " where a sparse answer fails the certificate (the 1000-body 3D chain;"
+    " a 300-body 3D chain with its tension limits just relaxed to feasible)"
+    " the solve runs for minutes past time_limit (546 s with time_limit=5),"
+    " and longer chains run out of memory",
+)
+def test_recovering_the_multipliers_of_a_sparse_problem_stays_sparse() -> None:
+    ex = chain_example(150, dimension=2, num_poses=1)
+    problem = tiso.build_inverse_statics(ex.robot, ex.poses[0], **ex.options)
+    A = sp.csc_array(problem.A_b)
+    # the scaled problem of unit weights: columns by w^-1/2
+    d = 1.0 / np.sqrt(problem.weights)
+    S = backends.Scaled(
+        A=sp.csc_array(A @ sp.diags_array(d)),
+        b=problem.p_b,
+        lo=problem.lower / d,
+        up=problem.upper / d,
+        P=None,
+        kept=np.arange(A.shape[0]),
+    )
+    res = sparse.solve(S)
+    assert res.status == "optimal"
+    tracemalloc.start()
+    try:
+        lam = solve.multipliers_by_least_squares(S, res.y, res.y, 1e-9)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert lam is not None
+    dense_bytes = 8 * A.shape[0] * A.shape[1]  # 2.2 MB
+    assert peak <= dense_bytes / 2, (peak, dense_bytes)
+
+
+# --------------------------------------------------------------------------- the cantilever
+E = 0.1016
+
+
+def cantilever(num: int = 200) -> tuple[tiso.Robot, np.ndarray]:
+    """A long, heavy, straight 2D cantilever: num vertebrae of 0.495 kg,
+    1.5 e apart, each tied to the last by four cables; 4 (num - 1) cables."""
+    bodies = [
+        tiso.Body(
+            f"v{k}",
+            {"center": (0, 0), "bottom": (-E, -E), "top": (-E, E), "tip": (E, 0)},
+            mass=0.495,
+            anchored=(k == 0),
+        )
+        for k in range(num)
+    ]
+    cables = []
+    for k in range(1, num):
+        a, b = f"v{k - 1}", f"v{k}"
+        for name, start, end in (
+            ("HB", "bottom", "bottom"),
+            ("HT", "top", "top"),
+            ("SB", "tip", "bottom"),
+            ("ST", "tip", "top"),
+        ):
+            cables.append(
+                tiso.Cable(f"{name}{k}", f"{a}.{start}", f"{b}.{end}", stiffness=838.86)
+            )
+    pose = np.array([[1.5 * E * k, 0.0, 0.0] for k in range(num)])
+    return tiso.Robot(bodies, cables), pose
+
+
+CANTILEVER = {"objective": "2-norm", "min_force_density": 3.0}
+
+
+def test_the_cantilevers_tip_cable_is_at_its_bound_exactly() -> None:
+    """The tip pair's ST199 carries the least: at c = 3 N/m to 1e-12 and
+    labelled at the bound, on the default (sparse, >= 200 cables) path and
+    the dense one, which agree; and every cable labelled at its bound is
+    at it."""
+    robot, pose = cantilever()
+    i = robot.cable_names.index("ST199")
+    sols = []
+    for kw in ({}, {"sparse": False}):
+        problem = tiso.build_inverse_statics(robot, pose, **CANTILEVER, **kw)
+        assert sp.issparse(problem.A_b) == (kw == {})
+        sol = tiso.solve_inverse_statics(robot, pose, **CANTILEVER, **kw)
+        q = sol.force_densities
+        assert abs(q[i] - 3.0) <= 1e-12 * 3.0, q[i]
+        assert sol.active_bounds[i] == "min_force_density"
+        at = [k for k, a in enumerate(sol.active_bounds) if a]
+        assert len(at) >= 100
+        np.testing.assert_allclose(q[at], 3.0, rtol=1e-12, atol=0)
+        assert np.all(q >= 3.0 * (1 - 1e-12))
+        assert max(sol.checks.values()) <= 1e-9
+        sols.append(sol)
+    a, b = sols
+    assert a.active_bounds == b.active_bounds
+    np.testing.assert_allclose(a.force_densities, b.force_densities, rtol=1e-12)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the sparse backend itself does not solve the cantilever"
+    " (solvers/sparse.newton: 'no convergence', the stall of the long 2D"
+    " chains); the default path's answer comes from the dense DAQP fallback"
+    " (DENSE_FALLBACK_CABLES), which a longer cantilever does not have",
+)
+def test_the_sparse_backend_solves_the_cantilever() -> None:
+    robot, pose = cantilever()
+    sol = tiso.solve_inverse_statics(
+        robot, pose, solver="active-set", sparse=True, **CANTILEVER
+    )
+    assert sol.solver == "active-set"
+    i = robot.cable_names.index("ST199")
+    assert abs(sol.force_densities[i] - 3.0) <= 1e-12 * 3.0
+
+
+# --------------------------------------------------------------------------- infeasible chains
+@pytest.mark.parametrize(
+    ("num_bodies", "dimension", "factor"),
+    [
+        (12, 2, 0.8),
+        (60, 2, 0.8),
+        (60, 2, 0.5),
+        (30, 3, 0.8),
+        (30, 3, 1.01),
+        (100, 3, 1.01),
+    ],
+)
+def test_a_tension_limit_makes_a_chain_infeasible_the_same_way(
+    num_bodies: int, dimension: int, factor: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    problem = chain_problem(num_bodies, dimension)
+    L = problem.lengths
+    if factor > 1:  # just above what the minimum force density alone needs
+        upper = factor * (problem.lower * L).max() / L
+    else:  # below the feasible solution's largest tension
+        upper = factor * tiso.solve_problem(problem).tensions.max() / L
+    tight = dataclasses.replace(problem, upper=upper)
+    res = same_report(tight, monkeypatch)
+    assert res[1] == "bounds"
+
+
+def test_random_limits_on_a_chain_report_the_same_way(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    rng = np.random.default_rng(7)
+    problem = chain_problem(40, 3)
+    tension = tiso.solve_problem(problem).tensions
+    infeasible = 0
+    for _ in range(6):
+        upper = rng.uniform(0.3, 1.2, tension.size) * tension.max() / problem.lengths
+        tight = dataclasses.replace(problem, upper=upper)
+        res, ref = both(tight)
+        assert res[0] == ref[0]
+        if res[0] == "infeasible":
+            infeasible += 1
+            same_report(tight, monkeypatch)
+        else:
+            assert_same_optimum(res, ref, unique_multipliers=False)
+    assert infeasible >= 3
+
+
+def test_a_fixed_cable_reports_the_same_way(monkeypatch: pytest.MonkeyPatch) -> None:
+    problem = chain_problem(30, 3)
+    upper = 1.01 * (problem.lower * problem.lengths).max() / problem.lengths
+    upper[0] = problem.lower[0]  # (cable 0 fixed at its lower bound)
+    same_report(dataclasses.replace(problem, upper=upper), monkeypatch)
+
+
+def test_a_long_chains_report_is_a_relaxation_that_works(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    problem = chain_problem(200, 3)
+    L = problem.lengths
+    upper = 0.8 * tiso.solve_problem(problem).tensions.max() / L
+    reports = Reports(monkeypatch)
+    res = outcome(tiso.solve_problem, dataclasses.replace(problem, upper=upper))
+    assert res[:2] == ("infeasible", "bounds")
+    found = reports.found[-1]
+    assert found.indices.size and np.all(found.amounts > 0)
+    relaxed = upper.copy()
+    relaxed[found.indices] += found.amounts * (1 + 1e-6)
+    again = tiso.solve_problem(dataclasses.replace(problem, upper=relaxed))
+    assert again.solver == "sparse"
+    assert_kkt(dataclasses.replace(problem, upper=relaxed), again)
+
+
+def test_the_diagnosis_of_a_sparse_problem_prints_nothing(
+    capfd: pytest.CaptureFixture[str],
+) -> None:
+    problem = chain_problem(30, 3)
+    upper = 1.01 * (problem.lower * problem.lengths).max() / problem.lengths
+    res = outcome(tiso.solve_problem, dataclasses.replace(problem, upper=upper))
+    assert res[0] == "infeasible"
+    out, err = capfd.readouterr()
+    assert out == err == ""
+
+
+# --------------------------------------------------------------------------- random problems
+def make_problem(
+    P: np.ndarray,
+    A: Any,
+    b: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    lengths: np.ndarray | None = None,
+) -> tiso.StaticsProblem:
+    """A StaticsProblem of given arrays (diagonal weights P)."""
+    s, m = lb.size, np.asarray(b).size
+    return tiso.StaticsProblem(
+        A_b=A,
+        p_b=np.asarray(b, dtype=float),
+        weights=np.asarray(P, dtype=float),
+        lower=np.asarray(lb, dtype=float),
+        upper=np.asarray(ub, dtype=float),
+        upper_source=tuple("max_tension" if np.isfinite(u) else "" for u in ub),
+        lengths=np.ones(s) if lengths is None else np.asarray(lengths, dtype=float),
+        stiffness=np.full(s, np.nan),
+        min_force_density=np.asarray(lb, dtype=float),
+        min_rest_length=np.full(s, np.nan),
+        max_tension=np.asarray(ub, dtype=float),
+        cable_names=tuple(f"c{i}" for i in range(s)),
+        row_labels=tuple(f"row {r}" for r in range(m)),
+        objective="weights",
+    )
+
+
+def random_problem(rng: np.random.Generator, m: int = 20, s: int = 60) -> tuple:
+    """A feasible sparse problem: b = A x_feas for x_feas above the bounds."""
+    A = sp.random_array((m, s), density=0.15, rng=rng, format="csr")
+    A = sp.csr_array(A + sp.eye_array(m, s))  # no empty rows, full row rank
+    x_feas = rng.uniform(0.5, 2.0, s)
+    P = rng.uniform(0.5, 3.0, s)
+    return P, A, A @ x_feas, np.full(s, 0.4), np.full(s, np.inf), x_feas
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_problems_agree(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(seed)
+    P, A, b, lb, ub, _ = random_problem(rng)
+    b = b + rng.normal(0, 1.0, b.size)  # move the optimum onto some bounds
+    if seed % 2:  # upper bounds that bind
+        ub = np.full(lb.size, np.inf)
+        ub[::3] = 1.2
+    problem = make_problem(P, A, b, lb, ub)
+    res, ref = both(problem)
+    if ref[0] == "infeasible":
+        same_report(problem, monkeypatch)
+        return
+    assert_same_optimum(res, ref, unique_multipliers=False)
+    assert_kkt(problem, res[1])
+
+
+def test_the_random_problems_bind_bounds_and_fail() -> None:
+    kinds: set[str] = set()
+    failed = 0
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        P, A, b, lb, ub, _ = random_problem(rng)
+        b = b + rng.normal(0, 1.0, b.size)
+        if seed % 2:
+            ub = np.full(lb.size, np.inf)
+            ub[::3] = 1.2
+        got = outcome(tiso.solve_problem, make_problem(P, A, b, lb, ub))
+        if got[0] == "optimal":
+            kinds |= set(got[1].active_bounds)
+        else:
+            failed += 1
+    assert {"min_force_density", "max_tension"} <= kinds and failed < 6
+
+
+def test_redundant_rows() -> None:
+    rng = np.random.default_rng(7)
+    P, A, b, lb, ub, _ = random_problem(rng)
+    A2 = sp.csr_array(sp.vstack([A, A[[2, 5]] * 3.0, A[[0]] + A[[1]]]))
+    b2 = np.concatenate([b, 3.0 * b[[2, 5]], b[[0]] + b[[1]]])
+    problem = make_problem(P, A2, b2, lb, ub)
+    res, ref = both(problem)
+    assert_same_optimum(res, ref, unique_multipliers=False)
+    assert_kkt(problem, res[1])
+    alone = tiso.solve_problem(make_problem(P, A, b, lb, ub))
+    q = alone.force_densities
+    np.testing.assert_allclose(res[1].force_densities, q, rtol=0, atol=1e-9 * q.max())
+
+
+def test_inconsistent_rows_are_equilibrium(monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(8)
+    P, A, b, lb, ub, _ = random_problem(rng)
+    A2 = sp.csr_array(sp.vstack([A, A[[3]]]))
+    b2 = np.concatenate([b, b[[3]] + 1.0])
+    problem = make_problem(P, A2, b2, lb, ub)
+    with monkeypatch.context() as m:
+        reports = Reports(m)
+        res, ref = both(problem)
+    for got in (res, ref):
+        assert got[:3] == ("infeasible", "equilibrium", ())
+        assert "row 3" in got[3] and f"row {A.shape[0]}" in got[3]
+    rows = [sorted(int(r) for r in f.indices) for f in reports.found if f is not None]
+    assert rows == [[3, A.shape[0]]] * 2
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="diagnosis._unbalanced_rows orders the rows by |residual| alone:"
+    " two rows off by the same amount (to rounding) come in the order the"
+    " least-squares solver's last bits give (lsqr sparse, lstsq dense), so"
+    " the message names 'row 3; row 20' on one path, 'row 20; row 3' on the"
+    " other",
+)
+def test_an_equilibrium_report_is_the_same_sparse_and_dense() -> None:
+    rng = np.random.default_rng(8)
+    P, A, b, lb, ub, _ = random_problem(rng)
+    A2 = sp.csr_array(sp.vstack([A, A[[3]]]))
+    b2 = np.concatenate([b, b[[3]] + 1.0])
+    res, ref = both(make_problem(P, A2, b2, lb, ub))
+    assert res == ref
+
+
+def test_infeasible_by_lower_bounds(monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(9)
+    P, A, b, lb, ub, x_feas = random_problem(rng)
+    # one row of ones fixes the total: lower bounds that exceed it
+    A2 = sp.csr_array(sp.vstack([A, sp.csr_array(np.ones((1, lb.size)))]))
+    b2 = np.concatenate([b, [x_feas.sum()]])
+    lb2 = lb.copy()
+    lb2[[4, 9, 30]] = x_feas.sum() / 2
+    w = rng.uniform(1.0, 2.0, lb.size)
+    res = same_report(make_problem(P, A2, b2, lb2, ub, lengths=w), monkeypatch)
+    assert res[1] == "min_force_density"
+    assert {"c4", "c9", "c30"} & set(res[2])
+
+
+def test_infeasible_by_upper_bounds(monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(10)
+    P, A, b, lb, ub, x_feas = random_problem(rng)
+    A2 = sp.csr_array(sp.vstack([A, sp.csr_array(np.ones((1, lb.size)))]))
+    b2 = np.concatenate([b, [x_feas.sum()]])
+    ub2 = np.full(lb.size, 0.45)
+    w = rng.uniform(1.0, 2.0, lb.size)
+    res = same_report(make_problem(P, A2, b2, lb, ub2, lengths=w), monkeypatch)
+    assert res[1] == "bounds"
+
+
+def test_bounds_conflict() -> None:
+    rng = np.random.default_rng(11)
+    P, A, b, lb, ub, _ = random_problem(rng)
+    ub = np.full(lb.size, np.inf)
+    ub[[3, 17]] = 0.1
+    res, ref = both(make_problem(P, A, b, lb, ub))
+    assert res == ref
+    assert res[:3] == ("infeasible", "bounds_conflict", ("c3", "c17"))
+
+
+def test_malformed_problems_are_model_errors() -> None:
+    eye = sp.eye_array(3, format="csr")
+    free = (np.ones(3), np.zeros(3), np.full(3, np.inf))
+    with pytest.raises(tiso.ModelError, match="diagonal objective"):
+        tiso.solve_problem(make_problem(np.eye(3), eye, *free))
+    bad = make_problem(np.ones(3), eye, *free)
+    for field, value in (
+        ("p_b", np.array([1.0, np.nan, 1.0])),
+        ("weights", np.array([1.0, np.inf, 1.0])),
+    ):
+        with pytest.raises(tiso.ModelError, match=f"the problem's {field}"):
+            tiso.solve_problem(dataclasses.replace(bad, **{field: value}))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="solve_problem checks no shapes: plan.problem_rows assigns p_b and"
+    " the bounds into the kernel's work lists by slice (WM[PB][:m] = ...),"
+    " which shrinks or grows the list: a short p_b raises IndexError, a"
+    " short bound ValueError, and a long p_b is silently cut to A_b's rows"
+    " and the answer 'verified'",
+)
+@pytest.mark.parametrize("dense", [False, True], ids=["sparse", "dense"])
+@pytest.mark.parametrize(
+    "field, value",
+    [("p_b", np.ones(2)), ("p_b", np.arange(1.0, 5.0)), ("lower", np.zeros(2))],
+    ids=["short-p_b", "long-p_b", "short-lower"],
+)
+def test_a_problem_of_mismatched_shapes_is_a_model_error(
+    field: str, value: np.ndarray, dense: bool
+) -> None:
+    A = np.eye(3) if dense else sp.eye_array(3, format="csr")
+    problem = make_problem(np.ones(3), A, np.ones(3), np.zeros(3), np.full(3, np.inf))
+    with pytest.raises(tiso.ModelError, match=field):
+        tiso.solve_problem(dataclasses.replace(problem, **{field: value}))
