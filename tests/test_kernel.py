@@ -274,6 +274,28 @@ def test_compiled_trajectories_explain_proven_poses_when_read(
     assert first.startswith("maximum tension cannot be met")
 
 
+def test_compiled_trajectories_report_what_single_poses_do(compiled: None) -> None:
+    """Random robots made infeasible (see test_diagnosis.py): a pose the
+    compiled route proves infeasible gets the message, and a solved one the
+    answer, of a single-pose solve."""
+    from test_diagnosis import RANDOM, random_variants
+
+    infeasible = 0
+    for case in RANDOM[::4]:
+        for robot, pose, opts in random_variants(*case, 11)[:3]:
+            traj = tiso.solve_trajectory(robot, [pose, pose], compiled=True, **opts)
+            try:
+                sol = tiso.solve_inverse_statics(robot, pose, **opts)
+            except tiso.InfeasibleError as err:
+                infeasible += 1
+                assert traj.status == ("infeasible",) * 2
+                assert list(traj.messages) == [str(err)] * 2
+                continue
+            assert traj.status == ("optimal",) * 2
+            assert rel_diff(traj.force_densities[1], sol.force_densities) <= 1e-9
+    assert infeasible >= 10
+
+
 def test_the_environment_picks_the_route(
     compiled: None, monkeypatch: pytest.MonkeyPatch
 ) -> None:
