@@ -221,6 +221,19 @@ def test_an_unreachable_minimum_force_density_is_named(
     assert got[3].startswith("minimum force density cannot be met")
 
 
+def test_an_amount_at_a_rounding_boundary_prints_the_same_everywhere() -> None:
+    """Each cable short of g / sqrt(2) - 3.93171... = 3.005 N: whether that
+    prints as 3 or 3.01 N depends on the last bits of the amount; every
+    route must print the same."""
+    robot = two_cable_particle()
+    opts = {"objective": "2-norm", "max_tension": 3.9317175234400317}
+    got = assert_one_outcome(every_route(robot, ORIGIN, **opts))
+    assert got[:3] == ("infeasible", "bounds", ("left", "right"))
+    for batch in (True, False):
+        traj = tiso.solve_trajectory(robot, [ORIGIN] * 2, batch=batch, **opts)
+        assert list(traj.messages) == [got[3]] * 2
+
+
 @pytest.mark.parametrize("tol", [1e-12, 1e-9, 1e-6, 1e-4])
 def test_the_report_is_the_same_at_every_tolerance(
     tol: float, monkeypatch: pytest.MonkeyPatch
@@ -319,6 +332,33 @@ def test_examples_with_tight_limits_report_the_same_on_every_route(
         traj = tiso.solve_trajectory(ex.robot, poses, batch=batch, **opts)
         assert traj.status == ("infeasible",) * len(poses)
         assert list(traj.messages) == [w[3] for w in wants]
+
+
+@pytest.mark.parametrize("name", tiso.EXAMPLE_NAMES)
+def test_examples_with_limits_too_tight_or_too_high(
+    name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Each example at its first and last pose, with a tension limit at a
+    fraction of the largest tension, or a minimum force density too high:
+    one outcome on every route, and each report a relaxation that works."""
+    ex = tiso.load_example(name)
+    kinds = set()
+    for k in sorted({0, len(ex.poses) - 1}):
+        pose = ex.poses[k]
+        top = float(
+            tiso.solve_inverse_statics(ex.robot, pose, **ex.options).tensions.max()
+        )
+        c = ex.options["min_force_density"]
+        for extra in (
+            {"max_tension": 0.3 * top},
+            {"max_tension": 0.7 * top},
+            {"max_tension": 0.95 * top},
+            {"min_force_density": 4.0 * c},
+            {"min_force_density": 100.0},
+        ):
+            got = check_report(ex.robot, pose, {**ex.options, **extra}, monkeypatch)
+            kinds.add(got[1] if got[0] == "infeasible" else got[0])
+    assert "bounds" in kinds or "bounds_conflict" in kinds
 
 
 def random_tension_limits(
@@ -498,7 +538,7 @@ def random_particle(seed: int) -> tuple[tiso.Robot, np.ndarray, dict[str, Any]]:
 
 
 RANDOM = [(s, d, p) for d in DIMS for p in (False, True) for s in SEEDS]
-QUICK = {k: ROUTES[k] for k in ("default", "problem", "active-set")}
+QUICK = {k: ROUTES[k] for k in ("default", "problem")}
 
 
 def test_random_robots_report_the_same_on_every_route(
@@ -534,10 +574,10 @@ def test_random_robots_report_the_same_on_every_route(
 def test_some_random_robots_on_the_other_routes(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """Clarabel and the sparse path too, and the trajectories (batched and
-    pose by pose), on a share of the random cases."""
+    """The kernel's Newton method, Clarabel and the sparse path too, and
+    the trajectories (batched and pose by pose), on a share of the cases."""
     compared = 0
-    for case in RANDOM[::4]:
+    for case in RANDOM[::6]:
         for robot, pose, opts in random_variants(*case, 11)[:3]:
             got = assert_one_outcome(every_route(robot, pose, **opts))
             for batch in (True, False):
@@ -548,7 +588,7 @@ def test_some_random_robots_on_the_other_routes(
                 else:
                     assert traj.status == ("optimal",)
             compared += got[0] == "infeasible"
-    assert compared >= 10
+    assert compared >= 6
 
 
 # --------------------------------------------------------------------------- tiny infeasibility

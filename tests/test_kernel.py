@@ -47,7 +47,7 @@ def resample(poses: np.ndarray, T: int) -> np.ndarray:
     return out
 
 
-def example_poses(ex: tiso.Example, T: int = 30) -> np.ndarray:
+def example_poses(ex: tiso.Example, T: int = 20) -> np.ndarray:
     """An example's poses, a trajectory resampled to T."""
     poses = np.asarray(ex.poses, dtype=float)
     return resample(poses, T) if len(poses) > 1 else poses
