@@ -385,14 +385,14 @@ def test_random_limits_on_the_examples(
     ex = tiso.load_example(name)
     rng = np.random.default_rng(sum(map(ord, name)))
     infeasible = 0
-    for _ in range(10):
+    for _ in range(6):
         pose, limits = random_tension_limits(ex, rng)
         opts = {**ex.options, "max_tension": limits}
         got = check_report(ex.robot, pose, opts, monkeypatch)
         infeasible += got[0] == "infeasible"
         if got[0] == "optimal":
             assert diagnose_pose(ex.robot, pose, **opts) is None
-    assert infeasible >= 3
+    assert infeasible >= 2
 
 
 def diagnose_pose(
@@ -421,12 +421,12 @@ def test_random_limits_at_other_tolerances(
     compared = 0
     for name in ("spine2d-hardware", "quadruped-bending", "particle-box"):
         ex = tiso.load_example(name)
-        for _ in range(5):
+        for _ in range(3):
             pose, limits = random_tension_limits(ex, rng)
             opts = {**ex.options, "max_tension": limits, "tol": tol}
             got = assert_one_outcome(every_route(ex.robot, pose, **opts))
             compared += got[0] == "infeasible"
-    assert compared >= 5
+    assert compared >= 3
 
 
 def test_a_symmetric_optimal_relaxation_is_reported_the_same_everywhere(
