@@ -529,17 +529,25 @@ def test_the_mixed_stiffness_cases_bind_upper_bounds() -> None:
     assert {"min_force_density", "max_tension", "min_rest_length"} <= kinds
 
 
-@pytest.mark.xfail(
+NEWTON_STALLS = pytest.mark.xfail(
     strict=True,
-    reason="kernel.solve_qp stops only at a row residual of 1e-13, or 0.1 tol"
-    " when stalled; on these cases its shifted normal equations stall at 1e-10"
-    " to 7e-10 (< tol, so the answer would certify), and it gives up after"
-    " MAX_STEPS: solver='active-set' raises SolverError, and Clarabel's"
-    " exact finish (the same Newton method) fails, leaving Clarabel's"
-    " interior answer up to 8e-11 off the bounds it is labelled at",
+    reason="on this case (stiffness over 7 orders) the kernel's semismooth"
+    " Newton method (kernel.solve_qp) makes no progress from its first step:"
+    " the row residual stays near 1 and the Armijo steps shrink, so"
+    " solver='active-set' raises SolverError (the default route, DAQP, solves"
+    " it exactly)",
 )
-@pytest.mark.parametrize("seed", [0, 3])
-@pytest.mark.parametrize("solver", ["active-set", "clarabel"])
+
+
+@pytest.mark.parametrize(
+    ("solver", "seed"),
+    [
+        ("active-set", 0),
+        pytest.param("active-set", 3, marks=NEWTON_STALLS),
+        ("clarabel", 0),
+        ("clarabel", 3),
+    ],
+)
 def test_every_solver_is_exact_on_stiff_and_soft_cables(seed: int, solver: str) -> None:
     robot, pose, opts = mixed_stiffness_case(seed)
     ref = tiso.solve_inverse_statics(robot, pose, **opts)
@@ -551,14 +559,6 @@ def test_every_solver_is_exact_on_stiff_and_soft_cables(seed: int, solver: str) 
     assert rel_diff(sol.force_densities, ref.force_densities) <= 1e-9
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="DAQP leaves cables at their lower bound up to 5.7e-12 of c below"
-    " it (solvers/daqp_.py passes its x on unchanged), and kernel.certify"
-    " measures the violation against max(|y|, sum |A_ri lam_r|, |lo|, |up|),"
-    " so the certificate reports ~1e-16: 'bounds to rounding' does not hold"
-    " on the default route",
-)
 def test_the_default_route_is_at_its_bounds_to_rounding() -> None:
     ex = tiso.load_example("spine2d-bending")
     rng = np.random.default_rng(sum(map(ord, "spine2d-bending")) + 1)
@@ -811,14 +811,6 @@ def test_threads_meeting_a_fresh_robot_and_an_invalid_pose_get_every_pose_right(
 
 
 # --------------------------------------------------------------------------- warnings
-LOCATION_BUG = pytest.mark.xfail(
-    strict=True,
-    reason="solve.solve_inverse_statics warns through problem.warn_not_unique"
-    " with its default stacklevel=4 (and _problem_of with stacklevel=5), one"
-    " frame above the caller: the warning names the caller's caller",
-)
-
-
 @pytest.mark.filterwarnings("default::tiso.ReactionsNotUniqueWarning")
 @pytest.mark.parametrize(
     "how",
@@ -826,8 +818,8 @@ LOCATION_BUG = pytest.mark.xfail(
         "build",
         "trajectory",
         "pinned_reactions",
-        pytest.param("solve", marks=LOCATION_BUG),
-        pytest.param("solve-compiled", marks=LOCATION_BUG),
+        "solve",
+        "solve-compiled",
     ],
 )
 def test_the_not_unique_warning_names_the_callers_line(

@@ -599,14 +599,6 @@ def test_malformed_problems_are_model_errors() -> None:
             tiso.solve_problem(dataclasses.replace(bad, **{field: value}))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="solve_problem checks no shapes: plan.problem_rows assigns p_b and"
-    " the bounds into the kernel's work lists by slice (WM[PB][:m] = ...),"
-    " which shrinks or grows the list: a short p_b raises IndexError, a"
-    " short bound ValueError, and a long p_b is silently cut to A_b's rows"
-    " and the answer 'verified'",
-)
 @pytest.mark.parametrize("dense", [False, True], ids=["sparse", "dense"])
 @pytest.mark.parametrize(
     "field, value",

@@ -217,21 +217,10 @@ def test_batched_trajectory_checks_options_even_with_pose_0_invalid() -> None:
         tiso.solve_trajectory(ex.robot, poses, batch=True, objective=np.ones(3))
 
 
-COUNT_BUG = "trajectory._solve_range counts"
-
-
 @pytest.mark.parametrize(
     "batch",
     [
-        pytest.param(
-            True,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason=f"{COUNT_BUG} the kernel's UNIQUE flag of every pose"
-                " (np.count_nonzero(rows[:, UNIQUE] == 0)), the invalid one"
-                " included: 'not unique in 150 poses', batch=False says 149",
-            ),
-        ),
+        True,
         False,
     ],
 )
@@ -256,15 +245,7 @@ def test_the_warning_counts_the_valid_poses_whose_reactions_are_not_unique(
     "batch",
     [
         True,
-        pytest.param(
-            False,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason=f"{COUNT_BUG} pose by pose only the solved poses"
-                " (sol.problem.reactions_unique): 20 infeasible poses whose"
-                " reactions are not unique give no warning at all",
-            ),
-        ),
+        False,
     ],
 )
 def test_the_warning_counts_infeasible_poses_whose_reactions_are_not_unique(

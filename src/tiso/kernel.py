@@ -71,7 +71,8 @@ OK, UNSOLVED, INFEASIBLE, BAD_LENGTH, BOUNDS_CONFLICT, BAD_REACTIONS, NOT_FINITE
 #: search starts.
 FULL_STEPS = 1
 #: Newton steps without halving the residual after which an answer within
-#: a tenth of the tolerance is taken as converged (the conditioning's floor).
+#: the tolerance is taken as converged (the conditioning's floor; the
+#: certificate judges it).
 STALL = 3
 #: Newton steps allowed per pose before it is left to the other backends.
 MAX_STEPS = 40
@@ -768,8 +769,9 @@ def solve_qp(
             since = where(rel <= 0.5 * best, 0.0, since + 1.0)
             best = minimum(best, rel)
             # to rounding; or, where the conditioning stops it short of that
-            # (no halving in STALL steps), within a tenth of tol
-            converged = (rel <= 1e-13) | ((rel <= 0.1 * tol) & (since >= STALL))
+            # (no halving in STALL steps), within tol: the certificate judges
+            # the answer (stiff and soft cables mixed stall near 1e-10)
+            converged = (rel <= 1e-13) | ((rel <= tol) & (since >= STALL))
             finished = negate(done) & (converged | proof)
             status = where(finished, where(converged, OK, INFEASIBLE), status)
             steps = where(finished, 1.0 * it, steps)
@@ -882,12 +884,8 @@ def certify(
         for e in range(i * ne, i * ne + ne):
             r = int(rows[e])
             if r >= 0:
-                res[r] = res[r] - sv[e] * y[i]
-                own[r] = own[r] + abs(sv[e] * y[i])
                 acc = acc + sv[e] * lam[r]
                 mag = mag + abs(sv[e] * lam[r])
-        nu[i] = -(Py[i] + acc)
-        scale_i = maximum(maximum(abs(Py[i]), mag), 1e-300)
         size_i = maximum(maximum(abs(y[i]), mag), abs(lo[i]))
         size_i = maximum(size_i, where(isfinite(up[i]), abs(up[i]), 0.0))
         gap_lo = y[i] - lo[i]
@@ -895,6 +893,18 @@ def certify(
         viol = maximum(viol, maximum(-gap_lo, -gap_up) / maximum(size_i, 1e-300))
         near_lo = gap_lo <= ROUNDING * size_i  # at a bound means at it
         near_up = gap_up <= ROUNDING * size_i
+        # ... and is put on it: an answer at a bound is exactly at it (a
+        # backend's answer may be a rounding error off, either side)
+        y[i] = where(
+            near_lo & near_up, y[i], where(near_lo, lo[i], where(near_up, up[i], y[i]))
+        )
+        for e in range(i * ne, i * ne + ne):
+            r = int(rows[e])
+            if r >= 0:
+                res[r] = res[r] - sv[e] * y[i]
+                own[r] = own[r] + abs(sv[e] * y[i])
+        nu[i] = -(Py[i] + acc)
+        scale_i = maximum(maximum(abs(Py[i]), mag), 1e-300)
         wrong = where(
             near_lo & near_up,
             0.0,

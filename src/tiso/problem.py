@@ -28,6 +28,7 @@ import dataclasses
 import threading
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -124,6 +125,36 @@ class StaticsProblem:
         return (
             f"StaticsProblem({s} cables, {rows} equilibrium rows, objective={self.objective!r},"
             f" {int(np.isfinite(self.upper).sum())} upper bounds)"
+        )
+
+
+def check_problem_shapes(problem: StaticsProblem) -> None:
+    """ModelError naming the field of a StaticsProblem whose shape does not
+    fit A_b's (m, s): p_b (m,), weights (s,) or (s, s), and per cable
+    lower, upper, stiffness (s,) and upper_source (s names)."""
+    shape = getattr(problem.A_b, "shape", None)
+    if shape is None or len(shape) != 2:
+        raise ModelError(f"the problem's A_b must be a 2-D matrix, got shape {shape}")
+    m, s = shape
+    wanted: list[tuple[str, Any, tuple[tuple[int, ...], ...]]] = [
+        ("p_b", problem.p_b, ((m,),)),
+        ("weights", problem.weights, ((s,), (s, s))),
+        ("lower", problem.lower, ((s,),)),
+        ("upper", problem.upper, ((s,),)),
+        ("stiffness", problem.stiffness, ((s,),)),
+    ]
+    for name, value, shapes in wanted:
+        got = np.shape(value)
+        if got not in shapes:
+            want = " or ".join(str(x) for x in shapes)
+            raise ModelError(
+                f"the problem's {name} must have shape {want} (A_b is {m} x {s}),"
+                f" got {got}"
+            )
+    if len(problem.upper_source) != s:
+        raise ModelError(
+            f"the problem's upper_source must name {s} sources (one per cable),"
+            f" got {len(problem.upper_source)}"
         )
 
 
@@ -284,17 +315,19 @@ def reactions_error(robot: Robot, X: FloatArray) -> InfeasibleError:
 
 
 def warn_not_unique(
-    plan: Plan, W: tuple[Any, ...] | None, stacklevel: int = 4, pose: Any = None
+    plan: Plan,
+    W: tuple[Any, ...] | None,
+    stacklevel: int = 4,
+    coordinates: Callable[[], FloatArray] | None = None,
 ) -> None:
     """ReactionsNotUniqueWarning, with the rank of the reaction system that
-    the kernel built (in W; else, once per plan, of the pose vector `pose`)."""
+    the kernel built (in W; else, once per plan, of the pose whose node
+    coordinates `coordinates` gives)."""
     text = plan.notes.get("not unique")
     if text is None or W is not None:
         if W is None:
-            X = plan.robot.node_coordinates(
-                np.reshape(pose, (plan.robot.num_bodies, -1))
-            )
-            W = formulate_pose(plan, X, None)[2]
+            assert coordinates is not None
+            W = formulate_pose(plan, coordinates(), None)[2]
         s, n, d, b, m, ne, nb, v, nk, neq = K.sizes(plan.SI)
         kr, u, _ = K.reaction_sizes(d, v, nk, neq)
         G = np.asarray(W[5][K.GR][: kr * u]).reshape(kr, u)

@@ -19,6 +19,7 @@ True
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -39,6 +40,7 @@ from .problem import (
     StaticsProblem,
     check_external_forces,
     check_formulation,
+    check_problem_shapes,
     problem_from_work,
     warn_not_unique,
 )
@@ -111,9 +113,11 @@ def warm_codes(warm_start: Any, s: int) -> np.ndarray | None:
     if warm_start is None:
         return None
     if isinstance(warm_start, StaticsSolution):
-        codes: np.ndarray | None = warm_start.__dict__.get("_codes")
-        if codes is not None and codes.size == s:
-            return codes
+        if len(warm_start.active_bounds) != s:
+            raise ModelError(
+                f"`warm_start` is the solution of a robot with"
+                f" {len(warm_start.active_bounds)} cables; this one has {s}"
+            )
         return codes_of(warm_start.active_bounds)
     try:
         codes = np.sign(np.asarray(warm_start, dtype=float))
@@ -127,12 +131,16 @@ def warm_codes(warm_start: Any, s: int) -> np.ndarray | None:
     return out
 
 
+@functools.lru_cache(maxsize=256)
 def codes_of(active_bounds: tuple[str, ...]) -> np.ndarray:
-    """-1 / 0 / +1 per cable from active-bound labels."""
-    return np.array(
+    """-1 / 0 / +1 per cable from active-bound labels (few patterns recur
+    along a motion: cached, read-only)."""
+    codes = np.array(
         [-1 if a == "min_force_density" else (1 if a else 0) for a in active_bounds],
         dtype=np.int64,
     )
+    codes.setflags(write=False)
+    return codes
 
 
 # ------------------------------------------------------------- one pose, whole
@@ -234,7 +242,7 @@ class Pose:
             return self._certify_compiled(y_, lam_full, S, tol)
         y = [float(v) for v in y_]
         WS[K.Y][: len(y)] = y
-        Py = y if S.P is None else [float(v) for v in S.P @ y_]
+        Py = WS[K.Y] if S.P is None else [float(v) for v in S.P @ y_]
         for attempt in range(2):
             lam = lam_full.tolist()
             eq, viol, stat, passed = K.certify(
@@ -245,7 +253,7 @@ class Pose:
             if passed or attempt or S.num_cables > LEAST_SQUARES_MAX_CABLES:
                 break
             recovered = multipliers_by_least_squares(
-                S, res.y, np.asarray(Py) / S.sigma, tol
+                S, res.y, np.asarray(Py[: S.num_cables]) / S.sigma, tol
             )
             if recovered is None:
                 break
@@ -537,7 +545,6 @@ def solution_from_row(
             "iterations": int(steps),
             "solve_time": solve_time,
             "build_time": problem.build_time if build_time is None else build_time,
-            "_codes": codes,  # (a warm start's, see warm_codes)
         }
     )
     return sol
@@ -614,6 +621,7 @@ def solve_problem(
     time_limit = check_time_limit(time_limit)
     import scipy.sparse as sp
 
+    check_problem_shapes(problem)
     A_values = problem.A_b.data if sp.issparse(problem.A_b) else problem.A_b
     for what, arr in (
         ("A_b", A_values),
@@ -745,7 +753,7 @@ def formulated_pose(
     check_formulation(plan, X, status, W)
     if unique == 0.0 and warn:
         warn_not_unique(plan, W)
-    return Pose(
+    pose = Pose(
         plan,
         W,
         status,
@@ -753,6 +761,8 @@ def formulated_pose(
         sparse=large,
         compiled=flat,
     )
+    pose.out[6 * plan.num_cables + plan.num_rows + K.UNIQUE] = unique
+    return pose
 
 
 def _compiled_pose(
@@ -764,22 +774,10 @@ def _compiled_pose(
     or solves it)."""
     robot = plan.robot
     shape = (robot.num_bodies, robot.pose_size)
-    if type(pose) is np.ndarray and pose.dtype == np.float64 and pose.shape == shape:
-        vector = pose.reshape(1, -1)
-    else:
-        if isinstance(pose, Mapping):
-            return None
-        try:
-            vector = as_floats(pose, "`pose`")
-        except ModelError:
-            raise
-        except (TypeError, ValueError):
-            return None
-        if vector.size != shape[0] * shape[1] or vector.ndim not in (1, 2):
-            return None
-        if vector.ndim == 2 and vector.shape != shape:
-            return None
-        vector = vector.reshape(1, -1)
+    vector = _pose_vector(pose, shape)
+    from_poses = vector is not None
+    if vector is None:  # (a mapping, transforms, ...: node coordinates)
+        vector = robot.node_coordinates(pose).reshape(1, -1)
     extra = (
         None
         if external_forces is None
@@ -789,20 +787,27 @@ def _compiled_pose(
     )
     codes = warm_codes(warm_start, robot.num_cables)
     rows = _compiled().solve_poses(
-        plan, vector, extra, codes, tol, K.MAX_STEPS, True, True
+        plan, vector, extra, codes, tol, K.MAX_STEPS, True, from_poses
     )
     row = rows[0]
     o = 6 * plan.num_cables + plan.num_rows
+    given = vector[0].copy()
+
+    def coordinates() -> FloatArray:
+        if from_poses:
+            return robot.node_coordinates(given.reshape(shape))
+        X: FloatArray = given.reshape(robot.num_nodes, robot.dimension)
+        return X
+
     if row[o + K.STATUS] == K.INFEASIBLE:  # proven: explained when first read
-        raise _proven_infeasible(plan, vector[0].reshape(shape).copy(), extra, tol)
+        raise _proven_infeasible(plan, coordinates, extra, tol)
     if row[o + K.STATUS] != K.OK:
         return None
     if row[o + K.UNIQUE] == 0.0:
-        warn_not_unique(plan, None, pose=vector[0])
-    pose_now = vector[0].reshape(shape).copy()
+        warn_not_unique(plan, None, coordinates=coordinates)
 
     def problem() -> StaticsProblem:
-        X = robot.node_coordinates(pose_now)
+        X = coordinates()
         status, unique, W = formulate_pose(plan, X, extra)
         return problem_from_work(plan, X, W, unique, sparse=False, t0=t0)
 
@@ -812,8 +817,31 @@ def _compiled_pose(
     )
 
 
+def _pose_vector(pose: Any, shape: tuple[int, int]) -> FloatArray | None:
+    """`pose` as one row of pose vectors, shape (1, nb p), where it is
+    given as pose vectors; None where it is given otherwise."""
+    if type(pose) is np.ndarray and pose.dtype == np.float64 and pose.shape == shape:
+        return pose.reshape(1, -1)
+    if isinstance(pose, Mapping):
+        return None
+    try:
+        vector = as_floats(pose, "`pose`")
+    except ModelError:
+        raise
+    except (TypeError, ValueError):
+        return None
+    if vector.size != shape[0] * shape[1] or vector.ndim not in (1, 2):
+        return None
+    if vector.ndim == 2 and vector.shape != shape:
+        return None
+    return vector.reshape(1, -1)
+
+
 def _proven_infeasible(
-    plan: Plan, pose: FloatArray, extra: FloatArray | None, tol: float
+    plan: Plan,
+    coordinates: Callable[[], FloatArray],
+    extra: FloatArray | None,
+    tol: float,
 ) -> InfeasibleError:
     """The error for a pose the compiled kernel proved infeasible: its
     problem and explanation made on the numpy route when first read."""
@@ -821,7 +849,7 @@ def _proven_infeasible(
 
     def found() -> InfeasibleError:
         if "err" not in cache:
-            X = plan.robot.node_coordinates(pose)
+            X = coordinates()
             status, unique, W = formulate_pose(plan, X, extra)
             one = Pose(plan, W, status, lambda: problem_from_work(plan, X, W, unique))
             try:

@@ -269,7 +269,6 @@ def _solve_range(
         outcome.status[t] = "optimal"
         outcome.messages[t] = "optimal solution found and verified"
         outcome.solver[t] = label
-    not_unique = int(np.count_nonzero(outcome.rows[:, o + K.UNIQUE] == 0.0))
     if bar is not None:
         bar.update(int(ok.sum()))
     previous: Any = None
@@ -284,14 +283,16 @@ def _solve_range(
         _solve_one(plan, X[t], _forces_at(ext, t), int(status[t]), outcome, t, solver, tol, time_limit, previous, compiled)  # fmt: skip
         sol = outcome.solutions[t]
         if sol is not None:
-            if not fast:
-                not_unique += int(sol.problem.reactions_unique is False)
             if warm_start:
                 previous = np.sign(
                     outcome.rows[t, K.OUT_CODES * s : (K.OUT_CODES + 1) * s]
                 )
         if bar is not None:
             bar.update(1)
+    # the poses formulated (an invalid pose has no reactions to speak of)
+    # whose pinned reactions are not unique, solved or not
+    valid = np.array([st != "invalid" for st in outcome.status], dtype=bool)
+    not_unique = int(np.count_nonzero(valid & (outcome.rows[:, o + K.UNIQUE] == 0.0)))
     return outcome, not_unique
 
 
@@ -320,6 +321,8 @@ def _solve_one(
         pose = formulated_pose(
             plan, X, ext, large=large, compiled=compiled, t0=t0, warn=False
         )
+        o = 6 * plan.num_cables + plan.num_rows
+        outcome.rows[t, o + K.UNIQUE] = pose.out[o + K.UNIQUE]
         sol = solve_pose(
             pose, solver=solver, tol=tol, warm_start=guess, time_limit=time_limit
         )
