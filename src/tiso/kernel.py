@@ -166,7 +166,7 @@ PRIMITIVES = (where, maximum, minimum, sqrt, isfinite, negate, every, some, cos,
 # The robot's integers (rows of SI) and floats (rows of SF); a row is one
 # vector, padded where rows differ in length.
 (SIZES, CABLE_J, CABLE_K, NODE_ROW, BODY_OF_NODE, PINS, ENTRY_ROWS, QP_ROWS, KEPT,
- QP_ENTRIES, QP_START) = range(11)  # fmt: skip
+ QP_ENTRIES, QP_START, QP_PACKED) = range(12)  # fmt: skip
 LOCAL, LOADS0, ETA, BASIS, EQUAL, KAPPA, C_MIN, U_MIN, F_MAX, WEIGHTS = range(10)
 # positions in the SIZES row (m rows and ne entries per column: the
 # balance rows' (d + 1|3) b and 2 (d + 1|3), or a given problem's)
@@ -179,8 +179,8 @@ ENERGY, TWO_NORM, GIVEN = range(3)
 # reactions (WR) and per cable, boolean (WB)
 (ELL, LO, UP, SRC, WGT, DCOL, LOS, UPS, Y, G, H, NU, YT, VEC0, VEC1, VEC2) = range(16)
 WS_ROWS = 16
-VALS, SV = range(2)
-WE_ROWS = 2
+VALS, SV, SVQ = range(3)
+WE_ROWS = 3
 PB, RHO, ZERO, BS, Z, DZ, RES, TMP, OWN, ZT, BQ, ZQ = range(12)
 WM_ROWS = 12
 XN, PN, PTS = range(3)
@@ -291,16 +291,24 @@ def node_coordinates(SI: Any, SF: Any, pose: Any, X: Any) -> None:
     s, n, d = sizes(SI)[:3]
     p = 3 if d == 2 else 6
     body, local = SI[BODY_OF_NODE], SF[LOCAL]
+    # (a body's nodes are contiguous: its rotation is made once)
+    last = -1
+    r = rotation_zyx(pose[0] * 0.0, pose[0] * 0.0, pose[0] * 0.0)
+    cg, sg = r[0], r[3]
     for i in range(n):
         k = int(body[i])
         o = k * p
         if d == 2:
-            cg, sg = cos(pose[o + 2]), sin(pose[o + 2])
+            if k != last:
+                cg, sg = cos(pose[o + 2]), sin(pose[o + 2])
+                last = k
             ax, ay = local[2 * i], local[2 * i + 1]
             X[2 * i] = cg * ax - sg * ay + pose[o]
             X[2 * i + 1] = sg * ax + cg * ay + pose[o + 1]
         else:
-            r = rotation_zyx(pose[o + 3], pose[o + 4], pose[o + 5])
+            if k != last:
+                r = rotation_zyx(pose[o + 3], pose[o + 4], pose[o + 5])
+                last = k
             a0, a1, a2 = local[3 * i], local[3 * i + 1], local[3 * i + 2]
             X[3 * i] = r[0] * a0 + r[1] * a1 + r[2] * a2 + pose[o]
             X[3 * i + 1] = r[3] * a0 + r[4] * a1 + r[5] * a2 + pose[o + 1]
@@ -355,6 +363,7 @@ def formulate(
     cj, ck = SI[CABLE_J], SI[CABLE_K]
     ell, lo, up, src, wgt = WS[ELL], WS[LO], WS[UP], WS[SRC], WS[WGT]
     kappa, cmin, umin, fmax = SF[KAPPA], SF[C_MIN], SF[U_MIN], SF[F_MAX]
+    given = SF[WEIGHTS]
     mode = int(SI[SIZES][MODE_])
     # -- lengths; a zero length (relative to the robot's spread) is unusable
     spread = 0.0
@@ -366,21 +375,23 @@ def formulate(
         for i in range(n):
             spread = maximum(spread, abs(X[i * d + a] - mean))
     bad_length = False
+    vec0, vec1, vec2 = WS[VEC0], WS[VEC1], WS[VEC2]
     for i in range(s):
         j, k = int(cj[i]), int(ck[i])
-        acc = 0.0
-        for a in range(d):
-            delta = X[j * d + a] - X[k * d + a]
-            WS[VEC0 + a][i] = delta
-            acc = acc + delta * delta
-        ell[i] = sqrt(acc)
+        dx = X[j * d] - X[k * d]
+        dy = X[j * d + 1] - X[k * d + 1]
+        dz = X[j * d + 2] - X[k * d + 2] if d == 3 else 0.0 * dx
+        vec0[i], vec1[i] = dx, dy
+        if d == 3:
+            vec2[i] = dz
+        ell[i] = sqrt(dx * dx + dy * dy + dz * dz)
         bad_length = bad_length | (ell[i] <= 1e-12 * maximum(spread, 1e-300))
     # -- bounds and weights
     conflict = False
     for i in range(s):
         li = where(ell[i] > 0.0, ell[i], 1.0)  # (a zero length: BAD_LENGTH)
         lo[i], up[i], src[i] = cable_bounds(li, kappa[i], cmin[i], umin[i], fmax[i])
-        wgt[i] = cable_weight(li, kappa[i], mode, SF[WEIGHTS][i])
+        wgt[i] = cable_weight(li, kappa[i], mode, given[i])
         conflict = conflict | (up[i] < lo[i])
     # -- loads: gravity and the robot's loads, extra forces, pinned reactions
     P = WN[PN]
@@ -435,9 +446,9 @@ def formulate(
                     vals[o + e] = 0.0
                 continue
             sign = 1.0 if end == 0 else -1.0
-            fx = sign * WS[VEC0][i]
-            fy = sign * WS[VEC1][i]
-            fz = sign * WS[VEC2][i] if d == 3 else 0.0
+            fx = sign * vec0[i]
+            fy = sign * vec1[i]
+            fz = sign * vec2[i] if d == 3 else 0.0
             ax = X[node * d] - pts[k * d]
             ay = X[node * d + 1] - pts[k * d + 1]
             az = X[node * d + 2] - pts[k * d + 2] if d == 3 else 0.0
@@ -611,10 +622,11 @@ def scale(SI: Any, WS: Any, WE: Any, WM: Any) -> Any:
     rows = SI[ENTRY_ROWS]
     vals, sv = WE[VALS], WE[SV]
     dcol, rho, zero, bs, pb = WS[DCOL], WM[RHO], WM[ZERO], WM[BS], WM[PB]
+    wgt, lo, up, los, ups = WS[WGT], WS[LO], WS[UP], WS[LOS], WS[UPS]
     for r in range(m):
         rho[r] = 0.0  # (the row norms first)
     for i in range(s):
-        dcol[i] = 1.0 / sqrt(maximum(WS[WGT][i], 1e-300))
+        dcol[i] = 1.0 / sqrt(maximum(wgt[i], 1e-300))
         for e in range(i * ne, i * ne + ne):
             r = int(rows[e])
             if r >= 0:
@@ -637,9 +649,9 @@ def scale(SI: Any, WS: Any, WE: Any, WM: Any) -> Any:
             else:
                 sv[e] = 0.0
             finite = finite & isfinite(sv[e])
-        WS[LOS][i] = WS[LO][i] / dcol[i]
-        WS[UPS][i] = WS[UP][i] / dcol[i]
-        finite = finite & isfinite(WS[LOS][i]) & (WS[UPS][i] == WS[UPS][i])
+        los[i] = lo[i] / dcol[i]
+        ups[i] = up[i] / dcol[i]
+        finite = finite & isfinite(los[i]) & (ups[i] == ups[i])
     return finite
 
 
@@ -648,24 +660,24 @@ def scale(SI: Any, WS: Any, WE: Any, WM: Any) -> Any:
 # every row but those known to be dependent before any pose is seen (a
 # point body's moments; one body's rows where the pinned reactions balance
 # the whole robot). The certificate checks every row.
-def transpose_times(SI: Any, rows: Any, sv: Any, z: Any, g: Any) -> None:
-    """g = A^T z (A given by its column entries in `rows`)."""
-    s, ne = sizes(SI)[0], sizes(SI)[5]
+def transpose_times(SI: Any, svq: Any, z: Any, g: Any) -> None:
+    """g = A^T z on the kept rows (A's packed entries: see normal_matrix)."""
+    s = sizes(SI)[0]
+    qrow, start = SI[QP_PACKED], SI[QP_START]
     for i in range(s):
         acc = 0.0
-        for e in range(i * ne, i * ne + ne):
-            r = int(rows[e])
-            if r >= 0:
-                acc = acc + sv[e] * z[r]
+        for x in range(int(start[i]), int(start[i + 1])):
+            acc = acc + svq[x] * z[int(qrow[x])]
         g[i] = acc
 
 
-def normal_matrix(SI: Any, k: int, sv: Any, free: Any, N: Any) -> None:
+def normal_matrix(SI: Any, k: int, svq: Any, free: Any, N: Any) -> None:
     """The lower triangle of N = A_F A_F^T (flat, k x k) on the kept rows;
-    a column bound in every lane is skipped. Each column's entries in kept
-    rows are listed in SI[QP_ENTRIES], by row, from SI[QP_START][i]."""
+    a column bound in every lane is skipped. Column i's entries in kept
+    rows are svq[x], in rows SI[QP_PACKED][x], for x from SI[QP_START][i]
+    to SI[QP_START][i + 1] (by row)."""
     s = sizes(SI)[0]
-    rows, ent, start = SI[QP_ROWS], SI[QP_ENTRIES], SI[QP_START]
+    qrow, start = SI[QP_PACKED], SI[QP_START]
     for p in range(k):
         for q in range(p + 1):
             N[p * k + q] = 0.0
@@ -676,12 +688,11 @@ def normal_matrix(SI: Any, k: int, sv: Any, free: Any, N: Any) -> None:
         f = where(fi, 1.0, 0.0)
         a, z = int(start[i]), int(start[i + 1])
         for x in range(a, z):
-            e = int(ent[x])
-            pk = int(rows[e]) * k
-            vp = sv[e] * f
+            pk = int(qrow[x]) * k
+            vp = svq[x] * f
             for x2 in range(a, x + 1):
-                e2 = int(ent[x2])
-                N[pk + int(rows[e2])] = N[pk + int(rows[e2])] + vp * sv[e2]
+                c = pk + int(qrow[x2])
+                N[c] = N[c] + vp * svq[x2]
 
 
 def dual_value(
@@ -713,10 +724,10 @@ def solve_qp(
     Farkas certificate proves the QP empty) or UNSOLVED (not within
     `max_steps`).
     """
-    s, ne = sizes(SI)[0], sizes(SI)[5]
+    s = sizes(SI)[0]
     k = int(SI[SIZES][MQ_])
-    rows, kept = SI[QP_ROWS], SI[KEPT]
-    sv, lo, up = WE[SV], WS[LOS], WS[UPS]
+    kept, ent, qrow, start = SI[KEPT], SI[QP_ENTRIES], SI[QP_PACKED], SI[QP_START]
+    sv, svq, lo, up = WE[SV], WE[SVQ], WS[LOS], WS[UPS]
     y, g, bq, z, dz, res = WS[Y], WS[G], WM[BQ], WM[Z], WM[DZ], WM[RES]
     own, zero, tmp, zq = WM[OWN], WM[ZERO], WM[TMP], WM[ZQ]
     N, L, free = WMM[NMAT], WMM[LMAT], WB[FREE]
@@ -724,11 +735,12 @@ def solve_qp(
     for q in range(k):
         bq[q] = bs[int(kept[q])]
         zq[q] = zero[int(kept[q])]
+    # the columns' entries in kept rows, packed (see normal_matrix), and
     # the shift's scale: the mean diagonal of A A^T
     base = 0.0
-    for e in range(s * ne):
-        if int(rows[e]) >= 0:
-            base = base + sv[e] * sv[e]
+    for x in range(int(start[s])):
+        svq[x] = sv[int(ent[x])]
+        base = base + svq[x] * svq[x]
     shift = SHIFT * maximum(base / max(k, 1), 1e-300)
     if not resume:
         for q in range(k):
@@ -748,7 +760,7 @@ def solve_qp(
                 free[i] = negate(at_lo | at_up)
                 g[i] = 0.0
         else:
-            transpose_times(SI, rows, sv, z, g)
+            transpose_times(SI, svq, z, g)
             for i in range(s):
                 y[i] = minimum(maximum(g[i], lo[i]), up[i])
                 free[i] = (lo[i] < g[i]) & (g[i] < up[i])
@@ -758,11 +770,10 @@ def solve_qp(
             own[q] = abs(bq[q])
         for i in range(s):
             yi = y[i]
-            for e in range(i * ne, i * ne + ne):
-                q = int(rows[e])
-                if q >= 0:
-                    res[q] = res[q] - sv[e] * yi
-                    own[q] = own[q] + abs(sv[e] * yi)
+            for x in range(int(start[i]), int(start[i + 1])):
+                q = int(qrow[x])
+                res[q] = res[q] - svq[x] * yi
+                own[q] = own[q] + abs(svq[x] * yi)
         rel = relative_rows(k, res, own, zq)
         if it > 0:
             proof = farkas(k, s, bq, z, g, lo, up, tol)
@@ -779,7 +790,7 @@ def solve_qp(
             if every(done) or it == max_steps:
                 break
         # the Newton step (A_F A_F^T + mu I) dz = b - A y
-        normal_matrix(SI, k, sv, free, N)
+        normal_matrix(SI, k, svq, free, N)
         ok = cholesky(N, L, k, shift)
         for _ in range(3):
             if every(ok):
@@ -789,21 +800,19 @@ def solve_qp(
         if it < FULL_STEPS:
             step = 1.0
         else:
-            step = line_search(SI, rows, k, sv, WS, WM, done)
+            step = line_search(SI, k, svq, WS, WM, done)
         for q in range(k):
             z[q] = where(done, z[q], z[q] + step * dz[q])
     status = where(done, status, UNSOLVED)
     return status, where(done, steps, 1.0 * max_steps)
 
 
-def line_search(
-    SI: Any, rows: Any, k: int, sv: Any, WS: Any, WM: Any, done: Any
-) -> Any:
+def line_search(SI: Any, k: int, svq: Any, WS: Any, WM: Any, done: Any) -> Any:
     """An Armijo step along WM[DZ] on the dual function (1 where done)."""
     s = sizes(SI)[0]
     z, dz, bq, res = WM[Z], WM[DZ], WM[BQ], WM[RES]
     g, h, lo, up = WS[G], WS[H], WS[LOS], WS[UPS]
-    transpose_times(SI, rows, sv, dz, h)
+    transpose_times(SI, svq, dz, h)
     slope = 0.0
     for q in range(k):
         slope = slope + res[q] * dz[q]
@@ -933,17 +942,17 @@ def write_answer(
     s, n, d, b, m, ne = sizes(SI)[:6]
     rows = SI[ENTRY_ROWS]
     vals, pb = WE[VALS], WM[PB]
-    ell, dcol, y = WS[ELL], WS[DCOL], WS[Y]
+    ell, dcol, y, nu, rho = WS[ELL], WS[DCOL], WS[Y], WS[NU], WM[RHO]
     qmax = 0.0
     for i in range(s):
         q = dcol[i] * y[i]
         out[OUT_Q * s + i] = q
         out[OUT_F * s + i] = q * ell[i]
         out[OUT_ELL * s + i] = ell[i]
-        out[OUT_NU * s + i] = WS[NU][i] / dcol[i]
+        out[OUT_NU * s + i] = nu[i] / dcol[i]
         qmax = maximum(qmax, abs(q))
     for r in range(m):
-        out[6 * s + r] = WM[RHO][r] * lam[r]
+        out[6 * s + r] = rho[r] * lam[r]
     # the residual in N and N m, against the terms' size
     res, own = WM[RES], WM[OWN]
     for r in range(m):
@@ -972,12 +981,13 @@ def write_answer(
     # ten times the tolerance of the bound, relative to the bound itself
     # (a floor at 1e-3 of the largest force density for bounds at zero)
     floor = 1e-3 * maximum(qmax, 1e-300)
+    lo, up, src = WS[LO], WS[UP], WS[SRC]
     for i in range(s):
         q = out[OUT_Q * s + i]
-        lo_i, up_i = WS[LO][i], WS[UP][i]
+        lo_i, up_i = lo[i], up[i]
         at_lo = q - lo_i <= 10.0 * tol * maximum(abs(lo_i), floor)
         at_up = (up_i < INF) & (up_i - q <= 10.0 * tol * maximum(abs(up_i), floor))
-        out[OUT_CODES * s + i] = where(at_up, WS[SRC][i], where(at_lo, -1.0, 0.0))
+        out[OUT_CODES * s + i] = where(at_up, src[i], where(at_lo, -1.0, 0.0))
 
 
 def rest_lengths(SI: Any, SF: Any, out: Any) -> None:
@@ -1004,8 +1014,9 @@ def solve_pose(
     s, m = sizes(SI)[0], sizes(SI)[4]
     o = 6 * s + m
     status, unique = formulate(SI, SF, X, ext, WS, WE, WM, WN, WR)
+    ell = WS[ELL]
     for i in range(s):
-        out[OUT_ELL * s + i] = WS[ELL][i]
+        out[OUT_ELL * s + i] = ell[i]
     out[o + UNIQUE] = unique
     solve_formulated(SI, SF, status, guess, tol, max_steps, WS, WE, WM, WMM, WB, out)
 
@@ -1129,8 +1140,9 @@ def solve_poses(
                 X[e] = Xs[t, e]
         if mode == FORMULATE:
             status, unique = formulate(SI, SF, X, ext, WS, WE, WM, WN, WR)
+            ell = WS[ELL]
             for i in range(s):
-                row[OUT_ELL * s + i] = WS[ELL][i]
+                row[OUT_ELL * s + i] = ell[i]
             row[o + UNIQUE] = unique
             prepare(SI, status, WS, WE, WM, row)
             return

@@ -501,7 +501,7 @@ def structure_rows(
         own = [e for e in range(i * 2 * half, (i + 1) * 2 * half) if qp_rows[e] >= 0]
         entries += sorted(own, key=lambda e: qp_rows[e])
         starts.append(len(entries))
-    SI: list[list[int]] = [[] for _ in range(11)]
+    SI: list[list[int]] = [[] for _ in range(12)]
     SI[K.SIZES] = header
     SI[K.CABLE_J] = robot.cable_nodes[:, 0].tolist()
     SI[K.CABLE_K] = robot.cable_nodes[:, 1].tolist()
@@ -513,6 +513,7 @@ def structure_rows(
     SI[K.KEPT] = kept
     SI[K.QP_ENTRIES] = entries
     SI[K.QP_START] = starts
+    SI[K.QP_PACKED] = [qp_rows[e] for e in entries]
     P0 = robot.node_masses[:, None] * robot.gravity_vector[None, :] + robot.load_vectors
     SF: list[list[float]] = [[] for _ in range(10)]
     SF[K.LOCAL] = np.ravel(robot._local_coordinates).tolist()  # type: ignore[attr-defined]
@@ -579,13 +580,14 @@ def problem_rows(problem: Any) -> tuple[ProblemRows, tuple[Any, ...]]:
         own = [i * ne + e for e in range(len(col_rows[i]))]
         entries += own  # (csc and flatnonzero list rows in order)
         starts.append(len(entries))
-    SI: list[list[int]] = [[] for _ in range(11)]
+    SI: list[list[int]] = [[] for _ in range(12)]
     SI[K.SIZES] = header
     SI[K.ENTRY_ROWS] = rows.ravel().tolist()
     SI[K.QP_ROWS] = rows.ravel().tolist()
     SI[K.KEPT] = list(range(m))
     SI[K.QP_ENTRIES] = entries
     SI[K.QP_START] = starts
+    SI[K.QP_PACKED] = [SI[K.QP_ROWS][e] for e in entries]
     weights = np.asarray(problem.weights, dtype=float)
     diag = weights if weights.ndim == 1 else np.diag(weights)
     SF: list[list[float]] = [[] for _ in range(10)]

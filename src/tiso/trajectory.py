@@ -171,11 +171,15 @@ def batch_coordinates(robot: Robot, poses: FloatArray) -> FloatArray:
 
     Tr = transforms_from_poses(arr)  # (T, bodies, d + 1, d + 1)
     d = robot.dimension
-    b = robot.body_of_node
     local = robot._local_coordinates  # type: ignore[attr-defined]
-    out: FloatArray = (
-        np.einsum("tnij,nj->tni", Tr[:, b, :d, :d], local) + Tr[:, :, :d, d][:, b]
-    )
+    out: FloatArray = np.empty((arr.shape[0], robot.num_nodes, d))
+    a = 0
+    for k, body in enumerate(robot.bodies):  # (a body's nodes are contiguous)
+        z = a + len(body.node_names)
+        # x = R a + t for the body's nodes, all poses at once
+        np.matmul(local[a:z], Tr[:, k, :d, :d].transpose(0, 2, 1), out=out[:, a:z])
+        out[:, a:z] += Tr[:, k, None, :d, d]
+        a = z
     return out
 
 
@@ -244,21 +248,21 @@ def _solve_range(
     T, s, m = X.shape[0], plan.num_cables, plan.num_rows
     width = K.output_width(s, m)
     o = 6 * s + m
+    fast = batch and plan.diagonal and solver in ("auto", "active-set", "daqp")
     outcome = _Outcome(
-        rows=np.full((T, width), np.nan),
+        rows=np.empty((0, width)) if fast else np.full((T, width), np.nan),
         status=[""] * T,
         messages=[""] * T,
         errors={},
         solutions=[None] * T,
         solver=[""] * T,
     )
-    fast = batch and plan.diagonal and solver in ("auto", "active-set", "daqp")
     if fast:
         route_compiled = compiled and solver in ("auto", "active-set")
         out = run_poses(
             plan, X, ext, None, tol, compiled=route_compiled, chain=warm_start
         )
-        outcome.rows[:] = out.rows
+        outcome.rows = out.rows  # (the engine's own, written in place below)
         status = out.status
         label = "active-set" if route_compiled else "daqp"
     else:
