@@ -799,7 +799,9 @@ def _compiled_pose(
         X: FloatArray = given.reshape(robot.num_nodes, robot.dimension)
         return X
 
-    if row[o + K.STATUS] == K.INFEASIBLE:  # proven: explained when first read
+    if row[o + K.STATUS] in (K.INFEASIBLE, K.BOUNDS_CONFLICT):
+        # proven (a Farkas certificate, or a cable's bounds that cross):
+        # explained when first read
         raise _proven_infeasible(plan, coordinates, extra, tol)
     if row[o + K.STATUS] != K.OK:
         return None

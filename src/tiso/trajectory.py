@@ -316,7 +316,9 @@ def _solve_one(
     """A pose the batched pass left: by the single-pose loop (every
     backend, the diagnosis), recorded in `outcome`."""
     t0 = time.perf_counter()
-    if status == K.INFEASIBLE:  # proven by the kernel: explained when read
+    if status in (K.INFEASIBLE, K.BOUNDS_CONFLICT):
+        # proven by the kernel (a Farkas certificate, or bounds that cross):
+        # explained when read
         outcome.status[t] = "infeasible"
         outcome.messages[t] = None
         return
