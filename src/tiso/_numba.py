@@ -177,16 +177,17 @@ def solve_poses(
 
 
 def formulate(
-    plan: Any, X: FloatArray, ext: FloatArray | None
+    plan: Any, X: FloatArray, ext: FloatArray | None, from_poses: bool = False
 ) -> tuple[tuple[Any, ...], FloatArray, tuple[FloatArray, Any]]:
-    """One pose (node coordinates X, shape (n, d)) formulated and scaled,
-    compiled, for a backend of its own (no dense QP's work space): the work
-    rows, the output row (lengths, status, unique) and the flat buffers
+    """One pose (node coordinates X, shape (n, d), or with `from_poses` its
+    pose vectors, nb p) formulated and scaled, compiled, for a backend of
+    its own (no dense QP's work space): the work rows (node coordinates in
+    WN[XN]), the output row (lengths, status, unique) and the flat buffers
     (for :func:`certify`)."""
     nf, nb = K.flat_sizes(plan.arrays[0], False)
     F, B = np.zeros(max(nf, 1)), np.zeros(max(nb, 1), dtype=np.bool_)
     outs = np.zeros((1, plan.output_width))
-    _call(plan, K.FORMULATE, X.reshape(1, -1), ext, np.zeros(plan.num_cables), 1e-9, 0, True, False, False, F, B, outs)  # fmt: skip
+    _call(plan, K.FORMULATE, X.reshape(1, -1), ext, np.zeros(plan.num_cables), 1e-9, 0, True, from_poses, False, F, B, outs)  # fmt: skip
     return K.flat_work(plan.arrays[0], F, B, False), outs[0], (F, B)
 
 

@@ -356,20 +356,25 @@ def problem_from_work(
     robot = plan.robot
     s, m, d = plan.num_cables, plan.num_rows, robot.dimension
     ne = int(plan.SI[K.SIZES][K.NE_])
-    rows = np.asarray(plan.SI[K.ENTRY_ROWS], dtype=np.int64)
-    vals = np.array(WE[K.VALS][: s * ne], dtype=float)
-    cols = np.repeat(np.arange(s), ne)
-    on = rows >= 0
+    got = plan.notes.get("entries")
+    if got is None:  # (A_b's pattern: each entry's row and column, once)
+        rows_ = np.asarray(plan.SI[K.ENTRY_ROWS], dtype=np.int64)
+        on_ = rows_ >= 0
+        got = plan.notes["entries"] = (
+            on_,
+            rows_[on_],
+            np.repeat(np.arange(s), ne)[on_],
+        )
+    on, rows, cols = got
+    vals = np.asarray(WE[K.VALS][: s * ne], dtype=float)[on]
     use_sparse = (s >= SPARSE_MIN_CABLES) if sparse is None else sparse
     if use_sparse and plan.diagonal:
         import scipy.sparse as sp
 
-        A: Any = sp.csr_array(
-            sp.coo_array((vals[on], (rows[on], cols[on])), shape=(m, s))
-        )
+        A: Any = sp.csr_array(sp.coo_array((vals, (rows, cols)), shape=(m, s)))
     else:
         A = np.zeros((m, s))
-        A[rows[on], cols[on]] = vals[on]
+        A[rows, cols] = vals
     src = np.array(WS[K.SRC][:s], dtype=float).astype(np.int64)
     weights = plan.weights if plan.objective != "energy" else np.array(WS[K.WGT][:s])
     b = robot.free_bodies.size

@@ -808,9 +808,11 @@ def _compiled_pose(
     if row[o + K.UNIQUE] == 0.0:
         warn_not_unique(plan, None, coordinates=coordinates)
 
-    def problem() -> StaticsProblem:
-        X = coordinates()
-        status, unique, W = formulate_pose(plan, X, extra)
+    def problem() -> StaticsProblem:  # (formulated compiled, as it was solved)
+        W, formulated, _ = _compiled().formulate(plan, given, extra, from_poses)
+        n, d = robot.num_nodes, robot.dimension
+        X = np.array(W[3][K.XN][: n * d]).reshape(n, d)
+        unique = float(formulated[o + K.UNIQUE])
         return problem_from_work(plan, X, W, unique, sparse=False, t0=t0)
 
     t1 = time.perf_counter()
