@@ -255,11 +255,12 @@ def test_the_report_is_the_same_at_every_tolerance(
     np.testing.assert_allclose(reports.last.amounts, [0.5], rtol=1e-12)
 
 
-@pytest.mark.parametrize("tol", [1e-18, 1e-20])
+@pytest.mark.parametrize("tol", [1e-12, 1e-9])
 def test_a_bound_missed_by_rounding_is_met(tol: float) -> None:
     """'up' must carry exactly m g: a minimum force density 1e-13 above that
     is met to rounding (the certificate's bounds, ROUNDING), so the report
-    is the tension limit's, even at a tolerance below rounding."""
+    is the tension limit's, even at the tightest tolerance (1e-12: tighter
+    ones are refused, see test_errors.py)."""
     opts: dict[str, Any] = {
         "objective": "2-norm",
         "min_force_density": [G * (1 + 1e-13), 1.0, 2.0],
