@@ -286,6 +286,26 @@ def test_no_forces_of_any_sign_balancing_the_loads_is_equilibrium() -> None:
     assert "(force Fy on body 'p' cannot be balanced)" in got[3]
 
 
+@pytest.mark.parametrize("sparse", [False, True], ids=["dense", "sparse"])
+def test_rows_off_by_the_same_amount_are_named_in_row_order(sparse: bool) -> None:
+    """x = 1 and x = 3 (equilibrium rows 7 and 2) leave 1 each at the least-
+    squares x = 2, x = 2 (row 5) nothing: rows 2 and 7, in row order, on
+    either least-squares solver, wherever the rows sit in A."""
+    import scipy.sparse as sp
+
+    from tiso.solvers import Scaled
+
+    A = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 0.0]])
+    for order in ([0, 1, 2], [2, 1, 0], [1, 2, 0]):
+        kept = np.array([7, 5, 2])[order]
+        S = Scaled(
+            A=sp.csc_array(A[order]) if sparse else A[order],
+            b=np.array([1.0, 2.0, 3.0])[order],
+            lo=np.zeros(2), up=np.full(2, np.inf), P=None, kept=kept,
+        )  # fmt: skip
+        assert diagnosis._unbalanced_rows(S).tolist() == [2, 7]
+
+
 def test_conflicting_bounds_are_named_in_cable_order() -> None:
     ex = tiso.load_example("spine2d-bending")
     opts = {**ex.options, "min_rest_length": 0.15}

@@ -533,14 +533,6 @@ def test_inconsistent_rows_are_equilibrium(monkeypatch: pytest.MonkeyPatch) -> N
     assert rows == [[3, A.shape[0]]] * 2
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="diagnosis._unbalanced_rows orders the rows by |residual| alone:"
-    " two rows off by the same amount (to rounding) come in the order the"
-    " least-squares solver's last bits give (lsqr sparse, lstsq dense), so"
-    " the message names 'row 3; row 20' on one path, 'row 20; row 3' on the"
-    " other",
-)
 def test_an_equilibrium_report_is_the_same_sparse_and_dense() -> None:
     rng = np.random.default_rng(8)
     P, A, b, lb, ub, _ = random_problem(rng)

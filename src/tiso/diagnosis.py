@@ -106,10 +106,14 @@ def significant(z: FloatArray, n: int, tol: float) -> IntArray:
     x, t = z[:n], z[n:]
     floor = 1e-6 * max(float(np.abs(x).max(initial=0.0)), 1e-300)
     idx = np.flatnonzero(t > 1e3 * tol * np.maximum(np.abs(x), floor))
+    return largest_first(t, idx)
+
+
+def largest_first(v: FloatArray, idx: IntArray) -> IntArray:
+    """The indices `idx` by v, largest first; ties (to 9 digits) in index order."""
     if idx.size == 0:
         return idx.astype(np.int64)
-    # largest first; ties (to 9 digits) in cable order
-    key = np.round(t[idx] / t[idx].max(), 9)
+    key = np.round(v[idx] / v[idx].max(), 9)
     out: IntArray = idx[np.lexsort((idx, -key))].astype(np.int64)
     return out
 
@@ -154,7 +158,10 @@ def _relaxation(
 
 def _unbalanced_rows(S: Scaled) -> IntArray:
     """The rows (equilibrium row numbers) of A y = b that no y satisfies,
-    worst first: where the least-squares solution leaves a residual."""
+    worst first, ties (to 9 digits) in row order: where the least-squares
+    solution leaves a residual. (The least-squares solvers, lsqr sparse and
+    lstsq dense, differ in their last bits: rows off by the same amount
+    would otherwise come in either order.)"""
     import scipy.sparse as sp
 
     if sp.issparse(S.A):
@@ -163,8 +170,9 @@ def _unbalanced_rows(S: Scaled) -> IntArray:
         y = scipy.sparse.linalg.lsqr(S.A, S.b, atol=1e-14, btol=1e-14)[0]
     else:
         y = np.linalg.lstsq(S.A, S.b, rcond=None)[0]
-    r = S.A @ y - S.b
+    r = np.abs(S.A @ y - S.b)
     size = max(float(np.abs(S.b).max(initial=0.0)), 1e-300)
-    bad = np.flatnonzero(np.abs(r) > 1e-9 * size)
-    out: IntArray = S.kept[bad[np.argsort(-np.abs(r[bad]))]].astype(np.int64)
-    return out
+    bad = np.flatnonzero(r > 1e-9 * size)
+    bad = bad[np.argsort(S.kept[bad], kind="stable")]  # (in row order)
+    out: IntArray = S.kept[bad[largest_first(r[bad], np.arange(bad.size))]]
+    return out.astype(np.int64)
