@@ -417,7 +417,7 @@ def test_random_limits_on_the_examples(
 
 
 def diagnose_pose(
-    robot: tiso.Robot, pose: Any, tol: float = 1e-9, **opts: Any
+    robot: tiso.Robot, pose: Any, **opts: Any
 ) -> diagnosis.Diagnosis | None:
     """The diagnosis of one pose, asked directly (whatever its status)."""
     plan = plan_for(robot, **opts)
@@ -430,7 +430,6 @@ def diagnose_pose(
         pose_.scaled(noise=True),
         np.asarray(W[0][K.DCOL][:s]),
         np.asarray(W[0][K.ELL][:s]),
-        tol,
     )
 
 
@@ -636,32 +635,45 @@ def test_a_small_infeasibility_is_explained(rel: float) -> None:
     assert got[:3] == ("infeasible", "bounds", ("a",))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="diagnosis.significant drops relaxations below 1e3 tol |x| (1e-6"
-    " relative at tol 1e-9), so diagnose returns None for a pose infeasible"
-    " by less although the certificate demands bounds to 1e-12; solve_pose"
-    " then raises SolverError '...reported infeasible, but an LP found a"
-    " feasible point' (no LP did)",
-)
 @pytest.mark.parametrize("rel", [1e-6, 1e-8])
-def test_a_tiny_infeasibility_is_infeasible_not_a_solver_error(rel: float) -> None:
+def test_a_tiny_infeasibility_is_infeasible_not_a_solver_error(
+    rel: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Infeasible by more than the certificate accepts at tol 1e-9 (the
+    answer at the limit would leave rel / 2 on a row): InfeasibleError,
+    with the amount, on every route."""
     robot, opts = tiny_case(rel)
-    got = outcome(tiso.solve_inverse_statics, robot, ORIGIN, **opts)
+    got = assert_one_outcome(every_route(robot, ORIGIN, **opts))
     assert got[:3] == ("infeasible", "bounds", ("a",))
+    reports = Reports(monkeypatch)
+    outcome(tiso.solve_inverse_statics, robot, ORIGIN, **opts)
+    need = opts["max_tension"][0] / (1 - rel) * rel  # N, over sqrt(2) m
+    np.testing.assert_allclose(reports.last.amounts * np.sqrt(2.0), [need], rtol=1e-5)
+    assert f"'a' needs {need:.3g} N more" in got[3]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="infeasible by 1e-10 of a tension limit (< tol): the kernel's"
-    " Newton method and the sparse backend certify an answer at the limit"
-    " (residual 1e-10 <= tol), while DAQP and Clarabel claim infeasible, the"
-    " diagnosis finds nothing significant and the default route raises"
-    " SolverError",
-)
 def test_an_infeasibility_below_tol_gives_one_outcome_on_every_route() -> None:
     robot, opts = tiny_case(1e-10)
-    assert_one_outcome(every_route(robot, ORIGIN, **opts))
+    got = assert_one_outcome(every_route(robot, ORIGIN, **opts))
+    assert got[0] == "optimal"
+
+
+@pytest.mark.parametrize("tol", [1e-12, 1e-9, 1e-6])
+def test_the_certificate_decides_a_tiny_infeasibility(tol: float) -> None:
+    """With 'a' at its limit, the rows are off by rel / 2 of their terms
+    (Fx) and rel / 4 (Fy): a pose infeasible by 1.5 tol is within what the
+    certificate accepts, solved on every route with 'a' at its limit; one
+    infeasible by 3 tol is not, InfeasibleError on every route."""
+    robot, opts = tiny_case(1.5 * tol)
+    got = assert_one_outcome(every_route(robot, ORIGIN, tol=tol, **opts))
+    assert got[0] == "optimal"
+    sol = tiso.solve_inverse_statics(robot, ORIGIN, tol=tol, **opts)
+    assert sol.active_bounds[0] == "max_tension"
+    assert sol.tensions[0] <= opts["max_tension"][0] * (1 + 1e-12)
+    assert max(sol.checks.values()) <= tol
+    robot, opts = tiny_case(3 * tol)
+    got = assert_one_outcome(every_route(robot, ORIGIN, tol=tol, **opts))
+    assert got[:3] == ("infeasible", "bounds", ("a",))
 
 
 # --------------------------------------------------------------------------- lazy errors
@@ -750,36 +762,39 @@ def test_infeasible_errors_pickle() -> None:
 
 # --------------------------------------------------------------------------- the relaxations
 def test_significant_relaxations_come_largest_first_ties_in_cable_order() -> None:
-    x = np.ones(5)
-    t = np.array([0.5, 1.0, 0.5, 0.0, 0.5 * (1 + 1e-12)])
-    idx = diagnosis.significant(np.concatenate([x, t]), 5, 1e-9)
+    x, lo, up = np.ones(5), np.zeros(5), np.full(5, np.inf)
+    r = np.array([0.5, 1.0, 0.5, 0.0, 0.5 * (1 + 1e-12)])
+    idx = diagnosis.significant(x, r, lo, up)
     assert idx.tolist() == [1, 0, 2, 4]  # ties to 9 digits in cable order
-    t2 = np.array([0.3, 0.3000001, 0.0, 0.0, 0.0])
-    assert diagnosis.significant(np.concatenate([x, t2]), 5, 1e-9).tolist() == [1, 0]
+    r2 = np.array([0.3, 0.3000001, 0.0, 0.0, 0.0])
+    assert diagnosis.significant(x, r2, lo, up).tolist() == [1, 0]
 
 
-def test_significant_relaxations_are_judged_against_their_own_variable() -> None:
-    tol = 1e-9
-    # t_2 just under 1e3 tol |x_2| is noise, just over is not
-    x = np.array([1.0, 1.0])
+def test_a_relaxation_counts_beyond_the_bounds_rounding() -> None:
+    """The certificate's rule (ROUNDING of the cable's size: its x or its
+    bounds), whatever the tolerance; a cable near zero takes a floor at
+    1e-3 of the largest |x|, so that the LP's rounding is not named."""
+    lo, up = np.zeros(2), np.full(2, np.inf)
 
-    def sig(z: list[float]) -> list[int]:
-        return diagnosis.significant(np.array(z), 2, tol).tolist()
+    def sig(x: list[float], r: list[float], up: Any = up) -> list[int]:
+        got = diagnosis.significant(np.array(x), np.array(r), lo, np.asarray(up))
+        return got.tolist()
 
-    assert sig([*x, 0.5, 0.99e-6]) == [0]
-    assert sig([*x, 0.5, 1.01e-6]) == [0, 1]
-    # a small x_2 takes the floor 1e-6 max |x|: one loose bound elsewhere
-    # cannot hide it, a tiny t_2 is still noise
-    small = np.array([1e-8, 1.0])
-    assert sig([*small, 1e-9, 0.5]) == [1, 0]
-    assert sig([*small, 1e-16, 0.5]) == [1]
-    assert diagnosis.significant(np.zeros(4), 2, tol).size == 0
+    assert K.ROUNDING == 1e-12
+    assert sig([1.0, 1.0], [0.5, 0.99e-12]) == [0]
+    assert sig([1.0, 1.0], [0.5, 1.01e-12]) == [0, 1]
+    assert sig([1.0, 1.0], [0.5, 1.5e-12], up=[np.inf, 2.0]) == [0]  # (size 2)
+    assert sig([1e-8, 1.0], [1e-9, 0.5]) == [1, 0]
+    assert sig([1e-8, 1.0], [0.99e-15, 0.5]) == [1]
+    assert sig([0.0, 0.0], [0.0, 0.0]) == []
 
 
 def test_a_feasible_problem_is_never_diagnosed_infeasible() -> None:
+    """No relaxation beyond rounding (the LPs' rounding may leave some)."""
     for name in tiso.EXAMPLE_NAMES:
         ex = tiso.load_example(name)
-        assert diagnose_pose(ex.robot, ex.poses[0], **ex.options) is None
+        found = diagnose_pose(ex.robot, ex.poses[0], **ex.options)
+        assert found is None or not found.significant, (name, found)
 
 
 # --------------------------------------------------------------------------- the backends
@@ -814,7 +829,8 @@ def test_every_backend_and_the_diagnosis_get_the_time_limit(
     for solver in ("auto", "clarabel"):
         with pytest.raises(tiso.InfeasibleError):
             tiso.solve_inverse_statics(ex.robot, ex.poses[0], solver=solver, **opts)
-    assert limits == {"daqp": [0.25], "clarabel": [0.25], "linprog": [0.25] * 4}
+    # DAQP: the pose, then (both solvers) the pose at the relaxation found
+    assert limits == {"daqp": [0.25] * 3, "clarabel": [0.25], "linprog": [0.25] * 4}
 
 
 def corrupt(kind: str) -> Any:

@@ -13,10 +13,17 @@ relaxations count in newtons),
 * LP2: min sum_i c_i t_i over A x = b, l <= x <= u + t: which upper
   bounds (a minimum rest length or a tension limit) must give way?
 
-A positive optimum proves the pose infeasible and names the cables with
-one smallest relaxation; an LP with no solution at all means that no cable
-forces, of any sign, balance the loads. The explanation is computed when
-first asked for (:class:`tiso.InfeasibleError` computes its message
+The amount of each relaxation is how far the LP's point x crosses the
+bound (HiGHS meets x - t <= u only to its feasibility tolerance, so t can
+hide a small one). A relaxation counts where it is more than the bounds'
+rounding (the certificate's: :data:`tiso.kernel.ROUNDING` of the cable's
+size, see :func:`significant`), however small next to `tol`: whether a
+pose infeasible by so little is solved after all, its answer met to `tol`
+on every row, is the certificate's to judge (:func:`tiso.solve.decided`
+certifies the answer at the relaxation, or raises). The cables are those
+of one smallest relaxation; an LP with no solution at all means that no
+cable forces, of any sign, balance the loads. The explanation is computed
+when first asked for (:class:`tiso.InfeasibleError` computes its message
 lazily), so that a trajectory or a map with many infeasible poses costs
 detection only.
 """
@@ -29,9 +36,10 @@ from typing import Any
 import numpy as np
 
 from ._typing import FloatArray, IntArray
+from .kernel import ROUNDING
 from .solvers import Scaled
 
-__all__ = ["Diagnosis", "diagnose"]
+__all__ = ["Diagnosis", "diagnose", "significant"]
 
 KINDS = ("equilibrium", "bounds_conflict", "min_force_density", "bounds")
 
@@ -40,26 +48,28 @@ KINDS = ("equilibrium", "bounds_conflict", "min_force_density", "bounds")
 class Diagnosis:
     """What cannot be met: the kind (see :data:`KINDS`), the cables (for
     "equilibrium": the rows, worst first) and the relaxation of each in
-    N/m (one smallest set; empty for the other kinds)."""
+    N/m (one smallest set; empty for the other kinds).
+
+    `significant` is False where the relaxations are within the bounds'
+    rounding (:func:`significant`): the LP met every bound to rounding, so
+    that this is no proof of infeasibility, only the largest relaxations.
+    """
 
     kind: str
     indices: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     amounts: FloatArray = field(default_factory=lambda: np.zeros(0))
+    significant: bool = True
 
 
 def diagnose(
-    S: Scaled,
-    d: FloatArray,
-    lengths: FloatArray,
-    tol: float,
-    time_limit: float = 30.0,
-    *,
-    proven: bool = False,
+    S: Scaled, d: FloatArray, lengths: FloatArray, time_limit: float = 30.0
 ) -> Diagnosis | None:
-    """Explain the scaled problem S (y = q / (d sigma)); None if it is feasible
-    after all (unless `proven`: a Farkas certificate showed it is not, and
-    then the largest relaxations are reported even where they are below
-    the significance that `tol` sets)."""
+    """Explain the scaled problem S (y = q / (d sigma)): the kind, and the
+    cables of one smallest relaxation with their amounts; None where the
+    LPs' point meets every bound. Relaxations within the bounds' rounding
+    come marked not significant: the certificate's bounds are met, and
+    they stand only as the explanation of a pose a Farkas certificate
+    proved infeasible."""
     conflict = np.flatnonzero(S.lo > S.up)
     if conflict.size:
         return Diagnosis("bounds_conflict", conflict.astype(np.int64))
@@ -69,44 +79,54 @@ def diagnose(
         if np.all(np.isfinite(relax)) and relax.max() > 0
         else np.ones_like(d)
     )
+    n = S.num_cables
     status1, z1 = _relaxation(S, False, c, time_limit)
     if status1 == 2:
         return Diagnosis("equilibrium", _unbalanced_rows(S))
-    found = None
+    tiny = None
     if status1 == 0 and z1 is not None:
-        idx = significant(z1, S.num_cables, tol)
+        r = _crossed(S, False, z1[:n])
+        idx = significant(z1[:n], r, S.lo, S.up)
         if idx.size:
-            return Diagnosis(
-                "min_force_density", idx, z1[S.num_cables :][idx] * d[idx] * S.sigma
-            )
-        found = ("min_force_density", z1)
+            return Diagnosis("min_force_density", idx, r[idx] * d[idx] * S.sigma)
+        tiny = ("min_force_density", r)
     status2, z2 = _relaxation(S, True, c, time_limit)
     if status2 == 2:
         return Diagnosis("equilibrium", _unbalanced_rows(S))
     if status2 == 0 and z2 is not None:
-        idx = significant(z2, S.num_cables, tol)
+        r = _crossed(S, True, z2[:n])
+        idx = significant(z2[:n], r, S.lo, S.up)
         if idx.size:
-            return Diagnosis("bounds", idx, z2[S.num_cables :][idx] * d[idx] * S.sigma)
-        if proven and np.isfinite(S.up).any():
-            found = ("bounds", z2)
-    if proven and found is not None:  # tiny but proven: the largest relaxations
-        kind, z = found
-        idx = significant(z, S.num_cables, 1e-16)
+            return Diagnosis("bounds", idx, r[idx] * d[idx] * S.sigma)
+        if np.isfinite(S.up).any():
+            tiny = ("bounds", r)
+    if tiny is not None:  # within rounding: the largest relaxations
+        kind, r = tiny
+        idx = largest_first(r, np.flatnonzero(r > 0))
         if idx.size:
-            return Diagnosis(kind, idx, z[S.num_cables :][idx] * d[idx] * S.sigma)
+            amounts = r[idx] * d[idx] * S.sigma
+            return Diagnosis(kind, idx, amounts, significant=False)
     return None
 
 
-def significant(z: FloatArray, n: int, tol: float) -> IntArray:
-    """Relaxations t (z[n:]) that are not rounding noise, largest first.
+def significant(
+    x: FloatArray, r: FloatArray, lo: FloatArray, up: FloatArray
+) -> IntArray:
+    """The relaxations r of x's bounds (lo, up) that are more than the
+    bounds' rounding, largest first (ties to 9 digits in cable order).
 
-    Each is judged against its own variable x (z[:n]), with a floor at 1e-6
-    of the largest |x|, so that one loose bound elsewhere cannot hide it.
+    The rule is the certificate's (:func:`tiso.kernel.certify`: a cable
+    within :data:`~tiso.kernel.ROUNDING` of its size of a bound is at it):
+    r_i counts above ROUNDING times the cable's size, the largest of |x_i|
+    and its finite bounds, with a floor at 1e-3 of the largest |x| (as the
+    kernel's active-bound labels have) so that a cable near zero is not
+    named for the LP's rounding. Whether a pose infeasible by more is
+    solved after all, to `tol` on every row, is the certificate's to judge.
     """
-    x, t = z[:n], z[n:]
-    floor = 1e-6 * max(float(np.abs(x).max(initial=0.0)), 1e-300)
-    idx = np.flatnonzero(t > 1e3 * tol * np.maximum(np.abs(x), floor))
-    return largest_first(t, idx)
+    size = np.maximum(np.abs(x), np.abs(np.where(np.isfinite(lo), lo, 0.0)))
+    size = np.maximum(size, np.abs(np.where(np.isfinite(up), up, 0.0)))
+    floor = 1e-3 * float(np.abs(x).max(initial=0.0))
+    return largest_first(r, np.flatnonzero(r > ROUNDING * np.maximum(size, floor)))
 
 
 def largest_first(v: FloatArray, idx: IntArray) -> IntArray:
@@ -115,6 +135,17 @@ def largest_first(v: FloatArray, idx: IntArray) -> IntArray:
         return idx.astype(np.int64)
     key = np.round(v[idx] / v[idx].max(), 9)
     out: IntArray = idx[np.lexsort((idx, -key))].astype(np.int64)
+    return out
+
+
+def _crossed(S: Scaled, upper: bool, x: FloatArray) -> FloatArray:
+    """How far the LP's point x crosses each bound that its LP relaxes (the
+    upper bounds in LP2, the lower in LP1), 0 where it does not: read from
+    x itself, not from t, which HiGHS meets only to its feasibility
+    tolerance (1e-7), so that a smaller relaxation can hide in x."""
+    with np.errstate(invalid="ignore"):
+        gap = x - S.up if upper else S.lo - x
+    out: FloatArray = np.where(np.isfinite(gap) & (gap > 0), gap, 0.0)
     return out
 
 

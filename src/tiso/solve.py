@@ -391,6 +391,7 @@ def solve_pose(
             "daqp"
         )  # (dense: where the sparse normal equations cannot reach tol)
     notes = []
+    diagnosed = False  # (the LPs run once, at the first claim of infeasibility)
     for name in names:
         res = _backend(name, pose, S, warm_start, tol, time_limit)
         if res.status == "optimal" and name == "clarabel" and pose.plan.diagonal:
@@ -409,17 +410,12 @@ def solve_pose(
         if res.status == "infeasible" and res.extra.get("proven"):
             # a Farkas certificate: detected; explained when first read
             raise lazy_infeasible(pose, S_all(), d, lengths, tol, time_limit)
+        if res.status == "infeasible" and not diagnosed:
+            found, diagnosed = diagnose(S_all(), d, lengths, time_limit), True
+            sol = decided(pose, S, found, d, tol, time_limit, t0)
+            if sol is not None:
+                return sol
         if res.status == "infeasible":
-            found = diagnose(
-                S_all(),
-                d,
-                lengths,
-                tol,
-                time_limit,
-                proven=bool(res.extra.get("proven")),
-            )
-            if found is not None:
-                raise infeasible_error(pose.problem, found)
             notes.append(
                 f"{name}: reported infeasible, but an LP found a feasible point"
             )
@@ -429,9 +425,11 @@ def solve_pose(
             notes.append(f"{name}: {res.message}")
     # no backend gave a verified answer: an infeasible problem can look like
     # this (e.g. DAQP cycling), so the diagnosis decides before giving up
-    found = diagnose(S_all(), d, lengths, tol, time_limit)
-    if found is not None:
-        raise infeasible_error(pose.problem, found)
+    if not diagnosed:
+        found = diagnose(S_all(), d, lengths, time_limit)
+        sol = decided(pose, S, found, d, tol, time_limit, t0)
+        if sol is not None:
+            return sol
     pose.out[o + K.STATUS] = float(K.UNSOLVED)
     raise SolverError(unsolved_message(notes, pose.reached, tol))
 
@@ -448,6 +446,70 @@ class _Rows:
         if self._S is None:
             self._S = self.pose.scaled(noise=True)
         return self._S
+
+
+def decided(
+    pose: Pose,
+    S: Scaled,
+    found: Diagnosis | None,
+    d: FloatArray,
+    tol: float,
+    time_limit: float,
+    t0: float,
+) -> StaticsSolution | None:
+    """The outcome of a pose the diagnosis has seen: its certified answer at
+    the relaxation found, InfeasibleError, or None (no relaxation beyond
+    the bounds' rounding, and no answer certified: the backends failed).
+
+    The one rule for a pose infeasible by little, whatever a route's
+    backend made of it: the QP with the named bounds relaxed by the
+    amounts found (by DAQP, or the sparse backend), its answer put back
+    inside the bounds, is judged by the kernel's certificate (the bounds
+    to rounding, every row to `tol` against its own terms): solved where
+    it passes, infeasible where it does not.
+    """
+    if found is None:
+        return None
+    if found.kind in ("bounds", "min_force_density"):
+        idx = found.indices
+        t = np.zeros(S.num_cables)
+        t[idx] = found.amounts / (d[idx] * S.sigma) * (1.0 + 1e-6)
+        lower = found.kind == "min_force_density"
+        relaxed = Scaled(
+            S.A, S.b, S.lo - t if lower else S.lo, S.up if lower else S.up + t,
+            S.P, S.kept, S.sigma,
+        )  # fmt: skip
+        guess = np.zeros(S.num_cables, dtype=np.int64)
+        guess[idx] = -1 if lower else 1
+        name = "sparse" if pose.sparse else "daqp"
+        res = _backend(name, pose, relaxed, guess, tol, time_limit)
+        if res.status == "optimal" and res.y is not None and res.y.size == t.size:
+            y = np.clip(res.y, S.lo, S.up)
+            inside = Result("optimal", res.solver, y, res.lam, res.iterations)
+            if _balanced(pose, S, y, tol) and pose.certify(inside, tol, S):
+                return solution_of(pose, res.solver, time.perf_counter() - t0)
+    if not found.significant:
+        return None
+    raise infeasible_error(pose.problem, found)
+
+
+def _balanced(pose: Pose, S: Scaled, y: FloatArray, tol: float) -> bool:
+    """Whether the kernel's certificate accepts the rows and bounds of y,
+    its optimality aside: on the numpy route, asked before the whole
+    certificate (:meth:`Pose.certify`), whose recovery of multipliers by
+    least squares where it fails (hundreds of ms at 150 cables) is of no
+    use to an answer whose rows do not balance. (The compiled route's
+    certificate recovers nothing.)"""
+    if pose.compiled is not None:
+        return True
+    WS, WE, WM = pose.W[0], pose.W[1], pose.W[2]
+    y_ = (S.sigma * y).tolist()
+    WS[K.Y][: len(y_)] = y_
+    eq, viol, _, _ = K.certify(
+        pose.SI, WE[K.SV], WM[K.BS], WM[K.ZERO], WS[K.LOS], WS[K.UPS],
+        WS[K.Y], y_, [0.0] * pose.plan.num_rows, tol, WS, WM,
+    )  # fmt: skip
+    return bool(eq <= tol and viol <= K.ROUNDING)
 
 
 def _backend(
@@ -483,7 +545,7 @@ def lazy_infeasible(
     """The error for a pose proven infeasible, explained when first read."""
 
     def explain() -> tuple[str, str, list[str]]:
-        found = diagnose(S, d, lengths, tol, time_limit, proven=True)
+        found = diagnose(S, d, lengths, time_limit)
         err = infeasible_error(pose.problem, found or Diagnosis("bounds"))
         return str(err), err.kind, err.cables
 
