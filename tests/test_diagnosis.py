@@ -676,6 +676,31 @@ def test_the_certificate_decides_a_tiny_infeasibility(tol: float) -> None:
     assert got[:3] == ("infeasible", "bounds", ("a",))
 
 
+@pytest.mark.parametrize(("rel", "want"), [(1e-8, "infeasible"), (5e-10, "optimal")])
+def test_a_relaxation_the_lp_could_hide_elsewhere_is_found(
+    rel: float, want: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """particle-box: seven cables at their minimum force density, 'c2' the
+    only one above it. With c2's limit rel below its tension HiGHS, at its
+    default feasibility tolerance (1e-7), met the limit and let another
+    cable dip below its minimum instead: no relaxation seen, SolverError.
+    Infeasible by 1e-8: c2's limit, on every route; by 5e-10: solved."""
+    ex = tiso.load_example("particle-box")
+    pose = ex.poses[0]
+    F = tiso.solve_inverse_statics(ex.robot, pose, **ex.options).tensions
+    top = F == F.max()
+    opts = {**ex.options, "max_tension": np.where(top, F * (1 - rel), np.inf)}
+    got = assert_one_outcome(every_route(ex.robot, pose, **opts))
+    assert got[0] == want
+    if want == "infeasible":
+        assert got[1:3] == ("bounds", ("c2",))
+        reports = Reports(monkeypatch)
+        outcome(tiso.solve_inverse_statics, ex.robot, pose, **opts)
+        problem = tiso.build_inverse_statics(ex.robot, pose, **opts)
+        tension = reports.last.amounts * problem.lengths[top]
+        np.testing.assert_allclose(tension, F[top] * rel, rtol=1e-3)
+
+
 # --------------------------------------------------------------------------- lazy errors
 def proven_pose(name: str, extra: dict[str, Any]) -> tuple[solve.Pose, Any]:
     """A pose of an example the kernel proves infeasible (a Farkas

@@ -15,7 +15,9 @@ relaxations count in newtons),
 
 The amount of each relaxation is how far the LP's point x crosses the
 bound (HiGHS meets x - t <= u only to its feasibility tolerance, so t can
-hide a small one). A relaxation counts where it is more than the bounds'
+hide a small one), and the LPs are solved to HiGHS's tightest tolerances
+(1e-10; at its default, 1e-7, a relaxation of 1e-8 could move into another
+cable's lower bound, unseen). A relaxation counts where it is more than the bounds'
 rounding (the certificate's: :data:`tiso.kernel.ROUNDING` of the cable's
 size, see :func:`significant`), however small next to `tol`: whether a
 pose infeasible by so little is solved after all, its answer met to `tol`
@@ -42,6 +44,9 @@ from .solvers import Scaled
 __all__ = ["Diagnosis", "diagnose", "significant"]
 
 KINDS = ("equilibrium", "bounds_conflict", "min_force_density", "bounds")
+#: HiGHS's feasibility tolerances for the LPs (its tightest; the scaled
+#: problem's terms are of order 1).
+LP_TOL = 1e-10
 
 
 @dataclass
@@ -142,7 +147,7 @@ def _crossed(S: Scaled, upper: bool, x: FloatArray) -> FloatArray:
     """How far the LP's point x crosses each bound that its LP relaxes (the
     upper bounds in LP2, the lower in LP1), 0 where it does not: read from
     x itself, not from t, which HiGHS meets only to its feasibility
-    tolerance (1e-7), so that a smaller relaxation can hide in x."""
+    tolerance, so that a smaller relaxation can hide in x."""
     with np.errstate(invalid="ignore"):
         gap = x - S.up if upper else S.lo - x
     out: FloatArray = np.where(np.isfinite(gap) & (gap > 0), gap, 0.0)
@@ -180,7 +185,11 @@ def _relaxation(
         b_eq=S.b,
         bounds=bounds,
         method="highs",
-        options={"time_limit": time_limit},
+        options={
+            "time_limit": time_limit,
+            "primal_feasibility_tolerance": LP_TOL,
+            "dual_feasibility_tolerance": LP_TOL,
+        },
     )
     if res.status == 0:
         return 0, np.asarray(res.x, dtype=float)
