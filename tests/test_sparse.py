@@ -21,6 +21,7 @@ import scipy.sparse as sp
 import tiso
 from tiso import solve
 from tiso import solvers as backends
+from tiso.plan import problem_rows
 from tiso.robots.chain import chain_example
 from tiso.solvers import sparse
 
@@ -213,13 +214,6 @@ def test_a_long_2d_chain_is_solved() -> None:
     assert_kkt(problem, sol)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="plan.work_space allocates the dense normal matrix (WMM rows of"
-    " m * m entries, as Python lists) for every pose, sparse or not: building"
-    " a 10,000-body chain asks for 2 x 9e8 (2D) or 2 x 3.6e9 (3D) entries and"
-    " dies of memory (the removed sparse path solved it in 0.6 s)",
-)
 def test_building_a_chain_takes_memory_linear_in_its_length() -> None:
     peaks = []
     for n in (100, 400):
@@ -232,6 +226,21 @@ def test_building_a_chain_takes_memory_linear_in_its_length() -> None:
         finally:
             tracemalloc.stop()
     assert peaks[1] <= 8 * peaks[0], peaks  # 4x the cables: 4x the memory
+
+
+def test_a_sparse_problems_work_space_takes_memory_linear_in_its_length() -> None:
+    """solve_problem's rows of a sparse StaticsProblem (plan.problem_rows)
+    hold no dense normal matrix: the sparse backends never use it."""
+    peaks = []
+    for n in (100, 400):
+        problem = chain_problem(n, 2)
+        tracemalloc.start()
+        try:
+            problem_rows(problem)
+            peaks.append(tracemalloc.get_traced_memory()[1])
+        finally:
+            tracemalloc.stop()
+    assert peaks[1] <= 8 * peaks[0], peaks
 
 
 @pytest.mark.xfail(

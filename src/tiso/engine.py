@@ -119,9 +119,11 @@ def run_pose(
 
 
 def formulate_pose(
-    plan: Plan, X: FloatArray, ext: FloatArray | None, dense: bool = True
+    plan: Plan, X: FloatArray, ext: FloatArray | None, dense: bool = False
 ) -> tuple[int, float, tuple[Any, ...]]:
-    """Only the formulation of one pose: (status, unique, work space)."""
+    """Only the formulation of one pose: (status, unique, work space), the
+    work space with the dense QP's normal matrix (m * m) only where `dense`
+    (for a caller that then runs the kernel's dense QP on it)."""
     W = work_space(plan, None, dense)
     extl = [] if ext is None else [float(v) for v in np.ravel(ext)]
     status, unique = K.formulate(

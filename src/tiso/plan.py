@@ -592,7 +592,9 @@ def problem_rows(problem: Any) -> tuple[ProblemRows, tuple[Any, ...]]:
     SF[K.KAPPA] = np.asarray(problem.stiffness, dtype=float).tolist()
     SF[K.WEIGHTS] = diag.tolist()
     rows_ = ProblemRows(SI, SF, weights, str(problem.objective))
-    W = work_space(rows_, None)
+    # (a sparse problem goes to the sparse backends, never to the kernel's
+    # dense QP: no m * m normal matrix for it)
+    W = work_space(rows_, None, dense=not hasattr(A, "tocsc"))
     WS, WE, WM = W[0], W[1], W[2]
     WE[K.VALS][: s * ne] = vals.ravel().tolist()
     WM[K.PB][:m] = np.asarray(problem.p_b, dtype=float).tolist()
