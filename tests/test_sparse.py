@@ -176,8 +176,8 @@ def test_banded_and_sparse_lu_agree(monkeypatch: pytest.MonkeyPatch) -> None:
     seen: list[bool] = []
     real = sparse.Normal.__init__
 
-    def spy(self: Any, A: Any) -> None:
-        real(self, A)
+    def spy(self: Any, A: Any, *args: Any) -> None:
+        real(self, A, *args)
         seen.append(self.banded)
 
     monkeypatch.setattr(sparse.Normal, "__init__", spy)
