@@ -1618,6 +1618,57 @@ def test_cli_check_names_a_body_that_cannot_be_balanced(tmp_path, capsys):
     assert "tensions within the bounds exist at this pose: NO" in out
 
 
+#: BASE with a second pose far above the frame, where the cables would have to push
+UNREACHABLE_POSE_1 = sub(BASE, "box = [0.1, 0.0, 0.05]", "box = [0.0, 3.0, 0.0]")
+
+
+def test_cli_check_checks_every_pose(tmp_path, capsys):
+    # pose 0 holds and pose 1 does not: the check must look at every pose
+    p = write(tmp_path, UNREACHABLE_POSE_1)
+    assert main(["check", str(p)]) == 3
+    out = capsys.readouterr().out
+    assert "every pose" in out and "NO" in out
+    assert "1 of 2 poses" in out
+    line = next(line for line in out.splitlines() if line.strip().startswith("pose 1:"))
+    assert "infeasible" in line
+    assert "pose 0:" not in out
+    # one pose only, as asked
+    assert main(["check", str(p), "--pose", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "at this pose: yes" in out
+    assert main(["check", str(p), "--pose", "1"]) == 3
+    assert "at this pose: NO" in capsys.readouterr().out
+
+
+def test_check_robot_reports_the_failing_poses(tmp_path):
+    ex = tiso.load(write(tmp_path, UNREACHABLE_POSE_1))
+    report = tiso.check_robot(ex)
+    assert not report.holds
+    assert report.poses_checked == 2
+    assert list(report.failed_poses) == [1]
+    assert "minimum force density" in report.failed_messages[0]
+    assert report.message == report.failed_messages[0]
+    one = tiso.check_robot(ex, pose_index=0)
+    assert one.holds and one.poses_checked == 1 and one.failed_poses == ()
+    # a file whose every pose holds
+    report = tiso.check_robot(tiso.load(write(tmp_path, BASE)))
+    assert report.holds and report.poses_checked == 2
+    assert "at every pose (2): yes" in report.format()
+
+
+def test_cli_check_lists_at_most_ten_failing_poses(tmp_path, capsys):
+    poses = "".join(
+        f"\n[[motion.poses]]\nbox = [0.0, {3.0 + 0.1 * t}, 0.0]\n" for t in range(12)
+    )
+    p = write(tmp_path, UNREACHABLE_POSE_1 + poses)
+    assert main(["check", str(p)]) == 3
+    out = capsys.readouterr().out
+    assert "13 of 14 poses" in out
+    listed = [line for line in out.splitlines() if line.strip().startswith("pose ")]
+    assert len([line for line in listed if ": infeasible" in line]) == 10
+    assert "and 3 more" in out
+
+
 def test_cli_check_pose_out_of_range(tmp_path, capsys):
     p = write(tmp_path, BASE)
     assert main(["check", str(p), "--pose", "7"]) == 1

@@ -2,8 +2,8 @@
 
 >>> import tiso
 >>> report = tiso.check_robot(tiso.load_example("spine2d-bending"))
->>> report.rank, report.redundancy, report.holds
-(12, 4, True)
+>>> report.rank, report.redundancy, report.holds, report.poses_checked
+(12, 4, True, 20)
 """
 
 from __future__ import annotations
@@ -17,12 +17,15 @@ from .exceptions import InfeasibleError, ModelError, SolverError
 from .problem import build_inverse_statics
 from .robots import Example
 from .solve import solve_problem
+from .trajectory import solve_trajectory
 
 __all__ = ["BodyReport", "ModelReport", "check_robot"]
 
 
 #: Largest robot whose equilibrium rows tiso check analyses (dense rank, O(s^3)).
 DENSE_ANALYSIS_CABLES = 4000
+#: Failing poses that :meth:`ModelReport.format` lists one by one.
+LISTED_FAILURES = 10
 
 
 @dataclass(frozen=True)
@@ -61,15 +64,22 @@ class ModelReport:
     eta : dict of str to int
         Nodes per balanced body.
     pose_index, num_poses : int
-        The pose checked, and how many the motion has.
+        The pose whose rows are analysed, and how many the motion has.
     rows, rank, redundancy : int
         Equilibrium rows, their rank, and s - rank (independent self-stress
         states: how much pretension the design can carry).
     bodies : list of BodyReport
     holds : bool
-        Whether tensions within the bounds exist at the pose checked.
+        Whether tensions within the bounds exist at every pose checked.
     message : str
-        Why not, when they do not.
+        Why not, when they do not (the first failing pose's message).
+    poses_checked : int
+        How many poses were solved for the answer: every pose of the motion,
+        or 1 when one pose was asked for.
+    failed_poses : tuple of int
+        The poses (0-based) at which no tensions within the bounds exist.
+    failed_messages : tuple of str
+        Why, one per failed pose (its status and message).
     """
 
     name: str
@@ -88,6 +98,9 @@ class ModelReport:
     bodies: list[BodyReport] = field(default_factory=list)
     holds: bool = True
     message: str = ""
+    poses_checked: int = 1
+    failed_poses: tuple[int, ...] = ()
+    failed_messages: tuple[str, ...] = ()
 
     def format(self) -> str:
         """The report as text, a line per fact."""
@@ -111,26 +124,51 @@ class ModelReport:
             lines.append(
                 f"  {b.name:<16} {b.num_nodes:>5} {b.num_cables:>6} {b.rank:>3}/{b.full_rank:<2}  {flag}{mech}"
             )
+        if self.poses_checked == 1:
+            if self.holds:
+                lines.append("  tensions within the bounds exist at this pose: yes")
+            else:
+                lines.append(
+                    f"  tensions within the bounds exist at this pose: NO: {self.message}"
+                )
+            return "\n".join(lines)
+        T = self.poses_checked
         if self.holds:
-            lines.append("  tensions within the bounds exist at this pose: yes")
-        else:
+            lines.append(f"  tensions within the bounds exist at every pose ({T}): yes")
+            return "\n".join(lines)
+        F = len(self.failed_poses)
+        lines.append(
+            f"  tensions within the bounds exist at every pose: NO, not at {F} of {T}"
+            " poses:"
+        )
+        for t, msg in list(zip(self.failed_poses, self.failed_messages, strict=True))[
+            :LISTED_FAILURES
+        ]:
+            lines.append(f"    pose {t}: {msg}")
+        if F > LISTED_FAILURES:
             lines.append(
-                f"  tensions within the bounds exist at this pose: NO: {self.message}"
+                f"    and {F - LISTED_FAILURES} more (tiso solve lists every pose)"
             )
         return "\n".join(lines)
 
 
 def check_robot(
-    example: Example, *, pose_index: int = 0, **options: Any
+    example: Example, *, pose_index: int | None = None, **options: Any
 ) -> ModelReport:
-    """Report on a robot at one pose of its motion.
+    """Report on a robot and whether it can hold the poses of its motion.
+
+    The equilibrium rows (their rank, each body's balance) are analysed at
+    one pose; whether tensions within the bounds exist is checked at every
+    pose of the motion (solved as :func:`tiso.solve_trajectory` solves it),
+    or at the one pose asked for.
 
     Parameters
     ----------
     example : Example
         A robot with its motion and solve settings (e.g. from :func:`tiso.load`).
     pose_index : int, optional
-        Which pose to check (default the first).
+        Check only this pose. Default: analyse the first pose and check
+        every pose.
     **options
         Override the example's solve settings.
 
@@ -141,7 +179,14 @@ def check_robot(
     """
     robot = example.robot
     T = example.num_poses
-    if not (isinstance(pose_index, int) and 0 <= pose_index < T):
+    every = pose_index is None
+    if every:
+        pose_index = 0
+    if not (
+        isinstance(pose_index, int)
+        and not isinstance(pose_index, bool)
+        and 0 <= pose_index < T
+    ):
         raise ModelError(f"pose index must be in 0..{T - 1}, got {pose_index!r}")
     opts = {**example.options, **options}
     pose = example.poses[pose_index]
@@ -186,11 +231,17 @@ def check_robot(
                 balanced=bool(np.all(resid[rows] <= tol)),
             )
         )
-    holds, message = True, ""
-    try:
-        solve_problem(problem)
-    except (InfeasibleError, SolverError) as err:
-        holds, message = False, str(err)
+    failed: list[int] = []
+    messages: list[str] = []
+    if every and T > 1:
+        traj = solve_trajectory(robot, example.poses, **opts)
+        failed = list(traj.failed)
+        messages = [f"{traj.status[t]}: {traj.messages[t]}" for t in failed]
+    else:
+        try:
+            solve_problem(problem)
+        except (InfeasibleError, SolverError) as err:
+            failed, messages = [pose_index], [str(err)]
     return ModelReport(
         name=example.name,
         dimension=d,
@@ -208,6 +259,9 @@ def check_robot(
         rank=rank,
         redundancy=robot.num_cables - rank,
         bodies=bodies,
-        holds=holds,
-        message=message,
+        holds=not failed,
+        message=messages[0] if messages else "",
+        poses_checked=T if every else 1,
+        failed_poses=tuple(failed),
+        failed_messages=tuple(messages),
     )

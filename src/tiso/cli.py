@@ -3,7 +3,8 @@
     tiso examples                      list the built-in examples
     tiso run NAME|FILE --out DIR       solve one, print a summary, write results
     tiso solve FILE [--pose K] [--out DIR]
-    tiso check FILE [--pose K]         validate a robot file and report on it
+    tiso check FILE [--pose K]         validate a robot file, report on it and
+                                       check that every pose can be held
     tiso plot DIR                      redraw figures and report.html from saved results
     tiso verify DIR|FILE [--engine statics|mujoco] [--noise NAME=SIZE ...]
                                        check that the rest lengths hold every pose
@@ -467,10 +468,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     output_args(p)
     p.set_defaults(func=_cmd_solve)
-    p = sub.add_parser("check", help="validate a robot file and report on the model")
+    p = sub.add_parser(
+        "check",
+        help="validate a robot file, report on the model and check that every pose can be held",
+    )
     p.add_argument("file", help="robot file (.toml or .json), or an example name")
     p.add_argument(
-        "--pose", type=int, default=0, metavar="K", help="pose to check (default 0)"
+        "--pose",
+        type=int,
+        metavar="K",
+        help="check only pose K (default: every pose; the rows are analysed at pose 0)",
     )
     p.set_defaults(func=_cmd_check)
     p = sub.add_parser(
