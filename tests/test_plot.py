@@ -129,6 +129,74 @@ def test_cable_colours_follow_the_tensions(name, request):
     assert cax.get_ylabel() == "tension (N)"
 
 
+def _colour_positions(lines, names, cmap):
+    """Where on `cmap` (0..1) each named cable's colour lies."""
+    lut = cmap(np.linspace(0, 1, cmap.N))
+    return np.array(
+        [
+            np.argmin(np.abs(lut - to_rgba(lines[n].get_color())).sum(axis=1))
+            for n in names
+        ]
+    ) / (cmap.N - 1)
+
+
+def test_plot_robot_takes_the_top_of_its_colour_scale(spine):
+    ex, traj = spine
+    top = 2.0 * float(np.nanmax(traj.tensions))
+    ax = plot_robot(ex.robot, traj.solutions[0], vmax=top)
+    cmap = matplotlib.colormaps["viridis"]
+    pos = _colour_positions(by_gid(ax.lines, "cable:"), ex.robot.cable_names, cmap)
+    np.testing.assert_allclose(pos, traj.tensions[0] / top, atol=1.5 / cmap.N)
+    (cax,) = colorbar_axes(ax.figure)
+    assert cax.get_ylim() == pytest.approx((0.0, top))
+    with pytest.raises(tiso.ModelError, match="vmax"):
+        plot_robot(ex.robot, traj.solutions[0], vmax=-1.0)
+
+
+@pytest.mark.parametrize("name", ["spine", "quadruped"])
+def test_robot_png_panels_share_one_colour_scale(name, request):
+    # robot.png: first and last pose; one colour means one tension in both
+    from tiso.plot import _robot_figure
+
+    ex, traj = request.getfixturevalue(name)
+    robot = ex.robot
+    fig = _robot_figure(robot, traj, title=ex.name)
+    panels = [a for a in fig.axes if a.get_label() != "<colorbar>"]
+    assert len(panels) == 2
+    (cax,) = colorbar_axes(fig)  # one colour bar, below the panels
+    top = float(np.nanmax(traj.tensions[[0, -1]]))
+    assert cax.get_xlim() == pytest.approx((0.0, top))
+    assert cax.get_xlabel() == "tension (N)"
+    cmap = matplotlib.colormaps["viridis"]
+    for ax, t in zip(panels, (0, traj.num_poses - 1), strict=True):
+        pos = _colour_positions(by_gid(ax.lines, "cable:"), robot.cable_names, cmap)
+        np.testing.assert_allclose(pos, traj.tensions[t] / top, atol=1.5 / cmap.N)
+
+
+def test_3d_axis_labels_clear_the_tick_labels(quadruped):
+    from tiso.plot import _robot_figure
+
+    ex, traj = quadruped
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = _robot_figure(ex.robot, traj, title=ex.name)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    for ax in fig.axes:
+        if ax.name != "3d":
+            continue
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+            label = axis.label.get_window_extent(renderer)
+            for tick in axis.get_major_ticks():
+                if tick.label1.get_visible() and tick.label1.get_text():
+                    box = tick.label1.get_window_extent(renderer)
+                    assert not box.overlaps(label), (
+                        axis.axis_name,
+                        tick.label1.get_text(),
+                    )
+
+
 def test_coordinates_and_tensions_draw_the_same_as_a_solution(spine):
     ex, traj = spine
     sol = traj.solutions[3]

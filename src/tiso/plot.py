@@ -90,6 +90,8 @@ _QUANTITIES = {
     "retractions": "retraction (m)",
 }
 _NO_TENSION = (0.6, 0.6, 0.6, 1.0)
+#: points between a 3D axis's label and its tick labels (matplotlib's 4 overlaps)
+_LABEL_PAD_3D = 16.0
 _CABLE_RED = "tab:red"
 _FRAME_SIZE = (6.4, 4.8)
 
@@ -339,6 +341,7 @@ def _finish_axes(ax: Any, dimension: int) -> None:
         ax.set_aspect("equal")
         for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
             axis.set_major_locator(MaxNLocator(nbins=4))
+            axis.labelpad = _LABEL_PAD_3D  # clear of the tick labels
     else:
         ax.set_aspect("equal", adjustable="datalim")
 
@@ -397,12 +400,27 @@ def _tension_colors(
     return [_rgba(cmap(norm(F))) if np.isfinite(F) else _NO_TENSION for F in tensions]
 
 
-def _tension_norm(values: ArrayLike) -> Any:
+def _tension_norm(values: ArrayLike, vmax: float | None = None) -> Any:
     from matplotlib.colors import Normalize
 
+    if vmax is not None:
+        return Normalize(vmin=0.0, vmax=vmax)
     arr = np.asarray(values, dtype=float)
     top = float(np.nanmax(arr)) if np.isfinite(arr).any() else 0.0
     return Normalize(vmin=0.0, vmax=top if top > 0 else 1.0)
+
+
+def _check_vmax(vmax: Any) -> float | None:
+    if vmax is None:
+        return None
+    if (
+        isinstance(vmax, bool)
+        or not isinstance(vmax, int | float | np.floating | np.integer)
+        or not np.isfinite(vmax)
+        or vmax <= 0
+    ):
+        raise ModelError(f"`vmax` must be a tension > 0 in N, got {vmax!r}")
+    return float(vmax)
 
 
 # ------------------------------------------------------------------ plot_robot
@@ -417,6 +435,7 @@ def plot_robot(
     cmap: Any = "viridis",
     colorbar: bool = True,
     title: str | None = None,
+    vmax: float | None = None,
 ) -> Any:
     """Draw one pose of a robot: bars, nodes and cables coloured by tension.
 
@@ -450,6 +469,11 @@ def plot_robot(
     colorbar : bool, optional
         Add a colorbar when tensions are drawn (default True).
     title : str, optional
+    vmax : float, optional
+        The tension in N at the top of the colour scale (default: the
+        largest tension drawn). Give several plots the same `vmax` (and
+        ``colorbar=False`` but one) so that one colour means one tension in
+        all of them.
 
     Returns
     -------
@@ -480,7 +504,7 @@ def plot_robot(
     bounds = _check_bounds(robot, active_bounds)
     ax = _check_axes(ax, d)
     cm = matplotlib.colormaps[cmap] if isinstance(cmap, str) else cmap
-    norm = _tension_norm(F if F is not None else [0.0])
+    norm = _tension_norm(F if F is not None else [0.0], _check_vmax(vmax))
     colors: list[Any] = (
         [_CABLE_RED] * robot.num_cables if F is None else _tension_colors(F, norm, cm)
     )
@@ -969,6 +993,48 @@ def paper_figures(out_dir: str | os.PathLike[str]) -> list[Path]:
     return paths
 
 
+def _robot_figure(robot: Robot, traj: Any, *, title: str | None = None) -> Any:
+    """The figure of ``robot.png``: the first solved pose and, for a
+    trajectory, the last, cables coloured on one scale with one colour bar."""
+    import matplotlib
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.figure import Figure
+
+    solved = [t for t, s in enumerate(traj.status) if s == "optimal"]
+    shown = solved[:1] + (solved[-1:] if len(solved) > 1 else []) or [0]
+    drawn = np.asarray(traj.tensions, dtype=float)[[t for t in shown if t in solved]]
+    norm = _tension_norm(drawn)
+    cmap = matplotlib.colormaps["viridis"]
+    fig = Figure(figsize=(6.4 * len(shown) + 1.0, 5.2), layout="constrained")
+    panels = []
+    for k, t in enumerate(shown):
+        ax = fig.add_subplot(
+            1, len(shown), k + 1, projection="3d" if robot.dimension == 3 else None
+        )
+        plot_robot(
+            robot,
+            traj.node_coordinates[t],
+            tensions=None if t not in solved else traj.tensions[t],
+            active_bounds=None if t not in solved else traj.active_bounds[t],
+            ax=ax,
+            cmap=cmap,
+            colorbar=False,
+            vmax=norm.vmax,
+            title=f"{title or robot.name or 'robot'}, pose {t}",
+        )
+        panels.append(ax)
+    if drawn.size:
+        fig.colorbar(
+            ScalarMappable(norm=norm, cmap=cmap),
+            ax=panels,
+            label="tension (N)",
+            location="bottom",
+            shrink=0.5,
+            aspect=40,
+        )
+    return fig
+
+
 def write_figures(
     out_dir: str | os.PathLike[str],
     robot: Robot,
@@ -999,21 +1065,7 @@ def write_figures(
     out.mkdir(parents=True, exist_ok=True)
     _check_traj(robot, traj)
     files: list[Path] = []
-    solved = [t for t, s in enumerate(traj.status) if s == "optimal"]
-    shown = solved[:1] + (solved[-1:] if len(solved) > 1 else []) or [0]
-    fig = Figure(figsize=(6.4 * len(shown), 5.2), layout="constrained")
-    for k, t in enumerate(shown):
-        ax = fig.add_subplot(
-            1, len(shown), k + 1, projection="3d" if robot.dimension == 3 else None
-        )
-        plot_robot(
-            robot,
-            traj.node_coordinates[t],
-            tensions=None if t not in solved else traj.tensions[t],
-            active_bounds=None if t not in solved else traj.active_bounds[t],
-            ax=ax,
-            title=f"{title or robot.name or 'robot'}, pose {t}",
-        )
+    fig = _robot_figure(robot, traj, title=title)
     files += [_save_figure(fig, out / f"robot.{ext}") for ext in ("png", "svg")]
     quantities = ["tensions", "force_densities"]
     if not np.isnan(np.asarray(robot.stiffness, dtype=float)).all():
