@@ -164,6 +164,31 @@ def test_summary_table_numbers(reports, name):
     assert _number(table["solve time"]) == pytest.approx(traj.solve_time, rel=1e-3)
 
 
+def test_redrawn_report_shows_the_saved_solve_and_setup_times(tmp_path, capsys):
+    # `tiso plot DIR` draws the report from results.json: the times are the run's
+    import json
+
+    from tiso.cli import main
+
+    out = tmp_path / "res"
+    assert main(["run", "spine2d-single", "--out", str(out)]) == 0
+    data = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    assert main(["plot", str(out)]) == 0
+    table = _parse((out / "report.html").read_text(encoding="utf-8")).summary
+    assert _number(table["solve time"]) == pytest.approx(data["solve_time"], rel=1e-3)
+    assert "per pose" in table["solve time"]
+    assert _number(table["setup time"]) == pytest.approx(data["setup_time"], rel=1e-3)
+    # results of a tiso that kept no times: said so, not "0 s"
+    for key in ("solve_time", "setup_time"):
+        del data[key]
+    (out / "results.json").write_text(json.dumps(data), encoding="utf-8")
+    (out / "tiso-manifest.json").unlink(missing_ok=True)  # the folder is edited
+    assert main(["plot", str(out)]) == 0
+    table = _parse((out / "report.html").read_text(encoding="utf-8")).summary
+    assert table["solve time"] == "not recorded"
+    assert table["setup time"] == "not recorded"
+
+
 def test_failed_poses_are_listed_with_their_messages(reports):
     ex, traj, path = reports["spine2d-bending-limited"]
     assert 0 < len(traj.failed) < traj.num_poses

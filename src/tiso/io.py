@@ -283,6 +283,11 @@ def _nan_array(values: Any) -> np.ndarray:
     ).reshape(len(values), -1)
 
 
+def _seconds(value: Any) -> float:
+    """A saved time in s, NaN when missing (or null)."""
+    return math.nan if value is None else float(value)
+
+
 def read_results(
     out_dir: str | os.PathLike[str],
 ) -> tuple[Any, TrajectorySolution, Any]:
@@ -293,7 +298,9 @@ def read_results(
     example : Example
         The robot, motion and settings that produced the results.
     traj : TrajectorySolution
-        The saved results (without the per-pose solution objects).
+        The saved results (without the per-pose solution objects); its
+        `solve_time` and `setup_time` are NaN for results of a tiso that
+        did not keep them.
     retractions : ndarray, shape (T, s), or None
 
     Raises
@@ -333,8 +340,9 @@ def read_results(
                 dtype=float,
             ),
             solutions=(None,) * len(data["status"]),
-            solve_time=float(data.get("solve_time", 0.0)),
-            setup_time=float(data.get("setup_time", 0.0)),
+            # NaN: results of a tiso that did not keep the times
+            solve_time=_seconds(data.get("solve_time")),
+            setup_time=_seconds(data.get("setup_time")),
         )
         retractions = _nan_array(data["retractions"]) if "retractions" in data else None
     except (KeyError, TypeError, ValueError) as err:

@@ -517,7 +517,21 @@ def _summary_rows(robot: Robot, traj: TrajectorySolution) -> list[tuple[str, str
             f" (pose {at[0]})",
         )
     )
-    rows.append(("solve time", f"{_fmt(traj.solve_time)} s"))
+    if math.isfinite(traj.solve_time):
+        per = traj.solve_time / max(T, 1)
+        rows.append(
+            ("solve time", f"{_fmt(traj.solve_time)} s ({_fmt(per * 1e3)} ms per pose)")
+        )
+    else:
+        rows.append(("solve time", "not recorded"))
+    rows.append(
+        (
+            "setup time",
+            f"{_fmt(traj.setup_time)} s"
+            if math.isfinite(traj.setup_time)
+            else "not recorded",
+        )
+    )
     for status in STATUSES:
         rows.append((f"status {status}", str(traj.status.count(status))))
     return rows
