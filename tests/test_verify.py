@@ -229,6 +229,54 @@ def test_pictures(tmp_path, hardware):
     assert all(f.stat().st_size > 1000 for f in files)
 
 
+@pytest.fixture(scope="module")
+def spine_mc():
+    """A small Monte Carlo of the bending spine: four moving vertebrae."""
+    ex = tiso.load_example("spine2d-bending")
+    traj = ex.solve()
+    return tiso.monte_carlo(
+        ex.robot, ex.poses[:2], traj.rest_lengths[:2], offset=5e-4, samples=2
+    )
+
+
+def test_pose_error_figures_draw_every_moving_body(tmp_path, spine_mc):
+    from tiso.verify import _pose_error_figures
+
+    mc = spine_mc
+    moving = [mc.body_names[k] for k in mc.free_bodies]
+    assert len(moving) == 4
+    errors, paths = _pose_error_figures(mc)
+    titles = [ax.get_title() for ax in errors.axes if ax.get_title()]
+    for name in moving:
+        assert sum(f": {name} pose error" in t for t in titles) == 1, titles
+    assert len(errors.axes) == 3 * len(moving)  # x, y, angle for each body
+    panels = [ax.get_title() for ax in paths.axes if ax.has_data()]
+    assert sorted(panels) == sorted(f"{mc.robot_name}: path of {n}" for n in moving)
+    # each column is that body's errors
+    k = mc.free_bodies[2]
+    column = [ax for ax in errors.axes if moving[2] in ax.get_title()][0]
+    np.testing.assert_allclose(
+        column.lines[0].get_ydata(), mc.error_mean[:, k, 0] * 1e3
+    )
+    # one body when asked for, and the worst ones when there are many
+    errors, paths = _pose_error_figures(mc, "v3")
+    assert len(errors.axes) == 3
+    errors, paths = _pose_error_figures(mc, max_bodies=2)
+    assert len(errors.axes) == 6
+    worst = np.argsort(-np.nanmax(mc.translation_mean[:, list(mc.free_bodies)], axis=0))
+    shown = [moving[i] for i in sorted(worst[:2])]
+    titles = [ax.get_title() for ax in errors.axes if ax.get_title()]
+    assert all(any(f": {n} pose error" in t for t in titles) for n in shown), titles
+    assert "2 of 4 moving bodies" in errors.get_suptitle()
+    files = write_pose_error_figures(tmp_path, mc)
+    assert sorted(f.name for f in files) == [
+        "mean_path.png",
+        "mean_path.svg",
+        "pose_errors.png",
+        "pose_errors.svg",
+    ]
+
+
 # ---------------------------------------------------------------- command line
 def test_cli_verify_example(capsys):
     assert main(["verify", "spine2d-single"]) == 0

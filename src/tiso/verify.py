@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -937,25 +938,94 @@ def plot_mean_path(
     return ax
 
 
+#: Most moving bodies that the figures of :func:`write_pose_error_figures` draw.
+MAX_DRAWN_BODIES = 6
+
+
+def _drawn_bodies(
+    result: MonteCarloResult, body: str | Sequence[str] | None, max_bodies: int
+) -> tuple[list[int], str]:
+    """The bodies to draw, and a note when only the worst of them are."""
+    if body is not None:
+        names = [body] if isinstance(body, str) else list(body)
+        if not names:
+            raise ModelError("`body` names no body")
+        return [_body_index(result, n) for n in names], ""
+    moving = list(result.free_bodies)
+    if not moving:
+        raise ModelError("the robot has no moving body")
+    if not (isinstance(max_bodies, int) and max_bodies >= 1):
+        raise ModelError(f"`max_bodies` must be an integer >= 1, got {max_bodies!r}")
+    if len(moving) <= max_bodies:
+        return moving, ""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a body never converged
+        worst = np.nanmax(result.translation_mean[:, moving], axis=0)
+    worst = np.where(np.isfinite(worst), worst, np.inf)
+    keep = sorted(moving[i] for i in np.argsort(-worst, kind="stable")[:max_bodies])
+    return keep, (
+        f"the {max_bodies} of {len(moving)} moving bodies with the largest mean"
+        " translation error"
+    )
+
+
+def _pose_error_figures(
+    result: MonteCarloResult,
+    body: str | Sequence[str] | None = None,
+    *,
+    max_bodies: int = MAX_DRAWN_BODIES,
+) -> tuple[Any, Any]:
+    """The figures of ``pose_errors`` (a column per body) and ``mean_path``
+    (a panel per body)."""
+    from matplotlib.figure import Figure
+
+    bodies, note = _drawn_bodies(result, body, max_bodies)
+    names = [result.body_names[k] for k in bodies]
+    rows, cols = len(_component_labels(result.dimension)), len(bodies)
+    width = 6.4 if cols == 1 else 4.8 * cols
+    fig = Figure(
+        figsize=(width, 1.9 * rows + (0.4 if note else 0.0)), layout="constrained"
+    )
+    axes = fig.subplots(rows, cols, sharex=True, squeeze=False)
+    for j, name in enumerate(names):
+        plot_pose_errors(result, name, axes=axes[:, j])
+    if note:
+        fig.suptitle(note)
+    across = min(cols, 3)
+    down = -(-cols // across)
+    fig2 = Figure(figsize=(5.0 * across + 1.4, 4.6 * down), layout="constrained")
+    panels = fig2.subplots(down, across, squeeze=False).ravel()
+    for ax, name in zip(panels, names, strict=False):
+        plot_mean_path(result, name, ax=ax)
+    for ax in panels[len(names) :]:
+        fig2.delaxes(ax)
+    if note:
+        fig2.suptitle(note)
+    return fig, fig2
+
+
 def write_pose_error_figures(
-    out_dir: str | os.PathLike[str], result: MonteCarloResult, body: str | None = None
+    out_dir: str | os.PathLike[str],
+    result: MonteCarloResult,
+    body: str | Sequence[str] | None = None,
+    *,
+    max_bodies: int = MAX_DRAWN_BODIES,
 ) -> list[Path]:
     """Write ``pose_errors.png/.svg`` and ``mean_path.png/.svg`` into `out_dir`.
+
+    ``pose_errors`` has a column per body (:func:`plot_pose_errors`) and
+    ``mean_path`` a panel per body (:func:`plot_mean_path`): every moving
+    body, or those named by `body`. A robot with more than `max_bodies`
+    moving bodies gets the `max_bodies` with the largest mean translation
+    error, as the figures' titles say.
 
     Returns
     -------
     list of Path
     """
-    from matplotlib.figure import Figure
-
     out = check_output_folder(out_dir)
     files = []
-    rows = len(_component_labels(result.dimension))
-    fig = Figure(figsize=(6.4, 1.9 * rows), layout="constrained")
-    axes = fig.subplots(rows, 1, sharex=True)
-    plot_pose_errors(result, body, axes=axes)
-    fig2 = Figure(figsize=(6.4, 5.0), layout="constrained")
-    plot_mean_path(result, body, ax=fig2.add_subplot())
+    fig, fig2 = _pose_error_figures(result, body, max_bodies=max_bodies)
     for stem, f in (("pose_errors", fig), ("mean_path", fig2)):
         for ext in ("png", "svg"):
             path = out / f"{stem}.{ext}"
