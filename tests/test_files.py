@@ -854,6 +854,39 @@ MALFORMED = [
         "twice",
     ),
     _case(
+        "cable-set-negative-stiffness",
+        sub(CHAIN, 'stiffness = "4.79 lbf/in"', 'stiffness = "-4.79 lbf/in"' + HERE),
+        "cable_sets[0].stiffness",
+        "stiffness must be finite and > 0",
+    ),
+    _case(
+        "cable-set-negative-min-force-density",
+        sub(
+            CHAIN,
+            'stiffness = "4.79 lbf/in"',
+            'stiffness = "4.79 lbf/in"\nmin_force_density = -1' + HERE,
+        ),
+        "cable_sets[0].min_force_density",
+        "min_force_density must be finite and ≥ 0",
+    ),
+    _case(
+        "cable-in-set-zero-max-tension",
+        sub(
+            CHAIN,
+            '{ name = "HT", from = "top", to = "top" }',
+            '{ name = "HT", from = "top", to = "top", max_tension = 0 }',
+            nth=None,
+        ).replace('to = "top" }]\n', 'to = "top" }]' + HERE + "\n"),
+        "cable_sets[0].cables[1].max_tension",
+        "max_tension must be finite and > 0",
+    ),
+    _case(
+        "cable-negative-stiffness",
+        sub(BASE, "stiffness = 1000.0", "stiffness = -1000.0" + HERE, nth=2),
+        "cables[2].stiffness",
+        "stiffness must be finite and > 0",
+    ),
+    _case(
         "negative-solve-min-force-density",
         sub(BASE, "min_force_density = 0.5", "min_force_density = -1" + HERE),
         "solve.min_force_density",

@@ -32,7 +32,7 @@ from . import generators
 from ._atomic import write_atomic
 from ._typing import FloatArray
 from .exceptions import ModelError
-from .model import Body, Cable, Robot
+from .model import Body, Cable, Robot, _check_optional_positive
 from .robots import Example
 from .rotations import check_rotation_matrix, pose_from_transform
 from .units import to_si
@@ -521,10 +521,19 @@ def _cable_kwargs(
     where: Sequence[Any],
     defaults: Mapping[str, float] | None = None,
 ) -> dict[str, Any]:
+    """A cable's (or a cable set's) stiffness and bounds, each checked where
+    it is written: a set's bad value is the set's field, not its first cable's."""
     out: dict[str, Any] = dict(defaults or {})
     for key, kind in _BOUNDS:
         if key in raw:
-            out[key] = r.q(raw[key], kind, [*where, key])
+            v = r.q(raw[key], kind, [*where, key])
+            try:
+                _check_optional_positive(
+                    v, key, allow_zero=key in ("min_force_density", "min_rest_length")
+                )
+            except ModelError as err:
+                raise r.fail(str(err), [*where, key]) from None
+            out[key] = v
     return out
 
 
