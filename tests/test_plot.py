@@ -317,6 +317,38 @@ def test_plot_robot_draws_into_the_given_axes(spine, quadruped):
     assert plot_robot(quadruped[0].robot, quadruped[1].solutions[0], ax=ax3) is ax3
 
 
+@pytest.mark.parametrize("name", ["spine", "quadruped"])
+def test_plot_robot_takes_a_pose(name, request):
+    # the first guess of a new user: the robot and a pose of its bodies
+    ex, _ = request.getfixturevalue(name)
+    robot, pose = ex.robot, ex.poses[-1]
+    ax = plot_robot(robot, pose)
+    X = robot.node_coordinates(pose)
+    cables = by_gid(ax.lines, "cable:")
+    for i, n in enumerate(robot.cable_names):
+        data = np.array(
+            cables[n].get_data_3d() if robot.dimension == 3 else cables[n].get_data()
+        )
+        j, k = robot.cable_nodes[i]
+        np.testing.assert_allclose(data.T[[0, -1]], X[[j, k]])
+        assert to_rgba(cables[n].get_color()) == to_rgba("tab:red")  # no tensions
+    # as a mapping of body name to pose too
+    named = {b.name: p for b, p in zip(robot.bodies, pose, strict=True)}
+    ax2 = plot_robot(robot, named)
+    for n in robot.cable_names:
+        np.testing.assert_allclose(
+            by_gid(ax2.lines, "cable:")[n].get_xydata(), cables[n].get_xydata()
+        )
+
+
+def test_plot_robot_says_what_it_takes(spine):
+    ex, _ = spine
+    with pytest.raises(tiso.ModelError) as err:
+        plot_robot(ex.robot, np.zeros((4, 3)))
+    msg = str(err.value)
+    assert "(20, 2)" in msg and "(5, 3)" in msg and "solution" in msg, msg
+
+
 def test_plot_robot_rejects_what_does_not_fit(spine, quadruped):
     ex, traj = spine
     with pytest.raises(tiso.ModelError, match="3D Axes"):

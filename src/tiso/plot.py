@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import os
 import shutil
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -113,6 +113,30 @@ def _check_coordinates(robot: Robot, X: Any, what: str) -> FloatArray:
     if arr.shape != want:
         raise ModelError(f"`{what}` must have shape {want}, got {arr.shape}")
     return arr
+
+
+def _coordinates_or_pose(robot: Robot, X: Any) -> FloatArray:
+    """Node coordinates (n, d) as given, or those of a pose of the bodies."""
+    want = (robot.num_nodes, robot.dimension)
+    arr: Any = None
+    if not isinstance(X, Mapping):
+        try:
+            arr = np.asarray(X, dtype=float)
+        except (TypeError, ValueError):
+            arr = None
+    if arr is not None and arr.shape == want:
+        return _check_coordinates(robot, arr, "coordinates")
+    try:
+        return robot.node_coordinates(X)  # a pose: vectors, transforms or a mapping
+    except ModelError as err:
+        got = f"shape {arr.shape}" if arr is not None else type(X).__name__
+        raise ModelError(
+            "`coordinates_or_solution` must be node coordinates in m, shape"
+            f" {want}, a pose of the {robot.num_bodies} bodies (shape"
+            f" ({robot.num_bodies}, {robot.pose_size}), or as Robot.check_poses"
+            " takes it), or a solution (from tiso.solve_inverse_statics, or"
+            f" traj.solutions[t]); got {got} ({err})"
+        ) from None
 
 
 def _check_per_cable(robot: Robot, values: Any, what: str) -> FloatArray:
@@ -451,9 +475,11 @@ def plot_robot(
     Parameters
     ----------
     robot : Robot
-    coordinates_or_solution : array-like, shape (n, d), or StaticsSolution
-        Node coordinates in m, or a solution whose problem's coordinates,
-        tensions and active bounds are drawn.
+    coordinates_or_solution : array-like, shape (n, d), a pose, or StaticsSolution
+        Node coordinates in m; a pose of the bodies (shape (bodies, 3|6),
+        transforms or a mapping, as :meth:`Robot.check_poses` takes it),
+        drawn without tensions unless `tensions` is given; or a solution
+        whose problem's coordinates, tensions and active bounds are drawn.
     tensions : array-like, shape (s,), optional
         Cable tensions in N (NaN draws a cable grey). Taken from the
         solution when one is given and this is None.
@@ -499,7 +525,7 @@ def plot_robot(
         if active_bounds is None:
             active_bounds = coordinates_or_solution.active_bounds
     else:
-        X = _check_coordinates(robot, coordinates_or_solution, "coordinates")
+        X = _coordinates_or_pose(robot, coordinates_or_solution)
     F = None if tensions is None else _check_per_cable(robot, tensions, "tensions")
     bounds = _check_bounds(robot, active_bounds)
     ax = _check_axes(ax, d)
