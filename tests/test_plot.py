@@ -522,6 +522,24 @@ def test_animate_3d_and_failed_poses(quadruped, tmp_path):
     assert coloured(frames[1]) < coloured(frames[0])
 
 
+def test_animation_titles_count_the_poses(tmp_path, monkeypatch):
+    # "pose 9 of 9" for 10 poses read as ten poses numbered from 1 with one lost
+    from matplotlib import animation
+
+    ex = tiso.load_example("spine2d-hardware")
+    traj = tiso.solve_trajectory(ex.robot, ex.poses[:3], **ex.options)
+    titles = []
+    grab = animation.PillowWriter.grab_frame
+
+    def spy(self, **kw):
+        titles.append(self.fig.axes[0].get_title())
+        return grab(self, **kw)
+
+    monkeypatch.setattr(animation.PillowWriter, "grab_frame", spy)
+    animate(ex.robot, traj, tmp_path / "a.gif")
+    assert titles == ["pose 0 of 3 (0–2)", "pose 1 of 3 (0–2)", "pose 2 of 3 (0–2)"]
+
+
 def test_animate_is_atomic(spine, tmp_path, monkeypatch):
     ex, traj = spine
     target = tmp_path / "motion.gif"

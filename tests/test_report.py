@@ -189,6 +189,84 @@ def test_redrawn_report_shows_the_saved_solve_and_setup_times(tmp_path, capsys):
     assert table["setup time"] == "not recorded"
 
 
+def _png_markers(ax):
+    """gid -> (marker path vertices, face colour) of the node markers of a plot."""
+    out = {}
+    for c in ax.collections:
+        gid = c.get_gid() or ""
+        if gid in ("nodes", "anchored_nodes", "pinned_nodes"):
+            out[gid] = (c.get_paths()[0].vertices, tuple(c.get_facecolor()[0]))
+    return out
+
+
+@pytest.mark.parametrize(
+    "name", ["spine2d-bending", "quadruped-bending", "spine2d-bending-limited"]
+)
+def test_report_and_figures_speak_one_visual_language(solved, name):
+    # the same node markers and colours, and the same line style for a cable
+    # at a bound, in robot.png and in the report
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import to_hex
+    from matplotlib.markers import MarkerStyle
+
+    from tiso.plot import plot_robot
+    from tiso.report import _robot_figure
+
+    ex, traj = solved[name]
+    robot = ex.robot
+    t = next(t for t, s in enumerate(traj.status) if s == "optimal")
+    ax = plot_robot(robot, traj.solutions[t])
+    png = _png_markers(ax)
+    fig = _robot_figure(robot, traj)
+    nodes = next(tr for tr in fig.data if tr.name == "nodes")
+    anchored = ~robot.free_nodes
+    pinned = np.zeros(robot.num_nodes, dtype=bool)
+    pinned[robot.pinned_nodes] = True
+    plotly_of = {"s": "square", "D": "diamond", "o": "circle"}
+    kinds = (("anchored_nodes", anchored & ~pinned), ("pinned_nodes", pinned))
+    for gid, mask in kinds:
+        if not mask.any():
+            assert gid not in png
+            continue
+        verts, face = png[gid]
+
+        def path_of(m):
+            style = MarkerStyle(m)
+            return style.get_path().transformed(style.get_transform()).vertices
+
+        marker = next(
+            m
+            for m in plotly_of
+            if path_of(m).shape == verts.shape and np.allclose(path_of(m), verts)
+        )
+        for j in np.flatnonzero(mask):
+            assert nodes.marker.symbol[j] == plotly_of[marker]
+            assert nodes.marker.color[j] == to_hex(face)
+    free = ~anchored & ~pinned
+    assert {nodes.marker.color[j] for j in np.flatnonzero(free)} == {
+        to_hex(png["nodes"][1])
+    }
+    plt.close(ax.figure)
+    # cables: the figures' line style of each bound, pose by pose
+    dash_of = {"-": "solid", "--": "dash", ":": "dot", "-.": "dashdot"}
+    png_style = {
+        "": "-",
+        "min_force_density": "--",
+        "min_rest_length": ":",
+        "max_tension": "-.",
+    }
+    frames = {f.name: f for f in fig.frames}
+    for t in range(traj.num_poses):
+        cables = frames[f"pose {t}"].data[: robot.num_cables]
+        for i, tr in enumerate(cables):
+            if traj.status[t] == "optimal":
+                bound = traj.active_bounds[t][i]
+                assert tr.line.dash == dash_of[png_style[bound]], (t, i, bound)
+            else:  # grey and solid, as the animation draws an unsolved pose
+                assert tr.line.dash == "solid"
+                assert tr.line.color == "rgb(153, 153, 153)"
+
+
 def test_failed_poses_are_listed_with_their_messages(reports):
     ex, traj, path = reports["spine2d-bending-limited"]
     assert 0 < len(traj.failed) < traj.num_poses

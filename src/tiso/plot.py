@@ -90,6 +90,14 @@ _QUANTITIES = {
     "retractions": "retraction (m)",
 }
 _NO_TENSION = (0.6, 0.6, 0.6, 1.0)
+#: One visual language for the figures, the animation and the report:
+#: marker and colour of plain, anchored and pinned nodes (square and diamond,
+#: which plotly's 3D scatter has too), by the gid of their markers.
+NODE_STYLES = {
+    "nodes": ("o", "#1f77b4"),
+    "anchored_nodes": ("s", "#2ca02c"),
+    "pinned_nodes": ("D", "#ff7f0e"),
+}
 #: points between a 3D axis's label and its tick labels (matplotlib's 4 overlaps)
 _LABEL_PAD_3D = 16.0
 _CABLE_RED = "tab:red"
@@ -264,7 +272,7 @@ def _draw_robot(
     labels: bool = False,
     label_cables: Sequence[int] | None = None,
     bar_color: Any = "k",
-    node_color: Any = "tab:blue",
+    node_color: Any = NODE_STYLES["nodes"][1],
     markers: bool = True,
     gid_prefix: str = "",
     zorder: float = 2.0,
@@ -313,14 +321,17 @@ def _draw_robot(
         **kw,
     )
     special = (
-        (np.flatnonzero(~robot.free_nodes), "^", "tab:green", "anchored_nodes"),
-        (np.asarray(robot.pinned_nodes, dtype=int), "v", "tab:orange", "pinned_nodes"),
+        (np.flatnonzero(~robot.free_nodes), "anchored_nodes"),
+        (np.asarray(robot.pinned_nodes, dtype=int), "pinned_nodes"),
     )
-    for nodes, marker, color, gid in special:
+    for nodes, gid in special:
+        marker, color = NODE_STYLES[gid]
+        if gid == "anchored_nodes":  # a pinned node is drawn as pinned
+            nodes = np.setdiff1d(nodes, robot.pinned_nodes)
         if nodes.size:
             ax.scatter(
                 *X[nodes].T,
-                s=70,
+                s=50,
                 marker=marker,
                 color=color,
                 edgecolors="k",
@@ -390,30 +401,24 @@ def _legend_handles(
                     label=_BOUND_NAMES[kind],
                 )
             )
-    if with_nodes and (~robot.free_nodes).any():
-        handles.append(
-            Line2D(
-                [],
-                [],
-                linestyle="",
-                marker="^",
-                color="tab:green",
-                markeredgecolor="k",
-                label="anchored node",
+    anchored = np.setdiff1d(np.flatnonzero(~robot.free_nodes), robot.pinned_nodes)
+    for gid, present, label in (
+        ("anchored_nodes", anchored.size > 0, "anchored node"),
+        ("pinned_nodes", robot.pinned_nodes.size > 0, "pinned node"),
+    ):
+        if with_nodes and present:
+            marker, color = NODE_STYLES[gid]
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    linestyle="",
+                    marker=marker,
+                    color=color,
+                    markeredgecolor="k",
+                    label=label,
+                )
             )
-        )
-    if with_nodes and robot.pinned_nodes.size:
-        handles.append(
-            Line2D(
-                [],
-                [],
-                linestyle="",
-                marker="v",
-                color="tab:orange",
-                markeredgecolor="k",
-                label="pinned node",
-            )
-        )
     return handles
 
 
@@ -463,8 +468,9 @@ def plot_robot(
 ) -> Any:
     """Draw one pose of a robot: bars, nodes and cables coloured by tension.
 
-    Bars are thick black lines and nodes dots; nodes of anchored bodies get a
-    green triangle and pinned nodes (feet) an orange downward triangle. With
+    Bars are thick black lines and nodes blue dots; nodes of anchored bodies
+    get a green square and pinned nodes (feet) an orange diamond
+    (:data:`NODE_STYLES`, as in the HTML report). With
     tensions, each cable's colour is its tension on `cmap` from 0 to the
     largest tension (a colorbar labelled "tension (N)" shows the scale);
     without, cables are red. A cable at a bound is drawn dashed (minimum
@@ -865,7 +871,7 @@ def animate(
         handles = _legend_handles(robot, bounds or (), with_nodes=False)
         if handles:
             ax.legend(handles=handles, loc="upper left", fontsize="x-small")
-        ax.set_title(f"pose {t} of {T - 1}" + ("" if ok else f" ({status[t]})"))
+        ax.set_title(f"pose {t} of {T} (0–{T - 1})" + ("" if ok else f" ({status[t]})"))
 
     writers: Any = animation  # the stubs want an int fps; a float works
     writer = (

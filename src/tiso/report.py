@@ -41,14 +41,18 @@ from ._atomic import write_atomic
 from ._typing import FloatArray
 from .exceptions import ModelError
 from .model import Robot
+from .plot import _BOUND_STYLES, _NO_TENSION, NODE_STYLES
 from .trajectory import STATUSES, TrajectorySolution
 
 __all__ = ["write_report"]
 
 #: Colour scale of the cable tensions (low to high).
 TENSION_COLORSCALE = "Viridis"
-#: Colour of a cable at a pose that was not solved.
-UNSOLVED_COLOR = "rgb(170, 170, 170)"
+#: Colour of a cable at a pose that was not solved (the figures' grey).
+UNSOLVED_COLOR = "rgb({}, {}, {})".format(*(round(255 * c) for c in _NO_TENSION[:3]))
+#: The figures' line styles and markers in plotly's words: one visual language.
+_DASH = {"-": "solid", "--": "dash", ":": "dot", "-.": "dashdot"}
+_SYMBOL = {"o": "circle", "s": "square", "D": "diamond", "X": "x", "": "circle"}
 
 # The page's div ids (stable, so that scripts and tests can find the plots).
 ROBOT_DIV = "tiso-robot"
@@ -171,15 +175,17 @@ def _pose_traces(
         TENSION_COLORSCALE, np.clip(np.where(solved, F, 0.0) / cmax, 0.0, 1.0).tolist()
     )
     traces: list[dict[str, Any]] = []
+    bounds = traj.active_bounds[t] if status == "optimal" else ("",) * robot.num_cables
     for i, (a, b) in enumerate(robot.cable_nodes):
         color = scale[i] if solved[i] else UNSOLVED_COLOR
+        style = _BOUND_STYLES[bounds[i]][0] if solved[i] else "-"
         traces.append(
             {
                 **_axes_of([_values(X[[a, b], k]) for k in range(d)], d),
                 "line": {
                     "color": color,
                     "width": 4 if d == 3 else 3,
-                    "dash": "solid" if solved[i] else "dash",
+                    "dash": _DASH[style],
                 },
             }
         )
@@ -198,12 +204,16 @@ def _pose_traces(
         )
         for i, name in enumerate(robot.cable_names)
     ]
+    symbols = [
+        _SYMBOL[_BOUND_STYLES[bounds[i]][1]] if solved[i] else "circle"
+        for i in range(robot.num_cables)
+    ]
     traces.append(
         {
             **_axes_of([_values(mid[:, k]) for k in range(d)], d),
             "hovertext": hover,
             # NaN (null in JSON): a number array that plotly accepts as colours
-            "marker": {"color": [float(v) for v in F]},
+            "marker": {"color": [float(v) for v in F], "symbol": symbols},
         }
     )
     return traces
@@ -251,6 +261,9 @@ def _robot_figure(robot: Robot, traj: TrajectorySolution) -> Any:
     pinned = np.zeros(robot.num_nodes, dtype=bool)
     pinned[robot.pinned_nodes] = True
     kind = np.where(pinned, "pinned", np.where(anchored, "anchored", ""))
+    gids = np.where(
+        pinned, "pinned_nodes", np.where(anchored, "anchored_nodes", "nodes")
+    ).tolist()
     traces.append(
         Scatter(
             **first[s + 1],
@@ -262,11 +275,10 @@ def _robot_figure(robot: Robot, traj: TrajectorySolution) -> Any:
             ],
             hovertemplate="%{text}<extra></extra>",
             marker={
-                "size": 4 if d == 3 else 7,
-                "color": np.where(pinned | anchored, "#c0392b", "#333333").tolist(),
-                "symbol": np.where(
-                    pinned, "diamond", np.where(anchored, "square", "circle")
-                ).tolist(),
+                "size": 4 if d == 3 else 8,
+                "color": [NODE_STYLES[g][1] for g in gids],
+                "symbol": [_SYMBOL[NODE_STYLES[g][0]] for g in gids],
+                "line": {"color": "black", "width": 1 if d == 2 else 0},
             },
             showlegend=False,
         )
@@ -279,6 +291,7 @@ def _robot_figure(robot: Robot, traj: TrajectorySolution) -> Any:
             hovertemplate="%{hovertext}<extra></extra>",
             marker={
                 "color": first[s + 2]["marker"]["color"],
+                "symbol": first[s + 2]["marker"]["symbol"],
                 "colorscale": TENSION_COLORSCALE,
                 "cmin": 0.0,
                 "cmax": cmax,
@@ -629,9 +642,13 @@ def write_report(
     figures = [
         (
             "Robot",
-            "Cables are coloured by tension (one scale for every pose), bars are"
-            " black; anchored and pinned nodes are red. Move the slider to change"
-            " the pose; hover a cable's midpoint for its values.",
+            "Cables are coloured by tension (one scale for every pose; grey: the"
+            " pose was not solved), bars are black; a cable at its minimum force"
+            " density is dashed, at its minimum rest length dotted (a hollow"
+            " circle at its middle), at its maximum tension dash-dotted (a cross)."
+            " Anchored nodes are green squares, pinned nodes orange diamonds, as"
+            " in the PNG figures. Move the slider to change the pose; hover a"
+            " cable's midpoint for its values.",
             _robot_figure(robot, traj),
             ROBOT_DIV,
         ),
