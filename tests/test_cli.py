@@ -72,8 +72,8 @@ def test_user_errors_are_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert (
         err.count("\n") == 0
-        and "unknown example 'spine2d-bendin'" in err
-        and "spine2d-bending" in err
+        and "no such file or example: 'spine2d-bendin'" in err
+        and "did you mean 'spine2d-bending'?" in err
     )
     (tmp_path / "file").write_text("x")
     assert main(["run", "spine2d-single", "--out", str(tmp_path / "file")]) == 1

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -337,6 +338,44 @@ def test_cli_verify_user_errors(tmp_path, capsys):
     assert main(["verify", str(tmp_path)]) == 1  # no results.json
     err = capsys.readouterr().err
     assert err.count("tiso: error:") == 4
+
+
+def test_cli_export_mujoco_from_a_results_folder(tmp_path, capsys):
+    # verify takes a results folder; so does export-mujoco: the saved solution
+    pytest.importorskip("tiso.mjcf")
+    res = tmp_path / "res"
+    assert main(["run", "spine2d-hardware", "--out", str(res)]) == 0
+    from_file, from_dir = tmp_path / "a.xml", tmp_path / "b.xml"
+    assert (
+        main(["export-mujoco", "spine2d-hardware", "--pose", "3", "-o", str(from_file)])
+        == 0
+    )
+    assert main(["export-mujoco", str(res), "--pose", "3", "-o", str(from_dir)]) == 0
+    assert "pose 3" in capsys.readouterr().out
+    assert from_dir.read_text() == from_file.read_text()
+    # a folder of one pose: that pose by default, and no other
+    one = tmp_path / "one"
+    rig = Path(__file__).resolve().parents[1] / "examples" / "spine2d-hardware.toml"
+    assert main(["solve", str(rig), "--pose", "7", "--out", str(one)]) == 0
+    assert main(["export-mujoco", str(one), "-o", str(tmp_path / "c.xml")]) == 0
+    assert "pose 7" in capsys.readouterr().out
+    assert (
+        main(["export-mujoco", str(one), "--pose", "2", "-o", str(tmp_path / "d.xml")])
+        == 1
+    )
+    assert "--pose 2 is not in" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["verify", "export-mujoco"])
+def test_cli_says_no_such_file_folder_or_example(tmp_path, capsys, command):
+    argv = [command, str(tmp_path / "nosuchdir")] + (
+        ["-o", str(tmp_path / "x.xml")] if command == "export-mujoco" else []
+    )
+    assert main(argv) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0
+    assert f"no such file, folder or example: '{tmp_path / 'nosuchdir'}'" in err, err
+    assert "unknown example" not in err
 
 
 def test_cli_export_mujoco(tmp_path, capsys):

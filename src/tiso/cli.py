@@ -8,7 +8,7 @@
     tiso plot DIR                      redraw figures and report.html from saved results
     tiso verify DIR|FILE [--engine statics|mujoco] [--noise NAME=SIZE ...]
                                        check that the rest lengths hold every pose
-    tiso export-mujoco FILE --pose K -o robot.xml
+    tiso export-mujoco DIR|FILE --pose K -o robot.xml
                                        the robot in one pose as a MuJoCo model
     tiso schema                        print the JSON Schema of robot files
 
@@ -21,6 +21,7 @@ hold.
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
 import os
 import sys
@@ -83,16 +84,28 @@ def _binding_summary(ex: Example, traj: TrajectorySolution) -> list[str]:
     return lines or ["  no bound is binding"]
 
 
-def _load_target(target: str) -> Example:
-    """A built-in example by name, or a robot file by path."""
+def _load_target(target: str, *, folders: bool = False) -> Example:
+    """A built-in example by name, or a robot file by path (`folders`: the
+    command also takes a results folder, which the caller handles)."""
     path = Path(target)
     if target.lower() in EXAMPLE_NAMES and path.suffix == "":
         return load_example(
             target
         )  # a built-in name wins over a stray file of that name
+    if path.is_dir():
+        raise ModelError(
+            f"{target!r} is a folder: give a robot file (.toml or .json) or an example"
+        )
     if path.suffix.lower() in (".toml", ".json") or path.exists():
         return load(path)
-    return load_example(target)
+    what = "file, folder or example" if folders else "file or example"
+    close = difflib.get_close_matches(target.lower(), EXAMPLE_NAMES, n=1)
+    hint = (
+        f"; did you mean {close[0]!r}?"
+        if close
+        else f" (the examples: {', '.join(EXAMPLE_NAMES)})"
+    )
+    raise ModelError(f"no such {what}: {target!r}{hint}")
 
 
 def _per_pose(seconds: float) -> str:
@@ -287,40 +300,49 @@ def _stiffness_arg(args: argparse.Namespace) -> float | None:
     return k
 
 
+def _results_folder(
+    target: Path, pose_index: int | None
+) -> tuple[Example, np.ndarray, Any, list[int]]:
+    """The robot, poses, saved solution and pose indices of a results folder
+    (only pose `pose_index` when given)."""
+    from types import SimpleNamespace
+
+    from .io import read_results, read_results_data
+
+    ex, saved, _ = read_results(target)
+    traj: Any = saved
+    data = read_results_data(target)
+    poses = np.asarray(data.get("poses", ex.poses), dtype=float)
+    indices = list(data.get("pose_indices", range(traj.num_poses)))
+    if poses.shape[0] != traj.num_poses or len(indices) != traj.num_poses:
+        raise ModelError(f"{str(target)!r}: its poses and results do not match")
+    if pose_index is not None:
+        if pose_index not in indices:
+            raise ModelError(
+                f"--pose {pose_index} is not in {str(target)!r} (it has poses"
+                f" {indices[0]}..{indices[-1]})"
+            )
+        t = indices.index(pose_index)
+        traj = SimpleNamespace(
+            tensions=traj.tensions[t : t + 1],
+            cable_lengths=traj.cable_lengths[t : t + 1],
+            status=traj.status[t : t + 1],
+            messages=traj.messages[t : t + 1],
+        )
+        poses, indices = poses[t : t + 1], [pose_index]
+    return ex, poses, traj, indices
+
+
 def _verify_inputs(
     args: argparse.Namespace,
 ) -> tuple[Example, np.ndarray, Any, list[int], Path | None]:
     """The robot, poses, solution, pose indices and results folder to verify."""
-    from types import SimpleNamespace
-
     target = Path(args.target)
     pose_index = args.pose
     if target.is_dir():
-        from .io import read_results
-
-        ex, saved, _ = read_results(target)
-        traj: Any = saved
-        data = json.loads((target / "results.json").read_text(encoding="utf-8"))
-        poses = np.asarray(data.get("poses", ex.poses), dtype=float)
-        indices = list(data.get("pose_indices", range(traj.num_poses)))
-        if poses.shape[0] != traj.num_poses or len(indices) != traj.num_poses:
-            raise ModelError(f"{str(target)!r}: its poses and results do not match")
-        if pose_index is not None:
-            if pose_index not in indices:
-                raise ModelError(
-                    f"--pose {pose_index} is not in {str(target)!r} (it has poses"
-                    f" {indices[0]}..{indices[-1]})"
-                )
-            t = indices.index(pose_index)
-            traj = SimpleNamespace(
-                tensions=traj.tensions[t : t + 1],
-                cable_lengths=traj.cable_lengths[t : t + 1],
-                status=traj.status[t : t + 1],
-                messages=traj.messages[t : t + 1],
-            )
-            poses, indices = poses[t : t + 1], [pose_index]
+        ex, poses, traj, indices = _results_folder(target, pose_index)
         return ex, poses, traj, indices, target
-    ex = _load_target(args.target)
+    ex = _load_target(args.target, folders=True)
     poses = np.asarray(ex.poses, dtype=float)
     indices = list(range(ex.num_poses))
     if pose_index is not None:
@@ -395,19 +417,33 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
         raise ModelError(
             f"MuJoCo export is not available ({err}); install tiso[mujoco]"
         ) from None
-    ex = _load_target(args.file)
-    if not 0 <= args.pose < ex.num_poses:
-        raise ModelError(f"--pose must be in 0..{ex.num_poses - 1}, got {args.pose}")
-    kappa = check_stiffness(ex.robot, _stiffness_arg(args))
-    pose = ex.poses[args.pose]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
-        sol = solve_inverse_statics(
-            ex.robot, pose, **{**ex.options, "solver": args.solver}
-        )
-    u = sol.cable_lengths - sol.tensions / kappa
+    if Path(args.file).is_dir():  # a results folder: its saved solution
+        ex, poses, saved, indices = _results_folder(Path(args.file), args.pose)
+        k, t = indices[0], 0
+        if saved.status[t] != "optimal":
+            raise ModelError(
+                f"pose {k} of {args.file!r} was not solved ({saved.status[t]}:"
+                f" {saved.messages[t]})"
+            )
+        kappa = check_stiffness(ex.robot, _stiffness_arg(args))
+        pose = poses[t]
+        tensions, lengths = saved.tensions[t], saved.cable_lengths[t]
+    else:
+        ex = _load_target(args.file, folders=True)
+        k = 0 if args.pose is None else args.pose
+        if not 0 <= k < ex.num_poses:
+            raise ModelError(f"--pose must be in 0..{ex.num_poses - 1}, got {k}")
+        kappa = check_stiffness(ex.robot, _stiffness_arg(args))
+        pose = ex.poses[k]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
+            sol = solve_inverse_statics(
+                ex.robot, pose, **{**ex.options, "solver": args.solver}
+            )
+        tensions, lengths = sol.tensions, sol.cable_lengths
+    u = lengths - tensions / kappa
     path = mjcf.write_mjcf(ex.robot, pose, u, args.out, stiffness=kappa)
-    print(f"{ex.name}: pose {args.pose} with its rest lengths; wrote {path}")
+    print(f"{ex.name}: pose {k} with its rest lengths; wrote {path}")
     return 0
 
 
@@ -537,9 +573,17 @@ def build_parser() -> argparse.ArgumentParser:
         "export-mujoco",
         help="write the robot in one pose, with its solved rest lengths, as MuJoCo MJCF",
     )
-    p.add_argument("file", help="robot file (.toml or .json), or an example name")
     p.add_argument(
-        "--pose", type=int, default=0, metavar="K", help="pose to export (default 0)"
+        "file",
+        metavar="DIR|FILE",
+        help="a results folder of `tiso run`/`tiso solve --out` (its saved solution),"
+        " or a robot file or example name (solved first)",
+    )
+    p.add_argument(
+        "--pose",
+        type=int,
+        metavar="K",
+        help="pose to export (default: the first, 0 for a file)",
     )
     p.add_argument(
         "--out", "-o", required=True, metavar="FILE", help="the MJCF file (.xml)"

@@ -288,6 +288,30 @@ def _seconds(value: Any) -> float:
     return math.nan if value is None else float(value)
 
 
+def read_results_data(out_dir: str | os.PathLike[str]) -> dict[str, Any]:
+    """The content of a results folder's ``results.json``, as read.
+
+    Raises
+    ------
+    ModelError
+        If there is none, or it cannot be read.
+    """
+    path = Path(out_dir) / "results.json"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ModelError(
+            f"{str(path)!r} does not exist: run `tiso run` or `tiso solve` with --out first"
+        ) from None
+    except (OSError, ValueError, RecursionError) as err:
+        raise ModelError(f"cannot read {str(path)!r}: {err}") from None
+    if not isinstance(data, dict) or "inputs" not in data:
+        raise ModelError(
+            f"{str(path)!r} has no `inputs` (the robot): it was not written by `tiso run`/`tiso solve`"
+        )
+    return data
+
+
 def read_results(
     out_dir: str | os.PathLike[str],
 ) -> tuple[Any, TrajectorySolution, Any]:
@@ -309,18 +333,7 @@ def read_results(
         If the folder has no readable ``results.json`` with its inputs.
     """
     path = Path(out_dir) / "results.json"
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ModelError(
-            f"{str(path)!r} does not exist: run `tiso run` or `tiso solve` with --out first"
-        ) from None
-    except (OSError, ValueError) as err:
-        raise ModelError(f"cannot read {str(path)!r}: {err}") from None
-    if not isinstance(data, dict) or "inputs" not in data:
-        raise ModelError(
-            f"{str(path)!r} has no `inputs` (the robot): it was not written by `tiso run`/`tiso solve`"
-        )
+    data = read_results_data(out_dir)
     example = example_from_dict(data["inputs"], path=str(path))
     try:
         q = _nan_array(data["force_densities"])
