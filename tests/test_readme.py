@@ -57,3 +57,36 @@ def test_readme_figures_exist():
     assert len(images) == 6  # the paper's five figures and the benchmark's plot
     for rel in images:
         assert (README.parent / rel).stat().st_size > 10_000, rel
+
+
+def test_readme_counts_the_examples_that_use_each_objective():
+    import tiso
+
+    energy = [
+        n
+        for n in tiso.EXAMPLE_NAMES
+        if tiso.load_example(n).options.get("objective", "energy") == "energy"
+    ]
+    assert energy == ["spine2d-bending"]
+    words = {1: "one", 2: "two", 7: "seven", 8: "eight", 9: "nine"}
+    others = len(tiso.EXAMPLE_NAMES) - len(energy)
+    text = " ".join(README.read_text().split())
+    assert f"as {words[others]} of the nine examples do" in text
+    assert "all nine examples" not in text
+
+
+def test_docs_say_what_a_retraction_is_at_the_calibration_pose():
+    # at the calibration pose a tensioned cable's retraction is its stretch
+    # F/kappa, not zero: the docs must not promise zero there
+    import tiso
+
+    docs = README.parent / "docs" / "robot-files.md"
+    texts = {
+        "robot-files.md": " ".join(docs.read_text().split()),
+        "schema": tiso.robot_schema()["$defs"]["motion"]["properties"]["calibration"][
+            "description"
+        ],
+    }
+    for where, text in texts.items():
+        assert "retractions are zero" not in text, where
+        assert "F/κ" in text, where

@@ -267,6 +267,67 @@ def test_report_and_figures_speak_one_visual_language(solved, name):
                 assert tr.line.color == "rgb(153, 153, 153)"
 
 
+@pytest.mark.parametrize(
+    "name", ["spine2d-bending", "quadruped-bending", "spine2d-bending-limited"]
+)
+def test_bounds_chart_shows_every_cable_at_every_pose(solved, name):
+    # as bounds.png: which bound each cable is at in each pose, failed poses apart
+    from tiso.plot import BOUND_CODES
+    from tiso.report import _bounds_figure
+
+    ex, traj = solved[name]
+    s, T = ex.robot.num_cables, traj.num_poses
+    fig = _bounds_figure(ex.robot, traj)
+    seen = np.full((s, T), -1)
+    for tr in fig.data:
+        code = tr.meta["code"]
+        xs, ys = list(tr.x), list(tr.y)
+        for k in range(0, len(xs), 3):  # segments: start, end, gap
+            assert xs[k + 2] is None and ys[k] == ys[k + 1]
+            lo, hi = xs[k] + 0.5, xs[k + 1] - 0.5
+            for p in range(int(round(lo)), int(round(hi)) + 1):
+                assert seen[int(ys[k]), p] == -1  # each cell once
+                seen[int(ys[k]), p] = code
+    want = np.array(
+        [
+            [
+                4 if t in traj.failed else BOUND_CODES[traj.active_bounds[t][i]]
+                for t in range(T)
+            ]
+            for i in range(s)
+        ]
+    )
+    np.testing.assert_array_equal(seen, want)
+    assert list(fig.layout.yaxis.ticktext) == list(ex.robot.cable_names)
+
+
+def test_report_has_a_bounds_chart_and_a_verification_section(tmp_path, solved):
+    ex = tiso.load_example("spine2d-hardware")
+    traj = tiso.solve_trajectory(ex.robot, ex.poses[:4], **ex.options)
+    path = write_report(tmp_path / "r.html", ex.robot, traj)
+    text = path.read_text(encoding="utf-8")
+    assert 'id="tiso-bounds"' in text
+    # not verified: the report says how to verify
+    assert 'id="tiso-verification"' in text and "tiso verify" in text
+    from tiso.verify import verification_data
+
+    report = tiso.verify_solution(ex.robot, ex.poses[:4], traj)
+    mc = tiso.monte_carlo(ex.robot, ex.poses[:4], traj, offset=5e-4, samples=2)
+    data = verification_data(report, mc)
+    path = write_report(tmp_path / "v.html", ex.robot, traj, verification=data)
+    text = path.read_text(encoding="utf-8")
+    assert "4/4 poses held" in text
+    assert 'id="tiso-verification-errors"' in text  # the largest error per pose
+    assert 'id="tiso-monte-carlo"' in text and "2 runs" in text
+    assert 'id="tiso-verification-table"' not in text  # every pose held
+    # a pose that did not hold is listed with why
+    data["poses"][2].update(held=False, message="unstable <here>", slack_cables=["HB"])
+    path = write_report(tmp_path / "w.html", ex.robot, traj, verification=data)
+    text = path.read_text(encoding="utf-8")
+    assert "3/4 poses held" in text and 'id="tiso-verification-table"' in text
+    assert "<td>2</td><td>NO</td>" in text and "unstable &lt;here&gt;" in text
+
+
 def test_failed_poses_are_listed_with_their_messages(reports):
     ex, traj, path = reports["spine2d-bending-limited"]
     assert 0 < len(traj.failed) < traj.num_poses

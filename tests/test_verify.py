@@ -316,6 +316,53 @@ def test_cli_verify_results_folder(tmp_path, capsys):
     assert main(["verify", str(out), "--pose", "99"]) == 1
 
 
+def test_cli_verify_plot_adds_its_section_to_the_report(tmp_path, capsys):
+    # `tiso verify DIR --plot` keeps its outcome in the folder: the report shows
+    # it, and so does the report that `tiso plot DIR` redraws
+    out = tmp_path / "res"
+    assert (
+        main(
+            [
+                "solve",
+                str(_examples() / "spine2d-hardware.toml"),
+                "--pose",
+                "3",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert main(["verify", str(out), "--plot"]) == 0
+    data = json.loads((out / "verification.json").read_text())
+    assert data["poses"][0]["index"] == 3 and data["poses"][0]["held"]
+    assert data["monte_carlo"] is None
+    text = (out / "report.html").read_text(encoding="utf-8")
+    assert "1/1 pose held" in text
+    assert not (out / "pose_errors.png").exists()  # no Monte Carlo, no figure
+    assert main(["plot", str(out)]) == 0
+    assert "1/1 pose held" in (out / "report.html").read_text(encoding="utf-8")
+    # new results: the verification of the old ones is gone
+    assert (
+        main(
+            [
+                "solve",
+                str(_examples() / "spine2d-hardware.toml"),
+                "--pose",
+                "4",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert not (out / "verification.json").exists()
+
+
+def _examples():
+    return Path(__file__).resolve().parents[1] / "examples"
+
+
 def test_cli_verify_needs_stiffness_and_takes_it(capsys):
     assert main(["verify", "quadruped-lattice"]) == 1
     assert "--stiffness" in capsys.readouterr().err
@@ -333,7 +380,7 @@ def test_cli_verify_exits_3_when_a_pose_does_not_hold(tmp_path, capsys):
 
 def test_cli_verify_user_errors(tmp_path, capsys):
     assert main(["verify", "spine2d-single", "--noise", "speed=1"]) == 1
-    assert main(["verify", "spine2d-single", "--plot"]) == 1
+    assert main(["verify", "spine2d-single", "--plot"]) == 1  # no folder to write
     assert main(["verify", "spine2d-single", "--pose", "3"]) == 1
     assert main(["verify", str(tmp_path)]) == 1  # no results.json
     err = capsys.readouterr().err

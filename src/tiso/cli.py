@@ -272,7 +272,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from .io import read_results
+    from .io import read_results, read_verification
     from .plot import write_figures
 
     ex, traj, retractions = read_results(args.dir)
@@ -284,6 +284,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         calibration_lengths=ex.calibration_lengths if retractions is not None else None,
         title=ex.name,
         summary=ex.summary,
+        verification=read_verification(args.dir),
     )
     print(f"{ex.name}: wrote {', '.join(str(f) for f in files)}")
     return 0
@@ -365,8 +366,6 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     noise = parse_noise(args.noise)
     if args.samples < 1:
         raise ModelError(f"--samples must be at least 1, got {args.samples}")
-    if args.plot and not noise:
-        raise ModelError("--plot draws the Monte Carlo errors: give --noise too")
     stiffness = _stiffness_arg(args)
     ex, poses, traj, indices, folder = _verify_inputs(args)
     out = args.out if args.out else folder
@@ -384,6 +383,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     print(f"{ex.name}: {ex.summary}" if ex.summary else ex.name)
     print(report.table())
     print(report.summary())
+    mc = None
     if noise:
         mc = monte_carlo(
             ex.robot,
@@ -399,12 +399,45 @@ def _cmd_verify(args: argparse.Namespace) -> int:
             pose_indices=indices,
         )
         print(mc.summary())
-        if out_dir is not None:
-            from .verify import write_pose_error_figures
-
-            files = write_pose_error_figures(out_dir, mc)
-            print(f"  wrote {', '.join(str(f) for f in files)}")
+    if out_dir is not None:
+        files = _write_verification(out_dir, ex, traj, folder, report, mc)
+        print(f"  wrote {', '.join(str(f) for f in files)}")
     return 0 if report.held else EXIT_POSES_FAILED
+
+
+def _write_verification(
+    out: Path, ex: Example, traj: Any, folder: Path | None, report: Any, mc: Any
+) -> list[Path]:
+    """verification.json, the Monte Carlo's figures and the report with its
+    verification section (of the results folder's whole run, when verifying one)."""
+    from .io import VERIFY_FILES, remove_stale_outputs, write_verification
+    from .report import write_report
+    from .verify import verification_data, write_pose_error_figures
+
+    data = verification_data(report, mc)
+    files = [write_verification(out, data)]
+    if mc is not None:
+        files += write_pose_error_figures(out, mc)
+    if folder is not None:
+        from .io import read_results
+
+        ex, traj, retractions = read_results(folder)
+    else:
+        cal = ex.calibration_lengths
+        retractions = None if cal is None else traj.retractions(cal)
+    files.append(
+        write_report(
+            out / "report.html",
+            ex.robot,
+            traj,
+            title=ex.name,
+            retractions=retractions,
+            summary=ex.summary,
+            verification=data,
+        )
+    )
+    remove_stale_outputs(out, files, VERIFY_FILES)  # e.g. an earlier Monte Carlo
+    return files
 
 
 def _cmd_export_mujoco(args: argparse.Namespace) -> int:
@@ -559,7 +592,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--plot",
         action="store_true",
-        help="write the Monte Carlo's pose_errors and mean_path figures (PNG, SVG)",
+        help="write verification.json and report.html with a verification section,"
+        " and with --noise the Monte Carlo's pose_errors and mean_path (PNG, SVG)",
     )
     p.add_argument(
         "--out",

@@ -210,8 +210,35 @@ def write_results(
     files.append(
         _write_npz(out / "results.npz", robot, traj, tables, poses, first_pose)
     )
-    remove_stale_outputs(out, files, RESULT_FILES)
+    remove_stale_outputs(out, files, RESULT_FILES + VERIFY_FILES)
     return files
+
+
+def write_verification(out_dir: str | os.PathLike[str], data: dict[str, Any]) -> Path:
+    """Write ``verification.json`` (from :func:`tiso.verify.verification_data`)."""
+    out = check_output_folder(out_dir)
+    doc = {"tiso_version": __version__, **data}
+    return write_atomic(out / "verification.json", json.dumps(doc, indent=1) + "\n")
+
+
+def read_verification(out_dir: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The ``verification.json`` of a results folder, or None if it has none.
+
+    Raises
+    ------
+    ModelError
+        If it is there but cannot be read.
+    """
+    path = Path(out_dir) / "verification.json"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError, RecursionError) as err:
+        raise ModelError(f"cannot read {str(path)!r}: {err}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("poses"), list):
+        raise ModelError(f"{str(path)!r} is not a verification written by tiso verify")
+    return data
 
 
 #: files that write_results may write
@@ -224,6 +251,14 @@ RESULT_FILES = (
     "cable_lengths.csv",
     "rest_lengths.csv",
     "retractions.csv",
+)
+#: files that ``tiso verify --plot`` may write (stale once the results change)
+VERIFY_FILES = (
+    "verification.json",
+    "pose_errors.png",
+    "pose_errors.svg",
+    "mean_path.png",
+    "mean_path.svg",
 )
 #: files that tiso.write_figures may write
 FIGURE_FILES = tuple(

@@ -1076,6 +1076,7 @@ def write_figures(
     calibration_lengths: ArrayLike | None = None,
     title: str | None = None,
     summary: str | None = None,
+    verification: Any = None,
 ) -> list[Path]:
     """Every picture of a solved trajectory, as ``tiso run --plot`` writes them.
 
@@ -1083,7 +1084,9 @@ def write_figures(
     first and last for a trajectory), ``tensions``, ``force_densities``,
     ``rest_lengths`` (when some cable has a stiffness), ``retractions`` (when
     calibration lengths are given) and ``bounds`` as PNG and SVG,
-    ``animation.gif`` (more than one pose) and the offline ``report.html``.
+    ``animation.gif`` (more than one pose) and the offline ``report.html``
+    (with the `verification` section, as
+    :func:`tiso.verify.verification_data` makes it, when given).
 
     Returns
     -------
@@ -1131,6 +1134,7 @@ def write_figures(
             title=title,
             retractions=retractions,
             summary=summary,
+            verification=verification,
         )
     )
     from .io import FIGURE_FILES, remove_stale_outputs

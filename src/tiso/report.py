@@ -30,7 +30,7 @@ from __future__ import annotations
 import html
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -41,7 +41,15 @@ from ._atomic import write_atomic
 from ._typing import FloatArray
 from .exceptions import ModelError
 from .model import Robot
-from .plot import _BOUND_STYLES, _NO_TENSION, NODE_STYLES
+from .plot import (
+    _BOUND_COLORS,
+    _BOUND_NAMES,
+    _BOUND_STYLES,
+    _FAILED_CODE,
+    _NO_TENSION,
+    BOUND_CODES,
+    NODE_STYLES,
+)
 from .trajectory import STATUSES, TrajectorySolution
 
 __all__ = ["write_report"]
@@ -59,6 +67,11 @@ ROBOT_DIV = "tiso-robot"
 TENSIONS_DIV = "tiso-tensions"
 REST_LENGTHS_DIV = "tiso-rest-lengths"
 RETRACTIONS_DIV = "tiso-retractions"
+BOUNDS_DIV = "tiso-bounds"
+VERIFICATION_ERRORS_DIV = "tiso-verification-errors"
+MONTE_CARLO_DIV = "tiso-monte-carlo"
+#: Poses of a verification listed one by one in its table.
+LISTED_VERIFIED_POSES = 20
 
 _PLOTLY_CONFIG: dict[str, Any] = {
     "displaylogo": False,
@@ -470,6 +483,246 @@ def _time_figure(
     return go.Figure(data=traces, layout=layout)
 
 
+# ------------------------------------------------------------ active bounds
+def _hex(color: str) -> str:
+    """A colour of the figures (hex, a matplotlib name or a grey level) as hex."""
+    names = {"tab:blue": "#1f77b4", "tab:orange": "#ff7f0e", "tab:red": "#d62728"}
+    if color in names:
+        return names[color]
+    if color.startswith("#"):
+        return color
+    level = round(255 * float(color))  # "0.35": a grey
+    return f"#{level:02x}{level:02x}{level:02x}"
+
+
+def _bounds_figure(robot: Robot, traj: TrajectorySolution) -> Any:
+    """As ``bounds.png``: which bound each cable is at in each pose; one trace
+    per kind, a horizontal bar per run of poses (so the size grows with the
+    runs, not with poses times cables)."""
+    import plotly.graph_objects as go
+
+    s, T = robot.num_cables, traj.num_poses
+    codes = np.zeros((s, T), dtype=int)
+    failed = set(traj.failed)
+    for t, row in enumerate(traj.active_bounds):
+        codes[:, t] = _FAILED_CODE if t in failed else [BOUND_CODES[a] for a in row]
+    names = {**{c: _BOUND_NAMES[k] for k, c in BOUND_CODES.items()}, 4: "pose failed"}
+    height = int(min(900, max(260, 22 * s + 110)))
+    row_px = (height - 90) / max(s, 1)
+    traces = []
+    for code in range(len(_BOUND_COLORS)):
+        xs: list[float | None] = []
+        ys: list[int | None] = []
+        hover: list[str | None] = []
+        for i in range(s):
+            t = 0
+            while t < T:
+                if codes[i, t] != code:
+                    t += 1
+                    continue
+                end = t
+                while end + 1 < T and codes[i, end + 1] == code:
+                    end += 1
+                xs += [t - 0.5, end + 0.5, None]
+                ys += [i, i, None]
+                span = f"pose {t}" if end == t else f"poses {t}–{end}"
+                label = f"{html.escape(robot.cable_names[i])}, {span}: {names[code]}"
+                hover += [label, label, None]
+                t = end + 1
+        if not xs and code == _FAILED_CODE:
+            continue
+        traces.append(
+            go.Scatter(
+                x=xs,
+                y=ys,
+                mode="lines",
+                name=names[code],
+                line={
+                    "color": _hex(_BOUND_COLORS[code]),
+                    "width": max(2.0, 0.8 * row_px),
+                },
+                hovertext=hover,
+                hoverinfo="text",
+                meta={"code": code},
+                showlegend=True,
+            )
+        )
+    layout = {
+        "height": height,
+        "margin": {"l": 90, "r": 10, "t": 20, "b": 50},
+        "template": "plotly_white",
+        "hovermode": "closest",
+        "xaxis": {"title": {"text": "pose"}, "range": [-0.5, T - 0.5]},
+        "yaxis": {
+            "tickmode": "array",
+            "tickvals": list(range(s)),
+            "ticktext": list(robot.cable_names),
+            "autorange": "reversed",
+            "range": [s - 0.5, -0.5],
+        },
+        "legend": {"title": {"text": "bound"}},
+    }
+    return go.Figure(data=traces, layout=layout)
+
+
+# ------------------------------------------------------------- verification
+def _verification_figures(data: Mapping[str, Any]) -> tuple[Any, Any]:
+    """The largest pose error per pose and, with a Monte Carlo, the mean error
+    of each moving body with one standard deviation."""
+    import plotly.graph_objects as go
+
+    poses = data["poses"]
+    x = [p["index"] for p in poses]
+    mm = [
+        None if p["translation_error"] is None else p["translation_error"] * 1e3
+        for p in poses
+    ]
+    deg = [
+        None if p["rotation_error"] is None else math.degrees(p["rotation_error"])
+        for p in poses
+    ]
+    errors = go.Figure(
+        data=[
+            go.Scatter(x=x, y=mm, mode="lines+markers", name="translation (mm)"),
+            go.Scatter(
+                x=x, y=deg, mode="lines+markers", name="rotation (deg)", yaxis="y2"
+            ),
+        ],
+        layout={
+            "height": 360,
+            "margin": {"l": 60, "r": 60, "t": 20, "b": 50},
+            "template": "plotly_white",
+            "xaxis": {"title": {"text": "pose"}},
+            "yaxis": {"title": {"text": "largest translation error (mm)"}},
+            "yaxis2": {
+                "title": {"text": "largest rotation error (deg)"},
+                "overlaying": "y",
+                "side": "right",
+            },
+        },
+    )
+    mc = data.get("monte_carlo")
+    if not mc:
+        return errors, None
+    colors = _palette(len(mc["bodies"]))
+    traces = []
+    px = mc["pose_indices"]
+    for j, name in enumerate(mc["bodies"]):
+        mean = (
+            np.array(
+                [np.nan if r[j] is None else r[j] for r in mc["translation_mean"]],
+                dtype=float,
+            )
+            * 1e3
+        )
+        std = (
+            np.array(
+                [np.nan if r[j] is None else r[j] for r in mc["translation_std"]],
+                dtype=float,
+            )
+            * 1e3
+        )
+        traces += [
+            go.Scatter(
+                x=px + px[::-1],
+                y=_values(mean + std) + _values((mean - std)[::-1]),
+                fill="toself",
+                fillcolor="rgba(200, 200, 200, 0.35)",
+                line={"width": 0},
+                hoverinfo="skip",
+                showlegend=False,
+                name=f"{html.escape(name)} ±1 std",
+            ),
+            go.Scatter(
+                x=px,
+                y=_values(mean),
+                mode="lines+markers",
+                line={"color": colors[j]},
+                name=html.escape(name),
+            ),
+        ]
+    montecarlo = go.Figure(
+        data=traces,
+        layout={
+            "height": 400,
+            "margin": {"l": 60, "r": 10, "t": 20, "b": 50},
+            "template": "plotly_white",
+            "xaxis": {"title": {"text": "pose"}},
+            "yaxis": {"title": {"text": "mean translation error (mm)"}},
+            "legend": {"title": {"text": "body (band: ±1 std)"}},
+        },
+    )
+    return errors, montecarlo
+
+
+def _verification_html(data: Mapping[str, Any] | None) -> str:
+    if data is None:
+        return (
+            '<p class="note" id="tiso-verification">Not verified. <code>tiso verify'
+            " DIR --plot</code> (add <code>--noise ...</code> for a Monte Carlo)"
+            " checks that the solved rest lengths hold every pose and adds the"
+            " result here.</p>"
+        )
+    poses = data["poses"]
+    T = len(poses)
+    held = sum(p["held"] for p in poses)
+    tmax = [p["translation_error"] for p in poses if p["translation_error"] is not None]
+    rmax = [p["rotation_error"] for p in poses if p["rotation_error"] is not None]
+    largest = (
+        f"; largest error {_fmt(max(tmax) * 1e3)} mm, {_fmt(math.degrees(max(rmax)))} deg"
+        if tmax and rmax
+        else ""
+    )
+    head = (
+        f'<p id="tiso-verification"><b>{held}/{T} pose{"s" if T != 1 else ""} held</b>'
+        f" ({html.escape(str(data['engine']))}{largest}; tolerance"
+        f" {_fmt(data['translation_tol'] * 1e3)} mm,"
+        f" {_fmt(math.degrees(data['rotation_tol']))} deg).</p>"
+    )
+    rows = []
+    shown = [p for p in poses if not p["held"]]  # the poses that did not hold
+    if not shown:
+        return head
+    for p in shown[:LISTED_VERIFIED_POSES]:
+        te, re_ = p["translation_error"], p["rotation_error"]
+        rows.append(
+            f"<tr><td>{p['index']}</td><td>{'yes' if p['held'] else 'NO'}</td>"
+            f"<td>{'—' if te is None else _fmt(te * 1e3)}</td>"
+            f"<td>{'—' if re_ is None else _fmt(math.degrees(re_))}</td>"
+            f"<td>{html.escape(', '.join(p['slack_cables'])) or '—'}</td>"
+            f"<td>{html.escape(p['message']) if not p['held'] else ''}</td></tr>"
+        )
+    more = len(shown) - LISTED_VERIFIED_POSES
+    table = (
+        '<table class="summary" id="tiso-verification-table">\n<tr><th>pose</th>'
+        "<th>held</th><th>error mm</th><th>error deg</th><th>slack cables</th>"
+        "<th>why not</th></tr>\n" + "\n".join(rows) + "\n</table>"
+    )
+    if more > 0:
+        table += f'\n<p class="note">and {more} more.</p>'
+    return f"{head}\n{table}"
+
+
+def _monte_carlo_note(mc: Mapping[str, Any]) -> str:
+    noise = ", ".join(
+        f"{k} {_fmt(v * (1e3 if k != 'stiffness_error' else 100))}"
+        f" {'mm' if k != 'stiffness_error' else '%'}"
+        for k, v in (
+            ("resolution", mc["resolution"]),
+            ("offset", mc["offset"]),
+            ("stiffness_error", mc["stiffness_error"]),
+        )
+        if v
+    )
+    return (
+        f'<p class="note">{mc["samples"]} runs (seed {mc["seed"]},'
+        f" {html.escape(str(mc['engine']))}) with rest-length errors"
+        f" ({html.escape(noise) or 'none'}): the mean translation error of each"
+        " moving body over the runs, with one standard deviation (as"
+        " pose_errors.png).</p>"
+    )
+
+
 # ------------------------------------------------------------------ summary
 def _argmax(a: FloatArray) -> tuple[int, ...] | None:
     if not np.isfinite(a).any():
@@ -597,6 +850,7 @@ def write_report(
     title: str | None = None,
     retractions: ArrayLike | None = None,
     summary: str | None = None,
+    verification: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write a self-contained HTML report of a solved trajectory.
 
@@ -623,6 +877,11 @@ def write_report(
         charted when given.
     summary : str, optional
         One line under the heading, e.g. an example's ``summary``.
+    verification : dict, optional
+        A verification of the rest lengths, as
+        :func:`tiso.verify.verification_data` makes it (``tiso verify DIR
+        --plot`` keeps it in ``verification.json``); without one the
+        section says how to get it.
 
     Returns
     -------
@@ -680,6 +939,15 @@ def write_report(
                 REST_LENGTHS_DIV,
             )
         )
+    figures.append(
+        (
+            "Active bounds",
+            "Which bound each cable is at in each pose, as in bounds.png (grey:"
+            " the pose was not solved).",
+            _bounds_figure(robot, traj),
+            BOUNDS_DIV,
+        )
+    )
     if r is not None:
         figures.append(
             (
@@ -711,6 +979,16 @@ def write_report(
         parts += [f"<h2>{name}</h2>", f'<p class="note">{note}</p>']
         if fig is not None:
             parts.append(_figure_html(fig, div_id, with_plotlyjs=k == 0))
+    parts += ["<h2>Verification</h2>", _verification_html(verification)]
+    if verification is not None:
+        errors, montecarlo = _verification_figures(verification)
+        parts.append(_figure_html(errors, VERIFICATION_ERRORS_DIV, with_plotlyjs=False))
+        if montecarlo is not None:
+            parts += [
+                "<h3>Monte Carlo</h3>",
+                _monte_carlo_note(verification["monte_carlo"]),
+                _figure_html(montecarlo, MONTE_CARLO_DIV, with_plotlyjs=False),
+            ]
     parts += ["</body>", "</html>", ""]
     write_atomic(path, "\n".join(parts))
     return path

@@ -49,6 +49,7 @@ __all__ = [
     "parse_noise",
     "plot_mean_path",
     "plot_pose_errors",
+    "verification_data",
     "verify_solution",
     "write_pose_error_figures",
 ]
@@ -796,6 +797,76 @@ def parse_noise(specs: Sequence[str]) -> dict[str, float]:
         if not math.isfinite(v) or v < 0:
             raise ModelError(f"--noise {spec!r}: must be finite and >= 0")
         out["stiffness_error" if name == "stiffness" else name] = v
+    return out
+
+
+# ------------------------------------------------------------ for the report
+def _floats(a: Any) -> Any:
+    """Nested lists of floats, NaN as None (JSON null)."""
+    arr = np.asarray(a, dtype=float)
+    if arr.ndim == 0:
+        v = float(arr)
+        return None if math.isnan(v) else v
+    return [_floats(x) for x in arr]
+
+
+def verification_data(
+    report: VerifyReport, monte_carlo: MonteCarloResult | None = None
+) -> dict[str, Any]:
+    """A verification as plain JSON-ready data: what the HTML report shows of
+    it, and what ``tiso verify DIR --plot`` keeps in ``verification.json``.
+
+    Per pose: its index, whether it held, the largest translation (m) and
+    rotation (rad) error over the bodies, the slack cables, stability and
+    message; with a Monte Carlo, per pose and moving body the mean and
+    standard deviation of the translation and rotation errors.
+    """
+    moving = list(report.free_bodies)
+    poses = []
+    for p in report.poses:
+        tr = np.asarray(p.translation_error, dtype=float)[moving]
+        rot = np.asarray(p.rotation_error, dtype=float)[moving]
+        poses.append(
+            {
+                "index": int(p.index),
+                "held": bool(p.held),
+                "translation_error": _floats(np.nanmax(tr))
+                if np.isfinite(tr).any()
+                else None,
+                "rotation_error": _floats(np.nanmax(rot))
+                if np.isfinite(rot).any()
+                else None,
+                "slack_cables": list(p.slack_cables),
+                "stable": p.stable,
+                "message": p.message,
+            }
+        )
+    out: dict[str, Any] = {
+        "robot_name": report.robot_name,
+        "engine": report.engine,
+        "translation_tol": report.translation_tol,
+        "rotation_tol": report.rotation_tol,
+        "poses": poses,
+        "monte_carlo": None,
+        "units": {"errors": "m, rad", "tolerances": "m, rad"},
+    }
+    mc = monte_carlo
+    if mc is not None:
+        k = list(mc.free_bodies)
+        out["monte_carlo"] = {
+            "samples": mc.samples,
+            "seed": mc.seed,
+            "engine": mc.engine,
+            "resolution": _floats(np.nanmax(mc.resolution, initial=0.0)),
+            "offset": _floats(np.nanmax(mc.offset, initial=0.0)),
+            "stiffness_error": _floats(np.nanmax(mc.stiffness_error, initial=0.0)),
+            "pose_indices": [int(i) for i in mc.pose_indices],
+            "bodies": [mc.body_names[j] for j in k],
+            "translation_mean": _floats(mc.translation_mean[:, k]),
+            "translation_std": _floats(mc.translation_std[:, k]),
+            "rotation_mean": _floats(mc.rotation_mean[:, k]),
+            "rotation_std": _floats(mc.rotation_std[:, k]),
+        }
     return out
 
 
