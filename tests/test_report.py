@@ -106,9 +106,11 @@ def reports(solved, tmp_path_factory):
 # --------------------------------------------------------------- plain checks
 @pytest.mark.parametrize("name", ["spine2d-bending", "quadruped-bending"])
 def test_report_is_self_contained(reports, name):
+    from tiso.report import plotly_bundle
+
     ex, traj, path = reports[name]
     text = path.read_text(encoding="utf-8")
-    bundle = plotly.offline.get_plotlyjs()
+    bundle = plotly_bundle(ex.robot.dimension)
     assert text.count(bundle) == 1  # plotly.js inline, once for every plot
     page = _parse(text)
     scripts = [attrs for tag, attrs in page.tags if tag == "script"]
@@ -124,6 +126,41 @@ def test_report_is_self_contained(reports, name):
     # the page itself (everything but plotly.js's own source) names no URL at all
     for needle in ("http:", "https:", "//cdn", "@import", "url(", "mathjax.js", "tex-"):
         assert needle not in rest.lower(), needle
+
+
+#: the largest report of each example (MB), and of plotly.js in it: plotly.js
+#: was 4.8 MB of every report (5.0 to 5.3 MB) before issue 15
+REPORT_MB = {"spine2d-bending": (1.6, 1.25), "quadruped-bending": (2.4, 1.8)}
+
+
+@pytest.mark.parametrize("name", ["spine2d-bending", "quadruped-bending"])
+def test_report_is_small(reports, name):
+    # one minified plotly.js bundle of only the trace types the page draws
+    # (scatter in 2D; scatter and scatter3d in 3D), and numbers to 8 digits
+    from tiso.report import BUNDLED_PLOTLYJS_VERSION, plotly_bundle
+
+    ex, traj, path = reports[name]
+    page, js = REPORT_MB[name]
+    bundle = plotly_bundle(ex.robot.dimension)
+    assert len(bundle.encode()) < js * 1e6
+    assert path.stat().st_size < page * 1e6, path.stat().st_size
+    header = bundle[:200]
+    assert "plotly.js" in header and f"v{BUNDLED_PLOTLYJS_VERSION}" in header
+    assert len(plotly.offline.get_plotlyjs()) > 4e6  # what it was
+
+
+def test_plotly_bundle_is_plotlys_own_for_another_major_version(monkeypatch):
+    # figures made by a plotly whose plotly.js is of another major version get
+    # that plotly.js in full, not tiso's partial bundle
+    import functools
+
+    import tiso.report as report
+
+    monkeypatch.setattr(plotly.offline, "get_plotlyjs_version", lambda: "9.0.0")
+    monkeypatch.setattr(
+        report, "plotly_bundle", functools.lru_cache(report.plotly_bundle.__wrapped__)
+    )
+    assert report.plotly_bundle(2) == plotly.offline.get_plotlyjs()
 
 
 @pytest.mark.parametrize("name", ["spine2d-bending", "quadruped-bending"])

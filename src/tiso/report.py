@@ -1,7 +1,11 @@
 """A self-contained HTML report of a solved trajectory.
 
 One file that opens offline in any browser: plotly.js is embedded, and the
-page makes no network request (no CDN, no web fonts, no MathJax). It holds
+page makes no network request (no CDN, no web fonts, no MathJax). The
+plotly.js embedded is one of its minified partial bundles, with only the
+trace types the page draws (:mod:`tiso.assets`): 1.2 MB for a 2D robot,
+1.8 MB for a 3D one, where the full plotly.js is 4.8 MB; numbers are
+written to 8 significant digits. It holds
 
 - a view of the robot (3D, or a plane for a 2D robot) with a pose slider;
   cables are coloured by tension on one colour scale shared by every pose,
@@ -27,6 +31,8 @@ True
 
 from __future__ import annotations
 
+import functools
+import gzip
 import html
 import math
 import os
@@ -73,6 +79,31 @@ MONTE_CARLO_DIV = "tiso-monte-carlo"
 #: Poses of a verification listed one by one in its table.
 LISTED_VERIFIED_POSES = 20
 
+#: The plotly.js version of the partial bundles in tiso.assets.
+BUNDLED_PLOTLYJS_VERSION = "4.1.1"
+#: Partial bundle by robot dimension: scatter (basic), scatter and scatter3d (gl3d).
+_BUNDLES = {2: "plotly-basic.min.js.gz", 3: "plotly-gl3d.min.js.gz"}
+
+
+@functools.lru_cache(maxsize=2)
+def plotly_bundle(dimension: int) -> str:
+    """The plotly.js source that the report of a `dimension`-D robot embeds.
+
+    tiso's partial bundle of the trace types the report draws, when the
+    installed plotly's plotly.js is of the same major version (its figures
+    are written for it); otherwise the installed plotly's own full bundle.
+    """
+    import importlib.resources
+
+    import plotly.offline
+
+    installed = str(plotly.offline.get_plotlyjs_version())
+    if installed.split(".")[0] != BUNDLED_PLOTLYJS_VERSION.split(".")[0]:
+        return str(plotly.offline.get_plotlyjs())
+    data = importlib.resources.files("tiso.assets").joinpath(_BUNDLES[dimension])
+    return gzip.decompress(data.read_bytes()).decode("utf-8")
+
+
 _PLOTLY_CONFIG: dict[str, Any] = {
     "displaylogo": False,
     "showSendToCloud": False,
@@ -103,8 +134,12 @@ def _fmt(x: float) -> str:
 
 
 def _values(a: ArrayLike) -> list[float | None]:
-    """Plain floats for JSON, with NaN as None (a gap in plotly)."""
-    return [None if not math.isfinite(v) else float(v) for v in np.ravel(a)]
+    """Plain floats for JSON to 8 significant digits (a drawing needs no
+    more), with NaN as None (a gap in plotly)."""
+    return [
+        None if not math.isfinite(v) else float(f"{v:.8g}")
+        for v in np.ravel(np.asarray(a, dtype=float)).tolist()
+    ]
 
 
 def _check_inputs(
@@ -226,7 +261,7 @@ def _pose_traces(
             **_axes_of([_values(mid[:, k]) for k in range(d)], d),
             "hovertext": hover,
             # NaN (null in JSON): a number array that plotly accepts as colours
-            "marker": {"color": [float(v) for v in F], "symbol": symbols},
+            "marker": {"color": [float(f"{v:.8g}") for v in F], "symbol": symbols},
         }
     )
     return traces
@@ -825,7 +860,8 @@ def _summary_html(robot: Robot, traj: TrajectorySolution) -> str:
 
 
 # ------------------------------------------------------------------ the page
-def _figure_html(fig: Any, div_id: str, *, with_plotlyjs: bool) -> str:
+def _figure_html(fig: Any, div_id: str) -> str:
+    """A figure's div and script, without plotly.js (the page embeds it once)."""
     import plotly.io as pio
 
     return str(
@@ -833,7 +869,7 @@ def _figure_html(fig: Any, div_id: str, *, with_plotlyjs: bool) -> str:
             fig,
             config=_PLOTLY_CONFIG,
             auto_play=False,
-            include_plotlyjs=with_plotlyjs,
+            include_plotlyjs=False,
             include_mathjax=False,
             full_html=False,
             div_id=div_id,
@@ -968,6 +1004,8 @@ def write_report(
         '<meta name="generator" content="tiso">',
         f"<title>{html.escape(heading)}</title>",
         f"<style>{_CSS}</style>",
+        # plotly.js, inline once (the page must open offline)
+        f'<script type="text/javascript">{plotly_bundle(robot.dimension)}</script>',
         "</head>",
         "<body>",
         f"<h1>{html.escape(heading)}</h1>",
@@ -975,19 +1013,19 @@ def write_report(
     if summary:
         parts.append(f'<p class="summary">{html.escape(summary)}</p>')
     parts += ["<h2>Summary</h2>", _summary_html(robot, traj)]
-    for k, (name, note, fig, div_id) in enumerate(figures):
+    for name, note, fig, div_id in figures:
         parts += [f"<h2>{name}</h2>", f'<p class="note">{note}</p>']
         if fig is not None:
-            parts.append(_figure_html(fig, div_id, with_plotlyjs=k == 0))
+            parts.append(_figure_html(fig, div_id))
     parts += ["<h2>Verification</h2>", _verification_html(verification)]
     if verification is not None:
         errors, montecarlo = _verification_figures(verification)
-        parts.append(_figure_html(errors, VERIFICATION_ERRORS_DIV, with_plotlyjs=False))
+        parts.append(_figure_html(errors, VERIFICATION_ERRORS_DIV))
         if montecarlo is not None:
             parts += [
                 "<h3>Monte Carlo</h3>",
                 _monte_carlo_note(verification["monte_carlo"]),
-                _figure_html(montecarlo, MONTE_CARLO_DIV, with_plotlyjs=False),
+                _figure_html(montecarlo, MONTE_CARLO_DIV),
             ]
     parts += ["</body>", "</html>", ""]
     write_atomic(path, "\n".join(parts))
