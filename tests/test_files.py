@@ -1773,8 +1773,8 @@ def test_results_npz_failing_midway_leaves_nothing(tmp_path, capsys, monkeypatch
     assert "No space left on device" in capsys.readouterr().err
     assert not (out / "results.npz").exists()
     assert _leftovers(out) == []
-    # what was written before is whole
-    json.loads((out / "results.json").read_text())
+    # a run's files are published together: none of a run that failed
+    assert not (out / "results.json").exists()
 
 
 def test_results_npz_failing_keeps_the_old_file(tmp_path, capsys, monkeypatch):

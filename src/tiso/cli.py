@@ -124,6 +124,17 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
                 f"--pose must be in 0..{ex.num_poses - 1}, got {pose_index}"
             )
         poses = ex.poses[pose_index : pose_index + 1]
+    if out is not None:  # refuse, before solving, to write over a file of the user's
+        from ._atomic import check_free
+        from .io import result_file_names
+
+        cal = ex.calibration_pose is not None
+        names = result_file_names(ex.robot, retractions=cal)
+        if getattr(args, "plot", False):
+            from .plot import figure_file_names
+
+            names += figure_file_names(ex.robot, len(poses), retractions=cal)
+        check_free(out, names)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
         traj = solve_trajectory(
@@ -208,12 +219,6 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
                 f"  {name:<12} {traj.tensions[0, i]:>12.6g} {traj.force_densities[0, i]:>12.6g}"
                 f" {'' if np.isnan(u) else f'{u:.6g}':>10}  {traj.active_bounds[0][i]}"
             )
-    if out is not None and not getattr(args, "plot", False):
-        from .io import FIGURE_FILES, remove_stale_outputs
-
-        remove_stale_outputs(
-            out, [], FIGURE_FILES
-        )  # an earlier run's figures are stale
     if out is not None and getattr(args, "plot", False):
         from .plot import write_figures
 
@@ -272,10 +277,17 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
+    from ._atomic import check_free
     from .io import read_results, read_verification
-    from .plot import write_figures
+    from .plot import figure_file_names, write_figures
 
     ex, traj, retractions = read_results(args.dir)
+    check_free(
+        args.dir,
+        figure_file_names(
+            ex.robot, traj.num_poses, retractions=retractions is not None
+        ),
+    )
     files = write_figures(
         args.dir,
         ex.robot,
@@ -372,6 +384,18 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     if args.plot and out is None:
         raise ModelError("--plot needs --out DIR (the folder for the figures)")
     out_dir = check_output_folder(out) if args.plot and out is not None else None
+    if out_dir is not None:
+        from ._atomic import check_free
+
+        mc_files = [
+            "pose_errors.png",
+            "pose_errors.svg",
+            "mean_path.png",
+            "mean_path.svg",
+        ]
+        check_free(
+            out_dir, ["verification.json", "report.html"] + (mc_files if noise else [])
+        )
     report = verify_solution(
         ex.robot,
         poses,
@@ -410,14 +434,12 @@ def _write_verification(
 ) -> list[Path]:
     """verification.json, the Monte Carlo's figures and the report with its
     verification section (of the results folder's whole run, when verifying one)."""
-    from .io import VERIFY_FILES, remove_stale_outputs, write_verification
+    from ._atomic import Publication
+    from .io import VERIFY_FILES, verification_text
     from .report import write_report
-    from .verify import verification_data, write_pose_error_figures
+    from .verify import stage_pose_error_figures, verification_data
 
     data = verification_data(report, mc)
-    files = [write_verification(out, data)]
-    if mc is not None:
-        files += write_pose_error_figures(out, mc)
     if folder is not None:
         from .io import read_results
 
@@ -425,9 +447,13 @@ def _write_verification(
     else:
         cal = ex.calibration_lengths
         retractions = None if cal is None else traj.retractions(cal)
-    files.append(
+    # one set: an earlier Monte Carlo's figures go when this one has none
+    with Publication(out, replaces=VERIFY_FILES) as pub:
+        pub.write_text("verification.json", verification_text(data))
+        if mc is not None:
+            stage_pose_error_figures(pub, mc)
         write_report(
-            out / "report.html",
+            pub.path("report.html"),
             ex.robot,
             traj,
             title=ex.name,
@@ -435,9 +461,7 @@ def _write_verification(
             summary=ex.summary,
             verification=data,
         )
-    )
-    remove_stale_outputs(out, files, VERIFY_FILES)  # e.g. an earlier Monte Carlo
-    return files
+    return pub.files
 
 
 def _cmd_export_mujoco(args: argparse.Namespace) -> int:

@@ -1,8 +1,11 @@
 """Writing results: JSON with everything, CSV for spreadsheets and motor controllers.
 
-Every file is written atomically (to a temporary file in the same folder,
-then renamed, by :mod:`tiso._atomic`), so an interrupted run never leaves a
-half-written file.
+A run's files are published as one set (:class:`tiso._atomic.Publication`:
+staged under hidden names, then published by the folder's manifest
+``tiso-manifest.json`` and renamed into place), so that an interrupted run
+leaves the folder's old results or the new ones, never half a file nor a
+mix of two runs, and tiso never deletes or overwrites a file it did not
+write.
 """
 
 from __future__ import annotations
@@ -17,7 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from ._atomic import check_output_folder, write_atomic, write_atomic_with
+from ._atomic import (
+    Publication,
+    check_output_folder,
+    read_published,
+    write_atomic,
+    write_atomic_with,
+)
 from ._version import __version__
 from .exceptions import ModelError
 from .files import example_from_dict
@@ -148,7 +157,7 @@ def write_results(
     inputs: dict[str, Any] | None = None,
     first_pose: int = 0,
 ) -> list[Path]:
-    """Write the results of a trajectory into `out_dir`, every file atomically.
+    """Write the results of a trajectory into `out_dir`, published as one set.
 
     * ``results.json``: everything (arrays as lists of T lists in cable order,
       null for NaN), with `meta` and, when given, the `inputs` (the robot
@@ -160,13 +169,22 @@ def write_results(
     * one CSV per quantity (``tensions.csv``, ``force_densities.csv``,
       ``cable_lengths.csv``, ``rest_lengths.csv``, ``retractions.csv``) with
       header ``pose,status,<cable names>``, for spreadsheets and controllers;
-    * ``results.npz``: the same arrays for numpy.
+    * ``results.npz``: the same arrays for numpy;
+    * ``tiso-manifest.json``: the files tiso wrote into the folder, with
+      their SHA-256.
 
     Failed poses and cables without stiffness have empty cells (NaN in NPZ).
     `first_pose` is the index of the first pose written (``tiso solve --pose K``
-    writes one pose, numbered K); earlier results files of tiso's own in the
-    folder that this run does not write again are removed, so that nothing
-    stale is left beside the new results.
+    writes one pose, numbered K).
+
+    The files are written under hidden names and published together
+    (:class:`tiso._atomic.Publication`): :func:`read_results` reads either
+    the folder's old results or all of the new ones, even if the run is
+    killed while writing. tiso's own files of the old run that this one does
+    not write again (results, figures and verification, all stale now) are
+    removed; a file that tiso did not write is never removed, and one in the
+    way of a new file is refused (a :class:`ModelError`, before anything is
+    published).
 
     Returns
     -------
@@ -178,7 +196,6 @@ def write_results(
     if inputs is not None:
         data["inputs"] = inputs
     data["pose_indices"] = list(range(first_pose, first_pose + traj.num_poses))
-    files = [write_atomic(out / "results.json", json.dumps(data, indent=1) + "\n")]
     names = list(robot.cable_names)
     has_rest = not np.isnan(robot.stiffness).all()
     per_cable = {"tension": traj.tensions, "force_density": traj.force_densities}
@@ -186,12 +203,6 @@ def write_results(
         per_cable["rest_length"] = traj.rest_lengths
     if retractions is not None:
         per_cable["retraction"] = np.asarray(retractions, dtype=float)
-    files.append(
-        write_atomic(
-            out / "results.csv",
-            _combined_csv(names, per_cable, traj.status, first_pose),
-        )
-    )
     tables = {
         "tensions": traj.tensions,
         "force_densities": traj.force_densities,
@@ -201,24 +212,33 @@ def write_results(
         tables["rest_lengths"] = traj.rest_lengths
     if retractions is not None:
         tables["retractions"] = np.asarray(retractions, dtype=float)
-    for key, values in tables.items():
-        files.append(
-            write_atomic(
-                out / f"{key}.csv", _csv_table(names, values, traj.status, first_pose)
-            )
+    with Publication(out, replaces=OUTPUT_FILES) as pub:
+        pub.write_text("results.json", json.dumps(data, indent=1) + "\n")
+        pub.write_text(
+            "results.csv", _combined_csv(names, per_cable, traj.status, first_pose)
         )
-    files.append(
-        _write_npz(out / "results.npz", robot, traj, tables, poses, first_pose)
-    )
-    remove_stale_outputs(out, files, RESULT_FILES + VERIFY_FILES)
-    return files
+        for key, values in tables.items():
+            pub.write_text(
+                f"{key}.csv", _csv_table(names, values, traj.status, first_pose)
+            )
+        _write_npz(pub.path("results.npz"), robot, traj, tables, poses, first_pose)
+    return pub.files
 
 
-def write_verification(out_dir: str | os.PathLike[str], data: dict[str, Any]) -> Path:
-    """Write ``verification.json`` (from :func:`tiso.verify.verification_data`)."""
-    out = check_output_folder(out_dir)
-    doc = {"tiso_version": __version__, **data}
-    return write_atomic(out / "verification.json", json.dumps(doc, indent=1) + "\n")
+def result_file_names(robot: Robot, *, retractions: bool) -> list[str]:
+    """The files :func:`write_results` writes for `robot`."""
+    names = ["results.json", "results.csv", "tensions.csv", "force_densities.csv"]
+    names.append("cable_lengths.csv")
+    if not np.isnan(robot.stiffness).all():
+        names.append("rest_lengths.csv")
+    if retractions:
+        names.append("retractions.csv")
+    return [*names, "results.npz"]
+
+
+def verification_text(data: dict[str, Any]) -> str:
+    """The text of ``verification.json`` (from :func:`tiso.verify.verification_data`)."""
+    return json.dumps({"tiso_version": __version__, **data}, indent=1) + "\n"
 
 
 def read_verification(out_dir: str | os.PathLike[str]) -> dict[str, Any] | None:
@@ -231,7 +251,7 @@ def read_verification(out_dir: str | os.PathLike[str]) -> dict[str, Any] | None:
     """
     path = Path(out_dir) / "verification.json"
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(read_published(out_dir, "verification.json"))
     except FileNotFoundError:
         return None
     except (OSError, ValueError, RecursionError) as err:
@@ -275,14 +295,8 @@ FIGURE_FILES = tuple(
 ) + ("animation.gif", "report.html")
 
 
-def remove_stale_outputs(
-    out: Path, written: list[Path], candidates: tuple[str, ...]
-) -> None:
-    """Delete tiso's own output files in `out` that this run did not write."""
-    keep = {Path(p).name for p in written}
-    for name in candidates:
-        if name not in keep:
-            (out / name).unlink(missing_ok=True)
+#: every file tiso writes into an output folder (all stale once the results change)
+OUTPUT_FILES = RESULT_FILES + FIGURE_FILES + VERIFY_FILES
 
 
 def _write_npz(
@@ -305,11 +319,9 @@ def _write_npz(
     if poses is not None:
         arrays["poses"] = np.asarray(poses, dtype=float)
 
-    def write(tmp: str) -> None:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, **arrays)
-
-    return write_atomic_with(path, write)
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+    return path
 
 
 def _nan_array(values: Any) -> np.ndarray:
@@ -333,7 +345,7 @@ def read_results_data(out_dir: str | os.PathLike[str]) -> dict[str, Any]:
     """
     path = Path(out_dir) / "results.json"
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(read_published(out_dir, "results.json"))
     except FileNotFoundError:
         raise ModelError(
             f"{str(path)!r} does not exist: run `tiso run` or `tiso solve` with --out first"

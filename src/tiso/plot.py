@@ -1067,6 +1067,20 @@ def _robot_figure(robot: Robot, traj: Any, *, title: str | None = None) -> Any:
     return fig
 
 
+def figure_file_names(robot: Robot, num_poses: int, *, retractions: bool) -> list[str]:
+    """The files :func:`write_figures` writes for `robot` and `num_poses` poses."""
+    stems = ["robot", "tensions", "force_densities"]
+    if not np.isnan(np.asarray(robot.stiffness, dtype=float)).all():
+        stems.append("rest_lengths")
+    if retractions:
+        stems.append("retractions")
+    stems.append("bounds")
+    names = [f"{stem}.{ext}" for stem in stems for ext in ("png", "svg")]
+    if num_poses > 1:
+        names.append("animation.gif")
+    return [*names, "report.html"]
+
+
 def write_figures(
     out_dir: str | os.PathLike[str],
     robot: Robot,
@@ -1088,47 +1102,55 @@ def write_figures(
     (with the `verification` section, as
     :func:`tiso.verify.verification_data` makes it, when given).
 
+    The files are published as one set, as :func:`tiso.io.write_results`
+    publishes its own: tiso's figures of an earlier drawing that this one
+    does not draw again are removed, files that tiso did not write are never
+    touched, and one in the way is refused.
+
     Returns
     -------
     list of Path
     """
     from matplotlib.figure import Figure
 
+    from ._atomic import Publication
+    from .io import FIGURE_FILES
     from .report import write_report
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     _check_traj(robot, traj)
-    files: list[Path] = []
-    fig = _robot_figure(robot, traj, title=title)
-    files += [_save_figure(fig, out / f"robot.{ext}") for ext in ("png", "svg")]
-    quantities = ["tensions", "force_densities"]
-    if not np.isnan(np.asarray(robot.stiffness, dtype=float)).all():
-        quantities.append("rest_lengths")
-    if calibration_lengths is not None:
-        quantities.append("retractions")
-    for quantity in quantities:
-        fig = Figure(figsize=(8, 5), layout="constrained")
-        plot_tensions(
-            traj,
-            robot,
-            quantity=quantity,
-            calibration_lengths=calibration_lengths,
-            ax=fig.add_subplot(),
+    with Publication(out_dir, replaces=FIGURE_FILES) as pub:
+
+        def save(fig: Any, stem: str) -> None:
+            for ext in ("png", "svg"):
+                fig.savefig(
+                    pub.path(f"{stem}.{ext}"), format=ext, dpi=150, bbox_inches="tight"
+                )
+
+        save(_robot_figure(robot, traj, title=title), "robot")
+        quantities = ["tensions", "force_densities"]
+        if not np.isnan(np.asarray(robot.stiffness, dtype=float)).all():
+            quantities.append("rest_lengths")
+        if calibration_lengths is not None:
+            quantities.append("retractions")
+        for quantity in quantities:
+            fig = Figure(figsize=(8, 5), layout="constrained")
+            plot_tensions(
+                traj,
+                robot,
+                quantity=quantity,
+                calibration_lengths=calibration_lengths,
+                ax=fig.add_subplot(),
+            )
+            save(fig, quantity)
+        fig = Figure(
+            figsize=(8, max(3.0, 0.22 * robot.num_cables + 1.5)), layout="constrained"
         )
-        files += [
-            _save_figure(fig, out / f"{quantity}.{ext}") for ext in ("png", "svg")
-        ]
-    fig = Figure(
-        figsize=(8, max(3.0, 0.22 * robot.num_cables + 1.5)), layout="constrained"
-    )
-    plot_active_bounds(traj, robot, ax=fig.add_subplot())
-    files += [_save_figure(fig, out / f"bounds.{ext}") for ext in ("png", "svg")]
-    if traj.num_poses > 1:
-        files.append(animate(robot, traj, out / "animation.gif"))
-    files.append(
+        plot_active_bounds(traj, robot, ax=fig.add_subplot())
+        save(fig, "bounds")
+        if traj.num_poses > 1:
+            animate(robot, traj, pub.path("animation.gif"))
         write_report(
-            out / "report.html",
+            pub.path("report.html"),
             robot,
             traj,
             title=title,
@@ -1136,8 +1158,4 @@ def write_figures(
             summary=summary,
             verification=verification,
         )
-    )
-    from .io import FIGURE_FILES, remove_stale_outputs
-
-    remove_stale_outputs(out, files, FIGURE_FILES)  # e.g. an earlier run's retractions
-    return files
+    return pub.files

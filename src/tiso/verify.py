@@ -33,7 +33,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._atomic import check_output_folder, write_atomic_with
 from ._typing import FloatArray
 from .exceptions import ModelError, TensegrityError
 from .forward import check_stiffness, pose_errors, solve_forward_statics
@@ -1094,15 +1093,22 @@ def write_pose_error_figures(
     -------
     list of Path
     """
-    out = check_output_folder(out_dir)
-    files = []
+    from ._atomic import Publication
+
+    with Publication(out_dir) as pub:
+        stage_pose_error_figures(pub, result, body, max_bodies=max_bodies)
+    return pub.files
+
+
+def stage_pose_error_figures(
+    pub: Any,
+    result: MonteCarloResult,
+    body: str | Sequence[str] | None = None,
+    *,
+    max_bodies: int = MAX_DRAWN_BODIES,
+) -> None:
+    """Draw ``pose_errors`` and ``mean_path`` (PNG, SVG) into a publication."""
     fig, fig2 = _pose_error_figures(result, body, max_bodies=max_bodies)
     for stem, f in (("pose_errors", fig), ("mean_path", fig2)):
         for ext in ("png", "svg"):
-            path = out / f"{stem}.{ext}"
-
-            def write(tmp: str, f: Any = f, ext: str = ext) -> None:
-                f.savefig(tmp, format=ext, dpi=150)
-
-            files.append(write_atomic_with(path, write))
-    return files
+            f.savefig(pub.path(f"{stem}.{ext}"), format=ext, dpi=150)
