@@ -1217,6 +1217,55 @@ def test_known_crash_is_a_clean_error(tmp_path, text, suffix):
     _exercise(write(tmp_path, text, suffix))
 
 
+def _deep_toml(depth: int) -> str:
+    return sub(
+        BASE,
+        "nodes = { left = [-0.5, 0.0], right = [0.5, 0.0] }",
+        "nodes = { left = " + "[" * depth + "]" * depth + ", right = [0.5, 0.0] }",
+    )
+
+
+def _deep_json(depth: int) -> str:
+    doc = json.loads(as_json(BASE))
+    text = json.dumps(doc)
+    return text.replace('"left": [-0.5, 0.0]', '"left": ' + "[" * depth + "]" * depth)
+
+
+@pytest.mark.parametrize(
+    ("text", "suffix"),
+    [
+        (_deep_toml(3000), ".toml"),  # beyond the parser's recursion
+        (_deep_json(3000), ".json"),
+        (_deep_json(200), ".json"),  # parses, but no robot file is so deep
+        (_deep_toml(200), ".toml"),
+    ],
+    ids=["toml-3000", "json-3000", "json-200", "toml-200"],
+)
+@pytest.mark.parametrize("command", ["check", "solve"])
+def test_deeply_nested_file_is_one_clear_error(tmp_path, capsys, text, suffix, command):
+    p = write(tmp_path, text, suffix)
+    with pytest.raises(tiso.FileError, match="nested too deeply") as err:
+        tiso.load(p)
+    assert len(str(err.value)) < 300
+    assert main([command, str(p)]) == 1
+    captured = capsys.readouterr()
+    assert captured.err.count("\n") == 1 and "nested too deeply" in captured.err
+    assert "Traceback" not in captured.err and "RecursionError" not in captured.err
+
+
+def test_deeply_nested_dict_is_refused_where_it_is():
+    from tiso.files import example_from_dict
+
+    doc = tomllib.loads(BASE)
+    deep: list = []
+    for _ in range(100):
+        deep = [deep]
+    doc["bodies"][1]["nodes"]["left"] = deep
+    with pytest.raises(tiso.FileError, match="nested too deeply") as err:
+        example_from_dict(doc)
+    assert err.value.field == "bodies[1].nodes.left"
+
+
 # --------------------------------------------------------------------------- round trips
 @quiet
 @pytest.mark.parametrize("suffix", [".toml", ".json"])

@@ -672,6 +672,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except RecursionError:  # a guard: inputs nested too deeply for Python
+        if args.debug:
+            raise
+        print("tiso: error: the input is nested too deeply to read", file=sys.stderr)
+        return EXIT_ERROR
     except (TensegrityError, OSError) as err:
         if args.debug:
             raise

@@ -49,6 +49,10 @@ __all__ = [
 FORMAT_VERSION = 1
 #: the most poses a file may ask for (a guard against typos like 1e9 steps)
 MAX_POSES = 1_000_000
+#: the deepest nesting of tables and arrays a robot file may have (the format
+#: itself needs 7: motion.poses[t].body[row][column])
+MAX_DEPTH = 32
+_TOO_DEEP = f"nested too deeply (a robot file has at most {MAX_DEPTH} levels of tables and arrays)"
 
 
 class FileError(ModelError):
@@ -244,6 +248,8 @@ def load(path: str | Path) -> Example:
     toml = p.suffix.lower() != ".json"
     try:
         doc = tomllib.loads(text) if toml else json.loads(text)
+    except RecursionError:  # the parsers recurse once per level
+        raise FileError(_TOO_DEEP, path=name) from None
     except tomllib.TOMLDecodeError as err:
         m = re.search(r"line (\d+)", str(err))
         raise FileError(
@@ -256,6 +262,28 @@ def load(path: str | Path) -> Example:
     if not isinstance(doc, dict):
         raise FileError("the file must hold a table/object at the top", path=name)
     return example_from_dict(doc, path=name, text=text, toml=toml)
+
+
+def _check_depth(doc: Any, r: _Reader) -> None:
+    """Refuse a document nested deeper than MAX_DEPTH (without recursing)."""
+    stack: list[tuple[Any, tuple[Any, ...]]] = [(doc, ())]
+    while stack:
+        obj, path = stack.pop()
+        if len(path) > MAX_DEPTH:
+            # the field: up to where the nesting of bare arrays starts
+            cut = next(
+                (
+                    i
+                    for i in range(len(path) - 1)
+                    if isinstance(path[i], int) and isinstance(path[i + 1], int)
+                ),
+                MAX_DEPTH,
+            )
+            raise r.fail(_TOO_DEEP, list(path[:cut]))
+        if isinstance(obj, dict):
+            stack.extend((v, (*path, k)) for k, v in obj.items())
+        elif isinstance(obj, list):
+            stack.extend((v, (*path, i)) for i, v in enumerate(obj))
 
 
 def _validate(doc: dict[str, Any], r: _Reader) -> None:
@@ -311,6 +339,7 @@ def example_from_dict(
 ) -> Example:
     """Build an :class:`Example` from a parsed robot file (see :func:`load`)."""
     r = _Reader(doc, path, text, toml)
+    _check_depth(doc, r)
     _validate(doc, r)
     bodies = _bodies(r)
     d = bodies[0].dimension if bodies else 2
