@@ -1352,6 +1352,67 @@ def test_units_convert_to_si(tmp_path):
     assert np.all(traj.tensions > 0)
 
 
+#: unit strings that made pint compute for minutes (9**9**9 has 370 million
+#: digits) or overflow: refused by tiso's own limits before pint sees them
+UNIT_BOMBS = [
+    ("9**9**9 kg", "power"),
+    ("9^9^9 kg", "power"),
+    ("2 ** 3 ** 4 kg", "power"),
+    ("2**-1000000 kg", "exponent"),
+    ("kg**1000000", "exponent"),
+    ("(kg**100)**100", "too large"),
+    ("((9**100)**100)**100 kg", "too large"),
+    ("1e999999 kg", "too large"),
+    ("1" * 300 + " kg", "long"),
+    ("(" * 60 + "1" + ")" * 60 + " kg", "long"),
+    ("2 kg ** (3 ** 4)", "exponent"),
+    ("2 kg @ 3", "cannot read"),
+]
+
+
+@pytest.mark.parametrize(("text", "why"), UNIT_BOMBS)
+def test_unit_strings_past_the_limits_are_refused_before_pint(text, why, monkeypatch):
+    import tiso.units as units
+
+    def no_pint():
+        raise AssertionError(f"pint was given {text!r}")
+
+    monkeypatch.setattr(units, "_registry", no_pint)
+    with pytest.raises(tiso.ModelError, match=why) as err:
+        units.to_si(text, "mass", "bodies[1].mass")
+    assert str(err.value).startswith("bodies[1].mass: ")
+    assert len(str(err.value)) < 300
+
+
+@pytest.mark.parametrize(
+    ("text", "kind", "expected"),
+    [
+        ("(1/2) kg", "mass", 0.5),
+        ("1/2 kg", "mass", 0.5),
+        ("9.81 m/s**2", "acceleration", 9.81),
+        ("9.81 m / s ^ 2", "acceleration", 9.81),
+        ("2 kg*m/m", "mass", 2.0),
+        ("1e3 g", "mass", 1.0),
+        ("10**3 g", "mass", 1.0),
+        ("1 (kg)", "mass", 1.0),
+        ("-4 in", "length", -0.1016),
+        ("4.79 lbf/in", "stiffness", float(Fraction("4.79") * LBF_PER_IN)),
+        ("1 kg m**2 / m**2", "mass", 1.0),
+    ],
+)
+def test_unit_strings_within_the_limits_still_read(text, kind, expected):
+    from tiso.units import to_si
+
+    assert to_si(text, kind, "x") == pytest.approx(expected, rel=1e-15)
+
+
+def test_unit_bomb_in_a_file_is_one_clear_error(tmp_path, capsys):
+    p = write(tmp_path, sub(BASE, "mass = 2.0", 'mass = "9**9**9 kg"'))
+    assert main(["check", str(p)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "bodies[1].mass" in err and "power" in err
+
+
 def test_lbf_per_inch_is_exact(tmp_path):
     ex = tiso.load(write(tmp_path, UNITS))
     assert ex.robot.cables[0].stiffness == float(Fraction("4.79") * LBF_PER_IN)

@@ -1,5 +1,10 @@
 """Numbers with units in robot files: SI by default, or a string with a unit.
 
+A unit string is checked against limits before pint reads it (at most 100
+characters, exponents of at most 100, nothing past 10^1000 on the way, no
+power of a power), since pint computes with exact fractions and
+``"9**9**9 kg"`` would take it minutes.
+
 ``"4.79 lbf/in"``, ``"10 cm"`` and ``"15 deg"`` are converted with pint's
 unit definitions to N/m, m and rad, in exact rational arithmetic and rounded
 once at the end (so ``"2.2 cm"`` is 0.022; angles involve pi, which is a
@@ -10,6 +15,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 from typing import Any
 
 from .exceptions import ModelError
@@ -67,6 +73,10 @@ def to_si(value: Any, kind: str, where: str) -> float:
     elif isinstance(value, str):
         import pint
 
+        problem = _beyond_limits(value)
+        if problem:
+            shown = repr(value) if len(value) <= 40 else repr(value[:40] + "…")
+            raise ModelError(f"{where}: cannot read {shown} as {words}: {problem}")
         ureg = _registry()
         q = None
         try:
@@ -76,8 +86,7 @@ def to_si(value: Any, kind: str, where: str) -> float:
             out = float((q.to(unit) if unit else q.to("")).magnitude)
         except pint.errors.DimensionalityError:
             raise ModelError(
-                f"{where}: {value!r} is not {words} (its unit is"
-                f" {format(q.units, '~') if q is not None else '?'})"
+                f"{where}: {value!r} is not {words} (its unit is {_unit_of(q)})"
             ) from None
         except Exception as err:  # pint's parser raises many kinds: all mean unreadable
             reason = str(err) or type(err).__name__
@@ -91,6 +100,152 @@ def to_si(value: Any, kind: str, where: str) -> float:
     if not math.isfinite(out):
         raise ModelError(f"{where}: must be finite, got {value!r}")
     return out
+
+
+def _unit_of(q: Any) -> str:
+    try:
+        return format(q.units, "~")
+    except Exception:  # pint cannot always format what it parsed
+        return "?"
+
+
+#: Limits on unit strings, checked before pint parses one (pint computes with
+#: exact fractions: "9**9**9 kg" would take minutes and gigabytes).
+MAX_UNIT_TEXT = 100  # characters
+MAX_EXPONENT = 100  # |n| in x**n
+MAX_MAGNITUDE = 1000  # a bound on |log10| of every intermediate value
+_NAME_MAGNITUDE = 30  # |log10| of a unit with an SI prefix, at most (quetta)
+_TOKEN = re.compile(
+    r"\s*(?:(?P<num>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)"
+    r"|(?P<name>[^\W\d][\w²³¹⁰⁴⁵⁶⁷⁸⁹⁻]*|%|°|µ\w*|Å)"
+    r"|(?P<op>\*\*|[-+*/^()]))"
+)
+
+
+class _TooBig(Exception):
+    """A unit string past the limits (the message says which)."""
+
+
+def _beyond_limits(text: str) -> str:
+    """Why pint must not be given `text`, or "" when it may be.
+
+    Tokenises the string and bounds the size of every intermediate value
+    without computing it: a number n is |log10 n| (its exponent at most
+    400), a unit name 30 (the largest SI prefix), a product or quotient the
+    sum of its factors, x**n (or x^n, n a plain number, |n| <= 100) the
+    bound of x times |n|; a power of a power (``9**9**9``) is refused, as is
+    any string whose bound passes 1000 or that is longer than 100
+    characters, and any that is not a sum of products of numbers, unit
+    names and powers (an unbalanced parenthesis, a trailing operator, ...).
+    """
+    if len(text) > MAX_UNIT_TEXT:
+        return f"too long (at most {MAX_UNIT_TEXT} characters)"
+    tokens: list[tuple[str, str]] = []
+    pos, end = 0, len(text.rstrip())
+    while pos < end:
+        m = _TOKEN.match(text, pos)
+        if m is None or m.end() == pos:
+            return f"cannot read it at {text[pos : pos + 10]!r}"
+        kind = m.lastgroup or "op"
+        tokens.append((kind, m.group(kind)))
+        pos = m.end()
+    for kind, tok in tokens:
+        _, _, exp = tok.lower().partition("e")
+        if kind == "num" and exp and abs(int(exp)) > 400:
+            return "a number too large or too small (exponent past 400)"
+    try:
+        _, rest = _sum(tokens, 0)
+    except _TooBig as err:
+        return str(err)
+    except IndexError:
+        rest = -1
+    if rest != len(tokens):  # unbalanced, cut short, two operators in a row ...
+        return "expected a number with a unit, such as '10 cm' or '4.79 lbf/in'"
+    return ""
+
+
+def _sum(tokens: list[tuple[str, str]], i: int) -> tuple[float, int]:
+    """Bound of a sum of products, and the index after it."""
+    total, i = _product(tokens, i)
+    while i < len(tokens) and tokens[i] in (("op", "+"), ("op", "-")):
+        more, i = _product(tokens, i + 1)
+        total = _check(total + more + 1)
+    return total, i
+
+
+def _product(tokens: list[tuple[str, str]], i: int) -> tuple[float, int]:
+    total, i = _power(tokens, i)
+    while i < len(tokens):
+        kind, tok = tokens[i]
+        if (kind, tok) in (("op", "*"), ("op", "/")):
+            i += 1
+        elif not (kind in ("num", "name") or tok == "("):
+            break  # juxtaposition ("2 kg") multiplies too
+        more, i = _power(tokens, i)
+        total = _check(total + more)
+    return total, i
+
+
+def _power(tokens: list[tuple[str, str]], i: int) -> tuple[float, int]:
+    base, i = _atom(tokens, i)
+    if i < len(tokens) and tokens[i] in (("op", "**"), ("op", "^")):
+        n, i = _exponent(tokens, i + 1)
+        if i < len(tokens) and tokens[i] in (("op", "**"), ("op", "^")):
+            raise _TooBig("a power of a power (write the exponent as one number)")
+        base = _check(base * abs(n))
+    return base, i
+
+
+def _exponent(tokens: list[tuple[str, str]], i: int) -> tuple[float, int]:
+    """A plain exponent: [sign] number, or ([sign] number [/ number])."""
+    paren = tokens[i] == ("op", "(")
+    i += paren
+    sign = 1.0
+    while tokens[i] in (("op", "-"), ("op", "+")):
+        sign = -sign if tokens[i][1] == "-" else sign
+        i += 1
+    kind, tok = tokens[i]
+    if kind != "num":
+        raise _TooBig("an exponent must be a plain number")
+    n = sign * float(tok)
+    i += 1
+    if paren:
+        if tokens[i] == ("op", "/") and tokens[i + 1][0] == "num":
+            d = float(tokens[i + 1][1])
+            n = n / d if d else n
+            i += 2
+        if tokens[i] != ("op", ")"):
+            raise _TooBig("an exponent must be a plain number")
+        i += 1
+    if not abs(n) <= MAX_EXPONENT:
+        raise _TooBig(f"an exponent of at most {MAX_EXPONENT} in size, got {n:g}")
+    return n, i
+
+
+def _atom(tokens: list[tuple[str, str]], i: int) -> tuple[float, int]:
+    kind, tok = tokens[i]
+    while (kind, tok) in (("op", "-"), ("op", "+")):
+        i += 1
+        kind, tok = tokens[i]
+    if kind == "num":
+        x = float(tok)
+        return _check(abs(math.log10(x)) + 1 if x > 0 else 1.0), i + 1
+    if kind == "name":
+        return float(_NAME_MAGNITUDE), i + 1
+    if tok == "(":
+        inner, i = _sum(tokens, i + 1)
+        if tokens[i] != ("op", ")"):
+            raise IndexError
+        return inner, i + 1
+    raise IndexError  # an operator where a value should be: pint says so
+
+
+def _check(bound: float) -> float:
+    if bound > MAX_MAGNITUDE:
+        raise _TooBig(
+            f"too large a number or unit (past 10^{MAX_MAGNITUDE} on the way)"
+        )
+    return bound
 
 
 def _is_float(text: str) -> bool:
