@@ -1266,6 +1266,71 @@ def test_deeply_nested_dict_is_refused_where_it_is():
     assert err.value.field == "bodies[1].nodes.left"
 
 
+def _many_poses(count: int, bad: str | None = None, at: int = -1) -> str:
+    """BASE with `count` explicit poses (the box swinging), one of them `bad`."""
+    head = BASE[: BASE.index("[[motion.poses]]")]
+    rows = []
+    for t in range(count):
+        pose = f"[{0.01 * np.sin(t):.6f}, {-0.001 * t:.6f}, {0.02 * np.cos(t):.6f}]"
+        rows.append(f"  {{ box = {bad if t == at and bad else pose} }},")
+    return head + "[motion]\nposes = [\n" + "\n".join(rows) + "\n]\n"
+
+
+def test_explicit_poses_are_validated_as_arrays(tmp_path, monkeypatch):
+    # 666,666 poses took 313 s to check, mostly validating every number of
+    # every pose one by one: poses are checked as arrays, so neither the
+    # schema nor the unit conversion sees them pose by pose
+    import jsonschema
+
+    import tiso.files as files
+
+    T = 3000
+    p = write(tmp_path, _many_poses(T))
+    seen, conversions = [], [0]
+    iter_errors = jsonschema.Draft202012Validator.iter_errors
+
+    def spy(self, instance, *a, **k):
+        if isinstance(instance, dict) and "tiso" in instance:  # the document
+            seen.append(len(instance.get("motion", {}).get("poses", [])))
+        return iter_errors(self, instance, *a, **k)
+
+    to_si = files.to_si
+
+    def counting(*a, **k):
+        conversions[0] += 1
+        return to_si(*a, **k)
+
+    monkeypatch.setattr(jsonschema.Draft202012Validator, "iter_errors", spy)
+    monkeypatch.setattr(files, "to_si", counting)
+    ex = tiso.load(p)
+    assert seen == [1]  # the schema saw one pose, for its shape
+    assert conversions[0] < 50  # the robot's numbers, none of the poses'
+    assert ex.poses.shape == (T, 2, 3)
+    doc = tomllib.loads(p.read_text())
+    expected = np.array([[[0, 0, 0], pose["box"]] for pose in doc["motion"]["poses"]])
+    np.testing.assert_array_equal(ex.poses, expected)
+
+
+@pytest.mark.parametrize(
+    ("bad", "field", "contains"),
+    [
+        ("[0.1, nan, 0.0]", "motion.poses[1234].box[1]", "must be finite"),
+        ('[0.1, "2 cm", true]', "motion.poses[1234].box[2]", "True"),
+        ("[0.1, 0.2]", "motion.poses[1234].box", "expected a list of 3"),
+        ('[0.1, "2 cm", "5 deg"]', None, None),  # units: read, pose by pose
+    ],
+)
+def test_array_poses_still_locate_their_errors(tmp_path, bad, field, contains):
+    p = write(tmp_path, _many_poses(2000, bad, at=1234))
+    if field is None:
+        ex = tiso.load(p)
+        assert ex.poses[1234, 1].tolist() == [0.1, 0.02, float(np.deg2rad(5))]
+        return
+    with pytest.raises(tiso.FileError) as err:
+        tiso.load(p)
+    assert err.value.field == field and contains in str(err.value)
+
+
 # --------------------------------------------------------------------------- round trips
 @quiet
 @pytest.mark.parametrize("suffix", [".toml", ".json"])
@@ -1797,6 +1862,20 @@ def test_check_robot_reports_the_failing_poses(tmp_path):
     report = tiso.check_robot(tiso.load(write(tmp_path, BASE)))
     assert report.holds and report.poses_checked == 2
     assert "at every pose (2): yes" in report.format()
+
+
+def test_check_robot_in_chunks_keeps_the_pose_numbers(tmp_path, monkeypatch):
+    import tiso.check
+
+    poses = "".join(
+        f"\n[[motion.poses]]\nbox = [0.0, {y}, 0.0]\n" for y in (0.0, 3.0, 0.0, 3.1)
+    )
+    ex = tiso.load(write(tmp_path, UNREACHABLE_POSE_1 + poses))
+    whole = tiso.check_robot(ex)
+    monkeypatch.setattr(tiso.check, "CHECK_CHUNK_CABLES", 8)  # two poses a chunk
+    chunked = tiso.check_robot(ex)
+    assert chunked.failed_poses == whole.failed_poses == (1, 3, 5)
+    assert chunked.failed_messages == whole.failed_messages
 
 
 def test_cli_check_lists_at_most_ten_failing_poses(tmp_path, capsys):

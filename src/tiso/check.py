@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from .engine import use_compiled
 from .exceptions import InfeasibleError, ModelError, SolverError
 from .problem import build_inverse_statics
 from .robots import Example
@@ -26,6 +27,9 @@ __all__ = ["BodyReport", "ModelReport", "check_robot"]
 DENSE_ANALYSIS_CABLES = 4000
 #: Failing poses that :meth:`ModelReport.format` lists one by one.
 LISTED_FAILURES = 10
+#: Pose-cables solved at a time when every pose is checked (a chunk's results
+#: are dropped but for its failures, so memory stays bounded).
+CHECK_CHUNK_CABLES = 500_000
 
 
 @dataclass(frozen=True)
@@ -234,9 +238,15 @@ def check_robot(
     failed: list[int] = []
     messages: list[str] = []
     if every and T > 1:
-        traj = solve_trajectory(robot, example.poses, **opts)
-        failed = list(traj.failed)
-        messages = [f"{traj.status[t]}: {traj.messages[t]}" for t in failed]
+        # in chunks, keeping only the failures: memory stays bounded; each
+        # chunk takes the route that the whole motion would take
+        chunk = max(1, CHECK_CHUNK_CABLES // robot.num_cables)
+        if T > chunk:
+            opts["compiled"] = use_compiled(opts.get("compiled"), T, robot.num_cables)
+        for a in range(0, T, chunk):
+            traj = solve_trajectory(robot, example.poses[a : a + chunk], **opts)
+            failed += [a + t for t in traj.failed]
+            messages += [f"{traj.status[t]}: {traj.messages[t]}" for t in traj.failed]
     else:
         try:
             solve_problem(problem)

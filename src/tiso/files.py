@@ -265,12 +265,27 @@ def load(path: str | Path) -> Example:
 
 
 def _check_depth(doc: Any, r: _Reader) -> None:
-    """Refuse a document nested deeper than MAX_DEPTH (without recursing)."""
+    """Refuse a document nested deeper than MAX_DEPTH (without recursing:
+    level by level over the tables and arrays, skipping plain values)."""
+    level: list[Any] = [doc]
+    for _ in range(MAX_DEPTH + 1):
+        below: list[Any] = []
+        for obj in level:
+            items = obj.values() if type(obj) is dict else obj
+            below.extend(v for v in items if type(v) is dict or type(v) is list)
+        if not below:
+            return
+        level = below
+    raise r.fail(_TOO_DEEP, _deep_field(doc))
+
+
+def _deep_field(doc: Any) -> list[Any]:
+    """The field of a document nested too deeply: up to where the nesting of
+    bare arrays starts (found depth first, without recursing)."""
     stack: list[tuple[Any, tuple[Any, ...]]] = [(doc, ())]
     while stack:
         obj, path = stack.pop()
         if len(path) > MAX_DEPTH:
-            # the field: up to where the nesting of bare arrays starts
             cut = next(
                 (
                     i
@@ -279,11 +294,12 @@ def _check_depth(doc: Any, r: _Reader) -> None:
                 ),
                 MAX_DEPTH,
             )
-            raise r.fail(_TOO_DEEP, list(path[:cut]))
+            return list(path[:cut])
         if isinstance(obj, dict):
             stack.extend((v, (*path, k)) for k, v in obj.items())
         elif isinstance(obj, list):
             stack.extend((v, (*path, i)) for i, v in enumerate(obj))
+    return []  # pragma: no cover - only called for a document that is too deep
 
 
 def _validate(doc: dict[str, Any], r: _Reader) -> None:
@@ -299,6 +315,16 @@ def _validate(doc: dict[str, Any], r: _Reader) -> None:
             ["tiso"],
         )
     validator = jsonschema.Draft202012Validator(robot_schema())
+    motion = doc.get("motion")
+    if (
+        isinstance(motion, dict)
+        and isinstance(motion.get("poses"), list)
+        and motion["poses"]
+    ):
+        # explicit poses are checked as arrays by _motion (and, where they are
+        # not plain numbers, pose by pose, with located errors), not number by
+        # number here: 666,666 poses took minutes in the schema
+        doc = {**doc, "motion": {**motion, "poses": [{}]}}
     errors = sorted(
         validator.iter_errors(doc),
         key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))),
@@ -719,6 +745,40 @@ def _pose_array(r: _Reader, robot: Robot, raw: Any, where: Sequence[Any]) -> Flo
     return out
 
 
+def _pose_columns(robot: Robot, raw: Any) -> FloatArray | None:
+    """Explicit poses as one array, when every pose is a table of the same
+    bodies, each a list of pose_size plain finite numbers (no units, no
+    transforms); None otherwise (they are read pose by pose). Checked as
+    arrays: a column per body, its types in one pass, then numpy."""
+    import itertools
+
+    if not isinstance(raw, list) or not raw or not isinstance(raw[0], dict):
+        return None
+    keys = raw[0].keys()
+    if not keys or not all(type(p) is dict and p.keys() == keys for p in raw):
+        return None
+    names = [b.name for b in robot.bodies]
+    if not set(keys) <= set(names) or any(
+        b.name not in keys for b in robot.bodies if not b.anchored
+    ):
+        return None
+    out = np.zeros((len(raw), robot.num_bodies, robot.pose_size))
+    for key in keys:
+        column = [p[key] for p in raw]
+        if set(map(type, column)) != {list}:
+            return None
+        if not set(map(type, itertools.chain.from_iterable(column))) <= {int, float}:
+            return None  # bool, str (a unit), list (a transform), ...
+        try:
+            values = np.array(column, dtype=float)
+        except (ValueError, OverflowError):  # ragged, or an int too large
+            return None
+        if values.shape != (len(raw), robot.pose_size) or not np.isfinite(values).all():
+            return None
+        out[:, names.index(key)] = values
+    return out
+
+
 def _motion(
     r: _Reader, robot: Robot, raw: Mapping[str, Any]
 ) -> tuple[FloatArray, FloatArray | None]:
@@ -735,7 +795,10 @@ def _motion(
     if not kinds:
         return np.zeros((1, robot.num_bodies, robot.pose_size)), calibration
     if "poses" in raw:
-        poses = [
+        fast = _pose_columns(robot, raw["poses"])
+        if fast is not None:
+            return fast, calibration
+        poses = [  # units, transforms, or a mistake: pose by pose, located
             _pose_array(r, robot, p, [*where, "poses", t])
             for t, p in enumerate(raw["poses"])
         ]
