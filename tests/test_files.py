@@ -341,7 +341,7 @@ MALFORMED = [
             "nodes = [[-0.5, 0.0], [0.5, 0.0]]" + HERE,
         ),
         "bodies[1].nodes",
-        "not of type 'object'",
+        "expected a table",
     ),
     _case(
         "anchored-is-string",
@@ -739,7 +739,7 @@ MALFORMED = [
         "node-with-4-coordinates",
         sub(BASE, "right = [0.5, 0.0] }", "right = [0.5, 0.0, 0.0, 1.0] }" + HERE),
         "bodies[1].nodes.right",
-        "too long",
+        "expected at most 3 entries",
     ),
     _case(
         "node-with-4-coordinates-in-nodes-table",
@@ -751,13 +751,13 @@ MALFORMED = [
             + "\n",
         ),
         "bodies[1].nodes.right",
-        "too long",
+        "expected at most 3 entries",
     ),
     _case(
         "node-with-1-coordinate",
         sub(BASE, "right = [0.5, 0.0] }", "right = [0.5] }" + HERE),
         "bodies[1].nodes.right",
-        "too short",
+        "expected at least 2 entries",
     ),
     _case(
         "mixed-2d-3d-nodes-in-a-body",
@@ -852,6 +852,54 @@ MALFORMED = [
         ),
         ("supports.pinned", "supports.pinned[1]"),
         "twice",
+    ),
+    _case(
+        "cable-end-with-two-dots",
+        sub(BASE, 'from = "frame.a"', 'from = "frame.a.x"' + HERE),
+        "cables[0].from",
+        "expected 'body.node'",
+        "'frame.a.x'",
+    ),
+    _case(
+        "body-name-with-a-dot",
+        sub(BASE, 'name = "box"', 'name = "box.1"' + HERE),
+        "bodies[1].name",
+        "without a dot",
+        "'box.1'",
+    ),
+    _case(
+        "pinned-node-without-a-dot",
+        sub(BASE, "[solve]", '[supports]\npinned = ["boxleft"]' + HERE + "\n\n[solve]"),
+        "supports.pinned[0]",
+        "expected 'body.node'",
+    ),
+    _case(
+        "node-with-four-coordinates",
+        sub(BASE, "left = [-0.5, 0.0]", "left = [-0.5, 0.0, 1.0, 2.0]").replace(
+            "nodes = { left = [-0.5, 0.0, 1.0, 2.0], right = [0.5, 0.0] }",
+            "nodes = { left = [-0.5, 0.0, 1.0, 2.0], right = [0.5, 0.0] }" + HERE,
+        ),
+        "bodies[1].nodes.left",
+        "at most 3",
+    ),
+    _case(
+        "node-with-a-long-list",
+        sub(
+            BASE,
+            "left = [-0.5, 0.0]",
+            "left = [" + ", ".join(["0.5"] * 300) + "]",
+        ).replace(
+            "right = [0.5, 0.0] }",
+            "right = [0.5, 0.0] }" + HERE,
+        ),
+        "bodies[1].nodes.left",
+        "at most 3",
+    ),
+    _case(
+        "empty-body-name",
+        sub(BASE, 'name = "box"', 'name = ""' + HERE),
+        "bodies[1].name",
+        "empty",
     ),
     _case(
         "cable-set-negative-stiffness",
@@ -1027,7 +1075,7 @@ MALFORMED = [
             )
         ),
         "bodies[1].nodes",
-        "not of type 'object'",
+        "expected a table",
         suffix=".json",
     ),
     _case(
@@ -1080,6 +1128,9 @@ def test_malformed_file(tmp_path, text, suffix, field, contains):
     for part in contains:
         assert part in msg, msg
     assert "\n" not in msg
+    # what is expected, in words: never a raw schema pattern or a huge value
+    assert "^[" not in msg and "does not match" not in msg, msg
+    assert len(msg) < 400, msg
     if suffix == ".toml":
         lines = marked_lines(text)
         if lines:
@@ -1329,6 +1380,69 @@ def test_array_poses_still_locate_their_errors(tmp_path, bad, field, contains):
     with pytest.raises(tiso.FileError) as err:
         tiso.load(p)
     assert err.value.field == field and contains in str(err.value)
+
+
+@pytest.mark.parametrize("suffix", [".toml", ".json"])
+def test_a_byte_order_mark_is_read_past(tmp_path, suffix):
+    # editors on Windows write a UTF-8 byte-order mark at the start
+    text = BASE if suffix == ".toml" else as_json(BASE)
+    plain = tiso.load(write(tmp_path, text, suffix, name="plain"))
+    p = tmp_path / f"bom{suffix}"
+    p.write_bytes(b"\xef\xbb\xbf" + text.encode("utf-8"))
+    ex = tiso.load(p)
+    assert example_to_dict(ex) == {**example_to_dict(plain), "name": "hang"}
+    # and a mistake in it is still on its line
+    p.write_bytes(
+        b"\xef\xbb\xbf" + sub(BASE, 'to = "box.left"', 'to = "box.lft"', nth=0).encode()
+    )
+    if suffix == ".toml":
+        with pytest.raises(tiso.FileError) as err:
+            tiso.load(p)
+        assert err.value.line == BASE.splitlines().index('to = "box.left"') + 1
+
+
+def _far_node_robot() -> tiso.Robot:
+    frame = tiso.Body(
+        "frame",
+        {"a": (-1.0, 1.0), "b": (1.0, 1.0), "far": (1e13, 0.0)},
+        anchored=True,
+    )
+    bar = tiso.Body("bar", {"l": (-0.5, 0.0), "r": (0.5, 0.0)}, mass=2.0)
+    return tiso.Robot(
+        [frame, bar],
+        [
+            tiso.Cable("left", "frame.a", "bar.l"),
+            tiso.Cable("right", "frame.b", "bar.r"),
+            tiso.Cable("long", "frame.far", "bar.r"),
+        ],
+    )
+
+
+def test_a_far_node_does_not_make_other_cables_zero_length():
+    # lengths are compared with their own ends' coordinates, not with the
+    # spread of the whole robot (1e13 m here)
+    robot = _far_node_robot()
+    X = robot.node_coordinates([[0, 0, 0], [0, 0, 0]])
+    np.testing.assert_allclose(robot.check_cable_lengths(X)[:2], np.hypot(0.5, 1.0))
+    X[robot.node_names.index("bar.l")] = X[robot.node_names.index("frame.a")]
+    with pytest.raises(tiso.PoseError, match="'left' have zero length") as err:
+        robot.check_cable_lengths(X)
+    assert "'right'" not in str(err.value)
+
+
+@pytest.mark.xfail(
+    reason="solver layer (kernel.formulate, problem.check_formulation): the"
+    " zero-length test is relative to the robot's spread; reported in issue 15",
+    strict=False,
+)
+def test_a_far_node_does_not_make_the_solver_call_other_cables_zero_length():
+    robot = _far_node_robot()
+    try:
+        tiso.solve_inverse_statics(robot, [[0, 0, 0], [0, 0, 0]], objective="2-norm")
+    except tiso.PoseError as err:
+        assert "'left'" not in str(err) and "'right'" not in str(err)
+    except tiso.TensegrityError:
+        pass  # infeasible or badly scaled is an answer; zero length is not
 
 
 # --------------------------------------------------------------------------- round trips

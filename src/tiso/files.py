@@ -240,7 +240,7 @@ def load(path: str | Path) -> Example:
     p = Path(path)
     name = str(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark is no content
     except FileNotFoundError:
         raise FileError("no such file", path=name) from None
     except (OSError, UnicodeDecodeError) as err:
@@ -353,11 +353,60 @@ def _validate(doc: dict[str, Any], r: _Reader) -> None:
     elif err.validator == "required":
         msg = msg.replace("is a required property", "is missing")
     elif err.validator in ("oneOf", "anyOf"):
-        msg = f"{err.instance!r} is not valid here"
+        msg = f"{_short(err.instance)} is not valid here"
         desc = err.schema.get("description")
         if desc:
             msg += f" (expected {desc})"
+    else:
+        msg = _in_words(err) or msg
     raise r.fail(msg, where)
+
+
+#: what a pattern of the schema asks for, in words
+_PATTERN_WORDS = {
+    "^[^.]+\\.[^.]+$": "'body.node' (a body's name, a dot, one of its node names)",
+    "^[^.]+$": "a name without a dot (a dot joins a body's and a node's names)",
+}
+_TYPE_WORDS = {
+    "array": "a list",
+    "object": "a table",
+    "string": "a string",
+    "number": "a number",
+    "integer": "a whole number",
+    "boolean": "true or false",
+}
+
+
+def _short(value: Any) -> str:
+    """repr of a value from a file, cut short (a file's values can be huge)."""
+    import reprlib
+
+    short = reprlib.Repr()
+    short.maxstring, short.maxother, short.maxlist, short.maxdict = 60, 60, 6, 4
+    short.maxlevel = 3
+    return short.repr(value)
+
+
+def _in_words(err: Any) -> str:
+    """A schema error as what is expected and what was found ("" to keep
+    jsonschema's own message)."""
+    got, v = err.instance, err.validator_value
+    if err.validator == "pattern":
+        want = _PATTERN_WORDS.get(v) or err.schema.get("description") or "other text"
+        return f"expected {want}, got {_short(got)}"
+    if err.validator == "type":
+        kinds = v if isinstance(v, list) else [v]
+        want = " or ".join(str(_TYPE_WORDS.get(str(k), k)) for k in kinds)
+        return f"expected {want}, got {_short(got)}"
+    if err.validator in ("minItems", "maxItems") and isinstance(got, list):
+        bound = "at least" if err.validator == "minItems" else "at most"
+        return (
+            f"expected {bound} {v} entr{'y' if v == 1 else 'ies'}, got {len(got)}:"
+            f" {_short(got)}"
+        )
+    if err.validator in ("minLength", "minProperties") and v == 1:
+        return f"must not be empty, got {_short(got)}"
+    return ""
 
 
 def example_from_dict(

@@ -757,10 +757,15 @@ class Robot:
         return ell
 
     def check_cable_lengths(self, X: FloatArray) -> FloatArray:
-        """Cable lengths for node coordinates X; raise PoseError on a zero length."""
+        """Cable lengths for node coordinates X; raise PoseError on a zero length.
+
+        A length is zero when it is below rounding of its own ends'
+        coordinates (1e-12 of their size), so that a node far away does not
+        make the other cables' lengths "zero".
+        """
         ell = self.lengths_from_coordinates(X)
-        scale = max(float(np.abs(X - X.mean(axis=0)).max(initial=0.0)), 1e-300)
-        bad = np.flatnonzero(ell <= 1e-12 * scale)
+        ends = np.abs(X[self.cable_nodes]).max(axis=(1, 2), initial=0.0)
+        bad = np.flatnonzero(ell <= 1e-12 * np.maximum(ends, 1e-300))
         if bad.size:
             names = ", ".join(repr(self.cable_names[i]) for i in bad[:5])
             raise PoseError(
