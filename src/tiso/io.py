@@ -38,6 +38,7 @@ from .trajectory import TrajectorySolution
 __all__ = [
     "check_output_folder",
     "read_results",
+    "read_verification",
     "results_to_dict",
     "write_atomic",
     "write_atomic_with",
