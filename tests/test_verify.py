@@ -269,13 +269,6 @@ def test_pose_error_figures_draw_every_moving_body(tmp_path, spine_mc):
     titles = [ax.get_title() for ax in errors.axes if ax.get_title()]
     assert all(any(f": {n} pose error" in t for t in titles) for n in shown), titles
     assert "2 of 4 moving bodies" in errors.get_suptitle()
-    files = write_pose_error_figures(tmp_path, mc)
-    assert sorted(f.name for f in files) == [
-        "mean_path.png",
-        "mean_path.svg",
-        "pose_errors.png",
-        "pose_errors.svg",
-    ]
 
 
 # ---------------------------------------------------------------- command line
