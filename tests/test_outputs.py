@@ -133,6 +133,24 @@ def test_files_of_a_tiso_before_manifests_are_recognised(tmp_path):
     assert set(published(out).values()) == {1}
 
 
+def test_a_folder_of_a_tiso_before_manifests_is_drawn_again(tmp_path, capsys):
+    # figures of an earlier tiso (matplotlib's, beside tiso's results.json)
+    # are tiso's; a report.html without tiso's mark is not
+    out = tmp_path / "res"
+    assert main(["run", "spine2d-single", "--out", str(out), "--plot"]) == 0
+    (out / MANIFEST).unlink()
+    assert main(["run", "spine2d-single", "--out", str(out), "--plot"]) == 0
+    assert {"robot.png", "report.html", "results.json"} <= set(
+        read_manifest(out)["files"]
+    )
+    (out / MANIFEST).unlink()
+    (out / "report.html").write_text("<p>mine</p>", encoding="utf-8")
+    capsys.readouterr()
+    assert main(["run", "spine2d-single", "--out", str(out), "--plot"]) == 1
+    assert "'report.html'" in capsys.readouterr().err
+    assert (out / "report.html").read_text(encoding="utf-8") == "<p>mine</p>"
+
+
 # ----------------------------------------------------------------- kills
 @pytest.mark.parametrize("k", range(7))  # 6 text files, then the NPZ
 def test_killed_while_staging_leaves_the_old_run(old_run, monkeypatch, k):

@@ -405,7 +405,10 @@ class Publication:
 
         out = self.out
         _refuse_others(out, self.staged)
-        old = read_manifest(out) or {"files": {}}
+        manifest = read_manifest(out)
+        # a folder of a tiso before manifests: its matplotlib images are tiso's
+        legacy = manifest is None and _legacy_results(out)
+        old = manifest or {"files": {}}
         mode = 0o666 & ~_umask()
         new_files = {}
         for name, p in self.staged.items():
@@ -419,7 +422,7 @@ class Publication:
             if name in old["files"]:
                 if sha256_of(path) == old["files"][name]:
                     stale[name] = old["files"][name]
-            elif _marked(path, _MARKS):
+            elif _marked(path, _MARKS) or (legacy and _marked(path, _IMAGE_MARKS)):
                 stale[name] = sha256_of(path)  # tiso's, from before manifests
         # the old set's other files stay listed; a replaced one changed since
         # tiso wrote it is the user's now, and no longer listed
