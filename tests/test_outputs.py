@@ -226,6 +226,17 @@ def test_a_reader_is_told_when_a_file_changed_after_tiso_wrote_it(old_run):
         read_results(out)
 
 
+def test_a_manifest_may_not_reach_outside_its_folder(old_run, tmp_path):
+    out, new = old_run
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep", encoding="utf-8")
+    manifest = read_manifest(out)
+    manifest["stale"] = {"../victim.txt": atomic.sha256_of(victim)}
+    (out / MANIFEST).write_text(json.dumps(manifest), encoding="utf-8")
+    assert main(["solve", str(new), "--out", str(out)]) == 1
+    assert victim.read_text(encoding="utf-8") == "keep"
+
+
 _KILL = """
 import os, signal, sys
 import tiso._atomic as atomic

@@ -178,7 +178,24 @@ def read_manifest(out_dir: str | os.PathLike[str]) -> dict[str, Any] | None:
         raise ModelError(f"{str(path)!r} is not a manifest that this tiso reads")
     data.setdefault("pending", {})
     data.setdefault("stale", {})
+    # names of files in this folder only (a manifest must not reach elsewhere)
+    names = [*data["files"], *data["pending"], *data["stale"]]
+    staged = list(data["pending"].values())
+    if not all(_plain_name(n) for n in names) or not all(
+        _plain_name(s) and str(s).startswith(STAGE_PREFIX) for s in staged
+    ):
+        raise ModelError(f"{str(path)!r} names files outside its folder")
     return data
+
+
+def _plain_name(name: Any) -> bool:
+    return (
+        isinstance(name, str)
+        and name not in ("", ".", "..")
+        and Path(name).name == name
+        and "/" not in name
+        and "\\" not in name
+    )
 
 
 def resolve(out_dir: str | os.PathLike[str], name: str) -> Path:
