@@ -341,7 +341,7 @@ MALFORMED = [
             "nodes = [[-0.5, 0.0], [0.5, 0.0]]" + HERE,
         ),
         "bodies[1].nodes",
-        "not of type 'object'",
+        "expected a table",
     ),
     _case(
         "anchored-is-string",
@@ -739,7 +739,7 @@ MALFORMED = [
         "node-with-4-coordinates",
         sub(BASE, "right = [0.5, 0.0] }", "right = [0.5, 0.0, 0.0, 1.0] }" + HERE),
         "bodies[1].nodes.right",
-        "too long",
+        "expected at most 3 entries",
     ),
     _case(
         "node-with-4-coordinates-in-nodes-table",
@@ -751,13 +751,13 @@ MALFORMED = [
             + "\n",
         ),
         "bodies[1].nodes.right",
-        "too long",
+        "expected at most 3 entries",
     ),
     _case(
         "node-with-1-coordinate",
         sub(BASE, "right = [0.5, 0.0] }", "right = [0.5] }" + HERE),
         "bodies[1].nodes.right",
-        "too short",
+        "expected at least 2 entries",
     ),
     _case(
         "mixed-2d-3d-nodes-in-a-body",
@@ -852,6 +852,87 @@ MALFORMED = [
         ),
         ("supports.pinned", "supports.pinned[1]"),
         "twice",
+    ),
+    _case(
+        "cable-end-with-two-dots",
+        sub(BASE, 'from = "frame.a"', 'from = "frame.a.x"' + HERE),
+        "cables[0].from",
+        "expected 'body.node'",
+        "'frame.a.x'",
+    ),
+    _case(
+        "body-name-with-a-dot",
+        sub(BASE, 'name = "box"', 'name = "box.1"' + HERE),
+        "bodies[1].name",
+        "without a dot",
+        "'box.1'",
+    ),
+    _case(
+        "pinned-node-without-a-dot",
+        sub(BASE, "[solve]", '[supports]\npinned = ["boxleft"]' + HERE + "\n\n[solve]"),
+        "supports.pinned[0]",
+        "expected 'body.node'",
+    ),
+    _case(
+        "node-with-four-coordinates",
+        sub(BASE, "left = [-0.5, 0.0]", "left = [-0.5, 0.0, 1.0, 2.0]").replace(
+            "nodes = { left = [-0.5, 0.0, 1.0, 2.0], right = [0.5, 0.0] }",
+            "nodes = { left = [-0.5, 0.0, 1.0, 2.0], right = [0.5, 0.0] }" + HERE,
+        ),
+        "bodies[1].nodes.left",
+        "at most 3",
+    ),
+    _case(
+        "node-with-a-long-list",
+        sub(
+            BASE,
+            "left = [-0.5, 0.0]",
+            "left = [" + ", ".join(["0.5"] * 300) + "]",
+        ).replace(
+            "right = [0.5, 0.0] }",
+            "right = [0.5, 0.0] }" + HERE,
+        ),
+        "bodies[1].nodes.left",
+        "at most 3",
+    ),
+    _case(
+        "empty-body-name",
+        sub(BASE, 'name = "box"', 'name = ""' + HERE),
+        "bodies[1].name",
+        "empty",
+    ),
+    _case(
+        "cable-set-negative-stiffness",
+        sub(CHAIN, 'stiffness = "4.79 lbf/in"', 'stiffness = "-4.79 lbf/in"' + HERE),
+        "cable_sets[0].stiffness",
+        "stiffness must be finite and > 0",
+    ),
+    _case(
+        "cable-set-negative-min-force-density",
+        sub(
+            CHAIN,
+            'stiffness = "4.79 lbf/in"',
+            'stiffness = "4.79 lbf/in"\nmin_force_density = -1' + HERE,
+        ),
+        "cable_sets[0].min_force_density",
+        "min_force_density must be finite and ≥ 0",
+    ),
+    _case(
+        "cable-in-set-zero-max-tension",
+        sub(
+            CHAIN,
+            '{ name = "HT", from = "top", to = "top" }',
+            '{ name = "HT", from = "top", to = "top", max_tension = 0 }',
+            nth=None,
+        ).replace('to = "top" }]\n', 'to = "top" }]' + HERE + "\n"),
+        "cable_sets[0].cables[1].max_tension",
+        "max_tension must be finite and > 0",
+    ),
+    _case(
+        "cable-negative-stiffness",
+        sub(BASE, "stiffness = 1000.0", "stiffness = -1000.0" + HERE, nth=2),
+        "cables[2].stiffness",
+        "stiffness must be finite and > 0",
     ),
     _case(
         "negative-solve-min-force-density",
@@ -994,7 +1075,7 @@ MALFORMED = [
             )
         ),
         "bodies[1].nodes",
-        "not of type 'object'",
+        "expected a table",
         suffix=".json",
     ),
     _case(
@@ -1047,6 +1128,9 @@ def test_malformed_file(tmp_path, text, suffix, field, contains):
     for part in contains:
         assert part in msg, msg
     assert "\n" not in msg
+    # what is expected, in words: never a raw schema pattern or a huge value
+    assert "^[" not in msg and "does not match" not in msg, msg
+    assert len(msg) < 400, msg
     if suffix == ".toml":
         lines = marked_lines(text)
         if lines:
@@ -1184,6 +1268,183 @@ def test_known_crash_is_a_clean_error(tmp_path, text, suffix):
     _exercise(write(tmp_path, text, suffix))
 
 
+def _deep_toml(depth: int) -> str:
+    return sub(
+        BASE,
+        "nodes = { left = [-0.5, 0.0], right = [0.5, 0.0] }",
+        "nodes = { left = " + "[" * depth + "]" * depth + ", right = [0.5, 0.0] }",
+    )
+
+
+def _deep_json(depth: int) -> str:
+    doc = json.loads(as_json(BASE))
+    text = json.dumps(doc)
+    return text.replace('"left": [-0.5, 0.0]', '"left": ' + "[" * depth + "]" * depth)
+
+
+@pytest.mark.parametrize(
+    ("text", "suffix"),
+    [
+        (_deep_toml(3000), ".toml"),  # beyond the parser's recursion
+        (_deep_json(3000), ".json"),
+        (_deep_json(200), ".json"),  # parses, but no robot file is so deep
+        (_deep_toml(200), ".toml"),
+    ],
+    ids=["toml-3000", "json-3000", "json-200", "toml-200"],
+)
+@pytest.mark.parametrize("command", ["check", "solve"])
+def test_deeply_nested_file_is_one_clear_error(tmp_path, capsys, text, suffix, command):
+    p = write(tmp_path, text, suffix)
+    with pytest.raises(tiso.FileError, match="nested too deeply") as err:
+        tiso.load(p)
+    assert len(str(err.value)) < 300
+    assert main([command, str(p)]) == 1
+    captured = capsys.readouterr()
+    assert captured.err.count("\n") == 1 and "nested too deeply" in captured.err
+    assert "Traceback" not in captured.err and "RecursionError" not in captured.err
+
+
+def test_deeply_nested_dict_is_refused_where_it_is():
+    from tiso.files import example_from_dict
+
+    doc = tomllib.loads(BASE)
+    deep: list = []
+    for _ in range(100):
+        deep = [deep]
+    doc["bodies"][1]["nodes"]["left"] = deep
+    with pytest.raises(tiso.FileError, match="nested too deeply") as err:
+        example_from_dict(doc)
+    assert err.value.field == "bodies[1].nodes.left"
+
+
+def _many_poses(count: int, bad: str | None = None, at: int = -1) -> str:
+    """BASE with `count` explicit poses (the box swinging), one of them `bad`."""
+    head = BASE[: BASE.index("[[motion.poses]]")]
+    rows = []
+    for t in range(count):
+        pose = f"[{0.01 * np.sin(t):.6f}, {-0.001 * t:.6f}, {0.02 * np.cos(t):.6f}]"
+        rows.append(f"  {{ box = {bad if t == at and bad else pose} }},")
+    return head + "[motion]\nposes = [\n" + "\n".join(rows) + "\n]\n"
+
+
+def test_explicit_poses_are_validated_as_arrays(tmp_path, monkeypatch):
+    # 666,666 poses took 313 s to check, mostly validating every number of
+    # every pose one by one: poses are checked as arrays, so neither the
+    # schema nor the unit conversion sees them pose by pose
+    import jsonschema
+
+    import tiso.files as files
+
+    T = 3000
+    p = write(tmp_path, _many_poses(T))
+    seen, conversions = [], [0]
+    iter_errors = jsonschema.Draft202012Validator.iter_errors
+
+    def spy(self, instance, *a, **k):
+        if isinstance(instance, dict) and "tiso" in instance:  # the document
+            seen.append(len(instance.get("motion", {}).get("poses", [])))
+        return iter_errors(self, instance, *a, **k)
+
+    to_si = files.to_si
+
+    def counting(*a, **k):
+        conversions[0] += 1
+        return to_si(*a, **k)
+
+    monkeypatch.setattr(jsonschema.Draft202012Validator, "iter_errors", spy)
+    monkeypatch.setattr(files, "to_si", counting)
+    ex = tiso.load(p)
+    assert seen == [1]  # the schema saw one pose, for its shape
+    assert conversions[0] < 50  # the robot's numbers, none of the poses'
+    assert ex.poses.shape == (T, 2, 3)
+    doc = tomllib.loads(p.read_text())
+    expected = np.array([[[0, 0, 0], pose["box"]] for pose in doc["motion"]["poses"]])
+    np.testing.assert_array_equal(ex.poses, expected)
+
+
+@pytest.mark.parametrize(
+    ("bad", "field", "contains"),
+    [
+        ("[0.1, nan, 0.0]", "motion.poses[1234].box[1]", "must be finite"),
+        ('[0.1, "2 cm", true]', "motion.poses[1234].box[2]", "True"),
+        ("[0.1, 0.2]", "motion.poses[1234].box", "expected a list of 3"),
+        ('[0.1, "2 cm", "5 deg"]', None, None),  # units: read, pose by pose
+    ],
+)
+def test_array_poses_still_locate_their_errors(tmp_path, bad, field, contains):
+    p = write(tmp_path, _many_poses(2000, bad, at=1234))
+    if field is None:
+        ex = tiso.load(p)
+        assert ex.poses[1234, 1].tolist() == [0.1, 0.02, float(np.deg2rad(5))]
+        return
+    with pytest.raises(tiso.FileError) as err:
+        tiso.load(p)
+    assert err.value.field == field and contains in str(err.value)
+
+
+@pytest.mark.parametrize("suffix", [".toml", ".json"])
+def test_a_byte_order_mark_is_read_past(tmp_path, suffix):
+    # editors on Windows write a UTF-8 byte-order mark at the start
+    text = BASE if suffix == ".toml" else as_json(BASE)
+    plain = tiso.load(write(tmp_path, text, suffix, name="plain"))
+    p = tmp_path / f"bom{suffix}"
+    p.write_bytes(b"\xef\xbb\xbf" + text.encode("utf-8"))
+    ex = tiso.load(p)
+    assert example_to_dict(ex) == {**example_to_dict(plain), "name": "hang"}
+    # and a mistake in it is still on its line
+    p.write_bytes(
+        b"\xef\xbb\xbf" + sub(BASE, 'to = "box.left"', 'to = "box.lft"', nth=0).encode()
+    )
+    if suffix == ".toml":
+        with pytest.raises(tiso.FileError) as err:
+            tiso.load(p)
+        assert err.value.line == BASE.splitlines().index('to = "box.left"') + 1
+
+
+def _far_node_robot() -> tiso.Robot:
+    frame = tiso.Body(
+        "frame",
+        {"a": (-1.0, 1.0), "b": (1.0, 1.0), "far": (1e13, 0.0)},
+        anchored=True,
+    )
+    bar = tiso.Body("bar", {"l": (-0.5, 0.0), "r": (0.5, 0.0)}, mass=2.0)
+    return tiso.Robot(
+        [frame, bar],
+        [
+            tiso.Cable("left", "frame.a", "bar.l"),
+            tiso.Cable("right", "frame.b", "bar.r"),
+            tiso.Cable("long", "frame.far", "bar.r"),
+        ],
+    )
+
+
+def test_a_far_node_does_not_make_other_cables_zero_length():
+    # lengths are compared with their own ends' coordinates, not with the
+    # spread of the whole robot (1e13 m here)
+    robot = _far_node_robot()
+    X = robot.node_coordinates([[0, 0, 0], [0, 0, 0]])
+    np.testing.assert_allclose(robot.check_cable_lengths(X)[:2], np.hypot(0.5, 1.0))
+    X[robot.node_names.index("bar.l")] = X[robot.node_names.index("frame.a")]
+    with pytest.raises(tiso.PoseError, match="'left' have zero length") as err:
+        robot.check_cable_lengths(X)
+    assert "'right'" not in str(err.value)
+
+
+@pytest.mark.xfail(
+    reason="solver layer (kernel.formulate, problem.check_formulation): the"
+    " zero-length test is relative to the robot's spread; reported in issue 15",
+    strict=False,
+)
+def test_a_far_node_does_not_make_the_solver_call_other_cables_zero_length():
+    robot = _far_node_robot()
+    try:
+        tiso.solve_inverse_statics(robot, [[0, 0, 0], [0, 0, 0]], objective="2-norm")
+    except tiso.PoseError as err:
+        assert "'left'" not in str(err) and "'right'" not in str(err)
+    except tiso.TensegrityError:
+        pass  # infeasible or badly scaled is an answer; zero length is not
+
+
 # --------------------------------------------------------------------------- round trips
 @quiet
 @pytest.mark.parametrize("suffix", [".toml", ".json"])
@@ -1268,6 +1529,67 @@ def test_units_convert_to_si(tmp_path):
     traj = ex.solve()
     assert traj.success
     assert np.all(traj.tensions > 0)
+
+
+#: unit strings that made pint compute for minutes (9**9**9 has 370 million
+#: digits) or overflow: refused by tiso's own limits before pint sees them
+UNIT_BOMBS = [
+    ("9**9**9 kg", "power"),
+    ("9^9^9 kg", "power"),
+    ("2 ** 3 ** 4 kg", "power"),
+    ("2**-1000000 kg", "exponent"),
+    ("kg**1000000", "exponent"),
+    ("(kg**100)**100", "too large"),
+    ("((9**100)**100)**100 kg", "too large"),
+    ("1e999999 kg", "too large"),
+    ("1" * 300 + " kg", "long"),
+    ("(" * 60 + "1" + ")" * 60 + " kg", "long"),
+    ("2 kg ** (3 ** 4)", "exponent"),
+    ("2 kg @ 3", "cannot read"),
+]
+
+
+@pytest.mark.parametrize(("text", "why"), UNIT_BOMBS)
+def test_unit_strings_past_the_limits_are_refused_before_pint(text, why, monkeypatch):
+    import tiso.units as units
+
+    def no_pint():
+        raise AssertionError(f"pint was given {text!r}")
+
+    monkeypatch.setattr(units, "_registry", no_pint)
+    with pytest.raises(tiso.ModelError, match=why) as err:
+        units.to_si(text, "mass", "bodies[1].mass")
+    assert str(err.value).startswith("bodies[1].mass: ")
+    assert len(str(err.value)) < 300
+
+
+@pytest.mark.parametrize(
+    ("text", "kind", "expected"),
+    [
+        ("(1/2) kg", "mass", 0.5),
+        ("1/2 kg", "mass", 0.5),
+        ("9.81 m/s**2", "acceleration", 9.81),
+        ("9.81 m / s ^ 2", "acceleration", 9.81),
+        ("2 kg*m/m", "mass", 2.0),
+        ("1e3 g", "mass", 1.0),
+        ("10**3 g", "mass", 1.0),
+        ("1 (kg)", "mass", 1.0),
+        ("-4 in", "length", -0.1016),
+        ("4.79 lbf/in", "stiffness", float(Fraction("4.79") * LBF_PER_IN)),
+        ("1 kg m**2 / m**2", "mass", 1.0),
+    ],
+)
+def test_unit_strings_within_the_limits_still_read(text, kind, expected):
+    from tiso.units import to_si
+
+    assert to_si(text, kind, "x") == pytest.approx(expected, rel=1e-15)
+
+
+def test_unit_bomb_in_a_file_is_one_clear_error(tmp_path, capsys):
+    p = write(tmp_path, sub(BASE, "mass = 2.0", 'mass = "9**9**9 kg"'))
+    assert main(["check", str(p)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "bodies[1].mass" in err and "power" in err
 
 
 def test_lbf_per_inch_is_exact(tmp_path):
@@ -1618,6 +1940,71 @@ def test_cli_check_names_a_body_that_cannot_be_balanced(tmp_path, capsys):
     assert "tensions within the bounds exist at this pose: NO" in out
 
 
+#: BASE with a second pose far above the frame, where the cables would have to push
+UNREACHABLE_POSE_1 = sub(BASE, "box = [0.1, 0.0, 0.05]", "box = [0.0, 3.0, 0.0]")
+
+
+def test_cli_check_checks_every_pose(tmp_path, capsys):
+    # pose 0 holds and pose 1 does not: the check must look at every pose
+    p = write(tmp_path, UNREACHABLE_POSE_1)
+    assert main(["check", str(p)]) == 3
+    out = capsys.readouterr().out
+    assert "every pose" in out and "NO" in out
+    assert "1 of 2 poses" in out
+    line = next(line for line in out.splitlines() if line.strip().startswith("pose 1:"))
+    assert "infeasible" in line
+    assert "pose 0:" not in out
+    # one pose only, as asked
+    assert main(["check", str(p), "--pose", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "at this pose: yes" in out
+    assert main(["check", str(p), "--pose", "1"]) == 3
+    assert "at this pose: NO" in capsys.readouterr().out
+
+
+def test_check_robot_reports_the_failing_poses(tmp_path):
+    ex = tiso.load(write(tmp_path, UNREACHABLE_POSE_1))
+    report = tiso.check_robot(ex)
+    assert not report.holds
+    assert report.poses_checked == 2
+    assert list(report.failed_poses) == [1]
+    assert "minimum force density" in report.failed_messages[0]
+    assert report.message == report.failed_messages[0]
+    one = tiso.check_robot(ex, pose_index=0)
+    assert one.holds and one.poses_checked == 1 and one.failed_poses == ()
+    # a file whose every pose holds
+    report = tiso.check_robot(tiso.load(write(tmp_path, BASE)))
+    assert report.holds and report.poses_checked == 2
+    assert "at every pose (2): yes" in report.format()
+
+
+def test_check_robot_in_chunks_keeps_the_pose_numbers(tmp_path, monkeypatch):
+    import tiso.check
+
+    poses = "".join(
+        f"\n[[motion.poses]]\nbox = [0.0, {y}, 0.0]\n" for y in (0.0, 3.0, 0.0, 3.1)
+    )
+    ex = tiso.load(write(tmp_path, UNREACHABLE_POSE_1 + poses))
+    whole = tiso.check_robot(ex)
+    monkeypatch.setattr(tiso.check, "CHECK_CHUNK_CABLES", 8)  # two poses a chunk
+    chunked = tiso.check_robot(ex)
+    assert chunked.failed_poses == whole.failed_poses == (1, 3, 5)
+    assert chunked.failed_messages == whole.failed_messages
+
+
+def test_cli_check_lists_at_most_ten_failing_poses(tmp_path, capsys):
+    poses = "".join(
+        f"\n[[motion.poses]]\nbox = [0.0, {3.0 + 0.1 * t}, 0.0]\n" for t in range(12)
+    )
+    p = write(tmp_path, UNREACHABLE_POSE_1 + poses)
+    assert main(["check", str(p)]) == 3
+    out = capsys.readouterr().out
+    assert "13 of 14 poses" in out
+    listed = [line for line in out.splitlines() if line.strip().startswith("pose ")]
+    assert len([line for line in listed if ": infeasible" in line]) == 10
+    assert "and 3 more" in out
+
+
 def test_cli_check_pose_out_of_range(tmp_path, capsys):
     p = write(tmp_path, BASE)
     assert main(["check", str(p), "--pose", "7"]) == 1
@@ -1689,8 +2076,8 @@ def test_results_npz_failing_midway_leaves_nothing(tmp_path, capsys, monkeypatch
     assert "No space left on device" in capsys.readouterr().err
     assert not (out / "results.npz").exists()
     assert _leftovers(out) == []
-    # what was written before is whole
-    json.loads((out / "results.json").read_text())
+    # a run's files are published together: none of a run that failed
+    assert not (out / "results.json").exists()
 
 
 def test_results_npz_failing_keeps_the_old_file(tmp_path, capsys, monkeypatch):

@@ -129,6 +129,74 @@ def test_cable_colours_follow_the_tensions(name, request):
     assert cax.get_ylabel() == "tension (N)"
 
 
+def _colour_positions(lines, names, cmap):
+    """Where on `cmap` (0..1) each named cable's colour lies."""
+    lut = cmap(np.linspace(0, 1, cmap.N))
+    return np.array(
+        [
+            np.argmin(np.abs(lut - to_rgba(lines[n].get_color())).sum(axis=1))
+            for n in names
+        ]
+    ) / (cmap.N - 1)
+
+
+def test_plot_robot_takes_the_top_of_its_colour_scale(spine):
+    ex, traj = spine
+    top = 2.0 * float(np.nanmax(traj.tensions))
+    ax = plot_robot(ex.robot, traj.solutions[0], vmax=top)
+    cmap = matplotlib.colormaps["viridis"]
+    pos = _colour_positions(by_gid(ax.lines, "cable:"), ex.robot.cable_names, cmap)
+    np.testing.assert_allclose(pos, traj.tensions[0] / top, atol=1.5 / cmap.N)
+    (cax,) = colorbar_axes(ax.figure)
+    assert cax.get_ylim() == pytest.approx((0.0, top))
+    with pytest.raises(tiso.ModelError, match="vmax"):
+        plot_robot(ex.robot, traj.solutions[0], vmax=-1.0)
+
+
+@pytest.mark.parametrize("name", ["spine", "quadruped"])
+def test_robot_png_panels_share_one_colour_scale(name, request):
+    # robot.png: first and last pose; one colour means one tension in both
+    from tiso.plot import _robot_figure
+
+    ex, traj = request.getfixturevalue(name)
+    robot = ex.robot
+    fig = _robot_figure(robot, traj, title=ex.name)
+    panels = [a for a in fig.axes if a.get_label() != "<colorbar>"]
+    assert len(panels) == 2
+    (cax,) = colorbar_axes(fig)  # one colour bar, below the panels
+    top = float(np.nanmax(traj.tensions[[0, -1]]))
+    assert cax.get_xlim() == pytest.approx((0.0, top))
+    assert cax.get_xlabel() == "tension (N)"
+    cmap = matplotlib.colormaps["viridis"]
+    for ax, t in zip(panels, (0, traj.num_poses - 1), strict=True):
+        pos = _colour_positions(by_gid(ax.lines, "cable:"), robot.cable_names, cmap)
+        np.testing.assert_allclose(pos, traj.tensions[t] / top, atol=1.5 / cmap.N)
+
+
+def test_3d_axis_labels_clear_the_tick_labels(quadruped):
+    from tiso.plot import _robot_figure
+
+    ex, traj = quadruped
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = _robot_figure(ex.robot, traj, title=ex.name)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    for ax in fig.axes:
+        if ax.name != "3d":
+            continue
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+            label = axis.label.get_window_extent(renderer)
+            for tick in axis.get_major_ticks():
+                if tick.label1.get_visible() and tick.label1.get_text():
+                    box = tick.label1.get_window_extent(renderer)
+                    assert not box.overlaps(label), (
+                        axis.axis_name,
+                        tick.label1.get_text(),
+                    )
+
+
 def test_coordinates_and_tensions_draw_the_same_as_a_solution(spine):
     ex, traj = spine
     sol = traj.solutions[3]
@@ -247,6 +315,38 @@ def test_plot_robot_draws_into_the_given_axes(spine, quadruped):
     assert plt.get_fignums() == before
     ax3 = plt.figure().add_subplot(projection="3d")
     assert plot_robot(quadruped[0].robot, quadruped[1].solutions[0], ax=ax3) is ax3
+
+
+@pytest.mark.parametrize("name", ["spine", "quadruped"])
+def test_plot_robot_takes_a_pose(name, request):
+    # the first guess of a new user: the robot and a pose of its bodies
+    ex, _ = request.getfixturevalue(name)
+    robot, pose = ex.robot, ex.poses[-1]
+    ax = plot_robot(robot, pose)
+    X = robot.node_coordinates(pose)
+    cables = by_gid(ax.lines, "cable:")
+    for i, n in enumerate(robot.cable_names):
+        data = np.array(
+            cables[n].get_data_3d() if robot.dimension == 3 else cables[n].get_data()
+        )
+        j, k = robot.cable_nodes[i]
+        np.testing.assert_allclose(data.T[[0, -1]], X[[j, k]])
+        assert to_rgba(cables[n].get_color()) == to_rgba("tab:red")  # no tensions
+    # as a mapping of body name to pose too
+    named = {b.name: p for b, p in zip(robot.bodies, pose, strict=True)}
+    ax2 = plot_robot(robot, named)
+    for n in robot.cable_names:
+        np.testing.assert_allclose(
+            by_gid(ax2.lines, "cable:")[n].get_xydata(), cables[n].get_xydata()
+        )
+
+
+def test_plot_robot_says_what_it_takes(spine):
+    ex, _ = spine
+    with pytest.raises(tiso.ModelError) as err:
+        plot_robot(ex.robot, np.zeros((4, 3)))
+    msg = str(err.value)
+    assert "(20, 2)" in msg and "(5, 3)" in msg and "solution" in msg, msg
 
 
 def test_plot_robot_rejects_what_does_not_fit(spine, quadruped):
@@ -420,6 +520,24 @@ def test_animate_3d_and_failed_poses(quadruped, tmp_path):
         return int((a.max(axis=2) - a.min(axis=2) > 60).sum())
 
     assert coloured(frames[1]) < coloured(frames[0])
+
+
+def test_animation_titles_count_the_poses(tmp_path, monkeypatch):
+    # "pose 9 of 9" for 10 poses read as ten poses numbered from 1 with one lost
+    from matplotlib import animation
+
+    ex = tiso.load_example("spine2d-hardware")
+    traj = tiso.solve_trajectory(ex.robot, ex.poses[:3], **ex.options)
+    titles = []
+    grab = animation.PillowWriter.grab_frame
+
+    def spy(self, **kw):
+        titles.append(self.fig.axes[0].get_title())
+        return grab(self, **kw)
+
+    monkeypatch.setattr(animation.PillowWriter, "grab_frame", spy)
+    animate(ex.robot, traj, tmp_path / "a.gif")
+    assert titles == ["pose 0 of 3 (0–2)", "pose 1 of 3 (0–2)", "pose 2 of 3 (0–2)"]
 
 
 def test_animate_is_atomic(spine, tmp_path, monkeypatch):

@@ -106,9 +106,11 @@ def reports(solved, tmp_path_factory):
 # --------------------------------------------------------------- plain checks
 @pytest.mark.parametrize("name", ["spine2d-bending", "quadruped-bending"])
 def test_report_is_self_contained(reports, name):
+    from tiso.report import plotly_bundle
+
     ex, traj, path = reports[name]
     text = path.read_text(encoding="utf-8")
-    bundle = plotly.offline.get_plotlyjs()
+    bundle = plotly_bundle(ex.robot.dimension)
     assert text.count(bundle) == 1  # plotly.js inline, once for every plot
     page = _parse(text)
     scripts = [attrs for tag, attrs in page.tags if tag == "script"]
@@ -124,6 +126,41 @@ def test_report_is_self_contained(reports, name):
     # the page itself (everything but plotly.js's own source) names no URL at all
     for needle in ("http:", "https:", "//cdn", "@import", "url(", "mathjax.js", "tex-"):
         assert needle not in rest.lower(), needle
+
+
+#: the largest report of each example (MB), and of plotly.js in it: plotly.js
+#: was 4.8 MB of every report (5.0 to 5.3 MB) before issue 15
+REPORT_MB = {"spine2d-bending": (1.6, 1.25), "quadruped-bending": (2.4, 1.8)}
+
+
+@pytest.mark.parametrize("name", ["spine2d-bending", "quadruped-bending"])
+def test_report_is_small(reports, name):
+    # one minified plotly.js bundle of only the trace types the page draws
+    # (scatter in 2D; scatter and scatter3d in 3D), and numbers to 8 digits
+    from tiso.report import BUNDLED_PLOTLYJS_VERSION, plotly_bundle
+
+    ex, traj, path = reports[name]
+    page, js = REPORT_MB[name]
+    bundle = plotly_bundle(ex.robot.dimension)
+    assert len(bundle.encode()) < js * 1e6
+    assert path.stat().st_size < page * 1e6, path.stat().st_size
+    header = bundle[:200]
+    assert "plotly.js" in header and f"v{BUNDLED_PLOTLYJS_VERSION}" in header
+    assert len(plotly.offline.get_plotlyjs()) > 4e6  # what it was
+
+
+def test_plotly_bundle_is_plotlys_own_for_another_major_version(monkeypatch):
+    # figures made by a plotly whose plotly.js is of another major version get
+    # that plotly.js in full, not tiso's partial bundle
+    import functools
+
+    import tiso.report as report
+
+    monkeypatch.setattr(plotly.offline, "get_plotlyjs_version", lambda: "9.0.0")
+    monkeypatch.setattr(
+        report, "plotly_bundle", functools.lru_cache(report.plotly_bundle.__wrapped__)
+    )
+    assert report.plotly_bundle(2) == plotly.offline.get_plotlyjs()
 
 
 @pytest.mark.parametrize("name", ["spine2d-bending", "quadruped-bending"])
@@ -162,6 +199,170 @@ def test_summary_table_numbers(reports, name):
         np.nanmax(traj.equilibrium_residuals), rel=1e-3
     )
     assert _number(table["solve time"]) == pytest.approx(traj.solve_time, rel=1e-3)
+
+
+def test_redrawn_report_shows_the_saved_solve_and_setup_times(tmp_path, capsys):
+    # `tiso plot DIR` draws the report from results.json: the times are the run's
+    import json
+
+    from tiso.cli import main
+
+    out = tmp_path / "res"
+    assert main(["run", "spine2d-single", "--out", str(out)]) == 0
+    data = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    assert main(["plot", str(out)]) == 0
+    table = _parse((out / "report.html").read_text(encoding="utf-8")).summary
+    assert _number(table["solve time"]) == pytest.approx(data["solve_time"], rel=1e-3)
+    assert "per pose" in table["solve time"]
+    assert _number(table["setup time"]) == pytest.approx(data["setup_time"], rel=1e-3)
+    # results of a tiso that kept no times: said so, not "0 s"
+    for key in ("solve_time", "setup_time"):
+        del data[key]
+    (out / "results.json").write_text(json.dumps(data), encoding="utf-8")
+    (out / "tiso-manifest.json").unlink(missing_ok=True)  # the folder is edited
+    assert main(["plot", str(out)]) == 0
+    table = _parse((out / "report.html").read_text(encoding="utf-8")).summary
+    assert table["solve time"] == "not recorded"
+    assert table["setup time"] == "not recorded"
+
+
+def _png_markers(ax):
+    """gid -> (marker path vertices, face colour) of the node markers of a plot."""
+    out = {}
+    for c in ax.collections:
+        gid = c.get_gid() or ""
+        if gid in ("nodes", "anchored_nodes", "pinned_nodes"):
+            out[gid] = (c.get_paths()[0].vertices, tuple(c.get_facecolor()[0]))
+    return out
+
+
+@pytest.mark.parametrize(
+    "name", ["spine2d-bending", "quadruped-bending", "spine2d-bending-limited"]
+)
+def test_report_and_figures_speak_one_visual_language(solved, name):
+    # the same node markers and colours, and the same line style for a cable
+    # at a bound, in robot.png and in the report
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import to_hex
+    from matplotlib.markers import MarkerStyle
+
+    from tiso.plot import plot_robot
+    from tiso.report import _robot_figure
+
+    ex, traj = solved[name]
+    robot = ex.robot
+    t = next(t for t, s in enumerate(traj.status) if s == "optimal")
+    ax = plot_robot(robot, traj.solutions[t])
+    png = _png_markers(ax)
+    fig = _robot_figure(robot, traj)
+    nodes = next(tr for tr in fig.data if tr.name == "nodes")
+    anchored = ~robot.free_nodes
+    pinned = np.zeros(robot.num_nodes, dtype=bool)
+    pinned[robot.pinned_nodes] = True
+    plotly_of = {"s": "square", "D": "diamond", "o": "circle"}
+    kinds = (("anchored_nodes", anchored & ~pinned), ("pinned_nodes", pinned))
+    for gid, mask in kinds:
+        if not mask.any():
+            assert gid not in png
+            continue
+        verts, face = png[gid]
+
+        def path_of(m):
+            style = MarkerStyle(m)
+            return style.get_path().transformed(style.get_transform()).vertices
+
+        marker = next(
+            m
+            for m in plotly_of
+            if path_of(m).shape == verts.shape and np.allclose(path_of(m), verts)
+        )
+        for j in np.flatnonzero(mask):
+            assert nodes.marker.symbol[j] == plotly_of[marker]
+            assert nodes.marker.color[j] == to_hex(face)
+    free = ~anchored & ~pinned
+    assert {nodes.marker.color[j] for j in np.flatnonzero(free)} == {
+        to_hex(png["nodes"][1])
+    }
+    plt.close(ax.figure)
+    # cables: the figures' line style of each bound, pose by pose
+    dash_of = {"-": "solid", "--": "dash", ":": "dot", "-.": "dashdot"}
+    png_style = {
+        "": "-",
+        "min_force_density": "--",
+        "min_rest_length": ":",
+        "max_tension": "-.",
+    }
+    frames = {f.name: f for f in fig.frames}
+    for t in range(traj.num_poses):
+        cables = frames[f"pose {t}"].data[: robot.num_cables]
+        for i, tr in enumerate(cables):
+            if traj.status[t] == "optimal":
+                bound = traj.active_bounds[t][i]
+                assert tr.line.dash == dash_of[png_style[bound]], (t, i, bound)
+            else:  # grey and solid, as the animation draws an unsolved pose
+                assert tr.line.dash == "solid"
+                assert tr.line.color == "rgb(153, 153, 153)"
+
+
+@pytest.mark.parametrize(
+    "name", ["spine2d-bending", "quadruped-bending", "spine2d-bending-limited"]
+)
+def test_bounds_chart_shows_every_cable_at_every_pose(solved, name):
+    # as bounds.png: which bound each cable is at in each pose, failed poses apart
+    from tiso.plot import BOUND_CODES
+    from tiso.report import _bounds_figure
+
+    ex, traj = solved[name]
+    s, T = ex.robot.num_cables, traj.num_poses
+    fig = _bounds_figure(ex.robot, traj)
+    seen = np.full((s, T), -1)
+    for tr in fig.data:
+        code = tr.meta["code"]
+        xs, ys = list(tr.x), list(tr.y)
+        for k in range(0, len(xs), 3):  # segments: start, end, gap
+            assert xs[k + 2] is None and ys[k] == ys[k + 1]
+            lo, hi = xs[k] + 0.5, xs[k + 1] - 0.5
+            for p in range(int(round(lo)), int(round(hi)) + 1):
+                assert seen[int(ys[k]), p] == -1  # each cell once
+                seen[int(ys[k]), p] = code
+    want = np.array(
+        [
+            [
+                4 if t in traj.failed else BOUND_CODES[traj.active_bounds[t][i]]
+                for t in range(T)
+            ]
+            for i in range(s)
+        ]
+    )
+    np.testing.assert_array_equal(seen, want)
+    assert list(fig.layout.yaxis.ticktext) == list(ex.robot.cable_names)
+
+
+def test_report_has_a_bounds_chart_and_a_verification_section(tmp_path, solved):
+    ex = tiso.load_example("spine2d-hardware")
+    traj = tiso.solve_trajectory(ex.robot, ex.poses[:4], **ex.options)
+    path = write_report(tmp_path / "r.html", ex.robot, traj)
+    text = path.read_text(encoding="utf-8")
+    assert 'id="tiso-bounds"' in text
+    # not verified: the report says how to verify
+    assert 'id="tiso-verification"' in text and "tiso verify" in text
+    from tiso.verify import verification_data
+
+    report = tiso.verify_solution(ex.robot, ex.poses[:4], traj)
+    mc = tiso.monte_carlo(ex.robot, ex.poses[:4], traj, offset=5e-4, samples=2)
+    data = verification_data(report, mc)
+    path = write_report(tmp_path / "v.html", ex.robot, traj, verification=data)
+    text = path.read_text(encoding="utf-8")
+    assert "4/4 poses held" in text
+    assert 'id="tiso-verification-errors"' in text  # the largest error per pose
+    assert 'id="tiso-monte-carlo"' in text and "2 runs" in text
+    assert 'id="tiso-verification-table"' not in text  # every pose held
+    # a pose that did not hold is listed with why
+    data["poses"][2].update(held=False, message="unstable <here>", slack_cables=["HB"])
+    path = write_report(tmp_path / "w.html", ex.robot, traj, verification=data)
+    text = path.read_text(encoding="utf-8")
+    assert "3/4 poses held" in text and 'id="tiso-verification-table"' in text
+    assert "<td>2</td><td>NO</td>" in text and "unstable &lt;here&gt;" in text
 
 
 def test_failed_poses_are_listed_with_their_messages(reports):

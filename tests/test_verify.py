@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -229,6 +230,47 @@ def test_pictures(tmp_path, hardware):
     assert all(f.stat().st_size > 1000 for f in files)
 
 
+@pytest.fixture(scope="module")
+def spine_mc():
+    """A small Monte Carlo of the bending spine: four moving vertebrae."""
+    ex = tiso.load_example("spine2d-bending")
+    traj = ex.solve()
+    return tiso.monte_carlo(
+        ex.robot, ex.poses[:2], traj.rest_lengths[:2], offset=5e-4, samples=2
+    )
+
+
+def test_pose_error_figures_draw_every_moving_body(tmp_path, spine_mc):
+    from tiso.verify import _pose_error_figures
+
+    mc = spine_mc
+    moving = [mc.body_names[k] for k in mc.free_bodies]
+    assert len(moving) == 4
+    errors, paths = _pose_error_figures(mc)
+    titles = [ax.get_title() for ax in errors.axes if ax.get_title()]
+    for name in moving:
+        assert sum(f": {name} pose error" in t for t in titles) == 1, titles
+    assert len(errors.axes) == 3 * len(moving)  # x, y, angle for each body
+    panels = [ax.get_title() for ax in paths.axes if ax.has_data()]
+    assert sorted(panels) == sorted(f"{mc.robot_name}: path of {n}" for n in moving)
+    # each column is that body's errors
+    k = mc.free_bodies[2]
+    column = [ax for ax in errors.axes if moving[2] in ax.get_title()][0]
+    np.testing.assert_allclose(
+        column.lines[0].get_ydata(), mc.error_mean[:, k, 0] * 1e3
+    )
+    # one body when asked for, and the worst ones when there are many
+    errors, paths = _pose_error_figures(mc, "v3")
+    assert len(errors.axes) == 3
+    errors, paths = _pose_error_figures(mc, max_bodies=2)
+    assert len(errors.axes) == 6
+    worst = np.argsort(-np.nanmax(mc.translation_mean[:, list(mc.free_bodies)], axis=0))
+    shown = [moving[i] for i in sorted(worst[:2])]
+    titles = [ax.get_title() for ax in errors.axes if ax.get_title()]
+    assert all(any(f": {n} pose error" in t for t in titles) for n in shown), titles
+    assert "2 of 4 moving bodies" in errors.get_suptitle()
+
+
 # ---------------------------------------------------------------- command line
 def test_cli_verify_example(capsys):
     assert main(["verify", "spine2d-single"]) == 0
@@ -267,6 +309,53 @@ def test_cli_verify_results_folder(tmp_path, capsys):
     assert main(["verify", str(out), "--pose", "99"]) == 1
 
 
+def test_cli_verify_plot_adds_its_section_to_the_report(tmp_path, capsys):
+    # `tiso verify DIR --plot` keeps its outcome in the folder: the report shows
+    # it, and so does the report that `tiso plot DIR` redraws
+    out = tmp_path / "res"
+    assert (
+        main(
+            [
+                "solve",
+                str(_examples() / "spine2d-hardware.toml"),
+                "--pose",
+                "3",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert main(["verify", str(out), "--plot"]) == 0
+    data = json.loads((out / "verification.json").read_text())
+    assert data["poses"][0]["index"] == 3 and data["poses"][0]["held"]
+    assert data["monte_carlo"] is None
+    text = (out / "report.html").read_text(encoding="utf-8")
+    assert "1/1 pose held" in text
+    assert not (out / "pose_errors.png").exists()  # no Monte Carlo, no figure
+    assert main(["plot", str(out)]) == 0
+    assert "1/1 pose held" in (out / "report.html").read_text(encoding="utf-8")
+    # new results: the verification of the old ones is gone
+    assert (
+        main(
+            [
+                "solve",
+                str(_examples() / "spine2d-hardware.toml"),
+                "--pose",
+                "4",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert not (out / "verification.json").exists()
+
+
+def _examples():
+    return Path(__file__).resolve().parents[1] / "examples"
+
+
 def test_cli_verify_needs_stiffness_and_takes_it(capsys):
     assert main(["verify", "quadruped-lattice"]) == 1
     assert "--stiffness" in capsys.readouterr().err
@@ -284,11 +373,49 @@ def test_cli_verify_exits_3_when_a_pose_does_not_hold(tmp_path, capsys):
 
 def test_cli_verify_user_errors(tmp_path, capsys):
     assert main(["verify", "spine2d-single", "--noise", "speed=1"]) == 1
-    assert main(["verify", "spine2d-single", "--plot"]) == 1
+    assert main(["verify", "spine2d-single", "--plot"]) == 1  # no folder to write
     assert main(["verify", "spine2d-single", "--pose", "3"]) == 1
     assert main(["verify", str(tmp_path)]) == 1  # no results.json
     err = capsys.readouterr().err
     assert err.count("tiso: error:") == 4
+
+
+def test_cli_export_mujoco_from_a_results_folder(tmp_path, capsys):
+    # verify takes a results folder; so does export-mujoco: the saved solution
+    pytest.importorskip("tiso.mjcf")
+    res = tmp_path / "res"
+    assert main(["run", "spine2d-hardware", "--out", str(res)]) == 0
+    from_file, from_dir = tmp_path / "a.xml", tmp_path / "b.xml"
+    assert (
+        main(["export-mujoco", "spine2d-hardware", "--pose", "3", "-o", str(from_file)])
+        == 0
+    )
+    assert main(["export-mujoco", str(res), "--pose", "3", "-o", str(from_dir)]) == 0
+    assert "pose 3" in capsys.readouterr().out
+    assert from_dir.read_text() == from_file.read_text()
+    # a folder of one pose: that pose by default, and no other
+    one = tmp_path / "one"
+    rig = Path(__file__).resolve().parents[1] / "examples" / "spine2d-hardware.toml"
+    assert main(["solve", str(rig), "--pose", "7", "--out", str(one)]) == 0
+    assert main(["export-mujoco", str(one), "-o", str(tmp_path / "c.xml")]) == 0
+    assert "pose 7" in capsys.readouterr().out
+    assert (
+        main(["export-mujoco", str(one), "--pose", "2", "-o", str(tmp_path / "d.xml")])
+        == 1
+    )
+    assert "--pose 2 is not in" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["verify", "export-mujoco"])
+def test_cli_says_no_such_file_folder_or_example(tmp_path, capsys, command):
+    argv = [command, str(tmp_path / "nosuchdir")] + (
+        ["-o", str(tmp_path / "x.xml")] if command == "export-mujoco" else []
+    )
+    assert main(argv) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0
+    assert f"no such file, folder or example: '{tmp_path / 'nosuchdir'}'" in err, err
+    assert "unknown example" not in err
 
 
 def test_cli_export_mujoco(tmp_path, capsys):

@@ -3,11 +3,12 @@
     tiso examples                      list the built-in examples
     tiso run NAME|FILE --out DIR       solve one, print a summary, write results
     tiso solve FILE [--pose K] [--out DIR]
-    tiso check FILE [--pose K]         validate a robot file and report on it
+    tiso check FILE [--pose K]         validate a robot file, report on it and
+                                       check that every pose can be held
     tiso plot DIR                      redraw figures and report.html from saved results
     tiso verify DIR|FILE [--engine statics|mujoco] [--noise NAME=SIZE ...]
                                        check that the rest lengths hold every pose
-    tiso export-mujoco FILE --pose K -o robot.xml
+    tiso export-mujoco DIR|FILE --pose K -o robot.xml
                                        the robot in one pose as a MuJoCo model
     tiso schema                        print the JSON Schema of robot files
 
@@ -20,6 +21,7 @@ hold.
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
 import os
 import sys
@@ -82,16 +84,28 @@ def _binding_summary(ex: Example, traj: TrajectorySolution) -> list[str]:
     return lines or ["  no bound is binding"]
 
 
-def _load_target(target: str) -> Example:
-    """A built-in example by name, or a robot file by path."""
+def _load_target(target: str, *, folders: bool = False) -> Example:
+    """A built-in example by name, or a robot file by path (`folders`: the
+    command also takes a results folder, which the caller handles)."""
     path = Path(target)
     if target.lower() in EXAMPLE_NAMES and path.suffix == "":
         return load_example(
             target
         )  # a built-in name wins over a stray file of that name
+    if path.is_dir():
+        raise ModelError(
+            f"{target!r} is a folder: give a robot file (.toml or .json) or an example"
+        )
     if path.suffix.lower() in (".toml", ".json") or path.exists():
         return load(path)
-    return load_example(target)
+    what = "file, folder or example" if folders else "file or example"
+    close = difflib.get_close_matches(target.lower(), EXAMPLE_NAMES, n=1)
+    hint = (
+        f"; did you mean {close[0]!r}?"
+        if close
+        else f" (the examples: {', '.join(EXAMPLE_NAMES)})"
+    )
+    raise ModelError(f"no such {what}: {target!r}{hint}")
 
 
 def _per_pose(seconds: float) -> str:
@@ -110,6 +124,17 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
                 f"--pose must be in 0..{ex.num_poses - 1}, got {pose_index}"
             )
         poses = ex.poses[pose_index : pose_index + 1]
+    if out is not None:  # refuse, before solving, to write over a file of the user's
+        from ._atomic import check_free
+        from .io import result_file_names
+
+        cal = ex.calibration_pose is not None
+        names = result_file_names(ex.robot, retractions=cal)
+        if getattr(args, "plot", False):
+            from .plot import figure_file_names
+
+            names += figure_file_names(ex.robot, len(poses), retractions=cal)
+        check_free(out, names)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
         traj = solve_trajectory(
@@ -194,12 +219,6 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
                 f"  {name:<12} {traj.tensions[0, i]:>12.6g} {traj.force_densities[0, i]:>12.6g}"
                 f" {'' if np.isnan(u) else f'{u:.6g}':>10}  {traj.active_bounds[0][i]}"
             )
-    if out is not None and not getattr(args, "plot", False):
-        from .io import FIGURE_FILES, remove_stale_outputs
-
-        remove_stale_outputs(
-            out, [], FIGURE_FILES
-        )  # an earlier run's figures are stale
     if out is not None and getattr(args, "plot", False):
         from .plot import write_figures
 
@@ -258,10 +277,17 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from .io import read_results
-    from .plot import write_figures
+    from ._atomic import check_free
+    from .io import read_results, read_verification
+    from .plot import figure_file_names, write_figures
 
     ex, traj, retractions = read_results(args.dir)
+    check_free(
+        args.dir,
+        figure_file_names(
+            ex.robot, traj.num_poses, retractions=retractions is not None
+        ),
+    )
     files = write_figures(
         args.dir,
         ex.robot,
@@ -270,6 +296,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         calibration_lengths=ex.calibration_lengths if retractions is not None else None,
         title=ex.name,
         summary=ex.summary,
+        verification=read_verification(args.dir),
     )
     print(f"{ex.name}: wrote {', '.join(str(f) for f in files)}")
     return 0
@@ -286,40 +313,49 @@ def _stiffness_arg(args: argparse.Namespace) -> float | None:
     return k
 
 
+def _results_folder(
+    target: Path, pose_index: int | None
+) -> tuple[Example, np.ndarray, Any, list[int]]:
+    """The robot, poses, saved solution and pose indices of a results folder
+    (only pose `pose_index` when given)."""
+    from types import SimpleNamespace
+
+    from .io import read_results, read_results_data
+
+    ex, saved, _ = read_results(target)
+    traj: Any = saved
+    data = read_results_data(target)
+    poses = np.asarray(data.get("poses", ex.poses), dtype=float)
+    indices = list(data.get("pose_indices", range(traj.num_poses)))
+    if poses.shape[0] != traj.num_poses or len(indices) != traj.num_poses:
+        raise ModelError(f"{str(target)!r}: its poses and results do not match")
+    if pose_index is not None:
+        if pose_index not in indices:
+            raise ModelError(
+                f"--pose {pose_index} is not in {str(target)!r} (it has poses"
+                f" {indices[0]}..{indices[-1]})"
+            )
+        t = indices.index(pose_index)
+        traj = SimpleNamespace(
+            tensions=traj.tensions[t : t + 1],
+            cable_lengths=traj.cable_lengths[t : t + 1],
+            status=traj.status[t : t + 1],
+            messages=traj.messages[t : t + 1],
+        )
+        poses, indices = poses[t : t + 1], [pose_index]
+    return ex, poses, traj, indices
+
+
 def _verify_inputs(
     args: argparse.Namespace,
 ) -> tuple[Example, np.ndarray, Any, list[int], Path | None]:
     """The robot, poses, solution, pose indices and results folder to verify."""
-    from types import SimpleNamespace
-
     target = Path(args.target)
     pose_index = args.pose
     if target.is_dir():
-        from .io import read_results
-
-        ex, saved, _ = read_results(target)
-        traj: Any = saved
-        data = json.loads((target / "results.json").read_text(encoding="utf-8"))
-        poses = np.asarray(data.get("poses", ex.poses), dtype=float)
-        indices = list(data.get("pose_indices", range(traj.num_poses)))
-        if poses.shape[0] != traj.num_poses or len(indices) != traj.num_poses:
-            raise ModelError(f"{str(target)!r}: its poses and results do not match")
-        if pose_index is not None:
-            if pose_index not in indices:
-                raise ModelError(
-                    f"--pose {pose_index} is not in {str(target)!r} (it has poses"
-                    f" {indices[0]}..{indices[-1]})"
-                )
-            t = indices.index(pose_index)
-            traj = SimpleNamespace(
-                tensions=traj.tensions[t : t + 1],
-                cable_lengths=traj.cable_lengths[t : t + 1],
-                status=traj.status[t : t + 1],
-                messages=traj.messages[t : t + 1],
-            )
-            poses, indices = poses[t : t + 1], [pose_index]
+        ex, poses, traj, indices = _results_folder(target, pose_index)
         return ex, poses, traj, indices, target
-    ex = _load_target(args.target)
+    ex = _load_target(args.target, folders=True)
     poses = np.asarray(ex.poses, dtype=float)
     indices = list(range(ex.num_poses))
     if pose_index is not None:
@@ -342,14 +378,24 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     noise = parse_noise(args.noise)
     if args.samples < 1:
         raise ModelError(f"--samples must be at least 1, got {args.samples}")
-    if args.plot and not noise:
-        raise ModelError("--plot draws the Monte Carlo errors: give --noise too")
     stiffness = _stiffness_arg(args)
     ex, poses, traj, indices, folder = _verify_inputs(args)
     out = args.out if args.out else folder
     if args.plot and out is None:
         raise ModelError("--plot needs --out DIR (the folder for the figures)")
     out_dir = check_output_folder(out) if args.plot and out is not None else None
+    if out_dir is not None:
+        from ._atomic import check_free
+
+        mc_files = [
+            "pose_errors.png",
+            "pose_errors.svg",
+            "mean_path.png",
+            "mean_path.svg",
+        ]
+        check_free(
+            out_dir, ["verification.json", "report.html"] + (mc_files if noise else [])
+        )
     report = verify_solution(
         ex.robot,
         poses,
@@ -361,6 +407,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     print(f"{ex.name}: {ex.summary}" if ex.summary else ex.name)
     print(report.table())
     print(report.summary())
+    mc = None
     if noise:
         mc = monte_carlo(
             ex.robot,
@@ -376,12 +423,45 @@ def _cmd_verify(args: argparse.Namespace) -> int:
             pose_indices=indices,
         )
         print(mc.summary())
-        if out_dir is not None:
-            from .verify import write_pose_error_figures
-
-            files = write_pose_error_figures(out_dir, mc)
-            print(f"  wrote {', '.join(str(f) for f in files)}")
+    if out_dir is not None:
+        files = _write_verification(out_dir, ex, traj, folder, report, mc)
+        print(f"  wrote {', '.join(str(f) for f in files)}")
     return 0 if report.held else EXIT_POSES_FAILED
+
+
+def _write_verification(
+    out: Path, ex: Example, traj: Any, folder: Path | None, report: Any, mc: Any
+) -> list[Path]:
+    """verification.json, the Monte Carlo's figures and the report with its
+    verification section (of the results folder's whole run, when verifying one)."""
+    from ._atomic import Publication
+    from .io import VERIFY_FILES, verification_text
+    from .report import write_report
+    from .verify import stage_pose_error_figures, verification_data
+
+    data = verification_data(report, mc)
+    if folder is not None:
+        from .io import read_results
+
+        ex, traj, retractions = read_results(folder)
+    else:
+        cal = ex.calibration_lengths
+        retractions = None if cal is None else traj.retractions(cal)
+    # one set: an earlier Monte Carlo's figures go when this one has none
+    with Publication(out, replaces=VERIFY_FILES) as pub:
+        pub.write_text("verification.json", verification_text(data))
+        if mc is not None:
+            stage_pose_error_figures(pub, mc)
+        write_report(
+            pub.path("report.html"),
+            ex.robot,
+            traj,
+            title=ex.name,
+            retractions=retractions,
+            summary=ex.summary,
+            verification=data,
+        )
+    return pub.files
 
 
 def _cmd_export_mujoco(args: argparse.Namespace) -> int:
@@ -394,19 +474,33 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
         raise ModelError(
             f"MuJoCo export is not available ({err}); install tiso[mujoco]"
         ) from None
-    ex = _load_target(args.file)
-    if not 0 <= args.pose < ex.num_poses:
-        raise ModelError(f"--pose must be in 0..{ex.num_poses - 1}, got {args.pose}")
-    kappa = check_stiffness(ex.robot, _stiffness_arg(args))
-    pose = ex.poses[args.pose]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
-        sol = solve_inverse_statics(
-            ex.robot, pose, **{**ex.options, "solver": args.solver}
-        )
-    u = sol.cable_lengths - sol.tensions / kappa
+    if Path(args.file).is_dir():  # a results folder: its saved solution
+        ex, poses, saved, indices = _results_folder(Path(args.file), args.pose)
+        k, t = indices[0], 0
+        if saved.status[t] != "optimal":
+            raise ModelError(
+                f"pose {k} of {args.file!r} was not solved ({saved.status[t]}:"
+                f" {saved.messages[t]})"
+            )
+        kappa = check_stiffness(ex.robot, _stiffness_arg(args))
+        pose = poses[t]
+        tensions, lengths = saved.tensions[t], saved.cable_lengths[t]
+    else:
+        ex = _load_target(args.file, folders=True)
+        k = 0 if args.pose is None else args.pose
+        if not 0 <= k < ex.num_poses:
+            raise ModelError(f"--pose must be in 0..{ex.num_poses - 1}, got {k}")
+        kappa = check_stiffness(ex.robot, _stiffness_arg(args))
+        pose = ex.poses[k]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
+            sol = solve_inverse_statics(
+                ex.robot, pose, **{**ex.options, "solver": args.solver}
+            )
+        tensions, lengths = sol.tensions, sol.cable_lengths
+    u = lengths - tensions / kappa
     path = mjcf.write_mjcf(ex.robot, pose, u, args.out, stiffness=kappa)
-    print(f"{ex.name}: pose {args.pose} with its rest lengths; wrote {path}")
+    print(f"{ex.name}: pose {k} with its rest lengths; wrote {path}")
     return 0
 
 
@@ -467,10 +561,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     output_args(p)
     p.set_defaults(func=_cmd_solve)
-    p = sub.add_parser("check", help="validate a robot file and report on the model")
+    p = sub.add_parser(
+        "check",
+        help="validate a robot file, report on the model and check that every pose can be held",
+    )
     p.add_argument("file", help="robot file (.toml or .json), or an example name")
     p.add_argument(
-        "--pose", type=int, default=0, metavar="K", help="pose to check (default 0)"
+        "--pose",
+        type=int,
+        metavar="K",
+        help="check only pose K (default: every pose; the rows are analysed at pose 0)",
     )
     p.set_defaults(func=_cmd_check)
     p = sub.add_parser(
@@ -516,7 +616,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--plot",
         action="store_true",
-        help="write the Monte Carlo's pose_errors and mean_path figures (PNG, SVG)",
+        help="write verification.json and report.html with a verification section,"
+        " and with --noise the Monte Carlo's pose_errors and mean_path (PNG, SVG)",
     )
     p.add_argument(
         "--out",
@@ -530,9 +631,17 @@ def build_parser() -> argparse.ArgumentParser:
         "export-mujoco",
         help="write the robot in one pose, with its solved rest lengths, as MuJoCo MJCF",
     )
-    p.add_argument("file", help="robot file (.toml or .json), or an example name")
     p.add_argument(
-        "--pose", type=int, default=0, metavar="K", help="pose to export (default 0)"
+        "file",
+        metavar="DIR|FILE",
+        help="a results folder of `tiso run`/`tiso solve --out` (its saved solution),"
+        " or a robot file or example name (solved first)",
+    )
+    p.add_argument(
+        "--pose",
+        type=int,
+        metavar="K",
+        help="pose to export (default: the first, 0 for a file)",
     )
     p.add_argument(
         "--out", "-o", required=True, metavar="FILE", help="the MJCF file (.xml)"
@@ -563,6 +672,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except RecursionError:  # a guard: inputs nested too deeply for Python
+        if args.debug:
+            raise
+        print("tiso: error: the input is nested too deeply to read", file=sys.stderr)
+        return EXIT_ERROR
     except (TensegrityError, OSError) as err:
         if args.debug:
             raise

@@ -32,7 +32,7 @@ from . import generators
 from ._atomic import write_atomic
 from ._typing import FloatArray
 from .exceptions import ModelError
-from .model import Body, Cable, Robot
+from .model import Body, Cable, Robot, _check_optional_positive
 from .robots import Example
 from .rotations import check_rotation_matrix, pose_from_transform
 from .units import to_si
@@ -49,6 +49,10 @@ __all__ = [
 FORMAT_VERSION = 1
 #: the most poses a file may ask for (a guard against typos like 1e9 steps)
 MAX_POSES = 1_000_000
+#: the deepest nesting of tables and arrays a robot file may have (the format
+#: itself needs 7: motion.poses[t].body[row][column])
+MAX_DEPTH = 32
+_TOO_DEEP = f"nested too deeply (a robot file has at most {MAX_DEPTH} levels of tables and arrays)"
 
 
 class FileError(ModelError):
@@ -236,7 +240,7 @@ def load(path: str | Path) -> Example:
     p = Path(path)
     name = str(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark is no content
     except FileNotFoundError:
         raise FileError("no such file", path=name) from None
     except (OSError, UnicodeDecodeError) as err:
@@ -244,6 +248,8 @@ def load(path: str | Path) -> Example:
     toml = p.suffix.lower() != ".json"
     try:
         doc = tomllib.loads(text) if toml else json.loads(text)
+    except RecursionError:  # the parsers recurse once per level
+        raise FileError(_TOO_DEEP, path=name) from None
     except tomllib.TOMLDecodeError as err:
         m = re.search(r"line (\d+)", str(err))
         raise FileError(
@@ -256,6 +262,44 @@ def load(path: str | Path) -> Example:
     if not isinstance(doc, dict):
         raise FileError("the file must hold a table/object at the top", path=name)
     return example_from_dict(doc, path=name, text=text, toml=toml)
+
+
+def _check_depth(doc: Any, r: _Reader) -> None:
+    """Refuse a document nested deeper than MAX_DEPTH (without recursing:
+    level by level over the tables and arrays, skipping plain values)."""
+    level: list[Any] = [doc]
+    for _ in range(MAX_DEPTH + 1):
+        below: list[Any] = []
+        for obj in level:
+            items = obj.values() if type(obj) is dict else obj
+            below.extend(v for v in items if type(v) is dict or type(v) is list)
+        if not below:
+            return
+        level = below
+    raise r.fail(_TOO_DEEP, _deep_field(doc))
+
+
+def _deep_field(doc: Any) -> list[Any]:
+    """The field of a document nested too deeply: up to where the nesting of
+    bare arrays starts (found depth first, without recursing)."""
+    stack: list[tuple[Any, tuple[Any, ...]]] = [(doc, ())]
+    while stack:
+        obj, path = stack.pop()
+        if len(path) > MAX_DEPTH:
+            cut = next(
+                (
+                    i
+                    for i in range(len(path) - 1)
+                    if isinstance(path[i], int) and isinstance(path[i + 1], int)
+                ),
+                MAX_DEPTH,
+            )
+            return list(path[:cut])
+        if isinstance(obj, dict):
+            stack.extend((v, (*path, k)) for k, v in obj.items())
+        elif isinstance(obj, list):
+            stack.extend((v, (*path, i)) for i, v in enumerate(obj))
+    return []  # pragma: no cover - only called for a document that is too deep
 
 
 def _validate(doc: dict[str, Any], r: _Reader) -> None:
@@ -271,6 +315,16 @@ def _validate(doc: dict[str, Any], r: _Reader) -> None:
             ["tiso"],
         )
     validator = jsonschema.Draft202012Validator(robot_schema())
+    motion = doc.get("motion")
+    if (
+        isinstance(motion, dict)
+        and isinstance(motion.get("poses"), list)
+        and motion["poses"]
+    ):
+        # explicit poses are checked as arrays by _motion (and, where they are
+        # not plain numbers, pose by pose, with located errors), not number by
+        # number here: 666,666 poses took minutes in the schema
+        doc = {**doc, "motion": {**motion, "poses": [{}]}}
     errors = sorted(
         validator.iter_errors(doc),
         key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))),
@@ -299,11 +353,60 @@ def _validate(doc: dict[str, Any], r: _Reader) -> None:
     elif err.validator == "required":
         msg = msg.replace("is a required property", "is missing")
     elif err.validator in ("oneOf", "anyOf"):
-        msg = f"{err.instance!r} is not valid here"
+        msg = f"{_short(err.instance)} is not valid here"
         desc = err.schema.get("description")
         if desc:
             msg += f" (expected {desc})"
+    else:
+        msg = _in_words(err) or msg
     raise r.fail(msg, where)
+
+
+#: what a pattern of the schema asks for, in words
+_PATTERN_WORDS = {
+    "^[^.]+\\.[^.]+$": "'body.node' (a body's name, a dot, one of its node names)",
+    "^[^.]+$": "a name without a dot (a dot joins a body's and a node's names)",
+}
+_TYPE_WORDS = {
+    "array": "a list",
+    "object": "a table",
+    "string": "a string",
+    "number": "a number",
+    "integer": "a whole number",
+    "boolean": "true or false",
+}
+
+
+def _short(value: Any) -> str:
+    """repr of a value from a file, cut short (a file's values can be huge)."""
+    import reprlib
+
+    short = reprlib.Repr()
+    short.maxstring, short.maxother, short.maxlist, short.maxdict = 60, 60, 6, 4
+    short.maxlevel = 3
+    return short.repr(value)
+
+
+def _in_words(err: Any) -> str:
+    """A schema error as what is expected and what was found ("" to keep
+    jsonschema's own message)."""
+    got, v = err.instance, err.validator_value
+    if err.validator == "pattern":
+        want = _PATTERN_WORDS.get(v) or err.schema.get("description") or "other text"
+        return f"expected {want}, got {_short(got)}"
+    if err.validator == "type":
+        kinds = v if isinstance(v, list) else [v]
+        want = " or ".join(str(_TYPE_WORDS.get(str(k), k)) for k in kinds)
+        return f"expected {want}, got {_short(got)}"
+    if err.validator in ("minItems", "maxItems") and isinstance(got, list):
+        bound = "at least" if err.validator == "minItems" else "at most"
+        return (
+            f"expected {bound} {v} entr{'y' if v == 1 else 'ies'}, got {len(got)}:"
+            f" {_short(got)}"
+        )
+    if err.validator in ("minLength", "minProperties") and v == 1:
+        return f"must not be empty, got {_short(got)}"
+    return ""
 
 
 def example_from_dict(
@@ -311,6 +414,7 @@ def example_from_dict(
 ) -> Example:
     """Build an :class:`Example` from a parsed robot file (see :func:`load`)."""
     r = _Reader(doc, path, text, toml)
+    _check_depth(doc, r)
     _validate(doc, r)
     bodies = _bodies(r)
     d = bodies[0].dimension if bodies else 2
@@ -521,10 +625,19 @@ def _cable_kwargs(
     where: Sequence[Any],
     defaults: Mapping[str, float] | None = None,
 ) -> dict[str, Any]:
+    """A cable's (or a cable set's) stiffness and bounds, each checked where
+    it is written: a set's bad value is the set's field, not its first cable's."""
     out: dict[str, Any] = dict(defaults or {})
     for key, kind in _BOUNDS:
         if key in raw:
-            out[key] = r.q(raw[key], kind, [*where, key])
+            v = r.q(raw[key], kind, [*where, key])
+            try:
+                _check_optional_positive(
+                    v, key, allow_zero=key in ("min_force_density", "min_rest_length")
+                )
+            except ModelError as err:
+                raise r.fail(str(err), [*where, key]) from None
+            out[key] = v
     return out
 
 
@@ -681,6 +794,40 @@ def _pose_array(r: _Reader, robot: Robot, raw: Any, where: Sequence[Any]) -> Flo
     return out
 
 
+def _pose_columns(robot: Robot, raw: Any) -> FloatArray | None:
+    """Explicit poses as one array, when every pose is a table of the same
+    bodies, each a list of pose_size plain finite numbers (no units, no
+    transforms); None otherwise (they are read pose by pose). Checked as
+    arrays: a column per body, its types in one pass, then numpy."""
+    import itertools
+
+    if not isinstance(raw, list) or not raw or not isinstance(raw[0], dict):
+        return None
+    keys = raw[0].keys()
+    if not keys or not all(type(p) is dict and p.keys() == keys for p in raw):
+        return None
+    names = [b.name for b in robot.bodies]
+    if not set(keys) <= set(names) or any(
+        b.name not in keys for b in robot.bodies if not b.anchored
+    ):
+        return None
+    out = np.zeros((len(raw), robot.num_bodies, robot.pose_size))
+    for key in keys:
+        column = [p[key] for p in raw]
+        if set(map(type, column)) != {list}:
+            return None
+        if not set(map(type, itertools.chain.from_iterable(column))) <= {int, float}:
+            return None  # bool, str (a unit), list (a transform), ...
+        try:
+            values = np.array(column, dtype=float)
+        except (ValueError, OverflowError):  # ragged, or an int too large
+            return None
+        if values.shape != (len(raw), robot.pose_size) or not np.isfinite(values).all():
+            return None
+        out[:, names.index(key)] = values
+    return out
+
+
 def _motion(
     r: _Reader, robot: Robot, raw: Mapping[str, Any]
 ) -> tuple[FloatArray, FloatArray | None]:
@@ -697,7 +844,10 @@ def _motion(
     if not kinds:
         return np.zeros((1, robot.num_bodies, robot.pose_size)), calibration
     if "poses" in raw:
-        poses = [
+        fast = _pose_columns(robot, raw["poses"])
+        if fast is not None:
+            return fast, calibration
+        poses = [  # units, transforms, or a mistake: pose by pose, located
             _pose_array(r, robot, p, [*where, "poses", t])
             for t, p in enumerate(raw["poses"])
         ]

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import os
 import shutil
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -90,6 +90,16 @@ _QUANTITIES = {
     "retractions": "retraction (m)",
 }
 _NO_TENSION = (0.6, 0.6, 0.6, 1.0)
+#: One visual language for the figures, the animation and the report:
+#: marker and colour of plain, anchored and pinned nodes (square and diamond,
+#: which plotly's 3D scatter has too), by the gid of their markers.
+NODE_STYLES = {
+    "nodes": ("o", "#1f77b4"),
+    "anchored_nodes": ("s", "#2ca02c"),
+    "pinned_nodes": ("D", "#ff7f0e"),
+}
+#: points between a 3D axis's label and its tick labels (matplotlib's 4 overlaps)
+_LABEL_PAD_3D = 16.0
 _CABLE_RED = "tab:red"
 _FRAME_SIZE = (6.4, 4.8)
 
@@ -111,6 +121,30 @@ def _check_coordinates(robot: Robot, X: Any, what: str) -> FloatArray:
     if arr.shape != want:
         raise ModelError(f"`{what}` must have shape {want}, got {arr.shape}")
     return arr
+
+
+def _coordinates_or_pose(robot: Robot, X: Any) -> FloatArray:
+    """Node coordinates (n, d) as given, or those of a pose of the bodies."""
+    want = (robot.num_nodes, robot.dimension)
+    arr: Any = None
+    if not isinstance(X, Mapping):
+        try:
+            arr = np.asarray(X, dtype=float)
+        except (TypeError, ValueError):
+            arr = None
+    if arr is not None and arr.shape == want:
+        return _check_coordinates(robot, arr, "coordinates")
+    try:
+        return robot.node_coordinates(X)  # a pose: vectors, transforms or a mapping
+    except ModelError as err:
+        got = f"shape {arr.shape}" if arr is not None else type(X).__name__
+        raise ModelError(
+            "`coordinates_or_solution` must be node coordinates in m, shape"
+            f" {want}, a pose of the {robot.num_bodies} bodies (shape"
+            f" ({robot.num_bodies}, {robot.pose_size}), or as Robot.check_poses"
+            " takes it), or a solution (from tiso.solve_inverse_statics, or"
+            f" traj.solutions[t]); got {got} ({err})"
+        ) from None
 
 
 def _check_per_cable(robot: Robot, values: Any, what: str) -> FloatArray:
@@ -238,7 +272,7 @@ def _draw_robot(
     labels: bool = False,
     label_cables: Sequence[int] | None = None,
     bar_color: Any = "k",
-    node_color: Any = "tab:blue",
+    node_color: Any = NODE_STYLES["nodes"][1],
     markers: bool = True,
     gid_prefix: str = "",
     zorder: float = 2.0,
@@ -287,14 +321,17 @@ def _draw_robot(
         **kw,
     )
     special = (
-        (np.flatnonzero(~robot.free_nodes), "^", "tab:green", "anchored_nodes"),
-        (np.asarray(robot.pinned_nodes, dtype=int), "v", "tab:orange", "pinned_nodes"),
+        (np.flatnonzero(~robot.free_nodes), "anchored_nodes"),
+        (np.asarray(robot.pinned_nodes, dtype=int), "pinned_nodes"),
     )
-    for nodes, marker, color, gid in special:
+    for nodes, gid in special:
+        marker, color = NODE_STYLES[gid]
+        if gid == "anchored_nodes":  # a pinned node is drawn as pinned
+            nodes = np.setdiff1d(nodes, robot.pinned_nodes)
         if nodes.size:
             ax.scatter(
                 *X[nodes].T,
-                s=70,
+                s=50,
                 marker=marker,
                 color=color,
                 edgecolors="k",
@@ -339,6 +376,7 @@ def _finish_axes(ax: Any, dimension: int) -> None:
         ax.set_aspect("equal")
         for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
             axis.set_major_locator(MaxNLocator(nbins=4))
+            axis.labelpad = _LABEL_PAD_3D  # clear of the tick labels
     else:
         ax.set_aspect("equal", adjustable="datalim")
 
@@ -363,30 +401,24 @@ def _legend_handles(
                     label=_BOUND_NAMES[kind],
                 )
             )
-    if with_nodes and (~robot.free_nodes).any():
-        handles.append(
-            Line2D(
-                [],
-                [],
-                linestyle="",
-                marker="^",
-                color="tab:green",
-                markeredgecolor="k",
-                label="anchored node",
+    anchored = np.setdiff1d(np.flatnonzero(~robot.free_nodes), robot.pinned_nodes)
+    for gid, present, label in (
+        ("anchored_nodes", anchored.size > 0, "anchored node"),
+        ("pinned_nodes", robot.pinned_nodes.size > 0, "pinned node"),
+    ):
+        if with_nodes and present:
+            marker, color = NODE_STYLES[gid]
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    linestyle="",
+                    marker=marker,
+                    color=color,
+                    markeredgecolor="k",
+                    label=label,
+                )
             )
-        )
-    if with_nodes and robot.pinned_nodes.size:
-        handles.append(
-            Line2D(
-                [],
-                [],
-                linestyle="",
-                marker="v",
-                color="tab:orange",
-                markeredgecolor="k",
-                label="pinned node",
-            )
-        )
     return handles
 
 
@@ -397,12 +429,27 @@ def _tension_colors(
     return [_rgba(cmap(norm(F))) if np.isfinite(F) else _NO_TENSION for F in tensions]
 
 
-def _tension_norm(values: ArrayLike) -> Any:
+def _tension_norm(values: ArrayLike, vmax: float | None = None) -> Any:
     from matplotlib.colors import Normalize
 
+    if vmax is not None:
+        return Normalize(vmin=0.0, vmax=vmax)
     arr = np.asarray(values, dtype=float)
     top = float(np.nanmax(arr)) if np.isfinite(arr).any() else 0.0
     return Normalize(vmin=0.0, vmax=top if top > 0 else 1.0)
+
+
+def _check_vmax(vmax: Any) -> float | None:
+    if vmax is None:
+        return None
+    if (
+        isinstance(vmax, bool)
+        or not isinstance(vmax, int | float | np.floating | np.integer)
+        or not np.isfinite(vmax)
+        or vmax <= 0
+    ):
+        raise ModelError(f"`vmax` must be a tension > 0 in N, got {vmax!r}")
+    return float(vmax)
 
 
 # ------------------------------------------------------------------ plot_robot
@@ -417,11 +464,13 @@ def plot_robot(
     cmap: Any = "viridis",
     colorbar: bool = True,
     title: str | None = None,
+    vmax: float | None = None,
 ) -> Any:
     """Draw one pose of a robot: bars, nodes and cables coloured by tension.
 
-    Bars are thick black lines and nodes dots; nodes of anchored bodies get a
-    green triangle and pinned nodes (feet) an orange downward triangle. With
+    Bars are thick black lines and nodes blue dots; nodes of anchored bodies
+    get a green square and pinned nodes (feet) an orange diamond
+    (:data:`NODE_STYLES`, as in the HTML report). With
     tensions, each cable's colour is its tension on `cmap` from 0 to the
     largest tension (a colorbar labelled "tension (N)" shows the scale);
     without, cables are red. A cable at a bound is drawn dashed (minimum
@@ -432,9 +481,11 @@ def plot_robot(
     Parameters
     ----------
     robot : Robot
-    coordinates_or_solution : array-like, shape (n, d), or StaticsSolution
-        Node coordinates in m, or a solution whose problem's coordinates,
-        tensions and active bounds are drawn.
+    coordinates_or_solution : array-like, shape (n, d), a pose, or StaticsSolution
+        Node coordinates in m; a pose of the bodies (shape (bodies, 3|6),
+        transforms or a mapping, as :meth:`Robot.check_poses` takes it),
+        drawn without tensions unless `tensions` is given; or a solution
+        whose problem's coordinates, tensions and active bounds are drawn.
     tensions : array-like, shape (s,), optional
         Cable tensions in N (NaN draws a cable grey). Taken from the
         solution when one is given and this is None.
@@ -450,6 +501,11 @@ def plot_robot(
     colorbar : bool, optional
         Add a colorbar when tensions are drawn (default True).
     title : str, optional
+    vmax : float, optional
+        The tension in N at the top of the colour scale (default: the
+        largest tension drawn). Give several plots the same `vmax` (and
+        ``colorbar=False`` but one) so that one colour means one tension in
+        all of them.
 
     Returns
     -------
@@ -475,12 +531,12 @@ def plot_robot(
         if active_bounds is None:
             active_bounds = coordinates_or_solution.active_bounds
     else:
-        X = _check_coordinates(robot, coordinates_or_solution, "coordinates")
+        X = _coordinates_or_pose(robot, coordinates_or_solution)
     F = None if tensions is None else _check_per_cable(robot, tensions, "tensions")
     bounds = _check_bounds(robot, active_bounds)
     ax = _check_axes(ax, d)
     cm = matplotlib.colormaps[cmap] if isinstance(cmap, str) else cmap
-    norm = _tension_norm(F if F is not None else [0.0])
+    norm = _tension_norm(F if F is not None else [0.0], _check_vmax(vmax))
     colors: list[Any] = (
         [_CABLE_RED] * robot.num_cables if F is None else _tension_colors(F, norm, cm)
     )
@@ -815,7 +871,7 @@ def animate(
         handles = _legend_handles(robot, bounds or (), with_nodes=False)
         if handles:
             ax.legend(handles=handles, loc="upper left", fontsize="x-small")
-        ax.set_title(f"pose {t} of {T - 1}" + ("" if ok else f" ({status[t]})"))
+        ax.set_title(f"pose {t} of {T} (0–{T - 1})" + ("" if ok else f" ({status[t]})"))
 
     writers: Any = animation  # the stubs want an int fps; a float works
     writer = (
@@ -969,39 +1025,20 @@ def paper_figures(out_dir: str | os.PathLike[str]) -> list[Path]:
     return paths
 
 
-def write_figures(
-    out_dir: str | os.PathLike[str],
-    robot: Robot,
-    traj: Any,
-    *,
-    retractions: ArrayLike | None = None,
-    calibration_lengths: ArrayLike | None = None,
-    title: str | None = None,
-    summary: str | None = None,
-) -> list[Path]:
-    """Every picture of a solved trajectory, as ``tiso run --plot`` writes them.
-
-    Into `out_dir`: ``robot.png``/``.svg`` (the first solved pose; the
-    first and last for a trajectory), ``tensions``, ``force_densities``,
-    ``rest_lengths`` (when some cable has a stiffness), ``retractions`` (when
-    calibration lengths are given) and ``bounds`` as PNG and SVG,
-    ``animation.gif`` (more than one pose) and the offline ``report.html``.
-
-    Returns
-    -------
-    list of Path
-    """
+def _robot_figure(robot: Robot, traj: Any, *, title: str | None = None) -> Any:
+    """The figure of ``robot.png``: the first solved pose and, for a
+    trajectory, the last, cables coloured on one scale with one colour bar."""
+    import matplotlib
+    from matplotlib.cm import ScalarMappable
     from matplotlib.figure import Figure
 
-    from .report import write_report
-
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    _check_traj(robot, traj)
-    files: list[Path] = []
     solved = [t for t, s in enumerate(traj.status) if s == "optimal"]
     shown = solved[:1] + (solved[-1:] if len(solved) > 1 else []) or [0]
-    fig = Figure(figsize=(6.4 * len(shown), 5.2), layout="constrained")
+    drawn = np.asarray(traj.tensions, dtype=float)[[t for t in shown if t in solved]]
+    norm = _tension_norm(drawn)
+    cmap = matplotlib.colormaps["viridis"]
+    fig = Figure(figsize=(6.4 * len(shown) + 1.0, 5.2), layout="constrained")
+    panels = []
     for k, t in enumerate(shown):
         ax = fig.add_subplot(
             1, len(shown), k + 1, projection="3d" if robot.dimension == 3 else None
@@ -1012,44 +1049,113 @@ def write_figures(
             tensions=None if t not in solved else traj.tensions[t],
             active_bounds=None if t not in solved else traj.active_bounds[t],
             ax=ax,
+            cmap=cmap,
+            colorbar=False,
+            vmax=norm.vmax,
             title=f"{title or robot.name or 'robot'}, pose {t}",
         )
-    files += [_save_figure(fig, out / f"robot.{ext}") for ext in ("png", "svg")]
-    quantities = ["tensions", "force_densities"]
-    if not np.isnan(np.asarray(robot.stiffness, dtype=float)).all():
-        quantities.append("rest_lengths")
-    if calibration_lengths is not None:
-        quantities.append("retractions")
-    for quantity in quantities:
-        fig = Figure(figsize=(8, 5), layout="constrained")
-        plot_tensions(
-            traj,
-            robot,
-            quantity=quantity,
-            calibration_lengths=calibration_lengths,
-            ax=fig.add_subplot(),
+        panels.append(ax)
+    if drawn.size:
+        fig.colorbar(
+            ScalarMappable(norm=norm, cmap=cmap),
+            ax=panels,
+            label="tension (N)",
+            location="bottom",
+            shrink=0.5,
+            aspect=40,
         )
-        files += [
-            _save_figure(fig, out / f"{quantity}.{ext}") for ext in ("png", "svg")
-        ]
-    fig = Figure(
-        figsize=(8, max(3.0, 0.22 * robot.num_cables + 1.5)), layout="constrained"
-    )
-    plot_active_bounds(traj, robot, ax=fig.add_subplot())
-    files += [_save_figure(fig, out / f"bounds.{ext}") for ext in ("png", "svg")]
-    if traj.num_poses > 1:
-        files.append(animate(robot, traj, out / "animation.gif"))
-    files.append(
+    return fig
+
+
+def figure_file_names(robot: Robot, num_poses: int, *, retractions: bool) -> list[str]:
+    """The files :func:`write_figures` writes for `robot` and `num_poses` poses."""
+    stems = ["robot", "tensions", "force_densities"]
+    if not np.isnan(np.asarray(robot.stiffness, dtype=float)).all():
+        stems.append("rest_lengths")
+    if retractions:
+        stems.append("retractions")
+    stems.append("bounds")
+    names = [f"{stem}.{ext}" for stem in stems for ext in ("png", "svg")]
+    if num_poses > 1:
+        names.append("animation.gif")
+    return [*names, "report.html"]
+
+
+def write_figures(
+    out_dir: str | os.PathLike[str],
+    robot: Robot,
+    traj: Any,
+    *,
+    retractions: ArrayLike | None = None,
+    calibration_lengths: ArrayLike | None = None,
+    title: str | None = None,
+    summary: str | None = None,
+    verification: Any = None,
+) -> list[Path]:
+    """Every picture of a solved trajectory, as ``tiso run --plot`` writes them.
+
+    Into `out_dir`: ``robot.png``/``.svg`` (the first solved pose; the
+    first and last for a trajectory), ``tensions``, ``force_densities``,
+    ``rest_lengths`` (when some cable has a stiffness), ``retractions`` (when
+    calibration lengths are given) and ``bounds`` as PNG and SVG,
+    ``animation.gif`` (more than one pose) and the offline ``report.html``
+    (with the `verification` section, as
+    :func:`tiso.verify.verification_data` makes it, when given).
+
+    The files are published as one set, as :func:`tiso.io.write_results`
+    publishes its own: tiso's figures of an earlier drawing that this one
+    does not draw again are removed, files that tiso did not write are never
+    touched, and one in the way is refused.
+
+    Returns
+    -------
+    list of Path
+    """
+    from matplotlib.figure import Figure
+
+    from ._atomic import Publication
+    from .io import FIGURE_FILES
+    from .report import write_report
+
+    _check_traj(robot, traj)
+    with Publication(out_dir, replaces=FIGURE_FILES) as pub:
+
+        def save(fig: Any, stem: str) -> None:
+            for ext in ("png", "svg"):
+                fig.savefig(
+                    pub.path(f"{stem}.{ext}"), format=ext, dpi=150, bbox_inches="tight"
+                )
+
+        save(_robot_figure(robot, traj, title=title), "robot")
+        quantities = ["tensions", "force_densities"]
+        if not np.isnan(np.asarray(robot.stiffness, dtype=float)).all():
+            quantities.append("rest_lengths")
+        if calibration_lengths is not None:
+            quantities.append("retractions")
+        for quantity in quantities:
+            fig = Figure(figsize=(8, 5), layout="constrained")
+            plot_tensions(
+                traj,
+                robot,
+                quantity=quantity,
+                calibration_lengths=calibration_lengths,
+                ax=fig.add_subplot(),
+            )
+            save(fig, quantity)
+        fig = Figure(
+            figsize=(8, max(3.0, 0.22 * robot.num_cables + 1.5)), layout="constrained"
+        )
+        plot_active_bounds(traj, robot, ax=fig.add_subplot())
+        save(fig, "bounds")
+        if traj.num_poses > 1:
+            animate(robot, traj, pub.path("animation.gif"))
         write_report(
-            out / "report.html",
+            pub.path("report.html"),
             robot,
             traj,
             title=title,
             retractions=retractions,
             summary=summary,
+            verification=verification,
         )
-    )
-    from .io import FIGURE_FILES, remove_stale_outputs
-
-    remove_stale_outputs(out, files, FIGURE_FILES)  # e.g. an earlier run's retractions
-    return files
+    return pub.files

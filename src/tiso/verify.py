@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,7 +33,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._atomic import check_output_folder, write_atomic_with
 from ._typing import FloatArray
 from .exceptions import ModelError, TensegrityError
 from .forward import check_stiffness, pose_errors, solve_forward_statics
@@ -48,6 +48,7 @@ __all__ = [
     "parse_noise",
     "plot_mean_path",
     "plot_pose_errors",
+    "verification_data",
     "verify_solution",
     "write_pose_error_figures",
 ]
@@ -798,6 +799,76 @@ def parse_noise(specs: Sequence[str]) -> dict[str, float]:
     return out
 
 
+# ------------------------------------------------------------ for the report
+def _floats(a: Any) -> Any:
+    """Nested lists of floats, NaN as None (JSON null)."""
+    arr = np.asarray(a, dtype=float)
+    if arr.ndim == 0:
+        v = float(arr)
+        return None if math.isnan(v) else v
+    return [_floats(x) for x in arr]
+
+
+def verification_data(
+    report: VerifyReport, monte_carlo: MonteCarloResult | None = None
+) -> dict[str, Any]:
+    """A verification as plain JSON-ready data: what the HTML report shows of
+    it, and what ``tiso verify DIR --plot`` keeps in ``verification.json``.
+
+    Per pose: its index, whether it held, the largest translation (m) and
+    rotation (rad) error over the bodies, the slack cables, stability and
+    message; with a Monte Carlo, per pose and moving body the mean and
+    standard deviation of the translation and rotation errors.
+    """
+    moving = list(report.free_bodies)
+    poses = []
+    for p in report.poses:
+        tr = np.asarray(p.translation_error, dtype=float)[moving]
+        rot = np.asarray(p.rotation_error, dtype=float)[moving]
+        poses.append(
+            {
+                "index": int(p.index),
+                "held": bool(p.held),
+                "translation_error": _floats(np.nanmax(tr))
+                if np.isfinite(tr).any()
+                else None,
+                "rotation_error": _floats(np.nanmax(rot))
+                if np.isfinite(rot).any()
+                else None,
+                "slack_cables": list(p.slack_cables),
+                "stable": p.stable,
+                "message": p.message,
+            }
+        )
+    out: dict[str, Any] = {
+        "robot_name": report.robot_name,
+        "engine": report.engine,
+        "translation_tol": report.translation_tol,
+        "rotation_tol": report.rotation_tol,
+        "poses": poses,
+        "monte_carlo": None,
+        "units": {"errors": "m, rad", "tolerances": "m, rad"},
+    }
+    mc = monte_carlo
+    if mc is not None:
+        k = list(mc.free_bodies)
+        out["monte_carlo"] = {
+            "samples": mc.samples,
+            "seed": mc.seed,
+            "engine": mc.engine,
+            "resolution": _floats(np.nanmax(mc.resolution, initial=0.0)),
+            "offset": _floats(np.nanmax(mc.offset, initial=0.0)),
+            "stiffness_error": _floats(np.nanmax(mc.stiffness_error, initial=0.0)),
+            "pose_indices": [int(i) for i in mc.pose_indices],
+            "bodies": [mc.body_names[j] for j in k],
+            "translation_mean": _floats(mc.translation_mean[:, k]),
+            "translation_std": _floats(mc.translation_std[:, k]),
+            "rotation_mean": _floats(mc.rotation_mean[:, k]),
+            "rotation_std": _floats(mc.rotation_std[:, k]),
+        }
+    return out
+
+
 # ------------------------------------------------------------------ pictures
 def _body_index(result: MonteCarloResult, body: str | None) -> int:
     if body is None:
@@ -937,31 +1008,107 @@ def plot_mean_path(
     return ax
 
 
+#: Most moving bodies that the figures of :func:`write_pose_error_figures` draw.
+MAX_DRAWN_BODIES = 6
+
+
+def _drawn_bodies(
+    result: MonteCarloResult, body: str | Sequence[str] | None, max_bodies: int
+) -> tuple[list[int], str]:
+    """The bodies to draw, and a note when only the worst of them are."""
+    if body is not None:
+        names = [body] if isinstance(body, str) else list(body)
+        if not names:
+            raise ModelError("`body` names no body")
+        return [_body_index(result, n) for n in names], ""
+    moving = list(result.free_bodies)
+    if not moving:
+        raise ModelError("the robot has no moving body")
+    if not (isinstance(max_bodies, int) and max_bodies >= 1):
+        raise ModelError(f"`max_bodies` must be an integer >= 1, got {max_bodies!r}")
+    if len(moving) <= max_bodies:
+        return moving, ""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a body never converged
+        worst = np.nanmax(result.translation_mean[:, moving], axis=0)
+    worst = np.where(np.isfinite(worst), worst, np.inf)
+    keep = sorted(moving[i] for i in np.argsort(-worst, kind="stable")[:max_bodies])
+    return keep, (
+        f"the {max_bodies} of {len(moving)} moving bodies with the largest mean"
+        " translation error"
+    )
+
+
+def _pose_error_figures(
+    result: MonteCarloResult,
+    body: str | Sequence[str] | None = None,
+    *,
+    max_bodies: int = MAX_DRAWN_BODIES,
+) -> tuple[Any, Any]:
+    """The figures of ``pose_errors`` (a column per body) and ``mean_path``
+    (a panel per body)."""
+    from matplotlib.figure import Figure
+
+    bodies, note = _drawn_bodies(result, body, max_bodies)
+    names = [result.body_names[k] for k in bodies]
+    rows, cols = len(_component_labels(result.dimension)), len(bodies)
+    width = 6.4 if cols == 1 else 4.8 * cols
+    fig = Figure(
+        figsize=(width, 1.9 * rows + (0.4 if note else 0.0)), layout="constrained"
+    )
+    axes = fig.subplots(rows, cols, sharex=True, squeeze=False)
+    for j, name in enumerate(names):
+        plot_pose_errors(result, name, axes=axes[:, j])
+    if note:
+        fig.suptitle(note)
+    across = min(cols, 3)
+    down = -(-cols // across)
+    fig2 = Figure(figsize=(5.0 * across + 1.4, 4.6 * down), layout="constrained")
+    panels = fig2.subplots(down, across, squeeze=False).ravel()
+    for ax, name in zip(panels, names, strict=False):
+        plot_mean_path(result, name, ax=ax)
+    for ax in panels[len(names) :]:
+        fig2.delaxes(ax)
+    if note:
+        fig2.suptitle(note)
+    return fig, fig2
+
+
 def write_pose_error_figures(
-    out_dir: str | os.PathLike[str], result: MonteCarloResult, body: str | None = None
+    out_dir: str | os.PathLike[str],
+    result: MonteCarloResult,
+    body: str | Sequence[str] | None = None,
+    *,
+    max_bodies: int = MAX_DRAWN_BODIES,
 ) -> list[Path]:
     """Write ``pose_errors.png/.svg`` and ``mean_path.png/.svg`` into `out_dir`.
+
+    ``pose_errors`` has a column per body (:func:`plot_pose_errors`) and
+    ``mean_path`` a panel per body (:func:`plot_mean_path`): every moving
+    body, or those named by `body`. A robot with more than `max_bodies`
+    moving bodies gets the `max_bodies` with the largest mean translation
+    error, as the figures' titles say.
 
     Returns
     -------
     list of Path
     """
-    from matplotlib.figure import Figure
+    from ._atomic import Publication
 
-    out = check_output_folder(out_dir)
-    files = []
-    rows = len(_component_labels(result.dimension))
-    fig = Figure(figsize=(6.4, 1.9 * rows), layout="constrained")
-    axes = fig.subplots(rows, 1, sharex=True)
-    plot_pose_errors(result, body, axes=axes)
-    fig2 = Figure(figsize=(6.4, 5.0), layout="constrained")
-    plot_mean_path(result, body, ax=fig2.add_subplot())
+    with Publication(out_dir) as pub:
+        stage_pose_error_figures(pub, result, body, max_bodies=max_bodies)
+    return pub.files
+
+
+def stage_pose_error_figures(
+    pub: Any,
+    result: MonteCarloResult,
+    body: str | Sequence[str] | None = None,
+    *,
+    max_bodies: int = MAX_DRAWN_BODIES,
+) -> None:
+    """Draw ``pose_errors`` and ``mean_path`` (PNG, SVG) into a publication."""
+    fig, fig2 = _pose_error_figures(result, body, max_bodies=max_bodies)
     for stem, f in (("pose_errors", fig), ("mean_path", fig2)):
         for ext in ("png", "svg"):
-            path = out / f"{stem}.{ext}"
-
-            def write(tmp: str, f: Any = f, ext: str = ext) -> None:
-                f.savefig(tmp, format=ext, dpi=150)
-
-            files.append(write_atomic_with(path, write))
-    return files
+            f.savefig(pub.path(f"{stem}.{ext}"), format=ext, dpi=150)
