@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import warnings
 from pathlib import Path
 
@@ -392,7 +393,17 @@ def test_cli_export_mujoco_from_a_results_folder(tmp_path, capsys):
     )
     assert main(["export-mujoco", str(res), "--pose", "3", "-o", str(from_dir)]) == 0
     assert "pose 3" in capsys.readouterr().out
-    assert from_dir.read_text() == from_file.read_text()
+    # the same model, its numbers to rounding (the folder's tensions come
+    # from the trajectory's solve, the file's from a single pose's)
+    number = r"-?\d+(?:\.\d*)?(?:e[-+]?\d+)?"
+    a, b = from_dir.read_text(), from_file.read_text()
+    assert re.sub(number, "#", a) == re.sub(number, "#", b)
+    np.testing.assert_allclose(
+        [float(v) for v in re.findall(number, a)],
+        [float(v) for v in re.findall(number, b)],
+        rtol=1e-9,
+        atol=1e-12,
+    )
     # a folder of one pose: that pose by default, and no other
     one = tmp_path / "one"
     rig = Path(__file__).resolve().parents[1] / "examples" / "spine2d-hardware.toml"
