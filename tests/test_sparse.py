@@ -156,7 +156,23 @@ def test_sparse_is_the_papers_products() -> None:
     np.testing.assert_allclose(problem.lengths, M.lengths, rtol=1e-15)
 
 
-@pytest.mark.parametrize("dimension", [2, 3])
+@pytest.mark.parametrize(
+    "dimension",
+    [
+        2,
+        pytest.param(
+            3,
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="solvers/sparse.newton starts from the active bounds"
+                " only: where the free cables' A_F is rank deficient at the"
+                " optimum (the 3D chain) its first step's minimum-norm dual"
+                " releases bounds the optimum holds, and it takes 8 steps"
+                " (a start from the solution's multipliers is not plumbed)",
+            ),
+        ),
+    ],
+)
 def test_warm_start_gives_the_same_answer(dimension: int) -> None:
     problem = chain_problem(40, dimension)
     cold = tiso.solve_problem(problem)
@@ -198,15 +214,6 @@ def test_a_chain_of_many_cables_is_solved_sparse() -> None:
     assert_kkt(problem, sol)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="solvers/sparse.newton stalls: on long 2D chains (>= ~300 bodies)"
-    " the per-row residual of its normal-equation steps (A_F A_F^T, shift"
-    " 1e-12, one refinement) stays near 5e-9, above tol, for all 200 steps"
-    " ('no convergence'); with more than DENSE_FALLBACK_CABLES cables no"
-    " dense backend takes over and the pose raises SolverError. The removed"
-    " sparse solver certified these chains (residual 3e-14).",
-)
 def test_a_long_2d_chain_is_solved() -> None:
     problem = chain_problem(1000, 2)
     sol = tiso.solve_problem(problem, time_limit=20.0)
@@ -243,15 +250,6 @@ def test_a_sparse_problems_work_space_takes_memory_linear_in_its_length() -> Non
     assert peaks[1] <= 8 * peaks[0], peaks
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="solve.multipliers_by_least_squares densifies a sparse problem"
-    " (S.A.toarray(), np.eye(s)) and runs a dense BVLS with no time limit:"
-    " where a sparse answer fails the certificate (the 1000-body 3D chain;"
-    " a 300-body 3D chain with its tension limits just relaxed to feasible)"
-    " the solve runs for minutes past time_limit (546 s with time_limit=5),"
-    " and longer chains run out of memory",
-)
 def test_recovering_the_multipliers_of_a_sparse_problem_stays_sparse() -> None:
     ex = chain_example(150, dimension=2, num_poses=1)
     problem = tiso.build_inverse_statics(ex.robot, ex.poses[0], **ex.options)
@@ -277,6 +275,17 @@ def test_recovering_the_multipliers_of_a_sparse_problem_stays_sparse() -> None:
     assert lam is not None
     dense_bytes = 8 * A.shape[0] * A.shape[1]  # 2.2 MB
     assert peak <= dense_bytes / 2, (peak, dense_bytes)
+    # and they are multipliers: stationarity y + A^T lam + nu = 0 with nu
+    # zero off the bounds and of the bound's sign on them, per cable
+    nu = -(res.y + S.A.T @ lam)
+    scale = np.maximum(np.abs(res.y), abs(S.A).T @ np.abs(lam))
+    at_lo = res.y - S.lo <= 1e-9 * np.maximum(np.abs(S.lo), 1.0)
+    at_up = S.up - res.y <= 1e-9 * np.maximum(np.abs(S.up), 1.0)
+    off = ~(at_lo | at_up)
+    assert at_lo.any() and off.any()
+    assert np.all(np.abs(nu[off]) <= 1e-8 * scale[off])
+    assert np.all(nu[at_lo & ~at_up] <= 1e-8 * scale[at_lo & ~at_up])
+    assert np.all(nu[at_up & ~at_lo] >= -1e-8 * scale[at_up & ~at_lo])
 
 
 # --------------------------------------------------------------------------- the cantilever

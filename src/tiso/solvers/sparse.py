@@ -205,8 +205,10 @@ def newton(
         first = 1
     g = np.zeros(s)
     best, since = np.inf, 0
+    last_free = None
     for it in range(first, MAX_STEPS + 1):
         if it > 0:
+            last_free = free if it > first else None
             g = At @ z
             y = np.clip(g, lo, up)
             free = (lo < g) & (g < up)
@@ -222,7 +224,11 @@ def newton(
                 )
             since = 0 if rel <= 0.5 * best else since + 1
             best = min(best, rel)
-            if rel <= 1e-13 or (rel <= tol and since >= STALL):
+            # done: at rounding; within tol on a free set the last step
+            # kept (its equality QP solved, a warm start's one step); or
+            # within tol and no longer improving
+            settled = last_free is not None and np.array_equal(free, last_free)
+            if rel <= 1e-13 or (rel <= tol and (settled or since >= STALL)):
                 return Result("optimal", "sparse", y, -z, it)
             if since >= STALL and rel <= 1e-6:
                 # the normal equations' floor, short of the tolerance, on a
