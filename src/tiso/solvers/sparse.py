@@ -205,7 +205,7 @@ def newton(
         first = 1
     g = np.zeros(s)
     best, since = np.inf, 0
-    last_free = None
+    last_free, last_rel = None, np.inf
     for it in range(first, MAX_STEPS + 1):
         if it > 0:
             last_free = free if it > first else None
@@ -225,9 +225,15 @@ def newton(
             since = 0 if rel <= 0.5 * best else since + 1
             best = min(best, rel)
             # done: at rounding; within tol on a free set the last step
-            # kept (its equality QP solved, a warm start's one step); or
-            # within tol and no longer improving
-            settled = last_free is not None and np.array_equal(free, last_free)
+            # kept and no longer improving (its equality QP solved to the
+            # floor: a warm start's one or two steps); or within tol and
+            # not improving for STALL steps
+            settled = (
+                last_free is not None
+                and np.array_equal(free, last_free)
+                and not rel <= 0.5 * last_rel
+            )
+            last_rel = rel
             if rel <= 1e-13 or (rel <= tol and (settled or since >= STALL)):
                 return Result("optimal", "sparse", y, -z, it)
             if since >= STALL and rel <= 1e-6:
