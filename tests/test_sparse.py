@@ -221,6 +221,27 @@ def test_a_long_2d_chain_is_solved() -> None:
     assert_kkt(problem, sol)
 
 
+@pytest.mark.parametrize("compiled", [False, True])
+def test_a_long_3d_chain_is_certified(compiled: bool) -> None:
+    """1,500 bodies, 12,000 cables: the rows' multipliers reach a
+    million times the small cables' values. A cable near a bound by that
+    scale was put on the bound, unbalancing the rows (SolverError after
+    48 s); the compiled route recovered no multipliers the Newton method
+    left short."""
+    ex = chain_example(1500, dimension=3, num_poses=1)
+    sol = tiso.solve_inverse_statics(
+        ex.robot, ex.poses[0], compiled=compiled, time_limit=20.0, **ex.options
+    )
+    assert sol.solver == "sparse"
+    assert max(sol.checks.values()) <= 1e-9
+    problem = sol.problem
+    q = sol.force_densities
+    r = problem.A_b @ q - problem.p_b
+    own = np.abs(problem.p_b) + abs(sp.csr_array(problem.A_b)) @ np.abs(q)
+    assert np.all(np.abs(r) <= 1e-9 * own + 1e-300)
+    assert np.all(q >= problem.lower * (1 - 1e-12))
+
+
 def test_building_a_chain_takes_memory_linear_in_its_length() -> None:
     peaks = []
     for n in (100, 400):

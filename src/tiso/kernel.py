@@ -902,10 +902,19 @@ def certify(
         viol = maximum(viol, maximum(-gap_lo, -gap_up) / maximum(size_i, 1e-300))
         near_lo = gap_lo <= ROUNDING * size_i  # at a bound means at it
         near_up = gap_up <= ROUNDING * size_i
-        # ... and is put on it: an answer at a bound is exactly at it (a
-        # backend's answer may be a rounding error off, either side)
+        # ... and is put on it where that moves no row by more than tol/10
+        # of its terms: an answer at a bound is exactly at it (a backend's
+        # answer may be a rounding error off, either side). (size_i holds
+        # the multipliers' terms, which on a long chain exceed the cable's
+        # own value a millionfold: a snap by it alone unbalanced rows.)
+        value_i = maximum(
+            maximum(abs(y[i]), abs(lo[i])), where(isfinite(up[i]), abs(up[i]), 0.0)
+        )
+        snap = 0.1 * tol * value_i
+        put_lo = near_lo & (abs(gap_lo) <= snap)
+        put_up = near_up & (abs(gap_up) <= snap)
         y[i] = where(
-            near_lo & near_up, y[i], where(near_lo, lo[i], where(near_up, up[i], y[i]))
+            near_lo & near_up, y[i], where(put_lo, lo[i], where(put_up, up[i], y[i]))
         )
         for e in range(i * ne, i * ne + ne):
             r = int(rows[e])

@@ -244,6 +244,24 @@ class Pose:
         lam_full = np.zeros(m)
         lam_full[S.kept] = S.sigma * res.lam
         if self.compiled is not None:
+            if self._certify_compiled(y_, lam_full, S, tol):
+                return True
+            # rows and bounds met, the multipliers not: recovered once, as
+            # on the numpy route below
+            o = 6 * self.plan.num_cables + m
+            balanced = (
+                self.out[o + K.EQ_RES] <= tol
+                and self.out[o + K.BOUND_VIOL] <= K.ROUNDING
+            )
+            large = not self.sparse and S.num_cables > LEAST_SQUARES_MAX_CABLES
+            if not balanced or large:
+                return False
+            Py_ = y_ if S.P is None else S.P @ y_
+            recovered = multipliers_by_least_squares(S, res.y, Py_ / S.sigma, tol)
+            if recovered is None:
+                return False
+            lam_full = np.zeros(m)
+            lam_full[S.kept] = S.sigma * recovered
             return self._certify_compiled(y_, lam_full, S, tol)
         y = [float(v) for v in y_]
         WS[K.Y][: len(y)] = y
