@@ -1430,19 +1430,27 @@ def test_a_far_node_does_not_make_other_cables_zero_length():
     assert "'right'" not in str(err.value)
 
 
-@pytest.mark.xfail(
-    reason="solver layer (kernel.formulate, problem.check_formulation): the"
-    " zero-length test is relative to the robot's spread; reported in issue 15",
-    strict=False,
-)
-def test_a_far_node_does_not_make_the_solver_call_other_cables_zero_length():
+@pytest.mark.parametrize("compiled", [False, True])
+def test_a_far_node_does_not_make_the_solver_call_other_cables_zero_length(compiled):
+    # the pose kernel's zero-length rule is the model's: a length against
+    # its own ends' coordinates
     robot = _far_node_robot()
     try:
-        tiso.solve_inverse_statics(robot, [[0, 0, 0], [0, 0, 0]], objective="2-norm")
-    except tiso.PoseError as err:
-        assert "'left'" not in str(err) and "'right'" not in str(err)
+        tiso.solve_inverse_statics(
+            robot, [[0, 0, 0], [0, 0, 0]], objective="2-norm", compiled=compiled
+        )
+    except tiso.PoseError:  # (zero length is the one wrong answer)
+        raise
     except tiso.TensegrityError:
-        pass  # infeasible or badly scaled is an answer; zero length is not
+        pass  # infeasible or badly scaled is an answer
+    pose = np.zeros((2, 3))
+    X = robot.node_coordinates(pose)
+    pose[1, :2] = (
+        X[robot.node_names.index("frame.a")] - X[robot.node_names.index("bar.l")]
+    )
+    with pytest.raises(tiso.PoseError, match="'left' have zero length") as err:
+        tiso.solve_inverse_statics(robot, pose, objective="2-norm", compiled=compiled)
+    assert "'right'" not in str(err.value)
 
 
 # --------------------------------------------------------------------------- round trips

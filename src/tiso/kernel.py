@@ -365,15 +365,8 @@ def formulate(
     kappa, cmin, umin, fmax = SF[KAPPA], SF[C_MIN], SF[U_MIN], SF[F_MAX]
     given = SF[WEIGHTS]
     mode = int(SI[SIZES][MODE_])
-    # -- lengths; a zero length (relative to the robot's spread) is unusable
-    spread = 0.0
-    for a in range(d):
-        mean = 0.0
-        for i in range(n):
-            mean = mean + X[i * d + a]
-        mean = mean / n
-        for i in range(n):
-            spread = maximum(spread, abs(X[i * d + a] - mean))
+    # -- lengths; a zero length (relative to its own ends' coordinates, to
+    # which the subtraction rounds) is unusable
     bad_length = False
     vec0, vec1, vec2 = WS[VEC0], WS[VEC1], WS[VEC2]
     for i in range(s):
@@ -385,7 +378,13 @@ def formulate(
         if d == 3:
             vec2[i] = dz
         ell[i] = sqrt(dx * dx + dy * dy + dz * dz)
-        bad_length = bad_length | (ell[i] <= 1e-12 * maximum(spread, 1e-300))
+        ends = maximum(
+            maximum(abs(X[j * d]), abs(X[k * d])),
+            maximum(abs(X[j * d + 1]), abs(X[k * d + 1])),
+        )
+        if d == 3:
+            ends = maximum(ends, maximum(abs(X[j * d + 2]), abs(X[k * d + 2])))
+        bad_length = bad_length | (ell[i] <= 1e-12 * maximum(ends, 1e-300))
     # -- bounds and weights
     conflict = False
     for i in range(s):

@@ -279,14 +279,11 @@ def check_formulation(
     pins that cannot balance the loads, numbers that overflow); nothing
     for OK and BOUNDS_CONFLICT (which the solve reports)."""
     robot = plan.robot
-    if status == K.BAD_LENGTH:
-        ell = np.asarray(W[0][K.ELL])
-        spread = max(float(np.abs(X - X.mean(axis=0)).max(initial=0.0)), 1e-300)
-        bad = np.flatnonzero(ell <= 1e-12 * spread)
-        names = ", ".join(repr(robot.cable_names[i]) for i in bad[:5])
-        raise PoseError(
-            f"cable(s) {names} have zero length in this pose: their end nodes coincide"
+    if status == K.BAD_LENGTH:  # (the kernel's rule is Robot.check_cable_lengths's)
+        robot.check_cable_lengths(
+            np.asarray(X, dtype=float).reshape(-1, robot.dimension)
         )
+        raise PoseError("a cable has zero length in this pose: its end nodes coincide")
     if status == K.BAD_REACTIONS:
         raise reactions_error(robot, X)
     if status == K.NOT_FINITE:
