@@ -39,6 +39,15 @@ from ._atomic import write_atomic_with
 from ._typing import FloatArray
 from .exceptions import ModelError
 from .model import Robot
+from .style import (
+    BOUND_CODES,
+    BOUND_COLORS,
+    BOUND_NAMES,
+    BOUND_STYLES,
+    FAILED_CODE,
+    NO_TENSION,
+    NODE_STYLES,
+)
 
 __all__ = [
     "BOUND_CODES",
@@ -50,23 +59,6 @@ __all__ = [
     "plot_tensions",
 ]
 
-#: Codes of the image drawn by :func:`plot_active_bounds`; a failed pose is 4.
-BOUND_CODES = {"": 0, "min_force_density": 1, "min_rest_length": 2, "max_tension": 3}
-_FAILED_CODE = 4
-_BOUND_NAMES = {
-    "": "no bound",
-    "min_force_density": "at min. force density",
-    "min_rest_length": "at min. rest length",
-    "max_tension": "at max. tension",
-}
-#: line style and midpoint marker of a cable at each bound
-_BOUND_STYLES: dict[str, tuple[Any, str]] = {
-    "": ("-", ""),
-    "min_force_density": ("--", ""),
-    "min_rest_length": (":", "o"),
-    "max_tension": ("-.", "X"),
-}
-_BOUND_COLORS = ("#f2f2f2", "tab:blue", "tab:orange", "tab:red", "0.35")
 #: colours of the cable sets, after the original's plotCableTensions (r g b m c y k)
 _SET_COLORS = (
     "tab:red",
@@ -88,15 +80,6 @@ _QUANTITIES = {
     "force_densities": "force density (N/m)",
     "rest_lengths": "rest length (m)",
     "retractions": "retraction (m)",
-}
-_NO_TENSION = (0.6, 0.6, 0.6, 1.0)
-#: One visual language for the figures, the animation and the report:
-#: marker and colour of plain, anchored and pinned nodes (square and diamond,
-#: which plotly's 3D scatter has too), by the gid of their markers.
-NODE_STYLES = {
-    "nodes": ("o", "#1f77b4"),
-    "anchored_nodes": ("s", "#2ca02c"),
-    "pinned_nodes": ("D", "#ff7f0e"),
 }
 #: points between a 3D axis's label and its tick labels (matplotlib's 4 overlaps)
 _LABEL_PAD_3D = 16.0
@@ -294,7 +277,7 @@ def _draw_robot(
     for i, (j, k) in enumerate(robot.cable_nodes):
         a, b = X[j], X[k]
         pts = np.array([a, 0.5 * (a + b), b]).T
-        style, marker = _BOUND_STYLES[bounds[i]]
+        style, marker = BOUND_STYLES[bounds[i]]
         ax.plot(
             *pts,
             color=cable_colors[i],
@@ -389,7 +372,7 @@ def _legend_handles(
     handles: list[Any] = []
     for kind in ("min_force_density", "min_rest_length", "max_tension"):
         if kind in bounds:
-            style, marker = _BOUND_STYLES[kind]
+            style, marker = BOUND_STYLES[kind]
             handles.append(
                 Line2D(
                     [],
@@ -398,7 +381,7 @@ def _legend_handles(
                     linestyle=style,
                     marker=marker or None,
                     markerfacecolor="white" if marker == "o" else "0.3",
-                    label=_BOUND_NAMES[kind],
+                    label=BOUND_NAMES[kind],
                 )
             )
     anchored = np.setdiff1d(np.flatnonzero(~robot.free_nodes), robot.pinned_nodes)
@@ -426,7 +409,7 @@ def _tension_colors(
     tensions: FloatArray, norm: Any, cmap: Any
 ) -> list[tuple[float, float, float, float]]:
     """Colour of every cable: its tension on `cmap`, grey where NaN."""
-    return [_rgba(cmap(norm(F))) if np.isfinite(F) else _NO_TENSION for F in tensions]
+    return [_rgba(cmap(norm(F))) if np.isfinite(F) else NO_TENSION for F in tensions]
 
 
 def _tension_norm(values: ArrayLike, vmax: float | None = None) -> Any:
@@ -699,15 +682,15 @@ def plot_active_bounds(traj: Any, robot: Robot, *, ax: Any = None) -> Any:
     failed = set(getattr(traj, "failed", []))
     for t, row in enumerate(traj.active_bounds):
         if t in failed:
-            codes[:, t] = _FAILED_CODE
+            codes[:, t] = FAILED_CODE
             continue
         codes[:, t] = [BOUND_CODES[a] for a in row]
     if ax is None:
         ax = plt.figure(
             figsize=(max(4.0, 2.5 + 0.2 * T), max(3.0, 1 + 0.18 * s))
         ).add_subplot()
-    cmap = ListedColormap(list(_BOUND_COLORS))
-    norm = BoundaryNorm(np.arange(-0.5, len(_BOUND_COLORS)), cmap.N)
+    cmap = ListedColormap(list(BOUND_COLORS))
+    norm = BoundaryNorm(np.arange(-0.5, len(BOUND_COLORS)), cmap.N)
     ax.imshow(
         codes,
         cmap=cmap,
@@ -726,11 +709,11 @@ def plot_active_bounds(traj: Any, robot: Robot, *, ax: Any = None) -> Any:
     ax.tick_params(which="minor", length=0)
     ax.set_xlabel("pose index")
     ax.set_ylabel("cable")
-    names = [_BOUND_NAMES[k] for k in BOUND_CODES] + ["pose failed"]
-    shown = list(range(len(BOUND_CODES))) + ([_FAILED_CODE] if failed else [])
+    names = [BOUND_NAMES[k] for k in BOUND_CODES] + ["pose failed"]
+    shown = list(range(len(BOUND_CODES))) + ([FAILED_CODE] if failed else [])
     ax.legend(
         handles=[
-            Patch(facecolor=_BOUND_COLORS[c], edgecolor="0.5", label=names[c])
+            Patch(facecolor=BOUND_COLORS[c], edgecolor="0.5", label=names[c])
             for c in shown
         ],
         loc="upper left",
@@ -860,7 +843,7 @@ def animate(
         colors: list[Any] = (
             _tension_colors(F_all[t], norm, cm)
             if ok
-            else [_NO_TENSION] * robot.num_cables
+            else [NO_TENSION] * robot.num_cables
         )
         bounds = traj.active_bounds[t] if ok else None
         _draw_robot(ax, robot, coords[t], colors, active_bounds=bounds)

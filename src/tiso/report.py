@@ -47,13 +47,13 @@ from ._atomic import write_atomic
 from ._typing import FloatArray
 from .exceptions import ModelError
 from .model import Robot
-from .plot import (
-    _BOUND_COLORS,
-    _BOUND_NAMES,
-    _BOUND_STYLES,
-    _FAILED_CODE,
-    _NO_TENSION,
+from .style import (
     BOUND_CODES,
+    BOUND_COLORS,
+    BOUND_NAMES,
+    BOUND_STYLES,
+    FAILED_CODE,
+    NO_TENSION,
     NODE_STYLES,
 )
 from .trajectory import STATUSES, TrajectorySolution
@@ -63,7 +63,7 @@ __all__ = ["write_report"]
 #: Colour scale of the cable tensions (low to high).
 TENSION_COLORSCALE = "Viridis"
 #: Colour of a cable at a pose that was not solved (the figures' grey).
-UNSOLVED_COLOR = "rgb({}, {}, {})".format(*(round(255 * c) for c in _NO_TENSION[:3]))
+UNSOLVED_COLOR = "rgb({}, {}, {})".format(*(round(255 * c) for c in NO_TENSION[:3]))
 #: The figures' line styles and markers in plotly's words: one visual language.
 _DASH = {"-": "solid", "--": "dash", ":": "dot", "-.": "dashdot"}
 _SYMBOL = {"o": "circle", "s": "square", "D": "diamond", "X": "x", "": "circle"}
@@ -226,7 +226,7 @@ def _pose_traces(
     bounds = traj.active_bounds[t] if status == "optimal" else ("",) * robot.num_cables
     for i, (a, b) in enumerate(robot.cable_nodes):
         color = scale[i] if solved[i] else UNSOLVED_COLOR
-        style = _BOUND_STYLES[bounds[i]][0] if solved[i] else "-"
+        style = BOUND_STYLES[bounds[i]][0] if solved[i] else "-"
         traces.append(
             {
                 **_axes_of([_values(X[[a, b], k]) for k in range(d)], d),
@@ -253,7 +253,7 @@ def _pose_traces(
         for i, name in enumerate(robot.cable_names)
     ]
     symbols = [
-        _SYMBOL[_BOUND_STYLES[bounds[i]][1]] if solved[i] else "circle"
+        _SYMBOL[BOUND_STYLES[bounds[i]][1]] if solved[i] else "circle"
         for i in range(robot.num_cables)
     ]
     traces.append(
@@ -540,12 +540,12 @@ def _bounds_figure(robot: Robot, traj: TrajectorySolution) -> Any:
     codes = np.zeros((s, T), dtype=int)
     failed = set(traj.failed)
     for t, row in enumerate(traj.active_bounds):
-        codes[:, t] = _FAILED_CODE if t in failed else [BOUND_CODES[a] for a in row]
-    names = {**{c: _BOUND_NAMES[k] for k, c in BOUND_CODES.items()}, 4: "pose failed"}
+        codes[:, t] = FAILED_CODE if t in failed else [BOUND_CODES[a] for a in row]
+    names = {**{c: BOUND_NAMES[k] for k, c in BOUND_CODES.items()}, 4: "pose failed"}
     height = int(min(900, max(260, 22 * s + 110)))
     row_px = (height - 90) / max(s, 1)
     traces = []
-    for code in range(len(_BOUND_COLORS)):
+    for code in range(len(BOUND_COLORS)):
         xs: list[float | None] = []
         ys: list[int | None] = []
         hover: list[str | None] = []
@@ -564,7 +564,7 @@ def _bounds_figure(robot: Robot, traj: TrajectorySolution) -> Any:
                 label = f"{html.escape(robot.cable_names[i])}, {span}: {names[code]}"
                 hover += [label, label, None]
                 t = end + 1
-        if not xs and code == _FAILED_CODE:
+        if not xs and code == FAILED_CODE:
             continue
         traces.append(
             go.Scatter(
@@ -573,7 +573,7 @@ def _bounds_figure(robot: Robot, traj: TrajectorySolution) -> Any:
                 mode="lines",
                 name=names[code],
                 line={
-                    "color": _hex(_BOUND_COLORS[code]),
+                    "color": _hex(BOUND_COLORS[code]),
                     "width": max(2.0, 0.8 * row_px),
                 },
                 hovertext=hover,

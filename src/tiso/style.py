@@ -1,0 +1,46 @@
+"""The visual language that the figures (:mod:`tiso.plot`), the animation
+and the HTML report (:mod:`tiso.report`) share: how a cable at each bound is
+drawn, the colours of the active-bounds chart, and the markers of plain,
+anchored and pinned nodes."""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = [
+    "BOUND_CODES",
+    "BOUND_COLORS",
+    "BOUND_NAMES",
+    "BOUND_STYLES",
+    "FAILED_CODE",
+    "NODE_STYLES",
+    "NO_TENSION",
+]
+
+#: Codes of the image drawn by :func:`tiso.plot.plot_active_bounds`; a failed pose is 4.
+BOUND_CODES = {"": 0, "min_force_density": 1, "min_rest_length": 2, "max_tension": 3}
+FAILED_CODE = 4
+BOUND_NAMES = {
+    "": "no bound",
+    "min_force_density": "at min. force density",
+    "min_rest_length": "at min. rest length",
+    "max_tension": "at max. tension",
+}
+#: line style and midpoint marker of a cable at each bound
+BOUND_STYLES: dict[str, tuple[Any, str]] = {
+    "": ("-", ""),
+    "min_force_density": ("--", ""),
+    "min_rest_length": (":", "o"),
+    "max_tension": ("-.", "X"),
+}
+BOUND_COLORS = ("#f2f2f2", "tab:blue", "tab:orange", "tab:red", "0.35")
+#: the colour of a cable without a tension (an unsolved pose)
+NO_TENSION = (0.6, 0.6, 0.6, 1.0)
+#: One visual language for the figures, the animation and the report:
+#: marker and colour of plain, anchored and pinned nodes (square and diamond,
+#: which plotly's 3D scatter has too), by the gid of their markers.
+NODE_STYLES = {
+    "nodes": ("o", "#1f77b4"),
+    "anchored_nodes": ("s", "#2ca02c"),
+    "pinned_nodes": ("D", "#ff7f0e"),
+}
