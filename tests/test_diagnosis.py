@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 import tiso
+from helpers import Reports, soft_and_stiff_particle
 from test_properties import DIMS, SEEDS, make_case
 from tiso import diagnosis, engine, solve
 from tiso import kernel as K
@@ -86,26 +87,6 @@ def assert_one_outcome(outcomes: dict[str, tuple[Any, ...]]) -> tuple[Any, ...]:
     for name, got in outcomes.items():
         assert same_outcome(got, first), (name, got[:3], first[:3])
     return first
-
-
-class Reports:
-    """Spy on the diagnosis as solve_pose calls it: every report given."""
-
-    def __init__(self, mp: pytest.MonkeyPatch) -> None:
-        self.found: list[diagnosis.Diagnosis | None] = []
-        real = solve.diagnose
-
-        def spy(*args: Any, **kwargs: Any) -> Any:
-            got = real(*args, **kwargs)
-            self.found.append(got)
-            return got
-
-        mp.setattr(solve, "diagnose", spy)
-
-    @property
-    def last(self) -> diagnosis.Diagnosis:
-        assert self.found and self.found[-1] is not None
-        return self.found[-1]
 
 
 def relaxed(problem: tiso.StaticsProblem, found: diagnosis.Diagnosis) -> Any:
@@ -613,17 +594,9 @@ def test_some_random_robots_on_the_other_routes(
 
 # --------------------------------------------------------------------------- tiny infeasibility
 def tiny_case(rel: float) -> tuple[tiso.Robot, dict[str, Any]]:
-    """The two-cable particle (one equilibrium only) with a tension limit
+    """The soft-and-stiff particle (one equilibrium only) with a tension limit
     `rel` below the tension the equilibrium needs."""
-    frame = tiso.Body("frame", {"a": (-1.0, 1.0), "b": (1.0, 1.0)}, anchored=True)
-    ball = tiso.Body.point("ball", (0.0, 0.0), mass=1.0)
-    robot = tiso.Robot(
-        [frame, ball],
-        [
-            tiso.Cable("a", "frame.a", "ball.p", stiffness=1e3),
-            tiso.Cable("b", "frame.b", "ball.p", stiffness=1e5),
-        ],
-    )
+    robot = soft_and_stiff_particle()
     F = tiso.solve_inverse_statics(robot, ORIGIN).tensions
     return robot, {"max_tension": [F[0] * (1 - rel), np.inf]}
 

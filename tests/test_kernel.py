@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 
 import tiso
+from helpers import rel_diff, resample
 from tiso import engine
 from tiso import kernel as K
 from tiso.plan import plan_for, work_space
@@ -33,20 +34,6 @@ pytestmark = pytest.mark.filterwarnings("ignore::tiso.ReactionsNotUniqueWarning"
 
 
 # --------------------------------------------------------------------------- helpers
-def rel_diff(a: np.ndarray, b: np.ndarray) -> float:
-    """Largest difference relative to the largest entry of the reference b."""
-    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
-
-
-def resample(poses: np.ndarray, T: int) -> np.ndarray:
-    """T poses interpolated linearly along a trajectory's pose vectors."""
-    s = np.linspace(0, len(poses) - 1, T)
-    i = np.minimum(s.astype(int), len(poses) - 2)
-    w = (s - i)[:, None, None]
-    out: np.ndarray = (1 - w) * poses[i] + w * poses[i + 1]
-    return out
-
-
 def example_poses(ex: tiso.Example, T: int = 20) -> np.ndarray:
     """An example's poses, a trajectory resampled to T."""
     poses = np.asarray(ex.poses, dtype=float)

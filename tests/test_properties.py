@@ -47,6 +47,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import tiso
+from helpers import soft_and_stiff_particle
 
 quadprog = pytest.importorskip("quadprog")
 
@@ -864,15 +865,7 @@ def test_infeasible_by_a_tenth_of_a_percent_is_infeasible() -> None:
     """One equilibrium only (two cables, a point mass); its tension limit is 0.1%
     below the tension that equilibrium needs. A loose bound elsewhere (u_min = 0)
     once hid the violation and gave SolverError; it must raise InfeasibleError."""
-    frame = tiso.Body("frame", {"a": (-1.0, 1.0), "b": (1.0, 1.0)}, anchored=True)
-    ball = tiso.Body.point("ball", (0.0, 0.0), mass=1.0)
-    robot = tiso.Robot(
-        [frame, ball],
-        [
-            tiso.Cable("a", "frame.a", "ball.p", stiffness=1e3),
-            tiso.Cable("b", "frame.b", "ball.p", stiffness=1e5),
-        ],
-    )
+    robot = soft_and_stiff_particle()
     pose = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
     # the only equilibrium: 6.937 N in each cable
     F = tiso.solve_inverse_statics(robot, pose).tensions

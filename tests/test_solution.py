@@ -18,10 +18,7 @@ import numpy as np
 import pytest
 
 import tiso
-
-
-def rel_diff(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
+from helpers import rel_diff
 
 
 def assert_same_problem(got: tiso.StaticsProblem, ref: tiso.StaticsProblem) -> None:

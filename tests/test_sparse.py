@@ -19,6 +19,7 @@ import pytest
 import scipy.sparse as sp
 
 import tiso
+from helpers import Reports
 from tiso import solve
 from tiso import solvers as backends
 from tiso.plan import problem_rows
@@ -95,21 +96,6 @@ def assert_same_optimum(res: Any, ref: Any, unique_multipliers: bool) -> None:
             a.bound_multipliers, nu, rtol=0, atol=1e-8 * np.abs(nu).max()
         )
     assert max(a.checks.values()) <= 1e-9
-
-
-class Reports:
-    """Spy on the diagnosis: every report solve_pose gets."""
-
-    def __init__(self, mp: pytest.MonkeyPatch) -> None:
-        self.found: list[Any] = []
-        real = solve.diagnose
-
-        def spy(*args: Any, **kwargs: Any) -> Any:
-            got = real(*args, **kwargs)
-            self.found.append(got)
-            return got
-
-        mp.setattr(solve, "diagnose", spy)
 
 
 def same_report(

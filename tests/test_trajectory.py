@@ -19,25 +19,12 @@ import numpy as np
 import pytest
 
 import tiso
+from helpers import rel_diff, resample
 from test_properties import DIMS, SEEDS, make_case, perturbed_trajectory
 from tiso import trajectory
 from tiso.robots.chain import chain_example
 
 RTOL = 1e-9
-
-
-def rel_diff(a: np.ndarray, b: np.ndarray) -> float:
-    """Largest difference relative to the largest entry of the reference."""
-    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
-
-
-def resample(poses: np.ndarray, T: int) -> np.ndarray:
-    """T poses interpolated linearly along a trajectory's pose vectors."""
-    s = np.linspace(0, len(poses) - 1, T)
-    i = np.minimum(s.astype(int), len(poses) - 2)
-    w = (s - i)[:, None, None]
-    out: np.ndarray = (1 - w) * poses[i] + w * poses[i + 1]
-    return out
 
 
 def assert_same(fast: tiso.TrajectorySolution, slow: tiso.TrajectorySolution) -> None:
