@@ -235,81 +235,61 @@ class Pose:
 
     def certify(self, res: Result, tol: float, S: Scaled) -> bool:
         """Judge a backend's answer by the kernel's certificate (writing
-        the answer into the output row); whether it passed. Multipliers
-        that fail are recovered once by bounded least squares."""
+        the answer into the output row); whether it passed. Where the rows
+        and bounds pass and the multipliers do not, these are recovered
+        once by bounded least squares and judged again."""
         assert res.y is not None and res.lam is not None
-        WS, WE, WM = self.W[0], self.W[1], self.W[2]
-        m = self.plan.num_rows
         y_ = S.sigma * res.y
-        lam_full = np.zeros(m)
-        lam_full[S.kept] = S.sigma * res.lam
-        if self.compiled is not None:
-            if self._certify_compiled(y_, lam_full, S, tol):
-                return True
-            # rows and bounds met, the multipliers not: recovered once, as
-            # on the numpy route below
-            o = 6 * self.plan.num_cables + m
-            balanced = (
-                self.out[o + K.EQ_RES] <= tol
-                and self.out[o + K.BOUND_VIOL] <= K.ROUNDING
-            )
-            large = not self.sparse and S.num_cables > LEAST_SQUARES_MAX_CABLES
-            if not balanced or large:
-                return False
-            Py_ = y_ if S.P is None else S.P @ y_
-            recovered = multipliers_by_least_squares(S, res.y, Py_ / S.sigma, tol)
-            if recovered is None:
-                return False
-            lam_full = np.zeros(m)
-            lam_full[S.kept] = S.sigma * recovered
-            return self._certify_compiled(y_, lam_full, S, tol)
-        y = [float(v) for v in y_]
-        WS[K.Y][: len(y)] = y
-        Py = WS[K.Y] if S.P is None else [float(v) for v in S.P @ y_]
-        for attempt in range(2):
-            lam = lam_full.tolist()
-            eq, viol, stat, passed = K.certify(
-                self.SI, WE[K.SV], WM[K.BS], WM[K.ZERO], WS[K.LOS], WS[K.UPS],
-                WS[K.Y], Py, lam, tol, WS, WM,
-            )  # fmt: skip
-            self._reached(eq, viol, stat)
-            large = not self.sparse and S.num_cables > LEAST_SQUARES_MAX_CABLES
-            if passed or attempt or large:
-                break
-            recovered = multipliers_by_least_squares(
-                S, res.y, np.asarray(Py[: S.num_cables]) / S.sigma, tol
-            )
-            if recovered is None:
-                break
-            lam_full = np.zeros(m)
-            lam_full[S.kept] = S.sigma * recovered
-        if not passed:
+        passed, balanced = self._judge(y_, res.lam, S, tol, res.iterations)
+        large = not self.sparse and S.num_cables > LEAST_SQUARES_MAX_CABLES
+        if passed or not balanced or large:
+            return passed
+        Py = y_ if S.P is None else S.P @ y_
+        recovered = multipliers_by_least_squares(S, res.y, Py / S.sigma, tol)
+        if recovered is None:
             return False
-        K.write_answer(self.SI, WS, WE, WM, lam, tol, self.out)
-        K.rest_lengths(self.SI, self.SF, self.out)
-        o = 6 * self.plan.num_cables + m
-        self.out[o + K.STATUS] = float(K.OK)
-        self.out[o + K.EQ_RES], self.out[o + K.BOUND_VIOL] = eq, viol
-        self.out[o + K.STATIONARITY] = stat
-        self.out[o + K.STEPS] = float(res.iterations)
-        return True
+        return self._judge(y_, recovered, S, tol, res.iterations)[0]
 
-    def _certify_compiled(
-        self, y: FloatArray, lam: FloatArray, S: Scaled, tol: float
-    ) -> bool:
-        from . import _numba
+    def _judge(
+        self, y: FloatArray, lam: FloatArray, S: Scaled, tol: float, steps: int
+    ) -> tuple[bool, bool]:
+        """The certificate of (y, lam) (y in the kernel's units, lam the
+        scaled multipliers of S's rows), compiled or on Python floats;
+        written into the output row where it passes. Returns (passed,
+        whether the rows and bounds pass)."""
+        WS, WE, WM = self.W[0], self.W[1], self.W[2]
+        s, m = self.plan.num_cables, self.plan.num_rows
+        o = 6 * s + m
+        lam_full = np.zeros(m)
+        lam_full[S.kept] = S.sigma * lam
+        if self.compiled is not None:
+            from . import _numba
 
-        WS, WM = self.W[0], self.W[2]
-        s = self.plan.num_cables
-        WS[K.Y][:s] = y
-        WM[K.ZT][: lam.size] = lam
-        if S.P is not None:
-            WS[K.YT][:s] = S.P @ y
-        flat, row = self.compiled[2], self.out
-        _numba.certify(self.plan, flat, row, tol, S.P is None)
-        o = 6 * s + self.plan.num_rows
-        self._reached(row[o + K.EQ_RES], row[o + K.BOUND_VIOL], row[o + K.STATIONARITY])
-        return bool(row[6 * s + self.plan.num_rows + K.STATUS] == K.OK)
+            WS[K.Y][:s] = y
+            WM[K.ZT][:m] = lam_full
+            if S.P is not None:
+                WS[K.YT][:s] = S.P @ y
+            _numba.certify(self.plan, self.compiled[2], self.out, tol, S.P is None)
+            eq, viol = self.out[o + K.EQ_RES], self.out[o + K.BOUND_VIOL]
+            self._reached(eq, viol, self.out[o + K.STATIONARITY])
+            passed = bool(self.out[o + K.STATUS] == K.OK)
+            return passed, bool(eq <= tol and viol <= K.ROUNDING)
+        WS[K.Y][:s] = [float(v) for v in y]
+        Py = WS[K.Y] if S.P is None else [float(v) for v in S.P @ y]
+        lam_ = lam_full.tolist()
+        eq, viol, stat, passed = K.certify(
+            self.SI, WE[K.SV], WM[K.BS], WM[K.ZERO], WS[K.LOS], WS[K.UPS],
+            WS[K.Y], Py, lam_, tol, WS, WM,
+        )  # fmt: skip
+        self._reached(eq, viol, stat)
+        if passed:
+            K.write_answer(self.SI, WS, WE, WM, lam_, tol, self.out)
+            K.rest_lengths(self.SI, self.SF, self.out)
+            self.out[o + K.STATUS] = float(K.OK)
+            self.out[o + K.EQ_RES], self.out[o + K.BOUND_VIOL] = eq, viol
+            self.out[o + K.STATIONARITY] = stat
+            self.out[o + K.STEPS] = float(steps)
+        return bool(passed), bool(eq <= tol and viol <= K.ROUNDING)
 
     def newton(self, guess: Any, tol: float, S: Scaled) -> Result:
         """The kernel's Newton method on this pose (on Python floats), from
@@ -607,30 +587,11 @@ def decided(
         if res.status == "optimal" and res.y is not None and res.y.size == t.size:
             y = np.clip(res.y, S.lo, S.up)
             inside = Result("optimal", res.solver, y, res.lam, res.iterations)
-            if _balanced(pose, S, y, tol) and pose.certify(inside, tol, S):
+            if pose.certify(inside, tol, S):
                 return solution_of(pose, res.solver, time.perf_counter() - t0)
     if not found.significant:
         return None
     raise infeasible_error(pose.problem, found)
-
-
-def _balanced(pose: Pose, S: Scaled, y: FloatArray, tol: float) -> bool:
-    """Whether the kernel's certificate accepts the rows and bounds of y,
-    its optimality aside: on the numpy route, asked before the whole
-    certificate (:meth:`Pose.certify`), whose recovery of multipliers by
-    least squares where it fails (hundreds of ms at 150 cables) is of no
-    use to an answer whose rows do not balance. (The compiled route's
-    certificate recovers nothing.)"""
-    if pose.compiled is not None:
-        return True
-    WS, WE, WM = pose.W[0], pose.W[1], pose.W[2]
-    y_ = (S.sigma * y).tolist()
-    WS[K.Y][: len(y_)] = y_
-    eq, viol, _, _ = K.certify(
-        pose.SI, WE[K.SV], WM[K.BS], WM[K.ZERO], WS[K.LOS], WS[K.UPS],
-        WS[K.Y], y_, [0.0] * pose.plan.num_rows, tol, WS, WM,
-    )  # fmt: skip
-    return bool(eq <= tol and viol <= K.ROUNDING)
 
 
 def _backend(
