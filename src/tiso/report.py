@@ -642,21 +642,16 @@ def _verification_figures(data: Mapping[str, Any]) -> tuple[Any, Any]:
     colors = _palette(len(mc["bodies"]))
     traces = []
     px = mc["pose_indices"]
+
+    def column_mm(rows: list[list[float | None]], j: int) -> FloatArray:
+        out: FloatArray = np.array(
+            [np.nan if r[j] is None else r[j] for r in rows], dtype=float
+        )
+        return 1e3 * out
+
     for j, name in enumerate(mc["bodies"]):
-        mean = (
-            np.array(
-                [np.nan if r[j] is None else r[j] for r in mc["translation_mean"]],
-                dtype=float,
-            )
-            * 1e3
-        )
-        std = (
-            np.array(
-                [np.nan if r[j] is None else r[j] for r in mc["translation_std"]],
-                dtype=float,
-            )
-            * 1e3
-        )
+        mean = column_mm(mc["translation_mean"], j)
+        std = column_mm(mc["translation_std"], j)
         traces += [
             go.Scatter(
                 x=px + px[::-1],
