@@ -390,9 +390,6 @@ class Publication:
         with open(self.path(name), "w", encoding="utf-8", newline="") as fh:
             fh.write(text)
 
-    def write_with(self, name: str, write: Callable[[str], None]) -> None:
-        write(str(self.path(name)))
-
     def commit(self) -> list[Path]:
         """Publish the staged files; returns their final paths."""
         out = self.out

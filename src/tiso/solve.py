@@ -1019,15 +1019,6 @@ def _compiled() -> Any:
 _NUMBA: Any = None
 
 
-def _problem_of(
-    plan: Plan, X: FloatArray, extra: FloatArray | None, t0: float
-) -> StaticsProblem:
-    status, unique, W = formulate_pose(plan, X, extra)
-    if unique == 0.0:
-        warn_not_unique(plan, W, stacklevel=5)
-    return problem_from_work(plan, X, W, unique, sparse=False, t0=t0)
-
-
 # ---------------------------------------------------------------- the errors
 def _names(problem: StaticsProblem, idx: Any, limit: int = 6) -> str:
     idx = list(idx)

@@ -511,15 +511,6 @@ def _full_step_helps(
     return bool(np.isfinite(new) and new < 0.5 * rel)
 
 
-def _dual_value(
-    b: FloatArray, z: FloatArray, dz: FloatArray, step: float, g: FloatArray,
-    h: FloatArray, lo: FloatArray, up: FloatArray,
-) -> float:  # fmt: skip
-    gi = g + step * h
-    yi = np.clip(gi, lo, up)
-    return float(b @ (z + step * dz) + np.sum((0.5 * yi - gi) * yi))
-
-
 def _farkas(
     b: FloatArray,
     z: FloatArray,
