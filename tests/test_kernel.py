@@ -563,6 +563,36 @@ def test_the_default_route_is_at_its_bounds_to_rounding() -> None:
     assert worst <= 1e-12
 
 
+@pytest.mark.parametrize("name", ["particle-box", "spine2d-single"])
+@pytest.mark.parametrize("route", ["numpy", "compiled", "sparse"])
+def test_a_far_upper_bound_does_not_snap_a_cable_to_its_lower_one(
+    name: str, route: str, compiled: None
+) -> None:
+    """A free cable 1e-7 (relative) above its minimum force density, with a
+    finite but far upper bound (a tension limit a million times the
+    largest tension): the certificate's snap to a bound was scaled by the
+    larger of the two bounds, put the cable on its lower one and left the
+    rows 1e-8 off (SolverError on every route; found on a 3D chain of
+    10,000 bodies). Each bound snaps by its own size now."""
+    ex = tiso.load_example(name)
+    pose = ex.poses[0]
+    sol = tiso.solve_inverse_statics(ex.robot, pose, **ex.options)
+    q, lower = sol.force_densities, sol.problem.lower
+    i = int(np.argmax(q - lower))  # a free cable, well above its bound
+    assert q[i] > 1.1 * lower[i]
+    c = np.array(lower, dtype=float)
+    c[i] = q[i] / (1 + 1e-7)  # (inactive: the optimum is unchanged)
+    opts = {
+        **ex.options, "min_force_density": c,
+        "max_tension": float(sol.tensions.max()) * 1e6,
+    }  # fmt: skip
+    kw = {"compiled": route == "compiled", "sparse": route == "sparse"}
+    got = tiso.solve_inverse_statics(ex.robot, pose, **kw, **opts)
+    assert max(got.checks.values()) <= 1e-9
+    assert rel_diff(got.force_densities, q) <= 1e-9
+    assert got.force_densities[i] > c[i]  # (left free, not put on the bound)
+
+
 # --------------------------------------------------------------------------- the public functions
 def test_a_pose_just_inside_its_limits_stays_on_the_compiled_route(
     compiled: None,

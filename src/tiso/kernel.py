@@ -906,12 +906,13 @@ def certify(
         # answer may be a rounding error off, either side). (size_i holds
         # the multipliers' terms, which on a long chain exceed the cable's
         # own value a millionfold: a snap by it alone unbalanced rows.)
-        value_i = maximum(
-            maximum(abs(y[i]), abs(lo[i])), where(isfinite(up[i]), abs(up[i]), 0.0)
+        # (each bound by its own size: a far upper bound must not widen
+        # the snap to the lower one)
+        put_lo = near_lo & (abs(gap_lo) <= 0.1 * tol * maximum(abs(y[i]), abs(lo[i])))
+        put_up = near_up & (
+            abs(gap_up)
+            <= 0.1 * tol * maximum(abs(y[i]), where(isfinite(up[i]), abs(up[i]), 0.0))
         )
-        snap = 0.1 * tol * value_i
-        put_lo = near_lo & (abs(gap_lo) <= snap)
-        put_up = near_up & (abs(gap_up) <= snap)
         y[i] = where(
             near_lo & near_up, y[i], where(put_lo, lo[i], where(put_up, up[i], y[i]))
         )
