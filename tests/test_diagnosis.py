@@ -82,10 +82,12 @@ def every_route(
     return {name: outcome(fn, robot, pose, **opts) for name, fn in routes.items()}
 
 
-def assert_one_outcome(outcomes: dict[str, tuple[Any, ...]]) -> tuple[Any, ...]:
+def assert_one_outcome(
+    outcomes: dict[str, tuple[Any, ...]], rtol: float = 1e-9
+) -> tuple[Any, ...]:
     first = outcomes["default"]
     for name, got in outcomes.items():
-        assert same_outcome(got, first), (name, got[:3], first[:3])
+        assert same_outcome(got, first, rtol), (name, got[:3], first[:3])
     return first
 
 
@@ -638,7 +640,11 @@ def test_the_certificate_decides_a_tiny_infeasibility(tol: float) -> None:
     certificate accepts, solved on every route with 'a' at its limit; one
     infeasible by 3 tol is not, InfeasibleError on every route."""
     robot, opts = tiny_case(1.5 * tol)
-    got = assert_one_outcome(every_route(robot, ORIGIN, tol=tol, **opts))
+    # (no exact answer exists: the routes' answers agree to what the
+    # certificate accepts, a few tol, not to rounding)
+    got = assert_one_outcome(
+        every_route(robot, ORIGIN, tol=tol, **opts), rtol=max(10 * tol, 1e-9)
+    )
     assert got[0] == "optimal"
     sol = tiso.solve_inverse_statics(robot, ORIGIN, tol=tol, **opts)
     assert sol.active_bounds[0] == "max_tension"

@@ -207,6 +207,19 @@ def test_a_long_2d_chain_is_solved() -> None:
     assert_kkt(problem, sol)
 
 
+def assert_exact_on_every_row(sol: tiso.StaticsSolution) -> None:
+    """The sparse backend's answer, every row balanced to 1e-9 of its own
+    terms and every cable at or above its lower bound."""
+    assert sol.solver == "sparse"
+    assert max(sol.checks.values()) <= 1e-9
+    problem = sol.problem
+    q = sol.force_densities
+    r = problem.A_b @ q - problem.p_b
+    own = np.abs(problem.p_b) + abs(sp.csr_array(problem.A_b)) @ np.abs(q)
+    assert np.all(np.abs(r) <= 1e-9 * own + 1e-300)
+    assert np.all(q >= problem.lower * (1 - 1e-12))
+
+
 @pytest.mark.parametrize("compiled", [False, True])
 def test_a_long_3d_chain_is_certified(compiled: bool) -> None:
     """1,500 bodies, 12,000 cables: the rows' multipliers reach a
@@ -218,14 +231,22 @@ def test_a_long_3d_chain_is_certified(compiled: bool) -> None:
     sol = tiso.solve_inverse_statics(
         ex.robot, ex.poses[0], compiled=compiled, time_limit=20.0, **ex.options
     )
-    assert sol.solver == "sparse"
-    assert max(sol.checks.values()) <= 1e-9
-    problem = sol.problem
-    q = sol.force_densities
-    r = problem.A_b @ q - problem.p_b
-    own = np.abs(problem.p_b) + abs(sp.csr_array(problem.A_b)) @ np.abs(q)
-    assert np.all(np.abs(r) <= 1e-9 * own + 1e-300)
-    assert np.all(q >= problem.lower * (1 - 1e-12))
+    assert_exact_on_every_row(sol)
+
+
+def test_a_chain_of_10000_bodies_is_certified() -> None:
+    """2D, 40,000 cables: the interior point, its normal matrix shifted by
+    1e-15 of its diagonal, stayed at a primal residual of 1e-6 for all its
+    steps, and the Newton method from there crept (steps of 1e-13) for 200
+    steps: SolverError after 100 s. Unshifted, the interior point
+    converges in a dozen steps, and the active-set finish solves the
+    equality QP of its bounds by the augmented system (A_F square here:
+    the normal equations leave rows 1e-6 off)."""
+    ex = chain_example(10000, dimension=2, num_poses=1)
+    sol = tiso.solve_inverse_statics(
+        ex.robot, ex.poses[0], compiled=False, time_limit=60.0, **ex.options
+    )
+    assert_exact_on_every_row(sol)
 
 
 def test_building_a_chain_takes_memory_linear_in_its_length() -> None:

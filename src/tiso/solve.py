@@ -245,7 +245,9 @@ class Pose:
         if passed or not balanced or large:
             return passed
         Py = y_ if S.P is None else S.P @ y_
-        recovered = multipliers_by_least_squares(S, res.y, Py / S.sigma, tol)
+        recovered = multipliers_by_least_squares(
+            S, res.y, Py / S.sigma, tol, start=res.lam
+        )
         if recovered is None:
             return False
         return self._judge(y_, recovered, S, tol, res.iterations)[0]
@@ -324,13 +326,15 @@ def multipliers_by_least_squares(
     Py: FloatArray,
     tol: float,
     time_limit: float = LEAST_SQUARES_TIME,
+    start: FloatArray | None = None,
 ) -> FloatArray | None:
     """Multipliers recovered independently of the solver (bounded least
     squares): lambda free and nu on the bounds y is at, with P y + A^T
     lambda + nu = 0, nu <= 0 at a lower and >= 0 at an upper bound.
 
     A dense problem's by BVLS on [A^T, I_active]; a sparse problem's by
-    sparse factorisations only (:func:`_sparse_multipliers`), within
+    sparse factorisations only (:func:`_sparse_multipliers`, the lambda
+    closest to `start`, the backend's, where they are not unique), within
     `time_limit` seconds."""
     k, n = S.A.shape
     size = max(float(np.abs(y).max(initial=0.0)), 1e-300)
@@ -338,7 +342,7 @@ def multipliers_by_least_squares(
     at_up = np.isfinite(S.up) & (S.up - y <= 1e3 * tol * np.maximum(np.abs(S.up), size))
     if hasattr(S.A, "tocsc"):
         return _sparse_multipliers(
-            S.A, Py, at_lo, at_up, tol, time.perf_counter() + time_limit
+            S.A, Py, at_lo, at_up, tol, time.perf_counter() + time_limit, start
         )
     import scipy.optimize
 
@@ -370,6 +374,7 @@ def _sparse_multipliers(
     at_up: np.ndarray,
     tol: float,
     deadline: float,
+    start: FloatArray | None = None,
 ) -> FloatArray | None:
     """The bounded least squares of :func:`multipliers_by_least_squares`
     on a sparse A (k, s), by its active-set method: lambda from the
@@ -393,7 +398,7 @@ def _sparse_multipliers(
     base = float(A.multiply(A).sum()) / max(k, 1)
     delta = 1e-14 * max(base, 1e-300)
     absA = abs(A)
-    lam = np.zeros(k)
+    lam = np.zeros(k) if start is None else np.array(start, dtype=float)
     solved = False
     for _ in range(LEAST_SQUARES_ROUNDS):
         if time.perf_counter() > deadline:

@@ -8,8 +8,12 @@ at once in numpy and the normal matrix :math:`A_F A_F^\\top + \\mu I`
 factored sparse: after a reverse Cuthill-McKee ordering of the rows it is
 a band (a chain of bodies: 5 wide in 2D, 11 in 3D), factored by LAPACK's
 banded Cholesky (:func:`scipy.linalg.cholesky_banded`), else by sparse LU.
-Its cost grows with the number of cables, not its square. Like every
-backend it only proposes an answer; the kernel's certificate judges it.
+Its cost grows with the number of cables, not its square. Without a warm
+start, Mehrotra's interior point on the same normal matrix finds the
+active bounds, and a primal-dual active-set finish (:func:`polish`) makes
+the answer exact, by the augmented system (:func:`augmented`, sparse LU)
+where the normal equations are too ill conditioned. Like every backend it
+only proposes an answer; the kernel's certificate judges it.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg
-from scipy.sparse.csgraph import reverse_cuthill_mckee
+from scipy.sparse.csgraph import reverse_cuthill_mckee, structural_rank
 
 from .._typing import FloatArray
 from . import Result, Scaled
@@ -160,10 +164,13 @@ def solve(
 ) -> Result:
     """The scaled QP S (sparse A, unit weights): the semismooth Newton
     method from the active bounds `warm_start` (-1/0/+1 per cable), or,
-    without one, from where an interior point leaves off (its multipliers
-    are the Newton method's dual start: a long chain's free set is far
-    from any guess, and the Newton method from none would cross it a few
-    bounds at a time)."""
+    without one, an interior point and then the primal-dual active-set
+    finish (:func:`polish`) from the bounds it finds active, the Newton
+    method from its multipliers where that does not settle (a long chain's
+    free set is far from any guess, and the Newton method from none would
+    cross it a few bounds at a time; on a chain of 10,000 bodies the
+    Newton method's normal equations stall short of the tolerance, where
+    the finish's augmented solves do not)."""
     deadline = time.perf_counter() + time_limit
     normal = Normal(S.A, cache)
     if warm_start is not None:
@@ -174,6 +181,9 @@ def solve(
     if start is None:
         return newton(S, normal, None, None, tol, deadline)
     guess, z0 = start
+    res = polish(S, normal, guess, z0, tol, deadline)
+    if res.status == "optimal":
+        return res
     res = newton(S, normal, None, z0, tol, deadline)  # from its multipliers
     if res.status == "error":  # from its bounds
         res = newton(S, normal, guess, None, tol, deadline)
@@ -267,7 +277,83 @@ def newton(
     return Result("error", "sparse", y, -z, MAX_STEPS, message="no convergence")
 
 
-#: The interior point stops at this residual (the Newton method finishes).
+#: Rounds at most of the primal-dual active-set finish.
+POLISH_ROUNDS = 50
+
+
+def polish(
+    S: Scaled, normal: Normal, guess: Any, hint: Any, tol: float, deadline: float
+) -> Result:
+    """The exact answer from the held bounds `guess` (-1/0/+1 per cable):
+    the primal-dual active-set method (Hintermueller, Ito and Kunisch
+    2002). Each round solves the equality QP of the held set (the free
+    cables y_F = A_F^T z with (A_F A_F^T) z = b - A_B y_B, by the normal
+    matrix, refined, or by the augmented system where the normal
+    equations' rounding leaves rows above a tenth of `tol`); then a free
+    cable beyond a bound is held and a held one whose multiplier has the
+    wrong sign (beyond a tenth of `tol` of its own terms) is freed. The set
+    is held fixed within a round, so rounding in z cannot flip cables in
+    and out (what stalls the Newton method on a long chain, whose normal
+    matrix is beyond double precision at the tip)."""
+    A = sp.csc_array(S.A)
+    At = sp.csr_array(A.T)
+    absA, absAt = abs(A), abs(At)
+    k, s = A.shape
+    b, lo, up = S.b, S.lo, S.up
+    g0 = np.sign(np.asarray(guess, float))
+    at_lo = (g0 < 0) & np.isfinite(lo)
+    at_up = (g0 > 0) & np.isfinite(up) & ~at_lo
+    base = float((A.multiply(A)).sum()) / max(k, 1)
+    mu = SHIFT * max(base, 1e-300)
+    seen: set[bytes] = set()
+    for it in range(1, POLISH_ROUNDS + 1):
+        if time.perf_counter() > deadline:
+            break
+        free = ~(at_lo | at_up)
+        yB = np.where(at_lo, lo, np.where(at_up, up, 0.0))
+        r = b - A @ yB
+        w = free.astype(float)
+        solve_ = normal.factor(w, mu) or normal.factor(w, 1e6 * mu)
+        if solve_ is None:
+            break
+        z = _refined(solve_, A, At, w, r)
+        y = yB + w * (At @ z)
+        if hint is not None:
+            # the multipliers closest to the last ones that balance y_F
+            # (not unique where A_F has dependent rows: a shifted solve's
+            # are arbitrary along A_F^T's null space, and flip held cables)
+            e = w * (y - At @ hint)
+            z = hint + _refined(solve_, A, At, w, A @ e)
+        error = _row_error(A, absA, b, y)
+        if error > 0.1 * tol:
+            exact = augmented(A, free, yB, b, hint)
+            if exact is not None and _row_error(A, absA, b, exact[0]) < error:
+                y, z = exact
+        hint = z
+        g = At @ z
+        nu = g - y  # (P y + A^T lam + nu = 0, lam = -z)
+        scale = np.maximum(np.abs(y), absAt @ np.abs(z))
+        band = 0.1 * tol * scale
+        new_lo = np.where(at_lo, nu < band, free & (y < lo))
+        new_up = np.where(at_up, nu > -band, free & (y > up)) & ~new_lo
+        if np.array_equal(new_lo, at_lo) and np.array_equal(new_up, at_up):
+            return Result("optimal", "sparse", y, -z, it)
+        key = np.packbits(new_lo).tobytes() + np.packbits(new_up).tobytes()
+        if key in seen:  # cycling
+            break
+        seen.add(key)
+        at_lo, at_up = new_lo, new_up
+    return Result("error", "sparse", message="the active-set finish did not settle")
+
+
+def _row_error(A: Any, absA: Any, b: FloatArray, y: FloatArray) -> float:
+    """The largest row residual of A y = b against the row's own terms."""
+    own = np.abs(b) + absA @ np.abs(y)
+    r = np.abs(b - A @ y)
+    return float(np.max(r / np.maximum(own, 1e-300), initial=0.0))
+
+
+#: The interior point stops at this residual (the finish takes over).
 IPM_TOL = 1e-10
 IPM_MAX_STEPS = 80
 IPM_STALL = 4
@@ -300,6 +386,15 @@ def interior_point(
     base = float((A.multiply(A)).sum()) / max(k, 1)
     solve0 = normal.factor(np.ones(s), SHIFT * max(base, 1e-300))
     x0 = np.zeros(s) if solve0 is None else At @ _refined(solve0, A, At, np.ones(s), b)
+    # in units of the answer's size (the largest of x0 and the lower bounds):
+    # the start's push inside the box and its unit multipliers are sizes
+    size = max(
+        float(np.abs(x0).max(initial=0.0)),
+        float(np.abs(lb[hl]).max(initial=0.0)),
+    )
+    size = size if size > 0 and np.isfinite(size) else 1.0
+    b, lb, ub, x0 = b / size, lb / size, ub / size, x0 / size
+    lbf, ubf = np.where(hl, lb, 0.0), np.where(hu, ub, 0.0)
     theta = np.minimum(1.0, 0.25 * np.where(hl & hu, ub - lb, np.inf))
     x = np.where(hl, np.maximum(x0, lb + theta), x0)
     x = np.where(hu, np.minimum(x, ub - theta), x)
@@ -333,7 +428,10 @@ def interior_point(
             if err > 0.5 * history.pop(0) and err <= 1e-6:
                 break
         D = 1.0 / (1.0 + zl / gl + zu / gu)
-        solve_ = normal.factor(D, SHIFT * max(base, 1e-300))
+        # unshifted: a shift of even 1e-15 of the diagonal's mean left a chain
+        # of 10,000 bodies at a primal residual of 1e-6 for 80 steps; the
+        # shift is the fallback where the factorisation fails
+        solve_ = normal.factor(D, 0.0) or normal.factor(D, SHIFT * max(base, 1e-300))
         if solve_ is None:
             return None
 
@@ -357,7 +455,7 @@ def interior_point(
         gl, gu = np.where(hl, gl + a * dgl, 1.0), np.where(hu, gu + a * dgu, 1.0)
         zl, zu = zl + a * dzl, zu + a * dzu
     guess = np.where(hl & (zl > HOLD * gl), -1, np.where(hu & (zu > HOLD * gu), 1, 0))
-    out: FloatArray = -lam
+    out: FloatArray = -lam * size
     return guess, out
 
 
@@ -391,43 +489,110 @@ def _longest(*pairs: tuple[FloatArray, FloatArray, Any]) -> float:
     return a
 
 
+#: The augmented system's shift, relative to the mean of A A^T's diagonal:
+#: small enough that refinement against the unshifted system converges in
+#: a few steps on a chain of 10,000 bodies, whose A_F has singular values
+#: far below any larger shift.
+AUGMENTED_SHIFT = 1e-16
+#: Refinement steps at most of each augmented solve.
+AUGMENTED_REFINE = 12
+
+
 def augmented(
-    A: Any, free: np.ndarray, y: FloatArray, b: FloatArray
+    A: Any, free: np.ndarray, y: FloatArray, b: FloatArray, hint: Any = None
 ) -> tuple[FloatArray, FloatArray] | None:
-    """The equality QP with the cables off `free` held where y has them:
-    min 1/2 |y_F|^2 over A_F y_F = b - A_B y_B, by sparse LU of its
-    augmented system [[I, A_F^T], [A_F, -delta I]] [y_F; -z] = [0; r]
-    (delta tiny: the matrix is quasi-definite, so the LU never meets a zero
-    pivot where rows are dependent), refined against delta = 0. Returns
-    (y, z), or None if the LU fails."""
+    """The equality QP with the cables off `free` held where y has them,
+    min 1/2 |y_F|^2 over A_F y_F = r (r = b - A_B y_B), and multipliers z
+    with y_F = A_F^T z, the ones closest to `hint` (where A_F has dependent
+    rows they are not unique), by sparse LU of the augmented system
+    K_delta = [[I, A_F^T], [A_F, -delta I]]: [y_F; -z] from [0; r], and
+    z - hint from [y_F - A_F^T hint; 0], each refined against delta = 0
+    while the rows' (or the cables') residual falls. Unlike the normal
+    matrix it does not square A_F's conditioning.
+
+    delta = 0 first where A_F can have full row rank (no more rows than
+    columns and structurally so: SuperLU given a structurally singular
+    matrix can write out of bounds); else, or where that LU fails or is
+    not exact, delta = :data:`AUGMENTED_SHIFT` of the mean of A A^T's
+    diagonal (quasi-definite: no zero pivot where A_F is rank deficient, in
+    rows or columns). Returns (y, z) of the better, or None if every LU
+    fails."""
     k, s = A.shape
     F = np.flatnonzero(free)
+    f = F.size
     yB = np.where(free, 0.0, y)
     r = b - A @ yB
     AF = sp.csc_array(A[:, F])
-    delta = 1e-14
+    AFt = sp.csr_array(AF.T)
+    absAF, absAFt = abs(AF), abs(AFt)
     K = sp.block_array(
-        [
-            [sp.eye_array(F.size, format="csc"), AF.T],
-            [AF, -delta * sp.eye_array(k, format="csc")],
-        ],
-        format="csc",
+        [[sp.eye_array(f, format="csc"), AF.T], [AF, None]], format="csc"
     )
-    try:
-        lu = scipy.sparse.linalg.splu(K)
-    except RuntimeError:  # singular
-        return None
-    rhs = np.concatenate([np.zeros(F.size), r])
-    sol = lu.solve(rhs)
-    for _ in range(2):  # refined against the system without delta
-        res = rhs - K @ sol
-        res[F.size :] -= delta * sol[F.size :]
-        sol = sol + lu.solve(res)
-    if not np.all(np.isfinite(sol)):
+    corner = sp.diags_array(np.concatenate([np.zeros(f), np.ones(k)]))
+    base = float((A.multiply(A)).sum()) / max(k, 1)
+    shifts = [AUGMENTED_SHIFT * max(base, 1e-300)]
+    if 0 < k <= f and structural_rank(AF) == k:
+        shifts.insert(0, 0.0)
+
+    def rows(sol: FloatArray) -> float:  # A_F y_F = r, each row on its own terms
+        own = np.abs(r) + absAF @ np.abs(sol[:f])
+        gap = np.abs(r - AF @ sol[:f])
+        return float(np.max(gap / np.maximum(own, 1e-300), initial=0.0))
+
+    best: tuple[float, FloatArray, FloatArray] | None = None
+    for delta in shifts:
+        try:
+            lu = scipy.sparse.linalg.splu(sp.csc_array(K - delta * corner))
+        except RuntimeError:  # singular (delta = 0 only)
+            continue
+
+        sol = _refined_lu(lu, K, np.concatenate([np.zeros(f), r]), rows)
+        yF, z = sol[:f], -sol[f:]
+        if hint is not None:
+            z0 = np.asarray(hint, dtype=float)
+            e = yF - AFt @ z0
+
+            def balance(
+                sol: FloatArray, yF: FloatArray = yF, z0: FloatArray = z0,
+                e: FloatArray = e,
+            ) -> float:  # fmt: skip
+                # A_F^T z = y_F, each cable on its own terms
+                own = np.abs(yF) + absAFt @ np.abs(z0 + sol[f:])
+                gap = np.abs(e - AFt @ sol[f:])
+                return float(np.max(gap / np.maximum(own, 1e-300), initial=0.0))
+
+            z = z0 + _refined_lu(lu, K, np.concatenate([e, np.zeros(k)]), balance)[f:]
+        if not (np.all(np.isfinite(yF)) and np.all(np.isfinite(z))):
+            continue
+        error = rows(np.concatenate([yF, -z]))
+        if best is None or error < best[0]:
+            best = (error, yF, z)
+        if error <= 1e-14:
+            break
+    if best is None:
         return None
     out = yB.copy()
-    out[F] = sol[: F.size]
-    return out, -sol[F.size :]
+    out[F] = best[1]
+    return out, best[2]
+
+
+def _refined_lu(lu: Any, K: Any, rhs: FloatArray, error: Any) -> FloatArray:
+    """K x = rhs by the LU `lu` (of K or a shifted K), refined against K
+    while `error` (what the answer is judged by) halves, up to
+    :data:`AUGMENTED_REFINE` times: K's own residual stalls first, at the
+    shift's scale."""
+    sol = lu.solve(rhs)
+    best, last = sol, error(sol)
+    for _ in range(AUGMENTED_REFINE):
+        if not last > 0:
+            break
+        sol = sol + lu.solve(rhs - K @ sol)
+        now = error(sol)
+        if not now < 0.5 * last:
+            break
+        best, last = sol, now
+    out: FloatArray = best
+    return out
 
 
 def _refined(solve_: Any, A: Any, At: Any, w: FloatArray, r: FloatArray) -> FloatArray:
