@@ -277,6 +277,13 @@ def newton(
     return Result("error", "sparse", y, -z, MAX_STEPS, message="no convergence")
 
 
+#: The finish takes the normal equations' answer where every row is within
+#: this share of `tol` of its own terms (the certificate's snap moves a row
+#: by at most a tenth more), else solves the augmented system.
+NORMAL_ROWS = 0.5
+#: A held set whose rows stay this far off (relative to their own terms)
+#: after the exact solve cannot balance the pose: the finish stops.
+UNBALANCED = 1e-6
 #: Rounds at most of the primal-dual active-set finish.
 POLISH_ROUNDS = 50
 
@@ -289,7 +296,7 @@ def polish(
     2002). Each round solves the equality QP of the held set (the free
     cables y_F = A_F^T z with (A_F A_F^T) z = b - A_B y_B, by the normal
     matrix, refined, or by the augmented system where the normal
-    equations' rounding leaves rows above a tenth of `tol`); then a free
+    equations' rounding leaves rows above :data:`NORMAL_ROWS` of `tol`); then a free
     cable beyond a bound is held and a held one whose multiplier has the
     wrong sign (beyond a tenth of `tol` of its own terms) is freed. The set
     is held fixed within a round, so rounding in z cannot flip cables in
@@ -325,10 +332,14 @@ def polish(
             e = w * (y - At @ hint)
             z = hint + _refined(solve_, A, At, w, A @ e)
         error = _row_error(A, absA, b, y)
-        if error > 0.1 * tol:
+        if error > NORMAL_ROWS * tol:
             exact = augmented(A, free, yB, b, hint)
-            if exact is not None and _row_error(A, absA, b, exact[0]) < error:
-                y, z = exact
+            if exact is not None:
+                exact_error = _row_error(A, absA, b, exact[0])
+                if exact_error < error:
+                    y, z, error = exact[0], exact[1], exact_error
+            if error > UNBALANCED:  # (an infeasible pose: the Newton method's
+                break  # Farkas certificate says so)
         hint = z
         g = At @ z
         nu = g - y  # (P y + A^T lam + nu = 0, lam = -z)
