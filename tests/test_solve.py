@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -347,3 +349,24 @@ def test_progress_bar_only_when_asked_or_on_a_terminal(capsys):
     ex.solve(progress=None)  # stderr is not a terminal under pytest
     ex.solve()
     assert capsys.readouterr().err == ""
+
+
+def test_a_bar_of_two_nodes_in_3d_solves_on_every_backend():
+    # a bar has no moment about its own line: one of its rows depends on the
+    # others, which made DAQP report infeasible and HiGHS's presolve fail
+    ex = tiso.load(Path(__file__).parent / "data" / "bar-prism.toml")
+    for solver in ("daqp", "clarabel"):
+        sol = tiso.solve_inverse_statics(ex.robot, ex.poses[0], solver=solver)
+        assert sol.success
+    sparse = tiso.solve_inverse_statics(ex.robot, ex.poses[0], sparse=True)
+    np.testing.assert_allclose(sparse.tensions, sol.tensions, rtol=1e-7, atol=1e-9)
+    report = tiso.check_robot(ex)
+    assert all(b.full_rank == 5 and b.rank == 5 for b in report.bodies)
+
+
+def test_an_infeasible_bar_pose_is_explained_by_its_cables():
+    ex = tiso.load(Path(__file__).parent / "data" / "bar-prism.toml")
+    with pytest.raises(tiso.InfeasibleError) as err:
+        tiso.solve_inverse_statics(ex.robot, ex.poses[0], min_force_density=5.0)
+    assert err.value.kind == "min_force_density"  # not "equilibrium"
+    assert "top0" in str(err.value)

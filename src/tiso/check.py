@@ -17,7 +17,7 @@ from .engine import use_compiled
 from .exceptions import InfeasibleError, ModelError, SolverError
 from .problem import build_inverse_statics
 from .robots import Example
-from .solve import solve_problem
+from .solve import solve_inverse_statics
 from .trajectory import solve_trajectory
 
 __all__ = ["BodyReport", "ModelReport", "check_robot"]
@@ -43,7 +43,8 @@ class BodyReport:
         Its nodes, and the cables attached to it.
     rank, full_rank : int
         Rank of its own force and moment rows, and the most they can have
-        (3 in 2D, 6 in 3D; fewer for a point body). Below full rank the body
+        (3 in 2D, 6 in 3D; 5 for a bar in 3D, whose nodes lie on a line and
+        which no cable can turn about it; d for a point body). Below full rank the body
         is a mechanism: some loads on it cannot be balanced by any cables.
     balanced : bool
         Whether cable forces of some sign can balance its actual loads.
@@ -222,7 +223,14 @@ def check_robot(
         body = robot.bodies[body_index]
         rows = [a * b + k for a in range(per)]
         sub = A[rows]
-        point = len(body.node_names) == 1
+        spread = body.local_coordinates - body.local_coordinates[0]
+        size = float(np.abs(spread).max(initial=0.0))
+        point = size == 0.0  # (one node, or nodes that coincide)
+        bar = (
+            d == 3
+            and not point
+            and np.linalg.matrix_rank(spread, tol=1e-12 * size) == 1
+        )
         bodies.append(
             BodyReport(
                 name=body.name,
@@ -231,7 +239,7 @@ def check_robot(
                 rank=int(np.linalg.matrix_rank(sub, tol=1e-10 * max(scale, 1e-300)))
                 if sub.size
                 else 0,
-                full_rank=d if point else per,
+                full_rank=d if point else (per - 1 if bar else per),
                 balanced=bool(np.all(resid[rows] <= tol)),
             )
         )
@@ -249,7 +257,7 @@ def check_robot(
             messages += [f"{traj.status[t]}: {traj.messages[t]}" for t in traj.failed]
     else:
         try:
-            solve_problem(problem)
+            solve_inverse_statics(robot, pose, **opts)
         except (InfeasibleError, SolverError) as err:
             failed, messages = [pose_index], [str(err)]
     return ModelReport(

@@ -87,7 +87,9 @@ def diagnose(
     n = S.num_cables
     status1, z1 = _relaxation(S, False, c, time_limit)
     if status1 == 2:
-        return Diagnosis("equilibrium", _unbalanced_rows(S))
+        rows = _unbalanced_rows(S)
+        if rows.size:  # (LP1 is feasible wherever A x = b is: x free, t large)
+            return Diagnosis("equilibrium", rows)
     tiny = None
     if status1 == 0 and z1 is not None:
         r = _crossed(S, False, z1[:n])
@@ -96,8 +98,10 @@ def diagnose(
             return Diagnosis("min_force_density", idx, r[idx] * d[idx] * S.sigma)
         tiny = ("min_force_density", r)
     status2, z2 = _relaxation(S, True, c, time_limit)
-    if status2 == 2:
-        return Diagnosis("equilibrium", _unbalanced_rows(S))
+    if status2 == 2 and status1 != 0:  # (else LP1 met every lower bound, LP2's are met)
+        rows = _unbalanced_rows(S)
+        if rows.size:
+            return Diagnosis("equilibrium", rows)
     if status2 == 0 and z2 is not None:
         r = _crossed(S, True, z2[:n])
         idx = significant(z2[:n], r, S.lo, S.up)
@@ -177,22 +181,29 @@ def _relaxation(
         bounds = [(lo if np.isfinite(lo) else None, None) for lo in S.lo] + [
             (0, None)
         ] * n
-    res: Any = scipy.optimize.linprog(
-        cost,
-        A_ub=A_ub,
-        b_ub=b_ub,
-        A_eq=A_eq,
-        b_eq=S.b,
-        bounds=bounds,
-        method="highs",
-        options={
-            "time_limit": time_limit,
-            "primal_feasibility_tolerance": LP_TOL,
-            "dual_feasibility_tolerance": LP_TOL,
-        },
-    )
-    if res.status == 0:
-        return 0, np.asarray(res.x, dtype=float)
+    options: dict[str, Any] = {
+        "time_limit": time_limit,
+        "primal_feasibility_tolerance": LP_TOL,
+        "dual_feasibility_tolerance": LP_TOL,
+    }
+    for presolve in (True, False):
+        # HiGHS's presolve can end in "unknown" (scipy's status 4) where the
+        # equilibrium rows are dependent but consistent (a bar's moment about
+        # its own axis, in 3D); without presolve it solves them
+        res: Any = scipy.optimize.linprog(
+            cost,
+            A_ub=A_ub,
+            b_ub=b_ub,
+            A_eq=A_eq,
+            b_eq=S.b,
+            bounds=bounds,
+            method="highs",
+            options={**options, "presolve": presolve},
+        )
+        if res.status == 0:
+            return 0, np.asarray(res.x, dtype=float)
+        if res.status == 1:  # the time limit: no second try
+            break
     return int(res.status), None
 
 

@@ -94,6 +94,33 @@ class Plan:
         return self.robot.num_cables
 
     @functools.cached_property
+    def axial_rows(self) -> tuple[tuple[tuple[int, ...], tuple[int, ...]], ...]:
+        """The rows (forces, moments) of each balanced 3D body whose nodes
+        lie on one line (a bar): no cable force has a moment about that
+        line, so one combination of these rows is zero in every pose (see
+        :meth:`tiso.solve.Pose.scaled`, which leaves out one dependent row)."""
+        robot = self.robot
+        if robot.dimension != 3:
+            return ()
+        b = int(robot.free_bodies.size)
+        local = np.asarray(robot._local_coordinates)  # type: ignore[attr-defined]
+        out = []
+        for row, body in enumerate(robot.free_bodies.tolist()):
+            pts = local[robot.body_of_node == body]
+            spread = pts - pts[0]
+            size = float(np.abs(spread).max(initial=0.0))
+            if size == 0.0:
+                continue  # (coincident nodes: no moment rows at all)
+            if np.linalg.matrix_rank(spread, tol=1e-12 * size) == 1:
+                out.append(
+                    (
+                        tuple(a * b + row for a in range(3)),
+                        tuple(3 * b + c * b + row for c in range(3)),
+                    )
+                )
+        return tuple(out)
+
+    @functools.cached_property
     def num_rows(self) -> int:
         """m, the equilibrium rows."""
         return int(self.SI[K.SIZES][K.M_])
@@ -549,6 +576,11 @@ class ProblemRows:
     def diagonal(self) -> bool:
         """Whether the objective's weight is diagonal."""
         return self.weights.ndim == 1
+
+    @property
+    def axial_rows(self) -> tuple[()]:
+        """None known for a given A_b (no robot); see :attr:`Plan.axial_rows`."""
+        return ()
 
 
 def problem_rows(problem: Any) -> tuple[ProblemRows, tuple[Any, ...]]:

@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import kernel as K
-from ._typing import FloatArray
+from ._typing import FloatArray, IntArray
 from .diagnosis import Diagnosis, diagnose
 from .engine import formulate_pose, use_compiled
 from .exceptions import InfeasibleError, ModelError, SolverError
@@ -148,6 +148,44 @@ def codes_of(active_bounds: tuple[str, ...]) -> np.ndarray:
     return codes
 
 
+def independent_rows(
+    A: Any, b: FloatArray, kept: IntArray, bars: Any
+) -> np.ndarray | None:
+    """Which of the scaled rows A y = b to keep (a mask), leaving out one
+    moment row of each bar (a 3D body with its nodes on a line, see
+    :attr:`Plan.axial_rows`) where its rows are dependent, as the moment
+    about the bar's own line makes them: the row left out follows from
+    the others, exactly, and the certificate still checks it. Dependent
+    rows make DAQP report infeasible and HiGHS's presolve fail on poses
+    that have an answer. None where every row stays."""
+    top = max(float(np.abs(b).max(initial=0.0)), 1e-300)
+    position = {int(r): i for i, r in enumerate(kept)}
+    drop = []
+    for forces, moments in bars:
+        present = [r for r in forces + moments if r in position]
+        rows = [position[r] for r in present]
+        if len(rows) < 2:
+            continue
+        block = A[rows].toarray() if hasattr(A, "toarray") else A[rows]
+        block = block[:, np.any(block != 0, axis=0)]
+        U, sv, _ = np.linalg.svd(block, full_matrices=True)
+        sizes = np.zeros(len(rows))
+        sizes[: sv.size] = sv
+        if sizes[-1] > 1e-10 * max(sizes[0], 1e-300):
+            continue  # (not dependent in this pose)
+        v = U[:, -1]  # v^T block = 0
+        if abs(float(v @ b[rows])) > 1e-9 * top:
+            continue  # inconsistent: for the diagnosis to see
+        candidates = [i for i, r in enumerate(present) if r in moments]
+        if candidates:  # the moment row that the others determine best
+            drop.append(rows[max(candidates, key=lambda i: abs(v[i]))])
+    if not drop:
+        return None
+    keep = np.ones(kept.size, dtype=bool)
+    keep[drop] = False
+    return keep
+
+
 # ------------------------------------------------------------- one pose, whole
 class Pose:
     """One pose in the kernel's rows: its plan, work space and output row,
@@ -223,6 +261,10 @@ class Pose:
         b = np.asarray(WM[K.BS], dtype=float)[kept]
         lo = np.asarray(WS[K.LOS][:s], dtype=float)
         up = np.asarray(WS[K.UPS][:s], dtype=float)
+        if self.plan.axial_rows:
+            keep = independent_rows(A, b, kept, self.plan.axial_rows)
+            if keep is not None:
+                A, b, kept = A[keep], b[keep], kept[keep]
         sigma = max(
             float(np.abs(b).max(initial=0.0)),
             float(np.abs(lo[np.isfinite(lo)]).max(initial=0.0)),
