@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from . import compat, generators
 from ._version import __version__
+from .audit import AuditReport, audit
 from .check import ModelReport, check_robot
 from .exceptions import (
     InfeasibleError,
@@ -28,6 +29,7 @@ from .exceptions import (
 )
 from .files import FileError, load, robot_schema, save
 from .forward import ForwardSolution, solve_forward_statics
+from .mjcf_import import from_mjcf
 from .model import Body, Cable, Robot
 from .plot import (
     animate,
@@ -62,6 +64,7 @@ from .verify import (
 
 __all__ = [
     "EXAMPLE_NAMES",
+    "AuditReport",
     "Body",
     "Cable",
     "Example",
@@ -86,10 +89,12 @@ __all__ = [
     "VerifyReport",
     "__version__",
     "animate",
+    "audit",
     "build_inverse_statics",
     "check_robot",
     "compat",
     "euler_zyx_from_matrix",
+    "from_mjcf",
     "generators",
     "list_examples",
     "load",

@@ -10,6 +10,11 @@
                                        check that the rest lengths hold every pose
     tiso export-mujoco DIR|FILE --pose K -o robot.xml
                                        the robot in one pose as a MuJoCo model
+    tiso import-mujoco robot.xml -o robot.toml [--key NAME]
+                                       a MuJoCo model as a tiso robot file
+    tiso audit robot.xml [--qpos log.csv|log.npz] [--key NAME] [--out DIR]
+                                       the tensions a MuJoCo model's poses need,
+                                       and whether its own rest lengths hold it
     tiso schema                        print the JSON Schema of robot files
 
 tiso's own errors become one line on stderr and exit status 1 (``--debug``
@@ -94,9 +99,9 @@ def _load_target(target: str, *, folders: bool = False) -> Example:
         )  # a built-in name wins over a stray file of that name
     if path.is_dir():
         raise ModelError(
-            f"{target!r} is a folder: give a robot file (.toml or .json) or an example"
+            f"{target!r} is a folder: give a robot file (.toml, .json, or MJCF .xml) or an example"
         )
-    if path.suffix.lower() in (".toml", ".json") or path.exists():
+    if path.suffix.lower() in (".toml", ".json", ".xml", ".mjcf") or path.exists():
         return load(path)
     what = "file, folder or example" if folders else "file or example"
     close = difflib.get_close_matches(target.lower(), EXAMPLE_NAMES, n=1)
@@ -504,9 +509,77 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_import_mujoco(args: argparse.Namespace) -> int:
+    from .files import save
+    from .mjcf_import import from_mjcf
+
+    out = Path(args.out)
+    if out.suffix.lower() not in (".toml", ".json"):
+        raise ModelError(f"--out must be a .toml or .json robot file, got {args.out!r}")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ex = from_mjcf(args.file, key=args.key, skip_unsupported=args.skip_unsupported)
+    r = ex.robot
+    print(
+        f"{args.file}: {r.dimension}D, {r.num_bodies} bodies ({r.free_bodies.size} free),"
+        f" {r.num_cables} cables, {len(r.pinned_nodes)} pinned nodes,"
+        f" {r.node_masses.sum():.4g} kg"
+    )
+    for w in caught:
+        print(f"  note: {w.message}")
+    path = save(ex, out)
+    print(f"  wrote {path}")
+    return 0
+
+
+def _cmd_audit(args: argparse.Namespace) -> int:
+    from .audit import AUDIT_FILES, audit
+
+    out = None
+    if args.out:
+        from ._atomic import check_free
+
+        out = check_output_folder(args.out)
+        check_free(out, AUDIT_FILES)
+    options: dict[str, Any] = {}
+    if args.min_force_density is not None:
+        options["min_force_density"] = args.min_force_density
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        report = audit(
+            args.file,
+            qpos=args.qpos,
+            key=args.key,
+            skip_unsupported=args.skip_unsupported,
+            settle=not args.no_settle,
+            **options,
+        )
+    print(report.format())
+    for note in sorted({str(w.message) for w in caught}):
+        print(f"  note: {note}")
+    if out is not None:
+        files = report.write(out)
+        print(f"  wrote {', '.join(str(f) for f in files)}")
+    return 0 if report.ok else EXIT_POSES_FAILED
+
+
 def _cmd_schema(args: argparse.Namespace) -> int:
     print(json.dumps(robot_schema(), indent=2))
     return 0
+
+
+def mjcf_args(p: argparse.ArgumentParser) -> None:
+    """The options of the commands that read a MuJoCo model."""
+    p.add_argument(
+        "--key",
+        metavar="NAME",
+        help="the keyframe that is the model's pose (default: qpos0)",
+    )
+    p.add_argument(
+        "--skip-unsupported",
+        action="store_true",
+        help="leave out what tiso cannot represent (each named) instead of refusing",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -653,6 +726,44 @@ def build_parser() -> argparse.ArgumentParser:
     )
     solver_arg(p)
     p.set_defaults(func=_cmd_export_mujoco)
+    p = sub.add_parser(
+        "import-mujoco",
+        help="read a MuJoCo (MJCF) model as a tiso robot and write it as a robot file",
+    )
+    p.add_argument("file", metavar="FILE", help="the MJCF model (.xml)")
+    p.add_argument(
+        "--out",
+        "-o",
+        required=True,
+        metavar="FILE",
+        help="the robot file (.toml or .json)",
+    )
+    mjcf_args(p)
+    p.set_defaults(func=_cmd_import_mujoco)
+    p = sub.add_parser(
+        "audit",
+        help="the tensions a MuJoCo model's poses need, and whether its own rest lengths hold it",
+    )
+    p.add_argument("file", metavar="FILE", help="the MJCF model (.xml)")
+    p.add_argument(
+        "--qpos",
+        metavar="LOG",
+        help="a logged trajectory: CSV (one qpos row per pose) or NPZ (array 'qpos')",
+    )
+    p.add_argument("--out", "-o", metavar="DIR", help="folder for the audit tables")
+    p.add_argument(
+        "--min-force-density",
+        type=float,
+        metavar="N/m",
+        help="the cables' minimum force density c (default 0)",
+    )
+    p.add_argument(
+        "--no-settle",
+        action="store_true",
+        help="skip the MuJoCo settle of the model's pose",
+    )
+    mjcf_args(p)
+    p.set_defaults(func=_cmd_audit)
     p = sub.add_parser("schema", help="print the JSON Schema of robot files")
     p.set_defaults(func=_cmd_schema)
     return parser

@@ -160,3 +160,25 @@ class ReactionsNotUniqueWarning(UserWarning):
 class LoadIgnoredWarning(UserWarning):
     """Forces were given on nodes of an anchored body, which holds itself:
     they change no tension and are left out."""
+
+
+class FileError(ModelError):
+    """A robot file is malformed.
+
+    Attributes
+    ----------
+    path : str
+        The file.
+    field : str
+        Where in it, e.g. ``"cables[3].to"`` ("" for the whole file).
+    line : int or None
+        The line (TOML files, where it can be found).
+    """
+
+    def __init__(
+        self, message: str, *, path: str, field: str = "", line: int | None = None
+    ):
+        where = f"{path}:{line}" if line else path
+        text = f"{where}: {field}: {message}" if field else f"{where}: {message}"
+        super().__init__(text)
+        self.path, self.field, self.line, self.reason = path, field, line, message

@@ -31,7 +31,7 @@ import numpy as np
 from . import generators
 from ._atomic import write_atomic
 from ._typing import FloatArray
-from .exceptions import ModelError
+from .exceptions import FileError, ModelError
 from .model import Body, Cable, Robot, _check_optional_positive
 from .robots import Example
 from .rotations import check_rotation_matrix, pose_from_transform
@@ -47,34 +47,14 @@ __all__ = [
 ]
 
 FORMAT_VERSION = 1
+#: Suffixes :func:`load` reads as MuJoCo models.
+MJCF_SUFFIXES = (".xml", ".mjcf")
 #: the most poses a file may ask for (a guard against typos like 1e9 steps)
 MAX_POSES = 1_000_000
 #: the deepest nesting of tables and arrays a robot file may have (the format
 #: itself needs 7: motion.poses[t].body[row][column])
 MAX_DEPTH = 32
 _TOO_DEEP = f"nested too deeply (a robot file has at most {MAX_DEPTH} levels of tables and arrays)"
-
-
-class FileError(ModelError):
-    """A robot file is malformed.
-
-    Attributes
-    ----------
-    path : str
-        The file.
-    field : str
-        Where in it, e.g. ``"cables[3].to"`` ("" for the whole file).
-    line : int or None
-        The line (TOML files, where it can be found).
-    """
-
-    def __init__(
-        self, message: str, *, path: str, field: str = "", line: int | None = None
-    ):
-        where = f"{path}:{line}" if line else path
-        text = f"{where}: {field}: {message}" if field else f"{where}: {message}"
-        super().__init__(text)
-        self.path, self.field, self.line, self.reason = path, field, line, message
 
 
 def robot_schema() -> dict[str, Any]:
@@ -224,7 +204,8 @@ class _Reader:
 
 # ----------------------------------------------------------------------------- load
 def load(path: str | Path) -> Example:
-    """Read a robot file (``.toml`` or ``.json``).
+    """Read a robot file (``.toml`` or ``.json``), or a MuJoCo model
+    (``.xml`` or ``.mjcf``, through :func:`tiso.from_mjcf`).
 
     Returns
     -------
@@ -239,6 +220,10 @@ def load(path: str | Path) -> Example:
     """
     p = Path(path)
     name = str(path)
+    if p.suffix.lower() in MJCF_SUFFIXES:
+        from .mjcf_import import from_mjcf
+
+        return from_mjcf(p)
     try:
         text = p.read_text(encoding="utf-8-sig")  # a byte-order mark is no content
     except FileNotFoundError:

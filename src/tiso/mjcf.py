@@ -87,6 +87,9 @@ PIN_IMPEDANCE = 0.9999
 #: Default damping ratio of each body's own motion: light, since the slow
 #: collective modes of a chain get much more.
 DAMPING_RATIO = 0.1
+#: Custom text element that carries tiso's equal-reaction groups
+#: (``"a.n b.n; c.n d.n"``), read back by :func:`tiso.from_mjcf`.
+EQUAL_REACTIONS_TEXT = "tiso:equal_reactions"
 #: Suffixes :func:`write_mjcf` accepts.
 MJCF_SUFFIXES = (".xml", ".mjcf")
 
@@ -341,6 +344,17 @@ def _build_mjcf(
     )
     if robot.pinned_nodes.size == 0:
         ET.SubElement(option, "flag", contact="disable")
+    if robot.reaction_groups:  # MJCF has no such constraint; tiso reads it back
+        custom = ET.SubElement(root, "custom")
+        ET.SubElement(
+            custom,
+            "text",
+            name=EQUAL_REACTIONS_TEXT,
+            data="; ".join(
+                " ".join(robot.node_names[i] for i in grp)
+                for grp in robot.reaction_groups
+            ),
+        )
     visual = ET.SubElement(root, "visual")
     ET.SubElement(visual, "global", offwidth="1280", offheight="960")
     ET.SubElement(visual, "map", znear="0.001", zfar="100")  # see small robots close
@@ -567,7 +581,8 @@ def write_mjcf(
 
 
 # ----------------------------------------------------------------- simulate
-def _import_mujoco() -> Any:
+def import_mujoco() -> Any:
+    """The ``mujoco`` module, or :class:`MujocoNotInstalled` saying how to get it."""
     try:
         import mujoco
     except ImportError as err:
@@ -667,7 +682,7 @@ def simulate_mujoco(
     vtol = _check_positive(velocity_tol, "velocity_tol", "m/s and rad/s")
     assert vtol is not None
     xml, dt = _build_mjcf(robot, pose, rest_lengths, stiffness, damping, timestep)
-    mujoco = _import_mujoco()
+    mujoco = import_mujoco()
     try:
         model = mujoco.MjModel.from_xml_string(xml)
     except ValueError as err:  # a model MuJoCo refuses is a bug here, or a bad input

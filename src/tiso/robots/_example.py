@@ -35,6 +35,9 @@ class Example:
         The original script.
     calibration_pose : ndarray, shape (num_bodies, 3|6), or None
         Pose at which motor retractions are zero (hardware rig only).
+    rest_lengths : ndarray, shape (s,), or None
+        The cables' rest lengths in m as the source sets them (an imported
+        MuJoCo model's ``springlength``; NaN where it sets none), or None.
     """
 
     name: str
@@ -44,6 +47,7 @@ class Example:
     options: dict[str, Any] = field(default_factory=dict)
     source: str = ""
     calibration_pose: FloatArray | None = None
+    rest_lengths: FloatArray | None = None
 
     @property
     def num_poses(self) -> int:

@@ -1,0 +1,400 @@
+r"""Audit a MuJoCo tensegrity: the tensions its poses need, and whether its own
+rest lengths hold it.
+
+:func:`audit` reads an MJCF model (:func:`tiso.from_mjcf`) and answers, for
+the model's pose (``qpos0`` or a keyframe) or for every row of a logged
+``qpos`` trajectory:
+
+* the certified least-energy tensions and rest lengths of every pose, or,
+  where there are none, why (tiso's diagnosis, naming the cables to relax);
+* per cable, the tension range over the log (the rating the motion asks
+  for) and the poses where it is at its tension limit (saturates) or at
+  its minimum (it would have to push to do better: the solve is held up
+  by it);
+* whether the model's own rest lengths hold its pose: forward statics
+  (where the bodies come to rest, slack cables) and a MuJoCo settle
+  (drift and slack cables);
+* the number of independent self-stress states (s - rank) and of
+  mechanisms (the free bodies' freedoms the cables cannot resist) of the
+  structure at the model's pose.
+
+``tiso audit robot.xml [--qpos log.csv|log.npz] [--key NAME] [--out DIR]``
+prints it and writes it as tables (:meth:`AuditReport.write`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._typing import FloatArray
+from .exceptions import ModelError, TensegrityError
+from .mjcf_import import MjcfImport, read_mjcf
+from .trajectory import TrajectorySolution, solve_trajectory
+
+__all__ = ["AuditReport", "audit", "read_qpos_log"]
+
+#: Files :meth:`AuditReport.write` writes.
+AUDIT_FILES = (
+    "audit.json",
+    "audit_cables.csv",
+    "audit_poses.csv",
+    "audit_tensions.csv",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class AuditReport:
+    """What :func:`audit` found.
+
+    Attributes
+    ----------
+    model : MjcfImport
+        The model as read (robot, MuJoCo model, element map).
+    poses : ndarray, shape (T, num_bodies, 3|6)
+        The poses audited, m and rad.
+    solution : TrajectorySolution
+        The certified least-energy tensions (or per-pose failures).
+    tension_range : ndarray, shape (s, 2)
+        Per cable, the least and largest tension in N over the solved poses
+        (NaN where none solved).
+    saturated, at_minimum : dict of str to list of int
+        Per cable, the poses where it is at its tension limit (the limit is
+        the rating the motion needs), and where at its minimum force
+        density (it would have to push, or go slacker, to do better).
+    self_stress_states, mechanisms : int
+        At the model's pose: s - rank of the equilibrium rows, and the free
+        bodies' freedoms minus that rank (a bar in 3D counts 5).
+    held_statics : bool or None
+        Whether forward statics with the model's own rest lengths stays at
+        the model's pose (within 1 mm and 0.1 degree); None where some cable
+        has no rest length.
+    statics_message : str
+    held_mujoco : bool or None
+        The same, by a MuJoCo settle (None without MuJoCo's settle, e.g.
+        ``settle=False``).
+    mujoco_message : str
+    """
+
+    model: MjcfImport
+    poses: FloatArray
+    solution: TrajectorySolution
+    tension_range: FloatArray
+    saturated: dict[str, list[int]]
+    at_minimum: dict[str, list[int]]
+    self_stress_states: int
+    mechanisms: int
+    held_statics: bool | None
+    statics_message: str
+    held_mujoco: bool | None
+    mujoco_message: str
+
+    @property
+    def failed(self) -> list[int]:
+        """The poses with no tensions within the bounds."""
+        return self.solution.failed
+
+    @property
+    def ok(self) -> bool:
+        """Every pose has tensions, and the model's own rest lengths hold its pose
+        (where that was checked)."""
+        return (
+            not self.failed
+            and self.held_statics is not False
+            and self.held_mujoco is not False
+        )
+
+    def format(self) -> str:
+        """The report as text."""
+        r = self.model.robot
+        sol = self.solution
+        T = sol.num_poses
+        ex = self.model.example
+        lines = [
+            f"{ex.name}: {r.dimension}D, {r.num_bodies} bodies ({r.free_bodies.size} free),"
+            f" {r.num_cables} cables; {self.self_stress_states} self-stress state"
+            f"{'' if self.self_stress_states == 1 else 's'}, {self.mechanisms} mechanism"
+            f"{'' if self.mechanisms == 1 else 's'}",
+            f"  tensions: {T - len(self.failed)}/{T} poses solved (certified least energy)",
+        ]
+        for t in self.failed[:10]:
+            lines.append(f"  pose {t}: {sol.status[t]}: {sol.messages[t]}")
+        if len(self.failed) > 10:
+            lines.append(f"  ... and {len(self.failed) - 10} more poses failed")
+        if self.held_statics is not None:
+            lines.append(
+                f"  own rest lengths, forward statics: {'hold' if self.held_statics else 'DO NOT hold'}"
+                f" the model's pose: {self.statics_message}"
+            )
+        if self.held_mujoco is not None:
+            lines.append(
+                f"  own rest lengths, MuJoCo settle: {'hold' if self.held_mujoco else 'DO NOT hold'}"
+                f" the model's pose: {self.mujoco_message}"
+            )
+        lines.append(
+            f"  {'cable':<14} {'min N':>10} {'max N':>10}  limit   saturates  at minimum"
+        )
+        for i, name in enumerate(r.cable_names):
+            lo, hi = self.tension_range[i]
+            cap = r.cables[i].max_tension
+            lines.append(
+                f"  {name:<14} {lo:>10.4g} {hi:>10.4g}  {'' if cap is None else f'{cap:.4g}':>6}"
+                f"  {len(self.saturated[name]):>9}  {len(self.at_minimum[name]):>10}"
+            )
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The report as JSON-ready data (NaN as None)."""
+        r = self.model.robot
+        sol = self.solution
+
+        def num(v: float) -> float | None:
+            return None if not math.isfinite(v) else float(v)
+
+        return {
+            "model": self.model.example.source,
+            "num_poses": sol.num_poses,
+            "failed_poses": self.failed,
+            "self_stress_states": self.self_stress_states,
+            "mechanisms": self.mechanisms,
+            "own_rest_lengths": {
+                "held_statics": self.held_statics,
+                "statics": self.statics_message,
+                "held_mujoco": self.held_mujoco,
+                "mujoco": self.mujoco_message,
+            },
+            "cables": [
+                {
+                    "name": name,
+                    "min_tension": num(self.tension_range[i, 0]),
+                    "max_tension_needed": num(self.tension_range[i, 1]),
+                    "max_tension_limit": r.cables[i].max_tension,
+                    "saturated_poses": self.saturated[name],
+                    "at_minimum_poses": self.at_minimum[name],
+                }
+                for i, name in enumerate(r.cable_names)
+            ],
+            "poses": [
+                {"pose": t, "status": sol.status[t], "message": sol.messages[t]}
+                for t in range(sol.num_poses)
+            ],
+        }
+
+    def write(self, out_dir: str | Path) -> list[Path]:
+        """Write ``audit.json``, ``audit_cables.csv`` (one row per cable),
+        ``audit_poses.csv`` (one row per pose: status, largest tension and
+        its cable, message) and ``audit_tensions.csv`` (pose by cable, N),
+        published together (see :class:`tiso._atomic.Publication`)."""
+        from ._atomic import Publication
+
+        r, sol = self.model.robot, self.solution
+        data = self.to_dict()
+        cables = io.StringIO()
+        w = csv.writer(cables, lineterminator="\n")
+        w.writerow(
+            [
+                "cable",
+                "min_tension_N",
+                "max_tension_N",
+                "limit_N",
+                "saturated_poses",
+                "at_minimum_poses",
+            ]
+        )
+        for c in data["cables"]:
+            w.writerow(
+                [
+                    c["name"],
+                    _cell(c["min_tension"]),
+                    _cell(c["max_tension_needed"]),
+                    _cell(c["max_tension_limit"]),
+                    len(c["saturated_poses"]),
+                    len(c["at_minimum_poses"]),
+                ]
+            )
+        poses = io.StringIO()
+        w = csv.writer(poses, lineterminator="\n")
+        w.writerow(["pose", "status", "largest_tension_N", "cable", "message"])
+        tensions = io.StringIO()
+        wt = csv.writer(tensions, lineterminator="\n")
+        wt.writerow(["pose", "status", *r.cable_names])
+        for t in range(sol.num_poses):
+            row = sol.tensions[t]
+            if np.isfinite(row).any():
+                i = int(np.nanargmax(row))
+                w.writerow(
+                    [
+                        t,
+                        sol.status[t],
+                        repr(float(row[i])),
+                        r.cable_names[i],
+                        sol.messages[t],
+                    ]
+                )
+            else:
+                w.writerow([t, sol.status[t], "", "", sol.messages[t]])
+            wt.writerow([t, sol.status[t], *(_cell(v) for v in row)])
+        with Publication(out_dir, replaces=AUDIT_FILES) as pub:
+            pub.write_text("audit.json", json.dumps(data, indent=1) + "\n")
+            pub.write_text("audit_cables.csv", cables.getvalue())
+            pub.write_text("audit_poses.csv", poses.getvalue())
+            pub.write_text("audit_tensions.csv", tensions.getvalue())
+        return pub.files
+
+
+def _cell(v: Any) -> str:
+    return "" if v is None or not math.isfinite(float(v)) else repr(float(v))
+
+
+def read_qpos_log(path: str | Path, nq: int) -> FloatArray:
+    """Rows of MuJoCo qpos from a CSV (one row per pose; a header row of
+    names is skipped; a first column named ``time`` or ``t`` is dropped) or
+    an NPZ/NPY file (array ``qpos``, or its only array), shape (T, nq)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ModelError(f"--qpos {str(p)!r}: no such file")
+    try:
+        if p.suffix.lower() in (".npz", ".npy"):
+            loaded = np.load(p, allow_pickle=False)
+            if isinstance(loaded, np.ndarray):
+                arr = loaded
+            else:
+                keys = list(loaded.keys())
+                key = (
+                    "qpos" if "qpos" in keys else (keys[0] if len(keys) == 1 else None)
+                )
+                if key is None:
+                    raise ModelError(
+                        f"--qpos {str(p)!r}: an NPZ needs an array named 'qpos' (it has {keys})"
+                    )
+                arr = loaded[key]
+        else:
+            rows = list(csv.reader(p.read_text(encoding="utf-8-sig").splitlines()))
+            rows = [row for row in rows if row and any(c.strip() for c in row)]
+            header = None
+            try:
+                float(rows[0][0])
+            except (ValueError, IndexError):
+                header, rows = rows[0], rows[1:]
+            if header and header[0].strip().lower() in ("time", "t"):
+                rows = [row[1:] for row in rows]
+            arr = np.array([[float(c) for c in row] for row in rows], dtype=float)
+    except ModelError:
+        raise
+    except (OSError, ValueError) as err:
+        raise ModelError(
+            f"--qpos {str(p)!r}: cannot read it as numbers: {err}"
+        ) from None
+    arr = np.asarray(arr, dtype=float)
+    if arr.ndim == 1:
+        arr = arr[None]
+    if arr.ndim != 2 or arr.shape[1] != nq or arr.shape[0] == 0:
+        raise ModelError(
+            f"--qpos {str(p)!r}: needs rows of {nq} numbers (the model's nq), got shape {arr.shape}"
+        )
+    return arr
+
+
+def audit(
+    source: Any,
+    *,
+    qpos: ArrayLike | str | Path | None = None,
+    key: str | None = None,
+    skip_unsupported: bool = False,
+    settle: bool = True,
+    **options: Any,
+) -> AuditReport:
+    """Audit an MJCF model (see the module docstring).
+
+    Parameters
+    ----------
+    source : str, Path or mujoco.MjModel
+        The model (:func:`tiso.from_mjcf`).
+    qpos : array-like, shape (T, nq), or a path, optional
+        A logged trajectory in MuJoCo's qpos layout (or a CSV / NPZ file of
+        one, see :func:`read_qpos_log`); default the model's one pose.
+    key : str, optional
+        The keyframe that is the model's pose (default ``qpos0``).
+    settle : bool
+        Also let MuJoCo settle the model with its own rest lengths.
+    **options
+        For :func:`tiso.solve_trajectory` (e.g. ``min_force_density``);
+        the objective defaults to the energy.
+
+    Returns
+    -------
+    AuditReport
+    """
+    from .check import check_robot
+    from .forward import solve_forward_statics
+
+    mj = read_mjcf(source, key=key, skip_unsupported=skip_unsupported)
+    ex, robot = mj.example, mj.robot
+    if qpos is None:
+        poses = ex.poses
+    else:
+        rows = (
+            read_qpos_log(qpos, mj.model.nq) if isinstance(qpos, str | Path) else qpos
+        )
+        poses = mj.poses_from_qpos(rows)
+    opts = {**ex.options, **options}
+    sol = solve_trajectory(robot, poses, progress=None, **opts)
+    s = robot.num_cables
+    ok = [t for t in range(sol.num_poses) if sol.status[t] == "optimal"]
+    rng = np.full((s, 2), np.nan)
+    if ok:
+        rng[:, 0] = np.min(sol.tensions[ok], axis=0)
+        rng[:, 1] = np.max(sol.tensions[ok], axis=0)
+    saturated = {n: [] for n in robot.cable_names}  # type: dict[str, list[int]]
+    at_min = {n: [] for n in robot.cable_names}  # type: dict[str, list[int]]
+    for t in ok:
+        for i, a in enumerate(sol.active_bounds[t]):
+            if a == "max_tension":
+                saturated[robot.cable_names[i]].append(t)
+            elif a == "min_force_density":
+                at_min[robot.cable_names[i]].append(t)
+    check_opts = {k: v for k, v in opts.items() if k != "progress"}
+    report = check_robot(ex, pose_index=0, **check_opts)
+    freedoms = sum(b.full_rank for b in report.bodies)
+    mechanisms = max(freedoms - report.rank, 0)
+    u = ex.rest_lengths
+    held_statics: bool | None = None
+    statics_msg = "the model sets no rest length for some cable"
+    held_mj: bool | None = None
+    mj_msg = "not run"
+    if u is not None and np.all(np.isfinite(u)) and not np.isnan(robot.stiffness).any():
+        try:
+            fw = solve_forward_statics(robot, u, ex.poses[0], target_pose=ex.poses[0])
+            held_statics = bool(
+                fw.held(translation_tol=1e-3, rotation_tol=math.radians(0.1))
+            )
+            statics_msg = fw.message
+        except TensegrityError as err:
+            held_statics, statics_msg = False, str(err)
+        if settle:
+            from .mjcf import simulate_mujoco
+
+            res = simulate_mujoco(robot, ex.poses[0], u)
+            held_mj, mj_msg = bool(res.held()), res.message
+    return AuditReport(
+        model=mj,
+        poses=np.asarray(poses, dtype=float),
+        solution=sol,
+        tension_range=rng,
+        saturated=saturated,
+        at_minimum=at_min,
+        self_stress_states=int(report.redundancy),
+        mechanisms=int(mechanisms),
+        held_statics=held_statics,
+        statics_message=statics_msg,
+        held_mujoco=held_mj,
+        mujoco_message=mj_msg,
+    )

@@ -1,0 +1,782 @@
+r"""Read a MuJoCo (MJCF) model into a tiso robot.
+
+MuJoCo compiles the file (``mujoco.MjModel.from_xml_path``); tiso reads the
+compiled model, so every default, ``childclass`` and ``include`` is resolved
+as MuJoCo resolves it, and MuJoCo's own errors (a missing site, a tendon with
+one site, a moving body with no mass) come back naming the element.
+
+The mapping, element by element (``docs/mujoco.md`` has the full table):
+
+* A body with a free joint (or, as tiso's own exports write it, three slides
+  and a ball joint; in a planar model two slides and a hinge about z) is a
+  tiso body, together with every body welded to it (no joint between them).
+  Its frame is the MuJoCo body's frame; its sites are its nodes, in that
+  frame; its mass is the compiled mass of the welded bodies (explicit
+  ``<inertial>`` or from the geoms), as one point mass at their centre of
+  mass (statically the same load); capsules and cylinders whose ends lie on
+  two of its sites are its bars, for drawing.
+* Sites of the world body, and of bodies welded to it, are the nodes of one
+  anchored body, ``ground``.
+* A spatial tendon through exactly two sites is a cable: its ``stiffness``,
+  its rest length (the upper end of ``springlength``, MuJoCo's dead band) and
+  its limits: the force range of the tendon (``actuatorfrcrange``) or of a
+  pull-only actuator on it is the cable's ``max_tension``; a length range is
+  kept and checked by :func:`tiso.audit`. A position actuator on a tendon
+  without stiffness is that cable's spring (gain kp, set-point the rest
+  length), as ``tiso export-mujoco --actuated`` writes it.
+* A ``connect`` equality from a body to the world pins that point (with
+  friction); a frictionless contact pair (``condim="1"``) between a world
+  plane and a geom of a body pins that point frictionless, as tiso's exports
+  write them. A custom text ``tiso:equal_reactions`` carries the groups of
+  pinned nodes whose reactions are equal.
+* Gravity is ``<option gravity>``; the pose is the model's ``qpos0`` or a
+  named keyframe.
+
+What tiso cannot represent is refused, every element named in one message:
+tendons through more than two sites or around wrapping geoms, fixed
+(joint) tendons, joints between bodies other than the free ones, equality
+constraints other than the pins above, actuators on anything but a tendon.
+With ``skip_unsupported=True`` they are left out, each named in a
+:class:`MjcfElementSkipped` warning. A tendon with both ends on one body (or
+both on the fixed world) moves nothing and is left out with a warning.
+
+MuJoCo is an optional extra (``pip install "tiso[mujoco]"``).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._typing import FloatArray, IntArray
+from .exceptions import FileError, ModelError
+from .mjcf import EQUAL_REACTIONS_TEXT, import_mujoco
+from .model import Body, Cable, Robot
+from .robots import Example
+from .rotations import pose_from_transform
+
+__all__ = ["MjcfElementSkipped", "MjcfImport", "from_mjcf", "read_mjcf"]
+
+#: Name of the anchored body that holds the world's sites.
+WORLD = "ground"
+#: Two points closer than this fraction of the model's size are one point.
+SAME_POINT = 1e-9
+
+
+class MjcfElementSkipped(UserWarning):
+    """An MJCF element tiso cannot represent, or that moves nothing, was left out."""
+
+
+@dataclass(frozen=True, eq=False)
+class MjcfImport:
+    """A MuJoCo model read as a tiso robot, with what is needed to map MuJoCo
+    states onto tiso poses.
+
+    Attributes
+    ----------
+    example : Example
+        The robot, its one pose (``qpos0`` or the keyframe), the solve
+        settings (``objective="energy"`` when every cable has a stiffness,
+        else ``"2-norm"``) and ``rest_lengths``, the model's own.
+    model : mujoco.MjModel
+        The compiled model.
+    body_ids : ndarray of int, shape (num_bodies,)
+        The MuJoCo body whose frame each tiso body is (0 for ``ground``, the world).
+    tendon_ids : ndarray of int, shape (s,)
+        The MuJoCo tendon of each cable.
+    length_ranges : ndarray, shape (s, 2)
+        Each cable's tendon length range in m (``-inf, inf`` where the
+        tendon is not limited).
+    skipped : tuple of str
+        The elements left out, one line each.
+    """
+
+    example: Example
+    model: Any
+    body_ids: IntArray
+    tendon_ids: IntArray
+    length_ranges: FloatArray
+    skipped: tuple[str, ...] = field(default=())
+
+    @property
+    def robot(self) -> Robot:
+        """The robot."""
+        return self.example.robot
+
+    def poses_from_qpos(self, qpos: ArrayLike, *, name: str = "qpos") -> FloatArray:
+        """tiso poses of MuJoCo joint positions.
+
+        Parameters
+        ----------
+        qpos : array-like, shape (T, nq) or (nq,)
+            Rows in MuJoCo's qpos layout (a free joint: position in m, then a
+            unit quaternion w, x, y, z).
+        name : str
+            What to call `qpos` in an error.
+
+        Returns
+        -------
+        ndarray, shape (T, num_bodies, 3|6)
+            In m and rad.
+        """
+        mujoco = import_mujoco()
+        m = self.model
+        try:
+            arr = np.asarray(qpos, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ModelError(f"`{name}` must be numbers, got {qpos!r:.60}") from err
+        if arr.ndim == 1:
+            arr = arr[None]
+        if arr.ndim != 2 or arr.shape[1] != m.nq:
+            raise ModelError(
+                f"`{name}` must have {m.nq} columns (the model's nq: its qpos layout),"
+                f" got shape {arr.shape}"
+            )
+        if not np.isfinite(arr).all():
+            bad = int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])
+            raise ModelError(f"`{name}` row {bad} is not finite: {arr[bad].tolist()}")
+        data = mujoco.MjData(m)
+        out = np.empty((arr.shape[0], self.robot.num_bodies, self.robot.pose_size))
+        for t, row in enumerate(arr):
+            data.qpos[:] = row
+            mujoco.mj_kinematics(m, data)
+            out[t] = _poses(self.robot, self.body_ids, data)
+        return out
+
+
+def from_mjcf(
+    source: str | Path | Any,
+    *,
+    key: str | None = None,
+    skip_unsupported: bool = False,
+) -> Example:
+    """A tiso robot, its pose and its rest lengths from a MuJoCo model.
+
+    Parameters
+    ----------
+    source : str, Path or mujoco.MjModel
+        An MJCF file (``.xml``), MJCF text (a string that starts with
+        ``<``, as :func:`tiso.mjcf.to_mjcf` returns), or a compiled model.
+    key : str, optional
+        A keyframe's name: the pose (and, for actuated tendons, the
+        set-points) are that keyframe's; default the model's ``qpos0``.
+    skip_unsupported : bool
+        Leave out what tiso cannot represent, with a
+        :class:`MjcfElementSkipped` warning naming each element, instead of
+        refusing the model.
+
+    Returns
+    -------
+    Example
+        With ``poses`` of shape (1, num_bodies, 3|6) and ``rest_lengths``,
+        shape (s,), in m (NaN where the model sets none).
+
+    Raises
+    ------
+    ModelError
+        A file MuJoCo cannot compile (its message, naming the element), a key
+        that does not exist, or elements tiso cannot represent (each named).
+    MujocoNotInstalled
+        When the ``mujoco`` package is missing.
+
+    Examples
+    --------
+    >>> import tiso
+    >>> from tiso.mjcf import to_mjcf
+    >>> ex = tiso.load_example("spine2d-bending")
+    >>> sol = tiso.solve_inverse_statics(ex.robot, ex.poses[0], **ex.options)
+    >>> back = tiso.from_mjcf(to_mjcf(ex.robot, ex.poses[0], sol.rest_lengths))
+    >>> back.robot.dimension, back.robot.num_cables
+    (2, 16)
+    """
+    return read_mjcf(source, key=key, skip_unsupported=skip_unsupported).example
+
+
+def load_mjcf_model(source: str | Path | Any) -> tuple[Any, str]:
+    """The compiled model of a file, string or model, and what to call it."""
+    mujoco = import_mujoco()
+    if isinstance(source, mujoco.MjModel):
+        return source, "the model"
+    if isinstance(source, str) and source.lstrip().startswith("<"):
+        try:
+            return mujoco.MjModel.from_xml_string(source), "the MJCF text"
+        except ValueError as err:
+            raise ModelError(f"MuJoCo cannot compile the MJCF text: {err}") from None
+    if not isinstance(source, str | Path):
+        raise ModelError(
+            "`source` must be an MJCF file path or a mujoco.MjModel,"
+            f" got {type(source).__name__}"
+        )
+    path = Path(source)
+    if not path.is_file():
+        raise FileError(
+            "no such file" if not path.exists() else "not a file", path=str(path)
+        )
+    try:
+        model = mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as err:
+        raise FileError(
+            f"MuJoCo cannot compile it as MJCF: {err}", path=str(path)
+        ) from None
+    return model, str(path)
+
+
+def read_mjcf(
+    source: str | Path | Any,
+    *,
+    key: str | None = None,
+    skip_unsupported: bool = False,
+) -> MjcfImport:
+    """:func:`from_mjcf`, with the compiled model and the element map kept
+    (for mapping logged MuJoCo states onto poses, see
+    :meth:`MjcfImport.poses_from_qpos`)."""
+    mujoco = import_mujoco()
+    model, where = load_mjcf_model(source)
+    return _Reader(mujoco, model, where, key, bool(skip_unsupported)).read()
+
+
+# ----------------------------------------------------------------- the reader
+def _name(mujoco: Any, model: Any, obj: Any, i: int, prefix: str) -> str:
+    n = mujoco.mj_id2name(model, obj, i)
+    return n if n else f"{prefix}{i}"
+
+
+def _clean(name: str) -> str:
+    """A MuJoCo name as a tiso name ('.' joins body and node in tiso)."""
+    return name.replace(".", "_")
+
+
+@dataclass
+class _Group:
+    """Bodies welded together: one tiso body."""
+
+    root: int
+    name: str
+    members: list[int]
+    frame: int = 0
+    nodes: dict[str, FloatArray] = field(default_factory=dict)
+    site_node: dict[int, str] = field(default_factory=dict)
+    bars: list[tuple[str, str]] = field(default_factory=list)
+    masses: dict[str, float] = field(default_factory=dict)
+
+
+class _Reader:
+    def __init__(self, mujoco: Any, model: Any, where: str, key: Any, skip: bool):
+        self.mj = mujoco
+        self.m = model
+        self.where = where
+        self.skip = skip
+        self.unsupported: list[str] = []
+        self.notes: list[str] = []
+        self.data = mujoco.MjData(model)
+        if key is None:
+            mujoco.mj_resetData(model, self.data)
+        else:
+            if not isinstance(key, str):
+                raise ModelError(f"`key` must be a keyframe's name, got {key!r}")
+            kid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, key)
+            if kid < 0:
+                keys = [
+                    _name(mujoco, model, mujoco.mjtObj.mjOBJ_KEY, i, "#")
+                    for i in range(model.nkey)
+                ]
+                have = f"its keyframes: {', '.join(keys)}" if keys else "it has none"
+                raise ModelError(f"{where} has no keyframe {key!r} ({have})")
+            mujoco.mj_resetDataKeyframe(model, self.data, kid)
+        mujoco.mj_forward(model, self.data)
+        self.key = key
+
+    def nm(self, obj: Any, i: int, prefix: str) -> str:
+        return _name(self.mj, self.m, obj, i, prefix)
+
+    def refuse(self, line: str) -> None:
+        self.unsupported.append(line)
+
+    # ------------------------------------------------------------ steps
+    def read(self) -> MjcfImport:
+        mj, m = self.mj, self.m
+        O = mj.mjtObj
+        scale = self._scale()
+        self.tol = SAME_POINT * scale
+        groups, planar = self._groups()
+        self.dim = 2 if planar else 3
+        self._nodes(groups)
+        cables, tendon_ids, rest, ranges, used = self._cables(groups)
+        pinned, frictionless = self._pins(groups)
+        self._actuators(cables, tendon_ids, rest)
+        if self.unsupported:
+            if not self.skip:
+                raise ModelError(
+                    f"{self.where} has elements tiso cannot represent"
+                    " (from_mjcf(..., skip_unsupported=True) or"
+                    " `tiso import-mujoco --skip-unsupported` leaves them out):\n  "
+                    + "\n  ".join(self.unsupported)
+                )
+            for line in self.unsupported:
+                warnings.warn(f"left out: {line}", MjcfElementSkipped, stacklevel=3)
+        for line in self.notes:
+            warnings.warn(line, MjcfElementSkipped, stacklevel=3)
+        self._masses(groups)
+        self._bars(groups)
+
+        world = [g for g in groups if g.root == 0]
+        moving = [g for g in groups if g.root != 0 and (g.nodes or g.masses)]
+        for g in list(moving):
+            if not g.nodes:
+                raise ModelError(
+                    f"{self.where}: body {g.name!r} has mass but no site, so no cable"
+                    " can hold it; give it sites and tendons, or weld it to another body"
+                )
+        d = self.dim
+        bodies = []
+        if world and world[0].name in used:
+            w = world[0]
+            bodies.append(
+                Body(
+                    w.name,
+                    {k: v[:d] for k, v in w.nodes.items()},
+                    bars=w.bars,
+                    anchored=True,
+                )
+            )
+        for g in moving:
+            bodies.append(
+                Body(
+                    g.name,
+                    {k: v[:d] for k, v in g.nodes.items()},
+                    bars=g.bars,
+                    masses=g.masses or None,
+                )
+            )
+        frames = {g.name: g.frame for g in groups}
+        bodies.sort(key=lambda b: frames[b.name])  # MuJoCo's body order
+        body_ids = np.array([frames[b.name] for b in bodies], dtype=int)
+        gvec = np.array(m.opt.gravity, dtype=float)[:d]
+        gnorm = float(np.linalg.norm(gvec))
+        reactions = self._equal_reactions(pinned)
+        model_name = _clean(mj.mj_id2name(m, O.mjOBJ_MODEL, 0) or "")
+        if model_name == "MuJoCo Model":  # MuJoCo's name for an unnamed model
+            model_name = ""
+        try:
+            robot = Robot(
+                bodies,
+                cables,
+                gravity=gnorm,
+                gravity_direction=gvec / gnorm if gnorm > 0 else None,
+                pinned=pinned,
+                frictionless=frictionless,
+                equal_reactions=reactions,
+                name=model_name,
+            )
+        except ModelError as err:
+            raise ModelError(f"{self.where}: {err}") from None
+        poses = _poses(robot, body_ids, self.data)[None]
+        stiff = all(c.stiffness is not None for c in cables)
+        options: dict[str, Any] = {"objective": "energy" if stiff else "2-norm"}
+        label = model_name or (
+            Path(self.where).stem if self.where.endswith((".xml", ".mjcf")) else "mjcf"
+        )
+        summary = f"imported from {self.where}" + (
+            f", keyframe {self.key!r}" if self.key else ""
+        )
+        example = Example(
+            name=label,
+            summary=summary,
+            robot=robot,
+            poses=poses,
+            options=options,
+            source=self.where,
+            rest_lengths=np.array(rest, dtype=float),
+        )
+        return MjcfImport(
+            example=example,
+            model=m,
+            body_ids=body_ids,
+            tendon_ids=np.array(tendon_ids, dtype=int),
+            length_ranges=np.array(ranges, dtype=float).reshape(-1, 2),
+            skipped=tuple(self.unsupported + self.notes),
+        )
+
+    def _scale(self) -> float:
+        x = np.asarray(self.data.site_xpos, dtype=float)
+        if x.size == 0:
+            return 1.0
+        return float(np.abs(x - x.mean(axis=0)).max()) or 1.0
+
+    def _groups(self) -> tuple[list[_Group], bool]:
+        mj, m = self.mj, self.m
+        O, J = mj.mjtObj, mj.mjtJoint
+        roots: dict[int, list[int]] = {}
+        for b in range(m.nbody):
+            roots.setdefault(int(m.body_weldid[b]), []).append(b)
+        groups = []
+        kinds = []
+        for r, members in roots.items():
+            name = WORLD if r == 0 else _clean(self.nm(O.mjOBJ_BODY, r, "body"))
+            frame = r
+            if r == 0:  # the world's sites all on one fixed body: that body
+                carriers = {int(m.site_bodyid[s]) for s in range(m.nsite)} & set(
+                    members
+                )
+                if len(carriers) == 1 and carriers != {0}:
+                    frame = carriers.pop()
+                    name = _clean(self.nm(O.mjOBJ_BODY, frame, "body"))
+            groups.append(_Group(r, name, members, frame))
+            if r == 0:
+                continue
+            joints = [j for j in range(m.njnt) if m.jnt_bodyid[j] == r]
+            types = [int(m.jnt_type[j]) for j in joints]
+            R = self.data.xmat[r].reshape(3, 3)
+            axes = [R @ m.jnt_axis[j] for j in joints]
+            slides = [a for a, t in zip(axes, types, strict=True) if t == J.mjJNT_SLIDE]
+            parent_fixed = int(m.body_weldid[m.body_parentid[r]]) == 0
+            kind = None
+            if parent_fixed and types == [J.mjJNT_FREE]:
+                kind = "free"
+            elif (
+                parent_fixed
+                and sorted(types)
+                == sorted([int(J.mjJNT_SLIDE)] * 3 + [int(J.mjJNT_BALL)])
+                and abs(np.linalg.det(np.array(slides))) > 1e-9
+            ):
+                kind = "free"
+            elif parent_fixed and sorted(types) == sorted(
+                [int(J.mjJNT_SLIDE)] * 2 + [int(J.mjJNT_HINGE)]
+            ):
+                hinge = next(
+                    a for a, t in zip(axes, types, strict=True) if t == J.mjJNT_HINGE
+                )
+                inplane = all(abs(a[2]) < 1e-9 for a in slides)
+                span = abs(np.cross(slides[0], slides[1])[2]) > 1e-9
+                if inplane and span and abs(abs(hinge[2]) - 1) < 1e-9:
+                    kind = "planar"
+            if kind is None:
+                jn = ", ".join(
+                    f"{self.nm(O.mjOBJ_JOINT, j, 'joint')!r} ({_JOINT_WORDS[int(m.jnt_type[j])]})"
+                    for j in joints
+                )
+                self.refuse(
+                    f"body {name!r}: joints {jn} (tiso's bodies move freely: one free"
+                    " joint, child of the world)"
+                )
+                kind = "free"
+            kinds.append(kind)
+        planar = bool(kinds) and all(k == "planar" for k in kinds)
+        if any(k == "planar" for k in kinds) and not planar:
+            self.refuse(
+                "planar bodies (two slides and a hinge) beside free ones: a tiso robot is"
+                " all 2D or all 3D"
+            )
+        if planar:
+            g = np.asarray(self.m.opt.gravity, dtype=float)
+            z = (
+                np.asarray(self.data.site_xpos, dtype=float)[:, 2]
+                if self.m.nsite
+                else np.zeros(0)
+            )
+            if abs(g[2]) > 1e-12 or np.abs(z).max(initial=0.0) > self.tol:
+                self.refuse(
+                    "planar bodies, but gravity or the sites leave the x-y plane"
+                )
+                planar = False
+        return groups, planar
+
+    def _local(self, g: _Group, world_point: FloatArray) -> FloatArray:
+        R = self.data.xmat[g.frame].reshape(3, 3)
+        return np.asarray(R.T @ (world_point - self.data.xpos[g.frame]), dtype=float)
+
+    def _nodes(self, groups: list[_Group]) -> None:
+        O = self.mj.mjtObj
+        m = self.m
+        by_body = {b: g for g in groups for b in g.members}
+        for s in range(m.nsite):
+            g = by_body[int(m.site_bodyid[s])]
+            raw = self.nm(O.mjOBJ_SITE, s, "site")
+            name = raw[len(g.name) + 1 :] if raw.startswith(g.name + ".") else raw
+            name = _clean(name)
+            base, k = name, 1
+            while name in g.nodes:
+                name, k = f"{base}_{k}", k + 1
+            g.nodes[name] = self._local(
+                g, np.asarray(self.data.site_xpos[s], dtype=float)
+            )
+            g.site_node[s] = name
+
+    def _cables(
+        self, groups: list[_Group]
+    ) -> tuple[
+        list[Cable], list[int], list[float], list[tuple[float, float]], set[str]
+    ]:
+        mj, m = self.mj, self.m
+        O, W = mj.mjtObj, mj.mjtWrap
+        by_body = {b: g for g in groups for b in g.members}
+        cables, ids, rest, ranges = [], [], [], []
+        used: set[str] = set()
+        for t in range(m.ntendon):
+            tname = self.nm(O.mjOBJ_TENDON, t, "tendon")
+            adr, num = int(m.tendon_adr[t]), int(m.tendon_num[t])
+            types = [int(m.wrap_type[adr + i]) for i in range(num)]
+            if any(w == W.mjWRAP_JOINT for w in types):
+                self.refuse(
+                    f"tendon {tname!r}: a fixed tendon (of joints), not a cable"
+                )
+                continue
+            if any(w not in (W.mjWRAP_SITE,) for w in types):
+                self.refuse(
+                    f"tendon {tname!r}: wraps a geom or passes a pulley (tiso's cables are"
+                    " straight, between two sites)"
+                )
+                continue
+            if num != 2:
+                self.refuse(
+                    f"tendon {tname!r}: passes {num} sites (tiso's cables join two)"
+                )
+                continue
+            sites = [int(m.wrap_objid[adr]), int(m.wrap_objid[adr + 1])]
+            ga, gb = (
+                by_body[int(m.site_bodyid[sites[0]])],
+                by_body[int(m.site_bodyid[sites[1]])],
+            )
+            if ga is gb:
+                what = "the fixed world" if ga.root == 0 else f"body {ga.name!r}"
+                self.notes.append(
+                    f"tendon {tname!r} joins two sites of {what}: it moves nothing and is"
+                    " left out"
+                )
+                continue
+            if np.any(m.tendon_stiffnesspoly[t] != 0):
+                self.refuse(
+                    f"tendon {tname!r}: a nonlinear stiffness (stiffnesspoly); tiso's"
+                    " cables are linear springs"
+                )
+                continue
+            k = float(m.tendon_stiffness[t])
+            maxt = None
+            if m.tendon_actfrclimited[t]:
+                lo, hi = (float(v) for v in m.tendon_actfrcrange[t])
+                if lo < 0:
+                    maxt = -lo
+            cables.append(
+                Cable(
+                    _clean(tname),
+                    (ga.name, ga.site_node[sites[0]]),
+                    (gb.name, gb.site_node[sites[1]]),
+                    stiffness=k if k > 0 else None,
+                    max_tension=maxt,
+                )
+            )
+            used.update((ga.name, gb.name))
+            ids.append(t)
+            lo_s, hi_s = (float(v) for v in m.tendon_lengthspring[t])
+            rest.append(hi_s if k > 0 and hi_s > 0 else math.nan)
+            lim = (
+                (float(m.tendon_range[t, 0]), float(m.tendon_range[t, 1]))
+                if m.tendon_limited[t]
+                else (-math.inf, math.inf)
+            )
+            ranges.append(lim)
+        return cables, ids, rest, ranges, used
+
+    def _actuators(
+        self, cables: list[Cable], tendon_ids: list[int], rest: list[float]
+    ) -> None:
+        mj, m = self.mj, self.m
+        O, T = mj.mjtObj, mj.mjtTrn
+        cable_of = {t: i for i, t in enumerate(tendon_ids)}
+        for a in range(m.nu):
+            aname = self.nm(O.mjOBJ_ACTUATOR, a, "actuator")
+            if int(m.actuator_trntype[a]) != T.mjTRN_TENDON:
+                self.refuse(
+                    f"actuator {aname!r}: drives a {_TRN_WORDS.get(int(m.actuator_trntype[a]), 'joint')}"
+                    " (tiso's actuators set a cable's rest length: an actuator on a tendon)"
+                )
+                continue
+            t = int(m.actuator_trnid[a, 0])
+            if t not in cable_of:
+                continue  # its tendon was refused or left out, with its own line
+            i = cable_of[t]
+            c = cables[i]
+            changes: dict[str, Any] = {}
+            if m.actuator_forcelimited[a]:
+                lo = float(m.actuator_forcerange[a, 0])
+                if lo < 0:
+                    cap = -lo * abs(float(m.actuator_gear[a, 0]) or 1.0)
+                    changes["max_tension"] = min(cap, c.max_tension or math.inf)
+            kp = float(m.actuator_gainprm[a, 0])
+            position = (
+                int(m.actuator_gaintype[a]) == mj.mjtGain.mjGAIN_FIXED
+                and int(m.actuator_biastype[a]) == mj.mjtBias.mjBIAS_AFFINE
+                and kp > 0
+                and math.isclose(float(m.actuator_biasprm[a, 1]), -kp)
+                and float(m.actuator_biasprm[a, 0]) == 0
+            )
+            if position and c.stiffness is None:
+                gear = float(m.actuator_gear[a, 0])
+                changes["stiffness"] = kp * gear * gear
+                u = float(self.data.ctrl[a]) / gear if gear else 0.0
+                rest[i] = u if u > 0 else math.nan
+            if changes:
+                cables[i] = Cable(
+                    c.name,
+                    c.start,
+                    c.end,
+                    stiffness=changes.get("stiffness", c.stiffness),
+                    max_tension=changes.get("max_tension", c.max_tension),
+                )
+
+    def _pins(self, groups: list[_Group]) -> tuple[list[tuple[str, str]], bool]:
+        mj, m = self.mj, self.m
+        O, E = mj.mjtObj, mj.mjtEq
+        by_body = {b: g for g in groups for b in g.members}
+        with_friction: list[tuple[str, str]] = []
+        without: list[tuple[str, str]] = []
+        for e in range(m.neq):
+            ename = self.nm(O.mjOBJ_EQUALITY, e, "equality")
+            if not m.eq_active0[e]:
+                continue
+            kind = int(m.eq_type[e])
+            if kind == E.mjEQ_CONNECT and int(m.eq_objtype[e]) == O.mjOBJ_BODY:
+                b1, b2 = int(m.eq_obj1id[e]), int(m.eq_obj2id[e])
+                if by_body[b2].root == 0 and by_body[b1].root != 0:
+                    g = by_body[b1]
+                    R1 = self.data.xmat[b1].reshape(3, 3)
+                    p = self.data.xpos[b1] + R1 @ m.eq_data[e, 0:3]
+                    with_friction.append(
+                        (g.name, self._node_at(g, p, f"pin_{_clean(ename)}"))
+                    )
+                    continue
+            self.refuse(
+                f"equality {ename!r}: a {_EQ_WORDS.get(kind, 'constraint')} (tiso pins a point"
+                " of a body to the world with `connect`; nothing else)"
+            )
+        for p in range(m.npair):
+            g1, g2 = int(m.pair_geom1[p]), int(m.pair_geom2[p])
+            plane = mj.mjtGeom.mjGEOM_PLANE
+            if int(m.geom_type[g1]) != plane:
+                g1, g2 = g2, g1
+            pname = self.nm(O.mjOBJ_PAIR, p, "pair")
+            grp = by_body[int(m.geom_bodyid[g2])]
+            if (
+                int(m.geom_type[g1]) != plane
+                or by_body[int(m.geom_bodyid[g1])].root != 0
+                or int(m.pair_dim[p]) != 1
+                or grp.root == 0
+            ):
+                self.refuse(
+                    f"contact pair {pname!r}: tiso reads a frictionless pair (condim 1)"
+                    " between a world plane and a body's foot as a pinned point; not this one"
+                )
+                continue
+            without.append(
+                (
+                    grp.name,
+                    self._node_at(
+                        grp,
+                        np.asarray(self.data.geom_xpos[g2]),
+                        f"foot_{_clean(pname)}",
+                    ),
+                )
+            )
+        if with_friction and without:
+            self.refuse(
+                "pins both with friction (connect) and frictionless (contact pairs): a tiso"
+                " robot's pins are all one or all the other"
+            )
+        return (with_friction or without), bool(without) and not with_friction
+
+    def _node_at(self, g: _Group, world_point: FloatArray, new: str) -> str:
+        local = self._local(g, world_point)
+        for n, x in g.nodes.items():
+            if np.linalg.norm(x - local) <= self.tol:
+                return n
+        g.nodes[new] = local
+        return new
+
+    def _equal_reactions(self, pinned: Sequence[tuple[str, str]]) -> list[list[str]]:
+        mj, m = self.mj, self.m
+        tid = mj.mj_name2id(m, mj.mjtObj.mjOBJ_TEXT, EQUAL_REACTIONS_TEXT)
+        if tid < 0 or not pinned:
+            return []
+        adr, size = int(m.text_adr[tid]), int(m.text_size[tid])
+        text = bytes(m.text_data[adr : adr + size]).split(b"\0")[0].decode()
+        return [grp.split() for grp in text.split(";") if grp.strip()]
+
+    def _masses(self, groups: list[_Group]) -> None:
+        m, data = self.m, self.data
+        for g in groups:
+            if g.root == 0:
+                continue
+            w = np.array(
+                [m.body_mass[b] * (1.0 - m.body_gravcomp[b]) for b in g.members]
+            )
+            total = float(w.sum())
+            if total <= 0:
+                continue
+            com = (w[:, None] * np.asarray(data.xipos[g.members])).sum(axis=0) / total
+            name = self._node_at(g, com, _unique("com", g.nodes))
+            g.masses[name] = total
+
+    def _bars(self, groups: list[_Group]) -> None:
+        mj, m, data = self.mj, self.m, self.data
+        G = mj.mjtGeom
+        for g in groups:
+            for geo in range(m.ngeom):
+                if int(m.geom_bodyid[geo]) not in g.members or m.geom_bodyid[geo] == 0:
+                    continue
+                if int(m.geom_type[geo]) not in (G.mjGEOM_CAPSULE, G.mjGEOM_CYLINDER):
+                    continue
+                R = data.geom_xmat[geo].reshape(3, 3)
+                half = float(m.geom_size[geo, 1])
+                c = np.asarray(data.geom_xpos[geo])
+                ends = [self._local(g, c + s * half * R[:, 2]) for s in (1.0, -1.0)]
+                radius = max(float(m.geom_size[geo, 0]), self.tol)
+                names = []
+                for e in ends:
+                    near = [
+                        (float(np.linalg.norm(x - e)), n) for n, x in g.nodes.items()
+                    ]
+                    best = min(near, default=(math.inf, ""))
+                    names.append(best[1] if best[0] <= radius else None)
+                a, b = names
+                if a and b and a != b and (a, b) not in g.bars and (b, a) not in g.bars:
+                    g.bars.append((a, b))
+
+
+def _unique(base: str, taken: Any) -> str:
+    name, k = base, 1
+    while name in taken:
+        name, k = f"{base}_{k}", k + 1
+    return name
+
+
+def _poses(robot: Robot, body_ids: IntArray, data: Any) -> FloatArray:
+    d = robot.dimension
+    out = np.zeros((robot.num_bodies, robot.pose_size))
+    for k, bid in enumerate(body_ids):
+        R = np.asarray(data.xmat[bid], dtype=float).reshape(3, 3)
+        x = np.asarray(data.xpos[bid], dtype=float)
+        if d == 2:
+            out[k] = (x[0], x[1], math.atan2(R[1, 0], R[0, 0]))
+        else:
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = R, x
+            out[k] = pose_from_transform(T)
+    return out
+
+
+_JOINT_WORDS = {0: "free", 1: "ball", 2: "slide", 3: "hinge"}
+_TRN_WORDS = {0: "joint", 1: "joint", 2: "slider-crank", 4: "site", 5: "body"}
+_EQ_WORDS = {
+    0: "connect",
+    1: "weld",
+    2: "joint coupling",
+    3: "tendon coupling",
+    4: "flex constraint",
+}

@@ -1,0 +1,327 @@
+"""Reading MuJoCo models: tiso.from_mjcf, `tiso import-mujoco` and load() of .xml.
+
+The hand-written models in tests/data/mjcf are in the style MuJoCo users
+write tensegrities in (free bars with capsules and sites, two-site spatial
+tendons with a dead band); make_models.py there wrote them, each in the pose
+where its own rest lengths hold it.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tiso
+from tiso.cli import main
+from tiso.mjcf import simulate_mujoco, to_mjcf
+from tiso.mjcf_import import MjcfElementSkipped, read_mjcf
+
+mujoco = pytest.importorskip("mujoco")
+
+DATA = Path(__file__).parent / "data" / "mjcf"
+MODELS = ["prism", "icosahedron", "column"]
+
+
+def _solved(ex, c=0.0):
+    return tiso.solve_inverse_statics(ex.robot, ex.poses[0], min_force_density=c)
+
+
+# --------------------------------------------------------------- tiso's own
+@pytest.mark.parametrize("name", tiso.EXAMPLE_NAMES)
+def test_tisos_own_export_imports_back_to_the_same_robot_and_tensions(name):
+    ex = tiso.load_example(name)
+    r, pose = ex.robot, ex.poses[0]
+    kappa = None if np.all(np.isfinite(r.stiffness)) else 1000.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tiso.ReactionsNotUniqueWarning)
+        sol = tiso.solve_inverse_statics(r, pose, **ex.options)
+        u = sol.cable_lengths - sol.tensions / (r.stiffness if kappa is None else kappa)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", MjcfElementSkipped)
+            back = tiso.from_mjcf(to_mjcf(r, pose, u, stiffness=kappa))
+        rb = back.robot
+        again = tiso.solve_inverse_statics(rb, back.poses[0], **ex.options)
+    assert rb.dimension == r.dimension
+    assert [b.name for b in rb.bodies] == [b.name for b in r.bodies]
+    assert rb.cable_names == r.cable_names
+    for b0, b1 in zip(r.bodies, rb.bodies, strict=True):
+        assert b1.anchored == b0.anchored
+        # the same nodes in the same frame (a point mass at the centre of
+        # mass may be added, where no node is)
+        assert b1.node_names[: len(b0.node_names)] == b0.node_names
+        np.testing.assert_allclose(
+            b1.local_coordinates[: len(b0.node_names)], b0.local_coordinates, atol=1e-12
+        )
+        assert b1.bars == b0.bars
+        if not b0.anchored:  # (an anchored body's weight holds itself)
+            assert b1.node_masses.sum() == pytest.approx(
+                b0.node_masses.sum(), rel=1e-12
+            )
+    want_kappa = r.stiffness if kappa is None else np.full(r.num_cables, kappa)
+    np.testing.assert_allclose(rb.stiffness, want_kappa, rtol=1e-12)
+    assert [rb.node_names[i] for i in rb.pinned_nodes] == [
+        r.node_names[i] for i in r.pinned_nodes
+    ]
+    assert rb.frictionless == r.frictionless
+    assert rb.reaction_groups == r.reaction_groups
+    np.testing.assert_allclose(back.rest_lengths, u, rtol=1e-12)
+    np.testing.assert_allclose(
+        again.tensions, sol.tensions, rtol=1e-9, atol=1e-9 * sol.tensions.max()
+    )
+
+
+# ------------------------------------------------------ hand-written models
+@pytest.mark.parametrize("name", MODELS)
+def test_import_solve_export_and_mujoco_holds_the_pose(name):
+    ex = tiso.from_mjcf(DATA / f"{name}.xml")
+    sol = _solved(ex)
+    res = simulate_mujoco(ex.robot, ex.poses[0], sol.rest_lengths)
+    assert res.settled
+    assert res.held(translation_tol=1e-3)
+    assert res.translation_error.max() <= 1e-3
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_the_models_own_rest_lengths_are_read(name):
+    mj = read_mjcf(DATA / f"{name}.xml")
+    m = mj.model
+    for i, t in enumerate(mj.tendon_ids):
+        assert mj.example.rest_lengths[i] == m.tendon_lengthspring[t, 1]
+        assert mj.robot.stiffness[i] == m.tendon_stiffness[t]
+    # the fixtures were written where their own rest lengths hold them
+    fw = tiso.solve_forward_statics(
+        mj.robot, mj.example.rest_lengths, mj.example.poses[0]
+    )
+    assert fw.held(translation_tol=1e-6)
+
+
+def test_masses_come_from_the_compiled_model():
+    mj = read_mjcf(DATA / "prism.xml")  # masses from the capsules' density
+    r, m = mj.robot, mj.model
+    for k, body in enumerate(r.bodies):
+        if body.anchored:
+            continue
+        bid = mj.body_ids[k]
+        assert body.node_masses.sum() == pytest.approx(m.body_mass[bid], rel=1e-12)
+        radius, half = m.geom_size[m.body_geomadr[bid], :2]
+        volume = math.pi * radius**2 * 2 * half + 4 / 3 * math.pi * radius**3
+        assert body.node_masses.sum() == pytest.approx(800 * volume, rel=1e-9)
+    col = read_mjcf(DATA / "column.xml")  # per-geom masses, 0.05 + 0.02 i
+    masses = {b.name: b.node_masses.sum() for b in col.robot.bodies}
+    assert masses["s1b2"] == pytest.approx(0.09)
+    assert masses["base"] == 0.0  # anchored: its weight holds itself
+
+
+def test_save_as_toml_and_load_gives_the_same_robot(tmp_path):
+    ex = tiso.from_mjcf(DATA / "column.xml")
+    back = tiso.load(tiso.save(ex, tmp_path / "column.toml"))
+    r, rb = ex.robot, back.robot
+    assert rb.node_names == r.node_names and rb.cable_names == r.cable_names
+    np.testing.assert_array_equal(rb.node_masses, r.node_masses)
+    np.testing.assert_array_equal(rb.stiffness, r.stiffness)
+    np.testing.assert_array_equal(rb.gravity_vector, r.gravity_vector)
+    np.testing.assert_allclose(back.poses, ex.poses, atol=1e-15)
+    a, b = _solved(ex), _solved(back)
+    np.testing.assert_array_equal(a.tensions, b.tensions)
+
+
+def test_load_reads_an_mjcf_file_and_the_cli_solves_it(capsys):
+    ex = tiso.load(DATA / "icosahedron.xml")
+    assert ex.robot.num_cables == 28
+    assert main(["solve", str(DATA / "icosahedron.xml")]) == 0
+    assert "solved 1/1 poses" in capsys.readouterr().out
+
+
+def test_import_mujoco_writes_a_robot_file(tmp_path, capsys):
+    out = tmp_path / "prism.toml"
+    assert main(["import-mujoco", str(DATA / "prism.xml"), "-o", str(out)]) == 0
+    assert "18 cables" in capsys.readouterr().out
+    assert tiso.load(out).robot.num_cables == 18
+
+
+def test_import_mujoco_writes_nothing_for_a_bad_model(tmp_path, capsys):
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body><freejoint/></body></worldbody>")
+    out = tmp_path / "bad.toml"
+    assert main(["import-mujoco", str(bad), "-o", str(out)]) == 1
+    assert "MuJoCo cannot compile it" in capsys.readouterr().err
+    assert not out.exists()
+
+
+# ----------------------------------------------------------- hand-made XML
+def _model(body="", tendons="", extra="", world=""):
+    return f"""<mujoco model="m">
+  <worldbody>
+    <site name="w0" pos="0 0 1"/><site name="w1" pos="1 0 1"/><site name="w2" pos="0 1 1"/>
+    {world}
+    <body name="b" pos="0 0 0.5"><freejoint/>
+      <geom type="sphere" size="0.05" mass="1"/>
+      <site name="s0" pos="0.1 0 0"/><site name="s1" pos="0 0.1 0"/><site name="s2" pos="0 0 0.1"/>
+      {body}
+    </body>
+  </worldbody>
+  <tendon>
+    <spatial name="t0" stiffness="100" springlength="0 0.4"><site site="w0"/><site site="s0"/></spatial>
+    <spatial name="t1" stiffness="100" springlength="0 0.4"><site site="w1"/><site site="s1"/></spatial>
+    <spatial name="t2" stiffness="100" springlength="0 0.4"><site site="w2"/><site site="s2"/></spatial>
+    {tendons}
+  </tendon>
+  {extra}
+</mujoco>"""
+
+
+def test_a_keyframe_gives_the_pose_and_an_unknown_one_is_named():
+    xml = _model(extra='<keyframe><key name="up" qpos="0 0 0.6 1 0 0 0"/></keyframe>')
+    assert tiso.from_mjcf(xml).poses[0][1][2] == pytest.approx(0.5)
+    assert tiso.from_mjcf(xml, key="up").poses[0][1][2] == pytest.approx(0.6)
+    with pytest.raises(tiso.ModelError, match="no keyframe 'down'.*its keyframes: up"):
+        tiso.from_mjcf(xml, key="down")
+
+
+def test_what_tiso_cannot_represent_is_refused_naming_every_element():
+    xml = _model(
+        body='<body name="arm" pos="0.2 0 0"><joint name="elbow" type="hinge"/>'
+        '<geom type="sphere" size="0.02" mass="0.1"/><site name="a0"/></body>',
+        tendons='<spatial name="via"><site site="w0"/><site site="s1"/><site site="s2"/></spatial>',
+        extra='<equality><weld name="glue" body1="b"/></equality>'
+        '<actuator><motor name="m" joint="elbow"/></actuator>',
+    )
+    with pytest.raises(tiso.ModelError) as err:
+        tiso.from_mjcf(xml)
+    text = str(err.value)
+    for element in (
+        "'arm'",
+        "'elbow' (hinge)",
+        "'via': passes 3 sites",
+        "'glue'",
+        "'m'",
+    ):
+        assert element in text
+    with pytest.warns(MjcfElementSkipped) as caught:
+        ex = tiso.from_mjcf(xml, skip_unsupported=True)
+    said = " ".join(str(w.message) for w in caught)
+    assert "'via'" in said and "'glue'" in said and "'m'" in said
+    assert "via" not in ex.robot.cable_names
+
+
+def test_a_tendon_that_moves_nothing_is_left_out_with_a_note():
+    xml = _model(
+        tendons='<spatial name="inner"><site site="s0"/><site site="s1"/></spatial>'
+        '<spatial name="frame"><site site="w0"/><site site="w1"/></spatial>'
+    )
+    with pytest.warns(MjcfElementSkipped) as caught:
+        ex = tiso.from_mjcf(xml)
+    said = [str(w.message) for w in caught]
+    assert any("'inner'" in s and "body 'b'" in s for s in said)
+    assert any("'frame'" in s and "fixed world" in s for s in said)
+    assert ex.robot.cable_names == ("t0", "t1", "t2")
+
+
+def test_a_position_actuator_on_a_tendon_is_its_spring():
+    xml = _model(
+        tendons='<spatial name="t3"><site site="w1"/><site site="s2"/></spatial>',
+        extra='<actuator><position name="drive" tendon="t3" kp="250" forcerange="-40 0"/>'
+        "</actuator>"
+        '<keyframe><key name="k" qpos="0 0 0.5 1 0 0 0" ctrl="0.7"/></keyframe>',
+    )
+    ex = tiso.from_mjcf(xml, key="k")
+    i = ex.robot.cable_names.index("t3")
+    assert ex.robot.cables[i].stiffness == 250
+    assert ex.robot.cables[i].max_tension == 40
+    assert ex.rest_lengths[i] == pytest.approx(0.7)
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("this is not xml", "MuJoCo cannot compile"),
+        (
+            _model(tendons='<spatial name="one"><site site="w0"/></spatial>'),
+            "'one'",
+        ),
+        (
+            _model(
+                tendons='<spatial name="lost"><site site="w0"/><site site="nope"/></spatial>'
+            ),
+            "nope",
+        ),
+        (
+            '<mujoco><worldbody><body name="z"><freejoint/>'
+            '<inertial pos="0 0 0" mass="0" diaginertia="1 1 1"/></body></worldbody></mujoco>',
+            "mass",
+        ),
+    ],
+)
+def test_bad_models_get_one_clear_error(tmp_path, text, words):
+    path = tmp_path / "bad.xml"
+    path.write_text(text)
+    with pytest.raises(tiso.ModelError, match=words) as err:
+        tiso.from_mjcf(path)
+    assert str(path) in str(err.value)
+
+
+def test_a_missing_file_is_named(tmp_path):
+    with pytest.raises(tiso.FileError, match="no such file"):
+        tiso.from_mjcf(tmp_path / "nothing.xml")
+
+
+# ------------------------------------------------------------------- audit
+def test_audit_of_a_model_that_holds_its_pose(tmp_path, capsys):
+    from tiso.audit import audit
+
+    report = audit(DATA / "icosahedron.xml")
+    assert report.ok and report.held_statics and report.held_mujoco
+    assert report.self_stress_states == 1  # 28 cables, rank 27
+    sol = _solved(tiso.from_mjcf(DATA / "icosahedron.xml"))
+    np.testing.assert_allclose(
+        report.tension_range[:, 1], sol.tensions, rtol=1e-9, atol=1e-12
+    )
+    assert main(["audit", str(DATA / "icosahedron.xml"), "--out", str(tmp_path)]) == 0
+    assert "forward statics: hold" in capsys.readouterr().out
+    rows = (tmp_path / "audit_cables.csv").read_text().splitlines()
+    assert rows[0].startswith("cable,min_tension_N,max_tension_N") and len(rows) == 29
+
+
+def test_audit_of_a_qpos_log_reports_each_pose(tmp_path, capsys):
+    from tiso.audit import audit
+
+    mj = read_mjcf(DATA / "prism.xml")
+    q0 = np.array(mj.model.qpos0)
+    moved = q0.copy()
+    moved[2] += 0.01  # bar0 lifted 1 cm: no tension-only equilibrium there
+    log = np.array([q0, q0, moved])
+    report = audit(DATA / "prism.xml", qpos=log, settle=False)
+    assert tuple(report.solution.status[:2]) == ("optimal", "optimal")
+    assert report.failed == [2] and not report.ok
+    csv_log = tmp_path / "log.csv"
+    csv_log.write_text(
+        "time,"
+        + ",".join(f"q{i}" for i in range(q0.size))
+        + "\n"
+        + "\n".join(
+            f"{t}," + ",".join(repr(float(v)) for v in row) for t, row in enumerate(log)
+        )
+    )
+    code = main(
+        ["audit", str(DATA / "prism.xml"), "--qpos", str(csv_log), "--no-settle"]
+    )
+    assert code == 3
+    assert "pose 2: infeasible" in capsys.readouterr().out
+    np.savez(tmp_path / "log.npz", qpos=log[:, :5])
+    assert (
+        main(["audit", str(DATA / "prism.xml"), "--qpos", str(tmp_path / "log.npz")])
+        == 1
+    )
+    assert f"rows of {q0.size} numbers" in capsys.readouterr().err
+
+
+def test_a_model_that_cannot_hold_its_pose_exits_3(tmp_path, capsys):
+    path = tmp_path / "hung.xml"
+    path.write_text(_model())  # one body on three cables: it can turn
+    assert main(["solve", str(path)]) == 3
+    assert "infeasible" in capsys.readouterr().out
+    assert main(["audit", str(path), "--no-settle"]) == 3
