@@ -284,6 +284,8 @@ def test_audit_of_a_model_that_holds_its_pose(tmp_path, capsys):
     assert "forward statics: hold" in capsys.readouterr().out
     rows = (tmp_path / "audit_cables.csv").read_text().splitlines()
     assert rows[0].startswith("cable,min_tension_N,max_tension_N") and len(rows) == 29
+    page = (tmp_path / "report.html").read_text()
+    assert 'id="tiso-audit"' in page and "1 independent self-stress states" in page
 
 
 def test_audit_of_a_qpos_log_reports_each_pose(tmp_path, capsys):

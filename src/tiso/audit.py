@@ -191,9 +191,11 @@ class AuditReport:
     def write(self, out_dir: str | Path) -> list[Path]:
         """Write ``audit.json``, ``audit_cables.csv`` (one row per cable),
         ``audit_poses.csv`` (one row per pose: status, largest tension and
-        its cable, message) and ``audit_tensions.csv`` (pose by cable, N),
+        its cable, message), ``audit_tensions.csv`` (pose by cable, N) and
+        ``report.html`` (the HTML report with the audit as a section),
         published together (see :class:`tiso._atomic.Publication`)."""
         from ._atomic import Publication
+        from .report import write_report
 
         r, sol = self.model.robot, self.solution
         data = self.to_dict()
@@ -247,6 +249,15 @@ class AuditReport:
             pub.write_text("audit_cables.csv", cables.getvalue())
             pub.write_text("audit_poses.csv", poses.getvalue())
             pub.write_text("audit_tensions.csv", tensions.getvalue())
+            ex = self.model.example
+            write_report(
+                pub.path("report.html"),
+                r,
+                sol,
+                title=f"{ex.name}: audit",
+                summary=ex.summary,
+                audit=data,
+            )
         return pub.files
 
 

@@ -8,8 +8,9 @@
     tiso plot DIR                      redraw figures and report.html from saved results
     tiso verify DIR|FILE [--engine statics|mujoco] [--noise NAME=SIZE ...]
                                        check that the rest lengths hold every pose
-    tiso export-mujoco DIR|FILE --pose K -o robot.xml
+    tiso export-mujoco DIR|FILE --pose K -o robot.xml [--actuated]
                                        the robot in one pose as a MuJoCo model
+                                       (actuated: with the motion's controls)
     tiso import-mujoco robot.xml -o robot.toml [--key NAME]
                                        a MuJoCo model as a tiso robot file
     tiso audit robot.xml [--qpos log.csv|log.npz] [--key NAME] [--out DIR]
@@ -471,7 +472,6 @@ def _write_verification(
 
 def _cmd_export_mujoco(args: argparse.Namespace) -> int:
     from .forward import check_stiffness
-    from .solve import solve_inverse_statics
 
     try:
         from . import mjcf
@@ -479,34 +479,70 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
         raise ModelError(
             f"MuJoCo export is not available ({err}); install tiso[mujoco]"
         ) from None
+    out = Path(args.out)
+    controls = out.with_name(out.stem + ".controls.csv")
+    # (the whole motion when actuated: its keyframes are the control sequence)
+    one = None if args.actuated else args.pose
     if Path(args.file).is_dir():  # a results folder: its saved solution
-        ex, poses, saved, indices = _results_folder(Path(args.file), args.pose)
-        k, t = indices[0], 0
-        if saved.status[t] != "optimal":
-            raise ModelError(
-                f"pose {k} of {args.file!r} was not solved ({saved.status[t]}:"
-                f" {saved.messages[t]})"
-            )
-        kappa = check_stiffness(ex.robot, _stiffness_arg(args))
-        pose = poses[t]
-        tensions, lengths = saved.tensions[t], saved.cable_lengths[t]
+        ex, poses, saved, indices = _results_folder(Path(args.file), one)
+        status, messages = list(saved.status), list(saved.messages)
+        tensions, lengths = saved.tensions, saved.cable_lengths
     else:
         ex = _load_target(args.file, folders=True)
-        k = 0 if args.pose is None else args.pose
-        if not 0 <= k < ex.num_poses:
-            raise ModelError(f"--pose must be in 0..{ex.num_poses - 1}, got {k}")
-        kappa = check_stiffness(ex.robot, _stiffness_arg(args))
-        pose = ex.poses[k]
+        poses = ex.poses
+        indices = list(range(ex.num_poses))
+        if one is not None:
+            if not 0 <= one < ex.num_poses:
+                raise ModelError(f"--pose must be in 0..{ex.num_poses - 1}, got {one}")
+            poses, indices = poses[one : one + 1], [one]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
-            sol = solve_inverse_statics(
-                ex.robot, pose, **{**ex.options, "solver": args.solver}
+            traj = solve_trajectory(
+                ex.robot, poses, **{**ex.options, "solver": args.solver}, progress=None
             )
-        tensions, lengths = sol.tensions, sol.cable_lengths
+        status, messages = list(traj.status), list(traj.messages)
+        tensions, lengths = traj.tensions, traj.cable_lengths
+    k = indices[0] if args.pose is None else args.pose
+    if k not in indices:
+        raise ModelError(f"--pose must be one of {indices[0]}..{indices[-1]}, got {k}")
+    t = indices.index(k)
+    if status[t] != "optimal":
+        raise ModelError(
+            f"pose {k} of {args.file!r} was not solved ({status[t]}: {messages[t]})"
+        )
+    kappa = check_stiffness(ex.robot, _stiffness_arg(args))
     u = lengths - tensions / kappa
-    path = mjcf.write_mjcf(ex.robot, pose, u, args.out, stiffness=kappa)
-    print(f"{ex.name}: pose {k} with its rest lengths; wrote {path}")
-    return 0
+    if not args.actuated:
+        path = mjcf.write_mjcf(ex.robot, poses[t], u[t], out, stiffness=kappa)
+        print(f"{ex.name}: pose {k} with its rest lengths; wrote {path}")
+        return 0
+    solved = [i for i, st in enumerate(status) if st == "optimal"]
+    for i in range(len(status)):
+        if i not in solved:
+            print(
+                f"  pose {indices[i]}: {status[i]}: {messages[i]} (left out of the keyframes)"
+            )
+    motion = (poses[solved], u[solved])
+    from ._atomic import write_atomic
+
+    text = mjcf.to_mjcf(
+        ex.robot, poses[t], u[t], stiffness=kappa, actuated=True, motion=motion
+    )
+    header = "pose," + ",".join(ex.robot.cable_names)
+    rows = [f"{indices[i]}," + ",".join(repr(float(v)) for v in u[i]) for i in solved]
+    path = mjcf.write_mjcf_text(text, out)
+    write_atomic(controls, header + "\n" + "\n".join(rows) + "\n")
+    keys = (
+        "keyframe pose0"
+        if len(solved) == 1
+        else f"keyframes pose0..pose{len(solved) - 1}"
+    )
+    print(
+        f"{ex.name}: actuated model at pose {k}, {len(solved)} pose"
+        f"{'' if len(solved) == 1 else 's'} as {keys} (qpos, and ctrl = the rest"
+        f" lengths in m); wrote {path}, {controls}"
+    )
+    return 0 if len(solved) == len(status) else EXIT_POSES_FAILED
 
 
 def _cmd_import_mujoco(args: argparse.Namespace) -> int:
@@ -723,6 +759,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--stiffness",
         metavar="N/m",
         help="stiffness of cables that have none (e.g. 840 or '4.79 lbf/in')",
+    )
+    p.add_argument(
+        "--actuated",
+        action="store_true",
+        help="drive every cable by a pull-only position actuator whose set-point is its"
+        " rest length; the whole motion as keyframes, and FILE.controls.csv",
     )
     solver_arg(p)
     p.set_defaults(func=_cmd_export_mujoco)

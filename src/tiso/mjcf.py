@@ -75,10 +75,17 @@ from ._atomic import write_atomic
 from ._typing import FloatArray
 from .exceptions import ModelError
 from .forward import check_rest_lengths, check_stiffness
-from .model import Robot
+from .model import Robot, as_floats
 from .rotations import pose_from_transform
 
-__all__ = ["MujocoResult", "simulate_mujoco", "to_mjcf", "write_mjcf"]
+__all__ = [
+    "MujocoPlayback",
+    "MujocoResult",
+    "play_mujoco",
+    "simulate_mujoco",
+    "to_mjcf",
+    "write_mjcf",
+]
 
 #: Principal moments of inertia are raised to this fraction of M L^2.
 INERTIA_FLOOR = 1e-2
@@ -87,6 +94,9 @@ PIN_IMPEDANCE = 0.9999
 #: Default damping ratio of each body's own motion: light, since the slow
 #: collective modes of a chain get much more.
 DAMPING_RATIO = 0.1
+#: The pull an actuated cable without a `max_tension` may exert, in N (a
+#: position actuator needs a force range to be pull-only).
+PULL_LIMIT = 1e9
 #: Custom text element that carries tiso's equal-reaction groups
 #: (``"a.n b.n; c.n d.n"``), read back by :func:`tiso.from_mjcf`.
 EQUAL_REACTIONS_TEXT = "tiso:equal_reactions"
@@ -155,6 +165,44 @@ class MujocoResult:
             and float(self.translation_error.max(initial=0.0)) <= translation_tol
             and float(self.rotation_error.max(initial=0.0)) <= rotation_tol
         )
+
+
+@dataclass(frozen=True, eq=False)
+class MujocoPlayback:
+    """How the actuated robot followed a trajectory played open loop in MuJoCo.
+
+    Attributes
+    ----------
+    results : tuple of MujocoResult
+        One per pose: where the robot came to rest after the set-points
+        (and supports) moved to that pose's, against that pose.
+    simulated_time : float
+        Simulated seconds, in all.
+    message : str
+        One line: poses held, the largest tracking error and where.
+    """
+
+    results: tuple[MujocoResult, ...]
+    simulated_time: float
+    message: str
+
+    @property
+    def translation_error(self) -> FloatArray:
+        """Per pose and body, in m, shape (T, num_bodies)."""
+        return np.array([r.translation_error for r in self.results])
+
+    @property
+    def rotation_error(self) -> FloatArray:
+        """Per pose and body, in rad, shape (T, num_bodies)."""
+        return np.array([r.rotation_error for r in self.results])
+
+    def held(
+        self,
+        translation_tol: float = 1e-3,
+        rotation_tol: float = float(np.deg2rad(0.1)),
+    ) -> bool:
+        """Whether every pose was held (see :meth:`MujocoResult.held`)."""
+        return all(r.held(translation_tol, rotation_tol) for r in self.results)
 
 
 # ----------------------------------------------------------------- checking
@@ -261,6 +309,8 @@ def to_mjcf(
     stiffness: float | ArrayLike | None = None,
     damping: float | None = None,
     timestep: float | None = None,
+    actuated: bool = False,
+    motion: tuple[Any, ArrayLike] | None = None,
 ) -> str:
     """MJCF model text of `robot` in `pose`, with the cables at `rest_lengths`.
 
@@ -285,6 +335,19 @@ def to_mjcf(
     timestep : float, optional
         In s; default from the fastest body (mass and inertia against the
         stiffness of its cables), at most 2 ms.
+    actuated : bool
+        Drive every cable by its rest length: the tendon has no spring of
+        its own, and a position actuator on it (named as the cable) with
+        gain kp = kappa pulls with kappa (l - ctrl), its force range
+        ``-F 0`` so that it only pulls (F the cable's `max_tension`, else
+        :data:`PULL_LIMIT`). The set-point ``ctrl`` is the rest length; the
+        keyframe ``pose`` (or ``pose0`` ...) holds `rest_lengths` as ctrl.
+    motion : (poses, rest_lengths), optional
+        A solved trajectory, poses of shape (T, num_bodies, 3|6) and rest
+        lengths of shape (T, s): written as keyframes ``pose0`` ...
+        ``pose{T-1}``, each the pose as ``qpos`` and, actuated, its rest
+        lengths as ``ctrl`` (the control sequence). The model itself is
+        built at `pose`.
 
     Returns
     -------
@@ -296,7 +359,9 @@ def to_mjcf(
     ModelError
         For a malformed pose or argument.
     """
-    return _build_mjcf(robot, pose, rest_lengths, stiffness, damping, timestep)[0]
+    return _build_mjcf(
+        robot, pose, rest_lengths, stiffness, damping, timestep, actuated, motion
+    )[0]
 
 
 def _build_mjcf(
@@ -306,6 +371,8 @@ def _build_mjcf(
     stiffness: Any,
     damping: Any,
     timestep: Any,
+    actuated: bool = False,
+    motion: Any = None,
 ) -> tuple[str, float]:
     if not isinstance(robot, Robot):
         raise ModelError(f"`robot` must be a tiso.Robot, got {type(robot).__name__}")
@@ -524,17 +591,118 @@ def _build_mjcf(
     tendon = ET.SubElement(root, "tendon")
     for i, cable in enumerate(robot.cables):
         j, k = robot.cable_nodes[i]
-        sp = ET.SubElement(
-            tendon,
-            "spatial",
-            name=cable.name,
-            stiffness=_fmt(kappa[i]),
-            springlength=f"0 {_fmt(u[i])}",
+        spring = (
+            {}
+            if actuated
+            else {"stiffness": _fmt(kappa[i]), "springlength": f"0 {_fmt(u[i])}"}
         )
+        sp = ET.SubElement(tendon, "spatial", {"name": cable.name, **spring})
         ET.SubElement(sp, "site", site=robot.node_names[j])
         ET.SubElement(sp, "site", site=robot.node_names[k])
+    if actuated:
+        actuator = ET.SubElement(root, "actuator")
+        for i, cable in enumerate(robot.cables):
+            pull = cable.max_tension if cable.max_tension is not None else PULL_LIMIT
+            ET.SubElement(
+                actuator,
+                "position",
+                name=cable.name,
+                tendon=cable.name,
+                kp=_fmt(kappa[i]),
+                forcerange=f"{_fmt(-pull)} 0",
+            )
+    if actuated or motion is not None:
+        keyframe = ET.SubElement(root, "keyframe")
+        if motion is None:
+            ET.SubElement(
+                keyframe,
+                "key",
+                name="pose",
+                qpos=_fmt(_qpos(robot, T, T)),
+                ctrl=_fmt(u),
+            )
+        else:
+            poses, rests = _check_motion(robot, motion)
+            for index, (Tt, ut) in enumerate(zip(poses, rests, strict=True)):
+                key = ET.SubElement(
+                    keyframe, "key", name=f"pose{index}", qpos=_fmt(_qpos(robot, T, Tt))
+                )
+                if actuated:
+                    key.set("ctrl", _fmt(ut))
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n", dt
+
+
+def _quat(R: FloatArray) -> FloatArray:
+    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
+    t = float(np.trace(R))
+    q = np.empty(4)
+    if t > 0:
+        r = math.sqrt(1 + t)
+        q[0] = r / 2
+        q[1:] = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / (
+            2 * r
+        )
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        r = math.sqrt(max(1 + R[i, i] - R[j, j] - R[k, k], 0.0))
+        q[1 + i] = r / 2
+        q[0] = (R[k, j] - R[j, k]) / (2 * r)
+        q[1 + j] = (R[j, i] + R[i, j]) / (2 * r)
+        q[1 + k] = (R[k, i] + R[i, k]) / (2 * r)
+    out: FloatArray = q / np.linalg.norm(q)
+    return out
+
+
+def _qpos(robot: Robot, ref: FloatArray, target: FloatArray) -> FloatArray:
+    """The exported model's joint positions (built at transforms `ref`) that
+    put every free body at transforms `target`: per body, its slides along
+    the world axes, then its ball joint's quaternion (3D) or hinge angle
+    (2D), turning in the body frame (R_target = R_ref R_turn)."""
+    d = robot.dimension
+    out: list[float] = []
+    for k, body in enumerate(robot.bodies):
+        if body.anchored:
+            continue
+        out += [float(v) for v in target[k, :d, d] - ref[k, :d, d]]
+        turn = ref[k, :d, :d].T @ target[k, :d, :d]
+        if d == 3:
+            out += [float(v) for v in _quat(turn)]
+        else:
+            out.append(math.atan2(turn[1, 0], turn[0, 0]))
+    return np.array(out)
+
+
+def _check_motion(robot: Robot, motion: Any) -> tuple[FloatArray, FloatArray]:
+    """A motion (poses, rest lengths) as transforms (T, nb, d+1, d+1) and
+    finite, positive rest lengths (T, s)."""
+    if not isinstance(motion, tuple | list) or len(motion) != 2:
+        raise ModelError("`motion` must be a pair (poses, rest_lengths)")
+    poses, rests = motion
+    try:
+        u = as_floats(rests, "`motion` rest lengths")
+    except (TypeError, ValueError) as err:
+        raise ModelError(f"`motion` rest lengths must be numbers: {err}") from None
+    s = robot.num_cables
+    if u.ndim != 2 or u.shape[1] != s:
+        raise ModelError(
+            f"`motion` rest lengths must have shape (T, {s}) (one row per pose), got {u.shape}"
+        )
+    bad = np.flatnonzero(~(np.isfinite(u) & (u > 0)).all(axis=1))
+    if bad.size:
+        raise ModelError(
+            f"`motion` rest lengths of pose {int(bad[0])} are not all finite and > 0"
+            " (a pose that was not solved?)"
+        )
+    if len(poses) != u.shape[0]:
+        raise ModelError(
+            f"`motion` has {len(poses)} poses and {u.shape[0]} rows of rest lengths"
+        )
+    T = np.array(
+        [robot.check_poses(p, f"motion pose {t}") for t, p in enumerate(poses)]
+    )
+    return T, u
 
 
 def _first_node(robot: Robot, body: int) -> int:
@@ -558,6 +726,11 @@ def write_mjcf(
         For a bad suffix, a missing folder or a path that is a folder, or any
         error of :func:`to_mjcf`; nothing is written then.
     """
+    _check_mjcf_path(path)
+    return write_mjcf_text(to_mjcf(robot, pose, rest_lengths, **kw), path)
+
+
+def _check_mjcf_path(path: str | os.PathLike[str]) -> Path:
     out = Path(path)
     if out.suffix.lower() not in MJCF_SUFFIXES:
         raise ModelError(
@@ -571,7 +744,12 @@ def write_mjcf(
         raise ModelError(
             f"folder {str(parent)!r} of MJCF file {str(out)!r} does not exist"
         )
-    text = to_mjcf(robot, pose, rest_lengths, **kw)
+    return out
+
+
+def write_mjcf_text(text: str, path: str | os.PathLike[str]) -> Path:
+    """Write MJCF text (from :func:`to_mjcf`) to `path`, atomically."""
+    out = _check_mjcf_path(path)
     try:
         return write_atomic(out, text)
     except OSError as err:
@@ -594,40 +772,15 @@ class MujocoNotInstalled(ModelError, ImportError):
     """MuJoCo, an optional extra, is needed here and is not installed."""
 
 
-def _set_start(
-    mujoco: Any, model: Any, data: Any, robot: Robot, ref: FloatArray, start: Any
-) -> None:
+def _set_start(data: Any, robot: Robot, ref: FloatArray, start: Any) -> None:
     """Joint positions that put every free body at its start pose."""
     S = robot.check_poses(start, "start_pose")
-    d = robot.dimension
     for k, body in enumerate(robot.bodies):
-        if body.anchored:
-            if not np.allclose(S[k], ref[k], atol=1e-12):
-                raise ModelError(
-                    f"`start_pose` moves anchored body {body.name!r}; it must stay put"
-                )
-            continue
-        shift = S[k, :d, d] - ref[k, :d, d]
-        for name, value in zip("xyz", shift, strict=False):
-            jid = mujoco.mj_name2id(
-                model, mujoco.mjtObj.mjOBJ_JOINT, f"{body.name}.slide_{name}"
+        if body.anchored and not np.allclose(S[k], ref[k], atol=1e-12):
+            raise ModelError(
+                f"`start_pose` moves anchored body {body.name!r}; it must stay put"
             )
-            data.qpos[model.jnt_qposadr[jid]] = value
-        # the turn is applied in the body frame: R_start = R_ref R_turn
-        turn = ref[k, :d, :d].T @ S[k, :d, :d]
-        if d == 3:
-            jid = mujoco.mj_name2id(
-                model, mujoco.mjtObj.mjOBJ_JOINT, f"{body.name}.ball"
-            )
-            quat = np.zeros(4)
-            mujoco.mju_mat2Quat(quat, np.ascontiguousarray(turn).ravel())
-            adr = model.jnt_qposadr[jid]
-            data.qpos[adr : adr + 4] = quat
-        else:
-            jid = mujoco.mj_name2id(
-                model, mujoco.mjtObj.mjOBJ_JOINT, f"{body.name}.hinge"
-            )
-            data.qpos[model.jnt_qposadr[jid]] = math.atan2(turn[1, 0], turn[0, 0])
+    data.qpos[:] = _qpos(robot, ref, S)
 
 
 def simulate_mujoco(
@@ -681,116 +834,283 @@ def simulate_mujoco(
     limit = 30.0 if limit is None else limit
     vtol = _check_positive(velocity_tol, "velocity_tol", "m/s and rad/s")
     assert vtol is not None
-    xml, dt = _build_mjcf(robot, pose, rest_lengths, stiffness, damping, timestep)
-    mujoco = import_mujoco()
-    try:
-        model = mujoco.MjModel.from_xml_string(xml)
-    except ValueError as err:  # a model MuJoCo refuses is a bug here, or a bad input
-        raise ModelError(f"MuJoCo refused the exported model: {err}") from err
-    data = mujoco.MjData(model)
+    sim = _Sim(robot, pose, rest_lengths, stiffness, damping, timestep, False)
     if start_pose is not None:
-        _set_start(mujoco, model, data, robot, robot.check_poses(pose), start_pose)
-    mujoco.mj_forward(model, data)
-    body_ids = [
-        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b.name) for b in robot.bodies
-    ]
-    loads = np.asarray(robot.load_vectors, dtype=float)
-    has_loads = bool(np.any(loads))
-    d = robot.dimension
-    node_body = robot.body_of_node
-    local = [_embed(b.local_coordinates) for b in robot.bodies]
-    first = [_first_node(robot, k) for k in range(robot.num_bodies)]
+        _set_start(sim.data, robot, robot.check_poses(pose), start_pose)
+    sim.forward()
+    settled, finite = sim.settle(limit, vtol)
+    return sim.measure(target, settled, finite, limit, sim.rest_lengths)
 
-    def apply_loads() -> None:
+
+def play_mujoco(
+    robot: Robot,
+    poses: Any,
+    rest_lengths: ArrayLike,
+    *,
+    stiffness: float | ArrayLike | None = None,
+    damping: float | None = None,
+    timestep: float | None = None,
+    ramp: float = 0.5,
+    hold: float = 10.0,
+    velocity_tol: float = 1e-5,
+) -> MujocoPlayback:
+    """Play a solved trajectory open loop on the actuated model, quasi-statically.
+
+    The robot is exported at the first pose with every cable driven by a
+    pull-only position actuator (``to_mjcf(..., actuated=True)``) and
+    settled there. Then, pose by pose, the set-points (the rest lengths)
+    and the supports (pinned nodes: the connect anchors, the frictionless
+    support planes) move linearly to the next pose's over `ramp` seconds,
+    and the robot is left to settle (at most `hold` s) before its tracking
+    error against that pose is measured, as :func:`simulate_mujoco`
+    measures drift. No feedback: what it shows is whether tiso's inputs
+    alone carry the robot through the motion.
+
+    Parameters
+    ----------
+    robot : Robot
+    poses : array-like, shape (T, num_bodies, 3|6)
+        The trajectory, m and rad.
+    rest_lengths : array-like, shape (T, s)
+        Its rest lengths in m (finite and > 0: every pose solved), e.g.
+        ``solve_trajectory(...).rest_lengths``.
+    stiffness, damping, timestep
+        As for :func:`to_mjcf`.
+    ramp : float
+        Seconds over which the inputs move from one pose's to the next's.
+    hold : float
+        Longest seconds to settle at each pose.
+    velocity_tol : float
+        As for :func:`simulate_mujoco`.
+
+    Returns
+    -------
+    MujocoPlayback
+    """
+    T, u = _check_motion(robot, (poses, rest_lengths))
+    ramp_s = _check_positive(ramp, "ramp", "s")
+    hold_s = _check_positive(hold, "hold", "s")
+    vtol = _check_positive(velocity_tol, "velocity_tol", "m/s and rad/s")
+    assert ramp_s is not None and hold_s is not None and vtol is not None
+    sim = _Sim(robot, T[0], u[0], stiffness, damping, timestep, True)
+    model, data = sim.model, sim.data
+    mujoco = sim.mj
+    pins = [int(p) for p in robot.pinned_nodes]
+    if robot.frictionless:
+        handles = [
+            mujoco.mj_name2id(
+                model, mujoco.mjtObj.mjOBJ_GEOM, f"{robot.node_names[p]}.ground"
+            )
+            for p in pins
+        ]
+        offset = np.array([model.geom_pos[h] for h in handles]) - np.array(
+            [_embed(robot._coordinates_from_transforms(T[0])[p][None])[0] for p in pins]
+        )
+    else:
+        handles = [
+            mujoco.mj_name2id(
+                model, mujoco.mjtObj.mjOBJ_EQUALITY, f"{robot.node_names[p]}.pin"
+            )
+            for p in pins
+        ]
+
+    def supports(Tt: FloatArray) -> None:
+        if not pins:
+            return
+        X = _embed(robot._coordinates_from_transforms(Tt)[pins])
+        for q, h in enumerate(handles):
+            if robot.frictionless:
+                model.geom_pos[h] = X[q] + offset[q]
+            else:
+                model.eq_data[h, 3:6] = X[q]
+
+    sim.forward()
+    settled, finite = sim.settle(hold_s, vtol)
+    results = [sim.measure(T[0], settled, finite, hold_s, u[0])]
+    chunk = max(1, int(round(0.01 / sim.dt)))
+    steps = max(1, int(round(ramp_s / (chunk * sim.dt))))
+    for t in range(1, len(T)):
+        if not finite:
+            break
+        for k in range(1, steps + 1):
+            a = k / steps
+            data.ctrl[:] = (1 - a) * u[t - 1] + a * u[t]
+            if pins:  # the supports move with the feet (interpolated transforms)
+                supports(T[t - 1] + a * (T[t] - T[t - 1]))
+            finite = sim.step(chunk)
+            if not finite:
+                break
+        settled, finite = sim.settle(hold_s, vtol) if finite else (False, False)
+        results.append(sim.measure(T[t], settled, finite, hold_s, u[t]))
+    held = sum(r.held() for r in results)
+    err = np.array([r.translation_error.max(initial=0.0) for r in results])
+    worst = int(np.argmax(err))
+    message = (
+        f"{held} of {len(T)} poses held; largest tracking error"
+        f" {err[worst] * 1e3:.3g} mm (pose {worst}: {results[worst].message})"
+    )
+    if len(results) < len(T):
+        message += f"; diverged at pose {len(results) - 1}, not played further"
+    return MujocoPlayback(tuple(results), float(data.time), message)
+
+
+class _Sim:
+    """An exported model in MuJoCo, with what settling and measuring need."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        pose: Any,
+        rest_lengths: Any,
+        stiffness: Any,
+        damping: Any,
+        timestep: Any,
+        actuated: bool,
+    ) -> None:
+        xml, self.dt = _build_mjcf(
+            robot, pose, rest_lengths, stiffness, damping, timestep, actuated
+        )
+        mujoco = self.mj = import_mujoco()
+        try:
+            self.model = mujoco.MjModel.from_xml_string(xml)
+        except (
+            ValueError
+        ) as err:  # a model MuJoCo refuses is a bug here, or a bad input
+            raise ModelError(f"MuJoCo refused the exported model: {err}") from err
+        self.data = mujoco.MjData(self.model)
+        self.robot = robot
+        self.rest_lengths = np.asarray(
+            self.model.tendon_lengthspring[:, 1], dtype=float
+        )
+        if actuated:
+            self.rest_lengths = check_rest_lengths(robot, rest_lengths, positive=True)
+            self.data.ctrl[:] = self.rest_lengths
+        self.body_ids = [
+            mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, b.name)
+            for b in robot.bodies
+        ]
+        self.loads = np.asarray(robot.load_vectors, dtype=float)
+        self.local = [_embed(b.local_coordinates) for b in robot.bodies]
+        self.first = [_first_node(robot, k) for k in range(robot.num_bodies)]
+
+    def forward(self) -> None:
+        self.mj.mj_forward(self.model, self.data)
+
+    def apply_loads(self) -> None:
+        data, robot = self.data, self.robot
         data.xfrc_applied[:] = 0.0
-        for node in np.flatnonzero(np.any(loads != 0, axis=1)):
-            k = int(node_body[node])
-            bid = body_ids[k]
+        for node in np.flatnonzero(np.any(self.loads != 0, axis=1)):
+            k = int(robot.body_of_node[node])
+            bid = self.body_ids[k]
             R = data.xmat[bid].reshape(3, 3)
-            p = data.xpos[bid] + R @ local[k][node - first[k]]
-            F = _embed(loads[node][None])[0]
+            p = data.xpos[bid] + R @ self.local[k][node - self.first[k]]
+            F = _embed(self.loads[node][None])[0]
             data.xfrc_applied[bid, :3] += F
             data.xfrc_applied[bid, 3:] += np.cross(p - data.xipos[bid], F)
 
-    chunk = max(1, int(round(0.01 / dt)))
-    window = max(1, int(round(0.1 / (chunk * dt))))
-    quiet = 0
-    settled = False
-    finite = True
-    while data.time < limit:
-        if has_loads:
-            apply_loads()
-            mujoco.mj_step(model, data, nstep=min(chunk, 10))
+    def step(self, n: int) -> bool:
+        """n steps (the loads applied every 10 steps); whether all is finite."""
+        mujoco, model, data = self.mj, self.model, self.data
+        if np.any(self.loads):
+            while n > 0:
+                self.apply_loads()
+                mujoco.mj_step(model, data, nstep=min(n, 10))
+                n -= 10
         else:
-            mujoco.mj_step(model, data, nstep=chunk)
-        if not np.all(np.isfinite(data.qpos)):
-            finite = False
-            break
-        if model.nv == 0 or float(np.abs(data.qvel).max()) < vtol:
-            quiet += 1
-            if quiet >= window:
-                settled = True
-                break
-        else:
-            quiet = 0
+            mujoco.mj_step(model, data, nstep=n)
+        return bool(np.all(np.isfinite(data.qpos)))
 
-    nb = robot.num_bodies
-    final = np.empty((nb, d + 1, d + 1))
-    for k in range(nb):
-        bid = body_ids[k]
-        final[k] = np.eye(d + 1)
-        final[k, :d, :d] = data.xmat[bid].reshape(3, 3)[:d, :d]
-        final[k, :d, d] = data.xpos[bid][:d]
-    poses = np.array([pose_from_transform(Tk) for Tk in final])
-    slide = np.zeros(2)
-    measured = final
-    if robot.frictionless and robot.pinned_nodes.size:
-        measured, slide = _remove_support_motion(robot, final, target)
-    measured = _remove_spin(robot, measured, target)
-    t_err = np.linalg.norm(measured[:, :d, d] - target[:, :d, d], axis=1)
-    # angle between the rotations, well conditioned near zero
-    chord = np.linalg.norm(measured[:, :d, :d] - target[:, :d, :d], axis=(1, 2))
-    r_err = 2 * np.arcsin(np.minimum(chord / (2 * math.sqrt(2)), 1.0))
-    u = np.asarray(model.tendon_lengthspring[:, 1], dtype=float)
-    slack = tuple(
-        robot.cable_names[i]
-        for i in range(robot.num_cables)
-        if float(data.ten_length[i]) < u[i]
-    )
-    if not finite:
-        state = f"diverged (not finite) after {data.time:.3g} s"
-    elif settled:
-        state = f"settled after {data.time:.3g} s"
-    else:
-        state = f"not settled within {limit:.3g} s"
-    worst = int(np.argmax(t_err)) if nb else 0
-    worst_r = int(np.argmax(r_err)) if nb else 0
-    message = (
-        f"{state}: largest drift {t_err.max(initial=0.0) * 1e3:.3g} mm"
-        f" ({robot.bodies[worst].name!r}), {np.rad2deg(r_err.max(initial=0.0)):.3g} deg"
-        f" ({robot.bodies[worst_r].name!r})"
-        + (
-            f"; slack cables: {', '.join(slack[:8])}{' ...' if len(slack) > 8 else ''}"
-            if slack
-            else "; every cable taut"
+    def settle(self, limit: float, vtol: float) -> tuple[bool, bool]:
+        """Step until every joint velocity stays below `vtol` for 0.1 s, or
+        for `limit` s more; (settled, finite)."""
+        data, dt = self.data, self.dt
+        chunk = max(1, int(round(0.01 / dt)))
+        window = max(1, int(round(0.1 / (chunk * dt))))
+        quiet = 0
+        end = data.time + limit
+        while data.time < end:
+            if not self.step(chunk):
+                return False, False
+            if self.model.nv == 0 or float(np.abs(data.qvel).max()) < vtol:
+                quiet += 1
+                if quiet >= window:
+                    return True, True
+            else:
+                quiet = 0
+        return False, True
+
+    def transforms(self) -> FloatArray:
+        d, data = self.robot.dimension, self.data
+        nb = self.robot.num_bodies
+        final = np.empty((nb, d + 1, d + 1))
+        for k in range(nb):
+            bid = self.body_ids[k]
+            final[k] = np.eye(d + 1)
+            final[k, :d, :d] = data.xmat[bid].reshape(3, 3)[:d, :d]
+            final[k, :d, d] = data.xpos[bid][:d]
+        return final
+
+    def measure(
+        self,
+        target: FloatArray,
+        settled: bool,
+        finite: bool,
+        limit: float,
+        rest_lengths: FloatArray,
+    ) -> MujocoResult:
+        """Where the bodies are, against `target` (transforms)."""
+        robot, data = self.robot, self.data
+        d, nb = robot.dimension, robot.num_bodies
+        final = self.transforms()
+        poses = np.array([pose_from_transform(Tk) for Tk in final])
+        slide = np.zeros(2)
+        measured = final
+        if robot.frictionless and robot.pinned_nodes.size:
+            measured, slide = _remove_support_motion(robot, final, target)
+        measured = _remove_spin(robot, measured, target)
+        t_err = np.linalg.norm(measured[:, :d, d] - target[:, :d, d], axis=1)
+        # angle between the rotations, well conditioned near zero
+        chord = np.linalg.norm(measured[:, :d, :d] - target[:, :d, :d], axis=(1, 2))
+        r_err = 2 * np.arcsin(np.minimum(chord / (2 * math.sqrt(2)), 1.0))
+        slack = tuple(
+            robot.cable_names[i]
+            for i in range(robot.num_cables)
+            if float(data.ten_length[i]) < rest_lengths[i]
         )
-    )
-    if robot.frictionless and robot.pinned_nodes.size:
-        message += (
-            f"; measured after removing a rigid slide of {slide[0] * 1e3:.3g} mm"
-            + (f" and a turn of {np.rad2deg(slide[1]):.3g} deg" if d == 3 else "")
-            + " on the frictionless supports"
+        if not finite:
+            state = f"diverged (not finite) after {data.time:.3g} s"
+        elif settled:
+            state = f"settled after {data.time:.3g} s"
+        else:
+            state = f"not settled within {limit:.3g} s"
+        worst = int(np.argmax(t_err)) if nb else 0
+        worst_r = int(np.argmax(r_err)) if nb else 0
+        message = (
+            f"{state}: largest drift {t_err.max(initial=0.0) * 1e3:.3g} mm"
+            f" ({robot.bodies[worst].name!r}), {np.rad2deg(r_err.max(initial=0.0)):.3g} deg"
+            f" ({robot.bodies[worst_r].name!r})"
+            + (
+                f"; slack cables: {', '.join(slack[:8])}{' ...' if len(slack) > 8 else ''}"
+                if slack
+                else "; every cable taut"
+            )
         )
-    return MujocoResult(
-        pose=poses,
-        translation_error=t_err,
-        rotation_error=r_err,
-        slack_cables=slack,
-        settled=settled,
-        simulated_time=float(data.time),
-        message=message,
-        support_motion=slide,
-    )
+        if robot.frictionless and robot.pinned_nodes.size:
+            message += (
+                f"; measured after removing a rigid slide of {slide[0] * 1e3:.3g} mm"
+                + (f" and a turn of {np.rad2deg(slide[1]):.3g} deg" if d == 3 else "")
+                + " on the frictionless supports"
+            )
+        return MujocoResult(
+            pose=poses,
+            translation_error=t_err,
+            rotation_error=r_err,
+            slack_cables=slack,
+            settled=settled,
+            simulated_time=float(data.time),
+            message=message,
+            support_motion=slide,
+        )
 
 
 def _remove_spin(robot: Robot, final: FloatArray, target: FloatArray) -> FloatArray:

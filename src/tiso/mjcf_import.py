@@ -57,7 +57,7 @@ from numpy.typing import ArrayLike
 
 from ._typing import FloatArray, IntArray
 from .exceptions import FileError, ModelError
-from .mjcf import EQUAL_REACTIONS_TEXT, import_mujoco
+from .mjcf import EQUAL_REACTIONS_TEXT, PULL_LIMIT, import_mujoco
 from .model import Body, Cable, Robot
 from .robots import Example
 from .rotations import pose_from_transform
@@ -606,8 +606,8 @@ class _Reader:
             changes: dict[str, Any] = {}
             if m.actuator_forcelimited[a]:
                 lo = float(m.actuator_forcerange[a, 0])
-                if lo < 0:
-                    cap = -lo * abs(float(m.actuator_gear[a, 0]) or 1.0)
+                cap = -lo * abs(float(m.actuator_gear[a, 0]) or 1.0)
+                if 0 < cap < PULL_LIMIT:  # (PULL_LIMIT: tiso's "no limit")
                     changes["max_tension"] = min(cap, c.max_tension or math.inf)
             kp = float(m.actuator_gainprm[a, 0])
             position = (

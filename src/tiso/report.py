@@ -733,6 +733,42 @@ def _verification_html(data: Mapping[str, Any] | None) -> str:
     return f"{head}\n{table}"
 
 
+def _audit_html(data: Mapping[str, Any]) -> str:
+    """The audit of a MuJoCo model (:meth:`tiso.AuditReport.to_dict`)."""
+    own = data["own_rest_lengths"]
+
+    def verdict(held: Any, text: str) -> str:
+        if held is None:
+            return f"not checked ({html.escape(text)})"
+        return f"<b>{'hold' if held else 'DO NOT hold'}</b> the model's pose: {html.escape(text)}"
+
+    T = int(data["num_poses"])
+    failed = data["failed_poses"]
+    head = (
+        f'<ul id="tiso-audit"><li>{T - len(failed)}/{T} pose{"s" if T != 1 else ""}'
+        " with certified least-energy tensions</li>"
+        f"<li>{data['self_stress_states']} independent self-stress states,"
+        f" {data['mechanisms']} mechanisms (at the model's pose)</li>"
+        f"<li>the model's own rest lengths, in forward statics: {verdict(own['held_statics'], own['statics'])}</li>"
+        f"<li>the model's own rest lengths, settled in MuJoCo: {verdict(own['held_mujoco'], own['mujoco'])}</li></ul>"
+    )
+    rows = []
+    for c in data["cables"]:
+        lo, hi, cap = c["min_tension"], c["max_tension_needed"], c["max_tension_limit"]
+        rows.append(
+            f"<tr><td>{html.escape(c['name'])}</td>"
+            f"<td>{'—' if lo is None else _fmt(lo)}</td><td>{'—' if hi is None else _fmt(hi)}</td>"
+            f"<td>{'—' if cap is None else _fmt(cap)}</td>"
+            f"<td>{len(c['saturated_poses'])}</td><td>{len(c['at_minimum_poses'])}</td></tr>"
+        )
+    table = (
+        '<table class="summary" id="tiso-audit-table">\n<tr><th>cable</th><th>min tension N</th>'
+        "<th>max tension N</th><th>limit N</th><th>poses saturated</th>"
+        "<th>poses at minimum</th></tr>\n" + "\n".join(rows) + "\n</table>"
+    )
+    return f"{head}\n{table}"
+
+
 def _monte_carlo_note(mc: Mapping[str, Any]) -> str:
     noise = ", ".join(
         f"{k} {_fmt(v * (1e3 if k != 'stiffness_error' else 100))}"
@@ -882,6 +918,7 @@ def write_report(
     retractions: ArrayLike | None = None,
     summary: str | None = None,
     verification: Mapping[str, Any] | None = None,
+    audit: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write a self-contained HTML report of a solved trajectory.
 
@@ -913,6 +950,10 @@ def write_report(
         :func:`tiso.verify.verification_data` makes it (``tiso verify DIR
         --plot`` keeps it in ``verification.json``); without one the
         section says how to get it.
+    audit : dict, optional
+        The audit of a MuJoCo model (:meth:`tiso.AuditReport.to_dict`), as
+        a section of its own: the model's own rest lengths, self-stress
+        states and mechanisms, and every cable's tension range.
 
     Returns
     -------
@@ -1008,6 +1049,8 @@ def write_report(
     if summary:
         parts.append(f'<p class="summary">{html.escape(summary)}</p>')
     parts += ["<h2>Summary</h2>", _summary_html(robot, traj)]
+    if audit is not None:
+        parts += ["<h2>Audit of the MuJoCo model</h2>", _audit_html(audit)]
     for name, note, fig, div_id in figures:
         parts += [f"<h2>{name}</h2>", f'<p class="note">{note}</p>']
         if fig is not None:

@@ -1,0 +1,103 @@
+"""Driving a robot in MuJoCo with tiso's inputs: the actuated export and play_mujoco."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tiso
+from tiso.cli import main
+from tiso.mjcf import play_mujoco, to_mjcf
+
+mujoco = pytest.importorskip("mujoco")
+
+DATA = Path(__file__).parent / "data" / "mjcf"
+
+
+def _solved(name, poses, kappa=None):
+    ex = tiso.load_example(name)
+    traj = tiso.solve_trajectory(ex.robot, ex.poses[poses], **ex.options)
+    assert traj.success
+    k = ex.robot.stiffness if kappa is None else kappa
+    return ex, ex.poses[poses], traj.cable_lengths - traj.tensions / k
+
+
+def test_the_actuated_model_pulls_with_kappa_and_never_pushes():
+    ex, poses, u = _solved("spine2d-bending", [0])
+    model = mujoco.MjModel.from_xml_string(to_mjcf(ex.robot, poses[0], u[0], actuated=True))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)  # the key "pose": ctrl = u
+    np.testing.assert_allclose(data.ctrl, u[0])
+    mujoco.mj_forward(model, data)
+    length = np.array(data.ten_length)
+    kappa = ex.robot.stiffness
+    # the actuator force is kappa (u - l): -tension, when stretched
+    np.testing.assert_allclose(data.actuator_force, kappa * (u[0] - length), rtol=1e-9)
+    data.ctrl[:] = length + 0.01  # every cable slack: no push
+    mujoco.mj_forward(model, data)
+    assert np.all(data.actuator_force == 0)
+
+
+@pytest.mark.parametrize(
+    ("name", "kappa"), [("spine2d-bending", None), ("quadruped-bending", 1000.0)]
+)
+def test_play_mujoco_follows_the_motion_open_loop(name, kappa):
+    ex, poses, u = _solved(name, [0, 10, 19], kappa)
+    played = play_mujoco(ex.robot, poses, u, stiffness=kappa)
+    assert played.held()
+    assert played.translation_error.shape == (3, ex.robot.num_bodies)
+    assert played.translation_error.max() < 1e-3
+    # the motion is real: from pose 0 to pose 19 the bodies move by centimetres
+    moved = np.abs(poses[-1] - poses[0])[:, : ex.robot.dimension].max()
+    assert moved > 0.01
+
+
+def test_play_mujoco_on_an_imported_model():
+    # a motion of the imported icosahedron: its hangers shortened step by step
+    # (forward statics gives each pose), then tiso's rest lengths played back
+    ex = tiso.from_mjcf(DATA / "icosahedron.xml")
+    r = ex.robot
+    hang = np.array([n.startswith("hang") for n in r.cable_names])
+    poses = [ex.poses[0]]
+    for step in (1, 2):
+        u = ex.rest_lengths - 0.01 * step * hang
+        fw = tiso.solve_forward_statics(r, u, poses[-1])
+        assert fw.held(translation_tol=1, rotation_tol=1)  # (stable, converged)
+        poses.append(fw.pose)
+    traj = tiso.solve_trajectory(r, np.array(poses), min_force_density=1.0)
+    assert traj.success
+    played = play_mujoco(r, np.array(poses), traj.rest_lengths)
+    assert played.held(), played.message
+    assert np.abs(poses[-1] - poses[0])[:, :3].max() > 0.005
+
+
+def test_export_mujoco_actuated_writes_the_motion_as_keyframes(tmp_path, capsys):
+    out = tmp_path / "spine.xml"
+    assert main(["export-mujoco", "spine2d-bending", "--actuated", "-o", str(out)]) == 0
+    assert "20 poses as keyframes" in capsys.readouterr().out
+    model = mujoco.MjModel.from_xml_path(str(out))
+    assert model.nkey == 20 and model.nu == 16
+    rows = (tmp_path / "spine.controls.csv").read_text().splitlines()
+    assert rows[0].split(",")[1:] == list(tiso.load_example("spine2d-bending").robot.cable_names)
+    assert len(rows) == 21
+    # each keyframe imports back as its pose, with its rest lengths as ctrl
+    ex = tiso.load_example("spine2d-bending")
+    traj = ex.solve()
+    back = tiso.from_mjcf(out, key="pose7")
+    np.testing.assert_allclose(back.poses[0], ex.poses[7], atol=1e-12)
+    np.testing.assert_allclose(back.rest_lengths, traj.rest_lengths[7], rtol=1e-12)
+    np.testing.assert_allclose(
+        [float(v) for v in rows[8].split(",")[1:]], traj.rest_lengths[7], rtol=1e-15
+    )
+    assert all(c.max_tension is None for c in back.robot.cables)
+
+
+def test_a_motion_with_an_unsolved_pose_is_refused():
+    ex, poses, u = _solved("spine2d-bending", [0, 1])
+    u[1, 3] = np.nan
+    with pytest.raises(tiso.ModelError, match="pose 1 are not all finite"):
+        to_mjcf(ex.robot, poses[0], u[0], actuated=True, motion=(poses, u))
+    with pytest.raises(tiso.ModelError, match=r"shape \(T, 16\)"):
+        play_mujoco(ex.robot, poses, u[:, :3])
