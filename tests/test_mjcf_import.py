@@ -299,6 +299,9 @@ def test_audit_of_a_qpos_log_reports_each_pose(tmp_path, capsys):
     report = audit(DATA / "prism.xml", qpos=log, settle=False)
     assert tuple(report.solution.status[:2]) == ("optimal", "optimal")
     assert report.failed == [2] and not report.ok
+    pushed = {n for n, ts in report.must_push.items() if 2 in ts}
+    assert pushed  # the cables the diagnosis names at the lifted pose
+    assert all(ts in ([], [2]) for ts in report.must_push.values())
     csv_log = tmp_path / "log.csv"
     csv_log.write_text(
         "time,"

@@ -26,7 +26,9 @@ def _solved(name, poses, kappa=None):
 
 def test_the_actuated_model_pulls_with_kappa_and_never_pushes():
     ex, poses, u = _solved("spine2d-bending", [0])
-    model = mujoco.MjModel.from_xml_string(to_mjcf(ex.robot, poses[0], u[0], actuated=True))
+    model = mujoco.MjModel.from_xml_string(
+        to_mjcf(ex.robot, poses[0], u[0], actuated=True)
+    )
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)  # the key "pose": ctrl = u
     np.testing.assert_allclose(data.ctrl, u[0])
@@ -80,7 +82,9 @@ def test_export_mujoco_actuated_writes_the_motion_as_keyframes(tmp_path, capsys)
     model = mujoco.MjModel.from_xml_path(str(out))
     assert model.nkey == 20 and model.nu == 16
     rows = (tmp_path / "spine.controls.csv").read_text().splitlines()
-    assert rows[0].split(",")[1:] == list(tiso.load_example("spine2d-bending").robot.cable_names)
+    assert rows[0].split(",")[1:] == list(
+        tiso.load_example("spine2d-bending").robot.cable_names
+    )
     assert len(rows) == 21
     # each keyframe imports back as its pose, with its rest lengths as ctrl
     ex = tiso.load_example("spine2d-bending")

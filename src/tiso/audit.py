@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._typing import FloatArray
-from .exceptions import ModelError, TensegrityError
+from .exceptions import InfeasibleError, ModelError, TensegrityError
 from .mjcf_import import MjcfImport, read_mjcf
 from .trajectory import TrajectorySolution, solve_trajectory
 
@@ -67,9 +67,13 @@ class AuditReport:
         Per cable, the least and largest tension in N over the solved poses
         (NaN where none solved).
     saturated, at_minimum : dict of str to list of int
-        Per cable, the poses where it is at its tension limit (the limit is
-        the rating the motion needs), and where at its minimum force
-        density (it would have to push, or go slacker, to do better).
+        Per cable, the solved poses where it is at its tension limit (the
+        limit is the rating the motion needs), and where at its minimum
+        force density (it would have to go slacker to do better).
+    must_push, over_limit : dict of str to list of int
+        Per cable, the poses with no tensions at all where the diagnosis
+        names it: it would have to push (or pull less than its minimum),
+        or to exceed its tension limit or go below its minimum rest length.
     self_stress_states, mechanisms : int
         At the model's pose: s - rank of the equilibrium rows, and the free
         bodies' freedoms minus that rank (a bar in 3D counts 5).
@@ -90,6 +94,8 @@ class AuditReport:
     tension_range: FloatArray
     saturated: dict[str, list[int]]
     at_minimum: dict[str, list[int]]
+    must_push: dict[str, list[int]]
+    over_limit: dict[str, list[int]]
     self_stress_states: int
     mechanisms: int
     held_statics: bool | None
@@ -179,6 +185,8 @@ class AuditReport:
                     "max_tension_limit": r.cables[i].max_tension,
                     "saturated_poses": self.saturated[name],
                     "at_minimum_poses": self.at_minimum[name],
+                    "must_push_poses": self.must_push[name],
+                    "over_limit_poses": self.over_limit[name],
                 }
                 for i, name in enumerate(r.cable_names)
             ],
@@ -220,6 +228,8 @@ class AuditReport:
                     _cell(c["max_tension_limit"]),
                     len(c["saturated_poses"]),
                     len(c["at_minimum_poses"]),
+                    len(c["must_push_poses"]),
+                    len(c["over_limit_poses"]),
                 ]
             )
         poses = io.StringIO()
@@ -346,6 +356,7 @@ def audit(
     """
     from .check import check_robot
     from .forward import solve_forward_statics
+    from .solve import solve_inverse_statics
 
     mj = read_mjcf(source, key=key, skip_unsupported=skip_unsupported)
     ex, robot = mj.example, mj.robot
@@ -372,6 +383,18 @@ def audit(
                 saturated[robot.cable_names[i]].append(t)
             elif a == "min_force_density":
                 at_min[robot.cable_names[i]].append(t)
+    must_push = {n: [] for n in robot.cable_names}  # type: dict[str, list[int]]
+    over_limit = {n: [] for n in robot.cable_names}  # type: dict[str, list[int]]
+    for t in sol.failed:  # the diagnosis of each pose with no tensions
+        try:
+            solve_inverse_statics(robot, poses[t], **opts)
+        except InfeasibleError as err:
+            named = {"min_force_density": must_push, "bounds": over_limit}
+            if err.kind in named:
+                for name in err.cables:
+                    named[err.kind][name].append(t)
+        except TensegrityError:
+            pass  # (not explained: its status and message say why)
     check_opts = {k: v for k, v in opts.items() if k != "progress"}
     report = check_robot(ex, pose_index=0, **check_opts)
     freedoms = sum(b.full_rank for b in report.bodies)
@@ -402,6 +425,8 @@ def audit(
         tension_range=rng,
         saturated=saturated,
         at_minimum=at_min,
+        must_push=must_push,
+        over_limit=over_limit,
         self_stress_states=int(report.redundancy),
         mechanisms=int(mechanisms),
         held_statics=held_statics,

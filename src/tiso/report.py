@@ -759,12 +759,14 @@ def _audit_html(data: Mapping[str, Any]) -> str:
             f"<tr><td>{html.escape(c['name'])}</td>"
             f"<td>{'—' if lo is None else _fmt(lo)}</td><td>{'—' if hi is None else _fmt(hi)}</td>"
             f"<td>{'—' if cap is None else _fmt(cap)}</td>"
-            f"<td>{len(c['saturated_poses'])}</td><td>{len(c['at_minimum_poses'])}</td></tr>"
+            f"<td>{len(c['saturated_poses'])}</td><td>{len(c['at_minimum_poses'])}</td>"
+            f"<td>{len(c['must_push_poses'])}</td><td>{len(c['over_limit_poses'])}</td></tr>"
         )
     table = (
         '<table class="summary" id="tiso-audit-table">\n<tr><th>cable</th><th>min tension N</th>'
         "<th>max tension N</th><th>limit N</th><th>poses saturated</th>"
-        "<th>poses at minimum</th></tr>\n" + "\n".join(rows) + "\n</table>"
+        "<th>poses at minimum</th><th>poses it must push</th>"
+        "<th>poses over its limit</th></tr>\n" + "\n".join(rows) + "\n</table>"
     )
     return f"{head}\n{table}"
 
