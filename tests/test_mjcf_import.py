@@ -330,3 +330,41 @@ def test_a_model_that_cannot_hold_its_pose_exits_3(tmp_path, capsys):
     assert main(["solve", str(path)]) == 3
     assert "infeasible" in capsys.readouterr().out
     assert main(["audit", str(path), "--no-settle"]) == 3
+
+
+def test_audit_reports_a_creeping_mechanism_and_a_tendon_out_of_its_range(tmp_path):
+    from tiso.audit import audit
+
+    # a bar standing on one rope tied to its lower end: balanced, and unstable
+    path = tmp_path / "inverted.xml"
+    path.write_text("""<mujoco model="inverted">
+  <worldbody>
+    <site name="hook" pos="0 0 1"/>
+    <body name="bar" pos="0 0 0.5"><freejoint/>
+      <geom type="capsule" fromto="0 0 -0.2 0 0 0.2" size="0.01" mass="0.1"/>
+      <site name="bottom" pos="0 0 -0.2"/><site name="top" pos="0 0 0.2"/>
+    </body>
+  </worldbody>
+  <tendon>
+    <spatial name="rope" stiffness="500" springlength="0 0.698038" range="0 0.65">
+      <site site="hook"/><site site="bottom"/>
+    </spatial>
+  </tendon>
+</mujoco>""")
+    report = audit(path)
+    assert report.solution.success  # tensions exist: 0.981 N, the weight
+    assert report.tension_range[0, 1] == pytest.approx(0.1 * 9.81)
+    assert report.held_statics is False and "unstable" in report.statics_message
+    assert report.held_mujoco is False  # it falls over from a start 0.5 mm off
+    assert report.out_of_range["rope"] == [0]  # 0.7 m against a range up to 0.65 m
+    assert report.mechanisms == 4 and not report.ok
+    assert main(["audit", str(path)]) == 3
+
+
+def test_audit_names_the_cables_of_a_pose_it_cannot_hold(capsys):
+    code = main(
+        ["audit", str(DATA / "prism.xml"), "--min-force-density", "5", "--no-settle"]
+    )
+    assert code == 3
+    out = capsys.readouterr().out
+    assert "minimum force density cannot be met" in out and "'top0'" in out

@@ -29,6 +29,7 @@ from .exceptions import (
 )
 from .files import FileError, load, robot_schema, save
 from .forward import ForwardSolution, solve_forward_statics
+from .mjcf import play_mujoco, simulate_mujoco
 from .mjcf_import import from_mjcf
 from .model import Body, Cable, Robot
 from .plot import (
@@ -103,6 +104,7 @@ __all__ = [
     "monte_carlo",
     "paper_figures",
     "pinned_reactions",
+    "play_mujoco",
     "plot_active_bounds",
     "plot_mean_path",
     "plot_pose_errors",
@@ -111,6 +113,7 @@ __all__ = [
     "pose_from_transform",
     "robot_schema",
     "save",
+    "simulate_mujoco",
     "solve_forward_statics",
     "solve_inverse_statics",
     "solve_problem",

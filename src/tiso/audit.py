@@ -12,8 +12,9 @@ the model's pose (``qpos0`` or a keyframe) or for every row of a logged
   its minimum (it would have to push to do better: the solve is held up
   by it);
 * whether the model's own rest lengths hold its pose: forward statics
-  (where the bodies come to rest, slack cables) and a MuJoCo settle
-  (drift and slack cables);
+  (where the bodies come to rest, whether that is stable, slack cables)
+  and a MuJoCo settle from a start slightly off the pose
+  (:data:`SETTLE_OFFSET`, :data:`SETTLE_TURN`: drift and slack cables);
 * the number of independent self-stress states (s - rank) and of
   mechanisms (the free bodies' freedoms the cables cannot resist) of the
   structure at the model's pose.
@@ -42,6 +43,10 @@ from .trajectory import TrajectorySolution, solve_trajectory
 
 __all__ = ["AuditReport", "audit", "read_qpos_log"]
 
+#: The MuJoCo settle starts this far off the model's pose, in m along each
+#: axis and in degrees about each, so that a mechanism creeps away.
+SETTLE_OFFSET = 5e-4
+SETTLE_TURN = 0.2
 #: Files :meth:`AuditReport.write` writes.
 AUDIT_FILES = (
     "audit.json",
@@ -74,6 +79,9 @@ class AuditReport:
         Per cable, the poses with no tensions at all where the diagnosis
         names it: it would have to push (or pull less than its minimum),
         or to exceed its tension limit or go below its minimum rest length.
+    out_of_range : dict of str to list of int
+        Per cable, the poses where its length is outside its tendon's
+        length ``range`` (a limited tendon in the model).
     self_stress_states, mechanisms : int
         At the model's pose: s - rank of the equilibrium rows, and the free
         bodies' freedoms minus that rank (a bar in 3D counts 5).
@@ -96,6 +104,7 @@ class AuditReport:
     at_minimum: dict[str, list[int]]
     must_push: dict[str, list[int]]
     over_limit: dict[str, list[int]]
+    out_of_range: dict[str, list[int]]
     self_stress_states: int
     mechanisms: int
     held_statics: bool | None
@@ -135,6 +144,15 @@ class AuditReport:
             lines.append(f"  pose {t}: {sol.status[t]}: {sol.messages[t]}")
         if len(self.failed) > 10:
             lines.append(f"  ... and {len(self.failed) - 10} more poses failed")
+        ranges = self.model.length_ranges
+        for i, name in enumerate(r.cable_names):
+            poses = self.out_of_range[name]
+            if poses:
+                lines.append(
+                    f"  cable {name}: length outside its tendon range"
+                    f" [{ranges[i, 0]:.4g}, {ranges[i, 1]:.4g}] m at {len(poses)} pose"
+                    f"{'' if len(poses) == 1 else 's'} (first: pose {poses[0]})"
+                )
         if self.held_statics is not None:
             lines.append(
                 f"  own rest lengths, forward statics: {'hold' if self.held_statics else 'DO NOT hold'}"
@@ -187,6 +205,8 @@ class AuditReport:
                     "at_minimum_poses": self.at_minimum[name],
                     "must_push_poses": self.must_push[name],
                     "over_limit_poses": self.over_limit[name],
+                    "length_range": [num(v) for v in self.model.length_ranges[i]],
+                    "out_of_range_poses": self.out_of_range[name],
                 }
                 for i, name in enumerate(r.cable_names)
             ],
@@ -199,8 +219,8 @@ class AuditReport:
     def write(self, out_dir: str | Path) -> list[Path]:
         """Write ``audit.json``, ``audit_cables.csv`` (one row per cable),
         ``audit_poses.csv`` (one row per pose: status, largest tension and
-        its cable, message), ``audit_tensions.csv`` (pose by cable, N) and
-        ``report.html`` (the HTML report with the audit as a section),
+        its cable, message), ``audit_tensions.csv`` (pose by cable, N),
+        ``audit_rest_lengths.csv`` (pose by cable, m) and ``report.html`` (the HTML report with the audit as a section),
         published together (see :class:`tiso._atomic.Publication`)."""
         from ._atomic import Publication
         from .report import write_report
@@ -230,6 +250,7 @@ class AuditReport:
                     len(c["at_minimum_poses"]),
                     len(c["must_push_poses"]),
                     len(c["over_limit_poses"]),
+                    len(c["out_of_range_poses"]),
                 ]
             )
         poses = io.StringIO()
@@ -238,6 +259,9 @@ class AuditReport:
         tensions = io.StringIO()
         wt = csv.writer(tensions, lineterminator="\n")
         wt.writerow(["pose", "status", *r.cable_names])
+        rests = io.StringIO()
+        wu = csv.writer(rests, lineterminator="\n")
+        wu.writerow(["pose", "status", *r.cable_names])
         for t in range(sol.num_poses):
             row = sol.tensions[t]
             if np.isfinite(row).any():
@@ -254,11 +278,13 @@ class AuditReport:
             else:
                 w.writerow([t, sol.status[t], "", "", sol.messages[t]])
             wt.writerow([t, sol.status[t], *(_cell(v) for v in row)])
+            wu.writerow([t, sol.status[t], *(_cell(v) for v in sol.rest_lengths[t])])
         with Publication(out_dir, replaces=AUDIT_FILES) as pub:
             pub.write_text("audit.json", json.dumps(data, indent=1) + "\n")
             pub.write_text("audit_cables.csv", cables.getvalue())
             pub.write_text("audit_poses.csv", poses.getvalue())
             pub.write_text("audit_tensions.csv", tensions.getvalue())
+            pub.write_text("audit_rest_lengths.csv", rests.getvalue())
             ex = self.model.example
             write_report(
                 pub.path("report.html"),
@@ -395,6 +421,17 @@ def audit(
                     named[err.kind][name].append(t)
         except TensegrityError:
             pass  # (not explained: its status and message say why)
+    ranges = mj.length_ranges
+    out_of_range = {
+        name: [
+            int(t)
+            for t in np.flatnonzero(
+                (sol.cable_lengths[:, i] < ranges[i, 0])
+                | (sol.cable_lengths[:, i] > ranges[i, 1])
+            )
+        ]
+        for i, name in enumerate(robot.cable_names)
+    }
     check_opts = {k: v for k, v in opts.items() if k != "progress"}
     report = check_robot(ex, pose_index=0, **check_opts)
     freedoms = sum(b.full_rank for b in report.bodies)
@@ -416,8 +453,18 @@ def audit(
         if settle:
             from .mjcf import simulate_mujoco
 
-            res = simulate_mujoco(robot, ex.poses[0], u)
-            held_mj, mj_msg = bool(res.held()), res.message
+            # from a start a little off the pose, so that a mechanism shows
+            d = robot.dimension
+            start = np.array(ex.poses[0], dtype=float)
+            free = [k for k, b in enumerate(robot.bodies) if not b.anchored]
+            start[np.ix_(free, range(d))] += SETTLE_OFFSET
+            start[np.ix_(free, range(d, start.shape[1]))] += math.radians(SETTLE_TURN)
+            res = simulate_mujoco(robot, ex.poses[0], u, start_pose=start)
+            held_mj = bool(res.held())
+            mj_msg = (
+                f"from a start {SETTLE_OFFSET * 1e3:g} mm and {SETTLE_TURN:g} deg off"
+                f" (each axis): {res.message}"
+            )
     return AuditReport(
         model=mj,
         poses=np.asarray(poses, dtype=float),
@@ -427,6 +474,7 @@ def audit(
         at_minimum=at_min,
         must_push=must_push,
         over_limit=over_limit,
+        out_of_range=out_of_range,
         self_stress_states=int(report.redundancy),
         mechanisms=int(mechanisms),
         held_statics=held_statics,

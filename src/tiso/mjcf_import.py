@@ -21,7 +21,7 @@ The mapping, element by element (``docs/mujoco.md`` has the full table):
   its rest length (the upper end of ``springlength``, MuJoCo's dead band) and
   its limits: the force range of the tendon (``actuatorfrcrange``) or of a
   pull-only actuator on it is the cable's ``max_tension``; a length range is
-  kept and checked by :func:`tiso.audit`. A position actuator on a tendon
+  kept, and :func:`tiso.audit` reports the poses outside it. A position actuator on a tendon
   without stiffness is that cable's spring (gain kp, set-point the rest
   length), as ``tiso export-mujoco --actuated`` writes it.
 * A ``connect`` equality from a body to the world pins that point (with
