@@ -266,7 +266,7 @@ def test_trajectory_reports_per_pose_and_keeps_going():
         np.isnan(traj.force_densities[1]).all()
         and not np.isnan(traj.cable_lengths[1]).any()
     )
-    assert "minimum force density" in traj.messages[1] and "'short'" in traj.messages[1]
+    assert "to push" in traj.messages[1] and "'short'" in traj.messages[1]
     np.testing.assert_allclose(traj.tensions[0], [2.0, G - 2.0], rtol=1e-12)
     with pytest.raises(tiso.TrajectoryError, match="1 of 3 poses failed") as err:
         tiso.solve_trajectory(robot, poses, max_tension=[np.inf, 20.0], strict=True)
@@ -370,3 +370,16 @@ def test_an_infeasible_bar_pose_is_explained_by_its_cables():
         tiso.solve_inverse_statics(ex.robot, ex.poses[0], min_force_density=5.0)
     assert err.value.kind == "min_force_density"  # not "equilibrium"
     assert "top0" in str(err.value)
+
+
+def test_a_cable_at_a_zero_lower_bound_is_exactly_at_it():
+    # a backend's answer may be a rounding error below a bound of 0; the
+    # certificate puts it on the bound where that moves no row by more than
+    # tol/10 of its terms (a zero bound's own size says nothing)
+    ex = tiso.load(Path(__file__).parent / "data" / "bar-prism.toml")
+    for sparse in (False, True):
+        sol = tiso.solve_inverse_statics(ex.robot, ex.poses[0], sparse=sparse)
+        at = [i for i, a in enumerate(sol.active_bounds) if a == "min_force_density"]
+        assert len(at) == 6
+        assert np.all(sol.force_densities[at] == 0.0)
+        assert np.all(sol.force_densities >= 0.0)

@@ -885,6 +885,11 @@ def certify(
     for r in range(m):
         res[r] = bs[r]
         own[r] = abs(bs[r])
+    for i in range(s):  # the rows' own terms first: a snap below is held to them
+        for e in range(i * ne, i * ne + ne):
+            r = int(rows[e])
+            if r >= 0:
+                own[r] = own[r] + abs(sv[e] * y[i])
     finite = True
     viol, stat = 0.0, 0.0
     for i in range(s):
@@ -908,10 +913,25 @@ def certify(
         # own value a millionfold: a snap by it alone unbalanced rows.)
         # (each bound by its own size: a far upper bound must not widen
         # the snap to the lower one)
-        put_lo = near_lo & (abs(gap_lo) <= 0.1 * tol * maximum(abs(y[i]), abs(lo[i])))
+        # (or where the move is within tol/10 of each of its rows' own
+        # terms: a cable near a zero bound, whose own size says nothing)
+        rows_lo, rows_up = near_lo, near_up
+        for e in range(i * ne, i * ne + ne):
+            r = int(rows[e])
+            if r >= 0:
+                rows_lo = rows_lo & (abs(sv[e] * gap_lo) <= 0.1 * tol * own[r])
+                rows_up = rows_up & (abs(sv[e] * gap_up) <= 0.1 * tol * own[r])
+        put_lo = near_lo & (
+            rows_lo | (abs(gap_lo) <= 0.1 * tol * maximum(abs(y[i]), abs(lo[i])))
+        )
         put_up = near_up & (
-            abs(gap_up)
-            <= 0.1 * tol * maximum(abs(y[i]), where(isfinite(up[i]), abs(up[i]), 0.0))
+            rows_up
+            | (
+                abs(gap_up)
+                <= 0.1
+                * tol
+                * maximum(abs(y[i]), where(isfinite(up[i]), abs(up[i]), 0.0))
+            )
         )
         y[i] = where(
             near_lo & near_up, y[i], where(put_lo, lo[i], where(put_up, up[i], y[i]))
@@ -920,7 +940,6 @@ def certify(
             r = int(rows[e])
             if r >= 0:
                 res[r] = res[r] - sv[e] * y[i]
-                own[r] = own[r] + abs(sv[e] * y[i])
         nu[i] = -(Py[i] + acc)
         scale_i = maximum(maximum(abs(Py[i]), mag), 1e-300)
         wrong = where(

@@ -1129,6 +1129,13 @@ def infeasible_message(problem: StaticsProblem, found: Diagnosis) -> str:
             f"{problem.cable_names[i]!r} by {a:.3g} N/m"
             for i, a in zip(indices[:6], amounts[:6], strict=False)
         ) + _more(indices, 6)
+        if not np.any(np.asarray(problem.lower)[indices] > 0):
+            # (no minimum was asked for: these cables would have to push)
+            return (
+                "no tension-only equilibrium: holding this pose needs cable(s)"
+                f" {_names(problem, indices)} to push, and cables only pull (one smallest"
+                f" shortfall, counted in tension: {listed}). Add cables, or change the pose."
+            )
         return (
             "minimum force density cannot be met: holding this pose needs cable(s)"
             f" {_names(problem, indices)} below their minimum force density c or in"
