@@ -282,8 +282,12 @@ def test_audit_of_a_model_that_holds_its_pose(tmp_path, capsys):
     )
     assert main(["audit", str(DATA / "icosahedron.xml"), "--out", str(tmp_path)]) == 0
     assert "forward statics: hold" in capsys.readouterr().out
-    rows = (tmp_path / "audit_cables.csv").read_text().splitlines()
-    assert rows[0].startswith("cable,min_tension_N,max_tension_N") and len(rows) == 29
+    rows = [
+        r.split(",") for r in (tmp_path / "audit_cables.csv").read_text().splitlines()
+    ]
+    assert rows[0][:3] == ["cable", "model_rest_length_m", "tiso_rest_length_min_m"]
+    assert len(rows) == 29 and all(len(r) == len(rows[0]) for r in rows)
+    assert float(rows[1][1]) == report.model.example.rest_lengths[0]
     page = (tmp_path / "report.html").read_text()
     assert 'id="tiso-audit"' in page and "1 independent self-stress states" in page
 
@@ -368,3 +372,107 @@ def test_audit_names_the_cables_of_a_pose_it_cannot_hold(capsys):
     assert code == 3
     out = capsys.readouterr().out
     assert "minimum force density cannot be met" in out and "'top0'" in out
+
+
+def test_audit_honours_an_actuators_force_limit(tmp_path):
+    from tiso.audit import audit
+
+    # c2 is a position actuator's cable, its pull capped at 0.1 N: with its
+    # own set-point it would pull 6 N, so the model cannot hold the bar
+    path = tmp_path / "capped.xml"
+    path.write_text("""<mujoco model="capped">
+  <worldbody>
+    <site name="h1" pos="-0.2 0 0.5"/><site name="h2" pos="0.2 0 0.5"/>
+    <body name="bar"><freejoint/>
+      <geom type="capsule" size="0.01" fromto="-0.2 0 0 0.2 0 0" mass="0.1"/>
+      <site name="a" pos="-0.2 0 0"/><site name="b" pos="0.2 0 0"/>
+    </body>
+  </worldbody>
+  <tendon>
+    <spatial name="c1" stiffness="200" springlength="0 0.49"><site site="h1"/><site site="a"/></spatial>
+    <spatial name="c2"><site site="h2"/><site site="b"/></spatial>
+  </tendon>
+  <actuator><position name="p2" tendon="c2" kp="300" forcerange="-0.1 0"/></actuator>
+  <keyframe><key name="k" qpos="0 0 0 1 0 0 0" ctrl="0.48"/></keyframe>
+</mujoco>""")
+    no_key = audit(path, settle=False)  # ctrl 0 at qpos0: c2 has no rest length
+    assert no_key.held_statics is None and "c2" in no_key.statics_message
+    report = audit(path, key="k")
+    assert report.model.robot.cables[1].max_tension == pytest.approx(0.1)
+    assert report.held_statics is False and "c2 (" in report.statics_message
+    assert report.held_mujoco is False  # the actuated settle caps c2 at 0.1 N
+    assert not report.ok
+
+
+def test_key_and_skip_unsupported_work_on_every_command_that_reads_a_model(
+    tmp_path, capsys
+):
+    path = tmp_path / "keyed.xml"
+    path.write_text(
+        _model(extra='<keyframe><key name="up" qpos="0 0 0.6 1 0 0 0"/></keyframe>')
+    )
+    assert main(["check", str(path), "--key", "up"]) == 3  # three cables cannot hold it
+    assert "keyframe 'up'" in capsys.readouterr().out
+    assert main(["solve", str(path), "--key", "nope"]) == 1
+    assert "no keyframe 'nope'" in capsys.readouterr().err
+    assert main(["solve", str(DATA.parent / "bar-prism.toml"), "--key", "up"]) == 1
+    assert (
+        "--key and --skip-unsupported are for MuJoCo models" in capsys.readouterr().err
+    )
+
+
+def test_pins_and_fixed_sites_together_are_refused_naming_both(tmp_path):
+    xml = """<mujoco model="stand">
+  <worldbody>
+    <geom name="floor" type="plane" size="1 1 0.1"/>
+    <site name="hook" pos="0.5 0 1"/>
+    <body name="pole" pos="0 0 0.5"><freejoint/>
+      <geom name="foot" type="sphere" size="0.02" pos="0 0 -0.5" mass="0.1"/>
+      <geom type="capsule" fromto="0 0 -0.5 0 0 0.5" size="0.01" mass="0.5"/>
+      <site name="top" pos="0 0 0.5"/><site name="bottom" pos="0 0 -0.5"/>
+    </body>
+  </worldbody>
+  <contact><pair name="stand" geom1="floor" geom2="foot" condim="1"/></contact>
+  <tendon><spatial name="guy" stiffness="100" springlength="0 0.5"><site site="hook"/><site site="top"/></spatial></tendon>
+</mujoco>"""
+    with pytest.raises(tiso.ModelError, match=r"contact pair 'stand'.*'guy'"):
+        tiso.from_mjcf(xml)
+    with pytest.warns(MjcfElementSkipped, match="pins"):
+        ex = tiso.from_mjcf(xml, skip_unsupported=True)
+    assert ex.robot.pinned_nodes.size == 0
+
+
+def test_springs_that_push_and_force_actuators_get_a_note():
+    xml = _model(
+        tendons='<spatial name="spring" stiffness="50" springlength="0.3">'
+        '<site site="w1"/><site site="s0"/></spatial>',
+        extra='<actuator><motor name="pull" tendon="t0"/></actuator>',
+    )
+    with pytest.warns(MjcfElementSkipped) as caught:
+        tiso.from_mjcf(xml)
+    said = " ".join(str(w.message) for w in caught)
+    assert "'spring': a spring that also pushes" in said
+    assert "actuator 'pull' on tendon 't0' is not a position actuator" in said
+
+
+def test_a_qpos_log_is_checked_before_it_is_used(tmp_path):
+    from tiso.audit import audit, read_qpos_log
+
+    mj = read_mjcf(DATA / "prism.xml")
+    q = np.array(mj.model.qpos0)
+    zero = q.copy()
+    zero[3:7] = 0.0  # bar0's quaternion
+    with pytest.raises(tiso.ModelError, match="row 0: joint .* has norm 0, not 1"):
+        mj.poses_from_qpos(zero)
+    path = tmp_path / "log.csv"
+    path.write_text(
+        "\n".join(",".join(["0"] + [repr(float(v)) for v in q]) for _ in range(2))
+    )
+    with pytest.raises(
+        tiso.ModelError, match="needs a header row that names it 'time'"
+    ):
+        read_qpos_log(path, mj.model.nq)
+    with pytest.raises(
+        tiso.ModelError, match=r"unknown option\(s\) \['min_forcedensity'\]"
+    ):
+        audit(DATA / "prism.xml", min_forcedensity=1.0)

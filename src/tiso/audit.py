@@ -127,6 +127,45 @@ class AuditReport:
             and self.held_mujoco is not False
         )
 
+    def __repr__(self) -> str:
+        T, s = self.solution.num_poses, self.model.robot.num_cables
+        return (
+            f"AuditReport({self.model.example.name!r}, {T} pose{'s' if T != 1 else ''},"
+            f" {s} cables, failed={self.failed[:5]}{'...' if len(self.failed) > 5 else ''},"
+            f" held_statics={self.held_statics}, held_mujoco={self.held_mujoco})"
+        )
+
+    def cable_rows(self) -> list[dict[str, Any]]:
+        """One row per cable (the columns of ``audit_cables.csv``): its
+        rest length in the model and tiso's over the poses (m), its tension
+        range and limit (N), and how many poses saturate it, hold it at its
+        minimum, need it to push, need it over its limit, or put it outside
+        its tendon's length range."""
+        r, sol = self.model.robot, self.solution
+        own = self.model.example.rest_lengths
+        ok = [t for t in range(sol.num_poses) if sol.status[t] == "optimal"]
+        rows = []
+        for i, name in enumerate(r.cable_names):
+            u = sol.rest_lengths[ok, i] if ok else np.full(1, np.nan)
+            u = u[np.isfinite(u)]
+            rows.append(
+                {
+                    "cable": name,
+                    "model_rest_length_m": _num(own[i]) if own is not None else None,
+                    "tiso_rest_length_min_m": _num(u.min()) if u.size else None,
+                    "tiso_rest_length_max_m": _num(u.max()) if u.size else None,
+                    "min_tension_N": _num(self.tension_range[i, 0]),
+                    "max_tension_N": _num(self.tension_range[i, 1]),
+                    "limit_N": r.cables[i].max_tension,
+                    "saturated_poses": len(self.saturated[name]),
+                    "at_minimum_poses": len(self.at_minimum[name]),
+                    "must_push_poses": len(self.must_push[name]),
+                    "over_limit_poses": len(self.over_limit[name]),
+                    "out_of_range_poses": len(self.out_of_range[name]),
+                }
+            )
+        return rows
+
     def format(self) -> str:
         """The report as text."""
         r = self.model.robot
@@ -153,25 +192,39 @@ class AuditReport:
                     f" [{ranges[i, 0]:.4g}, {ranges[i, 1]:.4g}] m at {len(poses)} pose"
                     f"{'' if len(poses) == 1 else 's'} (first: pose {poses[0]})"
                 )
-        if self.held_statics is not None:
-            lines.append(
-                f"  own rest lengths, forward statics: {'hold' if self.held_statics else 'DO NOT hold'}"
-                f" the model's pose: {self.statics_message}"
+        for label, held, text in (
+            ("forward statics", self.held_statics, self.statics_message),
+            ("MuJoCo settle", self.held_mujoco, self.mujoco_message),
+        ):
+            verdict = (
+                "not checked"
+                if held is None
+                else (
+                    "hold the model's pose" if held else "DO NOT hold the model's pose"
+                )
             )
-        if self.held_mujoco is not None:
-            lines.append(
-                f"  own rest lengths, MuJoCo settle: {'hold' if self.held_mujoco else 'DO NOT hold'}"
-                f" the model's pose: {self.mujoco_message}"
-            )
+            lines.append(f"  own rest lengths, {label}: {verdict}: {text}")
+        rows = self.cable_rows()
+        top = max((abs(v["max_tension_N"] or 0.0) for v in rows), default=0.0)
         lines.append(
-            f"  {'cable':<14} {'min N':>10} {'max N':>10}  limit   saturates  at minimum"
+            f"  {'cable':<12} {'own u m':>9} {'tiso u m':>17} {'min N':>9} {'max N':>9}"
+            f" {'limit N':>8} {'saturates':>9} {'at min':>6} {'must push':>9}"
+            f" {'over limit':>10} {'off range':>9}"
         )
-        for i, name in enumerate(r.cable_names):
-            lo, hi = self.tension_range[i]
-            cap = r.cables[i].max_tension
+        for row in rows:
+            lo, hi = row["tiso_rest_length_min_m"], row["tiso_rest_length_max_m"]
+            tiso_u = (
+                ""
+                if lo is None
+                else (f"{lo:.5g}" if lo == hi else f"{lo:.5g}..{hi:.5g}")
+            )
             lines.append(
-                f"  {name:<14} {lo:>10.4g} {hi:>10.4g}  {'' if cap is None else f'{cap:.4g}':>6}"
-                f"  {len(self.saturated[name]):>9}  {len(self.at_minimum[name]):>10}"
+                f"  {row['cable']:<12} {_short(row['model_rest_length_m'], 1.0, 5):>9}"
+                f" {tiso_u:>17} {_short(row['min_tension_N'], top):>9}"
+                f" {_short(row['max_tension_N'], top):>9} {_short(row['limit_N'], top):>8}"
+                f" {row['saturated_poses']:>9} {row['at_minimum_poses']:>6}"
+                f" {row['must_push_poses']:>9} {row['over_limit_poses']:>10}"
+                f" {row['out_of_range_poses']:>9}"
             )
         return "\n".join(lines)
 
@@ -179,10 +232,20 @@ class AuditReport:
         """The report as JSON-ready data (NaN as None)."""
         r = self.model.robot
         sol = self.solution
-
-        def num(v: float) -> float | None:
-            return None if not math.isfinite(v) else float(v)
-
+        cables = []
+        for i, row in enumerate(self.cable_rows()):
+            name = row["cable"]
+            cables.append(
+                {
+                    **row,
+                    "saturated_poses": self.saturated[name],
+                    "at_minimum_poses": self.at_minimum[name],
+                    "must_push_poses": self.must_push[name],
+                    "over_limit_poses": self.over_limit[name],
+                    "length_range_m": [_num(v) for v in self.model.length_ranges[i]],
+                    "out_of_range_poses": self.out_of_range[name],
+                }
+            )
         return {
             "model": self.model.example.source,
             "num_poses": sol.num_poses,
@@ -195,63 +258,32 @@ class AuditReport:
                 "held_mujoco": self.held_mujoco,
                 "mujoco": self.mujoco_message,
             },
-            "cables": [
-                {
-                    "name": name,
-                    "min_tension": num(self.tension_range[i, 0]),
-                    "max_tension_needed": num(self.tension_range[i, 1]),
-                    "max_tension_limit": r.cables[i].max_tension,
-                    "saturated_poses": self.saturated[name],
-                    "at_minimum_poses": self.at_minimum[name],
-                    "must_push_poses": self.must_push[name],
-                    "over_limit_poses": self.over_limit[name],
-                    "length_range": [num(v) for v in self.model.length_ranges[i]],
-                    "out_of_range_poses": self.out_of_range[name],
-                }
-                for i, name in enumerate(r.cable_names)
-            ],
+            "cables": cables,
             "poses": [
                 {"pose": t, "status": sol.status[t], "message": sol.messages[t]}
                 for t in range(sol.num_poses)
             ],
+            "num_cables": r.num_cables,
         }
 
     def write(self, out_dir: str | Path) -> list[Path]:
-        """Write ``audit.json``, ``audit_cables.csv`` (one row per cable),
+        """Write ``audit.json``, ``audit_cables.csv`` (:meth:`cable_rows`),
         ``audit_poses.csv`` (one row per pose: status, largest tension and
         its cable, message), ``audit_tensions.csv`` (pose by cable, N),
-        ``audit_rest_lengths.csv`` (pose by cable, m) and ``report.html`` (the HTML report with the audit as a section),
-        published together (see :class:`tiso._atomic.Publication`)."""
+        ``audit_rest_lengths.csv`` (pose by cable, m) and ``report.html``
+        (the HTML report, with the audit as a section), published together
+        (see :class:`tiso._atomic.Publication`)."""
         from ._atomic import Publication
         from .report import write_report
 
         r, sol = self.model.robot, self.solution
-        data = self.to_dict()
+        rows = self.cable_rows()
         cables = io.StringIO()
         w = csv.writer(cables, lineterminator="\n")
-        w.writerow(
-            [
-                "cable",
-                "min_tension_N",
-                "max_tension_N",
-                "limit_N",
-                "saturated_poses",
-                "at_minimum_poses",
-            ]
-        )
-        for c in data["cables"]:
+        w.writerow(list(rows[0]))
+        for row in rows:
             w.writerow(
-                [
-                    c["name"],
-                    _cell(c["min_tension"]),
-                    _cell(c["max_tension_needed"]),
-                    _cell(c["max_tension_limit"]),
-                    len(c["saturated_poses"]),
-                    len(c["at_minimum_poses"]),
-                    len(c["must_push_poses"]),
-                    len(c["over_limit_poses"]),
-                    len(c["out_of_range_poses"]),
-                ]
+                [_cell(v) if not isinstance(v, str) else v for v in row.values()]
             )
         poses = io.StringIO()
         w = csv.writer(poses, lineterminator="\n")
@@ -263,22 +295,23 @@ class AuditReport:
         wu = csv.writer(rests, lineterminator="\n")
         wu.writerow(["pose", "status", *r.cable_names])
         for t in range(sol.num_poses):
-            row = sol.tensions[t]
-            if np.isfinite(row).any():
-                i = int(np.nanargmax(row))
+            F = sol.tensions[t]
+            if np.isfinite(F).any():
+                i = int(np.nanargmax(F))
                 w.writerow(
                     [
                         t,
                         sol.status[t],
-                        repr(float(row[i])),
+                        repr(float(F[i])),
                         r.cable_names[i],
                         sol.messages[t],
                     ]
                 )
             else:
                 w.writerow([t, sol.status[t], "", "", sol.messages[t]])
-            wt.writerow([t, sol.status[t], *(_cell(v) for v in row)])
+            wt.writerow([t, sol.status[t], *(_cell(v) for v in F)])
             wu.writerow([t, sol.status[t], *(_cell(v) for v in sol.rest_lengths[t])])
+        data = self.to_dict()
         with Publication(out_dir, replaces=AUDIT_FILES) as pub:
             pub.write_text("audit.json", json.dumps(data, indent=1) + "\n")
             pub.write_text("audit_cables.csv", cables.getvalue())
@@ -297,7 +330,21 @@ class AuditReport:
         return pub.files
 
 
+def _num(v: Any) -> float | None:
+    return None if v is None or not math.isfinite(float(v)) else float(v)
+
+
+def _short(v: float | None, scale: float, digits: int = 4) -> str:
+    """A number for the text table: blank for none, 0 for rounding noise
+    (below 1e-12 of `scale`)."""
+    if v is None:
+        return ""
+    return "0" if abs(v) <= 1e-12 * scale else f"{v:.{digits}g}"
+
+
 def _cell(v: Any) -> str:
+    if isinstance(v, int | np.integer) and not isinstance(v, bool):
+        return str(int(v))
     return "" if v is None or not math.isfinite(float(v)) else repr(float(v))
 
 
@@ -307,7 +354,7 @@ def read_qpos_log(path: str | Path, nq: int) -> FloatArray:
     an NPZ/NPY file (array ``qpos``, or its only array), shape (T, nq)."""
     p = Path(path)
     if not p.is_file():
-        raise ModelError(f"--qpos {str(p)!r}: no such file")
+        raise ModelError(f"qpos log {str(p)!r}: no such file")
     try:
         if p.suffix.lower() in (".npz", ".npy"):
             loaded = np.load(p, allow_pickle=False)
@@ -320,7 +367,7 @@ def read_qpos_log(path: str | Path, nq: int) -> FloatArray:
                 )
                 if key is None:
                     raise ModelError(
-                        f"--qpos {str(p)!r}: an NPZ needs an array named 'qpos' (it has {keys})"
+                        f"qpos log {str(p)!r}: an NPZ needs an array named 'qpos' (it has {keys})"
                     )
                 arr = loaded[key]
         else:
@@ -344,8 +391,14 @@ def read_qpos_log(path: str | Path, nq: int) -> FloatArray:
     if arr.ndim == 1:
         arr = arr[None]
     if arr.ndim != 2 or arr.shape[1] != nq or arr.shape[0] == 0:
+        hint = (
+            "; a first column of times needs a header row that names it 'time'"
+            if arr.ndim == 2 and arr.shape[1] == nq + 1
+            else ""
+        )
         raise ModelError(
-            f"--qpos {str(p)!r}: needs rows of {nq} numbers (the model's nq), got shape {arr.shape}"
+            f"qpos log {str(p)!r}: needs rows of {nq} numbers (the model's nq),"
+            f" got shape {arr.shape}{hint}"
         )
     return arr
 
@@ -380,10 +433,23 @@ def audit(
     -------
     AuditReport
     """
+    import inspect
+
     from .check import check_robot
     from .forward import solve_forward_statics
     from .solve import solve_inverse_statics
 
+    known = set(inspect.signature(solve_trajectory).parameters) - {
+        "robot",
+        "poses",
+        "progress",
+    }
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise ModelError(
+            f"audit() got unknown option(s) {unknown}; the solve options are"
+            f" {', '.join(sorted(known))}"
+        )
     mj = read_mjcf(source, key=key, skip_unsupported=skip_unsupported)
     ex, robot = mj.example, mj.robot
     if qpos is None:
@@ -438,33 +504,65 @@ def audit(
     mechanisms = max(freedoms - report.rank, 0)
     u = ex.rest_lengths
     held_statics: bool | None = None
-    statics_msg = "the model sets no rest length for some cable"
     held_mj: bool | None = None
-    mj_msg = "not run"
-    if u is not None and np.all(np.isfinite(u)) and not np.isnan(robot.stiffness).any():
+    none = [
+        robot.cable_names[i]
+        for i in range(robot.num_cables)
+        if u is None or not np.isfinite(u[i]) or not np.isfinite(robot.stiffness[i])
+    ]
+    if none:
+        statics_msg = mj_msg = (
+            f"cable(s) {', '.join(none[:6])}{' ...' if len(none) > 6 else ''} have no"
+            " rest length in the model (a tendon with no stiffness, or a position"
+            " actuator whose set-point ctrl is 0: pick a keyframe that sets it, --key)"
+        )
+    else:
+        assert u is not None
         try:
             fw = solve_forward_statics(robot, u, ex.poses[0], target_pose=ex.poses[0])
             held_statics = bool(
                 fw.held(translation_tol=1e-3, rotation_tol=math.radians(0.1))
             )
             statics_msg = fw.message
+            # a cable whose actuator's force range caps it below its own pull
+            pull = robot.stiffness * np.maximum(
+                robot.lengths_from_coordinates(fw.node_coordinates) - u, 0.0
+            )
+            cap = np.array([c.max_tension or np.inf for c in robot.cables])
+            over = np.flatnonzero(pull > cap * (1 + 1e-9))
+            if over.size:
+                held_statics = False
+                statics_msg = (
+                    "cable(s) "
+                    + ", ".join(
+                        f"{robot.cable_names[i]} ({pull[i]:.4g} N against its limit {cap[i]:.4g} N)"
+                        for i in over[:6]
+                    )
+                    + " would pull past their limit there, and give way; "
+                    + fw.message
+                )
         except TensegrityError as err:
             held_statics, statics_msg = False, str(err)
         if settle:
             from .mjcf import simulate_mujoco
 
-            # from a start a little off the pose, so that a mechanism shows
+            # from a start a little off the pose, so that a mechanism shows;
+            # the actuated model, so that a force limit caps a cable's pull
             d = robot.dimension
             start = np.array(ex.poses[0], dtype=float)
             free = [k for k, b in enumerate(robot.bodies) if not b.anchored]
             start[np.ix_(free, range(d))] += SETTLE_OFFSET
             start[np.ix_(free, range(d, start.shape[1]))] += math.radians(SETTLE_TURN)
-            res = simulate_mujoco(robot, ex.poses[0], u, start_pose=start)
+            res = simulate_mujoco(
+                robot, ex.poses[0], u, start_pose=start, actuated=True
+            )
             held_mj = bool(res.held())
             mj_msg = (
                 f"from a start {SETTLE_OFFSET * 1e3:g} mm and {SETTLE_TURN:g} deg off"
                 f" (each axis): {res.message}"
             )
+        else:
+            mj_msg = "skipped (settle=False, --no-settle)"
     return AuditReport(
         model=mj,
         poses=np.asarray(poses, dtype=float),

@@ -42,7 +42,7 @@ from ._atomic import check_output_folder
 from ._version import __version__
 from .check import check_robot
 from .exceptions import ModelError, ReactionsNotUniqueWarning, TensegrityError
-from .files import FORMAT_VERSION, example_to_dict, load, robot_schema
+from .files import FORMAT_VERSION, MJCF_SUFFIXES, example_to_dict, load, robot_schema
 from .io import write_results
 from .robots import EXAMPLE_NAMES, Example, list_examples, load_example
 from .trajectory import TrajectorySolution, solve_trajectory
@@ -90,10 +90,23 @@ def _binding_summary(ex: Example, traj: TrajectorySolution) -> list[str]:
     return lines or ["  no bound is binding"]
 
 
-def _load_target(target: str, *, folders: bool = False) -> Example:
+def _load_target(
+    target: str, *, folders: bool = False, args: argparse.Namespace | None = None
+) -> Example:
     """A built-in example by name, or a robot file by path (`folders`: the
-    command also takes a results folder, which the caller handles)."""
+    command also takes a results folder, which the caller handles); an MJCF
+    file with the command's --key and --skip-unsupported."""
     path = Path(target)
+    key = getattr(args, "key", None)
+    skip = bool(getattr(args, "skip_unsupported", False))
+    if path.suffix.lower() in MJCF_SUFFIXES:
+        from .mjcf_import import from_mjcf
+
+        return from_mjcf(path, key=key, skip_unsupported=skip)
+    if key is not None or skip:
+        raise ModelError(
+            f"--key and --skip-unsupported are for MuJoCo models (.xml), got {target!r}"
+        )
     if target.lower() in EXAMPLE_NAMES and path.suffix == "":
         return load_example(
             target
@@ -257,21 +270,22 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_solve(args: argparse.Namespace) -> int:
     if args.plot and not args.out:
         raise ModelError("--plot needs --out DIR (the folder for the figures)")
-    ex = load(args.file)
+    ex = _load_target(args.file, args=args)
     out = check_output_folder(args.out) if args.out else None
     return _solve_and_report(ex, args, out)
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    ex = _load_target(args.file)
+    ex = _load_target(args.file, args=args)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
         report = check_robot(ex, pose_index=args.pose)
-    print(
-        f"{args.file}: valid robot file (format {FORMAT_VERSION})"
-        if Path(args.file).exists()
-        else args.file
-    )
+    if Path(args.file).suffix.lower() in MJCF_SUFFIXES:
+        print(f"{args.file}: MuJoCo model, read as a tiso robot ({ex.summary})")
+    elif Path(args.file).exists():
+        print(f"{args.file}: valid robot file (format {FORMAT_VERSION})")
+    else:
+        print(args.file)
     print(report.format())
     for note in sorted({str(w.message) for w in caught}):
         print(f"  note: {note}")
@@ -488,7 +502,7 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
         status, messages = list(saved.status), list(saved.messages)
         tensions, lengths = saved.tensions, saved.cable_lengths
     else:
-        ex = _load_target(args.file, folders=True)
+        ex = _load_target(args.file, folders=True, args=args)
         poses = ex.poses
         indices = list(range(ex.num_poses))
         if one is not None:
@@ -660,7 +674,8 @@ def build_parser() -> argparse.ArgumentParser:
     output_args(p)
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("solve", help="solve the pose(s) of a robot file")
-    p.add_argument("file", help="robot file (.toml or .json)")
+    p.add_argument("file", help="robot file (.toml or .json), or a MuJoCo model (.xml)")
+    mjcf_args(p)
     p.add_argument("--pose", type=int, metavar="K", help="solve only pose K (0-based)")
     p.add_argument(
         "--out",
@@ -674,7 +689,11 @@ def build_parser() -> argparse.ArgumentParser:
         "check",
         help="validate a robot file, report on the model and check that every pose can be held",
     )
-    p.add_argument("file", help="robot file (.toml or .json), or an example name")
+    p.add_argument(
+        "file",
+        help="robot file (.toml or .json), MuJoCo model (.xml), or an example name",
+    )
+    mjcf_args(p)
     p.add_argument(
         "--pose",
         type=int,
@@ -744,8 +763,9 @@ def build_parser() -> argparse.ArgumentParser:
         "file",
         metavar="DIR|FILE",
         help="a results folder of `tiso run`/`tiso solve --out` (its saved solution),"
-        " or a robot file or example name (solved first)",
+        " or a robot file, MuJoCo model or example name (solved first)",
     )
+    mjcf_args(p)
     p.add_argument(
         "--pose",
         type=int,

@@ -795,6 +795,7 @@ def simulate_mujoco(
     damping: float | None = None,
     timestep: float | None = None,
     velocity_tol: float = 1e-5,
+    actuated: bool = False,
 ) -> MujocoResult:
     """Simulate the exported robot from `pose` with damping until it settles.
 
@@ -814,6 +815,10 @@ def simulate_mujoco(
     velocity_tol : float, optional
         Settled when every joint velocity (m/s, rad/s) stays below this
         over 0.1 s of simulated time.
+    actuated : bool, optional
+        Simulate the actuated model (``to_mjcf(..., actuated=True)``), in
+        which a cable's pull is capped at its `max_tension` (a force
+        range), instead of cables that pull without limit.
 
     Returns
     -------
@@ -834,7 +839,7 @@ def simulate_mujoco(
     limit = 30.0 if limit is None else limit
     vtol = _check_positive(velocity_tol, "velocity_tol", "m/s and rad/s")
     assert vtol is not None
-    sim = _Sim(robot, pose, rest_lengths, stiffness, damping, timestep, False)
+    sim = _Sim(robot, pose, rest_lengths, stiffness, damping, timestep, bool(actuated))
     if start_pose is not None:
         _set_start(sim.data, robot, robot.check_poses(pose), start_pose)
     sim.forward()

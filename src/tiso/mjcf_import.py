@@ -142,6 +142,20 @@ class MjcfImport:
         if not np.isfinite(arr).all():
             bad = int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])
             raise ModelError(f"`{name}` row {bad} is not finite: {arr[bad].tolist()}")
+        J = mujoco.mjtJoint
+        for j in range(m.njnt):  # a quaternion must be one (MuJoCo would use any)
+            kind = int(m.jnt_type[j])
+            if kind not in (J.mjJNT_FREE, J.mjJNT_BALL):
+                continue
+            adr = int(m.jnt_qposadr[j]) + (3 if kind == J.mjJNT_FREE else 0)
+            norms = np.linalg.norm(arr[:, adr : adr + 4], axis=1)
+            off = np.flatnonzero(np.abs(norms - 1.0) > 1e-3)
+            if off.size:
+                jname = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"#{j}"
+                raise ModelError(
+                    f"`{name}` row {int(off[0])}: joint {jname!r}'s quaternion"
+                    f" (columns {adr}..{adr + 3}) has norm {norms[off[0]]:.6g}, not 1"
+                )
         data = mujoco.MjData(m)
         out = np.empty((arr.shape[0], self.robot.num_bodies, self.robot.pose_size))
         for t, row in enumerate(arr):
@@ -275,6 +289,8 @@ class _Reader:
         self.skip = skip
         self.unsupported: list[str] = []
         self.notes: list[str] = []
+        self.pin_elements: list[str] = []
+        self.world_tendons: list[str] = []
         self.data = mujoco.MjData(model)
         if key is None:
             mujoco.mj_resetData(model, self.data)
@@ -310,6 +326,17 @@ class _Reader:
         self._nodes(groups)
         cables, tendon_ids, rest, ranges, used = self._cables(groups)
         pinned, frictionless = self._pins(groups)
+        world_name = next(g.name for g in groups if g.root == 0)
+        if pinned and world_name in used:
+            tied = ", ".join(repr(t) for t in self.world_tendons[:6])
+            self.refuse(
+                f"pins ({', '.join(self.pin_elements[:6])}) together with tendons to fixed"
+                f" sites ({tied}): tiso solves the pins' reactions from the whole robot's"
+                " balance, which needs every body free. Hold the robot by one or the"
+                " other (skipped: the pins are left out)"
+            )
+            if self.skip:
+                pinned, frictionless = [], False
         self._actuators(cables, tendon_ids, rest)
         if self.unsupported:
             if not self.skip:
@@ -573,8 +600,17 @@ class _Reader:
                 )
             )
             used.update((ga.name, gb.name))
+            if 0 in (ga.root, gb.root):
+                self.world_tendons.append(tname)
             ids.append(t)
             lo_s, hi_s = (float(v) for v in m.tendon_lengthspring[t])
+            if k > 0 and lo_s > 0:
+                self.notes.append(
+                    f"tendon {tname!r}: a spring that also pushes (springlength"
+                    f" {lo_s:g} {hi_s:g}: MuJoCo pushes below {lo_s:g} m); tiso reads it as a"
+                    f" cable that only pulls, with rest length {hi_s:g} m. Write"
+                    f' springlength="0 {hi_s:g}" for a cable'
+                )
             rest.append(hi_s if k > 0 and hi_s > 0 else math.nan)
             lim = (
                 (float(m.tendon_range[t, 0]), float(m.tendon_range[t, 1]))
@@ -617,6 +653,13 @@ class _Reader:
                 and math.isclose(float(m.actuator_biasprm[a, 1]), -kp)
                 and float(m.actuator_biasprm[a, 0]) == 0
             )
+            if not position:
+                self.notes.append(
+                    f"actuator {aname!r} on tendon {c.name!r} is not a position actuator"
+                    " (kp, set-point): tiso reads the cable's tension as the unknown it"
+                    " solves for, which this actuator and the tendon's spring must give"
+                    " together"
+                )
             if position and c.stiffness is None:
                 gear = float(m.actuator_gear[a, 0])
                 changes["stiffness"] = kp * gear * gear
@@ -638,7 +681,12 @@ class _Reader:
         with_friction: list[tuple[str, str]] = []
         without: list[tuple[str, str]] = []
         for e in range(m.neq):
-            ename = self.nm(O.mjOBJ_EQUALITY, e, "equality")
+            ename = mj.mj_id2name(m, O.mjOBJ_EQUALITY, e) or (
+                f"#{e}, of body "
+                + repr(self.nm(O.mjOBJ_BODY, int(m.eq_obj1id[e]), "body"))
+                if int(m.eq_objtype[e]) == O.mjOBJ_BODY
+                else f"#{e}"
+            )
             if not m.eq_active0[e]:
                 continue
             kind = int(m.eq_type[e])
@@ -651,6 +699,7 @@ class _Reader:
                     with_friction.append(
                         (g.name, self._node_at(g, p, f"pin_{_clean(ename)}"))
                     )
+                    self.pin_elements.append(f"equality {ename!r}")
                     continue
             self.refuse(
                 f"equality {ename!r}: a {_EQ_WORDS.get(kind, 'constraint')} (tiso pins a point"
@@ -674,6 +723,7 @@ class _Reader:
                     " between a world plane and a body's foot as a pinned point; not this one"
                 )
                 continue
+            self.pin_elements.append(f"contact pair {pname!r}")
             without.append(
                 (
                     grp.name,

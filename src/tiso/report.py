@@ -754,19 +754,34 @@ def _audit_html(data: Mapping[str, Any]) -> str:
     )
     rows = []
     for c in data["cables"]:
-        lo, hi, cap = c["min_tension"], c["max_tension_needed"], c["max_tension_limit"]
+        lo, hi, cap = c["min_tension_N"], c["max_tension_N"], c["limit_N"]
+        own, ulo, uhi = (
+            c["model_rest_length_m"],
+            c["tiso_rest_length_min_m"],
+            c["tiso_rest_length_max_m"],
+        )
+        tiso_u = (
+            "—"
+            if ulo is None
+            else (_fmt(ulo) if ulo == uhi else f"{_fmt(ulo)}–{_fmt(uhi)}")
+        )
         rows.append(
-            f"<tr><td>{html.escape(c['name'])}</td>"
+            f"<tr><td>{html.escape(c['name'] if 'name' in c else c['cable'])}</td>"
+            f"<td>{'—' if own is None else _fmt(own)}</td><td>{tiso_u}</td>"
             f"<td>{'—' if lo is None else _fmt(lo)}</td><td>{'—' if hi is None else _fmt(hi)}</td>"
             f"<td>{'—' if cap is None else _fmt(cap)}</td>"
             f"<td>{len(c['saturated_poses'])}</td><td>{len(c['at_minimum_poses'])}</td>"
-            f"<td>{len(c['must_push_poses'])}</td><td>{len(c['over_limit_poses'])}</td></tr>"
+            f"<td>{len(c['must_push_poses'])}</td><td>{len(c['over_limit_poses'])}</td>"
+            f"<td>{len(c['out_of_range_poses'])}</td></tr>"
         )
     table = (
-        '<table class="summary" id="tiso-audit-table">\n<tr><th>cable</th><th>min tension N</th>'
+        '<table class="summary" id="tiso-audit-table">\n<tr><th>cable</th>'
+        "<th>model's rest length m</th><th>tiso's rest length m</th><th>min tension N</th>"
         "<th>max tension N</th><th>limit N</th><th>poses saturated</th>"
         "<th>poses at minimum</th><th>poses it must push</th>"
-        "<th>poses over its limit</th></tr>\n" + "\n".join(rows) + "\n</table>"
+        "<th>poses over its limit</th><th>poses outside its length range</th></tr>\n"
+        + "\n".join(rows)
+        + "\n</table>"
     )
     return f"{head}\n{table}"
 
