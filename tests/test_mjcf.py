@@ -310,7 +310,7 @@ def test_target_pose_and_time_limit(mujoco):
     assert not res.settled and "not settled within 0.05 s" in res.message
     with pytest.raises(ModelError, match="`duration` must be finite and > 0"):
         simulate_mujoco(robot, pose, sol.rest_lengths, duration=-1)
-    with pytest.raises(ModelError, match="moves anchored body 'v1'"):
+    with pytest.raises(ModelError, match="start_pose.*moves anchored body 'v1'"):
         simulate_mujoco(robot, pose, sol.rest_lengths, start_pose=pose + 0.01)
 
 

@@ -476,3 +476,131 @@ def test_a_qpos_log_is_checked_before_it_is_used(tmp_path):
         tiso.ModelError, match=r"unknown option\(s\) \['min_forcedensity'\]"
     ):
         audit(DATA / "prism.xml", min_forcedensity=1.0)
+
+
+# ------------------------------------------------ after a review of the reader
+def test_a_planar_model_with_a_body_turned_out_of_the_plane_is_refused():
+    xml = """<mujoco><option gravity="0 -9.81 0"/>
+  <worldbody><site name="w0" pos="-1 1 0"/><site name="w1" pos="1 1 0"/><site name="w2" pos="0 2 0"/>
+    <body name="b" quat="0 1 0 0">
+      <joint type="slide" axis="1 0 0"/><joint type="slide" axis="0 1 0"/>
+      <joint type="hinge" axis="0 0 -1"/>
+      <geom type="sphere" size="0.05" mass="1"/>
+      <site name="s0" pos="-0.1 0 0"/><site name="s1" pos="0.1 0 0"/>
+    </body>
+  </worldbody>
+  <tendon>
+    <spatial name="t0" stiffness="100" springlength="0 1"><site site="w0"/><site site="s0"/></spatial>
+    <spatial name="t1" stiffness="100" springlength="0 1"><site site="w1"/><site site="s1"/></spatial>
+    <spatial name="t2" stiffness="100" springlength="0 1"><site site="w2"/><site site="s1"/></spatial>
+  </tendon></mujoco>"""
+    with pytest.raises(tiso.ModelError, match="body 'b': a planar model's body frames"):
+        tiso.from_mjcf(xml)
+
+
+def test_a_contact_pin_is_a_sphere_resting_on_a_plane_against_gravity():
+    base = """<mujoco><worldbody><geom name="floor" type="plane" size="1 1 0.1"/>
+    <body name="b" pos="0 0 0.5"><freejoint/>
+      <geom name="foot" {foot} mass="1"/>
+      <site name="s0" pos="0 0 -0.5"/><site name="s1" pos="0 0 0.5"/>
+    </body>
+    <body name="c" pos="0.5 0 1"><freejoint/><geom type="sphere" size="0.02" mass="0.1"/>
+      <site name="sc"/></body></worldbody>
+  <tendon><spatial name="t" stiffness="10" springlength="0 0.4">
+    <site site="s1"/><site site="sc"/></spatial></tendon>
+  <contact><pair name="p" geom1="floor" geom2="foot" condim="1"/></contact></mujoco>"""
+    ok = tiso.from_mjcf(base.format(foot='type="sphere" size="0.01" pos="0 0 -0.49"'))
+    assert [ok.robot.node_names[i] for i in ok.robot.pinned_nodes] == ["b.foot_p"]
+    i = ok.robot.bodies[0].node_names.index("foot_p")
+    np.testing.assert_allclose(ok.robot.bodies[0].local_coordinates[i], [0, 0, -0.49])
+    for foot in (
+        'type="capsule" fromto="0 0 -0.49 0.3 0 -0.3" size="0.01"',  # not a sphere
+        'type="sphere" size="0.01" pos="0 0 -0.2"',  # 0.3 m above the floor
+    ):
+        with pytest.raises(tiso.ModelError, match="contact pair 'p'"):
+            tiso.from_mjcf(base.format(foot=foot))
+
+
+def test_audit_passes_each_solve_option_to_what_takes_it():
+    from tiso.audit import audit
+
+    report = audit(DATA / "icosahedron.xml", settle=False, tol=1e-10, solver="daqp")
+    assert report.solution.success
+
+
+def test_a_marker_site_on_a_bar_does_not_make_it_a_mechanism(tmp_path):
+    from tiso.audit import audit
+
+    text = (DATA / "prism.xml").read_text()
+    marker = '<site name="bar0_mark" pos="0.05 0.05 0"/>'
+    path = tmp_path / "marked.xml"
+    path.write_text(
+        text.replace('<site name="bar0_a"', marker + '\n      <site name="bar0_a"', 1)
+    )
+    report = audit(path, settle=False)
+    assert "bar0_mark" in report.model.robot.bodies[1].node_names
+    assert report.mechanisms == 0 and report.self_stress_states == 3
+    assert all(b.full_rank == 5 for b in tiso.check_robot(report.model.example).bodies)
+
+
+def test_a_motion_that_moves_an_anchored_body_is_refused():
+    ex = tiso.load_example("spine2d-bending")
+    traj = ex.solve()
+    poses = ex.poses[:2].copy()
+    poses[1][:, 1] += 0.05  # everything lifted, the anchored v1 too
+    with pytest.raises(tiso.ModelError, match="anchored body 'v1'"):
+        to_mjcf(
+            ex.robot,
+            poses[0],
+            traj.rest_lengths[0],
+            motion=(poses, traj.rest_lengths[:2]),
+        )
+    with pytest.raises(tiso.ModelError, match="anchored body 'v1'"):
+        tiso.play_mujoco(ex.robot, poses, traj.rest_lengths[:2])
+
+
+def test_actuators_are_read_with_their_gear_ctrlrange_and_springs():
+    xml = _model(
+        tendons='<spatial name="t3" stiffness="100" springlength="0 0.6">'
+        '<site site="w1"/><site site="s2"/></spatial>'
+        '<spatial name="t4"><site site="w2"/><site site="s0"/></spatial>',
+        extra='<actuator><position name="a3" tendon="t3" kp="300" ctrlrange="0 0.5"/>'
+        '<position name="a4" tendon="t4" kp="50" gear="-2" forcerange="0 10"/>'
+        '<position name="a4b" tendon="t4" kp="1"/></actuator>'
+        '<keyframe><key name="k" qpos="0 0 0.5 1 0 0 0" ctrl="0.9 -1.4 0"/></keyframe>',
+    )
+    with pytest.warns(MjcfElementSkipped) as caught:
+        ex = tiso.from_mjcf(xml, key="k")
+    said = " ".join(str(w.message) for w in caught)
+    assert "a second actuator on tendon 't4'" in said and "'a4b'" in said
+    r = ex.robot
+    i3, i4 = r.cable_names.index("t3"), r.cable_names.index("t4")
+    # t3: spring 100 with u 0.6, actuator 300 with ctrl clamped to 0.5
+    assert r.cables[i3].stiffness == 400
+    assert ex.rest_lengths[i3] == pytest.approx((100 * 0.6 + 300 * 0.5) / 400)
+    # t4: gear -2: kappa = kp gear^2, u = ctrl / gear, the pull cap from the range's top
+    assert r.cables[i4].stiffness == 200
+    assert ex.rest_lengths[i4] == pytest.approx(0.7)
+    assert r.cables[i4].max_tension == pytest.approx(20)
+
+
+def test_more_bad_models_and_logs_get_clear_errors(tmp_path):
+    from tiso.audit import read_qpos_log
+
+    lonely = _model(
+        world='<body name="lump" pos="0.3 0 0"><freejoint/>'
+        '<geom type="sphere" size="0.02" mass="0.2"/></body>'
+    )
+    with pytest.raises(tiso.ModelError, match="body 'lump' has mass but no site"):
+        tiso.from_mjcf(lonely)
+    lift = _model().replace(
+        '<body name="b" pos="0 0 0.5">', '<body name="b" pos="0 0 0.5" gravcomp="2">'
+    )
+    with pytest.raises(tiso.ModelError, match="gravcomp 2 > 1"):
+        tiso.from_mjcf(lift)
+    off = _model(extra='<option><flag gravity="disable"/></option>')
+    assert tiso.from_mjcf(off).robot.gravity == 0.0
+    empty = tmp_path / "empty.csv"
+    empty.write_text("\n\n")
+    with pytest.raises(tiso.ModelError, match="it has no rows"):
+        read_qpos_log(empty, 7)

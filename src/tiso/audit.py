@@ -53,6 +53,8 @@ AUDIT_FILES = (
     "audit_cables.csv",
     "audit_poses.csv",
     "audit_tensions.csv",
+    "audit_rest_lengths.csv",
+    "report.html",
 )
 
 
@@ -330,6 +332,14 @@ class AuditReport:
         return pub.files
 
 
+def _accepted(func: Any, options: dict[str, Any]) -> dict[str, Any]:
+    """The options that `func` takes (each callee of the audit takes some)."""
+    import inspect
+
+    names = inspect.signature(func).parameters
+    return {k: v for k, v in options.items() if k in names}
+
+
 def _num(v: Any) -> float | None:
     return None if v is None or not math.isfinite(float(v)) else float(v)
 
@@ -373,6 +383,8 @@ def read_qpos_log(path: str | Path, nq: int) -> FloatArray:
         else:
             rows = list(csv.reader(p.read_text(encoding="utf-8-sig").splitlines()))
             rows = [row for row in rows if row and any(c.strip() for c in row)]
+            if not rows:
+                raise ModelError(f"qpos log {str(p)!r}: it has no rows")
             header = None
             try:
                 float(rows[0][0])
@@ -437,6 +449,7 @@ def audit(
 
     from .check import check_robot
     from .forward import solve_forward_statics
+    from .problem import build_inverse_statics
     from .solve import solve_inverse_statics
 
     known = set(inspect.signature(solve_trajectory).parameters) - {
@@ -479,7 +492,9 @@ def audit(
     over_limit = {n: [] for n in robot.cable_names}  # type: dict[str, list[int]]
     for t in sol.failed:  # the diagnosis of each pose with no tensions
         try:
-            solve_inverse_statics(robot, poses[t], **opts)
+            solve_inverse_statics(
+                robot, poses[t], **_accepted(solve_inverse_statics, opts)
+            )
         except InfeasibleError as err:
             named = {"min_force_density": must_push, "bounds": over_limit}
             if err.kind in named:
@@ -498,7 +513,7 @@ def audit(
         ]
         for i, name in enumerate(robot.cable_names)
     }
-    check_opts = {k: v for k, v in opts.items() if k != "progress"}
+    check_opts = _accepted(build_inverse_statics, opts)
     report = check_robot(ex, pose_index=0, **check_opts)
     freedoms = sum(b.full_rank for b in report.bodies)
     mechanisms = max(freedoms - report.rank, 0)

@@ -15,6 +15,7 @@ import numpy as np
 
 from .engine import use_compiled
 from .exceptions import InfeasibleError, ModelError, SolverError
+from .plan import bar_bodies
 from .problem import build_inverse_statics
 from .robots import Example
 from .solve import solve_inverse_statics
@@ -43,8 +44,9 @@ class BodyReport:
         Its nodes, and the cables attached to it.
     rank, full_rank : int
         Rank of its own force and moment rows, and the most they can have
-        (3 in 2D, 6 in 3D; 5 for a bar in 3D, whose nodes lie on a line and
-        which no cable can turn about it; d for a point body). Below full rank the body
+        (3 in 2D, 6 in 3D; 5 for a bar in 3D, whose loaded nodes lie on a
+        line, about which no cable can turn it: :func:`tiso.plan.bar_bodies`;
+        d for a point body). Below full rank the body
         is a mechanism: some loads on it cannot be balanced by any cables.
     balanced : bool
         Whether cable forces of some sign can balance its actual loads.
@@ -218,19 +220,15 @@ def check_robot(
         1e-300,
     )
     bodies = []
+    bars = set(bar_bodies(robot))
     ends = robot.body_of_node[robot.cable_nodes]
     for k, body_index in enumerate(free):
         body = robot.bodies[body_index]
         rows = [a * b + k for a in range(per)]
         sub = A[rows]
         spread = body.local_coordinates - body.local_coordinates[0]
-        size = float(np.abs(spread).max(initial=0.0))
-        point = size == 0.0  # (one node, or nodes that coincide)
-        bar = (
-            d == 3
-            and not point
-            and np.linalg.matrix_rank(spread, tol=1e-12 * size) == 1
-        )
+        point = float(np.abs(spread).max(initial=0.0)) == 0.0  # (nodes that coincide)
+        bar = int(body_index) in bars
         bodies.append(
             BodyReport(
                 name=body.name,

@@ -200,10 +200,10 @@ def _relaxation(
             method="highs",
             options={**options, "presolve": presolve},
         )
-        if res.status == 0:
-            return 0, np.asarray(res.x, dtype=float)
-        if res.status == 1:  # the time limit: no second try
+        if res.status not in (3, 4):  # (unbounded or unknown: impossible here)
             break
+    if res.status == 0:
+        return 0, np.asarray(res.x, dtype=float)
     return int(res.status), None
 
 

@@ -624,8 +624,12 @@ def _build_mjcf(
         else:
             poses, rests = _check_motion(robot, motion)
             for index, (Tt, ut) in enumerate(zip(poses, rests, strict=True)):
+                try:
+                    qpos = _qpos(robot, T, Tt)
+                except ModelError as err:
+                    raise ModelError(f"`motion` pose {index}: {err}") from None
                 key = ET.SubElement(
-                    keyframe, "key", name=f"pose{index}", qpos=_fmt(_qpos(robot, T, Tt))
+                    keyframe, "key", name=f"pose{index}", qpos=_fmt(qpos)
                 )
                 if actuated:
                     key.set("ctrl", _fmt(ut))
@@ -664,6 +668,11 @@ def _qpos(robot: Robot, ref: FloatArray, target: FloatArray) -> FloatArray:
     out: list[float] = []
     for k, body in enumerate(robot.bodies):
         if body.anchored:
+            if not np.allclose(target[k], ref[k], atol=1e-12):
+                raise ModelError(
+                    f"it moves anchored body {body.name!r} (from the model's pose); it"
+                    " must stay put"
+                )
             continue
         out += [float(v) for v in target[k, :d, d] - ref[k, :d, d]]
         turn = ref[k, :d, :d].T @ target[k, :d, :d]
@@ -775,12 +784,10 @@ class MujocoNotInstalled(ModelError, ImportError):
 def _set_start(data: Any, robot: Robot, ref: FloatArray, start: Any) -> None:
     """Joint positions that put every free body at its start pose."""
     S = robot.check_poses(start, "start_pose")
-    for k, body in enumerate(robot.bodies):
-        if body.anchored and not np.allclose(S[k], ref[k], atol=1e-12):
-            raise ModelError(
-                f"`start_pose` moves anchored body {body.name!r}; it must stay put"
-            )
-    data.qpos[:] = _qpos(robot, ref, S)
+    try:
+        data.qpos[:] = _qpos(robot, ref, S)
+    except ModelError as err:
+        raise ModelError(f"`start_pose`: {err}") from None
 
 
 def simulate_mujoco(
@@ -893,6 +900,11 @@ def play_mujoco(
     MujocoPlayback
     """
     T, u = _check_motion(robot, (poses, rest_lengths))
+    for t in range(1, len(T)):
+        try:
+            _qpos(robot, T[0], T[t])
+        except ModelError as err:
+            raise ModelError(f"`poses` [{t}]: {err}") from None
     ramp_s = _check_positive(ramp, "ramp", "s")
     hold_s = _check_positive(hold, "hold", "s")
     vtol = _check_positive(velocity_tol, "velocity_tol", "m/s and rad/s")
@@ -948,11 +960,11 @@ def play_mujoco(
         settled, finite = sim.settle(hold_s, vtol) if finite else (False, False)
         results.append(sim.measure(T[t], settled, finite, hold_s, u[t]))
     held = sum(r.held() for r in results)
-    err = np.array([r.translation_error.max(initial=0.0) for r in results])
-    worst = int(np.argmax(err))
+    errors = np.array([r.translation_error.max(initial=0.0) for r in results])
+    worst = int(np.argmax(errors))
     message = (
         f"{held} of {len(T)} poses held; largest tracking error"
-        f" {err[worst] * 1e3:.3g} mm (pose {worst}: {results[worst].message})"
+        f" {errors[worst] * 1e3:.3g} mm (pose {worst}: {results[worst].message})"
     )
     if len(results) < len(T):
         message += f"; diverged at pose {len(results) - 1}, not played further"

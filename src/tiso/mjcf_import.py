@@ -350,17 +350,21 @@ class _Reader:
                 warnings.warn(f"left out: {line}", MjcfElementSkipped, stacklevel=3)
         for line in self.notes:
             warnings.warn(line, MjcfElementSkipped, stacklevel=3)
+        for g in groups:
+            if (
+                g.root != 0
+                and not g.site_node
+                and any(m.body_mass[b] > 0 for b in g.members)
+            ):
+                raise ModelError(
+                    f"{self.where}: body {g.name!r} has mass but no site, so no cable"
+                    " can hold it; give it sites and tendons, or weld it to another body"
+                )
         self._masses(groups)
         self._bars(groups)
 
         world = [g for g in groups if g.root == 0]
         moving = [g for g in groups if g.root != 0 and (g.nodes or g.masses)]
-        for g in list(moving):
-            if not g.nodes:
-                raise ModelError(
-                    f"{self.where}: body {g.name!r} has mass but no site, so no cable"
-                    " can hold it; give it sites and tendons, or weld it to another body"
-                )
         d = self.dim
         bodies = []
         if world and world[0].name in used:
@@ -386,6 +390,8 @@ class _Reader:
         bodies.sort(key=lambda b: frames[b.name])  # MuJoCo's body order
         body_ids = np.array([frames[b.name] for b in bodies], dtype=int)
         gvec = np.array(m.opt.gravity, dtype=float)[:d]
+        if m.opt.disableflags & mj.mjtDisableBit.mjDSBL_GRAVITY:
+            gvec[:] = 0.0  # (<flag gravity="disable"/>)
         gnorm = float(np.linalg.norm(gvec))
         reactions = self._equal_reactions(pinned)
         model_name = _clean(mj.mj_id2name(m, O.mjOBJ_MODEL, 0) or "")
@@ -513,6 +519,14 @@ class _Reader:
                     "planar bodies, but gravity or the sites leave the x-y plane"
                 )
                 planar = False
+            for grp in groups:  # a 2D body's frame turns about z only
+                R = np.asarray(self.data.xmat[grp.frame], dtype=float).reshape(3, 3)
+                if planar and abs(R[2, 2] - 1.0) > 1e-9:
+                    self.refuse(
+                        f"body {grp.name!r}: a planar model's body frames must keep z up"
+                        " (turned about z only); this one is turned out of the x-y plane"
+                    )
+                    planar = False
         return groups, planar
 
     def _local(self, g: _Group, world_point: FloatArray) -> FloatArray:
@@ -527,10 +541,7 @@ class _Reader:
             g = by_body[int(m.site_bodyid[s])]
             raw = self.nm(O.mjOBJ_SITE, s, "site")
             name = raw[len(g.name) + 1 :] if raw.startswith(g.name + ".") else raw
-            name = _clean(name)
-            base, k = name, 1
-            while name in g.nodes:
-                name, k = f"{base}_{k}", k + 1
+            name = _unique(_clean(name), g.nodes)
             g.nodes[name] = self._local(
                 g, np.asarray(self.data.site_xpos[s], dtype=float)
             )
@@ -626,6 +637,7 @@ class _Reader:
         mj, m = self.mj, self.m
         O, T = mj.mjtObj, mj.mjtTrn
         cable_of = {t: i for i, t in enumerate(tendon_ids)}
+        driven: dict[int, str] = {}
         for a in range(m.nu):
             aname = self.nm(O.mjOBJ_ACTUATOR, a, "actuator")
             if int(m.actuator_trntype[a]) != T.mjTRN_TENDON:
@@ -639,10 +651,20 @@ class _Reader:
                 continue  # its tendon was refused or left out, with its own line
             i = cable_of[t]
             c = cables[i]
+            if i in driven:
+                self.notes.append(
+                    f"actuator {aname!r}: a second actuator on tendon {c.name!r}; tiso"
+                    f" reads the first, {driven[i]!r}, and leaves this one out"
+                )
+                continue
+            driven[i] = aname
+            gear = float(m.actuator_gear[a, 0])
             changes: dict[str, Any] = {}
-            if m.actuator_forcelimited[a]:
-                lo = float(m.actuator_forcerange[a, 0])
-                cap = -lo * abs(float(m.actuator_gear[a, 0]) or 1.0)
+            if m.actuator_forcelimited[a] and gear:
+                # the force on the tendon is gear times the actuator's: its
+                # pull (a negative tendon force) is capped at -min(gear * range)
+                lo, hi = (gear * float(v) for v in m.actuator_forcerange[a])
+                cap = -min(lo, hi)
                 if 0 < cap < PULL_LIMIT:  # (PULL_LIMIT: tiso's "no limit")
                     changes["max_tension"] = min(cap, c.max_tension or math.inf)
             kp = float(m.actuator_gainprm[a, 0])
@@ -652,6 +674,7 @@ class _Reader:
                 and kp > 0
                 and math.isclose(float(m.actuator_biasprm[a, 1]), -kp)
                 and float(m.actuator_biasprm[a, 0]) == 0
+                and gear != 0
             )
             if not position:
                 self.notes.append(
@@ -660,11 +683,28 @@ class _Reader:
                     " solves for, which this actuator and the tendon's spring must give"
                     " together"
                 )
-            if position and c.stiffness is None:
-                gear = float(m.actuator_gear[a, 0])
-                changes["stiffness"] = kp * gear * gear
-                u = float(self.data.ctrl[a]) / gear if gear else 0.0
-                rest[i] = u if u > 0 else math.nan
+            else:
+                ctrl = float(self.data.ctrl[a])
+                if m.actuator_ctrllimited[a]:
+                    ctrl = min(
+                        max(ctrl, float(m.actuator_ctrlrange[a, 0])),
+                        float(m.actuator_ctrlrange[a, 1]),
+                    )
+                # its pull is kp gear^2 (l - ctrl / gear): a spring of its own
+                k_act, u_act = kp * gear * gear, ctrl / gear
+                if c.stiffness is None:
+                    changes["stiffness"] = k_act
+                    rest[i] = u_act if u_act > 0 else math.nan
+                else:  # two springs on one tendon: one, while both pull
+                    k = float(c.stiffness)
+                    changes["stiffness"] = k + k_act
+                    rest[i] = (k * rest[i] + k_act * u_act) / (k + k_act)
+                    self.notes.append(
+                        f"tendon {c.name!r} has a spring ({k:g} N/m) and a position"
+                        f" actuator {aname!r} (kp {k_act:g} N/m): read as one cable of"
+                        f" stiffness {k + k_act:g} N/m and rest length {rest[i]:.6g} m,"
+                        " which is exact while both pull"
+                    )
             if changes:
                 cables[i] = Cable(
                     c.name,
@@ -712,26 +752,35 @@ class _Reader:
                 g1, g2 = g2, g1
             pname = self.nm(O.mjOBJ_PAIR, p, "pair")
             grp = by_body[int(m.geom_bodyid[g2])]
+            normal = np.asarray(self.data.geom_xmat[g1], dtype=float).reshape(3, 3)[
+                :, 2
+            ]
+            grav = np.asarray(m.opt.gravity, dtype=float)
+            up = -grav / (np.linalg.norm(grav) or 1.0)
+            centre = np.asarray(self.data.geom_xpos[g2], dtype=float)
+            height = float((centre - self.data.geom_xpos[g1]) @ normal)
+            reach = float(m.geom_size[g2, 0]) + float(m.pair_margin[p]) + self.tol
             if (
                 int(m.geom_type[g1]) != plane
                 or by_body[int(m.geom_bodyid[g1])].root != 0
                 or int(m.pair_dim[p]) != 1
                 or grp.root == 0
+                or int(m.geom_type[g2]) != mj.mjtGeom.mjGEOM_SPHERE
+                or abs(float(normal @ up) - 1.0) > 1e-9
+                or not 0.0 <= height <= reach
             ):
                 self.refuse(
                     f"contact pair {pname!r}: tiso reads a frictionless pair (condim 1)"
-                    " between a world plane and a body's foot as a pinned point; not this one"
+                    " between a world plane, its normal against gravity, and a sphere"
+                    " of a body resting on it (within its radius and the margin) as a"
+                    " pinned point at the sphere's centre; not this one"
                 )
                 continue
             self.pin_elements.append(f"contact pair {pname!r}")
             without.append(
                 (
                     grp.name,
-                    self._node_at(
-                        grp,
-                        np.asarray(self.data.geom_xpos[g2]),
-                        f"foot_{_clean(pname)}",
-                    ),
+                    self._node_at(grp, centre, f"foot_{_clean(pname)}"),
                 )
             )
         if with_friction and without:
@@ -763,6 +812,13 @@ class _Reader:
         for g in groups:
             if g.root == 0:
                 continue
+            over = [b for b in g.members if m.body_gravcomp[b] > 1.0]
+            if over:
+                raise ModelError(
+                    f"{self.where}: body {self.nm(self.mj.mjtObj.mjOBJ_BODY, over[0], 'body')!r}"
+                    f" has gravcomp {m.body_gravcomp[over[0]]:g} > 1, a net lift, which"
+                    " tiso's point masses cannot carry"
+                )
             w = np.array(
                 [m.body_mass[b] * (1.0 - m.body_gravcomp[b]) for b in g.members]
             )

@@ -95,30 +95,20 @@ class Plan:
 
     @functools.cached_property
     def axial_rows(self) -> tuple[tuple[tuple[int, ...], tuple[int, ...]], ...]:
-        """The rows (forces, moments) of each balanced 3D body whose nodes
-        lie on one line (a bar): no cable force has a moment about that
-        line, so one combination of these rows is zero in every pose (see
+        """The rows (forces, moments) of each balanced body that is a bar
+        (:func:`bar_bodies`): no cable force has a moment about its line,
+        so one combination of these rows is zero in every pose (see
         :meth:`tiso.solve.Pose.scaled`, which leaves out one dependent row)."""
         robot = self.robot
-        if robot.dimension != 3:
-            return ()
         b = int(robot.free_bodies.size)
-        local = np.asarray(robot._local_coordinates)  # type: ignore[attr-defined]
-        out = []
-        for row, body in enumerate(robot.free_bodies.tolist()):
-            pts = local[robot.body_of_node == body]
-            spread = pts - pts[0]
-            size = float(np.abs(spread).max(initial=0.0))
-            if size == 0.0:
-                continue  # (coincident nodes: no moment rows at all)
-            if np.linalg.matrix_rank(spread, tol=1e-12 * size) == 1:
-                out.append(
-                    (
-                        tuple(a * b + row for a in range(3)),
-                        tuple(3 * b + c * b + row for c in range(3)),
-                    )
-                )
-        return tuple(out)
+        row_of = {int(k): row for row, k in enumerate(robot.free_bodies.tolist())}
+        return tuple(
+            (
+                tuple(a * b + row_of[k] for a in range(3)),
+                tuple(3 * b + c * b + row_of[k] for c in range(3)),
+            )
+            for k in bar_bodies(robot)
+        )
 
     @functools.cached_property
     def num_rows(self) -> int:
@@ -429,6 +419,31 @@ def _cached_plan(robot: Robot, key: Any, *args: Any) -> Plan:
 
 
 @functools.lru_cache(maxsize=64)  # robots are immutable and hash by identity
+def bar_bodies(robot: Robot) -> list[int]:
+    """The balanced bodies of a 3D robot that act as bars: the nodes that
+    take a force (a cable's end, a mass, a load, a pin) lie on one line,
+    not all at one point. Such a body has no moment about that line (rank
+    5 of 6); nodes that take no force (a marker site) do not count."""
+    if robot.dimension != 3:
+        return []
+    local = np.asarray(robot._local_coordinates)  # type: ignore[attr-defined]
+    loaded = np.zeros(robot.num_nodes, dtype=bool)
+    loaded[robot.cable_nodes.ravel()] = True
+    loaded |= robot.node_masses > 0
+    loaded |= np.any(robot.load_vectors != 0, axis=1)
+    loaded[robot.pinned_nodes] = True
+    out = []
+    for body in robot.free_bodies.tolist():
+        pts = local[(robot.body_of_node == body) & loaded]
+        if len(pts) < 2:
+            continue
+        spread = pts - pts[0]
+        size = float(np.abs(spread).max(initial=0.0))
+        if size > 0.0 and np.linalg.matrix_rank(spread, tol=1e-12 * size) == 1:
+            out.append(int(body))
+    return out
+
+
 def _plans(robot: Robot) -> dict[Any, Plan]:
     return {}
 

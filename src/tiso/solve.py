@@ -178,7 +178,11 @@ def independent_rows(
             continue  # inconsistent: for the diagnosis to see
         candidates = [i for i, r in enumerate(present) if r in moments]
         if candidates:  # the moment row that the others determine best
-            drop.append(rows[max(candidates, key=lambda i: abs(v[i]))])
+            j = max(candidates, key=lambda i: abs(v[i]))
+            if abs(v[j]) >= 1e-3 * float(
+                np.abs(v).max()
+            ):  # (else not this row's doing)
+                drop.append(rows[j])
     if not drop:
         return None
     keep = np.ones(kept.size, dtype=bool)
