@@ -42,8 +42,9 @@ from ._atomic import check_output_folder
 from ._version import __version__
 from .check import check_robot
 from .exceptions import ModelError, ReactionsNotUniqueWarning, TensegrityError
-from .files import FORMAT_VERSION, MJCF_SUFFIXES, example_to_dict, load, robot_schema
+from .files import FORMAT_VERSION, example_to_dict, load, robot_schema
 from .io import write_results
+from .mjcf import MJCF_SUFFIXES
 from .robots import EXAMPLE_NAMES, Example, list_examples, load_example
 from .trajectory import TrajectorySolution, solve_trajectory
 

@@ -32,6 +32,7 @@ from . import generators
 from ._atomic import write_atomic
 from ._typing import FloatArray
 from .exceptions import FileError, ModelError
+from .mjcf import MJCF_SUFFIXES
 from .model import Body, Cable, Robot, _check_optional_positive
 from .robots import Example
 from .rotations import check_rotation_matrix, pose_from_transform
@@ -47,8 +48,6 @@ __all__ = [
 ]
 
 FORMAT_VERSION = 1
-#: Suffixes :func:`load` reads as MuJoCo models.
-MJCF_SUFFIXES = (".xml", ".mjcf")
 #: the most poses a file may ask for (a guard against typos like 1e9 steps)
 MAX_POSES = 1_000_000
 #: the deepest nesting of tables and arrays a robot file may have (the format

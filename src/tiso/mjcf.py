@@ -971,6 +971,17 @@ def play_mujoco(
     return MujocoPlayback(tuple(results), float(data.time), message)
 
 
+def body_transforms(data: Any, body_ids: Any, d: int) -> FloatArray:
+    """The world transforms of MuJoCo bodies (an MjData after kinematics),
+    shape (len(body_ids), d + 1, d + 1); in 2D, those in the x-y plane."""
+    out = np.empty((len(body_ids), d + 1, d + 1))
+    for k, bid in enumerate(body_ids):
+        out[k] = np.eye(d + 1)
+        out[k, :d, :d] = np.asarray(data.xmat[bid]).reshape(3, 3)[:d, :d]
+        out[k, :d, d] = np.asarray(data.xpos[bid])[:d]
+    return out
+
+
 class _Sim:
     """An exported model in MuJoCo, with what settling and measuring need."""
 
@@ -1057,15 +1068,7 @@ class _Sim:
         return False, True
 
     def transforms(self) -> FloatArray:
-        d, data = self.robot.dimension, self.data
-        nb = self.robot.num_bodies
-        final = np.empty((nb, d + 1, d + 1))
-        for k in range(nb):
-            bid = self.body_ids[k]
-            final[k] = np.eye(d + 1)
-            final[k, :d, :d] = data.xmat[bid].reshape(3, 3)[:d, :d]
-            final[k, :d, d] = data.xpos[bid][:d]
-        return final
+        return body_transforms(self.data, self.body_ids, self.robot.dimension)
 
     def measure(
         self,

@@ -57,7 +57,7 @@ from numpy.typing import ArrayLike
 
 from ._typing import FloatArray, IntArray
 from .exceptions import FileError, ModelError
-from .mjcf import EQUAL_REACTIONS_TEXT, PULL_LIMIT, import_mujoco
+from .mjcf import EQUAL_REACTIONS_TEXT, PULL_LIMIT, body_transforms, import_mujoco
 from .model import Body, Cable, Robot
 from .robots import Example
 from .rotations import pose_from_transform
@@ -863,18 +863,8 @@ def _unique(base: str, taken: Any) -> str:
 
 
 def _poses(robot: Robot, body_ids: IntArray, data: Any) -> FloatArray:
-    d = robot.dimension
-    out = np.zeros((robot.num_bodies, robot.pose_size))
-    for k, bid in enumerate(body_ids):
-        R = np.asarray(data.xmat[bid], dtype=float).reshape(3, 3)
-        x = np.asarray(data.xpos[bid], dtype=float)
-        if d == 2:
-            out[k] = (x[0], x[1], math.atan2(R[1, 0], R[0, 0]))
-        else:
-            T = np.eye(4)
-            T[:3, :3], T[:3, 3] = R, x
-            out[k] = pose_from_transform(T)
-    return out
+    T = body_transforms(data, body_ids, robot.dimension)
+    return np.array([pose_from_transform(Tk) for Tk in T])
 
 
 _JOINT_WORDS = {0: "free", 1: "ball", 2: "slide", 3: "hinge"}
