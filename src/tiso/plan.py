@@ -418,7 +418,6 @@ def _cached_plan(robot: Robot, key: Any, *args: Any) -> Plan:
     return plan
 
 
-@functools.lru_cache(maxsize=64)  # robots are immutable and hash by identity
 def bar_bodies(robot: Robot) -> list[int]:
     """The balanced bodies of a 3D robot that act as bars: the nodes that
     take a force (a cable's end, a mass, a load, a pin) lie on one line,
@@ -444,6 +443,7 @@ def bar_bodies(robot: Robot) -> list[int]:
     return out
 
 
+@functools.lru_cache(maxsize=64)  # robots are immutable and hash by identity
 def _plans(robot: Robot) -> dict[Any, Plan]:
     return {}
 
