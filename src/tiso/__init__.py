@@ -13,9 +13,10 @@ rest length above its minimum, with the least elastic energy.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from . import compat, generators
 from ._version import __version__
-from .audit import AuditReport, audit
 from .check import ModelReport, check_robot
 from .exceptions import (
     InfeasibleError,
@@ -29,8 +30,6 @@ from .exceptions import (
 )
 from .files import FileError, load, robot_schema, save
 from .forward import ForwardSolution, solve_forward_statics
-from .mjcf import play_mujoco, simulate_mujoco
-from .mjcf_import import from_mjcf
 from .model import Body, Cable, Robot
 from .plot import (
     animate,
@@ -124,3 +123,33 @@ __all__ = [
     "write_figures",
     "write_report",
 ]
+
+# The MuJoCo side is imported when first used (it needs xml.etree and is
+# not part of solving): `import tiso` stays as fast as it was without it.
+_LAZY = {
+    "AuditReport": "audit",
+    "audit": "audit",
+    "from_mjcf": "mjcf_import",
+    "play_mujoco": "mjcf",
+    "simulate_mujoco": "mjcf",
+}
+
+if TYPE_CHECKING:
+    from .audit import AuditReport, audit
+    from .mjcf import play_mujoco, simulate_mujoco
+    from .mjcf_import import from_mjcf
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'tiso' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

@@ -44,7 +44,6 @@ from .check import check_robot
 from .exceptions import ModelError, ReactionsNotUniqueWarning, TensegrityError
 from .files import FORMAT_VERSION, example_to_dict, load, robot_schema
 from .io import write_results
-from .mjcf import MJCF_SUFFIXES
 from .robots import EXAMPLE_NAMES, Example, list_examples, load_example
 from .trajectory import TrajectorySolution, solve_trajectory
 
@@ -97,6 +96,8 @@ def _load_target(
     """A built-in example by name, or a robot file by path (`folders`: the
     command also takes a results folder, which the caller handles); an MJCF
     file with the command's --key and --skip-unsupported."""
+    from .mjcf import MJCF_SUFFIXES
+
     path = Path(target)
     key = getattr(args, "key", None)
     skip = bool(getattr(args, "skip_unsupported", False))
@@ -281,6 +282,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
         report = check_robot(ex, pose_index=args.pose)
+    from .mjcf import MJCF_SUFFIXES
+
     if Path(args.file).suffix.lower() in MJCF_SUFFIXES:
         print(f"{args.file}: MuJoCo model, read as a tiso robot ({ex.summary})")
     elif Path(args.file).exists():

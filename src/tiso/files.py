@@ -32,7 +32,6 @@ from . import generators
 from ._atomic import write_atomic
 from ._typing import FloatArray
 from .exceptions import FileError, ModelError
-from .mjcf import MJCF_SUFFIXES
 from .model import Body, Cable, Robot, _check_optional_positive
 from .robots import Example
 from .rotations import check_rotation_matrix, pose_from_transform
@@ -219,6 +218,8 @@ def load(path: str | Path) -> Example:
     """
     p = Path(path)
     name = str(path)
+    from .mjcf import MJCF_SUFFIXES  # (the MuJoCo side, when first used)
+
     if p.suffix.lower() in MJCF_SUFFIXES:
         from .mjcf_import import from_mjcf
 
