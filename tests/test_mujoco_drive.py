@@ -105,3 +105,57 @@ def test_a_motion_with_an_unsolved_pose_is_refused():
         to_mjcf(ex.robot, poses[0], u[0], actuated=True, motion=(poses, u))
     with pytest.raises(tiso.ModelError, match=r"shape \(T, 16\)"):
         play_mujoco(ex.robot, poses, u[:, :3])
+
+
+def _balance(path, key="tiso"):
+    """The largest generalised force left over at the keyframe (contacts
+    off: a statics problem has none), and the size of the weight terms."""
+    model = mujoco.MjModel.from_xml_path(str(path))
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(
+        model, data, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, key)
+    )
+    mujoco.mj_forward(model, data)
+    left = data.qfrc_actuator + data.qfrc_passive - data.qfrc_bias
+    return float(np.abs(left).max()), float(np.abs(data.qfrc_bias).max())
+
+
+@pytest.mark.parametrize("name", ["prism", "icosahedron", "column"])
+def test_a_users_own_model_is_driven_unchanged(tmp_path, name, capsys):
+    # the model's file is included, not rewritten; drives add to its springs
+    model = tmp_path / f"{name}.xml"
+    model.write_text((DATA / f"{name}.xml").read_text())
+    out = tmp_path / "driven" / f"{name}-driven.xml"
+    out.parent.mkdir()
+    assert main(["export-mujoco", str(model), "--actuated", "-o", str(out)]) == 0
+    assert "included unchanged" in capsys.readouterr().out
+    assert f'<include file="../{name}.xml"/>' in out.read_text()
+    left, weight = _balance(out)
+    assert left <= 1e-8 * weight
+
+
+def test_a_model_driven_by_its_own_actuators_gets_new_set_points(tmp_path, capsys):
+    first = tmp_path / "spine.xml"
+    assert (
+        main(["export-mujoco", "spine2d-bending", "--actuated", "-o", str(first)]) == 0
+    )
+    again = tmp_path / "spine-pose7.xml"
+    assert (
+        main(
+            [
+                "export-mujoco",
+                str(first),
+                "--key",
+                "pose7",
+                "--actuated",
+                "-o",
+                str(again),
+            ]
+        )
+        == 0
+    )
+    text = again.read_text()
+    assert "<actuator>" not in text  # its own 16 position actuators drive it
+    left, weight = _balance(again)
+    assert left <= 1e-8 * weight

@@ -499,6 +499,10 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
         ) from None
     out = Path(args.out)
     controls = out.with_name(out.stem + ".controls.csv")
+    from .mjcf import MJCF_SUFFIXES
+
+    if args.actuated and Path(args.file).suffix.lower() in MJCF_SUFFIXES:
+        return _drive_mjcf(args, out)
     # (the whole motion when actuated: its keyframes are the control sequence)
     one = None if args.actuated else args.pose
     if Path(args.file).is_dir():  # a results folder: its saved solution
@@ -561,6 +565,39 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
         f" lengths in m); wrote {path}, {controls}"
     )
     return 0 if len(solved) == len(status) else EXIT_POSES_FAILED
+
+
+def _drive_mjcf(args: argparse.Namespace, out: Path) -> int:
+    """export-mujoco MODEL.xml --actuated: the user's own model, included
+    unchanged, with drives that hold its pose (MjcfImport.with_actuators)."""
+    from ._atomic import write_atomic
+    from .mjcf import _check_mjcf_path
+    from .mjcf_import import read_mjcf
+    from .solve import solve_inverse_statics
+
+    _check_mjcf_path(out)
+    if args.pose not in (None, 0):
+        raise ModelError("--pose: an MJCF model has one pose (pick it with --key)")
+    mj = read_mjcf(args.file, key=args.key, skip_unsupported=args.skip_unsupported)
+    ex = mj.example
+    # the drives only add to the tendons' own springs: every tension at least theirs
+    lengths = ex.robot.cable_lengths(ex.poses[0])
+    floor = mj.own_pulls() / lengths
+    sol = solve_inverse_statics(
+        ex.robot,
+        ex.poses[0],
+        **{**ex.options, "solver": args.solver, "min_force_density": floor},
+    )
+    include = os.path.relpath(Path(args.file).resolve(), out.resolve().parent)
+    text, problems = mj.with_actuators(sol.rest_lengths, include=include)
+    path = write_atomic(out, text)
+    for line in problems:
+        print(f"  note: {line}")
+    print(
+        f"{ex.name}: {args.file} included unchanged, with a drive on every cable and the"
+        f" keyframe 'tiso' (its pose, and the set-points that hold it); wrote {path}"
+    )
+    return 0
 
 
 def _cmd_import_mujoco(args: argparse.Namespace) -> int:

@@ -96,6 +96,15 @@ class MjcfImport:
         tendon is not limited).
     skipped : tuple of str
         The elements left out, one line each.
+    source : str or None
+        The MJCF file's path or text (None for a compiled model), for
+        :meth:`with_actuators`.
+    qpos, ctrl : ndarray
+        The model's joint positions and controls at the pose read
+        (``qpos0`` or the keyframe).
+    drives : dict of int to int
+        The position actuator (its id) that drives each cable (its index),
+        where the model has one.
     """
 
     example: Example
@@ -104,11 +113,170 @@ class MjcfImport:
     tendon_ids: IntArray
     length_ranges: FloatArray
     skipped: tuple[str, ...] = field(default=())
+    source: Any = None
+    qpos: FloatArray = field(default_factory=lambda: np.zeros(0))
+    ctrl: FloatArray = field(default_factory=lambda: np.zeros(0))
+    drives: dict[int, int] = field(default_factory=dict)
 
     @property
     def robot(self) -> Robot:
         """The robot."""
         return self.example.robot
+
+    def own_pulls(self) -> FloatArray:
+        """What each cable's tendon spring pulls at the model's pose, in N,
+        shape (s,): stiffness times the stretch past the dead band's upper
+        end (0 for a tendon without a spring, or with only an actuator).
+        Actuators only pull, so a drive on top of these springs needs every
+        tension at least this: solve with ``min_force_density =
+        own_pulls() / lengths`` (as ``tiso export-mujoco MODEL.xml
+        --actuated`` does)."""
+        mujoco = import_mujoco()
+        m = self.model
+        data = mujoco.MjData(m)
+        data.qpos[:] = self.qpos
+        mujoco.mj_fwdPosition(m, data)
+        out = np.zeros(self.tendon_ids.size)
+        for i, t in enumerate(self.tendon_ids):
+            k0 = float(m.tendon_stiffness[int(t)])
+            stretch = float(data.ten_length[int(t)]) - float(
+                m.tendon_lengthspring[int(t), 1]
+            )
+            out[i] = k0 * max(stretch, 0.0) if k0 > 0 else 0.0
+        return out
+
+    def with_actuators(
+        self, rest_lengths: ArrayLike, *, include: str | None = None
+    ) -> tuple[str, list[str]]:
+        """An MJCF file that includes the model's own and drives every cable
+        to hold the pose with `rest_lengths`.
+
+        The model's file is not rewritten (it is included, ``<include
+        file=...>``, so nothing in it changes, not a digit). A cable whose
+        tendon has a position actuator keeps it, at a new set-point. Every
+        other tendon gets an actuator ``tiso_<tendon>``: a pull-only
+        position actuator (kp = the cable's stiffness, force range ``-F
+        0``: F its `max_tension`, else :data:`tiso.mjcf.PULL_LIMIT`) beside
+        its own spring, or, for a cable without stiffness, a pull-only
+        motor. A keyframe ``tiso`` holds the model's pose as ``qpos`` and,
+        as ``ctrl``, the set-points at which each tendon's spring and
+        actuator together pull what `rest_lengths` make the cable pull.
+
+        Parameters
+        ----------
+        rest_lengths : array-like, shape (s,)
+            Rest lengths in m, e.g. ``solve_inverse_statics(...).rest_lengths``
+            (NaN for a cable without stiffness is read as its tension 0).
+        include : str, optional
+            The path to write in ``<include file=...>``, relative to the new
+            file's folder (MuJoCo resolves it, and the model's asset paths,
+            from there); default the model file's absolute path.
+
+        Returns
+        -------
+        (str, list of str)
+            The MJCF text, and a line for each cable whose tendon's own
+            spring pulls more than it should there (a pull-only actuator
+            cannot undo that).
+        """
+        mujoco = import_mujoco()
+        r = self.robot
+        u = np.asarray(rest_lengths, dtype=float)
+        if u.shape != (r.num_cables,) or not np.all(
+            np.isnan(u) | (np.isfinite(u) & (u > 0))
+        ):
+            raise ModelError(
+                f"`rest_lengths` must be {r.num_cables} numbers > 0 (NaN where a cable has"
+                f" no stiffness), got shape {u.shape}"
+            )
+        if not isinstance(self.source, str) or self.source.lstrip().startswith("<"):
+            raise ModelError(
+                "with_actuators needs the MJCF file the model was read from (it includes"
+                " it), not MJCF text or a compiled model"
+            )
+        m = self.model
+        data = mujoco.MjData(m)
+        data.qpos[:] = self.qpos
+        mujoco.mj_fwdPosition(m, data)  # (kinematics and tendon lengths)
+        O = mujoco.mjtObj
+        names = [mujoco.mj_id2name(m, O.mjOBJ_TENDON, int(t)) for t in self.tendon_ids]
+        taken = {mujoco.mj_id2name(m, O.mjOBJ_ACTUATOR, a) for a in range(m.nu)}
+        ctrl = [float(v) for v in self.ctrl]
+        added: list[str] = []
+        extra: list[float] = []
+        problems: list[str] = []
+        for i, tname in enumerate(names):
+            t = int(self.tendon_ids[i])
+            if tname is None:
+                raise ModelError(
+                    f"the tendon of cable {r.cable_names[i]!r} needs a name"
+                )
+            length = float(data.ten_length[t])
+            k0 = float(m.tendon_stiffness[t])
+            own = (
+                k0 * max(length - float(m.tendon_lengthspring[t, 1]), 0.0)
+                if k0 > 0
+                else 0.0
+            )
+            kappa = float(r.stiffness[i])
+            pull = kappa * max(length - u[i], 0.0) if np.isfinite(u[i]) else 0.0
+            a = self.drives.get(i)
+            if a is not None:  # its own actuator (kp gear^2 beside k0): a new set-point
+                gear = float(m.actuator_gear[a, 0])
+                kp = float(m.actuator_gainprm[a, 0]) * gear * gear
+                need = pull - own
+                ctrl[a] = gear * (length - max(need, 0.0) / kp)
+            else:
+                name = _unique(f"tiso_{_clean(tname)}", taken)
+                taken.add(name)
+                cap = r.cables[i].max_tension
+                pull_cap = _fmt_num(-(cap if cap is not None else PULL_LIMIT))
+                if np.isfinite(kappa) and kappa > 0 and k0 == 0:
+                    added.append(
+                        f'    <position name="{name}" tendon="{tname}" kp="{_fmt_num(kappa)}"'
+                        f' forcerange="{pull_cap} 0"/>'
+                    )
+                    need = pull
+                    extra.append(length - need / kappa)
+                elif k0 > 0:  # beside the tendon's own spring, as stiff
+                    added.append(
+                        f'    <position name="{name}" tendon="{tname}" kp="{_fmt_num(k0)}"'
+                        f' forcerange="{pull_cap} 0"/>'
+                    )
+                    need = pull - own
+                    extra.append(length - max(need, 0.0) / k0)
+                else:  # no stiffness: a motor that pulls the tension
+                    added.append(
+                        f'    <motor name="{name}" tendon="{tname}"'
+                        f' ctrlrange="{pull_cap} 0"/>'
+                    )
+                    need = pull
+                    extra.append(-need)
+            if need < -1e-9 * max(own, 1e-300):
+                problems.append(
+                    f"tendon {tname!r}: its own spring pulls {own:.4g} N at this pose, more"
+                    f" than the {pull:.4g} N tiso solved for; a pull-only actuator cannot"
+                    " take that back (lower its stiffness or lengthen its springlength)"
+                )
+        path = include if include is not None else str(Path(self.source).resolve())
+        model_name = mujoco.mj_id2name(m, O.mjOBJ_MODEL, 0) or "model"
+        lines = [
+            f'<mujoco model="{model_name} (driven by tiso)">',
+            f'  <include file="{path}"/>',
+        ]
+        if added:
+            lines += ["  <actuator>", *added, "  </actuator>"]
+        values = " ".join(_fmt_num(v) for v in [*ctrl, *extra])
+        qpos = " ".join(_fmt_num(float(v)) for v in self.qpos)
+        keys = {mujoco.mj_id2name(m, O.mjOBJ_KEY, k) for k in range(m.nkey)}
+        lines += [
+            "  <keyframe>",
+            f'    <key name="{_unique("tiso", keys)}" qpos="{qpos}" ctrl="{values}"/>',
+            "  </keyframe>",
+            "</mujoco>",
+            "",
+        ]
+        return "\n".join(lines), problems
 
     def poses_from_qpos(self, qpos: ArrayLike, *, name: str = "qpos") -> FloatArray:
         """tiso poses of MuJoCo joint positions.
@@ -253,7 +421,10 @@ def read_mjcf(
     :meth:`MjcfImport.poses_from_qpos`)."""
     mujoco = import_mujoco()
     model, where = load_mjcf_model(source)
-    return _Reader(mujoco, model, where, key, bool(skip_unsupported)).read()
+    reader = _Reader(mujoco, model, where, key, bool(skip_unsupported))
+    if not isinstance(source, mujoco.MjModel):
+        reader.source = str(source)
+    return reader.read()
 
 
 # ----------------------------------------------------------------- the reader
@@ -291,6 +462,8 @@ class _Reader:
         self.notes: list[str] = []
         self.pin_elements: list[str] = []
         self.world_tendons: list[str] = []
+        self.drives: dict[int, int] = {}
+        self.source: Any = None
         self.data = mujoco.MjData(model)
         if key is None:
             mujoco.mj_resetData(model, self.data)
@@ -435,6 +608,10 @@ class _Reader:
             tendon_ids=np.array(tendon_ids, dtype=int),
             length_ranges=np.array(ranges, dtype=float).reshape(-1, 2),
             skipped=tuple(self.unsupported + self.notes),
+            source=self.source,
+            qpos=np.array(self.data.qpos, dtype=float),
+            ctrl=np.array(self.data.ctrl, dtype=float),
+            drives=dict(self.drives),
         )
 
     def _scale(self) -> float:
@@ -684,6 +861,7 @@ class _Reader:
                     " together"
                 )
             else:
+                self.drives[i] = a
                 ctrl = float(self.data.ctrl[a])
                 if m.actuator_ctrllimited[a]:
                     ctrl = min(
@@ -853,6 +1031,11 @@ class _Reader:
                 a, b = names
                 if a and b and a != b and (a, b) not in g.bars and (b, a) not in g.bars:
                     g.bars.append((a, b))
+
+
+def _fmt_num(v: float) -> str:
+    """A number exactly (repr: 17 significant digits where needed)."""
+    return repr(float(v))
 
 
 def _unique(base: str, taken: Any) -> str:
