@@ -462,7 +462,10 @@ def test_a_qpos_log_is_checked_before_it_is_used(tmp_path):
     q = np.array(mj.model.qpos0)
     zero = q.copy()
     zero[3:7] = 0.0  # bar0's quaternion
-    with pytest.raises(tiso.ModelError, match="row 0: joint .* has norm 0, not 1"):
+    with pytest.raises(
+        tiso.ModelError,
+        match="row 0: the joint of body .bar0.. quaternion .* has norm 0, not 1",
+    ):
         mj.poses_from_qpos(zero)
     path = tmp_path / "log.csv"
     path.write_text(

@@ -159,3 +159,108 @@ def test_a_model_driven_by_its_own_actuators_gets_new_set_points(tmp_path, capsy
     assert "<actuator>" not in text  # its own 16 position actuators drive it
     left, weight = _balance(again)
     assert left <= 1e-8 * weight
+
+
+HUNG = """<mujoco model="hung">
+  <worldbody>
+    <site name="h1" pos="-0.2 0 0.5"/><site name="h2" pos="0.2 0 0.5"/><site name="h3" pos="0 0.3 0.5"/>
+    <body name="bar"><freejoint/>
+      <geom type="capsule" size="0.01" fromto="-0.2 0 0 0.2 0 0" mass="0.1"/>
+      <site name="a" pos="-0.2 0 0"/><site name="b" pos="0.2 0 0"/>
+    </body>
+  </worldbody>
+  <tendon>
+    <spatial name="c1" stiffness="200" springlength="0 {u1}"><site site="h1"/><site site="a"/></spatial>
+    <spatial name="c2"><site site="h2"/><site site="b"/></spatial>
+    <spatial name="c3"><site site="h3"/><site site="a"/></spatial>
+  </tendon>
+  {actuators}
+</mujoco>"""
+
+
+def _write(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_motors_and_cables_without_stiffness_are_driven_by_their_tension(
+    tmp_path, capsys
+):
+    # c2: no stiffness, no actuator (tiso adds a motor); c3: the model's own motor
+    model = _write(
+        tmp_path,
+        "hung.xml",
+        HUNG.format(
+            u1="0.499",
+            actuators='<actuator><motor name="m3" tendon="c3" gear="2"/></actuator>',
+        ),
+    )
+    out = tmp_path / "hung-driven.xml"
+    assert main(["export-mujoco", str(model), "--actuated", "-o", str(out)]) == 0
+    text = out.read_text()
+    assert '<motor name="tiso_c2" tendon="c2"' in text and "tiso_c3" not in text
+    left, weight = _balance(out)
+    assert left <= 1e-9 * weight
+
+
+def test_a_drive_that_cannot_hold_the_pose_says_why(tmp_path, capsys):
+    model = _write(tmp_path, "hung.xml", HUNG.format(u1="0.499", actuators=""))
+    assert main(["export-mujoco", str(model), "--actuated", "-o", str(model)]) == 1
+    assert "is the model itself" in capsys.readouterr().err
+    ranged = _write(
+        tmp_path,
+        "ranged.xml",
+        HUNG.format(
+            u1="0.499",
+            actuators='<actuator><position name="p2" tendon="c2" kp="300" ctrlrange="0.2 0.45"/>'
+            '<position name="p3" tendon="c3" kp="300"/></actuator>',
+        ),
+    )
+    assert (
+        main(
+            ["export-mujoco", str(ranged), "--actuated", "-o", str(tmp_path / "r.xml")]
+        )
+        == 3
+    )
+    assert "outside its ctrlrange [0.2, 0.45]" in capsys.readouterr().out
+    tight = _write(
+        tmp_path, "tight.xml", HUNG.format(u1="0.4", actuators="")
+    )  # c1 pulls 20 N
+    code = main(
+        ["export-mujoco", str(tight), "--actuated", "-o", str(tmp_path / "t.xml")]
+    )
+    assert code == 1 and not (tmp_path / "t.xml").exists()
+    assert "own springs (c1) pull more than any equilibrium" in capsys.readouterr().err
+
+
+def test_a_driven_file_that_does_not_load_where_it_is_is_not_left(tmp_path, capsys):
+    # the model's mesh is found from its own folder, not from another one
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "tet.obj").write_text(
+        "v 0 0 0\nv 0.02 0 0\nv 0 0.02 0\nv 0 0 0.02\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
+    )
+    text = (
+        HUNG.format(u1="0.499", actuators="")
+        .replace(
+            "<worldbody>",
+            '<compiler meshdir="meshes"/><asset><mesh name="tet" file="tet.obj"/></asset>\n'
+            "  <worldbody>",
+        )
+        .replace(
+            '<site name="a" pos="-0.2 0 0"/>',
+            '<geom type="mesh" mesh="tet" pos="-0.2 0 0" mass="0"/>'
+            '<site name="a" pos="-0.2 0 0"/>',
+        )
+    )
+    model = _write(tmp_path, "meshed.xml", text)
+    elsewhere = tmp_path / "out"
+    elsewhere.mkdir()
+    out = elsewhere / "meshed-driven.xml"
+    assert main(["export-mujoco", str(model), "--actuated", "-o", str(out)]) == 1
+    assert "write it next to the model" in capsys.readouterr().err
+    assert not out.exists()
+    beside = tmp_path / "meshed-driven.xml"
+    assert main(["export-mujoco", str(model), "--actuated", "-o", str(beside)]) == 0
+    left, weight = _balance(beside)
+    assert left <= 1e-9 * weight

@@ -113,6 +113,7 @@ class AuditReport:
     statics_message: str
     held_mujoco: bool | None
     mujoco_message: str
+    objective: str = "energy"
 
     @property
     def failed(self) -> list[int]:
@@ -179,7 +180,8 @@ class AuditReport:
             f" {r.num_cables} cables; {self.self_stress_states} self-stress state"
             f"{'' if self.self_stress_states == 1 else 's'}, {self.mechanisms} mechanism"
             f"{'' if self.mechanisms == 1 else 's'}",
-            f"  tensions: {T - len(self.failed)}/{T} poses solved (certified least energy)",
+            f"  tensions: {T - len(self.failed)}/{T} poses solved (certified least"
+            f" {'energy' if self.objective == 'energy' else self.objective})",
         ]
         for t in self.failed[:10]:
             lines.append(f"  pose {t}: {sol.status[t]}: {sol.messages[t]}")
@@ -594,4 +596,7 @@ def audit(
         statics_message=statics_msg,
         held_mujoco=held_mj,
         mujoco_message=mj_msg,
+        objective=str(opts.get("objective", "energy"))
+        if isinstance(opts.get("objective", "energy"), str)
+        else "weighted",
     )

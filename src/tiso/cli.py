@@ -104,7 +104,12 @@ def _load_target(
     if path.suffix.lower() in MJCF_SUFFIXES:
         from .mjcf_import import from_mjcf
 
-        return from_mjcf(path, key=key, skip_unsupported=skip)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            ex = from_mjcf(path, key=key, skip_unsupported=skip)
+        for w in caught:  # (what the reader left out or read with a caveat)
+            print(f"tiso: note: {w.message}", file=sys.stderr)
+        return ex
     if key is not None or skip:
         raise ModelError(
             f"--key and --skip-unsupported are for MuJoCo models (.xml), got {target!r}"
@@ -571,33 +576,80 @@ def _drive_mjcf(args: argparse.Namespace, out: Path) -> int:
     """export-mujoco MODEL.xml --actuated: the user's own model, included
     unchanged, with drives that hold its pose (MjcfImport.with_actuators)."""
     from ._atomic import write_atomic
-    from .mjcf import _check_mjcf_path
+    from .exceptions import InfeasibleError
+    from .mjcf import _check_mjcf_path, import_mujoco
     from .mjcf_import import read_mjcf
     from .solve import solve_inverse_statics
 
     _check_mjcf_path(out)
+    if out.resolve() == Path(args.file).resolve():
+        raise ModelError(
+            f"--out {args.out!r} is the model itself; the driven file includes the model,"
+            " so it needs a name of its own"
+        )
     if args.pose not in (None, 0):
         raise ModelError("--pose: an MJCF model has one pose (pick it with --key)")
-    mj = read_mjcf(args.file, key=args.key, skip_unsupported=args.skip_unsupported)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        mj = read_mjcf(args.file, key=args.key, skip_unsupported=args.skip_unsupported)
+    for w in caught:
+        print(f"  note: {w.message}")
     ex = mj.example
-    # the drives only add to the tendons' own springs: every tension at least theirs
+    # a drive only adds to a tendon's own spring: every tension at least its pull
+    own = mj.own_pulls()
     lengths = ex.robot.cable_lengths(ex.poses[0])
-    floor = mj.own_pulls() / lengths
-    sol = solve_inverse_statics(
-        ex.robot,
-        ex.poses[0],
-        **{**ex.options, "solver": args.solver, "min_force_density": floor},
-    )
+    try:
+        sol = solve_inverse_statics(
+            ex.robot,
+            ex.poses[0],
+            **{**ex.options, "solver": args.solver, "min_force_density": own / lengths},
+        )
+    except InfeasibleError as err:
+        over = [ex.robot.cable_names[i] for i in np.flatnonzero(own > 0)]
+        if err.kind != "min_force_density" or not over:
+            raise  # (not the springs' doing)
+        raise InfeasibleError(
+            f"{args.file}: the tendons' own springs ({', '.join(over[:6])}"
+            f"{' ...' if len(over) > 6 else ''}) pull more than any equilibrium of this"
+            " pose allows, and a drive can only add pull: lower their stiffness or"
+            f" lengthen their springlength. (With every tension at least its spring's: {err})"
+        ) from None
     include = os.path.relpath(Path(args.file).resolve(), out.resolve().parent)
-    text, problems = mj.with_actuators(sol.rest_lengths, include=include)
+    text, key, problems = mj.with_actuators(sol.tensions, include=include)
     path = write_atomic(out, text)
+    mujoco = import_mujoco()
+    try:  # the file must load where it is (its include and asset paths)
+        model = mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as err:
+        path.unlink()
+        raise ModelError(
+            f"the driven file does not load from {str(out.parent)!r} ({err}); write it next"
+            " to the model: the model's include and asset paths are relative to it"
+        ) from None
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(
+        model, data, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, key)
+    )
+    mujoco.mj_forward(model, data)
+    if data.ncon:
+        pairs = sorted(
+            {
+                f"{mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, int(c.geom1)) or c.geom1}"
+                f"/{mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, int(c.geom2)) or c.geom2}"
+                for c in data.contact[: data.ncon]
+            }
+        )
+        print(
+            f"  note: {data.ncon} contacts at the keyframe ({', '.join(pairs[:4])}"
+            f"{' ...' if len(pairs) > 4 else ''}): the statics has none, and they push"
+        )
     for line in problems:
-        print(f"  note: {line}")
+        print(f"  not held: {line}")
     print(
         f"{ex.name}: {args.file} included unchanged, with a drive on every cable and the"
-        f" keyframe 'tiso' (its pose, and the set-points that hold it); wrote {path}"
+        f" keyframe {key!r} (its pose, and the set-points that hold it); wrote {path}"
     )
-    return 0
+    return EXIT_POSES_FAILED if problems else 0
 
 
 def _cmd_import_mujoco(args: argparse.Namespace) -> int:

@@ -146,27 +146,30 @@ class MjcfImport:
         return out
 
     def with_actuators(
-        self, rest_lengths: ArrayLike, *, include: str | None = None
-    ) -> tuple[str, list[str]]:
+        self, tensions: ArrayLike, *, include: str | None = None
+    ) -> tuple[str, str, list[str]]:
         """An MJCF file that includes the model's own and drives every cable
-        to hold the pose with `rest_lengths`.
+        to pull `tensions` at the model's pose.
 
-        The model's file is not rewritten (it is included, ``<include
-        file=...>``, so nothing in it changes, not a digit). A cable whose
-        tendon has a position actuator keeps it, at a new set-point. Every
-        other tendon gets an actuator ``tiso_<tendon>``: a pull-only
-        position actuator (kp = the cable's stiffness, force range ``-F
-        0``: F its `max_tension`, else :data:`tiso.mjcf.PULL_LIMIT`) beside
-        its own spring, or, for a cable without stiffness, a pull-only
-        motor. A keyframe ``tiso`` holds the model's pose as ``qpos`` and,
-        as ``ctrl``, the set-points at which each tendon's spring and
-        actuator together pull what `rest_lengths` make the cable pull.
+        The model's file is not rewritten: it is included (``<include
+        file=...>``), so nothing in it changes, not a digit. A cable whose
+        tendon has an actuator whose force a set-point fixes (a position
+        actuator, a motor, a ``general`` one without dynamics) keeps it, at
+        a new set-point. Every other tendon gets an actuator
+        ``tiso_<tendon>``: a pull-only position actuator (kp = the cable's
+        stiffness, or the tendon spring's; force range ``-F 0``, F its
+        `max_tension`, else :data:`tiso.mjcf.PULL_LIMIT`), or, for a cable
+        with no stiffness at all, a pull-only motor. A keyframe (``tiso``,
+        or ``tiso_1`` ... where the model has one) holds the model's pose as
+        ``qpos`` and, as ``ctrl``, the set-points at which each tendon's
+        spring and actuator together pull its tension.
 
         Parameters
         ----------
-        rest_lengths : array-like, shape (s,)
-            Rest lengths in m, e.g. ``solve_inverse_statics(...).rest_lengths``
-            (NaN for a cable without stiffness is read as its tension 0).
+        tensions : array-like, shape (s,)
+            Cable tensions in N, e.g. ``solve_inverse_statics(...).tensions``;
+            each at least what the tendon's own spring pulls there
+            (:meth:`own_pulls`: an actuator only adds to it).
         include : str, optional
             The path to write in ``<include file=...>``, relative to the new
             file's folder (MuJoCo resolves it, and the model's asset paths,
@@ -174,20 +177,20 @@ class MjcfImport:
 
         Returns
         -------
-        (str, list of str)
-            The MJCF text, and a line for each cable whose tendon's own
-            spring pulls more than it should there (a pull-only actuator
-            cannot undo that).
+        (str, str, list of str)
+            The MJCF text, the keyframe's name, and a line for each cable
+            that the drive cannot make pull its tension (its spring already
+            pulls more; a set-point outside the actuator's ``ctrlrange``).
         """
         mujoco = import_mujoco()
         r = self.robot
-        u = np.asarray(rest_lengths, dtype=float)
-        if u.shape != (r.num_cables,) or not np.all(
-            np.isnan(u) | (np.isfinite(u) & (u > 0))
-        ):
+        try:
+            F = np.asarray(tensions, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ModelError(f"`tensions` must be numbers: {err}") from None
+        if F.shape != (r.num_cables,) or not (np.isfinite(F) & (F >= 0)).all():
             raise ModelError(
-                f"`rest_lengths` must be {r.num_cables} numbers > 0 (NaN where a cable has"
-                f" no stiffness), got shape {u.shape}"
+                f"`tensions` must be {r.num_cables} finite numbers >= 0, got shape {F.shape}"
             )
         if not isinstance(self.source, str) or self.source.lstrip().startswith("<"):
             raise ModelError(
@@ -199,69 +202,67 @@ class MjcfImport:
         data.qpos[:] = self.qpos
         mujoco.mj_fwdPosition(m, data)  # (kinematics and tendon lengths)
         O = mujoco.mjtObj
-        names = [mujoco.mj_id2name(m, O.mjOBJ_TENDON, int(t)) for t in self.tendon_ids]
+        own = self.own_pulls()
         taken = {mujoco.mj_id2name(m, O.mjOBJ_ACTUATOR, a) for a in range(m.nu)}
         ctrl = [float(v) for v in self.ctrl]
         added: list[str] = []
         extra: list[float] = []
         problems: list[str] = []
-        for i, tname in enumerate(names):
+        for i, cable in enumerate(r.cables):
             t = int(self.tendon_ids[i])
+            tname = mujoco.mj_id2name(m, O.mjOBJ_TENDON, t)
             if tname is None:
-                raise ModelError(
-                    f"the tendon of cable {r.cable_names[i]!r} needs a name"
-                )
+                raise ModelError(f"the tendon of cable {cable.name!r} needs a name")
             length = float(data.ten_length[t])
-            k0 = float(m.tendon_stiffness[t])
-            own = (
-                k0 * max(length - float(m.tendon_lengthspring[t, 1]), 0.0)
-                if k0 > 0
-                else 0.0
-            )
-            kappa = float(r.stiffness[i])
-            pull = kappa * max(length - u[i], 0.0) if np.isfinite(u[i]) else 0.0
-            a = self.drives.get(i)
-            if a is not None:  # its own actuator (kp gear^2 beside k0): a new set-point
-                gear = float(m.actuator_gear[a, 0])
-                kp = float(m.actuator_gainprm[a, 0]) * gear * gear
-                need = pull - own
-                ctrl[a] = gear * (length - max(need, 0.0) / kp)
-            else:
-                name = _unique(f"tiso_{_clean(tname)}", taken)
-                taken.add(name)
-                cap = r.cables[i].max_tension
-                pull_cap = _fmt_num(-(cap if cap is not None else PULL_LIMIT))
-                if np.isfinite(kappa) and kappa > 0 and k0 == 0:
-                    added.append(
-                        f'    <position name="{name}" tendon="{tname}" kp="{_fmt_num(kappa)}"'
-                        f' forcerange="{pull_cap} 0"/>'
-                    )
-                    need = pull
-                    extra.append(length - need / kappa)
-                elif k0 > 0:  # beside the tendon's own spring, as stiff
-                    added.append(
-                        f'    <position name="{name}" tendon="{tname}" kp="{_fmt_num(k0)}"'
-                        f' forcerange="{pull_cap} 0"/>'
-                    )
-                    need = pull - own
-                    extra.append(length - max(need, 0.0) / k0)
-                else:  # no stiffness: a motor that pulls the tension
-                    added.append(
-                        f'    <motor name="{name}" tendon="{tname}"'
-                        f' ctrlrange="{pull_cap} 0"/>'
-                    )
-                    need = pull
-                    extra.append(-need)
-            if need < -1e-9 * max(own, 1e-300):
+            need = float(F[i] - own[i])  # what the actuator must add
+            if need < -1e-9 * max(own[i], 1e-300):
                 problems.append(
-                    f"tendon {tname!r}: its own spring pulls {own:.4g} N at this pose, more"
-                    f" than the {pull:.4g} N tiso solved for; a pull-only actuator cannot"
-                    " take that back (lower its stiffness or lengthen its springlength)"
+                    f"tendon {tname!r}: its own spring pulls {own[i]:.4g} N at this pose, more"
+                    f" than the {F[i]:.4g} N asked for; a pull-only actuator cannot take that"
+                    " back (lower its stiffness or lengthen its springlength)"
                 )
+            need = max(need, 0.0)
+            a = self.drives.get(i)
+            if (
+                a is not None
+            ):  # its own actuator: pull = -gear (g ctrl + b0 + b1 gear l)
+                gear = float(m.actuator_gear[a, 0])
+                g = float(m.actuator_gainprm[a, 0])
+                b0, b1 = (float(v) for v in m.actuator_biasprm[a, :2])
+                if int(m.actuator_biastype[a]) == mujoco.mjtBias.mjBIAS_NONE:
+                    b0 = b1 = 0.0
+                value = (-need / gear - b0 - b1 * gear * length) / g
+                if m.actuator_ctrllimited[a]:
+                    lo, hi = (float(v) for v in m.actuator_ctrlrange[a])
+                    if not lo - 1e-12 <= value <= hi + 1e-12:
+                        aname = mujoco.mj_id2name(m, O.mjOBJ_ACTUATOR, a) or f"#{a}"
+                        problems.append(
+                            f"actuator {aname!r} on tendon {tname!r}: its set-point"
+                            f" {value:.6g} is outside its ctrlrange [{lo:g}, {hi:g}]"
+                        )
+                ctrl[a] = value
+                continue
+            name = _unique(f"tiso_{_clean(tname)}", taken)
+            taken.add(name)
+            cap = cable.max_tension
+            pull_cap = _fmt_num(-(cap if cap is not None else PULL_LIMIT))
+            k0 = float(m.tendon_stiffness[t])
+            kp = k0 if k0 > 0 else float(r.stiffness[i])
+            if np.isfinite(kp) and kp > 0:
+                added.append(
+                    f'    <position name="{name}" tendon="{tname}" kp="{_fmt_num(kp)}"'
+                    f' forcerange="{pull_cap} 0"/>'
+                )
+                extra.append(length - need / kp)
+            else:  # no stiffness at all: a motor that pulls the tension
+                added.append(
+                    f'    <motor name="{name}" tendon="{tname}" ctrlrange="{pull_cap} 0"/>'
+                )
+                extra.append(-need)
         path = include if include is not None else str(Path(self.source).resolve())
-        model_name = mujoco.mj_id2name(m, O.mjOBJ_MODEL, 0) or "model"
+        label = mujoco.mj_id2name(m, O.mjOBJ_MODEL, 0) or self.example.name or "model"
         lines = [
-            f'<mujoco model="{model_name} (driven by tiso)">',
+            f'<mujoco model="{label} (driven by tiso)">',
             f'  <include file="{path}"/>',
         ]
         if added:
@@ -269,14 +270,15 @@ class MjcfImport:
         values = " ".join(_fmt_num(v) for v in [*ctrl, *extra])
         qpos = " ".join(_fmt_num(float(v)) for v in self.qpos)
         keys = {mujoco.mj_id2name(m, O.mjOBJ_KEY, k) for k in range(m.nkey)}
+        key = _unique("tiso", keys)
         lines += [
             "  <keyframe>",
-            f'    <key name="{_unique("tiso", keys)}" qpos="{qpos}" ctrl="{values}"/>',
+            f'    <key name="{key}" qpos="{qpos}" ctrl="{values}"/>',
             "  </keyframe>",
             "</mujoco>",
             "",
         ]
-        return "\n".join(lines), problems
+        return "\n".join(lines), key, problems
 
     def poses_from_qpos(self, qpos: ArrayLike, *, name: str = "qpos") -> FloatArray:
         """tiso poses of MuJoCo joint positions.
@@ -319,9 +321,13 @@ class MjcfImport:
             norms = np.linalg.norm(arr[:, adr : adr + 4], axis=1)
             off = np.flatnonzero(np.abs(norms - 1.0) > 1e-3)
             if off.size:
-                jname = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"#{j}"
+                jname = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)
+                body = mujoco.mj_id2name(
+                    m, mujoco.mjtObj.mjOBJ_BODY, int(m.jnt_bodyid[j])
+                )
+                what = f"joint {jname!r}" if jname else f"the joint of body {body!r}"
                 raise ModelError(
-                    f"`{name}` row {int(off[0])}: joint {jname!r}'s quaternion"
+                    f"`{name}` row {int(off[0])}: {what}'s quaternion"
                     f" (columns {adr}..{adr + 3}) has norm {norms[off[0]]:.6g}, not 1"
                 )
         data = mujoco.MjData(m)
@@ -853,15 +859,16 @@ class _Reader:
                 and float(m.actuator_biasprm[a, 0]) == 0
                 and gear != 0
             )
+            if _affine(mj, m, a):  # (a set-point gives a force: it can drive)
+                self.drives[i] = a
             if not position:
+                spring = " and the tendon's spring" if c.stiffness is not None else ""
                 self.notes.append(
                     f"actuator {aname!r} on tendon {c.name!r} is not a position actuator"
                     " (kp, set-point): tiso reads the cable's tension as the unknown it"
-                    " solves for, which this actuator and the tendon's spring must give"
-                    " together"
+                    f" solves for, which this actuator{spring} must give together"
                 )
             else:
-                self.drives[i] = a
                 ctrl = float(self.data.ctrl[a])
                 if m.actuator_ctrllimited[a]:
                     ctrl = min(
@@ -938,20 +945,35 @@ class _Reader:
             centre = np.asarray(self.data.geom_xpos[g2], dtype=float)
             height = float((centre - self.data.geom_xpos[g1]) @ normal)
             reach = float(m.geom_size[g2, 0]) + float(m.pair_margin[p]) + self.tol
-            if (
-                int(m.geom_type[g1]) != plane
-                or by_body[int(m.geom_bodyid[g1])].root != 0
-                or int(m.pair_dim[p]) != 1
-                or grp.root == 0
-                or int(m.geom_type[g2]) != mj.mjtGeom.mjGEOM_SPHERE
-                or abs(float(normal @ up) - 1.0) > 1e-9
-                or not 0.0 <= height <= reach
-            ):
+            why = [
+                text
+                for bad, text in (
+                    (int(m.geom_type[g1]) != plane, "neither geom is a plane"),
+                    (by_body[int(m.geom_bodyid[g1])].root != 0, "its plane moves"),
+                    (int(m.pair_dim[p]) != 1, f"condim {int(m.pair_dim[p])}, not 1"),
+                    (grp.root == 0, "both geoms are fixed"),
+                    (
+                        int(m.geom_type[g2]) != mj.mjtGeom.mjGEOM_SPHERE,
+                        "the foot is no sphere",
+                    ),
+                    (
+                        abs(float(normal @ up) - 1.0) > 1e-9,
+                        "the plane's normal is not against gravity",
+                    ),
+                    (
+                        not 0.0 <= height <= reach,
+                        f"the sphere's centre is {height:.4g} m from the plane, not within"
+                        f" its radius and the margin ({reach:.4g} m)",
+                    ),
+                )
+                if bad
+            ]
+            if why:
                 self.refuse(
                     f"contact pair {pname!r}: tiso reads a frictionless pair (condim 1)"
                     " between a world plane, its normal against gravity, and a sphere"
-                    " of a body resting on it (within its radius and the margin) as a"
-                    " pinned point at the sphere's centre; not this one"
+                    " of a body resting on it as a pinned point at the sphere's centre;"
+                    f" here {'; '.join(why)}"
                 )
                 continue
             self.pin_elements.append(f"contact pair {pname!r}")
@@ -1031,6 +1053,20 @@ class _Reader:
                 a, b = names
                 if a and b and a != b and (a, b) not in g.bars and (b, a) not in g.bars:
                     g.bars.append((a, b))
+
+
+def _affine(mj: Any, m: Any, a: int) -> bool:
+    """Whether actuator `a`'s force is gain * ctrl + b0 + b1 * length (a
+    motor, a position actuator, a general one without dynamics): then a
+    set-point gives any pull."""
+    return (
+        int(m.actuator_dyntype[a]) == mj.mjtDyn.mjDYN_NONE
+        and int(m.actuator_gaintype[a]) == mj.mjtGain.mjGAIN_FIXED
+        and int(m.actuator_biastype[a])
+        in (mj.mjtBias.mjBIAS_NONE, mj.mjtBias.mjBIAS_AFFINE)
+        and float(m.actuator_gainprm[a, 0]) != 0.0
+        and float(m.actuator_gear[a, 0]) != 0.0
+    )
 
 
 def _fmt_num(v: float) -> str:

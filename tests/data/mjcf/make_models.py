@@ -3,7 +3,8 @@
 They are written the way MuJoCo users write tensegrities: every bar a free
 body with a capsule (``fromto``) and a site at each end, every cable a
 two-site spatial tendon with a stiffness and a dead band
-``springlength="0 u"``. Their own rest lengths u are 95 % of the cable
+``springlength="0 u"``; bars collide with the floor, not with each other
+(contype 2, conaffinity 1). Their own rest lengths u are 95 % of the cable
 lengths (a guess at a pretension, which :func:`tiso.audit` then judges).
 
     python tests/data/mjcf/make_models.py
@@ -48,7 +49,9 @@ def settle(name, build):
 
     PLACE.clear()
     build()
-    mj = tiso.mjcf_import.read_mjcf(HERE / f"{name}.xml")
+    from tiso.mjcf_import import read_mjcf
+
+    mj = read_mjcf(HERE / f"{name}.xml")
     ex = mj.example
     fw = tiso.solve_forward_statics(ex.robot, ex.rest_lengths, ex.poses[0])
     assert fw.converged if hasattr(fw, "converged") else True
@@ -75,7 +78,7 @@ def bar_body(name, a, b, *, radius=0.01, mass=None, density=None):
     extra = f' mass="{mass:g}"' if mass is not None else ""
     extra += f' density="{density:g}"' if density is not None else ""
     lines.append(
-        f'      <geom type="capsule" size="{radius:g}" fromto="{f(np.asarray(a) - c)} {f(np.asarray(b) - c)}"{extra}/>'
+        f'      <geom type="capsule" contype="2" conaffinity="1" size="{radius:g}" fromto="{f(np.asarray(a) - c)} {f(np.asarray(b) - c)}"{extra}/>'
     )
     lines.append(f'      <site name="{name}_a" pos="{f(np.asarray(a) - c)}"/>')
     lines.append(f'      <site name="{name}_b" pos="{f(np.asarray(b) - c)}"/>')
