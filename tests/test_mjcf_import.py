@@ -464,7 +464,7 @@ def test_a_qpos_log_is_checked_before_it_is_used(tmp_path):
     zero[3:7] = 0.0  # bar0's quaternion
     with pytest.raises(
         tiso.ModelError,
-        match="row 0: the joint of body .bar0.. quaternion .* has norm 0, not 1",
+        match="row 0: the quaternion of the joint of body 'bar0' .* has norm 0, not 1",
     ):
         mj.poses_from_qpos(zero)
     path = tmp_path / "log.csv"

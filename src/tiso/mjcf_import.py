@@ -327,7 +327,7 @@ class MjcfImport:
                 )
                 what = f"joint {jname!r}" if jname else f"the joint of body {body!r}"
                 raise ModelError(
-                    f"`{name}` row {int(off[0])}: {what}'s quaternion"
+                    f"`{name}` row {int(off[0])}: the quaternion of {what}"
                     f" (columns {adr}..{adr + 3}) has norm {norms[off[0]]:.6g}, not 1"
                 )
         data = mujoco.MjData(m)
