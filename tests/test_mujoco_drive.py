@@ -264,3 +264,13 @@ def test_a_driven_file_that_does_not_load_where_it_is_is_not_left(tmp_path, caps
     assert main(["export-mujoco", str(model), "--actuated", "-o", str(beside)]) == 0
     left, weight = _balance(beside)
     assert left <= 1e-9 * weight
+
+
+def test_simulate_mujoco_plays_a_trajectory_as_play_mujoco_does():
+    ex, poses, u = _solved("spine2d-bending", [0, 19])
+    played = tiso.simulate_mujoco(ex.robot, poses, u, trajectory=True)
+    same = play_mujoco(ex.robot, poses, u)
+    assert played.held() and played.message == same.message
+    np.testing.assert_array_equal(played.translation_error, same.translation_error)
+    with pytest.raises(tiso.ModelError, match="start_pose: for one pose"):
+        tiso.simulate_mujoco(ex.robot, poses, u, trajectory=True, start_pose=poses[0])

@@ -803,8 +803,14 @@ def simulate_mujoco(
     timestep: float | None = None,
     velocity_tol: float = 1e-5,
     actuated: bool = False,
-) -> MujocoResult:
+    trajectory: bool = False,
+) -> MujocoResult | MujocoPlayback:
     """Simulate the exported robot from `pose` with damping until it settles.
+
+    With ``trajectory=True``, `pose` is a trajectory (T, num_bodies, 3|6)
+    and `rest_lengths` its rest lengths (T, s): the motion is played open
+    loop on the actuated model, as :func:`play_mujoco` plays it (which
+    this then is), and a :class:`MujocoPlayback` comes back.
 
     Parameters
     ----------
@@ -826,10 +832,13 @@ def simulate_mujoco(
         Simulate the actuated model (``to_mjcf(..., actuated=True)``), in
         which a cable's pull is capped at its `max_tension` (a force
         range), instead of cables that pull without limit.
+    trajectory : bool, optional
+        Play a trajectory (see above); `target_pose`, `start_pose` and
+        `duration` are for one pose and are refused then.
 
     Returns
     -------
-    MujocoResult
+    MujocoResult, or MujocoPlayback with ``trajectory=True``
 
     Raises
     ------
@@ -839,6 +848,29 @@ def simulate_mujoco(
     ModelError
         For a malformed argument.
     """
+    if trajectory:
+        given = [
+            n
+            for n, v in (
+                ("target_pose", target_pose),
+                ("start_pose", start_pose),
+                ("duration", duration),
+            )
+            if v is not None
+        ]
+        if given:
+            raise ModelError(
+                f"{', '.join(given)}: for one pose, not with trajectory=True"
+            )
+        return play_mujoco(
+            robot,
+            pose,
+            rest_lengths,
+            stiffness=stiffness,
+            damping=damping,
+            timestep=timestep,
+            velocity_tol=velocity_tol,
+        )
     target = robot.check_poses(
         pose if target_pose is None else target_pose, "target_pose"
     )
