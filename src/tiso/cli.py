@@ -90,18 +90,24 @@ def _binding_summary(ex: Example, traj: TrajectorySolution) -> list[str]:
     return lines or ["  no bound is binding"]
 
 
+def _is_mjcf(path: str | Path) -> bool:
+    """Whether `path` names a MuJoCo model (tiso.mjcf is imported only here,
+    when a command first needs it)."""
+    from .mjcf import MJCF_SUFFIXES
+
+    return Path(path).suffix.lower() in MJCF_SUFFIXES
+
+
 def _load_target(
     target: str, *, folders: bool = False, args: argparse.Namespace | None = None
 ) -> Example:
     """A built-in example by name, or a robot file by path (`folders`: the
     command also takes a results folder, which the caller handles); an MJCF
     file with the command's --key and --skip-unsupported."""
-    from .mjcf import MJCF_SUFFIXES
-
     path = Path(target)
     key = getattr(args, "key", None)
     skip = bool(getattr(args, "skip_unsupported", False))
-    if path.suffix.lower() in MJCF_SUFFIXES:
+    if _is_mjcf(target):
         from .mjcf_import import from_mjcf
 
         with warnings.catch_warnings(record=True) as caught:
@@ -287,9 +293,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
         report = check_robot(ex, pose_index=args.pose)
-    from .mjcf import MJCF_SUFFIXES
-
-    if Path(args.file).suffix.lower() in MJCF_SUFFIXES:
+    if _is_mjcf(args.file):
         print(f"{args.file}: MuJoCo model, read as a tiso robot ({ex.summary})")
     elif Path(args.file).exists():
         print(f"{args.file}: valid robot file (format {FORMAT_VERSION})")
@@ -504,9 +508,7 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
         ) from None
     out = Path(args.out)
     controls = out.with_name(out.stem + ".controls.csv")
-    from .mjcf import MJCF_SUFFIXES
-
-    if args.actuated and Path(args.file).suffix.lower() in MJCF_SUFFIXES:
+    if args.actuated and _is_mjcf(args.file):
         return _drive_mjcf(args, out)
     # (the whole motion when actuated: its keyframes are the control sequence)
     one = None if args.actuated else args.pose

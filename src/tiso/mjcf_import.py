@@ -131,11 +131,18 @@ class MjcfImport:
         tension at least this: solve with ``min_force_density =
         own_pulls() / lengths`` (as ``tiso export-mujoco MODEL.xml
         --actuated`` does)."""
+        return self._own_pulls(self._at_pose())
+
+    def _at_pose(self) -> Any:
+        """MjData at the model's pose, its kinematics and tendon lengths done."""
         mujoco = import_mujoco()
-        m = self.model
-        data = mujoco.MjData(m)
+        data = mujoco.MjData(self.model)
         data.qpos[:] = self.qpos
-        mujoco.mj_fwdPosition(m, data)
+        mujoco.mj_fwdPosition(self.model, data)
+        return data
+
+    def _own_pulls(self, data: Any) -> FloatArray:
+        m = self.model
         out = np.zeros(self.tendon_ids.size)
         for i, t in enumerate(self.tendon_ids):
             k0 = float(m.tendon_stiffness[int(t)])
@@ -198,11 +205,9 @@ class MjcfImport:
                 " it), not MJCF text or a compiled model"
             )
         m = self.model
-        data = mujoco.MjData(m)
-        data.qpos[:] = self.qpos
-        mujoco.mj_fwdPosition(m, data)  # (kinematics and tendon lengths)
+        data = self._at_pose()
         O = mujoco.mjtObj
-        own = self.own_pulls()
+        own = self._own_pulls(data)
         taken = {mujoco.mj_id2name(m, O.mjOBJ_ACTUATOR, a) for a in range(m.nu)}
         ctrl = [float(v) for v in self.ctrl]
         added: list[str] = []
