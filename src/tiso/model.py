@@ -37,7 +37,7 @@ from ._typing import BoolArray, FloatArray, IntArray
 from .exceptions import LoadIgnoredWarning, ModelError, PoseError
 from .rotations import check_rotation_matrix, transform_from_pose, transforms_from_poses
 
-__all__ = ["Body", "Cable", "Robot", "NodeRef"]
+__all__ = ["Actuator", "Body", "Cable", "Robot", "NodeRef"]
 
 NodeRef = str | tuple[str, str]
 
@@ -242,6 +242,73 @@ class Body:
 
 
 @dataclass(frozen=True, eq=False)
+class Actuator:
+    """The motor that winds a cable onto a spool.
+
+    A motor angle theta (rad, at the motor, before the gear) winds in
+    r theta / gear of cable: the rest length shortens by that much from
+    its value at the calibration pose (where theta = 0 and the cable is
+    just taut, rest length = length).
+
+    Parameters
+    ----------
+    spool_radius : float
+        Drum radius r in m (> 0).
+    gear_ratio : float, optional
+        Motor turns per spool turn (>= 1 for a reduction; > 0), default 1.
+    counts_per_turn : int, optional
+        Encoder counts per motor turn (a positive integer); None: no encoder.
+    max_torque : float, optional
+        Motor torque limit in N m (> 0): a tension limit tau gear / r,
+        combined with the cable's own `max_tension`.
+    max_speed : float, optional
+        Motor speed limit in rad/s (> 0), checked on timed trajectories.
+    """
+
+    spool_radius: float
+    gear_ratio: float = 1.0
+    counts_per_turn: int | None = None
+    max_torque: float | None = None
+    max_speed: float | None = None
+
+    def __post_init__(self) -> None:
+        for key in ("spool_radius", "gear_ratio"):
+            v = _check_optional_positive(
+                getattr(self, key), f"actuator: {key}", allow_zero=False
+            )
+            if v is None:
+                raise ModelError(f"actuator: {key} must be a number > 0, got None")
+            object.__setattr__(self, key, v)
+        for key in ("max_torque", "max_speed"):
+            object.__setattr__(
+                self,
+                key,
+                _check_optional_positive(
+                    getattr(self, key), f"actuator: {key}", allow_zero=False
+                ),
+            )
+        counts = self.counts_per_turn
+        if counts is not None:
+            whole = isinstance(counts, int | np.integer) and not isinstance(
+                counts, bool
+            )
+            if not whole or counts <= 0:
+                raise ModelError(
+                    "actuator: counts_per_turn must be a positive integer, got"
+                    f" {counts!r}"
+                )
+            object.__setattr__(self, "counts_per_turn", int(counts))
+
+    @property
+    def tension_limit(self) -> float:
+        """The largest tension the motor can hold, tau gear / r in N (inf
+        without a torque limit)."""
+        if self.max_torque is None:
+            return math.inf
+        return self.max_torque * self.gear_ratio / self.spool_radius
+
+
+@dataclass(frozen=True, eq=False)
 class Cable:
     """An elastic cable between nodes of two different bodies.
 
@@ -261,7 +328,14 @@ class Cable:
         This cable's own minimum rest length u_min in m (>= 0); needs
         `stiffness`.
     max_tension : float, optional
-        Actuator limit on the tension in N (> 0).
+        Limit on the tension in N (> 0).
+    passive : bool, optional
+        The cable has one rest length for a whole motion (a turnbuckle set
+        once; needs `stiffness`): a trajectory is then solved as one
+        problem (:func:`tiso.solve_trajectory`). Default False: actuated.
+    actuator : Actuator, optional
+        The motor of an actuated cable: motor commands
+        (:func:`tiso.motor_commands`) and a tension limit from its torque.
     """
 
     name: str
@@ -271,6 +345,8 @@ class Cable:
     min_force_density: float | None = None
     min_rest_length: float | None = None
     max_tension: float | None = None
+    passive: bool = False
+    actuator: Actuator | None = None
 
     def __post_init__(self) -> None:
         name = _check_name(self.name, "cable name")
@@ -316,6 +392,22 @@ class Cable:
         )
         if self.min_rest_length is not None and self.stiffness is None:
             raise ModelError(f"{what}: min_rest_length needs a stiffness")
+        if not isinstance(self.passive, bool | np.bool_):
+            raise ModelError(
+                f"{what}: passive must be true or false, got {self.passive!r}"
+            )
+        object.__setattr__(self, "passive", bool(self.passive))
+        if self.passive and self.stiffness is None:
+            raise ModelError(
+                f"{what}: a passive cable needs a stiffness (its force density"
+                " follows from its one rest length and its length at each pose)"
+            )
+        if self.actuator is not None and not isinstance(self.actuator, Actuator):
+            raise ModelError(
+                f"{what}: actuator must be a tiso.Actuator, got {self.actuator!r}"
+            )
+        if self.passive and self.actuator is not None:
+            raise ModelError(f"{what}: a passive cable has no actuator")
 
 
 @dataclass(frozen=True, eq=False)
@@ -569,6 +661,12 @@ class Robot:
             arr.setflags(write=False)
 
     # ------------------------------------------------------------------ sizes
+    @property
+    def passive(self) -> BoolArray:
+        """Which cables are passive (one rest length for a motion), shape (s,)."""
+        out: BoolArray = np.array([cb.passive for cb in self.cables], dtype=bool)
+        return out
+
     @property
     def num_nodes(self) -> int:
         """n, the number of nodes."""

@@ -11,6 +11,7 @@ checks once.
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -309,6 +310,13 @@ def cable_limits(
     c = np.where(np.isnan(own[:, 0]), c, own[:, 0])
     u = np.where(np.isnan(own[:, 1]), u, own[:, 1])
     f = np.where(np.isnan(own[:, 2]), f, own[:, 2])
+    motor = np.array(  # a motor's torque limit, tau gear / r, binds as well
+        [
+            math.inf if cb.actuator is None else cb.actuator.tension_limit
+            for cb in robot.cables
+        ]
+    ).reshape(s)
+    f = np.minimum(f, motor)
     check_limits(c, u, f, np.asarray(robot.stiffness, dtype=float), names)
     return c, u, f
 

@@ -124,6 +124,11 @@ class TrajectorySolution:
         Seconds spent before the first pose: checking the inputs, the
         plan, and on the compiled route loading (or, once per install,
         compiling) the kernel.
+    times : ndarray, shape (T,), or None
+        The time of each pose in s, increasing (a timed trajectory), or None.
+    passive : tuple of str
+        The passive cables (one rest length for the whole motion, solved
+        with the actuated cables' inputs as one problem); empty if none.
     """
 
     cable_names: tuple[str, ...]
@@ -139,6 +144,8 @@ class TrajectorySolution:
     solutions: Sequence[StaticsSolution | None]
     solve_time: float
     setup_time: float = 0.0
+    times: FloatArray | None = None
+    passive: tuple[str, ...] = ()
 
     @property
     def num_poses(self) -> int:

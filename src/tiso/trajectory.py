@@ -41,7 +41,8 @@ from .exceptions import (
     SolverError,
     TrajectoryError,
 )
-from .model import Robot, as_floats
+from .model import Robot, _suggest, as_floats
+from .passive import solve_motion
 from .plan import ACTIVE_LABELS, Plan, plan_for
 from .problem import (
     SPARSE_MIN_CABLES,
@@ -369,6 +370,8 @@ def solve_trajectory(
     batch: bool | None = None,
     workers: int | None = 1,
     compiled: bool | None = None,
+    passive: Sequence[str] | None = None,
+    times: ArrayLike | None = None,
 ) -> TrajectorySolution:
     """Solve inverse statics at every pose of a trajectory.
 
@@ -404,6 +407,19 @@ def solve_trajectory(
         Solve on the compiled route (the pose kernel compiled by numba,
         about 15 us a pose; compiled once per install): True, False, or
         None (default) for long jobs (:func:`tiso.engine.use_compiled`).
+    passive : sequence of str, optional
+        The cables that hold one rest length for the whole motion (None,
+        the default: those the robot marks ``passive``; ``[]``: none). With
+        any, the motion is solved as one problem (:mod:`tiso.passive`): the
+        actuated cables' inputs at every pose and the passive cables' rest
+        lengths together, least total objective, certified pose by pose and
+        for the coupling; an infeasible motion gives every pose status
+        "infeasible" and one message that names the cables and poses.
+        `solver`, `warm_start`, `batch`, `workers` and `compiled` do not
+        apply to it.
+    times : array-like, shape (T,), optional
+        The time of each pose in s, strictly increasing (a timed motion:
+        see :func:`tiso.motor_commands`).
 
     Returns
     -------
@@ -434,6 +450,11 @@ def solve_trajectory(
         max_tension=max_tension,
         moment_reference=moment_reference,
     )
+    held = _check_passive(robot, passive)
+    timed = check_times(times, T)
+    if held.size:
+        X = _coordinates(robot, poses, items)
+        return _solve_held(plan, X, ext, held, tol, time_limit, t0, strict, timed)
     go_compiled = use_compiled(compiled, T, s)
     X = _coordinates(robot, poses, items)
     if go_compiled and plan.diagonal and solver in ("auto", "active-set"):
@@ -466,7 +487,98 @@ def solve_trajectory(
             ReactionsNotUniqueWarning,
             stacklevel=2,
         )
-    return _assemble(plan, X, ext, outcome, tol, time_limit, t0, t1, strict)
+    return _assemble(plan, X, ext, outcome, tol, time_limit, t0, t1, strict, timed)
+
+
+def _check_passive(robot: Robot, passive: Any) -> np.ndarray:
+    """The passive cables' indices: the robot's own (None) or those named."""
+    if passive is None:
+        return np.flatnonzero(robot.passive)
+    if isinstance(passive, str) or not isinstance(passive, Sequence | np.ndarray):
+        raise ModelError(f"`passive` must be a list of cable names, got {passive!r}")
+    index = {name: i for i, name in enumerate(robot.cable_names)}
+    out = []
+    for name in passive:
+        if name not in index:
+            hint = _suggest(str(name), index)
+            raise ModelError(f"`passive` names no cable {name!r}{hint}")
+        out.append(index[name])
+    if len(set(out)) != len(out):
+        raise ModelError("`passive` names a cable twice")
+    return np.array(sorted(out), dtype=np.int64)
+
+
+def check_times(times: Any, T: int) -> FloatArray | None:
+    """The poses' times in s, checked: shape (T,), finite, increasing."""
+    if times is None:
+        return None
+    t = as_floats(times, "`times`")
+    if t.shape != (T,):
+        raise ModelError(
+            f"`times` must have one time per pose, shape ({T},), got {t.shape}"
+        )
+    if not np.all(np.isfinite(t)):
+        raise ModelError("`times` must be finite numbers of seconds")
+    step = np.diff(t)
+    if np.any(step <= 0):
+        i = int(np.flatnonzero(step <= 0)[0])
+        raise ModelError(
+            f"`times` must increase: times[{i}] = {t[i]:g} s, then times[{i + 1}] ="
+            f" {t[i + 1]:g} s"
+        )
+    return t
+
+
+def _solve_held(
+    plan: Plan,
+    X: FloatArray,
+    ext: FloatArray | None,
+    held: np.ndarray,
+    tol: float,
+    time_limit: float,
+    t0: float,
+    strict: bool,
+    times: FloatArray | None,
+) -> TrajectorySolution:
+    """A motion with passive cables, as one problem (:mod:`tiso.passive`)."""
+    t1 = time.perf_counter()
+    T = X.shape[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
+        answer = solve_motion(plan, X, ext, held, tol=tol, time_limit=time_limit)
+    outcome = _Outcome(
+        rows=answer.rows,
+        status=[answer.status if answer.status != "invalid" else "infeasible"] * T,
+        messages=[answer.message] * T,
+        errors={},
+        solutions=[None] * T,
+        solver=[answer.solver] * T,
+    )
+    if answer.status == "optimal":
+        outcome.messages = ["optimal solution found and verified"] * T
+    if answer.status == "invalid":  # the poses that fail on their own say why
+        own, _ = _solve_range(
+            plan, X[answer.poses], None if ext is None or ext.ndim == 2 else ext[answer.poses],
+            "auto", tol, time_limit, False, True, False, None,
+        )  # fmt: skip
+        note = (
+            f"not solved: the motion is one problem with passive cables, and"
+            f" {answer.message}"
+        )
+        outcome.messages = [note] * T
+        for j, t in enumerate(answer.poses):
+            outcome.status[t] = own.status[j]
+            outcome.messages[t] = own.messages[j]
+            if j in own.errors:
+                own.errors[j].pose_index = t
+                outcome.errors[t] = own.errors[j]
+    names = tuple(plan.robot.cable_names[i] for i in held)
+    out = _assemble(
+        plan, X, ext, outcome, tol, time_limit, t0, t1, strict, times, names
+    )
+    if answer.status == "optimal":  # (exactly the one rest length, not l - F/k)
+        out.rest_lengths[:, held] = answer.rest_lengths[None, :]
+    return out
 
 
 def _solve_parallel(
@@ -539,6 +651,8 @@ def _assemble(
     t0: float,
     t1: float,
     strict: bool,
+    times: FloatArray | None = None,
+    passive: tuple[str, ...] = (),
 ) -> TrajectorySolution:
     robot = plan.robot
     T, s, m = X.shape[0], plan.num_cables, plan.num_rows
@@ -619,6 +733,8 @@ def _assemble(
         solutions=_Lazy(list(outcome.solutions), solution),
         solve_time=time.perf_counter() - t1,
         setup_time=t1 - t0,
+        times=times,
+        passive=passive,
     )
     if strict and out.failed:
         lines = "; ".join(f"pose {t}: {out.messages[t]}" for t in out.failed[:5])

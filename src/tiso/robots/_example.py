@@ -38,6 +38,8 @@ class Example:
     rest_lengths : ndarray, shape (s,), or None
         The cables' rest lengths in m as the source sets them (an imported
         MuJoCo model's ``springlength``; NaN where it sets none), or None.
+    times : ndarray, shape (T,), or None
+        The time of each pose in s (a timed motion), or None.
     """
 
     name: str
@@ -48,6 +50,7 @@ class Example:
     source: str = ""
     calibration_pose: FloatArray | None = None
     rest_lengths: FloatArray | None = None
+    times: FloatArray | None = None
 
     @property
     def num_poses(self) -> int:

@@ -58,18 +58,28 @@ class Pattern:
         pattern = sp.csc_array((np.ones(A.nnz), A.indices, A.indptr), shape=A.shape)
         graph = sp.csr_array(pattern @ pattern.T)
         perm = reverse_cuthill_mckee(graph, symmetric_mode=True).astype(np.int64)
-        inverse = np.empty_like(perm)
-        inverse[perm] = np.arange(perm.size)
-        self.perm = perm
-        # each column's entries in the new row order: A.data[order]
-        ptr, rows = A.indptr, inverse[A.indices]
+        ptr = A.indptr
         col = np.repeat(np.arange(self.s), np.diff(ptr))
-        self.order = np.lexsort((rows, col))
-        ind = rows[self.order]
-        counts = np.diff(ptr)
-        full = np.flatnonzero(counts > 0)
-        span = ind[ptr[full + 1] - 1] - ind[ptr[full]] if full.size else ind[:0]
-        self.bandwidth = int(span.max(initial=0))
+        full = np.flatnonzero(np.diff(ptr) > 0)
+
+        def band(perm: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+            inverse = np.empty_like(perm)
+            inverse[perm] = np.arange(perm.size)
+            rows = inverse[A.indices]
+            order = np.lexsort((rows, col))  # each column's entries in row order
+            ind = rows[order]
+            span = ind[ptr[full + 1] - 1] - ind[ptr[full]] if full.size else ind[:0]
+            return int(span.max(initial=0)), order, ind
+
+        width, order, ind = band(perm)
+        given = np.arange(self.k, dtype=np.int64)
+        width_given, order_given, ind_given = band(given)
+        if width_given < width:  # (the caller's order is the narrower band:
+            # a motion's poses one after another with their coupling rows)
+            perm, width, order, ind = given, width_given, order_given, ind_given
+        self.perm = perm
+        self.order = order
+        self.bandwidth = width
         self.banded = self.bandwidth <= BAND_LIMIT
         if self.banded:  # every pair (i, j) of a column's rows, i <= j
             u = self.bandwidth

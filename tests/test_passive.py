@@ -1,0 +1,220 @@
+"""Passive cables: one rest length for a whole motion, solved as one QP.
+
+The answers are compared with an independent formulation (cvxpy over the
+poses' own StaticsProblems, with one rest-length variable per passive
+cable) and checked in forward statics; the certificate is shown to refuse
+a wrong answer.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import tiso
+from tiso import passive as P
+from tiso.plan import plan_for
+from tiso.solvers import Result
+from tiso.trajectory import batch_coordinates
+
+
+def stiff_quadruped(kappa: float = 1000.0) -> tuple[tiso.Robot, np.ndarray, dict]:
+    """quadruped-bending with a stiffness on every cable (the original has none)."""
+    ex = tiso.load_example("quadruped-bending")
+    cables = [dataclasses.replace(c, stiffness=kappa) for c in ex.robot.cables]
+    return dataclasses.replace(ex.robot, cables=cables), ex.poses, dict(ex.options)
+
+
+def saddles(robot: tiso.Robot) -> list[str]:
+    return [n for n in robot.cable_names if n.startswith("S")]
+
+
+def reference(robot, poses, options, passive):
+    """The coupled QP built independently: cvxpy over each pose's own
+    StaticsProblem, q of a passive cable kappa (1 - u / l_t)."""
+    cp = pytest.importorskip("cvxpy")
+    names = robot.cable_names
+    held = [names.index(n) for n in passive]
+    u = cp.Variable(len(held))
+    cost, cons = 0, []
+    for pose in poses:
+        pr = tiso.build_inverse_statics(robot, pose, **options, sparse=False)
+        q = cp.Variable(robot.num_cables)
+        kappa, ell = pr.stiffness[held], pr.lengths[held]
+        cons += [q[held] == cp.multiply(kappa, 1 - cp.multiply(u, 1 / ell))]
+        cons += [pr.A_b @ q == pr.p_b, q >= pr.lower]
+        finite = np.isfinite(pr.upper)
+        cons += [q[finite] <= pr.upper[finite]]
+        cost = cost + 0.5 * cp.sum(cp.multiply(pr.weights, cp.square(q)))
+    scale = 1e-6  # (the objective is of order 1e7 N^2/m^2 here)
+    prob = cp.Problem(cp.Minimize(scale * cost), cons)
+    prob.solve(solver="CLARABEL")
+    return prob.status, prob.value / scale, u.value
+
+
+def objective(traj):
+    """The motion's objective, sum_t 1/2 q_t^T R_t q_t, from each pose's problem."""
+    return sum(
+        0.5 * float(np.sum(traj.solutions[t].problem.weights * q**2))
+        for t, q in enumerate(traj.force_densities)
+    )
+
+
+def test_saddles_passive_match_an_independent_formulation():
+    robot, poses, options = stiff_quadruped()
+    passive = saddles(robot)[:8]
+    traj = tiso.solve_trajectory(robot, poses, **options, passive=passive)
+    assert traj.success and traj.passive == tuple(passive)
+    held = [robot.cable_names.index(n) for n in passive]
+    u = traj.rest_lengths[:, held]
+    assert np.all(u == u[0])  # one rest length, exactly
+    # q of each passive cable follows from its rest length at every pose
+    kappa = robot.stiffness[held]
+    q = kappa * (1 - u[0] / traj.cable_lengths[:, held])
+    np.testing.assert_allclose(traj.force_densities[:, held], q, rtol=1e-9, atol=1e-9)
+    status, value, u_ref = reference(robot, poses, options, passive)
+    assert status == "optimal"
+    np.testing.assert_allclose(objective(traj), value, rtol=1e-7)
+    np.testing.assert_allclose(u[0], u_ref, rtol=1e-6, atol=1e-7)
+
+
+def test_passive_rest_lengths_hold_every_pose_in_forward_statics():
+    robot, poses, options = stiff_quadruped()
+    traj = tiso.solve_trajectory(robot, poses, **options, passive=saddles(robot))
+    assert traj.success
+    report = tiso.verify_solution(robot, poses, traj.rest_lengths)
+    for check in report.poses:
+        assert check.held and check.stable
+        assert np.max(check.translation_error) <= 1e-6
+
+
+def test_one_pose_with_passive_cables_is_the_plain_solve():
+    # one pose: a passive cable's one rest length is just its rest length
+    robot, poses, options = stiff_quadruped()
+    traj = tiso.solve_trajectory(robot, poses[:1], **options, passive=saddles(robot))
+    plain = tiso.solve_inverse_statics(robot, poses[0], **options)
+    np.testing.assert_allclose(
+        traj.force_densities[0], plain.force_densities, rtol=1e-8, atol=1e-8
+    )
+
+
+def test_the_certificate_refuses_a_wrong_answer():
+    robot, poses, options = stiff_quadruped()
+    plan = plan_for(robot, **options)
+    X = batch_coordinates(robot, poses)
+    held = np.array([robot.cable_names.index(n) for n in saddles(robot)[:4]])
+    motion = P.formulate_motion(plan, X, None)
+    C = P.coupled_qp(motion, held)
+    from tiso.solvers import sparse
+
+    res = sparse.solve(C.S, None, 1e-9, 30.0)
+    assert res.status == "optimal"
+    assert P.certify_motion(P.formulate_motion(plan, X, None), C, res, 1e-9)
+    # the same rows, the multipliers of another answer: not optimal
+    wrong = Result("optimal", "test", res.y, 1.5 * res.lam, res.iterations)
+    assert P.certify_motion(P.formulate_motion(plan, X, None), C, wrong, 1e-9) is None
+    # an answer off by a little: the rows do not balance
+    y = res.y.copy()
+    y[0] *= 1.001
+    off = Result("optimal", "test", y, res.lam, res.iterations)
+    assert P.certify_motion(P.formulate_motion(plan, X, None), C, off, 1e-9) is None
+
+
+def test_coupling_stationarity_sees_a_wrong_sign():
+    g = np.ones((1, 3))
+    y = np.ones((1, 3))
+    nu = np.full((1, 3), -0.5)  # mu = 1.5 > 0: right at the upper bound only
+    free = P.coupling_stationarity(
+        g, y, nu, np.array([0.5]), np.array([0.0]), np.array([1.0])
+    )
+    at_up = P.coupling_stationarity(
+        g, y, nu, np.array([1.0]), np.array([0.0]), np.array([1.0])
+    )
+    at_lo = P.coupling_stationarity(
+        g, y, nu, np.array([0.0]), np.array([0.0]), np.array([1.0])
+    )
+    assert free > 0.1 and at_lo > 0.1 and at_up == 0.0
+
+
+def test_an_infeasible_motion_names_the_cables_and_poses():
+    robot, poses, options = stiff_quadruped()
+    traj = tiso.solve_trajectory(
+        robot, poses, objective="2-norm", min_force_density=25.0, max_tension=14.0,
+        passive=saddles(robot),
+    )  # fmt: skip
+    assert set(traj.status) == {"infeasible"}
+    msg = traj.messages[0]
+    assert "16 passive cable(s)" in msg and "'HB1'" in msg and "pose" in msg
+    assert "choose_actuated" in msg
+    with pytest.raises(tiso.TrajectoryError, match="passive"):
+        tiso.solve_trajectory(
+            robot, poses, objective="2-norm", min_force_density=25.0,
+            max_tension=14.0, passive=saddles(robot), strict=True,
+        )  # fmt: skip
+
+
+def test_a_pose_infeasible_on_its_own_says_so():
+    robot, poses, options = stiff_quadruped()
+    # u_min above the cables' length at every pose: a bounds conflict
+    traj = tiso.solve_trajectory(
+        robot, poses[:3], **options, min_rest_length=0.5, passive=saddles(robot)[:2]
+    )
+    assert set(traj.status) == {"infeasible"}
+    assert "bounds conflict" in traj.messages[0]
+
+
+def test_robot_marks_passive_cables():
+    robot, poses, options = stiff_quadruped()
+    marked = [
+        dataclasses.replace(c, passive=c.name in ("SRB1", "SLT2"))
+        for c in robot.cables
+    ]
+    robot2 = dataclasses.replace(robot, cables=marked)
+    traj = tiso.solve_trajectory(robot2, poses[:5], **options)
+    assert traj.passive == ("SRB1", "SLT2") and traj.success
+    none = tiso.solve_trajectory(robot2, poses[:5], **options, passive=[])
+    assert none.passive == () and none.success
+
+
+@pytest.mark.parametrize(
+    ("passive", "match"),
+    [
+        (["SRB9"], "names no cable 'SRB9'; did you mean"),
+        (["SRB1", "SRB1"], "twice"),
+        ("SRB1", "list of cable names"),
+    ],
+)
+def test_bad_passive_argument(passive, match):
+    robot, poses, options = stiff_quadruped()
+    with pytest.raises(tiso.ModelError, match=match):
+        tiso.solve_trajectory(robot, poses[:2], **options, passive=passive)
+
+
+def test_passive_cable_needs_stiffness():
+    with pytest.raises(tiso.ModelError, match="passive cable needs a stiffness"):
+        tiso.Cable("c", "a.x", "b.y", passive=True)
+    ex = tiso.load_example("quadruped-bending")  # (no stiffness)
+    with pytest.raises(tiso.ModelError, match="stiffness"):
+        tiso.solve_trajectory(ex.robot, ex.poses[:2], **ex.options, passive=["SRB1"])
+
+
+@pytest.mark.parametrize(
+    ("times", "match"),
+    [
+        ([0.0, 1.0], r"one time per pose, shape \(3,\)"),
+        ([0.0, 1.0, 1.0], r"must increase: times\[1\] = 1 s, then times\[2\] = 1 s"),
+        ([0.0, np.nan, 2.0], "finite"),
+    ],
+)
+def test_bad_times(times, match):
+    robot, poses, options = stiff_quadruped()
+    with pytest.raises(tiso.ModelError, match=match):
+        tiso.solve_trajectory(robot, poses[:3], **options, times=times)
+
+
+def test_times_are_kept():
+    robot, poses, options = stiff_quadruped()
+    traj = tiso.solve_trajectory(robot, poses[:3], **options, times=[0, 0.5, 2])
+    np.testing.assert_array_equal(traj.times, [0, 0.5, 2])
