@@ -211,6 +211,17 @@ class MotionAnswer:
     cables: list[str] = field(default_factory=list)
     poses: list[int] = field(default_factory=list)
     iterations: int = 0
+    explain: Any = None  # () -> MotionAnswer: the explanation, when first asked
+
+    def explained(self) -> MotionAnswer:
+        """This answer with its message, kind, cables and poses filled in
+        (the diagnosis of an infeasible motion runs here, once)."""
+        if self.explain is not None:
+            done = self.explain()
+            self.message, self.kind = done.message, done.kind
+            self.cables, self.poses = done.cables, done.poses
+            self.explain = None
+        return self
 
 
 def solve_motion(
@@ -246,33 +257,95 @@ def solve_motion(
         )  # fmt: skip
     C = coupled_qp(motion, passive)
     deadline = time.perf_counter() + time_limit
-    from .solvers import clarabel_, sparse  # (scipy.sparse.linalg: when first solved)
-
-    res = sparse.solve(C.S, None, tol, time_limit)
-    answer = None
-    if res.status == "optimal":
-        answer = certify_motion(motion, C, res, tol)
-    if answer is None and res.status != "infeasible":
+    notes: list[str] = []
+    claimed = diagnosed = False
+    for name in _order(C):
         left = max(deadline - time.perf_counter(), 1.0)
-        first = clarabel_.solve(C.S, left)
-        if first.status == "optimal" and first.y is not None:
-            guess = active_guess(first.y, C.S.lo, C.S.up)
-            exact = sparse.solve(C.S, guess, tol, left)
-            if exact.status == "optimal":
-                answer = certify_motion(motion, C, exact, tol)
-        res = first if first.status == "infeasible" else res
-    if answer is not None:
-        return answer
-    found = diagnose(C.S, _column_scale(motion), _column_lengths(motion), time_limit)
-    if found is not None and found.significant:
-        return _infeasible(motion, C, found, nan)
+        res = _backend(name, C, tol, left)
+        if res.status == "optimal":
+            answer = certify_motion(motion, C, res, tol)
+            if answer is not None:
+                return answer
+            notes.append(f"{res.solver}: answer failed verification")
+        elif res.status == "infeasible":
+            claimed = True
+            if res.extra.get("proven") or res.solver == "clarabel":
+                # detected (a Farkas certificate, Clarabel's or the Newton
+                # method's): explained when first read
+                return _detected(motion, C, nan, time_limit)
+            notes.append(f"{res.solver}: reported infeasible")
+        else:
+            notes.append(f"{res.solver}: {res.message or res.status}")
+        if not diagnosed:  # (the first backend failed: is there an answer?)
+            diagnosed = True
+            found = diagnose(
+                C.S, _column_scale(motion), _column_lengths(motion), time_limit
+            )
+            if found is not None and found.significant:
+                return _infeasible(motion, C, found, nan)
     rows = motion.out.T.copy()
     rows[:, o + K.STATUS] = float(K.UNSOLVED)
+    if claimed:
+        notes.append("the diagnosis LP found every bound met to rounding")
     return MotionAnswer(
         "solver_error", rows, nan, message="no solver gave a certified answer for"
-        f" the motion with {passive.size} passive cables ({res.solver}: {res.status}"
-        f"{', ' + res.message if res.message else ''})",
+        f" the motion with {passive.size} passive cables ({'; '.join(notes)})",
     )  # fmt: skip
+
+
+#: Coupled QPs of up to this many columns (poses times cables) go to
+#: Clarabel first (then the exact finish): on 20 quadruped poses it
+#: answers in 0.09 s where the sparse interior point takes 2.5 s to give
+#: up on an infeasible one; larger ones go to the sparse backend first
+#: (Clarabel needed 200 iterations, 15 s, on 1,000 poses).
+CLARABEL_FIRST_COLUMNS = 4000
+
+
+def _order(C: Coupled) -> list[str]:
+    if C.S.num_cables <= CLARABEL_FIRST_COLUMNS:
+        return ["clarabel", "sparse"]
+    return ["sparse", "clarabel"]
+
+
+def _backend(name: str, C: Coupled, tol: float, time_limit: float) -> Result:
+    """A backend's answer to the coupled QP: the sparse backend, or
+    Clarabel made exact by the sparse backend's finish from the bounds it
+    is at."""
+    from .solvers import clarabel_, sparse  # (scipy.sparse.linalg: when first solved)
+
+    if name == "sparse":
+        return sparse.solve(C.S, None, tol, time_limit)
+    first = clarabel_.solve(C.S, time_limit)
+    if first.status != "optimal" or first.y is None:
+        return first
+    # (the primal-dual active-set finish: at most POLISH_ROUNDS rounds, where
+    # the Newton method from the guess could run to the time limit on a
+    # motion Clarabel calls solved that has no answer)
+    guess = active_guess(first.y, C.S.lo, C.S.up)
+    deadline = time.perf_counter() + time_limit
+    exact = sparse.polish(C.S, sparse.Normal(C.S.A), guess, None, tol, deadline)
+    exact.solver = "clarabel"
+    return exact
+
+
+def _detected(
+    motion: Motion, C: Coupled, nan: FloatArray, time_limit: float
+) -> MotionAnswer:
+    """An infeasible motion, its explanation (the diagnosis) computed when
+    first asked for."""
+    s, m = motion.plan.num_cables, motion.plan.num_rows
+    rows = motion.out.T.copy()
+    rows[:, 6 * s + m + K.STATUS] = float(K.INFEASIBLE)
+
+    def explain() -> MotionAnswer:
+        found = diagnose(
+            C.S, _column_scale(motion), _column_lengths(motion), time_limit
+        )
+        if found is None:  # (the LP met every bound: no explanation found)
+            found = Diagnosis("bounds", significant=False)
+        return _infeasible(motion, C, found, nan)
+
+    return MotionAnswer("infeasible", rows, nan, explain=explain)
 
 
 def _column_scale(motion: Motion) -> FloatArray:

@@ -556,6 +556,10 @@ def _solve_held(
     )
     if answer.status == "optimal":
         outcome.messages = ["optimal solution found and verified"] * T
+    if answer.status == "infeasible":  # (explained when a message is first read)
+        for t in range(T):
+            outcome.messages[t] = None
+            outcome.errors[t] = _motion_error(answer, t)
     if answer.status == "invalid":  # the poses that fail on their own say why
         own, _ = _solve_range(
             plan, X[answer.poses], None if ext is None or ext.ndim == 2 else ext[answer.poses],
@@ -579,6 +583,16 @@ def _solve_held(
     if answer.status == "optimal":  # (exactly the one rest length, not l - F/k)
         out.rest_lengths[:, held] = answer.rest_lengths[None, :]
     return out
+
+
+def _motion_error(answer: Any, t: int) -> InfeasibleError:
+    """Pose t's error of an infeasible motion (the motion's, explained once)."""
+
+    def explain() -> tuple[str, str, list[str]]:
+        done = answer.explained()
+        return done.message, done.kind, list(done.cables)
+
+    return InfeasibleError(explain=explain, pose_index=t)
 
 
 def _solve_parallel(
