@@ -80,6 +80,11 @@ def assert_same_example(
         np.testing.assert_allclose(
             got.calibration_pose, want.calibration_pose, rtol=0, atol=1e-15
         )
+    # timing (the hardware rig only)
+    if want.times is None:
+        assert got.times is None
+    else:
+        np.testing.assert_array_equal(got.times, want.times)
     assert_same_options(got.options, want.options)
 
 

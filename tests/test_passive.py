@@ -168,8 +168,7 @@ def test_a_pose_infeasible_on_its_own_says_so():
 def test_robot_marks_passive_cables():
     robot, poses, options = stiff_quadruped()
     marked = [
-        dataclasses.replace(c, passive=c.name in ("SRB1", "SLT2"))
-        for c in robot.cables
+        dataclasses.replace(c, passive=c.name in ("SRB1", "SLT2")) for c in robot.cables
     ]
     robot2 = dataclasses.replace(robot, cables=marked)
     traj = tiso.solve_trajectory(robot2, poses[:5], **options)
@@ -218,3 +217,58 @@ def test_times_are_kept():
     robot, poses, options = stiff_quadruped()
     traj = tiso.solve_trajectory(robot, poses[:3], **options, times=[0, 0.5, 2])
     np.testing.assert_array_equal(traj.times, [0, 0.5, 2])
+
+
+def test_choose_actuated_finds_a_minimal_certified_set():
+    ex = tiso.load_example("spine2d-bending")
+    choice = tiso.choose_actuated(ex.robot, ex.poses, **ex.options)
+    assert choice.solution.success
+    assert set(choice.passive) | set(choice.actuated) == set(ex.robot.cable_names)
+    assert 0 < len(choice.passive) < ex.robot.num_cables
+    assert choice.solution.passive == choice.passive
+    # checked by solving: the set holds the motion, certified, and in statics
+    again = tiso.solve_trajectory(
+        ex.robot, ex.poses, **ex.options, passive=list(choice.passive)
+    )
+    assert again.success
+    report = tiso.verify_solution(ex.robot, ex.poses, again.rest_lengths)
+    assert all(c.held for c in report.poses)
+    # minimal: every cable it left actuated was tried and refused
+    refused = {n for n, kept in choice.tried if not kept}
+    assert refused == set(choice.actuated)
+
+
+def test_choose_actuated_bad_input():
+    ex = tiso.load_example("spine2d-bending")
+    with pytest.raises(tiso.ModelError, match="`candidates` names no cable 'XX'"):
+        tiso.choose_actuated(ex.robot, ex.poses, candidates=["XX"], **ex.options)
+    with pytest.raises(tiso.ModelError, match="give `candidates`"):
+        tiso.choose_actuated(ex.robot, ex.poses, passive=["HB1"], **ex.options)
+
+
+def test_cli_check_with_passive_cables(capsys):
+    from tiso.cli import EXIT_POSES_FAILED, main
+
+    assert main(["check", "spine2d-bending", "--passive", "SB1,HT2"]) == 0
+    out = capsys.readouterr().out
+    assert "passive cables (one rest length each for all 20 poses): 2: SB1, HT2" in out
+    assert "the motion can be held with them: yes" in out
+    rc = main(
+        ["check", "spine2d-bending", "--passive", "SB1,HT2,HB1", "--passive", "HB2,HB3"]
+    )
+    assert rc == EXIT_POSES_FAILED
+    out = capsys.readouterr().out
+    assert (
+        "the motion can be held with them: NO: the motion cannot be held with 5" in out
+    )
+    assert main(["check", "spine2d-bending", "--passive", ""]) == 0  # (none)
+    assert "passive cables" not in capsys.readouterr().out
+
+
+def test_cli_choose_actuated(capsys):
+    from tiso.cli import main
+
+    assert main(["choose-actuated", "spine2d-bending"]) == 0
+    out = capsys.readouterr().out
+    assert "cables actuated" in out and "greedy heuristic" in out
+    assert "--passive SB1," in out

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from . import compat, generators
 from ._version import __version__
+from .actuation import ActuationChoice, choose_actuated
 from .check import ModelReport, check_robot
 from .exceptions import (
     InfeasibleError,
@@ -30,7 +31,8 @@ from .exceptions import (
 )
 from .files import FileError, load, robot_schema, save
 from .forward import ForwardSolution, solve_forward_statics
-from .model import Body, Cable, Robot
+from .model import Actuator, Body, Cable, Robot
+from .motors import MotorCommands, motor_commands
 from .plot import (
     animate,
     paper_figures,
@@ -64,6 +66,8 @@ from .verify import (
 
 __all__ = [
     "EXAMPLE_NAMES",
+    "ActuationChoice",
+    "Actuator",
     "AuditReport",
     "Body",
     "Cable",
@@ -74,6 +78,7 @@ __all__ = [
     "ModelError",
     "ModelReport",
     "MonteCarloResult",
+    "MotorCommands",
     "PoseCheck",
     "PoseError",
     "LoadIgnoredWarning",
@@ -92,6 +97,7 @@ __all__ = [
     "audit",
     "build_inverse_statics",
     "check_robot",
+    "choose_actuated",
     "compat",
     "euler_zyx_from_matrix",
     "from_mjcf",
@@ -101,6 +107,7 @@ __all__ = [
     "load_example",
     "matrix_from_euler_zyx",
     "monte_carlo",
+    "motor_commands",
     "paper_figures",
     "pinned_reactions",
     "play_mujoco",

@@ -87,6 +87,11 @@ class ModelReport:
         The poses (0-based) at which no tensions within the bounds exist.
     failed_messages : tuple of str
         Why, one per failed pose (its status and message).
+    passive : tuple of str
+        The passive cables the motion was checked with (one rest length
+        each for the whole motion: the motion is one problem).
+    motion_message : str
+        With passive cables, why the motion cannot be held (empty if it can).
     """
 
     name: str
@@ -108,6 +113,8 @@ class ModelReport:
     poses_checked: int = 1
     failed_poses: tuple[int, ...] = ()
     failed_messages: tuple[str, ...] = ()
+    passive: tuple[str, ...] = ()
+    motion_message: str = ""
 
     def format(self) -> str:
         """The report as text, a line per fact."""
@@ -140,6 +147,18 @@ class ModelReport:
                 )
             return "\n".join(lines)
         T = self.poses_checked
+        if self.passive:
+            lines.append(
+                f"  passive cables (one rest length each for all {T} poses):"
+                f" {len(self.passive)}: {', '.join(self.passive)}"
+            )
+            if self.holds:
+                lines.append("  the motion can be held with them: yes")
+            else:
+                lines.append(
+                    f"  the motion can be held with them: NO: {self.motion_message}"
+                )
+            return "\n".join(lines)
         if self.holds:
             lines.append(f"  tensions within the bounds exist at every pose ({T}): yes")
             return "\n".join(lines)
@@ -196,6 +215,7 @@ def check_robot(
     ):
         raise ModelError(f"pose index must be in 0..{T - 1}, got {pose_index!r}")
     opts = {**example.options, **options}
+    passive = opts.pop("passive", None)
     pose = example.poses[pose_index]
     problem = build_inverse_statics(robot, pose, **opts)
     if robot.num_cables > DENSE_ANALYSIS_CABLES:
@@ -243,7 +263,19 @@ def check_robot(
         )
     failed: list[int] = []
     messages: list[str] = []
-    if every and T > 1:
+    held = (
+        tuple(n for n, p in zip(robot.cable_names, robot.passive, strict=True) if p)
+        if passive is None
+        else tuple(passive)
+    )
+    motion_message = ""
+    if every and T > 1 and held:  # the motion is one problem: solved whole
+        traj = solve_trajectory(robot, example.poses, **opts, passive=list(held))
+        held = traj.passive
+        failed = list(traj.failed)
+        motion_message = traj.messages[failed[0]] if failed else ""
+        messages = [f"{traj.status[t]}: {motion_message}" for t in failed]
+    elif every and T > 1:
         # in chunks, keeping only the failures: memory stays bounded; each
         # chunk takes the route that the whole motion would take
         chunk = max(1, CHECK_CHUNK_CABLES // robot.num_cables)
@@ -280,4 +312,6 @@ def check_robot(
         poses_checked=T if every else 1,
         failed_poses=tuple(failed),
         failed_messages=tuple(messages),
+        passive=held if every and T > 1 else (),
+        motion_message=motion_message,
     )

@@ -31,6 +31,7 @@ import difflib
 import json
 import os
 import sys
+import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -149,6 +150,10 @@ def _per_pose(seconds: float) -> str:
 
 def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -> int:
     poses = ex.poses
+    # motor commands (motors.csv): cables with an actuator, and a calibration pose
+    has_motors = ex.calibration_pose is not None and any(
+        c.actuator is not None for c in ex.robot.cables
+    )
     pose_index = getattr(args, "pose", None)
     if pose_index is not None:
         if not 0 <= pose_index < ex.num_poses:
@@ -161,7 +166,7 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
         from .io import result_file_names
 
         cal = ex.calibration_pose is not None
-        names = result_file_names(ex.robot, retractions=cal)
+        names = result_file_names(ex.robot, retractions=cal, motors=has_motors)
         if getattr(args, "plot", False):
             from .plot import figure_file_names
 
@@ -169,9 +174,13 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
         check_free(out, names)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
+        times = ex.times
+        if times is not None and pose_index is not None:
+            times = times[pose_index : pose_index + 1]
         traj = solve_trajectory(
-            ex.robot, poses, **{**ex.options, "solver": args.solver}, progress=None
-        )
+            ex.robot, poses, **{**ex.options, "solver": args.solver}, progress=None,
+            times=times,
+        )  # fmt: skip
         elapsed = traj.solve_time
     notes = sorted(
         {
@@ -183,6 +192,11 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
     retractions = None
     if ex.calibration_lengths is not None:
         retractions = traj.retractions(ex.calibration_lengths)
+    motors = None
+    if has_motors and ex.calibration_lengths is not None:
+        from .motors import motor_commands
+
+        motors = motor_commands(ex.robot, traj, ex.calibration_lengths)
     files = []
     if out is not None:
         inputs = example_to_dict(ex)
@@ -200,6 +214,7 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
             },
             inputs=inputs,
             first_pose=pose_index or 0,
+            motors=motors,
         )
     r = ex.robot
     solved = traj.num_poses - len(traj.failed)
@@ -236,13 +251,27 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
                 f"  motor retractions {np.nanmin(retractions) * 1e3:.1f} to"
                 f" {np.nanmax(retractions) * 1e3:.1f} mm from the calibration pose"
             )
+        if motors is not None and motors.times is not None and T > 1:
+            print(f"  motors: {motors.timing_line()}")
         print("  binding bounds (cable poses/total):" if T > 1 else "  binding bounds:")
         for line in _binding_summary(ex, traj):
             print(line)
     for note in notes:
         print(f"  note: {note}")
-    for t in traj.failed:
-        print(f"  pose {t + first}: {traj.status[t]}: {traj.messages[t]}")
+    if traj.passive and solved:
+        held = [r.cable_names.index(n) for n in traj.passive]
+        print(
+            "  passive cables (one rest length each for every pose): "
+            + ", ".join(
+                f"{n} {traj.rest_lengths[0, i]:.6g} m"
+                for n, i in zip(traj.passive, held, strict=True)
+            )
+        )
+    if traj.passive and traj.failed:  # (the motion is one problem: one message)
+        print(f"  {traj.status[traj.failed[0]]}: {traj.messages[traj.failed[0]]}")
+    else:
+        for t in traj.failed:
+            print(f"  pose {t + first}: {traj.status[t]}: {traj.messages[t]}")
     if T == 1 and solved and out is None:
         print(f"  {'cable':<12} {'tension N':>12} {'q N/m':>12} {'rest m':>10}  bound")
         for i, name in enumerate(r.cable_names):
@@ -292,7 +321,12 @@ def _cmd_check(args: argparse.Namespace) -> int:
     ex = _load_target(args.file, args=args)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
-        report = check_robot(ex, pose_index=args.pose)
+        passive = _passive_arg(args)
+        report = check_robot(
+            ex,
+            pose_index=args.pose,
+            **({} if passive is None else {"passive": passive}),
+        )
     if _is_mjcf(args.file):
         print(f"{args.file}: MuJoCo model, read as a tiso robot ({ex.summary})")
     elif Path(args.file).exists():
@@ -307,6 +341,40 @@ def _cmd_check(args: argparse.Namespace) -> int:
         if report.holds and all(b.balanced for b in report.bodies)
         else EXIT_POSES_FAILED
     )
+
+
+def _passive_arg(args: argparse.Namespace) -> list[str] | None:
+    """--passive NAMES (comma-separated, repeatable; '' for none), or None."""
+    given = getattr(args, "passive", None)
+    if given is None:
+        return None
+    return [n.strip() for item in given for n in item.split(",") if n.strip()]
+
+
+def _cmd_choose_actuated(args: argparse.Namespace) -> int:
+    from .actuation import choose_actuated
+
+    ex = _load_target(args.file, args=args)
+    candidates = _passive_arg(argparse.Namespace(passive=args.candidates))
+    t0 = time.perf_counter()
+    choice = choose_actuated(ex.robot, ex.poses, candidates=candidates, **ex.options)
+    took = time.perf_counter() - t0
+    r = ex.robot
+    print(
+        f"{ex.name}: {len(choice.actuated)} of {r.num_cables} cables actuated,"
+        f" {len(choice.passive)} passive, for all {ex.num_poses} poses"
+        f" ({len(choice.tried)} trial solves, {took:.1f} s; a greedy heuristic:"
+        " no single cable more can be passive, not proven the fewest motors)"
+    )
+    print(f"  actuated: {', '.join(choice.actuated)}")
+    print("  passive (set once to this rest length):")
+    for name, u in choice.rest_lengths.items():
+        print(f"    {name:<12} {u:.6g} m")
+    print(
+        "  checked by solving: every pose certified; try it with"
+        f" `tiso check {args.file} --passive {','.join(choice.passive)}`"
+    )
+    return 0
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -399,9 +467,13 @@ def _verify_inputs(
         poses, indices = poses[pose_index : pose_index + 1], [pose_index]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
+        times = ex.times
+        if times is not None and pose_index is not None:
+            times = times[pose_index : pose_index + 1]
         traj = solve_trajectory(
-            ex.robot, poses, **{**ex.options, "solver": args.solver}, progress=None
-        )
+            ex.robot, poses, **{**ex.options, "solver": args.solver}, progress=None,
+            times=times,
+        )  # fmt: skip
     return ex, poses, traj, indices, None
 
 
@@ -795,7 +867,32 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="K",
         help="check only pose K (default: every pose; the rows are analysed at pose 0)",
     )
+    p.add_argument(
+        "--passive",
+        action="append",
+        metavar="CABLES",
+        help="check the motion with these cables passive, each at one rest length for"
+        " all poses (comma-separated; '' for none; default: those the file marks"
+        " passive)",
+    )
     p.set_defaults(func=_cmd_check)
+    p = sub.add_parser(
+        "choose-actuated",
+        help="suggest a small set of cables to actuate for the motion (the rest passive)",
+    )
+    p.add_argument(
+        "file",
+        help="robot file (.toml or .json), MuJoCo model (.xml), or an example name",
+    )
+    mjcf_args(p)
+    p.add_argument(
+        "--candidates",
+        action="append",
+        metavar="CABLES",
+        help="only these cables may be made passive (comma-separated; default: every"
+        " cable with a stiffness)",
+    )
+    p.set_defaults(func=_cmd_choose_actuated)
     p = sub.add_parser(
         "plot", help="redraw the figures and report.html of a results folder"
     )

@@ -32,7 +32,7 @@ from . import generators
 from ._atomic import write_atomic
 from ._typing import FloatArray
 from .exceptions import FileError, ModelError
-from .model import Body, Cable, Robot, _check_optional_positive
+from .model import Actuator, Body, Cable, Robot, _check_optional_positive
 from .robots import Example
 from .rotations import check_rotation_matrix, pose_from_transform
 from .units import to_si
@@ -310,6 +310,15 @@ def _validate(doc: dict[str, Any], r: _Reader) -> None:
         # not plain numbers, pose by pose, with located errors), not number by
         # number here: 666,666 poses took minutes in the schema
         doc = {**doc, "motion": {**motion, "poses": [{}]}}
+    motion = doc.get("motion")
+    if (
+        isinstance(motion, dict)
+        and isinstance(motion.get("times"), list)
+        and motion["times"]
+        and all(type(t) is int or type(t) is float for t in motion["times"])
+    ):
+        # plain numbers: checked as an array by _timing, not one by one here
+        doc = {**doc, "motion": {**motion, "times": [0.0]}}
     errors = sorted(
         validator.iter_errors(doc),
         key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))),
@@ -389,6 +398,8 @@ def _in_words(err: Any) -> str:
             f"expected {bound} {v} entr{'y' if v == 1 else 'ies'}, got {len(got)}:"
             f" {_short(got)}"
         )
+    if err.validator == "minimum" and not isinstance(got, bool):
+        return f"expected at least {v}, got {_short(got)}"
     if err.validator in ("minLength", "minProperties") and v == 1:
         return f"must not be empty, got {_short(got)}"
     return ""
@@ -461,6 +472,7 @@ def example_from_dict(
         raise r.fail(str(err)) from None
     options = _options(r, doc.get("solve", {}), robot.num_cables)
     poses, calibration = _motion(r, robot, doc.get("motion", {}))
+    times = _timing(r, doc.get("motion", {}), len(poses))
     return Example(
         name=doc.get("name", Path(path).stem),
         summary=doc.get("description", doc.get("name", "")),
@@ -469,6 +481,7 @@ def example_from_dict(
         options=options,
         source=path,
         calibration_pose=calibration,
+        times=times,
     )
 
 
@@ -604,14 +617,30 @@ _BOUNDS = (
 )
 
 
+#: actuator field -> quantity kind (counts_per_turn, a whole number, apart)
+_ACTUATOR_FIELDS = (
+    ("spool_radius", "length"),
+    ("gear_ratio", "dimensionless"),
+    ("max_torque", "torque"),
+    ("max_speed", "angular_speed"),
+)
+
+
 def _cable_kwargs(
     r: _Reader,
     raw: Mapping[str, Any],
     where: Sequence[Any],
-    defaults: Mapping[str, float] | None = None,
+    defaults: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """A cable's (or a cable set's) stiffness and bounds, each checked where
-    it is written: a set's bad value is the set's field, not its first cable's."""
+    """A cable's (or a cable set's) stiffness, bounds, `passive` and
+    actuator fields, each checked where it is written: a set's bad value is
+    the set's field, not its first cable's.
+
+    The actuator is kept as a dict of SI fields (a cable's own fields
+    override its set's one by one) and made an :class:`Actuator` by
+    :func:`_cable_args`; ``_passive_at`` and ``_actuator_at`` say where the
+    cable's `passive` and `actuator` were written, for messages.
+    """
     out: dict[str, Any] = dict(defaults or {})
     for key, kind in _BOUNDS:
         if key in raw:
@@ -623,6 +652,74 @@ def _cable_kwargs(
             except ModelError as err:
                 raise r.fail(str(err), [*where, key]) from None
             out[key] = v
+    if "passive" in raw:
+        out["passive"] = raw["passive"]  # a boolean (the schema says so)
+        out["_passive_at"] = [*where, "passive"]
+    if "actuator" in raw:
+        own = _actuator_fields(r, raw["actuator"], [*where, "actuator"])
+        out["actuator"] = {**out.get("actuator", {}), **own}
+        out["_actuator_at"] = [*where, "actuator"]
+    elif defaults and raw.get("passive") is True and "actuator" in out:
+        # a cable of a motorised set marked passive has no motor
+        out.pop("actuator")
+        out.pop("_actuator_at", None)
+    return out
+
+
+def _actuator_fields(
+    r: _Reader, raw: Mapping[str, Any], where: Sequence[Any]
+) -> dict[str, Any]:
+    """The fields of an ``actuator = {...}`` table in SI units, each checked
+    (> 0; counts_per_turn a positive whole number) where it is written."""
+    out: dict[str, Any] = {}
+    for key, kind in _ACTUATOR_FIELDS:
+        if key in raw:
+            v = r.q(raw[key], kind, [*where, key])
+            if not v > 0:
+                raise r.fail(f"must be > 0, got {v:g}", [*where, key])
+            out[key] = v
+    if "counts_per_turn" in raw:
+        v = raw["counts_per_turn"]
+        if type(v) is not int or v <= 0:  # (the schema refuses most of these)
+            raise r.fail(
+                f"expected a positive whole number (encoder counts per motor turn), got {v!r}",
+                [*where, "counts_per_turn"],
+            )
+        out["counts_per_turn"] = v
+    return out
+
+
+def _cable_args(
+    r: _Reader, kw: Mapping[str, Any], where: Sequence[Any]
+) -> dict[str, Any]:
+    """Keyword arguments of :class:`Cable` from :func:`_cable_kwargs`'
+    result: the actuator made, passive cables checked, errors located at
+    the field that causes them."""
+    out = dict(kw)
+    passive_at = out.pop("_passive_at", list(where))
+    actuator_at = out.pop("_actuator_at", list(where))
+    fields = out.pop("actuator", None)
+    if out.get("passive") and out.get("stiffness") is None:
+        raise r.fail(
+            "a passive cable needs a stiffness (its one rest length holds each pose"
+            " through its stretch): give `stiffness`",
+            passive_at,
+        )
+    if fields is not None:
+        if out.get("passive"):
+            raise r.fail(
+                "a passive cable has no actuator: drop `actuator` or `passive = true`",
+                actuator_at,
+            )
+        if "spool_radius" not in fields:
+            raise r.fail(
+                'an actuator needs `spool_radius` (the drum radius, e.g. "10 mm")',
+                actuator_at,
+            )
+        try:
+            out["actuator"] = Actuator(**fields)
+        except ModelError as err:  # (the fields are checked: a guard)
+            raise r.fail(str(err), actuator_at) from None
     return out
 
 
@@ -645,8 +742,9 @@ def _cables(r: _Reader, nodes: Mapping[str, Sequence[str]]) -> list[Cable]:
                 f"cable {name!r} joins two nodes of body {a.split('.')[0]!r}: a cable must join different bodies",
                 where,
             )
+        args = _cable_args(r, kw, where)
         try:
-            out.append(Cable(name, a, b, **kw))
+            out.append(Cable(name, a, b, **args))
         except ModelError as err:
             raise r.fail(re.sub(r"^cable '[^']*': ", "", str(err)), where) from None
 
@@ -870,6 +968,62 @@ def _motion(
     return _generated(r, robot, raw["generator"]), calibration
 
 
+def _timing(r: _Reader, raw: Mapping[str, Any], num_poses: int) -> FloatArray | None:
+    """The time of each pose in s, shape (T,), from ``[motion]``'s one of
+    `times` (explicit, strictly increasing), `duration` (poses evenly
+    spaced from 0 to it) or `rate` (poses per second: pose t at t / rate);
+    None for an untimed motion."""
+    where = ["motion"]
+    given = [k for k in ("times", "duration", "rate") if k in raw]
+    if len(given) > 1:
+        raise r.fail(
+            f"give one of times, duration or rate, not {' and '.join(given)}",
+            [*where, given[1]],
+        )
+    if not given:
+        return None
+    T = num_poses
+    if "duration" in raw:
+        duration = r.q(raw["duration"], "time", [*where, "duration"])
+        if not duration > 0:
+            raise r.fail(
+                f"the duration must be > 0, got {duration:g} s", [*where, "duration"]
+            )
+        return np.linspace(0.0, duration, T)
+    if "rate" in raw:
+        rate = r.q(raw["rate"], "frequency", [*where, "rate"])
+        if not rate > 0:
+            raise r.fail(
+                f"the rate (poses per second) must be > 0, got {rate:g}",
+                [*where, "rate"],
+            )
+        return np.arange(T) / rate
+    values = raw["times"]
+    w = [*where, "times"]
+    if len(values) != T:
+        raise r.fail(
+            f"expected one time per pose: the motion has {T} pose{'s' if T != 1 else ''},"
+            f" got {len(values)} times",
+            w,
+        )
+    if all(type(t) is int or type(t) is float for t in values):
+        times = np.array(values, dtype=float)
+    else:  # unit strings: one by one, located
+        times = np.array([r.q(t, "time", [*w, i]) for i, t in enumerate(values)])
+    bad = np.flatnonzero(~np.isfinite(times))
+    if bad.size:
+        raise r.fail(f"must be finite, got {values[bad[0]]!r}", [*w, int(bad[0])])
+    steps = np.flatnonzero(np.diff(times) <= 0)
+    if steps.size:
+        i = int(steps[0]) + 1
+        raise r.fail(
+            f"times must increase strictly: times[{i}] = {times[i]:g} s after"
+            f" times[{i - 1}] = {times[i - 1]:g} s",
+            [*w, i],
+        )
+    return times
+
+
 #: generator -> parameters: name -> kind ("length", "angle", "int", "dimensionless", or (kind, n) vectors)
 GENERATORS: dict[str, dict[str, Any]] = {
     "bend_two_bodies_2d": {
@@ -1006,6 +1160,10 @@ def robot_to_dict(robot: Robot) -> dict[str, Any]:
             v = getattr(c, key)
             if v is not None:
                 cab[key] = float(v)
+        if c.passive:
+            cab["passive"] = True
+        if c.actuator is not None:
+            cab["actuator"] = _actuator_to_dict(c.actuator)
         cables.append(cab)
     doc["cables"] = cables
     sup: dict[str, Any] = {}
@@ -1024,6 +1182,22 @@ def robot_to_dict(robot: Robot) -> dict[str, Any]:
     if loads:
         doc["loads"] = loads
     return doc
+
+
+def _actuator_to_dict(act: Actuator) -> dict[str, Any]:
+    """An actuator as its ``actuator = {...}`` table (SI numbers, only the
+    fields that are set)."""
+    out: dict[str, Any] = {
+        "spool_radius": float(act.spool_radius),
+        "gear_ratio": float(act.gear_ratio),
+    }
+    if act.counts_per_turn is not None:
+        out["counts_per_turn"] = int(act.counts_per_turn)
+    for key in ("max_torque", "max_speed"):
+        v = getattr(act, key)
+        if v is not None:
+            out[key] = float(v)
+    return out
 
 
 def _ref(ref: Any) -> str:
@@ -1057,6 +1231,8 @@ def example_to_dict(ex: Example) -> dict[str, Any]:
             n: [float(v) for v in p]
             for n, p in zip(names, ex.calibration_pose, strict=True)
         }
+    if ex.times is not None:
+        motion["times"] = [float(t) for t in ex.times]
     doc["motion"] = motion
     return doc
 

@@ -31,6 +31,7 @@ from ._version import __version__
 from .exceptions import ModelError
 from .files import example_from_dict
 from .model import Robot
+from .motors import MotorCommands
 from .trajectory import TrajectorySolution
 
 # check_output_folder, write_atomic and write_atomic_with live in tiso._atomic
@@ -109,6 +110,136 @@ def results_to_dict(
     return out
 
 
+#: motors.csv's quantities per actuated cable: column suffix -> (attribute, unit)
+MOTOR_COLUMNS = {
+    "motor_angle": ("angle", "rad"),
+    "encoder_counts": ("counts", "counts"),
+    "count_error": ("count_error", "m"),
+    "motor_torque": ("torque", "N m"),
+    "torque_margin": ("torque_margin", "N m"),
+}
+
+
+def _finite_or_none(a: Any) -> Any:
+    """Nested lists with NaN and ±inf replaced by None (JSON null)."""
+    arr = np.asarray(a, dtype=float)
+    if arr.ndim == 0:
+        return float(arr) if math.isfinite(float(arr)) else None
+    if arr.ndim == 1:
+        return [float(v) if math.isfinite(v) else None for v in arr]
+    return [_finite_or_none(r) for r in arr]
+
+
+def motors_to_dict(cmd: MotorCommands, first_pose: int = 0) -> dict[str, Any]:
+    """The ``"motors"`` section of results.json: the motor commands with
+    their units and, for a timed motion, the timing check (JSON-ready:
+    null where a pose failed, where a cable has no encoder (counts) and
+    where a motor has no torque limit (margins))."""
+    counts = [
+        [int(c) if ok else None for c, ok in zip(row, vrow, strict=True)]
+        for row, vrow in zip(cmd.counts, cmd.valid, strict=True)
+    ]
+    out: dict[str, Any] = {
+        "cable_names": list(cmd.cable_names),
+        "actuators": {
+            n: {
+                "spool_radius": a.spool_radius,
+                "gear_ratio": a.gear_ratio,
+                "counts_per_turn": a.counts_per_turn,
+                "max_torque": a.max_torque,
+                "max_speed": a.max_speed,
+            }
+            for n, a in zip(cmd.cable_names, cmd.actuators, strict=True)
+        },
+        "motor_angles": _finite_or_none(cmd.angle),
+        "encoder_counts": counts,
+        "count_errors": _finite_or_none(cmd.count_error),
+        "motor_torques": _finite_or_none(cmd.torque),
+        "torque_margins": _finite_or_none(cmd.torque_margin),
+        "units": {
+            "spool_radius": "m",
+            "max_torque": "N m (at the motor)",
+            "max_speed": "rad/s (at the motor)",
+            "motor_angles": "rad (at the motor; 0: rest length = calibration length)",
+            "encoder_counts": "counts",
+            "count_errors": "m (commanded minus wanted rest length)",
+            "motor_torques": "N m (at the motor)",
+            "torque_margins": "N m (max_torque - torque; null: no limit)",
+        },
+    }
+    if cmd.times is not None:
+        fast = cmd.too_fast
+        out["times"] = [float(t) for t in cmd.times]
+        out["timing"] = {
+            "keeps_up": not fast,
+            "summary": cmd.timing_line(),
+            "speeds": _finite_or_none(cmd.speed),
+            "too_fast": [
+                {"pose": t + first_pose, "cables": list(c)} for t, c in fast.items()
+            ],
+            "min_duration": cmd.min_duration,
+            "feasible_times": [float(t) for t in cmd.feasible_times],
+        }
+        out["units"].update(
+            times="s",
+            speeds="rad/s (segment from pose t to t + 1)",
+            min_duration="s",
+            feasible_times="s",
+        )
+    return out
+
+
+def _motors_csv(cmd: MotorCommands, first: int = 0) -> str:
+    """motors.csv: one row per pose, per actuated cable its motor columns
+    (empty cells where a pose failed or a cable has no encoder; ``inf``
+    margin where a motor has no torque limit)."""
+    buf = _io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    timed = cmd.times is not None
+    w.writerow(
+        [
+            "pose",
+            "status",
+            *(["time"] if timed else []),
+            *(f"{n}.{k}" for n in cmd.cable_names for k in MOTOR_COLUMNS),
+        ]
+    )
+    for t in range(cmd.num_poses):
+        row: list[Any] = [t + first, cmd.status[t]]
+        if cmd.times is not None:
+            row.append(repr(float(cmd.times[t])))
+        for i in range(cmd.num_motors):
+            for attr, _ in MOTOR_COLUMNS.values():
+                if attr == "counts":
+                    row.append(str(int(cmd.counts[t, i])) if cmd.valid[t, i] else "")
+                    continue
+                v = float(getattr(cmd, attr)[t, i])
+                row.append("" if math.isnan(v) else repr(v))
+        w.writerow(row)
+    return buf.getvalue()
+
+
+def _motor_arrays(cmd: MotorCommands) -> dict[str, Any]:
+    """results.npz's motor arrays."""
+    arrays: dict[str, Any] = {
+        "motor_cable_names": np.array(cmd.cable_names),
+        "motor_angles": cmd.angle,
+        "encoder_counts": cmd.counts,
+        "encoder_valid": cmd.valid,
+        "count_errors": cmd.count_error,
+        "motor_torques": cmd.torque,
+        "torque_margins": cmd.torque_margin,
+    }
+    if cmd.times is not None:
+        arrays.update(
+            times=cmd.times,
+            motor_speeds=cmd.speed,
+            min_duration=np.float64(cmd.min_duration),
+            feasible_times=cmd.feasible_times,
+        )
+    return arrays
+
+
 def _csv_table(
     names: list[str], values: np.ndarray, status: tuple[str, ...], first: int = 0
 ) -> str:
@@ -157,6 +288,7 @@ def write_results(
     meta: dict[str, Any] | None = None,
     inputs: dict[str, Any] | None = None,
     first_pose: int = 0,
+    motors: MotorCommands | None = None,
 ) -> list[Path]:
     """Write the results of a trajectory into `out_dir`, published as one set.
 
@@ -170,6 +302,12 @@ def write_results(
     * one CSV per quantity (``tensions.csv``, ``force_densities.csv``,
       ``cable_lengths.csv``, ``rest_lengths.csv``, ``retractions.csv``) with
       header ``pose,status,<cable names>``, for spreadsheets and controllers;
+    * ``motors.csv`` (when `motors` is given, see :func:`tiso.motor_commands`):
+      one row per pose with ``pose``, ``status``, ``time`` (a timed motion)
+      and, per actuated cable, ``<cable>.motor_angle`` (rad, at the motor),
+      ``.encoder_counts``, ``.count_error`` (m), ``.motor_torque`` (N m) and
+      ``.torque_margin`` (N m, ``inf`` without a torque limit); results.json
+      then has a ``"motors"`` section with their units and the timing check;
     * ``results.npz``: the same arrays for numpy;
     * ``tiso-manifest.json``: the files tiso wrote into the folder, with
       their SHA-256.
@@ -196,6 +334,8 @@ def write_results(
     data = results_to_dict(robot, traj, poses=poses, retractions=retractions, meta=meta)
     if inputs is not None:
         data["inputs"] = inputs
+    if motors is not None:
+        data["motors"] = motors_to_dict(motors, first_pose)
     data["pose_indices"] = list(range(first_pose, first_pose + traj.num_poses))
     names = list(robot.cable_names)
     has_rest = not np.isnan(robot.stiffness).all()
@@ -222,18 +362,29 @@ def write_results(
             pub.write_text(
                 f"{key}.csv", _csv_table(names, values, traj.status, first_pose)
             )
-        _write_npz(pub.path("results.npz"), robot, traj, tables, poses, first_pose)
+        extra = {}
+        if motors is not None:
+            pub.write_text("motors.csv", _motors_csv(motors, first_pose))
+            extra = _motor_arrays(motors)
+        _write_npz(
+            pub.path("results.npz"), robot, traj, tables, poses, first_pose, extra
+        )
     return pub.files
 
 
-def result_file_names(robot: Robot, *, retractions: bool) -> list[str]:
-    """The files :func:`write_results` writes for `robot`."""
+def result_file_names(
+    robot: Robot, *, retractions: bool, motors: bool = False
+) -> list[str]:
+    """The files :func:`write_results` writes for `robot` (`motors`: with
+    motor commands, motors.csv too)."""
     names = ["results.json", "results.csv", "tensions.csv", "force_densities.csv"]
     names.append("cable_lengths.csv")
     if not np.isnan(robot.stiffness).all():
         names.append("rest_lengths.csv")
     if retractions:
         names.append("retractions.csv")
+    if motors:
+        names.append("motors.csv")
     return [*names, "results.npz"]
 
 
@@ -272,6 +423,7 @@ RESULT_FILES = (
     "cable_lengths.csv",
     "rest_lengths.csv",
     "retractions.csv",
+    "motors.csv",
 )
 #: files that ``tiso verify --plot`` may write (stale once the results change)
 VERIFY_FILES = (
@@ -307,6 +459,7 @@ def _write_npz(
     tables: dict[str, Any],
     poses: Any,
     first_pose: int = 0,
+    extra: dict[str, Any] | None = None,
 ) -> Path:
     arrays: dict[str, Any] = {k: np.asarray(v, dtype=float) for k, v in tables.items()}
     arrays.update(
@@ -319,6 +472,7 @@ def _write_npz(
     )
     if poses is not None:
         arrays["poses"] = np.asarray(poses, dtype=float)
+    arrays.update(extra or {})
 
     with open(path, "wb") as fh:
         np.savez(fh, **arrays)

@@ -497,11 +497,13 @@ def _infeasible(
     ):
         t, i = divmod(int(col), s)
         newtons = amount * lengths[col]
-        most, at, where = worst.get(names[i], (0.0, t, []))
-        where.append(t)
-        worst[names[i]] = (newtons, t, where) if newtons > most else (most, at, where)
+        most, most_at, seen = worst.get(names[i], (0.0, t, []))
+        seen.append(t)
+        worst[names[i]] = (
+            (newtons, t, seen) if newtons > most else (most, most_at, seen)
+        )
     cables = list(worst)  # (largest first, as the diagnosis lists them)
-    poses = sorted({t for _, _, where in worst.values() for t in where})
+    poses = sorted({t for _, _, seen in worst.values() for t in seen})
     pairs = [
         f"{name!r} by up to {most:.3g} N (pose {at}"
         + (f"; {len(where)} poses in all)" if len(where) > 1 else ")")

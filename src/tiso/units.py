@@ -6,7 +6,9 @@ power of a power), since pint computes with exact fractions and
 ``"9**9**9 kg"`` would take it minutes.
 
 ``"4.79 lbf/in"``, ``"10 cm"`` and ``"15 deg"`` are converted with pint's
-unit definitions to N/m, m and rad, in exact rational arithmetic and rounded
+unit definitions to N/m, m and rad (``"0.05 N*m"``, ``"0.05 N m"`` and
+``"50 mN·m"`` to N m, ``"8000 rpm"`` and ``"2 rad/s"`` to rad/s, ``"80 s"``
+to s, ``"10 Hz"`` to 1/s), in exact rational arithmetic and rounded
 once at the end (so ``"2.2 cm"`` is 0.022; angles involve pi, which is a
 float). A bare number is taken in SI units (angles in radians).
 """
@@ -31,6 +33,10 @@ DIMENSIONS = {
     "stiffness": ("N/m", "a stiffness (N/m)"),
     "force_density": ("N/m", "a force density (N/m)"),
     "acceleration": ("m/s**2", "an acceleration (m/s²)"),
+    "torque": ("N*m", "a torque (N m)"),
+    "angular_speed": ("rad/s", "an angular speed (rad/s)"),
+    "time": ("s", "a time (s)"),
+    "frequency": ("1/s", "a rate (1/s)"),
     "dimensionless": ("", "a plain number"),
 }
 
@@ -77,6 +83,11 @@ def to_si(value: Any, kind: str, where: str) -> float:
         if problem:
             shown = repr(value) if len(value) <= 40 else repr(value[:40] + "…")
             raise ModelError(f"{where}: cannot read {shown} as {words}: {problem}")
+        if kind == "angular_speed" and re.search(r"Hz|hertz", value):
+            raise ModelError(
+                f"{where}: {value!r} is ambiguous as {words}: pint reads 1 Hz as"
+                " 1 rad/s, not one turn per second; write e.g. '60 rpm' or '6.28 rad/s'"
+            )
         ureg = _registry()
         q = None
         try:
@@ -118,7 +129,7 @@ _NAME_MAGNITUDE = 30  # |log10| of a unit with an SI prefix, at most (quetta)
 _TOKEN = re.compile(
     r"\s*(?:(?P<num>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)"
     r"|(?P<name>[^\W\d][\w²³¹⁰⁴⁵⁶⁷⁸⁹⁻]*|%|°|µ\w*|Å)"
-    r"|(?P<op>\*\*|[-+*/^()]))"
+    r"|(?P<op>\*\*|[-+*/^()·]))"
 )
 
 
@@ -177,7 +188,7 @@ def _product(tokens: list[tuple[str, str]], i: int) -> tuple[float, int]:
     total, i = _power(tokens, i)
     while i < len(tokens):
         kind, tok = tokens[i]
-        if (kind, tok) in (("op", "*"), ("op", "/")):
+        if (kind, tok) in (("op", "*"), ("op", "/"), ("op", "·")):
             i += 1
         elif not (kind in ("num", "name") or tok == "("):
             break  # juxtaposition ("2 kg") multiplies too

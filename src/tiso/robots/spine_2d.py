@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..generators import bend_chain_2d, bend_two_bodies_2d
-from ..model import Body, Cable, Robot
+from ..model import Actuator, Body, Cable, Robot
 from ._example import Example
 
 #: N/m per lbf/in, the original's conversion factor.
@@ -109,6 +109,26 @@ def bending() -> Example:
     )
 
 
+#: The hardware rig's motors. From the paper (sec. VII): four brushless 30 W
+#: DC motors from Maxon, one per cable, and the motion over 80 seconds.
+#: Everything else is ASSUMED (the paper gives no part numbers): a 10 mm
+#: spool, a 33:1 Maxon GP planetary gear, a 512-line quadrature encoder
+#: (2048 counts per motor turn), 0.0557 N m continuous torque (a 30 W Maxon
+#: EC-max class motor) and 8000 rpm (written 8000 / 60 * 2 pi rad/s, the
+#: value pint gives for "8000 rpm"). The torque limit, 0.0557 * 33 / 0.01 =
+#: 184 N of tension, is far above the rig's tensions, so it binds nowhere.
+HARDWARE_ACTUATOR = Actuator(
+    spool_radius=0.01,  # m (assumed)
+    gear_ratio=33.0,  # (assumed)
+    counts_per_turn=2048,  # (assumed)
+    max_torque=0.0557,  # N m (assumed)
+    max_speed=8000 / 60 * 2 * np.pi,  # rad/s, 8000 rpm (assumed)
+)
+#: The hardware motion's duration in s (from the paper: "over the course of
+#: 80 seconds"); its 50 poses are evenly spaced from 0 to 80 s.
+HARDWARE_DURATION = 80.0
+
+
 def hardware() -> Example:
     """The hardware test rig: one vertebra on a fixed triangle, 50 poses (horizSpineHWTest_2d).
 
@@ -120,6 +140,10 @@ def hardware() -> Example:
     takes the sum (its comment says halfway) and a third (its comment says
     half), and this example reproduces the code. Motor retractions are
     relative to the calibration pose (vertebra at (E_x - d1, E_y, 0)).
+
+    Every cable has a motor (:data:`HARDWARE_ACTUATOR`: four Maxon motors
+    as in the paper; spool, gear, encoder and limits assumed) and the 50
+    poses take 80 s (the paper's duration), evenly spaced.
     """
     A, B, C = (-0.0656, 0.0), (-0.0656, 0.307), (0.1842, 0.1524)
     frame = Body(
@@ -138,11 +162,12 @@ def hardware() -> Example:
         masses={"c": 0.655},
     )
     k_h, k_s = 4.79 * LBF_PER_IN, 25.4 * LBF_PER_IN
+    motor = HARDWARE_ACTUATOR
     cables = [
-        Cable("HB", "frame.A", "vertebra.bb", stiffness=k_h),
-        Cable("HT", "frame.B", "vertebra.bt", stiffness=k_h),
-        Cable("SB", "frame.C", "vertebra.bb", stiffness=k_s),
-        Cable("ST", "frame.C", "vertebra.bt", stiffness=k_s),
+        Cable("HB", "frame.A", "vertebra.bb", stiffness=k_h, actuator=motor),
+        Cable("HT", "frame.B", "vertebra.bt", stiffness=k_h, actuator=motor),
+        Cable("SB", "frame.C", "vertebra.bb", stiffness=k_s, actuator=motor),
+        Cable("ST", "frame.C", "vertebra.bt", stiffness=k_s, actuator=motor),
     ]
     robot = Robot([frame, vert], cables, name="spine2d-hardware")
     d1, E = 0.0082, (0.3366, 0.1524)
@@ -158,4 +183,5 @@ def hardware() -> Example:
         {"objective": "2-norm", "min_force_density": 0.5, "min_rest_length": 0.05},
         source="horizSpineHWTest_2d.m",
         calibration_pose=calib,
+        times=np.linspace(0.0, HARDWARE_DURATION, 50),
     )
