@@ -272,3 +272,38 @@ def test_cli_choose_actuated(capsys):
     out = capsys.readouterr().out
     assert "cables actuated" in out and "greedy heuristic" in out
     assert "--passive SB1," in out
+
+
+def test_passive_rest_lengths_and_actuated_inputs_hold_the_motion_in_mujoco():
+    pytest.importorskip("mujoco")
+    from tiso.mjcf import play_mujoco
+
+    ex = tiso.load_example("spine2d-bending")
+    passive = ["SB1", "HT2", "HT3", "HT4"]
+    traj = tiso.solve_trajectory(ex.robot, ex.poses, **ex.options, passive=passive)
+    assert traj.success
+    every = [0, 10, 19]  # (the rest lengths are the whole motion's)
+    played = play_mujoco(ex.robot, ex.poses[every], traj.rest_lengths[every])
+    assert played.held()
+    assert played.translation_error.max() < 1e-5  # m (MuJoCo's soft constraints)
+    held = [ex.robot.cable_names.index(n) for n in passive]
+    assert np.all(traj.rest_lengths[every][:, held] == traj.rest_lengths[0, held])
+
+
+def test_the_passive_quadruped_example_file(capsys):
+    from pathlib import Path
+
+    from tiso.cli import main
+
+    path = (
+        Path(__file__).resolve().parent.parent / "examples" / "quadruped-passive.toml"
+    )
+    ex = tiso.load(path)
+    assert int(ex.robot.passive.sum()) == 16
+    traj = tiso.solve_trajectory(ex.robot, ex.poses, **ex.options)
+    assert traj.success and len(traj.passive) == 16
+    # a pattern picks the cables: all 16 saddle cables passive
+    assert main(["check", str(path), "--passive", "S*"]) == 0
+    assert "16: SRB1, SRT1, SLB1, SLT1" in capsys.readouterr().out
+    assert main(["check", str(path), "--passive", "X*"]) == 1
+    assert "--passive: 'X*' matches no cable" in capsys.readouterr().err

@@ -321,7 +321,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     ex = _load_target(args.file, args=args)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
-        passive = _passive_arg(args)
+        passive = _expanded(ex, _passive_arg(args), "--passive")
         report = check_robot(
             ex,
             pose_index=args.pose,
@@ -351,11 +351,32 @@ def _passive_arg(args: argparse.Namespace) -> list[str] | None:
     return [n.strip() for item in given for n in item.split(",") if n.strip()]
 
 
+def _expanded(ex: Example, names: list[str] | None, flag: str) -> list[str] | None:
+    """Cable names with shell-style patterns ('S*') expanded, in cable order;
+    a name or pattern that matches no cable is an error naming `flag`."""
+    if names is None:
+        return None
+    import fnmatch
+
+    cables = ex.robot.cable_names
+    out: list[str] = []
+    for name in names:
+        hits = fnmatch.filter(cables, name) if any(c in name for c in "*?[") else []
+        if not hits and name not in cables:
+            close = difflib.get_close_matches(name, cables, n=3)
+            hint = f"; did you mean {', '.join(map(repr, close))}?" if close else ""
+            raise ModelError(f"{flag}: {name!r} matches no cable{hint}")
+        out += [n for n in (hits or [name]) if n not in out]
+    return out
+
+
 def _cmd_choose_actuated(args: argparse.Namespace) -> int:
     from .actuation import choose_actuated
 
     ex = _load_target(args.file, args=args)
-    candidates = _passive_arg(argparse.Namespace(passive=args.candidates))
+    candidates = _expanded(
+        ex, _passive_arg(argparse.Namespace(passive=args.candidates)), "--candidates"
+    )
     t0 = time.perf_counter()
     choice = choose_actuated(ex.robot, ex.poses, candidates=candidates, **ex.options)
     took = time.perf_counter() - t0
