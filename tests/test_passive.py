@@ -307,3 +307,22 @@ def test_the_passive_quadruped_example_file(capsys):
     assert "16: SRB1, SRT1, SLB1, SLT1" in capsys.readouterr().out
     assert main(["check", str(path), "--passive", "X*"]) == 1
     assert "--passive: 'X*' matches no cable" in capsys.readouterr().err
+
+
+def test_results_json_names_the_passive_rest_lengths(tmp_path):
+    import json
+
+    robot, poses, options = stiff_quadruped()
+    traj = tiso.solve_trajectory(
+        robot, poses[:4], **options, passive=["SRB1", "SLT2"], times=[0, 1, 2, 3]
+    )
+    from tiso.io import write_results
+
+    write_results(tmp_path, robot, traj)
+    data = json.loads((tmp_path / "results.json").read_text())
+    i = robot.cable_names.index("SLT2")
+    assert data["passive"] == {
+        "SRB1": traj.rest_lengths[0, robot.cable_names.index("SRB1")],
+        "SLT2": traj.rest_lengths[0, i],
+    }
+    assert data["times"] == [0, 1, 2, 3] and data["units"]["times"] == "s"

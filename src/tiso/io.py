@@ -104,6 +104,17 @@ def results_to_dict(
     }
     if poses is not None:
         out["poses"] = np.asarray(poses, dtype=float).tolist()
+    if traj.times is not None:
+        out["times"] = np.asarray(traj.times, dtype=float).tolist()
+        out["units"]["times"] = "s"
+    if traj.passive:  # (one rest length each for the whole motion)
+        names = list(robot.cable_names)
+        u = [float(traj.rest_lengths[0, names.index(n)]) for n in traj.passive]
+        out["passive"] = {
+            n: None if math.isnan(v) else v
+            for n, v in zip(traj.passive, u, strict=True)
+        }
+        out["units"]["passive"] = "m (rest length)"
     if retractions is not None:
         out["retractions"] = _nan_to_none(retractions)
         out["units"]["retractions"] = "m"
