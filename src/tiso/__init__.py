@@ -38,6 +38,7 @@ from .plot import (
     paper_figures,
     plot_active_bounds,
     plot_robot,
+    plot_sweep,
     plot_tensions,
     write_figures,
 )
@@ -53,6 +54,7 @@ from .rotations import (
 from .solution import StaticsSolution
 from .solve import solve_inverse_statics, solve_problem
 from .statics import StaticsMatrices, pinned_reactions, statics_matrices
+from .sweeps import open_sweep, sweep
 from .trajectory import TrajectorySolution, solve_trajectory
 from .verify import (
     MonteCarloResult,
@@ -108,6 +110,7 @@ __all__ = [
     "matrix_from_euler_zyx",
     "monte_carlo",
     "motor_commands",
+    "open_sweep",
     "paper_figures",
     "pinned_reactions",
     "play_mujoco",
@@ -115,6 +118,7 @@ __all__ = [
     "plot_mean_path",
     "plot_pose_errors",
     "plot_robot",
+    "plot_sweep",
     "plot_tensions",
     "pose_from_transform",
     "robot_schema",
@@ -125,6 +129,7 @@ __all__ = [
     "solve_problem",
     "solve_trajectory",
     "statics_matrices",
+    "sweep",
     "transform_from_pose",
     "verify_solution",
     "write_figures",

@@ -398,11 +398,63 @@ def _cmd_choose_actuated(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweeps import parse_axis, summary, sweep
+
+    if not args.grid and not args.design:
+        raise ModelError("tiso sweep needs at least one --grid or --design axis")
+    ex = _load_target(args.file, args=args)
+    grid = [parse_axis(ex.robot, g, "--grid") for g in args.grid or []]
+    design = [parse_axis(ex.robot, g, "--design") for g in args.design or []]
+    for ax in grid:
+        if ax.kind != "pose":
+            raise ModelError(
+                f"--grid {ax.name!r} is a design parameter: give it with --design"
+            )
+    for ax in design:
+        if ax.kind != "design":
+            raise ModelError(
+                f"--design {ax.name!r} is a pose coordinate: give it with --grid"
+            )
+    out = check_output_folder(args.out) if args.out else None
+    t0 = time.perf_counter()
+    ds = sweep(
+        ex,
+        grid={a.name: a.values for a in grid},
+        designs={a.name: a.values for a in design},
+        out=out,
+        scheduler=args.scheduler,
+        block_points=args.block_points,
+        progress=sys.stderr.isatty(),
+    )
+    took = time.perf_counter() - t0
+    n = int(ds["status"].size)
+    print(
+        f"{ex.name}: {n} points in {took:.2f} s ({n / max(took, 1e-9):,.0f} points/s)"
+    )
+    if args.summary or out is None:
+        for line in summary(ds):
+            print(f"  {line}")
+    if out is not None:
+        from .plot import write_sweep_figures
+
+        files = write_sweep_figures(out, ds)
+        print(f"  wrote {out / 'sweep.zarr'}" + "".join(f", {f}" for f in files))
+    return 0
+
+
 def _cmd_plot(args: argparse.Namespace) -> int:
     from ._atomic import check_free
     from .io import read_results, read_verification
     from .plot import figure_file_names, write_figures
 
+    if (Path(args.dir) / "sweep.zarr").exists():  # a sweep's folder: its maps
+        from .plot import write_sweep_figures
+        from .sweeps import open_sweep
+
+        files = write_sweep_figures(args.dir, open_sweep(args.dir))
+        print(f"{args.dir}: wrote {', '.join(str(f) for f in files)}")
+        return 0
     ex, traj, retractions = read_results(args.dir)
     check_free(
         args.dir,
@@ -914,6 +966,53 @@ def build_parser() -> argparse.ArgumentParser:
         " cable with a stiffness)",
     )
     p.set_defaults(func=_cmd_choose_actuated)
+    p = sub.add_parser(
+        "sweep",
+        help="a feasibility map over pose coordinates and design parameters (Dask)",
+    )
+    p.add_argument(
+        "file",
+        help="robot file (.toml or .json), MuJoCo model (.xml), or an example name",
+    )
+    mjcf_args(p)
+    p.add_argument(
+        "--grid",
+        action="append",
+        metavar="BODY.COORD=START:STOP:NUM",
+        help="a pose axis, an offset from the file's first pose, e.g. 'v2.y=-5cm:5cm:41'"
+        " or 'v2.angle=-20deg:20deg:41' (repeatable)",
+    )
+    p.add_argument(
+        "--design",
+        action="append",
+        metavar="CABLES.FIELD=START:STOP:NUM",
+        help="a design axis: a cable name or pattern and stiffness, min_force_density,"
+        " min_rest_length or max_tension (e.g. 'S*.stiffness=400:1200:5'), or"
+        " BODY.mass (repeatable; also V1,V2,... lists)",
+    )
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="stream the map into DIR/sweep.zarr (resumes an interrupted sweep) and draw its maps",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on this Dask cluster (tcp://host:8786); default: this machine's cores",
+    )
+    p.add_argument(
+        "--block-points",
+        type=int,
+        default=20000,
+        metavar="N",
+        help="points per Dask task (default 20000)",
+    )
+    p.add_argument(
+        "--summary",
+        action="store_true",
+        help="print the feasible fraction, the largest tension and the best design",
+    )
+    p.set_defaults(func=_cmd_sweep)
     p = sub.add_parser(
         "plot", help="redraw the figures and report.html of a results folder"
     )

@@ -1142,3 +1142,135 @@ def write_figures(
             verification=verification,
         )
     return pub.files
+
+
+# -------------------------------------------------------------------- sweeps
+#: What each sweep figure shows: (variable, title, colour bar label).
+SWEEP_FIGURES = {
+    "status": ("feasible poses", ""),
+    "max_tension": ("largest tension", "N"),
+    "margin": ("smallest margin to a bound", "N"),
+}
+
+
+def _sweep_field(ds: Any, what: str) -> Any:
+    """The values a sweep figure shows, over the sweep's dimensions."""
+    if what == "status":
+        return ds["status"]
+    if what == "max_tension":
+        return ds["max_tension"].where(ds["status"] == 0)
+    if what == "margin":
+        lower = ds["lower_margin"].min(dim="cable")
+        upper = ds["upper_margin"].min(dim="cable")
+        return np.minimum(lower, upper).where(ds["status"] == 0)
+    raise ModelError(f"`what` must be one of {sorted(SWEEP_FIGURES)}, got {what!r}")
+
+
+def plot_sweep(
+    ds: Any,
+    what: str = "max_tension",
+    *,
+    x: str | None = None,
+    y: str | None = None,
+    at: Mapping[str, Any] | None = None,
+    ax: Any = None,
+) -> Any:
+    """A feasibility map: one quantity of a sweep over two of its axes, as
+    a heatmap with the feasible boundary drawn (where status changes from
+    solved to not).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A sweep (:func:`tiso.sweep` or :func:`tiso.open_sweep`).
+    what : {"status", "max_tension", "margin"}
+        Feasible or not; the largest tension (N); the smallest margin of
+        any cable to any of its bounds (N).
+    x, y : str, optional
+        The axes to map (default: the last two pose axes, else the last two).
+    at : mapping of str to int, optional
+        The index at which every other axis is taken (default 0).
+    ax : matplotlib Axes, optional
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    import matplotlib.pyplot as plt
+
+    dims = list(ds["status"].dims)
+    if len(dims) < 2 and (x is None or y is None):
+        raise ModelError(f"a map needs two axes; this sweep has {dims}")
+    pose = [d for d in dims if ds[d].attrs.get("kind") == "pose"]
+    order = pose if len(pose) >= 2 else dims
+    x = x or order[-1]
+    y = y or order[-2] if len(order) >= 2 else y
+    for name, value in (("x", x), ("y", y)):
+        if value not in dims:
+            raise ModelError(
+                f"`{name}` must be one of the sweep's axes {dims}, got {value!r}"
+            )
+    field = _sweep_field(ds, what)
+    index = {d: int((at or {}).get(d, 0)) for d in dims if d not in (x, y)}
+    field = field.isel(index).transpose(y, x)
+    solved = (ds["status"].isel(index).transpose(y, x) == 0).values
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 4.5))
+    X, Y = ds[x].values, ds[y].values
+    values = np.asarray(field.values, dtype=float)
+    title, unit = SWEEP_FIGURES[what]
+    if what == "status":
+        mesh = ax.pcolormesh(
+            X,
+            Y,
+            solved.astype(float),
+            cmap="Greens",
+            vmin=-0.5,
+            vmax=1.5,
+            shading="nearest",
+        )
+    else:
+        mesh = ax.pcolormesh(
+            X, Y, np.ma.masked_invalid(values), cmap="viridis", shading="nearest"
+        )
+        ax.figure.colorbar(mesh, ax=ax, label=f"{title} ({unit})")
+    if solved.any() and not solved.all() and min(solved.shape) > 1:
+        ax.contour(X, Y, solved.astype(float), levels=[0.5], colors="k", linewidths=1.2)
+    ax.set_xlabel(f"{x} ({ds[x].attrs.get('units', '')})")
+    ax.set_ylabel(f"{y} ({ds[y].attrs.get('units', '')})")
+    fixed = ", ".join(
+        f"{d} = {float(ds[d].values[i]):.4g} {ds[d].attrs.get('units', '')}".strip()
+        for d, i in index.items()
+    )
+    share = solved.mean()
+    ax.set_title(f"{title}: {share:.0%} feasible" + (f"\n({fixed})" if fixed else ""))
+    return ax
+
+
+def write_sweep_figures(out_dir: str | os.PathLike[str], ds: Any) -> list[Path]:
+    """The sweep's maps (status, largest tension, smallest margin) over its
+    last two pose axes, as PNG and SVG in `out_dir`, one panel per value of
+    the first other axis (at most 6); written atomically."""
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    dims = list(ds["status"].dims)
+    if len(dims) < 2:
+        return []
+    pose = [d for d in dims if ds[d].attrs.get("kind") == "pose"]
+    order = pose if len(pose) >= 2 else dims
+    x, y = order[-1], order[-2]
+    rest = [d for d in dims if d not in (x, y)]
+    panels = list(range(min(6, ds[rest[0]].size))) if rest else [None]
+    files = []
+    for what in SWEEP_FIGURES:
+        fig, axes = plt.subplots(
+            1, len(panels), figsize=(5.2 * len(panels), 4.2), squeeze=False
+        )
+        for a, k in zip(axes[0], panels, strict=True):
+            plot_sweep(ds, what, x=x, y=y, at=None if k is None else {rest[0]: k}, ax=a)
+        fig.tight_layout()
+        for fmt in ("png", "svg"):
+            files.append(_save_figure(fig, out / f"sweep_{what}.{fmt}"))
+        plt.close(fig)
+    return files

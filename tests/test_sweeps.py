@@ -1,0 +1,188 @@
+"""Sweeps on Dask: every point against solve_inverse_statics, streaming to
+Zarr and resuming, and each bad input's error."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+import tiso
+
+pytest.importorskip("dask")
+pytest.importorskip("xarray")
+pytest.importorskip("zarr")
+distributed = pytest.importorskip("distributed")
+
+from tiso import sweeps as S  # noqa: E402
+
+GRID = {"v5.y": "-3cm:3cm:3", "v5.angle": "-20deg:20deg:3"}
+DESIGNS = {"S*.stiffness": [800.0, 1200.0]}
+
+
+@pytest.fixture(scope="module")
+def client():
+    with distributed.Client(processes=False, n_workers=1, threads_per_worker=2) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def example():
+    return tiso.load_example("spine2d-bending")
+
+
+@pytest.fixture(scope="module")
+def swept(client, example):
+    return S.sweep(example, grid=GRID, designs=DESIGNS, client=client, block_points=4)
+
+
+def test_every_point_is_the_single_pose_solve(swept, example):
+    import dataclasses
+
+    ds = swept
+    assert ds["status"].dims == ("S*.stiffness", "v5.y", "v5.angle")
+    assert set(np.unique(ds["status"].values)) == {0, 1}  # (a real map: both)
+    names = example.robot.cable_names
+    for i, k in enumerate(ds["S*.stiffness"].values):
+        cables = [
+            dataclasses.replace(c, stiffness=float(k)) if c.name.startswith("S") else c
+            for c in example.robot.cables
+        ]
+        robot = dataclasses.replace(example.robot, cables=cables)
+        for j, dy in enumerate(ds["v5.y"].values):
+            for m, da in enumerate(ds["v5.angle"].values):
+                pose = example.poses[0].copy()
+                pose[4, 1] += dy
+                pose[4, 2] += da
+                point = ds.isel({"S*.stiffness": i, "v5.y": j, "v5.angle": m})
+                try:
+                    sol = tiso.solve_inverse_statics(robot, pose, **example.options)
+                except tiso.InfeasibleError:
+                    assert int(point["status"]) == 1
+                    continue
+                assert int(point["status"]) == 0
+                F = sol.tensions
+                np.testing.assert_allclose(
+                    float(point["max_tension"]), F.max(), rtol=1e-9
+                )
+                assert (
+                    names[int(point["max_tension_cable"])] == names[int(np.argmax(F))]
+                )
+                c = example.options["min_force_density"]
+                np.testing.assert_allclose(
+                    point["lower_margin"].values,
+                    F - c * sol.cable_lengths,
+                    rtol=1e-5,
+                    atol=1e-4,
+                )
+                want = np.array([S.BOUND_CODES[a] for a in sol.active_bounds])
+                np.testing.assert_array_equal(point["bound"].values, want)
+
+
+def test_local_processes_give_the_same_map(swept, example):
+    local = S.sweep(example, grid=GRID, designs=DESIGNS, block_points=4)
+    for key in ("status", "max_tension", "max_tension_cable", "bound"):
+        np.testing.assert_array_equal(local[key].values, swept[key].values)
+
+
+def test_streams_to_zarr_and_resumes(tmp_path, client, example, swept):
+    out = tmp_path / "map"
+    first = S.sweep(
+        example, grid=GRID, designs=DESIGNS, client=client, block_points=4, out=out
+    )
+    np.testing.assert_array_equal(first["status"].values, swept["status"].values)
+    marks = sorted((out / "sweep.zarr.done").iterdir())
+    assert len(marks) == len(S._blocks((2, 3, 3), 4))
+    # an interrupted run: one block lost its mark (and its values)
+    stamps = {m.name: m.stat().st_mtime_ns for m in marks}
+    marks[1].unlink()
+    import xarray as xr
+
+    lost = S._blocks((2, 3, 3), 4)[1]
+    store = out / "sweep.zarr"
+    blank = (
+        xr.open_zarr(store, consolidated=False)[["status"]]
+        .isel(dict(zip(first["status"].dims, lost, strict=True)))
+        .load()
+    )
+    blank["status"][:] = -1
+    blank.drop_vars(list(blank.coords)).to_zarr(
+        store, region=dict(zip(first["status"].dims, lost, strict=True)),
+        consolidated=False, zarr_format=2,
+    )  # fmt: skip
+    assert (S.open_sweep(out)["status"] == -1).any()
+    again = S.sweep(
+        example, grid=GRID, designs=DESIGNS, client=client, block_points=4, out=out
+    )
+    # only the unfinished block was solved again; the others kept their marks
+    after = {m.name: m.stat().st_mtime_ns for m in (out / "sweep.zarr.done").iterdir()}
+    assert set(after) == set(stamps)
+    assert [n for n in stamps if after[n] != stamps[n]] == [marks[1].name]
+    np.testing.assert_array_equal(again["status"].values, swept["status"].values)
+    assert S.open_sweep(out)["status"].shape == (2, 3, 3)
+
+
+def test_summary_answers(swept):
+    lines = S.summary(swept)
+    assert lines[0].startswith("feasible: ")
+    assert any(
+        line.startswith("largest tension: ") and "cable" in line for line in lines
+    )
+    assert any(
+        "largest feasible region" in line and "S*.stiffness" in line for line in lines
+    )
+
+
+def test_maps_are_drawn(tmp_path, swept):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from tiso.plot import write_sweep_figures
+
+    files = write_sweep_figures(tmp_path, swept)
+    assert {f.name for f in files} >= {"sweep_status.png", "sweep_max_tension.svg"}
+
+
+@pytest.mark.parametrize(
+    ("grid", "match"),
+    [
+        ({"v9.y": "0:1:2"}, "names no body 'v9'"),
+        ({"v2.q": "0:1:2"}, "unknown field 'q'"),
+        ({"X*.stiffness": "1:2:2"}, "'X\\*' matches no cable"),
+        ({"v2.y": "0:1:0"}, "empty range"),
+        ({"v2.y": "-5deg:5deg:3"}, "length"),
+        ({"v1.y": "0:1:2"}, "anchored"),
+    ],
+)
+def test_bad_axes(example, grid, match):
+    with pytest.raises(tiso.ModelError, match=match):
+        S.sweep(example, grid=grid)
+
+
+def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path, example):
+    out = tmp_path / "never"
+    t0 = time.perf_counter()
+    with pytest.raises(tiso.ModelError, match="cannot be reached"):
+        S.sweep(
+            example, grid={"v5.y": "0:1cm:2"}, scheduler="tcp://127.0.0.1:9", out=out
+        )
+    assert time.perf_counter() - t0 < 30
+    assert not out.exists()
+
+
+def test_cli_sweep(tmp_path, capsys):
+    from tiso.cli import main
+
+    out = tmp_path / "m"
+    rc = main([
+        "sweep", "spine2d-bending", "--grid", "v5.y=-1cm:1cm:3",
+        "--design", "S*.stiffness=800,1200", "--out", str(out), "--summary",
+    ])  # fmt: skip
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "6 points" in text and "feasible: " in text
+    assert (out / "sweep_status.png").exists()
+    assert main(["plot", str(out)]) == 0
+    assert main(["sweep", "spine2d-bending", "--grid", "S*.stiffness=1:2:2"]) == 1
+    assert "give it with --design" in capsys.readouterr().err
