@@ -295,7 +295,8 @@ def test_save_load_round_trip(tmp_path, suffix):
 def test_motor_commands_by_hand(hardware):
     ex, traj = hardware
     cmd = tiso.motor_commands(ex.robot, traj, ex.calibration_lengths)
-    assert cmd.cable_names == ex.robot.cable_names and cmd.times is None
+    assert cmd.cable_names == ex.robot.cable_names
+    np.testing.assert_array_equal(cmd.times, ex.times)  # (ex.solve() is timed)
     r, g, N = 0.01, 33.0, 2048
     retraction = traj.retractions(ex.calibration_lengths)
     np.testing.assert_allclose(cmd.angle, retraction * g / r, rtol=1e-14)
@@ -311,10 +312,15 @@ def test_motor_commands_by_hand(hardware):
     np.testing.assert_allclose(cmd.torque, traj.tensions * r / g, rtol=1e-14)
     np.testing.assert_allclose(cmd.torque_margin, 0.0557 - cmd.torque, rtol=1e-14)
     assert (cmd.torque_margin > 0).all()  # the limit binds nowhere
+    untimed = tiso.motor_commands(
+        ex.robot, tiso.solve_trajectory(ex.robot, ex.poses, **ex.options),
+        ex.calibration_lengths,
+    )  # fmt: skip
+    assert untimed.times is None
     with pytest.raises(tiso.ModelError, match="`times`"):
-        _ = cmd.speed
+        _ = untimed.speed
     with pytest.raises(tiso.ModelError, match="`times`"):
-        _ = cmd.min_duration
+        _ = untimed.min_duration
     assert "4 motors" in repr(cmd)
 
 
@@ -486,3 +492,22 @@ def test_cli_reports_motors(tmp_path, capsys):
 def test_no_motor_file_without_actuators(tmp_path):
     assert main(["run", "spine2d-single", "--out", str(tmp_path)]) == 0
     assert not (tmp_path / "motors.csv").exists()
+
+
+@pytest.mark.parametrize(
+    ("kind", "text", "match"),
+    [
+        ("angular_speed", "8000 1/min", "gives no angle"),
+        ("frequency", "10 rpm", "is an angular speed"),
+        ("torque", "0.05 Nm", "'Nm' is nanometres"),
+        ("angular_speed", "8000 RPM", "did you mean '8000 rpm'"),
+    ],
+)
+def test_unit_traps_are_refused(kind, text, match):
+    from tiso.units import to_si
+
+    with pytest.raises(tiso.ModelError, match=match):
+        to_si(text, kind, "field")
+    assert to_si("8000 rpm", "angular_speed", "f") == pytest.approx(
+        8000 * 2 * np.pi / 60
+    )

@@ -126,16 +126,12 @@ def test_coupling_stationarity_sees_a_wrong_sign():
     g = np.ones((1, 3))
     y = np.ones((1, 3))
     nu = np.full((1, 3), -0.5)  # mu = 1.5 > 0: right at the upper bound only
-    free = P.coupling_stationarity(
-        g, y, nu, np.array([0.5]), np.array([0.0]), np.array([1.0])
-    )
-    at_up = P.coupling_stationarity(
-        g, y, nu, np.array([1.0]), np.array([0.0]), np.array([1.0])
-    )
-    at_lo = P.coupling_stationarity(
-        g, y, nu, np.array([0.0]), np.array([0.0]), np.array([1.0])
-    )
-    assert free > 0.1 and at_lo > 0.1 and at_up == 0.0
+    no, yes = np.array([False]), np.array([True])
+    free = P.coupling_stationarity(g, y, nu, no, no)
+    at_up = P.coupling_stationarity(g, y, nu, no, yes)
+    at_lo = P.coupling_stationarity(g, y, nu, yes, no)
+    both = P.coupling_stationarity(g, y, nu, yes, yes)
+    assert free > 0.1 and at_lo > 0.1 and at_up == 0.0 and both == 0.0
 
 
 def test_an_infeasible_motion_names_the_cables_and_poses():
@@ -203,7 +199,10 @@ def test_passive_cable_needs_stiffness():
     ("times", "match"),
     [
         ([0.0, 1.0], r"one time per pose, shape \(3,\)"),
-        ([0.0, 1.0, 1.0], r"must increase: times\[1\] = 1 s, then times\[2\] = 1 s"),
+        (
+            [0.0, 1.0, 1.0],
+            r"must increase strictly: times\[2\] = 1 s after times\[1\] = 1 s",
+        ),
         ([0.0, np.nan, 2.0], "finite"),
     ],
 )
@@ -326,3 +325,74 @@ def test_results_json_names_the_passive_rest_lengths(tmp_path):
         "SLT2": traj.rest_lengths[0, i],
     }
     assert data["times"] == [0, 1, 2, 3] and data["units"]["times"] == "s"
+
+
+def test_crossed_rest_length_bounds_are_infeasible_not_certified():
+    # HT2's bounds leave its one rest length a range of -eps (crossed): a
+    # clipped answer would break one bound by eps; the certificate refuses it
+    ex = tiso.load_example("spine2d-bending")
+    r, o, i = ex.robot, dict(ex.options), ex.robot.cable_names.index("HT2")
+    base = tiso.solve_trajectory(r, ex.poses, **o, passive=["HT2"])
+    u = base.rest_lengths[0, i]
+    ell = base.cable_lengths[:, i]
+    kappa = r.stiffness[i]
+    for eps in (1e-11, 1e-9):
+        fmax = np.full(r.num_cables, np.inf)
+        fmax[i] = kappa * (ell.max() - u * (1 + eps / 2))
+        c = np.full(r.num_cables, o["min_force_density"])
+        c[i] = kappa * (1 - u * (1 - eps / 2) / ell.min())
+        opts = {**o, "max_tension": fmax, "min_force_density": c}
+        tr = tiso.solve_trajectory(r, ex.poses, **opts, passive=["HT2"])
+        assert set(tr.status) == {"infeasible"}, eps
+        assert "'HT2'" in tr.messages[0]
+
+
+def test_a_pose_that_cannot_be_formulated_fails_the_motion():
+    ex = tiso.load_example("spine2d-bending")
+    n, d = ex.robot.num_nodes, ex.robot.dimension
+    e = np.zeros((n, d))
+    e[-1, 1] = e[-2, 1] = 1.7e308  # (forces that overflow)
+    tr = tiso.solve_trajectory(
+        ex.robot, ex.poses[:3], **ex.options, passive=["SB1"], external_forces=e
+    )
+    assert not tr.success and set(tr.status) == {"invalid"}
+    assert np.isnan(tr.force_densities).all()
+
+
+def test_check_with_no_passive_cables_overrides_the_robots():
+    ex = tiso.load_example("spine2d-bending")
+    cables = [dataclasses.replace(c, passive=c.name == "HB1") for c in ex.robot.cables]
+    ex2 = dataclasses.replace(ex, robot=dataclasses.replace(ex.robot, cables=cables))
+    assert not tiso.check_robot(ex2).holds  # (HB1 passive cannot hold it)
+    report = tiso.check_robot(ex2, passive=[])
+    assert report.holds and report.passive == ()
+
+
+def test_motor_commands_leave_out_cables_passive_for_the_solve():
+    ex = tiso.load_example("spine2d-hardware")
+    traj = tiso.solve_trajectory(ex.robot, ex.poses, **ex.options, passive=["SB"])
+    cmd = tiso.motor_commands(ex.robot, traj, ex.calibration_lengths)
+    assert cmd.cable_names == ("HB", "HT", "ST")
+
+
+def test_choose_actuated_without_stiffness_says_so():
+    ex = tiso.load_example("quadruped-bending")  # (no stiffness)
+    with pytest.raises(tiso.ModelError, match="needs a stiffness"):
+        tiso.choose_actuated(ex.robot, ex.poses, **ex.options)
+    ex = tiso.load_example("spine2d-bending")
+    with pytest.raises(tiso.ModelError, match="list of cable names"):
+        tiso.choose_actuated(ex.robot, ex.poses, candidates="HB1", **ex.options)
+
+
+def test_cli_pose_with_passive_cables_is_refused(capsys):
+    from pathlib import Path
+
+    from tiso.cli import main
+
+    path = (
+        Path(__file__).resolve().parent.parent / "examples" / "quadruped-passive.toml"
+    )
+    assert main(["solve", str(path), "--pose", "5"]) == 1
+    assert "the motion is one problem" in capsys.readouterr().err
+    assert main(["check", "spine2d-bending", "--passive", "SB1", "--pose", "3"]) == 1
+    assert "without --pose" in capsys.readouterr().err

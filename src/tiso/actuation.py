@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import InfeasibleError, ModelError
-from .model import Robot
+from .model import Robot, _suggest
 from .solution import TrajectorySolution
 from .trajectory import solve_trajectory
 
@@ -104,6 +104,11 @@ def choose_actuated(
             "choose_actuated chooses the passive cables: give `candidates`,"
             " not `passive`"
         )
+    options.pop("strict", None)  # (a trial that fails is an answer, not an error)
+    if isinstance(candidates, str):
+        raise ModelError(
+            f"`candidates` must be a list of cable names, got {candidates!r}"
+        )
     names = robot.cable_names
     fixed = [n for n, p in zip(names, robot.passive, strict=True) if p]
     if candidates is None:
@@ -116,13 +121,21 @@ def choose_actuated(
         pool = []
         for n in candidates:
             if n not in names:
-                raise ModelError(f"`candidates` names no cable {n!r}")
+                raise ModelError(
+                    f"`candidates` names no cable {n!r}{_suggest(n, names)}"
+                )
             if not np.isfinite(robot.stiffness[names.index(n)]):
                 raise ModelError(
                     f"`candidates`: cable {n!r} has no stiffness, so it cannot be passive"
                 )
             if n not in fixed and n not in pool:
                 pool.append(n)
+    if not pool:
+        raise ModelError(
+            "no cable can be made passive: a passive cable needs a stiffness, and"
+            + (" no candidate" if candidates is not None else " no cable")
+            + " that is not passive already has one"
+        )
     base = solve_trajectory(robot, poses, **options, passive=fixed)
     if not base.success:
         t = base.failed[0]

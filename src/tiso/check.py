@@ -273,8 +273,15 @@ def check_robot(
         traj = solve_trajectory(robot, example.poses, **opts, passive=list(held))
         held = traj.passive
         failed = list(traj.failed)
-        motion_message = traj.messages[failed[0]] if failed else ""
-        messages = [f"{traj.status[t]}: {motion_message}" for t in failed]
+        own = [  # (a pose invalid on its own says why first)
+            t
+            for t in failed
+            if traj.status[t] == "invalid"
+            and not traj.messages[t].startswith("not solved")
+        ]
+        first = (own or failed)[0] if failed else -1
+        motion_message = traj.messages[first] if failed else ""
+        messages = [f"{traj.status[t]}: {traj.messages[t]}" for t in failed]
     elif every and T > 1:
         # in chunks, keeping only the failures: memory stays bounded; each
         # chunk takes the route that the whole motion would take
@@ -282,7 +289,9 @@ def check_robot(
         if T > chunk:
             opts["compiled"] = use_compiled(opts.get("compiled"), T, robot.num_cables)
         for a in range(0, T, chunk):
-            traj = solve_trajectory(robot, example.poses[a : a + chunk], **opts)
+            traj = solve_trajectory(
+                robot, example.poses[a : a + chunk], **opts, passive=list(held)
+            )
             failed += [a + t for t in traj.failed]
             messages += [f"{traj.status[t]}: {traj.messages[t]}" for t in traj.failed]
     else:

@@ -155,6 +155,11 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
         c.actuator is not None for c in ex.robot.cables
     )
     pose_index = getattr(args, "pose", None)
+    if pose_index is not None and ex.robot.passive.any() and ex.num_poses > 1:
+        raise ModelError(
+            "--pose K solves one pose, but with passive cables the motion is one"
+            " problem (their rest lengths serve every pose): solve without --pose"
+        )
     if pose_index is not None:
         if not 0 <= pose_index < ex.num_poses:
             raise ModelError(
@@ -322,6 +327,10 @@ def _cmd_check(args: argparse.Namespace) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
         passive = _expanded(ex, _passive_arg(args), "--passive")
+        if passive and args.pose is not None:
+            raise ModelError(
+                "--passive checks the whole motion as one problem: give it without --pose"
+            )
         report = check_robot(
             ex,
             pose_index=args.pose,

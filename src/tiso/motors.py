@@ -360,8 +360,13 @@ def motor_commands(
             "`solution` is of other cables than `robot`: "
             f"{list(solution.cable_names)} vs {list(robot.cable_names)}"
         )
+    held = set(getattr(solution, "passive", ()))  # (passive for this solve)
     idx = np.array(
-        [i for i, c in enumerate(robot.cables) if c.actuator is not None],
+        [
+            i
+            for i, c in enumerate(robot.cables)
+            if c.actuator is not None and c.name not in held
+        ],
         dtype=np.int64,
     )
     if idx.size == 0:

@@ -269,9 +269,9 @@ def solve_motion(
             notes.append(f"{res.solver}: answer failed verification")
         elif res.status == "infeasible":
             claimed = True
-            if res.extra.get("proven") or res.solver == "clarabel":
-                # detected (a Farkas certificate, Clarabel's or the Newton
-                # method's): explained when first read
+            if res.extra.get("proven"):
+                # detected (the Newton method's Farkas certificate):
+                # explained when first read
                 return _detected(motion, C, nan, time_limit)
             notes.append(f"{res.solver}: reported infeasible")
         else:
@@ -384,15 +384,27 @@ def certify_motion(
         u_lo = np.max((C.alpha - ups[P]) / C.g, axis=1)  # (q <= upper)
         u_hi = np.min((C.alpha - los[P]) / C.g, axis=1)  # (q >= lower)
     u = np.clip(np.mean(u_t, axis=1), u_lo, u_hi)
-    # at a bound where a pose's answer is: the kernel's rule (its snap)
+    # at a bound where a pose's answer is: the kernel's rule (its snap), to
+    # the nearer bound where both are that close (then it is at both)
+    at = np.zeros((P.size, 2), dtype=bool)  # (at its lower, its upper bound)
     for j in range(P.size):
-        for bound in (u_lo[j], u_hi[j]):
+        near = []
+        for side, bound in enumerate((u_lo[j], u_hi[j])):
             if np.isfinite(bound):
                 gap = np.abs(C.g[j] * (u_t[j] - bound))
                 size = np.maximum(np.abs(y[P[j]]), np.abs(C.alpha[j] - C.g[j] * bound))
                 if np.any(gap <= max(0.1 * tol, K.ROUNDING) * size):
-                    u[j] = bound
+                    near.append((float(np.min(gap / np.maximum(size, 1e-300))), bound))
+                    at[j, side] = True
+        if near:
+            u[j] = min(near)[1]
     y[P] = C.alpha - C.g * u[:, None]
+    # each passive cable within its own bounds at every pose, to the
+    # kernel's rounding (where the bounds cross, no rest length is)
+    size = np.maximum(np.abs(y[P]), np.maximum(_finite(los[P]), _finite(ups[P])))
+    worst = np.maximum(los[P] - y[P], y[P] - ups[P]) / np.maximum(size, 1e-300)
+    if np.any(worst > K.ROUNDING):
+        return None
     lam = np.zeros((m, T))
     lam[motion.kept[C.row_of], C.row_pose] = S.sigma * res.lam[C.pose_rows]
     WS[K.Y][:s] = y
@@ -412,7 +424,9 @@ def certify_motion(
     if not np.all(out[o + K.STATUS] == K.OK):
         return None
     nu = np.asarray(WS[K.NU][:s])[P]  # -(y + A^T lam): the held cables' own
-    if coupling_stationarity(C.g, y[P], nu, u, u_lo, u_hi) > tol:
+    at_lo = at[:, 0] | (np.isfinite(u_lo) & (u <= u_lo))
+    at_up = at[:, 1] | (np.isfinite(u_hi) & (u >= u_hi))
+    if coupling_stationarity(C.g, y[P], nu, at_lo, at_up) > tol:
         return None
     rows = out.T.copy()
     rows[:, K.OUT_U * s + P] = u[None, :]  # (exactly one rest length)
@@ -421,24 +435,28 @@ def certify_motion(
     )
 
 
+def _finite(v: FloatArray) -> FloatArray:
+    out: FloatArray = np.abs(np.where(np.isfinite(v), v, 0.0))
+    return out
+
+
 def coupling_stationarity(
     g: FloatArray,
     y: FloatArray,
     nu: FloatArray,
-    u: FloatArray,
-    u_lo: FloatArray,
-    u_hi: FloatArray,
+    at_lo: np.ndarray,
+    at_up: np.ndarray,
 ) -> float:
     r"""The coupling's stationarity: largest over the passive cables of the
     wrong part of mu_i = -sum_t g_t,i nu_t,i, the multiplier of the rest
     length's own bounds (nu_t,i the cable's multiplier at pose t where it
     is held at its force density: -(y + A^T lam)), against the cable's own
-    terms sum_t g_t,i (|y| + |A^T lam|). mu must be <= 0 at the lower bound
-    of the rest length, >= 0 at the upper and 0 between."""
+    terms sum_t g_t,i (|y| + |A^T lam|). mu must be <= 0 where the rest
+    length is at its lower bound (`at_lo`, shape (p,)), >= 0 at its upper
+    (`at_up`), may be anything at both (a range narrower than the
+    rounding), and 0 between."""
     mu = -np.sum(g * nu, axis=1)
     scale = np.sum(g * (np.abs(y) + np.abs(nu + y)), axis=1)
-    at_lo = np.isfinite(u_lo) & (u <= u_lo)
-    at_up = np.isfinite(u_hi) & (u >= u_hi)
     wrong = np.where(
         at_lo & at_up,
         0.0,
@@ -479,10 +497,22 @@ def _infeasible(
         " those bounds, or change the motion."
     )
     if found.kind == "equilibrium":
+        advice = (
+            " No bound is involved: these passive cables cannot all keep one rest"
+            " length through the motion (they fix forces that the actuated cables"
+            " cannot balance). Actuate some of them (tiso.choose_actuated suggests"
+            " a set), or change the motion."
+        )
         pose_rows = set(C.pose_rows.tolist())
         at = sorted({int(C.row_pose[np.searchsorted(C.pose_rows, r)])
                      for r in found.indices.tolist() if r in pose_rows})  # fmt: skip
-        where = f" (first at pose(s) {_listed(at)})" if at else ""
+        where = (
+            " (at every pose)"
+            if len(at) == motion.num_poses
+            else f" (at pose(s) {_listed(at)})"
+            if at
+            else ""
+        )
         msg = (
             f"{head}: no cable forces, of any sign, balance the loads with the"
             f" passive cables' rest lengths the same at every pose{where}." + advice

@@ -42,6 +42,7 @@ from .exceptions import (
     TrajectoryError,
 )
 from .model import Robot, _suggest, as_floats
+from .motors import check_times
 from .passive import solve_motion
 from .plan import ACTIVE_LABELS, Plan, plan_for
 from .problem import (
@@ -451,7 +452,7 @@ def solve_trajectory(
         moment_reference=moment_reference,
     )
     held = _check_passive(robot, passive)
-    timed = check_times(times, T)
+    timed = None if times is None else check_times(times, T)
     if held.size:
         X = _coordinates(robot, poses, items)
         return _solve_held(plan, X, ext, held, tol, time_limit, t0, strict, timed)
@@ -508,27 +509,6 @@ def _check_passive(robot: Robot, passive: Any) -> np.ndarray:
     return np.array(sorted(out), dtype=np.int64)
 
 
-def check_times(times: Any, T: int) -> FloatArray | None:
-    """The poses' times in s, checked: shape (T,), finite, increasing."""
-    if times is None:
-        return None
-    t = as_floats(times, "`times`")
-    if t.shape != (T,):
-        raise ModelError(
-            f"`times` must have one time per pose, shape ({T},), got {t.shape}"
-        )
-    if not np.all(np.isfinite(t)):
-        raise ModelError("`times` must be finite numbers of seconds")
-    step = np.diff(t)
-    if np.any(step <= 0):
-        i = int(np.flatnonzero(step <= 0)[0])
-        raise ModelError(
-            f"`times` must increase: times[{i}] = {t[i]:g} s, then times[{i + 1}] ="
-            f" {t[i + 1]:g} s"
-        )
-    return t
-
-
 def _solve_held(
     plan: Plan,
     X: FloatArray,
@@ -561,21 +541,26 @@ def _solve_held(
             outcome.messages[t] = None
             outcome.errors[t] = _motion_error(answer, t)
     if answer.status == "invalid":  # the poses that fail on their own say why
+        bad = answer.poses
         own, _ = _solve_range(
-            plan, X[answer.poses], None if ext is None or ext.ndim == 2 else ext[answer.poses],
+            plan, X[bad], ext if ext is None or ext.ndim == 2 else ext[bad],
             "auto", tol, time_limit, False, True, False, None,
         )  # fmt: skip
         note = (
             f"not solved: the motion is one problem with passive cables, and"
             f" {answer.message}"
         )
+        outcome.status = ["invalid"] * T  # (the motion as a whole is)
         outcome.messages = [note] * T
-        for j, t in enumerate(answer.poses):
-            outcome.status[t] = own.status[j]
-            outcome.messages[t] = own.messages[j]
-            if j in own.errors:
-                own.errors[j].pose_index = t
-                outcome.errors[t] = own.errors[j]
+        for j, t in enumerate(bad):
+            if own.status[j] in ("invalid", "infeasible"):  # (never its own "optimal":
+                outcome.status[t] = own.status[
+                    j
+                ]  # that treats passive cables as actuated)
+                outcome.messages[t] = own.messages[j]
+                if j in own.errors:
+                    own.errors[j].pose_index = t
+                    outcome.errors[t] = own.errors[j]
     names = tuple(plan.robot.cable_names[i] for i in held)
     out = _assemble(
         plan, X, ext, outcome, tol, time_limit, t0, t1, strict, times, names

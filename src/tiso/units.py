@@ -96,14 +96,41 @@ def to_si(value: Any, kind: str, where: str) -> float:
                 q = ureg.Quantity(q, "")
             out = float((q.to(unit) if unit else q.to("")).magnitude)
         except pint.errors.DimensionalityError:
+            hint = ""
+            if re.search(r"\dNm\b|\bNm\b", value):
+                hint = " ('Nm' is nanometres: write '0.05 N m' or '0.05 N*m')"
             raise ModelError(
-                f"{where}: {value!r} is not {words} (its unit is {_unit_of(q)})"
+                f"{where}: {value!r} is not {words} (its unit is {_unit_of(q)}){hint}"
             ) from None
         except Exception as err:  # pint's parser raises many kinds: all mean unreadable
             reason = str(err) or type(err).__name__
+            lower = value.lower()
+            hint = ""
+            if lower != value:
+                try:
+                    ureg.Quantity(lower.strip()).to(unit) if unit else None
+                    hint = f"; did you mean {lower!r}?"
+                except Exception:
+                    hint = ""
             raise ModelError(
-                f"{where}: cannot read {value!r} as {words}: {reason}"
+                f"{where}: cannot read {value!r} as {words}: {reason}{hint}"
             ) from None
+        if kind in ("angular_speed", "frequency"):
+            # pint takes an angle as a plain number of radians, so '8000 1/min'
+            # converts to rad/s as if each cycle were one radian, and '10 rpm'
+            # to a rate of 2 pi times too many poses: refuse the mix-ups
+            turns = re.search(r"rpm|rad|rev|deg|turn|cycle|°", value)
+            if kind == "angular_speed" and not turns:
+                raise ModelError(
+                    f"{where}: {value!r} gives no angle: as {words} write e.g. '8000 rpm',"
+                    " '8000 rev/min' or '837.8 rad/s' (pint would read 1/min as 1"
+                    " rad per minute)"
+                )
+            if kind == "frequency" and turns:
+                raise ModelError(
+                    f"{where}: {value!r} is an angular speed, not {words}: write e.g."
+                    " '10 Hz' or '10 1/s' (poses per second)"
+                )
     else:
         raise ModelError(
             f"{where}: expected {words} (a number or a string with a unit), got {value!r}"

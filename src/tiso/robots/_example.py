@@ -73,4 +73,7 @@ class Example:
         """
         from ..trajectory import solve_trajectory
 
-        return solve_trajectory(self.robot, self.poses, **{**self.options, **overrides})
+        timed = {} if self.times is None else {"times": self.times}
+        return solve_trajectory(
+            self.robot, self.poses, **{**self.options, **timed, **overrides}
+        )
