@@ -1012,9 +1012,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--block-points",
         type=int,
-        default=20000,
+        default=None,
         metavar="N",
-        help="points per Dask task (default 20000)",
+        help="points per Dask task (default: about 4 tasks per core, at most 20000)",
     )
     p.add_argument(
         "--summary",

@@ -1251,7 +1251,7 @@ def write_sweep_figures(out_dir: str | os.PathLike[str], ds: Any) -> list[Path]:
     """The sweep's maps (status, largest tension, smallest margin) over its
     last two pose axes, as PNG and SVG in `out_dir`, one panel per value of
     the first other axis (at most 6); written atomically."""
-    import matplotlib.pyplot as plt
+    import warnings
 
     out = Path(out_dir)
     dims = list(ds["status"].dims)
@@ -1262,6 +1262,16 @@ def write_sweep_figures(out_dir: str | os.PathLike[str], ds: Any) -> list[Path]:
     x, y = order[-1], order[-2]
     rest = [d for d in dims if d not in (x, y)]
     panels = list(range(min(6, ds[rest[0]].size))) if rest else [None]
+    with warnings.catch_warnings():  # (all-NaN margins where nothing is solved)
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return _sweep_figures(out, ds, x, y, rest, panels)
+
+
+def _sweep_figures(
+    out: Path, ds: Any, x: str, y: str, rest: list[str], panels: list[Any]
+) -> list[Path]:
+    import matplotlib.pyplot as plt
+
     files = []
     for what in SWEEP_FIGURES:
         fig, axes = plt.subplots(

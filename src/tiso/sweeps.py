@@ -40,7 +40,7 @@ from ._typing import FloatArray
 from .exceptions import ModelError
 from .model import Body, Cable, Robot
 from .robots import Example
-from .trajectory import solve_trajectory
+from .trajectory import compute_locally, solve_trajectory
 from .units import to_si
 
 __all__ = ["Axis", "open_sweep", "parse_axis", "sweep"]
@@ -324,7 +324,7 @@ def sweep(
     out: str | Path | None = None,
     client: Any = None,
     scheduler: str | None = None,
-    block_points: int = BLOCK_POINTS,
+    block_points: int | None = None,
     progress: bool = False,
     **options: Any,
 ) -> Any:
@@ -352,7 +352,8 @@ def sweep(
     scheduler : str, optional
         A scheduler's address (``tcp://host:8786``) to connect to instead.
     block_points : int, optional
-        Points per task.
+        Points per task (default: about four tasks per core, at most
+        :data:`BLOCK_POINTS`).
     progress : bool, optional
         A progress bar on stderr.
     **options
@@ -379,6 +380,9 @@ def sweep(
     names = [a.name for a in (*pose_axes, *design_axes)]
     if len(set(names)) != len(names):
         raise ModelError(f"an axis is given twice: {names}")
+    total = int(np.prod([a.values.size for a in (*pose_axes, *design_axes)]))
+    if block_points is None:  # (about 4 tasks per core, at most BLOCK_POINTS each)
+        block_points = min(BLOCK_POINTS, max(256, -(-total // (4 * _cores()))))
     if (
         isinstance(block_points, bool)
         or not isinstance(block_points, int)
@@ -613,30 +617,17 @@ def _run_to_zarr(
     return open_sweep(out)
 
 
-def _local(dask: Any, tasks: list[Any], progress: bool) -> tuple[Any, ...]:
-    """The tasks on this machine: Dask's process pool over every core
-    (forked where the platform can: a script needs no ``__main__`` guard),
-    or in this process for a single task."""
-    import multiprocessing
+def _cores() -> int:
     import os
 
-    cores = (
-        len(os.sched_getaffinity(0))
-        if hasattr(os, "sched_getaffinity")
-        else os.cpu_count()
-    )
-    local: dict[str, Any] = {"scheduler": "synchronous"}
-    if len(tasks) > 1 and (cores or 1) > 1:
-        local = {"scheduler": "processes", "num_workers": min(len(tasks), cores or 1)}
-    fork = "fork" in multiprocessing.get_all_start_methods()
-    context = {"multiprocessing.context": "fork"} if fork else {}
-    with dask.config.set(context):
-        if progress:
-            with _attr("dask.diagnostics", "ProgressBar")():
-                out: tuple[Any, ...] = tuple(dask.compute(*tasks, **local))
-                return out
-        out = tuple(dask.compute(*tasks, **local))
-        return out
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
+def _local(dask: Any, tasks: list[Any], progress: bool) -> tuple[Any, ...]:
+    """The tasks on this machine's cores (the one local engine)."""
+    return compute_locally(tasks, _cores(), progress=progress)
 
 
 def _attr(module: str, name: str) -> Any:

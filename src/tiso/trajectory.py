@@ -591,16 +591,13 @@ def _solve_parallel(
     the compiled kernel solves the poses (it runs without the GIL, so
     threads start at once and share the compiled code), processes
     elsewhere."""
-    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
-
+    dask = _dask()
     jobs = [(plan, X[a:b], _forces_at(ext, slice(a, b)), args) for a, b in chunks]
     solver, _, _, _, batch, compiled = args
-    if batch and compiled and solver in ("auto", "active-set"):
-        with ThreadPoolExecutor(max_workers=len(chunks)) as threads:
-            parts = list(threads.map(_solve_chunk_here, jobs))
-    else:
-        with ProcessPoolExecutor(max_workers=len(chunks)) as pool:
-            parts = list(pool.map(_solve_chunk, jobs))
+    threads = batch and compiled and solver in ("auto", "active-set")
+    run = _solve_chunk_here if threads else _solve_chunk
+    tasks = [dask.delayed(run, pure=False)(job) for job in jobs]
+    parts = list(compute_locally(tasks, len(chunks), threads=threads))
     offsets = [a for a, _ in chunks]
     errors: dict[int, InfeasibleError] = {}
     for (part, _), a in zip(parts, offsets, strict=True):
@@ -618,6 +615,38 @@ def _solve_parallel(
         ),
         sum(k for _, k in parts),
     )
+
+
+def _dask() -> Any:
+    """dask (imported when first used: ``import tiso`` does not need it)."""
+    import importlib
+
+    return importlib.import_module("dask")
+
+
+def compute_locally(
+    tasks: Sequence[Any], workers: int, *, threads: bool = False, progress: bool = False
+) -> tuple[Any, ...]:
+    """Dask tasks on this machine: `workers` processes (forked where the
+    platform can, so that a script needs no ``__main__`` guard) or threads,
+    or in this process for one task or one worker. The one local engine of
+    ``solve_trajectory(workers=...)`` and :func:`tiso.sweep`."""
+    import multiprocessing
+
+    dask = _dask()
+    local: dict[str, Any] = {"scheduler": "synchronous"}
+    if len(tasks) > 1 and workers > 1:
+        kind = "threads" if threads else "processes"
+        local = {"scheduler": kind, "num_workers": min(len(tasks), workers)}
+    fork = "fork" in multiprocessing.get_all_start_methods()
+    with dask.config.set({"multiprocessing.context": "fork"} if fork else {}):
+        if progress:
+            import importlib
+
+            bar = importlib.import_module("dask.diagnostics").ProgressBar
+            with bar():
+                return tuple(dask.compute(*tasks, **local))
+        return tuple(dask.compute(*tasks, **local))
 
 
 def _solve_chunk_here(job: tuple[Any, ...]) -> tuple[_Outcome, int]:
