@@ -21,8 +21,8 @@ def test_readme_commands_are_the_ci_commands():
     text = README.read_text()
     ci = (README.parent / ".ci" / "run").read_text()
     assert "pip install . && tiso run quadruped-bending --out results" in text
-    assert 'pip install ".[test,mujoco]" && python -m pytest' in text
-    assert '".[test,mujoco]"' in ci and "-m pytest" in ci
+    assert 'pip install ".[test,mujoco,sweep]" && python -m pytest' in text
+    assert '".[test,mujoco,sweep]"' in ci and "-m pytest" in ci
 
 
 def test_readme_robot_file_is_the_example_and_solves(tmp_path, capsys):
