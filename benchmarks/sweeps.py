@@ -1,0 +1,154 @@
+"""Benchmark: a pose map of quadruped-bending through tiso.sweep (Dask) against
+one process solving the same poses.
+
+Run::
+
+    python benchmarks/sweeps.py [--side 1000] [--out benchmarks/]
+
+The map is ``spine2.z`` (offset -5 mm to 5 mm) against ``spine2.phi_y`` (-2 to 2
+degrees), side x side points, every one feasible (checked). Side by side, in
+one run:
+
+* one process: ``solve_trajectory`` on all the map's poses at once (the
+  batch route; the floor a sweep's per-core rate is compared with);
+* ``tiso.sweep`` on this machine's cores (Dask's forked processes, the
+  default);
+* ``tiso.sweep`` on a ``distributed.LocalCluster`` of 1, 2 and 4 worker
+  processes (one thread each; the cluster's start is timed apart);
+
+and the cost of one task (a block of 20,000 points), from which the note
+estimates a 100-node cluster. Writes ``sweeps.md`` and ``sweeps.json`` into
+``--out``. Not part of the test suite.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import tiso
+from tiso.sweeps import parse_axis
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--side", type=int, default=1000, help="points per axis (side^2 in all)"
+    )
+    ap.add_argument("--out", default=str(Path(__file__).parent))
+    ap.add_argument("--workers", default="1,2,4")
+    ap.add_argument(
+        "--compiled",
+        action="store_true",
+        help="the compiled route (default: numpy lanes, no compile)",
+    )
+    args = ap.parse_args(argv)
+    ex = tiso.load_example("quadruped-bending")
+    grid = {
+        "spine2.z": f"-5mm:5mm:{args.side}",
+        "spine2.phi_y": f"-2deg:2deg:{args.side}",
+    }
+    n = args.side**2
+    cores = (
+        len(os.sched_getaffinity(0))
+        if hasattr(os, "sched_getaffinity")
+        else os.cpu_count() or 1
+    )
+    # one process: the same poses in one batch
+    axes = [parse_axis(ex.robot, f"{k}={v}") for k, v in grid.items()]
+    base = ex.poses[0]
+    poses = np.repeat(base[None], n, axis=0)
+    zz, pp = np.meshgrid(axes[0].values, axes[1].values, indexing="ij")
+    poses[:, 2, 2] += zz.ravel()
+    poses[:, 2, 4] += pp.ravel()
+    t0 = time.perf_counter()
+    route = {"compiled": bool(args.compiled)}
+    direct = tiso.solve_trajectory(
+        ex.robot, poses, **ex.options, **route, progress=False
+    )
+    t_direct = time.perf_counter() - t0
+    assert direct.success, "the map must be feasible everywhere"
+    rows: list[tuple[str, float, int, float]] = [
+        ("one process, solve_trajectory", t_direct, 1, 0.0)
+    ]
+    t0 = time.perf_counter()
+    local = tiso.sweep(ex, grid=grid, **route)
+    t_local = time.perf_counter() - t0
+    assert int((local["status"] == 0).sum()) == n
+    rows.append((f"tiso.sweep, this machine ({cores} cores)", t_local, cores, 0.0))
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        Client = LocalCluster = None  # type: ignore[assignment,misc]
+    if LocalCluster is not None:
+        for w in (int(v) for v in args.workers.split(",")):
+            t0 = time.perf_counter()
+            with (
+                LocalCluster(
+                    n_workers=w,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                ) as cluster,
+                Client(cluster) as client,
+            ):
+                start = time.perf_counter() - t0
+                t0 = time.perf_counter()
+                ds = tiso.sweep(ex, grid=grid, client=client, **route)
+                took = time.perf_counter() - t0
+            assert int((ds["status"] == 0).sum()) == n
+            rows.append((f"tiso.sweep, LocalCluster of {w} worker(s)", took, w, start))
+    per_core = n / t_direct
+    block = min(20_000, n)
+    task = block / per_core
+    lines = [
+        f"# Sweep: quadruped-bending pose map, {args.side} x {args.side} = {n:,} points",
+        "",
+        f"Machine: {platform.machine()}, {cores} cores, Python {platform.python_version()},"
+        f" tiso {tiso.__version__}; one run, {time.strftime('%Y-%m-%d')};"
+        f" {'compiled' if args.compiled else 'numpy lanes'} route.",
+        "",
+        "| route | seconds | points/s | workers | points/s per worker vs one process | cluster start (s) |",
+        "|---|---|---|---|---|---|",
+    ]
+    record: dict[str, Any] = {"points": n, "cores": cores, "rows": []}
+    for label, t, w, start in rows:
+        rate = n / t
+        lines.append(
+            f"| {label} | {t:.2f} | {rate:,.0f} | {w} | {rate / w / per_core:.2f} | {start:.1f} |"
+        )
+        record["rows"].append(
+            {
+                "route": label,
+                "seconds": t,
+                "points_per_s": rate,
+                "workers": w,
+                "start": start,
+            }
+        )
+    lines += [
+        "",
+        f"One task of {block:,} points takes about {task:.2f} s on one core here, so a"
+        f" 100-node cluster of {cores} cores each would take the same map in about"
+        f" {n / (per_core * 100 * cores):.2f} s of solving, if the scheduler keeps up"
+        " (Dask schedules a task in about a millisecond) and the store's file system"
+        " takes the writes.",
+    ]
+    text = "\n".join(lines) + "\n"
+    print(text)
+    out = Path(args.out)
+    (out / "sweeps.md").write_text(text)
+    (out / "sweeps.json").write_text(json.dumps(record, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
