@@ -11,6 +11,10 @@ one run:
 
 * one process: ``solve_trajectory`` on all the map's poses at once (the
   batch route; the floor a sweep's per-core rate is compared with);
+(the one-process rate is measured on `--direct-points` poses of the map:
+a million at once would hold gigabytes of results), each sweep streamed to
+a scratch Zarr store;
+
 * ``tiso.sweep`` on this machine's cores (Dask's forked processes, the
   default);
 * ``tiso.sweep`` on a ``distributed.LocalCluster`` of 1, 2 and 4 worker
@@ -65,10 +69,11 @@ def main(argv: list[str] | None = None) -> int:
     # one process: the same poses in one batch
     axes = [parse_axis(ex.robot, f"{k}={v}") for k, v in grid.items()]
     base = ex.poses[0]
-    poses = np.repeat(base[None], n, axis=0)
     zz, pp = np.meshgrid(axes[0].values, axes[1].values, indexing="ij")
-    poses[:, 2, 2] += zz.ravel()
-    poses[:, 2, 4] += pp.ravel()
+    pick = np.linspace(0, n - 1, min(n, args.direct_points)).astype(int)
+    poses = np.repeat(base[None], pick.size, axis=0)
+    poses[:, 2, 2] += zz.ravel()[pick]
+    poses[:, 2, 4] += pp.ravel()[pick]
     t0 = time.perf_counter()
     route = {"compiled": bool(args.compiled)}
     direct = tiso.solve_trajectory(
@@ -80,7 +85,10 @@ def main(argv: list[str] | None = None) -> int:
         ("one process, solve_trajectory", t_direct, 1, 0.0)
     ]
     t0 = time.perf_counter()
-    local = tiso.sweep(ex, grid=grid, **route)
+    import tempfile
+
+    scratch = Path(tempfile.mkdtemp(prefix="tiso-sweep-bench-"))
+    local = tiso.sweep(ex, grid=grid, out=scratch / "local", **route)
     t_local = time.perf_counter() - t0
     assert int((local["status"] == 0).sum()) == n
     rows.append((f"tiso.sweep, this machine ({cores} cores)", t_local, cores, 0.0))
@@ -102,7 +110,9 @@ def main(argv: list[str] | None = None) -> int:
             ):
                 start = time.perf_counter() - t0
                 t0 = time.perf_counter()
-                ds = tiso.sweep(ex, grid=grid, client=client, **route)
+                ds = tiso.sweep(
+                    ex, grid=grid, client=client, out=scratch / f"cluster{w}", **route
+                )
                 took = time.perf_counter() - t0
             assert int((ds["status"] == 0).sum()) == n
             rows.append((f"tiso.sweep, LocalCluster of {w} worker(s)", took, w, start))
@@ -144,6 +154,9 @@ def main(argv: list[str] | None = None) -> int:
     ]
     text = "\n".join(lines) + "\n"
     print(text)
+    import shutil
+
+    shutil.rmtree(scratch, ignore_errors=True)
     out = Path(args.out)
     (out / "sweeps.md").write_text(text)
     (out / "sweeps.json").write_text(json.dumps(record, indent=1) + "\n")

@@ -511,3 +511,15 @@ def test_unit_traps_are_refused(kind, text, match):
     assert to_si("8000 rpm", "angular_speed", "f") == pytest.approx(
         8000 * 2 * np.pi / 60
     )
+
+
+def test_actuators_without_a_calibration_pose_are_noted(tmp_path, capsys):
+    import dataclasses
+
+    from tiso.cli import main
+
+    ex = tiso.load_example("spine2d-hardware")
+    path = tmp_path / "nocal.toml"
+    tiso.save(dataclasses.replace(ex, calibration_pose=None), path)
+    assert main(["solve", str(path)]) == 0
+    assert "no calibration pose" in capsys.readouterr().out

@@ -261,6 +261,12 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
         print("  binding bounds (cable poses/total):" if T > 1 else "  binding bounds:")
         for line in _binding_summary(ex, traj):
             print(line)
+    if ex.calibration_pose is None and any(c.actuator for c in ex.robot.cables):
+        notes.append(
+            "the cables have actuators but the motion has no calibration pose"
+            " ([motion] calibration = ...): no motor commands (motors.csv) and no"
+            " speed check"
+        )
     for note in notes:
         print(f"  note: {note}")
     if traj.passive and solved:
