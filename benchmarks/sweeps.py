@@ -50,6 +50,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(Path(__file__).parent))
     ap.add_argument("--workers", default="1,2,4")
     ap.add_argument(
+        "--direct-points",
+        type=int,
+        default=100_000,
+        help="poses the one-process rate is measured on (a sample of the map)",
+    )
+    ap.add_argument(
         "--compiled",
         action="store_true",
         help="the compiled route (default: numpy lanes, no compile)",
@@ -81,8 +87,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     t_direct = time.perf_counter() - t0
     assert direct.success, "the map must be feasible everywhere"
+    t_direct *= n / pick.size  # (the sample's rate, for the whole map)
     rows: list[tuple[str, float, int, float]] = [
-        ("one process, solve_trajectory", t_direct, 1, 0.0)
+        (
+            f"one process, solve_trajectory ({pick.size:,} of the poses, scaled)",
+            t_direct,
+            1,
+            0.0,
+        )
     ]
     t0 = time.perf_counter()
     import tempfile
