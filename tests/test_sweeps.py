@@ -186,3 +186,29 @@ def test_cli_sweep(tmp_path, capsys):
     assert main(["plot", str(out)]) == 0
     assert main(["sweep", "spine2d-bending", "--grid", "S*.stiffness=1:2:2"]) == 1
     assert "give it with --design" in capsys.readouterr().err
+
+
+def test_explain_says_why_each_infeasible_point_is(client, example):
+    ds = S.sweep(
+        example, grid=GRID, designs={"S*.stiffness": [400.0]}, client=client,
+        explain=True,
+    )  # fmt: skip
+    assert (ds["status"] == 1).all()  # (400 N/m holds no pose: see docs/sweeps.md)
+    kinds = ds["infeasible_kind"].values
+    assert (kinds > 0).all()
+    pose = example.poses[0].copy()
+    pose[4, 1] += float(ds["v5.y"].values[0])
+    pose[4, 2] += float(ds["v5.angle"].values[0])
+    import dataclasses
+
+    cables = [
+        dataclasses.replace(c, stiffness=400.0) if c.name.startswith("S") else c
+        for c in example.robot.cables
+    ]
+    robot = dataclasses.replace(example.robot, cables=cables)
+    with pytest.raises(tiso.InfeasibleError) as err:
+        tiso.solve_inverse_statics(robot, pose, **example.options)
+    point = ds.isel({"S*.stiffness": 0, "v5.y": 0, "v5.angle": 0})
+    assert int(point["infeasible_kind"]) == S.KIND_CODES[err.value.kind]
+    assert ds["cable"].values[int(point["relaxed_cable"])] == err.value.cables[0]
+    assert any(line.startswith("why infeasible: ") for line in S.summary(ds))

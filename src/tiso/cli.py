@@ -441,6 +441,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         block_points=args.block_points,
         progress=sys.stderr.isatty(),
+        explain=args.explain,
     )
     took = time.perf_counter() - t0
     n = int(ds["status"].size)
@@ -1026,6 +1027,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--summary",
         action="store_true",
         help="print the feasible fraction, the largest tension and the best design",
+    )
+    p.add_argument(
+        "--explain",
+        action="store_true",
+        help="also record why each infeasible point is (its kind and first cable;"
+        " one more solve each)",
     )
     p.set_defaults(func=_cmd_sweep)
     p = sub.add_parser(

@@ -37,9 +37,10 @@ from typing import Any
 import numpy as np
 
 from ._typing import FloatArray
-from .exceptions import ModelError
+from .exceptions import InfeasibleError, ModelError
 from .model import Body, Cable, Robot
 from .robots import Example
+from .solve import solve_inverse_statics
 from .trajectory import compute_locally, solve_trajectory
 from .units import to_si
 
@@ -51,6 +52,15 @@ BLOCK_POINTS = 20_000
 STATUS_CODES = {"optimal": 0, "infeasible": 1, "invalid": 2, "solver_error": 3}
 #: Codes of the `bound` variable: the bound a cable is at.
 BOUND_CODES = {"": 0, "min_force_density": -1, "min_rest_length": 1, "max_tension": 2}
+#: Codes of the `infeasible_kind` variable (with `explain`): 0 not
+#: infeasible or not explained, 6 another kind.
+KIND_CODES = {
+    "equilibrium": 1,
+    "min_force_density": 2,
+    "bounds": 3,
+    "bounds_conflict": 4,
+    "reactions": 5,
+}
 CABLE_FIELDS = {
     "stiffness": ("stiffness", "N/m"),
     "min_force_density": ("force_density", "N/m"),
@@ -223,7 +233,11 @@ def _block_result(
     options: Mapping[str, Any],
 ) -> dict[str, np.ndarray]:
     """Solve the block `index` of the grid (one slice per axis, pose axes
-    first): arrays shaped as the block (and cables last)."""
+    first): arrays shaped as the block (and cables last). With
+    ``options["explain"]``, each infeasible point is also explained (the
+    kind and the first cable of one smallest relaxation)."""
+    options = dict(options)
+    explain = bool(options.pop("explain", False))
     p_vals = [ax.values[sl] for ax, sl in zip(pose_axes, index, strict=False)]
     d_vals = [
         ax.values[sl]
@@ -245,6 +259,9 @@ def _block_result(
         "lower_margin": np.full((*dshape, P, s), np.nan, np.float32),
         "upper_margin": np.full((*dshape, P, s), np.nan, np.float32),
     }
+    if explain:
+        out["infeasible_kind"] = np.zeros((*dshape, P), np.int8)
+        out["relaxed_cable"] = np.full((*dshape, P), -1, np.int16)
     for dk, combo in enumerate(itertools.product(*d_vals)):
         at = np.unravel_index(dk, dshape) if dshape else ()
         designed = _designed(robot, design_axes, combo) if design_axes else robot
@@ -263,6 +280,18 @@ def _block_result(
             out["bound"][at] = [
                 [BOUND_CODES.get(a, 0) for a in row] for row in traj.active_bounds
             ]
+        if explain:  # (one more solve of each infeasible point: its reason)
+            names = designed.cable_names
+            for t in np.flatnonzero(~ok).tolist():
+                if traj.status[t] != "infeasible":
+                    continue
+                try:
+                    solve_inverse_statics(designed, poses[t], **options)
+                except InfeasibleError as err:
+                    code = KIND_CODES.get(err.kind, len(KIND_CODES) + 1)
+                    out["infeasible_kind"][at][t] = code
+                    if err.cables:
+                        out["relaxed_cable"][at][t] = names.index(err.cables[0])
     return {
         k: v.reshape(*dshape, *pshape, *v.shape[len(dshape) + 1 :])
         for k, v in out.items()
@@ -326,6 +355,7 @@ def sweep(
     scheduler: str | None = None,
     block_points: int | None = None,
     progress: bool = False,
+    explain: bool = False,
     **options: Any,
 ) -> Any:
     """Solve inverse statics over a grid of poses and designs (see the
@@ -356,6 +386,11 @@ def sweep(
         :data:`BLOCK_POINTS`).
     progress : bool, optional
         A progress bar on stderr.
+    explain : bool, optional
+        Also say why each infeasible point is (variables
+        ``infeasible_kind`` and ``relaxed_cable``: the kind, see
+        :data:`KIND_CODES`, and the first cable of one smallest relaxation),
+        at the cost of one more solve of each. Default: detection only.
     **options
         For :func:`tiso.solve_trajectory` (over the example's options).
 
@@ -391,7 +426,7 @@ def sweep(
         raise ModelError(
             f"`block_points` must be a whole number >= 1, got {block_points!r}"
         )
-    opts = {**ex.options, **options}
+    opts = {**ex.options, **options, **({"explain": True} if explain else {})}
     base = np.array(ex.poses[0] if base_pose is None else base_pose, dtype=float)
     if base.shape != (robot.num_bodies, robot.pose_size):
         raise ModelError(
@@ -503,6 +538,16 @@ def _template(
         "lower_margin": ((*dims, "cable"), np.full((*shape, s), np.nan, np.float32), {"units": "N", "meaning": "tension minus its lower bound c l"}),
         "upper_margin": ((*dims, "cable"), np.full((*shape, s), np.nan, np.float32), {"units": "N", "meaning": "upper bound (tension limit, kappa (l - u_min)) minus tension; inf where none"}),
     }  # fmt: skip
+    if options.get("explain"):
+        data["infeasible_kind"] = (
+            (*dims,),
+            np.zeros(shape, np.int8),
+            {"codes": json.dumps(KIND_CODES), "other": 6},
+        )
+        data["relaxed_cable"] = (
+            (*dims,), np.full(shape, -1, np.int16),
+            {"meaning": "index into cable of the first cable of one smallest relaxation; -1 none"},
+        )  # fmt: skip
     attrs = {
         "robot": robot.name,
         "tiso": "sweep",
@@ -725,6 +770,15 @@ def summary(ds: Any) -> list[str]:
         )
         cable = str(ds["cable"].values[int(ds["max_tension_cable"].values[at])])
         lines.append(f"largest tension: {tmax[at]:.4g} N (cable {cable}) at {where}")
+    if "infeasible_kind" in ds and (status == 1).any():
+        kinds = np.asarray(ds["infeasible_kind"].values)[status == 1]
+        names = {v: k for k, v in KIND_CODES.items()}
+        counts = ", ".join(
+            f"{names.get(int(k), 'other')} {int((kinds == k).sum())}"
+            for k in np.unique(kinds)
+            if k > 0
+        )
+        lines.append(f"why infeasible: {counts}")
     design_dims = [d for d in ds["status"].dims if ds[d].attrs.get("kind") == "design"]
     if design_dims:
         pose_dims = [d for d in ds["status"].dims if d not in design_dims]
