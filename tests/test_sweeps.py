@@ -212,3 +212,44 @@ def test_explain_says_why_each_infeasible_point_is(client, example):
     assert int(point["infeasible_kind"]) == S.KIND_CODES[err.value.kind]
     assert ds["cable"].values[int(point["relaxed_cable"])] == err.value.cables[0]
     assert any(line.startswith("why infeasible: ") for line in S.summary(ds))
+
+
+def test_a_list_of_points_and_random_samples(client, example):
+    pts = {"v5.y": [0.0, 0.01, -0.02], "v5.angle": [0.0, 0.1, -0.3]}
+    ds = S.sweep(example, points=pts, client=client)
+    assert ds["status"].dims == ("point",)
+    np.testing.assert_array_equal(ds["v5.angle"].values, pts["v5.angle"])
+    for k in range(3):
+        pose = example.poses[0].copy()
+        pose[4, 1] += pts["v5.y"][k]
+        pose[4, 2] += pts["v5.angle"][k]
+        try:
+            sol = tiso.solve_inverse_statics(example.robot, pose, **example.options)
+        except tiso.InfeasibleError:
+            assert int(ds["status"][k]) == 1
+        else:
+            assert int(ds["status"][k]) == 0
+            np.testing.assert_allclose(
+                float(ds["max_tension"][k]), sol.tensions.max(), rtol=1e-9
+            )
+    drawn = S.sweep(example, grid=GRID, samples=20, seed=3, client=client)
+    assert drawn["status"].shape == (20,)
+    y = drawn["v5.y"].values
+    assert y.min() >= -0.03 and y.max() <= 0.03 and np.unique(y).size == 20
+    again = S.sweep(example, grid=GRID, samples=20, seed=3, client=client)
+    np.testing.assert_array_equal(again["v5.y"].values, y)  # (the seed decides)
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"points": {"v5.y": [0, 1], "v5.angle": [0]}}, "same length"),
+        ({"samples": 5}, "give `grid`"),
+        ({"grid": GRID, "points": {"v5.y": [0]}}, "not both"),
+        ({"grid": {"S*.stiffness": "1:2:2"}}, "give it in `designs`"),
+        ({"grid": GRID, "samples": 0}, "`samples` must be"),
+    ],
+)
+def test_bad_points(example, kw, match):
+    with pytest.raises(tiso.ModelError, match=match):
+        S.sweep(example, **kw)

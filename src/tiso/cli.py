@@ -442,6 +442,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         block_points=args.block_points,
         progress=sys.stderr.isatty(),
         explain=args.explain,
+        samples=args.samples,
+        seed=args.seed,
     )
     took = time.perf_counter() - t0
     n = int(ds["status"].size)
@@ -1028,6 +1030,13 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="print the feasible fraction, the largest tension and the best design",
     )
+    p.add_argument(
+        "--samples",
+        type=int,
+        metavar="N",
+        help="N random points within the --grid ranges instead of the grid",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of --samples (default 0)")
     p.add_argument(
         "--explain",
         action="store_true",

@@ -1199,6 +1199,8 @@ def plot_sweep(
     import matplotlib.pyplot as plt
 
     dims = list(ds["status"].dims)
+    if "point" in dims:  # (a list of points: a scatter over two of its axes)
+        return _plot_points(ds, what, x=x, y=y, at=at, ax=ax)
     if len(dims) < 2 and (x is None or y is None):
         raise ModelError(f"a map needs two axes; this sweep has {dims}")
     pose = [d for d in dims if ds[d].attrs.get("kind") == "pose"]
@@ -1247,6 +1249,55 @@ def plot_sweep(
     return ax
 
 
+def _point_axes(ds: Any) -> list[str]:
+    return [c for c in ds.coords if c != "point" and ds[c].dims == ("point",)]
+
+
+def _plot_points(
+    ds: Any, what: str, *, x: str | None, y: str | None, at: Any, ax: Any
+) -> Any:
+    """A sweep over a list of points: a scatter of two of its pose axes."""
+    import matplotlib.pyplot as plt
+
+    names = _point_axes(ds)
+    if len(names) < 2 and (x is None or y is None):
+        raise ModelError(f"a map needs two pose axes; these points have {names}")
+    x = x or names[-1]
+    y = y or names[-2]
+    for label, value in (("x", x), ("y", y)):
+        if value not in names:
+            raise ModelError(
+                f"`{label}` must be one of the points' axes {names}, got {value!r}"
+            )
+    dims = list(ds["status"].dims)
+    index = {d: int((at or {}).get(d, 0)) for d in dims if d != "point"}
+    field = _sweep_field(ds, what).isel(index)
+    solved = (ds["status"].isel(index) == 0).values
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 4.5))
+    X, Y = ds[x].values, ds[y].values
+    title, unit = SWEEP_FIGURES[what]
+    if what == "status":
+        ax.scatter(X[solved], Y[solved], s=8, c="tab:green", label="solved")
+        ax.scatter(X[~solved], Y[~solved], s=8, c="lightgrey", label="not")
+        ax.legend(loc="best", fontsize=8)
+    else:
+        values = np.asarray(field.values, dtype=float)
+        mesh = ax.scatter(X[solved], Y[solved], s=8, c=values[solved], cmap="viridis")
+        ax.scatter(X[~solved], Y[~solved], s=8, c="lightgrey")
+        ax.figure.colorbar(mesh, ax=ax, label=f"{title} ({unit})")
+    ax.set_xlabel(f"{x} ({ds[x].attrs.get('units', '')})")
+    ax.set_ylabel(f"{y} ({ds[y].attrs.get('units', '')})")
+    fixed = ", ".join(
+        f"{d} = {float(ds[d].values[i]):.4g} {ds[d].attrs.get('units', '')}".strip()
+        for d, i in index.items()
+    )
+    ax.set_title(
+        f"{title}: {solved.mean():.0%} feasible" + (f"\n({fixed})" if fixed else "")
+    )
+    return ax
+
+
 def write_sweep_figures(out_dir: str | os.PathLike[str], ds: Any) -> list[Path]:
     """The sweep's maps (status, largest tension, smallest margin) over its
     last two pose axes, as PNG and SVG in `out_dir`, one panel per value of
@@ -1255,12 +1306,19 @@ def write_sweep_figures(out_dir: str | os.PathLike[str], ds: Any) -> list[Path]:
 
     out = Path(out_dir)
     dims = list(ds["status"].dims)
-    if len(dims) < 2:
-        return []
-    pose = [d for d in dims if ds[d].attrs.get("kind") == "pose"]
-    order = pose if len(pose) >= 2 else dims
-    x, y = order[-1], order[-2]
-    rest = [d for d in dims if d not in (x, y)]
+    if "point" in dims:
+        names = _point_axes(ds)
+        if len(names) < 2:
+            return []
+        x, y = names[-1], names[-2]
+        rest = [d for d in dims if d != "point"]
+    else:
+        if len(dims) < 2:
+            return []
+        pose = [d for d in dims if ds[d].attrs.get("kind") == "pose"]
+        order = pose if len(pose) >= 2 else dims
+        x, y = order[-1], order[-2]
+        rest = [d for d in dims if d not in (x, y)]
     panels = list(range(min(6, ds[rest[0]].size))) if rest else [None]
     with warnings.catch_warnings():  # (all-NaN margins where nothing is solved)
         warnings.simplefilter("ignore", RuntimeWarning)

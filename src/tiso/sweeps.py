@@ -195,6 +195,21 @@ def _axes(robot: Robot, spec: Mapping[str, Any] | None, where: str) -> list[Axis
     return out
 
 
+def _point_axis(axes: Sequence[Axis], offsets: FloatArray) -> Axis:
+    """One axis "point" over the rows of `offsets` (N, k), the k pose axes'
+    offsets of each point."""
+    n = offsets.shape[0]
+    targets = [(a.target[1], a.target[2]) for a in axes]
+    extra = (tuple(a.name for a in axes), tuple(a.unit for a in axes))
+    return Axis(
+        "point",
+        np.arange(n, dtype=float),
+        "",
+        "pose",
+        ("points", targets, offsets, *extra),
+    )
+
+
 def _designed(robot: Robot, axes: Sequence[Axis], values: Sequence[float]) -> Robot:
     """The robot with the design axes' values set."""
     cables = list(robot.cables)
@@ -250,7 +265,11 @@ def _block_result(
     poses = np.repeat(base[None], P, axis=0)
     for k, combo in enumerate(itertools.product(*p_vals)):
         for ax, v in zip(pose_axes, combo, strict=True):
-            poses[k, ax.target[1], ax.target[2]] += v  # (an offset from the base)
+            if ax.target[0] == "points":  # (a row of a list of points)
+                for (b, c), off in zip(ax.target[1], ax.target[2][int(v)], strict=True):
+                    poses[k, b, c] += off
+            else:
+                poses[k, ax.target[1], ax.target[2]] += v  # (an offset from the base)
     out = {
         "status": np.zeros((*dshape, P), np.int8),
         "max_tension": np.full((*dshape, P), np.nan),
@@ -356,6 +375,9 @@ def sweep(
     block_points: int | None = None,
     progress: bool = False,
     explain: bool = False,
+    points: Mapping[str, Any] | None = None,
+    samples: int | None = None,
+    seed: int = 0,
     **options: Any,
 ) -> Any:
     """Solve inverse statics over a grid of poses and designs (see the
@@ -386,6 +408,13 @@ def sweep(
         :data:`BLOCK_POINTS`).
     progress : bool, optional
         A progress bar on stderr.
+    points : mapping of str to values, optional
+        Pose offsets as a list of points instead of a grid: every axis the
+        same length N (``{"v2.y": [...], "v2.angle": [...]}``). The result's
+        pose dimension is then ``point``, with each axis a coordinate on it.
+    samples : int, optional
+        N random points, uniform within each `grid` axis's range (instead of
+        the grid), from `seed`.
     explain : bool, optional
         Also say why each infeasible point is (variables
         ``infeasible_kind`` and ``relaxed_cable``: the kind, see
@@ -410,6 +439,41 @@ def sweep(
     robot = ex.robot
     pose_axes = _axes(robot, grid, "grid")
     design_axes = _axes(robot, designs, "designs")
+    for ax in pose_axes:
+        if ax.kind != "pose":
+            raise ModelError(
+                f"grid: {ax.name!r} is a design parameter: give it in `designs`"
+            )
+    for ax in design_axes:
+        if ax.kind != "design":
+            raise ModelError(
+                f"designs: {ax.name!r} is a pose coordinate: give it in `grid`"
+            )
+    if points is not None and (samples is not None or pose_axes):
+        raise ModelError("give `points`, or a `grid` (with `samples` or not), not both")
+    if samples is not None:
+        if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+            raise ModelError(f"`samples` must be a whole number >= 1, got {samples!r}")
+        if not pose_axes:
+            raise ModelError(
+                "`samples` draws within the `grid` axes' ranges: give `grid`"
+            )
+        rng = np.random.default_rng(seed)
+        pose_axes = [_point_axis(pose_axes, np.column_stack([
+            rng.uniform(a.values.min(), a.values.max(), samples) for a in pose_axes
+        ]))]  # fmt: skip
+    elif points is not None:
+        listed = _axes(robot, points, "points")
+        if any(a.kind != "pose" for a in listed):
+            raise ModelError(
+                "`points` are pose offsets (BODY.COORD); designs go in `designs`"
+            )
+        sizes = {a.values.size for a in listed}
+        if len(sizes) != 1:
+            raise ModelError(
+                f"every `points` axis must have the same length, got {sorted(sizes)}"
+            )
+        pose_axes = [_point_axis(listed, np.column_stack([a.values for a in listed]))]
     if not pose_axes and not design_axes:
         raise ModelError("a sweep needs at least one axis (`grid` or `designs`)")
     names = [a.name for a in (*pose_axes, *design_axes)]
@@ -529,6 +593,20 @@ def _template(
         a.name: (a.name, a.values, {"units": a.unit, "kind": a.kind, **({"meaning": "offset from the base pose"} if a.kind == "pose" else {})})
         for a in (*design_axes, *pose_axes)
     }  # fmt: skip
+    for a in pose_axes:
+        if a.target[0] == "points":  # (each listed axis a coordinate on `point`)
+            for j, (name, unit) in enumerate(
+                zip(a.target[3], a.target[4], strict=True)
+            ):
+                coords[name] = (
+                    "point",
+                    a.target[2][:, j],
+                    {
+                        "units": unit,
+                        "kind": "pose",
+                        "meaning": "offset from the base pose",
+                    },
+                )
     coords["cable"] = ("cable", np.array(robot.cable_names, dtype=str))
     data = {
         "status": ((*dims,), np.full(shape, -1, np.int8), {"codes": json.dumps(STATUS_CODES), "not solved": -1}),
@@ -750,6 +828,19 @@ def open_sweep(folder: str | Path) -> Any:
     return xr.open_zarr(store, consolidated=False)
 
 
+def _at(ds: Any, dim: str, i: int) -> str:
+    """'name = value unit' of index i on `dim` (a point: its coordinates)."""
+    names = (
+        [c for c in ds.coords if c != dim and ds[c].dims == (dim,)]
+        if dim == "point"
+        else [dim]
+    )
+    return ", ".join(
+        f"{n} = {float(ds[n].values[i]):.6g} {ds[n].attrs.get('units', '')}".strip()
+        for n in names
+    )
+
+
 def summary(ds: Any) -> list[str]:
     """The answers people ask of a sweep, as lines: feasible fraction, the
     largest tension and where, and per design the feasible fraction."""
@@ -765,8 +856,7 @@ def summary(ds: Any) -> list[str]:
         flat = int(np.nanargmax(np.where(solved, tmax, -np.inf)))
         at = np.unravel_index(flat, status.shape)
         where = ", ".join(
-            f"{d} = {float(ds[d].values[i]):.6g} {ds[d].attrs.get('units', '')}".strip()
-            for d, i in zip(ds["status"].dims, at, strict=True)
+            _at(ds, d, i) for d, i in zip(ds["status"].dims, at, strict=True)
         )
         cable = str(ds["cable"].values[int(ds["max_tension_cable"].values[at])])
         lines.append(f"largest tension: {tmax[at]:.4g} N (cable {cable}) at {where}")
