@@ -185,7 +185,7 @@ def test_cli_sweep(tmp_path, capsys):
     assert (out / "sweep_status.png").exists()
     assert main(["plot", str(out)]) == 0
     assert main(["sweep", "spine2d-bending", "--grid", "S*.stiffness=1:2:2"]) == 1
-    assert "give it with --design" in capsys.readouterr().err
+    assert "give it in designs (--design)" in capsys.readouterr().err
 
 
 def test_explain_says_why_each_infeasible_point_is(client, example):
@@ -246,7 +246,7 @@ def test_a_list_of_points_and_random_samples(client, example):
         ({"points": {"v5.y": [0, 1], "v5.angle": [0]}}, "same length"),
         ({"samples": 5}, "give `grid`"),
         ({"grid": GRID, "points": {"v5.y": [0]}}, "not both"),
-        ({"grid": {"S*.stiffness": "1:2:2"}}, "give it in `designs`"),
+        ({"grid": {"S*.stiffness": "1:2:2"}}, "give it in designs"),
         ({"grid": GRID, "samples": 0}, "`samples` must be"),
     ],
 )

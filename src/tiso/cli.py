@@ -421,16 +421,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     ex = _load_target(args.file, args=args)
     grid = [parse_axis(ex.robot, g, "--grid") for g in args.grid or []]
     design = [parse_axis(ex.robot, g, "--design") for g in args.design or []]
-    for ax in grid:
-        if ax.kind != "pose":
-            raise ModelError(
-                f"--grid {ax.name!r} is a design parameter: give it with --design"
-            )
-    for ax in design:
-        if ax.kind != "design":
-            raise ModelError(
-                f"--design {ax.name!r} is a pose coordinate: give it with --grid"
-            )
     out = check_output_folder(args.out) if args.out else None
     t0 = time.perf_counter()
     ds = sweep(

@@ -442,12 +442,14 @@ def sweep(
     for ax in pose_axes:
         if ax.kind != "pose":
             raise ModelError(
-                f"grid: {ax.name!r} is a design parameter: give it in `designs`"
+                f"grid (--grid): {ax.name!r} is a design parameter: give it in"
+                " designs (--design)"
             )
     for ax in design_axes:
         if ax.kind != "design":
             raise ModelError(
-                f"designs: {ax.name!r} is a pose coordinate: give it in `grid`"
+                f"designs (--design): {ax.name!r} is a pose coordinate: give it in"
+                " grid (--grid)"
             )
     if points is not None and (samples is not None or pose_axes):
         raise ModelError("give `points`, or a `grid` (with `samples` or not), not both")
@@ -856,7 +858,7 @@ def summary(ds: Any) -> list[str]:
         flat = int(np.nanargmax(np.where(solved, tmax, -np.inf)))
         at = np.unravel_index(flat, status.shape)
         where = ", ".join(
-            _at(ds, d, i) for d, i in zip(ds["status"].dims, at, strict=True)
+            _at(ds, d, int(i)) for d, i in zip(ds["status"].dims, at, strict=True)
         )
         cable = str(ds["cable"].values[int(ds["max_tension_cable"].values[at])])
         lines.append(f"largest tension: {tmax[at]:.4g} N (cable {cable}) at {where}")
