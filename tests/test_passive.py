@@ -396,3 +396,11 @@ def test_cli_pose_with_passive_cables_is_refused(capsys):
     assert "the motion is one problem" in capsys.readouterr().err
     assert main(["check", "spine2d-bending", "--passive", "SB1", "--pose", "3"]) == 1
     assert "without --pose" in capsys.readouterr().err
+
+
+def test_passive_motions_warn_of_reactions_that_are_not_unique():
+    ex = tiso.load_example("spine2d-single")  # (two pinned nodes: not unique)
+    poses = np.repeat(ex.poses, 2, axis=0)
+    with pytest.warns(tiso.ReactionsNotUniqueWarning, match="not unique in 2 poses"):
+        traj = tiso.solve_trajectory(ex.robot, poses, **ex.options, passive=["HB1"])
+    assert traj.success

@@ -480,15 +480,20 @@ def solve_trajectory(
             finally:
                 if bar is not None:
                     bar.close()
-    if not_unique:
+    _warn_not_unique(not_unique)
+    return _assemble(plan, X, ext, outcome, tol, time_limit, t0, t1, strict, timed)
+
+
+def _warn_not_unique(poses: int) -> None:
+    """The one warning of a trajectory whose pinned reactions are not unique."""
+    if poses:
         warnings.warn(
-            f"the reactions at the pinned nodes are not unique in {not_unique}"
+            f"the reactions at the pinned nodes are not unique in {poses}"
             " poses; the minimum-norm reactions are used. Add equal_reactions or"
             " frictionless to make them unique.",
             ReactionsNotUniqueWarning,
-            stacklevel=2,
+            stacklevel=3,
         )
-    return _assemble(plan, X, ext, outcome, tol, time_limit, t0, t1, strict, timed)
 
 
 def _check_passive(robot: Robot, passive: Any) -> np.ndarray:
@@ -526,6 +531,9 @@ def _solve_held(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
         answer = solve_motion(plan, X, ext, held, tol=tol, time_limit=time_limit)
+    o = 6 * plan.num_cables + plan.num_rows
+    if answer.status != "invalid":  # (every pose formulated: their reactions)
+        _warn_not_unique(int(np.count_nonzero(answer.rows[:, o + K.UNIQUE] == 0.0)))
     outcome = _Outcome(
         rows=answer.rows,
         status=[answer.status if answer.status != "invalid" else "infeasible"] * T,
