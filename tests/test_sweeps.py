@@ -183,7 +183,12 @@ def test_cli_sweep(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "6 points" in text and "feasible: " in text
     assert (out / "sweep_status.png").exists()
+    page = (out / "report.html").read_text()
+    assert "tiso-sweep-0" in page  # (one map: v5.y against the stiffness)
+    assert "feasible: " in page and "<script" in page
+    (out / "report.html").unlink()
     assert main(["plot", str(out)]) == 0
+    assert (out / "report.html").exists()
     assert main(["sweep", "spine2d-bending", "--grid", "S*.stiffness=1:2:2"]) == 1
     assert "give it in designs (--design)" in capsys.readouterr().err
 

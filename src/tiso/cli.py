@@ -444,11 +444,23 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         for line in summary(ds):
             print(f"  {line}")
     if out is not None:
-        from .plot import write_sweep_figures
-
-        files = write_sweep_figures(out, ds)
+        files = _sweep_pictures(out, ds, ex.name)
         print(f"  wrote {out / 'sweep.zarr'}" + "".join(f", {f}" for f in files))
     return 0
+
+
+def _sweep_pictures(out: Path, ds: Any, name: str) -> list[Path]:
+    """A sweep's maps (PNG, SVG) and its report.html."""
+    from .plot import write_sweep_figures
+    from .report import write_sweep_report
+    from .sweeps import summary
+
+    files = write_sweep_figures(out, ds)
+    if len(files):
+        files.append(
+            write_sweep_report(out / "report.html", ds, title=name, summary=summary(ds))
+        )
+    return files
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -457,10 +469,10 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from .plot import figure_file_names, write_figures
 
     if (Path(args.dir) / "sweep.zarr").exists():  # a sweep's folder: its maps
-        from .plot import write_sweep_figures
         from .sweeps import open_sweep
 
-        files = write_sweep_figures(args.dir, open_sweep(args.dir))
+        ds = open_sweep(args.dir)
+        files = _sweep_pictures(Path(args.dir), ds, str(ds.attrs.get("robot", "")))
         print(f"{args.dir}: wrote {', '.join(str(f) for f in files)}")
         return 0
     ex, traj, retractions = read_results(args.dir)

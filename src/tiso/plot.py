@@ -47,6 +47,7 @@ from .style import (
     FAILED_CODE,
     NO_TENSION,
     NODE_STYLES,
+    sweep_plane,
 )
 
 __all__ = [
@@ -1199,14 +1200,15 @@ def plot_sweep(
     import matplotlib.pyplot as plt
 
     dims = list(ds["status"].dims)
-    if "point" in dims:  # (a list of points: a scatter over two of its axes)
+    try:
+        dx, dy, _, points = sweep_plane(ds)
+    except ValueError as err:
+        if x is None or y is None:
+            raise ModelError(str(err)) from None
+        dx, dy, points = x, y, "point" in dims
+    x, y = x or dx, y or dy
+    if points:  # (a list of points: a scatter over two of its axes)
         return _plot_points(ds, what, x=x, y=y, at=at, ax=ax)
-    if len(dims) < 2 and (x is None or y is None):
-        raise ModelError(f"a map needs two axes; this sweep has {dims}")
-    pose = [d for d in dims if ds[d].attrs.get("kind") == "pose"]
-    order = pose if len(pose) >= 2 else dims
-    x = x or order[-1]
-    y = y or order[-2] if len(order) >= 2 else y
     for name, value in (("x", x), ("y", y)):
         if value not in dims:
             raise ModelError(
@@ -1253,17 +1255,11 @@ def _point_axes(ds: Any) -> list[str]:
     return [c for c in ds.coords if c != "point" and ds[c].dims == ("point",)]
 
 
-def _plot_points(
-    ds: Any, what: str, *, x: str | None, y: str | None, at: Any, ax: Any
-) -> Any:
+def _plot_points(ds: Any, what: str, *, x: str, y: str, at: Any, ax: Any) -> Any:
     """A sweep over a list of points: a scatter of two of its pose axes."""
     import matplotlib.pyplot as plt
 
     names = _point_axes(ds)
-    if len(names) < 2 and (x is None or y is None):
-        raise ModelError(f"a map needs two pose axes; these points have {names}")
-    x = x or names[-1]
-    y = y or names[-2]
     for label, value in (("x", x), ("y", y)):
         if value not in names:
             raise ModelError(
@@ -1305,20 +1301,10 @@ def write_sweep_figures(out_dir: str | os.PathLike[str], ds: Any) -> list[Path]:
     import warnings
 
     out = Path(out_dir)
-    dims = list(ds["status"].dims)
-    if "point" in dims:
-        names = _point_axes(ds)
-        if len(names) < 2:
-            return []
-        x, y = names[-1], names[-2]
-        rest = [d for d in dims if d != "point"]
-    else:
-        if len(dims) < 2:
-            return []
-        pose = [d for d in dims if ds[d].attrs.get("kind") == "pose"]
-        order = pose if len(pose) >= 2 else dims
-        x, y = order[-1], order[-2]
-        rest = [d for d in dims if d not in (x, y)]
+    try:
+        x, y, rest, _ = sweep_plane(ds)
+    except ValueError:  # (fewer than two axes: no map)
+        return []
     panels = list(range(min(6, ds[rest[0]].size))) if rest else [None]
     with warnings.catch_warnings():  # (all-NaN margins where nothing is solved)
         warnings.simplefilter("ignore", RuntimeWarning)

@@ -36,6 +36,7 @@ import gzip
 import html
 import math
 import os
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -55,6 +56,7 @@ from .style import (
     FAILED_CODE,
     NO_TENSION,
     NODE_STYLES,
+    sweep_plane,
 )
 from .trajectory import STATUSES, TrajectorySolution
 
@@ -1082,6 +1084,139 @@ def write_report(
                 _monte_carlo_note(verification["monte_carlo"]),
                 _figure_html(montecarlo, MONTE_CARLO_DIV),
             ]
+    parts += ["</body>", "</html>", ""]
+    write_atomic(path, "\n".join(parts))
+    return path
+
+
+# ----------------------------------------------------------------- sweeps
+SWEEP_DIV = "tiso-sweep-{}"
+
+
+def _sweep_figure(
+    ds: Any, index: Mapping[str, int], x: str, y: str, points: bool
+) -> Any:
+    """One map: square markers coloured by the largest tension where solved,
+    grey where not, the margins in the hover."""
+    import plotly.graph_objects as go
+
+    sel = ds.isel(dict(index))
+    status = np.asarray(sel["status"].values)
+    if points:
+        X, Y = np.asarray(ds[x].values), np.asarray(ds[y].values)
+    else:
+        sel = sel.transpose(y, x, ...)
+        status = np.asarray(sel["status"].values)
+        gx, gy = np.meshgrid(ds[x].values, ds[y].values)
+        X, Y = gx, gy
+    tmax = np.asarray(sel["max_tension"].values, dtype=float)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        lower = np.nanmin(np.asarray(sel["lower_margin"].values, dtype=float), axis=-1)
+        upper = np.nanmin(np.asarray(sel["upper_margin"].values, dtype=float), axis=-1)
+    names = np.asarray(ds["cable"].values)
+    cable = np.asarray(sel["max_tension_cable"].values)
+    solved = (status == 0).ravel()
+    X, Y, tmax, lower, upper, cable = (
+        a.ravel() for a in (X, Y, tmax, lower, upper, cable)
+    )
+    texts = [
+        f"{x} = {xv:.4g}<br>{y} = {yv:.4g}<br>"
+        + (
+            f"largest tension {t:.4g} N ({names[c]})<br>margins: lower {lo:.3g} N, upper {up:.3g} N"
+            if ok
+            else "not solved (infeasible or invalid)"
+        )
+        for xv, yv, t, c, lo, up, ok in zip(
+            X, Y, tmax, cable, lower, upper, solved, strict=True
+        )
+    ]
+    hover = np.array(texts, dtype=object)
+    fig = go.Figure()
+    fig.add_trace(
+        go.Scatter(
+            x=X[~solved], y=Y[~solved], mode="markers", name="not solved",
+            marker={"symbol": "square", "color": "#d0d0d0", "size": 9},
+            hovertext=hover[~solved], hoverinfo="text",
+        )
+    )  # fmt: skip
+    fig.add_trace(
+        go.Scatter(
+            x=X[solved], y=Y[solved], mode="markers", name="solved",
+            marker={"symbol": "square", "size": 9, "color": tmax[solved],
+                    "colorscale": "Viridis", "colorbar": {"title": "N"}},
+            hovertext=hover[solved], hoverinfo="text",
+        )
+    )  # fmt: skip
+    fixed = ", ".join(
+        f"{d} = {float(ds[d].values[i]):.4g} {ds[d].attrs.get('units', '')}".strip()
+        for d, i in index.items()
+    )
+    fig.update_layout(
+        title=f"largest tension, {solved.mean():.0%} solved" + (f" ({fixed})" if fixed else ""),
+        xaxis_title=f"{x} ({ds[x].attrs.get('units', '')})",
+        yaxis_title=f"{y} ({ds[y].attrs.get('units', '')})",
+        height=460, template="plotly_white",
+        legend={"orientation": "h", "x": 0, "y": 1.02, "yanchor": "bottom"},
+    )  # fmt: skip
+    return fig
+
+
+def write_sweep_report(
+    path: str | os.PathLike[str],
+    ds: Any,
+    *,
+    title: str | None = None,
+    summary: Sequence[str] = (),
+) -> Path:
+    """Write a self-contained HTML page of a sweep's maps (offline: plotly.js
+    inline): per value of the first other axis (at most 6), the largest
+    tension over the last two pose axes, grey where not solved, each
+    point's margins in its hover; `summary` lines on top. Written
+    atomically.
+
+    Parameters
+    ----------
+    path : str or path-like
+    ds : xarray.Dataset
+        A sweep (:func:`tiso.sweep`, :func:`tiso.open_sweep`).
+    title : str, optional
+    summary : sequence of str, optional
+        Lines to show (e.g. :func:`tiso.sweeps.summary`).
+    """
+    path = Path(path)
+    try:
+        x, y, rest, points = sweep_plane(ds)
+    except ValueError as err:
+        raise ModelError(str(err)) from None
+    panels = [{rest[0]: k} for k in range(min(6, ds[rest[0]].size))] if rest else [{}]
+    heading = title or f"sweep of {ds.attrs.get('robot', 'a robot')}"
+    parts = [
+        "<!doctype html>",
+        '<html lang="en">',
+        "<head>",
+        '<meta charset="utf-8">',
+        '<meta name="generator" content="tiso">',
+        f"<title>{html.escape(heading)}</title>",
+        f"<style>{_CSS}</style>",
+        f'<script type="text/javascript">{plotly_bundle(2)}</script>',
+        "</head>",
+        "<body>",
+        f"<h1>{html.escape(heading)}</h1>",
+    ]
+    if summary:
+        parts.append(
+            "<ul>" + "".join(f"<li>{html.escape(s)}</li>" for s in summary) + "</ul>"
+        )
+    parts.append(
+        '<p class="note">Each square is a point of the sweep: coloured by its largest'
+        " tension where solved, grey where not. Hover for the cable and the smallest"
+        " margins to a lower and an upper bound, in N.</p>"
+    )
+    for k, index in enumerate(panels):
+        parts.append(
+            _figure_html(_sweep_figure(ds, index, x, y, points), SWEEP_DIV.format(k))
+        )
     parts += ["</body>", "</html>", ""]
     write_atomic(path, "\n".join(parts))
     return path

@@ -44,3 +44,22 @@ NODE_STYLES = {
     "anchored_nodes": ("s", "#2ca02c"),
     "pinned_nodes": ("D", "#ff7f0e"),
 }
+
+
+def sweep_plane(ds: Any) -> tuple[str, str, list[str], bool]:
+    """The two axes a sweep's maps show (x, y: the last two pose axes, else
+    the last two; for a list of points, the last two of its coordinates),
+    the sweep's other axes, and whether it is a list of points. ValueError
+    where the sweep has fewer than two axes to map."""
+    dims = list(ds["status"].dims)
+    if "point" in dims:
+        names = [c for c in ds.coords if c != "point" and ds[c].dims == ("point",)]
+        if len(names) < 2:
+            raise ValueError(f"a map needs two pose axes; these points have {names}")
+        return names[-1], names[-2], [d for d in dims if d != "point"], True
+    if len(dims) < 2:
+        raise ValueError(f"a map needs two axes; this sweep has {dims}")
+    pose = [d for d in dims if ds[d].attrs.get("kind") == "pose"]
+    order = pose if len(pose) >= 2 else dims
+    x, y = order[-1], order[-2]
+    return x, y, [d for d in dims if d not in (x, y)], False
