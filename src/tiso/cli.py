@@ -878,6 +878,16 @@ def _cmd_schema(args: argparse.Namespace) -> int:
     return 0
 
 
+def robot_args(p: argparse.ArgumentParser) -> None:
+    """The robot argument of a command (a file, a MuJoCo model or an example
+    name) and the options of reading a MuJoCo model."""
+    p.add_argument(
+        "file",
+        help="robot file (.toml or .json), MuJoCo model (.xml), or an example name",
+    )
+    mjcf_args(p)
+
+
 def mjcf_args(p: argparse.ArgumentParser) -> None:
     """The options of the commands that read a MuJoCo model."""
     p.add_argument(
@@ -949,11 +959,7 @@ def build_parser() -> argparse.ArgumentParser:
         "check",
         help="validate a robot file, report on the model and check that every pose can be held",
     )
-    p.add_argument(
-        "file",
-        help="robot file (.toml or .json), MuJoCo model (.xml), or an example name",
-    )
-    mjcf_args(p)
+    robot_args(p)
     p.add_argument(
         "--pose",
         type=int,
@@ -973,11 +979,7 @@ def build_parser() -> argparse.ArgumentParser:
         "choose-actuated",
         help="suggest a small set of cables to actuate for the motion (the rest passive)",
     )
-    p.add_argument(
-        "file",
-        help="robot file (.toml or .json), MuJoCo model (.xml), or an example name",
-    )
-    mjcf_args(p)
+    robot_args(p)
     p.add_argument(
         "--candidates",
         action="append",
@@ -990,11 +992,7 @@ def build_parser() -> argparse.ArgumentParser:
         "sweep",
         help="a feasibility map over pose coordinates and design parameters (Dask)",
     )
-    p.add_argument(
-        "file",
-        help="robot file (.toml or .json), MuJoCo model (.xml), or an example name",
-    )
-    mjcf_args(p)
+    robot_args(p)
     p.add_argument(
         "--grid",
         action="append",

@@ -26,9 +26,7 @@ import dataclasses
 import fnmatch
 import itertools
 import json
-import math
 import shutil
-import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,10 +36,10 @@ import numpy as np
 
 from ._typing import FloatArray
 from .exceptions import InfeasibleError, ModelError
-from .model import Body, Cable, Robot
+from .model import Body, Robot
 from .robots import Example
 from .solve import solve_inverse_statics
-from .trajectory import compute_locally, solve_trajectory
+from .trajectory import compute_locally, import_dask, solve_trajectory
 from .units import to_si
 
 __all__ = ["Axis", "open_sweep", "parse_axis", "sweep"]
@@ -263,13 +261,14 @@ def _block_result(
     s = robot.num_cables
     P = int(np.prod(pshape)) if pshape else 1
     poses = np.repeat(base[None], P, axis=0)
-    for k, combo in enumerate(itertools.product(*p_vals)):
-        for ax, v in zip(pose_axes, combo, strict=True):
-            if ax.target[0] == "points":  # (a row of a list of points)
-                for (b, c), off in zip(ax.target[1], ax.target[2][int(v)], strict=True):
-                    poses[k, b, c] += off
-            else:
-                poses[k, ax.target[1], ax.target[2]] += v  # (an offset from the base)
+    grids = np.meshgrid(*p_vals, indexing="ij") if p_vals else []
+    for ax, g in zip(pose_axes, grids, strict=True):  # (offsets from the base)
+        if ax.target[0] == "points":  # (rows of a list of points)
+            rows = ax.target[2][g.ravel().astype(np.int64)]
+            for j, (b, c) in enumerate(ax.target[1]):
+                poses[:, b, c] += rows[:, j]
+        else:
+            poses[:, ax.target[1], ax.target[2]] += g.ravel()
     out = {
         "status": np.zeros((*dshape, P), np.int8),
         "max_tension": np.full((*dshape, P), np.nan),
@@ -296,8 +295,11 @@ def _block_result(
             lo, up = _limits(designed, traj, options)
             out["lower_margin"][at] = np.where(ok[:, None], F - lo, np.nan)
             out["upper_margin"][at] = np.where(ok[:, None], up - F, np.nan)
+            codes: dict[tuple[str, ...], list[int]] = {}  # (active sets repeat)
             out["bound"][at] = [
-                [BOUND_CODES.get(a, 0) for a in row] for row in traj.active_bounds
+                codes.get(row)
+                or codes.setdefault(row, [BOUND_CODES.get(a, 0) for a in row])
+                for row in traj.active_bounds
             ]
         if explain:  # (one more solve of each infeasible point: its reason)
             names = designed.cable_names
@@ -434,7 +436,7 @@ def sweep(
         ``upper_margin`` (N per cable: tension above its lower bound, below
         its upper; inf where none).
     """
-    deps = _dependencies()
+    _dependencies()
     ex = _example(target, base_pose)
     robot = ex.robot
     pose_axes = _axes(robot, grid, "grid")
@@ -508,12 +510,11 @@ def sweep(
     def split(b: tuple[slice, ...]) -> tuple[slice, ...]:
         return (*b[nd:], *b[:nd])  # (pose slices first, as _block_result takes them)
 
-    template = _template(deps, robot, pose_axes, design_axes, opts)
+    template = _template(robot, pose_axes, design_axes, opts)
     if client is None and scheduler is not None:
-        client = _connect(deps, scheduler)
+        client = _connect(scheduler)
     if out is None:
         results = _run(
-            deps,
             client,
             robot,
             base,
@@ -531,7 +532,6 @@ def sweep(
                 ds[key][b] = arr
         return ds
     return _run_to_zarr(
-        deps,
         client,
         robot,
         base,
@@ -547,17 +547,17 @@ def sweep(
     )
 
 
-def _dependencies() -> Any:
+def _dependencies() -> None:
+    """ModelError, saying what to install, where the sweep stack is missing."""
     try:
-        import dask
-        import xarray
+        import dask  # noqa: F401
+        import xarray  # noqa: F401
         import zarr  # noqa: F401
     except ImportError as err:
         raise ModelError(
             f"sweeps need dask, xarray and zarr ({err.name} is missing): pip install"
             ' "tiso[sweep]"'
         ) from None
-    return (dask, xarray)
 
 
 def _example(target: Any, base_pose: Any) -> Example:
@@ -580,14 +580,14 @@ def _example(target: Any, base_pose: Any) -> Example:
 
 
 def _template(
-    deps: Any,
     robot: Robot,
     pose_axes: Sequence[Axis],
     design_axes: Sequence[Axis],
     options: Mapping[str, Any],
 ) -> Any:
     """The result's Dataset, filled with its 'not solved' values."""
-    _, xr = deps
+    import xarray as xr
+
     dims = [a.name for a in (*design_axes, *pose_axes)]
     shape = tuple(a.values.size for a in (*design_axes, *pose_axes))
     s = robot.num_cables
@@ -642,7 +642,7 @@ def _template(
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
-def _connect(deps: Any, address: str) -> Any:
+def _connect(address: str) -> Any:
     try:
         Client = _attr("distributed", "Client")
     except ImportError:
@@ -658,7 +658,6 @@ def _connect(deps: Any, address: str) -> Any:
 
 
 def _run(
-    deps: Any,
     client: Any,
     robot: Robot,
     base: FloatArray,
@@ -669,23 +668,17 @@ def _run(
     progress: bool,
 ) -> list[dict[str, np.ndarray]]:
     """Each block's result, computed as Dask tasks (locally: processes)."""
-    dask, _ = deps
+    dask = import_dask()
     tasks = [
         dask.delayed(_block_result, pure=True)(
             robot, base, pose_axes, design_axes, b, dict(options)
         )
         for b in blocks
     ]
-    if client is not None:
-        futures = client.compute(tasks)
-        if progress:
-            _attr("distributed", "progress")(futures)
-        return list(client.gather(futures))
-    return list(_local(dask, tasks, progress))
+    return _compute(client, tasks, progress)
 
 
 def _run_to_zarr(
-    deps: Any,
     client: Any,
     robot: Robot,
     base: FloatArray,
@@ -702,7 +695,7 @@ def _run_to_zarr(
     """Stream the blocks into out/sweep.zarr, each written by its task and
     marked done; blocks already done (an earlier, interrupted run of the
     same sweep) are not solved again."""
-    _, xr = deps
+
     out.mkdir(parents=True, exist_ok=True)
     store = out / "sweep.zarr"
     key = _spec_key(template, sizes)
@@ -723,7 +716,7 @@ def _run_to_zarr(
         done = np.zeros(len(blocks), dtype=bool)
     todo = [i for i in range(len(blocks)) if not done[i]]
     dims = [a.name for a in (*design_axes, *pose_axes)]
-    dask, _ = deps
+    dask = import_dask()
     tasks = [
         dask.delayed(_write_block, pure=False)(
             str(store), dims, blocks[i], i,
@@ -732,13 +725,7 @@ def _run_to_zarr(
         for i in todo
     ]  # fmt: skip
     if tasks:
-        if client is not None:
-            futures = client.compute(tasks)
-            if progress:
-                _attr("distributed", "progress")(futures)
-            client.gather(futures)
-        else:
-            _local(dask, tasks, progress)
+        _compute(client, tasks, progress)
     return open_sweep(out)
 
 
@@ -750,9 +737,15 @@ def _cores() -> int:
     return os.cpu_count() or 1
 
 
-def _local(dask: Any, tasks: list[Any], progress: bool) -> tuple[Any, ...]:
-    """The tasks on this machine's cores (the one local engine)."""
-    return compute_locally(tasks, _cores(), progress=progress)
+def _compute(client: Any, tasks: list[Any], progress: bool) -> list[Any]:
+    """The tasks' results: on the cluster of `client`, else on this
+    machine's cores (the one local engine)."""
+    if client is None:
+        return list(compute_locally(tasks, _cores(), progress=progress))
+    futures = client.compute(tasks)
+    if progress:
+        _attr("distributed", "progress")(futures)
+    return list(client.gather(futures))
 
 
 def _attr(module: str, name: str) -> Any:
@@ -823,7 +816,9 @@ def _write_block(
 def open_sweep(folder: str | Path) -> Any:
     """The sweep in `folder` (``folder/sweep.zarr``), as an xarray.Dataset
     read lazily from disk."""
-    xr = _dependencies()[1]
+    _dependencies()
+    import xarray as xr
+
     store = Path(folder) / "sweep.zarr"
     if not store.exists():
         raise ModelError(f"{folder}: no sweep.zarr (write one with tiso sweep --out)")
@@ -888,6 +883,3 @@ def summary(ds: Any) -> list[str]:
             f"largest feasible region: {float(frac.values[best]):.1%} of the poses, at {label}"
         )
     return lines
-
-
-_ = (Cable, math, time)  # (types named in docstrings)

@@ -536,7 +536,7 @@ def _solve_held(
         _warn_not_unique(int(np.count_nonzero(answer.rows[:, o + K.UNIQUE] == 0.0)))
     outcome = _Outcome(
         rows=answer.rows,
-        status=[answer.status if answer.status != "invalid" else "infeasible"] * T,
+        status=[answer.status] * T,
         messages=[answer.message] * T,
         errors={},
         solutions=[None] * T,
@@ -558,7 +558,6 @@ def _solve_held(
             f"not solved: the motion is one problem with passive cables, and"
             f" {answer.message}"
         )
-        outcome.status = ["invalid"] * T  # (the motion as a whole is)
         outcome.messages = [note] * T
         for j, t in enumerate(bad):
             if own.status[j] in ("invalid", "infeasible"):  # (never its own "optimal":
@@ -599,7 +598,7 @@ def _solve_parallel(
     the compiled kernel solves the poses (it runs without the GIL, so
     threads start at once and share the compiled code), processes
     elsewhere."""
-    dask = _dask()
+    dask = import_dask()
     jobs = [(plan, X[a:b], _forces_at(ext, slice(a, b)), args) for a, b in chunks]
     solver, _, _, _, batch, compiled = args
     threads = batch and compiled and solver in ("auto", "active-set")
@@ -625,7 +624,7 @@ def _solve_parallel(
     )
 
 
-def _dask() -> Any:
+def import_dask() -> Any:
     """dask (imported when first used: ``import tiso`` does not need it)."""
     import importlib
 
@@ -641,7 +640,7 @@ def compute_locally(
     ``solve_trajectory(workers=...)`` and :func:`tiso.sweep`."""
     import multiprocessing
 
-    dask = _dask()
+    dask = import_dask()
     local: dict[str, Any] = {"scheduler": "synchronous"}
     if len(tasks) > 1 and workers > 1:
         kind = "threads" if threads else "processes"

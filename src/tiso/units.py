@@ -106,9 +106,9 @@ def to_si(value: Any, kind: str, where: str) -> float:
             reason = str(err) or type(err).__name__
             lower = value.lower()
             hint = ""
-            if lower != value:
-                try:
-                    ureg.Quantity(lower.strip()).to(unit) if unit else None
+            if lower != value and unit:
+                try:  # (e.g. 'RPM' for 'rpm')
+                    ureg.Quantity(lower.strip()).to(unit)
                     hint = f"; did you mean {lower!r}?"
                 except Exception:
                     hint = ""
