@@ -449,7 +449,7 @@ def audit(
     """
     import inspect
 
-    from .check import check_robot
+    from .check import analyse_rows
     from .forward import solve_forward_statics
     from .problem import build_inverse_statics
     from .solve import solve_inverse_statics
@@ -516,9 +516,10 @@ def audit(
         for i, name in enumerate(robot.cable_names)
     }
     check_opts = _accepted(build_inverse_statics, opts)
-    report = check_robot(ex, pose_index=0, **check_opts)
-    freedoms = sum(b.full_rank for b in report.bodies)
-    mechanisms = max(freedoms - report.rank, 0)
+    # (the rows' analysis alone: the poses are solved above, once)
+    _, rank, bodies = analyse_rows(robot, ex.poses[0], **check_opts)
+    freedoms = sum(b.full_rank for b in bodies)
+    mechanisms = max(freedoms - rank, 0)
     u = ex.rest_lengths
     held_statics: bool | None = None
     held_mj: bool | None = None
@@ -590,7 +591,7 @@ def audit(
         must_push=must_push,
         over_limit=over_limit,
         out_of_range=out_of_range,
-        self_stress_states=int(report.redundancy),
+        self_stress_states=int(robot.num_cables - rank),
         mechanisms=int(mechanisms),
         held_statics=held_statics,
         statics_message=statics_msg,

@@ -13,8 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from ._typing import FloatArray
 from .engine import use_compiled
 from .exceptions import InfeasibleError, ModelError, SolverError
+from .model import Robot
 from .plan import bar_bodies
 from .problem import build_inverse_statics
 from .robots import Example
@@ -178,46 +180,13 @@ class ModelReport:
         return "\n".join(lines)
 
 
-def check_robot(
-    example: Example, *, pose_index: int | None = None, **options: Any
-) -> ModelReport:
-    """Report on a robot and whether it can hold the poses of its motion.
-
-    The equilibrium rows (their rank, each body's balance) are analysed at
-    one pose; whether tensions within the bounds exist is checked at every
-    pose of the motion (solved as :func:`tiso.solve_trajectory` solves it),
-    or at the one pose asked for.
-
-    Parameters
-    ----------
-    example : Example
-        A robot with its motion and solve settings (e.g. from :func:`tiso.load`).
-    pose_index : int, optional
-        Check only this pose. Default: analyse the first pose and check
-        every pose.
-    **options
-        Override the example's solve settings.
-
-    Raises
-    ------
-    ModelError
-        If `pose_index` is out of range.
-    """
-    robot = example.robot
-    T = example.num_poses
-    every = pose_index is None
-    if every:
-        pose_index = 0
-    if not (
-        isinstance(pose_index, int)
-        and not isinstance(pose_index, bool)
-        and 0 <= pose_index < T
-    ):
-        raise ModelError(f"pose index must be in 0..{T - 1}, got {pose_index!r}")
-    opts = {**example.options, **options}
-    passive = opts.pop("passive", None)
-    pose = example.poses[pose_index]
-    problem = build_inverse_statics(robot, pose, **opts)
+def analyse_rows(
+    robot: Robot, pose: Any, **options: Any
+) -> tuple[FloatArray, int, list[BodyReport]]:
+    """The equilibrium rows of one pose, analysed (no solve): the dense A_b,
+    its rank and each balanced body's report. Options as for
+    :func:`tiso.build_inverse_statics`."""
+    problem = build_inverse_statics(robot, pose, **options)
     if robot.num_cables > DENSE_ANALYSIS_CABLES:
         raise ModelError(
             f"tiso check analyses the equilibrium rows densely, up to"
@@ -261,6 +230,52 @@ def check_robot(
                 balanced=bool(np.all(resid[rows] <= tol)),
             )
         )
+    return A, rank, bodies
+
+
+def check_robot(
+    example: Example, *, pose_index: int | None = None, **options: Any
+) -> ModelReport:
+    """Report on a robot and whether it can hold the poses of its motion.
+
+    The equilibrium rows (their rank, each body's balance) are analysed at
+    one pose; whether tensions within the bounds exist is checked at every
+    pose of the motion (solved as :func:`tiso.solve_trajectory` solves it),
+    or at the one pose asked for.
+
+    Parameters
+    ----------
+    example : Example
+        A robot with its motion and solve settings (e.g. from :func:`tiso.load`).
+    pose_index : int, optional
+        Check only this pose. Default: analyse the first pose and check
+        every pose.
+    **options
+        Override the example's solve settings.
+
+    Raises
+    ------
+    ModelError
+        If `pose_index` is out of range.
+    """
+    robot = example.robot
+    T = example.num_poses
+    every = pose_index is None
+    if every:
+        pose_index = 0
+    if not (
+        isinstance(pose_index, int)
+        and not isinstance(pose_index, bool)
+        and 0 <= pose_index < T
+    ):
+        raise ModelError(f"pose index must be in 0..{T - 1}, got {pose_index!r}")
+    opts = {**example.options, **options}
+    passive = opts.pop("passive", None)
+    pose = example.poses[pose_index]
+    A, rank, bodies = analyse_rows(robot, pose, **opts)
+    free = robot.free_bodies
+    b = free.size
+    d = robot.dimension
     failed: list[int] = []
     messages: list[str] = []
     held = (
