@@ -18,8 +18,10 @@ only proposes an answer; the kernel's certificate judges it.
 
 from __future__ import annotations
 
+import functools
 import time
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
 import scipy.linalg
@@ -165,6 +167,32 @@ class Normal:
         return lu.solve
 
 
+_F = TypeVar("_F", bound=Callable[..., Any])
+_threads: Any = None
+
+
+def one_blas_thread(fn: _F) -> _F:
+    """`fn` run with BLAS (and so LAPACK's banded Cholesky) on one thread.
+
+    A band 40 wide gains nothing from a second thread, and on a machine
+    whose cores are busy OpenBLAS's threads wait on each other: a banded
+    Cholesky of 40,000 rows took 0.11-0.34 s with two threads on two loaded
+    cores against 0.023-0.05 s with one (measured side by side)."""
+
+    @functools.wraps(fn)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        global _threads
+        if _threads is None:  # (once: it looks up the loaded BLAS libraries)
+            from threadpoolctl import ThreadpoolController
+
+            _threads = ThreadpoolController()
+        with _threads.limit(limits=1, user_api="blas"):
+            return fn(*args, **kwargs)
+
+    return run  # type: ignore[return-value]
+
+
+@one_blas_thread
 def solve(
     S: Scaled,
     warm_start: Any = None,
@@ -298,6 +326,7 @@ UNBALANCED = 1e-6
 POLISH_ROUNDS = 50
 
 
+@one_blas_thread
 def polish(
     S: Scaled, normal: Normal, guess: Any, hint: Any, tol: float, deadline: float
 ) -> Result:
@@ -381,8 +410,13 @@ IPM_STALL = 4
 
 
 #: A bound whose interior-point multiplier exceeds its gap this many times
-#: is taken as active.
-HOLD = 10.0
+#: is taken as active. At the last iterate the bounds that are active have
+#: ratios of 1e2-1e16 and the others below 1e0 (a chain of 10,000 bodies;
+#: 1,000 quadruped poses with 16 passive cables), but for a few that are
+#: nearly active (a gap of 4e-7, a multiplier of 1e-5): held with a ratio
+#: of 10, they left that motion's rows 6e-7 off and cost an augmented LU
+#: (0.6 s) to find so.
+HOLD = 100.0
 
 
 def interior_point(
@@ -425,6 +459,10 @@ def interior_point(
     lam = np.zeros(k)
     scale_b = 1.0 + float(np.abs(b).max(initial=0.0))
     history: list[float] = []
+    # (more rows than cables, as a motion's coupling rows make: A D A^T is
+    # singular for every D, shifted from the start rather than factored
+    # twice per step)
+    shift = SHIFT * max(base, 1e-300) if k > s else 0.0
     for _ in range(IPM_MAX_STEPS):
         if time.perf_counter() > deadline:
             return None
@@ -449,10 +487,12 @@ def interior_point(
             if err > 0.5 * history.pop(0) and err <= 1e-6:
                 break
         D = 1.0 / (1.0 + zl / gl + zu / gu)
-        # unshifted: a shift of even 1e-15 of the diagonal's mean left a chain
-        # of 10,000 bodies at a primal residual of 1e-6 for 80 steps; the
-        # shift is the fallback where the factorisation fails
-        solve_ = normal.factor(D, 0.0) or normal.factor(D, SHIFT * max(base, 1e-300))
+        # unshifted where it can be: a shift of even 1e-15 of the diagonal's
+        # mean left a chain of 10,000 bodies at a primal residual of 1e-6 for
+        # 80 steps; the shift is the fallback where the factorisation fails
+        solve_ = normal.factor(D, shift)
+        if solve_ is None and shift == 0.0:
+            solve_ = normal.factor(D, SHIFT * max(base, 1e-300))
         if solve_ is None:
             return None
 
