@@ -125,6 +125,33 @@ def test_random_trajectories_exercise_changes_and_failures() -> None:
     assert changes >= 3 and failures >= 2, (changes, failures)
 
 
+@pytest.mark.parametrize("option", ["max_tension", "min_rest_length"])
+def test_infeasible_poses_are_proven_in_the_batch(
+    option: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """DAQP says "infeasible" without a proof; the kernel's Newton method on
+    the batch's lanes gives one (a Farkas certificate: tension limits; the
+    rest-length floor above every cable crosses the bounds, found by the
+    formulation), so no pose goes to the single-pose loop and its diagnosis
+    LP until a message is read, and the messages are the single-pose ones."""
+    ex = tiso.load_example("spine2d-hardware")
+    poses = np.asarray(ex.poses)[:12]
+    value = 1.0 if option == "max_tension" else 0.5  # (N; m: above every cable)
+    opts = {**ex.options, option: value}
+    solves = []
+    real = trajectory.solve_pose
+    monkeypatch.setattr(
+        trajectory, "solve_pose", lambda *a, **k: solves.append(1) or real(*a, **k)
+    )
+    traj = tiso.solve_trajectory(ex.robot, poses, **opts)
+    assert solves == []
+    assert traj.status == ("infeasible",) * 12
+    for t in (0, 11):
+        with pytest.raises(tiso.InfeasibleError) as err:
+            tiso.solve_inverse_statics(ex.robot, poses[t], **opts)
+        assert traj.messages[t] == str(err.value)
+
+
 def test_workers_split_the_trajectory(monkeypatch: pytest.MonkeyPatch) -> None:
     ex = chain_example(4, dimension=2, num_poses=30)
     monkeypatch.setattr(trajectory, "MIN_POSES_PER_WORKER", 10)

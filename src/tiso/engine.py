@@ -169,7 +169,7 @@ def run_poses(
         else:
             el = ext[a:b].reshape(b - a, nd).T
         with np.errstate(all="ignore"):
-            rows[a:b] = _solve_lanes(plan, Xl, el, g, tol, chain).T
+            rows[a:b] = _solve_lanes(plan, Xl, el, g, tol, chain, max_steps).T
         done = Output(plan, rows[a:b])
         ok = np.flatnonzero(done.status == K.OK)
         if chain and ok.size:  # the next batch from this one's last answer
@@ -178,12 +178,19 @@ def run_poses(
 
 
 def _solve_lanes(
-    plan: Plan, Xl: FloatArray, el: Any, guess: Any, tol: float, chain: bool
-) -> FloatArray:
+    plan: Plan, Xl: FloatArray, el: Any, guess: Any, tol: float, chain: bool,
+    max_steps: int = K.MAX_STEPS,
+) -> FloatArray:  # fmt: skip
     """The kernel's formulation and certificate on lanes (the columns of
     Xl), the QP of each lane by DAQP, each from the last lane's active
     bounds where `chain`. Returns the output rows as columns (width,
-    lanes); a lane DAQP leaves unsolved is UNSOLVED."""
+    lanes).
+
+    DAQP says "infeasible" without a certificate, so the lanes it leaves
+    unsolved go to the kernel's own Newton method, on lanes too: its Farkas
+    certificate proves most infeasible poses in a few steps (INFEASIBLE,
+    explained when first read), where the single-pose loop would confirm
+    each one by the diagnosis LP; a lane it does not settle is UNSOLVED."""
     from .solvers import daqp_
 
     SI, SF = plan.SI, plan.SF
@@ -210,6 +217,18 @@ def _solve_lanes(
     iterations = np.zeros(T)
     iterations[lanes] = steps
     K.certify_answer(SI, SF, live, qp_status, iterations, tol, WS[K.Y], WS, WE, WM, out)
+    left = lanes[~ok]
+    if left.size:
+        if isinstance(el, np.ndarray):
+            el = el[:, left]
+        codes = [0] * s if guess is None else [int(v) for v in np.sign(guess).tolist()]
+        again = np.zeros((out.shape[0], left.size))
+        WS, WE, WM, WN, WMM, WR, WB = work_space(plan, left.size)
+        K.solve_pose(
+            SI, SF, Xl[:, left], el, codes, tol, max_steps,
+            WS, WE, WM, WN, WMM, WR, WB, again,
+        )  # fmt: skip
+        out[:, left] = again
     return out
 
 
