@@ -1005,8 +1005,9 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         metavar="CABLES.FIELD=START:STOP:NUM",
         help="a design axis: a cable name or pattern and stiffness, min_force_density,"
-        " min_rest_length or max_tension (e.g. 'S*.stiffness=400:1200:5'), or"
-        " BODY.mass (repeatable; also V1,V2,... lists)",
+        " min_rest_length or max_tension (e.g. 'S*.stiffness=400:1200:5'),"
+        " BODY.mass, or BODY.NODE.load_x|load_y|load_z, an extra force in N"
+        " (repeatable; also V1,V2,... lists)",
     )
     p.add_argument(
         "--out",

@@ -4,7 +4,8 @@ A sweep solves inverse statics at every point of a grid over body pose
 coordinates (``"v2.y"``, ``"v2.angle"``) and design parameters
 (``"S*.stiffness"``: a cable name or pattern and one of stiffness,
 min_force_density, min_rest_length, max_tension; ``"v1.mass"``: a body's
-mass). Every point is solved exactly by :func:`tiso.solve_trajectory` (each
+mass; ``"v5.tip.load_y"``: a component of the extra force on a node, in N).
+Every point is solved exactly by :func:`tiso.solve_trajectory` (each
 block of points one batch, each design its own robot) and records its
 status, its largest tension and the cable, the bound each cable is at, and
 every cable's margin to its lower and upper bound in N.
@@ -65,6 +66,8 @@ CABLE_FIELDS = {
     "min_rest_length": ("length", "m"),
     "max_tension": ("force", "N"),
 }
+#: Design axes of an extra force on a node (N, world axes): BODY.NODE.load_x.
+LOAD_FIELDS = ("load_x", "load_y", "load_z")
 _COORDS = {
     2: {"x": 0, "y": 1, "angle": 2, "gamma": 2},
     3: {"x": 0, "y": 1, "z": 2, "phi_x": 3, "phi_y": 4, "phi_z": 5},
@@ -79,15 +82,17 @@ class Axis:
     ----------
     name : str
         ``"BODY.COORD"`` (a pose coordinate), ``"CABLES.FIELD"`` (a cable
-        name or pattern and a field) or ``"BODY.mass"``.
+        name or pattern and a field), ``"BODY.mass"`` or
+        ``"BODY.NODE.load_x"`` (``load_y``, ``load_z``: a component of the
+        extra force on a node, the robot's other loads kept).
     values : ndarray, shape (n,)
         In SI units (m, rad, N/m, N, kg).
     unit : str
     kind : str
         "pose" or "design".
     target : tuple
-        ("pose", body, coordinate), ("cables", indices, field) or
-        ("mass", body).
+        ("pose", body, coordinate), ("cables", indices, field), ("mass",
+        body) or ("load", node, component).
     """
 
     name: str
@@ -107,6 +112,15 @@ def _resolve(robot: Robot, name: str, where: str) -> tuple[str, str, tuple[Any, 
     head, field = name.rsplit(".", 1)
     bodies = [b.name for b in robot.bodies]
     coords = _COORDS[robot.dimension]
+    loads = LOAD_FIELDS[: robot.dimension]
+    if field in loads:
+        if head.count(".") != 1:
+            raise ModelError(
+                f"{where}: {name!r}: a load axis is BODY.NODE.{field} (e.g."
+                f" 'v5.tip.{field}')"
+            )
+        node = robot.node_index(head, f"{where} {name}")
+        return "design", "force", ("load", node, loads.index(field))
     if field in coords or field in ("rx", "ry", "rz"):
         if head not in bodies:
             raise ModelError(
@@ -132,7 +146,7 @@ def _resolve(robot: Robot, name: str, where: str) -> tuple[str, str, tuple[Any, 
                 f"{where}: {head!r} matches no cable (cables: {list(names)[:8]}...)"
             )
         return "design", CABLE_FIELDS[field][0], ("cables", tuple(hits), field)
-    choices = sorted({*coords, "mass", *CABLE_FIELDS})
+    choices = sorted({*coords, "mass", *CABLE_FIELDS, *loads})
     raise ModelError(f"{where}: {name!r}: unknown field {field!r}; one of {choices}")
 
 
@@ -212,14 +226,33 @@ def _designed(robot: Robot, axes: Sequence[Axis], values: Sequence[float]) -> Ro
     """The robot with the design axes' values set."""
     cables = list(robot.cables)
     bodies = list(robot.bodies)
+    loads: dict[int, FloatArray] | None = None
     for ax, v in zip(axes, values, strict=True):
         if ax.target[0] == "cables":
             for i in ax.target[1]:
                 cables[i] = dataclasses.replace(cables[i], **{ax.target[2]: float(v)})
+        elif ax.target[0] == "load":
+            if loads is None:  # (the robot's own, by node: however they were named)
+                loads = _loads_by_node(robot)
+            node, c = ax.target[1], ax.target[2]
+            loads.setdefault(node, np.zeros(robot.dimension))[c] = float(v)
         else:
             b = bodies[ax.target[1]]
             bodies[ax.target[1]] = _with_mass(b, float(v))
-    return dataclasses.replace(robot, bodies=bodies, cables=cables)
+    changed: dict[str, Any] = {"bodies": bodies, "cables": cables}
+    if loads is not None:
+        names = robot.node_names
+        changed["loads"] = {names[j]: f for j, f in loads.items()}
+    return dataclasses.replace(robot, **changed)
+
+
+def _loads_by_node(robot: Robot) -> dict[int, FloatArray]:
+    """The robot's extra forces (N), summed per node index."""
+    out: dict[int, FloatArray] = {}
+    for ref, f in (robot.loads or {}).items():
+        j = robot.node_index(ref, f"loads[{ref!r}]")
+        out[j] = out.get(j, np.zeros(robot.dimension)) + np.asarray(f, dtype=float)
+    return out
 
 
 def _with_mass(body: Body, mass: float) -> Body:
@@ -395,7 +428,8 @@ def sweep(
         ``{"v2.y": "-5cm:5cm:41"}``.
     designs : mapping of str to values, optional
         Design axes: ``{"S*.stiffness": [400, 800, 1200]}``, ``{"v1.mass":
-        "1:3:5"}``.
+        "1:3:5"}``, ``{"v5.tip.load_y": "-2N:2N:5"}`` (an extra force on a
+        node, N).
     base_pose : array-like, shape (num_bodies, 3|6), optional
         The pose the grid varies (default: the example's first pose).
     out : path, optional
