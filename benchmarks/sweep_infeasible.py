@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import platform
 import sys
 import tempfile
@@ -34,6 +33,9 @@ import numpy as np
 
 import tiso
 
+sys.path.insert(0, str(Path(__file__).parent))
+from sweeps import machine_cores, quadruped_grid  # noqa: E402
+
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -41,16 +43,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(Path(__file__).parent))
     args = ap.parse_args(argv)
     ex = tiso.load_example("quadruped-bending")
-    grid = {
-        "spine2.z": f"-5mm:5mm:{args.side}",
-        "spine2.phi_y": f"-2deg:2deg:{args.side}",
-    }
+    grid = quadruped_grid(args.side)
     n = args.side**2
-    cores = (
-        len(os.sched_getaffinity(0))
-        if hasattr(os, "sched_getaffinity")
-        else os.cpu_count() or 1
-    )
+    cores = machine_cores()
     scratch = Path(tempfile.mkdtemp(prefix="tiso-sweep-infeasible-"))
     t0 = time.perf_counter()
     feasible = tiso.sweep(ex, grid=grid, out=scratch / "feasible")

@@ -42,6 +42,18 @@ import tiso
 from tiso.sweeps import parse_axis
 
 
+def quadruped_grid(side: int) -> dict[str, str]:
+    """The map of quadruped-bending both sweep benchmarks solve: side x side."""
+    return {"spine2.z": f"-5mm:5mm:{side}", "spine2.phi_y": f"-2deg:2deg:{side}"}
+
+
+def machine_cores() -> int:
+    """The cores this process may run on."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -62,16 +74,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = ap.parse_args(argv)
     ex = tiso.load_example("quadruped-bending")
-    grid = {
-        "spine2.z": f"-5mm:5mm:{args.side}",
-        "spine2.phi_y": f"-2deg:2deg:{args.side}",
-    }
+    grid = quadruped_grid(args.side)
     n = args.side**2
-    cores = (
-        len(os.sched_getaffinity(0))
-        if hasattr(os, "sched_getaffinity")
-        else os.cpu_count() or 1
-    )
+    cores = machine_cores()
     # one process: the same poses in one batch
     axes = [parse_axis(ex.robot, f"{k}={v}") for k, v in grid.items()]
     base = ex.poses[0]
