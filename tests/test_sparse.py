@@ -650,3 +650,44 @@ def test_a_problem_of_mismatched_shapes_is_a_model_error(
     problem = make_problem(np.ones(3), A, np.ones(3), np.zeros(3), np.full(3, np.inf))
     with pytest.raises(tiso.ModelError, match=field):
         tiso.solve_problem(dataclasses.replace(problem, **{field: value}))
+
+
+def test_one_blas_thread_while_solves_overlap_then_restored() -> None:
+    """The sparse backend holds BLAS to one thread while any of its solves
+    runs, in any thread, and restores the process's own setting after the
+    last one (calls overlapping in two threads, and nested)."""
+    import threading
+
+    from threadpoolctl import threadpool_info
+
+    def counts() -> list[int]:
+        return [d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"]
+
+    before = counts()
+    first_in, second_in, first_out = (threading.Event() for _ in range(3))
+    seen: dict[str, list[int]] = {}
+
+    @sparse.one_blas_thread
+    def first() -> None:
+        first_in.set()
+        second_in.wait(5)
+        seen["first"] = counts()
+
+    @sparse.one_blas_thread
+    def second() -> None:
+        second_in.set()
+        first_out.wait(5)
+        seen["second, after the first left"] = counts()
+
+    a = threading.Thread(target=first)
+    a.start()
+    first_in.wait(5)
+    b = threading.Thread(target=second)
+    b.start()
+    a.join()
+    first_out.set()
+    b.join()
+    assert seen["first"] == seen["second, after the first left"] == [1] * len(before)
+    assert counts() == before
+    nested = sparse.one_blas_thread(sparse.one_blas_thread(counts))
+    assert nested() == [1] * len(before) and counts() == before

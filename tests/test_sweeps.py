@@ -157,6 +157,7 @@ def test_maps_are_drawn(tmp_path, swept):
         ({"v5.load_y": "0:1:2"}, "BODY.NODE.load_y"),
         ({"v5.tip.load_z": "0:1:2"}, "unknown field 'load_z'"),
         ({"v5.tip.load_y": "0m:1m:2"}, "force"),
+        ({"v1.tip.load_y": "0:1:2"}, "anchored"),
     ],
 )
 def test_bad_axes(example, grid, match):
@@ -169,24 +170,28 @@ def test_a_load_axis_is_the_robot_with_that_load(client, example):
     robot's other loads kept; each point is the single-pose solve."""
     import dataclasses
 
-    robot = dataclasses.replace(example.robot, loads={"v3.tip": [1.5, 0.0]})
+    robot = dataclasses.replace(example.robot, loads={("v3", "tip"): [1.5, 0.0]})
     pose = np.asarray(example.poses[0], dtype=float)
     ds = S.sweep(
-        robot, base_pose=pose, designs={"v5.tip.load_y": "-2N:2N:3"},
+        robot, base_pose=pose,
+        designs={"v5.tip.load_y": "-2N:2N:3", "v3.tip.load_y": [0.0, -1.0]},
         client=client, **example.options,
     )  # fmt: skip
-    assert ds["v5.tip.load_y"].attrs.get("units", "N") == "N"
+    assert ds["v5.tip.load_y"].attrs["units"] == "N"
     for i, fy in enumerate(ds["v5.tip.load_y"].values):
-        loaded = dataclasses.replace(
-            robot, loads={"v3.tip": [1.5, 0.0], "v5.tip": [0.0, float(fy)]}
-        )
-        sol = tiso.solve_inverse_statics(loaded, pose, **example.options)
-        point = ds.isel({"v5.tip.load_y": i})
-        assert int(point["status"]) == 0
-        np.testing.assert_allclose(
-            float(point["max_tension"]), sol.tensions.max(), rtol=1e-9
-        )
-    assert len(set(np.round(ds["max_tension"].values, 6))) == 3  # (the load matters)
+        for j, fy3 in enumerate(ds["v3.tip.load_y"].values):
+            loaded = dataclasses.replace(  # (v3.tip's x component kept)
+                robot, loads={"v3.tip": [1.5, float(fy3)], "v5.tip": [0.0, float(fy)]}
+            )
+            sol = tiso.solve_inverse_statics(loaded, pose, **example.options)
+            point = ds.isel({"v5.tip.load_y": i, "v3.tip.load_y": j})
+            assert int(point["status"]) == 0
+            np.testing.assert_allclose(
+                float(point["max_tension"]), sol.tensions.max(), rtol=1e-9
+            )
+    assert (
+        len(set(np.round(ds["max_tension"].values.ravel(), 6))) == 6
+    )  # (loads matter)
 
 
 def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path, example):

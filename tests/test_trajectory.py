@@ -125,31 +125,40 @@ def test_random_trajectories_exercise_changes_and_failures() -> None:
     assert changes >= 3 and failures >= 2, (changes, failures)
 
 
-@pytest.mark.parametrize("option", ["max_tension", "min_rest_length"])
+@pytest.mark.parametrize(
+    ("name", "limit"), [("spine2d-hardware", 1.0), ("quadruped-bending", 7.1)]
+)
 def test_infeasible_poses_are_proven_in_the_batch(
-    option: str, monkeypatch: pytest.MonkeyPatch
+    name: str, limit: float, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """DAQP says "infeasible" without a proof; the kernel's Newton method on
-    the batch's lanes gives one (a Farkas certificate: tension limits; the
-    rest-length floor above every cable crosses the bounds, found by the
-    formulation), so no pose goes to the single-pose loop and its diagnosis
-    LP until a message is read, and the messages are the single-pose ones."""
-    ex = tiso.load_example("spine2d-hardware")
+    the batch's lanes gives one (a Farkas certificate; the tension limits
+    here are above every cable's lower bound, so the bounds do not cross),
+    so no pose goes to the single-pose loop and its diagnosis LP until a
+    message is read, and the messages are the single-pose ones."""
+    from tiso import kernel
+
+    ex = tiso.load_example(name)
     poses = np.asarray(ex.poses)[:12]
-    value = 1.0 if option == "max_tension" else 0.5  # (N; m: above every cable)
-    opts = {**ex.options, option: value}
-    solves = []
-    real = trajectory.solve_pose
+    opts = {**ex.options, "max_tension": limit}
+    single, lanes = [], []
+    real_single, real_kernel = trajectory.solve_pose, kernel.solve_pose
     monkeypatch.setattr(
-        trajectory, "solve_pose", lambda *a, **k: solves.append(1) or real(*a, **k)
+        trajectory,
+        "solve_pose",
+        lambda *a, **k: single.append(1) or real_single(*a, **k),
+    )
+    monkeypatch.setattr(
+        kernel, "solve_pose", lambda *a, **k: lanes.append(1) or real_kernel(*a, **k)
     )
     traj = tiso.solve_trajectory(ex.robot, poses, **opts)
-    assert solves == []
+    assert single == [] and len(lanes) >= 1  # (the lanes' Newton method ran)
     assert traj.status == ("infeasible",) * 12
     for t in (0, 11):
         with pytest.raises(tiso.InfeasibleError) as err:
             tiso.solve_inverse_statics(ex.robot, poses[t], **opts)
         assert traj.messages[t] == str(err.value)
+        assert not traj.messages[t].startswith("bounds conflict")
 
 
 def test_workers_split_the_trajectory(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -66,10 +66,13 @@ def _numba_available() -> bool:
 
 
 class Output:
-    """Output rows of poses (shape (T, width)), read by name."""
+    """Output rows of poses (shape (T, width)), read by name; `newton` (T,)
+    marks the poses of the lanes route that the kernel's Newton method
+    answered where DAQP did not (None: none, or the compiled route)."""
 
-    def __init__(self, plan: Plan, rows: FloatArray):
+    def __init__(self, plan: Plan, rows: FloatArray, newton: Any = None):
         self.rows = rows
+        self.newton = newton
         self.s = plan.num_cables
         self.m = plan.num_rows
 
@@ -158,6 +161,7 @@ def run_poses(
         )
         return Output(plan, rows)
     rows = np.empty((T, width))
+    newton = np.zeros(T, dtype=bool)
     g: Any = None if guess is None else np.sign(np.asarray(guess, dtype=float))
     for a in range(0, T, LANES):
         b = min(T, a + LANES)
@@ -169,22 +173,23 @@ def run_poses(
         else:
             el = ext[a:b].reshape(b - a, nd).T
         with np.errstate(all="ignore"):
-            rows[a:b] = _solve_lanes(plan, Xl, el, g, tol, chain, max_steps).T
+            out, newton[a:b] = _solve_lanes(plan, Xl, el, g, tol, chain, max_steps)
+            rows[a:b] = out.T
         done = Output(plan, rows[a:b])
         ok = np.flatnonzero(done.status == K.OK)
         if chain and ok.size:  # the next batch from this one's last answer
             g = np.sign(done.vector(K.OUT_CODES)[ok[-1]])
-    return Output(plan, rows)
+    return Output(plan, rows, newton)
 
 
 def _solve_lanes(
     plan: Plan, Xl: FloatArray, el: Any, guess: Any, tol: float, chain: bool,
     max_steps: int = K.MAX_STEPS,
-) -> FloatArray:  # fmt: skip
+) -> tuple[FloatArray, np.ndarray]:  # fmt: skip
     """The kernel's formulation and certificate on lanes (the columns of
     Xl), the QP of each lane by DAQP, each from the last lane's active
     bounds where `chain`. Returns the output rows as columns (width,
-    lanes).
+    lanes) and which lanes the Newton method (below) answered (lanes,).
 
     DAQP says "infeasible" without a certificate, so the lanes it leaves
     unsolved go to the kernel's own Newton method, on lanes too: its Farkas
@@ -229,7 +234,9 @@ def _solve_lanes(
             WS, WE, WM, WN, WMM, WR, WB, again,
         )  # fmt: skip
         out[:, left] = again
-    return out
+    newton = np.zeros(T, dtype=bool)
+    newton[left] = True
+    return out, newton
 
 
 def entry_rows(SI: Any, kept: Any) -> np.ndarray:

@@ -107,7 +107,7 @@ def _resolve(robot: Robot, name: str, where: str) -> tuple[str, str, tuple[Any, 
     if "." not in name:
         raise ModelError(
             f"{where}: {name!r} must be BODY.COORD (e.g. 'v2.y'), CABLES.FIELD (e.g."
-            " 'S*.stiffness') or BODY.mass"
+            " 'S*.stiffness'), BODY.mass or BODY.NODE.load_y"
         )
     head, field = name.rsplit(".", 1)
     bodies = [b.name for b in robot.bodies]
@@ -120,6 +120,11 @@ def _resolve(robot: Robot, name: str, where: str) -> tuple[str, str, tuple[Any, 
                 f" 'v5.tip.{field}')"
             )
         node = robot.node_index(head, f"{where} {name}")
+        if robot.bodies[int(robot.body_of_node[node])].anchored:
+            raise ModelError(
+                f"{where}: {name!r}: body {head.split('.')[0]!r} is anchored; a load"
+                " on it holds nothing"
+            )
         return "design", "force", ("load", node, loads.index(field))
     if field in coords or field in ("rx", "ry", "rz"):
         if head not in bodies:

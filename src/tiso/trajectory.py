@@ -270,11 +270,15 @@ def _solve_range(
     else:
         status = np.full(T, K.UNSOLVED)
         label = ""
+    newton = out.newton if fast and out.newton is not None else np.zeros(T, bool)
+    if solver == "daqp":  # (asked for: the Newton method's answers go to DAQP
+        # pose by pose; its proofs of infeasibility stand whatever the solver)
+        status = np.where(newton & (status == K.OK), K.UNSOLVED, status)
     ok = status == K.OK
     for t in np.flatnonzero(ok).tolist():
         outcome.status[t] = "optimal"
         outcome.messages[t] = "optimal solution found and verified"
-        outcome.solver[t] = label
+        outcome.solver[t] = "active-set" if newton[t] else label
     if bar is not None:
         bar.update(int(ok.sum()))
     previous: Any = None

@@ -19,6 +19,7 @@ only proposes an answer; the kernel's certificate judges it.
 from __future__ import annotations
 
 import functools
+import threading
 import time
 from collections.abc import Callable
 from typing import Any, TypeVar
@@ -168,7 +169,39 @@ class Normal:
 
 
 _F = TypeVar("_F", bound=Callable[..., Any])
-_threads: Any = None
+
+
+class _OneBlasThread:
+    """BLAS held to one thread while any solve of this module runs, in any
+    thread of the process: the first one in sets the limit, the last one
+    out restores what was there (a limit set and restored per call would,
+    with calls overlapping in two threads, restore the other's one)."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.users = 0
+        self.controller: Any = None
+        self.limiter: Any = None
+
+    def __enter__(self) -> None:
+        with self.lock:
+            if self.users == 0:
+                if self.controller is None:  # (once: it finds the BLAS libraries)
+                    from threadpoolctl import ThreadpoolController
+
+                    self.controller = ThreadpoolController()
+                self.limiter = self.controller.limit(limits=1, user_api="blas")
+            self.users += 1
+
+    def __exit__(self, *exc: Any) -> None:
+        with self.lock:
+            self.users -= 1
+            if self.users == 0:
+                self.limiter.restore_original_limits()
+                self.limiter = None
+
+
+_one_thread = _OneBlasThread()
 
 
 def one_blas_thread(fn: _F) -> _F:
@@ -177,16 +210,14 @@ def one_blas_thread(fn: _F) -> _F:
     A band 40 wide gains nothing from a second thread, and on a machine
     whose cores are busy OpenBLAS's threads wait on each other: a banded
     Cholesky of 40,000 rows took 0.11-0.34 s with two threads on two loaded
-    cores against 0.023-0.05 s with one (measured side by side)."""
+    cores against 0.023-0.05 s with one (measured side by side on this
+    project's 2-core machine; a many-core idle machine may differ for the
+    sparse LU of wide bands). While a solve runs, the process's other BLAS
+    calls are held to one thread too."""
 
     @functools.wraps(fn)
     def run(*args: Any, **kwargs: Any) -> Any:
-        global _threads
-        if _threads is None:  # (once: it looks up the loaded BLAS libraries)
-            from threadpoolctl import ThreadpoolController
-
-            _threads = ThreadpoolController()
-        with _threads.limit(limits=1, user_api="blas"):
+        with _one_thread:
             return fn(*args, **kwargs)
 
     return run  # type: ignore[return-value]
