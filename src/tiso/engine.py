@@ -9,7 +9,8 @@ route      what runs                                    good for
 =========  ===========================================  =======================
 scalar     the kernel on Python floats (QP: DAQP)       a single pose
 lanes      the kernel on numpy vectors over poses       a batch of poses
-           (QP: DAQP, pose after pose)
+           (QP: DAQP, pose after pose; what it
+           leaves, the kernel's Newton method)
 compiled   the kernel compiled by numba, its own QP     long jobs, control loops
 =========  ===========================================  =======================
 
@@ -67,8 +68,8 @@ def _numba_available() -> bool:
 
 class Output:
     """Output rows of poses (shape (T, width)), read by name; `newton` (T,)
-    marks the poses of the lanes route that the kernel's Newton method
-    answered where DAQP did not (None: none, or the compiled route)."""
+    marks the poses of the lanes route that DAQP left to the kernel's Newton
+    method (None on the compiled route, where that method solves them all)."""
 
     def __init__(self, plan: Plan, rows: FloatArray, newton: Any = None):
         self.rows = rows
@@ -189,7 +190,7 @@ def _solve_lanes(
     """The kernel's formulation and certificate on lanes (the columns of
     Xl), the QP of each lane by DAQP, each from the last lane's active
     bounds where `chain`. Returns the output rows as columns (width,
-    lanes) and which lanes the Newton method (below) answered (lanes,).
+    lanes) and which lanes went to the Newton method (below) (lanes,).
 
     DAQP says "infeasible" without a certificate, so the lanes it leaves
     unsolved go to the kernel's own Newton method, on lanes too: its Farkas
