@@ -85,22 +85,21 @@ def main(argv: list[str] | None = None) -> int:
     poses = np.repeat(base[None], pick.size, axis=0)
     poses[:, 2, 2] += zz.ravel()[pick]
     poses[:, 2, 4] += pp.ravel()[pick]
-    t0 = time.perf_counter()
     route = {"compiled": bool(args.compiled)}
-    direct = tiso.solve_trajectory(
-        ex.robot, poses, **ex.options, **route, progress=False
-    )
-    t_direct = time.perf_counter() - t0
-    assert direct.success, "the map must be feasible everywhere"
-    t_direct *= n / pick.size  # (the sample's rate, for the whole map)
-    rows: list[tuple[str, float, int, float]] = [
-        (
-            f"one process, solve_trajectory ({pick.size:,} of the poses, scaled)",
-            t_direct,
-            1,
-            0.0,
+
+    def one_process() -> float:
+        """The whole map's time at the sample's one-process rate (s)."""
+        t0 = time.perf_counter()
+        direct = tiso.solve_trajectory(
+            ex.robot, poses, **ex.options, **route, progress=False
         )
-    ]
+        took = time.perf_counter() - t0
+        assert direct.success, "the map must be feasible everywhere"
+        return took * n / pick.size
+
+    load_start = os.getloadavg() if hasattr(os, "getloadavg") else None
+    t_before = one_process()
+    rows: list[tuple[str, float, int, float]] = []
     t0 = time.perf_counter()
     import tempfile
 
@@ -133,6 +132,21 @@ def main(argv: list[str] | None = None) -> int:
                 took = time.perf_counter() - t0
             assert int((ds["status"] == 0).sum()) == n
             rows.append((f"tiso.sweep, LocalCluster of {w} worker(s)", took, w, start))
+    # (measured before and after the sweeps: other work on the machine
+    # changes the rate over minutes, and each sweep is compared with both)
+    t_after = one_process()
+    load_end = os.getloadavg() if hasattr(os, "getloadavg") else None
+    t_direct = 0.5 * (t_before + t_after)
+    rows.insert(
+        0,
+        (
+            f"one process, solve_trajectory ({pick.size:,} of the poses, scaled;"
+            f" {t_before:.1f} s before the sweeps, {t_after:.1f} s after: the mean)",
+            t_direct,
+            1,
+            0.0,
+        ),
+    )
     per_core = n / t_direct
     block = min(20_000, n)
     task = block / per_core
@@ -141,12 +155,20 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"Machine: {platform.machine()}, {cores} cores, Python {platform.python_version()},"
         f" tiso {tiso.__version__}; one run, {time.strftime('%Y-%m-%d')};"
-        f" {'compiled' if args.compiled else 'numpy lanes'} route.",
+        f" {'compiled' if args.compiled else 'numpy lanes'} route; load average"
+        f" (1, 5, 15 min) {load_start} at the start, {load_end} at the end (other"
+        " work on the machine shows here).",
         "",
         "| route | seconds | points/s | workers | points/s per worker vs one process | cluster start (s) |",
         "|---|---|---|---|---|---|",
     ]
-    record: dict[str, Any] = {"points": n, "cores": cores, "rows": []}
+    record: dict[str, Any] = {
+        "points": n,
+        "cores": cores,
+        "one_process_seconds": [t_before, t_after],
+        "load_average": [load_start, load_end],
+        "rows": [],
+    }
     for label, t, w, start in rows:
         rate = n / t
         lines.append(

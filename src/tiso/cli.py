@@ -444,8 +444,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         for line in summary(ds):
             print(f"  {line}")
     if out is not None:
+        # (several seconds for a few design slices: said before, not after)
+        print("  drawing the maps and report.html ...", file=sys.stderr, flush=True)
+        t1 = time.perf_counter()
         files = _sweep_pictures(out, ds, ex.name)
-        print(f"  wrote {out / 'sweep.zarr'}" + "".join(f", {f}" for f in files))
+        print(
+            f"  wrote {out / 'sweep.zarr'}"
+            + "".join(f", {f}" for f in files)
+            + f" (maps drawn in {time.perf_counter() - t1:.1f} s)"
+        )
     return 0
 
 
