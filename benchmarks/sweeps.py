@@ -21,7 +21,10 @@ a scratch Zarr store;
   processes (one thread each; the cluster's start is timed apart);
 
 and the cost of one task (a block of 20,000 points), from which the note
-estimates a 100-node cluster. Writes ``sweeps.md`` and ``sweeps.json`` into
+estimates a 100-node cluster. Each row has its wall time and its CPU time
+(this process, the local engine's forked workers, a cluster's workers as
+they report it): on a machine that other work shares, the wall-clock
+ratio moves with that work, the CPU ratio says what Dask itself costs. Writes ``sweeps.md`` and ``sweeps.json`` into
 ``--out``. Not part of the test suite.
 """
 
@@ -31,6 +34,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import sys
 import time
 from pathlib import Path
@@ -52,6 +56,19 @@ def machine_cores() -> int:
     if hasattr(os, "sched_getaffinity"):
         return len(os.sched_getaffinity(0))
     return os.cpu_count() or 1
+
+
+def own_cpu_seconds() -> float:
+    """This process's CPU time (s): its threads (a LocalCluster's scheduler)."""
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    return me.ru_utime + me.ru_stime
+
+
+def cpu_seconds() -> float:
+    """CPU time (s) of this process and of its children that have ended
+    (the local engine's forked workers end with each compute)."""
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own_cpu_seconds() + kids.ru_utime + kids.ru_stime
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -87,27 +104,29 @@ def main(argv: list[str] | None = None) -> int:
     poses[:, 2, 4] += pp.ravel()[pick]
     route = {"compiled": bool(args.compiled)}
 
-    def one_process() -> float:
-        """The whole map's time at the sample's one-process rate (s)."""
-        t0 = time.perf_counter()
+    def one_process() -> tuple[float, float]:
+        """The whole map's wall and CPU time at the sample's one-process rate (s)."""
+        t0, c0 = time.perf_counter(), cpu_seconds()
         direct = tiso.solve_trajectory(
             ex.robot, poses, **ex.options, **route, progress=False
         )
-        took = time.perf_counter() - t0
+        took, cpu = time.perf_counter() - t0, cpu_seconds() - c0
         assert direct.success, "the map must be feasible everywhere"
-        return took * n / pick.size
+        return took * n / pick.size, cpu * n / pick.size
 
     load_start = os.getloadavg() if hasattr(os, "getloadavg") else None
-    t_before = one_process()
-    rows: list[tuple[str, float, int, float]] = []
-    t0 = time.perf_counter()
+    t_before, c_before = one_process()
+    rows: list[tuple[str, float, float, int, float]] = []
     import tempfile
 
     scratch = Path(tempfile.mkdtemp(prefix="tiso-sweep-bench-"))
+    t0, c0 = time.perf_counter(), cpu_seconds()  # (forked workers: reaped within)
     local = tiso.sweep(ex, grid=grid, out=scratch / "local", **route)
-    t_local = time.perf_counter() - t0
+    t_local, c_local = time.perf_counter() - t0, cpu_seconds() - c0
     assert int((local["status"] == 0).sum()) == n
-    rows.append((f"tiso.sweep, this machine ({cores} cores)", t_local, cores, 0.0))
+    rows.append(
+        (f"tiso.sweep, this machine ({cores} cores)", t_local, c_local, cores, 0.0)
+    )
     try:
         from distributed import Client, LocalCluster
     except ImportError:
@@ -125,29 +144,37 @@ def main(argv: list[str] | None = None) -> int:
                 Client(cluster) as client,
             ):
                 start = time.perf_counter() - t0
-                t0 = time.perf_counter()
+                before = client.run(time.process_time)  # (each worker's CPU)
+                t0, c0 = time.perf_counter(), own_cpu_seconds()
                 ds = tiso.sweep(
                     ex, grid=grid, client=client, out=scratch / f"cluster{w}", **route
                 )
                 took = time.perf_counter() - t0
+                after = client.run(time.process_time)
+                cpu = own_cpu_seconds() - c0 + sum(after[k] - before[k] for k in after)
             assert int((ds["status"] == 0).sum()) == n
-            rows.append((f"tiso.sweep, LocalCluster of {w} worker(s)", took, w, start))
+            rows.append(
+                (f"tiso.sweep, LocalCluster of {w} worker(s)", took, cpu, w, start)
+            )
     # (measured before and after the sweeps: other work on the machine
     # changes the rate over minutes, and each sweep is compared with both)
-    t_after = one_process()
+    t_after, c_after = one_process()
     load_end = os.getloadavg() if hasattr(os, "getloadavg") else None
     t_direct = 0.5 * (t_before + t_after)
+    c_direct = 0.5 * (c_before + c_after)
     rows.insert(
         0,
         (
             f"one process, solve_trajectory ({pick.size:,} of the poses, scaled;"
             f" {t_before:.1f} s before the sweeps, {t_after:.1f} s after: the mean)",
             t_direct,
+            c_direct,
             1,
             0.0,
         ),
     )
     per_core = n / t_direct
+    per_cpu = n / c_direct
     block = min(20_000, n)
     task = block / per_core
     lines = [
@@ -159,8 +186,9 @@ def main(argv: list[str] | None = None) -> int:
         f" (1, 5, 15 min) {load_start} at the start, {load_end} at the end (other"
         " work on the machine shows here).",
         "",
-        "| route | seconds | points/s | workers | points/s per worker vs one process | cluster start (s) |",
-        "|---|---|---|---|---|---|",
+        "| route | seconds | points/s | workers | points/s per worker vs one process"
+        " | CPU s | points per CPU s vs one process | cluster start (s) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     record: dict[str, Any] = {
         "points": n,
@@ -169,15 +197,17 @@ def main(argv: list[str] | None = None) -> int:
         "load_average": [load_start, load_end],
         "rows": [],
     }
-    for label, t, w, start in rows:
+    for label, t, cpu, w, start in rows:
         rate = n / t
         lines.append(
-            f"| {label} | {t:.2f} | {rate:,.0f} | {w} | {rate / w / per_core:.2f} | {start:.1f} |"
+            f"| {label} | {t:.2f} | {rate:,.0f} | {w} | {rate / w / per_core:.2f}"
+            f" | {cpu:.1f} | {n / cpu / per_cpu:.2f} | {start:.1f} |"
         )
         record["rows"].append(
             {
                 "route": label,
                 "seconds": t,
+                "cpu_seconds": cpu,
                 "points_per_s": rate,
                 "workers": w,
                 "start": start,

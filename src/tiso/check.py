@@ -21,7 +21,7 @@ from .plan import bar_bodies
 from .problem import build_inverse_statics
 from .robots import Example
 from .solve import solve_inverse_statics
-from .trajectory import solve_trajectory
+from .trajectory import NOT_SOLVED_WITH_MOTION, solve_trajectory
 
 __all__ = ["BodyReport", "ModelReport", "check_robot"]
 
@@ -292,7 +292,7 @@ def check_robot(
             t
             for t in failed
             if traj.status[t] == "invalid"
-            and not traj.messages[t].startswith("not solved")
+            and not traj.messages[t].startswith(NOT_SOLVED_WITH_MOTION)
         ]
         first = (own or failed)[0] if failed else -1
         motion_message = traj.messages[first] if failed else ""

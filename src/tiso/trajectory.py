@@ -119,6 +119,10 @@ def _check_workers(workers: Any) -> int:
 
 #: Fewest poses per worker process worth the cost of starting it.
 MIN_POSES_PER_WORKER = 2000
+#: How the message of a pose of a motion with passive cables begins where
+#: the pose is fine on its own but the motion, one problem, has a pose that
+#: is not (those say why themselves).
+NOT_SOLVED_WITH_MOTION = "not solved: the motion is one problem with passive cables"
 
 
 def _chunks(T: int, workers: int) -> list[tuple[int, int]]:
@@ -558,10 +562,7 @@ def _solve_held(
             plan, X[bad], ext if ext is None or ext.ndim == 2 else ext[bad],
             "auto", tol, time_limit, False, True, False, None,
         )  # fmt: skip
-        note = (
-            f"not solved: the motion is one problem with passive cables, and"
-            f" {answer.message}"
-        )
+        note = f"{NOT_SOLVED_WITH_MOTION}, and {answer.message}"
         outcome.messages = [note] * T
         for j, t in enumerate(bad):
             if own.status[j] in ("invalid", "infeasible"):  # (never its own "optimal":
