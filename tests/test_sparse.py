@@ -652,32 +652,40 @@ def test_a_problem_of_mismatched_shapes_is_a_model_error(
         tiso.solve_problem(dataclasses.replace(problem, **{field: value}))
 
 
-def test_one_blas_thread_while_solves_overlap_then_restored() -> None:
+def test_one_blas_thread_while_solves_overlap_then_restored(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     """The sparse backend holds BLAS to one thread while any of its solves
-    runs, in any thread, and restores the process's own setting after the
-    last one (calls overlapping in two threads, and nested)."""
+    runs, in any thread: the first solve in sets the limit and the last one
+    out restores the process's own setting (with calls overlapping in two
+    threads, a limit set and restored per call would restore the other's)."""
     import threading
 
-    from threadpoolctl import threadpool_info
+    calls: list[str] = []
 
-    def counts() -> list[int]:
-        return [d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"]
+    class Limiter:
+        def restore_original_limits(self) -> None:
+            calls.append("restore")
 
-    before = counts()
+    class Controller:
+        def limit(self, limits: int, user_api: str) -> Limiter:
+            calls.append(f"limit {limits} {user_api}")
+            return Limiter()
+
+    monkeypatch.setattr(sparse._one_thread, "controller", Controller())
     first_in, second_in, first_out = (threading.Event() for _ in range(3))
-    seen: dict[str, list[int]] = {}
+    seen: dict[str, list[str]] = {}
 
     @sparse.one_blas_thread
     def first() -> None:
         first_in.set()
         second_in.wait(5)
-        seen["first"] = counts()
 
     @sparse.one_blas_thread
     def second() -> None:
         second_in.set()
         first_out.wait(5)
-        seen["second, after the first left"] = counts()
+        seen["second, after the first left"] = list(calls)
 
     a = threading.Thread(target=first)
     a.start()
@@ -687,7 +695,21 @@ def test_one_blas_thread_while_solves_overlap_then_restored() -> None:
     a.join()
     first_out.set()
     b.join()
-    assert seen["first"] == seen["second, after the first left"] == [1] * len(before)
+    assert seen["second, after the first left"] == ["limit 1 blas"]
+    assert calls == ["limit 1 blas", "restore"]
+    calls.clear()
+    assert sparse.one_blas_thread(sparse.one_blas_thread(lambda: list(calls)))() == [
+        "limit 1 blas"
+    ]
+    assert calls == ["limit 1 blas", "restore"]
+
+
+def test_one_blas_thread_really_limits_blas() -> None:
+    from threadpoolctl import threadpool_info
+
+    def counts() -> list[int]:
+        return [d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"]
+
+    before = counts()
+    assert sparse.one_blas_thread(counts)() == [1] * len(before)
     assert counts() == before
-    nested = sparse.one_blas_thread(sparse.one_blas_thread(counts))
-    assert nested() == [1] * len(before) and counts() == before
