@@ -21,7 +21,6 @@ Writes ``sweep_infeasible.md`` and ``sweep_infeasible.json`` into
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import sys
 import tempfile
@@ -34,7 +33,7 @@ import numpy as np
 import tiso
 
 sys.path.insert(0, str(Path(__file__).parent))
-from sweeps import machine_cores, quadruped_grid  # noqa: E402
+from sweeps import machine_cores, quadruped_grid, write_record  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -99,9 +98,7 @@ def main(argv: list[str] | None = None) -> int:
         "infeasible_seconds": t_infeasible,
         "ratio": ratio,
     }
-    out = Path(args.out)
-    (out / "sweep_infeasible.md").write_text(text)
-    (out / "sweep_infeasible.json").write_text(json.dumps(record, indent=1) + "\n")
+    write_record(Path(args.out), "sweep_infeasible", text, record)
     return 0
 
 

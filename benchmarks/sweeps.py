@@ -71,6 +71,12 @@ def cpu_seconds() -> float:
     return own_cpu_seconds() + kids.ru_utime + kids.ru_stime
 
 
+def write_record(out: Path, stem: str, text: str, record: dict[str, Any]) -> None:
+    """A benchmark's table (out/STEM.md) and its numbers (out/STEM.json)."""
+    (out / f"{stem}.md").write_text(text)
+    (out / f"{stem}.json").write_text(json.dumps(record, indent=1) + "\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -226,9 +232,7 @@ def main(argv: list[str] | None = None) -> int:
     import shutil
 
     shutil.rmtree(scratch, ignore_errors=True)
-    out = Path(args.out)
-    (out / "sweeps.md").write_text(text)
-    (out / "sweeps.json").write_text(json.dumps(record, indent=1) + "\n")
+    write_record(Path(args.out), "sweeps", text, record)
     return 0
 
 

@@ -227,11 +227,10 @@ def _solve_lanes(
     if left.size:
         if isinstance(el, np.ndarray):
             el = el[:, left]
-        codes = [0] * s if guess is None else [int(v) for v in np.sign(guess).tolist()]
         again = np.zeros((out.shape[0], left.size))
         WS, WE, WM, WN, WMM, WR, WB = work_space(plan, left.size)
         K.solve_pose(
-            SI, SF, Xl[:, left], el, codes, tol, max_steps,
+            SI, SF, Xl[:, left], el, _flat_guess(plan, guess), tol, max_steps,
             WS, WE, WM, WN, WMM, WR, WB, again,
         )  # fmt: skip
         out[:, left] = again

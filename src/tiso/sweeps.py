@@ -707,14 +707,21 @@ def _run(
     progress: bool,
 ) -> list[dict[str, np.ndarray]]:
     """Each block's result, computed as Dask tasks (locally: processes)."""
-    dask = import_dask()
     tasks = [
-        dask.delayed(_block_result, pure=True)(
-            robot, base, pose_axes, design_axes, b, dict(options)
-        )
-        for b in blocks
+        _block_task(robot, base, pose_axes, design_axes, b, options) for b in blocks
     ]
     return _compute(client, tasks, progress)
+
+
+def _block_task(
+    robot: Robot, base: FloatArray, pose_axes: Sequence[Axis],
+    design_axes: Sequence[Axis], block: tuple[slice, ...], options: Mapping[str, Any],
+) -> Any:  # fmt: skip
+    """The Dask task of one block's result (:func:`_block_result`)."""
+    dask = import_dask()
+    return dask.delayed(_block_result, pure=True)(
+        robot, base, pose_axes, design_axes, block, dict(options)
+    )
 
 
 def _run_to_zarr(
@@ -759,7 +766,7 @@ def _run_to_zarr(
     tasks = [
         dask.delayed(_write_block, pure=False)(
             str(store), dims, blocks[i], i,
-            dask.delayed(_block_result, pure=True)(robot, base, pose_axes, design_axes, split(blocks[i]), dict(options)),
+            _block_task(robot, base, pose_axes, design_axes, split(blocks[i]), options),
         )
         for i in todo
     ]  # fmt: skip
