@@ -201,10 +201,14 @@ def test_run_with_plot_then_redraw(tmp_path, capsys):
     html = (out / "report.html").read_text()
     assert "HB1" in html and "spine2d-bending" in html
     os.utime(out / "tensions.png", ns=(0, 0))
-    capsys.readouterr()
+    said = capsys.readouterr()  # seconds of drawing: said once, before it starts
+    assert said.err.count("drawing the figures, the animation and report.html") == 1
+    assert "(figures drawn in " in said.out
     assert main(["plot", str(out)]) == 0  # redrawn from results.json alone
     assert (out / "tensions.png").stat().st_mtime_ns != 0
-    assert "report.html" in capsys.readouterr().out
+    said = capsys.readouterr()
+    assert "report.html" in said.out and "drawn in " in said.out
+    assert said.err.count("drawing the figures") == 1
 
 
 def test_plot_needs_results(tmp_path, capsys):

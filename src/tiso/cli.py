@@ -291,9 +291,13 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
                 f"  {name:<12} {traj.tensions[0, i]:>12.6g} {traj.force_densities[0, i]:>12.6g}"
                 f" {'' if np.isnan(u) else f'{u:.6g}':>10}  {traj.active_bounds[0][i]}"
             )
+    drawn = None
     if out is not None and getattr(args, "plot", False):
         from .plot import write_figures
 
+        t1 = _start_drawing(
+            "the figures" + (", the animation" if T > 1 else "") + " and report.html"
+        )
         files += write_figures(
             out,
             r,
@@ -303,9 +307,18 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
             title=ex.name,
             summary=ex.summary,
         )
+        drawn = time.perf_counter() - t1
     if files:
-        print(f"  wrote {', '.join(str(f) for f in files)}")
+        took = "" if drawn is None else f" (figures drawn in {drawn:.1f} s)"
+        print(f"  wrote {', '.join(str(f) for f in files)}{took}")
     return EXIT_POSES_FAILED if traj.failed else 0
+
+
+def _start_drawing(what: str) -> float:
+    """Say on stderr, before it starts, that drawing `what` begins (seconds
+    of matplotlib, said before rather than after); the time it starts."""
+    print(f"  drawing {what} ...", file=sys.stderr, flush=True)
+    return time.perf_counter()
 
 
 def _jsonable(options: dict[str, object]) -> dict[str, object]:
@@ -444,9 +457,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         for line in summary(ds):
             print(f"  {line}")
     if out is not None:
-        # (several seconds for a few design slices: said before, not after)
-        print("  drawing the maps and report.html ...", file=sys.stderr, flush=True)
-        t1 = time.perf_counter()
+        t1 = _start_drawing("the maps and report.html")
         files = _sweep_pictures(out, ds, ex.name)
         print(
             f"  wrote {out / 'sweep.zarr'}"
@@ -479,8 +490,12 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         from .sweeps import open_sweep
 
         ds = open_sweep(args.dir)
+        t1 = _start_drawing("the maps and report.html")
         files = _sweep_pictures(Path(args.dir), ds, str(ds.attrs.get("robot", "")))
-        print(f"{args.dir}: wrote {', '.join(str(f) for f in files)}")
+        took = time.perf_counter() - t1
+        print(
+            f"{args.dir}: wrote {', '.join(str(f) for f in files)} (drawn in {took:.1f} s)"
+        )
         return 0
     ex, traj, retractions = read_results(args.dir)
     check_free(
@@ -488,6 +503,11 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         figure_file_names(
             ex.robot, traj.num_poses, retractions=retractions is not None
         ),
+    )
+    t1 = _start_drawing(
+        "the figures"
+        + (", the animation" if traj.num_poses > 1 else "")
+        + " and report.html"
     )
     files = write_figures(
         args.dir,
@@ -499,7 +519,10 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         summary=ex.summary,
         verification=read_verification(args.dir),
     )
-    print(f"{ex.name}: wrote {', '.join(str(f) for f in files)}")
+    took = time.perf_counter() - t1
+    print(
+        f"{ex.name}: wrote {', '.join(str(f) for f in files)} (drawn in {took:.1f} s)"
+    )
     return 0
 
 

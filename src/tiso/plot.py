@@ -838,8 +838,18 @@ def animate(
         pad=0.15 if d == 3 else 0.05,
     )
 
+    # the axes (limits, labels, ticks) are the same in every frame: set once,
+    # and each frame replaces only the robot, its legend and the title
+    _set_limits(ax, lo, hi)
+    _finish_axes(ax, d)
+    if d == 2:
+        ax.set_aspect("equal", adjustable="box")
+
     def frame(t: int) -> None:
-        ax.cla()
+        for artist in [*ax.lines, *ax.collections, *ax.texts]:
+            artist.remove()
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
         ok = status[t] == "optimal"
         colors: list[Any] = (
             _tension_colors(F_all[t], norm, cm)
@@ -848,10 +858,6 @@ def animate(
         )
         bounds = traj.active_bounds[t] if ok else None
         _draw_robot(ax, robot, coords[t], colors, active_bounds=bounds)
-        _set_limits(ax, lo, hi)
-        _finish_axes(ax, d)
-        if d == 2:
-            ax.set_aspect("equal", adjustable="box")
         handles = _legend_handles(robot, bounds or (), with_nodes=False)
         if handles:
             ax.legend(handles=handles, loc="upper left", fontsize="x-small")
