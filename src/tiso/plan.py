@@ -122,6 +122,21 @@ class Plan:
         return self.weights.ndim == 1
 
     @functools.cached_property
+    def pose_shape(self) -> tuple[int, int]:
+        """(bodies, pose size): the shape of one pose of pose vectors."""
+        return (self.robot.num_bodies, self.robot.pose_size)
+
+    @functools.cached_property
+    def scalars_at(self) -> int:
+        """Where the scalars (status, residuals, ...) start in an output row."""
+        return 6 * self.num_cables + self.num_rows
+
+    @functools.cached_property
+    def row_fields(self) -> tuple[slice, ...]:
+        """Where an output row holds what (:func:`row_fields`)."""
+        return row_fields(self.num_cables, self.num_rows)
+
+    @functools.cached_property
     def output_width(self) -> int:
         """Entries of a pose's output row."""
         return K.output_width(self.num_cables, self.num_rows)
@@ -604,6 +619,27 @@ class ProblemRows:
     def axial_rows(self) -> tuple[()]:
         """None known for a given A_b (no robot); see :attr:`Plan.axial_rows`."""
         return ()
+
+    @property
+    def row_fields(self) -> tuple[slice, ...]:
+        """Where an output row holds what (:func:`row_fields`)."""
+        return row_fields(self.num_cables, self.num_rows)
+
+
+@functools.lru_cache(maxsize=64)
+def row_fields(s: int, m: int) -> tuple[slice, ...]:
+    """Where an output row of s cables and m rows (see :mod:`tiso.kernel`)
+    holds q, the tensions, cable lengths, rest lengths, the rows'
+    multipliers, the bounds' multipliers, the bound codes and the scalars."""
+    o = 6 * s + m
+    return tuple(
+        slice(k * s, (k + 1) * s) for k in (K.OUT_Q, K.OUT_F, K.OUT_ELL, K.OUT_U)
+    ) + (
+        slice(6 * s, o),
+        slice(K.OUT_NU * s, (K.OUT_NU + 1) * s),
+        slice(K.OUT_CODES * s, (K.OUT_CODES + 1) * s),
+        slice(o, o + K.OUT_SCALARS),
+    )
 
 
 def problem_rows(problem: Any) -> tuple[ProblemRows, tuple[Any, ...]]:

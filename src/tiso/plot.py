@@ -848,8 +848,9 @@ def animate(
     def frame(t: int) -> None:
         for artist in [*ax.lines, *ax.collections, *ax.texts]:
             artist.remove()
-        if ax.get_legend() is not None:
-            ax.get_legend().remove()
+        legend = ax.get_legend()
+        if legend is not None:
+            legend.remove()
         ok = status[t] == "optimal"
         colors: list[Any] = (
             _tension_colors(F_all[t], norm, cm)

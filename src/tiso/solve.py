@@ -703,24 +703,22 @@ def solution_from_row(
 ) -> StaticsSolution:
     """A StaticsSolution from a pose's output row (see :mod:`tiso.kernel`);
     its arrays view a copy of the row (the row itself if `owned`)."""
-    s, m = plan.num_cables, plan.num_rows
-    o = 6 * s + m
+    q, f, ell, u, lam, nu, codes, scalars = plan.row_fields
     r = row if owned else row.copy()
-    eq, viol, stat, res, rel, _, steps, _ = r[o : o + K.OUT_SCALARS].tolist()
-    codes = r[K.OUT_CODES * s : (K.OUT_CODES + 1) * s]
+    eq, viol, stat, res, rel, _, steps, _ = r[scalars].tolist()
     sol: StaticsSolution = object.__new__(StaticsSolution)
     sol.__dict__.update(
         {  # (the frozen dataclass's fields, without its __init__'s cost)
             "problem": problem,
-            "force_densities": r[:s],
-            "tensions": r[s : 2 * s],
-            "cable_lengths": r[K.OUT_ELL * s : (K.OUT_ELL + 1) * s],
-            "rest_lengths": r[K.OUT_U * s : (K.OUT_U + 1) * s],
-            "active_bounds": active_labels(plan, codes),
+            "force_densities": r[q],
+            "tensions": r[f],
+            "cable_lengths": r[ell],
+            "rest_lengths": r[u],
+            "active_bounds": active_labels(plan, r[codes]),
             "equilibrium_residual": res,
             "relative_residual": rel,
-            "eq_multipliers": r[6 * s : 6 * s + m],
-            "bound_multipliers": r[K.OUT_NU * s : (K.OUT_NU + 1) * s],
+            "eq_multipliers": r[lam],
+            "bound_multipliers": r[nu],
             "checks": {
                 "equality_residual": eq,
                 "bound_violation": viol,
@@ -896,7 +894,7 @@ def solve_inverse_statics(
         moment_reference=moment_reference,
     )
     large = plan.diagonal and (
-        (robot.num_cables >= SPARSE_MIN_CABLES) if sparse is None else sparse
+        (plan.num_cables >= SPARSE_MIN_CABLES) if sparse is None else sparse
     )
     fast = solver in ("auto", "active-set") and plan.diagonal and not large
     if fast and use_compiled(compiled, 1, 0):
@@ -960,11 +958,15 @@ def _compiled_pose(
     pose is given otherwise or the kernel left it (the numpy route says why
     or solves it)."""
     robot = plan.robot
-    shape = (robot.num_bodies, robot.pose_size)
+    shape = plan.pose_shape
     vector = _pose_vector(pose, shape)
     from_poses = vector is not None
     if vector is None:  # (a mapping, transforms, ...: node coordinates)
         vector = robot.node_coordinates(pose).reshape(1, -1)
+    # (kept, read-only, to formulate the problem when first read: the
+    # caller may change its array after the call; the kernel reads it too)
+    given = vector.copy()
+    given.setflags(write=False)
     extra = (
         None
         if external_forces is None
@@ -972,13 +974,13 @@ def _compiled_pose(
             external_forces, [(robot.num_nodes, robot.dimension)], robot
         )
     )
-    codes = warm_codes(warm_start, robot.num_cables)
+    codes = warm_codes(warm_start, plan.num_cables)
     rows = _compiled().solve_poses(
-        plan, vector, extra, codes, tol, K.MAX_STEPS, True, from_poses
+        plan, given, extra, codes, tol, K.MAX_STEPS, True, from_poses
     )
     row = rows[0]
-    o = 6 * plan.num_cables + plan.num_rows
-    given = vector[0].copy()
+    o = plan.scalars_at
+    status = row[o + K.STATUS]
 
     def coordinates() -> FloatArray:
         if from_poses:
@@ -986,11 +988,11 @@ def _compiled_pose(
         X: FloatArray = given.reshape(robot.num_nodes, robot.dimension)
         return X
 
-    if row[o + K.STATUS] in (K.INFEASIBLE, K.BOUNDS_CONFLICT):
-        # proven (a Farkas certificate, or a cable's bounds that cross):
-        # explained when first read
-        raise _proven_infeasible(plan, coordinates, extra, tol)
-    if row[o + K.STATUS] != K.OK:
+    if status != K.OK:
+        if status in (K.INFEASIBLE, K.BOUNDS_CONFLICT):
+            # proven (a Farkas certificate, or a cable's bounds that cross):
+            # explained when first read
+            raise _proven_infeasible(plan, coordinates, extra, tol)
         return None
     if row[o + K.UNIQUE] == 0.0:
         warn_not_unique(plan, None, coordinates=coordinates)
