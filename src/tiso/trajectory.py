@@ -176,17 +176,29 @@ def batch_coordinates(robot: Robot, poses: FloatArray) -> FloatArray:
     from .rotations import transforms_from_poses
 
     Tr = transforms_from_poses(arr)  # (T, bodies, d + 1, d + 1)
-    d = robot.dimension
+    T, d = arr.shape[0], robot.dimension
     local = robot._local_coordinates  # type: ignore[attr-defined]
-    out: FloatArray = np.empty((arr.shape[0], robot.num_nodes, d))
+    out: FloatArray = np.empty((T, robot.num_nodes * d))
     a = 0
     for k, body in enumerate(robot.bodies):  # (a body's nodes are contiguous)
         z = a + len(body.node_names)
-        # x = R a + t for the body's nodes, all poses at once
-        np.matmul(local[a:z], Tr[:, k, :d, :d].transpose(0, 2, 1), out=out[:, a:z])
-        out[:, a:z] += Tr[:, k, None, :d, d]
+        # x = R a + t for the body's nodes and every pose as one matrix
+        # product: each pose's [R | t], flattened, times the body's placement
+        Rt = Tr[:, k, :d, :].reshape(T, d * (d + 1))
+        out[:, a * d : z * d] = Rt @ _placement(local[a:z])
         a = z
-    return out
+    return out.reshape(T, robot.num_nodes, d)
+
+
+def _placement(local: FloatArray) -> FloatArray:
+    """C, shape (d (d + 1), n d), with [R | t].ravel() @ C = (R a + t) of
+    each of the n local coordinates a (rows of `local`), node after node."""
+    n, d = local.shape
+    C = np.zeros((d, d + 1, n, d))
+    for i in range(d):
+        C[i, :d, :, i] = local.T
+        C[i, d, :, i] = 1.0
+    return C.reshape(d * (d + 1), n * d)
 
 
 class _Lazy(Sequence[Any]):
@@ -279,28 +291,29 @@ def _solve_range(
         # pose by pose; its proofs of infeasibility stand whatever the solver)
         status = np.where(newton & (status == K.OK), K.UNSOLVED, status)
     ok = status == K.OK
-    for t in np.flatnonzero(ok).tolist():
-        outcome.status[t] = "optimal"
-        outcome.messages[t] = "optimal solution found and verified"
-        outcome.solver[t] = "active-set" if newton[t] else label
+    solved = np.flatnonzero(ok).tolist()
+    if len(solved) == T:  # (the common case: every pose at once)
+        outcome.status = ["optimal"] * T
+        outcome.messages = ["optimal solution found and verified"] * T
+        outcome.solver = ["active-set" if n else label for n in newton.tolist()]
+    else:
+        for t in solved:
+            outcome.status[t] = "optimal"
+            outcome.messages[t] = "optimal solution found and verified"
+            outcome.solver[t] = "active-set" if newton[t] else label
     if bar is not None:
-        bar.update(int(ok.sum()))
-    previous: Any = None
-    for t in range(T):
-        if ok[t]:
-            previous = (
-                None
-                if not warm_start
-                else np.sign(outcome.rows[t, K.OUT_CODES * s : (K.OUT_CODES + 1) * s])
-            )
-            continue
+        bar.update(len(solved))
+    codes = slice(K.OUT_CODES * s, (K.OUT_CODES + 1) * s)
+    last = -1  # the last pose solved before the one at hand: its guess
+    for t in np.flatnonzero(~ok).tolist():
+        if t > 0 and ok[t - 1]:
+            last = t - 1
+        previous = (
+            np.sign(outcome.rows[last, codes]) if warm_start and last >= 0 else None
+        )
         _solve_one(plan, X[t], _forces_at(ext, t), int(status[t]), outcome, t, solver, tol, time_limit, previous, compiled)  # fmt: skip
-        sol = outcome.solutions[t]
-        if sol is not None:
-            if warm_start:
-                previous = np.sign(
-                    outcome.rows[t, K.OUT_CODES * s : (K.OUT_CODES + 1) * s]
-                )
+        if outcome.solutions[t] is not None:
+            last = t
         if bar is not None:
             bar.update(1)
     # the poses formulated (an invalid pose has no reactions to speak of)
@@ -710,11 +723,13 @@ def _assemble(
     )
     labels: dict[bytes, tuple[str, ...]] = {}
     active = []
-    for row in codes.astype(np.int8):
-        key = row.tobytes()
+    flat = codes.astype(np.int8).tobytes()  # (a pose's codes: s bytes of it)
+    for t in range(T):
+        key = flat[t * s : (t + 1) * s]
         got = labels.get(key)
         if got is None:
-            got = labels[key] = tuple(ACTIVE_LABELS[c] for c in row.tolist())
+            row = np.frombuffer(key, dtype=np.int8).tolist()
+            got = labels[key] = tuple(ACTIVE_LABELS[c] for c in row)
         active.append(got)
     per_pose = (time.perf_counter() - t1) / T
     errors = outcome.errors
