@@ -12,6 +12,8 @@ test_kernel.py.)
 
 from __future__ import annotations
 
+import os
+import time
 import warnings
 from typing import Any
 
@@ -311,3 +313,35 @@ def test_external_forces_per_pose_equal_single_poses() -> None:
             )
             assert rel_diff(traj.force_densities[t], single.force_densities) <= RTOL
     assert traj.status.count("optimal") >= 10
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
+def test_a_forked_child_solves_on_threads_after_its_parent_did(tmp_path) -> None:
+    # dask's threaded scheduler keeps its pools for the process: a child
+    # forked after the parent had solved on threads inherited pools without
+    # threads and waited for ever (as the benchmark's forked workers did)
+    ex = tiso.load_example("spine2d-bending")
+    poses = resample(np.asarray(ex.poses), 2 * trajectory.MIN_POSES_PER_WORKER)
+    kw = dict(ex.options, compiled=True, workers=2)
+    assert len(trajectory._chunks(len(poses), 2)) == 2  # (the threads' path)
+    parent = tiso.solve_trajectory(ex.robot, poses, **kw)
+    out = tmp_path / "child.npy"
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        code = 1
+        try:
+            np.save(out, tiso.solve_trajectory(ex.robot, poses, **kw).force_densities)
+            code = 0
+        finally:
+            os._exit(code)
+    for _ in range(1200):  # a hang guard (two minutes), not a speed check
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            break
+        time.sleep(0.1)
+    else:
+        os.kill(pid, 9)
+        os.waitpid(pid, 0)
+        pytest.fail("the forked child did not finish its trajectory")
+    assert os.waitstatus_to_exitcode(status) == 0
+    np.testing.assert_array_equal(np.load(out), parent.force_densities)

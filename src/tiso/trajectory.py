@@ -20,6 +20,7 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 import warnings
@@ -657,6 +658,7 @@ def compute_locally(
     or in this process for one task or one worker. The one local engine of
     ``solve_trajectory(workers=...)`` and :func:`tiso.sweep`."""
     import multiprocessing
+    from concurrent.futures import ThreadPoolExecutor
 
     dask = import_dask()
     local: dict[str, Any] = {"scheduler": "synchronous"}
@@ -664,13 +666,22 @@ def compute_locally(
         kind = "threads" if threads else "processes"
         local = {"scheduler": kind, "num_workers": min(len(tasks), workers)}
     fork = "fork" in multiprocessing.get_all_start_methods()
-    with dask.config.set({"multiprocessing.context": "fork"} if fork else {}):
+    config: dict[str, Any] = {"multiprocessing.context": "fork"} if fork else {}
+    with contextlib.ExitStack() as stack:
+        if local["scheduler"] == "threads":
+            # a pool of this call's own: dask's threaded scheduler keeps one
+            # per thread and size for the process, whose threads a forked
+            # child does not have (a child of a process that had solved on
+            # threads waited for them for ever)
+            config["pool"] = stack.enter_context(
+                ThreadPoolExecutor(local.pop("num_workers"))
+            )
+        stack.enter_context(dask.config.set(config))
         if progress:
             import importlib
 
             bar = importlib.import_module("dask.diagnostics").ProgressBar
-            with bar():
-                return tuple(dask.compute(*tasks, **local))
+            stack.enter_context(bar())
         return tuple(dask.compute(*tasks, **local))
 
 
