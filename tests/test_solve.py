@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -383,3 +385,22 @@ def test_a_cable_at_a_zero_lower_bound_is_exactly_at_it():
         assert len(at) == 6
         assert np.all(sol.force_densities[at] == 0.0)
         assert np.all(sol.force_densities >= 0.0)
+
+
+def test_import_tiso_loads_the_solver_only_and_every_name_resolves():
+    # what solving does not need is imported when a name of it is first read
+    code = (
+        "import sys, tiso\n"
+        "late = ('tiso.actuation', 'tiso.check', 'tiso.forward', 'tiso.plot',"
+        " 'tiso.report', 'tiso.sweeps', 'tiso.verify', 'tiso.audit', 'tiso.mjcf',"
+        " 'tiso.cli', 'numba', 'matplotlib', 'scipy.optimize', 'dask')\n"
+        "print(sorted(m for m in late if m in sys.modules))\n"
+        "mujoco_side = {'audit', 'mjcf', 'mjcf_import'}\n"
+        "names = [n for n in tiso.__all__ if tiso._LAZY.get(n) not in mujoco_side]\n"
+        "print([n for n in names if getattr(tiso, n, None) is None])\n"
+        "print(tiso.verify.__name__, tiso.check_robot.__module__)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    )
+    assert out.stdout.split("\n")[:3] == ["[]", "[]", "tiso.verify tiso.check"]

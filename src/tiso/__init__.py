@@ -17,8 +17,6 @@ from typing import TYPE_CHECKING, Any
 
 from . import compat, generators
 from ._version import __version__
-from .actuation import ActuationChoice, choose_actuated
-from .check import ModelReport, check_robot
 from .exceptions import (
     InfeasibleError,
     LoadIgnoredWarning,
@@ -30,20 +28,9 @@ from .exceptions import (
     TrajectoryError,
 )
 from .files import FileError, load, robot_schema, save
-from .forward import ForwardSolution, solve_forward_statics
 from .model import Actuator, Body, Cable, Robot
 from .motors import MotorCommands, motor_commands
-from .plot import (
-    animate,
-    paper_figures,
-    plot_active_bounds,
-    plot_robot,
-    plot_sweep,
-    plot_tensions,
-    write_figures,
-)
 from .problem import StaticsProblem, build_inverse_statics
-from .report import write_report
 from .robots import EXAMPLE_NAMES, Example, list_examples, load_example
 from .rotations import (
     euler_zyx_from_matrix,
@@ -54,17 +41,7 @@ from .rotations import (
 from .solution import StaticsSolution
 from .solve import solve_inverse_statics, solve_problem
 from .statics import StaticsMatrices, pinned_reactions, statics_matrices
-from .sweeps import open_sweep, sweep
 from .trajectory import TrajectorySolution, solve_trajectory
-from .verify import (
-    MonteCarloResult,
-    PoseCheck,
-    VerifyReport,
-    monte_carlo,
-    plot_mean_path,
-    plot_pose_errors,
-    verify_solution,
-)
 
 __all__ = [
     "EXAMPLE_NAMES",
@@ -136,28 +113,80 @@ __all__ = [
     "write_report",
 ]
 
-# The MuJoCo side is imported when first used (it needs xml.etree and is
-# not part of solving): `import tiso` stays as fast as it was without it.
+# What solving a pose or a motion does not need is imported when first
+# used: the MuJoCo side (xml.etree), the checks, forward statics,
+# verification, sweeps, the figures and the report. `import tiso` loads the
+# solver and the robot files only (each of these would add 2-5 ms to it).
 _LAZY = {
+    "ActuationChoice": "actuation",
+    "choose_actuated": "actuation",
     "AuditReport": "audit",
     "audit": "audit",
+    "ModelReport": "check",
+    "check_robot": "check",
+    "ForwardSolution": "forward",
+    "solve_forward_statics": "forward",
     "from_mjcf": "mjcf_import",
     "play_mujoco": "mjcf",
     "simulate_mujoco": "mjcf",
+    "animate": "plot",
+    "paper_figures": "plot",
+    "plot_active_bounds": "plot",
+    "plot_robot": "plot",
+    "plot_sweep": "plot",
+    "plot_tensions": "plot",
+    "write_figures": "plot",
+    "write_report": "report",
+    "open_sweep": "sweeps",
+    "sweep": "sweeps",
+    "MonteCarloResult": "verify",
+    "PoseCheck": "verify",
+    "VerifyReport": "verify",
+    "monte_carlo": "verify",
+    "plot_mean_path": "verify",
+    "plot_pose_errors": "verify",
+    "verify_solution": "verify",
 }
+#: The modules of those names, also reachable as attributes (``tiso.verify``).
+_LAZY_MODULES = frozenset(_LAZY.values())
 
 if TYPE_CHECKING:
+    from .actuation import ActuationChoice, choose_actuated
     from .audit import AuditReport, audit
+    from .check import ModelReport, check_robot
+    from .forward import ForwardSolution, solve_forward_statics
     from .mjcf import play_mujoco, simulate_mujoco
     from .mjcf_import import from_mjcf
+    from .plot import (
+        animate,
+        paper_figures,
+        plot_active_bounds,
+        plot_robot,
+        plot_sweep,
+        plot_tensions,
+        write_figures,
+    )
+    from .report import write_report
+    from .sweeps import open_sweep, sweep
+    from .verify import (
+        MonteCarloResult,
+        PoseCheck,
+        VerifyReport,
+        monte_carlo,
+        plot_mean_path,
+        plot_pose_errors,
+        verify_solution,
+    )
 
 
 def __getattr__(name: str) -> Any:
+    import importlib
+
+    if name in _LAZY_MODULES:  # (importing a submodule sets it here too)
+        return importlib.import_module(f".{name}", __name__)
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'tiso' has no attribute {name!r}")
-    import importlib
-
     value = getattr(importlib.import_module(f".{module}", __name__), name)
     globals()[name] = value
     return value
