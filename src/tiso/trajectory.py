@@ -719,19 +719,16 @@ def _assemble(
     passive: tuple[str, ...] = (),
 ) -> TrajectorySolution:
     robot = plan.robot
-    T, s, m = X.shape[0], plan.num_cables, plan.num_rows
+    T, s = X.shape[0], plan.num_cables
     rows = outcome.rows
-    o = 6 * s + m
-    solved = np.array([st == "optimal" for st in outcome.status])
-    q = np.where(solved[:, None], rows[:, :s], np.nan)
-    F = np.where(solved[:, None], rows[:, s : 2 * s], np.nan)
-    lengths = rows[:, K.OUT_ELL * s : (K.OUT_ELL + 1) * s].copy()
-    with np.errstate(invalid="ignore"):
-        u = np.where(solved[:, None], lengths - F / plan.stiffness[None, :], np.nan)
-    residuals = np.where(solved, rows[:, o + K.RESIDUAL], np.nan)
-    codes = np.where(
-        solved[:, None], rows[:, K.OUT_CODES * s : (K.OUT_CODES + 1) * s], 0.0
-    )
+    q_, f_, ell_, u_, _, _, codes_, _ = plan.row_fields
+    solved = np.array([st == "optimal" for st in outcome.status], dtype=bool)
+    q = np.where(solved[:, None], rows[:, q_], np.nan)
+    F = np.where(solved[:, None], rows[:, f_], np.nan)
+    lengths = rows[:, ell_].copy()
+    u = np.where(solved[:, None], rows[:, u_], np.nan)  # (the kernel's l - F / k)
+    residuals = np.where(solved, rows[:, plan.scalars_at + K.RESIDUAL], np.nan)
+    codes = np.where(solved[:, None], rows[:, codes_], 0.0)
     labels: dict[bytes, tuple[str, ...]] = {}
     active = []
     flat = codes.astype(np.int8).tobytes()  # (a pose's codes: s bytes of it)
