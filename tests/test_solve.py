@@ -399,8 +399,14 @@ def test_import_tiso_loads_the_solver_only_and_every_name_resolves():
         "names = [n for n in tiso.__all__ if tiso._LAZY.get(n) not in mujoco_side]\n"
         "print([n for n in names if getattr(tiso, n, None) is None])\n"
         "print(tiso.verify.__name__, tiso.check_robot.__module__)\n"
+        "print(callable(tiso.audit), 'plot' in dir(tiso))\n"  # (the function)
     )
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     )
-    assert out.stdout.split("\n")[:3] == ["[]", "[]", "tiso.verify tiso.check"]
+    assert out.stdout.split("\n")[:4] == [
+        "[]",
+        "[]",
+        "tiso.verify tiso.check",
+        "True True",
+    ]

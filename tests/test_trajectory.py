@@ -345,3 +345,31 @@ def test_a_forked_child_solves_on_threads_after_its_parent_did(tmp_path) -> None
         pytest.fail("the forked child did not finish its trajectory")
     assert os.waitstatus_to_exitcode(status) == 0
     np.testing.assert_array_equal(np.load(out), parent.force_densities)
+
+
+def test_threads_of_two_overlapping_calls_leave_dask_as_it_was() -> None:
+    # each call's thread pool goes to its own compute, not into dask's
+    # process-wide config, where another thread's compute would pick it up
+    # (and find it shut down once that call ended)
+    import threading
+
+    import dask
+
+    ex = tiso.load_example("spine2d-bending")
+    poses = resample(np.asarray(ex.poses), 2 * trajectory.MIN_POSES_PER_WORKER)
+    kw = dict(ex.options, compiled=True, workers=2)
+    out: list[Any] = []
+    runs = [
+        threading.Thread(
+            target=lambda: out.append(tiso.solve_trajectory(ex.robot, poses, **kw))
+        )
+        for _ in range(2)
+    ]
+    for run in runs:
+        run.start()
+    for run in runs:
+        run.join()
+    assert [traj.success for traj in out] == [True, True]
+    assert dask.config.get("pool", None) is None
+    after = dask.compute(dask.delayed(sum)([1, 2]), scheduler="threads")
+    assert after == (3,)

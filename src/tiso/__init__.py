@@ -182,10 +182,10 @@ if TYPE_CHECKING:
 def __getattr__(name: str) -> Any:
     import importlib
 
-    if name in _LAZY_MODULES:  # (importing a submodule sets it here too)
-        return importlib.import_module(f".{name}", __name__)
-    module = _LAZY.get(name)
+    module = _LAZY.get(name)  # (a name first: tiso.audit is the function)
     if module is None:
+        if name in _LAZY_MODULES:  # (importing a submodule sets it here too)
+            return importlib.import_module(f".{name}", __name__)
         raise AttributeError(f"module 'tiso' has no attribute {name!r}")
     value = getattr(importlib.import_module(f".{module}", __name__), name)
     globals()[name] = value
@@ -193,4 +193,4 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_LAZY) | _LAZY_MODULES)

@@ -657,32 +657,45 @@ def compute_locally(
     platform can, so that a script needs no ``__main__`` guard) or threads,
     or in this process for one task or one worker. The one local engine of
     ``solve_trajectory(workers=...)`` and :func:`tiso.sweep`."""
+    import importlib
     import multiprocessing
-    from concurrent.futures import ThreadPoolExecutor
 
     dask = import_dask()
     local: dict[str, Any] = {"scheduler": "synchronous"}
     if len(tasks) > 1 and workers > 1:
         kind = "threads" if threads else "processes"
         local = {"scheduler": kind, "num_workers": min(len(tasks), workers)}
-    fork = "fork" in multiprocessing.get_all_start_methods()
-    config: dict[str, Any] = {"multiprocessing.context": "fork"} if fork else {}
-    with contextlib.ExitStack() as stack:
-        if local["scheduler"] == "threads":
-            # a pool of this call's own: dask's threaded scheduler keeps one
-            # per thread and size for the process, whose threads a forked
-            # child does not have (a child of a process that had solved on
-            # threads waited for them for ever)
-            config["pool"] = stack.enter_context(
-                ThreadPoolExecutor(local.pop("num_workers"))
-            )
-        stack.enter_context(dask.config.set(config))
-        if progress:
-            import importlib
+    pool = None
+    if local["scheduler"] == "threads":
+        # a pool of this call's own, given to this compute only: dask's
+        # threaded scheduler keeps one per thread and size for the process,
+        # and a child forked from a process that had solved on threads
+        # inherited it without its threads (and waited for ever)
+        threaded = importlib.import_module("dask.threaded")
+        executor: Any = getattr(threaded, "ContextAwareThreadPoolExecutor", None)
+        if executor is None:  # (older dask: contextvars stay the caller's)
+            from concurrent.futures import ThreadPoolExecutor
 
-            bar = importlib.import_module("dask.diagnostics").ProgressBar
-            stack.enter_context(bar())
-        return tuple(dask.compute(*tasks, **local))
+            executor = ThreadPoolExecutor
+        pool = local["pool"] = executor(local.pop("num_workers"))
+    fork = "fork" in multiprocessing.get_all_start_methods()
+    try:
+        with contextlib.ExitStack() as stack:
+            if fork:
+                stack.enter_context(
+                    dask.config.set({"multiprocessing.context": "fork"})
+                )
+            if progress:
+                bar = importlib.import_module("dask.diagnostics").ProgressBar
+                stack.enter_context(bar())
+            out = tuple(dask.compute(*tasks, **local))
+    except BaseException:  # (Ctrl-C: the running chunks are not waited for)
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    if pool is not None:
+        pool.shutdown()
+    return out
 
 
 def _solve_chunk_here(job: tuple[Any, ...]) -> tuple[_Outcome, int]:
