@@ -523,3 +523,32 @@ def test_actuators_without_a_calibration_pose_are_noted(tmp_path, capsys):
     tiso.save(dataclasses.replace(ex, calibration_pose=None), path)
     assert main(["solve", str(path)]) == 0
     assert "no calibration pose" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_a_torque_limit_that_binds_is_named_in_the_message(compiled):
+    ex = tiso.load_example("spine2d-hardware")
+    free = tiso.solve_inverse_statics(ex.robot, ex.poses[0], **ex.options)
+    top = float(np.max(free.tensions))
+    # every motor holds 90 % of the largest tension: that cable cannot be held
+    radius, gear = 0.01, 5.0
+    torque = 0.9 * top * radius / gear
+    robot = with_actuators(
+        ex.robot, spool_radius=radius, gear_ratio=gear, max_torque=torque
+    )
+    with pytest.raises(tiso.InfeasibleError) as err:
+        tiso.solve_inverse_statics(robot, ex.poses[0], **ex.options, compiled=compiled)
+    text = str(err.value)
+    assert "maximum tension cannot be met" in text
+    assert "the motor's torque limit for" in text
+    assert f"max_torque {torque:.4g} N m" in text and "gear ratio 5" in text
+    assert f"= {0.9 * top:.4g} N" in text
+    # a tension limit of the cable's own, below its motor's, is not the motor's
+    own = tiso.solve_inverse_statics
+    with pytest.raises(tiso.InfeasibleError) as err:
+        own(robot, ex.poses[0], **{**ex.options, "max_tension": 0.5 * top})
+    assert "motor's torque limit" not in str(err.value)
+    # and a trajectory's message says it too
+    traj = tiso.solve_trajectory(robot, ex.poses[:2], **ex.options, compiled=compiled)
+    assert traj.status[0] == "infeasible"
+    assert "the motor's torque limit for" in traj.messages[0]

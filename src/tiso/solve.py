@@ -509,7 +509,9 @@ def solve_pose(
         lo = np.asarray(pose.W[0][K.LO][: pose.plan.num_cables])
         up = np.asarray(pose.W[0][K.UP][: pose.plan.num_cables])
         raise infeasible_error(
-            pose.problem, Diagnosis("bounds_conflict", np.flatnonzero(up < lo))
+            pose.problem,
+            Diagnosis("bounds_conflict", np.flatnonzero(up < lo)),
+            getattr(pose.plan, "robot", None),
         )
     if pose.compiled is None:
         live = K.prepare(
@@ -642,7 +644,7 @@ def decided(
                 return solution_of(pose, res.solver, time.perf_counter() - t0)
     if not found.significant:
         return None
-    raise infeasible_error(pose.problem, found)
+    raise infeasible_error(pose.problem, found, getattr(pose.plan, "robot", None))
 
 
 def _backend(
@@ -679,7 +681,11 @@ def lazy_infeasible(
 
     def explain() -> tuple[str, str, list[str]]:
         found = diagnose(S, d, lengths, time_limit)
-        err = infeasible_error(pose.problem, found or Diagnosis("bounds"))
+        err = infeasible_error(
+            pose.problem,
+            found or Diagnosis("bounds"),
+            getattr(pose.plan, "robot", None),
+        )
         return str(err), err.kind, err.cables
 
     return InfeasibleError(explain=explain, problem=lambda: pose.problem)
@@ -1083,10 +1089,13 @@ def _more(idx: Any, shown: int) -> str:
     return f" and {len(idx) - shown} more" if len(idx) > shown else ""
 
 
-def infeasible_error(problem: StaticsProblem, found: Diagnosis) -> InfeasibleError:
-    """The error that reports a diagnosis."""
+def infeasible_error(
+    problem: StaticsProblem, found: Diagnosis, robot: Any = None
+) -> InfeasibleError:
+    """The error that reports a diagnosis (of a pose of `robot`, where
+    known: its motors are named where their torque limits bind)."""
     return InfeasibleError(
-        infeasible_message(problem, found),
+        infeasible_message(problem, found, robot),
         kind=found.kind,
         cables=[problem.cable_names[i] for i in found.indices]
         if found.kind != "equilibrium"
@@ -1095,7 +1104,9 @@ def infeasible_error(problem: StaticsProblem, found: Diagnosis) -> InfeasibleErr
     )
 
 
-def infeasible_message(problem: StaticsProblem, found: Diagnosis) -> str:
+def infeasible_message(
+    problem: StaticsProblem, found: Diagnosis, robot: Any = None
+) -> str:
     """What cannot be met, in words, and what to change."""
     kind, indices, amounts = found.kind, found.indices, found.amounts
     if kind == "equilibrium":
@@ -1127,7 +1138,9 @@ def infeasible_message(problem: StaticsProblem, found: Diagnosis) -> str:
             " force density for cable(s) "
             + "; ".join(parts)
             + _more(indices, 6)
-            + ". Lower the minimum"
+            + "."
+            + _motor_limits(problem, indices, robot)
+            + " Lower the minimum"
             " rest length or the minimum force density, or raise the tension limit."
         )
     if kind == "min_force_density":
@@ -1161,7 +1174,34 @@ def infeasible_message(problem: StaticsProblem, found: Diagnosis) -> str:
     return (
         f"{label or 'upper bound'} cannot be met: with every cable at or above its minimum"
         f" force density, cable(s) {_names(problem, indices)} must exceed their limit"
-        f" (one smallest relaxation, counted in tension: {listed}). Relax those limits"
+        f" (one smallest relaxation, counted in tension: {listed})."
+        + _motor_limits(problem, indices, robot)
+        + " Relax those limits"
         " (stiffer cables, smaller u_min, stronger actuators), lower min_force_density,"
         " or change the pose."
     )
+
+
+def _motor_limits(problem: StaticsProblem, indices: Any, robot: Any) -> str:
+    """Which of the cables' tension limits are their motors' torque limits
+    (tau gear / r), in a sentence; empty where none is (or no robot)."""
+    if robot is None:
+        return ""
+    parts = []
+    for i in list(indices)[:6]:
+        motor = robot.cables[i].actuator
+        if (
+            problem.upper_source[i] != "max_tension"
+            or motor is None
+            or motor.max_torque is None
+            or motor.tension_limit > problem.max_tension[i]
+        ):
+            continue
+        parts.append(
+            f"{problem.cable_names[i]!r}: max_torque {motor.max_torque:.4g} N m"
+            f" x gear ratio {motor.gear_ratio:.4g} / spool radius"
+            f" {motor.spool_radius:.4g} m = {motor.tension_limit:.4g} N"
+        )
+    if not parts:
+        return ""
+    return f" The tension limit is the motor's torque limit for {'; '.join(parts)}."
