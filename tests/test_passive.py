@@ -404,3 +404,24 @@ def test_passive_motions_warn_of_reactions_that_are_not_unique():
     with pytest.warns(tiso.ReactionsNotUniqueWarning, match="not unique in 2 poses"):
         traj = tiso.solve_trajectory(ex.robot, poses, **ex.options, passive=["HB1"])
     assert traj.success
+
+
+def test_an_infeasible_motion_names_the_motors_whose_torque_limits_bind():
+    # the case above, with the 14 N limit coming from the actuated cables'
+    # motors (0.07 N m x 2 / 0.01 m) instead of max_tension
+    robot, poses, options = stiff_quadruped()
+    motor = tiso.Actuator(spool_radius=0.01, gear_ratio=2.0, max_torque=0.07)
+    held = set(saddles(robot))
+    cables = [
+        c if c.name in held else dataclasses.replace(c, actuator=motor)
+        for c in robot.cables
+    ]
+    robot = dataclasses.replace(robot, cables=cables)
+    traj = tiso.solve_trajectory(
+        robot, poses, objective="2-norm", min_force_density=25.0, passive=sorted(held)
+    )
+    assert set(traj.status) == {"infeasible"}
+    msg = traj.messages[0]
+    assert "the motor's torque limit for 'HB1', 'HB2'," in msg
+    assert ": each max_torque 0.07 N m x gear ratio 2 / spool radius 0.01 m" in msg
+    assert "= 14 N" in msg

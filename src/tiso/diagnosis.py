@@ -41,7 +41,7 @@ from ._typing import FloatArray, IntArray
 from .kernel import ROUNDING
 from .solvers import Scaled
 
-__all__ = ["Diagnosis", "diagnose", "significant"]
+__all__ = ["Diagnosis", "diagnose", "motor_limits", "significant"]
 
 KINDS = ("equilibrium", "bounds_conflict", "min_force_density", "bounds")
 #: HiGHS's feasibility tolerances for the LPs (its tightest; the scaled
@@ -227,3 +227,30 @@ def _unbalanced_rows(S: Scaled) -> IntArray:
     bad = bad[np.argsort(S.kept[bad], kind="stable")]  # (in row order)
     out: IntArray = S.kept[bad[largest_first(r[bad], np.arange(bad.size))]]
     return out.astype(np.int64)
+
+
+def motor_limits(robot: Any, cables: Any, max_tension: FloatArray) -> str:
+    """Which of `cables` (indices) have their motor's torque limit, tau gear
+    / r, as their tension limit (`max_tension`, N, as resolved), with the
+    numbers, in a sentence for a message; empty where none has."""
+    groups: dict[str, list[str]] = {}  # (cables whose motors are alike: once)
+    for i in list(cables)[:6]:
+        cable = robot.cables[i]
+        motor = cable.actuator
+        if motor is None or motor.max_torque is None:
+            continue
+        if motor.tension_limit > max_tension[i]:  # (its own limit is lower)
+            continue
+        limit = (
+            f"max_torque {motor.max_torque:.4g} N m x gear ratio"
+            f" {motor.gear_ratio:.4g} / spool radius {motor.spool_radius:.4g} m"
+            f" = {motor.tension_limit:.4g} N"
+        )
+        groups.setdefault(limit, []).append(repr(cable.name))
+    if not groups:
+        return ""
+    parts = [
+        f"{', '.join(names)}: {'each ' if len(names) > 1 else ''}{limit}"
+        for limit, names in groups.items()
+    ]
+    return f" The tension limit is the motor's torque limit for {'; '.join(parts)}."

@@ -39,7 +39,7 @@ import numpy as np
 
 from . import kernel as K
 from ._typing import FloatArray, IntArray
-from .diagnosis import Diagnosis, diagnose
+from .diagnosis import Diagnosis, diagnose, motor_limits
 from .engine import entry_rows
 from .exceptions import ModelError
 from .plan import Plan, work_space
@@ -542,13 +542,16 @@ def _infeasible(
     listed = ", ".join(pairs[:6]) + (
         f" and {len(pairs) - 6} more" if len(pairs) > 6 else ""
     )
+    motors = ""
     if found.kind == "min_force_density":
         what = "below their minimum force density, or push"
     else:
         what = "beyond their upper limit (minimum rest length or tension limit)"
+        at = [names.index(c) for c in cables]
+        motors = motor_limits(plan.robot, at, plan.max_tension)
     msg = (
         f"{head}: cable(s) {_listed(cables)} would have to go {what}"
-        f" (one smallest relaxation, counted in tension: {listed})." + advice
+        f" (one smallest relaxation, counted in tension: {listed})." + motors + advice
     )
     return MotionAnswer(
         "infeasible",

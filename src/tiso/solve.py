@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike
 
 from . import kernel as K
 from ._typing import FloatArray, IntArray
-from .diagnosis import Diagnosis, diagnose
+from .diagnosis import Diagnosis, diagnose, motor_limits
 from .engine import formulate_pose, use_compiled
 from .exceptions import InfeasibleError, ModelError, SolverError
 from .model import Robot, as_floats
@@ -1104,6 +1104,15 @@ def infeasible_error(
     )
 
 
+def _motors(problem: StaticsProblem, indices: Any, robot: Any) -> str:
+    """:func:`tiso.diagnosis.motor_limits` of the cables whose upper bound
+    is their tension limit (not a minimum rest length)."""
+    if robot is None:
+        return ""
+    at_tension = [i for i in indices if problem.upper_source[i] == "max_tension"]
+    return motor_limits(robot, at_tension, problem.max_tension)
+
+
 def infeasible_message(
     problem: StaticsProblem, found: Diagnosis, robot: Any = None
 ) -> str:
@@ -1139,7 +1148,7 @@ def infeasible_message(
             + "; ".join(parts)
             + _more(indices, 6)
             + "."
-            + _motor_limits(problem, indices, robot)
+            + _motors(problem, indices, robot)
             + " Lower the minimum"
             " rest length or the minimum force density, or raise the tension limit."
         )
@@ -1175,33 +1184,8 @@ def infeasible_message(
         f"{label or 'upper bound'} cannot be met: with every cable at or above its minimum"
         f" force density, cable(s) {_names(problem, indices)} must exceed their limit"
         f" (one smallest relaxation, counted in tension: {listed})."
-        + _motor_limits(problem, indices, robot)
+        + _motors(problem, indices, robot)
         + " Relax those limits"
         " (stiffer cables, smaller u_min, stronger actuators), lower min_force_density,"
         " or change the pose."
     )
-
-
-def _motor_limits(problem: StaticsProblem, indices: Any, robot: Any) -> str:
-    """Which of the cables' tension limits are their motors' torque limits
-    (tau gear / r), in a sentence; empty where none is (or no robot)."""
-    if robot is None:
-        return ""
-    parts = []
-    for i in list(indices)[:6]:
-        motor = robot.cables[i].actuator
-        if (
-            problem.upper_source[i] != "max_tension"
-            or motor is None
-            or motor.max_torque is None
-            or motor.tension_limit > problem.max_tension[i]
-        ):
-            continue
-        parts.append(
-            f"{problem.cable_names[i]!r}: max_torque {motor.max_torque:.4g} N m"
-            f" x gear ratio {motor.gear_ratio:.4g} / spool radius"
-            f" {motor.spool_radius:.4g} m = {motor.tension_limit:.4g} N"
-        )
-    if not parts:
-        return ""
-    return f" The tension limit is the motor's torque limit for {'; '.join(parts)}."
