@@ -476,7 +476,8 @@ def test_cli_reports_motors(tmp_path, capsys):
     text = HARDWARE_TOML.read_text().replace('duration = "80 s"', 'duration = "0.1 s"')
     path = tmp_path / "fast.toml"
     path.write_text(text)
-    assert main(["solve", str(path), "--out", str(tmp_path / "b")]) == 0
+    # (written in full; the exit status says that the motors cannot follow)
+    assert main(["solve", str(path), "--out", str(tmp_path / "b")]) == 4
     out = capsys.readouterr().out
     assert "motors: " in out and "too fast for" in out and "(asked 0.1 s)" in out
     data = json.loads((tmp_path / "b" / "results.json").read_text())["motors"]

@@ -21,7 +21,8 @@
 tiso's own errors become one line on stderr and exit status 1 (``--debug``
 shows the traceback); a trajectory in which some pose failed is written in
 full and exits with status 3, as does ``tiso verify`` when a pose does not
-hold.
+hold; a motion whose poses all solved but whose times ask some motor for
+more than its ``max_speed`` is written too and exits with status 4.
 """
 
 from __future__ import annotations
@@ -50,6 +51,9 @@ from .trajectory import TrajectorySolution, solve_trajectory
 
 EXIT_ERROR = 1
 EXIT_POSES_FAILED = 3
+#: Every pose solved, but the motion's times ask some motor for more than its
+#: max_speed (the speed check): the commands are written, and cannot be followed.
+EXIT_MOTORS_TOO_SLOW = 4
 
 
 def _cmd_examples(args: argparse.Namespace) -> int:
@@ -311,7 +315,16 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
     if files:
         took = "" if drawn is None else f" (figures drawn in {drawn:.1f} s)"
         print(f"  wrote {', '.join(str(f) for f in files)}{took}")
-    return EXIT_POSES_FAILED if traj.failed else 0
+    if traj.failed:
+        return EXIT_POSES_FAILED
+    if (
+        motors is not None
+        and motors.times is not None
+        and T > 1
+        and not motors.keeps_up
+    ):
+        return EXIT_MOTORS_TOO_SLOW
+    return 0
 
 
 def _start_drawing(what: str) -> float:
@@ -937,6 +950,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tiso",
         description="Inverse statics for compound tensegrity robots: the cable tensions that hold every body still.",
+        epilog="exit status: 0 done; 1 an error (one line on stderr); 3 some pose"
+        " has no tensions (or does not hold, for verify and audit), its results"
+        " written; 4 every pose solved, but the motion's times are too fast for"
+        " some motor's max_speed (see motors.csv and results.json's timing).",
     )
     parser.add_argument("--version", action="version", version=f"tiso {__version__}")
     parser.add_argument(
