@@ -4,7 +4,9 @@ Nothing here is a second copy of the kernel: numba compiles the kernel's
 own functions (:func:`numba.extending.register_jitable`), with the lane
 primitives given their scalar meaning (:func:`numba.extending.overload`).
 The compiled code is cached on disk by numba (``cache=True``), keyed by
-``tiso/kernel.py`` itself, so an edit there (or a new install) compiles
+the contents of ``tiso/kernel.py`` alone (numba's index holds a hash of
+the file, not the options), so the options live there too
+(:data:`tiso.kernel.COMPILE_OPTIONS`), and an edit there compiles
 afresh; the first use after that says so on stderr, once, if it takes
 more than a second.
 
@@ -90,7 +92,7 @@ _scalar_primitives()  # type: ignore[no-untyped-call]
 for _f in K.FUNCTIONS:
     register_jitable(_f)
 
-_solve_poses = numba.njit(cache=True, nogil=True, error_model="numpy")(K.solve_poses)
+_solve_poses = numba.njit(**K.COMPILE_OPTIONS)(K.solve_poses)
 _READY = False
 _LOCK = threading.Lock()
 

@@ -1221,3 +1221,8 @@ FUNCTIONS = tuple(
     and f not in PRIMITIVES
     and f is not solve_poses
 )
+#: numba's options for :func:`solve_poses` on the compiled route
+#: (:mod:`tiso._numba`). They are written here, not there, because numba
+#: keys its on-disk cache by this file's contents alone: an option changed
+#: in another file would go on loading code compiled without it.
+COMPILE_OPTIONS: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy"}
