@@ -42,7 +42,6 @@ import numpy as np
 
 from ._atomic import check_output_folder
 from ._version import __version__
-from .check import check_robot
 from .exceptions import ModelError, ReactionsNotUniqueWarning, TensegrityError
 from .files import FORMAT_VERSION, example_to_dict, load, robot_schema
 from .io import write_results
@@ -355,6 +354,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
+    from .check import check_robot
+
     ex = _load_target(args.file, args=args)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
