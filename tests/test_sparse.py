@@ -711,5 +711,7 @@ def test_one_blas_thread_really_limits_blas() -> None:
         return [d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"]
 
     before = counts()
+    if not before or max(before) == 1:  # (nothing to limit: the check could not fail)
+        pytest.skip("no BLAS library here runs more than one thread")
     assert sparse.one_blas_thread(counts)() == [1] * len(before)
     assert counts() == before

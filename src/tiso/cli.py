@@ -227,6 +227,8 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
     r = ex.robot
     solved = traj.num_poses - len(traj.failed)
     T = traj.num_poses
+    # (the speed check: a motion with motors, calibration and times)
+    timed = motors is not None and motors.times is not None and T > 1
     first = pose_index if pose_index is not None else 0  # index of traj's pose 0
     print(f"{ex.name}: {ex.summary}" if ex.summary else ex.name)
     print(
@@ -259,7 +261,7 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
                 f"  motor retractions {np.nanmin(retractions) * 1e3:.1f} to"
                 f" {np.nanmax(retractions) * 1e3:.1f} mm from the calibration pose"
             )
-        if motors is not None and motors.times is not None and T > 1:
+        if timed and motors is not None:
             print(f"  motors: {motors.timing_line()}")
         print("  binding bounds (cable poses/total):" if T > 1 else "  binding bounds:")
         for line in _binding_summary(ex, traj):
@@ -298,9 +300,7 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
     if out is not None and getattr(args, "plot", False):
         from .plot import write_figures
 
-        t1 = _start_drawing(
-            "the figures" + (", the animation" if T > 1 else "") + " and report.html"
-        )
+        t1 = _start_drawing(T)
         files += write_figures(
             out,
             r,
@@ -316,20 +316,19 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
         print(f"  wrote {', '.join(str(f) for f in files)}{took}")
     if traj.failed:
         return EXIT_POSES_FAILED
-    if (
-        motors is not None
-        and motors.times is not None
-        and T > 1
-        and not motors.keeps_up
-    ):
+    if timed and motors is not None and not motors.keeps_up:
         return EXIT_MOTORS_TOO_SLOW
     return 0
 
 
-def _start_drawing(what: str) -> float:
-    """Say on stderr, before it starts, that drawing `what` begins (seconds
-    of matplotlib, said before rather than after); the time it starts."""
-    print(f"  drawing {what} ...", file=sys.stderr, flush=True)
+def _start_drawing(num_poses: int | None = None) -> float:
+    """Say on stderr, before it starts (seconds of matplotlib), that drawing
+    begins: a trajectory's figures (its animation from two poses on), or
+    without `num_poses` a sweep's maps; the time it starts."""
+    what = "the maps" if num_poses is None else "the figures"
+    if num_poses is not None and num_poses > 1:
+        what += ", the animation"
+    print(f"  drawing {what} and report.html ...", file=sys.stderr, flush=True)
     return time.perf_counter()
 
 
@@ -471,7 +470,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         for line in summary(ds):
             print(f"  {line}")
     if out is not None:
-        t1 = _start_drawing("the maps and report.html")
+        t1 = _start_drawing()
         files = _sweep_pictures(out, ds, ex.name)
         print(
             f"  wrote {out / 'sweep.zarr'}"
@@ -504,7 +503,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         from .sweeps import open_sweep
 
         ds = open_sweep(args.dir)
-        t1 = _start_drawing("the maps and report.html")
+        t1 = _start_drawing()
         files = _sweep_pictures(Path(args.dir), ds, str(ds.attrs.get("robot", "")))
         took = time.perf_counter() - t1
         print(
@@ -518,11 +517,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
             ex.robot, traj.num_poses, retractions=retractions is not None
         ),
     )
-    t1 = _start_drawing(
-        "the figures"
-        + (", the animation" if traj.num_poses > 1 else "")
-        + " and report.html"
-    )
+    t1 = _start_drawing(traj.num_poses)
     files = write_figures(
         args.dir,
         ex.robot,

@@ -69,11 +69,11 @@ def _numba_available() -> bool:
 class Output:
     """Output rows of poses (shape (T, width)), read by name; `newton` (T,)
     marks the poses of the lanes route that DAQP left to the kernel's Newton
-    method (None on the compiled route, where that method solves them all)."""
+    method (none on the compiled route, where that method solves them all)."""
 
     def __init__(self, plan: Plan, rows: FloatArray, newton: Any = None):
         self.rows = rows
-        self.newton = newton
+        self.newton = np.zeros(len(rows), dtype=bool) if newton is None else newton
         self.s = plan.num_cables
         self.m = plan.num_rows
 
@@ -185,7 +185,7 @@ def run_poses(
 
 def _solve_lanes(
     plan: Plan, Xl: FloatArray, el: Any, guess: Any, tol: float, chain: bool,
-    max_steps: int = K.MAX_STEPS,
+    max_steps: int,
 ) -> tuple[FloatArray, np.ndarray]:  # fmt: skip
     """The kernel's formulation and certificate on lanes (the columns of
     Xl), the QP of each lane by DAQP, each from the last lane's active

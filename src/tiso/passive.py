@@ -246,8 +246,7 @@ def solve_motion(
     if missing:
         raise ModelError(f"passive cables need a stiffness; without one: {missing}")
     motion = formulate_motion(plan, X, ext)
-    s, m = plan.num_cables, plan.num_rows
-    o = 6 * s + m
+    o = plan.scalars_at
     nan = np.full(passive.size, np.nan)
     if not motion.live.all():  # (each such pose says why on its own)
         bad = np.flatnonzero(~motion.live).tolist()
@@ -420,7 +419,7 @@ def certify_motion(
             plan.SI, plan.SF, motion.live, ok, steps, tol, WS[K.Y], WS, WE, WM, out
         )
     WS[K.LOS][P], WS[K.UPS][P] = held_lo, held_up
-    o = 6 * s + m
+    o = plan.scalars_at
     if not np.all(out[o + K.STATUS] == K.OK):
         return None
     nu = np.asarray(WS[K.NU][:s])[P]  # -(y + A^T lam): the held cables' own
@@ -482,8 +481,7 @@ def _infeasible(
     relaxation with their amounts in N."""
     plan = motion.plan
     names = plan.robot.cable_names
-    s, m = plan.num_cables, plan.num_rows
-    o = 6 * s + m
+    s, o = plan.num_cables, plan.scalars_at
     rows = motion.out.T.copy()
     rows[:, o + K.STATUS] = float(K.INFEASIBLE)
     passive = [names[i] for i in C.passive]
@@ -547,8 +545,8 @@ def _infeasible(
         what = "below their minimum force density, or push"
     else:
         what = "beyond their upper limit (minimum rest length or tension limit)"
-        at = [names.index(c) for c in cables]
-        motors = motor_limits(plan.robot, at, plan.max_tension)
+        index = {name: i for i, name in enumerate(names)}
+        motors = motor_limits(plan.robot, [index[c] for c in cables], plan.max_tension)
     msg = (
         f"{head}: cable(s) {_listed(cables)} would have to go {what}"
         f" (one smallest relaxation, counted in tension: {listed})." + motors + advice

@@ -129,7 +129,7 @@ class Plan:
     @functools.cached_property
     def scalars_at(self) -> int:
         """Where the scalars (status, residuals, ...) start in an output row."""
-        return 6 * self.num_cables + self.num_rows
+        return int(self.row_fields[-1].start)
 
     @functools.cached_property
     def row_fields(self) -> tuple[slice, ...]:
@@ -624,6 +624,11 @@ class ProblemRows:
     def row_fields(self) -> tuple[slice, ...]:
         """Where an output row holds what (:func:`row_fields`)."""
         return row_fields(self.num_cables, self.num_rows)
+
+    @property
+    def scalars_at(self) -> int:
+        """Where the scalars start in an output row (:attr:`Plan.scalars_at`)."""
+        return int(self.row_fields[-1].start)
 
 
 @functools.lru_cache(maxsize=64)

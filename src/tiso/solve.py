@@ -307,7 +307,7 @@ class Pose:
         whether the rows and bounds pass)."""
         WS, WE, WM = self.W[0], self.W[1], self.W[2]
         s, m = self.plan.num_cables, self.plan.num_rows
-        o = 6 * s + m
+        o = self.plan.scalars_at
         lam_full = np.zeros(m)
         lam_full[S.kept] = S.sigma * lam
         if self.compiled is not None:
@@ -504,7 +504,7 @@ def solve_pose(
     in turn until one answer certifies; else the diagnosis explains, or
     SolverError. `proven`: the kernel already showed it infeasible."""
     t0 = time.perf_counter()
-    o = 6 * pose.plan.num_cables + pose.plan.num_rows
+    o = pose.plan.scalars_at
     if pose.status == K.BOUNDS_CONFLICT:
         lo = np.asarray(pose.W[0][K.LO][: pose.plan.num_cables])
         up = np.asarray(pose.W[0][K.UP][: pose.plan.num_cables])
@@ -936,7 +936,7 @@ def formulated_pose(
         from . import _numba
 
         W, row, buffers = _numba.formulate(plan, X, extra)
-        o = 6 * plan.num_cables + plan.num_rows
+        o = plan.scalars_at
         status, unique = int(row[o + K.STATUS]), float(row[o + K.UNIQUE])
         flat = (W, row, buffers)
     else:
@@ -952,7 +952,7 @@ def formulated_pose(
         sparse=large,
         compiled=flat,
     )
-    pose.out[6 * plan.num_cables + plan.num_rows + K.UNIQUE] = unique
+    pose.out[plan.scalars_at + K.UNIQUE] = unique
     return pose
 
 

@@ -231,33 +231,24 @@ def _designed(robot: Robot, axes: Sequence[Axis], values: Sequence[float]) -> Ro
     """The robot with the design axes' values set."""
     cables = list(robot.cables)
     bodies = list(robot.bodies)
-    loads: dict[int, FloatArray] | None = None
+    loads: FloatArray | None = None
     for ax, v in zip(axes, values, strict=True):
         if ax.target[0] == "cables":
             for i in ax.target[1]:
                 cables[i] = dataclasses.replace(cables[i], **{ax.target[2]: float(v)})
         elif ax.target[0] == "load":
             if loads is None:  # (the robot's own, by node: however they were named)
-                loads = _loads_by_node(robot)
-            node, c = ax.target[1], ax.target[2]
-            loads.setdefault(node, np.zeros(robot.dimension))[c] = float(v)
+                loads = robot.load_vectors.copy()
+            loads[ax.target[1], ax.target[2]] = float(v)
         else:
             b = bodies[ax.target[1]]
             bodies[ax.target[1]] = _with_mass(b, float(v))
     changed: dict[str, Any] = {"bodies": bodies, "cables": cables}
     if loads is not None:
         names = robot.node_names
-        changed["loads"] = {names[j]: f for j, f in loads.items()}
+        loaded = np.flatnonzero(np.any(loads != 0, axis=1))
+        changed["loads"] = {names[j]: loads[j] for j in loaded}
     return dataclasses.replace(robot, **changed)
-
-
-def _loads_by_node(robot: Robot) -> dict[int, FloatArray]:
-    """The robot's extra forces (N), summed per node index."""
-    out: dict[int, FloatArray] = {}
-    for ref, f in (robot.loads or {}).items():
-        j = robot.node_index(ref, f"loads[{ref!r}]")
-        out[j] = out.get(j, np.zeros(robot.dimension)) + np.asarray(f, dtype=float)
-    return out
 
 
 def _with_mass(body: Body, mass: float) -> Body:

@@ -266,7 +266,7 @@ def _solve_range(
     """Solve poses X (T, n, d); (outcome, poses whose reactions were not unique)."""
     T, s, m = X.shape[0], plan.num_cables, plan.num_rows
     width = K.output_width(s, m)
-    o = 6 * s + m
+    o = plan.scalars_at
     fast = batch and plan.diagonal and solver in ("auto", "active-set", "daqp")
     outcome = _Outcome(
         rows=np.empty((0, width)) if fast else np.full((T, width), np.nan),
@@ -287,7 +287,7 @@ def _solve_range(
     else:
         status = np.full(T, K.UNSOLVED)
         label = ""
-    newton = out.newton if fast and out.newton is not None else np.zeros(T, bool)
+    newton = out.newton if fast else np.zeros(T, bool)
     if solver == "daqp":  # (asked for: the Newton method's answers go to DAQP
         # pose by pose; its proofs of infeasibility stand whatever the solver)
         status = np.where(newton & (status == K.OK), K.UNSOLVED, status)
@@ -304,7 +304,7 @@ def _solve_range(
             outcome.solver[t] = "active-set" if newton[t] else label
     if bar is not None:
         bar.update(len(solved))
-    codes = slice(K.OUT_CODES * s, (K.OUT_CODES + 1) * s)
+    codes = plan.row_fields[6]
     last = -1  # the last pose solved before the one at hand: its guess
     for t in np.flatnonzero(~ok).tolist():
         if t > 0 and ok[t - 1]:
@@ -351,7 +351,7 @@ def _solve_one(
         pose = formulated_pose(
             plan, X, ext, large=large, compiled=compiled, t0=t0, warn=False
         )
-        o = 6 * plan.num_cables + plan.num_rows
+        o = plan.scalars_at
         outcome.rows[t, o + K.UNIQUE] = pose.out[o + K.UNIQUE]
         sol = solve_pose(
             pose, solver=solver, tol=tol, warm_start=guess, time_limit=time_limit
@@ -553,7 +553,7 @@ def _solve_held(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
         answer = solve_motion(plan, X, ext, held, tol=tol, time_limit=time_limit)
-    o = 6 * plan.num_cables + plan.num_rows
+    o = plan.scalars_at
     if answer.status != "invalid":  # (every pose formulated: their reactions)
         _warn_not_unique(int(np.count_nonzero(answer.rows[:, o + K.UNIQUE] == 0.0)))
     outcome = _Outcome(

@@ -470,7 +470,8 @@ def interior_point(
     # start: the minimum-norm solution of A x = b pushed inside the box,
     # unit multipliers
     base = float((A.multiply(A)).sum()) / max(k, 1)
-    solve0 = normal.factor(np.ones(s), SHIFT * max(base, 1e-300))
+    shifted = SHIFT * max(base, 1e-300)  # (relative to A A^T's diagonal)
+    solve0 = normal.factor(np.ones(s), shifted)
     x0 = np.zeros(s) if solve0 is None else At @ _refined(solve0, A, At, np.ones(s), b)
     # in units of the answer's size (the largest of x0 and the lower bounds):
     # the start's push inside the box and its unit multipliers are sizes
@@ -493,7 +494,7 @@ def interior_point(
     # (more rows than cables, as a motion's coupling rows make: A D A^T is
     # singular for every D, shifted from the start rather than factored
     # twice per step)
-    shift = SHIFT * max(base, 1e-300) if k > s else 0.0
+    shift = shifted if k > s else 0.0
     for _ in range(IPM_MAX_STEPS):
         if time.perf_counter() > deadline:
             return None
@@ -523,7 +524,7 @@ def interior_point(
         # 80 steps; the shift is the fallback where the factorisation fails
         solve_ = normal.factor(D, shift)
         if solve_ is None and shift == 0.0:
-            solve_ = normal.factor(D, SHIFT * max(base, 1e-300))
+            solve_ = normal.factor(D, shifted)
         if solve_ is None:
             return None
 
