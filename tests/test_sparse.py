@@ -377,21 +377,78 @@ def test_the_cantilevers_tip_cable_is_at_its_bound_exactly() -> None:
     np.testing.assert_allclose(a.force_densities, b.force_densities, rtol=1e-12)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the sparse backend itself does not solve the cantilever"
-    " (solvers/sparse.newton: 'no convergence', the stall of the long 2D"
-    " chains); the default path's answer comes from the dense DAQP fallback"
-    " (DENSE_FALLBACK_CABLES), which a longer cantilever does not have",
-)
 def test_the_sparse_backend_solves_the_cantilever() -> None:
+    """solver="active-set" on a sparse problem is the sparse backend alone
+    (no dense fallback): its active-set finish meets a held set whose rows
+    cannot balance and stops, and the Newton method from the interior
+    point's multipliers solves it, the tip's cable at its bound."""
     robot, pose = cantilever()
     sol = tiso.solve_inverse_statics(
         robot, pose, solver="active-set", sparse=True, **CANTILEVER
     )
-    assert sol.solver == "active-set"
+    assert sol.solver == "sparse"
     i = robot.cable_names.index("ST199")
     assert abs(sol.force_densities[i] - 3.0) <= 1e-12 * 3.0
+    assert max(sol.checks.values()) <= 1e-9
+
+
+# --------------------------------------------------------------------------- multipliers' signs
+def degenerate_problem() -> tuple[sparse.Scaled, np.ndarray, np.ndarray]:
+    """Two rows, three cables at their lower bound 1 (cable 2 free, at its
+    bound by chance): the optimum y = (1, 1, 1), whose multipliers z (rows)
+    need only z0 + z1 = 1 on the free cable and z0, z1 <= 1 on the held:
+    a family. z = (1.5, -0.5) balances the free cable but gives held cable
+    0 the wrong sign."""
+    A = sp.csc_array(np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]))
+    y = np.ones(3)
+    S = sparse.Scaled(A, A @ y, np.ones(3), np.full(3, np.inf), None, np.arange(2))
+    return S, y, np.array([1.5, -0.5])
+
+
+def test_held_cables_get_multipliers_of_the_right_sign() -> None:
+    S, y, z = degenerate_problem()
+    A = S.A
+    free = np.array([False, False, True])
+    at_lo = ~free
+    normal = sparse.Normal(A)
+    mu = sparse.SHIFT * float((A.multiply(A)).sum()) / A.shape[0]
+    signed = sparse._signed_multipliers(
+        A, sp.csr_array(A.T), abs(sp.csr_array(A.T)), normal, mu, y, z, free,
+        at_lo, np.zeros(3, bool), 1e-9,
+    )  # fmt: skip
+    assert signed is not None
+    nu = A.T @ signed - y
+    assert abs(nu[2]) <= 1e-14  # the free cable still balanced
+    assert np.all(nu[:2] <= 1e-14)  # held at the lower bound: nu <= 0
+    np.testing.assert_allclose(signed, [1.0, 0.0], atol=1e-14)  # the closest
+
+
+def test_multipliers_that_cannot_take_the_right_sign_are_refused() -> None:
+    """y = (2, 1) on one row y0 + y1 = 3 is not optimal: held cable 1 needs
+    z <= 1, free cable 0 needs z = 2; no z has both."""
+    A = sp.csc_array(np.array([[1.0, 1.0]]))
+    y = np.array([2.0, 1.0])
+    At = sp.csr_array(A.T)
+    mu = sparse.SHIFT
+    signed = sparse._signed_multipliers(
+        A, At, abs(At), sparse.Normal(A), mu, y, np.array([2.0]),
+        np.array([True, False]), np.array([False, True]), np.zeros(2, bool), 1e-9,
+    )  # fmt: skip
+    assert signed is None
+
+
+def test_the_finish_repairs_the_signs_instead_of_freeing_cables() -> None:
+    """The active-set finish, from the optimum's held set and multipliers
+    that give a held cable the wrong sign, settles in its first round with
+    multipliers of the right sign (it used to free the cable and take
+    another round; on a 3D chain of 10,000 bodies, 18 more rounds)."""
+    S, y, z = degenerate_problem()
+    res = sparse.polish(S, sparse.Normal(S.A), np.array([-1, -1, 0]), z, 1e-9, np.inf)
+    assert res.status == "optimal"
+    assert res.iterations == 1
+    np.testing.assert_allclose(res.y, y, atol=1e-14)
+    nu = S.A.T @ (-res.lam) - res.y
+    assert np.all(nu[:2] <= 1e-14) and abs(nu[2]) <= 1e-14
 
 
 # --------------------------------------------------------------------------- infeasible chains

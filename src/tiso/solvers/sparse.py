@@ -368,7 +368,9 @@ def polish(
     matrix, refined, or by the augmented system where the normal
     equations' rounding leaves rows above :data:`NORMAL_ROWS` of `tol`); then a free
     cable beyond a bound is held and a held one whose multiplier has the
-    wrong sign (beyond a tenth of `tol` of its own terms) is freed. The set
+    wrong sign (beyond a tenth of `tol` of its own terms) is freed, unless
+    y is within its bounds and other multipliers of the same y have the
+    right signs (:func:`_signed_multipliers`: then y is the optimum). The set
     is held fixed within a round, so rounding in z cannot flip cables in
     and out (what stalls the Newton method on a long chain, whose normal
     matrix is beyond double precision at the tip)."""
@@ -419,12 +421,62 @@ def polish(
         new_up = np.where(at_up, nu > -band, free & (y > up)) & ~new_lo
         if np.array_equal(new_lo, at_lo) and np.array_equal(new_up, at_up):
             return Result("optimal", "sparse", y, -z, it)
+        if not np.any(free & (new_lo | new_up)):
+            # y is within its bounds: only multipliers have the wrong sign
+            signed = _signed_multipliers(
+                A, At, absAt, normal, mu, y, z, free, at_lo, at_up, tol
+            )
+            if signed is not None:
+                return Result("optimal", "sparse", y, -signed, it)
         key = np.packbits(new_lo).tobytes() + np.packbits(new_up).tobytes()
         if key in seen:  # cycling
             break
         seen.add(key)
         at_lo, at_up = new_lo, new_up
     return Result("error", "sparse", message="the active-set finish did not settle")
+
+
+#: Rounds at most of :func:`_signed_multipliers`.
+SIGN_ROUNDS = 10
+
+
+def _signed_multipliers(
+    A: Any, At: Any, absAt: Any, normal: Normal, mu: float, y: FloatArray,
+    z: FloatArray, free: np.ndarray, at_lo: np.ndarray, at_up: np.ndarray,
+    tol: float,
+) -> FloatArray | None:  # fmt: skip
+    """Multipliers of the held set's optimum y with the right sign at every
+    held cable, from z (A_F^T z = y_F), or None.
+
+    Where A_F has fewer columns than rows, the z with A_F^T z = y_F form an
+    affine family, and the one closest to the last can give a held cable
+    the wrong sign although y is optimal. Such a cable is made degenerate:
+    its equation a_i^T z = y_i joins A_F's (its multiplier nu_i = 0), and z
+    becomes the closest solution of the larger set (the normal matrix of
+    the rows held so, refined). That repeats while cables have the wrong
+    sign, up to :data:`SIGN_ROUNDS` times; the held equations must hold to
+    the finish's band (else None, and the finish frees those cables
+    instead). On a straight chain of 10,000 bodies 1,391 held cables had
+    the wrong sign after the first round, then 135, 19, 8, 3 and none
+    (0.18 s); freeing them took 18 more active-set rounds (12 s) back to
+    the same held set."""
+    G = free.copy()
+    for _ in range(SIGN_ROUNDS + 1):
+        g = At @ z
+        nu = g - y
+        band = 0.1 * tol * np.maximum(np.abs(y), absAt @ np.abs(z))
+        if np.any(np.abs(nu[G]) > band[G]):
+            return None
+        wrong = ~G & ((at_lo & (nu >= band)) | (at_up & (nu <= -band)))
+        if not wrong.any():
+            return z
+        G |= wrong
+        w = G.astype(float)
+        solve_ = normal.factor(w, mu) or normal.factor(w, 1e6 * mu)
+        if solve_ is None:
+            return None
+        z = z + _refined(solve_, A, At, w, A @ (w * (y - g)))
+    return None
 
 
 def _row_error(A: Any, absA: Any, b: FloatArray, y: FloatArray) -> float:
