@@ -441,6 +441,15 @@ def _cached_plan(robot: Robot, key: Any, *args: Any) -> Plan:
     return plan
 
 
+def body_starts(robot: Robot) -> IntArray:
+    """Where each body's nodes start in node order, then the number of
+    nodes: shape (num_bodies + 1,) (a body's nodes are consecutive)."""
+    starts: IntArray = np.searchsorted(
+        robot.body_of_node, np.arange(robot.num_bodies + 1)
+    )
+    return starts
+
+
 def bar_bodies(robot: Robot) -> list[int]:
     """The balanced bodies of a 3D robot that act as bars: the nodes that
     take a force (a cable's end, a mass, a load, a pin) lie on one line,
@@ -454,9 +463,11 @@ def bar_bodies(robot: Robot) -> list[int]:
     loaded |= robot.node_masses > 0
     loaded |= np.any(robot.load_vectors != 0, axis=1)
     loaded[robot.pinned_nodes] = True
+    start = body_starts(robot)
     out = []
     for body in robot.free_bodies.tolist():
-        pts = local[(robot.body_of_node == body) & loaded]
+        nodes = slice(start[body], start[body + 1])
+        pts = local[nodes][loaded[nodes]]
         if len(pts) < 2:
             continue
         spread = pts - pts[0]
@@ -551,21 +562,27 @@ def structure_rows(
     # body's rows follow from the others'
     dropped: set[int] = set()
     local = np.asarray(robot._local_coordinates)  # type: ignore[attr-defined]
+    start = body_starts(robot)
     for row, body in enumerate(free.tolist()):
-        pts = local[robot.body_of_node == body]
+        pts = local[start[body] : start[body + 1]]
         if np.ptp(pts, axis=0).max(initial=0.0) == 0.0:
             dropped.update(d * b + c * b + row for c in range(nm))
     if pins.size and b:
         dropped.update(a * b + b - 1 for a in range(half))
-    kept = [r for r in range(half * b) if r not in dropped]
-    position = {r: q for q, r in enumerate(kept)}
-    qp_rows = [position.get(int(r), -1) if r >= 0 else -1 for r in entry_rows.ravel()]
-    header[K.MQ_] = len(kept)
-    entries, starts = [], [0]
-    for i in range(s):  # each column's entries in kept rows, by row
-        own = [e for e in range(i * 2 * half, (i + 1) * 2 * half) if qp_rows[e] >= 0]
-        entries += sorted(own, key=lambda e: qp_rows[e])
-        starts.append(len(entries))
+    is_kept = np.ones(half * b, dtype=bool)
+    is_kept[list(dropped)] = False
+    kept = np.flatnonzero(is_kept)
+    position = np.full(half * b + 1, -1, dtype=np.int64)  # (the last: row -1)
+    position[kept] = np.arange(kept.size)
+    qp = position[entry_rows.reshape(s, 2 * half)]  # -1 -> position[-1] = -1
+    header[K.MQ_] = int(kept.size)
+    # each column's entries in kept rows, by row
+    order = np.argsort(np.where(qp >= 0, qp, half * b), axis=1, kind="stable")
+    valid = np.take_along_axis(qp >= 0, order, axis=1)
+    flat = order + (2 * half) * np.arange(s)[:, None]
+    entries = flat[valid]
+    starts = np.concatenate([[0], np.cumsum(valid.sum(axis=1))])
+    qp_rows = qp.ravel()
     SI: list[list[int]] = [[] for _ in range(12)]
     SI[K.SIZES] = header
     SI[K.CABLE_J] = robot.cable_nodes[:, 0].tolist()
@@ -574,11 +591,11 @@ def structure_rows(
     SI[K.BODY_OF_NODE] = robot.body_of_node.tolist()
     SI[K.PINS] = pins.tolist()
     SI[K.ENTRY_ROWS] = entry_rows.ravel().tolist()
-    SI[K.QP_ROWS] = qp_rows
-    SI[K.KEPT] = kept
-    SI[K.QP_ENTRIES] = entries
-    SI[K.QP_START] = starts
-    SI[K.QP_PACKED] = [qp_rows[e] for e in entries]
+    SI[K.QP_ROWS] = qp_rows.tolist()
+    SI[K.KEPT] = kept.tolist()
+    SI[K.QP_ENTRIES] = entries.tolist()
+    SI[K.QP_START] = starts.tolist()
+    SI[K.QP_PACKED] = qp_rows[entries].tolist()
     P0 = robot.node_masses[:, None] * robot.gravity_vector[None, :] + robot.load_vectors
     SF: list[list[float]] = [[] for _ in range(10)]
     SF[K.LOCAL] = np.ravel(robot._local_coordinates).tolist()  # type: ignore[attr-defined]
