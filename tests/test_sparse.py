@@ -393,34 +393,41 @@ def test_the_sparse_backend_solves_the_cantilever() -> None:
 
 
 # --------------------------------------------------------------------------- multipliers' signs
-def degenerate_problem() -> tuple[sparse.Scaled, np.ndarray, np.ndarray]:
+def degenerate_problem(
+    sign: float = 1.0,
+) -> tuple[sparse.Scaled, np.ndarray, np.ndarray]:
     """Two rows, three cables at their lower bound 1 (cable 2 free, at its
     bound by chance): the optimum y = (1, 1, 1), whose multipliers z (rows)
     need only z0 + z1 = 1 on the free cable and z0, z1 <= 1 on the held:
     a family. z = (1.5, -0.5) balances the free cable but gives held cable
-    0 the wrong sign."""
+    0 the wrong sign. With sign -1 the mirror image: y = -1 at upper
+    bounds -1, z = (-1.5, 0.5)."""
     A = sp.csc_array(np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]))
-    y = np.ones(3)
-    S = sparse.Scaled(A, A @ y, np.ones(3), np.full(3, np.inf), None, np.arange(2))
-    return S, y, np.array([1.5, -0.5])
+    y = np.full(3, sign)
+    bound, none = np.full(3, sign), np.full(3, sign * np.inf)
+    lo, up = (bound, none) if sign > 0 else (none, bound)
+    S = sparse.Scaled(A, A @ y, lo, up, None, np.arange(2))
+    return S, y, sign * np.array([1.5, -0.5])
 
 
-def test_held_cables_get_multipliers_of_the_right_sign() -> None:
-    S, y, z = degenerate_problem()
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_held_cables_get_multipliers_of_the_right_sign(sign: float) -> None:
+    S, y, z = degenerate_problem(sign)
     A = S.A
     free = np.array([False, False, True])
-    at_lo = ~free
+    held = (~free, np.zeros(3, bool))[:: int(sign)]  # (at_lo, at_up)
     normal = sparse.Normal(A)
     mu = sparse.SHIFT * float((A.multiply(A)).sum()) / A.shape[0]
     signed = sparse._signed_multipliers(
         A, sp.csr_array(A.T), abs(sp.csr_array(A.T)), normal, mu, y, z, free,
-        at_lo, np.zeros(3, bool), 1e-9,
+        *held, 1e-9,
     )  # fmt: skip
     assert signed is not None
     nu = A.T @ signed - y
     assert abs(nu[2]) <= 1e-14  # the free cable still balanced
-    assert np.all(nu[:2] <= 1e-14)  # held at the lower bound: nu <= 0
-    np.testing.assert_allclose(signed, [1.0, 0.0], atol=1e-14)  # the closest
+    assert np.all(sign * nu[:2] <= 1e-14)  # held: nu <= 0 at lower, >= 0 at upper
+    # cable 0's multiplier set to zero: z0 = y0, then z1 from the free cable
+    np.testing.assert_allclose(signed, sign * np.array([1.0, 0.0]), atol=1e-14)
 
 
 def test_multipliers_that_cannot_take_the_right_sign_are_refused() -> None:
@@ -437,18 +444,39 @@ def test_multipliers_that_cannot_take_the_right_sign_are_refused() -> None:
     assert signed is None
 
 
-def test_the_finish_repairs_the_signs_instead_of_freeing_cables() -> None:
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_the_finish_repairs_the_signs_instead_of_freeing_cables(sign: float) -> None:
     """The active-set finish, from the optimum's held set and multipliers
     that give a held cable the wrong sign, settles in its first round with
     multipliers of the right sign (it used to free the cable and take
     another round; on a 3D chain of 10,000 bodies, 18 more rounds)."""
-    S, y, z = degenerate_problem()
-    res = sparse.polish(S, sparse.Normal(S.A), np.array([-1, -1, 0]), z, 1e-9, np.inf)
+    S, y, z = degenerate_problem(sign)
+    guess = np.array([-1, -1, 0]) * int(sign)
+    res = sparse.polish(S, sparse.Normal(S.A), guess, z, 1e-9, np.inf)
     assert res.status == "optimal"
     assert res.iterations == 1
     np.testing.assert_allclose(res.y, y, atol=1e-14)
     nu = S.A.T @ (-res.lam) - res.y
-    assert np.all(nu[:2] <= 1e-14) and abs(nu[2]) <= 1e-14
+    assert np.all(sign * nu[:2] <= 1e-14) and abs(nu[2]) <= 1e-14
+
+
+@pytest.mark.parametrize("hint", [None, [-1e-7, 1 + 1e-7]])
+def test_the_finish_frees_a_cable_where_the_rows_do_not_balance(hint: Any) -> None:
+    """Rows y0 = 1, y0 + y1 = 2 + 1e-7 with cable 1 held at 1: y0 = 1 + 4e-8
+    (the least squares) leaves both rows 2e-8 off, with cable 1's multiplier
+    of the wrong sign. That is no optimum whatever the multipliers: the
+    finish frees cable 1 and balances the rows (a review found the sign
+    repair accepting the unbalanced y)."""
+    A = sp.csc_array(np.array([[1.0, 0.0], [1.0, 1.0]]))
+    b = np.array([1.0, 2.0 + 1e-7])
+    S = sparse.Scaled(
+        A, b, np.array([0.0, 1.0]), np.full(2, np.inf), None, np.arange(2)
+    )
+    z0 = None if hint is None else np.array(hint)
+    res = sparse.polish(S, sparse.Normal(A), np.array([0, -1]), z0, 1e-9, np.inf)
+    assert res.status == "optimal"
+    np.testing.assert_allclose(res.y, [1.0, 1.0 + 1e-7], rtol=1e-15)
+    assert np.abs(b - A @ res.y).max() <= 1e-15
 
 
 # --------------------------------------------------------------------------- infeasible chains

@@ -443,7 +443,8 @@ def _cached_plan(robot: Robot, key: Any, *args: Any) -> Plan:
 
 def body_starts(robot: Robot) -> IntArray:
     """Where each body's nodes start in node order, then the number of
-    nodes: shape (num_bodies + 1,) (a body's nodes are consecutive)."""
+    nodes: shape (num_bodies + 1,). (A Robot numbers its nodes body by
+    body, in the order of its bodies: body_of_node is sorted.)"""
     starts: IntArray = np.searchsorted(
         robot.body_of_node, np.arange(robot.num_bodies + 1)
     )

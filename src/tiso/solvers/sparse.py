@@ -167,6 +167,10 @@ class Normal:
             return None
         return lu.solve
 
+    def factor_shifted(self, w: FloatArray, mu: float) -> Any:
+        """:meth:`factor` with shift mu, or 1e6 mu where that fails."""
+        return self.factor(w, mu) or self.factor(w, 1e6 * mu)
+
 
 _F = TypeVar("_F", bound=Callable[..., Any])
 
@@ -333,7 +337,7 @@ def newton(
             if it == MAX_STEPS or time.perf_counter() > deadline:
                 break
         w = free.astype(float)
-        solve_ = normal.factor(w, mu) or normal.factor(w, 1e6 * mu)
+        solve_ = normal.factor_shifted(w, mu)
         if solve_ is None:
             return Result(
                 "error", "sparse", message="the normal matrix could not be factored"
@@ -392,7 +396,7 @@ def polish(
         yB = np.where(at_lo, lo, np.where(at_up, up, 0.0))
         r = b - A @ yB
         w = free.astype(float)
-        solve_ = normal.factor(w, mu) or normal.factor(w, 1e6 * mu)
+        solve_ = normal.factor_shifted(w, mu)
         if solve_ is None:
             break
         z = _refined(solve_, A, At, w, r)
@@ -401,8 +405,7 @@ def polish(
             # the multipliers closest to the last ones that balance y_F
             # (not unique where A_F has dependent rows: a shifted solve's
             # are arbitrary along A_F^T's null space, and flip held cables)
-            e = w * (y - At @ hint)
-            z = hint + _refined(solve_, A, At, w, A @ e)
+            z = _closest(solve_, A, At, w, y, hint)
         error = _row_error(A, absA, b, y)
         if error > NORMAL_ROWS * tol:
             exact = augmented(A, free, yB, b, hint)
@@ -413,15 +416,17 @@ def polish(
             if error > UNBALANCED:  # (an infeasible pose: the Newton method's
                 break  # Farkas certificate says so)
         hint = z
-        g = At @ z
-        nu = g - y  # (P y + A^T lam + nu = 0, lam = -z)
-        scale = np.maximum(np.abs(y), absAt @ np.abs(z))
-        band = 0.1 * tol * scale
-        new_lo = np.where(at_lo, nu < band, free & (y < lo))
-        new_up = np.where(at_up, nu > -band, free & (y > up)) & ~new_lo
+        nu = At @ z - y  # (P y + A^T lam + nu = 0, lam = -z)
+        band = _band(absAt, y, z, tol)
+        wrong = _wrong_sign(nu, band, at_lo, at_up)
+        new_lo = np.where(at_lo, ~wrong, free & (y < lo))
+        new_up = np.where(at_up, ~wrong, free & (y > up)) & ~new_lo
+        balanced = error <= tol  # (else y is not the optimum of any set)
         if np.array_equal(new_lo, at_lo) and np.array_equal(new_up, at_up):
-            return Result("optimal", "sparse", y, -z, it)
-        if not np.any(free & (new_lo | new_up)):
+            if balanced:
+                return Result("optimal", "sparse", y, -z, it)
+            break  # (the same set again: the Newton method goes on)
+        if balanced and not np.any(free & (new_lo | new_up)):
             # y is within its bounds: only multipliers have the wrong sign
             signed = _signed_multipliers(
                 A, At, absAt, normal, mu, y, z, free, at_lo, at_up, tol
@@ -445,38 +450,66 @@ def _signed_multipliers(
     z: FloatArray, free: np.ndarray, at_lo: np.ndarray, at_up: np.ndarray,
     tol: float,
 ) -> FloatArray | None:  # fmt: skip
-    """Multipliers of the held set's optimum y with the right sign at every
+    """Multipliers of the held set's answer y with the right sign at every
     held cable, from z (A_F^T z = y_F), or None.
 
-    Where A_F has fewer columns than rows, the z with A_F^T z = y_F form an
-    affine family, and the one closest to the last can give a held cable
-    the wrong sign although y is optimal. Such a cable is made degenerate:
-    its equation a_i^T z = y_i joins A_F's (its multiplier nu_i = 0), and z
-    becomes the closest solution of the larger set (the normal matrix of
-    the rows held so, refined). That repeats while cables have the wrong
-    sign, up to :data:`SIGN_ROUNDS` times; the held equations must hold to
-    the finish's band (else None, and the finish frees those cables
-    instead). On a straight chain of 10,000 bodies 1,391 held cables had
-    the wrong sign after the first round, then 135, 19, 8, 3 and none
-    (0.18 s); freeing them took 18 more active-set rounds (12 s) back to
-    the same held set."""
+    y must balance the rows and lie within its bounds; then it is the
+    optimum if some z with A_F^T z = y_F gives every held cable the sign of
+    :func:`_wrong_sign`. Where A_F has fewer columns than rows such z form
+    an affine family, and the one closest to the last can give a held
+    cable the wrong sign. Such a cable is made degenerate: its equation
+    a_i^T z = y_i joins A_F's (its multiplier nu_i = 0), and z becomes the
+    closest solution of the larger set (:func:`_closest`). That repeats
+    while cables have the wrong sign, up to :data:`SIGN_ROUNDS` times; the
+    equations held so must hold to the finish's band (else None, and the
+    finish frees those cables instead). On a straight 3D chain of 10,000
+    bodies 1,391 held cables had the wrong sign after the first round,
+    then 135, 19, 8, 3 and none (0.18 s); freeing them took 18 more
+    active-set rounds (12 s) back to the same held set."""
     G = free.copy()
-    for _ in range(SIGN_ROUNDS + 1):
-        g = At @ z
-        nu = g - y
-        band = 0.1 * tol * np.maximum(np.abs(y), absAt @ np.abs(z))
-        if np.any(np.abs(nu[G]) > band[G]):
+    for rounds in range(SIGN_ROUNDS + 1):
+        nu = At @ z - y
+        band = _band(absAt, y, z, tol)
+        if not np.all(np.abs(nu[G]) <= band[G]):
             return None
-        wrong = ~G & ((at_lo & (nu >= band)) | (at_up & (nu <= -band)))
+        wrong = ~G & _wrong_sign(nu, band, at_lo, at_up)
         if not wrong.any():
             return z
+        if rounds == SIGN_ROUNDS:
+            return None
         G |= wrong
         w = G.astype(float)
-        solve_ = normal.factor(w, mu) or normal.factor(w, 1e6 * mu)
+        solve_ = normal.factor_shifted(w, mu)
         if solve_ is None:
             return None
-        z = z + _refined(solve_, A, At, w, A @ (w * (y - g)))
+        z = _closest(solve_, A, At, w, y, z)
     return None
+
+
+def _band(absAt: Any, y: FloatArray, z: FloatArray, tol: float) -> FloatArray:
+    """How far each cable's multiplier may be from zero and count as zero:
+    a tenth of `tol` of its own terms (|y_i| or |a_i|^T |z|)."""
+    band: FloatArray = 0.1 * tol * np.maximum(np.abs(y), absAt @ np.abs(z))
+    return band
+
+
+def _wrong_sign(
+    nu: FloatArray, band: FloatArray, at_lo: np.ndarray, at_up: np.ndarray
+) -> np.ndarray:
+    """The held cables whose multiplier nu has the wrong sign beyond `band`
+    (or is not a number): nu <= 0 at a lower bound, nu >= 0 at an upper."""
+    wrong: np.ndarray = (at_lo & ~(nu < band)) | (at_up & ~(nu > -band))
+    return wrong
+
+
+def _closest(
+    solve_: Any, A: Any, At: Any, w: FloatArray, y: FloatArray, z: FloatArray
+) -> FloatArray:
+    """The multipliers closest to z with a_i^T z = y_i for the cables of
+    weight w = 1: z plus the least-norm step, by the shifted normal matrix
+    `solve_` of those cables, refined."""
+    out: FloatArray = z + _refined(solve_, A, At, w, A @ (w * (y - At @ z)))
+    return out
 
 
 def _row_error(A: Any, absA: Any, b: FloatArray, y: FloatArray) -> float:
