@@ -102,3 +102,20 @@ def test_malformed_options_are_model_errors() -> None:
     ):
         with pytest.raises(tiso.ModelError, match=match):
             plan_for(ex.robot, **kwargs)
+
+
+@pytest.mark.parametrize("name", tiso.EXAMPLE_NAMES)
+def test_node_starts_are_where_each_bodys_nodes_begin(name: str) -> None:
+    """Robot.node_starts (what the plan and the MuJoCo side read a body's
+    nodes by) against body_of_node and each body's own node count."""
+    robot = tiso.load_example(name).robot
+    starts = robot.node_starts
+    assert starts.shape == (robot.num_bodies + 1,)
+    assert starts[0] == 0 and starts[-1] == robot.num_nodes
+    np.testing.assert_array_equal(
+        np.diff(starts), [len(b.node_names) for b in robot.bodies]
+    )
+    np.testing.assert_array_equal(
+        np.repeat(np.arange(robot.num_bodies), np.diff(starts)), robot.body_of_node
+    )
+    assert starts.flags.writeable is False

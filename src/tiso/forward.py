@@ -1078,7 +1078,7 @@ def solve_forward_statics(
             a = robot.bodies[k].local_coordinates
             if np.ptp(a, axis=0).max(initial=0.0) == 0.0:
                 Rt = T_target[k, :d, :d]
-                T_final[k, :d, d] = X[robot.body_of_node == k][0] - Rt @ a[0]
+                T_final[k, :d, d] = X[robot.node_starts[k]] - Rt @ a[0]
                 T_final[k, :d, :d] = Rt
         t_err, r_err, _ = pose_errors(T_final, T_target)
     else:

@@ -540,7 +540,9 @@ def _build_mjcf(
             p = int(p)
             k = int(robot.body_of_node[p])
             body = robot.bodies[k]
-            local = _embed(body.local_coordinates[p - _first_node(robot, k)][None])[0]
+            local = _embed(body.local_coordinates[p - int(robot.node_starts[k])][None])[
+                0
+            ]
             name = robot.node_names[p]
             if robot.frictionless:
                 ET.SubElement(
@@ -712,10 +714,6 @@ def _check_motion(robot: Robot, motion: Any) -> tuple[FloatArray, FloatArray]:
         [robot.check_poses(p, f"motion pose {t}") for t, p in enumerate(poses)]
     )
     return T, u
-
-
-def _first_node(robot: Robot, body: int) -> int:
-    return int(np.flatnonzero(robot.body_of_node == body)[0])
 
 
 def write_mjcf(
@@ -1051,7 +1049,7 @@ class _Sim:
         ]
         self.loads = np.asarray(robot.load_vectors, dtype=float)
         self.local = [_embed(b.local_coordinates) for b in robot.bodies]
-        self.first = [_first_node(robot, k) for k in range(robot.num_bodies)]
+        self.first = robot.node_starts[:-1].tolist()
 
     def forward(self) -> None:
         self.mj.mj_forward(self.model, self.data)

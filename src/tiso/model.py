@@ -540,6 +540,9 @@ class Robot:
             ]
         )
         set_("body_of_node", body_of_node)
+        starts = np.asarray(offsets, dtype=np.int64)
+        starts.setflags(write=False)
+        set_("_node_starts", starts)
         local = np.concatenate([b.local_coordinates for b in bodies])
         local.setflags(write=False)
         set_("_local_coordinates", local)
@@ -691,6 +694,14 @@ class Robot:
     def free_bodies(self) -> IntArray:
         """Indices of the bodies that are balanced (not anchored), shape (b,)."""
         out: IntArray = self._free_bodies  # type: ignore[attr-defined]
+        return out
+
+    @property
+    def node_starts(self) -> IntArray:
+        """Where each body's nodes start in node order, then n: shape
+        (num_bodies + 1,); body k's nodes are node_starts[k] to
+        node_starts[k + 1] - 1 (nodes are numbered body by body)."""
+        out: IntArray = self._node_starts  # type: ignore[attr-defined]
         return out
 
     @property

@@ -441,16 +441,6 @@ def _cached_plan(robot: Robot, key: Any, *args: Any) -> Plan:
     return plan
 
 
-def body_starts(robot: Robot) -> IntArray:
-    """Where each body's nodes start in node order, then the number of
-    nodes: shape (num_bodies + 1,). (A Robot numbers its nodes body by
-    body, in the order of its bodies: body_of_node is sorted.)"""
-    starts: IntArray = np.searchsorted(
-        robot.body_of_node, np.arange(robot.num_bodies + 1)
-    )
-    return starts
-
-
 def bar_bodies(robot: Robot) -> list[int]:
     """The balanced bodies of a 3D robot that act as bars: the nodes that
     take a force (a cable's end, a mass, a load, a pin) lie on one line,
@@ -464,7 +454,7 @@ def bar_bodies(robot: Robot) -> list[int]:
     loaded |= robot.node_masses > 0
     loaded |= np.any(robot.load_vectors != 0, axis=1)
     loaded[robot.pinned_nodes] = True
-    start = body_starts(robot)
+    start = robot.node_starts
     out = []
     for body in robot.free_bodies.tolist():
         nodes = slice(start[body], start[body + 1])
@@ -563,7 +553,7 @@ def structure_rows(
     # body's rows follow from the others'
     dropped: set[int] = set()
     local = np.asarray(robot._local_coordinates)  # type: ignore[attr-defined]
-    start = body_starts(robot)
+    start = robot.node_starts
     for row, body in enumerate(free.tolist()):
         pts = local[start[body] : start[body + 1]]
         if np.ptp(pts, axis=0).max(initial=0.0) == 0.0:
