@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import platform
 import statistics
 import sys
@@ -37,6 +36,9 @@ from typing import Any
 import numpy as np
 
 import tiso
+
+sys.path.insert(0, str(Path(__file__).parent))
+from record import out_folder, write_record  # noqa: E402
 
 
 def resample(poses: np.ndarray, T: int) -> np.ndarray:
@@ -105,6 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="50 poses, 1 repeat")
     ap.add_argument("--out", default=str(Path(__file__).parent))
     args = ap.parse_args(argv)
+    out = None if args.quick else out_folder(args.out)
     T, repeats = (50, 1) if args.quick else (args.poses, args.repeats)
     robot, poses20, options = quadruped()
     t0 = time.perf_counter()
@@ -172,10 +175,8 @@ def main(argv: list[str] | None = None) -> int:
         record["rows"].append({"motion": "cvxpy", "seconds": t_cvx, "objective": value})
     text = "\n".join(lines) + "\n"
     print(text)
-    out = Path(args.out)
-    if not args.quick:
-        (out / "passive.md").write_text(text)
-        (out / "passive.json").write_text(json.dumps(record, indent=1) + "\n")
+    if out is not None:
+        write_record(out, "passive", text, record)
     return 0
 
 

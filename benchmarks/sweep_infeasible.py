@@ -33,7 +33,8 @@ import numpy as np
 import tiso
 
 sys.path.insert(0, str(Path(__file__).parent))
-from sweeps import machine_cores, quadruped_grid, write_record  # noqa: E402
+from record import out_folder, write_record  # noqa: E402
+from sweeps import machine_cores, quadruped_grid  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -41,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--side", type=int, default=300, help="points per axis")
     ap.add_argument("--out", default=str(Path(__file__).parent))
     args = ap.parse_args(argv)
+    out = out_folder(args.out)
     ex = tiso.load_example("quadruped-bending")
     grid = quadruped_grid(args.side)
     n = args.side**2
@@ -98,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
         "infeasible_seconds": t_infeasible,
         "ratio": ratio,
     }
-    write_record(Path(args.out), "sweep_infeasible", text, record)
+    write_record(out, "sweep_infeasible", text, record)
     return 0
 
 

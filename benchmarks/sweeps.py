@@ -31,7 +31,6 @@ ratio moves with that work, the CPU ratio says what Dask itself costs. Writes ``
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import resource
@@ -44,6 +43,9 @@ import numpy as np
 
 import tiso
 from tiso.sweeps import parse_axis
+
+sys.path.insert(0, str(Path(__file__).parent))
+from record import out_folder, write_record  # noqa: E402
 
 
 def quadruped_grid(side: int) -> dict[str, str]:
@@ -71,12 +73,6 @@ def cpu_seconds() -> float:
     return own_cpu_seconds() + kids.ru_utime + kids.ru_stime
 
 
-def write_record(out: Path, stem: str, text: str, record: dict[str, Any]) -> None:
-    """A benchmark's table (out/STEM.md) and its numbers (out/STEM.json)."""
-    (out / f"{stem}.md").write_text(text)
-    (out / f"{stem}.json").write_text(json.dumps(record, indent=1) + "\n")
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -96,6 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         help="the compiled route (default: numpy lanes, no compile)",
     )
     args = ap.parse_args(argv)
+    out = out_folder(args.out)
     ex = tiso.load_example("quadruped-bending")
     grid = quadruped_grid(args.side)
     n = args.side**2
@@ -232,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     import shutil
 
     shutil.rmtree(scratch, ignore_errors=True)
-    write_record(Path(args.out), "sweeps", text, record)
+    write_record(out, "sweeps", text, record)
     return 0
 
 
