@@ -393,7 +393,7 @@ def test_import_tiso_loads_the_solver_only_and_every_name_resolves():
         "import sys, tiso\n"
         "late = ('tiso.actuation', 'tiso.check', 'tiso.forward', 'tiso.plot',"
         " 'tiso.report', 'tiso.sweeps', 'tiso.verify', 'tiso.audit', 'tiso.mjcf',"
-        " 'tiso.cli', 'numba', 'matplotlib', 'scipy.optimize', 'dask')\n"
+        " 'tiso.cli', 'tiso.files', 'numba', 'matplotlib', 'scipy.optimize', 'dask')\n"
         "print(sorted(m for m in late if m in sys.modules))\n"
         "mujoco_side = {'audit', 'mjcf', 'mjcf_import'}\n"
         "names = [n for n in tiso.__all__ if tiso._LAZY.get(n) not in mujoco_side]\n"

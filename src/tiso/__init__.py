@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 from . import compat, generators
 from ._version import __version__
 from .exceptions import (
+    FileError,
     InfeasibleError,
     LoadIgnoredWarning,
     ModelError,
@@ -27,7 +28,6 @@ from .exceptions import (
     TensegrityError,
     TrajectoryError,
 )
-from .files import FileError, load, robot_schema, save
 from .model import Actuator, Body, Cable, Robot
 from .motors import MotorCommands, motor_commands
 from .problem import StaticsProblem, build_inverse_statics
@@ -114,10 +114,14 @@ __all__ = [
 ]
 
 # What solving a pose or a motion does not need is imported when first
-# used: the MuJoCo side (xml.etree), the checks, forward statics,
-# verification, sweeps, the figures and the report. `import tiso` loads the
-# solver and the robot files only (each of these would add 2-5 ms to it).
+# used: the robot files (json, tomllib, pathlib, tempfile), the MuJoCo side
+# (xml.etree), the checks, forward statics, verification, sweeps, the
+# figures and the report. `import tiso` loads the solver and the examples
+# only (each of these would add 2-15 ms to it).
 _LAZY = {
+    "load": "files",
+    "robot_schema": "files",
+    "save": "files",
     "ActuationChoice": "actuation",
     "choose_actuated": "actuation",
     "AuditReport": "audit",
@@ -154,6 +158,7 @@ if TYPE_CHECKING:
     from .actuation import ActuationChoice, choose_actuated
     from .audit import AuditReport, audit
     from .check import ModelReport, check_robot
+    from .files import load, robot_schema, save
     from .forward import ForwardSolution, solve_forward_statics
     from .mjcf import play_mujoco, simulate_mujoco
     from .mjcf_import import from_mjcf
