@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +16,8 @@ def out_folder(out: str) -> Path:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise SystemExit(f"--out {out!r}: cannot make that folder ({err})") from err
+    if not os.access(folder, os.W_OK):
+        raise SystemExit(f"--out {out!r}: this user cannot write there")
     return folder
 
 

@@ -460,23 +460,44 @@ def test_the_finish_repairs_the_signs_instead_of_freeing_cables(sign: float) -> 
     assert np.all(sign * nu[:2] <= 1e-14) and abs(nu[2]) <= 1e-14
 
 
-@pytest.mark.parametrize("hint", [None, [-1e-7, 1 + 1e-7]])
-def test_the_finish_frees_a_cable_where_the_rows_do_not_balance(hint: Any) -> None:
-    """Rows y0 = 1, y0 + y1 = 2 + 1e-7 with cable 1 held at 1: y0 = 1 + 4e-8
-    (the least squares) leaves both rows 2e-8 off, with cable 1's multiplier
-    of the wrong sign. That is no optimum whatever the multipliers: the
-    finish frees cable 1 and balances the rows (a review found the sign
-    repair accepting the unbalanced y)."""
+def unbalanced_problem() -> sparse.Scaled:
+    """Rows y0 = 1 and y0 + y1 = 2 + 1e-7, cable 1 held at its lower bound
+    1 (y0 >= 0): held so, the rows cannot both balance."""
     A = sp.csc_array(np.array([[1.0, 0.0], [1.0, 1.0]]))
     b = np.array([1.0, 2.0 + 1e-7])
-    S = sparse.Scaled(
+    return sparse.Scaled(
         A, b, np.array([0.0, 1.0]), np.full(2, np.inf), None, np.arange(2)
     )
+
+
+def test_the_finish_stops_on_a_held_set_whose_rows_do_not_balance() -> None:
+    """From multipliers (0.2, 0.8) the held set's answer y0 = 1 + 4e-8
+    leaves both rows 2e-8 off with every multiplier of the right sign, so
+    the finish meets the same set again: it stops (it used to return that
+    y as optimal, for the certificate to reject), and the backend's Newton
+    method solves the problem."""
+    S = unbalanced_problem()
+    res = sparse.polish(
+        S, sparse.Normal(S.A), np.array([0, -1]), np.array([0.2, 0.8]), 1e-9, np.inf
+    )
+    assert res.status == "error" and res.y is None
+    full = sparse.solve(S)
+    assert full.status == "optimal"
+    np.testing.assert_allclose(full.y, [1.0, 1.0 + 1e-7], rtol=1e-15)
+
+
+@pytest.mark.parametrize("hint", [None, [-1e-7, 1 + 1e-7]])
+def test_the_finish_frees_a_cable_where_the_rows_do_not_balance(hint: Any) -> None:
+    """Cable 1 held at 1 leaves y0 = 1 + 4e-8 (the least squares) and both
+    rows 2e-8 off, with cable 1's multiplier of the wrong sign. That is no optimum whatever the multipliers: the
+    finish frees cable 1 and balances the rows (a review found the sign
+    repair accepting the unbalanced y)."""
+    S = unbalanced_problem()
     z0 = None if hint is None else np.array(hint)
-    res = sparse.polish(S, sparse.Normal(A), np.array([0, -1]), z0, 1e-9, np.inf)
+    res = sparse.polish(S, sparse.Normal(S.A), np.array([0, -1]), z0, 1e-9, np.inf)
     assert res.status == "optimal"
     np.testing.assert_allclose(res.y, [1.0, 1.0 + 1e-7], rtol=1e-15)
-    assert np.abs(b - A @ res.y).max() <= 1e-15
+    assert np.abs(S.b - S.A @ res.y).max() <= 1e-15
 
 
 # --------------------------------------------------------------------------- infeasible chains

@@ -114,7 +114,7 @@ __all__ = [
 ]
 
 # What solving a pose or a motion does not need is imported when first
-# used: the robot files (json, tomllib, pathlib, tempfile), the MuJoCo side
+# used: the robot files (json, tomllib), the MuJoCo side
 # (xml.etree), the checks, forward statics, verification, sweeps, the
 # figures and the report. `import tiso` loads the solver and the examples
 # only (each of these would add 2-15 ms to it).

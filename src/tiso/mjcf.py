@@ -540,9 +540,8 @@ def _build_mjcf(
             p = int(p)
             k = int(robot.body_of_node[p])
             body = robot.bodies[k]
-            local = _embed(body.local_coordinates[p - int(robot.node_starts[k])][None])[
-                0
-            ]
+            own = body.local_coordinates[p - int(robot.node_starts[k])]
+            local = _embed(own[None])[0]
             name = robot.node_names[p]
             if robot.frictionless:
                 ET.SubElement(

@@ -451,6 +451,8 @@ class Robot:
         Global (start, end) node indices of the cables, 0-based.
     bar_nodes : ndarray of int, shape (r, 2)
     body_of_node : ndarray of int, shape (n,)
+    node_starts : ndarray of int, shape (num_bodies + 1,)
+        Where each body's nodes start in node order, then n.
     node_masses : ndarray, shape (n,), in kg
     free_nodes : ndarray of bool, shape (n,)
         The paper's w: False for nodes of anchored bodies.

@@ -374,7 +374,9 @@ def polish(
     cable beyond a bound is held and a held one whose multiplier has the
     wrong sign (beyond a tenth of `tol` of its own terms) is freed, unless
     y is within its bounds and other multipliers of the same y have the
-    right signs (:func:`_signed_multipliers`: then y is the optimum). The set
+    right signs (:func:`_signed_multipliers`: then y is the optimum). A
+    held set is the answer only where its rows balance to `tol`; met again
+    with rows off, the finish stops (and the Newton method goes on). The set
     is held fixed within a round, so rounding in z cannot flip cables in
     and out (what stalls the Newton method on a long chain, whose normal
     matrix is beyond double precision at the tip)."""
@@ -454,8 +456,8 @@ def _signed_multipliers(
     held cable, from z (A_F^T z = y_F), or None.
 
     y must balance the rows and lie within its bounds; then it is the
-    optimum if some z with A_F^T z = y_F gives every held cable the sign of
-    :func:`_wrong_sign`. Where A_F has fewer columns than rows such z form
+    optimum if some z with A_F^T z = y_F gives every held cable the right
+    sign (none flagged by :func:`_wrong_sign`). Where A_F has fewer columns than rows such z form
     an affine family, and the one closest to the last can give a held
     cable the wrong sign. Such a cable is made degenerate: its equation
     a_i^T z = y_i joins A_F's (its multiplier nu_i = 0), and z becomes the
@@ -497,7 +499,8 @@ def _wrong_sign(
     nu: FloatArray, band: FloatArray, at_lo: np.ndarray, at_up: np.ndarray
 ) -> np.ndarray:
     """The held cables whose multiplier nu has the wrong sign beyond `band`
-    (or is not a number): nu <= 0 at a lower bound, nu >= 0 at an upper."""
+    (or is not a number). The right sign is nu <= 0 at a lower bound and
+    nu >= 0 at an upper one (nu = A^T z - y)."""
     wrong: np.ndarray = (at_lo & ~(nu < band)) | (at_up & ~(nu > -band))
     return wrong
 
