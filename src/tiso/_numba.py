@@ -17,9 +17,7 @@ imports it only for jobs that take the compiled route.
 from __future__ import annotations
 
 import math
-import sys
 import threading
-import time
 from typing import Any
 
 import numba
@@ -27,6 +25,7 @@ import numpy as np
 from numba.extending import overload, register_jitable
 
 from . import kernel as K
+from ._notice import said_if_slow
 from ._typing import FloatArray
 
 __all__ = ["solve_poses"]
@@ -104,28 +103,12 @@ def _compile_once(args: tuple[Any, ...]) -> None:
     with _LOCK:
         if _READY:
             return
-        note = threading.Timer(
-            1.0,
-            lambda: print(
-                "tiso: preparing the pose kernel (compiled once per install,"
-                " about a minute at most; loaded from numba's cache after that)...",
-                file=sys.stderr,
-                flush=True,
-            ),
-        )
-        note.daemon = True
-        t0 = time.perf_counter()
-        note.start()
-        try:
+        with said_if_slow(
+            "preparing the pose kernel (compiled once per install, about a"
+            " minute at most; loaded from numba's cache after that)",
+            "pose kernel ready",
+        ):
             _solve_poses(*args)
-        finally:
-            note.cancel()
-        if time.perf_counter() - t0 > 1.0:
-            print(
-                f"tiso: pose kernel ready ({time.perf_counter() - t0:.0f} s)",
-                file=sys.stderr,
-                flush=True,
-            )
         _READY = True
 
 

@@ -30,6 +30,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg
 from scipy.sparse.csgraph import reverse_cuthill_mckee, structural_rank
 
+from .._notice import said_if_slow
 from .._typing import FloatArray
 from . import Result, Scaled
 
@@ -105,7 +106,12 @@ def pattern_of(A: Any, cache: dict[Any, Any] | None) -> Pattern:
     if got is None:
         if len(cache) > 16:
             cache.clear()
-        got = cache[key] = Pattern(A)
+        with said_if_slow(
+            "ordering the robot's sparse equilibrium rows (once per robot and"
+            " options in a session)",
+            "rows ordered",
+        ):
+            got = cache[key] = Pattern(A)
     return got
 
 

@@ -1,0 +1,69 @@
+"""Work that takes more than a second says so on stderr, once (tiso._notice)."""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+
+import tiso
+from tiso._notice import said_if_slow
+from tiso.robots.chain import chain_example
+from tiso.solvers import sparse
+
+
+def test_a_block_that_ends_in_time_says_nothing(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    with said_if_slow("working", "done", after=3600.0) as note:
+        pass
+    assert not note.said
+    assert capsys.readouterr().err == ""
+
+
+def test_a_slow_block_says_what_it_does_then_that_it_is_done(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    with said_if_slow("working", "done", after=0.0) as note:
+        deadline = time.monotonic() + 60.0  # (a hang guard, not a speed check)
+        while not note.said and time.monotonic() < deadline:
+            time.sleep(0.01)
+    assert note.said
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[0] == "tiso: working..."
+    assert lines[1].startswith("tiso: done (") and lines[1].endswith(" s)")
+    assert len(lines) == 2
+
+
+def test_a_block_that_raises_says_no_more(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(ValueError), said_if_slow("working", "done", after=0.0) as note:
+        deadline = time.monotonic() + 60.0
+        while not note.said and time.monotonic() < deadline:
+            time.sleep(0.01)
+        raise ValueError("stop")
+    assert capsys.readouterr().err.splitlines() == ["tiso: working..."]
+
+
+def test_the_sparse_rows_are_ordered_under_a_note_once_per_plan(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The ordering of a large robot's rows (over a second at 10,000
+    bodies) runs under the note at its first solve, not at the next."""
+    seen: list[str] = []
+
+    @contextlib.contextmanager
+    def recorded(doing: str, done: str, after: float = 1.0) -> Iterator[Any]:
+        seen.append(doing)
+        yield None
+
+    monkeypatch.setattr(sparse, "said_if_slow", recorded)
+    ex = chain_example(60, dimension=3, num_poses=1)
+    pose = np.asarray(ex.poses)[0]
+    options = dict(ex.options, min_force_density=3.25)  # (a plan of its own)
+    for _ in range(2):
+        tiso.solve_inverse_statics(ex.robot, pose, sparse=True, **options)
+    assert len(seen) == 1 and "ordering" in seen[0]
