@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import tiso
-from tiso.cli import main
+from tiso.cli import build_parser, main
 
 
 def test_examples_lists_one_line_each(capsys):
@@ -99,6 +99,24 @@ def test_console_script_and_module():
         text=True,
     )
     assert res.returncode == 1 and "Traceback" not in res.stderr
+
+
+def test_a_wrong_command_line_exits_2_as_help_says(capsys):
+    """argparse's own errors (an unknown choice) exit with status 2, which
+    `tiso --help` lists beside tiso's own 1, 3 and 4."""
+    with pytest.raises(SystemExit) as stop:
+        main(["run", "quadruped-bending", "--out", "x", "--solver", "gurobi"])
+    assert stop.value.code == 2
+    assert "invalid choice: 'gurobi'" in capsys.readouterr().err
+    help_text = " ".join(build_parser().format_help().split())
+    for status in (
+        "0 done",
+        "1 an error",
+        "2 the command line itself is wrong",
+        "3 some pose",
+        "4 every pose solved",
+    ):
+        assert status in help_text
 
 
 def test_solver_benchmark_runs(capsys):

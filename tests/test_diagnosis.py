@@ -175,9 +175,30 @@ def test_two_cable_particle_needs_the_tension_it_lacks(
         "maximum tension cannot be met: with every cable at or above its minimum"
         " force density, cable(s) 'left', 'right' must exceed their limit (one"
         f" smallest relaxation, counted in tension: 'left' needs {need:.3g} N more,"
-        f" 'right' needs {need:.3g} N more). Relax those limits (stiffer cables,"
-        " smaller u_min, stronger actuators), lower min_force_density, or change"
-        " the pose."
+        f" 'right' needs {need:.3g} N more). Relax those limits (a higher"
+        " max_tension, with stronger cables or actuators), lower"
+        " min_force_density, or change the pose."
+    )
+
+
+def test_a_rest_length_limit_asks_for_what_moves_it(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """10 N/m cables of length sqrt(2) m with u_min = 1 m may carry
+    q <= 10 (sqrt(2) - 1) / sqrt(2) = 2.93 N/m of the g / 2 each needs: the
+    advice names what moves a rest-length limit, not the tension limit."""
+    base = two_cable_particle()
+    robot = tiso.Robot(
+        base.bodies,
+        [tiso.Cable(c.name, c.start, c.end, stiffness=10.0) for c in base.cables],
+    )
+    opts = {"objective": "2-norm", "min_rest_length": 1.0}
+    got = check_report(robot, ORIGIN, opts, monkeypatch)
+    assert got[:3] == ("infeasible", "bounds", ("left", "right"))
+    assert got[3].startswith("minimum rest length cannot be met")
+    assert got[3].endswith(
+        " Relax those limits (stiffer cables or a smaller min_rest_length), lower"
+        " min_force_density, or change the pose."
     )
 
 

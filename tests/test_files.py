@@ -951,6 +951,16 @@ MALFORMED = [
         "max_tension",
     ),
     _case(
+        "objective-typo",
+        sub(
+            BASE,
+            "min_force_density = 0.5",
+            'min_force_density = 0.5\nobjective = "enrgy"' + HERE,
+        ),
+        "solve.objective",
+        """'enrgy' is not valid here (expected "energy", "2-norm" or an array of""",
+    ),
+    _case(
         "objective-wrong-length",
         sub(
             BASE,

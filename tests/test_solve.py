@@ -398,7 +398,7 @@ def test_import_tiso_loads_the_solver_only_and_every_name_resolves():
         "mujoco_side = {'audit', 'mjcf', 'mjcf_import'}\n"
         "names = [n for n in tiso.__all__ if tiso._LAZY.get(n) not in mujoco_side]\n"
         "print([n for n in names if getattr(tiso, n, None) is None])\n"
-        "print(tiso.verify.__name__, tiso.check_robot.__module__)\n"
+        "print(tiso.verify.__name__, tiso.check_robot.__module__, tiso.io.__name__)\n"
         "print(callable(tiso.audit), 'plot' in dir(tiso))\n"  # (the function)
     )
     out = subprocess.run(
@@ -407,6 +407,6 @@ def test_import_tiso_loads_the_solver_only_and_every_name_resolves():
     assert out.stdout.split("\n")[:4] == [
         "[]",
         "[]",
-        "tiso.verify tiso.check",
+        "tiso.verify tiso.check tiso.io",
         "True True",
     ]

@@ -373,3 +373,9 @@ def test_threads_of_two_overlapping_calls_leave_dask_as_it_was() -> None:
     assert dask.config.get("pool", None) is None
     after = dask.compute(dask.delayed(sum)([1, 2]), scheduler="threads")
     assert after == (3,)
+
+
+def test_the_warning_counts_one_pose_in_the_singular() -> None:
+    ex = tiso.load_example("spine2d-single")
+    with pytest.warns(tiso.ReactionsNotUniqueWarning, match=r"not unique in 1 pose;"):
+        tiso.solve_trajectory(ex.robot, ex.poses[:1], **ex.options)

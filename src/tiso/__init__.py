@@ -151,8 +151,9 @@ _LAZY = {
     "plot_pose_errors": "verify",
     "verify_solution": "verify",
 }
-#: The modules of those names, also reachable as attributes (``tiso.verify``).
-_LAZY_MODULES = frozenset(_LAZY.values())
+#: The modules of those names, and the results' reader and writer
+#: (``tiso.io.write_results``), also reachable as attributes (``tiso.verify``).
+_LAZY_MODULES = frozenset(_LAZY.values()) | {"io"}
 
 if TYPE_CHECKING:
     from .actuation import ActuationChoice, choose_actuated

@@ -19,7 +19,8 @@
     tiso schema                        print the JSON Schema of robot files
 
 tiso's own errors become one line on stderr and exit status 1 (``--debug``
-shows the traceback); a trajectory in which some pose failed is written in
+shows the traceback); a command line that argparse rejects exits with its
+status 2; a trajectory in which some pose failed is written in
 full and exits with status 3, as does ``tiso verify`` when a pose does not
 hold; a motion whose poses all solved but whose times ask some motor for
 more than its ``max_speed`` is written too and exits with status 4.
@@ -946,7 +947,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tiso",
         description="Inverse statics for compound tensegrity robots: the cable tensions that hold every body still.",
-        epilog="exit status: 0 done; 1 an error (one line on stderr); 3 some pose"
+        epilog="exit status: 0 done; 1 an error (one line on stderr); 2 the"
+        " command line itself is wrong (an unknown option or choice: the usage"
+        " line and the message); 3 some pose"
         " has no tensions (or does not hold, for verify and audit), its results"
         " written; 4 every pose solved, but the motion's times are too fast for"
         " some motor's max_speed (see motors.csv and results.json's timing).",

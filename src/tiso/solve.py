@@ -1180,12 +1180,22 @@ def infeasible_message(
         f"{problem.cable_names[i]!r} needs {a * problem.lengths[i]:.3g} N more"
         for i, a in zip(indices[:6], amounts[:6], strict=False)
     ) + _more(indices, 6)
+    # what relaxes each kind of limit (a tension limit is not moved by the
+    # stiffness or u_min, a rest-length one is)
+    ways = "; ".join(
+        {
+            "min_rest_length": "stiffer cables or a smaller min_rest_length",
+            "max_tension": "a higher max_tension, with stronger cables or actuators",
+        }[k]
+        for k in kinds
+        if k
+    )
     return (
         f"{label or 'upper bound'} cannot be met: with every cable at or above its minimum"
         f" force density, cable(s) {_names(problem, indices)} must exceed their limit"
         f" (one smallest relaxation, counted in tension: {listed})."
         + _motors(problem, indices, robot)
         + " Relax those limits"
-        " (stiffer cables, smaller u_min, stronger actuators), lower min_force_density,"
-        " or change the pose."
+        + (f" ({ways})" if ways else "")
+        + ", lower min_force_density, or change the pose."
     )

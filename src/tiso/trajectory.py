@@ -511,7 +511,7 @@ def _warn_not_unique(poses: int) -> None:
     if poses:
         warnings.warn(
             f"the reactions at the pinned nodes are not unique in {poses}"
-            " poses; the minimum-norm reactions are used. Add equal_reactions or"
+            f" pose{'' if poses == 1 else 's'}; the minimum-norm reactions are used. Add equal_reactions or"
             " frictionless to make them unique.",
             ReactionsNotUniqueWarning,
             stacklevel=3,
