@@ -67,3 +67,24 @@ def test_the_sparse_rows_are_ordered_under_a_note_once_per_plan(
     for _ in range(2):
         tiso.solve_inverse_statics(ex.robot, pose, sparse=True, **options)
     assert len(seen) == 1 and "ordering" in seen[0]
+
+
+def test_reading_pints_units_is_under_a_note_once(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Importing pint and reading its definitions (about 1 s) runs under
+    the note the first time a unit string is read in a process."""
+    from tiso import units
+
+    seen: list[str] = []
+
+    @contextlib.contextmanager
+    def recorded(doing: str, done: str, after: float = 1.0) -> Iterator[Any]:
+        seen.append(doing)
+        yield None
+
+    monkeypatch.setattr(units, "said_if_slow", recorded)
+    units._registry.cache_clear()
+    assert units.to_si("10 cm", "length", "x") == pytest.approx(0.1, rel=1e-15)
+    assert units.to_si("2 in", "length", "x") == pytest.approx(0.0508, rel=1e-15)
+    assert len(seen) == 1 and "pint" in seen[0]

@@ -20,6 +20,7 @@ import math
 import re
 from typing import Any
 
+from ._notice import said_if_slow
 from .exceptions import ModelError
 
 __all__ = ["DIMENSIONS", "to_si"]
@@ -45,11 +46,13 @@ DIMENSIONS = {
 def _registry() -> Any:
     import fractions
 
-    import pint
+    # (importing pint and reading its definitions: about 1 s, once a process)
+    with said_if_slow("reading pint's unit definitions (once a session)", "units read"):
+        import pint
 
-    # exact rational arithmetic: "2.2 cm" is 0.022 and "4.79 lbf/in" is the
-    # correctly rounded value of 4.79 * 4.4482216152605 / 0.0254 N/m
-    return pint.UnitRegistry(non_int_type=fractions.Fraction)
+        # exact rational arithmetic: "2.2 cm" is 0.022 and "4.79 lbf/in" is
+        # the correctly rounded value of 4.79 * 4.4482216152605 / 0.0254 N/m
+        return pint.UnitRegistry(non_int_type=fractions.Fraction)
 
 
 def to_si(value: Any, kind: str, where: str) -> float:
