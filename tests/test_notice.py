@@ -48,19 +48,25 @@ def test_a_block_that_raises_says_no_more(capsys: pytest.CaptureFixture[str]) ->
     assert capsys.readouterr().err.splitlines() == ["tiso: working..."]
 
 
+def notes_of(module: Any, monkeypatch: pytest.MonkeyPatch) -> list[str]:
+    """What `module` puts under a note, recorded (nothing is printed)."""
+    seen: list[str] = []
+
+    @contextlib.contextmanager
+    def recorded(doing: str, done: str, after: float = 1.0) -> Iterator[None]:
+        seen.append(doing)
+        yield None
+
+    monkeypatch.setattr(module, "said_if_slow", recorded)
+    return seen
+
+
 def test_the_sparse_rows_are_ordered_under_a_note_once_per_plan(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     """The ordering of a large robot's rows (over a second at 10,000
     bodies) runs under the note at its first solve, not at the next."""
-    seen: list[str] = []
-
-    @contextlib.contextmanager
-    def recorded(doing: str, done: str, after: float = 1.0) -> Iterator[Any]:
-        seen.append(doing)
-        yield None
-
-    monkeypatch.setattr(sparse, "said_if_slow", recorded)
+    seen = notes_of(sparse, monkeypatch)
     ex = chain_example(60, dimension=3, num_poses=1)
     pose = np.asarray(ex.poses)[0]
     options = dict(ex.options, min_force_density=3.25)  # (a plan of its own)
@@ -76,14 +82,7 @@ def test_reading_pints_units_is_under_a_note_once(
     the note the first time a unit string is read in a process."""
     from tiso import units
 
-    seen: list[str] = []
-
-    @contextlib.contextmanager
-    def recorded(doing: str, done: str, after: float = 1.0) -> Iterator[Any]:
-        seen.append(doing)
-        yield None
-
-    monkeypatch.setattr(units, "said_if_slow", recorded)
+    seen = notes_of(units, monkeypatch)
     units._registry.cache_clear()
     assert units.to_si("10 cm", "length", "x") == pytest.approx(0.1, rel=1e-15)
     assert units.to_si("2 in", "length", "x") == pytest.approx(0.0508, rel=1e-15)
