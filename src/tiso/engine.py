@@ -75,18 +75,18 @@ class Output:
         self.rows = rows
         self.newton = np.zeros(len(rows), dtype=bool) if newton is None else newton
         self.s = plan.num_cables
-        self.m = plan.num_rows
+        self.scalars_at = plan.scalars_at
 
     def vector(self, which: int) -> FloatArray:
         """One of the OUT_* vectors, shape (T, s) (OUT_LAM: (T, m))."""
         s = self.s
         if which == K.OUT_LAM:
-            return self.rows[:, 6 * s : 6 * s + self.m]
+            return self.rows[:, 6 * s : self.scalars_at]
         return self.rows[:, which * s : (which + 1) * s]
 
     def scalar(self, which: int) -> FloatArray:
         """One of the scalars (EQ_RES ... UNIQUE), shape (T,)."""
-        return self.rows[:, 6 * self.s + self.m + which]
+        return self.rows[:, self.scalars_at + which]
 
     @property
     def status(self) -> np.ndarray:
@@ -206,7 +206,7 @@ def _solve_lanes(
     out = np.zeros((K.output_width(s, m), T))
     status, unique = K.formulate(SI, SF, Xl, el, WS, WE, WM, WN, WR)
     out[K.OUT_ELL * s : (K.OUT_ELL + 1) * s] = WS[K.ELL]
-    out[6 * s + m + K.UNIQUE] = unique
+    out[plan.scalars_at + K.UNIQUE] = unique
     live = K.prepare(SI, status, WS, WE, WM, out)
     lanes = np.flatnonzero(live)
     kept = np.asarray(SI[K.KEPT], dtype=np.int64)

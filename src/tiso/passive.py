@@ -86,7 +86,7 @@ def formulate_motion(plan: Plan, X: FloatArray, ext: FloatArray | None) -> Motio
     with np.errstate(all="ignore"):
         status, unique = K.formulate(SI, SF, X.reshape(T, nd).T, el, WS, WE, WM, WN, WR)
         out[K.OUT_ELL * s : (K.OUT_ELL + 1) * s] = WS[K.ELL]
-        out[6 * s + m + K.UNIQUE] = unique
+        out[plan.scalars_at + K.UNIQUE] = unique
         live = np.asarray(K.prepare(SI, status, WS, WE, WM, out), dtype=bool)
     kept = np.asarray(SI[K.KEPT][: int(SI[K.SIZES][K.MQ_])], dtype=np.int64)
     return Motion(plan, W, out, live, kept, entry_rows(SI, kept))
@@ -332,9 +332,8 @@ def _detected(
 ) -> MotionAnswer:
     """An infeasible motion, its explanation (the diagnosis) computed when
     first asked for."""
-    s, m = motion.plan.num_cables, motion.plan.num_rows
     rows = motion.out.T.copy()
-    rows[:, 6 * s + m + K.STATUS] = float(K.INFEASIBLE)
+    rows[:, motion.plan.scalars_at + K.STATUS] = float(K.INFEASIBLE)
 
     def explain() -> MotionAnswer:
         found = diagnose(

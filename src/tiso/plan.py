@@ -608,6 +608,9 @@ class ProblemRows:
     objective: str
     labels: dict[bytes, tuple[str, ...]] = field(default_factory=dict, repr=False)
 
+    #: No robot stands behind a given A_b (a Plan's robot names its motors).
+    robot = None
+
     @property
     def num_cables(self) -> int:
         """s."""

@@ -511,7 +511,7 @@ def solve_pose(
         raise infeasible_error(
             pose.problem,
             Diagnosis("bounds_conflict", np.flatnonzero(up < lo)),
-            getattr(pose.plan, "robot", None),
+            pose.plan.robot,
         )
     if pose.compiled is None:
         live = K.prepare(
@@ -644,7 +644,7 @@ def decided(
                 return solution_of(pose, res.solver, time.perf_counter() - t0)
     if not found.significant:
         return None
-    raise infeasible_error(pose.problem, found, getattr(pose.plan, "robot", None))
+    raise infeasible_error(pose.problem, found, pose.plan.robot)
 
 
 def _backend(
@@ -684,7 +684,7 @@ def lazy_infeasible(
         err = infeasible_error(
             pose.problem,
             found or Diagnosis("bounds"),
-            getattr(pose.plan, "robot", None),
+            pose.plan.robot,
         )
         return str(err), err.kind, err.cables
 
@@ -1104,6 +1104,20 @@ def infeasible_error(
     )
 
 
+#: Each kind of upper limit, in words, and what relaxes it (a tension
+#: limit is not moved by the stiffness or u_min, a rest-length one is).
+_UPPER_LIMITS = {
+    "min_rest_length": (
+        "minimum rest length",
+        "stiffer cables or a smaller min_rest_length",
+    ),
+    "max_tension": (
+        "maximum tension",
+        "a higher max_tension, with stronger cables or actuators",
+    ),
+}
+
+
 def _motors(problem: StaticsProblem, indices: Any, robot: Any) -> str:
     """:func:`tiso.diagnosis.motor_limits` of the cables whose upper bound
     is their tension limit (not a minimum rest length)."""
@@ -1170,26 +1184,13 @@ def infeasible_message(
             f" compression (one smallest shortfall, counted in tension: {listed})."
             " Lower min_force_density for them, add cables, or change the pose."
         )
-    kinds = sorted({problem.upper_source[i] for i in indices})
-    label = " and ".join(
-        {"min_rest_length": "minimum rest length", "max_tension": "maximum tension"}[k]
-        for k in kinds
-        if k
-    )
+    kinds = [k for k in sorted({problem.upper_source[i] for i in indices}) if k]
+    label = " and ".join(_UPPER_LIMITS[k][0] for k in kinds)
     listed = ", ".join(
         f"{problem.cable_names[i]!r} needs {a * problem.lengths[i]:.3g} N more"
         for i, a in zip(indices[:6], amounts[:6], strict=False)
     ) + _more(indices, 6)
-    # what relaxes each kind of limit (a tension limit is not moved by the
-    # stiffness or u_min, a rest-length one is)
-    ways = "; ".join(
-        {
-            "min_rest_length": "stiffer cables or a smaller min_rest_length",
-            "max_tension": "a higher max_tension, with stronger cables or actuators",
-        }[k]
-        for k in kinds
-        if k
-    )
+    ways = "; ".join(_UPPER_LIMITS[k][1] for k in kinds)
     return (
         f"{label or 'upper bound'} cannot be met: with every cable at or above its minimum"
         f" force density, cable(s) {_names(problem, indices)} must exceed their limit"

@@ -304,7 +304,7 @@ def _solve_range(
             outcome.solver[t] = "active-set" if newton[t] else label
     if bar is not None:
         bar.update(len(solved))
-    codes = plan.row_fields[6]
+    *_, codes, _ = plan.row_fields
     last = -1  # the last pose solved before the one at hand: its guess
     for t in np.flatnonzero(~ok).tolist():
         if t > 0 and ok[t - 1]:
