@@ -258,6 +258,40 @@ def test_rotation_vector_derivatives(theta):
         np.testing.assert_allclose(d2f[:, :, :, a], (dfp - dfm) / (2 * h), atol=1e-8)
 
 
+def test_rotation_of_each_row_by_its_own_vector():
+    """One rotation vector per row (as the kinematics of every body at once
+    use it), angles on both sides of the series/closed-form switch, equal
+    to each row rotated on its own, derivatives included."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(7)
+    theta = np.array([0.0, 1e-6, 0.5, 0.9999, 1.0001, 2.0, 3.0])
+    axes = rng.normal(size=(theta.size, 3))
+    W = theta[:, None] * axes / np.linalg.norm(axes, axis=1)[:, None]
+    B = rng.normal(size=(theta.size, 3))
+    f, df, d2f = forward._rotate(W, B)
+    np.testing.assert_allclose(f, Rotation.from_rotvec(W).apply(B), atol=1e-14)
+    for i in range(theta.size):
+        fi, dfi, d2fi = forward._rotate(W[i], B[i : i + 1])
+        np.testing.assert_allclose(f[i], fi[0], rtol=0, atol=1e-14)
+        np.testing.assert_allclose(df[i], dfi[0], rtol=0, atol=1e-14)
+        np.testing.assert_allclose(d2f[i], d2fi[0], rtol=0, atol=1e-14)
+    _, df_only, none = forward._rotate(W, B, second=False)
+    assert none is None
+    np.testing.assert_array_equal(df_only, df)
+
+
+def test_the_series_meet_the_closed_forms_at_the_switch():
+    """alpha, beta and their derivatives in s = theta^2 by their series
+    just below s = 1 and by the closed forms just above agree (each to
+    rounding of its own size): no jump where the kinematics switch."""
+    below, above = forward._exp_coefficients(np.array([1.0 - 1e-12, 1.0 + 1e-12])).T
+    np.testing.assert_allclose(below, above, rtol=1e-9)
+    # and the series at 0 are the limits: 1, 1/1!, 1/2!, -1/3!, 2/5!, -1/4!, 2/6!
+    at0 = forward._exp_coefficients(np.array([0.0]))[:, 0]
+    np.testing.assert_allclose(at0, [1.0, 1.0, 0.5, -1 / 6, 2 / 120, -1 / 24, 2 / 720])
+
+
 # ------------------------------------------------------------------ not held
 def pendulum(*, inverted: bool) -> tiso.Robot:
     """A bar hanging from one cable; inverted: the cable at its bottom, mass on top."""

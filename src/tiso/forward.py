@@ -197,88 +197,121 @@ class ForwardSolution:
 
 
 # ------------------------------------------------------------------ rotations
-def _series(k0: int, order: int, s: float, denominators: list[float]) -> float:
-    """sum_k (-1)^k k!/(k-order)! s^(k-order) / den[k], k >= max(k0, order)."""
-    total = 0.0
-    for k in range(max(k0, order), len(denominators)):
-        coef = math.perm(k, order) if order else 1
-        total += (-1) ** k * coef * s ** (k - order) / denominators[k]
-    return total
+def _series_table(terms: int = 14) -> FloatArray:
+    """The series of alpha = sum_k (-1)^k s^k / (2k + 1)!, beta = sum_k
+    (-1)^k s^k / (2k + 2)! and their first two derivatives in s, as the
+    coefficients (6, terms) of s^0, s^1, ... (rows in the order of
+    :func:`_exp_coefficients`' rows 1 to 6: alpha, beta, alpha', alpha'',
+    beta', beta'')."""
+    odd = [float(math.factorial(2 * k + 1)) for k in range(terms)]
+    even = [float(math.factorial(2 * k + 2)) for k in range(terms)]
+    table = np.zeros((6, terms))
+    for row, (order, den) in enumerate(
+        [(0, odd), (0, even), (1, odd), (2, odd), (1, even), (2, even)]
+    ):
+        for k in range(order, terms):  # d^order/ds^order of s^k / den[k]
+            table[row, k - order] = (-1) ** k * math.perm(k, order) / den[k]
+    return table
 
 
-_ODD = [float(math.factorial(2 * k + 1)) for k in range(14)]
-_EVEN2 = [float(math.factorial(2 * k + 2)) for k in range(14)]
+_SERIES = _series_table()
+_POWERS = np.arange(float(_SERIES.shape[1]))
 
 
-def _exp_coefficients(s: float) -> tuple[float, ...]:
-    """alpha, beta and their first two derivatives in s = theta^2; cos theta."""
-    if s < 1.0:
-        a = _series(0, 0, s, _ODD)
-        b = _series(0, 0, s, _EVEN2)
-        a1, a2 = _series(1, 1, s, _ODD), _series(2, 2, s, _ODD)
-        b1, b2 = _series(1, 1, s, _EVEN2), _series(2, 2, s, _EVEN2)
-        c = math.cos(math.sqrt(s))
-        return c, a, b, a1, a2, b1, b2
-    t = math.sqrt(s)
-    sn, cs = math.sin(t), math.cos(t)
-    a = sn / t
-    b = (1.0 - cs) / s
-    a1 = (t * cs - sn) / (2.0 * t**3)
-    a2 = (3.0 * sn - 3.0 * t * cs - s * sn) / (4.0 * t**5)
-    b1 = (t * sn - 2.0 * (1.0 - cs)) / (2.0 * s**2)
-    b2 = (s * cs - 5.0 * t * sn + 8.0 - 8.0 * cs) / (4.0 * s**3)
-    return cs, a, b, a1, a2, b1, b2
+def _exp_coefficients(s: FloatArray) -> FloatArray:
+    """cos theta, alpha, beta, alpha', alpha'', beta', beta'' in s = theta^2
+    (alpha = sin theta / theta, beta = (1 - cos theta) / s, derivatives in
+    s), for each s of an array (k,): shape (7, k). Below s = 1 by their
+    series, where the closed forms cancel."""
+    s = np.asarray(s, dtype=float).reshape(-1)
+    out = np.empty((7, s.size))
+    small = s < 1.0
+    if small.any():
+        x = np.where(small, s, 0.0)
+        out[0] = np.cos(np.sqrt(x))
+        out[1:] = _SERIES @ x ** _POWERS[:, None]
+    if not small.all():
+        x = np.where(small, 1.0, s)
+        t = np.sqrt(x)
+        sn, cs = np.sin(t), np.cos(t)
+        closed = (
+            cs,
+            sn / t,
+            (1.0 - cs) / x,
+            (t * cs - sn) / (2.0 * t**3),
+            (3.0 * sn - 3.0 * t * cs - x * sn) / (4.0 * t**5),
+            (t * sn - 2.0 * (1.0 - cs)) / (2.0 * x**2),
+            (x * cs - 5.0 * t * sn + 8.0 - 8.0 * cs) / (4.0 * x**3),
+        )
+        for row, value in enumerate(closed):
+            out[row] = np.where(small, out[row], value)
+    return out
 
 
-def _rotate(w: FloatArray, B: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+def _cross(w: FloatArray, B: FloatArray) -> FloatArray:
+    """w x b for every row (w (3,) or one row per row of B (m, 3))."""
+    w0, w1, w2 = w[..., 0], w[..., 1], w[..., 2]
+    b0, b1, b2 = B[:, 0], B[:, 1], B[:, 2]
+    return np.stack([w1 * b2 - w2 * b1, w2 * b0 - w0 * b2, w0 * b1 - w1 * b0], axis=1)
+
+
+_I3 = np.eye(3)
+
+
+def _rotate(
+    w: FloatArray, B: FloatArray, second: bool = True
+) -> tuple[FloatArray, FloatArray, FloatArray | None]:
     """exp([w]x) b for every row b of B, with first and second derivatives in w.
 
+    `w` is one rotation vector (3,) for every row, or one per row (m, 3).
     Returns f (m, 3), df (m, 3, 3) with df[:, i, a] = d f_i / d w_a, and
-    d2f (m, 3, 3, 3) with d2f[:, i, a, c] = d2 f_i / d w_a d w_c.
+    d2f (m, 3, 3, 3) with d2f[:, i, a, c] = d2 f_i / d w_a d w_c (None
+    unless `second`).
     """
-    s = float(w @ w)
-    c, al, be, a1, a2, b1, b2 = _exp_coefficients(s)
-    wxb = np.cross(w, B)  # (m, 3)
-    wb = B @ w  # (m,)
-    f = c * B + al * wxb + be * wb[:, None] * w[None, :]
-    I = np.eye(3)
+    W = np.broadcast_to(w, B.shape)
+    s = np.einsum("mi,mi->m", W, W)
+    c, al, be, a1, a2, b1, b2 = (v[:, None] for v in _exp_coefficients(s))
+    wxb = _cross(W, B)  # (m, 3)
+    wb = np.einsum("mi,mi->m", B, W)[:, None]  # (m, 1)
+    f = c * B + al * wxb + be * wb * W
     # M[:, i, a] = d (w x b)_i / d w_a = -[b]x
     M = np.zeros((B.shape[0], 3, 3))
     M[:, 0, 1], M[:, 0, 2] = B[:, 2], -B[:, 1]
     M[:, 1, 0], M[:, 1, 2] = -B[:, 2], B[:, 0]
     M[:, 2, 0], M[:, 2, 1] = B[:, 1], -B[:, 0]
-    c1 = -al / 2.0
-    c2 = -a1 / 2.0
-    u = c1 * B + a1 * wxb + b1 * wb[:, None] * w[None, :]
-    v = c2 * B + a2 * wxb + b2 * wb[:, None] * w[None, :]
+    u = -al / 2.0 * B + a1 * wxb + b1 * wb * W
     # N[:, i, a] = d (beta-free part) = b_a w_i + (w . b) delta_ia
-    N = w[None, :, None] * B[:, None, :] + wb[:, None, None] * I[None]
-    df = 2.0 * w[None, None, :] * u[:, :, None] + al * M + be * N
-    P = a1 * M + b1 * N  # (m, i, a)
+    N = W[:, :, None] * B[:, None, :] + wb[:, :, None] * _I3[None]
+    df = 2.0 * W[:, None, :] * u[:, :, None] + al[:, :, None] * M + be[:, :, None] * N
+    if not second:
+        return f, df, None
+    v = -a1 / 2.0 * B + a2 * wxb + b2 * wb * W
+    P = a1[:, :, None] * M + b1[:, :, None] * N  # (m, i, a)
     d2f = (
-        2.0 * I[None, None, :, :] * u[:, :, None, None]
-        + 4.0 * (w[:, None] * w[None, :])[None, None] * v[:, :, None, None]
-        + 2.0 * w[None, None, :, None] * P[:, :, None, :]
-        + 2.0 * w[None, None, None, :] * P[:, :, :, None]
-        + be
+        2.0 * _I3[None, None, :, :] * u[:, :, None, None]
+        + 4.0 * (W[:, :, None] * W[:, None, :])[:, None] * v[:, :, None, None]
+        + 2.0 * W[:, None, :, None] * P[:, :, None, :]
+        + 2.0 * W[:, None, None, :] * P[:, :, :, None]
+        + be[:, :, None, None]
         * (
-            B[:, None, :, None] * I[None, :, None, :]
-            + B[:, None, None, :] * I[None, :, :, None]
+            B[:, None, :, None] * _I3[None, :, None, :]
+            + B[:, None, None, :] * _I3[None, :, :, None]
         )
     )
     return f, df, d2f
 
 
-def _rot2(w: float, B: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The 2D counterpart of :func:`_rotate`: shapes (m, 2), (m, 2, 1), (m, 2, 1, 1)."""
-    c, s = math.cos(w), math.sin(w)
+def _rot2(w: FloatArray, B: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The 2D counterpart of :func:`_rotate` (an angle per row, shape (m,)):
+    shapes (m, 2), (m, 2, 1), (m, 2, 1, 1)."""
+    c, s = np.cos(w), np.sin(w)
     f = np.column_stack([c * B[:, 0] - s * B[:, 1], s * B[:, 0] + c * B[:, 1]])
     df = np.column_stack([-f[:, 1], f[:, 0]])[:, :, None]
     return f, df, -f[:, :, None, None]
 
 
 def _exp3(w: FloatArray) -> FloatArray:
-    f, _, _ = _rotate(w, np.eye(3))
+    f, _, _ = _rotate(w, _I3, second=False)
     return f.T  # column j is exp(w) e_j
 
 
@@ -394,28 +427,27 @@ class _Energy:
         H = np.zeros((m, d, p, p)) if second else None
         slots = self.slot_of_node[nodes]
         J[:, :, :d] = np.eye(d)[None]
-        for slot in range(self.moving.size):
-            sel = np.flatnonzero(slots == slot)
-            zk = z[slot * p : (slot + 1) * p]
-            w = zk[d:] / self.L
-            B = self.offsets[nodes[sel]]
-            if d == 2:
-                f, df, d2f = _rot2(float(w[0]), B)
-                w0 = float(w[0])
-                # R b - b = (cos w - 1) b + sin w J b, cos w - 1 = -2 sin^2(w/2)
-                perp = np.column_stack([-B[:, 1], B[:, 0]])
-                moved = -2.0 * math.sin(w0 / 2) ** 2 * B + math.sin(w0) * perp
-            else:
-                f, df, d2f = _rotate(w, B)
-                ww = float(w @ w)
-                _, al, be, *_ = _exp_coefficients(ww)
-                moved = al * np.cross(w, B) + be * (
-                    (B @ w)[:, None] * w[None, :] - ww * B
-                )
-            dX[nodes[sel]] = moved + zk[:d]
-            J[sel, :, d:] = df / self.L
-            if H is not None:
-                H[sel, :, d:, d:] = d2f / self.L**2
+        Z = z.reshape(-1, p)[slots]  # each moving node's body's coordinates
+        w = Z[:, d:] / self.L
+        B = self.offsets[nodes]
+        d2f: FloatArray | None
+        if d == 2:
+            _, df, d2f = _rot2(w[:, 0], B)
+            # R b - b = (cos w - 1) b + sin w J b, cos w - 1 = -2 sin^2(w/2)
+            perp = np.column_stack([-B[:, 1], B[:, 0]])
+            moved = -2.0 * np.sin(w / 2) ** 2 * B + np.sin(w) * perp
+        else:
+            _, df, d2f = _rotate(w, B, second=second)
+            ww = np.einsum("mi,mi->m", w, w)
+            _, al, be, *_ = _exp_coefficients(ww)
+            wb = np.einsum("mi,mi->m", B, w)
+            moved = al[:, None] * _cross(w, B) + be[:, None] * (
+                wb[:, None] * w - ww[:, None] * B
+            )
+        dX[nodes] = moved + Z[:, :d]
+        J[:, :, d:] = df / self.L
+        if H is not None and d2f is not None:
+            H[:, :, d:, d:] = d2f / self.L**2
         return self.X0 + dX, J, H, dX
 
     def _cable_terms(
