@@ -23,7 +23,10 @@ DESIGNS = {"S*.stiffness": [800.0, 1200.0]}
 
 @pytest.fixture(scope="module")
 def client():
-    with distributed.Client(processes=False, n_workers=1, threads_per_worker=2) as c:
+    # (no dashboard: two test processes would both ask for port 8787)
+    with distributed.Client(
+        processes=False, n_workers=1, threads_per_worker=2, dashboard_address=None
+    ) as c:
         yield c
 
 

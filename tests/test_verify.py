@@ -149,6 +149,24 @@ def test_monte_carlo_is_reproducible_and_sized(hardware):
     assert "3 runs of 4 poses, seed 7" in a.summary()
 
 
+def test_verify_and_monte_carlo_show_a_bar_only_when_asked(hardware, capsys):
+    """One step a pose (samples x poses for a Monte Carlo); nothing on
+    stderr by default, or with None off a terminal."""
+    ex, traj = hardware
+    poses, u = ex.poses[:3], traj.rest_lengths[:3]
+    report = tiso.verify_solution(ex.robot, poses, u, progress=True)
+    assert "/3 [" in capsys.readouterr().err  # tqdm's bar, e.g. "1/3 [..., pose/s]"
+    mc = tiso.monte_carlo(ex.robot, poses, u, offset=1e-4, samples=2, progress=True)
+    assert "/6 [" in capsys.readouterr().err
+    # the bar changes nothing
+    assert report.held
+    again = tiso.monte_carlo(ex.robot, poses, u, offset=1e-4, samples=2)
+    np.testing.assert_array_equal(again.translation_errors, mc.translation_errors)
+    tiso.verify_solution(ex.robot, poses, u, progress=None)  # not a terminal
+    tiso.monte_carlo(ex.robot, poses, u, samples=1, progress=None)
+    assert capsys.readouterr().err == ""
+
+
 def test_monte_carlo_without_errors_gives_none(hardware):
     ex, traj = hardware
     mc = tiso.monte_carlo(ex.robot, ex.poses[:2], traj.rest_lengths[:2], samples=2)

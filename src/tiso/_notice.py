@@ -1,4 +1,5 @@
-"""A note on stderr for work that turns out to take more than a second."""
+"""What a user is told on stderr while tiso works: a note for work that
+turns out to take more than a second, and progress bars."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
+from typing import Any
 
 
 class Note:
@@ -44,3 +46,15 @@ def said_if_slow(doing: str, done: str, after: float = 1.0) -> Iterator[Note]:
     if note.said:
         took = time.perf_counter() - t0
         print(f"tiso: {done} ({took:.0f} s)", file=sys.stderr, flush=True)
+
+
+def progress_bar(total: int, progress: bool | None, unit: str = "pose") -> Any:
+    """A progress bar on stderr (tqdm) for `total` steps, or None: with
+    `progress` True always, None only where stderr is a terminal and the
+    work lasts more than about a second, False never."""
+    if progress is False or (progress is None and not sys.stderr.isatty()):
+        return None
+    from tqdm import tqdm  # (an import of 0.1 s: only for a bar that shows)
+
+    # delay: a bar appears only for runs longer than about a second
+    return tqdm(total=total, unit=unit, delay=0.0 if progress else 1.0, leave=False)

@@ -641,6 +641,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         stiffness=stiffness,
         engine=args.engine,
         pose_indices=indices,
+        progress=None,  # (a bar on a terminal, for a check over a second)
     )
     print(f"{ex.name}: {ex.summary}" if ex.summary else ex.name)
     print(report.table())
@@ -659,6 +660,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
             stiffness=stiffness,
             engine=args.engine,
             pose_indices=indices,
+            progress=None,
         )
         print(mc.summary())
     if out_dir is not None:

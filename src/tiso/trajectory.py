@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import kernel as K
+from ._notice import progress_bar
 from ._typing import FloatArray
 from .engine import Output, formulate_pose, run_poses, use_compiled
 from .exceptions import (
@@ -86,17 +87,6 @@ def _looks_like_one_pose(robot: Robot, poses: Any) -> bool:
     except ModelError:
         return False
     return True
-
-
-def _progress_bar(total: int, progress: bool | None) -> Any:
-    import sys
-
-    if progress is False or (progress is None and not sys.stderr.isatty()):
-        return None
-    from tqdm import tqdm  # (an import of 0.1 s: only for a bar that shows)
-
-    # delay: a bar appears only for runs longer than about a second
-    return tqdm(total=total, unit="pose", delay=0.0 if progress else 1.0, leave=False)
 
 
 def _forces_at(ext: FloatArray | None, t: int | slice) -> FloatArray | None:
@@ -493,7 +483,7 @@ def solve_trajectory(
         if len(chunks) > 1:
             outcome, not_unique = _solve_parallel(plan, X, ext, args, chunks)
         else:
-            bar = _progress_bar(T, progress)
+            bar = progress_bar(T, progress)
             try:
                 outcome, not_unique = _solve_range(
                     plan, X, ext, solver, tol, time_limit, warm_start, batch_,

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._notice import progress_bar
 from ._typing import FloatArray
 from .exceptions import ModelError, TensegrityError
 from .forward import check_stiffness, pose_errors, solve_forward_statics
@@ -352,6 +353,7 @@ def verify_solution(
     rotation_tol: float | None = None,
     pose_indices: Sequence[int] | None = None,
     mujoco_options: Mapping[str, Any] | None = None,
+    progress: bool | None = False,
 ) -> VerifyReport:
     """Check that the rest lengths of every pose hold the robot in that pose.
 
@@ -382,6 +384,10 @@ def verify_solution(
         The poses' own indices, for the report (default 0..T-1).
     mujoco_options : mapping, optional
         Keyword arguments for :func:`tiso.mjcf.simulate_mujoco`.
+    progress : bool or None, optional
+        A progress bar on stderr (one step a pose): True always, None only
+        where stderr is a terminal and the check lasts over a second, False
+        (default) never.
 
     Returns
     -------
@@ -406,23 +412,30 @@ def verify_solution(
     if engine == "mujoco":
         _mjcf()
     checks = []
-    for t in range(T):
-        if notes[t]:
-            checks.append(_not_tried(robot, indices[t], notes[t]))
-            continue
-        checks.append(
-            _settle(
-                engine,
-                robot,
-                transforms[t],
-                u[t],
-                kappa,
-                external_forces,
-                tols,
-                indices[t],
-                mujoco_options or {},
-            )
-        )
+    bar = progress_bar(T, progress)
+    try:
+        for t in range(T):
+            if notes[t]:
+                checks.append(_not_tried(robot, indices[t], notes[t]))
+            else:
+                checks.append(
+                    _settle(
+                        engine,
+                        robot,
+                        transforms[t],
+                        u[t],
+                        kappa,
+                        external_forces,
+                        tols,
+                        indices[t],
+                        mujoco_options or {},
+                    )
+                )
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
     return VerifyReport(
         robot_name=robot.name,
         body_names=tuple(b.name for b in robot.bodies),
@@ -600,6 +613,7 @@ def monte_carlo(
     engine: str = "statics",
     pose_indices: Sequence[int] | None = None,
     mujoco_options: Mapping[str, Any] | None = None,
+    progress: bool | None = False,
 ) -> MonteCarloResult:
     """Run a trajectory open loop many times with disturbed rest lengths.
 
@@ -632,6 +646,9 @@ def monte_carlo(
         Seed of the random generator: the same seed gives the same result.
     stiffness, external_forces, engine, pose_indices, mujoco_options
         As for :func:`verify_solution`.
+    progress : bool or None, optional
+        As for :func:`verify_solution` (one step a pose of a run: samples x
+        T steps).
 
     Returns
     -------
@@ -674,52 +691,59 @@ def monte_carlo(
     held = np.zeros((samples, T), dtype=bool)
     slack = np.zeros((samples, T), dtype=bool)
     tols = TOLERANCES[engine]
-    for i in range(samples):
-        k_i = kappa * factors[i]
-        for t in range(T):
-            if notes[t]:
-                continue
-            u_cmd = u[t] + offsets[i]
-            grid = res > 0
-            if grid.any():
-                o = phase[i] * res
-                u_cmd = np.where(
-                    grid,
-                    o + res * np.round((u_cmd - o) / np.where(grid, res, 1.0)),
+    bar = progress_bar(samples * T, progress)
+    try:
+        for i in range(samples):
+            k_i = kappa * factors[i]
+            for t in range(T):
+                if bar is not None:
+                    bar.update(1)
+                if notes[t]:
+                    continue
+                u_cmd = u[t] + offsets[i]
+                grid = res > 0
+                if grid.any():
+                    o = phase[i] * res
+                    u_cmd = np.where(
+                        grid,
+                        o + res * np.round((u_cmd - o) / np.where(grid, res, 1.0)),
+                        u_cmd,
+                    )
+                check = _settle(
+                    engine,
+                    robot,
+                    transforms[t],
                     u_cmd,
+                    k_i,
+                    external_forces,
+                    tols,
+                    indices[t],
+                    mujoco_options or {},
                 )
-            check = _settle(
-                engine,
-                robot,
-                transforms[t],
-                u_cmd,
-                k_i,
-                external_forces,
-                tols,
-                indices[t],
-                mujoco_options or {},
-            )
-            result = check.result
-            ok = bool(
-                result.converged and result.stable and not result.problems
-                if engine == "statics"
-                else result.settled
-            )
-            held[i, t] = ok
-            slack[i, t] = bool(check.slack_cables)
-            if engine == "statics" and not result.converged:
-                continue
-            final = (
-                result.transforms
-                if engine == "statics"
-                else robot.check_poses(result.pose)
-            )
-            te, re, comp = pose_errors(final, transforms[t])
-            out_poses[i, t] = np.asarray(result.pose, dtype=float).reshape(nb, p)
-            errors[i, t] = comp
-            t_err[i, t], r_err[i, t] = te, re
-            X = robot._coordinates_from_transforms(final)
-            node_err[i, t] = np.linalg.norm(X - targets_X[t], axis=1)
+                result = check.result
+                ok = bool(
+                    result.converged and result.stable and not result.problems
+                    if engine == "statics"
+                    else result.settled
+                )
+                held[i, t] = ok
+                slack[i, t] = bool(check.slack_cables)
+                if engine == "statics" and not result.converged:
+                    continue
+                final = (
+                    result.transforms
+                    if engine == "statics"
+                    else robot.check_poses(result.pose)
+                )
+                te, re, comp = pose_errors(final, transforms[t])
+                out_poses[i, t] = np.asarray(result.pose, dtype=float).reshape(nb, p)
+                errors[i, t] = comp
+                t_err[i, t], r_err[i, t] = te, re
+                X = robot._coordinates_from_transforms(final)
+                node_err[i, t] = np.linalg.norm(X - targets_X[t], axis=1)
+    finally:
+        if bar is not None:
+            bar.close()
     return MonteCarloResult(
         robot_name=robot.name,
         body_names=tuple(b.name for b in robot.bodies),
