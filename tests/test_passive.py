@@ -103,7 +103,7 @@ def test_one_pose_with_passive_cables_is_the_plain_solve():
 def test_the_certificate_refuses_a_wrong_answer():
     robot, poses, options = stiff_quadruped()
     plan = plan_for(robot, **options)
-    X = batch_coordinates(robot, poses)
+    X = batch_coordinates(plan, poses)
     held = np.array([robot.cable_names.index(n) for n in saddles(robot)[:4]])
     motion = P.formulate_motion(plan, X, None)
     C = P.coupled_qp(motion, held)

@@ -24,6 +24,7 @@ import tiso
 from helpers import rel_diff, resample
 from test_properties import DIMS, SEEDS, make_case, perturbed_trajectory
 from tiso import trajectory
+from tiso.plan import plan_for
 from tiso.robots.chain import chain_example
 
 RTOL = 1e-9
@@ -194,26 +195,37 @@ def test_workers_report_infeasible_poses_with_their_index(
     assert "pose 0: maximum tension cannot be met" in str(err.value)
 
 
-@pytest.mark.parametrize("name", ["quadruped-bending", "spine3d-straight"])
+@pytest.mark.parametrize(
+    "name", ["quadruped-bending", "spine3d-straight", "spine2d-bending"]
+)
 def test_batch_coordinates_equal_single_pose(name: str) -> None:
+    """The kernel's coordinates on lanes against the model's own, from
+    each pose's transforms (an independent route), in 2D and 3D."""
     ex = tiso.load_example(name)
-    X = trajectory.batch_coordinates(ex.robot, np.asarray(ex.poses))
+    plan = plan_for(ex.robot, **ex.options)
+    X = trajectory.batch_coordinates(plan, np.asarray(ex.poses))
     for t, pose in enumerate(ex.poses):
         np.testing.assert_allclose(
             X[t], ex.robot.node_coordinates(pose), rtol=0, atol=1e-15
         )
+    assert trajectory.batch_coordinates(plan, np.asarray(ex.poses)[:0]).shape == (
+        0,
+        ex.robot.num_nodes,
+        ex.robot.dimension,
+    )
 
 
 def test_batch_coordinates_checks_its_input() -> None:
     ex = tiso.load_example("spine3d-straight")
+    plan = plan_for(ex.robot, **ex.options)
     with pytest.raises(tiso.ModelError, match="shape"):
-        trajectory.batch_coordinates(ex.robot, np.zeros((4, 5, 3)))
+        trajectory.batch_coordinates(plan, np.zeros((4, 5, 3)))
     with pytest.raises(tiso.ModelError, match="shape"):
-        trajectory.batch_coordinates(ex.robot, np.zeros((4, 2, 6)))
+        trajectory.batch_coordinates(plan, np.zeros((4, 2, 6)))
     bad = np.zeros((4, 5, 6))
     bad[2, 1, 0] = np.nan
     with pytest.raises(tiso.ModelError, match="finite"):
-        trajectory.batch_coordinates(ex.robot, bad)
+        trajectory.batch_coordinates(plan, bad)
 
 
 def test_a_loose_tolerance_still_solves_to_rounding() -> None:

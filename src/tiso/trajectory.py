@@ -122,9 +122,10 @@ def _chunks(T: int, workers: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 
 
-def _coordinates(robot: Robot, poses: Any, items: list[Any]) -> FloatArray:
+def _coordinates(plan: Plan, poses: Any, items: list[Any]) -> FloatArray:
     """Node coordinates of every pose, shape (T, n, d); one vectorised pass
     for an array of pose vectors, else pose by pose."""
+    robot = plan.robot
     nb, p, d = robot.num_bodies, robot.pose_size, robot.dimension
     arr = None
     if isinstance(poses, np.ndarray) or (
@@ -139,7 +140,7 @@ def _coordinates(robot: Robot, poses: Any, items: list[Any]) -> FloatArray:
     if arr is not None and arr.ndim == 2 and arr.shape[1] == nb * p:
         arr = arr.reshape(len(arr), nb, p)
     if arr is not None and arr.shape[1:] == (nb, p) and np.isfinite(arr).all():
-        return batch_coordinates(robot, arr)
+        return batch_coordinates(plan, arr)
     X = np.empty((len(items), robot.num_nodes, d))
     for t, pose in enumerate(items):
         X[t] = robot._coordinates_from_transforms(
@@ -148,14 +149,18 @@ def _coordinates(robot: Robot, poses: Any, items: list[Any]) -> FloatArray:
     return X
 
 
-def batch_coordinates(robot: Robot, poses: FloatArray) -> FloatArray:
-    """World coordinates of every node for T poses, shape (T, n, d).
+def batch_coordinates(plan: Plan, poses: FloatArray) -> FloatArray:
+    """World coordinates of every node for T poses, shape (T, n, d): the
+    kernel's own :func:`tiso.kernel.node_coordinates`, on numpy lanes.
 
     Parameters
     ----------
+    plan : Plan
+        The robot's plan (:func:`tiso.plan.plan_for`).
     poses : ndarray, shape (T, num_bodies, 3|6)
         Finite pose vectors, R = Rz Ry Rx as for one pose.
     """
+    robot = plan.robot
     arr = as_floats(poses, "`poses`")
     want = (robot.num_bodies, robot.pose_size)
     if arr.ndim != 3 or arr.shape[1:] != want:
@@ -164,32 +169,11 @@ def batch_coordinates(robot: Robot, poses: FloatArray) -> FloatArray:
         )
     if not np.isfinite(arr).all():
         raise ModelError("`poses` must be finite")
-    from .rotations import transforms_from_poses
-
-    Tr = transforms_from_poses(arr)  # (T, bodies, d + 1, d + 1)
-    T, d = arr.shape[0], robot.dimension
-    local = robot._local_coordinates  # type: ignore[attr-defined]
-    out: FloatArray = np.empty((T, robot.num_nodes * d))
-    a = 0
-    for k, body in enumerate(robot.bodies):  # (a body's nodes are contiguous)
-        z = a + len(body.node_names)
-        # x = R a + t for the body's nodes and every pose as one matrix
-        # product: each pose's [R | t], flattened, times the body's placement
-        Rt = Tr[:, k, :d, :].reshape(T, d * (d + 1))
-        out[:, a * d : z * d] = Rt @ _placement(local[a:z])
-        a = z
-    return out.reshape(T, robot.num_nodes, d)
-
-
-def _placement(local: FloatArray) -> FloatArray:
-    """C, shape (d (d + 1), n d), with [R | t].ravel() @ C = (R a + t) of
-    each of the n local coordinates a (rows of `local`), node after node."""
-    n, d = local.shape
-    C = np.zeros((d, d + 1, n, d))
-    for i in range(d):
-        C[i, :d, :, i] = local.T
-        C[i, d, :, i] = 1.0
-    return C.reshape(d * (d + 1), n * d)
+    T, n, d = arr.shape[0], robot.num_nodes, robot.dimension
+    out: FloatArray = np.empty((T, n * d))
+    if T:  # (one lane a pose: the kernel writes each coordinate's row)
+        K.node_coordinates(plan.SI, plan.SF, arr.reshape(T, -1).T, out.T)
+    return out.reshape(T, n, d)
 
 
 class _Lazy(Sequence[Any]):
@@ -466,10 +450,10 @@ def solve_trajectory(
     held = _check_passive(robot, passive)
     timed = None if times is None else check_times(times, T)
     if held.size:
-        X = _coordinates(robot, poses, items)
+        X = _coordinates(plan, poses, items)
         return _solve_held(plan, X, ext, held, tol, time_limit, t0, strict, timed)
     go_compiled = use_compiled(compiled, T, s)
-    X = _coordinates(robot, poses, items)
+    X = _coordinates(plan, poses, items)
     if go_compiled and plan.diagonal and solver in ("auto", "active-set"):
         from . import _numba
 
