@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._typing import FloatArray
+from .kernel import rotation_zyx
 
 
 def matrix_from_angle(gamma: float) -> FloatArray:
@@ -32,19 +33,15 @@ def matrix_from_euler_zyx(angles: ArrayLike) -> FloatArray:
     angles : array-like, shape (3,)
         (phi_x, phi_y, phi_z) in rad.
     """
-    fx, fy, fz = np.asarray(angles, dtype=float)
-    cx, sx = np.cos(fx), np.sin(fx)
-    cy, sy = np.cos(fy), np.sin(fy)
-    cz, sz = np.cos(fz), np.sin(fz)
-    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cx, -sx], [0.0, sx, cx]])
-    Ry = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
-    Rz = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
-    R: FloatArray = Rz @ Ry @ Rx
-    return R
+    fx, fy, fz = np.asarray(angles, dtype=float).reshape(3).tolist()
+    return np.array(rotation_zyx(fx, fy, fz)).reshape(3, 3)
 
 
 def matrices_from_euler_zyx(angles: ArrayLike) -> FloatArray:
     """Rotation matrices R = Rz Ry Rx for many angle triples, shape (..., 3, 3).
+
+    The entries are the pose kernel's own (:func:`tiso.kernel.rotation_zyx`),
+    on arrays: one formula of R for every route.
 
     Parameters
     ----------
@@ -52,20 +49,10 @@ def matrices_from_euler_zyx(angles: ArrayLike) -> FloatArray:
         (phi_x, phi_y, phi_z) in rad.
     """
     a = np.asarray(angles, dtype=float)
-    cx, sx = np.cos(a[..., 0]), np.sin(a[..., 0])
-    cy, sy = np.cos(a[..., 1]), np.sin(a[..., 1])
-    cz, sz = np.cos(a[..., 2]), np.sin(a[..., 2])
-    R = np.empty((*a.shape[:-1], 3, 3))
-    R[..., 0, 0] = cz * cy
-    R[..., 0, 1] = cz * sy * sx - sz * cx
-    R[..., 0, 2] = cz * sy * cx + sz * sx
-    R[..., 1, 0] = sz * cy
-    R[..., 1, 1] = sz * sy * sx + cz * cx
-    R[..., 1, 2] = sz * sy * cx - cz * sx
-    R[..., 2, 0] = -sy
-    R[..., 2, 1] = cy * sx
-    R[..., 2, 2] = cy * cx
-    return R
+    R = np.empty((*a.shape[:-1], 9))
+    for k, entry in enumerate(rotation_zyx(a[..., 0], a[..., 1], a[..., 2])):
+        R[..., k] = entry
+    return R.reshape(*a.shape[:-1], 3, 3)
 
 
 def euler_zyx_from_matrix(R: ArrayLike) -> FloatArray:
