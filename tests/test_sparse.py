@@ -413,15 +413,14 @@ def degenerate_problem(
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_held_cables_get_multipliers_of_the_right_sign(sign: float) -> None:
     S, y, z = degenerate_problem(sign)
+    # (the scale of the shifts: the mean of A A^T's diagonal, here 4 / 2)
+    assert sparse.Normal(S.A).base == 2.0
     A = S.A
     free = np.array([False, False, True])
     held = (~free, np.zeros(3, bool))[:: int(sign)]  # (at_lo, at_up)
     normal = sparse.Normal(A)
-    mu = sparse.SHIFT * float((A.multiply(A)).sum()) / A.shape[0]
-    signed = sparse._signed_multipliers(
-        A, sp.csr_array(A.T), abs(sp.csr_array(A.T)), normal, mu, y, z, free,
-        *held, 1e-9,
-    )  # fmt: skip
+    mu = sparse.SHIFT * normal.base
+    signed = sparse._signed_multipliers(normal, mu, y, z, free, *held, 1e-9)
     assert signed is not None
     nu = A.T @ signed - y
     assert abs(nu[2]) <= 1e-14  # the free cable still balanced
@@ -435,10 +434,9 @@ def test_multipliers_that_cannot_take_the_right_sign_are_refused() -> None:
     z <= 1, free cable 0 needs z = 2; no z has both."""
     A = sp.csc_array(np.array([[1.0, 1.0]]))
     y = np.array([2.0, 1.0])
-    At = sp.csr_array(A.T)
     mu = sparse.SHIFT
     signed = sparse._signed_multipliers(
-        A, At, abs(At), sparse.Normal(A), mu, y, np.array([2.0]),
+        sparse.Normal(A), mu, y, np.array([2.0]),
         np.array([True, False]), np.array([False, True]), np.zeros(2, bool), 1e-9,
     )  # fmt: skip
     assert signed is None

@@ -136,6 +136,26 @@ class Normal:
                 (data[a] * data[b], (pat.index, c)), shape=(pat.size, self.s)
             )
 
+    @functools.cached_property
+    def At(self) -> Any:
+        """A^T (s, k), CSR: the routines' A^T z."""
+        return sp.csr_array(self.A.T)
+
+    @functools.cached_property
+    def absA(self) -> Any:
+        """|A|, entry by entry: each row's own terms |A| |y|."""
+        return abs(self.A)
+
+    @functools.cached_property
+    def absAt(self) -> Any:
+        """|A|^T: each cable's own terms |A|^T |z|."""
+        return abs(self.At)
+
+    @functools.cached_property
+    def base(self) -> float:
+        """The mean of A A^T's diagonal, the scale of the shifts."""
+        return float(np.sum(self.A.data * self.A.data)) / max(self.k, 1)
+
     def factor(self, w: FloatArray, mu: float) -> Any:
         """A solver of (A diag(w) A^T + mu I) x = r, or None where the
         factorisation fails (not positive definite)."""
@@ -274,13 +294,10 @@ def newton(
 ) -> Result:
     """The semismooth Newton method of :mod:`tiso.kernel`, from the active
     bounds `guess` or from the dual iterate z0."""
-    A = sp.csc_array(S.A)
-    At = sp.csr_array(A.T)
-    absA = abs(A)
+    A, At, absA = normal.A, normal.At, normal.absA
     k, s = A.shape
     b, lo, up = S.b, S.lo, S.up
-    base = float((A.multiply(A)).sum()) / max(k, 1)
-    mu = SHIFT * max(base, 1e-300)
+    mu = SHIFT * max(normal.base, 1e-300)
     if z0 is None:
         g0 = np.zeros(s) if guess is None else np.sign(np.asarray(guess, float))
         at_lo = (g0 < 0) & np.isfinite(lo)
@@ -330,7 +347,7 @@ def newton(
                 # free set that has stopped changing: the equality QP of that
                 # set by its augmented system, whose LU does not square the
                 # conditioning
-                exact = augmented(A, free, y, b)
+                exact = augmented(normal, free, y, b)
                 if exact is not None:
                     ya, za = exact
                     ra = b - A @ ya
@@ -386,16 +403,12 @@ def polish(
     is held fixed within a round, so rounding in z cannot flip cables in
     and out (what stalls the Newton method on a long chain, whose normal
     matrix is beyond double precision at the tip)."""
-    A = sp.csc_array(S.A)
-    At = sp.csr_array(A.T)
-    absA, absAt = abs(A), abs(At)
-    k, s = A.shape
+    A, At, absA, absAt = normal.A, normal.At, normal.absA, normal.absAt
     b, lo, up = S.b, S.lo, S.up
     g0 = np.sign(np.asarray(guess, float))
     at_lo = (g0 < 0) & np.isfinite(lo)
     at_up = (g0 > 0) & np.isfinite(up) & ~at_lo
-    base = float((A.multiply(A)).sum()) / max(k, 1)
-    mu = SHIFT * max(base, 1e-300)
+    mu = SHIFT * max(normal.base, 1e-300)
     seen: set[bytes] = set()
     for it in range(1, POLISH_ROUNDS + 1):
         if time.perf_counter() > deadline:
@@ -416,7 +429,7 @@ def polish(
             z = _closest(solve_, A, At, w, y, hint)
         error = _row_error(A, absA, b, y)
         if error > NORMAL_ROWS * tol:
-            exact = augmented(A, free, yB, b, hint)
+            exact = augmented(normal, free, yB, b, hint)
             if exact is not None:
                 exact_error = _row_error(A, absA, b, exact[0])
                 if exact_error < error:
@@ -436,9 +449,7 @@ def polish(
             break  # (the same set again: the Newton method goes on)
         if balanced and not np.any(free & (new_lo | new_up)):
             # y is within its bounds: only multipliers have the wrong sign
-            signed = _signed_multipliers(
-                A, At, absAt, normal, mu, y, z, free, at_lo, at_up, tol
-            )
+            signed = _signed_multipliers(normal, mu, y, z, free, at_lo, at_up, tol)
             if signed is not None:
                 return Result("optimal", "sparse", y, -signed, it)
         key = np.packbits(new_lo).tobytes() + np.packbits(new_up).tobytes()
@@ -454,9 +465,8 @@ SIGN_ROUNDS = 10
 
 
 def _signed_multipliers(
-    A: Any, At: Any, absAt: Any, normal: Normal, mu: float, y: FloatArray,
-    z: FloatArray, free: np.ndarray, at_lo: np.ndarray, at_up: np.ndarray,
-    tol: float,
+    normal: Normal, mu: float, y: FloatArray, z: FloatArray, free: np.ndarray,
+    at_lo: np.ndarray, at_up: np.ndarray, tol: float,
 ) -> FloatArray | None:  # fmt: skip
     """Multipliers of the held set's answer y with the right sign at every
     held cable, from z (A_F^T z = y_F), or None.
@@ -474,6 +484,7 @@ def _signed_multipliers(
     bodies 1,391 held cables had the wrong sign after the first round,
     then 135, 19, 8, 3 and none (0.18 s); freeing them took 18 more
     active-set rounds (12 s) back to the same held set."""
+    A, At, absAt = normal.A, normal.At, normal.absAt
     G = free.copy()
     for rounds in range(SIGN_ROUNDS + 1):
         nu = At @ z - y
@@ -552,8 +563,7 @@ def interior_point(
     of IPM_TOL. Returns the bounds it finds active (-1/0/+1: the
     multiplier exceeds the gap HOLD times) and the dual z = -lambda of its
     last iterate; None if it cannot factor."""
-    A = sp.csc_array(S.A)
-    At = sp.csr_array(A.T)
+    A, At = normal.A, normal.At
     k, s = A.shape
     b, lb, ub = S.b, S.lo, S.up
     hl, hu = np.isfinite(lb), np.isfinite(ub)
@@ -563,8 +573,7 @@ def interior_point(
     lbf, ubf = np.where(hl, lb, 0.0), np.where(hu, ub, 0.0)
     # start: the minimum-norm solution of A x = b pushed inside the box,
     # unit multipliers
-    base = float((A.multiply(A)).sum()) / max(k, 1)
-    shifted = SHIFT * max(base, 1e-300)  # (relative to A A^T's diagonal)
+    shifted = SHIFT * max(normal.base, 1e-300)  # (relative to A A^T's diagonal)
     solve0 = normal.factor(np.ones(s), shifted)
     x0 = np.zeros(s) if solve0 is None else At @ _refined(solve0, A, At, np.ones(s), b)
     # in units of the answer's size (the largest of x0 and the lower bounds):
@@ -686,7 +695,7 @@ AUGMENTED_REFINE = 12
 
 
 def augmented(
-    A: Any, free: np.ndarray, y: FloatArray, b: FloatArray, hint: Any = None
+    normal: Normal, free: np.ndarray, y: FloatArray, b: FloatArray, hint: Any = None
 ) -> tuple[FloatArray, FloatArray] | None:
     """The equality QP with the cables off `free` held where y has them,
     min 1/2 |y_F|^2 over A_F y_F = r (r = b - A_B y_B), and multipliers z
@@ -704,6 +713,7 @@ def augmented(
     diagonal (quasi-definite: no zero pivot where A_F is rank deficient, in
     rows or columns). Returns (y, z) of the better, or None if every LU
     fails."""
+    A = normal.A
     k, s = A.shape
     F = np.flatnonzero(free)
     f = F.size
@@ -716,8 +726,7 @@ def augmented(
         [[sp.eye_array(f, format="csc"), AF.T], [AF, None]], format="csc"
     )
     corner = sp.diags_array(np.concatenate([np.zeros(f), np.ones(k)]))
-    base = float((A.multiply(A)).sum()) / max(k, 1)
-    shifts = [AUGMENTED_SHIFT * max(base, 1e-300)]
+    shifts = [AUGMENTED_SHIFT * max(normal.base, 1e-300)]
     if 0 < k <= f and structural_rank(AF) == k:
         shifts.insert(0, 0.0)
 
