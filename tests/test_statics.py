@@ -47,6 +47,17 @@ def test_euler_round_trip():
         np.testing.assert_allclose(
             tiso.pose_from_transform(tiso.transform_from_pose(pose)), pose, atol=1e-12
         )
+    # one matrix, and many: the same entries (one formula, the kernel's)
+    many = rng.uniform(-np.pi, np.pi, (4, 2, 3))
+    R = tiso.rotations.matrices_from_euler_zyx(many)
+    assert R.shape == (4, 2, 3, 3)
+    np.testing.assert_array_equal(R[3, 1], tiso.matrix_from_euler_zyx(many[3, 1]))
+    np.testing.assert_allclose(
+        R @ np.swapaxes(R, -1, -2), np.broadcast_to(np.eye(3), R.shape), atol=1e-15
+    )
+    for bad in ([0.1, 0.2], [[0.1, 0.2, 0.3]]):
+        with pytest.raises(ValueError, match="shape"):
+            tiso.matrix_from_euler_zyx(bad)
 
 
 def test_equilibrium_and_moment_arm_matrices(core_cases):

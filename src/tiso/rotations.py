@@ -33,7 +33,10 @@ def matrix_from_euler_zyx(angles: ArrayLike) -> FloatArray:
     angles : array-like, shape (3,)
         (phi_x, phi_y, phi_z) in rad.
     """
-    fx, fy, fz = np.asarray(angles, dtype=float).reshape(3).tolist()
+    a = np.asarray(angles, dtype=float)
+    if a.shape != (3,):
+        raise ValueError(f"`angles` must have shape (3,), got {a.shape}")
+    fx, fy, fz = a.tolist()
     return np.array(rotation_zyx(fx, fy, fz)).reshape(3, 3)
 
 

@@ -696,51 +696,55 @@ def monte_carlo(
         for i in range(samples):
             k_i = kappa * factors[i]
             for t in range(T):
-                if bar is not None:
-                    bar.update(1)
-                if notes[t]:
-                    continue
-                u_cmd = u[t] + offsets[i]
-                grid = res > 0
-                if grid.any():
-                    o = phase[i] * res
-                    u_cmd = np.where(
-                        grid,
-                        o + res * np.round((u_cmd - o) / np.where(grid, res, 1.0)),
+                try:
+                    if notes[t]:
+                        continue
+                    u_cmd = u[t] + offsets[i]
+                    grid = res > 0
+                    if grid.any():
+                        o = phase[i] * res
+                        u_cmd = np.where(
+                            grid,
+                            o + res * np.round((u_cmd - o) / np.where(grid, res, 1.0)),
+                            u_cmd,
+                        )
+                    check = _settle(
+                        engine,
+                        robot,
+                        transforms[t],
                         u_cmd,
+                        k_i,
+                        external_forces,
+                        tols,
+                        indices[t],
+                        mujoco_options or {},
                     )
-                check = _settle(
-                    engine,
-                    robot,
-                    transforms[t],
-                    u_cmd,
-                    k_i,
-                    external_forces,
-                    tols,
-                    indices[t],
-                    mujoco_options or {},
-                )
-                result = check.result
-                ok = bool(
-                    result.converged and result.stable and not result.problems
-                    if engine == "statics"
-                    else result.settled
-                )
-                held[i, t] = ok
-                slack[i, t] = bool(check.slack_cables)
-                if engine == "statics" and not result.converged:
-                    continue
-                final = (
-                    result.transforms
-                    if engine == "statics"
-                    else robot.check_poses(result.pose)
-                )
-                te, re, comp = pose_errors(final, transforms[t])
-                out_poses[i, t] = np.asarray(result.pose, dtype=float).reshape(nb, p)
-                errors[i, t] = comp
-                t_err[i, t], r_err[i, t] = te, re
-                X = robot._coordinates_from_transforms(final)
-                node_err[i, t] = np.linalg.norm(X - targets_X[t], axis=1)
+                    result = check.result
+                    ok = bool(
+                        result.converged and result.stable and not result.problems
+                        if engine == "statics"
+                        else result.settled
+                    )
+                    held[i, t] = ok
+                    slack[i, t] = bool(check.slack_cables)
+                    if engine == "statics" and not result.converged:
+                        continue
+                    final = (
+                        result.transforms
+                        if engine == "statics"
+                        else robot.check_poses(result.pose)
+                    )
+                    te, re, comp = pose_errors(final, transforms[t])
+                    out_poses[i, t] = np.asarray(result.pose, dtype=float).reshape(
+                        nb, p
+                    )
+                    errors[i, t] = comp
+                    t_err[i, t], r_err[i, t] = te, re
+                    X = robot._coordinates_from_transforms(final)
+                    node_err[i, t] = np.linalg.norm(X - targets_X[t], axis=1)
+                finally:
+                    if bar is not None:
+                        bar.update(1)  # (a pose of a run, done)
     finally:
         if bar is not None:
             bar.close()
