@@ -167,6 +167,24 @@ def test_verify_and_monte_carlo_show_a_bar_only_when_asked(hardware, capsys):
     assert capsys.readouterr().err == ""
 
 
+def test_monte_carlo_on_workers_makes_the_same_runs(hardware, capsys):
+    """The runs and their random errors do not depend on the processes they
+    run on; the bar is stepped as each run ends; a bad count is refused."""
+    ex, traj = hardware
+    poses, u = ex.poses[:3], traj.rest_lengths[:3]
+    kw = {"resolution": 1e-4, "offset": 2e-4, "stiffness_error": 0.02, "seed": 5}
+    one = tiso.monte_carlo(ex.robot, poses, u, samples=3, **kw)
+    two = tiso.monte_carlo(
+        ex.robot, poses, u, samples=3, workers=2, progress=True, **kw
+    )
+    assert "/9 [" in capsys.readouterr().err
+    for name in ("poses", "errors", "translation_errors", "node_errors", "held"):
+        np.testing.assert_array_equal(getattr(two, name), getattr(one, name))
+    assert one.translation_errors[:, :, 1].max() > 0  # (errors were made)
+    with pytest.raises(tiso.ModelError, match="workers"):
+        tiso.monte_carlo(ex.robot, poses, u, samples=2, workers=0)
+
+
 def test_monte_carlo_without_errors_gives_none(hardware):
     ex, traj = hardware
     mc = tiso.monte_carlo(ex.robot, ex.poses[:2], traj.rest_lengths[:2], samples=2)
@@ -325,6 +343,14 @@ def test_cli_verify_results_folder(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "3 runs of 1 pose, seed 4" in text and "vertebra: translation" in text
     assert (out / "pose_errors.png").exists() and (out / "mean_path.svg").exists()
+    # (those runs on one process per core, by default; on one, the same)
+    noise = ["--noise", "resolution=0.1mm", "--noise", "offset=0.2mm"]
+    args = ["verify", str(out), "--pose", "7", *noise, "--samples", "3", "--seed", "4"]
+    assert main([*args, "--workers", "1"]) == 0
+    alone = capsys.readouterr().out
+    assert [ln for ln in text.splitlines() if "translation" in ln] == [
+        ln for ln in alone.splitlines() if "translation" in ln
+    ]
     assert main(["verify", str(out), "--pose", "99"]) == 1
 
 

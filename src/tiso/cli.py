@@ -661,6 +661,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
             engine=args.engine,
             pose_indices=indices,
             progress=None,
+            workers=args.workers,
         )
         print(mc.summary())
     if out_dir is not None:
@@ -1133,6 +1134,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--samples", type=int, default=100, help="Monte Carlo runs (default 100)"
     )
     p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed (default 0)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="processes for the Monte Carlo's runs (default: one per core;"
+        " the same runs for any N)",
+    )
     p.add_argument(
         "--plot",
         action="store_true",

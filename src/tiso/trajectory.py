@@ -94,7 +94,9 @@ def _forces_at(ext: FloatArray | None, t: int | slice) -> FloatArray | None:
     return ext if ext is None or ext.ndim == 2 else ext[t]
 
 
-def _check_workers(workers: Any) -> int:
+def check_workers(workers: Any) -> int:
+    """`workers` as a number of processes: None for one per CPU core;
+    ModelError for anything but a whole number >= 1."""
     if workers is None:
         return os.cpu_count() or 1
     if (
@@ -436,7 +438,7 @@ def solve_trajectory(
     solver = check_solver(solver)
     tol = check_tol(tol)
     time_limit = check_time_limit(time_limit)
-    workers = _check_workers(workers)
+    workers = check_workers(workers)
     if batch not in (None, True, False):
         raise ModelError(f"`batch` must be True, False or None, got {batch!r}")
     plan = plan_for(
@@ -625,12 +627,20 @@ def import_dask() -> Any:
 
 
 def compute_locally(
-    tasks: Sequence[Any], workers: int, *, threads: bool = False, progress: bool = False
+    tasks: Sequence[Any],
+    workers: int,
+    *,
+    threads: bool = False,
+    progress: bool = False,
+    on_done: Callable[[], None] | None = None,
 ) -> tuple[Any, ...]:
     """Dask tasks on this machine: `workers` processes (forked where the
     platform can, so that a script needs no ``__main__`` guard) or threads,
     or in this process for one task or one worker. The one local engine of
-    ``solve_trajectory(workers=...)`` and :func:`tiso.sweep`."""
+    ``solve_trajectory(workers=...)``, :func:`tiso.sweep` and
+    ``monte_carlo(workers=...)``. `progress`: dask's progress bar;
+    `on_done`: called here as each task ends (a progress bar of the
+    caller's)."""
     import importlib
     import multiprocessing
 
@@ -662,6 +672,16 @@ def compute_locally(
             if progress:
                 bar = importlib.import_module("dask.diagnostics").ProgressBar
                 stack.enter_context(bar())
+            if on_done is not None:
+                keys = {task.key for task in tasks}
+                done = on_done
+
+                def posttask(key: Any, *_: Any) -> None:
+                    if key in keys:
+                        done()
+
+                callbacks = importlib.import_module("dask.callbacks")
+                stack.enter_context(callbacks.Callback(posttask=posttask))
             out = tuple(dask.compute(*tasks, **local))
     except BaseException:  # (Ctrl-C: the running chunks are not waited for)
         if pool is not None:

@@ -39,6 +39,7 @@ from .exceptions import ModelError, TensegrityError
 from .forward import check_stiffness, pose_errors, solve_forward_statics
 from .model import Robot
 from .plan import per_cable
+from .trajectory import check_workers, compute_locally, import_dask
 
 __all__ = [
     "ENGINES",
@@ -614,6 +615,7 @@ def monte_carlo(
     pose_indices: Sequence[int] | None = None,
     mujoco_options: Mapping[str, Any] | None = None,
     progress: bool | None = False,
+    workers: int | None = 1,
 ) -> MonteCarloResult:
     """Run a trajectory open loop many times with disturbed rest lengths.
 
@@ -648,18 +650,23 @@ def monte_carlo(
         As for :func:`verify_solution`.
     progress : bool or None, optional
         As for :func:`verify_solution` (one step a pose of a run: samples x
-        T steps).
+        T steps; with workers, T steps as each run ends).
+    workers : int or None, optional
+        Processes to spread the runs over (default 1; None: one per CPU
+        core), as for :func:`tiso.solve_trajectory`. The runs and their
+        random errors are the same for any number of workers.
 
     Returns
     -------
     MonteCarloResult
     """
     engine = _check_engine(engine)
+    workers = check_workers(workers)
     if not isinstance(samples, int) or isinstance(samples, bool) or samples < 1:
         raise ModelError(f"`samples` must be a positive integer, got {samples!r}")
     if not isinstance(seed, int) or isinstance(seed, bool):
         raise ModelError(f"`seed` must be an integer, got {seed!r}")
-    s, nb, n = robot.num_cables, robot.num_bodies, robot.num_nodes
+    s, nb = robot.num_cables, robot.num_bodies
     res = _per_cable(resolution, s, "resolution")
     off = _per_cable(offset, s, "offset")
     kerr = _per_cable(stiffness_error, s, "stiffness_error")
@@ -683,71 +690,14 @@ def monte_carlo(
     p = robot.pose_size
     target = np.array([_poses_of(robot, Tt) for Tt in transforms]).reshape(T, nb, p)
     targets_X = [robot._coordinates_from_transforms(Tt) for Tt in transforms]
-    out_poses = np.full((samples, T, nb, p), np.nan)
-    errors = np.full((samples, T, nb, p), np.nan)
-    t_err = np.full((samples, T, nb), np.nan)
-    r_err = np.full((samples, T, nb), np.nan)
-    node_err = np.full((samples, T, n), np.nan)
-    held = np.zeros((samples, T), dtype=bool)
-    slack = np.zeros((samples, T), dtype=bool)
-    tols = TOLERANCES[engine]
-    bar = progress_bar(samples * T, progress)
-    try:
-        for i in range(samples):
-            k_i = kappa * factors[i]
-            for t in range(T):
-                try:
-                    if notes[t]:
-                        continue
-                    u_cmd = u[t] + offsets[i]
-                    grid = res > 0
-                    if grid.any():
-                        o = phase[i] * res
-                        u_cmd = np.where(
-                            grid,
-                            o + res * np.round((u_cmd - o) / np.where(grid, res, 1.0)),
-                            u_cmd,
-                        )
-                    check = _settle(
-                        engine,
-                        robot,
-                        transforms[t],
-                        u_cmd,
-                        k_i,
-                        external_forces,
-                        tols,
-                        indices[t],
-                        mujoco_options or {},
-                    )
-                    result = check.result
-                    ok = bool(
-                        result.converged and result.stable and not result.problems
-                        if engine == "statics"
-                        else result.settled
-                    )
-                    held[i, t] = ok
-                    slack[i, t] = bool(check.slack_cables)
-                    if engine == "statics" and not result.converged:
-                        continue
-                    final = (
-                        result.transforms
-                        if engine == "statics"
-                        else robot.check_poses(result.pose)
-                    )
-                    te, re, comp = pose_errors(final, transforms[t])
-                    out_poses[i, t] = np.asarray(result.pose, dtype=float).reshape(
-                        nb, p
-                    )
-                    errors[i, t] = comp
-                    t_err[i, t], r_err[i, t] = te, re
-                    X = robot._coordinates_from_transforms(final)
-                    node_err[i, t] = np.linalg.norm(X - targets_X[t], axis=1)
-                finally:
-                    if bar is not None:
-                        bar.update(1)  # (a pose of a run, done)
-    finally:
-        if bar is not None:
-            bar.close()
+    trial = _Trial(
+        robot, engine, transforms, u, notes, kappa, external_forces,
+        TOLERANCES[engine], indices, dict(mujoco_options or {}), res, targets_X,
+    )  # fmt: skip
+    runs = _run_all(trial, phase, offsets, factors, workers, progress)
+    out_poses, errors, t_err, r_err, node_err, held, slack = (
+        np.stack([run[j] for run in runs]) for j in range(7)
+    )
     return MonteCarloResult(
         robot_name=robot.name,
         body_names=tuple(b.name for b in robot.bodies),
@@ -770,6 +720,125 @@ def monte_carlo(
         seed=seed,
         engine=engine,
     )
+
+
+@dataclass(frozen=True, eq=False)
+class _Trial:
+    """What every run of a Monte Carlo shares (a worker gets it whole)."""
+
+    robot: Robot
+    engine: str
+    transforms: list[FloatArray]  # each pose's (nb, d + 1, d + 1)
+    u: FloatArray  # (T, s), the commanded rest lengths
+    notes: list[str]  # why a pose is not tried ("" where it is)
+    kappa: FloatArray
+    external_forces: Any
+    tols: tuple[float, float]
+    indices: list[int]
+    mujoco_options: dict[str, Any]
+    resolution: FloatArray
+    targets_X: list[FloatArray]
+
+
+def _run_all(
+    trial: _Trial, phase: FloatArray, offsets: FloatArray, factors: FloatArray,
+    workers: int, progress: bool | None,
+) -> list[tuple[FloatArray, ...]]:  # fmt: skip
+    """Every run (one per row of phase, offsets and factors): here, or on
+    `workers` processes of the one local engine
+    (:func:`tiso.trajectory.compute_locally`), the bar stepped a pose at a
+    time here and a run at a time from workers."""
+    samples, T = len(phase), len(trial.transforms)
+    bar = progress_bar(samples * T, progress)
+    step = None if bar is None else (lambda: bar.update(1))
+    try:
+        if workers <= 1 or samples <= 1:
+            return [
+                _run(trial, phase[i], offsets[i], factors[i], step)
+                for i in range(samples)
+            ]
+        delayed = import_dask().delayed
+        tasks = [
+            delayed(_run, pure=False)(trial, phase[i], offsets[i], factors[i], None)
+            for i in range(samples)
+        ]
+        done = None if bar is None else (lambda: bar.update(T))
+        return list(compute_locally(tasks, workers, on_done=done))
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _run(
+    trial: _Trial, phase: FloatArray, offset: FloatArray, factor: FloatArray,
+    step: Any,
+) -> tuple[FloatArray, ...]:  # fmt: skip
+    """One run of a Monte Carlo: each pose with the run's rest-length
+    errors, settled; (poses, errors, translation errors, rotation errors,
+    node errors, held, slack), one row a pose. `step()` after each pose."""
+    robot, engine, res = trial.robot, trial.engine, trial.resolution
+    T, nb, n, p = (
+        len(trial.transforms),
+        robot.num_bodies,
+        robot.num_nodes,
+        robot.pose_size,
+    )
+    poses = np.full((T, nb, p), np.nan)
+    errors = np.full((T, nb, p), np.nan)
+    t_err = np.full((T, nb), np.nan)
+    r_err = np.full((T, nb), np.nan)
+    node_err = np.full((T, n), np.nan)
+    held = np.zeros(T, dtype=bool)
+    slack = np.zeros(T, dtype=bool)
+    k_i = trial.kappa * factor
+    grid = res > 0
+    for t in range(T):
+        try:
+            if trial.notes[t]:
+                continue
+            u_cmd = trial.u[t] + offset
+            if grid.any():
+                o = phase * res
+                u_cmd = np.where(
+                    grid,
+                    o + res * np.round((u_cmd - o) / np.where(grid, res, 1.0)),
+                    u_cmd,
+                )
+            check = _settle(
+                engine,
+                robot,
+                trial.transforms[t],
+                u_cmd,
+                k_i,
+                trial.external_forces,
+                trial.tols,
+                trial.indices[t],
+                trial.mujoco_options,
+            )
+            result = check.result
+            held[t] = bool(
+                result.converged and result.stable and not result.problems
+                if engine == "statics"
+                else result.settled
+            )
+            slack[t] = bool(check.slack_cables)
+            if engine == "statics" and not result.converged:
+                continue
+            final = (
+                result.transforms
+                if engine == "statics"
+                else robot.check_poses(result.pose)
+            )
+            te, re, comp = pose_errors(final, trial.transforms[t])
+            poses[t] = np.asarray(result.pose, dtype=float).reshape(nb, p)
+            errors[t] = comp
+            t_err[t], r_err[t] = te, re
+            X = robot._coordinates_from_transforms(final)
+            node_err[t] = np.linalg.norm(X - trial.targets_X[t], axis=1)
+        finally:
+            if step is not None:
+                step()  # (a pose of a run, done)
+    return poses, errors, t_err, r_err, node_err, held, slack
 
 
 def _poses_of(robot: Robot, transforms: FloatArray) -> FloatArray:
