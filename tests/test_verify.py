@@ -167,13 +167,20 @@ def test_verify_and_monte_carlo_show_a_bar_only_when_asked(hardware, capsys):
     assert capsys.readouterr().err == ""
 
 
-def test_monte_carlo_on_workers_makes_the_same_runs(hardware, capsys):
-    """The runs and their random errors do not depend on the processes they
-    run on; the bar is stepped as each run ends; a bad count is refused."""
+def test_checks_and_runs_on_workers_are_the_same(hardware, capsys, monkeypatch):
+    """The poses' checks, and the Monte Carlo's runs with their random
+    errors, do not depend on the processes they run on; the bar is stepped
+    as each part ends; a bad count is refused. (Every part on a worker of
+    its own here: a worker's least share, MIN_CHECKS_PER_WORKER poses, set
+    to one.)"""
+    from tiso import verify
+
     ex, traj = hardware
     poses, u = ex.poses[:3], traj.rest_lengths[:3]
     kw = {"resolution": 1e-4, "offset": 2e-4, "stiffness_error": 0.02, "seed": 5}
     one = tiso.monte_carlo(ex.robot, poses, u, samples=3, **kw)
+    report = tiso.verify_solution(ex.robot, poses, u)
+    monkeypatch.setattr(verify, "MIN_CHECKS_PER_WORKER", 1)
     two = tiso.monte_carlo(
         ex.robot, poses, u, samples=3, workers=2, progress=True, **kw
     )
@@ -181,8 +188,25 @@ def test_monte_carlo_on_workers_makes_the_same_runs(hardware, capsys):
     for name in ("poses", "errors", "translation_errors", "node_errors", "held"):
         np.testing.assert_array_equal(getattr(two, name), getattr(one, name))
     assert one.translation_errors[:, :, 1].max() > 0  # (errors were made)
-    with pytest.raises(tiso.ModelError, match="workers"):
-        tiso.monte_carlo(ex.robot, poses, u, samples=2, workers=0)
+    spread = tiso.verify_solution(ex.robot, poses, u, workers=2, progress=True)
+    assert "/3 [" in capsys.readouterr().err
+    assert spread.table() == report.table()
+    assert [c.index for c in spread.poses] == [0, 1, 2]
+    for bad in (0, 1.5, True):
+        with pytest.raises(tiso.ModelError, match="workers"):
+            tiso.monte_carlo(ex.robot, poses, u, samples=2, workers=bad)
+        with pytest.raises(tiso.ModelError, match="workers"):
+            tiso.verify_solution(ex.robot, poses, u, workers=bad)
+
+
+def test_a_worker_takes_its_least_share_of_poses() -> None:
+    from tiso.verify import MIN_CHECKS_PER_WORKER as least
+    from tiso.verify import _spread
+
+    assert _spread(8, 20, least - 1) == 1  # (too few: this process)
+    assert _spread(8, 100, 2 * least) == 2
+    assert _spread(2, 100, 50 * least) == 2  # (no more than asked)
+    assert _spread(8, 3, 50 * least) == 3  # (no more than parts)
 
 
 def test_monte_carlo_without_errors_gives_none(hardware):

@@ -642,6 +642,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         engine=args.engine,
         pose_indices=indices,
         progress=None,  # (a bar on a terminal, for a check over a second)
+        workers=args.workers,
     )
     print(f"{ex.name}: {ex.summary}" if ex.summary else ex.name)
     print(report.table())
@@ -1139,8 +1140,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=None,
         metavar="N",
-        help="processes for the Monte Carlo's runs (default: one per core;"
-        " the same runs for any N)",
+        help="processes for the poses' checks and the Monte Carlo's runs"
+        " (default: one per core; the same results for any N)",
     )
     p.add_argument(
         "--plot",

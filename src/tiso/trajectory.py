@@ -632,15 +632,15 @@ def compute_locally(
     *,
     threads: bool = False,
     progress: bool = False,
-    on_done: Callable[[], None] | None = None,
+    on_done: Callable[[int], None] | None = None,
 ) -> tuple[Any, ...]:
     """Dask tasks on this machine: `workers` processes (forked where the
     platform can, so that a script needs no ``__main__`` guard) or threads,
     or in this process for one task or one worker. The one local engine of
     ``solve_trajectory(workers=...)``, :func:`tiso.sweep` and
     ``monte_carlo(workers=...)``. `progress`: dask's progress bar;
-    `on_done`: called here as each task ends (a progress bar of the
-    caller's)."""
+    `on_done`: called here with a task's index in `tasks` as it ends (a
+    progress bar of the caller's)."""
     import importlib
     import multiprocessing
 
@@ -673,12 +673,12 @@ def compute_locally(
                 bar = importlib.import_module("dask.diagnostics").ProgressBar
                 stack.enter_context(bar())
             if on_done is not None:
-                keys = {task.key for task in tasks}
+                index = {task.key: i for i, task in enumerate(tasks)}
                 done = on_done
 
                 def posttask(key: Any, *_: Any) -> None:
-                    if key in keys:
-                        done()
+                    if key in index:
+                        done(index[key])
 
                 callbacks = importlib.import_module("dask.callbacks")
                 stack.enter_context(callbacks.Callback(posttask=posttask))

@@ -355,6 +355,7 @@ def verify_solution(
     pose_indices: Sequence[int] | None = None,
     mujoco_options: Mapping[str, Any] | None = None,
     progress: bool | None = False,
+    workers: int | None = 1,
 ) -> VerifyReport:
     """Check that the rest lengths of every pose hold the robot in that pose.
 
@@ -389,6 +390,10 @@ def verify_solution(
         A progress bar on stderr (one step a pose): True always, None only
         where stderr is a terminal and the check lasts over a second, False
         (default) never.
+    workers : int or None, optional
+        Processes to spread the poses over (default 1; None: one per CPU
+        core), each with :data:`MIN_CHECKS_PER_WORKER` poses at least; the
+        same checks for any number.
 
     Returns
     -------
@@ -403,6 +408,7 @@ def verify_solution(
     """
     engine = _check_engine(engine)
     tols = _tolerances(engine, translation_tol, rotation_tol)
+    workers = check_workers(workers)
     kappa = check_stiffness(robot, stiffness)
     transforms = _check_poses(robot, poses)
     T = len(transforms)
@@ -412,28 +418,29 @@ def verify_solution(
         raise ModelError(f"`pose_indices` must have {T} entries, got {len(indices)}")
     if engine == "mujoco":
         _mjcf()
-    checks = []
+    job = (robot, engine, transforms, u, notes, kappa, external_forces, tols,
+           indices, dict(mujoco_options or {}))  # fmt: skip
     bar = progress_bar(T, progress)
     try:
-        for t in range(T):
-            if notes[t]:
-                checks.append(_not_tried(robot, indices[t], notes[t]))
-            else:
-                checks.append(
-                    _settle(
-                        engine,
-                        robot,
-                        transforms[t],
-                        u[t],
-                        kappa,
-                        external_forces,
-                        tols,
-                        indices[t],
-                        mujoco_options or {},
-                    )
-                )
-            if bar is not None:
-                bar.update(1)
+        k = _spread(workers, T, T)
+        if k <= 1:
+            step = None if bar is None else (lambda: bar.update(1))
+            checks = _check_poses_in(job, 0, T, step)
+        else:  # (about 4 parts a worker: the slow poses spread)
+            edges = np.linspace(0, T, min(T, 4 * k) + 1).round().astype(int).tolist()
+            parts = list(zip(edges[:-1], edges[1:], strict=True))
+            delayed = import_dask().delayed
+            tasks = [
+                delayed(_check_poses_in, pure=False)(job, a, b, None) for a, b in parts
+            ]
+
+            def done(i: int) -> None:
+                if bar is not None:
+                    bar.update(parts[i][1] - parts[i][0])
+
+            checks = [
+                c for part in compute_locally(tasks, k, on_done=done) for c in part
+            ]
     finally:
         if bar is not None:
             bar.close()
@@ -653,8 +660,9 @@ def monte_carlo(
         T steps; with workers, T steps as each run ends).
     workers : int or None, optional
         Processes to spread the runs over (default 1; None: one per CPU
-        core), as for :func:`tiso.solve_trajectory`. The runs and their
-        random errors are the same for any number of workers.
+        core), each with :data:`MIN_CHECKS_PER_WORKER` poses of runs at
+        least. The runs and their random errors are the same for any number
+        of workers.
 
     Returns
     -------
@@ -722,6 +730,56 @@ def monte_carlo(
     )
 
 
+#: Fewest poses to check (or poses of Monte Carlo runs) per worker process
+#: worth starting it: a process costs about 0.3 s, a pose's forward statics
+#: 10-50 ms (20 quadruped poses: 0.56 s on one process, 0.87 s on two).
+MIN_CHECKS_PER_WORKER = 40
+
+
+def _spread(workers: int, parts: int, checks: int) -> int:
+    """How many of `workers` processes to use for `parts` independent parts
+    of `checks` poses in all (1: this process)."""
+    return max(1, min(workers, parts, checks // MIN_CHECKS_PER_WORKER))
+
+
+def _check_poses_in(job: tuple[Any, ...], a: int, b: int, step: Any) -> list[PoseCheck]:
+    """The checks of poses a to b - 1 of a :func:`verify_solution` job;
+    `step()` after each."""
+    (
+        robot,
+        engine,
+        transforms,
+        u,
+        notes,
+        kappa,
+        external_forces,
+        tols,
+        indices,
+        options,
+    ) = job
+    checks = []
+    for t in range(a, b):
+        if notes[t]:
+            checks.append(_not_tried(robot, indices[t], notes[t]))
+        else:
+            checks.append(
+                _settle(
+                    engine,
+                    robot,
+                    transforms[t],
+                    u[t],
+                    kappa,
+                    external_forces,
+                    tols,
+                    indices[t],
+                    options,
+                )  # fmt: skip
+            )
+        if step is not None:
+            step()
+    return checks
+
+
 @dataclass(frozen=True, eq=False)
 class _Trial:
     """What every run of a Monte Carlo shares (a worker gets it whole)."""
@@ -751,8 +809,9 @@ def _run_all(
     samples, T = len(phase), len(trial.transforms)
     bar = progress_bar(samples * T, progress)
     step = None if bar is None else (lambda: bar.update(1))
+    k = _spread(workers, samples, samples * T)
     try:
-        if workers <= 1 or samples <= 1:
+        if k <= 1:
             return [
                 _run(trial, phase[i], offsets[i], factors[i], step)
                 for i in range(samples)
@@ -762,8 +821,8 @@ def _run_all(
             delayed(_run, pure=False)(trial, phase[i], offsets[i], factors[i], None)
             for i in range(samples)
         ]
-        done = None if bar is None else (lambda: bar.update(T))
-        return list(compute_locally(tasks, workers, on_done=done))
+        done = None if bar is None else (lambda i: bar.update(T))
+        return list(compute_locally(tasks, k, on_done=done))
     finally:
         if bar is not None:
             bar.close()
