@@ -23,9 +23,10 @@ DESIGNS = {"S*.stiffness": [800.0, 1200.0]}
 
 @pytest.fixture(scope="module")
 def client():
-    # (no dashboard: two test processes would both ask for port 8787)
+    # (its HTTP server on a free port: two test processes both asked for
+    # 8787, and with no dashboard, None, the scheduler still serves there)
     with distributed.Client(
-        processes=False, n_workers=1, threads_per_worker=2, dashboard_address=None
+        processes=False, n_workers=1, threads_per_worker=2, dashboard_address=":0"
     ) as c:
         yield c
 

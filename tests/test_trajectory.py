@@ -391,3 +391,33 @@ def test_the_warning_counts_one_pose_in_the_singular() -> None:
     ex = tiso.load_example("spine2d-single")
     with pytest.warns(tiso.ReactionsNotUniqueWarning, match=r"not unique in 1 pose;"):
         tiso.solve_trajectory(ex.robot, ex.poses[:1], **ex.options)
+
+
+# ----------------------------------------------------------- the local engine
+#: A barrier of two, inherited by the engine's forked processes.
+_TWO: Any = None
+
+
+def _meet(i: int) -> int:
+    """Wait (up to a minute) until another task meets here: only possible
+    where the two tasks run in two processes at once."""
+    _TWO.wait(timeout=60)
+    return os.getpid()
+
+
+@pytest.mark.skipif(
+    "fork" not in __import__("multiprocessing").get_all_start_methods(),
+    reason="the barrier reaches the workers by fork",
+)
+def test_the_local_engine_gives_each_process_its_own_task() -> None:
+    """Two tasks on two processes run at once, one in each (dask's default
+    handed ready tasks to a process six at a time: both went to one, and
+    this barrier would have broken there after its minute)."""
+    import multiprocessing
+
+    global _TWO
+    _TWO = multiprocessing.get_context("fork").Barrier(2)
+    delayed = trajectory.import_dask().delayed
+    tasks = [delayed(_meet, pure=False)(i) for i in range(2)]
+    pids = trajectory.compute_locally(tasks, 2)
+    assert len(set(pids)) == 2 and os.getpid() not in pids

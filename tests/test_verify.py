@@ -185,13 +185,26 @@ def test_checks_and_runs_on_workers_are_the_same(hardware, capsys, monkeypatch):
         ex.robot, poses, u, samples=3, workers=2, progress=True, **kw
     )
     assert "/9 [" in capsys.readouterr().err
-    for name in ("poses", "errors", "translation_errors", "node_errors", "held"):
+    fields = ("poses", "errors", "translation_errors", "rotation_errors")
+    for name in (*fields, "node_errors", "held", "slack"):
         np.testing.assert_array_equal(getattr(two, name), getattr(one, name))
     assert one.translation_errors[:, :, 1].max() > 0  # (errors were made)
     spread = tiso.verify_solution(ex.robot, poses, u, workers=2, progress=True)
     assert "/3 [" in capsys.readouterr().err
     assert spread.table() == report.table()
     assert [c.index for c in spread.poses] == [0, 1, 2]
+    # a pose that is not tried (no rest lengths) is reported the same way
+    gap = np.array(u, dtype=float)
+    gap[1] = np.nan
+    alone = tiso.monte_carlo(ex.robot, poses, gap, samples=2, **kw)
+    spread_mc = tiso.monte_carlo(ex.robot, poses, gap, samples=2, workers=2, **kw)
+    np.testing.assert_array_equal(
+        spread_mc.translation_errors, alone.translation_errors
+    )
+    assert np.isnan(alone.translation_errors[:, 1]).all() and not alone.held[:, 1].any()
+    checked = tiso.verify_solution(ex.robot, poses, gap, workers=2)
+    assert checked.table() == tiso.verify_solution(ex.robot, poses, gap).table()
+    assert not checked.poses[1].held
     for bad in (0, 1.5, True):
         with pytest.raises(tiso.ModelError, match="workers"):
             tiso.monte_carlo(ex.robot, poses, u, samples=2, workers=bad)
@@ -447,6 +460,8 @@ def test_cli_verify_user_errors(tmp_path, capsys):
     assert main(["verify", str(tmp_path)]) == 1  # no results.json
     err = capsys.readouterr().err
     assert err.count("tiso: error:") == 4
+    assert main(["verify", "spine2d-single", "--workers", "0"]) == 1
+    assert "--workers must be at least 1, got 0" in capsys.readouterr().err
 
 
 def test_cli_export_mujoco_from_a_results_folder(tmp_path, capsys):

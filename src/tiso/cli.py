@@ -616,6 +616,8 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     noise = parse_noise(args.noise)
     if args.samples < 1:
         raise ModelError(f"--samples must be at least 1, got {args.samples}")
+    if args.workers is not None and args.workers < 1:
+        raise ModelError(f"--workers must be at least 1, got {args.workers}")
     stiffness = _stiffness_arg(args)
     ex, poses, traj, indices, folder = _verify_inputs(args)
     out = args.out if args.out else folder

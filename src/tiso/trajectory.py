@@ -640,7 +640,8 @@ def compute_locally(
     ``solve_trajectory(workers=...)``, :func:`tiso.sweep` and
     ``monte_carlo(workers=...)``. `progress`: dask's progress bar;
     `on_done`: called here with a task's index in `tasks` as it ends (a
-    progress bar of the caller's)."""
+    progress bar of the caller's; not for a task that raises; tasks are
+    told apart by their dask keys, so each must be its own)."""
     import importlib
     import multiprocessing
 
@@ -649,6 +650,11 @@ def compute_locally(
     if len(tasks) > 1 and workers > 1:
         kind = "threads" if threads else "processes"
         local = {"scheduler": kind, "num_workers": min(len(tasks), workers)}
+        if kind == "processes":
+            # one task at a time to a process: dask's default hands ready
+            # tasks out six at a time, so that two tasks (a trajectory's two
+            # halves) both went to one process and the other stayed idle
+            local["chunksize"] = 1
     pool = None
     if local["scheduler"] == "threads":
         # a pool of this call's own, given to this compute only: dask's

@@ -387,9 +387,9 @@ def verify_solution(
     mujoco_options : mapping, optional
         Keyword arguments for :func:`tiso.mjcf.simulate_mujoco`.
     progress : bool or None, optional
-        A progress bar on stderr (one step a pose): True always, None only
-        where stderr is a terminal and the check lasts over a second, False
-        (default) never.
+        A progress bar on stderr (one step a pose; with workers, a part's
+        poses as it ends): True always, None only where stderr is a
+        terminal and the check lasts over a second, False (default) never.
     workers : int or None, optional
         Processes to spread the poses over (default 1; None: one per CPU
         core), each with :data:`MIN_CHECKS_PER_WORKER` poses at least; the
@@ -422,7 +422,7 @@ def verify_solution(
            indices, dict(mujoco_options or {}))  # fmt: skip
     bar = progress_bar(T, progress)
     try:
-        k = _spread(workers, T, T)
+        k = _spread(workers, T, sum(not note for note in notes))
         if k <= 1:
             step = None if bar is None else (lambda: bar.update(1))
             checks = _check_poses_in(job, 0, T, step)
@@ -738,7 +738,7 @@ MIN_CHECKS_PER_WORKER = 40
 
 def _spread(workers: int, parts: int, checks: int) -> int:
     """How many of `workers` processes to use for `parts` independent parts
-    of `checks` poses in all (1: this process)."""
+    with `checks` poses to settle in all (1: this process)."""
     return max(1, min(workers, parts, checks // MIN_CHECKS_PER_WORKER))
 
 
@@ -809,7 +809,7 @@ def _run_all(
     samples, T = len(phase), len(trial.transforms)
     bar = progress_bar(samples * T, progress)
     step = None if bar is None else (lambda: bar.update(1))
-    k = _spread(workers, samples, samples * T)
+    k = _spread(workers, samples, samples * sum(not note for note in trial.notes))
     try:
         if k <= 1:
             return [
