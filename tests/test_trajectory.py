@@ -208,6 +208,16 @@ def test_batch_coordinates_equal_single_pose(name: str) -> None:
         np.testing.assert_allclose(
             X[t], ex.robot.node_coordinates(pose), rtol=0, atol=1e-15
         )
+    # fewer poses than nodes and more: the two routes give the same bits
+    many = np.concatenate(
+        [np.asarray(ex.poses)] * (ex.robot.num_nodes // len(ex.poses) + 1)
+    )
+    few = np.asarray(ex.poses)[:2]
+    assert len(many) >= ex.robot.num_nodes > len(few)
+    np.testing.assert_array_equal(
+        trajectory.batch_coordinates(plan, many)[: len(few)],
+        trajectory.batch_coordinates(plan, few),
+    )
     assert trajectory.batch_coordinates(plan, np.asarray(ex.poses)[:0]).shape == (
         0,
         ex.robot.num_nodes,

@@ -181,6 +181,14 @@ def test_checks_and_runs_on_workers_are_the_same(hardware, capsys, monkeypatch):
     one = tiso.monte_carlo(ex.robot, poses, u, samples=3, **kw)
     report = tiso.verify_solution(ex.robot, poses, u)
     monkeypatch.setattr(verify, "MIN_CHECKS_PER_WORKER", 1)
+    spread_over: list[int] = []  # (the engine's calls: really on workers)
+    engine = verify.compute_locally
+
+    def spy(tasks, workers, **kwargs):
+        spread_over.append(workers)
+        return engine(tasks, workers, **kwargs)
+
+    monkeypatch.setattr(verify, "compute_locally", spy)
     two = tiso.monte_carlo(
         ex.robot, poses, u, samples=3, workers=2, progress=True, **kw
     )
@@ -193,6 +201,7 @@ def test_checks_and_runs_on_workers_are_the_same(hardware, capsys, monkeypatch):
     assert "/3 [" in capsys.readouterr().err
     assert spread.table() == report.table()
     assert [c.index for c in spread.poses] == [0, 1, 2]
+    assert spread_over == [2, 2]
     # a pose that is not tried (no rest lengths) is reported the same way
     gap = np.array(u, dtype=float)
     gap[1] = np.nan
@@ -352,13 +361,14 @@ def test_cli_verify_example(capsys):
     assert "1/1 pose held" in out and "v2" in out and "min eig" in out
 
 
-def test_cli_verify_results_folder(tmp_path, capsys):
+def test_cli_verify_results_folder(tmp_path, capsys, monkeypatch):
     out = tmp_path / "res"
     assert main(["run", "spine2d-hardware", "--out", str(out)]) == 0
     capsys.readouterr()
     assert main(["verify", str(out), "--pose", "7"]) == 0
     text = capsys.readouterr().out
     assert "1/1 pose held" in text and "\n   7  vertebra" in text
+    monkeypatch.setattr(tiso.verify, "MIN_CHECKS_PER_WORKER", 1)
     code = main(
         [
             "verify",
@@ -380,7 +390,8 @@ def test_cli_verify_results_folder(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "3 runs of 1 pose, seed 4" in text and "vertebra: translation" in text
     assert (out / "pose_errors.png").exists() and (out / "mean_path.svg").exists()
-    # (those runs on one process per core, by default; on one, the same)
+    # (those runs on one process per core, by default, each process
+    # given any share; on one, the same)
     noise = ["--noise", "resolution=0.1mm", "--noise", "offset=0.2mm"]
     args = ["verify", str(out), "--pose", "7", *noise, "--samples", "3", "--seed", "4"]
     assert main([*args, "--workers", "1"]) == 0

@@ -48,8 +48,8 @@ def said_if_slow(doing: str, done: str, after: float = 1.0) -> Iterator[Note]:
         print(f"tiso: {done} ({took:.0f} s)", file=sys.stderr, flush=True)
 
 
-def progress_bar(total: int, progress: bool | None, unit: str = "pose") -> Any:
-    """A progress bar on stderr (tqdm) for `total` steps, or None: with
+def progress_bar(total: int, progress: bool | None) -> Any:
+    """A progress bar on stderr (tqdm) for `total` poses, or None: with
     `progress` True always, None only where stderr is a terminal and the
     work lasts more than about a second, False never."""
     if progress is False or (progress is None and not sys.stderr.isatty()):
@@ -57,4 +57,4 @@ def progress_bar(total: int, progress: bool | None, unit: str = "pose") -> Any:
     from tqdm import tqdm  # (an import of 0.1 s: only for a bar that shows)
 
     # delay: a bar appears only for runs longer than about a second
-    return tqdm(total=total, unit=unit, delay=0.0 if progress else 1.0, leave=False)
+    return tqdm(total=total, unit="pose", delay=0.0 if progress else 1.0, leave=False)

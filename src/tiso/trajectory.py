@@ -152,8 +152,13 @@ def _coordinates(plan: Plan, poses: Any, items: list[Any]) -> FloatArray:
 
 
 def batch_coordinates(plan: Plan, poses: FloatArray) -> FloatArray:
-    """World coordinates of every node for T poses, shape (T, n, d): the
-    kernel's own :func:`tiso.kernel.node_coordinates`, on numpy lanes.
+    """World coordinates of every node for T poses, shape (T, n, d), by
+    the kernel's own formulas: for many poses its
+    :func:`tiso.kernel.node_coordinates` on numpy lanes (one pose a lane, a
+    step a node); for fewer poses than nodes (a long chain) each body's R
+    by :func:`tiso.kernel.rotation_zyx` for every pose and body at once,
+    then x = R a + t summed in the kernel's order. Both give the kernel's
+    bits.
 
     Parameters
     ----------
@@ -172,10 +177,30 @@ def batch_coordinates(plan: Plan, poses: FloatArray) -> FloatArray:
     if not np.isfinite(arr).all():
         raise ModelError("`poses` must be finite")
     T, n, d = arr.shape[0], robot.num_nodes, robot.dimension
-    out: FloatArray = np.empty((T, n * d))
-    if T:  # (one lane a pose: the kernel writes each coordinate's row)
-        K.node_coordinates(plan.SI, plan.SF, arr.reshape(T, -1).T, out.T)
-    return out.reshape(T, n, d)
+    if T >= n:  # (10,000 quadruped poses: 9 ms here, 37 ms below)
+        lanes: FloatArray = np.empty((T, n * d))
+        K.node_coordinates(plan.SI, plan.SF, arr.reshape(T, -1).T, lanes.T)
+        return lanes.reshape(T, n, d)
+    # (2 poses of a 1,000-body chain: 1.7 ms here, 54 ms on lanes)
+    body, local = robot.body_of_node, robot._local_coordinates  # type: ignore[attr-defined]
+    P = np.ascontiguousarray(arr.transpose(1, 2, 0))  # (bodies, p, T): rows
+    if d == 2:  # R = [[c, -s], [s, c]], row by row
+        c, s = K.cos(P[:, 2]), K.sin(P[:, 2])
+        R: Any = (c, -s, s, c)
+    else:
+        R = K.rotation_zyx(P[:, 3], P[:, 4], P[:, 5])
+    # each node's body's entries (n, T); x_i = R_i0 a_0 + ... + t_i, summed
+    # in the kernel's order (kernel.node_coordinates: the same bits)
+    R = [r[body] for r in R]
+    t = P[body, :d]
+    X = np.empty((n, d, T))
+    for i in range(d):
+        acc = R[d * i] * local[:, :1]
+        for j in range(1, d):
+            acc = acc + R[d * i + j] * local[:, j : j + 1]
+        X[:, i] = acc + t[:, i]
+    out: FloatArray = np.ascontiguousarray(X.transpose(2, 0, 1))
+    return out
 
 
 class _Lazy(Sequence[Any]):

@@ -851,18 +851,14 @@ def _run(
     slack = np.zeros(T, dtype=bool)
     k_i = trial.kappa * factor
     grid = res > 0
+    o, spacing = phase * res, np.where(grid, res, 1.0)  # (the run's motor grid)
     for t in range(T):
         try:
             if trial.notes[t]:
                 continue
             u_cmd = trial.u[t] + offset
             if grid.any():
-                o = phase * res
-                u_cmd = np.where(
-                    grid,
-                    o + res * np.round((u_cmd - o) / np.where(grid, res, 1.0)),
-                    u_cmd,
-                )
+                u_cmd = np.where(grid, o + res * np.round((u_cmd - o) / spacing), u_cmd)
             check = _settle(
                 engine,
                 robot,

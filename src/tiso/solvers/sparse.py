@@ -153,8 +153,9 @@ class Normal:
 
     @functools.cached_property
     def base(self) -> float:
-        """The mean of A A^T's diagonal, the scale of the shifts."""
-        return float(np.sum(self.A.data * self.A.data)) / max(self.k, 1)
+        """The mean of A A^T's diagonal, the scale of the shifts (at least
+        1e-300)."""
+        return max(float(np.sum(self.A.data * self.A.data)) / max(self.k, 1), 1e-300)
 
     def factor(self, w: FloatArray, mu: float) -> Any:
         """A solver of (A diag(w) A^T + mu I) x = r, or None where the
@@ -297,7 +298,7 @@ def newton(
     A, At, absA = normal.A, normal.At, normal.absA
     k, s = A.shape
     b, lo, up = S.b, S.lo, S.up
-    mu = SHIFT * max(normal.base, 1e-300)
+    mu = SHIFT * normal.base
     if z0 is None:
         g0 = np.zeros(s) if guess is None else np.sign(np.asarray(guess, float))
         at_lo = (g0 < 0) & np.isfinite(lo)
@@ -408,7 +409,7 @@ def polish(
     g0 = np.sign(np.asarray(guess, float))
     at_lo = (g0 < 0) & np.isfinite(lo)
     at_up = (g0 > 0) & np.isfinite(up) & ~at_lo
-    mu = SHIFT * max(normal.base, 1e-300)
+    mu = SHIFT * normal.base
     seen: set[bytes] = set()
     for it in range(1, POLISH_ROUNDS + 1):
         if time.perf_counter() > deadline:
@@ -573,7 +574,7 @@ def interior_point(
     lbf, ubf = np.where(hl, lb, 0.0), np.where(hu, ub, 0.0)
     # start: the minimum-norm solution of A x = b pushed inside the box,
     # unit multipliers
-    shifted = SHIFT * max(normal.base, 1e-300)  # (relative to A A^T's diagonal)
+    shifted = SHIFT * normal.base  # (relative to A A^T's diagonal)
     solve0 = normal.factor(np.ones(s), shifted)
     x0 = np.zeros(s) if solve0 is None else At @ _refined(solve0, A, At, np.ones(s), b)
     # in units of the answer's size (the largest of x0 and the lower bounds):
@@ -726,7 +727,7 @@ def augmented(
         [[sp.eye_array(f, format="csc"), AF.T], [AF, None]], format="csc"
     )
     corner = sp.diags_array(np.concatenate([np.zeros(f), np.ones(k)]))
-    shifts = [AUGMENTED_SHIFT * max(normal.base, 1e-300)]
+    shifts = [AUGMENTED_SHIFT * normal.base]
     if 0 < k <= f and structural_rank(AF) == k:
         shifts.insert(0, 0.0)
 
