@@ -535,16 +535,14 @@ class Robot:
         set_("dimension", d)
         set_("node_names", tuple(f"{b}.{n}" for (b, n) in index))
         set_("cable_names", tuple(c.name for c in cables))
-        body_of_node = np.concatenate(
-            [
-                np.full(len(b.node_names), k, dtype=np.int64)
-                for k, b in enumerate(bodies)
-            ]
-        )
-        set_("body_of_node", body_of_node)
         starts = np.asarray(offsets, dtype=np.int64)
         starts.setflags(write=False)
         set_("_node_starts", starts)
+        # (a body's nodes are contiguous: body k owns starts[k] .. starts[k + 1])
+        body_of_node = np.repeat(
+            np.arange(len(bodies), dtype=np.int64), np.diff(starts)
+        )
+        set_("body_of_node", body_of_node)
         local = np.concatenate([b.local_coordinates for b in bodies])
         local.setflags(write=False)
         set_("_local_coordinates", local)

@@ -22,10 +22,11 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -418,32 +419,19 @@ def verify_solution(
         raise ModelError(f"`pose_indices` must have {T} entries, got {len(indices)}")
     if engine == "mujoco":
         _mjcf()
-    job = (robot, engine, transforms, u, notes, kappa, external_forces, tols,
-           indices, dict(mujoco_options or {}))  # fmt: skip
-    bar = progress_bar(T, progress)
-    try:
-        k = _spread(workers, T, sum(not note for note in notes))
-        if k <= 1:
-            step = None if bar is None else (lambda: bar.update(1))
-            checks = _check_poses_in(job, 0, T, step)
-        else:  # (about 4 parts a worker: the slow poses spread)
-            edges = np.linspace(0, T, min(T, 4 * k) + 1).round().astype(int).tolist()
-            parts = list(zip(edges[:-1], edges[1:], strict=True))
-            delayed = import_dask().delayed
-            tasks = [
-                delayed(_check_poses_in, pure=False)(job, a, b, None) for a, b in parts
-            ]
-
-            def done(i: int) -> None:
-                if bar is not None:
-                    bar.update(parts[i][1] - parts[i][0])
-
-            checks = [
-                c for part in compute_locally(tasks, k, on_done=done) for c in part
-            ]
-    finally:
-        if bar is not None:
-            bar.close()
+    trial = _Trial(
+        robot, engine, transforms, u, notes, kappa, external_forces, tols,
+        indices, dict(mujoco_options or {}),
+    )  # fmt: skip
+    k = _spread(workers, T, sum(not note for note in notes))
+    # (on workers about 4 parts a worker: the slow poses spread)
+    edges = np.linspace(0, T, min(T, 4 * k) + 1).round().astype(int).tolist()
+    parts = list(zip(edges[:-1], edges[1:], strict=True))
+    done = _in_parts(
+        functools.partial(_check_poses_in, trial), parts, [b - a for a, b in parts],
+        k, progress,
+    )  # fmt: skip
+    checks = [check for part in done for check in part]
     return VerifyReport(
         robot_name=robot.name,
         body_names=tuple(b.name for b in robot.bodies),
@@ -702,7 +690,11 @@ def monte_carlo(
         robot, engine, transforms, u, notes, kappa, external_forces,
         TOLERANCES[engine], indices, dict(mujoco_options or {}), res, targets_X,
     )  # fmt: skip
-    runs = _run_all(trial, phase, offsets, factors, workers, progress)
+    k = _spread(workers, samples, samples * sum(not note for note in notes))
+    runs = _in_parts(
+        functools.partial(_run, trial), list(zip(phase, offsets, factors, strict=True)),
+        [T] * samples, k, progress,
+    )  # fmt: skip
     out_poses, errors, t_err, r_err, node_err, held, slack = (
         np.stack([run[j] for run in runs]) for j in range(7)
     )
@@ -742,39 +734,18 @@ def _spread(workers: int, parts: int, checks: int) -> int:
     return max(1, min(workers, parts, checks // MIN_CHECKS_PER_WORKER))
 
 
-def _check_poses_in(job: tuple[Any, ...], a: int, b: int, step: Any) -> list[PoseCheck]:
-    """The checks of poses a to b - 1 of a :func:`verify_solution` job;
-    `step()` after each."""
-    (
-        robot,
-        engine,
-        transforms,
-        u,
-        notes,
-        kappa,
-        external_forces,
-        tols,
-        indices,
-        options,
-    ) = job
+def _check_poses_in(trial: _Trial, part: tuple[int, int], step: Any) -> list[PoseCheck]:
+    """The checks of poses a to b - 1 (`part`) of a :func:`verify_solution`
+    trial; `step()` after each."""
     checks = []
-    for t in range(a, b):
-        if notes[t]:
-            checks.append(_not_tried(robot, indices[t], notes[t]))
-        else:
-            checks.append(
-                _settle(
-                    engine,
-                    robot,
-                    transforms[t],
-                    u[t],
-                    kappa,
-                    external_forces,
-                    tols,
-                    indices[t],
-                    options,
-                )  # fmt: skip
-            )
+    for t in range(*part):
+        note = trial.notes[t]
+        robot, index = trial.robot, trial.indices[t]
+        checks.append(
+            _not_tried(robot, index, note)
+            if note
+            else trial.settle(t, trial.u[t], trial.kappa)
+        )
         if step is not None:
             step()
     return checks
@@ -782,7 +753,8 @@ def _check_poses_in(job: tuple[Any, ...], a: int, b: int, step: Any) -> list[Pos
 
 @dataclass(frozen=True, eq=False)
 class _Trial:
-    """What every run of a Monte Carlo shares (a worker gets it whole)."""
+    """What every check of a :func:`verify_solution` or run of a
+    :func:`monte_carlo` shares (a worker gets it whole)."""
 
     robot: Robot
     engine: str
@@ -794,48 +766,50 @@ class _Trial:
     tols: tuple[float, float]
     indices: list[int]
     mujoco_options: dict[str, Any]
-    resolution: FloatArray
-    targets_X: list[FloatArray]
+    resolution: FloatArray | None = None  # (a Monte Carlo's motor grid)
+    targets_X: list[FloatArray] | None = None  # (and its poses' coordinates)
+
+    def settle(self, t: int, u: FloatArray, kappa: FloatArray) -> PoseCheck:
+        """Pose t come to rest with rest lengths u and stiffness kappa."""
+        return _settle(
+            self.engine, self.robot, self.transforms[t], u, kappa,
+            self.external_forces, self.tols, self.indices[t], self.mujoco_options,
+        )  # fmt: skip
 
 
-def _run_all(
-    trial: _Trial, phase: FloatArray, offsets: FloatArray, factors: FloatArray,
+def _in_parts(
+    run: Callable[[Any, Any], Any], parts: list[Any], sizes: list[int],
     workers: int, progress: bool | None,
-) -> list[tuple[FloatArray, ...]]:  # fmt: skip
-    """Every run (one per row of phase, offsets and factors): here, or on
-    `workers` processes of the one local engine
-    (:func:`tiso.trajectory.compute_locally`), the bar stepped a pose at a
-    time here and a run at a time from workers."""
-    samples, T = len(phase), len(trial.transforms)
-    bar = progress_bar(samples * T, progress)
-    step = None if bar is None else (lambda: bar.update(1))
-    k = _spread(workers, samples, samples * sum(not note for note in trial.notes))
+) -> list[Any]:  # fmt: skip
+    """run(part, step) of every part (of `sizes` poses): here, `step()`
+    after each pose, or on `workers` processes of the one local engine
+    (:func:`tiso.trajectory.compute_locally`), the bar stepped by a part's
+    poses as it ends."""
+    bar = progress_bar(sum(sizes), progress)
     try:
-        if k <= 1:
-            return [
-                _run(trial, phase[i], offsets[i], factors[i], step)
-                for i in range(samples)
-            ]
+        if workers <= 1:
+            step = None if bar is None else (lambda: bar.update(1))
+            return [run(part, step) for part in parts]
         delayed = import_dask().delayed
-        tasks = [
-            delayed(_run, pure=False)(trial, phase[i], offsets[i], factors[i], None)
-            for i in range(samples)
-        ]
-        done = None if bar is None else (lambda i: bar.update(T))
-        return list(compute_locally(tasks, k, on_done=done))
+        tasks = [delayed(run, pure=False)(part, None) for part in parts]
+        done = None if bar is None else (lambda i: bar.update(sizes[i]))
+        return list(compute_locally(tasks, workers, on_done=done))
     finally:
         if bar is not None:
             bar.close()
 
 
 def _run(
-    trial: _Trial, phase: FloatArray, offset: FloatArray, factor: FloatArray,
+    trial: _Trial, errors_of_run: tuple[FloatArray, FloatArray, FloatArray],
     step: Any,
 ) -> tuple[FloatArray, ...]:  # fmt: skip
-    """One run of a Monte Carlo: each pose with the run's rest-length
-    errors, settled; (poses, errors, translation errors, rotation errors,
-    node errors, held, slack), one row a pose. `step()` after each pose."""
+    """One run of a Monte Carlo, its errors (grid phase, offsets, stiffness
+    factors) drawn beforehand: each pose with them, settled; (poses, errors,
+    translation errors, rotation errors, node errors, held, slack), one row
+    a pose. `step()` after each pose."""
+    phase, offset, factor = errors_of_run
     robot, engine, res = trial.robot, trial.engine, trial.resolution
+    assert res is not None and trial.targets_X is not None
     T, nb, n, p = (
         len(trial.transforms),
         robot.num_bodies,
@@ -859,17 +833,7 @@ def _run(
             u_cmd = trial.u[t] + offset
             if grid.any():
                 u_cmd = np.where(grid, o + res * np.round((u_cmd - o) / spacing), u_cmd)
-            check = _settle(
-                engine,
-                robot,
-                trial.transforms[t],
-                u_cmd,
-                k_i,
-                trial.external_forces,
-                trial.tols,
-                trial.indices[t],
-                trial.mujoco_options,
-            )
+            check = trial.settle(t, u_cmd, k_i)
             result = check.result
             held[t] = bool(
                 result.converged and result.stable and not result.problems
