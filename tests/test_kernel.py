@@ -397,6 +397,36 @@ def test_warm_starts_give_the_same_answers(compiled: None) -> None:
         assert rel_diff(nxt.force_densities, ref.force_densities) <= 1e-12
 
 
+@pytest.mark.parametrize("k", [1, 2, 3, 6, 7, 30])
+def test_the_factor_and_solve_are_exact_in_every_size(k: int) -> None:
+    """cholesky and cholesky_solve (which take rows two at a time, with a
+    row left over for odd sizes) meet numpy's factor and solve to rounding,
+    and on lanes give each lane's one-at-a-time bits."""
+    rng = np.random.default_rng(k)
+    lanes = 3
+    A = rng.standard_normal((lanes, k, k + 2))
+    M = A @ A.transpose(0, 2, 1)
+    r = rng.standard_normal((lanes, k))
+    Ls, xs = [], []
+    for j in range(lanes):
+        L, x = [0.0] * (k * k), [0.0] * k
+        assert K.cholesky(M[j].ravel().tolist(), L, k, 0.0) is True
+        K.cholesky_solve(L, k, r[j].tolist(), x)
+        factor = np.tril(np.reshape(L, (k, k)))
+        np.testing.assert_allclose(factor, np.linalg.cholesky(M[j]), rtol=0, atol=1e-13 * k)
+        np.testing.assert_allclose(x, np.linalg.solve(M[j], r[j]), rtol=1e-10, atol=1e-12)
+        Ls.append(factor)
+        xs.append(x)
+    L = np.zeros((k * k, lanes))
+    ok = K.cholesky(M.reshape(lanes, k * k).T.copy(), L, k, 0.0)
+    assert np.all(ok)
+    x = r.T.copy()
+    K.cholesky_solve(L, k, x, x)  # (in place, as refined_solve calls it)
+    for j in range(lanes):
+        assert np.array_equal(np.tril(L[:, j].reshape(k, k)), Ls[j])
+        assert np.array_equal(x[:, j], xs[j])
+
+
 def test_the_lanes_formulation_equals_one_pose_at_a_time() -> None:
     """The loads with the pinned reactions, their uniqueness and the
     balance rows, formulated on lanes (every pose at once), equal the

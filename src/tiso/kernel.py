@@ -230,7 +230,9 @@ def work_sizes(SI: Any, dense: bool = True) -> tuple[int, ...]:
 # ----------------------------------------------------------- small algebra
 def cholesky(M: Any, L: Any, k: int, shift: Any) -> Any:
     """Lower factor of M[:k, :k] + shift I (flat, row-major) into L; whether
-    every pivot was positive (L is finite either way)."""
+    every pivot was positive (L is finite either way). (Below a pivot two
+    rows at a time: their sums are independent, each in its own order, so
+    the processor overlaps them; the bits are those of one row at a time.)"""
     ok = True
     for j in range(k):
         jk = j * k
@@ -240,8 +242,17 @@ def cholesky(M: Any, L: Any, k: int, shift: Any) -> Any:
         ok = ok & (acc > 0.0)
         piv = sqrt(where(acc > 0.0, acc, 1.0))
         L[jk + j] = piv
-        for i in range(j + 1, k):
-            ik = i * k
+        for i in range(j + 1, k - 1, 2):
+            ik, ik1 = i * k, (i + 1) * k
+            a0, a1 = M[ik + j], M[ik1 + j]
+            for c in range(j):
+                lc = L[jk + c]
+                a0 = a0 - L[ik + c] * lc
+                a1 = a1 - L[ik1 + c] * lc
+            L[ik + j] = a0 / piv
+            L[ik1 + j] = a1 / piv
+        if (k - j) % 2 == 0:  # (the last row, left over)
+            ik = (k - 1) * k
             acc = M[ik + j]
             for c in range(j):
                 acc = acc - L[ik + c] * L[jk + c]
@@ -250,13 +261,23 @@ def cholesky(M: Any, L: Any, k: int, shift: Any) -> Any:
 
 
 def cholesky_solve(L: Any, k: int, r: Any, x: Any) -> None:
-    """x = (L L^T)^-1 r (x may be r)."""
-    for i in range(k):
-        ik = i * k
-        acc = r[i]
+    """x = (L L^T)^-1 r (x may be r); forward two rows at a time (as in
+    :func:`cholesky`: the bits of one at a time)."""
+    for i in range(0, k - 1, 2):
+        ik, ik1 = i * k, (i + 1) * k
+        a0, a1 = r[i], r[i + 1]
         for c in range(i):
+            xc = x[c]
+            a0 = a0 - L[ik + c] * xc
+            a1 = a1 - L[ik1 + c] * xc
+        x[i] = a0 / L[ik + i]
+        x[i + 1] = (a1 - L[ik1 + i] * x[i]) / L[ik1 + i + 1]
+    if k % 2 == 1:
+        ik = (k - 1) * k
+        acc = r[k - 1]
+        for c in range(k - 1):
             acc = acc - L[ik + c] * x[c]
-        x[i] = acc / L[ik + i]
+        x[k - 1] = acc / L[ik + k - 1]
     for i in range(k - 1, -1, -1):
         acc = x[i]
         for c in range(i + 1, k):
