@@ -413,8 +413,12 @@ def test_the_factor_and_solve_are_exact_in_every_size(k: int) -> None:
         assert K.cholesky(M[j].ravel().tolist(), L, k, 0.0) is True
         K.cholesky_solve(L, k, r[j].tolist(), x)
         factor = np.tril(np.reshape(L, (k, k)))
-        np.testing.assert_allclose(factor, np.linalg.cholesky(M[j]), rtol=0, atol=1e-13 * k)
-        np.testing.assert_allclose(x, np.linalg.solve(M[j], r[j]), rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(
+            factor, np.linalg.cholesky(M[j]), rtol=0, atol=1e-13 * k
+        )
+        np.testing.assert_allclose(
+            x, np.linalg.solve(M[j], r[j]), rtol=1e-10, atol=1e-12
+        )
         Ls.append(factor)
         xs.append(x)
     L = np.zeros((k * k, lanes))
