@@ -26,7 +26,7 @@ import pytest
 
 import tiso
 from helpers import rel_diff, resample
-from tiso import engine
+from tiso import engine, trajectory
 from tiso import kernel as K
 from tiso.plan import plan_for, work_space
 
@@ -226,6 +226,29 @@ def test_compiled_trajectories_equal_the_lanes_and_pose_by_pose(
         assert rel_diff(fast.force_densities[ok], other.force_densities[ok]) <= 1e-12
     solved = [t for t, st in enumerate(fast.status) if st == "optimal"]
     assert {fast.solutions[t].solver for t in solved} == {"active-set"}
+
+
+@pytest.mark.parametrize(
+    "name", ["quadruped-bending", "spine3d-straight", "spine2d-bending"]
+)
+def test_compiled_coordinates_equal_the_lanes(name: str, compiled: None) -> None:
+    """A trajectory on the compiled route takes its node coordinates from
+    the compiled kernel: those of the numpy lanes to an ulp, and those the
+    trajectory reports and solved at."""
+    ex = tiso.load_example(name)
+    plan = plan_for(ex.robot, **ex.options)
+    poses = np.asarray(ex.poses)
+    got = trajectory.batch_coordinates(plan, poses, compiled=True)
+    ref = trajectory.batch_coordinates(plan, poses)
+    assert (
+        got.shape == ref.shape == (len(poses), ex.robot.num_nodes, ex.robot.dimension)
+    )
+    np.testing.assert_allclose(got, ref, rtol=0, atol=4e-16 * np.abs(ref).max())
+    traj = tiso.solve_trajectory(ex.robot, poses, compiled=True, **ex.options)
+    np.testing.assert_array_equal(traj.node_coordinates, got)
+    assert trajectory.batch_coordinates(plan, poses[:0], compiled=True).shape == (
+        (0,) + ref.shape[1:]
+    )
 
 
 def test_compiled_trajectories_explain_proven_poses_when_read(

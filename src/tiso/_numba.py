@@ -176,6 +176,14 @@ def formulate(
     return K.flat_work(plan.arrays[0], F, B, False), outs[0], (F, B)
 
 
+def node_coordinates(plan: Any, poses: FloatArray) -> FloatArray:
+    """Node coordinates (T, n d) of pose vectors (T, nb p), compiled."""
+    T, nd = poses.shape[0], plan.robot.num_nodes * plan.robot.dimension
+    outs = np.empty((T, nd))
+    _call(plan, K.COORDINATES, poses, None, np.zeros(plan.num_cables), 1e-9, 0, True, True, False, _NO_WORK, _NO_FLAGS, outs)  # fmt: skip
+    return outs
+
+
 def certify(plan: Any, flat: tuple[FloatArray, Any], row: FloatArray, tol: float, unit: bool) -> None:  # fmt: skip
     """Certify and write (into `row`) the answer left in the flat work
     space of :func:`formulate` (P y in WS[YT] unless `unit` weights)."""
@@ -215,6 +223,7 @@ def _call(
 
 _NO_LOADS = np.zeros((1, 0))
 _NO_LOADS.setflags(write=False)
+_NO_WORK, _NO_FLAGS = np.zeros(1), np.zeros(1, dtype=np.bool_)
 
 
 def _work(plan: Any) -> tuple[FloatArray, Any]:

@@ -1142,8 +1142,9 @@ def certify_answer(
 
 
 #: What :func:`solve_poses` does: solve poses; only formulate (and scale)
-#: pose 0; or only certify and write the answer left in the work space.
-SOLVE, FORMULATE, CERTIFY = range(3)
+#: pose 0; only certify and write the answer left in the work space; or
+#: only the node coordinates of every pose.
+SOLVE, FORMULATE, CERTIFY, COORDINATES = range(4)
 
 
 def solve_poses(
@@ -1164,7 +1165,12 @@ def solve_poses(
     starts from the active bounds of the last certified one (`guess` is
     updated in place), else every pose from `guess`. F and B are the work
     space, flat (floats and booleans: :func:`flat_sizes`; `dense` where it
-    holds the dense QP's normal matrix)."""
+    holds the dense QP's normal matrix). COORDINATES: the node coordinates
+    of every pose (pose vectors Xs) into outs (T, n d), no work space."""
+    if mode == COORDINATES:
+        for t in range(Xs.shape[0]):
+            node_coordinates(SI, SF, Xs[t], outs[t])
+        return
     WS, WE, WM, WN, WMM, WR, WB = flat_work(SI, F, B, dense)
     s, m = sizes(SI)[0], sizes(SI)[4]
     o = 6 * s + m

@@ -21,6 +21,7 @@ Examples
 from __future__ import annotations
 
 import contextlib
+import itertools
 import os
 import time
 import warnings
@@ -124,9 +125,11 @@ def _chunks(T: int, workers: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 
 
-def _coordinates(plan: Plan, poses: Any, items: list[Any]) -> FloatArray:
-    """Node coordinates of every pose, shape (T, n, d); one vectorised pass
-    for an array of pose vectors, else pose by pose."""
+def _coordinates(
+    plan: Plan, poses: Any, items: list[Any], compiled: bool = False
+) -> FloatArray:
+    """Node coordinates of every pose, shape (T, n, d); one vectorised (or
+    `compiled`) pass for an array of pose vectors, else pose by pose."""
     robot = plan.robot
     nb, p, d = robot.num_bodies, robot.pose_size, robot.dimension
     arr = None
@@ -142,7 +145,7 @@ def _coordinates(plan: Plan, poses: Any, items: list[Any]) -> FloatArray:
     if arr is not None and arr.ndim == 2 and arr.shape[1] == nb * p:
         arr = arr.reshape(len(arr), nb, p)
     if arr is not None and arr.shape[1:] == (nb, p) and np.isfinite(arr).all():
-        return batch_coordinates(plan, arr)
+        return batch_coordinates(plan, arr, compiled=compiled)
     X = np.empty((len(items), robot.num_nodes, d))
     for t, pose in enumerate(items):
         X[t] = robot._coordinates_from_transforms(
@@ -151,14 +154,19 @@ def _coordinates(plan: Plan, poses: Any, items: list[Any]) -> FloatArray:
     return X
 
 
-def batch_coordinates(plan: Plan, poses: FloatArray) -> FloatArray:
+def batch_coordinates(
+    plan: Plan, poses: FloatArray, *, compiled: bool = False
+) -> FloatArray:
     """World coordinates of every node for T poses, shape (T, n, d), by
-    the kernel's own formulas: for many poses its
-    :func:`tiso.kernel.node_coordinates` on numpy lanes (one pose a lane, a
-    step a node); for fewer poses than nodes (a long chain) each body's R
-    by :func:`tiso.kernel.rotation_zyx` for every pose and body at once,
-    then x = R a + t summed in the kernel's order. Both give the kernel's
-    bits.
+    the kernel's own formulas, :func:`tiso.kernel.node_coordinates`:
+    `compiled`, that function compiled, a pose at a time (a job on the
+    compiled route; 10,000 quadruped poses in about 2 ms); else for many
+    poses the same function on numpy lanes (one pose a lane, a step a
+    node), and for fewer poses than nodes (a long chain) each body's R by
+    :func:`tiso.kernel.rotation_zyx` for every pose and body at once, then
+    x = R a + t summed in the kernel's order. The two numpy routes give the
+    same bits; compiled, cos and sin come from another library (equal to
+    an ulp or so).
 
     Parameters
     ----------
@@ -166,6 +174,8 @@ def batch_coordinates(plan: Plan, poses: FloatArray) -> FloatArray:
         The robot's plan (:func:`tiso.plan.plan_for`).
     poses : ndarray, shape (T, num_bodies, 3|6)
         Finite pose vectors, R = Rz Ry Rx as for one pose.
+    compiled : bool, optional
+        Compiled (numba must be installed; default False).
     """
     robot = plan.robot
     arr = as_floats(poses, "`poses`")
@@ -177,6 +187,12 @@ def batch_coordinates(plan: Plan, poses: FloatArray) -> FloatArray:
     if not np.isfinite(arr).all():
         raise ModelError("`poses` must be finite")
     T, n, d = arr.shape[0], robot.num_nodes, robot.dimension
+    if compiled:
+        from . import _numba
+
+        return _numba.node_coordinates(
+            plan, arr.reshape(T, arr.shape[1] * arr.shape[2])
+        ).reshape(T, n, d)
     if T >= n:  # (10,000 quadruped poses: 9 ms here, 37 ms below)
         lanes: FloatArray = np.empty((T, n * d))
         K.node_coordinates(plan.SI, plan.SF, arr.reshape(T, -1).T, lanes.T)
@@ -480,11 +496,12 @@ def solve_trajectory(
         X = _coordinates(plan, poses, items)
         return _solve_held(plan, X, ext, held, tol, time_limit, t0, strict, timed)
     go_compiled = use_compiled(compiled, T, s)
-    X = _coordinates(plan, poses, items)
-    if go_compiled and plan.diagonal and solver in ("auto", "active-set"):
+    kernel = go_compiled and plan.diagonal and solver in ("auto", "active-set")
+    if kernel:
         from . import _numba
 
         _numba.ready(plan)  # (loaded, or compiled once per install: setup)
+    X = _coordinates(plan, poses, items, compiled=kernel)
     t1 = time.perf_counter()
     batch_ = batch is not False and s < SPARSE_MIN_CABLES
     args = (solver, tol, time_limit, warm_start, batch_, go_compiled)
@@ -757,26 +774,27 @@ def _assemble(
     passive: tuple[str, ...] = (),
 ) -> TrajectorySolution:
     robot = plan.robot
-    T, s = X.shape[0], plan.num_cables
+    T = X.shape[0]
     rows = outcome.rows
     q_, f_, ell_, u_, _, _, codes_, _ = plan.row_fields
-    solved = np.array([st == "optimal" for st in outcome.status], dtype=bool)
-    q = np.where(solved[:, None], rows[:, q_], np.nan)
-    F = np.where(solved[:, None], rows[:, f_], np.nan)
-    lengths = rows[:, ell_].copy()
-    u = np.where(solved[:, None], rows[:, u_], np.nan)  # (the kernel's l - F / k)
-    residuals = np.where(solved, rows[:, plan.scalars_at + K.RESIDUAL], np.nan)
-    codes = np.where(solved[:, None], rows[:, codes_], 0.0)
+    failed = np.array([st != "optimal" for st in outcome.status], dtype=bool)
+    q, F, u = rows[:, q_].copy(), rows[:, f_].copy(), rows[:, u_].copy()
+    lengths = rows[:, ell_].copy()  # (u: the kernel's l - F / k)
+    residuals = rows[:, plan.scalars_at + K.RESIDUAL].copy()
+    for field in (q, F, u, residuals):
+        field[failed] = np.nan
+    codes = np.where(failed[:, None], 0.0, rows[:, codes_]).astype(np.int8)
+    # the labels of each run of poses with the same active bounds
+    change = np.flatnonzero(np.any(codes[1:] != codes[:-1], axis=1)) + 1
+    edges = [0, *change.tolist(), T] if T else []
     labels: dict[bytes, tuple[str, ...]] = {}
-    active = []
-    flat = codes.astype(np.int8).tobytes()  # (a pose's codes: s bytes of it)
-    for t in range(T):
-        key = flat[t * s : (t + 1) * s]
+    active: list[tuple[str, ...]] = []
+    for a, b in itertools.pairwise(edges):
+        key = codes[a].tobytes()
         got = labels.get(key)
         if got is None:
-            row = np.frombuffer(key, dtype=np.int8).tolist()
-            got = labels[key] = tuple(ACTIVE_LABELS[c] for c in row)
-        active.append(got)
+            got = labels[key] = tuple(ACTIVE_LABELS[c] for c in codes[a].tolist())
+        active += [got] * (b - a)
     per_pose = (time.perf_counter() - t1) / T
     errors = outcome.errors
 
