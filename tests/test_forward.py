@@ -247,15 +247,27 @@ def test_rotation_vector_derivatives(theta):
     axis = rng.normal(size=3)
     w = theta * axis / np.linalg.norm(axis)
     B = rng.normal(size=(3, 3))
-    f, df, d2f = forward._rotate(w, B)
-    np.testing.assert_allclose(f, Rotation.from_rotvec(w).apply(B), atol=1e-14)
+    moved, df, d2f = forward._rotate(w, B)
+    np.testing.assert_allclose(B + moved, Rotation.from_rotvec(w).apply(B), atol=1e-14)
     h = 1e-6
     for a in range(3):
         e = h * np.eye(3)[a]
         fp, dfp, _ = forward._rotate(w + e, B)
-        fm, dfm, _ = forward._rotate(w - e, B)
+        fm, dfm, _ = forward._rotate(w - e, B)  # (moves: f - b, b fixed)
         np.testing.assert_allclose(df[:, :, a], (fp - fm) / (2 * h), atol=1e-8)
         np.testing.assert_allclose(d2f[:, :, :, a], (dfp - dfm) / (2 * h), atol=1e-8)
+
+
+def test_a_small_rotation_moves_a_point_without_cancellation():
+    """The move exp([w]x) b - b of a tiny rotation is w x b to its own
+    rounding, not to the rounding of b (as cos b + ... - b would be)."""
+    b = np.array([[0.3, -1.2, 0.7]])
+    for theta in (1e-12, 1e-9, 1e-6):
+        w = theta * np.array([0.6, 0.0, 0.8])
+        moved, _, _ = forward._rotate(w, b)
+        al, be = np.sin(theta) / theta, 2.0 * np.sin(theta / 2) ** 2 / theta**2
+        exact = al * np.cross(w, b[0]) + be * (np.dot(w, b[0]) * w - theta**2 * b[0])
+        np.testing.assert_allclose(moved[0], exact, rtol=1e-14)
 
 
 def test_rotation_of_each_row_by_its_own_vector():
@@ -270,7 +282,7 @@ def test_rotation_of_each_row_by_its_own_vector():
     W = theta[:, None] * axes / np.linalg.norm(axes, axis=1)[:, None]
     B = rng.normal(size=(theta.size, 3))
     f, df, d2f = forward._rotate(W, B)
-    np.testing.assert_allclose(f, Rotation.from_rotvec(W).apply(B), atol=1e-14)
+    np.testing.assert_allclose(B + f, Rotation.from_rotvec(W).apply(B), atol=1e-14)
     for i in range(theta.size):
         fi, dfi, d2fi = forward._rotate(W[i], B[i : i + 1])
         np.testing.assert_allclose(f[i], fi[0], rtol=0, atol=1e-14)

@@ -261,19 +261,22 @@ _I3 = np.eye(3)
 def _rotate(
     w: FloatArray, B: FloatArray, second: bool = True
 ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-    """exp([w]x) b for every row b of B, with first and second derivatives in w.
+    """f = exp([w]x) b for every row b of B, with first and second
+    derivatives in w.
 
     `w` is one rotation vector (3,) for every row, or one per row (m, 3).
-    Returns f (m, 3), df (m, 3, 3) with df[:, i, a] = d f_i / d w_a, and
-    d2f (m, 3, 3, 3) with d2f[:, i, a, c] = d2 f_i / d w_a d w_c (None
-    unless `second`).
+    Returns the move f - b (m, 3), computed without cancellation (alpha w x
+    b + beta ((w . b) w - |w|^2 b)), df (m, 3, 3) with df[:, i, a] = d f_i /
+    d w_a, and d2f (m, 3, 3, 3) with d2f[:, i, a, c] = d2 f_i / d w_a d w_c
+    (None unless `second`).
     """
     W = np.broadcast_to(w, B.shape)
     s = np.einsum("mi,mi->m", W, W)
-    c, al, be, a1, a2, b1, b2 = (v[:, None] for v in _exp_coefficients(s))
+    _, al, be, a1, a2, b1, b2 = (v[:, None] for v in _exp_coefficients(s))
     wxb = _cross(W, B)  # (m, 3)
     wb = np.einsum("mi,mi->m", B, W)[:, None]  # (m, 1)
-    f = c * B + al * wxb + be * wb * W
+    # f - b = (cos - 1) b + alpha w x b + beta (w . b) w, cos - 1 = -beta s
+    moved = al * wxb + be * (wb * W - s[:, None] * B)
     # M[:, i, a] = d (w x b)_i / d w_a = -[b]x
     M = np.zeros((B.shape[0], 3, 3))
     M[:, 0, 1], M[:, 0, 2] = B[:, 2], -B[:, 1]
@@ -284,7 +287,7 @@ def _rotate(
     N = W[:, :, None] * B[:, None, :] + wb[:, :, None] * _I3[None]
     df = 2.0 * W[:, None, :] * u[:, :, None] + al[:, :, None] * M + be[:, :, None] * N
     if not second:
-        return f, df, None
+        return moved, df, None
     v = -a1 / 2.0 * B + a2 * wxb + b2 * wb * W
     P = a1[:, :, None] * M + b1[:, :, None] * N  # (m, i, a)
     d2f = (
@@ -298,7 +301,7 @@ def _rotate(
             + B[:, None, None, :] * _I3[None, :, :, None]
         )
     )
-    return f, df, d2f
+    return moved, df, d2f
 
 
 def _rot2(w: FloatArray, B: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -311,8 +314,8 @@ def _rot2(w: FloatArray, B: FloatArray) -> tuple[FloatArray, FloatArray, FloatAr
 
 
 def _exp3(w: FloatArray) -> FloatArray:
-    f, _, _ = _rotate(w, _I3, second=False)
-    return f.T  # column j is exp(w) e_j
+    moved, _, _ = _rotate(w, _I3, second=False)
+    return (_I3 + moved).T  # column j is exp(w) e_j
 
 
 def pose_errors(
@@ -437,13 +440,7 @@ class _Energy:
             perp = np.column_stack([-B[:, 1], B[:, 0]])
             moved = -2.0 * np.sin(w / 2) ** 2 * B + np.sin(w) * perp
         else:
-            _, df, d2f = _rotate(w, B, second=second)
-            ww = np.einsum("mi,mi->m", w, w)
-            _, al, be, *_ = _exp_coefficients(ww)
-            wb = np.einsum("mi,mi->m", B, w)
-            moved = al[:, None] * _cross(w, B) + be[:, None] * (
-                wb[:, None] * w - ww[:, None] * B
-            )
+            moved, df, d2f = _rotate(w, B, second=second)
         dX[nodes] = moved + Z[:, :d]
         J[:, :, d:] = df / self.L
         if H is not None and d2f is not None:
