@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import re
 import warnings
@@ -222,13 +223,20 @@ def test_checks_and_runs_on_workers_are_the_same(hardware, capsys, monkeypatch):
 
 
 def test_a_worker_takes_its_least_share_of_poses() -> None:
+    from tiso.trajectory import contiguous_parts, workers_for
     from tiso.verify import MIN_CHECKS_PER_WORKER as least
-    from tiso.verify import _spread
 
-    assert _spread(8, 20, least - 1) == 1  # (too few: this process)
-    assert _spread(8, 100, 2 * least) == 2
-    assert _spread(2, 100, 50 * least) == 2  # (no more than asked)
-    assert _spread(8, 3, 50 * least) == 3  # (no more than parts)
+    assert workers_for(8, 20, least - 1, least) == 1  # (too few: this process)
+    assert workers_for(8, 100, 2 * least, least) == 2
+    assert workers_for(2, 100, 50 * least, least) == 2  # (no more than asked)
+    assert workers_for(8, 3, 50 * least, least) == 3  # (no more than parts)
+    # the parts cover every pose once, in order, within one of each other
+    for T, k in ((0, 1), (7, 3), (20, 8), (100, 7)):
+        parts = contiguous_parts(T, k)
+        assert len(parts) == k and parts[0][0] == 0 and parts[-1][1] == T
+        assert all(a[1] == b[0] for a, b in itertools.pairwise(parts))
+        sizes = [b - a for a, b in parts]
+        assert max(sizes) - min(sizes) <= 1
 
 
 def test_monte_carlo_without_errors_gives_none(hardware):

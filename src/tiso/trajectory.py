@@ -119,10 +119,21 @@ MIN_POSES_PER_WORKER = 2000
 NOT_SOLVED_WITH_MOTION = "not solved: the motion is one problem with passive cables"
 
 
+def workers_for(workers: int, parts: int, work: int, least: int) -> int:
+    """How many of `workers` processes to use for `parts` independent parts
+    with `work` poses in all, each process given `least` of them at least
+    (1: this process)."""
+    return max(1, min(workers, parts, work // least))
+
+
+def contiguous_parts(T: int, k: int) -> list[tuple[int, int]]:
+    """range(T) in `k` contiguous parts of near-equal size, (start, stop)."""
+    edges = np.linspace(0, T, k + 1).round().astype(int).tolist()
+    return list(zip(edges[:-1], edges[1:], strict=True))
+
+
 def _chunks(T: int, workers: int) -> list[tuple[int, int]]:
-    k = max(1, min(workers, T // MIN_POSES_PER_WORKER))
-    edges = np.linspace(0, T, k + 1).round().astype(int)
-    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    return contiguous_parts(T, workers_for(workers, T, T, MIN_POSES_PER_WORKER))
 
 
 def _coordinates(

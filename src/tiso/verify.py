@@ -40,7 +40,13 @@ from .exceptions import ModelError, TensegrityError
 from .forward import check_stiffness, pose_errors, solve_forward_statics
 from .model import Robot
 from .plan import per_cable
-from .trajectory import check_workers, compute_locally, import_dask
+from .trajectory import (
+    check_workers,
+    compute_locally,
+    contiguous_parts,
+    import_dask,
+    workers_for,
+)
 
 __all__ = [
     "ENGINES",
@@ -423,10 +429,10 @@ def verify_solution(
         robot, engine, transforms, u, notes, kappa, external_forces, tols,
         indices, dict(mujoco_options or {}),
     )  # fmt: skip
-    k = _spread(workers, T, sum(not note for note in notes))
+    to_settle = sum(not note for note in notes)
+    k = workers_for(workers, T, to_settle, MIN_CHECKS_PER_WORKER)
     # (on workers about 4 parts a worker: the slow poses spread)
-    edges = np.linspace(0, T, min(T, 4 * k) + 1).round().astype(int).tolist()
-    parts = list(zip(edges[:-1], edges[1:], strict=True))
+    parts = contiguous_parts(T, min(T, 4 * k))
     done = _in_parts(
         functools.partial(_check_poses_in, trial), parts, [b - a for a, b in parts],
         k, progress,
@@ -690,7 +696,8 @@ def monte_carlo(
         robot, engine, transforms, u, notes, kappa, external_forces,
         TOLERANCES[engine], indices, dict(mujoco_options or {}), res, targets_X,
     )  # fmt: skip
-    k = _spread(workers, samples, samples * sum(not note for note in notes))
+    to_settle = samples * sum(not note for note in notes)
+    k = workers_for(workers, samples, to_settle, MIN_CHECKS_PER_WORKER)
     runs = _in_parts(
         functools.partial(_run, trial), list(zip(phase, offsets, factors, strict=True)),
         [T] * samples, k, progress,
@@ -726,12 +733,6 @@ def monte_carlo(
 #: worth starting it: a process costs about 0.3 s, a pose's forward statics
 #: 10-50 ms (20 quadruped poses: 0.56 s on one process, 0.87 s on two).
 MIN_CHECKS_PER_WORKER = 40
-
-
-def _spread(workers: int, parts: int, checks: int) -> int:
-    """How many of `workers` processes to use for `parts` independent parts
-    with `checks` poses to settle in all (1: this process)."""
-    return max(1, min(workers, parts, checks // MIN_CHECKS_PER_WORKER))
 
 
 def _check_poses_in(trial: _Trial, part: tuple[int, int], step: Any) -> list[PoseCheck]:
