@@ -420,7 +420,8 @@ def test_held_cables_get_multipliers_of_the_right_sign(sign: float) -> None:
     held = (~free, np.zeros(3, bool))[:: int(sign)]  # (at_lo, at_up)
     normal = sparse.Normal(A)
     mu = sparse.SHIFT * normal.base
-    signed = sparse._signed_multipliers(normal, mu, y, z, free, *held, 1e-9)
+    nu, band = A.T @ z - y, sparse._band(normal.absAt, y, z, 1e-9)
+    signed = sparse._signed_multipliers(normal, mu, y, z, nu, band, free, *held, 1e-9)
     assert signed is not None
     nu = A.T @ signed - y
     assert abs(nu[2]) <= 1e-14  # the free cable still balanced
@@ -434,9 +435,10 @@ def test_multipliers_that_cannot_take_the_right_sign_are_refused() -> None:
     z <= 1, free cable 0 needs z = 2; no z has both."""
     A = sp.csc_array(np.array([[1.0, 1.0]]))
     y = np.array([2.0, 1.0])
-    mu = sparse.SHIFT
+    mu, z, normal = sparse.SHIFT, np.array([2.0]), sparse.Normal(A)
+    nu, band = A.T @ z - y, sparse._band(normal.absAt, y, z, 1e-9)
     signed = sparse._signed_multipliers(
-        sparse.Normal(A), mu, y, np.array([2.0]),
+        normal, mu, y, z, nu, band,
         np.array([True, False]), np.array([False, True]), np.zeros(2, bool), 1e-9,
     )  # fmt: skip
     assert signed is None

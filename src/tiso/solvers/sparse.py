@@ -450,7 +450,9 @@ def polish(
             break  # (the same set again: the Newton method goes on)
         if balanced and not np.any(free & (new_lo | new_up)):
             # y is within its bounds: only multipliers have the wrong sign
-            signed = _signed_multipliers(normal, mu, y, z, free, at_lo, at_up, tol)
+            signed = _signed_multipliers(
+                normal, mu, y, z, nu, band, free, at_lo, at_up, tol
+            )
             if signed is not None:
                 return Result("optimal", "sparse", y, -signed, it)
         key = np.packbits(new_lo).tobytes() + np.packbits(new_up).tobytes()
@@ -466,11 +468,13 @@ SIGN_ROUNDS = 10
 
 
 def _signed_multipliers(
-    normal: Normal, mu: float, y: FloatArray, z: FloatArray, free: np.ndarray,
-    at_lo: np.ndarray, at_up: np.ndarray, tol: float,
+    normal: Normal, mu: float, y: FloatArray, z: FloatArray, nu: FloatArray,
+    band: FloatArray, free: np.ndarray, at_lo: np.ndarray, at_up: np.ndarray,
+    tol: float,
 ) -> FloatArray | None:  # fmt: skip
     """Multipliers of the held set's answer y with the right sign at every
-    held cable, from z (A_F^T z = y_F), or None.
+    held cable, from z (A_F^T z = y_F; its nu = A^T z - y and band, as
+    :func:`polish` has them), or None.
 
     y must balance the rows and lie within its bounds; then it is the
     optimum if some z with A_F^T z = y_F gives every held cable the right
@@ -488,8 +492,9 @@ def _signed_multipliers(
     A, At, absAt = normal.A, normal.At, normal.absAt
     G = free.copy()
     for rounds in range(SIGN_ROUNDS + 1):
-        nu = At @ z - y
-        band = _band(absAt, y, z, tol)
+        if rounds:  # (z moved)
+            nu = At @ z - y
+            band = _band(absAt, y, z, tol)
         if not np.all(np.abs(nu[G]) <= band[G]):
             return None
         wrong = ~G & _wrong_sign(nu, band, at_lo, at_up)
