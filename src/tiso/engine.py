@@ -29,7 +29,7 @@ import numpy as np
 from . import kernel as K
 from ._typing import FloatArray
 from .exceptions import ModelError
-from .plan import Plan, work_space
+from .plan import Plan, row_slice, work_space
 
 __all__ = ["Output", "run_pose", "run_poses", "use_compiled", "work_space"]
 
@@ -74,19 +74,15 @@ class Output:
     def __init__(self, plan: Plan, rows: FloatArray, newton: Any = None):
         self.rows = rows
         self.newton = np.zeros(len(rows), dtype=bool) if newton is None else newton
-        self.s = plan.num_cables
-        self.scalars_at = plan.scalars_at
+        self.plan = plan
 
     def vector(self, which: int) -> FloatArray:
         """One of the OUT_* vectors, shape (T, s) (OUT_LAM: (T, m))."""
-        s = self.s
-        if which == K.OUT_LAM:
-            return self.rows[:, 6 * s : self.scalars_at]
-        return self.rows[:, which * s : (which + 1) * s]
+        return self.rows[:, row_slice(self.plan.num_cables, self.plan.num_rows, which)]
 
     def scalar(self, which: int) -> FloatArray:
         """One of the scalars (EQ_RES ... UNIQUE), shape (T,)."""
-        return self.rows[:, self.scalars_at + which]
+        return self.rows[:, self.plan.scalars_at + which]
 
     @property
     def status(self) -> np.ndarray:

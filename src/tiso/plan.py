@@ -642,20 +642,23 @@ class ProblemRows:
         return int(self.row_fields[-1].start)
 
 
+def row_slice(s: int, m: int, which: int) -> slice:
+    """Where an output row of s cables and m rows (see :mod:`tiso.kernel`)
+    holds the vector `which` (one of the kernel's OUT_* numbers: s
+    entries; OUT_LAM, the rows' multipliers: m)."""
+    if which == K.OUT_LAM:
+        return slice(6 * s, 6 * s + m)
+    return slice(which * s, (which + 1) * s)
+
+
 @functools.lru_cache(maxsize=64)
 def row_fields(s: int, m: int) -> tuple[slice, ...]:
-    """Where an output row of s cables and m rows (see :mod:`tiso.kernel`)
-    holds q, the tensions, cable lengths, rest lengths, the rows'
-    multipliers, the bounds' multipliers, the bound codes and the scalars."""
+    """Where an output row of s cables and m rows holds q, the tensions,
+    cable lengths, rest lengths, the rows' multipliers, the bounds'
+    multipliers, the bound codes and the scalars."""
     o = 6 * s + m
-    return tuple(
-        slice(k * s, (k + 1) * s) for k in (K.OUT_Q, K.OUT_F, K.OUT_ELL, K.OUT_U)
-    ) + (
-        slice(6 * s, o),
-        slice(K.OUT_NU * s, (K.OUT_NU + 1) * s),
-        slice(K.OUT_CODES * s, (K.OUT_CODES + 1) * s),
-        slice(o, o + K.OUT_SCALARS),
-    )
+    order = (K.OUT_Q, K.OUT_F, K.OUT_ELL, K.OUT_U, K.OUT_LAM, K.OUT_NU, K.OUT_CODES)
+    return tuple(row_slice(s, m, k) for k in order) + (slice(o, o + K.OUT_SCALARS),)
 
 
 def problem_rows(problem: Any) -> tuple[ProblemRows, tuple[Any, ...]]:
