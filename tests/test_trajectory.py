@@ -164,6 +164,21 @@ def test_infeasible_poses_are_proven_in_the_batch(
         assert not traj.messages[t].startswith("bounds conflict")
 
 
+def test_workers_none_means_the_cores_this_process_may_use(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """workers=None counts the cores of the process's affinity (a container
+    or taskset may give fewer than the machine has), not the machine's."""
+    import os
+
+    if not hasattr(os, "sched_getaffinity"):
+        pytest.skip("no CPU affinity on this system")
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {3})
+    monkeypatch.setattr(os, "cpu_count", lambda: 64)
+    assert trajectory.check_workers(None) == 1
+    assert trajectory.check_workers(5) == 5
+
+
 def test_workers_split_the_trajectory(monkeypatch: pytest.MonkeyPatch) -> None:
     ex = chain_example(4, dimension=2, num_poses=30)
     monkeypatch.setattr(trajectory, "MIN_POSES_PER_WORKER", 10)

@@ -40,7 +40,7 @@ from .exceptions import InfeasibleError, ModelError
 from .model import Body, Robot
 from .robots import Example
 from .solve import solve_inverse_statics
-from .trajectory import compute_locally, import_dask, solve_trajectory
+from .trajectory import compute_locally, import_dask, solve_trajectory, usable_cores
 from .units import to_si
 
 __all__ = ["Axis", "open_sweep", "parse_axis", "sweep"]
@@ -515,7 +515,7 @@ def sweep(
         raise ModelError(f"an axis is given twice: {names}")
     total = int(np.prod([a.values.size for a in (*pose_axes, *design_axes)]))
     if block_points is None:  # (about 4 tasks per core, at most BLOCK_POINTS each)
-        block_points = min(BLOCK_POINTS, max(256, -(-total // (4 * _cores()))))
+        block_points = min(BLOCK_POINTS, max(256, -(-total // (4 * usable_cores()))))
     if (
         isinstance(block_points, bool)
         or not isinstance(block_points, int)
@@ -766,19 +766,11 @@ def _run_to_zarr(
     return open_sweep(out)
 
 
-def _cores() -> int:
-    import os
-
-    if hasattr(os, "sched_getaffinity"):
-        return len(os.sched_getaffinity(0))
-    return os.cpu_count() or 1
-
-
 def _compute(client: Any, tasks: list[Any], progress: bool) -> list[Any]:
     """The tasks' results: on the cluster of `client`, else on this
     machine's cores (the one local engine)."""
     if client is None:
-        return list(compute_locally(tasks, _cores(), progress=progress))
+        return list(compute_locally(tasks, usable_cores(), progress=progress))
     futures = client.compute(tasks)
     if progress:
         _attr("distributed", "progress")(futures)

@@ -95,11 +95,20 @@ def _forces_at(ext: FloatArray | None, t: int | slice) -> FloatArray | None:
     return ext if ext is None or ext.ndim == 2 else ext[t]
 
 
+def usable_cores() -> int:
+    """The CPU cores this process may run on (its affinity, where the
+    system has one: a container or `taskset` may allow fewer than the
+    machine has)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
 def check_workers(workers: Any) -> int:
-    """`workers` as a number of processes: None for one per CPU core;
-    ModelError for anything but a whole number >= 1."""
+    """`workers` as a number of processes: None for one per usable CPU
+    core; ModelError for anything but a whole number >= 1."""
     if workers is None:
-        return os.cpu_count() or 1
+        return usable_cores()
     if (
         isinstance(workers, bool)
         or not isinstance(workers, int | np.integer)
