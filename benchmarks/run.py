@@ -768,8 +768,42 @@ def _rss_kb(field_name: str) -> int:
     return 0
 
 
+def _cpu_ticks(cpus: set[int] | None) -> tuple[int, int] | None:
+    """(steal, all) CPU ticks so far of the CPUs `cpus` (None: every CPU),
+    from /proc/stat, or None."""
+    names = {"cpu"} if cpus is None else {f"cpu{c}" for c in cpus}
+    steal = total = 0
+    try:
+        with open("/proc/stat") as f:
+            for line in f:
+                name, *rest = line.split()
+                if name in names:
+                    fields = [int(x) for x in rest[:8]]
+                    steal += fields[7] if len(fields) > 7 else 0
+                    total += sum(fields)
+    except (OSError, ValueError):
+        return None
+    return (steal, total) if total else None
+
+
+def steal_between(a: tuple[int, int] | None, b: tuple[int, int] | None) -> float | None:
+    """The share of CPU time that the hypervisor gave to other machines
+    between two readings (a virtual machine's "steal")."""
+    if a is None or b is None or b[1] <= a[1]:
+        return None
+    return (b[0] - a[0]) / (b[1] - a[1])
+
+
 def run_capped(fn: Any, timeout: float, cpus: set[int] | None) -> dict[str, Any]:
-    """Run fn() in a forked child, killed after `timeout` s; its result or why not."""
+    """Run fn() in a forked child, killed after `timeout` s; its result or
+    why not, with the CPU steal of its CPUs while it ran."""
+    ticks = _cpu_ticks(cpus)
+    out = _run_capped(fn, timeout, cpus)
+    out["steal"] = steal_between(ticks, _cpu_ticks(cpus))
+    return out
+
+
+def _run_capped(fn: Any, timeout: float, cpus: set[int] | None) -> dict[str, Any]:
     r, w = os.pipe()
     pid = os.fork()
     if pid == 0:  # child
@@ -1016,6 +1050,7 @@ def _summarise(
         statuses=sorted(set(value["status"])),
         peak_rss_mb=out.get("peak_rss_mb"),
         extra_rss_mb=out.get("extra_rss_mb"),
+        steal=out.get("steal"),
     )
     for k in ("rel_residual", "bound_violation", "max_dq"):
         if k in acc:
@@ -1291,6 +1326,7 @@ def _trajectory_record(
         status_right=f"{right}/{case.num_poses}",
         peak_rss_mb=out.get("peak_rss_mb"),
         extra_rss_mb=out.get("extra_rss_mb"),
+        steal=out.get("steal"),
         setup_s=_median_or_none(v.get("setup_time")),
         solve_s=_median_or_none(v.get("solve_time")),
         _q=v["q"],
@@ -1346,9 +1382,11 @@ def _trajectory_accuracy(
 def _brief(rec: dict[str, Any]) -> str:
     if rec.get("median_s") is None:
         return f"{rec['state']} {rec['note']}"
+    steal = rec.get("steal")
     return (
         f"{_fmt_time(rec['median_s'])}/pose, residual {rec.get('rel_residual', float('nan')):.1e},"
         f" status {rec.get('status_right')}"
+        + (f", CPU steal {steal:.0%}" if steal is not None else "")
     )
 
 
@@ -1864,6 +1902,11 @@ def targets(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
             label,
             f"{q['poses_per_s']:,.0f} poses/s ({_fmt_time(q['total_s'])} for 10,000 poses"
             + (f"; setup_time {_fmt_time(q['setup_s'])}" if q.get("setup_s") else "")
+            + (
+                f"; CPU steal {q['steal']:.0%} while it ran"
+                if q.get("steal") is not None
+                else ""
+            )
             + ")",
             q["poses_per_s"] >= 50000,
         )
@@ -2118,6 +2161,11 @@ def write_markdown(
             if "load_average_at_start" in info
             else "."
         ),
+        "* *steal*: the share of its CPUs' time that the hypervisor gave to"
+        " other virtual machines while a method ran (/proc/stat). Timings on a"
+        " shared virtual machine swing from one minute to the next; a high"
+        " steal marks a slow stretch, a low one does not rule it out (a"
+        " neighbour on the same physical core slows a CPU without steal).",
     ]
     if info.get("sections"):
         lines.append(
@@ -2198,20 +2246,21 @@ def write_markdown(
             continue
         if section == "trajectories":
             lines.append(
-                "| problem | s | method | cores | poses/s | per pose | × tiso | residual | bound viol. | obj. gap | Δq | status | note |"
+                "| problem | s | method | cores | steal | poses/s | per pose | × tiso | residual | bound viol. | obj. gap | Δq | status | note |"
             )
-            lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+            lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         else:
             lines.append(
-                "| problem | s | method | cores | per pose | × tiso | residual | bound viol. | obj. gap | Δq | status | note |"
+                "| problem | s | method | cores | steal | per pose | × tiso | residual | bound viol. | obj. gap | Δq | status | note |"
             )
-            lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+            lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in recs:
             if r["state"] != "ok":
                 time_cell = f"**{r['state']}**"
             else:
                 time_cell = _fmt_time(r.get("median_s"))
             cells = [r["problem"], str(r["s"]), r["method"], r.get("cores", "")]
+            cells.append(_fmt(r.get("steal"), ".0%"))
             if section == "trajectories":
                 cells.append(_fmt(r.get("poses_per_s"), ",.0f"))
             cells += [

@@ -152,6 +152,22 @@ def test_accuracy_sees_a_perturbed_answer(harness):
     assert run.accuracy(problem, below, q)["bound_violation"] > 0.0
 
 
+def test_steal_is_the_share_of_the_cpus_time(harness):
+    run = harness
+    assert run.steal_between((10, 1000), (30, 1200)) == 0.1
+    assert run.steal_between(None, (30, 1200)) is None
+    assert run.steal_between((10, 1000), (10, 1000)) is None  # (no time passed)
+    ticks = run._cpu_ticks(None)
+    if ticks is not None:  # (Linux)
+        steal, total = ticks
+        assert 0 <= steal <= total
+        one = run._cpu_ticks({min(os.sched_getaffinity(0))})
+        assert one is not None and one[1] < total
+    # every record of a child's run carries it (None where unreadable)
+    out = run.run_capped(lambda: 1, 60, None)
+    assert out["ok"] and "steal" in out
+
+
 def test_only_rejects_an_unknown_section(tmp_path):
     proc = subprocess.run(
         [sys.executable, str(HARNESS), "--only", "nope", "--out", str(tmp_path)],
