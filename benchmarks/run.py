@@ -797,9 +797,10 @@ def steal_between(a: tuple[int, int] | None, b: tuple[int, int] | None) -> float
 def run_capped(fn: Any, timeout: float, cpus: set[int] | None) -> dict[str, Any]:
     """Run fn() in a forked child, killed after `timeout` s; its result or
     why not, with the CPU steal of its CPUs while it ran."""
-    ticks = _cpu_ticks(cpus)
+    mine = cpus or os.sched_getaffinity(0)  # (the CPUs the child may run on)
+    ticks = _cpu_ticks(mine)
     out = _run_capped(fn, timeout, cpus)
-    out["steal"] = steal_between(ticks, _cpu_ticks(cpus))
+    out["steal"] = steal_between(ticks, _cpu_ticks(mine))
     return out
 
 

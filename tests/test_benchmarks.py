@@ -162,7 +162,7 @@ def test_steal_is_the_share_of_the_cpus_time(harness):
         steal, total = ticks
         assert 0 <= steal <= total
         one = run._cpu_ticks({min(os.sched_getaffinity(0))})
-        assert one is not None and one[1] < total
+        assert one is not None and one[1] <= run._cpu_ticks(None)[1]
     # every record of a child's run carries it (None where unreadable)
     out = run.run_capped(lambda: 1, 60, None)
     assert out["ok"] and "steal" in out

@@ -281,11 +281,11 @@ def test_rotation_of_each_row_by_its_own_vector():
     axes = rng.normal(size=(theta.size, 3))
     W = theta[:, None] * axes / np.linalg.norm(axes, axis=1)[:, None]
     B = rng.normal(size=(theta.size, 3))
-    f, df, d2f = forward._rotate(W, B)
-    np.testing.assert_allclose(B + f, Rotation.from_rotvec(W).apply(B), atol=1e-14)
+    moved, df, d2f = forward._rotate(W, B)
+    np.testing.assert_allclose(B + moved, Rotation.from_rotvec(W).apply(B), atol=1e-14)
     for i in range(theta.size):
-        fi, dfi, d2fi = forward._rotate(W[i], B[i : i + 1])
-        np.testing.assert_allclose(f[i], fi[0], rtol=0, atol=1e-14)
+        mi, dfi, d2fi = forward._rotate(W[i], B[i : i + 1])
+        np.testing.assert_allclose(moved[i], mi[0], rtol=0, atol=1e-14)
         np.testing.assert_allclose(df[i], dfi[0], rtol=0, atol=1e-14)
         np.testing.assert_allclose(d2f[i], d2fi[0], rtol=0, atol=1e-14)
     _, df_only, none = forward._rotate(W, B, second=False)
@@ -299,9 +299,9 @@ def test_the_series_meet_the_closed_forms_at_the_switch():
     rounding of its own size): no jump where the kinematics switch."""
     below, above = forward._exp_coefficients(np.array([1.0 - 1e-12, 1.0 + 1e-12])).T
     np.testing.assert_allclose(below, above, rtol=1e-9)
-    # and the series at 0 are the limits: 1, 1/1!, 1/2!, -1/3!, 2/5!, -1/4!, 2/6!
+    # and the series at 0 are the limits: 1/1!, 1/2!, -1/3!, 2/5!, -1/4!, 2/6!
     at0 = forward._exp_coefficients(np.array([0.0]))[:, 0]
-    np.testing.assert_allclose(at0, [1.0, 1.0, 0.5, -1 / 6, 2 / 120, -1 / 24, 2 / 720])
+    np.testing.assert_allclose(at0, [1.0, 0.5, -1 / 6, 2 / 120, -1 / 24, 2 / 720])
 
 
 # ------------------------------------------------------------------ not held

@@ -17,6 +17,7 @@ once (about 25 s without numba's disk cache) and at a known point.
 from __future__ import annotations
 
 import dataclasses
+import math
 import threading
 import warnings
 from typing import Any
@@ -420,11 +421,40 @@ def test_warm_starts_give_the_same_answers(compiled: None) -> None:
         assert rel_diff(nxt.force_densities, ref.force_densities) <= 1e-12
 
 
-@pytest.mark.parametrize("k", [1, 2, 3, 6, 7, 30])
+def one_row_cholesky(M: list[float], k: int) -> list[float]:
+    """The factor a row at a time, each sum in column order: the bits the
+    kernel's two-rows-at-a-time factor must give."""
+    L = [0.0] * (k * k)
+    for j in range(k):
+        acc = M[j * k + j]
+        for c in range(j):
+            acc = acc - L[j * k + c] * L[j * k + c]
+        L[j * k + j] = math.sqrt(acc)
+        for i in range(j + 1, k):
+            acc = M[i * k + j]
+            for c in range(j):
+                acc = acc - L[i * k + c] * L[j * k + c]
+            L[i * k + j] = acc / L[j * k + j]
+    return L
+
+
+def one_row_forward(L: list[float], k: int, r: list[float]) -> list[float]:
+    """L x = r a row at a time, each sum in column order."""
+    x = [0.0] * k
+    for i in range(k):
+        acc = r[i]
+        for c in range(i):
+            acc = acc - L[i * k + c] * x[c]
+        x[i] = acc / L[i * k + i]
+    return x
+
+
+@pytest.mark.parametrize("k", range(1, 12))
 def test_the_factor_and_solve_are_exact_in_every_size(k: int) -> None:
     """cholesky and cholesky_solve (which take rows two at a time, with a
-    row left over for odd sizes) meet numpy's factor and solve to rounding,
-    and on lanes give each lane's one-at-a-time bits."""
+    row left over for odd sizes) give the bits of one row at a time, meet
+    numpy's factor and solve to rounding, and on lanes give each lane's
+    bits."""
     rng = np.random.default_rng(k)
     lanes = 3
     A = rng.standard_normal((lanes, k, k + 2))
@@ -435,6 +465,18 @@ def test_the_factor_and_solve_are_exact_in_every_size(k: int) -> None:
         L, x = [0.0] * (k * k), [0.0] * k
         assert K.cholesky(M[j].ravel().tolist(), L, k, 0.0) is True
         K.cholesky_solve(L, k, r[j].tolist(), x)
+        ref = one_row_cholesky(M[j].ravel().tolist(), k)
+        assert np.array_equal(np.tril(np.reshape(L, (k, k))), np.reshape(ref, (k, k)))
+        # x: the reference's forward half, then the back half (unchanged)
+        y = one_row_forward(L, k, r[j].tolist())
+        Lt = np.reshape(L, (k, k))
+        back = [0.0] * k
+        for i in range(k - 1, -1, -1):
+            acc = y[i]
+            for c in range(i + 1, k):
+                acc = acc - Lt[c, i] * back[c]
+            back[i] = acc / Lt[i, i]
+        assert x == back
         factor = np.tril(np.reshape(L, (k, k)))
         np.testing.assert_allclose(
             factor, np.linalg.cholesky(M[j]), rtol=0, atol=1e-13 * k

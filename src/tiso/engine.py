@@ -201,7 +201,7 @@ def _solve_lanes(
     WS, WE, WM, WN, WMM, WR, WB = work_space(plan, T)
     out = np.zeros((K.output_width(s, m), T))
     status, unique = K.formulate(SI, SF, Xl, el, WS, WE, WM, WN, WR)
-    out[K.OUT_ELL * s : (K.OUT_ELL + 1) * s] = WS[K.ELL]
+    out[row_slice(s, m, K.OUT_ELL)] = WS[K.ELL]
     out[plan.scalars_at + K.UNIQUE] = unique
     live = K.prepare(SI, status, WS, WE, WM, out)
     lanes = np.flatnonzero(live)

@@ -201,8 +201,8 @@ def _series_table(terms: int = 14) -> FloatArray:
     """The series of alpha = sum_k (-1)^k s^k / (2k + 1)!, beta = sum_k
     (-1)^k s^k / (2k + 2)! and their first two derivatives in s, as the
     coefficients (6, terms) of s^0, s^1, ... (rows in the order of
-    :func:`_exp_coefficients`' rows 1 to 6: alpha, beta, alpha', alpha'',
-    beta', beta'')."""
+    :func:`_exp_coefficients`: alpha, beta, alpha', alpha'', beta',
+    beta'')."""
     odd = [float(math.factorial(2 * k + 1)) for k in range(terms)]
     even = [float(math.factorial(2 * k + 2)) for k in range(terms)]
     table = np.zeros((6, terms))
@@ -219,23 +219,20 @@ _POWERS = np.arange(float(_SERIES.shape[1]))
 
 
 def _exp_coefficients(s: FloatArray) -> FloatArray:
-    """cos theta, alpha, beta, alpha', alpha'', beta', beta'' in s = theta^2
-    (alpha = sin theta / theta, beta = (1 - cos theta) / s, derivatives in
-    s), for each s of an array (k,): shape (7, k). Below s = 1 by their
-    series, where the closed forms cancel."""
+    """alpha, beta, alpha', alpha'', beta', beta'' in s = theta^2 (alpha =
+    sin theta / theta, beta = (1 - cos theta) / s, derivatives in s), for
+    each s of an array (k,): shape (6, k). Below s = 1 by their series,
+    where the closed forms cancel."""
     s = np.asarray(s, dtype=float).reshape(-1)
-    out = np.empty((7, s.size))
+    out = np.empty((6, s.size))
     small = s < 1.0
     if small.any():
-        x = np.where(small, s, 0.0)
-        out[0] = np.cos(np.sqrt(x))
-        out[1:] = _SERIES @ x ** _POWERS[:, None]
+        out[:] = _SERIES @ np.where(small, s, 0.0) ** _POWERS[:, None]
     if not small.all():
         x = np.where(small, 1.0, s)
         t = np.sqrt(x)
         sn, cs = np.sin(t), np.cos(t)
         closed = (
-            cs,
             sn / t,
             (1.0 - cs) / x,
             (t * cs - sn) / (2.0 * t**3),
@@ -261,8 +258,8 @@ _I3 = np.eye(3)
 def _rotate(
     w: FloatArray, B: FloatArray, second: bool = True
 ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-    """f = exp([w]x) b for every row b of B, with first and second
-    derivatives in w.
+    """The move exp([w]x) b - b of every row b of B, with the first and
+    second derivatives of f = exp([w]x) b in w.
 
     `w` is one rotation vector (3,) for every row, or one per row (m, 3).
     Returns the move f - b (m, 3), computed without cancellation (alpha w x
@@ -272,7 +269,7 @@ def _rotate(
     """
     W = np.broadcast_to(w, B.shape)
     s = np.einsum("mi,mi->m", W, W)
-    _, al, be, a1, a2, b1, b2 = (v[:, None] for v in _exp_coefficients(s))
+    al, be, a1, a2, b1, b2 = (v[:, None] for v in _exp_coefficients(s))
     wxb = _cross(W, B)  # (m, 3)
     wb = np.einsum("mi,mi->m", B, W)[:, None]  # (m, 1)
     # f - b = (cos - 1) b + alpha w x b + beta (w . b) w, cos - 1 = -beta s

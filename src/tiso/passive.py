@@ -42,7 +42,7 @@ from ._typing import FloatArray, IntArray
 from .diagnosis import Diagnosis, diagnose, motor_limits
 from .engine import entry_rows
 from .exceptions import ModelError
-from .plan import Plan, work_space
+from .plan import Plan, row_slice, work_space
 from .solvers import Result, Scaled, active_guess
 
 __all__ = ["Motion", "MotionAnswer", "formulate_motion", "solve_motion"]
@@ -85,7 +85,7 @@ def formulate_motion(plan: Plan, X: FloatArray, ext: FloatArray | None) -> Motio
     out = np.zeros((K.output_width(s, m), T))
     with np.errstate(all="ignore"):
         status, unique = K.formulate(SI, SF, X.reshape(T, nd).T, el, WS, WE, WM, WN, WR)
-        out[K.OUT_ELL * s : (K.OUT_ELL + 1) * s] = WS[K.ELL]
+        out[row_slice(s, m, K.OUT_ELL)] = WS[K.ELL]
         out[plan.scalars_at + K.UNIQUE] = unique
         live = np.asarray(K.prepare(SI, status, WS, WE, WM, out), dtype=bool)
     kept = np.asarray(SI[K.KEPT][: int(SI[K.SIZES][K.MQ_])], dtype=np.int64)
@@ -427,7 +427,8 @@ def certify_motion(
     if coupling_stationarity(C.g, y[P], nu, at_lo, at_up) > tol:
         return None
     rows = out.T.copy()
-    rows[:, K.OUT_U * s + P] = u[None, :]  # (exactly one rest length)
+    u_at = row_slice(s, plan.num_rows, K.OUT_U).start
+    rows[:, u_at + P] = u[None, :]  # (exactly one rest length)
     return MotionAnswer(
         "optimal", rows, u, solver=res.solver, iterations=res.iterations
     )

@@ -47,7 +47,7 @@ from .exceptions import (
 from .model import Robot, _suggest, as_floats
 from .motors import check_times
 from .passive import solve_motion
-from .plan import ACTIVE_LABELS, Plan, plan_for
+from .plan import ACTIVE_LABELS, Plan, plan_for, row_slice
 from .problem import (
     SPARSE_MIN_CABLES,
     check_external_forces,
@@ -180,7 +180,8 @@ def batch_coordinates(
     """World coordinates of every node for T poses, shape (T, n, d), by
     the kernel's own formulas, :func:`tiso.kernel.node_coordinates`:
     `compiled`, that function compiled, a pose at a time (a job on the
-    compiled route; 10,000 quadruped poses in about 2 ms); else for many
+    compiled route; 10,000 quadruped poses in 3-5 ms, a third of the
+    lanes' time); else for many
     poses the same function on numpy lanes (one pose a lane, a step a
     node), and for fewer poses than nodes (a long chain) each body's R by
     :func:`tiso.kernel.rotation_zyx` for every pose and body at once, then
@@ -195,7 +196,7 @@ def batch_coordinates(
     poses : ndarray, shape (T, num_bodies, 3|6)
         Finite pose vectors, R = Rz Ry Rx as for one pose.
     compiled : bool, optional
-        Compiled (numba must be installed; default False).
+        By the compiled kernel (:mod:`tiso._numba`; default False).
     """
     robot = plan.robot
     arr = as_floats(poses, "`poses`")
@@ -395,7 +396,7 @@ def _solve_one(
         )
         s = plan.num_cables
         outcome.rows[t] = np.asarray(pose.out)
-        outcome.rows[t, K.OUT_ELL * s : (K.OUT_ELL + 1) * s] = pose.W[0][K.ELL][:s]
+        outcome.rows[t, row_slice(s, plan.num_rows, K.OUT_ELL)] = pose.W[0][K.ELL][:s]
         outcome.status[t], outcome.messages[t] = "optimal", sol.message
         outcome.solutions[t] = sol
         outcome.solver[t] = sol.solver
@@ -516,14 +517,17 @@ def solve_trajectory(
         X = _coordinates(plan, poses, items)
         return _solve_held(plan, X, ext, held, tol, time_limit, t0, strict, timed)
     go_compiled = use_compiled(compiled, T, s)
-    kernel = go_compiled and plan.diagonal and solver in ("auto", "active-set")
+    batch_ = batch is not False and s < SPARSE_MIN_CABLES
+    # (the poses go to the compiled kernel, which makes their coordinates)
+    kernel = (
+        go_compiled and batch_ and plan.diagonal and solver in ("auto", "active-set")
+    )
     if kernel:
         from . import _numba
 
         _numba.ready(plan)  # (loaded, or compiled once per install: setup)
     X = _coordinates(plan, poses, items, compiled=kernel)
     t1 = time.perf_counter()
-    batch_ = batch is not False and s < SPARSE_MIN_CABLES
     args = (solver, tol, time_limit, warm_start, batch_, go_compiled)
     chunks = _chunks(T, workers)
     with warnings.catch_warnings():  # pose by pose solves warn once, below
@@ -798,15 +802,16 @@ def _assemble(
     rows = outcome.rows
     q_, f_, ell_, u_, _, _, codes_, _ = plan.row_fields
     failed = np.array([st != "optimal" for st in outcome.status], dtype=bool)
-    q, F, u = rows[:, q_].copy(), rows[:, f_].copy(), rows[:, u_].copy()
-    lengths = rows[:, ell_].copy()  # (u: the kernel's l - F / k)
+    q, F = rows[:, q_].copy(), rows[:, f_].copy()
+    u = rows[:, u_].copy()  # (the kernel's l - F / k)
+    lengths = rows[:, ell_].copy()
     residuals = rows[:, plan.scalars_at + K.RESIDUAL].copy()
     for field in (q, F, u, residuals):
         field[failed] = np.nan
     codes = np.where(failed[:, None], 0.0, rows[:, codes_]).astype(np.int8)
     # the labels of each run of poses with the same active bounds
     change = np.flatnonzero(np.any(codes[1:] != codes[:-1], axis=1)) + 1
-    edges = [0, *change.tolist(), T] if T else []
+    edges = [0, *change.tolist(), T]  # (T >= 1: _check_trajectory)
     labels: dict[bytes, tuple[str, ...]] = {}
     active: list[tuple[str, ...]] = []
     for a, b in itertools.pairwise(edges):
