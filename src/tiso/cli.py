@@ -1143,7 +1143,8 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="N",
         help="processes for the poses' checks and the Monte Carlo's runs"
-        " (default: one per core; the same results for any N)",
+        " (default: one per core this process may use; the same results for"
+        " any N)",
     )
     p.add_argument(
         "--plot",

@@ -462,7 +462,7 @@ def solve_trajectory(
         certificate.
     workers : int or None, optional
         Processes to spread a long trajectory over (default 1; None: one per
-        CPU core). Each solves a contiguous part of at least
+        CPU core this process may use). Each solves a contiguous part of at least
         :data:`MIN_POSES_PER_WORKER` poses; no progress bar is shown then.
     compiled : bool or None, optional
         Solve on the compiled route (the pose kernel compiled by numba,
