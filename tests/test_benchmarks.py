@@ -165,7 +165,7 @@ def test_steal_is_the_share_of_the_cpus_time(harness):
         assert one is not None and one[1] <= run._cpu_ticks(None)[1]
     # every record of a child's run carries it (None where unreadable)
     out = run.run_capped(lambda: 1, 60, None)
-    assert out["ok"] and "steal" in out
+    assert out["ok"] and (out["steal"] is None or 0.0 <= out["steal"] <= 1.0)
 
 
 def test_only_rejects_an_unknown_section(tmp_path):

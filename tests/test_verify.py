@@ -377,6 +377,8 @@ def test_cli_verify_results_folder(tmp_path, capsys, monkeypatch):
     text = capsys.readouterr().out
     assert "1/1 pose held" in text and "\n   7  vertebra" in text
     monkeypatch.setattr(tiso.verify, "MIN_CHECKS_PER_WORKER", 1)
+    # (the default, one process per usable core, made two on any machine)
+    monkeypatch.setattr(tiso.trajectory, "usable_cores", lambda: 2)
     code = main(
         [
             "verify",
@@ -398,8 +400,7 @@ def test_cli_verify_results_folder(tmp_path, capsys, monkeypatch):
     text = capsys.readouterr().out
     assert "3 runs of 1 pose, seed 4" in text and "vertebra: translation" in text
     assert (out / "pose_errors.png").exists() and (out / "mean_path.svg").exists()
-    # (those runs on one process per core, by default, each process
-    # given any share; on one, the same)
+    # (those runs on two processes, each given any share; on one, the same)
     noise = ["--noise", "resolution=0.1mm", "--noise", "offset=0.2mm"]
     args = ["verify", str(out), "--pose", "7", *noise, "--samples", "3", "--seed", "4"]
     assert main([*args, "--workers", "1"]) == 0

@@ -47,7 +47,7 @@ from .exceptions import (
 from .model import Robot, _suggest, as_floats
 from .motors import check_times
 from .passive import solve_motion
-from .plan import ACTIVE_LABELS, Plan, plan_for, row_slice
+from .plan import Plan, plan_for, row_slice
 from .problem import (
     SPARSE_MIN_CABLES,
     check_external_forces,
@@ -56,6 +56,7 @@ from .problem import (
 from .solution import STATUSES, StaticsSolution, TrajectorySolution
 from .solve import (
     Pose,
+    active_labels,
     check_solver,
     check_time_limit,
     check_tol,
@@ -181,9 +182,8 @@ def batch_coordinates(
     the kernel's own formulas, :func:`tiso.kernel.node_coordinates`:
     `compiled`, that function compiled, a pose at a time (a job on the
     compiled route; 10,000 quadruped poses in 3-5 ms, a third of the
-    lanes' time); else for many
-    poses the same function on numpy lanes (one pose a lane, a step a
-    node), and for fewer poses than nodes (a long chain) each body's R by
+    lanes' time); else for many poses the same function on numpy lanes
+    (one pose a lane, a step a node), and for fewer poses than nodes (a long chain) each body's R by
     :func:`tiso.kernel.rotation_zyx` for every pose and body at once, then
     x = R a + t summed in the kernel's order. The two numpy routes give the
     same bits; compiled, cos and sin come from another library (equal to
@@ -214,11 +214,12 @@ def batch_coordinates(
         return _numba.node_coordinates(
             plan, arr.reshape(T, arr.shape[1] * arr.shape[2])
         ).reshape(T, n, d)
-    if T >= n:  # (10,000 quadruped poses: 9 ms here, 37 ms below)
+    if T >= n:  # (10,000 quadruped poses: 9-15 ms here, 37 ms below)
         lanes: FloatArray = np.empty((T, n * d))
         K.node_coordinates(plan.SI, plan.SF, arr.reshape(T, -1).T, lanes.T)
         return lanes.reshape(T, n, d)
-    # (2 poses of a 1,000-body chain: 1.7 ms here, 54 ms on lanes)
+    # (2 poses of a 1,000-body chain: 1.5-1.8 ms here, 54 ms on lanes; a
+    # second form of kernel.node_coordinates, kept to its bits by a test)
     body, local = robot.body_of_node, robot._local_coordinates  # type: ignore[attr-defined]
     P = np.ascontiguousarray(arr.transpose(1, 2, 0))  # (bodies, p, T): rows
     if d == 2:  # R = [[c, -s], [s, c]], row by row
@@ -315,7 +316,7 @@ def _solve_range(
         solver=[""] * T,
     )
     if fast:
-        route_compiled = compiled and solver in ("auto", "active-set")
+        route_compiled = _kernel_solves(plan, solver, batch, compiled)
         out = run_poses(
             plan, X, ext, None, tol, compiled=route_compiled, chain=warm_start
         )
@@ -462,8 +463,9 @@ def solve_trajectory(
         certificate.
     workers : int or None, optional
         Processes to spread a long trajectory over (default 1; None: one per
-        CPU core this process may use). Each solves a contiguous part of at least
-        :data:`MIN_POSES_PER_WORKER` poses; no progress bar is shown then.
+        CPU core this process may use). Each solves a contiguous part of at
+        least :data:`MIN_POSES_PER_WORKER` poses; no progress bar is shown
+        then.
     compiled : bool or None, optional
         Solve on the compiled route (the pose kernel compiled by numba,
         about 15 us a pose; compiled once per install): True, False, or
@@ -518,14 +520,13 @@ def solve_trajectory(
         return _solve_held(plan, X, ext, held, tol, time_limit, t0, strict, timed)
     go_compiled = use_compiled(compiled, T, s)
     batch_ = batch is not False and s < SPARSE_MIN_CABLES
-    # (the poses go to the compiled kernel, which makes their coordinates)
-    kernel = (
-        go_compiled and batch_ and plan.diagonal and solver in ("auto", "active-set")
-    )
-    if kernel:
+    if _kernel_solves(plan, solver, True, go_compiled):  # (batched or not)
         from . import _numba
 
         _numba.ready(plan)  # (loaded, or compiled once per install: setup)
+    # (poses that the compiled kernel solves as a batch: it makes their
+    # coordinates too)
+    kernel = _kernel_solves(plan, solver, batch_, go_compiled)
     X = _coordinates(plan, poses, items, compiled=kernel)
     t1 = time.perf_counter()
     args = (solver, tol, time_limit, warm_start, batch_, go_compiled)
@@ -546,6 +547,12 @@ def solve_trajectory(
                     bar.close()
     _warn_not_unique(not_unique)
     return _assemble(plan, X, ext, outcome, tol, time_limit, t0, t1, strict, timed)
+
+
+def _kernel_solves(plan: Plan, solver: str, batch: bool, compiled: bool) -> bool:
+    """Whether the compiled kernel solves the poses (`batch`: as one
+    batch; else one at a time, as the single-pose route does)."""
+    return batch and compiled and plan.diagonal and solver in ("auto", "active-set")
 
 
 def _warn_not_unique(poses: int) -> None:
@@ -662,7 +669,7 @@ def _solve_parallel(
     dask = import_dask()
     jobs = [(plan, X[a:b], _forces_at(ext, slice(a, b)), args) for a, b in chunks]
     solver, _, _, _, batch, compiled = args
-    threads = batch and compiled and solver in ("auto", "active-set")
+    threads = _kernel_solves(plan, solver, batch, compiled)
     run = _solve_chunk_here if threads else _solve_chunk
     tasks = [dask.delayed(run, pure=False)(job) for job in jobs]
     parts = list(compute_locally(tasks, len(chunks), threads=threads))
@@ -808,18 +815,13 @@ def _assemble(
     residuals = rows[:, plan.scalars_at + K.RESIDUAL].copy()
     for field in (q, F, u, residuals):
         field[failed] = np.nan
-    codes = np.where(failed[:, None], 0.0, rows[:, codes_]).astype(np.int8)
+    codes = np.where(failed[:, None], 0.0, rows[:, codes_])
     # the labels of each run of poses with the same active bounds
     change = np.flatnonzero(np.any(codes[1:] != codes[:-1], axis=1)) + 1
     edges = [0, *change.tolist(), T]  # (T >= 1: _check_trajectory)
-    labels: dict[bytes, tuple[str, ...]] = {}
     active: list[tuple[str, ...]] = []
     for a, b in itertools.pairwise(edges):
-        key = codes[a].tobytes()
-        got = labels.get(key)
-        if got is None:
-            got = labels[key] = tuple(ACTIVE_LABELS[c] for c in codes[a].tolist())
-        active += [got] * (b - a)
+        active += [active_labels(plan, codes[a])] * (b - a)
     per_pose = (time.perf_counter() - t1) / T
     errors = outcome.errors
 

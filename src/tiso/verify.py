@@ -399,8 +399,8 @@ def verify_solution(
         terminal and the check lasts over a second, False (default) never.
     workers : int or None, optional
         Processes to spread the poses over (default 1; None: one per CPU
-        core this process may use), each with :data:`MIN_CHECKS_PER_WORKER` poses at least; the
-        same checks for any number.
+        core this process may use), each with :data:`MIN_CHECKS_PER_WORKER`
+        poses at least; the same checks for any number.
 
     Returns
     -------
@@ -654,9 +654,9 @@ def monte_carlo(
         T steps; with workers, T steps as each run ends).
     workers : int or None, optional
         Processes to spread the runs over (default 1; None: one per CPU
-        core this process may use), each with :data:`MIN_CHECKS_PER_WORKER` poses of runs at
-        least. The runs and their random errors are the same for any number
-        of workers.
+        core this process may use), each with :data:`MIN_CHECKS_PER_WORKER`
+        poses of runs at least. The runs and their random errors are the
+        same for any number of workers.
 
     Returns
     -------
