@@ -191,6 +191,26 @@ def test_banded_and_sparse_lu_agree(monkeypatch: pytest.MonkeyPatch) -> None:
     np.testing.assert_allclose(lu.force_densities, q, rtol=0, atol=1e-9 * q.max())
 
 
+@pytest.mark.parametrize("dimension", [2, 3])
+def test_the_band_is_the_normal_matrix_in_lapack_storage(dimension: int) -> None:
+    # B w (the pattern's products, laid out once as CSR) against
+    # A diag(w) A^T formed densely, rows in the pattern's order
+    A = sp.csc_array(chain_problem(30, dimension).A_b)
+    normal = sparse.Normal(A)
+    assert normal.banded
+    w = np.random.default_rng(3).uniform(0.5, 2.0, A.shape[1])
+    u, k = normal.bandwidth, A.shape[0]
+    ab = (normal._band @ w).reshape(u + 1, k)
+    P = A.toarray()[normal.perm]
+    N = (P * w) @ P.T
+    want = np.zeros_like(ab)
+    for j in range(k):
+        for i in range(max(0, j - u), j + 1):
+            want[u + i - j, j] = N[i, j]
+    np.testing.assert_allclose(ab, want, rtol=1e-13, atol=1e-13 * np.abs(N).max())
+    assert np.count_nonzero(N[np.abs(np.subtract.outer(range(k), range(k))) > u]) == 0
+
+
 def test_a_chain_of_many_cables_is_solved_sparse() -> None:
     problem = chain_problem(600, 3)
     assert sp.issparse(problem.A_b) and problem.num_cables == 4800

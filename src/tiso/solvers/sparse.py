@@ -82,7 +82,6 @@ class Pattern:
             # a motion's poses one after another with their coupling rows)
             perm, width, order, ind = given, width_given, order_given, ind_given
         self.perm = perm
-        self.order = order
         self.bandwidth = width
         self.banded = self.bandwidth <= BAND_LIMIT
         if self.banded:  # every pair (i, j) of a column's rows, i <= j
@@ -92,9 +91,18 @@ class Pattern:
             a = np.repeat(e, reps)
             b = a + (np.arange(a.size) - np.repeat(np.cumsum(reps) - reps, reps))
             i, j = ind[a], ind[b]
-            self.pairs = (a, b, col[a])
-            self.index = (u + i - j) * self.k + j  # upper band storage
+            index = (u + i - j) * self.k + j  # upper band storage
             self.size = (u + 1) * self.k
+            # B (size, s), the products' place in the band per column, laid
+            # out once as CSR (rows in order, columns sorted: what scipy
+            # makes of the same entries as COO): a pose fills in its data,
+            # the products A[ia] A[ib] of A's entries
+            csr = np.lexsort((col[a], index))
+            self.products = (order[a[csr]], order[b[csr]])
+            small = np.int32 if a.size < 2**31 else np.int64
+            self.indices = col[a[csr]].astype(small)
+            counts = np.bincount(index, minlength=self.size)
+            self.indptr = np.concatenate([[0], np.cumsum(counts)]).astype(small)
 
 
 def pattern_of(A: Any, cache: dict[Any, Any] | None) -> Pattern:
@@ -130,10 +138,10 @@ class Normal:
         self.banded = pat.banded
         self.bandwidth = pat.bandwidth
         if pat.banded:  # band = B w: B sums each column's products into place
-            data = A.data[pat.order]
-            a, b, c = pat.pairs
+            ia, ib = pat.products
             self._band = sp.csr_array(
-                (data[a] * data[b], (pat.index, c)), shape=(pat.size, self.s)
+                (A.data[ia] * A.data[ib], pat.indices, pat.indptr),
+                shape=(pat.size, self.s),
             )
 
     @functools.cached_property
