@@ -23,7 +23,7 @@ import pytest
 import tiso
 from helpers import rel_diff, resample
 from test_properties import DIMS, SEEDS, make_case, perturbed_trajectory
-from tiso import trajectory
+from tiso import trajectory, workers
 from tiso.plan import plan_for
 from tiso.robots.chain import chain_example
 
@@ -175,15 +175,39 @@ def test_workers_none_means_the_cores_this_process_may_use(
         pytest.skip("no CPU affinity on this system")
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {3})
     monkeypatch.setattr(os, "cpu_count", lambda: 64)
-    assert trajectory.check_workers(None) == 1
-    assert trajectory.check_workers(5) == 5
+    assert workers.check_workers(None) == 1
+    assert workers.check_workers(5) == 5
+
+
+class _Bar:
+    """A progress bar that records its steps."""
+
+    def __init__(self, total: int, progress: Any) -> None:
+        self.total, self.steps, self.closed = total, [], False
+        _BARS.append(self)
+
+    def update(self, n: int) -> None:
+        self.steps.append(n)
+
+    def close(self) -> None:
+        self.closed = True
+
+
+_BARS: list[_Bar] = []
 
 
 def test_workers_split_the_trajectory(monkeypatch: pytest.MonkeyPatch) -> None:
     ex = chain_example(4, dimension=2, num_poses=30)
     monkeypatch.setattr(trajectory, "MIN_POSES_PER_WORKER", 10)
     one = tiso.solve_trajectory(ex.robot, ex.poses, batch=True, **ex.options)
-    two = tiso.solve_trajectory(ex.robot, ex.poses, batch=True, workers=2, **ex.options)
+    monkeypatch.setattr(trajectory, "progress_bar", _Bar)
+    _BARS.clear()
+    two = tiso.solve_trajectory(
+        ex.robot, ex.poses, batch=True, workers=2, progress=True, **ex.options
+    )
+    # the bar steps by each part as it ends, to the whole trajectory
+    [bar] = _BARS
+    assert bar.total == 30 and sorted(bar.steps) == [15, 15] and bar.closed
     assert_same(two, one)
     assert two.solutions[29].problem.num_cables == 16
     np.testing.assert_array_equal(two.force_densities, one.force_densities)
@@ -442,7 +466,7 @@ def test_the_local_engine_gives_each_process_its_own_task() -> None:
 
     global _TWO
     _TWO = multiprocessing.get_context("fork").Barrier(2)
-    delayed = trajectory.import_dask().delayed
+    delayed = workers.import_dask().delayed
     tasks = [delayed(_meet, pure=False)(i) for i in range(2)]
-    pids = trajectory.compute_locally(tasks, 2)
+    pids = workers.compute_locally(tasks, 2)
     assert len(set(pids)) == 2 and os.getpid() not in pids

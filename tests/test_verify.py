@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import tiso
+from tiso import workers
 from tiso.cli import main
 from tiso.verify import parse_noise, write_pose_error_figures
 
@@ -183,13 +184,13 @@ def test_checks_and_runs_on_workers_are_the_same(hardware, capsys, monkeypatch):
     report = tiso.verify_solution(ex.robot, poses, u)
     monkeypatch.setattr(verify, "MIN_CHECKS_PER_WORKER", 1)
     spread_over: list[int] = []  # (the engine's calls: really on workers)
-    engine = verify.compute_locally
+    engine = workers.compute_locally
 
     def spy(tasks, workers, **kwargs):
         spread_over.append(workers)
         return engine(tasks, workers, **kwargs)
 
-    monkeypatch.setattr(verify, "compute_locally", spy)
+    monkeypatch.setattr(workers, "compute_locally", spy)
     two = tiso.monte_carlo(
         ex.robot, poses, u, samples=3, workers=2, progress=True, **kw
     )
@@ -223,8 +224,8 @@ def test_checks_and_runs_on_workers_are_the_same(hardware, capsys, monkeypatch):
 
 
 def test_a_worker_takes_its_least_share_of_poses() -> None:
-    from tiso.trajectory import contiguous_parts, workers_for
     from tiso.verify import MIN_CHECKS_PER_WORKER as least
+    from tiso.workers import contiguous_parts, workers_for
 
     assert workers_for(8, 20, least - 1, least) == 1  # (too few: this process)
     assert workers_for(8, 100, 2 * least, least) == 2
@@ -378,7 +379,7 @@ def test_cli_verify_results_folder(tmp_path, capsys, monkeypatch):
     assert "1/1 pose held" in text and "\n   7  vertebra" in text
     monkeypatch.setattr(tiso.verify, "MIN_CHECKS_PER_WORKER", 1)
     # (the default, one process per usable core, made two on any machine)
-    monkeypatch.setattr(tiso.trajectory, "usable_cores", lambda: 2)
+    monkeypatch.setattr(tiso.workers, "usable_cores", lambda: 2)
     code = main(
         [
             "verify",

@@ -40,8 +40,9 @@ from .exceptions import InfeasibleError, ModelError
 from .model import Body, Robot
 from .robots import Example
 from .solve import solve_inverse_statics
-from .trajectory import compute_locally, import_dask, solve_trajectory, usable_cores
+from .trajectory import solve_trajectory
 from .units import to_si
+from .workers import compute_locally, import_dask, usable_cores
 
 __all__ = ["Axis", "open_sweep", "parse_axis", "sweep"]
 

@@ -20,9 +20,7 @@ Examples
 
 from __future__ import annotations
 
-import contextlib
 import itertools
-import os
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -64,6 +62,13 @@ from .solve import (
     solution_from_row,
     solve_pose,
 )
+from .workers import (
+    check_workers,
+    compute_locally,
+    contiguous_parts,
+    import_dask,
+    workers_for,
+)
 
 __all__ = ["TrajectorySolution", "solve_trajectory"]
 
@@ -96,50 +101,12 @@ def _forces_at(ext: FloatArray | None, t: int | slice) -> FloatArray | None:
     return ext if ext is None or ext.ndim == 2 else ext[t]
 
 
-def usable_cores() -> int:
-    """The CPU cores this process may run on (its affinity, where the
-    system has one: a container or `taskset` may allow fewer than the
-    machine has)."""
-    if hasattr(os, "sched_getaffinity"):
-        return len(os.sched_getaffinity(0))
-    return os.cpu_count() or 1
-
-
-def check_workers(workers: Any) -> int:
-    """`workers` as a number of processes: None for one per usable CPU
-    core; ModelError for anything but a whole number >= 1."""
-    if workers is None:
-        return usable_cores()
-    if (
-        isinstance(workers, bool)
-        or not isinstance(workers, int | np.integer)
-        or workers < 1
-    ):
-        raise ModelError(
-            f"`workers` must be a whole number >= 1 or None, got {workers!r}"
-        )
-    return int(workers)
-
-
 #: Fewest poses per worker process worth the cost of starting it.
 MIN_POSES_PER_WORKER = 2000
 #: How the message of a pose of a motion with passive cables begins where
 #: the pose is fine on its own but the motion, one problem, has a pose that
 #: is not (those say why themselves).
 NOT_SOLVED_WITH_MOTION = "not solved: the motion is one problem with passive cables"
-
-
-def workers_for(workers: int, parts: int, work: int, least: int) -> int:
-    """How many of `workers` processes to use for `parts` independent parts
-    with `work` poses in all, each process given `least` of them at least
-    (1: this process)."""
-    return max(1, min(workers, parts, work // least))
-
-
-def contiguous_parts(T: int, k: int) -> list[tuple[int, int]]:
-    """range(T) in `k` contiguous parts of near-equal size, (start, stop)."""
-    edges = np.linspace(0, T, k + 1).round().astype(int).tolist()
-    return list(zip(edges[:-1], edges[1:], strict=True))
 
 
 def _chunks(T: int, workers: int) -> list[tuple[int, int]]:
@@ -464,8 +431,8 @@ def solve_trajectory(
     workers : int or None, optional
         Processes to spread a long trajectory over (default 1; None: one per
         CPU core this process may use). Each solves a contiguous part of at
-        least :data:`MIN_POSES_PER_WORKER` poses; no progress bar is shown
-        then.
+        least :data:`MIN_POSES_PER_WORKER` poses (the progress bar steps
+        by a part as it ends).
     compiled : bool or None, optional
         Solve on the compiled route (the pose kernel compiled by numba,
         about 15 us a pose; compiled once per install): True, False, or
@@ -533,18 +500,18 @@ def solve_trajectory(
     chunks = _chunks(T, workers)
     with warnings.catch_warnings():  # pose by pose solves warn once, below
         warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
-        if len(chunks) > 1:
-            outcome, not_unique = _solve_parallel(plan, X, ext, args, chunks)
-        else:
-            bar = progress_bar(T, progress)
-            try:
+        bar = progress_bar(T, progress)
+        try:
+            if len(chunks) > 1:
+                outcome, not_unique = _solve_parallel(plan, X, ext, args, chunks, bar)
+            else:
                 outcome, not_unique = _solve_range(
                     plan, X, ext, solver, tol, time_limit, warm_start, batch_,
                     go_compiled, bar,
                 )  # fmt: skip
-            finally:
-                if bar is not None:
-                    bar.close()
+        finally:
+            if bar is not None:
+                bar.close()
     _warn_not_unique(not_unique)
     return _assemble(plan, X, ext, outcome, tol, time_limit, t0, t1, strict, timed)
 
@@ -661,18 +628,21 @@ def _solve_parallel(
     ext: FloatArray | None,
     args: tuple[Any, ...],
     chunks: list[tuple[int, int]],
+    bar: Any = None,
 ) -> tuple[_Outcome, int]:
     """Solve contiguous parts of the trajectory in workers: threads where
     the compiled kernel solves the poses (it runs without the GIL, so
     threads start at once and share the compiled code), processes
-    elsewhere."""
+    elsewhere. `bar` (a progress bar, or None) steps by a part's poses as
+    the part ends."""
     dask = import_dask()
     jobs = [(plan, X[a:b], _forces_at(ext, slice(a, b)), args) for a, b in chunks]
     solver, _, _, _, batch, compiled = args
     threads = _kernel_solves(plan, solver, batch, compiled)
     run = _solve_chunk_here if threads else _solve_chunk
     tasks = [dask.delayed(run, pure=False)(job) for job in jobs]
-    parts = list(compute_locally(tasks, len(chunks), threads=threads))
+    done = None if bar is None else (lambda i: bar.update(chunks[i][1] - chunks[i][0]))
+    parts = list(compute_locally(tasks, len(chunks), threads=threads, on_done=done))
     offsets = [a for a, _ in chunks]
     errors: dict[int, InfeasibleError] = {}
     for (part, _), a in zip(parts, offsets, strict=True):
@@ -690,85 +660,6 @@ def _solve_parallel(
         ),
         sum(k for _, k in parts),
     )
-
-
-def import_dask() -> Any:
-    """dask (imported when first used: ``import tiso`` does not need it)."""
-    import importlib
-
-    return importlib.import_module("dask")
-
-
-def compute_locally(
-    tasks: Sequence[Any],
-    workers: int,
-    *,
-    threads: bool = False,
-    progress: bool = False,
-    on_done: Callable[[int], None] | None = None,
-) -> tuple[Any, ...]:
-    """Dask tasks on this machine: `workers` processes (forked where the
-    platform can, so that a script needs no ``__main__`` guard) or threads,
-    or in this process for one task or one worker. The one local engine of
-    ``solve_trajectory(workers=...)``, :func:`tiso.sweep` and
-    ``monte_carlo(workers=...)``. `progress`: dask's progress bar;
-    `on_done`: called here with a task's index in `tasks` as it ends (a
-    progress bar of the caller's; not for a task that raises; tasks are
-    told apart by their dask keys, so each must be its own)."""
-    import importlib
-    import multiprocessing
-
-    dask = import_dask()
-    local: dict[str, Any] = {"scheduler": "synchronous"}
-    if len(tasks) > 1 and workers > 1:
-        kind = "threads" if threads else "processes"
-        local = {"scheduler": kind, "num_workers": min(len(tasks), workers)}
-        if kind == "processes":
-            # one task at a time to a process: dask's default hands ready
-            # tasks out six at a time, so that two tasks (a trajectory's two
-            # halves) both went to one process and the other stayed idle
-            local["chunksize"] = 1
-    pool = None
-    if local["scheduler"] == "threads":
-        # a pool of this call's own, given to this compute only: dask's
-        # threaded scheduler keeps one per thread and size for the process,
-        # and a child forked from a process that had solved on threads
-        # inherited it without its threads (and waited for ever)
-        threaded = importlib.import_module("dask.threaded")
-        executor: Any = getattr(threaded, "ContextAwareThreadPoolExecutor", None)
-        if executor is None:  # (older dask: contextvars stay the caller's)
-            from concurrent.futures import ThreadPoolExecutor
-
-            executor = ThreadPoolExecutor
-        pool = local["pool"] = executor(local.pop("num_workers"))
-    fork = "fork" in multiprocessing.get_all_start_methods()
-    try:
-        with contextlib.ExitStack() as stack:
-            if fork:
-                stack.enter_context(
-                    dask.config.set({"multiprocessing.context": "fork"})
-                )
-            if progress:
-                bar = importlib.import_module("dask.diagnostics").ProgressBar
-                stack.enter_context(bar())
-            if on_done is not None:
-                index = {task.key: i for i, task in enumerate(tasks)}
-                done = on_done
-
-                def posttask(key: Any, *_: Any) -> None:
-                    if key in index:
-                        done(index[key])
-
-                callbacks = importlib.import_module("dask.callbacks")
-                stack.enter_context(callbacks.Callback(posttask=posttask))
-            out = tuple(dask.compute(*tasks, **local))
-    except BaseException:  # (Ctrl-C: the running chunks are not waited for)
-        if pool is not None:
-            pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    if pool is not None:
-        pool.shutdown()
-    return out
 
 
 def _solve_chunk_here(job: tuple[Any, ...]) -> tuple[_Outcome, int]:

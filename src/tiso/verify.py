@@ -26,7 +26,7 @@ import functools
 import math
 import os
 import warnings
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -34,19 +34,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._notice import progress_bar
 from ._typing import FloatArray
 from .exceptions import ModelError, TensegrityError
 from .forward import check_stiffness, pose_errors, solve_forward_statics
 from .model import Robot
 from .plan import per_cable
-from .trajectory import (
-    check_workers,
-    compute_locally,
-    contiguous_parts,
-    import_dask,
-    workers_for,
-)
+from .workers import check_workers, contiguous_parts, in_parts, workers_for
 
 __all__ = [
     "ENGINES",
@@ -433,7 +426,7 @@ def verify_solution(
     k = workers_for(workers, T, to_settle, MIN_CHECKS_PER_WORKER)
     # (on workers about 4 parts a worker: the slow poses spread)
     parts = contiguous_parts(T, min(T, 4 * k))
-    done = _in_parts(
+    done = in_parts(
         functools.partial(_check_poses_in, trial), parts, [b - a for a, b in parts],
         k, progress,
     )  # fmt: skip
@@ -698,7 +691,7 @@ def monte_carlo(
     )  # fmt: skip
     to_settle = samples * sum(not note for note in notes)
     k = workers_for(workers, samples, to_settle, MIN_CHECKS_PER_WORKER)
-    runs = _in_parts(
+    runs = in_parts(
         functools.partial(_run, trial), list(zip(phase, offsets, factors, strict=True)),
         [T] * samples, k, progress,
     )  # fmt: skip
@@ -776,28 +769,6 @@ class _Trial:
             self.engine, self.robot, self.transforms[t], u, kappa,
             self.external_forces, self.tols, self.indices[t], self.mujoco_options,
         )  # fmt: skip
-
-
-def _in_parts(
-    run: Callable[[Any, Any], Any], parts: list[Any], sizes: list[int],
-    workers: int, progress: bool | None,
-) -> list[Any]:  # fmt: skip
-    """run(part, step) of every part (of `sizes` poses): here, `step()`
-    after each pose, or on `workers` processes of the one local engine
-    (:func:`tiso.trajectory.compute_locally`), the bar stepped by a part's
-    poses as it ends."""
-    bar = progress_bar(sum(sizes), progress)
-    try:
-        if workers <= 1:
-            step = None if bar is None else (lambda: bar.update(1))
-            return [run(part, step) for part in parts]
-        delayed = import_dask().delayed
-        tasks = [delayed(run, pure=False)(part, None) for part in parts]
-        done = None if bar is None else (lambda i: bar.update(sizes[i]))
-        return list(compute_locally(tasks, workers, on_done=done))
-    finally:
-        if bar is not None:
-            bar.close()
 
 
 def _run(
