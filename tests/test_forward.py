@@ -236,6 +236,15 @@ def test_gradient_and_hessian_match_finite_differences(name):
     np.testing.assert_allclose(g, g_fd, atol=1e-7 * np.abs(g).max())
     np.testing.assert_allclose(H, H_fd, atol=1e-6 * np.abs(H).max())
     np.testing.assert_allclose(H, H.T, atol=1e-12 * np.abs(H).max())
+    # the lower orders leave the higher derivatives out, nothing else
+    full = model.kinematics(z)
+    for order in (0, 1):
+        X, J, H2, dX = model.kinematics(z, order=order)
+        np.testing.assert_array_equal(X, full[0])
+        np.testing.assert_array_equal(dX, full[3])
+        assert H2 is None and (J is None) == (order == 0)
+        if J is not None:
+            np.testing.assert_array_equal(J, full[1])
 
 
 @pytest.mark.parametrize("theta", [0.0, 1e-5, 0.4, 0.999, 1.001, 2.5, 3.1])
@@ -288,9 +297,12 @@ def test_rotation_of_each_row_by_its_own_vector():
         np.testing.assert_allclose(moved[i], mi[0], rtol=0, atol=1e-14)
         np.testing.assert_allclose(df[i], dfi[0], rtol=0, atol=1e-14)
         np.testing.assert_allclose(d2f[i], d2fi[0], rtol=0, atol=1e-14)
-    _, df_only, none = forward._rotate(W, B, second=False)
+    _, df_only, none = forward._rotate(W, B, order=1)
     assert none is None
     np.testing.assert_array_equal(df_only, df)
+    move_only, *nones = forward._rotate(W, B, order=0)
+    assert nones == [None, None]
+    np.testing.assert_array_equal(move_only, moved)
 
 
 def test_the_series_meet_the_closed_forms_at_the_switch():

@@ -257,16 +257,16 @@ _I3 = np.eye(3)
 
 
 def _rotate(
-    w: FloatArray, B: FloatArray, second: bool = True
-) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+    w: FloatArray, B: FloatArray, order: int = 2
+) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
     """The move exp([w]x) b - b of every row b of B, with the first and
-    second derivatives of f = exp([w]x) b in w.
+    second derivatives of f = exp([w]x) b in w up to `order` (0: none).
 
     `w` is one rotation vector (3,) for every row, or one per row (m, 3).
     Returns the move f - b (m, 3), computed without cancellation (alpha w x
     b + beta ((w . b) w - |w|^2 b)), df (m, 3, 3) with df[:, i, a] = d f_i /
     d w_a, and d2f (m, 3, 3, 3) with d2f[:, i, a, c] = d2 f_i / d w_a d w_c
-    (None unless `second`).
+    (None below their order).
     """
     W = np.broadcast_to(w, B.shape)
     s = np.einsum("mi,mi->m", W, W)
@@ -275,6 +275,8 @@ def _rotate(
     wb = np.einsum("mi,mi->m", B, W)[:, None]  # (m, 1)
     # f - b = (cos - 1) b + alpha w x b + beta (w . b) w, cos - 1 = -beta s
     moved = al * wxb + be * (wb * W - s[:, None] * B)
+    if order == 0:
+        return moved, None, None
     # M[:, i, a] = d (w x b)_i / d w_a = -[b]x
     M = np.zeros((B.shape[0], 3, 3))
     M[:, 0, 1], M[:, 0, 2] = B[:, 2], -B[:, 1]
@@ -284,7 +286,7 @@ def _rotate(
     # N[:, i, a] = d (beta-free part) = b_a w_i + (w . b) delta_ia
     N = W[:, :, None] * B[:, None, :] + wb[:, :, None] * _I3[None]
     df = 2.0 * W[:, None, :] * u[:, :, None] + al[:, :, None] * M + be[:, :, None] * N
-    if not second:
+    if order == 1:
         return moved, df, None
     v = -a1 / 2.0 * B + a2 * wxb + b2 * wb * W
     P = a1[:, :, None] * M + b1[:, :, None] * N  # (m, i, a)
@@ -316,7 +318,7 @@ def _rot2(w: FloatArray, B: FloatArray) -> tuple[FloatArray, FloatArray, FloatAr
 
 
 def _exp3(w: FloatArray) -> FloatArray:
-    moved, _, _ = _rotate(w, _I3, second=False)
+    moved, _, _ = _rotate(w, _I3, order=0)
     return (_I3 + moved).T  # column j is exp(w) e_j
 
 
@@ -419,30 +421,33 @@ class _Energy:
         return T
 
     def kinematics(
-        self, z: FloatArray, second: bool = True
-    ) -> tuple[FloatArray, FloatArray, FloatArray | None, FloatArray]:
-        """Node coordinates X (n, d), dX/dz of the moving nodes (m, d, p),
-        d2X/dz2 (m, d, p, p), each in its own body's p coordinates, and the
-        displacements X - X0 (n, d), computed without cancellation."""
+        self, z: FloatArray, order: int = 2
+    ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
+        """Node coordinates X (n, d), dX/dz of the moving nodes (m, d, p)
+        and d2X/dz2 (m, d, p, p) up to `order` (None above it; 0: X only),
+        each in its own body's p coordinates, and the displacements X - X0
+        (n, d), computed without cancellation."""
         d, p = self.d, self.p
         dX = np.zeros_like(self.X0)
         nodes = self.moving_nodes
-        m = nodes.size
-        J = np.zeros((m, d, p))
-        H = np.zeros((m, d, p, p)) if second else None
         slots = self.slot_of_node[nodes]
-        J[:, :, :d] = np.eye(d)[None]
         Z = z.reshape(-1, p)[slots]  # each moving node's body's coordinates
         w = Z[:, d:] / self.L
         B = self.offsets[nodes]
+        df: FloatArray | None
         d2f: FloatArray | None
         if d == 2:
             moved, df, d2f = _rot2(w[:, 0], B)
         else:
-            moved, df, d2f = _rotate(w, B, second=second)
+            moved, df, d2f = _rotate(w, B, order=order)
         dX[nodes] = moved + Z[:, :d]
-        J[:, :, d:] = df / self.L
-        if H is not None and d2f is not None:
+        J = H = None
+        if order >= 1 and df is not None:
+            J = np.zeros((nodes.size, d, p))
+            J[:, :, :d] = np.eye(d)[None]
+            J[:, :, d:] = df / self.L
+        if order >= 2 and d2f is not None:
+            H = np.zeros((nodes.size, d, p, p))
             H[:, :, d:, d:] = d2f / self.L**2
         return self.X0 + dX, J, H, dX
 
@@ -459,7 +464,7 @@ class _Energy:
 
     def value(self, z: FloatArray) -> float:
         """Energy relative to the reference (z = 0), without cancellation."""
-        X, _, _, dX = self.kinematics(z, second=False)
+        X, _, _, dX = self.kinematics(z, order=0)
         return self._relative_energy(X, dX)
 
     def _relative_energy(self, X: FloatArray, dX: FloatArray) -> float:
@@ -536,7 +541,8 @@ class _Energy:
         The Hessian of a cable exactly at its rest length is one-sided; it is
         taken from the slack side unless `boundary_taut`.
         """
-        X, J, H2, dX = self.kinematics(z, second=hessian)
+        X, J, H2, dX = self.kinematics(z, order=2 if hessian else 1)
+        assert J is not None
         G, ell, stretch, T, e = self.node_gradient(X)
         nodes = self.moving_nodes
         energy = self._relative_energy(X, dX)
@@ -895,12 +901,13 @@ def solve_forward_statics(
         pin_rows = np.searchsorted(model.moving_nodes, robot.pinned_nodes)
 
         def cfun(y: FloatArray) -> FloatArray:
-            X, *_ = model.kinematics(V @ y, second=False)
+            X, *_ = model.kinematics(V @ y, order=0)
             out: FloatArray = pins.values(X)[rows]
             return out
 
         def cjac(y: FloatArray) -> FloatArray:
-            _, J, *_ = model.kinematics(V @ y, second=False)
+            _, J, *_ = model.kinematics(V @ y, order=1)
+            assert J is not None
             Jg = model._global_jacobian(J)[robot.pinned_nodes]  # (v, d, nz)
             out: FloatArray = np.einsum("cvd,vdz->cz", normals, Jg) @ V
             return out
@@ -928,7 +935,8 @@ def solve_forward_statics(
         """At the reference: basis V, gradient, Hessian of the Lagrangian,
         constraint Jacobian, multipliers, projected gradient, violation."""
         z0 = np.zeros(model.nz)
-        _, J, *_ = model.kinematics(z0, second=False)
+        _, J, *_ = model.kinematics(z0, order=1)
+        assert J is not None
         V = model.motion_space(J)
         _, g, H, X = model.derivatives(z0)
         assert H is not None
