@@ -687,13 +687,13 @@ def monte_carlo(
     targets_X = [robot._coordinates_from_transforms(Tt) for Tt in transforms]
     trial = _Trial(
         robot, engine, transforms, u, notes, kappa, external_forces,
-        TOLERANCES[engine], indices, dict(mujoco_options or {}), res, targets_X,
+        TOLERANCES[engine], indices, dict(mujoco_options or {}),
     )  # fmt: skip
     to_settle = samples * sum(not note for note in notes)
     k = workers_for(workers, samples, to_settle, MIN_CHECKS_PER_WORKER)
     runs = in_parts(
-        functools.partial(_run, trial), list(zip(phase, offsets, factors, strict=True)),
-        [T] * samples, k, progress,
+        functools.partial(_run, trial, res, targets_X),
+        list(zip(phase, offsets, factors, strict=True)), [T] * samples, k, progress,
     )  # fmt: skip
     out_poses, errors, t_err, r_err, node_err, held, slack = (
         np.stack([run[j] for run in runs]) for j in range(7)
@@ -760,8 +760,6 @@ class _Trial:
     tols: tuple[float, float]
     indices: list[int]
     mujoco_options: dict[str, Any]
-    resolution: FloatArray | None = None  # (a Monte Carlo's motor grid)
-    targets_X: list[FloatArray] | None = None  # (and its poses' coordinates)
 
     def settle(self, t: int, u: FloatArray, kappa: FloatArray) -> PoseCheck:
         """Pose t come to rest with rest lengths u and stiffness kappa."""
@@ -772,16 +770,16 @@ class _Trial:
 
 
 def _run(
-    trial: _Trial, errors_of_run: tuple[FloatArray, FloatArray, FloatArray],
-    step: Any,
+    trial: _Trial, res: FloatArray, targets_X: list[FloatArray],
+    errors_of_run: tuple[FloatArray, FloatArray, FloatArray], step: Any,
 ) -> tuple[FloatArray, ...]:  # fmt: skip
     """One run of a Monte Carlo, its errors (grid phase, offsets, stiffness
     factors) drawn beforehand: each pose with them, settled; (poses, errors,
     translation errors, rotation errors, node errors, held, slack), one row
-    a pose. `step()` after each pose."""
+    a pose. `res`: the motors' grid (s,); `targets_X`: each pose's node
+    coordinates (n, d). `step()` after each pose."""
     phase, offset, factor = errors_of_run
-    robot, engine, res = trial.robot, trial.engine, trial.resolution
-    assert res is not None and trial.targets_X is not None
+    robot, engine = trial.robot, trial.engine
     T, nb, n, p = (
         len(trial.transforms),
         robot.num_bodies,
@@ -825,7 +823,7 @@ def _run(
             errors[t] = comp
             t_err[t], r_err[t] = te, re
             X = robot._coordinates_from_transforms(final)
-            node_err[t] = np.linalg.norm(X - trial.targets_X[t], axis=1)
+            node_err[t] = np.linalg.norm(X - targets_X[t], axis=1)
         finally:
             if step is not None:
                 step()  # (a pose of a run, done)
