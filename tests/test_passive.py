@@ -425,3 +425,26 @@ def test_an_infeasible_motion_names_the_motors_whose_torque_limits_bind():
     assert "the motor's torque limit for 'HB1', 'HB2'," in msg
     assert ": each max_torque 0.07 N m x gear ratio 2 / spool radius 0.01 m" in msg
     assert "= 14 N" in msg
+    assert "beyond their upper limit (the tension limit)" in msg
+
+
+def test_an_infeasible_motion_bound_by_rest_lengths_does_not_blame_the_motors():
+    # soft cables (100 N/m) whose rest lengths >= 0 bind, on motors whose
+    # torque limit (10 N m x 2 / 0.01 m = 2000 N) is far above that bound:
+    # the message named the motors' torque limit as the limit that binds
+    robot, poses, options = stiff_quadruped(100.0)
+    motor = tiso.Actuator(spool_radius=0.01, gear_ratio=2.0, max_torque=10.0)
+    held = set(saddles(robot))
+    cables = [
+        c if c.name in held else dataclasses.replace(c, actuator=motor)
+        for c in robot.cables
+    ]
+    robot = dataclasses.replace(robot, cables=cables)
+    traj = tiso.solve_trajectory(
+        robot, poses, objective="2-norm", min_force_density=25.0,
+        min_rest_length=0.0, passive=sorted(held),
+    )  # fmt: skip
+    assert set(traj.status) == {"infeasible"}
+    msg = traj.messages[0]
+    assert "beyond their upper limit (the minimum rest length)" in msg
+    assert "'HB2' by up to" in msg and "torque limit" not in msg

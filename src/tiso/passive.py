@@ -353,8 +353,15 @@ def _column_scale(motion: Motion) -> FloatArray:
 
 
 def _column_lengths(motion: Motion) -> FloatArray:
+    return _by_column(motion, K.ELL)
+
+
+def _by_column(motion: Motion, field: int) -> FloatArray:
+    """A per-cable row of the poses' work (s lanes of T poses: the cables'
+    lengths K.ELL, their upper bounds' sources K.SRC) as one value per
+    column of the coupled QP, pose after pose (column t s + i)."""
     s = motion.plan.num_cables
-    out: FloatArray = np.asarray(motion.W[0][K.ELL][:s]).T.reshape(-1).copy()
+    out: FloatArray = np.asarray(motion.W[0][field][:s]).T.reshape(-1).copy()
     return out
 
 
@@ -544,9 +551,19 @@ def _infeasible(
     if found.kind == "min_force_density":
         what = "below their minimum force density, or push"
     else:
-        what = "beyond their upper limit (minimum rest length or tension limit)"
+        # each cable's upper bound where it must go furthest beyond it: the
+        # minimum rest length or the tension limit (K.cable_bounds' source)
         index = {name: i for i, name in enumerate(names)}
-        motors = motor_limits(plan.robot, [index[c] for c in cables], plan.max_tension)
+        sources = _by_column(motion, K.SRC)
+        source = {c: int(sources[worst[c][1] * s + index[c]]) for c in cables}
+        limit = {1: "the minimum rest length", 2: "the tension limit"}
+        kinds = set(source.values())
+        what = "beyond their upper limit (" + (
+            limit[kinds.pop()] if len(kinds) == 1 and kinds <= {1, 2}
+            else "minimum rest length or tension limit"
+        ) + ")"  # fmt: skip
+        at_tension = [index[c] for c in cables if source[c] == 2]
+        motors = motor_limits(plan.robot, at_tension, plan.max_tension)
     msg = (
         f"{head}: cable(s) {_listed(cables)} would have to go {what}"
         f" (one smallest relaxation, counted in tension: {listed})." + motors + advice
