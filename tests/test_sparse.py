@@ -209,6 +209,26 @@ def test_the_band_is_the_normal_matrix_in_lapack_storage(dimension: int) -> None
             want[u + i - j, j] = N[i, j]
     np.testing.assert_allclose(ab, want, rtol=1e-13, atol=1e-13 * np.abs(N).max())
     assert np.count_nonzero(N[np.abs(np.subtract.outer(range(k), range(k))) > u]) == 0
+    # the layout is scipy's own for these entries (what it makes of them as
+    # COO: rows in order, each row's columns sorted, no duplicates), so the
+    # band's sums keep the order, and the bits, of that construction
+    B = normal._band
+    rows = np.repeat(np.arange(B.shape[0]), np.diff(B.indptr))
+    made = sp.coo_array((B.data, (rows, B.indices)), shape=B.shape).tocsr()
+    for part in ("indptr", "indices", "data"):
+        np.testing.assert_array_equal(getattr(made, part), getattr(B, part))
+
+
+def test_entries_given_twice_count_once_summed() -> None:
+    # a CSC matrix with two entries at (1, 0): the band is that of their sum
+    # (each pair of a column's entries was multiplied, the two apart too)
+    data, rows, ptr = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [0, 1, 1, 2, 2, 3], [0, 3, 4, 6]
+    twice = sp.csc_array((data, rows, ptr), shape=(4, 3))
+    once = sp.csc_array(twice.toarray())
+    w = np.array([1.0, 2.0, 0.5])
+    np.testing.assert_array_equal(
+        sparse.Normal(twice)._band @ w, sparse.Normal(once)._band @ w
+    )
 
 
 def test_a_chain_of_many_cables_is_solved_sparse() -> None:

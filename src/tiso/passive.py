@@ -551,18 +551,21 @@ def _infeasible(
     if found.kind == "min_force_density":
         what = "below their minimum force density, or push"
     else:
-        # each cable's upper bound where it must go furthest beyond it: the
-        # minimum rest length or the tension limit (K.cable_bounds' source)
+        # each cable's upper bound at every pose where it must go beyond it:
+        # the minimum rest length or the tension limit (K.cable_bounds'
+        # source); its motor is named where the tension limit is one of them
         index = {name: i for i, name in enumerate(names)}
         sources = _by_column(motion, K.SRC)
-        source = {c: int(sources[worst[c][1] * s + index[c]]) for c in cables}
+        source = {
+            c: {int(sources[t * s + index[c]]) for t in worst[c][2]} for c in cables
+        }
         limit = {1: "the minimum rest length", 2: "the tension limit"}
-        kinds = set(source.values())
+        kinds = set().union(*source.values())
         what = "beyond their upper limit (" + (
             limit[kinds.pop()] if len(kinds) == 1 and kinds <= {1, 2}
             else "minimum rest length or tension limit"
         ) + ")"  # fmt: skip
-        at_tension = [index[c] for c in cables if source[c] == 2]
+        at_tension = [index[c] for c in cables if 2 in source[c]]
         motors = motor_limits(plan.robot, at_tension, plan.max_tension)
     msg = (
         f"{head}: cable(s) {_listed(cables)} would have to go {what}"

@@ -130,7 +130,7 @@ class Normal:
 
     def __init__(self, A: Any, cache: dict[Any, Any] | None = None):
         A = sp.csc_array(A)
-        A.sort_indices()
+        A.sum_duplicates()  # (canonical: one entry per place, rows sorted)
         self.A = A
         self.k, self.s = A.shape
         pat = self.pattern = pattern_of(A, cache)
