@@ -318,6 +318,42 @@ def test_a_sparse_problems_work_space_takes_memory_linear_in_its_length() -> Non
     assert peaks[1] <= 8 * peaks[0], peaks
 
 
+@pytest.mark.parametrize("sparse_", [True, False])
+def test_a_problems_rows_are_the_same_as_lists_and_as_flat_work(sparse_: bool) -> None:
+    # the scalar route's lists and the compiled route's flat buffers of one
+    # given problem hold the same numbers, row by row
+    problem = chain_problem(12, 3, sparse_=sparse_)
+    rows, lists, none = problem_rows(problem)
+    same, flat, buffers = problem_rows(problem, compiled=True)
+    assert none is None and buffers is not None
+    assert same.SI == rows.SI and same.SF == rows.SF
+    for k in range(3):  # WS, WE, WM: every row as long as the lists'
+        for r, values in enumerate(lists[k]):
+            np.testing.assert_array_equal(flat[k][r][: len(values)], values)
+
+
+def test_a_large_sparse_problem_is_scaled_and_certified_compiled(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from tiso import _numba
+
+    problem = chain_problem(250, 3)  # (2,000 cables: the compiled route's size)
+    monkeypatch.setenv("TISO_COMPILED", "0")
+    floats = tiso.solve_problem(problem)
+    monkeypatch.delenv("TISO_COMPILED")
+    seen: list[int] = []
+    real = _numba.prepare
+    monkeypatch.setattr(_numba, "prepare", lambda *a: (seen.append(1), real(*a))[1])
+    flat = tiso.solve_problem(problem)
+    assert seen and flat.solver == floats.solver == "sparse"
+    assert max(flat.checks.values()) <= 1e-9
+    np.testing.assert_array_equal(flat.force_densities, floats.force_densities)
+    assert flat.active_bounds == floats.active_bounds
+    np.testing.assert_allclose(
+        flat.bound_multipliers, floats.bound_multipliers, rtol=0, atol=1e-12
+    )
+
+
 def test_recovering_the_multipliers_of_a_sparse_problem_stays_sparse() -> None:
     ex = chain_example(150, dimension=2, num_poses=1)
     problem = tiso.build_inverse_statics(ex.robot, ex.poses[0], **ex.options)

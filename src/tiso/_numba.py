@@ -189,8 +189,16 @@ def certify(plan: Any, flat: tuple[FloatArray, Any], row: FloatArray, tol: float
     space of :func:`formulate` (P y in WS[YT] unless `unit` weights)."""
     F, B = flat
     outs = row.reshape(1, -1)
-    nd = plan.robot.num_nodes * plan.robot.dimension
-    _call(plan, K.CERTIFY, np.zeros((1, nd)), None, np.zeros(plan.num_cables), tol, 0, True, unit, False, F, B, outs)  # fmt: skip
+    _call(plan, K.CERTIFY, _NO_POSE, None, np.zeros(plan.num_cables), tol, 0, True, unit, False, F, B, outs)  # fmt: skip
+
+
+def prepare(plan: Any, flat: tuple[FloatArray, Any], row: FloatArray) -> None:
+    """Scale the problem put into the flat work space (of no dense QP) as
+    :func:`formulate` leaves one, compiled; its status (OK, or NOT_FINITE)
+    into `row`, whose status so far it reads."""
+    F, B = flat
+    outs = row.reshape(1, -1)
+    _call(plan, K.PREPARE, _NO_POSE, None, np.zeros(plan.num_cables), 1e-9, 0, True, False, False, F, B, outs)  # fmt: skip
 
 
 def _call(
@@ -223,6 +231,7 @@ def _call(
 
 _NO_LOADS = np.zeros((1, 0))
 _NO_LOADS.setflags(write=False)
+_NO_POSE = _NO_LOADS  # (the modes that read no pose)
 _NO_WORK, _NO_FLAGS = np.zeros(1), np.zeros(1, dtype=np.bool_)
 
 

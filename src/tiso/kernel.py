@@ -1142,9 +1142,10 @@ def certify_answer(
 
 
 #: What :func:`solve_poses` does: solve poses; only formulate (and scale)
-#: pose 0; only certify and write the answer left in the work space; or
-#: only the node coordinates of every pose.
-SOLVE, FORMULATE, CERTIFY, COORDINATES = range(4)
+#: pose 0; only certify and write the answer left in the work space; only
+#: the node coordinates of every pose; or only scale a problem put into the
+#: work space as formulated (a given StaticsProblem).
+SOLVE, FORMULATE, CERTIFY, COORDINATES, PREPARE = range(5)
 
 
 def solve_poses(
@@ -1157,7 +1158,9 @@ def solve_poses(
     (FORMULATE) or only the certificate of an answer put into the work
     space by another backend (CERTIFY: y in WS[Y], the rows' multipliers
     in WM[ZT], P y in WS[YT], or y itself where `from_poses`, which then
-    means unit weights).
+    means unit weights), or only :func:`prepare` a problem put into the work
+    space as :func:`formulate` leaves one (PREPARE: the status so far in
+    outs[0]).
 
     Xs (T, n d) holds node coordinates, or with `from_poses` pose vectors
     (T, nb p); extra forces exts (T, n d) per pose, (1, n d) for all or (1,
@@ -1178,6 +1181,10 @@ def solve_poses(
         Py = WS[Y] if from_poses else WS[YT]
         row = outs[0]
         certify_answer(SI, SF, True, OK, row[o + STEPS], tol, Py, WS, WE, WM, row)
+        return
+    if mode == PREPARE:
+        row = outs[0]
+        prepare(SI, row[o + STATUS], WS, WE, WM, row)
         return
     first = guess.copy()
     X = WN[XN]

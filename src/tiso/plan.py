@@ -611,6 +611,11 @@ class ProblemRows:
     #: No robot stands behind a given A_b (a Plan's robot names its motors).
     robot = None
 
+    @functools.cached_property
+    def arrays(self) -> tuple[IntArray, FloatArray]:
+        """SI and SF as padded 2D arrays (the compiled route's)."""
+        return _padded(self.SI, np.int64), _padded(self.SF, np.float64)
+
     @property
     def num_cables(self) -> int:
         """s."""
@@ -661,43 +666,47 @@ def row_fields(s: int, m: int) -> tuple[slice, ...]:
     return tuple(row_slice(s, m, k) for k in order) + (slice(o, o + K.OUT_SCALARS),)
 
 
-def problem_rows(problem: Any) -> tuple[ProblemRows, tuple[Any, ...]]:
-    """The kernel's rows and work space (Python lists, as the scalar route
-    uses them) of a StaticsProblem: A_b's nonzeros column by column, p_b,
-    the bounds and weights, filled in as the formulation would."""
+def problem_rows(
+    problem: Any, compiled: bool = False
+) -> tuple[ProblemRows, tuple[Any, ...], tuple[FloatArray, Any] | None]:
+    """The kernel's rows and work space of a StaticsProblem: A_b's nonzeros
+    column by column, p_b, the bounds and weights, filled in as the
+    formulation would. The work space is Python lists, as the scalar route
+    uses them, or with `compiled` views of flat buffers (returned too, for
+    :func:`tiso._numba.prepare` and :func:`tiso._numba.certify`; None
+    otherwise)."""
     A = problem.A_b
     m, s = A.shape
-    if hasattr(A, "tocsc"):
+    sparse = hasattr(A, "tocsc")
+    if sparse:  # (column by column, rows in order, each place once)
         C = A.tocsc()
-        C.sort_indices()
-        col_rows = [C.indices[C.indptr[i] : C.indptr[i + 1]] for i in range(s)]
-        col_vals = [C.data[C.indptr[i] : C.indptr[i + 1]] for i in range(s)]
+        C.sum_duplicates()
+        counts = np.diff(C.indptr)
+        entry_rows, entry_vals = C.indices, C.data
     else:
         A = np.asarray(A, dtype=float)
-        col_rows = [np.flatnonzero(A[:, i]) for i in range(s)]
-        col_vals = [A[r, i] for i, r in enumerate(col_rows)]
-    ne = max(1, max(len(r) for r in col_rows))
-    rows = np.full((s, ne), -1, dtype=np.int64)
-    vals = np.zeros((s, ne))
-    for i in range(s):
-        rows[i, : len(col_rows[i])] = col_rows[i]
-        vals[i, : len(col_rows[i])] = col_vals[i]
+        cols, entry_rows = np.nonzero(A.T)  # (column by column, rows in order)
+        entry_vals = A[entry_rows, cols]
+        counts = np.bincount(cols, minlength=s)
+    starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    ne = max(1, int(counts.max(initial=0)))
+    col = np.repeat(np.arange(s), counts)
+    within = np.arange(starts[-1]) - np.repeat(starts[:-1], counts)
+    entries = col * ne + within  # (each column's entries, left-justified)
+    rows = np.full(s * ne, -1, dtype=np.int64)
+    vals = np.zeros(s * ne)
+    rows[entries], vals[entries] = entry_rows, entry_vals
     header = [0] * 13
     header[K.S_], header[K.M_], header[K.NE_], header[K.MQ_] = s, m, ne, m
     header[K.MODE_] = K.GIVEN
-    entries, starts = [], [0]
-    for i in range(s):
-        own = [i * ne + e for e in range(len(col_rows[i]))]
-        entries += own  # (csc and flatnonzero list rows in order)
-        starts.append(len(entries))
     SI: list[list[int]] = [[] for _ in range(12)]
     SI[K.SIZES] = header
-    SI[K.ENTRY_ROWS] = rows.ravel().tolist()
-    SI[K.QP_ROWS] = rows.ravel().tolist()
+    SI[K.ENTRY_ROWS] = rows.tolist()
+    SI[K.QP_ROWS] = rows.tolist()
     SI[K.KEPT] = list(range(m))
-    SI[K.QP_ENTRIES] = entries
-    SI[K.QP_START] = starts
-    SI[K.QP_PACKED] = [SI[K.QP_ROWS][e] for e in entries]
+    SI[K.QP_ENTRIES] = entries.tolist()
+    SI[K.QP_START] = starts.tolist()
+    SI[K.QP_PACKED] = rows[entries].tolist()
     weights = np.asarray(problem.weights, dtype=float)
     diag = weights if weights.ndim == 1 else np.diag(weights)
     SF: list[list[float]] = [[] for _ in range(10)]
@@ -706,16 +715,30 @@ def problem_rows(problem: Any) -> tuple[ProblemRows, tuple[Any, ...]]:
     rows_ = ProblemRows(SI, SF, weights, str(problem.objective))
     # (a sparse problem goes to the sparse backends, never to the kernel's
     # dense QP: no m * m normal matrix for it)
-    W = work_space(rows_, None, dense=not hasattr(A, "tocsc"))
+    flat = None
+    if compiled:
+        SIa = rows_.arrays[0]
+        nf, nb = K.flat_sizes(SIa, not sparse)
+        flat = (np.zeros(max(nf, 1)), np.zeros(max(nb, 1), dtype=np.bool_))
+        W = K.flat_work(SIa, flat[0], flat[1], not sparse)
+    else:
+        W = work_space(rows_, None, dense=not sparse)
+
+    def given(values: Any) -> Any:  # (lists on the scalar route)
+        out = np.asarray(values, dtype=float)
+        return out if compiled else out.tolist()
+
     WS, WE, WM = W[0], W[1], W[2]
-    WE[K.VALS][: s * ne] = vals.ravel().tolist()
-    WM[K.PB][:m] = np.asarray(problem.p_b, dtype=float).tolist()
-    WS[K.LO][:s] = np.asarray(problem.lower, dtype=float).tolist()
-    WS[K.UP][:s] = np.asarray(problem.upper, dtype=float).tolist()
-    WS[K.SRC][:s] = [
-        float(UPPER_SOURCES.index(x)) if x in UPPER_SOURCES else 0.0
-        for x in problem.upper_source
-    ]
-    WS[K.WGT][:s] = diag.tolist()
-    WS[K.ELL][:s] = np.asarray(problem.lengths, dtype=float).tolist()
-    return rows_, W
+    WE[K.VALS][: s * ne] = given(vals)
+    WM[K.PB][:m] = given(problem.p_b)
+    WS[K.LO][:s] = given(problem.lower)
+    WS[K.UP][:s] = given(problem.upper)
+    WS[K.SRC][:s] = given(
+        [
+            UPPER_SOURCES.index(x) if x in UPPER_SOURCES else 0
+            for x in problem.upper_source
+        ]
+    )
+    WS[K.WGT][:s] = given(diag)
+    WS[K.ELL][:s] = given(problem.lengths)
+    return rows_, W, flat

@@ -800,6 +800,13 @@ def solve_problem(
     time_limit : float, optional
         Seconds allowed to each solver call.
 
+    Notes
+    -----
+    A sparse problem of :data:`tiso.engine.COMPILED_MIN_CABLES` cables or
+    more is scaled and certified by the compiled pose kernel where numba
+    is installed (compiled once per install, said on stderr; the same code
+    as on Python floats, to the same bits), unless TISO_COMPILED=0.
+
     Raises
     ------
     InfeasibleError
@@ -827,12 +834,21 @@ def solve_problem(
                 " coordinate, mass, load or stiffness is too large (or NaN)"
             )
     codes = warm_codes(warm_start, problem.num_cables)
-    plan, W = problem_rows(problem)
+    sparse = bool(sp.issparse(problem.A_b))
+    # a large sparse problem is scaled and certified by the compiled kernel,
+    # as a large robot's pose is (the same code on Python floats: minutes)
+    compiled = sparse and use_compiled(None, 1, problem.num_cables)
+    plan, W, flat = problem_rows(problem, compiled=compiled)
     status = K.BOUNDS_CONFLICT if np.any(problem.upper < problem.lower) else K.OK
-    if sp.issparse(problem.A_b) and not plan.diagonal:
+    if sparse and not plan.diagonal:
         raise ModelError("a sparse problem needs a diagonal objective (weights (s,))")
+    given = None
+    if flat is not None and status == K.OK:
+        row = np.zeros(K.output_width(plan.num_cables, plan.num_rows))
+        _compiled().prepare(plan, flat, row)
+        given = (W, row, flat)
     return solve_pose(
-        Pose(plan, W, status, problem, sparse=bool(sp.issparse(problem.A_b))),  # type: ignore[arg-type]
+        Pose(plan, W, status, problem, sparse=sparse, compiled=given),  # type: ignore[arg-type]
         solver=solver,
         tol=tol,
         warm_start=codes,
