@@ -140,7 +140,9 @@ def test_stiffness_override_and_missing_stiffness():
     ex = tiso.load_example("quadruped-bending")
     pose = ex.poses[0]
     ell = ex.robot.cable_lengths(pose)
-    with pytest.raises(ModelError, match="have no stiffness.*stiffness="):
+    with pytest.raises(
+        ModelError, match="have no stiffness: the MuJoCo model needs one.*stiffness="
+    ):
         to_mjcf(ex.robot, pose, 0.9 * ell)
     root = parse(to_mjcf(ex.robot, pose, 0.9 * ell, stiffness=500.0))
     assert {t.get("stiffness") for t in root.iter("spatial")} == {"500.0"}

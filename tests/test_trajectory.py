@@ -183,11 +183,14 @@ class _Bar:
     """A progress bar that records its steps."""
 
     def __init__(self, total: int, progress: Any) -> None:
-        self.total, self.steps, self.closed = total, [], False
+        self.total, self.steps, self.closed, self.shown = total, [], False, 0
         _BARS.append(self)
 
     def update(self, n: int) -> None:
         self.steps.append(n)
+
+    def refresh(self) -> None:
+        self.shown += 1
 
     def close(self) -> None:
         self.closed = True
@@ -208,6 +211,7 @@ def test_workers_split_the_trajectory(monkeypatch: pytest.MonkeyPatch) -> None:
     # the bar steps by each part as it ends, to the whole trajectory
     [bar] = _BARS
     assert bar.total == 30 and sorted(bar.steps) == [15, 15] and bar.closed
+    assert bar.shown == 2  # (each step shown at once: the last one too)
     assert_same(two, one)
     assert two.solutions[29].problem.num_cables == 16
     np.testing.assert_array_equal(two.force_densities, one.force_densities)

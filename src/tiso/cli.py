@@ -750,7 +750,7 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
         raise ModelError(
             f"pose {k} of {args.file!r} was not solved ({status[t]}: {messages[t]})"
         )
-    kappa = check_stiffness(ex.robot, _stiffness_arg(args))
+    kappa = check_stiffness(ex.robot, _stiffness_arg(args), needs="the MuJoCo model")
     u = lengths - tensions / kappa
     if not args.actuated:
         path = mjcf.write_mjcf(ex.robot, poses[t], u[t], out, stiffness=kappa)

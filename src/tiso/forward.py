@@ -670,7 +670,9 @@ def check_rest_lengths(
     return u
 
 
-def check_stiffness(robot: Robot, stiffness: Any) -> FloatArray:
+def check_stiffness(
+    robot: Robot, stiffness: Any, needs: str = "forward statics"
+) -> FloatArray:
     """Stiffness per cable in N/m: the robot's, with `stiffness` filling the gaps.
 
     Parameters
@@ -679,6 +681,8 @@ def check_stiffness(robot: Robot, stiffness: Any) -> FloatArray:
     stiffness : float or array-like, shape (s,), or None
         A scalar fills the cables that have none; an array replaces the
         robot's (NaN entries keep the robot's).
+    needs : str, optional
+        What needs the stiffness, for the message.
 
     Raises
     ------
@@ -705,7 +709,7 @@ def check_stiffness(robot: Robot, stiffness: Any) -> FloatArray:
         names = ", ".join(repr(robot.cable_names[i]) for i in missing[:5])
         more = f" and {missing.size - 5} more" if missing.size > 5 else ""
         raise ModelError(
-            f"cable(s) {names}{more} have no stiffness: forward statics needs one"
+            f"cable(s) {names}{more} have no stiffness: {needs} needs one"
             " (pass `stiffness=` in N/m; on the command line, --stiffness)"
         )
     if not np.all(np.isfinite(kappa)) or np.any(kappa <= 0):

@@ -380,7 +380,7 @@ def _build_mjcf(
     X = robot._coordinates_from_transforms(T)
     robot.check_cable_lengths(X)
     u = check_rest_lengths(robot, rest_lengths, positive=True)
-    kappa = check_stiffness(robot, stiffness)
+    kappa = check_stiffness(robot, stiffness, needs="the MuJoCo model")
     zeta = _check_positive(damping, "damping", "damping ratio")
     zeta = DAMPING_RATIO if zeta is None else zeta
     dt = _check_positive(timestep, "timestep", "s")

@@ -641,8 +641,16 @@ def _solve_parallel(
     threads = _kernel_solves(plan, solver, batch, compiled)
     run = _solve_chunk_here if threads else _solve_chunk
     tasks = [dask.delayed(run, pure=False)(job) for job in jobs]
-    done = None if bar is None else (lambda i: bar.update(chunks[i][1] - chunks[i][0]))
-    parts = list(compute_locally(tasks, len(chunks), threads=threads, on_done=done))
+
+    def done(i: int) -> None:  # (shown at once: tqdm would wait a tenth of a second)
+        bar.update(chunks[i][1] - chunks[i][0])
+        bar.refresh()
+
+    parts = list(
+        compute_locally(
+            tasks, len(chunks), threads=threads, on_done=None if bar is None else done
+        )
+    )
     offsets = [a for a, _ in chunks]
     errors: dict[int, InfeasibleError] = {}
     for (part, _), a in zip(parts, offsets, strict=True):

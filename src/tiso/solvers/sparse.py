@@ -94,15 +94,19 @@ class Pattern:
             index = (u + i - j) * self.k + j  # upper band storage
             self.size = (u + 1) * self.k
             # B (size, s), the products' place in the band per column, laid
-            # out once as CSR (rows in order, columns sorted: what scipy
-            # makes of the same entries as COO): a pose fills in its data,
-            # the products A[ia] A[ib] of A's entries
-            csr = np.lexsort((col[a], index))
-            self.products = (order[a[csr]], order[b[csr]])
-            small = np.int32 if a.size < 2**31 else np.int64
-            self.indices = col[a[csr]].astype(small)
-            counts = np.bincount(index, minlength=self.size)
-            self.indptr = np.concatenate([[0], np.cumsum(counts)]).astype(small)
+            # out once as CSR by scipy from the same entries as COO (each
+            # entry's position for its value, exact in a float: every place
+            # is one pair of one column, so none are summed): a pose fills
+            # in its data, the products A[ia] A[ib] of A's entries
+            laid = sp.csr_array(
+                (np.arange(a.size, dtype=float), (index, col[a])),
+                shape=(self.size, self.s),
+            )
+            where = laid.data.astype(np.int64)
+            self.products = (order[a[where]], order[b[where]])
+            small = np.int32 if a.size < 2**31 else np.int64  # (as scipy keeps B)
+            self.indices = laid.indices.astype(small)
+            self.indptr = laid.indptr.astype(small)
 
 
 def pattern_of(A: Any, cache: dict[Any, Any] | None) -> Pattern:
