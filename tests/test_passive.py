@@ -305,7 +305,17 @@ def test_the_passive_quadruped_example_file(capsys):
     assert main(["check", str(path), "--passive", "S*"]) == 0
     assert "16: SRB1, SRT1, SLB1, SLT1" in capsys.readouterr().out
     assert main(["check", str(path), "--passive", "X*"]) == 1
-    assert "--passive: 'X*' matches no cable" in capsys.readouterr().err
+    assert "--passive names no cable 'X*'" in capsys.readouterr().err
+    # the same patterns in Python (one matcher for both)
+    saddle = [n for n in ex.robot.cable_names if n.startswith("S")]
+    pattern = tiso.solve_trajectory(
+        ex.robot, ex.poses[:3], **ex.options, passive=["S*"]
+    )
+    named = tiso.solve_trajectory(ex.robot, ex.poses[:3], **ex.options, passive=saddle)
+    assert pattern.passive == named.passive == tuple(saddle) and len(saddle) == 16
+    np.testing.assert_array_equal(pattern.rest_lengths, named.rest_lengths)
+    with pytest.raises(tiso.ModelError, match="`passive` names no cable 'X\\*'"):
+        tiso.solve_trajectory(ex.robot, ex.poses[:3], **ex.options, passive=["X*"])
 
 
 def test_results_json_names_the_passive_rest_lengths(tmp_path):

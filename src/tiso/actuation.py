@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import InfeasibleError, ModelError
-from .model import Robot, _suggest
+from .model import Robot, cable_indices
 from .solution import TrajectorySolution
 from .trajectory import solve_trajectory
 
@@ -81,7 +81,8 @@ def choose_actuated(
     poses : array-like, shape (T, num_bodies, 3|6)
         The motion.
     candidates : sequence of str, optional
-        The cables that may be made passive (default: every cable with a
+        The cables that may be made passive, by name or shell-style
+        pattern (``["S*"]``) (default: every cable with a
         stiffness that the robot does not mark passive already; those it
         marks stay passive).
     **options
@@ -119,11 +120,7 @@ def choose_actuated(
         ]
     else:
         pool = []
-        for n in candidates:
-            if n not in names:
-                raise ModelError(
-                    f"`candidates` names no cable {n!r}{_suggest(n, names)}"
-                )
+        for n in (names[i] for i in cable_indices(names, candidates, "`candidates`")):
             if not np.isfinite(robot.stiffness[names.index(n)]):
                 raise ModelError(
                     f"`candidates`: cable {n!r} has no stiffness, so it cannot be passive"

@@ -46,6 +46,7 @@ from ._version import __version__
 from .exceptions import ModelError, ReactionsNotUniqueWarning, TensegrityError
 from .files import FORMAT_VERSION, example_to_dict, load, robot_schema
 from .io import write_results
+from .model import cable_indices
 from .robots import EXAMPLE_NAMES, Example, list_examples, load_example
 from .trajectory import TrajectorySolution, solve_trajectory
 
@@ -394,22 +395,13 @@ def _passive_arg(args: argparse.Namespace) -> list[str] | None:
 
 
 def _expanded(ex: Example, names: list[str] | None, flag: str) -> list[str] | None:
-    """Cable names with shell-style patterns ('S*') expanded, in cable order;
-    a name or pattern that matches no cable is an error naming `flag`."""
+    """Cable names with shell-style patterns ('S*') expanded, in the order
+    given, each once; a name or pattern that matches no cable is an error
+    naming `flag` (:func:`tiso.model.cable_indices`)."""
     if names is None:
         return None
-    import fnmatch
-
     cables = ex.robot.cable_names
-    out: list[str] = []
-    for name in names:
-        hits = fnmatch.filter(cables, name) if any(c in name for c in "*?[") else []
-        if not hits and name not in cables:
-            close = difflib.get_close_matches(name, cables, n=3)
-            hint = f"; did you mean {', '.join(map(repr, close))}?" if close else ""
-            raise ModelError(f"{flag}: {name!r} matches no cable{hint}")
-        out += [n for n in (hits or [name]) if n not in out]
-    return out
+    return [cables[i] for i in cable_indices(cables, names, flag)]
 
 
 def _cmd_choose_actuated(args: argparse.Namespace) -> int:

@@ -109,6 +109,26 @@ def _suggest(name: str, choices: Iterable[str]) -> str:
     return f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
 
 
+def cable_indices(cables: Sequence[str], names: Iterable[Any], what: str) -> list[int]:
+    """The indices of the cables that `names` names, in the order named,
+    each once: a cable's name, or a shell-style pattern ('S*', 'HB?') for
+    every cable it matches (case-sensitive). ModelError, naming `what`, for
+    one that matches no cable."""
+    import fnmatch
+
+    out: list[int] = []
+    for item in names:
+        name = str(item)
+        if any(c in name for c in "*?["):
+            hits = [i for i, c in enumerate(cables) if fnmatch.fnmatchcase(c, name)]
+        else:
+            hits = [i for i, c in enumerate(cables) if c == name]
+        if not hits:
+            raise ModelError(f"{what} names no cable {name!r}{_suggest(name, cables)}")
+        out += [i for i in hits if i not in out]
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class Body:
     """A rigid body: named nodes in a local frame, the bars between them, masses.

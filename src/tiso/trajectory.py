@@ -42,7 +42,7 @@ from .exceptions import (
     SolverError,
     TrajectoryError,
 )
-from .model import Robot, _suggest, as_floats
+from .model import Robot, as_floats, cable_indices
 from .motors import check_times
 from .passive import solve_motion
 from .plan import Plan, plan_for, row_slice
@@ -438,8 +438,9 @@ def solve_trajectory(
         about 15 us a pose; compiled once per install): True, False, or
         None (default) for long jobs (:func:`tiso.engine.use_compiled`).
     passive : sequence of str, optional
-        The cables that hold one rest length for the whole motion (None,
-        the default: those the robot marks ``passive``; ``[]``: none). With
+        The cables that hold one rest length for the whole motion, by name
+        or shell-style pattern (``["S*"]``) (None, the default: those the
+        robot marks ``passive``; ``[]``: none). With
         any, the motion is solved as one problem (:mod:`tiso.passive`): the
         actuated cables' inputs at every pose and the passive cables' rest
         lengths together, least total objective, certified pose by pose and
@@ -540,15 +541,10 @@ def _check_passive(robot: Robot, passive: Any) -> np.ndarray:
         return np.flatnonzero(robot.passive)
     if isinstance(passive, str) or not isinstance(passive, Sequence | np.ndarray):
         raise ModelError(f"`passive` must be a list of cable names, got {passive!r}")
-    index = {name: i for i, name in enumerate(robot.cable_names)}
-    out = []
-    for name in passive:
-        if name not in index:
-            hint = _suggest(str(name), index)
-            raise ModelError(f"`passive` names no cable {name!r}{hint}")
-        out.append(index[name])
-    if len(set(out)) != len(out):
+    given = [str(name) for name in passive]
+    if len(set(given)) != len(given):
         raise ModelError("`passive` names a cable twice")
+    out = cable_indices(robot.cable_names, given, "`passive`")
     return np.array(sorted(out), dtype=np.int64)
 
 
