@@ -24,7 +24,6 @@ xarray, zarr).
 from __future__ import annotations
 
 import dataclasses
-import fnmatch
 import itertools
 import json
 import shutil
@@ -37,7 +36,7 @@ import numpy as np
 
 from ._typing import FloatArray
 from .exceptions import InfeasibleError, ModelError
-from .model import Body, Robot
+from .model import Body, Robot, cable_indices
 from .robots import Example
 from .solve import solve_inverse_statics
 from .trajectory import solve_trajectory
@@ -146,11 +145,12 @@ def _resolve(robot: Robot, name: str, where: str) -> tuple[str, str, tuple[Any, 
         return "design", "mass", ("mass", bodies.index(head))
     if field in CABLE_FIELDS:
         names = robot.cable_names
-        hits = [i for i, n in enumerate(names) if fnmatch.fnmatchcase(n, head)]
-        if not hits:
+        try:
+            hits = cable_indices(names, [head], where)
+        except ModelError:  # (the message lists the cables to choose from)
             raise ModelError(
                 f"{where}: {head!r} matches no cable (cables: {list(names)[:8]}...)"
-            )
+            ) from None
         return "design", CABLE_FIELDS[field][0], ("cables", tuple(hits), field)
     choices = sorted({*coords, "mass", *CABLE_FIELDS, *loads})
     raise ModelError(f"{where}: {name!r}: unknown field {field!r}; one of {choices}")
