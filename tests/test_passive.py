@@ -458,3 +458,14 @@ def test_an_infeasible_motion_bound_by_rest_lengths_does_not_blame_the_motors():
     msg = traj.messages[0]
     assert "beyond their upper limit (the minimum rest length)" in msg
     assert "'HB2' by up to" in msg and "torque limit" not in msg
+
+
+def test_a_cable_name_is_taken_as_itself_before_as_a_pattern():
+    from tiso.model import cable_indices
+
+    names = ["c[1]", "c1", "HB1", "HB2"]
+    assert cable_indices(names, ["c[1]"], "`x`") == [0]  # (the name, not c1)
+    assert cable_indices(names, ["c[1]*"], "`x`") == [1]  # (a pattern: c1)
+    assert cable_indices(names, ["HB2", "HB?", "HB1"], "`x`") == [3, 2]
+    with pytest.raises(tiso.ModelError, match=r"`x` names no cable 'Z\*'"):
+        cable_indices(names, ["Z*"], "`x`")

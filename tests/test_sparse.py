@@ -231,6 +231,16 @@ def test_entries_given_twice_count_once_summed() -> None:
     )
 
 
+def test_a_matrix_with_entries_given_twice_is_left_as_it_was() -> None:
+    twice = sp.csc_array(
+        ([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [0, 1, 1, 2, 2, 3], [0, 3, 4, 6]), shape=(4, 3)
+    )
+    data, indptr = twice.data.copy(), twice.indptr.copy()
+    sparse.Normal(twice)
+    np.testing.assert_array_equal(twice.data, data)
+    np.testing.assert_array_equal(twice.indptr, indptr)
+
+
 def test_a_chain_of_many_cables_is_solved_sparse() -> None:
     problem = chain_problem(600, 3)
     assert sp.issparse(problem.A_b) and problem.num_cables == 4800
@@ -349,9 +359,8 @@ def test_a_large_sparse_problem_is_scaled_and_certified_compiled(
     assert max(flat.checks.values()) <= 1e-9
     np.testing.assert_array_equal(flat.force_densities, floats.force_densities)
     assert flat.active_bounds == floats.active_bounds
-    np.testing.assert_allclose(
-        flat.bound_multipliers, floats.bound_multipliers, rtol=0, atol=1e-12
-    )
+    for field in ("bound_multipliers", "eq_multipliers", "rest_lengths", "tensions"):
+        np.testing.assert_array_equal(getattr(flat, field), getattr(floats, field))
 
 
 def test_recovering_the_multipliers_of_a_sparse_problem_stays_sparse() -> None:

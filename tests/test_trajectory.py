@@ -183,14 +183,12 @@ class _Bar:
     """A progress bar that records its steps."""
 
     def __init__(self, total: int, progress: Any) -> None:
-        self.total, self.steps, self.closed, self.shown = total, [], False, 0
+        self.total, self.steps, self.closed = total, [], False
+        self.mininterval = 0.1  # (tqdm's default)
         _BARS.append(self)
 
     def update(self, n: int) -> None:
         self.steps.append(n)
-
-    def refresh(self) -> None:
-        self.shown += 1
 
     def close(self) -> None:
         self.closed = True
@@ -211,7 +209,7 @@ def test_workers_split_the_trajectory(monkeypatch: pytest.MonkeyPatch) -> None:
     # the bar steps by each part as it ends, to the whole trajectory
     [bar] = _BARS
     assert bar.total == 30 and sorted(bar.steps) == [15, 15] and bar.closed
-    assert bar.shown == 2  # (each step shown at once: the last one too)
+    assert bar.mininterval == 0.0  # (each part's step drawn as it ends)
     assert_same(two, one)
     assert two.solutions[29].problem.num_cables == 16
     np.testing.assert_array_equal(two.force_densities, one.force_densities)

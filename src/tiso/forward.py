@@ -424,8 +424,8 @@ class _Energy:
         self, z: FloatArray, order: int = 2
     ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
         """Node coordinates X (n, d), dX/dz of the moving nodes (m, d, p)
-        and d2X/dz2 (m, d, p, p) up to `order` (None above it; 0: X and dX
-        only),
+        and d2X/dz2 (m, d, p, p) up to `order` (None above it; order 0:
+        the coordinates and displacements only),
         each in its own body's p coordinates, and the displacements X - X0
         (n, d), computed without cancellation."""
         d, p = self.d, self.p

@@ -111,18 +111,18 @@ def _suggest(name: str, choices: Iterable[str]) -> str:
 
 def cable_indices(cables: Sequence[str], names: Iterable[Any], what: str) -> list[int]:
     """The indices of the cables that `names` names, in the order named,
-    each once: a cable's name, or a shell-style pattern ('S*', 'HB?') for
-    every cable it matches (case-sensitive). ModelError, naming `what`, for
-    one that matches no cable."""
+    each once: a cable's name, or else a shell-style pattern ('S*', 'HB?')
+    for every cable it matches (case-sensitive; a name is taken as itself
+    first, so 'c[1]' names a cable of that name). ModelError, naming
+    `what`, for one that matches no cable."""
     import fnmatch
 
     out: list[int] = []
     for item in names:
         name = str(item)
-        if any(c in name for c in "*?["):
+        hits = [i for i, c in enumerate(cables) if c == name]
+        if not hits and any(c in name for c in "*?["):
             hits = [i for i, c in enumerate(cables) if fnmatch.fnmatchcase(c, name)]
-        else:
-            hits = [i for i, c in enumerate(cables) if c == name]
         if not hits:
             raise ModelError(f"{what} names no cable {name!r}{_suggest(name, cables)}")
         out += [i for i in hits if i not in out]

@@ -680,7 +680,9 @@ def problem_rows(
     sparse = hasattr(A, "tocsc")
     if sparse:  # (column by column, rows in order, each place once)
         C = A.tocsc()
-        C.sum_duplicates()
+        if not C.has_canonical_format:  # (the caller's matrix left as it was)
+            C = C.copy()
+            C.sum_duplicates()
         counts = np.diff(C.indptr)
         entry_rows, entry_vals = C.indices, C.data
     else:

@@ -638,10 +638,11 @@ def _solve_parallel(
     run = _solve_chunk_here if threads else _solve_chunk
     tasks = [dask.delayed(run, pure=False)(job) for job in jobs]
 
-    def done(i: int) -> None:  # (shown at once: tqdm would wait a tenth of a second)
+    def done(i: int) -> None:
         bar.update(chunks[i][1] - chunks[i][0])
-        bar.refresh()
 
+    if bar is not None:  # (each part's step drawn when it ends, the last one
+        bar.mininterval = 0.0  # too: tqdm waits a tenth of a second between)
     parts = list(
         compute_locally(
             tasks, len(chunks), threads=threads, on_done=None if bar is None else done

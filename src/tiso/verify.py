@@ -56,6 +56,8 @@ __all__ = [
 ]
 
 ENGINES = ("statics", "mujoco")
+#: What needs the cables' stiffness, per engine (for the message of one without).
+_NEEDS = {"statics": "forward statics", "mujoco": "the MuJoCo simulation"}
 #: Default tolerances per engine: (translation in m, rotation in rad).
 TOLERANCES = {"statics": (1e-6, 1e-6), "mujoco": (1e-3, float(np.deg2rad(0.1)))}
 _INSTALL_HINT = 'the mujoco engine needs MuJoCo: pip install "tiso[mujoco]"'
@@ -409,7 +411,7 @@ def verify_solution(
     engine = _check_engine(engine)
     tols = _tolerances(engine, translation_tol, rotation_tol)
     workers = check_workers(workers)
-    kappa = check_stiffness(robot, stiffness)
+    kappa = check_stiffness(robot, stiffness, needs=_NEEDS[engine])
     transforms = _check_poses(robot, poses)
     T = len(transforms)
     u, notes = _rest_lengths(robot, rest_lengths, T, kappa)
@@ -669,7 +671,7 @@ def monte_carlo(
         raise ModelError(
             f"`stiffness_error` must be at most 0.3 (30%), got {kerr.max():.3g}"
         )
-    kappa = check_stiffness(robot, stiffness)
+    kappa = check_stiffness(robot, stiffness, needs=_NEEDS[engine])
     transforms = _check_poses(robot, poses)
     T = len(transforms)
     u, notes = _rest_lengths(robot, rest_lengths, T, kappa)

@@ -134,7 +134,9 @@ class Normal:
 
     def __init__(self, A: Any, cache: dict[Any, Any] | None = None):
         A = sp.csc_array(A)
-        A.sum_duplicates()  # (canonical: one entry per place, rows sorted)
+        if not A.has_canonical_format:  # (one entry per place, rows sorted;
+            A = A.copy()  # the caller's matrix left as it was)
+            A.sum_duplicates()
         self.A = A
         self.k, self.s = A.shape
         pat = self.pattern = pattern_of(A, cache)
