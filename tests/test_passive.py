@@ -416,19 +416,28 @@ def test_passive_motions_warn_of_reactions_that_are_not_unique():
     assert traj.success
 
 
-def test_an_infeasible_motion_names_the_motors_whose_torque_limits_bind():
-    # the case above, with the 14 N limit coming from the actuated cables'
-    # motors (0.07 N m x 2 / 0.01 m) instead of max_tension
-    robot, poses, options = stiff_quadruped()
-    motor = tiso.Actuator(spool_radius=0.01, gear_ratio=2.0, max_torque=0.07)
-    held = set(saddles(robot))
+def motored_quadruped(
+    kappa: float, max_torque: float
+) -> tuple[tiso.Robot, np.ndarray, list[str]]:
+    """stiff_quadruped(kappa) with its saddle cables passive (returned) and
+    the others on motors of max_torque N m (gear ratio 2, spool radius
+    0.01 m: max_torque x 200 N)."""
+    robot, poses, _ = stiff_quadruped(kappa)
+    motor = tiso.Actuator(spool_radius=0.01, gear_ratio=2.0, max_torque=max_torque)
+    held = sorted(saddles(robot))
     cables = [
         c if c.name in held else dataclasses.replace(c, actuator=motor)
         for c in robot.cables
     ]
-    robot = dataclasses.replace(robot, cables=cables)
+    return dataclasses.replace(robot, cables=cables), poses, held
+
+
+def test_an_infeasible_motion_names_the_motors_whose_torque_limits_bind():
+    # the case above, with the 14 N limit coming from the actuated cables'
+    # motors (0.07 N m x 2 / 0.01 m) instead of max_tension
+    robot, poses, held = motored_quadruped(1000.0, max_torque=0.07)
     traj = tiso.solve_trajectory(
-        robot, poses, objective="2-norm", min_force_density=25.0, passive=sorted(held)
+        robot, poses, objective="2-norm", min_force_density=25.0, passive=held
     )
     assert set(traj.status) == {"infeasible"}
     msg = traj.messages[0]
@@ -442,17 +451,10 @@ def test_an_infeasible_motion_bound_by_rest_lengths_does_not_blame_the_motors():
     # soft cables (100 N/m) whose rest lengths >= 0 bind, on motors whose
     # torque limit (10 N m x 2 / 0.01 m = 2000 N) is far above that bound:
     # the message named the motors' torque limit as the limit that binds
-    robot, poses, options = stiff_quadruped(100.0)
-    motor = tiso.Actuator(spool_radius=0.01, gear_ratio=2.0, max_torque=10.0)
-    held = set(saddles(robot))
-    cables = [
-        c if c.name in held else dataclasses.replace(c, actuator=motor)
-        for c in robot.cables
-    ]
-    robot = dataclasses.replace(robot, cables=cables)
+    robot, poses, held = motored_quadruped(100.0, max_torque=10.0)
     traj = tiso.solve_trajectory(
         robot, poses, objective="2-norm", min_force_density=25.0,
-        min_rest_length=0.0, passive=sorted(held),
+        min_rest_length=0.0, passive=held,
     )  # fmt: skip
     assert set(traj.status) == {"infeasible"}
     msg = traj.messages[0]

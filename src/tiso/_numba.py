@@ -169,8 +169,7 @@ def formulate(
     its own (no dense QP's work space): the work rows (node coordinates in
     WN[XN]), the output row (lengths, status, unique) and the flat buffers
     (for :func:`certify`)."""
-    nf, nb = K.flat_sizes(plan.arrays[0], False)
-    F, B = np.zeros(max(nf, 1)), np.zeros(max(nb, 1), dtype=np.bool_)
+    F, B = K.flat_buffers(plan.arrays[0], False)
     outs = np.zeros((1, plan.output_width))
     _call(plan, K.FORMULATE, X.reshape(1, -1), ext, np.zeros(plan.num_cables), 1e-9, 0, True, from_poses, False, F, B, outs)  # fmt: skip
     return K.flat_work(plan.arrays[0], F, B, False), outs[0], (F, B)
@@ -242,5 +241,4 @@ def _work(plan: Any) -> tuple[FloatArray, Any]:
         work: tuple[FloatArray, Any] = plan.scratch.pop()
         return work
     except IndexError:
-        nf, nb = K.flat_sizes(plan.arrays[0])
-        return np.zeros(max(nf, 1)), np.zeros(max(nb, 1), dtype=np.bool_)
+        return K.flat_buffers(plan.arrays[0])

@@ -120,8 +120,9 @@ def choose_actuated(
         ]
     else:
         pool = []
-        for n in (names[i] for i in cable_indices(names, candidates, "`candidates`")):
-            if not np.isfinite(robot.stiffness[names.index(n)]):
+        for i in cable_indices(names, candidates, "`candidates`"):
+            n = names[i]
+            if not np.isfinite(robot.stiffness[i]):
                 raise ModelError(
                     f"`candidates`: cable {n!r} has no stiffness, so it cannot be passive"
                 )

@@ -424,10 +424,9 @@ class _Energy:
         self, z: FloatArray, order: int = 2
     ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
         """Node coordinates X (n, d), dX/dz of the moving nodes (m, d, p)
-        and d2X/dz2 (m, d, p, p) up to `order` (None above it; order 0:
-        the coordinates and displacements only),
-        each in its own body's p coordinates, and the displacements X - X0
-        (n, d), computed without cancellation."""
+        and d2X/dz2 (m, d, p, p) up to `order` (None above it), each in its
+        own body's p coordinates, and the displacements X - X0 (n, d),
+        computed without cancellation."""
         d, p = self.d, self.p
         dX = np.zeros_like(self.X0)
         nodes = self.moving_nodes

@@ -1224,6 +1224,13 @@ def flat_sizes(SI: Any, dense: bool = True) -> tuple[int, int]:
     return floats + WMM_ROWS * lmm + WR_ROWS * lr, WB_ROWS * lb
 
 
+def flat_buffers(SI: Any, dense: bool = True) -> tuple[Any, Any]:
+    """New flat buffers (floats, booleans) of :func:`flat_sizes`, zeroed
+    (at least one entry each); called from Python only."""
+    nf, nb = flat_sizes(SI, dense)
+    return np.zeros(max(nf, 1)), np.zeros(max(nb, 1), dtype=np.bool_)
+
+
 def flat_work(SI: Any, F: Any, B: Any, dense: bool = True) -> tuple[Any, ...]:
     """The work rows WS, WE, WM, WN, WMM, WR, WB as views of flat buffers."""
     ls, le, lm, ln, lmm, lr, lb = work_sizes(SI, dense)

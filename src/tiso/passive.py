@@ -278,7 +278,7 @@ def solve_motion(
         if not diagnosed:  # (the first backend failed: is there an answer?)
             diagnosed = True
             found = diagnose(
-                C.S, _column_scale(motion), _column_lengths(motion), time_limit
+                C.S, _column_scale(motion), _by_column(motion, K.ELL), time_limit
             )
             if found is not None and found.significant:
                 return _infeasible(motion, C, found, nan)
@@ -337,7 +337,7 @@ def _detected(
 
     def explain() -> MotionAnswer:
         found = diagnose(
-            C.S, _column_scale(motion), _column_lengths(motion), time_limit
+            C.S, _column_scale(motion), _by_column(motion, K.ELL), time_limit
         )
         if found is None:  # (the LP met every bound: no explanation found)
             found = Diagnosis("bounds", significant=False)
@@ -350,10 +350,6 @@ def _column_scale(motion: Motion) -> FloatArray:
     s = motion.plan.num_cables
     out: FloatArray = np.asarray(motion.W[0][K.DCOL][:s]).T.reshape(-1).copy()
     return out
-
-
-def _column_lengths(motion: Motion) -> FloatArray:
-    return _by_column(motion, K.ELL)
 
 
 def _by_column(motion: Motion, field: int) -> FloatArray:
@@ -525,7 +521,7 @@ def _infeasible(
         return MotionAnswer(
             "infeasible", rows, nan, message=msg, kind="equilibrium", poses=at
         )
-    lengths = _column_lengths(motion)
+    lengths = _by_column(motion, K.ELL)
     worst: dict[str, tuple[float, int, list[int]]] = {}  # cable: (N, pose, poses)
     for col, amount in zip(
         found.indices.tolist(), found.amounts.tolist(), strict=False

@@ -720,8 +720,7 @@ def problem_rows(
     flat = None
     if compiled:
         SIa = rows_.arrays[0]
-        nf, nb = K.flat_sizes(SIa, not sparse)
-        flat = (np.zeros(max(nf, 1)), np.zeros(max(nb, 1), dtype=np.bool_))
+        flat = K.flat_buffers(SIa, not sparse)
         W = K.flat_work(SIa, flat[0], flat[1], not sparse)
     else:
         W = work_space(rows_, None, dense=not sparse)

@@ -67,6 +67,7 @@ from .workers import (
     compute_locally,
     contiguous_parts,
     import_dask,
+    step_by_parts,
     workers_for,
 )
 
@@ -637,17 +638,8 @@ def _solve_parallel(
     threads = _kernel_solves(plan, solver, batch, compiled)
     run = _solve_chunk_here if threads else _solve_chunk
     tasks = [dask.delayed(run, pure=False)(job) for job in jobs]
-
-    def done(i: int) -> None:
-        bar.update(chunks[i][1] - chunks[i][0])
-
-    if bar is not None:  # (each part's step drawn when it ends, the last one
-        bar.mininterval = 0.0  # too: tqdm waits a tenth of a second between)
-    parts = list(
-        compute_locally(
-            tasks, len(chunks), threads=threads, on_done=None if bar is None else done
-        )
-    )
+    done = step_by_parts(bar, [b - a for a, b in chunks])
+    parts = list(compute_locally(tasks, len(chunks), threads=threads, on_done=done))
     offsets = [a for a, _ in chunks]
     errors: dict[int, InfeasibleError] = {}
     for (part, _), a in zip(parts, offsets, strict=True):

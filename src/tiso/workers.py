@@ -24,6 +24,7 @@ __all__ = [
     "contiguous_parts",
     "import_dask",
     "in_parts",
+    "step_by_parts",
     "usable_cores",
     "workers_for",
 ]
@@ -146,6 +147,21 @@ def compute_locally(
     return out
 
 
+def step_by_parts(bar: Any, sizes: Sequence[int]) -> Callable[[int], None] | None:
+    """The `on_done` of :func:`compute_locally` that steps `bar` (a
+    progress bar, or None: no callback) by part i's `sizes[i]` poses as the
+    part ends, each step drawn then (tqdm would wait a tenth of a second
+    between draws, and leave the last one undrawn as the bar closes)."""
+    if bar is None:
+        return None
+    bar.mininterval = 0.0
+
+    def done(i: int) -> None:
+        bar.update(sizes[i])
+
+    return done
+
+
 def in_parts(
     run: Callable[[Any, Any], Any], parts: list[Any], sizes: list[int],
     workers: int, progress: bool | None,
@@ -161,8 +177,7 @@ def in_parts(
             return [run(part, step) for part in parts]
         delayed = import_dask().delayed
         tasks = [delayed(run, pure=False)(part, None) for part in parts]
-        done = None if bar is None else (lambda i: bar.update(sizes[i]))
-        return list(compute_locally(tasks, workers, on_done=done))
+        return list(compute_locally(tasks, workers, on_done=step_by_parts(bar, sizes)))
     finally:
         if bar is not None:
             bar.close()
