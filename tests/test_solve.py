@@ -318,6 +318,18 @@ def test_short_reprs():
     assert repr(traj.solutions[0].problem).startswith(
         "StaticsProblem(4 cables, 3 equilibrium rows"
     )
+    assert repr(ex.robot) == (
+        "Robot('spine2d-hardware', 2D, 2 bodies (1 anchored), 7 nodes, 4 cables)"
+    )
+    assert repr(ex).startswith(
+        "Example('spine2d-hardware', 50 poses of Robot('spine2d-hardware', 2D,"
+    )
+    assert repr(ex).endswith(", timed, calibration pose)")
+    big = tiso.load_example("quadruped-bending")
+    assert repr(big.robot) == (
+        "Robot('quadruped-bending', 3D, 5 bodies, 37 nodes, 32 cables, 4 pinned nodes)"
+    )
+    assert len(repr(big)) < 300
 
 
 def test_nan_in_min_rest_length_leaves_that_cable_free():

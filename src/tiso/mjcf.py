@@ -146,6 +146,14 @@ class MujocoResult:
     message: str
     support_motion: FloatArray = field(default_factory=lambda: np.zeros(2))
 
+    def __repr__(self) -> str:
+        return (
+            f"MujocoResult(held={self.held()}, settled={self.settled},"
+            f" max translation error {float(self.translation_error.max(initial=0.0)):.3g} m,"
+            f" max rotation error {float(self.rotation_error.max(initial=0.0)):.3g} rad,"
+            f" slack {list(self.slack_cables)}, {self.message!r})"
+        )
+
     def held(
         self,
         translation_tol: float = 1e-3,
@@ -195,6 +203,14 @@ class MujocoPlayback:
     def rotation_error(self) -> FloatArray:
         """Per pose and body, in rad, shape (T, num_bodies)."""
         return np.array([r.rotation_error for r in self.results])
+
+    def __repr__(self) -> str:
+        T = len(self.results)
+        held = sum(1 for r in self.results if r.held())
+        return (
+            f"MujocoPlayback({T} pose{'s' if T != 1 else ''}, {held} held,"
+            f" {self.simulated_time:.3g} s simulated, {self.message!r})"
+        )
 
     def held(
         self,

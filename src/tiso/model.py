@@ -690,6 +690,23 @@ class Robot:
         out: BoolArray = np.array([cb.passive for cb in self.cables], dtype=bool)
         return out
 
+    def __repr__(self) -> str:
+        anchored = sum(1 for b in self.bodies if b.anchored)
+        parts = [
+            f"{self.dimension}D",
+            f"{self.num_bodies} bod{'y' if self.num_bodies == 1 else 'ies'}"
+            + (f" ({anchored} anchored)" if anchored else ""),
+            f"{self.num_nodes} nodes",
+            f"{self.num_cables} cable{'s' if self.num_cables != 1 else ''}",
+        ]
+        passive = int(self.passive.sum())
+        if passive:
+            parts.append(f"{passive} passive")
+        if len(self.pinned):
+            parts.append(f"{len(self.pinned)} pinned nodes")
+        name = f"{self.name!r}, " if self.name else ""
+        return f"Robot({name}{', '.join(parts)})"
+
     @property
     def num_nodes(self) -> int:
         """n, the number of nodes."""

@@ -52,6 +52,22 @@ class Example:
     rest_lengths: FloatArray | None = None
     times: FloatArray | None = None
 
+    def __repr__(self) -> str:
+        T = self.num_poses
+        extra = "".join(
+            f", {what}"
+            for what, given in (
+                ("timed", self.times is not None),
+                ("rest lengths", self.rest_lengths is not None),
+                ("calibration pose", self.calibration_pose is not None),
+            )
+            if given
+        )
+        return (
+            f"Example({self.name!r}, {T} pose{'s' if T != 1 else ''} of {self.robot!r},"
+            f" options={self.options!r}{extra})"
+        )
+
     @property
     def num_poses(self) -> int:
         """T."""
