@@ -148,6 +148,36 @@ def test_maps_are_drawn(tmp_path, swept):
     assert {f.name for f in files} >= {"sweep_status.png", "sweep_max_tension.svg"}
 
 
+def test_maps_show_angles_in_degrees_and_status_in_two_colours(swept):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.colors import to_rgba
+
+    from tiso.plot import plot_sweep
+
+    # stored in SI (rad), as the axis's attributes say; shown in degrees
+    assert swept["v5.angle"].attrs["units"] == "rad"
+    ax = plot_sweep(swept, "status", at={"S*.stiffness": 1})
+    assert ax.get_xlabel() == "v5.angle (deg)" and ax.get_ylabel() == "v5.y (m)"
+    mesh = ax.collections[0]
+    np.testing.assert_allclose(
+        np.unique(mesh.get_coordinates()[..., 0]), [-30, -10, 10, 30], atol=1e-9
+    )
+    assert "S*.stiffness = 1200 N/m" in ax.get_title()
+    # not solved grey, solved green (both are on this map), and a legend
+    solved = (swept["status"].isel({"S*.stiffness": 1}) == 0).values.ravel()
+    assert 0 < solved.sum() < solved.size
+    faces = mesh.to_rgba(np.asarray(mesh.get_array()).ravel())
+    assert {tuple(c) for c in faces[solved]} == {to_rgba("tab:green")}
+    assert {tuple(c) for c in faces[~solved]} == {to_rgba("lightgrey")}
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels == ["not solved", "solved"]
+    # the summary reads angles in degrees too
+    where = [line for line in S.summary(swept) if line.startswith("largest tension")]
+    assert "v5.angle = " in where[0] and " deg" in where[0] and " rad" not in where[0]
+
+
 @pytest.mark.parametrize(
     ("grid", "match"),
     [

@@ -47,6 +47,9 @@ from .style import (
     FAILED_CODE,
     NO_TENSION,
     NODE_STYLES,
+    axis_at,
+    axis_title,
+    axis_values,
     sweep_plane,
 )
 
@@ -1227,18 +1230,27 @@ def plot_sweep(
     solved = (ds["status"].isel(index).transpose(y, x) == 0).values
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 4.5))
-    X, Y = ds[x].values, ds[y].values
+    X, Y = axis_values(ds, x)[0], axis_values(ds, y)[0]
     values = np.asarray(field.values, dtype=float)
     title, unit = SWEEP_FIGURES[what]
-    if what == "status":
+    if what == "status":  # (the colours of the points' scatter and the report)
+        from matplotlib.colors import ListedColormap
+        from matplotlib.patches import Patch
+
+        colors = {"not solved": "lightgrey", "solved": "tab:green"}
         mesh = ax.pcolormesh(
             X,
             Y,
             solved.astype(float),
-            cmap="Greens",
-            vmin=-0.5,
-            vmax=1.5,
+            cmap=ListedColormap(list(colors.values())),
+            vmin=0.0,
+            vmax=1.0,
             shading="nearest",
+        )
+        ax.legend(
+            handles=[Patch(color=c, label=k) for k, c in colors.items()],
+            loc="best",
+            fontsize=8,
         )
     else:
         mesh = ax.pcolormesh(
@@ -1247,12 +1259,9 @@ def plot_sweep(
         ax.figure.colorbar(mesh, ax=ax, label=f"{title} ({unit})")
     if solved.any() and not solved.all() and min(solved.shape) > 1:
         ax.contour(X, Y, solved.astype(float), levels=[0.5], colors="k", linewidths=1.2)
-    ax.set_xlabel(f"{x} ({ds[x].attrs.get('units', '')})")
-    ax.set_ylabel(f"{y} ({ds[y].attrs.get('units', '')})")
-    fixed = ", ".join(
-        f"{d} = {float(ds[d].values[i]):.4g} {ds[d].attrs.get('units', '')}".strip()
-        for d, i in index.items()
-    )
+    ax.set_xlabel(axis_title(ds, x))
+    ax.set_ylabel(axis_title(ds, y))
+    fixed = ", ".join(axis_at(ds, d, i) for d, i in index.items())
     share = solved.mean()
     ax.set_title(f"{title}: {share:.0%} feasible" + (f"\n({fixed})" if fixed else ""))
     return ax
@@ -1278,23 +1287,20 @@ def _plot_points(ds: Any, what: str, *, x: str, y: str, at: Any, ax: Any) -> Any
     solved = (ds["status"].isel(index) == 0).values
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 4.5))
-    X, Y = ds[x].values, ds[y].values
+    X, Y = axis_values(ds, x)[0], axis_values(ds, y)[0]
     title, unit = SWEEP_FIGURES[what]
     if what == "status":
         ax.scatter(X[solved], Y[solved], s=8, c="tab:green", label="solved")
-        ax.scatter(X[~solved], Y[~solved], s=8, c="lightgrey", label="not")
+        ax.scatter(X[~solved], Y[~solved], s=8, c="lightgrey", label="not solved")
         ax.legend(loc="best", fontsize=8)
     else:
         values = np.asarray(field.values, dtype=float)
         mesh = ax.scatter(X[solved], Y[solved], s=8, c=values[solved], cmap="viridis")
         ax.scatter(X[~solved], Y[~solved], s=8, c="lightgrey")
         ax.figure.colorbar(mesh, ax=ax, label=f"{title} ({unit})")
-    ax.set_xlabel(f"{x} ({ds[x].attrs.get('units', '')})")
-    ax.set_ylabel(f"{y} ({ds[y].attrs.get('units', '')})")
-    fixed = ", ".join(
-        f"{d} = {float(ds[d].values[i]):.4g} {ds[d].attrs.get('units', '')}".strip()
-        for d, i in index.items()
-    )
+    ax.set_xlabel(axis_title(ds, x))
+    ax.set_ylabel(axis_title(ds, y))
+    fixed = ", ".join(axis_at(ds, d, i) for d, i in index.items())
     ax.set_title(
         f"{title}: {solved.mean():.0%} feasible" + (f"\n({fixed})" if fixed else "")
     )

@@ -56,6 +56,9 @@ from .style import (
     FAILED_CODE,
     NO_TENSION,
     NODE_STYLES,
+    axis_at,
+    axis_title,
+    axis_values,
     sweep_plane,
 )
 from .trajectory import STATUSES, TrajectorySolution
@@ -1103,11 +1106,11 @@ def _sweep_figure(
     sel = ds.isel(dict(index))
     status = np.asarray(sel["status"].values)
     if points:
-        X, Y = np.asarray(ds[x].values), np.asarray(ds[y].values)
+        X, Y = axis_values(ds, x)[0], axis_values(ds, y)[0]
     else:
         sel = sel.transpose(y, x, ...)
         status = np.asarray(sel["status"].values)
-        gx, gy = np.meshgrid(ds[x].values, ds[y].values)
+        gx, gy = np.meshgrid(axis_values(ds, x)[0], axis_values(ds, y)[0])
         X, Y = gx, gy
     tmax = np.asarray(sel["max_tension"].values, dtype=float)
     with np.errstate(invalid="ignore"), warnings.catch_warnings():
@@ -1148,14 +1151,11 @@ def _sweep_figure(
             hovertext=hover[solved], hoverinfo="text",
         )
     )  # fmt: skip
-    fixed = ", ".join(
-        f"{d} = {float(ds[d].values[i]):.4g} {ds[d].attrs.get('units', '')}".strip()
-        for d, i in index.items()
-    )
+    fixed = ", ".join(axis_at(ds, d, i) for d, i in index.items())
     fig.update_layout(
         title=f"largest tension, {solved.mean():.0%} solved" + (f" ({fixed})" if fixed else ""),
-        xaxis_title=f"{x} ({ds[x].attrs.get('units', '')})",
-        yaxis_title=f"{y} ({ds[y].attrs.get('units', '')})",
+        xaxis_title=axis_title(ds, x),
+        yaxis_title=axis_title(ds, y),
         height=460, template="plotly_white",
         legend={"orientation": "h", "x": 0, "y": 1.02, "yanchor": "bottom"},
     )  # fmt: skip

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 __all__ = [
     "BOUND_CODES",
     "BOUND_COLORS",
@@ -44,6 +46,26 @@ NODE_STYLES = {
     "anchored_nodes": ("s", "#2ca02c"),
     "pinned_nodes": ("D", "#ff7f0e"),
 }
+
+
+def axis_values(ds: Any, name: str) -> tuple[Any, str]:
+    """A sweep axis's values (shape (n,)) and unit as figures and summaries
+    show them: angles in degrees, everything else as stored (SI)."""
+    values, unit = np.asarray(ds[name].values), str(ds[name].attrs.get("units", ""))
+    if unit == "rad":
+        return np.degrees(values), "deg"
+    return values, unit
+
+
+def axis_title(ds: Any, name: str) -> str:
+    """'name (unit)' of a sweep axis, for a figure's axis."""
+    return f"{name} ({axis_values(ds, name)[1]})"
+
+
+def axis_at(ds: Any, name: str, i: int, digits: int = 4) -> str:
+    """'name = value unit' of index `i` on a sweep axis."""
+    values, unit = axis_values(ds, name)
+    return f"{name} = {float(values[i]):.{digits}g} {unit}".strip()
 
 
 def sweep_plane(ds: Any) -> tuple[str, str, list[str], bool]:

@@ -39,6 +39,7 @@ from .exceptions import InfeasibleError, ModelError
 from .model import Body, Robot, cable_indices
 from .robots import Example
 from .solve import solve_inverse_statics
+from .style import axis_at
 from .trajectory import solve_trajectory
 from .units import to_si
 from .workers import compute_locally, import_dask, usable_cores
@@ -862,10 +863,7 @@ def _at(ds: Any, dim: str, i: int) -> str:
         if dim == "point"
         else [dim]
     )
-    return ", ".join(
-        f"{n} = {float(ds[n].values[i]):.6g} {ds[n].attrs.get('units', '')}".strip()
-        for n in names
-    )
+    return ", ".join(axis_at(ds, n, i, digits=6) for n in names)
 
 
 def summary(ds: Any) -> list[str]:
@@ -906,7 +904,7 @@ def summary(ds: Any) -> list[str]:
         )
         best = np.unravel_index(int(np.argmax(frac.values)), frac.shape)
         label = ", ".join(
-            f"{d} = {float(ds[d].values[i]):.6g} {ds[d].attrs.get('units', '')}".strip()
+            axis_at(ds, d, int(i), digits=6)
             for d, i in zip(frac.dims, best, strict=True)
         )
         lines.append(
