@@ -828,15 +828,17 @@ def test_zero_length_cable_is_pose_error(rob: tiso.Robot) -> None:
         ),
         pytest.param(
             {"min_rest_length": -0.5},
-            r"min_rest_length must be >= 0, got -0\.5",
+            r"min_rest_length must be >= 0, got -0\.5 for cable 'left' \(and 3 more",
             id="min-rest-length-negative",
         ),
         pytest.param(
-            {"max_tension": 0.0}, r"max_tension must be > 0", id="max-tension-zero"
+            {"max_tension": 0.0},
+            r"max_tension must be > 0, got 0\.0 for cable 'left' \(and 3 more cables\)$",
+            id="max-tension-zero",
         ),
         pytest.param(
             {"max_tension": [1.0, 1.0, -1.0, 1.0]},
-            r"max_tension must be > 0, got \[-1\.0\]",
+            r"max_tension must be > 0, got -1\.0 for cable 'low_l'$",
             id="max-tension-negative-one-cable",
         ),
         pytest.param(

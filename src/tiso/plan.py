@@ -341,14 +341,18 @@ def check_limits(
 ) -> None:
     """ModelError for limits that no pose can use: c < 0, u_min < 0, u_min
     without a stiffness, a tension limit <= 0."""
-    if np.any(c < 0):
-        i = int(np.flatnonzero(c < 0)[0])
-        raise ModelError(
-            f"min_force_density must be >= 0 (cables only pull), got {c[i]} for cable {names[i]!r}"
-        )
+
+    def refuse(what: str, values: FloatArray, bad: Any) -> None:
+        """The error for the cables `bad` marks: the first one's value and name."""
+        at = np.flatnonzero(bad)
+        if at.size:
+            i = int(at[0])
+            more = f" (and {at.size - 1} more cables)" if at.size > 1 else ""
+            raise ModelError(f"{what}, got {values[i]} for cable {names[i]!r}{more}")
+
+    refuse("min_force_density must be >= 0 (cables only pull)", c, c < 0)
     has_u = ~np.isnan(u)
-    if np.any(u[has_u] < 0):
-        raise ModelError(f"min_rest_length must be >= 0, got {u[has_u].min()}")
+    refuse("min_rest_length must be >= 0", u, has_u & (u < 0))
     need_k = has_u & np.isnan(kappa)
     if np.any(need_k):
         missing = [names[int(i)] for i in np.flatnonzero(need_k)]
@@ -356,8 +360,7 @@ def check_limits(
         raise ModelError(
             f"min_rest_length needs a stiffness; cables without one: {missing[:5]}{more}"
         )
-    if np.any(f <= 0):
-        raise ModelError(f"max_tension must be > 0, got {f[f <= 0].tolist()}")
+    refuse("max_tension must be > 0", f, f <= 0)
 
 
 # --------------------------------------------------------------------- plans
