@@ -245,6 +245,26 @@ def test_choose_actuated_bad_input():
         tiso.choose_actuated(ex.robot, ex.poses, passive=["HB1"], **ex.options)
 
 
+def test_choose_actuated_pattern_passes_over_cables_without_stiffness():
+    import dataclasses
+
+    ex = tiso.load_example("spine2d-bending")
+    cables = [
+        dataclasses.replace(c, stiffness=None) if c.name == "HB1" else c
+        for c in ex.robot.cables
+    ]
+    robot = dataclasses.replace(ex.robot, cables=cables)
+    poses = ex.poses[:3]
+    options = {"objective": "2-norm", "min_force_density": 0.5}
+    # named, it is an error; matched by a pattern, it is left actuated
+    with pytest.raises(tiso.ModelError, match="cable 'HB1' has no stiffness"):
+        tiso.choose_actuated(robot, poses, candidates=["HB1", "HB2"], **options)
+    choice = tiso.choose_actuated(robot, poses, candidates=["HB*"], **options)
+    tried = [n for n, _ in choice.tried]
+    assert "HB1" not in tried and "HB1" in choice.actuated
+    assert set(tried) == {n for n in robot.cable_names if n.startswith("HB")} - {"HB1"}
+
+
 def test_cli_check_with_passive_cables(capsys):
     from tiso.cli import EXIT_POSES_FAILED, main
 

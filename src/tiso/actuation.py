@@ -82,9 +82,9 @@ def choose_actuated(
         The motion.
     candidates : sequence of str, optional
         The cables that may be made passive, by name or shell-style
-        pattern (``["S*"]``) (default: every cable with a
-        stiffness that the robot does not mark passive already; those it
-        marks stay passive).
+        pattern (``["S*"]``; a pattern passes over the cables without a
+        stiffness) (default: every cable with a stiffness that the robot
+        does not mark passive already; those it marks stay passive).
     **options
         For :func:`tiso.solve_trajectory` (objective, bounds, tol, ...).
 
@@ -98,7 +98,8 @@ def choose_actuated(
         If the motion cannot be held even with every candidate actuated
         (the message is that of the first pose that fails).
     ModelError
-        For a candidate that names no cable or has no stiffness.
+        For a candidate that matches no cable, or names one that has no
+        stiffness.
     """
     if "passive" in options:
         raise ModelError(
@@ -123,6 +124,8 @@ def choose_actuated(
         for i in cable_indices(names, candidates, "`candidates`"):
             n = names[i]
             if not np.isfinite(robot.stiffness[i]):
+                if n not in candidates:  # (matched by a pattern: passed over)
+                    continue
                 raise ModelError(
                     f"`candidates`: cable {n!r} has no stiffness, so it cannot be passive"
                 )
