@@ -108,6 +108,22 @@ def test_a_wrong_command_line_exits_2_as_help_says(capsys):
         main(["run", "quadruped-bending", "--out", "x", "--solver", "gurobi"])
     assert stop.value.code == 2
     assert "invalid choice: 'gurobi'" in capsys.readouterr().err
+    # an unknown option close to one of the command's is named
+    for line, said in (
+        (["run", "quadruped-bending", "--outdir", "x"],
+         "required: --out/-o (--outdir: did you mean --out?)"),
+        (["run", "quadruped-bending", "--out", "x", "--plott"],
+         "unrecognized arguments: --plott (--plott: did you mean --plot?)"),
+        (["sweep", "spine2d-bending", "--grids=v5.y=0:1:2"],
+         "(--grids: did you mean --grid?)"),
+    ):  # fmt: skip
+        with pytest.raises(SystemExit) as stop:
+            main(line)
+        assert stop.value.code == 2
+        assert said in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["run", "quadruped-bending", "--out", "x", "--zzz"])
+    assert "did you mean" not in capsys.readouterr().err
     help_text = " ".join(build_parser().format_help().split())
     for status in (
         "0 done",

@@ -940,9 +940,43 @@ def mjcf_args(p: argparse.ArgumentParser) -> None:
     )
 
 
-def build_parser() -> argparse.ArgumentParser:
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors name the option meant where an
+    unknown one is close to a known one of the command (``--outdir``: did
+    you mean ``--out``?)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        self.options: list[str] = []  # (every option string added, -h too)
+        self.commands: dict[str, _Parser] = {}  # (the subcommands' parsers)
+        self.given: list[str] = []  # (the command line being read)
+        super().__init__(*args, **kwargs)
+
+    def add_argument(self, *args: Any, **kwargs: Any) -> Any:
+        self.options += [a for a in args if isinstance(a, str) and a.startswith("-")]
+        return super().add_argument(*args, **kwargs)
+
+    def hint(self, given: Sequence[str]) -> str:
+        """'; did you mean ...?' for each unknown option in `given` that is
+        close to one of its command's options."""
+        command = next((self.commands[t] for t in given if t in self.commands), self)
+        known = command.options + self.options
+        out = []
+        for token in given:
+            name = token.split("=", 1)[0]
+            if not name.startswith("--") or any(k.startswith(name) for k in known):
+                continue  # (argparse takes an unambiguous prefix)
+            close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+            if close:
+                out.append(f"{name}: did you mean {close[0]}?")
+        return f" ({'; '.join(out)})" if out else ""
+
+    def error(self, message: str) -> Any:
+        super().error(message + self.hint(self.given))
+
+
+def build_parser() -> _Parser:
     """The argument parser (exposed for documentation and tests)."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="tiso",
         description="Inverse statics for compound tensegrity robots: the cable tensions that hold every body still.",
         epilog="exit status: 0 done; 1 an error (one line on stderr); 2 the"
@@ -957,6 +991,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--debug", action="store_true", help="show the traceback of an error"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    parser.commands = sub.choices
 
     def output_args(p: argparse.ArgumentParser) -> None:
         p.add_argument(
@@ -1231,7 +1266,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    given = list(sys.argv[1:] if argv is None else argv)
+    for p in (parser, *parser.commands.values()):  # (for the errors' hints)
+        p.given = given
+    args = parser.parse_args(given)
     if args.command is None:
         parser.print_help()
         return 0
