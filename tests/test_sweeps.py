@@ -125,6 +125,17 @@ def test_streams_to_zarr_and_resumes(tmp_path, client, example, swept):
     assert [n for n in stamps if after[n] != stamps[n]] == [marks[1].name]
     np.testing.assert_array_equal(again["status"].values, swept["status"].values)
     assert S.open_sweep(out)["status"].shape == (2, 3, 3)
+    # xarray's own reader opens it as it is, without a warning (its layout
+    # is consolidated), and reads what open_sweep does
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        direct = xr.open_zarr(store)
+    np.testing.assert_array_equal(direct["status"].values, swept["status"].values)
+    np.testing.assert_array_equal(
+        direct["upper_margin"].values, S.open_sweep(out)["upper_margin"].values
+    )
 
 
 def test_summary_answers(swept):

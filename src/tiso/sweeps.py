@@ -748,8 +748,10 @@ def _run_to_zarr(
             k: {"chunks": sizes + template[k].shape[len(sizes) :]}
             for k in template.data_vars
         }
+        # (its layout consolidated, so that xr.open_zarr reads it without a
+        # warning; the blocks write data only, which leaves that as it is)
         template.to_zarr(
-            store, mode="w", consolidated=False, zarr_format=2, encoding=encoding
+            store, mode="w", consolidated=True, zarr_format=2, encoding=encoding
         )
         shutil.rmtree(_marks(store), ignore_errors=True)
         done = np.zeros(len(blocks), dtype=bool)
