@@ -489,5 +489,11 @@ def test_a_cable_name_is_taken_as_itself_before_as_a_pattern():
     assert cable_indices(names, ["c[1]"], "`x`") == [0]  # (the name, not c1)
     assert cable_indices(names, ["c[1]*"], "`x`") == [1]  # (a pattern: c1)
     assert cable_indices(names, ["HB2", "HB?", "HB1"], "`x`") == [3, 2]
-    with pytest.raises(tiso.ModelError, match=r"`x` names no cable 'Z\*'"):
+    with pytest.raises(
+        tiso.ModelError,
+        match=r"`x` names no cable 'Z\*' \(the cables: 'c\[1\]', 'c1', 'HB1', 'HB2'\)$",
+    ):
         cable_indices(names, ["Z*"], "`x`")
+    many = [f"k{i}" for i in range(12)]
+    with pytest.raises(tiso.ModelError, match=r"'k6', 'k7' and 4 more\)$"):
+        cable_indices(many, ["Z*"], "`x`")

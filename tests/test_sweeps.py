@@ -194,7 +194,7 @@ def test_maps_show_angles_in_degrees_and_status_in_two_colours(swept):
     [
         ({"v9.y": "0:1:2"}, "names no body 'v9'"),
         ({"v2.q": "0:1:2"}, "unknown field 'q'"),
-        ({"X*.stiffness": "1:2:2"}, "'X\\*' matches no cable"),
+        ({"X*.stiffness": "1:2:2"}, r"names no cable 'X\*' \(the cables: 'HB1', "),
         ({"v2.y": "0:1:0"}, "empty range"),
         ({"v2.y": "-5deg:5deg:3"}, "length"),
         ({"v1.y": "0:1:2"}, "anchored"),

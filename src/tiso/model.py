@@ -114,7 +114,8 @@ def cable_indices(cables: Sequence[str], names: Iterable[Any], what: str) -> lis
     each once: a cable's name, or else a shell-style pattern ('S*', 'HB?')
     for every cable it matches (case-sensitive; a name is taken as itself
     first, so 'c[1]' names a cable of that name). ModelError, naming
-    `what`, for one that matches no cable."""
+    `what`, for one that matches no cable, with the cables it is close to
+    (else the first few)."""
     import fnmatch
 
     out: list[int] = []
@@ -124,7 +125,10 @@ def cable_indices(cables: Sequence[str], names: Iterable[Any], what: str) -> lis
         if not hits and any(c in name for c in "*?["):
             hits = [i for i, c in enumerate(cables) if fnmatch.fnmatchcase(c, name)]
         if not hits:
-            raise ModelError(f"{what} names no cable {name!r}{_suggest(name, cables)}")
+            shown = ", ".join(repr(c) for c in cables[:8])
+            more = f" and {len(cables) - 8} more" if len(cables) > 8 else ""
+            hint = _suggest(name, cables) or f" (the cables: {shown}{more})"
+            raise ModelError(f"{what} names no cable {name!r}{hint}")
         out += [i for i in hits if i not in out]
     return out
 

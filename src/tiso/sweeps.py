@@ -145,13 +145,7 @@ def _resolve(robot: Robot, name: str, where: str) -> tuple[str, str, tuple[Any, 
             )
         return "design", "mass", ("mass", bodies.index(head))
     if field in CABLE_FIELDS:
-        names = robot.cable_names
-        try:
-            hits = cable_indices(names, [head], where)
-        except ModelError:  # (the message lists the cables to choose from)
-            raise ModelError(
-                f"{where}: {head!r} matches no cable (cables: {list(names)[:8]}...)"
-            ) from None
+        hits = cable_indices(robot.cable_names, [head], f"{where}: {name!r}")
         return "design", CABLE_FIELDS[field][0], ("cables", tuple(hits), field)
     choices = sorted({*coords, "mass", *CABLE_FIELDS, *loads})
     raise ModelError(f"{where}: {name!r}: unknown field {field!r}; one of {choices}")
