@@ -642,7 +642,11 @@ def test_every_solver_is_exact_on_stiff_and_soft_cables(seed: int, solver: str) 
     assert max(sol.checks.values()) <= 1e-9
     assert solution_at_bound_error(sol) <= 1e-12
     assert sol.active_bounds == ref.active_bounds
-    assert rel_diff(sol.force_densities, ref.force_densities) <= 1e-9
+    # Clarabel's answer is finished by DAQP from the bounds it is at: exact
+    # to rounding (the kernel's Newton method stops at tol; as a finish it
+    # left q 1.4e-9 off here, with clarabel 0.11.1)
+    limit = 1e-12 if solver == "clarabel" else 1e-9
+    assert rel_diff(sol.force_densities, ref.force_densities) <= limit
 
 
 def test_the_default_route_is_at_its_bounds_to_rounding() -> None:

@@ -552,13 +552,13 @@ def solve_pose(
             # an interior point's answer is inside the bounds: made exact by
             # an active-set finish from the bounds it is at
             guess = active_guess(res.y, S.lo, S.up)  # type: ignore[arg-type]
-            exact = (
-                _backend("sparse", pose, S, guess, tol, time_limit)
-                if pose.sparse
-                else pose.newton(guess, tol, S)
-            )
-            if exact.status == "optimal" and pose.certify(exact, tol, S):
-                return solution_of(pose, "clarabel", time.perf_counter() - t0)
+            for finish in ("sparse",) if pose.sparse else ("daqp", "active-set"):
+                # (dense: DAQP first, exact to rounding, where the kernel's
+                # Newton method stops at `tol`, which on stiffnesses over
+                # many orders left q 1.4e-9 off; both from the same bounds)
+                exact = _backend(finish, pose, S, guess, tol, time_limit)
+                if exact.status == "optimal" and pose.certify(exact, tol, S):
+                    return solution_of(pose, "clarabel", time.perf_counter() - t0)
         if res.status == "optimal" and pose.certify(res, tol, S):
             return solution_of(pose, res.solver, time.perf_counter() - t0)
         if res.status == "infeasible" and res.extra.get("proven"):
