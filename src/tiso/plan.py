@@ -26,6 +26,7 @@ from .model import Robot, as_floats
 __all__ = [
     "MOMENT_REFERENCES",
     "OBJECTIVES",
+    "KernelRows",
     "Plan",
     "ProblemRows",
     "plan_for",
@@ -40,8 +41,54 @@ UPPER_SOURCES = ("", "min_rest_length", "max_tension")
 ACTIVE_LABELS = ("", "min_rest_length", "max_tension", "min_force_density")
 
 
+class KernelRows:
+    """What the kernel's rows SI and SF give, the same for a robot's
+    :class:`Plan` and a given problem's :class:`ProblemRows`: sizes, the
+    padded arrays of the compiled route and an output row's layout (each
+    made once)."""
+
+    SI: list[list[int]]
+    SF: list[list[float]]
+    weights: FloatArray
+
+    @functools.cached_property
+    def num_cables(self) -> int:
+        """s."""
+        return int(self.SI[K.SIZES][K.S_])
+
+    @functools.cached_property
+    def num_rows(self) -> int:
+        """m, the equilibrium rows."""
+        return int(self.SI[K.SIZES][K.M_])
+
+    @functools.cached_property
+    def diagonal(self) -> bool:
+        """Whether the objective's weight is diagonal (the kernel's QP)."""
+        return self.weights.ndim == 1
+
+    @functools.cached_property
+    def row_fields(self) -> tuple[slice, ...]:
+        """Where an output row holds what (:func:`row_fields`)."""
+        return row_fields(self.num_cables, self.num_rows)
+
+    @functools.cached_property
+    def scalars_at(self) -> int:
+        """Where the scalars (status, residuals, ...) start in an output row."""
+        return int(self.row_fields[-1].start)
+
+    @functools.cached_property
+    def output_width(self) -> int:
+        """Entries of a pose's output row."""
+        return K.output_width(self.num_cables, self.num_rows)
+
+    @functools.cached_property
+    def arrays(self) -> tuple[IntArray, FloatArray]:
+        """SI and SF as padded 2D arrays (the compiled route's)."""
+        return _padded(self.SI, np.int64), _padded(self.SF, np.float64)
+
+
 @dataclass(frozen=True, eq=False)
-class Plan:
+class Plan(KernelRows):
     """A robot with resolved options, in the kernel's layout.
 
     Attributes
@@ -90,11 +137,6 @@ class Plan:
         return state
 
     @functools.cached_property
-    def num_cables(self) -> int:
-        """s."""
-        return self.robot.num_cables
-
-    @functools.cached_property
     def axial_rows(self) -> tuple[tuple[tuple[int, ...], tuple[int, ...]], ...]:
         """The rows (forces, moments) of each balanced body that is a bar
         (:func:`bar_bodies`): no cable force has a moment about its line,
@@ -112,39 +154,9 @@ class Plan:
         )
 
     @functools.cached_property
-    def num_rows(self) -> int:
-        """m, the equilibrium rows."""
-        return int(self.SI[K.SIZES][K.M_])
-
-    @functools.cached_property
-    def diagonal(self) -> bool:
-        """Whether the objective's weight is diagonal (the kernel's QP)."""
-        return self.weights.ndim == 1
-
-    @functools.cached_property
     def pose_shape(self) -> tuple[int, int]:
         """(bodies, pose size): the shape of one pose of pose vectors."""
         return (self.robot.num_bodies, self.robot.pose_size)
-
-    @functools.cached_property
-    def scalars_at(self) -> int:
-        """Where the scalars (status, residuals, ...) start in an output row."""
-        return int(self.row_fields[-1].start)
-
-    @functools.cached_property
-    def row_fields(self) -> tuple[slice, ...]:
-        """Where an output row holds what (:func:`row_fields`)."""
-        return row_fields(self.num_cables, self.num_rows)
-
-    @functools.cached_property
-    def output_width(self) -> int:
-        """Entries of a pose's output row."""
-        return K.output_width(self.num_cables, self.num_rows)
-
-    @functools.cached_property
-    def arrays(self) -> tuple[IntArray, FloatArray]:
-        """SI and SF as padded 2D arrays (the compiled route's)."""
-        return _padded(self.SI, np.int64), _padded(self.SF, np.float64)
 
     @functools.cached_property
     def row_labels(self) -> tuple[str, ...]:
@@ -601,7 +613,7 @@ def structure_rows(
 
 
 @dataclass(frozen=True, eq=False)
-class ProblemRows:
+class ProblemRows(KernelRows):
     """The kernel's rows of a given StaticsProblem (any A_b): what
     :class:`Plan` is for a robot, for :func:`tiso.solve_problem`."""
 
@@ -614,40 +626,10 @@ class ProblemRows:
     #: No robot stands behind a given A_b (a Plan's robot names its motors).
     robot = None
 
-    @functools.cached_property
-    def arrays(self) -> tuple[IntArray, FloatArray]:
-        """SI and SF as padded 2D arrays (the compiled route's)."""
-        return _padded(self.SI, np.int64), _padded(self.SF, np.float64)
-
-    @property
-    def num_cables(self) -> int:
-        """s."""
-        return int(self.SI[K.SIZES][K.S_])
-
-    @property
-    def num_rows(self) -> int:
-        """m, the equilibrium rows."""
-        return int(self.SI[K.SIZES][K.M_])
-
-    @property
-    def diagonal(self) -> bool:
-        """Whether the objective's weight is diagonal."""
-        return self.weights.ndim == 1
-
     @property
     def axial_rows(self) -> tuple[()]:
         """None known for a given A_b (no robot); see :attr:`Plan.axial_rows`."""
         return ()
-
-    @property
-    def row_fields(self) -> tuple[slice, ...]:
-        """Where an output row holds what (:func:`row_fields`)."""
-        return row_fields(self.num_cables, self.num_rows)
-
-    @property
-    def scalars_at(self) -> int:
-        """Where the scalars start in an output row (:attr:`Plan.scalars_at`)."""
-        return int(self.row_fields[-1].start)
 
 
 def row_slice(s: int, m: int, which: int) -> slice:
