@@ -803,7 +803,8 @@ def test_significant_relaxations_come_largest_first_ties_in_cable_order() -> Non
 def test_a_relaxation_counts_beyond_the_bounds_rounding() -> None:
     """The certificate's rule (ROUNDING of the cable's size: its x or its
     bounds), whatever the tolerance; a cable near zero takes a floor at
-    1e-3 of the largest |x|, so that the LP's rounding is not named."""
+    1e-3 of the largest |x|, and every cable one at ROUNDING of the largest
+    relaxation, so that the LP's rounding is not named."""
     lo, up = np.zeros(2), np.full(2, np.inf)
 
     def sig(x: list[float], r: list[float], up: Any = up) -> list[int]:
@@ -817,6 +818,11 @@ def test_a_relaxation_counts_beyond_the_bounds_rounding() -> None:
     assert sig([1e-8, 1.0], [1e-9, 0.5]) == [1, 0]
     assert sig([1e-8, 1.0], [0.99e-15, 0.5]) == [1]
     assert sig([0.0, 0.0], [0.0, 0.0]) == []
+    # beside a large relaxation, one within its rounding is not named (the
+    # random case that scipy 1.17.1's HiGHS named on one route only: 1.5e-14 beside
+    # 0.037, above the cable's own 8e-15)
+    assert sig([0.06, 0.008], [0.037, 1.46e-14]) == [0]
+    assert sig([0.06, 0.008], [0.037, 4e-14]) == [0, 1]
 
 
 def test_a_feasible_problem_is_never_diagnosed_infeasible() -> None:

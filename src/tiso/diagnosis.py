@@ -129,13 +129,17 @@ def significant(
     r_i counts above ROUNDING times the cable's size, the largest of |x_i|
     and its finite bounds, with a floor at 1e-3 of the largest |x| (as the
     kernel's active-bound labels have) so that a cable near zero is not
-    named for the LP's rounding. Whether a pose infeasible by more is
-    solved after all, to `tol` on every row, is the certificate's to judge.
+    named for the LP's rounding; and above ROUNDING of the largest r (the
+    LP's point carries the rounding of its relaxations, which are among its
+    unknowns: beside crossings of 0.037 one of 1.5e-14 was named on one
+    route and not on another). Whether a pose infeasible by more is solved
+    after all, to `tol` on every row, is the certificate's to judge.
     """
     size = np.maximum(np.abs(x), np.abs(np.where(np.isfinite(lo), lo, 0.0)))
     size = np.maximum(size, np.abs(np.where(np.isfinite(up), up, 0.0)))
     floor = 1e-3 * float(np.abs(x).max(initial=0.0))
-    return largest_first(r, np.flatnonzero(r > ROUNDING * np.maximum(size, floor)))
+    limit = ROUNDING * np.maximum(np.maximum(size, floor), r.max(initial=0.0))
+    return largest_first(r, np.flatnonzero(r > limit))
 
 
 def largest_first(v: FloatArray, idx: IntArray) -> IntArray:
