@@ -46,6 +46,7 @@ def test_tisos_own_export_imports_back_to_the_same_robot_and_tensions(name):
         rb = back.robot
         again = tiso.solve_inverse_statics(rb, back.poses[0], **ex.options)
     assert rb.dimension == r.dimension
+    assert rb.name == back.name == r.name  # (the model's name, MuJoCo 3 and 4)
     assert [b.name for b in rb.bodies] == [b.name for b in r.bodies]
     assert rb.cable_names == r.cable_names
     for b0, b1 in zip(r.bodies, rb.bodies, strict=True):
@@ -97,6 +98,14 @@ def test_the_models_own_rest_lengths_are_read(name):
         mj.robot, mj.example.rest_lengths, mj.example.poses[0]
     )
     assert fw.held(translation_tol=1e-6)
+
+
+def test_the_robot_is_named_after_the_model():
+    ex = tiso.from_mjcf(DATA / "icosahedron.xml")  # (<mujoco model="icosahedron">)
+    assert ex.robot.name == ex.name == "icosahedron"
+    text = (DATA / "icosahedron.xml").read_text()
+    unnamed = tiso.from_mjcf(text.replace(' model="icosahedron"', "", 1))
+    assert unnamed.robot.name == "" and unnamed.name == "mjcf"
 
 
 def test_masses_come_from_the_compiled_model():

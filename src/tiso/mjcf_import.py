@@ -265,7 +265,7 @@ class MjcfImport:
                 )
                 extra.append(-need)
         path = include if include is not None else str(Path(self.source).resolve())
-        label = mujoco.mj_id2name(m, O.mjOBJ_MODEL, 0) or self.example.name or "model"
+        label = model_name(mujoco, m) or self.example.name or "model"
         lines = [
             f'<mujoco model="{label} (driven by tiso)">',
             f'  <include file="{path}"/>',
@@ -444,6 +444,16 @@ def _name(mujoco: Any, model: Any, obj: Any, i: int, prefix: str) -> str:
     return n if n else f"{prefix}{i}"
 
 
+def model_name(mujoco: Any, model: Any) -> str:
+    """A compiled model's name (``<mujoco model=...>``), "" for an unnamed
+    one: MuJoCo's id2name of the model where it answers (3.x), else the
+    first of the model's names, which is the model's (4.x answers None)."""
+    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_MODEL, 0)
+    if name is None:
+        name = bytes(model.names).split(b"\0", 1)[0].decode()
+    return "" if name == "MuJoCo Model" else str(name)  # (MuJoCo's default)
+
+
 def _clean(name: str) -> str:
     """A MuJoCo name as a tiso name ('.' joins body and node in tiso)."""
     return name.replace(".", "_")
@@ -502,7 +512,6 @@ class _Reader:
     # ------------------------------------------------------------ steps
     def read(self) -> MjcfImport:
         mj, m = self.mj, self.m
-        O = mj.mjtObj
         scale = self._scale()
         self.tol = SAME_POINT * scale
         groups, planar = self._groups()
@@ -578,9 +587,7 @@ class _Reader:
             gvec[:] = 0.0  # (<flag gravity="disable"/>)
         gnorm = float(np.linalg.norm(gvec))
         reactions = self._equal_reactions(pinned)
-        model_name = _clean(mj.mj_id2name(m, O.mjOBJ_MODEL, 0) or "")
-        if model_name == "MuJoCo Model":  # MuJoCo's name for an unnamed model
-            model_name = ""
+        name = _clean(model_name(mj, m))
         try:
             robot = Robot(
                 bodies,
@@ -590,14 +597,14 @@ class _Reader:
                 pinned=pinned,
                 frictionless=frictionless,
                 equal_reactions=reactions,
-                name=model_name,
+                name=name,
             )
         except ModelError as err:
             raise ModelError(f"{self.where}: {err}") from None
         poses = _poses(robot, body_ids, self.data)[None]
         stiff = all(c.stiffness is not None for c in cables)
         options: dict[str, Any] = {"objective": "energy" if stiff else "2-norm"}
-        label = model_name or (
+        label = name or (
             Path(self.where).stem if self.where.endswith((".xml", ".mjcf")) else "mjcf"
         )
         summary = f"imported from {self.where}" + (
