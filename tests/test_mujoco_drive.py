@@ -210,8 +210,11 @@ def test_motors_and_cables_without_stiffness_are_driven_by_their_tension(
 
 def test_a_drive_that_cannot_hold_the_pose_says_why(tmp_path, capsys):
     model = _write(tmp_path, "hung.xml", HUNG.format(u1="0.499", actuators=""))
-    assert main(["export-mujoco", str(model), "--actuated", "-o", str(model)]) == 1
-    assert "is the model itself" in capsys.readouterr().err
+    before = model.read_bytes()
+    for flags in (["--actuated"], []):  # (the plain export wrote over it)
+        assert main(["export-mujoco", str(model), *flags, "-o", str(model)]) == 1
+        assert "is the input file itself" in capsys.readouterr().err
+        assert model.read_bytes() == before
     ranged = _write(
         tmp_path,
         "ranged.xml",

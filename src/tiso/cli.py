@@ -710,6 +710,11 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
             f"MuJoCo export is not available ({err}); install tiso[mujoco]"
         ) from None
     out = Path(args.out)
+    if Path(args.file).is_file() and out.resolve() == Path(args.file).resolve():
+        raise ModelError(
+            f"--out {args.out!r} is the input file itself; the MuJoCo model needs a"
+            " file of its own (an export never writes over what it reads)"
+        )
     controls = out.with_name(out.stem + ".controls.csv")
     if args.actuated and _is_mjcf(args.file):
         return _drive_mjcf(args, out)
@@ -787,11 +792,6 @@ def _drive_mjcf(args: argparse.Namespace, out: Path) -> int:
     from .solve import solve_inverse_statics
 
     _check_mjcf_path(out)
-    if out.resolve() == Path(args.file).resolve():
-        raise ModelError(
-            f"--out {args.out!r} is the model itself; the driven file includes the model,"
-            " so it needs a name of its own"
-        )
     if args.pose not in (None, 0):
         raise ModelError("--pose: an MJCF model has one pose (pick it with --key)")
     with warnings.catch_warnings(record=True) as caught:
