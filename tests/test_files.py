@@ -1506,6 +1506,28 @@ def test_json_and_toml_of_a_file_agree(tmp_path, name):
     assert example_to_dict(a) == example_to_dict(b)
 
 
+def test_a_saved_toml_file_reads_like_a_hand_written_one(tmp_path):
+    """One line a node, a bar list and a cable; the name first (tomli-w
+    wrote every number on a line of its own: 117 lines for two vertebrae)."""
+    text = tiso.save(tiso.load_example("spine2d-single"), tmp_path / "s.toml")
+    lines = text.read_text().splitlines()
+    assert lines[:3] == [
+        "tiso = 1",
+        'name = "spine2d-single"',
+        'description = "2D spine, two vertebrae, pinned left vertebra, one pose"',
+    ]
+    assert lines[3] == "cables = ["
+    assert (
+        '    {name = "HB1", from = "v1.bottom", to = "v2.bottom",'
+        " stiffness = 838.85753965}," in lines
+    )
+    assert (
+        'bars = [["center", "bottom"], ["center", "top"], ["center", "tip"]]' in lines
+    )
+    assert "bottom = [0.1016, -0.1016]" in lines
+    assert len(lines) < 80
+
+
 def test_save_refuses_non_finite(tmp_path):
     ex = tiso.load(write(tmp_path, BASE))
     bad = tiso.Example(ex.name, ex.summary, ex.robot, ex.poses * np.nan)
@@ -1780,10 +1802,10 @@ def test_mutated_documents_fail_cleanly(tmp_path, data):
     suffix = data.draw(st.sampled_from([".toml", ".json"]))
     text = None
     if suffix == ".toml":
-        import tomli_w
+        import tomlkit
 
         try:
-            text = tomli_w.dumps(doc)
+            text = tomlkit.dumps(doc)
         except (TypeError, ValueError):
             suffix = ".json"
     if text is None:

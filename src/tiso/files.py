@@ -1250,12 +1250,39 @@ def save(obj: Example | Robot, path: str | Path) -> Path:
     if p.suffix.lower() == ".json":
         text = json.dumps(doc, indent=1) + "\n"
     else:
-        import tomli_w
-
-        text = tomli_w.dumps(doc)
+        text = _toml_text(doc)
     if any(isinstance(v, float) and not math.isfinite(v) for v in _floats(doc)):
         raise ModelError("cannot save a model with non-finite numbers")
     return write_atomic(p, text)
+
+
+#: The order in which a written TOML file gives the document's keys (then
+#: any others as they come; TOML puts plain values before any table).
+_TOML_ORDER = ("tiso", "name", "description", "cables", "gravity", "bodies")
+
+
+def _toml_text(doc: dict[str, Any]) -> str:
+    """A document as TOML a person can read and edit (tomlkit): short
+    arrays on one line, one cable a line (an inline table), the keys in
+    :data:`_TOML_ORDER`."""
+    import tomlkit
+
+    out = tomlkit.document()
+    for key in sorted(
+        doc,
+        key=lambda k: _TOML_ORDER.index(k) if k in _TOML_ORDER else len(_TOML_ORDER),
+    ):
+        value = doc[key]
+        if key == "cables":
+            rows = tomlkit.array()
+            for cable in value:
+                row = tomlkit.inline_table()
+                row.update(cable)
+                rows.append(row)
+            value = rows.multiline(True)
+        out[key] = value
+    text: str = tomlkit.dumps(out)
+    return text
 
 
 def _floats(obj: Any) -> Any:
