@@ -53,6 +53,7 @@ def test_play_mujoco_follows_the_motion_open_loop(name, kappa):
     assert repr(played).startswith("MujocoPlayback(3 poses, 3 held, ")
     assert repr(played.results[0]).startswith("MujocoResult(held=True, settled=True,")
     assert len(repr(played)) < 400 and "array" not in repr(played.results[0])
+    assert " mm, max rotation error " in repr(played.results[0])  # (as its message)
     assert played.translation_error.shape == (3, ex.robot.num_bodies)
     assert played.translation_error.max() < 1e-3
     # the motion is real: from pose 0 to pose 19 the bodies move by centimetres

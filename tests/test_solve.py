@@ -312,6 +312,8 @@ def test_short_reprs():
     assert repr(traj).startswith(
         "TrajectorySolution(50 poses, 4 cables, status {'optimal': 50}"
     )
+    one = tiso.solve_trajectory(ex.robot, ex.poses[:1], **ex.options)
+    assert repr(one).startswith("TrajectorySolution(1 pose, 4 cables")
     assert repr(traj.solutions[0]).startswith(
         "StaticsSolution(status='optimal', 4 cables"
     )

@@ -58,6 +58,10 @@ def test_verify_trajectory_holds(hardware):
     assert report.translation_errors.shape == (5, 2)
     assert report.max_translation_error <= 1e-6
     assert "5/5 poses held" in report.summary()
+    # printed, the report and each pose's check are one line, not arrays
+    assert repr(report) == f"VerifyReport({report.summary()})"
+    assert repr(report.poses[0]).startswith("PoseCheck(pose 0, held=True, ")
+    assert "array" not in repr(report.poses[0])
     table = report.table().splitlines()
     assert len(table) == 1 + 5 and "vertebra" in table[1]
     assert all(p.stable and p.min_eigenvalue > 0 for p in report.poses)
@@ -149,6 +153,10 @@ def test_monte_carlo_is_reproducible_and_sized(hardware):
     )
     assert a.node_error("vertebra.c").shape == (3, 4)
     assert "3 runs of 4 poses, seed 7" in a.summary()
+    assert repr(a) == (
+        "MonteCarloResult(spine2d-hardware (statics), 3 runs of 4 poses, seed 7,"
+        " 100.0% at rest stably)"
+    )
 
 
 def test_verify_and_monte_carlo_show_a_bar_only_when_asked(hardware, capsys):

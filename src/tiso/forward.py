@@ -191,7 +191,7 @@ class ForwardSolution:
     def __repr__(self) -> str:
         return (
             f"ForwardSolution(held={self.held()}, stable={self.stable},"
-            f" max translation error {np.nanmax(self.translation_error, initial=0.0):.3g} m,"
+            f" max translation error {1e3 * np.nanmax(self.translation_error, initial=0.0):.3g} mm,"
             f" slack {list(self.slack_cables)}, {self.message!r})"
         )
 

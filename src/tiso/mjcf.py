@@ -149,8 +149,8 @@ class MujocoResult:
     def __repr__(self) -> str:
         return (
             f"MujocoResult(held={self.held()}, settled={self.settled},"
-            f" max translation error {float(self.translation_error.max(initial=0.0)):.3g} m,"
-            f" max rotation error {float(self.rotation_error.max(initial=0.0)):.3g} rad,"
+            f" max translation error {1e3 * float(self.translation_error.max(initial=0.0)):.3g} mm,"
+            f" max rotation error {math.degrees(float(self.rotation_error.max(initial=0.0))):.3g} deg,"
             f" slack {list(self.slack_cables)}, {self.message!r})"
         )
 

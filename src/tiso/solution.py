@@ -155,7 +155,8 @@ class TrajectorySolution:
     def __repr__(self) -> str:
         counts = {s: self.status.count(s) for s in STATUSES if s in self.status}
         return (
-            f"TrajectorySolution({self.num_poses} poses, {len(self.cable_names)} cables,"
+            f"TrajectorySolution({self.num_poses} pose{'s' if self.num_poses != 1 else ''},"
+            f" {len(self.cable_names)} cables,"
             f" status {counts}, {self.solve_time * 1e3:.1f} ms)"
         )
 

@@ -113,6 +113,9 @@ class PoseCheck:
     message: str
     result: Any = None
 
+    def __repr__(self) -> str:
+        return f"PoseCheck(pose {self.index}, held={self.held}, {self.message!r})"
+
 
 @dataclass(frozen=True, eq=False)
 class VerifyReport:
@@ -174,6 +177,9 @@ class VerifyReport:
         """Largest rotation error over poses and bodies, in rad (NaN if none)."""
         e = self.rotation_errors
         return float(np.nanmax(e)) if np.isfinite(e).any() else math.nan
+
+    def __repr__(self) -> str:
+        return f"VerifyReport({self.summary()})"
 
     def summary(self) -> str:
         """One line: how many poses held and the largest errors."""
@@ -545,6 +551,14 @@ class MonteCarloResult:
             )
         out: FloatArray = self.node_errors[:, :, self.node_names.index(node)]
         return out
+
+    def __repr__(self) -> str:
+        held = float(self.held.mean()) if self.held.size else math.nan
+        return (
+            f"MonteCarloResult({self.robot_name or 'robot'} ({self.engine}),"
+            f" {self.samples} runs of {len(self.pose_indices)} poses, seed {self.seed},"
+            f" {held:.1%} at rest stably)"
+        )
 
     def summary(self) -> str:
         """Per moving body: mean, standard deviation and largest error."""
