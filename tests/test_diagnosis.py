@@ -219,11 +219,11 @@ def test_an_unreachable_minimum_force_density_is_named(
     outcome(tiso.solve_inverse_statics, robot, ORIGIN, **opts)
     short = [c[robot.cable_names.index(n)] - G / 2 for n in cables]
     np.testing.assert_allclose(reports.last.amounts, short, rtol=1e-12)
-    # each shortfall in N/m and in tension (N), by the cable's length
+    # each shortfall in tension (N), by the cable's length, and in N/m
     ell = robot.cable_lengths(ORIGIN)
     pairs = zip(cables, reports.last.amounts, strict=True)
     listed = ", ".join(
-        f"{n!r} by {a:.3g} N/m ({a * ell[robot.cable_names.index(n)]:.3g} N)"
+        f"{n!r} by {a * ell[robot.cable_names.index(n)]:.3g} N ({a:.3g} N/m)"
         for n, a in pairs
     )
     assert f"(one smallest shortfall, counted in tension: {listed})" in got[3]

@@ -211,9 +211,9 @@ class AuditReport:
         rows = self.cable_rows()
         top = max((abs(v["max_tension_N"] or 0.0) for v in rows), default=0.0)
         lines.append(
-            f"  {'cable':<12} {'own u m':>9} {'tiso u m':>17} {'min N':>9} {'max N':>9}"
-            f" {'limit N':>8} {'saturates':>9} {'at min':>6} {'must push':>9}"
-            f" {'over limit':>10} {'off range':>9}"
+            f"  {'cable':<12}  {'own u m':>9}  {'tiso u m':>17}  {'min N':>9}  {'max N':>9}"
+            f"  {'limit N':>8}  {'saturates':>9}  {'at min':>6}  {'must push':>9}"
+            f"  {'over limit':>10}  {'off range':>9}"
         )
         for row in rows:
             lo, hi = row["tiso_rest_length_min_m"], row["tiso_rest_length_max_m"]
@@ -223,12 +223,12 @@ class AuditReport:
                 else (f"{lo:.5g}" if lo == hi else f"{lo:.5g}..{hi:.5g}")
             )
             lines.append(
-                f"  {row['cable']:<12} {_short(row['model_rest_length_m'], 1.0, 5):>9}"
-                f" {tiso_u:>17} {_short(row['min_tension_N'], top):>9}"
-                f" {_short(row['max_tension_N'], top):>9} {_short(row['limit_N'], top):>8}"
-                f" {row['saturated_poses']:>9} {row['at_minimum_poses']:>6}"
-                f" {row['must_push_poses']:>9} {row['over_limit_poses']:>10}"
-                f" {row['out_of_range_poses']:>9}"
+                f"  {row['cable']:<12}  {_short(row['model_rest_length_m'], 1.0, 5):>9}"
+                f"  {tiso_u:>17}  {_short(row['min_tension_N'], top):>9}"
+                f"  {_short(row['max_tension_N'], top):>9}  {_short(row['limit_N'], top):>8}"
+                f"  {row['saturated_poses']:>9}  {row['at_minimum_poses']:>6}"
+                f"  {row['must_push_poses']:>9}  {row['over_limit_poses']:>10}"
+                f"  {row['out_of_range_poses']:>9}"
             )
         return "\n".join(lines)
 

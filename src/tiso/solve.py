@@ -1184,7 +1184,7 @@ def infeasible_message(
         )
     if kind == "min_force_density":
         listed = ", ".join(
-            f"{problem.cable_names[i]!r} by {a:.3g} N/m ({a * problem.lengths[i]:.3g} N)"
+            f"{problem.cable_names[i]!r} by {a * problem.lengths[i]:.3g} N ({a:.3g} N/m)"
             for i, a in zip(indices[:6], amounts[:6], strict=False)
         ) + _more(indices, 6)
         if not np.any(np.asarray(problem.lower)[indices] > 0):
