@@ -965,7 +965,7 @@ class _Parser(argparse.ArgumentParser):
             name = token.split("=", 1)[0]
             if not name.startswith("--") or any(k.startswith(name) for k in known):
                 continue  # (argparse takes an unambiguous prefix)
-            close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+            close = difflib.get_close_matches(name, known, n=1, cutoff=0.7)
             if close:
                 out.append(f"{name}: did you mean {close[0]}?")
         return f" ({'; '.join(out)})" if out else ""
