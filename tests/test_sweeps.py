@@ -194,6 +194,14 @@ def test_maps_show_angles_in_degrees_and_status_in_two_colours(swept):
     [
         ({"v9.y": "0:1:2"}, "names no body 'v9'"),
         ({"v2.q": "0:1:2"}, "unknown field 'q'"),
+        (
+            {"v2.angel": "0:1:2"},
+            r"'angel'; did you mean 'angle'\? \(the fields of body",
+        ),
+        (
+            {"S*.stifness": "1:2:2"},
+            r"did you mean 'stiffness'\? \(the fields of cables",
+        ),
         ({"X*.stiffness": "1:2:2"}, r"names no cable 'X\*' \(the cables: 'HB1', "),
         ({"v2.y": "0:1:0"}, "empty range"),
         ({"v2.y": "-5deg:5deg:3"}, "length"),

@@ -24,6 +24,7 @@ xarray, zarr).
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import itertools
 import json
 import shutil
@@ -147,8 +148,19 @@ def _resolve(robot: Robot, name: str, where: str) -> tuple[str, str, tuple[Any, 
     if field in CABLE_FIELDS:
         hits = cable_indices(robot.cable_names, [head], f"{where}: {name!r}")
         return "design", CABLE_FIELDS[field][0], ("cables", tuple(hits), field)
-    choices = sorted({*coords, "mass", *CABLE_FIELDS, *loads})
-    raise ModelError(f"{where}: {name!r}: unknown field {field!r}; one of {choices}")
+    # (the fields of what the head names: a body, a node, else cables)
+    if head in bodies:
+        what, choices = f"body {head!r}", sorted({*coords, "mass"})
+    elif head.count(".") == 1:
+        what, choices = f"node {head!r}", list(loads)
+    else:
+        what, choices = f"cables {head!r}", sorted(CABLE_FIELDS)
+    close = difflib.get_close_matches(field, choices, n=1, cutoff=0.6)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    raise ModelError(
+        f"{where}: {name!r}: unknown field {field!r}{hint} (the fields of {what}:"
+        f" {', '.join(choices)})"
+    )
 
 
 def parse_axis(robot: Robot, spec: str, where: str = "--grid") -> Axis:
