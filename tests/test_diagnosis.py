@@ -292,7 +292,20 @@ def test_no_forces_of_any_sign_balancing_the_loads_is_equilibrium() -> None:
     )
     got = assert_one_outcome(every_route(robot, ORIGIN, objective="2-norm"))
     assert got[:3] == ("infeasible", "equilibrium", ())
-    assert "(force Fy on body 'p' cannot be balanced)" in got[3]
+    assert got[3].startswith(
+        "equilibrium cannot be met: no cable forces, of any sign, balance the loads."
+        " The cables leave a motion of the bodies free, and the loads do work along"
+        " it (most: 'p' along y): check that"
+    )
+
+
+def test_the_rows_of_an_unbalanced_motion_read_as_motions() -> None:
+    from tiso.solve import _motion
+
+    assert _motion("force Fz on body 'v2'") == "'v2' along z"
+    assert _motion("moment My on body 'b.1'") == "'b.1' turning about y"
+    assert _motion("moment M on body 'v2'") == "'v2' turning"  # (2D)
+    assert _motion("row 3") == "row 3"  # (a given A_b's own labels)
 
 
 @pytest.mark.parametrize("sparse", [False, True], ids=["dense", "sparse"])

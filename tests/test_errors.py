@@ -1095,7 +1095,7 @@ def test_unbalanced_load_is_equilibrium() -> None:
     )
     with pytest.raises(
         tiso.InfeasibleError,
-        match=r"equilibrium cannot be met: .*force Fy on body 'p' cannot be balanced",
+        match=r"equilibrium cannot be met: .*the loads do work along it \(most: 'p' along y\)",
     ) as info:
         tiso.solve_inverse_statics(r, POSE, objective="2-norm")
     assert info.value.kind == "equilibrium"

@@ -20,6 +20,7 @@ True
 from __future__ import annotations
 
 import functools
+import re
 import time
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -1143,17 +1144,33 @@ def _motors(problem: StaticsProblem, indices: Any, robot: Any) -> str:
     return motor_limits(robot, at_tension, problem.max_tension)
 
 
+def _motion(row: str) -> str:
+    """The motion of an equilibrium row, by its label (:attr:`Plan.row_labels`:
+    "force Fx on body 'v2'" is "'v2' along x", "moment My on body 'v2'" is
+    "'v2' turning about y"); another label as it is."""
+    force = re.fullmatch(r"force F([xyz]) on body (.+)", row)
+    if force:
+        return f"{force[2]} along {force[1]}"
+    moment = re.fullmatch(r"moment M([xyz]?) on body (.+)", row)
+    if moment:
+        return f"{moment[2]} turning" + (f" about {moment[1]}" if moment[1] else "")
+    return row
+
+
 def infeasible_message(
     problem: StaticsProblem, found: Diagnosis, robot: Any = None
 ) -> str:
     """What cannot be met, in words, and what to change."""
     kind, indices, amounts = found.kind, found.indices, found.amounts
     if kind == "equilibrium":
-        rows = [problem.row_labels[i] for i in indices[:4]] if indices.size else []
-        where = f" ({'; '.join(rows)} cannot be balanced)" if rows else ""
+        # (the rows where the least-squares forces leave the loads unbalanced:
+        # that residual is a motion of the bodies no cable resists, along
+        # which the loads do work; a row's load itself may be zero)
+        rows = [_motion(problem.row_labels[i]) for i in indices[:4]]
+        where = f" (most: {'; '.join(rows)})" if rows else ""
         return (
-            "equilibrium cannot be met: no cable forces, of any sign, balance the loads"
-            f"{where}. The cables' lines of action cannot resist these loads in this pose:"
+            "equilibrium cannot be met: no cable forces, of any sign, balance the loads."
+            f" The cables leave a motion of the bodies free, and the loads do work along it{where}:"
             " check that every free body is held by enough cables in different directions"
             " (in general at least 3 per body in 2D, 6 in 3D), and the loads and anchors."
         )
