@@ -205,8 +205,23 @@ def test_motors_and_cables_without_stiffness_are_driven_by_their_tension(
     assert main(["export-mujoco", str(model), "--actuated", "-o", str(out)]) == 0
     text = out.read_text()
     assert '<motor name="tiso_c2" tendon="c2"' in text and "tiso_c3" not in text
+    assert text.startswith('<mujoco model="hung (driven by tiso)">')
     left, weight = _balance(out)
     assert left <= 1e-9 * weight
+
+
+def test_a_driven_model_of_a_name_with_quotes_is_well_formed(tmp_path, capsys):
+    # (the model's name goes into the driven file's attributes, escaped)
+    text = HUNG.format(u1="0.499", actuators="").replace(
+        '<mujoco model="hung">', '<mujoco model="the &quot;hung&quot; &amp; bar">'
+    )
+    model = _write(tmp_path, "hung.xml", text)
+    out = tmp_path / "hung-driven.xml"
+    assert main(["export-mujoco", str(model), "--actuated", "-o", str(out)]) == 0
+    driven = mujoco.MjModel.from_xml_path(str(out))
+    from tiso.mjcf_import import model_name
+
+    assert model_name(mujoco, driven) == 'the "hung" & bar (driven by tiso)'
 
 
 def test_a_drive_that_cannot_hold_the_pose_says_why(tmp_path, capsys):

@@ -51,6 +51,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+from xml.sax.saxutils import quoteattr
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -255,20 +256,21 @@ class MjcfImport:
             kp = k0 if k0 > 0 else float(r.stiffness[i])
             if np.isfinite(kp) and kp > 0:
                 added.append(
-                    f'    <position name="{name}" tendon="{tname}" kp="{_fmt_num(kp)}"'
-                    f' forcerange="{pull_cap} 0"/>'
+                    f"    <position name={quoteattr(name)} tendon={quoteattr(tname)}"
+                    f' kp="{_fmt_num(kp)}" forcerange="{pull_cap} 0"/>'
                 )
                 extra.append(length - need / kp)
             else:  # no stiffness at all: a motor that pulls the tension
                 added.append(
-                    f'    <motor name="{name}" tendon="{tname}" ctrlrange="{pull_cap} 0"/>'
+                    f"    <motor name={quoteattr(name)} tendon={quoteattr(tname)}"
+                    f' ctrlrange="{pull_cap} 0"/>'
                 )
                 extra.append(-need)
         path = include if include is not None else str(Path(self.source).resolve())
         label = model_name(mujoco, m) or self.example.name or "model"
         lines = [
-            f'<mujoco model="{label} (driven by tiso)">',
-            f'  <include file="{path}"/>',
+            f"<mujoco model={quoteattr(label + ' (driven by tiso)')}>",
+            f"  <include file={quoteattr(path)}/>",
         ]
         if added:
             lines += ["  <actuator>", *added, "  </actuator>"]
@@ -278,7 +280,7 @@ class MjcfImport:
         key = _unique("tiso", keys)
         lines += [
             "  <keyframe>",
-            f'    <key name="{key}" qpos="{qpos}" ctrl="{values}"/>',
+            f'    <key name={quoteattr(key)} qpos="{qpos}" ctrl="{values}"/>',
             "  </keyframe>",
             "</mujoco>",
             "",
