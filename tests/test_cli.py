@@ -121,9 +121,25 @@ def test_a_wrong_command_line_exits_2_as_help_says(capsys):
             main(line)
         assert stop.value.code == 2
         assert said in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        main(["run", "quadruped-bending", "--out", "x", "--zzz"])
-    assert "did you mean" not in capsys.readouterr().err
+    # where an option stands: tiso's own before the command, the command's after
+    for line, said in (
+        (["run", "quadruped-bending", "-o", "x", "--debug"],
+         "(--debug goes before the command)"),
+        (["run", "quadruped-bending", "-o", "x", "--debg"],
+         "(--debg: did you mean --debug (before the command)?)"),
+        (["--plott", "run", "quadruped-bending", "-o", "x"],
+         "(--plott: did you mean --plot (after the command)?)"),
+    ):  # fmt: skip
+        with pytest.raises(SystemExit):
+            main(line)
+        assert said in capsys.readouterr().err
+    for line in (
+        ["run", "quadruped-bending", "--out", "x", "--zzz"],
+        ["verify", "x", "--runs", "3"],  # (not --noise: too far)
+    ):
+        with pytest.raises(SystemExit):
+            main(line)
+        assert "did you mean" not in capsys.readouterr().err
     help_text = " ".join(build_parser().format_help().split())
     for status in (
         "0 done",

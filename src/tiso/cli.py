@@ -942,13 +942,15 @@ def mjcf_args(p: argparse.ArgumentParser) -> None:
 
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose usage errors name the option meant where an
-    unknown one is close to a known one of the command (``--outdir``: did
-    you mean ``--out``?)."""
+    unknown one is close to a known one (``--outdir``: did you mean
+    ``--out``?): before the command, tiso's own options; after it, the
+    command's."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         self.options: list[str] = []  # (every option string added, -h too)
         self.commands: dict[str, _Parser] = {}  # (the subcommands' parsers)
         self.given: list[str] = []  # (the command line being read)
+        self.top: _Parser = self  # (the parser of the whole command line)
         super().__init__(*args, **kwargs)
 
     def add_argument(self, *args: Any, **kwargs: Any) -> Any:
@@ -956,22 +958,35 @@ class _Parser(argparse.ArgumentParser):
         return super().add_argument(*args, **kwargs)
 
     def hint(self, given: Sequence[str]) -> str:
-        """'; did you mean ...?' for each unknown option in `given` that is
-        close to one of its command's options."""
-        command = next((self.commands[t] for t in given if t in self.commands), self)
-        known = command.options + self.options
+        """' (--x: did you mean --y?)' for each unknown option of `given`
+        close to one allowed where it stands (this parser's before the
+        command, the command's after it), or where it belongs elsewhere."""
+        at = next((i for i, t in enumerate(given) if t in self.commands), len(given))
+        command = self.commands[given[at]].options if at < len(given) else []
         out = []
-        for token in given:
+        for i, token in enumerate(given):
+            if token == "--":  # (what follows is not options)
+                break
             name = token.split("=", 1)[0]
-            if not name.startswith("--") or any(k.startswith(name) for k in known):
+            here, there = (command, self.options) if i > at else (self.options, command)
+            if not name.startswith("--") or any(k.startswith(name) for k in here):
                 continue  # (argparse takes an unambiguous prefix)
-            close = difflib.get_close_matches(name, known, n=1, cutoff=0.7)
+            if name in there:
+                out.append(f"{name} goes {'before' if i > at else 'after'} the command")
+                continue
+            where = "before" if i > at else "after"
+            close = difflib.get_close_matches(name, here, n=1, cutoff=0.7)
+            elsewhere = difflib.get_close_matches(name, there, n=1, cutoff=0.7)
             if close:
                 out.append(f"{name}: did you mean {close[0]}?")
+            elif elsewhere:
+                out.append(
+                    f"{name}: did you mean {elsewhere[0]} ({where} the command)?"
+                )
         return f" ({'; '.join(out)})" if out else ""
 
     def error(self, message: str) -> Any:
-        super().error(message + self.hint(self.given))
+        super().error(message + self.top.hint(self.given))
 
 
 def build_parser() -> _Parser:
@@ -1268,7 +1283,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     given = list(sys.argv[1:] if argv is None else argv)
     for p in (parser, *parser.commands.values()):  # (for the errors' hints)
-        p.given = given
+        p.given, p.top = given, parser
     args = parser.parse_args(given)
     if args.command is None:
         parser.print_help()
