@@ -816,8 +816,8 @@ def test_significant_relaxations_come_largest_first_ties_in_cable_order() -> Non
 def test_a_relaxation_counts_beyond_the_bounds_rounding() -> None:
     """The certificate's rule (ROUNDING of the cable's size: its x or its
     bounds), whatever the tolerance; a cable near zero takes a floor at
-    1e-3 of the largest |x|, and every cable one at ROUNDING of the largest
-    relaxation, so that the LP's rounding is not named."""
+    1e-3 of the largest |x|, so that the LP's rounding is not named, nor is
+    a crossing within the rounding of the largest and LP_TOL of its own."""
     lo, up = np.zeros(2), np.full(2, np.inf)
 
     def sig(x: list[float], r: list[float], up: Any = up) -> list[int]:
@@ -836,6 +836,11 @@ def test_a_relaxation_counts_beyond_the_bounds_rounding() -> None:
     # 0.037, above the cable's own 8e-15)
     assert sig([0.06, 0.008], [0.037, 1.46e-14]) == [0]
     assert sig([0.06, 0.008], [0.037, 4e-14]) == [0, 1]
+    # ... but a small cable's crossing far beyond its own rounding is named,
+    # however small beside the largest (9e-13 is 9e-7 of this cable)
+    lo2 = np.array([1.0, 1e-6 + 9e-13])
+    got = diagnosis.significant(np.array([0.0, 1e-6]), np.array([1.0, 9e-13]), lo2, up)
+    assert got.tolist() == [0, 1]
 
 
 def test_a_feasible_problem_is_never_diagnosed_infeasible() -> None:

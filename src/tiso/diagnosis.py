@@ -129,17 +129,21 @@ def significant(
     r_i counts above ROUNDING times the cable's size, the largest of |x_i|
     and its finite bounds, with a floor at 1e-3 of the largest |x| (as the
     kernel's active-bound labels have) so that a cable near zero is not
-    named for the LP's rounding; and above ROUNDING of the largest r (the
-    LP's point carries the rounding of its relaxations, which are among its
-    unknowns: beside crossings of 0.037 one of 1.5e-14 was named on one
-    route and not on another). Whether a pose infeasible by more is solved
-    after all, to `tol` on every row, is the certificate's to judge.
+    named for the LP's rounding. One more is the LP's own noise and is not
+    named: a crossing within the rounding of the largest one (the LP's point
+    carries the rounding of its relaxations, which are among its unknowns)
+    and within the LPs' tolerance (:data:`LP_TOL`) of its cable's size.
+    (Beside crossings of 0.037, one of 1.5e-14, 1.8e-12 of its cable, was
+    named on one route and not on another.) Whether a pose infeasible by
+    more is solved after all, to `tol` on every row, is the certificate's
+    to judge.
     """
     size = np.maximum(np.abs(x), np.abs(np.where(np.isfinite(lo), lo, 0.0)))
     size = np.maximum(size, np.abs(np.where(np.isfinite(up), up, 0.0)))
     floor = 1e-3 * float(np.abs(x).max(initial=0.0))
-    limit = ROUNDING * np.maximum(np.maximum(size, floor), r.max(initial=0.0))
-    return largest_first(r, np.flatnonzero(r > limit))
+    noise = (r <= ROUNDING * r.max(initial=0.0)) & (r <= LP_TOL * size)
+    counts = (r > ROUNDING * np.maximum(size, floor)) & ~noise
+    return largest_first(r, np.flatnonzero(counts))
 
 
 def largest_first(v: FloatArray, idx: IntArray) -> IntArray:
