@@ -184,6 +184,13 @@ def test_maps_show_angles_in_degrees_and_status_in_two_colours(swept):
     assert {tuple(c) for c in faces[~solved]} == {to_rgba("lightgrey")}
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert labels == ["not solved", "solved"]
+    # so does the report's hover text, with the units
+    from tiso.report import _sweep_figure
+
+    fig = _sweep_figure(swept, {"S*.stiffness": 1}, "v5.angle", "v5.y", False)
+    hover = [t for trace in fig.data for t in trace.hovertext]
+    assert all(t.startswith("v5.angle = ") and " deg<br>v5.y = " in t for t in hover)
+    assert any(t.startswith("v5.angle = -20 deg<br>") for t in hover)
     # the summary reads angles in degrees too
     where = [line for line in S.summary(swept) if line.startswith("largest tension")]
     assert "v5.angle = " in where[0] and " deg" in where[0] and " rad" not in where[0]
@@ -198,6 +205,8 @@ def test_maps_show_angles_in_degrees_and_status_in_two_colours(swept):
             {"v2.angel": "0:1:2"},
             r"'angel'; did you mean 'angle'\? \(the fields of body",
         ),
+        ({"v22.angel": "0:1:2"}, r"'v22' names no body or cable; did you mean 'v2'"),
+        ({"v5.rz": "0:1:2"}, r"unknown field 'rz'"),  # (3D only; 2D crashed)
         (
             {"S*.stifness": "1:2:2"},
             r"did you mean 'stiffness'\? \(the fields of cables",
@@ -345,3 +354,13 @@ def test_a_list_of_points_and_random_samples(client, example):
 def test_bad_points(example, kw, match):
     with pytest.raises(tiso.ModelError, match=match):
         S.sweep(example, **kw)
+
+
+def test_rx_ry_rz_are_the_3d_rotation_axes_only():
+    robot3 = tiso.load_example("spine3d-single").robot
+    ax = S.parse_axis(robot3, "v2.rz=-5deg:5deg:3")
+    assert ax.target == ("pose", 1, 5) and ax.unit == "rad"
+    assert S.parse_axis(robot3, "v2.phi_z=0:1:2").target == ax.target
+    robot2 = tiso.load_example("spine2d-bending").robot
+    with pytest.raises(tiso.ModelError, match="unknown field 'rz'"):
+        S.parse_axis(robot2, "v5.rz=0:1:2")

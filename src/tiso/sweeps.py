@@ -24,7 +24,6 @@ xarray, zarr).
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import itertools
 import json
 import shutil
@@ -37,7 +36,7 @@ import numpy as np
 
 from ._typing import FloatArray
 from .exceptions import InfeasibleError, ModelError
-from .model import Body, Robot, cable_indices
+from .model import Body, Robot, _suggest, cable_indices
 from .robots import Example
 from .solve import solve_inverse_statics
 from .style import axis_at
@@ -72,7 +71,8 @@ CABLE_FIELDS = {
 LOAD_FIELDS = ("load_x", "load_y", "load_z")
 _COORDS = {
     2: {"x": 0, "y": 1, "angle": 2, "gamma": 2},
-    3: {"x": 0, "y": 1, "z": 2, "phi_x": 3, "phi_y": 4, "phi_z": 5},
+    3: {"x": 0, "y": 1, "z": 2, "phi_x": 3, "phi_y": 4, "phi_z": 5}
+    | {"rx": 3, "ry": 4, "rz": 5},
 }
 
 
@@ -128,7 +128,7 @@ def _resolve(robot: Robot, name: str, where: str) -> tuple[str, str, tuple[Any, 
                 " on it holds nothing"
             )
         return "design", "force", ("load", node, loads.index(field))
-    if field in coords or field in ("rx", "ry", "rz"):
+    if field in coords:
         if head not in bodies:
             raise ModelError(
                 f"{where}: {name!r} names no body {head!r} (bodies: {bodies})"
@@ -136,7 +136,7 @@ def _resolve(robot: Robot, name: str, where: str) -> tuple[str, str, tuple[Any, 
         b = bodies.index(head)
         if robot.bodies[b].anchored:
             raise ModelError(f"{where}: body {head!r} is anchored; its pose is fixed")
-        c = coords.get(field, {"rx": 3, "ry": 4, "rz": 5}.get(field, -1))
+        c = coords[field]
         kind = "angle" if (robot.dimension == 2 and c == 2) or c >= 3 else "length"
         return "pose", kind, ("pose", b, c)
     if field == "mass":
@@ -152,14 +152,20 @@ def _resolve(robot: Robot, name: str, where: str) -> tuple[str, str, tuple[Any, 
     if head in bodies:
         what, choices = f"body {head!r}", sorted({*coords, "mass"})
     elif head.count(".") == 1:
+        robot.node_index(head, f"{where} {name}")  # (one that exists)
         what, choices = f"node {head!r}", list(loads)
     else:
+        try:
+            cable_indices(robot.cable_names, [head], "")
+        except ModelError:  # (neither a body nor a cable: say so, not a field)
+            raise ModelError(
+                f"{where}: {name!r}: {head!r} names no body or cable"
+                f"{_suggest(head, [*bodies, *robot.cable_names])}"
+            ) from None
         what, choices = f"cables {head!r}", sorted(CABLE_FIELDS)
-    close = difflib.get_close_matches(field, choices, n=1, cutoff=0.6)
-    hint = f"; did you mean {close[0]!r}?" if close else ""
     raise ModelError(
-        f"{where}: {name!r}: unknown field {field!r}{hint} (the fields of {what}:"
-        f" {', '.join(choices)})"
+        f"{where}: {name!r}: unknown field {field!r}{_suggest(field, choices)}"
+        f" (the fields of {what}: {', '.join(choices)})"
     )
 
 
