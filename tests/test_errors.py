@@ -837,6 +837,11 @@ def test_zero_length_cable_is_pose_error(rob: tiso.Robot) -> None:
             id="max-tension-zero",
         ),
         pytest.param(
+            {"max_tension": [1.0, 0.0, -1.0, 1.0]},
+            r"max_tension must be > 0, got 0\.0 for cable 'right' \(and 1 more cable\)$",
+            id="max-tension-two-cables",
+        ),
+        pytest.param(
             {"max_tension": [1.0, 1.0, -1.0, 1.0]},
             r"max_tension must be > 0, got -1\.0 for cable 'low_l'$",
             id="max-tension-negative-one-cable",

@@ -1525,7 +1525,7 @@ def test_a_saved_toml_file_reads_like_a_hand_written_one(tmp_path):
         'bars = [["center", "bottom"], ["center", "top"], ["center", "tip"]]' in lines
     )
     assert "bottom = [0.1016, -0.1016]" in lines
-    assert len(lines) < 80
+    assert len(lines) <= 60  # (56 with tomlkit 0.15)
 
 
 def test_save_refuses_non_finite(tmp_path):

@@ -332,6 +332,11 @@ def test_short_reprs():
         "Robot('quadruped-bending', 3D, 5 bodies, 37 nodes, 32 cables, 4 pinned nodes)"
     )
     assert len(repr(big)) < 300
+    import dataclasses
+
+    limits = {**big.options, "max_tension": np.full(32, 50.0)}
+    shown = repr(dataclasses.replace(big, options=limits))
+    assert shown.endswith("'max_tension': <array (32,)>})") and "\n" not in shown
 
 
 def test_nan_in_min_rest_length_leaves_that_cable_free():

@@ -359,7 +359,8 @@ def check_limits(
         at = np.flatnonzero(bad)
         if at.size:
             i = int(at[0])
-            more = f" (and {at.size - 1} more cables)" if at.size > 1 else ""
+            k = at.size - 1
+            more = f" (and {k} more cable{'s' if k != 1 else ''})" if k else ""
             raise ModelError(f"{what}, got {values[i]} for cable {names[i]!r}{more}")
 
     refuse("min_force_density must be >= 0 (cables only pull)", c, c < 0)

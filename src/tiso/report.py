@@ -1123,8 +1123,9 @@ def _sweep_figure(
     X, Y, tmax, lower, upper, cable = (
         a.ravel() for a in (X, Y, tmax, lower, upper, cable)
     )
+    ux, uy = axis_values(ds, x)[1], axis_values(ds, y)[1]
     texts = [
-        f"{x} = {xv:.4g}<br>{y} = {yv:.4g}<br>"
+        f"{x} = {xv:.4g} {ux}<br>{y} = {yv:.4g} {uy}<br>"
         + (
             f"largest tension {t:.4g} N ({names[c]})<br>margins: lower {lo:.3g} N, upper {up:.3g} N"
             if ok

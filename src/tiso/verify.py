@@ -556,7 +556,9 @@ class MonteCarloResult:
         held = float(self.held.mean()) if self.held.size else math.nan
         return (
             f"MonteCarloResult({self.robot_name or 'robot'} ({self.engine}),"
-            f" {self.samples} runs of {len(self.pose_indices)} poses, seed {self.seed},"
+            f" {self.samples} run{'s' if self.samples != 1 else ''} of"
+            f" {len(self.pose_indices)} pose{'s' if len(self.pose_indices) != 1 else ''},"
+            f" seed {self.seed},"
             f" {held:.1%} at rest stably)"
         )
 

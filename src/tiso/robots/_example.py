@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from .._typing import FloatArray
 from ..model import Robot
 
@@ -63,9 +65,14 @@ class Example:
             )
             if given
         )
+        options = ", ".join(
+            f"{k!r}: "
+            + (f"<array {np.shape(v)}>" if np.ndim(v) else repr(v))  # (one line)
+            for k, v in self.options.items()
+        )
         return (
             f"Example({self.name!r}, {T} pose{'s' if T != 1 else ''} of {self.robot!r},"
-            f" options={self.options!r}{extra})"
+            f" options={{{options}}}{extra})"
         )
 
     @property
