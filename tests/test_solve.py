@@ -244,7 +244,7 @@ def test_infeasible_single_pose_raises_with_reason():
             robot, ZERO_2D, external_forces=[[0, 0], [0, 0], [1.0, 0]]
         )
     assert err.value.kind == "equilibrium"
-    assert "force Fx on body 'p'" in str(err.value)
+    assert "(most: 'p' along x)" in str(err.value)
 
 
 def test_rest_length_conflict_named():
