@@ -293,6 +293,29 @@ def test_cli_choose_actuated(capsys):
     assert "--passive SB1," in out
 
 
+def test_cli_gives_a_stiffness_where_the_robot_has_none(capsys):
+    """spine3d-single has no stiffness: --passive and choose-actuated say to
+    give one with --stiffness, and with it they run."""
+    from tiso.cli import main
+
+    assert main(["check", "spine3d-single", "--passive", "HB1"]) == 1
+    err = capsys.readouterr().err
+    assert "--passive: a passive cable needs a stiffness, and ['HB1'] have none" in err
+    assert "--stiffness N/m" in err
+    assert main(["choose-actuated", "spine3d-single"]) == 1
+    assert "--candidates: a passive cable needs a stiffness, and no cable has one" in (
+        capsys.readouterr().err
+    )
+    line = ["check", "spine3d-single", "--passive", "HB1", "--stiffness", "5 lbf/in"]
+    assert main(line) == 0  # (one pose: a passive cable is any rest length)
+    assert "tensions within the bounds exist at this pose: yes" in (
+        capsys.readouterr().out
+    )
+    line = ["choose-actuated", "spine3d-single", "--candidates", "HB1,HT1"]
+    assert main([*line, "--stiffness", "1000"]) == 0
+    assert "cables actuated" in capsys.readouterr().out
+
+
 def test_passive_rest_lengths_and_actuated_inputs_hold_the_motion_in_mujoco():
     pytest.importorskip("mujoco")
     from tiso.mjcf import play_mujoco

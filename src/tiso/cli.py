@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from ._atomic import check_output_folder
+from ._notice import said_if_slow
 from ._version import __version__
 from .exceptions import ModelError, ReactionsNotUniqueWarning, TensegrityError
 from .files import FORMAT_VERSION, example_to_dict, load, robot_schema
@@ -357,10 +358,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 def _cmd_check(args: argparse.Namespace) -> int:
     from .check import check_robot
 
-    ex = _load_target(args.file, args=args)
+    ex = _stiffened(_load_target(args.file, args=args), args)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
         passive = _expanded(ex, _passive_arg(args), "--passive")
+        _need_stiffness(ex, passive, "--passive")
         if passive and args.pose is not None:
             raise ModelError(
                 "--passive checks the whole motion as one problem: give it without --pose"
@@ -407,12 +409,19 @@ def _expanded(ex: Example, names: list[str] | None, flag: str) -> list[str] | No
 def _cmd_choose_actuated(args: argparse.Namespace) -> int:
     from .actuation import choose_actuated
 
-    ex = _load_target(args.file, args=args)
+    ex = _stiffened(_load_target(args.file, args=args), args)
     candidates = _expanded(
         ex, _passive_arg(argparse.Namespace(passive=args.candidates)), "--candidates"
     )
+    _need_stiffness(ex, candidates, "--candidates")
     t0 = time.perf_counter()
-    choice = choose_actuated(ex.robot, ex.poses, candidates=candidates, **ex.options)
+    with said_if_slow(
+        "making each candidate cable passive in turn (a solve of the motion each)",
+        "candidates tried",
+    ):
+        choice = choose_actuated(
+            ex.robot, ex.poses, candidates=candidates, **ex.options
+        )
     took = time.perf_counter() - t0
     r = ex.robot
     print(
@@ -537,6 +546,36 @@ def _stiffness_arg(args: argparse.Namespace) -> float | None:
     if not k > 0:
         raise ModelError(f"--stiffness must be > 0, got {args.stiffness!r}")
     return k
+
+
+def _need_stiffness(ex: Example, names: list[str] | None, flag: str) -> None:
+    """ModelError, pointing to --stiffness, where the cables `names` (None:
+    every cable) that would be passive have no stiffness (a passive cable's
+    rest length needs one)."""
+    kappa = dict(zip(ex.robot.cable_names, ex.robot.stiffness, strict=True))
+    pool = list(kappa) if names is None else names
+    missing = [n for n in pool if not np.isfinite(kappa[n])]
+    if pool and (missing == pool if names is None else missing):
+        what = "no cable has one" if names is None else f"{missing[:5]} have none"
+        raise ModelError(
+            f"{flag}: a passive cable needs a stiffness, and {what}; give the"
+            " cables without one a stiffness with --stiffness N/m (e.g. 1000)"
+        )
+
+
+def _stiffened(ex: Example, args: argparse.Namespace) -> Example:
+    """The example with --stiffness given to its cables that have none (a
+    passive cable needs one), or as it is."""
+    k = _stiffness_arg(args)
+    if k is None:
+        return ex
+    import dataclasses
+
+    cables = [
+        c if c.stiffness is not None else dataclasses.replace(c, stiffness=k)
+        for c in ex.robot.cables
+    ]
+    return dataclasses.replace(ex, robot=dataclasses.replace(ex.robot, cables=cables))
 
 
 def _results_folder(
@@ -926,6 +965,15 @@ def robot_args(p: argparse.ArgumentParser) -> None:
     mjcf_args(p)
 
 
+def stiffness_args(p: argparse.ArgumentParser) -> None:
+    """--stiffness: the stiffness of the cables that have none."""
+    p.add_argument(
+        "--stiffness",
+        metavar="N/m",
+        help="stiffness of cables that have none (e.g. 840 or '4.79 lbf/in')",
+    )
+
+
 def mjcf_args(p: argparse.ArgumentParser) -> None:
     """The options of the commands that read a MuJoCo model."""
     p.add_argument(
@@ -1068,6 +1116,7 @@ def build_parser() -> _Parser:
         " all poses (comma-separated; '' for none; default: those the file marks"
         " passive)",
     )
+    stiffness_args(p)
     p.set_defaults(func=_cmd_check)
     p = sub.add_parser(
         "choose-actuated",
@@ -1081,6 +1130,7 @@ def build_parser() -> _Parser:
         help="only these cables may be made passive (comma-separated; default: every"
         " cable with a stiffness)",
     )
+    stiffness_args(p)
     p.set_defaults(func=_cmd_choose_actuated)
     p = sub.add_parser(
         "sweep",
@@ -1162,11 +1212,7 @@ def build_parser() -> _Parser:
         " simulation (1 mm, 0.1 deg)",
     )
     p.add_argument("--pose", type=int, metavar="K", help="verify only pose K")
-    p.add_argument(
-        "--stiffness",
-        metavar="N/m",
-        help="stiffness of cables that have none (e.g. 840 or '4.79 lbf/in')",
-    )
+    stiffness_args(p)
     p.add_argument(
         "--noise",
         action="append",
@@ -1222,11 +1268,7 @@ def build_parser() -> _Parser:
     p.add_argument(
         "--out", "-o", required=True, metavar="FILE", help="the MJCF file (.xml)"
     )
-    p.add_argument(
-        "--stiffness",
-        metavar="N/m",
-        help="stiffness of cables that have none (e.g. 840 or '4.79 lbf/in')",
-    )
+    stiffness_args(p)
     p.add_argument(
         "--actuated",
         action="store_true",
