@@ -124,6 +124,10 @@ def test_streams_to_zarr_and_resumes(tmp_path, client, example, swept):
     assert set(after) == set(stamps)
     assert [n for n in stamps if after[n] != stamps[n]] == [marks[1].name]
     np.testing.assert_array_equal(again["status"].values, swept["status"].values)
+    assert first.attrs["points_resumed"] == 0
+    assert again.attrs["points_resumed"] == 18 - np.prod(
+        [s.stop - s.start for s in lost]
+    )
     assert S.open_sweep(out)["status"].shape == (2, 3, 3)
     # xarray's own reader opens it as it is, without a warning (its layout
     # is consolidated), and reads what open_sweep does
@@ -285,6 +289,14 @@ def test_cli_sweep(tmp_path, capsys):
     (out / "report.html").unlink()
     assert main(["plot", str(out)]) == 0
     assert (out / "report.html").exists()
+    # the same command again: every point was solved, none is again
+    again = [
+        "sweep", "spine2d-bending", "--grid", "v5.y=-1cm:1cm:3",
+        "--design", "S*.stiffness=800,1200", "--out", str(out),
+    ]  # fmt: skip
+    assert main(again) == 0
+    said = capsys.readouterr().out
+    assert f"6 points, 6 of them already solved in {out} (resumed); 0 solved" in said
     assert main(["sweep", "spine2d-bending", "--grid", "S*.stiffness=1:2:2"]) == 1
     assert "give it in designs (--design)" in capsys.readouterr().err
 

@@ -465,9 +465,16 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     )
     took = time.perf_counter() - t0
     n = int(ds["status"].size)
-    print(
-        f"{ex.name}: {n} points in {took:.2f} s ({n / max(took, 1e-9):,.0f} points/s)"
-    )
+    resumed = int(ds.attrs.get("points_resumed", 0))
+    if resumed:  # (an earlier run's: not solved again)
+        print(
+            f"{ex.name}: {n} points, {resumed} of them already solved in {out}"
+            f" (resumed); {n - resumed} solved in {took:.2f} s"
+        )
+    else:
+        print(
+            f"{ex.name}: {n} points in {took:.2f} s ({n / max(took, 1e-9):,.0f} points/s)"
+        )
     if args.summary or out is None:
         for line in summary(ds):
             print(f"  {line}")

@@ -26,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
+import math
 import shutil
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -478,7 +479,9 @@ def sweep(
         ``cable``), ``bound`` (int8 per cable: 0 none, -1 min force density,
         1 min rest length, 2 max tension), ``lower_margin`` and
         ``upper_margin`` (N per cable: tension above its lower bound, below
-        its upper; inf where none).
+        its upper; inf where none). With `out`, ``attrs["points_resumed"]``
+        counts the points an earlier run had already solved (0 for a new
+        sweep).
     """
     _dependencies()
     ex = _example(target, base_pose)
@@ -779,7 +782,14 @@ def _run_to_zarr(
     ]  # fmt: skip
     if tasks:
         _compute(client, tasks, progress)
-    return open_sweep(out)
+    ds = open_sweep(out)
+    ds.attrs["points_resumed"] = int(
+        sum(
+            math.prod(sl.stop - sl.start for sl in blocks[i])
+            for i in np.flatnonzero(done)
+        )
+    )
+    return ds
 
 
 def _compute(client: Any, tasks: list[Any], progress: bool) -> list[Any]:
