@@ -818,7 +818,7 @@ def test_zero_length_cable_is_pose_error(rob: tiso.Robot) -> None:
         ),
         pytest.param(
             {"min_force_density": -1.0},
-            r"min_force_density must be >= 0 .* for cable 'left'",
+            r"min_force_density must be >= 0 \(cables only pull\), got -1\.0 \(for every cable\)$",
             id="min-force-density-negative",
         ),
         pytest.param(
@@ -828,12 +828,12 @@ def test_zero_length_cable_is_pose_error(rob: tiso.Robot) -> None:
         ),
         pytest.param(
             {"min_rest_length": -0.5},
-            r"min_rest_length must be >= 0, got -0\.5 for cable 'left' \(and 3 more",
+            r"min_rest_length must be >= 0, got -0\.5 \(for every cable\)$",
             id="min-rest-length-negative",
         ),
         pytest.param(
             {"max_tension": 0.0},
-            r"max_tension must be > 0, got 0\.0 for cable 'left' \(and 3 more cables\)$",
+            r"max_tension must be > 0, got 0\.0 \(for every cable\)$",
             id="max-tension-zero",
         ),
         pytest.param(

@@ -357,6 +357,8 @@ def check_limits(
     def refuse(what: str, values: FloatArray, bad: Any) -> None:
         """The error for the cables `bad` marks: the first one's value and name."""
         at = np.flatnonzero(bad)
+        if at.size == len(names) > 1 and np.all(values == values[0]):
+            raise ModelError(f"{what}, got {values[0]} (for every cable)")
         if at.size:
             i = int(at[0])
             k = at.size - 1
