@@ -396,6 +396,17 @@ def test_plot_tensions_legend_and_colours_group_by_body_pair(name, request):
     assert ax.get_xlabel() == "pose index" and ax.get_ylabel() == "tension (N)"
 
 
+def test_plot_tensions_of_one_body_pair_gives_each_cable_a_colour():
+    """One set alone (two vertebrae): a colour a cable, not four lines in one
+    red told apart by their markers only (a new user's trial)."""
+    ex = tiso.load_example("spine2d-hardware")
+    traj = tiso.solve_trajectory(ex.robot, ex.poses[:5], **ex.options)
+    assert len(cable_sets(ex.robot)) == 1
+    lines = by_gid(plot_tensions(traj, ex.robot).lines, "cable:")
+    colours = {to_rgba(line.get_color()) for line in lines.values()}
+    assert len(colours) == ex.robot.num_cables == 4
+
+
 def test_cable_sets_are_body_pairs(quadruped):
     robot = quadruped[0].robot
     sets = cable_sets(robot)

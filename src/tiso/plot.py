@@ -235,15 +235,17 @@ def _set_colors(count: int) -> list[tuple[float, float, float, float]]:
 def _cable_set_styles(
     robot: Robot,
 ) -> tuple[list[tuple[float, float, float, float]], list[str], list[int]]:
-    """Colour, marker and set index of every cable."""
+    """Colour, marker and set index of every cable: a colour a set, a
+    marker a cable within it (one set alone: a colour a cable too)."""
     sets = cable_sets(robot)
-    palette = _set_colors(len(sets))
+    alone = len(sets) == 1
+    palette = _set_colors(len(sets[0][1]) if alone else len(sets))
     colors: list[Any] = [None] * robot.num_cables
     markers = [""] * robot.num_cables
     set_of = [0] * robot.num_cables
     for g, (_, members) in enumerate(sets):
         for j, i in enumerate(members):
-            colors[i] = palette[g]
+            colors[i] = palette[j if alone else g]
             markers[i] = _SET_MARKERS[j % len(_SET_MARKERS)]
             set_of[i] = g
     return colors, markers, set_of
