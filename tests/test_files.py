@@ -1901,7 +1901,7 @@ def test_cli_solve_pose_selects_a_pose(tmp_path, capsys):
     assert not np.allclose(traj.tensions[0], traj.tensions[1])
 
 
-@pytest.mark.parametrize("k", ["2", "-1", "99"])
+@pytest.mark.parametrize("k", ["2", "-3", "99"])
 def test_cli_solve_pose_out_of_range(tmp_path, capsys, k):
     p = write(tmp_path, BASE)
     assert main(["solve", str(p), "--pose", k]) == 1
@@ -2049,7 +2049,23 @@ def test_cli_check_pose_out_of_range(tmp_path, capsys):
     p = write(tmp_path, BASE)
     assert main(["check", str(p), "--pose", "7"]) == 1
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "0..1" in err
+    assert len(err.splitlines()) == 1 and "0..1 (or -2..-1 from the end), got 7" in err
+
+
+def test_cli_pose_counts_from_the_end_as_python_does(capsys):
+    for command in (["solve"], ["check"], ["verify"]):
+        outputs = []
+        for k in ("19", "-1"):
+            assert main([*command, "spine2d-bending", "--pose", k]) in (0, 3)
+            text = capsys.readouterr().out
+            outputs.append(
+                "\n".join(line for line in text.splitlines() if " in " not in line)
+            )
+        assert outputs[0] == outputs[1], command
+    assert main(["solve", "spine2d-bending", "--pose", "-21"]) == 1
+    assert "--pose must be in 0..19 (or -20..-1 from the end), got -21" in (
+        capsys.readouterr().err
+    )
 
 
 def test_cli_schema(capsys):

@@ -167,10 +167,7 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
             " problem (their rest lengths serve every pose): solve without --pose"
         )
     if pose_index is not None:
-        if not 0 <= pose_index < ex.num_poses:
-            raise ModelError(
-                f"--pose must be in 0..{ex.num_poses - 1}, got {pose_index}"
-            )
+        pose_index = _pose_arg(pose_index, ex.num_poses)
         poses = ex.poses[pose_index : pose_index + 1]
     if out is not None:  # refuse, before solving, to write over a file of the user's
         from ._atomic import check_free
@@ -362,14 +359,17 @@ def _cmd_check(args: argparse.Namespace) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
         passive = _expanded(ex, _passive_arg(args), "--passive")
-        _need_stiffness(ex, passive, "--passive")
+        if passive:  # (None: those the file marks, which have one)
+            _need_stiffness(ex, passive, "--passive")
         if passive and args.pose is not None:
             raise ModelError(
                 "--passive checks the whole motion as one problem: give it without --pose"
             )
         report = check_robot(
             ex,
-            pose_index=args.pose,
+            pose_index=None
+            if args.pose is None
+            else _pose_arg(args.pose, ex.num_poses),
             **({} if passive is None else {"passive": passive}),
         )
     if _is_mjcf(args.file):
@@ -555,6 +555,17 @@ def _stiffness_arg(args: argparse.Namespace) -> float | None:
     return k
 
 
+def _pose_arg(pose: int, num_poses: int) -> int:
+    """--pose K as an index into the motion: 0..T-1, or from the end as
+    Python counts (-1 the last pose)."""
+    if not -num_poses <= pose < num_poses:
+        raise ModelError(
+            f"--pose must be in 0..{num_poses - 1} (or -{num_poses}..-1 from the"
+            f" end), got {pose}"
+        )
+    return pose % num_poses
+
+
 def _need_stiffness(ex: Example, names: list[str] | None, flag: str) -> None:
     """ModelError, pointing to --stiffness, where the cables `names` (None:
     every cable) that would be passive have no stiffness (a passive cable's
@@ -631,10 +642,7 @@ def _verify_inputs(
     poses = np.asarray(ex.poses, dtype=float)
     indices = list(range(ex.num_poses))
     if pose_index is not None:
-        if not 0 <= pose_index < ex.num_poses:
-            raise ModelError(
-                f"--pose must be in 0..{ex.num_poses - 1}, got {pose_index}"
-            )
+        pose_index = _pose_arg(pose_index, ex.num_poses)
         poses, indices = poses[pose_index : pose_index + 1], [pose_index]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
@@ -774,10 +782,10 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
         ex = _load_target(args.file, folders=True, args=args)
         poses = ex.poses
         indices = list(range(ex.num_poses))
-        if one is not None:
-            if not 0 <= one < ex.num_poses:
-                raise ModelError(f"--pose must be in 0..{ex.num_poses - 1}, got {one}")
-            poses, indices = poses[one : one + 1], [one]
+        if args.pose is not None:
+            k = args.pose = _pose_arg(args.pose, ex.num_poses)
+            if one is not None:
+                poses, indices = poses[k : k + 1], [k]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ReactionsNotUniqueWarning)
             traj = solve_trajectory(
