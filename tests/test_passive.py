@@ -300,7 +300,7 @@ def test_cli_gives_a_stiffness_where_the_robot_has_none(capsys):
 
     assert main(["check", "spine3d-single", "--passive", "HB1"]) == 1
     err = capsys.readouterr().err
-    assert "--passive: a passive cable needs a stiffness, and ['HB1'] have none" in err
+    assert "--passive: a passive cable needs a stiffness, and 'HB1' has none" in err
     assert "--stiffness N/m" in err
     assert main(["choose-actuated", "spine3d-single"]) == 1
     assert "--candidates: a passive cable needs a stiffness, and no cable has one" in (
@@ -314,6 +314,29 @@ def test_cli_gives_a_stiffness_where_the_robot_has_none(capsys):
     line = ["choose-actuated", "spine3d-single", "--candidates", "HB1,HT1"]
     assert main([*line, "--stiffness", "1000"]) == 0
     assert "cables actuated" in capsys.readouterr().out
+
+
+def test_cli_candidates_by_pattern_pass_over_cables_without_stiffness(tmp_path, capsys):
+    import dataclasses
+
+    from tiso.cli import main
+
+    ex = tiso.load_example("spine2d-bending")
+    cables = [
+        dataclasses.replace(c, stiffness=None) if c.name == "HB1" else c
+        for c in ex.robot.cables
+    ]
+    mixed = dataclasses.replace(
+        ex,
+        robot=dataclasses.replace(ex.robot, cables=cables),
+        poses=ex.poses[:3],
+        options={"objective": "2-norm", "min_force_density": 0.5},
+    )
+    path = tiso.save(mixed, tmp_path / "mixed.toml")
+    assert main(["choose-actuated", str(path), "--candidates", "HB*"]) == 0
+    assert "HB1" in capsys.readouterr().out.splitlines()[1]  # (left actuated)
+    assert main(["choose-actuated", str(path), "--candidates", "HB1,HB2"]) == 1
+    assert "'HB1' has none; give the cables" in capsys.readouterr().err
 
 
 def test_passive_rest_lengths_and_actuated_inputs_hold_the_motion_in_mujoco():

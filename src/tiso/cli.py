@@ -410,10 +410,15 @@ def _cmd_choose_actuated(args: argparse.Namespace) -> int:
     from .actuation import choose_actuated
 
     ex = _stiffened(_load_target(args.file, args=args), args)
-    candidates = _expanded(
-        ex, _passive_arg(argparse.Namespace(passive=args.candidates)), "--candidates"
+    candidates = _passive_arg(argparse.Namespace(passive=args.candidates))
+    _expanded(ex, candidates, "--candidates")  # (each matches: said with the flag)
+    # (named cables need a stiffness; a pattern passes over those without)
+    named = (
+        None
+        if candidates is None
+        else [n for n in candidates if n in ex.robot.cable_names]
     )
-    _need_stiffness(ex, candidates, "--candidates")
+    _need_stiffness(ex, named, "--candidates")
     t0 = time.perf_counter()
     with said_if_slow(
         "making each candidate cable passive in turn (a solve of the motion each)",
@@ -574,7 +579,13 @@ def _need_stiffness(ex: Example, names: list[str] | None, flag: str) -> None:
     pool = list(kappa) if names is None else names
     missing = [n for n in pool if not np.isfinite(kappa[n])]
     if pool and (missing == pool if names is None else missing):
-        what = "no cable has one" if names is None else f"{missing[:5]} have none"
+        more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
+        shown = ", ".join(repr(n) for n in missing[:5]) + more
+        what = (
+            "no cable has one"
+            if names is None
+            else f"{shown} {'has' if len(missing) == 1 else 'have'} none"
+        )
         raise ModelError(
             f"{flag}: a passive cable needs a stiffness, and {what}; give the"
             " cables without one a stiffness with --stiffness N/m (e.g. 1000)"
