@@ -841,6 +841,8 @@ def test_a_relaxation_counts_beyond_the_bounds_rounding() -> None:
     lo2 = np.array([1.0, 1e-6 + 9e-13])
     got = diagnosis.significant(np.array([0.0, 1e-6]), np.array([1.0, 9e-13]), lo2, up)
     assert got.tolist() == [0, 1]
+    # and a cable near zero crossed within the rounding of the largest is not
+    assert sig([0.06, 0.0], [0.037, 1e-14]) == [0]
 
 
 def test_a_feasible_problem_is_never_diagnosed_infeasible() -> None:

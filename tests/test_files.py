@@ -2068,6 +2068,23 @@ def test_cli_pose_counts_from_the_end_as_python_does(capsys):
     )
 
 
+def test_cli_pose_from_the_end_of_a_results_folder(tmp_path, capsys):
+    res = tmp_path / "res"
+    assert main(["run", "spine2d-bending", "--out", str(res)]) == 0
+    capsys.readouterr()
+    assert main(["verify", str(res), "--pose", "-1"]) == 0
+    assert "1/1 pose held" in capsys.readouterr().out
+    for flags in ([], ["--actuated"]):
+        out = tmp_path / f"m{len(flags)}.xml"
+        assert (
+            main(["export-mujoco", str(res), "--pose", "-1", *flags, "-o", str(out)])
+            == 0
+        )
+        assert "pose 19" in capsys.readouterr().out
+    assert main(["verify", str(res), "--pose", "-21"]) == 1
+    assert "--pose -21 is not in" in capsys.readouterr().err
+
+
 def test_cli_schema(capsys):
     assert main(["schema"]) == 0
     assert json.loads(capsys.readouterr().out) == tiso.robot_schema()

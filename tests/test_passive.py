@@ -312,8 +312,18 @@ def test_cli_gives_a_stiffness_where_the_robot_has_none(capsys):
         capsys.readouterr().out
     )
     line = ["choose-actuated", "spine3d-single", "--candidates", "HB1,HT1"]
-    assert main([*line, "--stiffness", "1000"]) == 0
-    assert "cables actuated" in capsys.readouterr().out
+    assert main([*line, "--stiffness", "5 lbf/in"]) == 0
+    out = capsys.readouterr().out
+    assert "cables actuated" in out
+    # the command it suggests runs as written (with the stiffness)
+    suggested = out.split("try it with `tiso ")[1].split("`")[0]
+    assert suggested.endswith(" --stiffness '5 lbf/in'")
+    import shlex
+
+    assert main(shlex.split(suggested)) == 0
+    # a pattern that matches only cables without a stiffness says so too
+    assert main(["choose-actuated", "spine3d-single", "--candidates", "H*"]) == 1
+    assert "--stiffness N/m" in capsys.readouterr().err
 
 
 def test_cli_candidates_by_pattern_pass_over_cables_without_stiffness(tmp_path, capsys):

@@ -32,6 +32,7 @@ import argparse
 import difflib
 import json
 import os
+import shlex
 import sys
 import time
 import warnings
@@ -411,13 +412,13 @@ def _cmd_choose_actuated(args: argparse.Namespace) -> int:
 
     ex = _stiffened(_load_target(args.file, args=args), args)
     candidates = _passive_arg(argparse.Namespace(passive=args.candidates))
-    _expanded(ex, candidates, "--candidates")  # (each matches: said with the flag)
-    # (named cables need a stiffness; a pattern passes over those without)
-    named = (
-        None
-        if candidates is None
-        else [n for n in candidates if n in ex.robot.cable_names]
-    )
+    matched = _expanded(ex, candidates, "--candidates")  # (each matches a cable)
+    # (named cables need a stiffness; a pattern passes over those without,
+    # but not over all it matches)
+    kappa = dict(zip(ex.robot.cable_names, ex.robot.stiffness, strict=True))
+    if matched and not any(np.isfinite(kappa[n]) for n in matched):
+        _need_stiffness(ex, matched, "--candidates")
+    named = None if candidates is None else [n for n in candidates if n in kappa]
     _need_stiffness(ex, named, "--candidates")
     t0 = time.perf_counter()
     with said_if_slow(
@@ -439,9 +440,12 @@ def _cmd_choose_actuated(args: argparse.Namespace) -> int:
     print("  passive (set once to this rest length):")
     for name, u in choice.rest_lengths.items():
         print(f"    {name:<12} {u:.6g} m")
+    stiffness = (
+        "" if args.stiffness is None else f" --stiffness {shlex.quote(args.stiffness)}"
+    )
     print(
         "  checked by solving: every pose certified; try it with"
-        f" `tiso check {args.file} --passive {','.join(choice.passive)}`"
+        f" `tiso check {args.file} --passive {','.join(choice.passive)}{stiffness}`"
     )
     return 0
 
@@ -571,6 +575,14 @@ def _pose_arg(pose: int, num_poses: int) -> int:
     return pose % num_poses
 
 
+def _saved_pose(pose: int, indices: list[int]) -> int:
+    """--pose K of saved results whose poses are `indices` (the motion's
+    numbers): K itself, or from the end of those (-1: the last saved)."""
+    if pose < 0 and -len(indices) <= pose:
+        return indices[pose]
+    return pose
+
+
 def _need_stiffness(ex: Example, names: list[str] | None, flag: str) -> None:
     """ModelError, pointing to --stiffness, where the cables `names` (None:
     every cable) that would be passive have no stiffness (a passive cable's
@@ -624,6 +636,7 @@ def _results_folder(
     if poses.shape[0] != traj.num_poses or len(indices) != traj.num_poses:
         raise ModelError(f"{str(target)!r}: its poses and results do not match")
     if pose_index is not None:
+        pose_index = _saved_pose(pose_index, indices)
         if pose_index not in indices:
             raise ModelError(
                 f"--pose {pose_index} is not in {str(target)!r} (it has poses"
@@ -804,7 +817,7 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
             )
         status, messages = list(traj.status), list(traj.messages)
         tensions, lengths = traj.tensions, traj.cable_lengths
-    k = indices[0] if args.pose is None else args.pose
+    k = indices[0] if args.pose is None else _saved_pose(args.pose, indices)
     if k not in indices:
         raise ModelError(f"--pose must be one of {indices[0]}..{indices[-1]}, got {k}")
     t = indices.index(k)
@@ -857,7 +870,7 @@ def _drive_mjcf(args: argparse.Namespace, out: Path) -> int:
     from .solve import solve_inverse_statics
 
     _check_mjcf_path(out)
-    if args.pose not in (None, 0):
+    if args.pose not in (None, 0, -1):
         raise ModelError("--pose: an MJCF model has one pose (pick it with --key)")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -1114,7 +1127,12 @@ def build_parser() -> _Parser:
     p = sub.add_parser("solve", help="solve the pose(s) of a robot file")
     p.add_argument("file", help="robot file (.toml or .json), or a MuJoCo model (.xml)")
     mjcf_args(p)
-    p.add_argument("--pose", type=int, metavar="K", help="solve only pose K (0-based)")
+    p.add_argument(
+        "--pose",
+        type=int,
+        metavar="K",
+        help="solve only pose K (0-based; -1: the last)",
+    )
     p.add_argument(
         "--out",
         "-o",
@@ -1132,7 +1150,8 @@ def build_parser() -> _Parser:
         "--pose",
         type=int,
         metavar="K",
-        help="check only pose K (default: every pose; the rows are analysed at pose 0)",
+        help="check only pose K (0-based; -1: the last; default: every pose; the rows are"
+        " analysed at pose 0)",
     )
     p.add_argument(
         "--passive",
@@ -1237,7 +1256,12 @@ def build_parser() -> _Parser:
         help="forward statics (default; tolerance 1e-6 m and rad) or a damped MuJoCo"
         " simulation (1 mm, 0.1 deg)",
     )
-    p.add_argument("--pose", type=int, metavar="K", help="verify only pose K")
+    p.add_argument(
+        "--pose",
+        type=int,
+        metavar="K",
+        help="verify only pose K (0-based; -1: the last)",
+    )
     stiffness_args(p)
     p.add_argument(
         "--noise",
@@ -1289,7 +1313,7 @@ def build_parser() -> _Parser:
         "--pose",
         type=int,
         metavar="K",
-        help="pose to export (default: the first, 0 for a file)",
+        help="pose to export (-1: the last; default: the first, 0 for a file)",
     )
     p.add_argument(
         "--out", "-o", required=True, metavar="FILE", help="the MJCF file (.xml)"

@@ -132,7 +132,8 @@ def significant(
     named for the LP's rounding. One more is the LP's own noise and is not
     named: a crossing within the rounding of the largest one (the LP's point
     carries the rounding of its relaxations, which are among its unknowns)
-    and within the LPs' tolerance (:data:`LP_TOL`) of its cable's size.
+    and within the LPs' tolerance (:data:`LP_TOL`) of its cable's size (or
+    its cable near zero, below the floor).
     (Beside crossings of 0.037, one of 1.5e-14, 1.8e-12 of its cable, was
     named on one route and not on another.) Whether a pose infeasible by
     more is solved after all, to `tol` on every row, is the certificate's
@@ -141,7 +142,8 @@ def significant(
     size = np.maximum(np.abs(x), np.abs(np.where(np.isfinite(lo), lo, 0.0)))
     size = np.maximum(size, np.abs(np.where(np.isfinite(up), up, 0.0)))
     floor = 1e-3 * float(np.abs(x).max(initial=0.0))
-    noise = (r <= ROUNDING * r.max(initial=0.0)) & (r <= LP_TOL * size)
+    near_zero = size <= floor  # (a cable near zero: its own size says nothing)
+    noise = (r <= ROUNDING * r.max(initial=0.0)) & ((r <= LP_TOL * size) | near_zero)
     counts = (r > ROUNDING * np.maximum(size, floor)) & ~noise
     return largest_first(r, np.flatnonzero(counts))
 
