@@ -125,6 +125,8 @@ def test_a_wrong_command_line_exits_2_as_help_says(capsys):
     for line, said in (
         (["run", "quadruped-bending", "-o", "x", "--debug"],
          "(--debug goes before the command)"),
+        (["run", "quadruped-bending", "-o", "x", "--vers"],
+         "(--vers (--version) goes before the command)"),
         (["run", "quadruped-bending", "-o", "x", "--debg"],
          "(--debg: did you mean --debug (before the command)?)"),
         (["--plott", "run", "quadruped-bending", "-o", "x"],

@@ -1058,8 +1058,12 @@ class _Parser(argparse.ArgumentParser):
             here, there = (command, self.options) if i > at else (self.options, command)
             if not name.startswith("--") or any(k.startswith(name) for k in here):
                 continue  # (argparse takes an unambiguous prefix)
-            if name in there:
-                out.append(f"{name} goes {'before' if i > at else 'after'} the command")
+            whole = [k for k in there if k.startswith(name)]  # (or its prefix)
+            if len(whole) == 1:
+                also = "" if whole[0] == name else f" ({whole[0]})"
+                out.append(
+                    f"{name}{also} goes {'before' if i > at else 'after'} the command"
+                )
                 continue
             where = "before" if i > at else "after"
             close = difflib.get_close_matches(name, here, n=1, cutoff=0.7)
