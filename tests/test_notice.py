@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -87,3 +88,30 @@ def test_reading_pints_units_is_under_a_note_once(
     assert units.to_si("10 cm", "length", "x") == pytest.approx(0.1, rel=1e-15)
     assert units.to_si("2 in", "length", "x") == pytest.approx(0.0508, rel=1e-15)
     assert len(seen) == 1 and "pint" in seen[0]
+
+
+def test_the_slow_commands_work_under_a_note(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], tmp_path: Any
+) -> None:
+    """choose-actuated's trials, audit and (off a terminal, where no bar
+    shows) verify's checks and Monte Carlo each run under a note."""
+    from tiso import cli
+
+    seen = notes_of(cli, monkeypatch)
+    assert cli.main(["choose-actuated", "spine2d-hardware"]) == 0
+    assert cli.main(
+        ["verify", "spine2d-hardware", "--pose", "0", "--noise", "offset=1mm",
+         "--samples", "2"]
+    ) == 0  # fmt: skip
+    mjcf = Path(__file__).parent / "data" / "mjcf" / "prism.xml"
+    pytest.importorskip("mujoco")
+    assert cli.main(["audit", str(mjcf), "--no-settle"]) == 0
+    capsys.readouterr()
+    expected = [
+        "making each candidate cable passive in turn",
+        "checking 1 pose(s) (statics)",
+        "running the Monte Carlo (2 runs of 1 pose(s))",
+        "auditing the model",
+    ]
+    assert len(seen) == len(expected)
+    assert all(s.startswith(e) for s, e in zip(seen, expected, strict=True)), seen

@@ -564,6 +564,16 @@ def _stiffness_arg(args: argparse.Namespace) -> float | None:
     return k
 
 
+def _said_off_terminal(doing: str, done: str) -> Any:
+    """:func:`said_if_slow` where stderr is no terminal (on one, a progress
+    bar says it instead)."""
+    import contextlib
+
+    return (
+        contextlib.nullcontext() if sys.stderr.isatty() else said_if_slow(doing, done)
+    )
+
+
 def _pose_arg(pose: int, num_poses: int) -> int:
     """--pose K as an index into the motion: 0..T-1, or from the end as
     Python counts (-1 the last pose)."""
@@ -706,36 +716,43 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         check_free(
             out_dir, ["verification.json", "report.html"] + (mc_files if noise else [])
         )
-    report = verify_solution(
-        ex.robot,
-        poses,
-        traj,
-        stiffness=stiffness,
-        engine=args.engine,
-        pose_indices=indices,
-        progress=None,  # (a bar on a terminal, for a check over a second)
-        workers=args.workers,
-    )
+    with _said_off_terminal(
+        f"checking {len(poses)} pose(s) ({args.engine})", "poses checked"
+    ):
+        report = verify_solution(
+            ex.robot,
+            poses,
+            traj,
+            stiffness=stiffness,
+            engine=args.engine,
+            pose_indices=indices,
+            progress=None,  # (a bar on a terminal, for a check over a second)
+            workers=args.workers,
+        )
     print(f"{ex.name}: {ex.summary}" if ex.summary else ex.name)
     print(report.table())
     print(report.summary())
     mc = None
     if noise:
-        mc = monte_carlo(
-            ex.robot,
-            poses,
-            traj,
-            resolution=noise.get("resolution", 0.0),
-            offset=noise.get("offset", 0.0),
-            stiffness_error=noise.get("stiffness_error", 0.0),
-            samples=args.samples,
-            seed=args.seed,
-            stiffness=stiffness,
-            engine=args.engine,
-            pose_indices=indices,
-            progress=None,
-            workers=args.workers,
-        )
+        with _said_off_terminal(
+            f"running the Monte Carlo ({args.samples} runs of {len(poses)} pose(s))",
+            "Monte Carlo done",
+        ):
+            mc = monte_carlo(
+                ex.robot,
+                poses,
+                traj,
+                resolution=noise.get("resolution", 0.0),
+                offset=noise.get("offset", 0.0),
+                stiffness_error=noise.get("stiffness_error", 0.0),
+                samples=args.samples,
+                seed=args.seed,
+                stiffness=stiffness,
+                engine=args.engine,
+                pose_indices=indices,
+                progress=None,  # (a bar on a terminal)
+                workers=args.workers,
+            )
         print(mc.summary())
     if out_dir is not None:
         files = _write_verification(out_dir, ex, traj, folder, report, mc)
@@ -970,7 +987,14 @@ def _cmd_audit(args: argparse.Namespace) -> int:
     options: dict[str, Any] = {}
     if args.min_force_density is not None:
         options["min_force_density"] = args.min_force_density
-    with warnings.catch_warnings(record=True) as caught:
+    with (
+        warnings.catch_warnings(record=True) as caught,
+        said_if_slow(
+            "auditing the model (its poses solved, its own rest lengths checked"
+            " by forward statics and a MuJoCo settle)",
+            "audit done",
+        ),
+    ):
         warnings.simplefilter("always")
         report = audit(
             args.file,
