@@ -360,8 +360,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
         passive = _expanded(ex, _passive_arg(args), "--passive")
-        if passive:  # (None: those the file marks, which have one)
-            _need_stiffness(ex, passive, "--passive")
+        # (None: those the file marks, which have one)
+        _need_stiffness(ex, "--passive", each=passive or ())
         if passive and args.pose is not None:
             raise ModelError(
                 "--passive checks the whole motion as one problem: give it without --pose"
@@ -415,11 +415,13 @@ def _cmd_choose_actuated(args: argparse.Namespace) -> int:
     matched = _expanded(ex, candidates, "--candidates")  # (each matches a cable)
     # (named cables need a stiffness; a pattern passes over those without,
     # but not over all it matches)
-    kappa = dict(zip(ex.robot.cable_names, ex.robot.stiffness, strict=True))
-    if matched and not any(np.isfinite(kappa[n]) for n in matched):
-        _need_stiffness(ex, matched, "--candidates")
-    named = None if candidates is None else [n for n in candidates if n in kappa]
-    _need_stiffness(ex, named, "--candidates")
+    names = ex.robot.cable_names
+    _need_stiffness(
+        ex,
+        "--candidates",
+        each=[n for n in candidates or () if n in names],
+        some=names if matched is None else matched,
+    )
     t0 = time.perf_counter()
     with said_if_slow(
         "making each candidate cable passive in turn (a solve of the motion each)",
@@ -593,19 +595,22 @@ def _saved_pose(pose: int, indices: list[int]) -> int:
     return pose
 
 
-def _need_stiffness(ex: Example, names: list[str] | None, flag: str) -> None:
-    """ModelError, pointing to --stiffness, where the cables `names` (None:
-    every cable) that would be passive have no stiffness (a passive cable's
-    rest length needs one)."""
+def _need_stiffness(
+    ex: Example, flag: str, each: Sequence[str] = (), some: Sequence[str] = ()
+) -> None:
+    """ModelError, pointing to --stiffness, where a cable of `each` has no
+    stiffness, or none of `some` has one (a passive cable's rest length
+    needs one)."""
     kappa = dict(zip(ex.robot.cable_names, ex.robot.stiffness, strict=True))
-    pool = list(kappa) if names is None else names
-    missing = [n for n in pool if not np.isfinite(kappa[n])]
-    if pool and (missing == pool if names is None else missing):
+    missing = [n for n in each if not np.isfinite(kappa[n])]
+    if not missing and some and not any(np.isfinite(kappa[n]) for n in some):
+        missing = list(some)
+    if missing:
         more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
         shown = ", ".join(repr(n) for n in missing[:5]) + more
         what = (
             "no cable has one"
-            if names is None
+            if len(missing) == len(kappa)
             else f"{shown} {'has' if len(missing) == 1 else 'have'} none"
         )
         raise ModelError(
@@ -1082,14 +1087,12 @@ class _Parser(argparse.ArgumentParser):
             here, there = (command, self.options) if i > at else (self.options, command)
             if not name.startswith("--") or any(k.startswith(name) for k in here):
                 continue  # (argparse takes an unambiguous prefix)
+            where = "before" if i > at else "after"
             whole = [k for k in there if k.startswith(name)]  # (or its prefix)
             if len(whole) == 1:
                 also = "" if whole[0] == name else f" ({whole[0]})"
-                out.append(
-                    f"{name}{also} goes {'before' if i > at else 'after'} the command"
-                )
+                out.append(f"{name}{also} goes {where} the command")
                 continue
-            where = "before" if i > at else "after"
             close = difflib.get_close_matches(name, here, n=1, cutoff=0.7)
             elsewhere = difflib.get_close_matches(name, there, n=1, cutoff=0.7)
             if close:
