@@ -1671,3 +1671,21 @@ def test_cable_rejects_bad_end_reference(ref):
         match=r"cable 'x': `start` must be 'body\.node' or \(body, node\)",
     ):
         tiso.Cable("x", ref, "box.l")
+
+
+# --------------------------------------------------------------------------- hints
+def test_did_you_mean_hint() -> None:
+    from tiso.exceptions import close_matches, did_you_mean, suggestion
+
+    names = ["length", "lengths", "angle"]
+    assert did_you_mean("mass", names) == ""  # (none close)
+    assert did_you_mean("lenght", names) == "; did you mean 'length', 'lengths'?"
+    assert did_you_mean("lenght", names, n=1) == "; did you mean 'length'?"
+    assert did_you_mean("ang", names) == "; did you mean 'angle'?"  # (ratio 0.75)
+    assert did_you_mean("ang", names, cutoff=0.8) == ""
+    assert did_you_mean("--outt", ["--out"], show=str) == "; did you mean --out?"
+    assert did_you_mean("l", {"a": 1, "l2": 2}, show=lambda c: f"box.{c}!") == (
+        "; did you mean box.l2!?"
+    )
+    assert close_matches("lenght", iter(names), n=1) == ["length"]
+    assert suggestion([]) == "" and suggestion(["a", "b"]) == "; did you mean 'a', 'b'?"

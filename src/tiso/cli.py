@@ -29,7 +29,6 @@ more than its ``max_speed`` is written too and exits with status 4.
 from __future__ import annotations
 
 import argparse
-import difflib
 import json
 import os
 import shlex
@@ -45,7 +44,13 @@ import numpy as np
 from ._atomic import check_output_folder
 from ._notice import said_if_slow
 from ._version import __version__
-from .exceptions import ModelError, ReactionsNotUniqueWarning, TensegrityError
+from .exceptions import (
+    ModelError,
+    ReactionsNotUniqueWarning,
+    TensegrityError,
+    close_matches,
+    did_you_mean,
+)
 from .files import FORMAT_VERSION, example_to_dict, load, robot_schema
 from .io import write_results
 from .model import cable_indices
@@ -139,11 +144,8 @@ def _load_target(
     if path.suffix.lower() in (".toml", ".json", ".xml", ".mjcf") or path.exists():
         return load(path)
     what = "file, folder or example" if folders else "file or example"
-    close = difflib.get_close_matches(target.lower(), EXAMPLE_NAMES, n=1)
-    hint = (
-        f"; did you mean {close[0]!r}?"
-        if close
-        else f" (the examples: {', '.join(EXAMPLE_NAMES)})"
+    hint = did_you_mean(target.lower(), EXAMPLE_NAMES, n=1) or (
+        f" (the examples: {', '.join(EXAMPLE_NAMES)})"
     )
     raise ModelError(f"no such {what}: {target!r}{hint}")
 
@@ -1093,8 +1095,8 @@ class _Parser(argparse.ArgumentParser):
                 also = "" if whole[0] == name else f" ({whole[0]})"
                 out.append(f"{name}{also} goes {where} the command")
                 continue
-            close = difflib.get_close_matches(name, here, n=1, cutoff=0.7)
-            elsewhere = difflib.get_close_matches(name, there, n=1, cutoff=0.7)
+            close = close_matches(name, here, n=1, cutoff=0.7)
+            elsewhere = close_matches(name, there, n=1, cutoff=0.7)
             if close:
                 out.append(f"{name}: did you mean {close[0]}?")
             elif elsewhere:

@@ -7,8 +7,90 @@ or pose from a bug.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import difflib
+from collections.abc import Callable, Iterable
 from typing import Any
+
+
+def close_matches(
+    name: str, choices: Iterable[str], n: int = 3, cutoff: float = 0.6
+) -> list[str]:
+    """The choices closest to `name`, best first (for a "did you mean" hint).
+
+    Parameters
+    ----------
+    name : str
+        What was given.
+    choices : iterable of str
+        What would have been accepted.
+    n : int, optional
+        The most matches to return.
+    cutoff : float, optional
+        How close, from 0 to 1, a choice must be to `name` to count (see
+        :func:`difflib.get_close_matches`).
+
+    Returns
+    -------
+    list of str
+        At most `n` of `choices`; empty when none is close.
+    """
+    return difflib.get_close_matches(name, list(choices), n=n, cutoff=cutoff)
+
+
+def suggestion(matches: Iterable[str], *, show: Callable[[str], str] = repr) -> str:
+    """``"; did you mean 'a', 'b'?"`` for `matches`, or ``""`` for none.
+
+    Parameters
+    ----------
+    matches : iterable of str
+        The names to suggest, in order.
+    show : callable, optional
+        How each is written (quoted by default).
+
+    Returns
+    -------
+    str
+        The hint, to append to an error message.
+    """
+    shown = [show(m) for m in matches]
+    return f"; did you mean {', '.join(shown)}?" if shown else ""
+
+
+def did_you_mean(
+    name: str,
+    choices: Iterable[str],
+    *,
+    n: int = 3,
+    cutoff: float = 0.6,
+    show: Callable[[str], str] = repr,
+) -> str:
+    """``"; did you mean 'a', 'b'?"`` naming the choices close to `name`, or
+    ``""`` where none is.
+
+    Parameters
+    ----------
+    name : str
+        What was given.
+    choices : iterable of str
+        What would have been accepted.
+    n, cutoff : optional
+        As for :func:`close_matches`.
+    show : callable, optional
+        How each match is written (quoted by default).
+
+    Returns
+    -------
+    str
+        The hint, to append to an error message.
+
+    Examples
+    --------
+    >>> did_you_mean("lenght", ["length", "angle"])
+    "; did you mean 'length'?"
+    >>> did_you_mean("mass", ["length", "angle"])
+    ''
+    """
+    return suggestion(close_matches(name, choices, n=n, cutoff=cutoff), show=show)
 
 
 class TensegrityError(Exception):

@@ -17,7 +17,6 @@ line.
 
 from __future__ import annotations
 
-import difflib
 import json
 import math
 import re
@@ -31,7 +30,7 @@ import numpy as np
 from . import generators
 from ._atomic import write_atomic
 from ._typing import FloatArray
-from .exceptions import FileError, ModelError
+from .exceptions import FileError, ModelError, did_you_mean
 from .model import Actuator, Body, Cable, Robot, _check_optional_positive
 from .robots import Example
 from .rotations import check_rotation_matrix, pose_from_transform
@@ -331,13 +330,11 @@ def _validate(doc: dict[str, Any], r: _Reader) -> None:
     if err.validator == "additionalProperties":
         extra = re.findall(r"'([^']+)'", msg)
         allowed = list(err.schema.get("properties", {}))
-        hint = difflib.get_close_matches(extra[0], allowed, n=1) if extra else []
         msg = (
             f"unknown field {extra[0]!r}"
             + (
-                f"; did you mean {hint[0]!r}?"
-                if hint
-                else f" (allowed: {', '.join(allowed)})"
+                did_you_mean(extra[0], allowed, n=1)
+                or f" (allowed: {', '.join(allowed)})"
             )
             if extra
             else msg
@@ -493,19 +490,12 @@ def _check_ref(
         raise r.fail(f"expected 'body.node', got {ref!r}", where)
     body, node = parts
     if body not in nodes:
-        close = difflib.get_close_matches(body, list(nodes), n=3)
-        hint = (
-            f"; did you mean {', '.join(map(repr, close))}?"
-            if close
-            else f" (bodies: {', '.join(nodes)})"
-        )
+        hint = did_you_mean(body, nodes) or f" (bodies: {', '.join(nodes)})"
         raise r.fail(f"unknown body {body!r}{hint}", where)
     if node not in nodes[body]:
-        close = difflib.get_close_matches(node, list(nodes[body]), n=3)
         hint = (
-            f"; did you mean {', '.join(repr(f'{body}.{c}') for c in close)}?"
-            if close
-            else f" (its nodes: {', '.join(nodes[body])})"
+            did_you_mean(node, nodes[body], show=lambda c: repr(f"{body}.{c}"))
+            or f" (its nodes: {', '.join(nodes[body])})"
         )
         raise r.fail(f"body {body!r} has no node {node!r}{hint}", where)
 
@@ -523,11 +513,9 @@ def _bodies(r: _Reader) -> list[Body]:
         spec = dict(raw)
         if "like" in raw:
             if raw["like"] not in raw_by_name:
-                close = difflib.get_close_matches(raw["like"], list(raw_by_name), n=1)
                 hint = (
-                    f"; did you mean {close[0]!r}?"
-                    if close
-                    else " (it must be an earlier body)"
+                    did_you_mean(raw["like"], raw_by_name, n=1)
+                    or " (it must be an earlier body)"
                 )
                 raise r.fail(
                     f"`like` names unknown body {raw['like']!r}{hint}", [*where, "like"]
@@ -558,10 +546,8 @@ def _bodies(r: _Reader) -> list[Body]:
         if isinstance(spec.get("mass"), dict):
             at = spec["mass"]["at"]
             if at not in nodes:
-                close = difflib.get_close_matches(at, list(nodes), n=1)
                 raise r.fail(
-                    f"unknown node {at!r}"
-                    + (f"; did you mean {close[0]!r}?" if close else ""),
+                    f"unknown node {at!r}{did_you_mean(at, nodes, n=1)}",
                     [*where, "mass", "at"],
                 )
             masses = {at: r.q(spec["mass"]["value"], "mass", [*where, "mass", "value"])}
@@ -753,10 +739,8 @@ def _cables(r: _Reader, nodes: Mapping[str, Sequence[str]]) -> list[Cable]:
         chain = cset["bodies"]
         for j, body in enumerate(chain):
             if body not in nodes:
-                close = difflib.get_close_matches(body, list(nodes), n=1)
                 raise r.fail(
-                    f"unknown body {body!r}"
-                    + (f"; did you mean {close[0]!r}?" if close else ""),
+                    f"unknown body {body!r}{did_you_mean(body, nodes, n=1)}",
                     [*where, "bodies", j],
                 )
         prefix = cset.get("node_prefix", {})
@@ -829,10 +813,8 @@ def _pose_array(r: _Reader, robot: Robot, raw: Any, where: Sequence[Any]) -> Flo
     if isinstance(raw, dict):
         unknown = [k for k in raw if k not in names]
         if unknown:
-            close = difflib.get_close_matches(unknown[0], names, n=1)
             raise r.fail(
-                f"unknown body {unknown[0]!r}"
-                + (f"; did you mean {close[0]!r}?" if close else ""),
+                f"unknown body {unknown[0]!r}{did_you_mean(unknown[0], names, n=1)}",
                 [*where, unknown[0]],
             )
         missing = [b.name for b in robot.bodies if b.name not in raw and not b.anchored]
@@ -1073,13 +1055,11 @@ def _generated(r: _Reader, robot: Robot, raw: Mapping[str, Any]) -> FloatArray:
     spec = GENERATORS[kind]
     unknown = [k for k in raw if k != "type" and k not in spec]
     if unknown:
-        close = difflib.get_close_matches(unknown[0], list(spec), n=1)
         raise r.fail(
             f"unknown parameter {unknown[0]!r} of {kind}"
             + (
-                f"; did you mean {close[0]!r}?"
-                if close
-                else f" (parameters: {', '.join(spec)})"
+                did_you_mean(unknown[0], spec, n=1)
+                or f" (parameters: {', '.join(spec)})"
             ),
             [*where, unknown[0]],
         )

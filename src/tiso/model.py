@@ -23,7 +23,6 @@ A planar body hanging from two cables to a fixed frame:
 
 from __future__ import annotations
 
-import difflib
 import math
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
@@ -34,7 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._typing import BoolArray, FloatArray, IntArray
-from .exceptions import LoadIgnoredWarning, ModelError, PoseError
+from .exceptions import LoadIgnoredWarning, ModelError, PoseError, did_you_mean
 from .rotations import check_rotation_matrix, transform_from_pose, transforms_from_poses
 
 __all__ = ["Actuator", "Body", "Cable", "Robot", "NodeRef"]
@@ -104,11 +103,6 @@ def _check_optional_positive(
     return v
 
 
-def _suggest(name: str, choices: Iterable[str]) -> str:
-    close = difflib.get_close_matches(name, list(choices), n=3, cutoff=0.5)
-    return f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
-
-
 def cable_indices(cables: Sequence[str], names: Iterable[Any], what: str) -> list[int]:
     """The indices of the cables that `names` names, in the order named,
     each once: a cable's name, or else a shell-style pattern ('S*', 'HB?')
@@ -127,7 +121,10 @@ def cable_indices(cables: Sequence[str], names: Iterable[Any], what: str) -> lis
         if not hits:
             shown = ", ".join(repr(c) for c in cables[:8])
             more = f" and {len(cables) - 8} more" if len(cables) > 8 else ""
-            hint = _suggest(name, cables) or f" (the cables: {shown}{more})"
+            hint = (
+                did_you_mean(name, cables, cutoff=0.5)
+                or f" (the cables: {shown}{more})"
+            )
             raise ModelError(f"{what} names no cable {name!r}{hint}")
         out += [i for i in hits if i not in out]
     return out
@@ -211,7 +208,7 @@ class Body:
                 if end not in names:
                     raise ModelError(
                         f"body {name!r}: bars[{i}] names unknown node {end!r}"
-                        f"{_suggest(str(end), names)}"
+                        f"{did_you_mean(str(end), names, cutoff=0.5)}"
                     )
             if a == b:
                 raise ModelError(f"body {name!r}: bars[{i}] joins node {a!r} to itself")
@@ -232,7 +229,7 @@ class Body:
             for k, v in self.masses.items():
                 if k not in names:
                     raise ModelError(
-                        f"body {name!r}: masses names unknown node {k!r}{_suggest(str(k), names)}"
+                        f"body {name!r}: masses names unknown node {k!r}{did_you_mean(str(k), names, cutoff=0.5)}"
                     )
                 node_masses[names.index(k)] = (
                     _check_optional_positive(
@@ -813,12 +810,12 @@ class Robot:
             if key[0] not in self._body_index:  # type: ignore[attr-defined]
                 bodies = list(self._body_index)  # type: ignore[attr-defined]
                 raise ModelError(
-                    f"{where}: unknown body {key[0]!r}{_suggest(key[0], bodies)}"
+                    f"{where}: unknown body {key[0]!r}{did_you_mean(key[0], bodies, cutoff=0.5)}"
                 )
             nodes = [f"{b}.{n}" for (b, n) in index if b == key[0]]
             raise ModelError(
                 f"{where}: body {key[0]!r} has no node {key[1]!r}"
-                f"{_suggest('.'.join(key), nodes)}"
+                f"{did_you_mean('.'.join(key), nodes, cutoff=0.5)}"
             )
         return index[key]
 
@@ -828,7 +825,7 @@ class Robot:
             return int(self._body_index[name])  # type: ignore[attr-defined]
         except KeyError:
             raise ModelError(
-                f"unknown body {name!r}{_suggest(name, self._body_index)}"  # type: ignore[attr-defined]
+                f"unknown body {name!r}{did_you_mean(name, self._body_index, cutoff=0.5)}"  # type: ignore[attr-defined]
             ) from None
 
     # ----------------------------------------------------------------- poses
@@ -860,7 +857,7 @@ class Robot:
             if extra:
                 raise ModelError(
                     f"`{name}` names unknown body {extra[0]!r}"
-                    f"{_suggest(str(extra[0]), self._body_index)}"  # type: ignore[attr-defined]
+                    f"{did_you_mean(str(extra[0]), self._body_index, cutoff=0.5)}"  # type: ignore[attr-defined]
                 )
             if missing:
                 raise ModelError(

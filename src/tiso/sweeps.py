@@ -36,8 +36,8 @@ from typing import Any
 import numpy as np
 
 from ._typing import FloatArray
-from .exceptions import InfeasibleError, ModelError
-from .model import Body, Robot, _suggest, cable_indices
+from .exceptions import InfeasibleError, ModelError, did_you_mean
+from .model import Body, Robot, cable_indices
 from .robots import Example
 from .solve import solve_inverse_statics
 from .style import axis_at
@@ -161,11 +161,11 @@ def _resolve(robot: Robot, name: str, where: str) -> tuple[str, str, tuple[Any, 
         except ModelError:  # (neither a body nor a cable: say so, not a field)
             raise ModelError(
                 f"{where}: {name!r}: {head!r} names no body or cable"
-                f"{_suggest(head, [*bodies, *robot.cable_names])}"
+                f"{did_you_mean(head, [*bodies, *robot.cable_names], cutoff=0.5)}"
             ) from None
         what, choices = f"cables {head!r}", sorted(CABLE_FIELDS)
     raise ModelError(
-        f"{where}: {name!r}: unknown field {field!r}{_suggest(field, choices)}"
+        f"{where}: {name!r}: unknown field {field!r}{did_you_mean(field, choices, cutoff=0.5)}"
         f" (the fields of {what}: {', '.join(choices)})"
     )
 

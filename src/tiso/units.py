@@ -21,7 +21,7 @@ import re
 from typing import Any
 
 from ._notice import said_if_slow
-from .exceptions import ModelError
+from .exceptions import ModelError, suggestion
 
 __all__ = ["DIMENSIONS", "to_si"]
 
@@ -112,7 +112,7 @@ def to_si(value: Any, kind: str, where: str) -> float:
             if lower != value and unit:
                 try:  # (e.g. 'RPM' for 'rpm')
                     ureg.Quantity(lower.strip()).to(unit)
-                    hint = f"; did you mean {lower!r}?"
+                    hint = suggestion([lower])
                 except Exception:
                     hint = ""
             raise ModelError(

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from ..exceptions import ModelError
+from ..exceptions import ModelError, did_you_mean
 from . import particle, quadruped, spine_2d, spine_3d
 from ._example import Example
 
@@ -55,12 +55,9 @@ def load_example(name: str) -> Example:
     if isinstance(name, str) and name.lower() in reg:
         name = name.lower()
     if name not in reg:
-        import difflib
-
-        close = difflib.get_close_matches(str(name), reg, n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
         raise ModelError(
-            f"unknown example {name!r}{hint} (choose from {', '.join(reg)})"
+            f"unknown example {name!r}{did_you_mean(str(name), reg, n=1)}"
+            f" (choose from {', '.join(reg)})"
         )
     ex = reg[name]()
     ex.poses.setflags(write=False)
