@@ -12,7 +12,7 @@ import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
-from matplotlib.colors import to_rgba
+from matplotlib.colors import to_hex, to_rgba
 from PIL import Image
 
 import tiso
@@ -390,8 +390,8 @@ def test_plot_tensions_legend_and_colours_group_by_body_pair(name, request):
                 assert lines[names[i]].get_marker() != lines[names[k]].get_marker()
     # the paper's colours: sets red, green, blue, magenta from the first
     first = [lines[names[m[0]]].get_color() for _, m in cable_sets(robot)][:4]
-    assert [to_rgba(c) for c in first] == [
-        to_rgba(c) for c in ("tab:red", "tab:green", "tab:blue", "m")
+    assert [to_hex(c) for c in first] == [
+        to_hex(c) for c in ("tab:red", "tab:green", "tab:blue", "m")
     ]
     assert ax.get_xlabel() == "pose index" and ax.get_ylabel() == "tension (N)"
 

@@ -583,3 +583,32 @@ def test_report_in_a_browser(browser, reports, name, tmp_path):
     pixels = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
     assert pixels.std() > 20
     assert len(np.unique(pixels.reshape(-1, 3), axis=0)) > 50
+
+
+@pytest.mark.parametrize("name", ["spine2d-bending", "quadruped-bending"])
+def test_tension_chart_colours_and_markers_are_the_figures(solved, name):
+    """Each cable has one colour (and, within its body pair, one marker) in
+    tensions.png and in the report's tension chart (a new user saw the two
+    disagree)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import to_hex
+
+    from tiso.plot import plot_tensions
+    from tiso.report import _time_figure
+    from tiso.style import SET_MARKERS
+
+    ex, traj = solved[name]
+    robot = ex.robot
+    ax = plot_tensions(traj, robot)
+    png = {line.get_gid(): line for line in ax.lines if line.get_gid()}
+    fig = _time_figure(robot, traj, traj.tensions, ylabel="tension (N)", unit="N")
+    assert [tr.name for tr in fig.data] == list(robot.cable_names)
+    for tr in fig.data:
+        line = png[f"cable:{tr.name}"]
+        assert tr.line.color == to_hex(line.get_color())
+        assert tr.marker.symbol == SET_MARKERS[line.get_marker()]
+        assert "markers" in tr.mode
+    plt.close(ax.figure)
+    # told apart: no two cables share both colour and marker
+    styles = {(tr.line.color, tr.marker.symbol) for tr in fig.data}
+    assert len(styles) == robot.num_cables

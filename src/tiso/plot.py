@@ -50,6 +50,8 @@ from .style import (
     axis_at,
     axis_title,
     axis_values,
+    cable_sets,
+    cable_styles,
     sweep_plane,
 )
 
@@ -63,22 +65,6 @@ __all__ = [
     "plot_tensions",
 ]
 
-#: colours of the cable sets, after the original's plotCableTensions (r g b m c y k)
-_SET_COLORS = (
-    "tab:red",
-    "tab:green",
-    "tab:blue",
-    "m",
-    "tab:cyan",
-    "tab:olive",
-    "k",
-    "tab:orange",
-    "tab:brown",
-    "tab:purple",
-    "tab:gray",
-    "tab:pink",
-)
-_SET_MARKERS = ("s", "o", "v", "^", "D", "P", "X", "*", "<", ">", "h", "p")
 _QUANTITIES = {
     "tensions": "tension (N)",
     "force_densities": "force density (N/m)",
@@ -199,56 +185,6 @@ def _check_axes(ax: Any, dimension: int) -> Any:
     if dimension == 2 and is_3d:
         raise ModelError("a 2D robot needs a 2D Axes, got a 3D Axes")
     return ax
-
-
-def cable_sets(robot: Robot) -> list[tuple[tuple[int, int], list[int]]]:
-    """Group the cables by the unordered pair of bodies they join.
-
-    Parameters
-    ----------
-    robot : Robot
-
-    Returns
-    -------
-    list of ((int, int), list of int)
-        ``((body_a, body_b), cable_indices)`` for each set, in the order in
-        which the sets first appear among the cables; ``body_a < body_b``.
-    """
-    groups: dict[tuple[int, int], list[int]] = {}
-    for i, (j, k) in enumerate(robot.cable_nodes):
-        a, b = int(robot.body_of_node[j]), int(robot.body_of_node[k])
-        groups.setdefault((min(a, b), max(a, b)), []).append(i)
-    return list(groups.items())
-
-
-def _set_colors(count: int) -> list[tuple[float, float, float, float]]:
-    colors = [_rgba(c) for c in _SET_COLORS[:count]]
-    if count > len(colors):
-        import matplotlib
-
-        extra = count - len(colors)
-        hsv = matplotlib.colormaps["hsv"]
-        colors += [_rgba(hsv((i + 0.5) / extra)) for i in range(extra)]
-    return colors
-
-
-def _cable_set_styles(
-    robot: Robot,
-) -> tuple[list[tuple[float, float, float, float]], list[str], list[int]]:
-    """Colour, marker and set index of every cable: a colour a set, a
-    marker a cable within it (one set alone: a colour a cable too)."""
-    sets = cable_sets(robot)
-    alone = len(sets) == 1
-    palette = _set_colors(len(sets[0][1]) if alone else len(sets))
-    colors: list[Any] = [None] * robot.num_cables
-    markers = [""] * robot.num_cables
-    set_of = [0] * robot.num_cables
-    for g, (_, members) in enumerate(sets):
-        for j, i in enumerate(members):
-            colors[i] = palette[j if alone else g]
-            markers[i] = _SET_MARKERS[j % len(_SET_MARKERS)]
-            set_of[i] = g
-    return colors, markers, set_of
 
 
 def _draw_robot(
@@ -612,7 +548,7 @@ def plot_tensions(
         ax = plt.figure(figsize=(7.0, 4.5)).add_subplot()
     T = values.shape[0]
     x = np.arange(T)
-    colors, markers, _ = _cable_set_styles(robot)
+    colors, markers, _ = cable_styles(robot)
     handles: dict[int, Any] = {}
     for i, name in enumerate(robot.cable_names):
         (line,) = ax.plot(
@@ -980,7 +916,7 @@ def paper_figures(out_dir: str | os.PathLike[str]) -> list[Path]:
     bend = load_example("spine2d-bending")
     btraj = bend.solve()
     robot = bend.robot
-    set_colors, _, _ = _cable_set_styles(robot)
+    set_colors, _, _ = cable_styles(robot)
     fig = Figure(figsize=(6.4, 4.5), layout="constrained")
     ax = fig.add_subplot()
     first, last = 0, btraj.num_poses - 1

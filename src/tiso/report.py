@@ -56,9 +56,12 @@ from .style import (
     FAILED_CODE,
     NO_TENSION,
     NODE_STYLES,
+    SET_MARKERS,
     axis_at,
     axis_title,
     axis_values,
+    cable_styles,
+    set_colors,
     sweep_plane,
 )
 from .trajectory import STATUSES, TrajectorySolution
@@ -463,13 +466,6 @@ def _robot_figure(robot: Robot, traj: TrajectorySolution) -> Any:
 
 
 # ------------------------------------------------------------- time charts
-def _palette(s: int) -> list[str]:
-    import plotly.colors
-
-    colors = list(plotly.colors.qualitative.Dark24)
-    return [colors[i % len(colors)] for i in range(s)]
-
-
 def _time_figure(
     robot: Robot,
     traj: TrajectorySolution,
@@ -482,15 +478,15 @@ def _time_figure(
 
     T = traj.num_poses
     poses = list(range(T))
-    colors = _palette(robot.num_cables)
+    colors, markers, _ = cable_styles(robot)  # (as the figures' tension charts)
     traces = [
         go.Scatter(
             x=poses,
             y=_values(values[:, i]),
-            mode="lines+markers" if T < 60 else "lines",
+            mode="lines+markers",  # (a marker a cable within a set)
             name=html.escape(name),
             line={"color": colors[i], "width": 2},
-            marker={"size": 4},
+            marker={"size": 6 if T < 60 else 4, "symbol": SET_MARKERS[markers[i]]},
             hovertemplate=f"%{{fullData.name}}<br>pose %{{x}}<br>%{{y:.4g}} {unit}<extra></extra>",
         )
         for i, name in enumerate(robot.cable_names)
@@ -644,7 +640,7 @@ def _verification_figures(data: Mapping[str, Any]) -> tuple[Any, Any]:
     mc = data.get("monte_carlo")
     if not mc:
         return errors, None
-    colors = _palette(len(mc["bodies"]))
+    colors = set_colors(len(mc["bodies"]))
     traces = []
     px = mc["pose_indices"]
 

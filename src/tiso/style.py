@@ -1,13 +1,18 @@
 """The visual language that the figures (:mod:`tiso.plot`), the animation
 and the HTML report (:mod:`tiso.report`) share: how a cable at each bound is
-drawn, the colours of the active-bounds chart, and the markers of plain,
-anchored and pinned nodes."""
+drawn, the colours of the active-bounds chart, the colour and marker of each
+cable in the tension charts, and the markers of plain, anchored and pinned
+nodes."""
 
 from __future__ import annotations
 
-from typing import Any
+import colorsys
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .model import Robot
 
 __all__ = [
     "BOUND_CODES",
@@ -17,6 +22,11 @@ __all__ = [
     "FAILED_CODE",
     "NODE_STYLES",
     "NO_TENSION",
+    "SET_COLORS",
+    "SET_MARKERS",
+    "cable_sets",
+    "cable_styles",
+    "set_colors",
 ]
 
 #: Codes of the image drawn by :func:`tiso.plot.plot_active_bounds`; a failed pose is 4.
@@ -38,6 +48,38 @@ BOUND_STYLES: dict[str, tuple[Any, str]] = {
 BOUND_COLORS = ("#f2f2f2", "tab:blue", "tab:orange", "tab:red", "0.35")
 #: the colour of a cable without a tension (an unsolved pose)
 NO_TENSION = (0.6, 0.6, 0.6, 1.0)
+#: Colours of the cable sets (hex), after the original's plotCableTensions
+#: (r g b m c y k: matplotlib's tab:red, tab:green, tab:blue, m, tab:cyan,
+#: tab:olive, k, then tab:orange, tab:brown, tab:purple, tab:gray, tab:pink).
+SET_COLORS = (
+    "#d62728",
+    "#2ca02c",
+    "#1f77b4",
+    "#bf00bf",
+    "#17becf",
+    "#bcbd22",
+    "#000000",
+    "#ff7f0e",
+    "#8c564b",
+    "#9467bd",
+    "#7f7f7f",
+    "#e377c2",
+)
+#: The markers of the cables within a set: matplotlib's name -> plotly's.
+SET_MARKERS = {
+    "s": "square",
+    "o": "circle",
+    "v": "triangle-down",
+    "^": "triangle-up",
+    "D": "diamond",
+    "P": "cross",
+    "X": "x",
+    "*": "star",
+    "<": "triangle-left",
+    ">": "triangle-right",
+    "h": "hexagon",
+    "p": "pentagon",
+}
 #: One visual language for the figures, the animation and the report:
 #: marker and colour of plain, anchored and pinned nodes (square and diamond,
 #: which plotly's 3D scatter has too), by the gid of their markers.
@@ -85,3 +127,54 @@ def sweep_plane(ds: Any) -> tuple[str, str, list[str], bool]:
     order = pose if len(pose) >= 2 else dims
     x, y = order[-1], order[-2]
     return x, y, [d for d in dims if d not in (x, y)], False
+
+
+def cable_sets(robot: Robot) -> list[tuple[tuple[int, int], list[int]]]:
+    """Group the cables by the unordered pair of bodies they join.
+
+    Parameters
+    ----------
+    robot : Robot
+
+    Returns
+    -------
+    list of ((int, int), list of int)
+        ``((body_a, body_b), cable_indices)`` for each set, in the order in
+        which the sets first appear among the cables; ``body_a < body_b``.
+    """
+    groups: dict[tuple[int, int], list[int]] = {}
+    for i, (j, k) in enumerate(robot.cable_nodes):
+        a, b = int(robot.body_of_node[j]), int(robot.body_of_node[k])
+        groups.setdefault((min(a, b), max(a, b)), []).append(i)
+    return list(groups.items())
+
+
+def set_colors(count: int) -> list[str]:
+    """`count` colours (hex): :data:`SET_COLORS`, then hues spread around
+    the colour circle."""
+    colors = list(SET_COLORS[:count])
+    extra = count - len(colors)
+    for i in range(extra):
+        r, g, b = colorsys.hsv_to_rgb((i + 0.5) / extra, 1.0, 1.0)
+        colors.append(f"#{round(255 * r):02x}{round(255 * g):02x}{round(255 * b):02x}")
+    return colors
+
+
+def cable_styles(robot: Robot) -> tuple[list[str], list[str], list[int]]:
+    """Colour (hex), marker (a key of :data:`SET_MARKERS`) and set index of
+    every cable in the tension charts, the figures' and the report's alike:
+    a colour a set (:func:`cable_sets`) and a marker a cable within it; one
+    set alone, a colour a cable too."""
+    sets = cable_sets(robot)
+    alone = len(sets) == 1
+    palette = set_colors(len(sets[0][1]) if alone else len(sets))
+    markers = list(SET_MARKERS)
+    colors = [""] * robot.num_cables
+    shapes = [""] * robot.num_cables
+    set_of = [0] * robot.num_cables
+    for g, (_, members) in enumerate(sets):
+        for j, i in enumerate(members):
+            colors[i] = palette[j if alone else g]
+            shapes[i] = markers[j % len(markers)]
+            set_of[i] = g
+    return colors, shapes, set_of
