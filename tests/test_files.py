@@ -2241,3 +2241,37 @@ def test_save_failing_midway_leaves_no_new_file(tmp_path, monkeypatch):
         tiso.save(tiso.load_example("spine2d-single"), tmp_path / "new.json")
     monkeypatch.undo()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_bare_angles_over_a_turn_warn_once(tmp_path, capsys):
+    """A bare angle is read in rad; one of more than a turn (30, meant as
+    30 deg?) gets one UnitWarning for the file, naming the first field and
+    how many more; a unit string or a small angle gets none."""
+    path = tmp_path / "robot.toml"
+    path.write_text(
+        BASE.replace("box = [0.1, 0.0, 0.05]", "box = [0.1, 0.0, 30]").replace(
+            "box = [0.0, 0.0, 0.0]", "box = [0.0, 0.0, -12]"
+        )
+    )
+    with pytest.warns(tiso.UnitWarning) as caught:
+        ex = tiso.load(path)
+    assert len(caught) == 1
+    text = str(caught[0].message)
+    assert "motion.poses[0].box[2] = -12" in text and "(and 1 more)" in text
+    assert "'-12 deg'" in text
+    np.testing.assert_allclose(ex.poses[1][1], [0.1, 0.0, 30.0])  # read in rad
+    # the command line says it once, as a note
+    assert main(["check", str(path)]) in (0, 3, 4)
+    err = capsys.readouterr().err
+    assert err.count("more than a turn") == 1 and "tiso: note:" in err
+    # pose by pose (a unit elsewhere in the pose): the same note
+    path.write_text(BASE.replace("box = [0.1, 0.0, 0.05]", 'box = ["10 cm", 0.0, 30]'))
+    with pytest.warns(tiso.UnitWarning, match=r"poses\[1\]\.box\[2\] = 30 is"):
+        tiso.load(path)
+    for quiet in ('"30 deg"', '"30 rad"', "3"):
+        path.write_text(
+            BASE.replace("box = [0.1, 0.0, 0.05]", f"box = [0.1, 0.0, {quiet}]")
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", tiso.UnitWarning)
+            tiso.load(path)

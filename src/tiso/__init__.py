@@ -27,6 +27,7 @@ from .exceptions import (
     SolverError,
     TensegrityError,
     TrajectoryError,
+    UnitWarning,
 )
 from .model import Actuator, Body, Cable, Robot
 from .motors import MotorCommands, motor_commands
@@ -62,6 +63,7 @@ __all__ = [
     "PoseError",
     "LoadIgnoredWarning",
     "ReactionsNotUniqueWarning",
+    "UnitWarning",
     "Robot",
     "SolverError",
     "StaticsMatrices",

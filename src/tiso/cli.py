@@ -48,6 +48,7 @@ from .exceptions import (
     ModelError,
     ReactionsNotUniqueWarning,
     TensegrityError,
+    UnitWarning,
     close_matches,
     did_you_mean,
 )
@@ -142,7 +143,12 @@ def _load_target(
             f"{target!r} is a folder: give a robot file (.toml, .json, or MJCF .xml) or an example"
         )
     if path.suffix.lower() in (".toml", ".json", ".xml", ".mjcf") or path.exists():
-        return load(path)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", UnitWarning)
+            ex = load(path)
+        for w in caught:  # (a caveat of the reading, e.g. a bare angle in rad)
+            print(f"tiso: note: {w.message}", file=sys.stderr)
+        return ex
     what = "file, folder or example" if folders else "file or example"
     hint = did_you_mean(target.lower(), EXAMPLE_NAMES, n=1) or (
         f" (the examples: {', '.join(EXAMPLE_NAMES)})"

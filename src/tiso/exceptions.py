@@ -244,6 +244,11 @@ class LoadIgnoredWarning(UserWarning):
     they change no tension and are left out."""
 
 
+class UnitWarning(UserWarning):
+    """A number in a robot file may not be in the unit meant: a bare angle
+    of more than a turn is read in rad, and may have been meant in deg."""
+
+
 class FileError(ModelError):
     """A robot file is malformed.
 

@@ -21,6 +21,7 @@ import json
 import math
 import re
 import tomllib
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -30,7 +31,7 @@ import numpy as np
 from . import generators
 from ._atomic import write_atomic
 from ._typing import FloatArray
-from .exceptions import FileError, ModelError, did_you_mean
+from .exceptions import FileError, ModelError, UnitWarning, did_you_mean
 from .model import Actuator, Body, Cable, Robot, _check_optional_positive
 from .robots import Example
 from .rotations import check_rotation_matrix, pose_from_transform
@@ -174,6 +175,10 @@ class _Reader:
 
     def __init__(self, doc: dict[str, Any], path: str, text: str, toml: bool):
         self.doc, self.path, self.text, self.toml = doc, path, text, toml
+        #: bare angles of more than a turn: how many, and the first (field,
+        #: value); see :meth:`warn_turns`
+        self.turns = 0
+        self.first_turn: tuple[str, float] = ("", 0.0)
 
     def fail(self, message: str, where: Sequence[Any] = ()) -> FileError:
         line = _find_line(self.text, where) if self.toml else None
@@ -181,10 +186,35 @@ class _Reader:
 
     def q(self, value: Any, kind: str, where: Sequence[Any]) -> float:
         try:
-            return to_si(value, kind, _field(where))
+            v = to_si(value, kind, _field(where))
         except ModelError as err:
             msg = str(err).split(": ", 1)[1] if ": " in str(err) else str(err)
             raise self.fail(msg, where) from None
+        if kind == "angle" and not isinstance(value, str) and abs(v) > 2 * math.pi:
+            self.turn(_field(where), v)
+        return v
+
+    def turn(self, field: str, v: float, count: int = 1) -> None:
+        """Note `count` bare angles of more than a turn, the first at `field`."""
+        if not self.turns:
+            self.first_turn = (field, v)
+        self.turns += count
+
+    def warn_turns(self) -> None:
+        """One UnitWarning for the file's bare angles of more than a turn
+        (read in rad, as every bare number is SI; 30 may have meant 30 deg)."""
+        if not self.turns:
+            return
+        field, v = self.first_turn
+        n = self.turns
+        more = f" (and {n - 1} more)" if n > 1 else ""
+        warnings.warn(
+            f"{self.path}: {field} = {v:g} is an angle of more than a turn{more},"
+            f" read in rad as every bare number is: write '{v:g} deg' if degrees"
+            f" were meant ('{v:g} rad' says rad and silences this)",
+            UnitWarning,
+            stacklevel=3,
+        )
 
     def vec(
         self, value: Any, kinds: Sequence[str], where: Sequence[Any]
@@ -470,6 +500,7 @@ def example_from_dict(
     options = _options(r, doc.get("solve", {}), robot.num_cables)
     poses, calibration = _motion(r, robot, doc.get("motion", {}))
     times = _timing(r, doc.get("motion", {}), len(poses))
+    r.warn_turns()
     return Example(
         name=doc.get("name", Path(path).stem),
         summary=doc.get("description", doc.get("name", "")),
@@ -911,6 +942,12 @@ def _motion(
     if "poses" in raw:
         fast = _pose_columns(robot, raw["poses"])
         if fast is not None:
+            d = robot.dimension
+            over = np.argwhere(np.abs(fast[:, :, d:]) > 2 * math.pi)
+            if len(over):  # (as r.q notes them, pose by pose)
+                t, k, j = over[0]
+                w = [*where, "poses", int(t), robot.bodies[k].name, d + int(j)]
+                r.turn(_field(w), float(fast[t, k, d + j]), len(over))
             return fast, calibration
         poses = [  # units, transforms, or a mistake: pose by pose, located
             _pose_array(r, robot, p, [*where, "poses", t])
