@@ -956,17 +956,25 @@ def test_solve_rejects(rob: tiso.Robot, kwargs: dict[str, Any], match: str) -> N
 def test_energy_objective_needs_stiffness() -> None:
     r = tiso.Robot([frame(), box()], cables(stiffness=None))
     with pytest.raises(
-        tiso.ModelError,
-        match=r"objective 'energy' needs a stiffness for every cable; missing for \['left', 'right', 'low_l', 'low_r'\]",
-    ):
+        tiso.StiffnessError,
+        match=r"objective 'energy' needs a stiffness, and no cable has one \(give each"
+        r" cable a stiffness, or use objective='2-norm'\)",
+    ) as caught:
         tiso.build_inverse_statics(r, POSE)
+    assert caught.value.cables == ["left", "right", "low_l", "low_r"]
+    # some without one: named, five at most
+    some = tiso.Robot([frame(), box()], cables(stiffness=None)[:2] + cables()[2:])
+    with pytest.raises(
+        tiso.StiffnessError, match=r"needs a stiffness, and 'left', 'right' have none"
+    ):
+        tiso.build_inverse_statics(some, POSE)
 
 
 def test_min_rest_length_argument_needs_stiffness() -> None:
     r = tiso.Robot([frame(), box()], cables(stiffness=None))
     with pytest.raises(
         tiso.ModelError,
-        match=r"min_rest_length needs a stiffness; cables without one: \['left'",
+        match=r"min_rest_length needs a stiffness, and no cable has one",
     ):
         tiso.build_inverse_statics(r, POSE, objective="2-norm", min_rest_length=0.1)
 

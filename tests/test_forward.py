@@ -451,7 +451,7 @@ def test_bad_arguments():
     with pytest.raises(tiso.ModelError, match="finite"):
         tiso.solve_forward_statics(ex.robot, [np.nan] * 4, ex.poses[0])
     q = tiso.load_example("quadruped-lattice")
-    with pytest.raises(tiso.ModelError, match="no stiffness"):
+    with pytest.raises(tiso.ModelError, match="needs a stiffness, and"):
         tiso.solve_forward_statics(q.robot, np.ones(32), q.poses[0])
     with pytest.raises(tiso.ModelError, match="stiffness"):
         tiso.solve_forward_statics(ex.robot, u[0], ex.poses[0], stiffness=[1.0, 2.0])

@@ -141,7 +141,8 @@ def test_stiffness_override_and_missing_stiffness():
     pose = ex.poses[0]
     ell = ex.robot.cable_lengths(pose)
     with pytest.raises(
-        ModelError, match="have no stiffness: the MuJoCo model needs one.*stiffness="
+        ModelError,
+        match="the MuJoCo model needs a stiffness, and no cable has one.*stiffness=",
     ):
         to_mjcf(ex.robot, pose, 0.9 * ell)
     root = parse(to_mjcf(ex.robot, pose, 0.9 * ell, stiffness=500.0))

@@ -257,7 +257,10 @@ def test_choose_actuated_pattern_passes_over_cables_without_stiffness():
     poses = ex.poses[:3]
     options = {"objective": "2-norm", "min_force_density": 0.5}
     # named, it is an error; matched by a pattern, it is left actuated
-    with pytest.raises(tiso.ModelError, match="cable 'HB1' has no stiffness"):
+    with pytest.raises(
+        tiso.StiffnessError,
+        match="a passive cable needs a stiffness, and 'HB1' has none",
+    ):
         tiso.choose_actuated(robot, poses, candidates=["HB1", "HB2"], **options)
     choice = tiso.choose_actuated(robot, poses, candidates=["HB*"], **options)
     tried = [n for n, _ in choice.tried]
@@ -294,18 +297,20 @@ def test_cli_choose_actuated(capsys):
 
 
 def test_cli_gives_a_stiffness_where_the_robot_has_none(capsys):
-    """spine3d-single has no stiffness: --passive and choose-actuated say to
-    give one with --stiffness, and with it they run."""
+    """quadruped-bending and spine3d-single have no stiffness: --passive and
+    choose-actuated say to give one with --stiffness, and with it they run."""
     from tiso.cli import main
 
-    assert main(["check", "spine3d-single", "--passive", "HB1"]) == 1
+    assert main(["check", "quadruped-bending", "--passive", "SRB1"]) == 1
     err = capsys.readouterr().err
-    assert "--passive: a passive cable needs a stiffness, and 'HB1' has none" in err
-    assert "--stiffness N/m" in err
-    assert main(["choose-actuated", "spine3d-single"]) == 1
-    assert "--candidates: a passive cable needs a stiffness, and no cable has one" in (
-        capsys.readouterr().err
+    assert (
+        "a passive cable needs a stiffness, and 'SRB1' has none; give the cables"
+        " without one a stiffness with --stiffness N/m" in err
     )
+    assert main(["choose-actuated", "spine3d-single"]) == 1
+    err = capsys.readouterr().err
+    assert "a passive cable needs a stiffness, and no cable has one; give" in err
+    assert "--stiffness N/m" in err
     line = ["check", "spine3d-single", "--passive", "HB1", "--stiffness", "5 lbf/in"]
     assert main(line) == 0  # (one pose: a passive cable is any rest length)
     assert "tensions within the bounds exist at this pose: yes" in (

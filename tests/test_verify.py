@@ -72,7 +72,7 @@ def test_verify_from_a_solution_without_stiffness():
     ex = tiso.load_example("quadruped-bending")
     traj = ex.solve()
     poses = ex.poses[[0, 19]]
-    with pytest.raises(tiso.ModelError, match="no stiffness"):
+    with pytest.raises(tiso.ModelError, match="needs a stiffness, and"):
         tiso.verify_solution(ex.robot, poses, traj.tensions[[0, 19]])
     sub = tiso.solve_trajectory(ex.robot, poses, **ex.options)
     report = tiso.verify_solution(

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import InfeasibleError, ModelError
+from .exceptions import InfeasibleError, ModelError, StiffnessError
 from .model import Robot, cable_indices
 from .solution import TrajectorySolution
 from .trajectory import solve_trajectory
@@ -120,22 +120,33 @@ def choose_actuated(
             if np.isfinite(k) and n not in fixed
         ]
     else:
-        pool = []
+        pool, matched = [], []
         for i in cable_indices(names, candidates, "`candidates`"):
             n = names[i]
+            matched.append(n)
             if not np.isfinite(robot.stiffness[i]):
                 if n not in candidates:  # (matched by a pattern: passed over)
                     continue
-                raise ModelError(
-                    f"`candidates`: cable {n!r} has no stiffness, so it cannot be passive"
+                raise StiffnessError(
+                    "`candidates`: a passive cable", [n], robot.num_cables
                 )
             if n not in fixed and n not in pool:
                 pool.append(n)
+    among = names if candidates is None else matched
+    kappa = dict(zip(names, robot.stiffness, strict=True))
+    if not any(np.isfinite(kappa[n]) for n in among):
+        raise StiffnessError(
+            "`candidates`: a passive cable"
+            if candidates is not None
+            else "a passive cable",
+            among,
+            robot.num_cables,
+        )
     if not pool:
         raise ModelError(
-            "no cable can be made passive: a passive cable needs a stiffness, and"
-            + (" no candidate" if candidates is not None else " no cable")
-            + " that is not passive already has one"
+            "no cable can be made passive: every "
+            + ("candidate" if candidates is not None else "cable")
+            + " with a stiffness is passive already"
         )
     base = solve_trajectory(robot, poses, **options, passive=fixed)
     if not base.success:

@@ -47,6 +47,7 @@ from ._version import __version__
 from .exceptions import (
     ModelError,
     ReactionsNotUniqueWarning,
+    StiffnessError,
     TensegrityError,
     UnitWarning,
     close_matches,
@@ -368,8 +369,6 @@ def _cmd_check(args: argparse.Namespace) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
         passive = _expanded(ex, _passive_arg(args), "--passive")
-        # (None: those the file marks, which have one)
-        _need_stiffness(ex, "--passive", each=passive or ())
         if passive and args.pose is not None:
             raise ModelError(
                 "--passive checks the whole motion as one problem: give it without --pose"
@@ -420,16 +419,7 @@ def _cmd_choose_actuated(args: argparse.Namespace) -> int:
 
     ex = _stiffened(_load_target(args.file, args=args), args)
     candidates = _passive_arg(argparse.Namespace(passive=args.candidates))
-    matched = _expanded(ex, candidates, "--candidates")  # (each matches a cable)
-    # (named cables need a stiffness; a pattern passes over those without,
-    # but not over all it matches)
-    names = ex.robot.cable_names
-    _need_stiffness(
-        ex,
-        "--candidates",
-        each=[n for n in candidates or () if n in names],
-        some=names if matched is None else matched,
-    )
+    _expanded(ex, candidates, "--candidates")  # (each matches a cable)
     t0 = time.perf_counter()
     with said_if_slow(
         "making each candidate cable passive in turn (a solve of the motion each)",
@@ -601,30 +591,6 @@ def _saved_pose(pose: int, indices: list[int]) -> int:
     if pose < 0 and -len(indices) <= pose:
         return indices[pose]
     return pose
-
-
-def _need_stiffness(
-    ex: Example, flag: str, each: Sequence[str] = (), some: Sequence[str] = ()
-) -> None:
-    """ModelError, pointing to --stiffness, where a cable of `each` has no
-    stiffness, or none of `some` has one (a passive cable's rest length
-    needs one)."""
-    kappa = dict(zip(ex.robot.cable_names, ex.robot.stiffness, strict=True))
-    missing = [n for n in each if not np.isfinite(kappa[n])]
-    if not missing and some and not any(np.isfinite(kappa[n]) for n in some):
-        missing = list(some)
-    if missing:
-        more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
-        shown = ", ".join(repr(n) for n in missing[:5]) + more
-        what = (
-            "no cable has one"
-            if len(missing) == len(kappa)
-            else f"{shown} {'has' if len(missing) == 1 else 'have'} none"
-        )
-        raise ModelError(
-            f"{flag}: a passive cable needs a stiffness, and {what}; give the"
-            " cables without one a stiffness with --stiffness N/m (e.g. 1000)"
-        )
 
 
 def _stiffened(ex: Example, args: argparse.Namespace) -> Example:
@@ -1439,6 +1405,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             if isinstance(err, OSError) and err.strerror
             else str(err)
         )
+        if isinstance(err, StiffnessError) and "stiffness" in vars(args):
+            # (the command takes --stiffness: the way to give one here)
+            msg = msg.split(" (pass `stiffness=`")[0]
+            msg += "; give the cables without one a stiffness with --stiffness N/m (e.g. 1000)"
         print(f"tiso: error: {msg}", file=sys.stderr)
         return EXIT_ERROR
 

@@ -244,6 +244,36 @@ class LoadIgnoredWarning(UserWarning):
     they change no tension and are left out."""
 
 
+class StiffnessError(ModelError):
+    """Cables without a stiffness where one is needed: the energy objective,
+    a minimum rest length, a passive cable, forward statics, a MuJoCo model.
+
+    Attributes
+    ----------
+    needs : str
+        What needs a stiffness (``"a passive cable"``, ``"min_rest_length"``, ...).
+    cables : list of str
+        The cables without one.
+    """
+
+    def __init__(
+        self, needs: str, cables: Iterable[str], total: int, hint: str = ""
+    ) -> None:
+        """`total`: how many cables the robot has (all of them without one
+        reads "no cable has one"); `hint`: the end of the message, e.g. how
+        to give one."""
+        self.needs, self.cables = needs, list(cables)
+        n = len(self.cables)
+        shown = ", ".join(repr(c) for c in self.cables[:5])
+        more = f" and {n - 5} more" if n > 5 else ""
+        what = (
+            "no cable has one"
+            if n == total
+            else f"{shown}{more} {'has' if n == 1 else 'have'} none"
+        )
+        super().__init__(f"{needs} needs a stiffness, and {what}{hint}")
+
+
 class UnitWarning(UserWarning):
     """A number in a robot file may not be in the unit meant: a bare angle
     of more than a turn is read in rad, and may have been meant in deg."""

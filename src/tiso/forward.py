@@ -65,7 +65,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._typing import FloatArray, IntArray
-from .exceptions import ModelError
+from .exceptions import ModelError, StiffnessError
 from .model import Robot
 from .rotations import pose_from_transform
 from .statics import gravity_loads
@@ -705,11 +705,11 @@ def check_stiffness(
             )
     missing = np.flatnonzero(np.isnan(kappa))
     if missing.size:
-        names = ", ".join(repr(robot.cable_names[i]) for i in missing[:5])
-        more = f" and {missing.size - 5} more" if missing.size > 5 else ""
-        raise ModelError(
-            f"cable(s) {names}{more} have no stiffness: {needs} needs one"
-            " (pass `stiffness=` in N/m; on the command line, --stiffness)"
+        raise StiffnessError(
+            needs,
+            [robot.cable_names[i] for i in missing],
+            s,
+            " (pass `stiffness=` in N/m)",
         )
     if not np.all(np.isfinite(kappa)) or np.any(kappa <= 0):
         raise ModelError(

@@ -41,7 +41,7 @@ from . import kernel as K
 from ._typing import FloatArray, IntArray
 from .diagnosis import Diagnosis, diagnose, motor_limits
 from .engine import entry_rows
-from .exceptions import ModelError
+from .exceptions import ModelError, StiffnessError
 from .plan import Plan, row_slice, work_space
 from .solvers import Result, Scaled, active_guess
 
@@ -244,7 +244,7 @@ def solve_motion(
     names = plan.robot.cable_names
     missing = [names[i] for i in passive if not np.isfinite(plan.stiffness[i])]
     if missing:
-        raise ModelError(f"passive cables need a stiffness; without one: {missing}")
+        raise StiffnessError("a passive cable", missing, len(names))
     motion = formulate_motion(plan, X, ext)
     o = plan.scalars_at
     nan = np.full(passive.size, np.nan)

@@ -20,7 +20,7 @@ import numpy as np
 
 from . import kernel as K
 from ._typing import FloatArray, IntArray
-from .exceptions import ModelError
+from .exceptions import ModelError, StiffnessError
 from .model import Robot, as_floats
 
 __all__ = [
@@ -262,10 +262,11 @@ def objective_weights(
         if objective == "energy":
             missing = [names[int(i)] for i in np.flatnonzero(np.isnan(kappa))]
             if missing:
-                raise ModelError(
-                    "objective 'energy' needs a stiffness for every cable; missing for"
-                    f" {missing[:5]}{' ...' if len(missing) > 5 else ''} (give stiffness, or"
-                    " use objective='2-norm')"
+                raise StiffnessError(
+                    "objective 'energy'",
+                    missing,
+                    s,
+                    " (give each cable a stiffness, or use objective='2-norm')",
                 )
             return "energy", np.ones(s)
         if objective == "2-norm":
@@ -371,10 +372,7 @@ def check_limits(
     need_k = has_u & np.isnan(kappa)
     if np.any(need_k):
         missing = [names[int(i)] for i in np.flatnonzero(need_k)]
-        more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
-        raise ModelError(
-            f"min_rest_length needs a stiffness; cables without one: {missing[:5]}{more}"
-        )
+        raise StiffnessError("min_rest_length", missing, len(names))
     refuse("max_tension must be > 0", f, f <= 0)
 
 
