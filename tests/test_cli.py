@@ -42,6 +42,10 @@ def test_run_writes_results(tmp_path, capsys, name):
     assert data["cable_names"] == list(ex.robot.cable_names)
     traj = ex.solve()
     np.testing.assert_allclose(data["tensions"], traj.tensions, rtol=1e-12)
+    # (no stiffness at all: no rest lengths, and the summary says why)
+    assert ("no rest lengths or motor commands: no cable has a stiffness" in text) == (
+        np.isnan(ex.robot.stiffness).all()
+    )
     if np.isnan(ex.robot.stiffness).all():
         assert all(v is None for row in data["rest_lengths"] for v in row)
     else:
@@ -135,9 +139,20 @@ def test_a_wrong_command_line_exits_2_as_help_says(capsys):
         with pytest.raises(SystemExit):
             main(line)
         assert said in capsys.readouterr().err
+    # a command that is not one: the close one, or where its job is
+    for line, said in (
+        (["rnu", "quadruped-bending"], "(rnu: did you mean run?)"),
+        (["--debug", "report", "results"], "(report: `tiso plot DIR` draws the figures"),
+        (["simulate", "x"], "(simulate: `tiso verify` checks"),
+    ):  # fmt: skip
+        with pytest.raises(SystemExit) as stop:
+            main(line)
+        assert stop.value.code == 2
+        assert said in capsys.readouterr().err
     for line in (
         ["run", "quadruped-bending", "--out", "x", "--zzz"],
         ["verify", "x", "--runs", "3"],  # (not --noise: too far)
+        ["xyzzy", "x"],
     ):
         with pytest.raises(SystemExit):
             main(line)
@@ -293,3 +308,10 @@ def test_save_needs_a_known_suffix(tmp_path):
     with pytest.raises(tiso.ModelError, match=r"\.toml or \.json"):
         tiso.save(tiso.load_example("spine2d-single"), tmp_path / "robot.yaml")
     assert not list(tmp_path.iterdir())
+
+
+def test_solve_without_out_says_how_to_save(capsys):
+    assert main(["solve", "spine2d-bending"]) == 0
+    assert "nothing written: --out DIR saves the results" in capsys.readouterr().out
+    assert main(["solve", "spine2d-bending", "--pose", "3"]) == 0
+    assert "nothing written" not in capsys.readouterr().out  # (its table is the answer)

@@ -335,13 +335,10 @@ def test_conflicting_bounds_are_named_in_cable_order() -> None:
     assert got[1] == "bounds_conflict"
     order = [ex.robot.cable_names.index(n) for n in got[2]]
     assert order == sorted(order) and len(order) == 8
-    assert (
-        "'SB1' (length 0.1136 m, u_min 0.15 m allows q <= -268.9 N/m < c = 0.5 N/m)"
-        in got[3]
-    )
-    assert got[3].endswith(
-        " and 2 more. Lower the minimum rest length or the minimum force density,"
-        " or raise the tension limit."
+    assert "'SB1' (length 0.1136 m, q <= -268.9 N/m)" in got[3]
+    assert got[3].endswith(  # (one cause for all: said once)
+        " and 2 more: their u_min 0.15 m allows less than c = 0.5 N/m. Lower the"
+        " minimum rest length or the minimum force density, or raise the tension limit."
     )
 
 

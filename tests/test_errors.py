@@ -1059,11 +1059,27 @@ def test_max_tension_below_minimum_force_density_is_bounds_conflict(
 ) -> None:
     with pytest.raises(
         tiso.InfeasibleError,
-        match=r"bounds conflict: .* for cable\(s\) 'left' \(max tension 1 N",
+        match=r"bounds conflict: .* for cable\(s\) 'left' \(length 1\.118 m, q <= 0\.8944"
+        r" N/m\), 'right' .*: their max tension 1 N allows less than c = 50 N/m",
     ) as info:
         tiso.solve_inverse_statics(rob, POSE, min_force_density=50.0, max_tension=1.0)
     assert info.value.kind == "bounds_conflict"
     assert info.value.cables == ["left", "right", "low_l", "low_r"]
+
+
+def test_bounds_conflicts_of_different_causes_are_said_per_cable(
+    rob: tiso.Robot,
+) -> None:
+    with pytest.raises(tiso.InfeasibleError) as info:
+        tiso.solve_inverse_statics(
+            rob, POSE, min_force_density=50.0, max_tension=[1.0, 2.0, np.inf, np.inf]
+        )
+    assert str(info.value).startswith(
+        "bounds conflict: the upper limit on the force density is below the minimum"
+        " force density for cable(s) 'left' (max tension 1 N allows q <= 0.8944 N/m"
+        " < c = 50 N/m); 'right' (max tension 2 N allows q <= 1.789 N/m < c = 50 N/m)."
+    )
+    assert info.value.cables == ["left", "right"]
 
 
 def test_too_small_max_tension_is_bounds(rob: tiso.Robot) -> None:
@@ -1137,6 +1153,13 @@ def test_trajectory_keeps_going_past_an_infeasible_pose(rob: tiso.Robot) -> None
     assert re.search(
         r"bounds conflict: .* for cable\(s\) 'left' .*'right'", traj.messages[1]
     )
+    # one cause (the same u_min and c): said once, after the cables
+    assert re.search(
+        r"'left' \(length 0\.707\d* m, q <= -?[\d.e+-]+ N/m\), 'right' \(length"
+        r" 0\.707\d* m, q <= -?[\d.e+-]+ N/m\): their u_min 1 m allows less than c = 1 N/m\.",
+        traj.messages[1],
+    ), traj.messages[1]
+    assert traj.messages[1].count("u_min") == 1
     assert np.isnan(traj.force_densities[1]).all()
     assert np.isfinite(traj.force_densities[[0, 2]]).all()
     assert traj.solutions[1] is None and traj.solutions[2] is not None
@@ -1347,6 +1370,12 @@ def test_compat_2d_baseline() -> None:
     [
         pytest.param(
             {"x": X2[:4]}, r"`x` must have shape \(5,\), got \(4,\)", id="x-shape"
+        ),
+        pytest.param(
+            {"C": C2[:4].T},
+            r"`C` must be members x nodes, one column per node \(5, the length of the"
+            r" coordinates\), got shape \(5, 4\): transposed\? pass C\.T",
+            id="C-transposed",
         ),
         pytest.param(
             {"y": np.zeros((5, 2))},
@@ -1565,7 +1594,8 @@ def test_compat_2d_rejects(kwargs: dict[str, Any], match: str) -> None:
 def test_compat_2d_u_min_above_length_is_bounds_conflict() -> None:
     with pytest.raises(
         tiso.InfeasibleError,
-        match=r"bounds conflict: .* for cable\(s\) 'cable 1' \(length 1\.118 m, u_min 5 m",
+        match=r"bounds conflict: .* for cable\(s\) 'cable 1' \(length 1\.118 m, q <="
+        r" -347\.2 N/m\), .*: their u_min 5 m allows less than c = 1 N/m\.",
     ) as info:
         compat.rbiso_2d(**{**BASE_2D, "kappa": 100.0, "u_min": 5.0})
     assert info.value.kind == "bounds_conflict"

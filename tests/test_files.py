@@ -470,7 +470,7 @@ MALFORMED = [
             'to = "top" }]\n',
             'to = "top" }]' + HERE + "\n",
         ),
-        "cable_sets[0].cables[1]",
+        "cable_sets[0].cables[1].from",
         "body 'v1' has no node 'tpo'; did you mean 'v1.top'",
     ),
     _case(
@@ -1377,7 +1377,11 @@ def test_explicit_poses_are_validated_as_arrays(tmp_path, monkeypatch):
     [
         ("[0.1, nan, 0.0]", "motion.poses[1234].box[1]", "must be finite"),
         ('[0.1, "2 cm", true]', "motion.poses[1234].box[2]", "True"),
-        ("[0.1, 0.2]", "motion.poses[1234].box", "expected a list of 3"),
+        (
+            "[0.1, 0.2]",
+            "motion.poses[1234].box",
+            "is 3 numbers (x, y, angle), or a 3 x 3 transform; got 2",
+        ),
         ('[0.1, "2 cm", "5 deg"]', None, None),  # units: read, pose by pose
     ],
 )
@@ -1944,7 +1948,31 @@ def test_cli_solve_out_writes_results(tmp_path, capsys):
         assert npz["tensions"].tolist() == traj.tensions.tolist()
         assert npz["cable_names"].tolist() == list(ex.robot.cable_names)
         assert npz["poses"].shape == (T, ex.robot.num_bodies, 3)
+        assert npz["body_names"].tolist() == [b.name for b in ex.robot.bodies]
+        assert npz["active_bounds"].tolist() == [list(a) for a in traj.active_bounds]
     assert not list(out.glob(".*"))  # no temporary files left
+
+
+def test_write_results_takes_poses_in_every_form_the_solver_takes(tmp_path):
+    """Poses as mappings of body name to pose (or transforms), as the
+    solvers take them, are written as pose vectors (a new user's crash)."""
+    ex = tiso.load_example("spine2d-bending")
+    poses = np.asarray(ex.poses[:3])
+    traj = tiso.solve_trajectory(ex.robot, poses, **ex.options)
+    names = [b.name for b in ex.robot.bodies]
+    mapped = [dict(zip(names, p, strict=True)) for p in poses]
+    transforms = [[tiso.transform_from_pose(b) for b in p] for p in poses]
+    for form in (mapped, transforms):
+        out = tmp_path / f"res{len(list(tmp_path.iterdir()))}"
+        tiso.io.write_results(out, ex.robot, traj, poses=form)
+        data = json.loads((out / "results.json").read_text())
+        np.testing.assert_allclose(data["poses"], poses, atol=1e-15)
+        with np.load(out / "results.npz") as npz:
+            np.testing.assert_allclose(npz["poses"], poses, atol=1e-15)
+    bad = [*mapped[:2], {"nobody": [0, 0, 0]}]
+    with pytest.raises(tiso.ModelError, match=r"`poses\[2\]` names unknown body"):
+        tiso.io.write_results(tmp_path / "bad", ex.robot, traj, poses=bad)
+    assert not (tmp_path / "bad").exists()
 
 
 def test_cli_solve_out_with_pose(tmp_path, capsys):
@@ -2275,3 +2303,56 @@ def test_bare_angles_over_a_turn_warn_once(tmp_path, capsys):
         with warnings.catch_warnings():
             warnings.simplefilter("error", tiso.UnitWarning)
             tiso.load(path)
+
+
+def test_check_reports_an_unusable_pose_per_pose(tmp_path, capsys):
+    """A pose where a cable has zero length is one failed pose of `tiso
+    check` (as `tiso solve` reports it), not the end of the check; the rows
+    are analysed at the first pose that can be used."""
+    p = write(tmp_path, BASE.replace("box = [0.0, 0.0, 0.0]", "box = [-0.5, 1.0, 0.0]"))
+    assert main(["check", str(p)]) == 3
+    out = capsys.readouterr().out
+    assert "pose 1 of 2: equilibrium rows 3" in out
+    assert "NO, not at 1 of 2 poses" in out
+    assert "pose 0: invalid: cable(s) 'west' have zero length" in out
+    # that pose alone: an error naming it
+    assert main(["check", str(p), "--pose", "0"]) == 1
+    assert "tiso: error: pose 0: cable(s) 'west' have zero length" in (
+        capsys.readouterr().err
+    )
+
+
+@pytest.mark.parametrize(
+    ("pose", "field", "contains"),
+    [
+        (
+            "box = [0.1, 0.0, 0.05, 0, 0, 0.1]",
+            "motion.poses[1].box",
+            "a body's pose in a 2D robot is 3 numbers (x, y, angle), or a 3 x 3"
+            " transform; got 6",
+        ),
+        (
+            "box = [0.1, 0.0]",
+            "motion.poses[1].box",
+            "is 3 numbers (x, y, angle)",
+        ),
+    ],
+)
+def test_pose_of_the_wrong_size_says_what_a_pose_is(tmp_path, pose, field, contains):
+    p = write(tmp_path, BASE.replace("box = [0.1, 0.0, 0.05]", pose))
+    with pytest.raises(tiso.FileError) as caught:
+        tiso.load(p)
+    assert caught.value.field == field and contains in str(caught.value)
+
+
+def test_pose_list_of_the_wrong_length_says_what_came(tmp_path):
+    text = BASE.replace(
+        "[[motion.poses]]\nbox = [0.0, 0.0, 0.0]\n\n[[motion.poses]]\nbox = [0.1, 0.0, 0.05]\n",
+        "[motion]\nposes = [[[0.1, 0.0, 0.05]]]\n",
+    )
+    assert text != BASE
+    with pytest.raises(tiso.FileError) as caught:
+        tiso.load(write(tmp_path, text))
+    assert "or a list of 2 body poses; got a list of 1 (a list names every body" in (
+        str(caught.value)
+    )

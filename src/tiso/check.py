@@ -15,7 +15,7 @@ import numpy as np
 
 from ._typing import FloatArray
 from .engine import use_compiled
-from .exceptions import InfeasibleError, ModelError, SolverError
+from .exceptions import InfeasibleError, ModelError, PoseError, SolverError
 from .model import Robot
 from .plan import bar_bodies
 from .problem import build_inverse_statics
@@ -233,6 +233,28 @@ def analyse_rows(
     return A, rank, bodies
 
 
+def _analysed(
+    example: Example, pose_index: int, every: bool, opts: dict[str, Any]
+) -> tuple[int, tuple[Any, int, Any]]:
+    """The pose whose equilibrium rows are analysed, and the analysis: pose
+    `pose_index`, or (checking `every` pose) the first that can be formulated
+    (one whose cables have a length; the others are reported per pose)."""
+    try:
+        return pose_index, analyse_rows(
+            example.robot, example.poses[pose_index], **opts
+        )
+    except PoseError as err:
+        first = err
+    if every:
+        for t in range(pose_index + 1, example.num_poses):
+            try:
+                return t, analyse_rows(example.robot, example.poses[t], **opts)
+            except PoseError:
+                continue
+        raise PoseError(f"no pose of the motion can be used; pose 0: {first}") from None
+    raise PoseError(f"pose {pose_index}: {first}") from None
+
+
 def check_robot(
     example: Example, *, pose_index: int | None = None, **options: Any
 ) -> ModelReport:
@@ -271,8 +293,8 @@ def check_robot(
         raise ModelError(f"pose index must be in 0..{T - 1}, got {pose_index!r}")
     opts = {**example.options, **options}
     passive = opts.pop("passive", None)
+    pose_index, (A, rank, bodies) = _analysed(example, pose_index, every, opts)
     pose = example.poses[pose_index]
-    A, rank, bodies = analyse_rows(robot, pose, **opts)
     free = robot.free_bodies
     b = free.size
     d = robot.dimension

@@ -321,9 +321,19 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
             summary=ex.summary,
         )
         drawn = time.perf_counter() - t1
+    if out is None and T > 1:
+        print(
+            "  nothing written: --out DIR saves the results (CSV, JSON, NPZ);"
+            " --pose K shows one pose's tensions"
+        )
     if files:
         took = "" if drawn is None else f" (figures drawn in {drawn:.1f} s)"
         print(f"  wrote {', '.join(str(f) for f in files)}{took}")
+        if np.isnan(r.stiffness).all():  # (what a controller would look for)
+            print(
+                "  no rest lengths or motor commands: no cable has a stiffness"
+                ' (give the cables one in the robot file, e.g. `stiffness = "1000 N/m"`)'
+            )
     if traj.failed:
         return EXIT_POSES_FAILED
     if timed and motors is not None and not motors.keeps_up:
@@ -1054,6 +1064,13 @@ class _Parser(argparse.ArgumentParser):
         at = next((i for i, t in enumerate(given) if t in self.commands), len(given))
         command = self.commands[given[at]].options if at < len(given) else []
         out = []
+        word = next((t for t in given if not t.startswith("-")), None)
+        if at == len(given) and word is not None and self.commands:  # (no command)
+            close = close_matches(word, self.commands, n=1, cutoff=0.6)
+            if word in COMMAND_HINTS:
+                out.append(f"{word}: {COMMAND_HINTS[word]}")
+            elif close:
+                out.append(f"{word}: did you mean {close[0]}?")
         for i, token in enumerate(given):
             if token == "--":  # (what follows is not options)
                 break
@@ -1079,6 +1096,16 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> Any:
         super().error(message + self.top.hint(self.given))
+
+
+#: Commands a newcomer may try, and where their job is.
+COMMAND_HINTS = {
+    "report": "`tiso plot DIR` draws the figures and report.html of a results"
+    " folder; `--plot` on run and solve draws them with the results",
+    "simulate": "`tiso verify` checks the solved poses by forward statics or MuJoCo",
+    "validate": "`tiso check` validates a robot file and its poses",
+    "info": "`tiso check` describes a robot (sizes, rank, balance)",
+}
 
 
 def build_parser() -> _Parser:

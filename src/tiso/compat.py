@@ -78,7 +78,18 @@ def _integer(value: Any, name: str, low: int, high: int | None = None) -> int:
     return v
 
 
-def _connectivity(C: Any) -> FloatArray:
+def _members(C: FloatArray) -> Any:
+    """Whether each row of C is a member: one +1 and one -1, else 0."""
+    return (
+        (np.sum(C == 1, axis=1) == 1)
+        & (np.sum(C == -1, axis=1) == 1)
+        & (np.sum(C != 0, axis=1) == 2)
+    )
+
+
+def _connectivity(C: Any, nodes: int) -> FloatArray:
+    """`C` checked: members x nodes (`nodes`, the coordinates' length, names
+    a transposed C), each row one +1 and one -1."""
     try:
         C = np.asarray(C, dtype=np.float64)
     except (TypeError, ValueError) as err:
@@ -87,11 +98,12 @@ def _connectivity(C: Any) -> FloatArray:
         raise ModelError(
             f"`C` must be a 2-D matrix (members x nodes), got shape {C.shape}"
         )
-    ok = (
-        (np.sum(C == 1, axis=1) == 1)
-        & (np.sum(C == -1, axis=1) == 1)
-        & (np.sum(C != 0, axis=1) == 2)
-    )
+    if C.shape[0] == nodes != C.shape[1] and _members(C.T).all():  # (C.T would do)
+        raise ModelError(
+            f"`C` must be members x nodes, one column per node ({nodes}, the length"
+            f" of the coordinates), got shape {C.shape}: transposed? pass C.T"
+        )
+    ok = _members(C)
     if not ok.all():
         i = int(np.flatnonzero(~ok)[0])
         raise ModelError(
@@ -116,7 +128,7 @@ def _common(
     eta: Any,
 ) -> Result:
     d = len(coords)
-    C = _connectivity(C)
+    C = _connectivity(C, int(np.size(coords[0])))
     m, n = C.shape
     names = "xyz"
     X = np.column_stack([_vector(c, names[a], n) for a, c in enumerate(coords)])

@@ -753,7 +753,7 @@ def _cables(r: _Reader, nodes: Mapping[str, Sequence[str]]) -> list[Cable]:
             )
         names[name] = _field(where)
         for end, ref in (("from", a), ("to", b)):
-            _check_ref(r, ref, nodes, [*where, end] if where[0] == "cables" else where)
+            _check_ref(r, ref, nodes, [*where, end])
         if a.split(".")[0] == b.split(".")[0]:
             raise r.fail(
                 f"cable {name!r} joins two nodes of body {a.split('.')[0]!r}: a cable must join different bodies",
@@ -858,8 +858,14 @@ def _pose_array(r: _Reader, robot: Robot, raw: Any, where: Sequence[Any]) -> Flo
     elif isinstance(raw, list) and len(raw) == robot.num_bodies:
         entries = list(raw)
     else:
+        came = (
+            f"a list of {len(raw)} (a list names every body, anchored ones too)"
+            if isinstance(raw, list)
+            else _short(raw)
+        )
         raise r.fail(
-            f"a pose is a table of body name -> pose, or a list of {robot.num_bodies} body poses",
+            f"a pose is a table of body name -> pose, or a list of {robot.num_bodies}"
+            f" body poses; got {came}",
             where,
         )
     out = np.zeros((robot.num_bodies, p))
@@ -886,6 +892,13 @@ def _pose_array(r: _Reader, robot: Robot, raw: Any, where: Sequence[Any]) -> Flo
                 raise r.fail(str(err), w) from None
             out[k] = pose_from_transform(T)
         else:
+            if isinstance(e, list) and len(e) != p:
+                coords = "x, y, angle" if d == 2 else "x, y, z, phi_x, phi_y, phi_z"
+                raise r.fail(
+                    f"a body's pose in a {d}D robot is {p} numbers ({coords}), or a"
+                    f" {d + 1} x {d + 1} transform; got {len(e)}: {_short(e)}",
+                    w,
+                )
             out[k] = r.vec(e, kinds, w)
     return out
 

@@ -27,11 +27,13 @@ from ._atomic import (
     write_atomic,
     write_atomic_with,
 )
+from ._typing import FloatArray
 from ._version import __version__
 from .exceptions import ModelError
 from .files import example_from_dict
 from .model import Robot
 from .motors import MotorCommands
+from .rotations import pose_from_transform
 from .trajectory import TrajectorySolution
 
 # check_output_folder, write_atomic and write_atomic_with live in tiso._atomic
@@ -67,7 +69,9 @@ def results_to_dict(
 ) -> dict[str, Any]:
     """Everything about a solved trajectory as JSON-ready data (NaN -> null).
 
-    Arrays are lists of T lists in the robot's cable (or node) order.
+    Arrays are lists of T lists in the robot's cable (or node) order;
+    `poses` in any form the solvers take (:meth:`Robot.check_poses`, pose
+    by pose), written as pose vectors (T, num_bodies, 3|6).
     """
     out: dict[str, Any] = {
         "tiso_version": __version__,
@@ -103,7 +107,7 @@ def results_to_dict(
         },
     }
     if poses is not None:
-        out["poses"] = np.asarray(poses, dtype=float).tolist()
+        out["poses"] = pose_vectors(robot, poses).tolist()
     if traj.times is not None:
         out["times"] = np.asarray(traj.times, dtype=float).tolist()
         out["units"]["times"] = "s"
@@ -289,6 +293,31 @@ def _combined_csv(
     return buf.getvalue()
 
 
+def pose_vectors(robot: Robot, poses: Any) -> FloatArray:
+    """Poses, each in any form :meth:`Robot.check_poses` takes (pose
+    vectors, transforms, a mapping of body name to pose), as pose vectors:
+    shape (T, num_bodies, 3|6), in m and rad.
+
+    Raises
+    ------
+    ModelError
+        For a pose the robot cannot take (the message names the pose).
+    """
+    shape = (robot.num_bodies, robot.pose_size)
+    try:
+        arr = np.asarray(poses, dtype=float)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is not None and arr.ndim == 3 and arr.shape[1:] == shape:
+        return arr
+    return np.array(
+        [
+            [pose_from_transform(T) for T in robot.check_poses(p, f"poses[{t}]")]
+            for t, p in enumerate(poses)
+        ]
+    ).reshape(-1, *shape)
+
+
 def write_results(
     out_dir: str | os.PathLike[str],
     robot: Robot,
@@ -341,6 +370,8 @@ def write_results(
     list of Path
         The files written.
     """
+    if poses is not None:  # (checked before the folder is made)
+        poses = pose_vectors(robot, poses)
     out = check_output_folder(out_dir)
     data = results_to_dict(robot, traj, poses=poses, retractions=retractions, meta=meta)
     if inputs is not None:
@@ -477,8 +508,12 @@ def _write_npz(
         node_coordinates=np.asarray(traj.node_coordinates),
         equilibrium_residuals=np.asarray(traj.equilibrium_residuals),
         status=np.array(traj.status),
+        active_bounds=np.array(traj.active_bounds, dtype=str).reshape(
+            traj.num_poses, robot.num_cables
+        ),
         cable_names=np.array(robot.cable_names),
         node_names=np.array(robot.node_names),
+        body_names=np.array([b.name for b in robot.bodies]),
         pose_indices=np.arange(first_pose, first_pose + traj.num_poses),
     )
     if poses is not None:

@@ -1175,25 +1175,43 @@ def infeasible_message(
             " (in general at least 3 per body in 2D, 6 in 3D), and the loads and anchors."
         )
     if kind == "bounds_conflict":
-        parts = []
-        for i in indices[:6]:
-            name = problem.cable_names[i]
+
+        def cause(i: int) -> tuple[str, float]:
+            """What sets cable i's upper bound below c (said once where every
+            cable has the same cause)."""
             if problem.upper_source[i] == "min_rest_length":
+                limit = f"u_min {problem.min_rest_length[i]:.4g} m"
+            else:
+                limit = f"max tension {problem.max_tension[i]:.4g} N"
+            return limit, float(problem.lower[i])
+
+        shown = indices[:6]
+        one = len(indices) > 1 and len({cause(i) for i in indices}) == 1
+        parts = []
+        for i in shown:
+            name, length = problem.cable_names[i], f"length {problem.lengths[i]:.4g} m"
+            limit, c = cause(i)
+            upper = f"q <= {problem.upper[i]:.4g} N/m"
+            if one:
+                parts.append(f"{name!r} ({length}, {upper})")
+            elif limit.startswith("u_min"):
                 parts.append(
-                    f"{name!r} (length {problem.lengths[i]:.4g} m, u_min"
-                    f" {problem.min_rest_length[i]:.4g} m allows q <= {problem.upper[i]:.4g} N/m"
-                    f" < c = {problem.lower[i]:.4g} N/m)"
+                    f"{name!r} ({length}, {limit} allows {upper} < c = {c:.4g} N/m)"
                 )
             else:
-                parts.append(
-                    f"{name!r} (max tension {problem.max_tension[i]:.4g} N allows q <="
-                    f" {problem.upper[i]:.4g} N/m < c = {problem.lower[i]:.4g} N/m)"
-                )
+                parts.append(f"{name!r} ({limit} allows {upper} < c = {c:.4g} N/m)")
+        if one:
+            limit, c = cause(indices[0])
+            parts = [
+                ", ".join(parts)
+                + _more(indices, 6)
+                + f": their {limit} allows less than c = {c:.4g} N/m"
+            ]
         return (
             "bounds conflict: the upper limit on the force density is below the minimum"
             " force density for cable(s) "
             + "; ".join(parts)
-            + _more(indices, 6)
+            + ("" if one else _more(indices, 6))
             + "."
             + _motors(problem, indices, robot)
             + " Lower the minimum"
