@@ -574,3 +574,47 @@ def test_results_folder_inputs_round_trip(tmp_path):
     ex = tiso.load("examples/hanging-bar.toml")
     np.testing.assert_allclose(data["poses"], ex.poses)
     assert main(["verify", str(out)]) == 0
+
+
+def test_start_offset_finds_the_pose_again(capsys):
+    """Started 1 cm and 0.01 rad off every moving body, forward statics
+    comes back to each pose (errors tiny but not zero: it did move)."""
+    from tiso.verify import offset_pose, verification_data, verify_solution
+
+    ex = tiso.load_example("spine2d-bending")
+    poses = np.asarray(ex.poses[:3])
+    traj = tiso.solve_trajectory(ex.robot, poses, **ex.options)
+    report = verify_solution(ex.robot, poses, traj, start_offset=(0.01, 0.01))
+    assert report.held and report.start_offset == (0.01, 0.01)
+    assert 0 < report.max_translation_error < 1e-9
+    assert all(p.result.iterations > 0 for p in report.poses)
+    assert "started 10 mm and 0.573 deg off every moving body" in report.summary()
+    assert verification_data(report)["start_offset"] == [0.01, 0.01]
+    # the start: moving bodies moved and turned, anchored ones where they are
+    start = offset_pose(ex.robot, poses[0], 0.01, 0.02)
+    moving = ex.robot.free_bodies
+    anchored = [k for k in range(ex.robot.num_bodies) if k not in moving]
+    np.testing.assert_allclose(
+        start[moving] - poses[0][moving], [[0.01, 0.01, 0.02]] * len(moving), atol=1e-15
+    )
+    np.testing.assert_array_equal(start[anchored], poses[0][anchored])
+    for bad in ("1 cm", (0.01, np.nan), (1, 2, 3), True):
+        with pytest.raises(tiso.ModelError, match="`start_offset` must be"):
+            verify_solution(ex.robot, poses, traj, start_offset=bad)
+    # the command line: --start-offset LENGTH[,ANGLE]
+    assert (
+        main(
+            [
+                "verify",
+                "spine2d-bending",
+                "--pose",
+                "0",
+                "--start-offset",
+                "1 cm,0.5 deg",
+            ]
+        )
+        == 0
+    )
+    assert "started 10 mm and 0.5 deg off every moving body" in capsys.readouterr().out
+    assert main(["verify", "spine2d-bending", "--start-offset", "1 cm,2,3"]) == 1
+    assert "--start-offset must be LENGTH or LENGTH,ANGLE" in capsys.readouterr().err

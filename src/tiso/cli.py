@@ -574,6 +574,22 @@ def _stiffness_arg(args: argparse.Namespace) -> float | None:
     return k
 
 
+def _offset_arg(text: str | None) -> tuple[float, float]:
+    """--start-offset LENGTH[,ANGLE] as (m, rad)."""
+    if text is None:
+        return (0.0, 0.0)
+    from .units import to_si
+
+    parts = [t.strip() for t in text.split(",")]
+    if len(parts) > 2 or not parts[0]:
+        raise ModelError(
+            f"--start-offset must be LENGTH or LENGTH,ANGLE (e.g. '1 cm,0.5 deg'), got {text!r}"
+        )
+    length = to_si(parts[0], "length", "--start-offset")
+    angle = to_si(parts[1], "angle", "--start-offset") if len(parts) == 2 else 0.0
+    return (length, angle)
+
+
 def _said_off_terminal(doing: str, done: str) -> Any:
     """:func:`said_if_slow` where stderr is no terminal (on one, a progress
     bar says it instead)."""
@@ -688,6 +704,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise ModelError(f"--workers must be at least 1, got {args.workers}")
     stiffness = _stiffness_arg(args)
+    offset = _offset_arg(args.start_offset)
     ex, poses, traj, indices, folder = _verify_inputs(args)
     out = args.out if args.out else folder
     if args.plot and out is None:
@@ -717,6 +734,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
             pose_indices=indices,
             progress=None,  # (a bar on a terminal, for a check over a second)
             workers=args.workers,
+            start_offset=offset,
         )
     print(f"{ex.name}: {ex.summary}" if ex.summary else ex.name)
     print(report.table())
@@ -1302,6 +1320,13 @@ def build_parser() -> _Parser:
         metavar="NAME=SIZE",
         help="also run a Monte Carlo with rest-length errors: resolution=0.1mm (motor"
         " grid), offset=1mm (calibration, std), stiffness=5%% (std); repeatable",
+    )
+    p.add_argument(
+        "--start-offset",
+        metavar="LENGTH[,ANGLE]",
+        help="start each pose this far off it (every moving body moved by LENGTH"
+        " along each axis and turned by ANGLE about each, e.g. '1 cm,0.5 deg'), so"
+        " that the check shows the pose is found again (default: start at the pose)",
     )
     p.add_argument(
         "--samples", type=int, default=100, help="Monte Carlo runs (default 100)"

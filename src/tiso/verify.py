@@ -39,6 +39,7 @@ from .exceptions import ModelError, TensegrityError
 from .forward import check_stiffness, pose_errors, solve_forward_statics
 from .model import Robot
 from .plan import per_cable
+from .rotations import pose_from_transform
 from .workers import check_workers, contiguous_parts, in_parts, workers_for
 
 __all__ = [
@@ -47,6 +48,7 @@ __all__ = [
     "PoseCheck",
     "VerifyReport",
     "monte_carlo",
+    "offset_pose",
     "parse_noise",
     "plot_mean_path",
     "plot_pose_errors",
@@ -141,6 +143,7 @@ class VerifyReport:
     translation_tol: float
     rotation_tol: float
     poses: tuple[PoseCheck, ...]
+    start_offset: tuple[float, float] = (0.0, 0.0)
 
     @property
     def held(self) -> bool:
@@ -192,6 +195,12 @@ class VerifyReport:
             f" {math.degrees(self.max_rotation_error):.3g} deg"
             f" (tolerance {self.translation_tol * 1e3:.3g} mm,"
             f" {math.degrees(self.rotation_tol):.3g} deg)"
+            + (
+                f"; started {self.start_offset[0] * 1e3:.3g} mm and"
+                f" {math.degrees(self.start_offset[1]):.3g} deg off every moving body"
+                if any(self.start_offset)
+                else ""
+            )
         )
 
     def table(self) -> str:
@@ -305,13 +314,16 @@ def _settle(
     tols: tuple[float, float],
     index: int,
     mujoco_options: Mapping[str, Any],
+    start: FloatArray | None = None,
 ) -> PoseCheck:
-    """Let the robot come to rest from `pose` with rest lengths `u`."""
+    """Let the robot come to rest with rest lengths `u`, from `start`
+    (default: `pose`, where it should rest)."""
+    start = pose if start is None else start
     if engine == "statics":
         fwd = solve_forward_statics(
             robot,
             u,
-            pose,
+            start,
             stiffness=kappa,
             external_forces=external_forces,
             target_pose=pose,
@@ -330,7 +342,7 @@ def _settle(
     if external_forces is not None:
         raise ModelError("the mujoco engine takes no `external_forces`")
     res = _mjcf().simulate_mujoco(
-        robot, pose, u, target_pose=pose, stiffness=kappa, **mujoco_options
+        robot, start, u, target_pose=pose, stiffness=kappa, **mujoco_options
     )
     return PoseCheck(
         index=index,
@@ -364,13 +376,14 @@ def verify_solution(
     mujoco_options: Mapping[str, Any] | None = None,
     progress: bool | None = False,
     workers: int | None = 1,
+    start_offset: float | tuple[float, float] = 0.0,
 ) -> VerifyReport:
     """Check that the rest lengths of every pose hold the robot in that pose.
 
-    For each pose, the robot starts at the pose with the given rest lengths
-    and comes to rest (:func:`tiso.solve_forward_statics`, or MuJoCo with
-    ``engine="mujoco"``); the pose holds when it rests stably within the
-    tolerances of where it started.
+    For each pose, the robot starts at the pose (or `start_offset` off it)
+    with the given rest lengths and comes to rest
+    (:func:`tiso.solve_forward_statics`, or MuJoCo with ``engine="mujoco"``);
+    the pose holds when it rests stably within the tolerances of the pose.
 
     Parameters
     ----------
@@ -402,6 +415,11 @@ def verify_solution(
         Processes to spread the poses over (default 1; None: one per CPU
         core this process may use), each with :data:`MIN_CHECKS_PER_WORKER`
         poses at least; the same checks for any number.
+    start_offset : float or (float, float), optional
+        Start each pose off it (:func:`offset_pose`): every moving body
+        moved by this many m along each axis and turned by this many rad
+        (the second number; one number: no turn) about each, so that the
+        check shows the pose is found again, not only kept. Default 0.
 
     Returns
     -------
@@ -417,6 +435,7 @@ def verify_solution(
     engine = _check_engine(engine)
     tols = _tolerances(engine, translation_tol, rotation_tol)
     workers = check_workers(workers)
+    offset = _start_offset(start_offset)
     kappa = check_stiffness(robot, stiffness, needs=_NEEDS[engine])
     transforms = _check_poses(robot, poses)
     T = len(transforms)
@@ -428,7 +447,7 @@ def verify_solution(
         _mjcf()
     trial = _Trial(
         robot, engine, transforms, u, notes, kappa, external_forces, tols,
-        indices, dict(mujoco_options or {}),
+        indices, dict(mujoco_options or {}), offset,
     )  # fmt: skip
     to_settle = sum(not note for note in notes)
     k = workers_for(workers, T, to_settle, MIN_CHECKS_PER_WORKER)
@@ -447,7 +466,43 @@ def verify_solution(
         translation_tol=tols[0],
         rotation_tol=tols[1],
         poses=tuple(checks),
+        start_offset=offset,
     )
+
+
+def offset_pose(
+    robot: Robot, pose: Any, translation: float, rotation: float = 0.0
+) -> FloatArray:
+    """`pose` with every moving body moved by `translation` m along each
+    axis and its pose angles (gamma; phi_x, phi_y, phi_z) changed by
+    `rotation` rad; anchored bodies stay.
+
+    Returns
+    -------
+    ndarray, shape (num_bodies, 3|6)
+        Pose vectors.
+    """
+    vectors = np.array([pose_from_transform(T) for T in robot.check_poses(pose)])
+    d = robot.dimension
+    moving = robot.free_bodies
+    vectors[moving, :d] += translation
+    vectors[moving, d:] += rotation
+    return vectors
+
+
+def _start_offset(value: Any) -> tuple[float, float]:
+    """`start_offset` as (m, rad), each finite."""
+    try:
+        pair = np.broadcast_to(np.asarray(value, dtype=float), (2,)).copy()
+        if np.ndim(value) == 0:
+            pair[1] = 0.0
+    except (TypeError, ValueError):
+        pair = np.array([np.nan, np.nan])
+    if not np.all(np.isfinite(pair)) or isinstance(value, bool | str):
+        raise ModelError(
+            f"`start_offset` must be a number of m, or (m, rad), finite; got {value!r}"
+        )
+    return float(pair[0]), float(pair[1])
 
 
 # ----------------------------------------------------------------- Monte Carlo
@@ -778,12 +833,18 @@ class _Trial:
     tols: tuple[float, float]
     indices: list[int]
     mujoco_options: dict[str, Any]
+    start_offset: tuple[float, float] = (0.0, 0.0)  # (m, rad; verify_solution)
 
     def settle(self, t: int, u: FloatArray, kappa: FloatArray) -> PoseCheck:
-        """Pose t come to rest with rest lengths u and stiffness kappa."""
+        """Pose t come to rest with rest lengths u and stiffness kappa, from
+        the pose or `start_offset` off it."""
+        start = None
+        if any(self.start_offset):
+            start = offset_pose(self.robot, self.transforms[t], *self.start_offset)
         return _settle(
             self.engine, self.robot, self.transforms[t], u, kappa,
             self.external_forces, self.tols, self.indices[t], self.mujoco_options,
+            start,
         )  # fmt: skip
 
 
@@ -949,9 +1010,10 @@ def verification_data(
         "engine": report.engine,
         "translation_tol": report.translation_tol,
         "rotation_tol": report.rotation_tol,
+        "start_offset": list(report.start_offset),
         "poses": poses,
         "monte_carlo": None,
-        "units": {"errors": "m, rad", "tolerances": "m, rad"},
+        "units": {"errors": "m, rad", "tolerances": "m, rad", "start_offset": "m, rad"},
     }
     mc = monte_carlo
     if mc is not None:
