@@ -957,8 +957,8 @@ def test_energy_objective_needs_stiffness() -> None:
     r = tiso.Robot([frame(), box()], cables(stiffness=None))
     with pytest.raises(
         tiso.StiffnessError,
-        match=r"objective 'energy' needs a stiffness, and no cable has one \(give each"
-        r" cable a stiffness, or use objective='2-norm'\)",
+        match=r"objective 'energy' needs a stiffness, and no cable has one \(give them"
+        r" a `stiffness` \(N/m\), or use objective='2-norm'\)",
     ) as caught:
         tiso.build_inverse_statics(r, POSE)
     assert caught.value.cables == ["left", "right", "low_l", "low_r"]

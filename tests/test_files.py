@@ -2356,3 +2356,23 @@ def test_pose_list_of_the_wrong_length_says_what_came(tmp_path):
     assert "or a list of 2 body poses; got a list of 1 (a list names every body" in (
         str(caught.value)
     )
+
+
+def test_saved_angles_over_a_turn_say_rad_and_read_back_quietly(tmp_path):
+    """tiso.save writes an angle of more than a turn as 'x rad' (its repr's
+    digits: the same float back), so reading its own files (or a results
+    folder's inputs) gives no UnitWarning."""
+    path = write(
+        tmp_path,
+        BASE.replace("box = [0.1, 0.0, 0.05]", 'box = [0.1, 0.0, "7.123456789 rad"]'),
+    )
+    ex = tiso.load(path)
+    again = tiso.save(ex, tmp_path / "again.toml")
+    assert '"7.123456789 rad"' in again.read_text()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", tiso.UnitWarning)
+        back = tiso.load(again)
+        np.testing.assert_array_equal(np.asarray(back.poses), np.asarray(ex.poses))
+        assert main(["run", str(again), "--out", str(tmp_path / "res")]) == 0
+        # (the results folder keeps the model as read: it reads back quietly)
+        assert tiso.io.read_results(tmp_path / "res")[0].num_poses == 2

@@ -304,12 +304,12 @@ def test_cli_gives_a_stiffness_where_the_robot_has_none(capsys):
     assert main(["check", "quadruped-bending", "--passive", "SRB1"]) == 1
     err = capsys.readouterr().err
     assert (
-        "a passive cable needs a stiffness, and 'SRB1' has none; give the cables"
-        " without one a stiffness with --stiffness N/m" in err
+        "a passive cable needs a stiffness, and 'SRB1' has none (give it one with"
+        " --stiffness N/m, e.g. 1000)" in err
     )
     assert main(["choose-actuated", "spine3d-single"]) == 1
     err = capsys.readouterr().err
-    assert "a passive cable needs a stiffness, and no cable has one; give" in err
+    assert "a passive cable needs a stiffness, and no cable has one (give them" in err
     assert "--stiffness N/m" in err
     line = ["check", "spine3d-single", "--passive", "HB1", "--stiffness", "5 lbf/in"]
     assert main(line) == 0  # (one pose: a passive cable is any rest length)
@@ -351,7 +351,10 @@ def test_cli_candidates_by_pattern_pass_over_cables_without_stiffness(tmp_path, 
     assert main(["choose-actuated", str(path), "--candidates", "HB*"]) == 0
     assert "HB1" in capsys.readouterr().out.splitlines()[1]  # (left actuated)
     assert main(["choose-actuated", str(path), "--candidates", "HB1,HB2"]) == 1
-    assert "'HB1' has none; give the cables" in capsys.readouterr().err
+    assert (
+        "'HB1' has none (give it one with --stiffness N/m, e.g. 1000, or leave it"
+        " out of the candidates)" in capsys.readouterr().err
+    )
 
 
 def test_passive_rest_lengths_and_actuated_inputs_hold_the_motion_in_mujoco():
@@ -558,3 +561,39 @@ def test_a_cable_name_is_taken_as_itself_before_as_a_pattern():
     many = [f"k{i}" for i in range(12)]
     with pytest.raises(tiso.ModelError, match=r"'k6', 'k7' and 4 more\)$"):
         cable_indices(many, ["Z*"], "`x`")
+
+
+def test_review_fixes_for_stiffness_messages(tmp_path, capsys):
+    """An empty candidate list says so (not "needs a stiffness, and  have
+    none"); a one-pose `check --passive` asks for a stiffness as a motion
+    does; verify FILE --stiffness solves the file with it (no hint to give
+    what was given)."""
+    import dataclasses
+
+    from tiso.cli import main
+
+    ex = tiso.load_example("spine2d-single")
+    with pytest.raises(tiso.ModelError, match="`candidates` names no cable"):
+        tiso.choose_actuated(ex.robot, ex.poses, candidates=[], **ex.options)
+    assert main(["check", "quadruped-lattice", "--passive", "HB*"]) == 1
+    err = capsys.readouterr().err
+    assert "a passive cable needs a stiffness, and 'HB1', 'HB2'" in err
+    assert "--stiffness N/m" in err
+    assert (
+        main(["check", "quadruped-lattice", "--passive", "HB*", "--stiffness", "1000"])
+        == 0
+    )
+    capsys.readouterr()
+    bend = tiso.load_example("spine2d-bending")
+    cables = [
+        dataclasses.replace(c, stiffness=None, min_rest_length=None)
+        for c in bend.robot.cables
+    ]
+    bare = dataclasses.replace(
+        bend, robot=dataclasses.replace(bend.robot, cables=cables), poses=bend.poses[:2]
+    )
+    path = tiso.save(bare, tmp_path / "bare.toml")
+    assert main(["verify", str(path), "--pose", "0"]) == 1
+    assert "give them one with --stiffness N/m" in capsys.readouterr().err
+    assert main(["verify", str(path), "--pose", "0", "--stiffness", "1000"]) == 0
+    assert "--stiffness N/m" not in capsys.readouterr().err

@@ -612,3 +612,9 @@ def test_tension_chart_colours_and_markers_are_the_figures(solved, name):
     # told apart: no two cables share both colour and marker
     styles = {(tr.line.color, tr.marker.symbol) for tr in fig.data}
     assert len(styles) == robot.num_cables
+    # the paper's colours, set by set: red, green, blue, magenta
+    from tiso.plot import cable_sets
+
+    paper = [to_hex(c) for c in ("tab:red", "tab:green", "tab:blue", "m")]
+    firsts = [fig.data[m[0]].line.color for _, m in cable_sets(robot)][:4]
+    assert firsts == paper[: len(firsts)]

@@ -618,3 +618,20 @@ def test_start_offset_finds_the_pose_again(capsys):
     assert "started 10 mm and 0.5 deg off every moving body" in capsys.readouterr().out
     assert main(["verify", "spine2d-bending", "--start-offset", "1 cm,2,3"]) == 1
     assert "--start-offset must be LENGTH or LENGTH,ANGLE" in capsys.readouterr().err
+
+
+@pytest.mark.filterwarnings("ignore::tiso.ReactionsNotUniqueWarning")
+def test_start_offset_in_mujoco_pins_the_model_at_the_pose():
+    """The MuJoCo model (and its pins) is built at the pose and the bodies
+    let go from the offset start: the pose is found again (the review found
+    the model built at the start, its pinned body held off the pose)."""
+    pytest.importorskip("mujoco")
+    from tiso.verify import verify_solution
+
+    ex = tiso.load_example("spine2d-single")
+    traj = tiso.solve_trajectory(ex.robot, ex.poses, **ex.options)
+    report = verify_solution(
+        ex.robot, ex.poses, traj, engine="mujoco", start_offset=(0.01, 0.0087)
+    )
+    assert report.held, report.table()
+    assert report.max_translation_error < 1e-3

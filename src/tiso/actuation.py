@@ -128,11 +128,18 @@ def choose_actuated(
                 if n not in candidates:  # (matched by a pattern: passed over)
                     continue
                 raise StiffnessError(
-                    "`candidates`: a passive cable", [n], robot.num_cables
+                    "`candidates`: a passive cable",
+                    [n],
+                    robot.num_cables,
+                    alternative=", or leave it out of the candidates",
                 )
             if n not in fixed and n not in pool:
                 pool.append(n)
     among = names if candidates is None else matched
+    if not among:
+        raise ModelError(
+            "`candidates` names no cable: give one or more, or None for all"
+        )
     kappa = dict(zip(names, robot.stiffness, strict=True))
     if not any(np.isfinite(kappa[n]) for n in among):
         raise StiffnessError(

@@ -17,6 +17,7 @@ from ._typing import FloatArray
 from .engine import use_compiled
 from .exceptions import InfeasibleError, ModelError, PoseError, SolverError
 from .model import Robot
+from .passive import check_passive_stiffness
 from .plan import bar_bodies
 from .problem import build_inverse_statics
 from .robots import Example
@@ -270,8 +271,8 @@ def check_robot(
     example : Example
         A robot with its motion and solve settings (e.g. from :func:`tiso.load`).
     pose_index : int, optional
-        Check only this pose. Default: analyse the first pose and check
-        every pose.
+        Check only this pose. Default: analyse the first pose that can be
+        used (whose cables have a length) and check every pose.
     **options
         Override the example's solve settings.
 
@@ -305,6 +306,9 @@ def check_robot(
         if passive is None
         else tuple(passive)
     )
+    if held:  # (one pose or many: a passive cable needs a stiffness)
+        names = list(robot.cable_names)
+        check_passive_stiffness(robot, [names.index(n) for n in held])
     motion_message = ""
     if every and T > 1 and held:  # the motion is one problem: solved whole
         traj = solve_trajectory(robot, example.poses, **opts, passive=list(held))

@@ -677,7 +677,8 @@ def _verify_inputs(
     if target.is_dir():
         ex, poses, traj, indices = _results_folder(target, pose_index)
         return ex, poses, traj, indices, target
-    ex = _load_target(args.target, folders=True)
+    # (solved with --stiffness on the cables without one, as it is verified)
+    ex = _stiffened(_load_target(args.target, folders=True), args)
     poses = np.asarray(ex.poses, dtype=float)
     indices = list(range(ex.num_poses))
     if pose_index is not None:
@@ -1325,8 +1326,9 @@ def build_parser() -> _Parser:
         "--start-offset",
         metavar="LENGTH[,ANGLE]",
         help="start each pose this far off it (every moving body moved by LENGTH"
-        " along each axis and turned by ANGLE about each, e.g. '1 cm,0.5 deg'), so"
-        " that the check shows the pose is found again (default: start at the pose)",
+        " along each axis and each of its pose angles changed by ANGLE, e.g."
+        " '1 cm,0.5 deg'), so that the check shows the pose is found again"
+        " (default: start at the pose)",
     )
     p.add_argument(
         "--samples", type=int, default=100, help="Monte Carlo runs (default 100)"
@@ -1457,10 +1459,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             if isinstance(err, OSError) and err.strerror
             else str(err)
         )
-        if isinstance(err, StiffnessError) and "stiffness" in vars(args):
-            # (the command takes --stiffness: the way to give one here)
-            msg = msg.split(" (pass `stiffness=`")[0]
-            msg += "; give the cables without one a stiffness with --stiffness N/m (e.g. 1000)"
+        if isinstance(err, StiffnessError) and vars(args).get("stiffness", "") is None:
+            # (the command takes --stiffness, not given: the way to give one here)
+            msg = err.saying(err.give("one with --stiffness N/m, e.g. 1000"))
         print(f"tiso: error: {msg}", file=sys.stderr)
         return EXIT_ERROR
 

@@ -257,21 +257,37 @@ class StiffnessError(ModelError):
     """
 
     def __init__(
-        self, needs: str, cables: Iterable[str], total: int, hint: str = ""
+        self,
+        needs: str,
+        cables: Iterable[str],
+        total: int,
+        *,
+        how: str = "",
+        alternative: str = "",
     ) -> None:
         """`total`: how many cables the robot has (all of them without one
-        reads "no cable has one"); `hint`: the end of the message, e.g. how
-        to give one."""
-        self.needs, self.cables = needs, list(cables)
+        read "no cable has one"); `how`: how to give one (default: "give
+        them a `stiffness` (N/m)"); `alternative`: another way out (", or
+        use objective='2-norm'")."""
+        self.needs, self.cables, self.alternative = needs, list(cables), alternative
         n = len(self.cables)
         shown = ", ".join(repr(c) for c in self.cables[:5])
         more = f" and {n - 5} more" if n > 5 else ""
-        what = (
+        self.missing = (
             "no cable has one"
             if n == total
             else f"{shown}{more} {'has' if n == 1 else 'have'} none"
         )
-        super().__init__(f"{needs} needs a stiffness, and {what}{hint}")
+        super().__init__(self.saying(how or self.give("a `stiffness` (N/m)")))
+
+    def give(self, way: str) -> str:
+        """'give it WAY' (one cable) or 'give them WAY'."""
+        return f"give {'it' if len(self.cables) == 1 else 'them'} {way}"
+
+    def saying(self, how: str) -> str:
+        """The message, with `how` to give the stiffness (the command line
+        says its own option)."""
+        return f"{self.needs} needs a stiffness, and {self.missing} ({how}{self.alternative})"
 
 
 class UnitWarning(UserWarning):

@@ -1250,16 +1250,26 @@ def example_to_dict(ex: Example) -> dict[str, Any]:
     if opts:
         doc["solve"] = opts
     names = [b.name for b in ex.robot.bodies]
+    d = ex.robot.dimension
+
+    def entry(p: Any) -> list[Any]:
+        # (an angle of more than a turn says its unit, so that reading the
+        # file back gives no UnitWarning; repr's digits read back exactly)
+        return [
+            f"{float(v)!r} rad"
+            if j >= d and math.isfinite(v) and abs(v) > 2 * math.pi
+            else float(v)
+            for j, v in enumerate(p)
+        ]
+
     motion: dict[str, Any] = {
         "poses": [
-            {n: [float(v) for v in p] for n, p in zip(names, pose, strict=True)}
-            for pose in ex.poses
+            {n: entry(p) for n, p in zip(names, pose, strict=True)} for pose in ex.poses
         ]
     }
     if ex.calibration_pose is not None:
         motion["calibration"] = {
-            n: [float(v) for v in p]
-            for n, p in zip(names, ex.calibration_pose, strict=True)
+            n: entry(p) for n, p in zip(names, ex.calibration_pose, strict=True)
         }
     if ex.times is not None:
         motion["times"] = [float(t) for t in ex.times]

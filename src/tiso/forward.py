@@ -709,7 +709,7 @@ def check_stiffness(
             needs,
             [robot.cable_names[i] for i in missing],
             s,
-            " (pass `stiffness=` in N/m)",
+            how="pass `stiffness=` in N/m",
         )
     if not np.all(np.isfinite(kappa)) or np.any(kappa <= 0):
         raise ModelError(

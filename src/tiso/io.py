@@ -15,6 +15,7 @@ import io as _io
 import json
 import math
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -29,11 +30,10 @@ from ._atomic import (
 )
 from ._typing import FloatArray
 from ._version import __version__
-from .exceptions import ModelError
+from .exceptions import ModelError, UnitWarning
 from .files import example_from_dict
 from .model import Robot
 from .motors import MotorCommands
-from .rotations import pose_from_transform
 from .trajectory import TrajectorySolution
 
 # check_output_folder, write_atomic and write_atomic_with live in tiso._atomic
@@ -107,7 +107,7 @@ def results_to_dict(
         },
     }
     if poses is not None:
-        out["poses"] = pose_vectors(robot, poses).tolist()
+        out["poses"] = _pose_vectors(robot, poses).tolist()
     if traj.times is not None:
         out["times"] = np.asarray(traj.times, dtype=float).tolist()
         out["units"]["times"] = "s"
@@ -293,7 +293,7 @@ def _combined_csv(
     return buf.getvalue()
 
 
-def pose_vectors(robot: Robot, poses: Any) -> FloatArray:
+def _pose_vectors(robot: Robot, poses: Any) -> FloatArray:
     """Poses, each in any form :meth:`Robot.check_poses` takes (pose
     vectors, transforms, a mapping of body name to pose), as pose vectors:
     shape (T, num_bodies, 3|6), in m and rad.
@@ -311,10 +311,7 @@ def pose_vectors(robot: Robot, poses: Any) -> FloatArray:
     if arr is not None and arr.ndim == 3 and arr.shape[1:] == shape:
         return arr
     return np.array(
-        [
-            [pose_from_transform(T) for T in robot.check_poses(p, f"poses[{t}]")]
-            for t, p in enumerate(poses)
-        ]
+        [robot.pose_vectors(p, f"poses[{t}]") for t, p in enumerate(poses)]
     ).reshape(-1, *shape)
 
 
@@ -371,7 +368,7 @@ def write_results(
         The files written.
     """
     if poses is not None:  # (checked before the folder is made)
-        poses = pose_vectors(robot, poses)
+        poses = _pose_vectors(robot, poses)
     out = check_output_folder(out_dir)
     data = results_to_dict(robot, traj, poses=poses, retractions=retractions, meta=meta)
     if inputs is not None:
@@ -582,7 +579,9 @@ def read_results(
     """
     path = Path(out_dir) / "results.json"
     data = read_results_data(out_dir)
-    example = example_from_dict(data["inputs"], path=str(path))
+    with warnings.catch_warnings():  # (said when the model was first read)
+        warnings.simplefilter("ignore", UnitWarning)
+        example = example_from_dict(data["inputs"], path=str(path))
     try:
         q = _nan_array(data["force_densities"])
         lengths = _nan_array(data["cable_lengths"])

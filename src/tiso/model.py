@@ -33,8 +33,19 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._typing import BoolArray, FloatArray, IntArray
-from .exceptions import LoadIgnoredWarning, ModelError, PoseError, did_you_mean
-from .rotations import check_rotation_matrix, transform_from_pose, transforms_from_poses
+from .exceptions import (
+    LoadIgnoredWarning,
+    ModelError,
+    PoseError,
+    StiffnessError,
+    did_you_mean,
+)
+from .rotations import (
+    check_rotation_matrix,
+    poses_from_transforms,
+    transform_from_pose,
+    transforms_from_poses,
+)
 
 __all__ = ["Actuator", "Body", "Cable", "Robot", "NodeRef"]
 
@@ -412,17 +423,16 @@ class Cable:
             ),
         )
         if self.min_rest_length is not None and self.stiffness is None:
-            raise ModelError(f"{what}: min_rest_length needs a stiffness")
+            raise StiffnessError(f"{what}: min_rest_length", [self.name], 0)
         if not isinstance(self.passive, bool | np.bool_):
             raise ModelError(
                 f"{what}: passive must be true or false, got {self.passive!r}"
             )
         object.__setattr__(self, "passive", bool(self.passive))
         if self.passive and self.stiffness is None:
-            raise ModelError(
-                f"{what}: a passive cable needs a stiffness (its force density"
-                " follows from its one rest length and its length at each pose)"
-            )
+            # (its force density follows from its one rest length and its
+            # length at each pose)
+            raise StiffnessError(f"{what}: a passive cable", [self.name], 0)
         if self.actuator is not None and not isinstance(self.actuator, Actuator):
             raise ModelError(
                 f"{what}: actuator must be a tiso.Actuator, got {self.actuator!r}"
@@ -829,6 +839,16 @@ class Robot:
             ) from None
 
     # ----------------------------------------------------------------- poses
+    def pose_vectors(self, pose: Any, name: str = "pose") -> FloatArray:
+        """One pose, in any form :meth:`check_poses` takes, as pose vectors.
+
+        Returns
+        -------
+        ndarray, shape (num_bodies, 3|6)
+            (x, y, gamma) or (x, y, z, phi_x, phi_y, phi_z) per body, m and rad.
+        """
+        return poses_from_transforms(self.check_poses(pose, name))
+
     def check_poses(self, poses: Any, name: str = "pose") -> FloatArray:
         """Validate one pose of every body and return homogeneous transforms.
 

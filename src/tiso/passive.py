@@ -224,6 +224,17 @@ class MotionAnswer:
         return self
 
 
+def check_passive_stiffness(robot: Any, passive: Any) -> None:
+    """StiffnessError where a passive cable (indices `passive`) has no
+    stiffness: its one rest length holds each pose through its stretch."""
+    names = robot.cable_names
+    missing = [
+        names[int(i)] for i in passive if not np.isfinite(robot.stiffness[int(i)])
+    ]
+    if missing:
+        raise StiffnessError("a passive cable", missing, len(names))
+
+
 def solve_motion(
     plan: Plan,
     X: FloatArray,
@@ -241,10 +252,7 @@ def solve_motion(
             'passive cables need a diagonal objective ("energy", "2-norm" or'
             " weights of shape (s,)), not a full weight matrix"
         )
-    names = plan.robot.cable_names
-    missing = [names[i] for i in passive if not np.isfinite(plan.stiffness[i])]
-    if missing:
-        raise StiffnessError("a passive cable", missing, len(names))
+    check_passive_stiffness(plan.robot, passive)
     motion = formulate_motion(plan, X, ext)
     o = plan.scalars_at
     nan = np.full(passive.size, np.nan)

@@ -266,7 +266,7 @@ def objective_weights(
                     "objective 'energy'",
                     missing,
                     s,
-                    " (give each cable a stiffness, or use objective='2-norm')",
+                    alternative=", or use objective='2-norm'",
                 )
             return "energy", np.ones(s)
         if objective == "2-norm":

@@ -87,6 +87,14 @@ def pose_from_transform(T: ArrayLike) -> FloatArray:
     return np.concatenate([T[:3, 3], euler_zyx_from_matrix(T[:3, :3])])
 
 
+def poses_from_transforms(transforms: ArrayLike) -> FloatArray:
+    """Pose vectors (k, 3|6) of homogeneous transforms (k, d + 1, d + 1)."""
+    Ts = np.asarray(transforms, dtype=float)
+    return np.array([pose_from_transform(T) for T in Ts]).reshape(
+        len(Ts), 3 if Ts.shape[-1] == 3 else 6
+    )
+
+
 def transform_from_pose(pose: ArrayLike) -> FloatArray:
     """Homogeneous transform, shape (d + 1, d + 1), from a pose vector."""
     pose = np.asarray(pose, dtype=float)

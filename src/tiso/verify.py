@@ -39,7 +39,7 @@ from .exceptions import ModelError, TensegrityError
 from .forward import check_stiffness, pose_errors, solve_forward_statics
 from .model import Robot
 from .plan import per_cable
-from .rotations import pose_from_transform
+from .rotations import poses_from_transforms
 from .workers import check_workers, contiguous_parts, in_parts, workers_for
 
 __all__ = [
@@ -342,8 +342,14 @@ def _settle(
     if external_forces is not None:
         raise ModelError("the mujoco engine takes no `external_forces`")
     res = _mjcf().simulate_mujoco(
-        robot, start, u, target_pose=pose, stiffness=kappa, **mujoco_options
-    )
+        robot,
+        pose,
+        u,
+        target_pose=pose,
+        start_pose=start,
+        stiffness=kappa,
+        **mujoco_options,
+    )  # (the model and its pins at the pose; the bodies let go from `start`)
     return PoseCheck(
         index=index,
         held=bool(res.held(*tols)),
@@ -417,9 +423,10 @@ def verify_solution(
         poses at least; the same checks for any number.
     start_offset : float or (float, float), optional
         Start each pose off it (:func:`offset_pose`): every moving body
-        moved by this many m along each axis and turned by this many rad
-        (the second number; one number: no turn) about each, so that the
-        check shows the pose is found again, not only kept. Default 0.
+        moved by this many m along each axis and each of its pose angles
+        changed by this many rad (the second number; one number: no turn),
+        so that the check shows the pose is found again, not only kept.
+        Default 0. The Monte Carlo starts at the pose.
 
     Returns
     -------
@@ -474,15 +481,16 @@ def offset_pose(
     robot: Robot, pose: Any, translation: float, rotation: float = 0.0
 ) -> FloatArray:
     """`pose` with every moving body moved by `translation` m along each
-    axis and its pose angles (gamma; phi_x, phi_y, phi_z) changed by
-    `rotation` rad; anchored bodies stay.
+    axis and each of its pose angles (gamma in 2D; the ZYX Euler angles
+    phi_x, phi_y, phi_z in 3D) changed by `rotation` rad; anchored bodies
+    stay.
 
     Returns
     -------
     ndarray, shape (num_bodies, 3|6)
         Pose vectors.
     """
-    vectors = np.array([pose_from_transform(T) for T in robot.check_poses(pose)])
+    vectors = robot.pose_vectors(pose)
     d = robot.dimension
     moving = robot.free_bodies
     vectors[moving, :d] += translation
@@ -493,10 +501,11 @@ def offset_pose(
 def _start_offset(value: Any) -> tuple[float, float]:
     """`start_offset` as (m, rad), each finite."""
     try:
-        pair = np.broadcast_to(np.asarray(value, dtype=float), (2,)).copy()
-        if np.ndim(value) == 0:
-            pair[1] = 0.0
-    except (TypeError, ValueError):
+        given = np.asarray(value, dtype=float).ravel()
+        pair = np.array([given[0], given[1] if given.size == 2 else 0.0])
+        if given.size not in (1, 2):
+            raise ValueError
+    except (TypeError, ValueError, IndexError):
         pair = np.array([np.nan, np.nan])
     if not np.all(np.isfinite(pair)) or isinstance(value, bool | str):
         raise ModelError(
@@ -910,9 +919,7 @@ def _run(
 
 
 def _poses_of(robot: Robot, transforms: FloatArray) -> FloatArray:
-    from .rotations import pose_from_transform
-
-    return np.array([pose_from_transform(T) for T in transforms])
+    return poses_from_transforms(transforms)
 
 
 # ------------------------------------------------------------------ noise specs
