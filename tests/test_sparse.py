@@ -191,6 +191,48 @@ def test_banded_and_sparse_lu_agree(monkeypatch: pytest.MonkeyPatch) -> None:
     np.testing.assert_allclose(lu.force_densities, q, rtol=0, atol=1e-9 * q.max())
 
 
+def test_interior_point_refines_its_shifted_fallback(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Where A D A^T will not factor unshifted, the interior point's steps
+    are refined against it (as a 3D chain of 10,000 bodies needs): here
+    every unshifted factorisation is made to fail, and the steps' normal
+    equations still hold to rounding, and the answer is the dense one."""
+    problem = chain_problem(60, 3)
+    real_factor, real_refined = sparse.Normal.factor, sparse._refined
+    real_ipm = sparse.interior_point
+    inside: list[bool] = []
+    steps: list[tuple[float, float]] = []  # (unrefined, refined) residuals
+
+    def factor(self: Any, w: Any, mu: float) -> Any:
+        return None if mu == 0.0 else real_factor(self, w, mu)
+
+    def refined(solve_: Any, A: Any, At: Any, w: Any, r: Any) -> Any:
+        x = real_refined(solve_, A, At, w, r)
+        if inside:
+
+            def res(v: Any) -> float:
+                return float(np.abs(r - A @ ((At @ v) * w)).max())
+
+            steps.append((res(solve_(r)), res(x)))
+        return x
+
+    def ipm(*args: Any) -> Any:
+        inside.append(True)
+        try:
+            return real_ipm(*args)
+        finally:
+            inside.pop()
+
+    monkeypatch.setattr(sparse.Normal, "factor", factor)
+    monkeypatch.setattr(sparse, "_refined", refined)
+    monkeypatch.setattr(sparse, "interior_point", ipm)
+    res, ref = both(problem)
+    assert len(steps) > 4  # (its steps, each refined)
+    assert all(after <= before for before, after in steps)
+    assert_same_optimum(res, ref, unique_multipliers=False)
+
+
 @pytest.mark.parametrize("dimension", [2, 3])
 def test_the_band_is_the_normal_matrix_in_lapack_storage(dimension: int) -> None:
     # B w (the pattern's products, laid out once as CSR) against

@@ -647,7 +647,15 @@ def interior_point(
         # 80 steps; the shift is the fallback where the factorisation fails
         solve_ = normal.factor(D, shift)
         if solve_ is None and shift == 0.0:
-            solve_ = normal.factor(D, shifted)
+            # refined against A D A^T itself: the shifted factor's steps
+            # alone left a straight 3D chain of 10,000 bodies (8 of its 19
+            # steps shifted) at a dual residual of 6e-9, and 4,212 of the
+            # bounds it found held with multipliers of the wrong sign: the
+            # finish then took over 40 rounds (failing at 30 s); refined,
+            # it solves in 12-15 s (at the first solve and the next)
+            shifted_solve = normal.factor(D, shifted)
+            if shifted_solve is not None:
+                solve_ = functools.partial(_refined, shifted_solve, A, At, D)
         if solve_ is None:
             return None
 
