@@ -652,7 +652,7 @@ def interior_point(
             # steps shifted) at a dual residual of 6e-9, and 4,212 of the
             # bounds it found held with multipliers of the wrong sign: the
             # finish then took over 40 rounds (failing at 30 s); refined,
-            # it solves in 12-15 s (at the first solve and the next)
+            # it solves in 12-20 s
             shifted_solve = normal.factor(D, shifted)
             if shifted_solve is not None:
                 solve_ = functools.partial(_refined, shifted_solve, A, At, D)
