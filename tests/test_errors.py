@@ -291,7 +291,7 @@ def test_duplicate_node_names_cannot_be_expressed() -> None:
         ),
         pytest.param(
             {"min_rest_length": 0.1},
-            r"cable 'c': min_rest_length needs a stiffness",
+            r"min_rest_length needs a stiffness, and 'c' has none",
             id="min-rest-length-without-stiffness",
         ),
         pytest.param(

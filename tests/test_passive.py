@@ -575,6 +575,14 @@ def test_review_fixes_for_stiffness_messages(tmp_path, capsys):
     ex = tiso.load_example("spine2d-single")
     with pytest.raises(tiso.ModelError, match="`candidates` names no cable"):
         tiso.choose_actuated(ex.robot, ex.poses, candidates=[], **ex.options)
+    # check_robot's passive names are checked before their stiffness
+    bend = tiso.load_example("spine2d-bending")
+    with pytest.raises(tiso.ModelError, match="`passive` names no cable 'nope'"):
+        tiso.check_robot(bend, passive=["nope"])
+    with pytest.raises(
+        tiso.ModelError, match="`passive` must be a list of cable names"
+    ):
+        tiso.check_robot(bend, passive="HB1")
     assert main(["check", "quadruped-lattice", "--passive", "HB*"]) == 1
     err = capsys.readouterr().err
     assert "a passive cable needs a stiffness, and 'HB1', 'HB2'" in err

@@ -196,8 +196,9 @@ def test_interior_point_refines_its_shifted_fallback(
 ) -> None:
     """Where A D A^T will not factor unshifted, the interior point's steps
     are refined against it (as a 3D chain of 10,000 bodies needs): here
-    every unshifted factorisation is made to fail, and the steps' normal
-    equations still hold to rounding, and the answer is the dense one."""
+    every unshifted factorisation is made to fail; the steps are refined,
+    none is left worse than the shifted solve alone, and the answer is the
+    dense one."""
     problem = chain_problem(60, 3)
     real_factor, real_refined = sparse.Normal.factor, sparse._refined
     real_ipm = sparse.interior_point

@@ -138,7 +138,7 @@ def choose_actuated(
     among = names if candidates is None else matched
     if not among:
         raise ModelError(
-            "`candidates` names no cable: give one or more, or None for all"
+            "`candidates` names no cable: give one or more (or leave it out: every cable)"
         )
     kappa = dict(zip(names, robot.stiffness, strict=True))
     if not any(np.isfinite(kappa[n]) for n in among):

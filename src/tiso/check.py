@@ -22,7 +22,7 @@ from .plan import bar_bodies
 from .problem import build_inverse_statics
 from .robots import Example
 from .solve import solve_inverse_statics
-from .trajectory import NOT_SOLVED_WITH_MOTION, solve_trajectory
+from .trajectory import NOT_SOLVED_WITH_MOTION, passive_indices, solve_trajectory
 
 __all__ = ["BodyReport", "ModelReport", "check_robot"]
 
@@ -301,14 +301,13 @@ def check_robot(
     d = robot.dimension
     failed: list[int] = []
     messages: list[str] = []
+    indices = passive_indices(robot, passive)  # (checked: names, patterns)
+    check_passive_stiffness(robot, indices)  # (one pose or many)
     held = (
-        tuple(n for n, p in zip(robot.cable_names, robot.passive, strict=True) if p)
+        tuple(robot.cable_names[i] for i in indices)
         if passive is None
-        else tuple(passive)
+        else tuple(str(n) for n in passive)
     )
-    if held:  # (one pose or many: a passive cable needs a stiffness)
-        names = list(robot.cable_names)
-        check_passive_stiffness(robot, [names.index(n) for n in held])
     motion_message = ""
     if every and T > 1 and held:  # the motion is one problem: solved whole
         traj = solve_trajectory(robot, example.poses, **opts, passive=list(held))

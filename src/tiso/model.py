@@ -423,7 +423,7 @@ class Cable:
             ),
         )
         if self.min_rest_length is not None and self.stiffness is None:
-            raise StiffnessError(f"{what}: min_rest_length", [self.name], 0)
+            raise StiffnessError("min_rest_length", [self.name], 0)
         if not isinstance(self.passive, bool | np.bool_):
             raise ModelError(
                 f"{what}: passive must be true or false, got {self.passive!r}"
@@ -432,7 +432,7 @@ class Cable:
         if self.passive and self.stiffness is None:
             # (its force density follows from its one rest length and its
             # length at each pose)
-            raise StiffnessError(f"{what}: a passive cable", [self.name], 0)
+            raise StiffnessError("a passive cable", [self.name], 0)
         if self.actuator is not None and not isinstance(self.actuator, Actuator):
             raise ModelError(
                 f"{what}: actuator must be a tiso.Actuator, got {self.actuator!r}"

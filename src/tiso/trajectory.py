@@ -482,7 +482,7 @@ def solve_trajectory(
         max_tension=max_tension,
         moment_reference=moment_reference,
     )
-    held = _check_passive(robot, passive)
+    held = passive_indices(robot, passive)
     timed = None if times is None else check_times(times, T)
     if held.size:
         X = _coordinates(plan, poses, items)
@@ -536,8 +536,9 @@ def _warn_not_unique(poses: int) -> None:
         )
 
 
-def _check_passive(robot: Robot, passive: Any) -> np.ndarray:
-    """The passive cables' indices: the robot's own (None) or those named."""
+def passive_indices(robot: Robot, passive: Any) -> np.ndarray:
+    """The passive cables' indices, sorted: the robot's own (`passive`
+    None) or those named (names or patterns); ModelError for anything else."""
     if passive is None:
         return np.flatnonzero(robot.passive)
     if isinstance(passive, str) or not isinstance(passive, Sequence | np.ndarray):

@@ -821,19 +821,22 @@ def _refined_lu(lu: Any, K: Any, rhs: FloatArray, error: Any) -> FloatArray:
 
 def _refined(solve_: Any, A: Any, At: Any, w: FloatArray, r: FloatArray) -> FloatArray:
     """x = (A_F A_F^T)^-1 r by the shifted factor `solve_`, refined against
-    A_F A_F^T itself while the residual keeps halving (up to REFINE times):
+    A_F A_F^T itself while the residual keeps halving (up to REFINE times;
+    the iterate of the smallest residual is returned):
     on a long chain the normal matrix is ill conditioned enough that one
     step leaves the rows' residuals above the certificate's tolerance."""
     x = solve_(r)
-    last = np.inf
-    for _ in range(REFINE):
+    best, best_size, last = x, np.inf, np.inf
+    for step in range(REFINE + 1):
         res = r - A @ ((At @ x) * w)
         size = float(np.abs(res).max(initial=0.0))
-        if not size < 0.5 * last:
+        if size < best_size:  # (a step that made it worse is not kept)
+            best, best_size = x, size
+        if step == REFINE or not size < 0.5 * last:
             break
         last = size
         x = x + solve_(res)
-    out: FloatArray = x
+    out: FloatArray = best
     return out
 
 
