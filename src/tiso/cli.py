@@ -29,13 +29,14 @@ more than its ``max_speed`` is written too and exits with status 4.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import shlex
 import sys
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -113,6 +114,17 @@ def _is_mjcf(path: str | Path) -> bool:
     return Path(path).suffix.lower() in MJCF_SUFFIXES
 
 
+@contextlib.contextmanager
+def _reading_notes(category: type[Warning]) -> Iterator[None]:
+    """Warnings of `category` raised while reading a model, each printed
+    as a note on stderr once the reading is done."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", category)
+        yield
+    for w in caught:
+        print(f"tiso: note: {w.message}", file=sys.stderr)
+
+
 def _load_target(
     target: str, *, folders: bool = False, args: argparse.Namespace | None = None
 ) -> Example:
@@ -125,12 +137,8 @@ def _load_target(
     if _is_mjcf(target):
         from .mjcf_import import from_mjcf
 
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            ex = from_mjcf(path, key=key, skip_unsupported=skip)
-        for w in caught:  # (what the reader left out or read with a caveat)
-            print(f"tiso: note: {w.message}", file=sys.stderr)
-        return ex
+        with _reading_notes(Warning):  # (what the reader left out, or caveats)
+            return from_mjcf(path, key=key, skip_unsupported=skip)
     if key is not None or skip:
         raise ModelError(
             f"--key and --skip-unsupported are for MuJoCo models (.xml), got {target!r}"
@@ -144,12 +152,8 @@ def _load_target(
             f"{target!r} is a folder: give a robot file (.toml, .json, or MJCF .xml) or an example"
         )
     if path.suffix.lower() in (".toml", ".json", ".xml", ".mjcf") or path.exists():
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", UnitWarning)
-            ex = load(path)
-        for w in caught:  # (a caveat of the reading, e.g. a bare angle in rad)
-            print(f"tiso: note: {w.message}", file=sys.stderr)
-        return ex
+        with _reading_notes(UnitWarning):  # (e.g. a bare angle in rad)
+            return load(path)
     what = "file, folder or example" if folders else "file or example"
     hint = did_you_mean(target.lower(), EXAMPLE_NAMES, n=1) or (
         f" (the examples: {', '.join(EXAMPLE_NAMES)})"
@@ -593,8 +597,6 @@ def _offset_arg(text: str | None) -> tuple[float, float]:
 def _said_off_terminal(doing: str, done: str) -> Any:
     """:func:`said_if_slow` where stderr is no terminal (on one, a progress
     bar says it instead)."""
-    import contextlib
-
     return (
         contextlib.nullcontext() if sys.stderr.isatty() else said_if_slow(doing, done)
     )

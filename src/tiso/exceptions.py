@@ -69,11 +69,7 @@ def did_you_mean(
 
     Parameters
     ----------
-    name : str
-        What was given.
-    choices : iterable of str
-        What would have been accepted.
-    n, cutoff : optional
+    name, choices, n, cutoff
         As for :func:`close_matches`.
     show : callable, optional
         How each match is written (quoted by default).
