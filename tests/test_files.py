@@ -2109,6 +2109,12 @@ def test_cli_pose_from_the_end_of_a_results_folder(tmp_path, capsys):
             == 0
         )
         assert "pose 19" in capsys.readouterr().out
+        # (-2: not only the last pose, whose number happened to be found)
+        assert (
+            main(["export-mujoco", str(res), "--pose", "-2", *flags, "-o", str(out)])
+            == 0
+        )
+        assert "pose 18" in capsys.readouterr().out
     assert main(["verify", str(res), "--pose", "-21"]) == 1
     assert "--pose -21 is not in" in capsys.readouterr().err
 

@@ -829,6 +829,12 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
         ex, poses, saved, indices = _results_folder(Path(args.file), one)
         status, messages = list(saved.status), list(saved.messages)
         tensions, lengths = saved.tensions, saved.cable_lengths
+        # (K resolved once: where one pose was cut out, it is that pose)
+        k = (
+            indices[0]
+            if args.pose is None or one is not None
+            else _saved_pose(args.pose, indices)
+        )
     else:
         ex = _load_target(args.file, folders=True, args=args)
         poses = ex.poses
@@ -844,7 +850,7 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
             )
         status, messages = list(traj.status), list(traj.messages)
         tensions, lengths = traj.tensions, traj.cable_lengths
-    k = indices[0] if args.pose is None else _saved_pose(args.pose, indices)
+        k = indices[0] if args.pose is None else args.pose
     if k not in indices:
         raise ModelError(f"--pose must be one of {indices[0]}..{indices[-1]}, got {k}")
     t = indices.index(k)
