@@ -8,7 +8,8 @@ or pose from a bug.
 from __future__ import annotations
 
 import difflib
-from collections.abc import Callable, Iterable
+import math
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 
@@ -284,6 +285,23 @@ class StiffnessError(ModelError):
         """The message, with `how` to give the stiffness (the command line
         says its own option)."""
         return f"{self.needs} needs a stiffness, and {self.missing} ({how}{self.alternative})"
+
+
+def require_stiffness(
+    needs: str,
+    names: Sequence[str],
+    stiffness: Any,
+    among: Iterable[Any] | None = None,
+    **message: str,
+) -> None:
+    """StiffnessError where a cable of `among` (indices; default every
+    cable) has no stiffness (NaN in `stiffness`, shape (s,), N/m); `message`: the
+    error's `how` and `alternative`. The one check of every place that
+    needs one."""
+    indices = range(len(names)) if among is None else among
+    missing = [names[int(i)] for i in indices if math.isnan(stiffness[int(i)])]
+    if missing:
+        raise StiffnessError(needs, missing, len(names), **message)
 
 
 class UnitWarning(UserWarning):

@@ -65,7 +65,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._typing import FloatArray, IntArray
-from .exceptions import ModelError, StiffnessError
+from .exceptions import ModelError, require_stiffness
 from .model import Robot
 from .rotations import pose_from_transform
 from .statics import gravity_loads
@@ -703,14 +703,7 @@ def check_stiffness(
             raise ModelError(
                 f"`stiffness` must be a number or have shape ({s},), got {k.shape}"
             )
-    missing = np.flatnonzero(np.isnan(kappa))
-    if missing.size:
-        raise StiffnessError(
-            needs,
-            [robot.cable_names[i] for i in missing],
-            s,
-            how="pass `stiffness=` in N/m",
-        )
+    require_stiffness(needs, robot.cable_names, kappa, how="pass `stiffness=` in N/m")
     if not np.all(np.isfinite(kappa)) or np.any(kappa <= 0):
         raise ModelError(
             f"`stiffness` must be finite and > 0, got {kappa.tolist()[:6]}..."

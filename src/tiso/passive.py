@@ -41,7 +41,7 @@ from . import kernel as K
 from ._typing import FloatArray, IntArray
 from .diagnosis import Diagnosis, diagnose, motor_limits
 from .engine import entry_rows
-from .exceptions import ModelError, StiffnessError
+from .exceptions import ModelError, require_stiffness
 from .plan import Plan, row_slice, work_space
 from .solvers import Result, Scaled, active_guess
 
@@ -227,12 +227,9 @@ class MotionAnswer:
 def check_passive_stiffness(robot: Any, passive: Any) -> None:
     """StiffnessError where a passive cable (indices `passive`) has no
     stiffness: its one rest length holds each pose through its stretch."""
-    names = robot.cable_names
-    missing = [
-        names[int(i)] for i in passive if not np.isfinite(robot.stiffness[int(i)])
-    ]
-    if missing:
-        raise StiffnessError("a passive cable", missing, len(names))
+    require_stiffness(
+        "a passive cable", robot.cable_names, robot.stiffness, among=passive
+    )
 
 
 def solve_motion(

@@ -20,7 +20,7 @@ import numpy as np
 
 from . import kernel as K
 from ._typing import FloatArray, IntArray
-from .exceptions import ModelError, StiffnessError
+from .exceptions import ModelError, require_stiffness
 from .model import Robot, as_floats
 
 __all__ = [
@@ -260,14 +260,12 @@ def objective_weights(
     label = "`objective` matrix R" if name == "objective" else f"`{name}`"
     if isinstance(objective, str):
         if objective == "energy":
-            missing = [names[int(i)] for i in np.flatnonzero(np.isnan(kappa))]
-            if missing:
-                raise StiffnessError(
-                    "objective 'energy'",
-                    missing,
-                    s,
-                    alternative=", or use objective='2-norm'",
-                )
+            require_stiffness(
+                "objective 'energy'",
+                names,
+                kappa,
+                alternative=", or use objective='2-norm'",
+            )
             return "energy", np.ones(s)
         if objective == "2-norm":
             return "2-norm", np.ones(s)
@@ -369,10 +367,7 @@ def check_limits(
     refuse("min_force_density must be >= 0 (cables only pull)", c, c < 0)
     has_u = ~np.isnan(u)
     refuse("min_rest_length must be >= 0", u, has_u & (u < 0))
-    need_k = has_u & np.isnan(kappa)
-    if np.any(need_k):
-        missing = [names[int(i)] for i in np.flatnonzero(need_k)]
-        raise StiffnessError("min_rest_length", missing, len(names))
+    require_stiffness("min_rest_length", names, kappa, among=np.flatnonzero(has_u))
     refuse("max_tension must be > 0", f, f <= 0)
 
 

@@ -1194,7 +1194,7 @@ def infeasible_message(
             upper = f"q <= {problem.upper[i]:.4g} N/m"
             if one:
                 parts.append(f"{name!r} ({length}, {upper})")
-            elif limit.startswith("u_min"):
+            elif problem.upper_source[i] == "min_rest_length":
                 parts.append(
                     f"{name!r} ({length}, {limit} allows {upper} < c = {c:.4g} N/m)"
                 )

@@ -765,7 +765,9 @@ def monte_carlo(
     offsets = rng.normal(0.0, 1.0, (samples, s)) * off
     factors = 1.0 + rng.normal(0.0, 1.0, (samples, s)) * kerr
     p = robot.pose_size
-    target = np.array([_poses_of(robot, Tt) for Tt in transforms]).reshape(T, nb, p)
+    target = np.array([poses_from_transforms(Tt) for Tt in transforms]).reshape(
+        T, nb, p
+    )
     targets_X = [robot._coordinates_from_transforms(Tt) for Tt in transforms]
     trial = _Trial(
         robot, engine, transforms, u, notes, kappa, external_forces,
@@ -916,10 +918,6 @@ def _run(
             if step is not None:
                 step()  # (a pose of a run, done)
     return poses, errors, t_err, r_err, node_err, held, slack
-
-
-def _poses_of(robot: Robot, transforms: FloatArray) -> FloatArray:
-    return poses_from_transforms(transforms)
 
 
 # ------------------------------------------------------------------ noise specs
