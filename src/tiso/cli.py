@@ -152,8 +152,11 @@ def _load_target(
             f"{target!r} is a folder: give a robot file (.toml, .json, or MJCF .xml) or an example"
         )
     if path.suffix.lower() in (".toml", ".json", ".xml", ".mjcf") or path.exists():
+        # (--stiffness before the file's cables are checked: a passive
+        # cable without a stiffness is an error at its field otherwise)
+        stiffness = None if args is None else _stiffness_arg(args)
         with _reading_notes(UnitWarning):  # (e.g. a bare angle in rad)
-            return load(path)
+            return load(path, stiffness=stiffness)
     what = "file, folder or example" if folders else "file or example"
     hint = did_you_mean(target.lower(), EXAMPLE_NAMES, n=1) or (
         f" (the examples: {', '.join(EXAMPLE_NAMES)})"
@@ -624,16 +627,12 @@ def _saved_pose(pose: int, indices: list[int]) -> int:
 def _stiffened(ex: Example, args: argparse.Namespace) -> Example:
     """The example with --stiffness given to its cables that have none (a
     passive cable needs one), or as it is."""
-    k = _stiffness_arg(args)
-    if k is None:
+    robot = ex.robot.with_stiffness(_stiffness_arg(args))
+    if robot is ex.robot:
         return ex
     import dataclasses
 
-    cables = [
-        c if c.stiffness is not None else dataclasses.replace(c, stiffness=k)
-        for c in ex.robot.cables
-    ]
-    return dataclasses.replace(ex, robot=dataclasses.replace(ex.robot, cables=cables))
+    return dataclasses.replace(ex, robot=robot)
 
 
 def _results_folder(
@@ -680,7 +679,7 @@ def _verify_inputs(
         ex, poses, traj, indices = _results_folder(target, pose_index)
         return ex, poses, traj, indices, target
     # (solved with --stiffness on the cables without one, as it is verified)
-    ex = _stiffened(_load_target(args.target, folders=True), args)
+    ex = _stiffened(_load_target(args.target, folders=True, args=args), args)
     poses = np.asarray(ex.poses, dtype=float)
     indices = list(range(ex.num_poses))
     if pose_index is not None:
@@ -1467,9 +1466,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             if isinstance(err, OSError) and err.strerror
             else str(err)
         )
-        if isinstance(err, StiffnessError) and vars(args).get("stiffness", "") is None:
-            # (the command takes --stiffness, not given: the way to give one here)
-            msg = err.saying(err.give("one with --stiffness N/m, e.g. 1000"))
+        if vars(args).get("stiffness", "") is None:
+            # (the command takes --stiffness, not given: the way to give one
+            # here; a robot file's error has the StiffnessError as its cause)
+            if isinstance(err, StiffnessError):
+                msg = err.saying(err.give("one with --stiffness N/m, e.g. 1000"))
+            elif isinstance(err.__cause__, StiffnessError):
+                msg += (
+                    "; or give the cables without one a stiffness with --stiffness N/m"
+                )
         print(f"tiso: error: {msg}", file=sys.stderr)
         return EXIT_ERROR
 

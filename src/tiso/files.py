@@ -17,6 +17,7 @@ line.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import re
@@ -31,7 +32,13 @@ import numpy as np
 from . import generators
 from ._atomic import write_atomic
 from ._typing import FloatArray
-from .exceptions import FileError, ModelError, UnitWarning, did_you_mean
+from .exceptions import (
+    FileError,
+    ModelError,
+    StiffnessError,
+    UnitWarning,
+    did_you_mean,
+)
 from .model import Actuator, Body, Cable, Robot, _check_optional_positive
 from .robots import Example
 from .rotations import check_rotation_matrix, pose_from_transform
@@ -179,6 +186,8 @@ class _Reader:
         #: value); see :meth:`warn_turns`
         self.turns = 0
         self.first_turn: tuple[str, float] = ("", 0.0)
+        #: the stiffness (N/m) of the cables the file gives none, or None
+        self.stiffness: float | None = None
 
     def fail(self, message: str, where: Sequence[Any] = ()) -> FileError:
         line = _find_line(self.text, where) if self.toml else None
@@ -230,9 +239,17 @@ class _Reader:
 
 
 # ----------------------------------------------------------------------------- load
-def load(path: str | Path) -> Example:
+def load(path: str | Path, *, stiffness: float | None = None) -> Example:
     """Read a robot file (``.toml`` or ``.json``), or a MuJoCo model
     (``.xml`` or ``.mjcf``, through :func:`tiso.from_mjcf`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    stiffness : float, optional
+        Stiffness (N/m) given to every cable the file gives none, before
+        its cables are checked (a passive cable needs one).
 
     Returns
     -------
@@ -252,7 +269,9 @@ def load(path: str | Path) -> Example:
     if p.suffix.lower() in MJCF_SUFFIXES:
         from .mjcf_import import from_mjcf
 
-        return from_mjcf(p)
+        ex = from_mjcf(p)
+        robot = ex.robot.with_stiffness(stiffness)
+        return ex if robot is ex.robot else dataclasses.replace(ex, robot=robot)
     try:
         text = p.read_text(encoding="utf-8-sig")  # a byte-order mark is no content
     except FileNotFoundError:
@@ -275,7 +294,7 @@ def load(path: str | Path) -> Example:
         ) from None
     if not isinstance(doc, dict):
         raise FileError("the file must hold a table/object at the top", path=name)
-    return example_from_dict(doc, path=name, text=text, toml=toml)
+    return example_from_dict(doc, path=name, text=text, toml=toml, stiffness=stiffness)
 
 
 def _check_depth(doc: Any, r: _Reader) -> None:
@@ -433,10 +452,13 @@ def _in_words(err: Any) -> str:
 
 
 def example_from_dict(
-    doc: dict[str, Any], *, path: str = "<dict>", text: str = "", toml: bool = False
-) -> Example:
-    """Build an :class:`Example` from a parsed robot file (see :func:`load`)."""
+    doc: dict[str, Any], *, path: str = "<dict>", text: str = "", toml: bool = False,
+    stiffness: float | None = None,
+) -> Example:  # fmt: skip
+    """Build an :class:`Example` from a parsed robot file (see :func:`load`;
+    `stiffness` (N/m) goes to the cables the file gives none)."""
     r = _Reader(doc, path, text, toml)
+    r.stiffness = _check_optional_positive(stiffness, "stiffness", allow_zero=False)
     _check_depth(doc, r)
     _validate(doc, r)
     bodies = _bodies(r)
@@ -707,7 +729,7 @@ def _actuator_fields(
 
 
 def _cable_args(
-    r: _Reader, kw: Mapping[str, Any], where: Sequence[Any]
+    r: _Reader, name: str, kw: Mapping[str, Any], where: Sequence[Any]
 ) -> dict[str, Any]:
     """Keyword arguments of :class:`Cable` from :func:`_cable_kwargs`'
     result: the actuator made, passive cables checked, errors located at
@@ -716,12 +738,14 @@ def _cable_args(
     passive_at = out.pop("_passive_at", list(where))
     actuator_at = out.pop("_actuator_at", list(where))
     fields = out.pop("actuator", None)
+    if out.get("stiffness") is None and r.stiffness is not None:
+        out["stiffness"] = r.stiffness  # (the caller's, e.g. --stiffness)
     if out.get("passive") and out.get("stiffness") is None:
         raise r.fail(
             "a passive cable needs a stiffness (its one rest length holds each pose"
             " through its stretch): give `stiffness`",
             passive_at,
-        )
+        ) from StiffnessError("a passive cable", [name], 0)  # (what the CLI reads)
     if fields is not None:
         if out.get("passive"):
             raise r.fail(
@@ -759,7 +783,7 @@ def _cables(r: _Reader, nodes: Mapping[str, Sequence[str]]) -> list[Cable]:
                 f"cable {name!r} joins two nodes of body {a.split('.')[0]!r}: a cable must join different bodies",
                 where,
             )
-        args = _cable_args(r, kw, where)
+        args = _cable_args(r, name, kw, where)
         try:
             out.append(Cable(name, a, b, **args))
         except ModelError as err:

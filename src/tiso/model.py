@@ -23,6 +23,7 @@ A planar body hanging from two cables to a fixed frame:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
@@ -837,6 +838,24 @@ class Robot:
             raise ModelError(
                 f"unknown body {name!r}{did_you_mean(name, self._body_index, cutoff=0.5)}"  # type: ignore[attr-defined]
             ) from None
+
+    def with_stiffness(self, stiffness: float | None) -> Robot:
+        """This robot with `stiffness` (N/m) given to every cable that has
+        none (the same robot where `stiffness` is None or none lacks one).
+
+        Raises
+        ------
+        ModelError
+            Where `stiffness` is not a number > 0.
+        """
+        k = _check_optional_positive(stiffness, "stiffness", allow_zero=False)
+        if k is None or all(c.stiffness is not None for c in self.cables):
+            return self
+        cables = [
+            c if c.stiffness is not None else dataclasses.replace(c, stiffness=k)
+            for c in self.cables
+        ]
+        return dataclasses.replace(self, cables=cables)
 
     # ----------------------------------------------------------------- poses
     def pose_vectors(self, pose: Any, name: str = "pose") -> FloatArray:
