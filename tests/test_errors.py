@@ -1727,3 +1727,23 @@ def test_did_you_mean_hint() -> None:
     )
     assert close_matches("lenght", iter(names), n=1) == ["length"]
     assert suggestion([]) == "" and suggestion(["a", "b"]) == "; did you mean 'a', 'b'?"
+
+
+def test_listed_names_what_it_cannot_show() -> None:
+    from tiso.exceptions import listed
+
+    assert listed([]) == ""
+    assert listed(["a"]) == "a"
+    assert listed(map(repr, "abcdef")) == "'a', 'b', 'c', 'd', 'e', 'f'"
+    assert listed(map(repr, "abcdefgh")) == "'a', 'b', 'c', 'd', 'e', 'f' and 2 more"
+    assert listed(range(5), 2, sep="; ") == "0; 1 and 3 more"
+
+
+def test_a_long_list_of_unknown_cables_says_how_many_more() -> None:
+    """A zero-length cable set names five cables and counts the rest."""
+    ex = tiso.load_example("particle-box")
+    X = np.zeros((ex.robot.num_nodes, ex.robot.dimension))
+    with pytest.raises(tiso.PoseError) as err:
+        ex.robot.check_cable_lengths(X)
+    assert ex.robot.num_cables == 8
+    assert "'c1', 'c2', 'c3', 'c4', 'c5' and 3 more have zero length" in str(err.value)

@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._typing import FloatArray
-from .exceptions import InfeasibleError, ModelError, TensegrityError
+from .exceptions import InfeasibleError, ModelError, TensegrityError, listed
 from .mjcf_import import MjcfImport, read_mjcf
 from .trajectory import TrajectorySolution, solve_trajectory
 
@@ -530,7 +530,7 @@ def audit(
     ]
     if none:
         statics_msg = mj_msg = (
-            f"cable(s) {', '.join(none[:6])}{' ...' if len(none) > 6 else ''} have no"
+            f"cable(s) {listed(none)} have no"
             " rest length in the model (a tendon with no stiffness, or a position"
             " actuator whose set-point ctrl is 0: pick a keyframe that sets it, --key)"
         )

@@ -53,6 +53,7 @@ from .exceptions import (
     UnitWarning,
     close_matches,
     did_you_mean,
+    listed,
 )
 from .files import FORMAT_VERSION, example_to_dict, load, robot_schema
 from .io import write_results
@@ -924,8 +925,8 @@ def _drive_mjcf(args: argparse.Namespace, out: Path) -> int:
         if err.kind != "min_force_density" or not over:
             raise  # (not the springs' doing)
         raise InfeasibleError(
-            f"{args.file}: the tendons' own springs ({', '.join(over[:6])}"
-            f"{' ...' if len(over) > 6 else ''}) pull more than any equilibrium of this"
+            f"{args.file}: the tendons' own springs ({listed(over)}) pull more than"
+            " any equilibrium of this"
             " pose allows, and a drive can only add pull: lower their stiffness or"
             f" lengthen their springlength. (With every tension at least its spring's: {err})"
         ) from None
@@ -955,8 +956,8 @@ def _drive_mjcf(args: argparse.Namespace, out: Path) -> int:
             }
         )
         print(
-            f"  note: {data.ncon} contacts at the keyframe ({', '.join(pairs[:4])}"
-            f"{' ...' if len(pairs) > 4 else ''}): the statics has none, and they push"
+            f"  note: {data.ncon} contacts at the keyframe ({listed(pairs, 4)}):"
+            " the statics has none, and they push"
         )
     for line in problems:
         print(f"  not held: {line}")

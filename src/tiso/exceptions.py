@@ -13,6 +13,15 @@ from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 
+def listed(items: Iterable[Any], limit: int = 6, *, sep: str = ", ") -> str:
+    """The first `limit` of `items` (as str: give them formatted) joined by
+    `sep`, then " and N more" where there are more: ``"'a', 'b' and 3
+    more"``. The one way a message lists what it cannot show in full."""
+    items = [str(v) for v in items]
+    more = f" and {len(items) - limit} more" if len(items) > limit else ""
+    return sep.join(items[:limit]) + more
+
+
 def close_matches(
     name: str, choices: Iterable[str], n: int = 3, cutoff: float = 0.6
 ) -> list[str]:
@@ -268,12 +277,10 @@ class StiffnessError(ModelError):
         use objective='2-norm'")."""
         self.needs, self.cables, self.alternative = needs, list(cables), alternative
         n = len(self.cables)
-        shown = ", ".join(repr(c) for c in self.cables[:5])
-        more = f" and {n - 5} more" if n > 5 else ""
         self.missing = (
             "no cable has one"
             if n == total
-            else f"{shown}{more} {'has' if n == 1 else 'have'} none"
+            else f"{listed(map(repr, self.cables), 5)} {'has' if n == 1 else 'have'} none"
         )
         super().__init__(self.saying(how or self.give("a `stiffness` (N/m)")))
 

@@ -65,7 +65,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._typing import FloatArray, IntArray
-from .exceptions import ModelError, require_stiffness
+from .exceptions import ModelError, listed, require_stiffness
 from .model import Robot
 from .rotations import pose_from_transform
 from .statics import gravity_loads
@@ -656,8 +656,7 @@ def check_rest_lengths(
         )
     bad = np.flatnonzero(~np.isfinite(u) | ((u <= 0) if positive else False))
     if bad.size:
-        names = ", ".join(f"{robot.cable_names[i]!r} ({u[i]:.4g})" for i in bad[:5])
-        more = f" and {bad.size - 5} more" if bad.size > 5 else ""
+        names = listed((f"{robot.cable_names[i]!r} ({u[i]:.4g})" for i in bad), 5)
         hint = (
             " (NaN: that cable has no stiffness, so no rest length; give the robot"
             " stiffnesses, or pass `stiffness=` and rest lengths computed with it)"
@@ -665,7 +664,7 @@ def check_rest_lengths(
             else ""
         )
         want = "finite and > 0" if positive else "finite"
-        raise ModelError(f"`rest_lengths` must be {want}, got {names}{more}{hint}")
+        raise ModelError(f"`rest_lengths` must be {want}, got {names}{hint}")
     return u
 
 
@@ -1048,9 +1047,7 @@ def solve_forward_statics(
     )
     negative = [names[i] for i in np.flatnonzero(u <= 0)]
     if negative:
-        problems.append(
-            f"cable(s) {', '.join(negative[:5])} would need a rest length ≤ 0"
-        )
+        problems.append(f"cable(s) {listed(negative, 5)} would need a rest length ≤ 0")
     reactions = np.zeros((robot.pinned_nodes.size, d))
     friction = 0.0
     if pins is not None and pins.count:
@@ -1089,7 +1086,7 @@ def solve_forward_statics(
             f"not converged (unbalanced force {proj:.3g} N after {iterations} iterations)"
         )
     if marginal:
-        who = ", ".join(robot.cable_names[i] for i in boundary[:5])
+        who = listed((robot.cable_names[i] for i in boundary), 5)
         problems.append(
             f"marginal: a strict minimum only while cable(s) {who}, exactly at their"
             f" rest length, stay taut (smallest stiffness with them slack {eig[0]:.3g}"

@@ -73,7 +73,7 @@ from numpy.typing import ArrayLike
 
 from ._atomic import write_atomic
 from ._typing import FloatArray
-from .exceptions import ModelError
+from .exceptions import ModelError, listed
 from .forward import check_rest_lengths, check_stiffness
 from .model import Robot, as_floats
 from .rotations import pose_from_transform
@@ -1154,11 +1154,7 @@ class _Sim:
             f"{state}: largest drift {t_err.max(initial=0.0) * 1e3:.3g} mm"
             f" ({robot.bodies[worst].name!r}), {np.rad2deg(r_err.max(initial=0.0)):.3g} deg"
             f" ({robot.bodies[worst_r].name!r})"
-            + (
-                f"; slack cables: {', '.join(slack[:8])}{' ...' if len(slack) > 8 else ''}"
-                if slack
-                else "; every cable taut"
-            )
+            + (f"; slack cables: {listed(slack, 8)}" if slack else "; every cable taut")
         )
         if robot.frictionless and robot.pinned_nodes.size:
             message += (

@@ -57,7 +57,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._typing import FloatArray, IntArray
-from .exceptions import FileError, ModelError
+from .exceptions import FileError, ModelError, listed
 from .mjcf import EQUAL_REACTIONS_TEXT, PULL_LIMIT, body_transforms, import_mujoco
 from .model import Body, Cable, Robot
 from .robots import Example
@@ -523,9 +523,9 @@ class _Reader:
         pinned, frictionless = self._pins(groups)
         world_name = next(g.name for g in groups if g.root == 0)
         if pinned and world_name in used:
-            tied = ", ".join(repr(t) for t in self.world_tendons[:6])
+            tied = listed(map(repr, self.world_tendons))
             self.refuse(
-                f"pins ({', '.join(self.pin_elements[:6])}) together with tendons to fixed"
+                f"pins ({listed(self.pin_elements)}) together with tendons to fixed"
                 f" sites ({tied}): tiso solves the pins' reactions from the whole robot's"
                 " balance, which needs every body free. Hold the robot by one or the"
                 " other (skipped: the pins are left out)"

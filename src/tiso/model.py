@@ -40,6 +40,7 @@ from .exceptions import (
     PoseError,
     StiffnessError,
     did_you_mean,
+    listed,
 )
 from .rotations import (
     check_rotation_matrix,
@@ -131,11 +132,8 @@ def cable_indices(cables: Sequence[str], names: Iterable[Any], what: str) -> lis
         if not hits and any(c in name for c in "*?["):
             hits = [i for i, c in enumerate(cables) if fnmatch.fnmatchcase(c, name)]
         if not hits:
-            shown = ", ".join(repr(c) for c in cables[:8])
-            more = f" and {len(cables) - 8} more" if len(cables) > 8 else ""
-            hint = (
-                did_you_mean(name, cables, cutoff=0.5)
-                or f" (the cables: {shown}{more})"
+            hint = did_you_mean(name, cables, cutoff=0.5) or (
+                f" (the cables: {listed(map(repr, cables), 8)})"
             )
             raise ModelError(f"{what} names no cable {name!r}{hint}")
         out += [i for i in hits if i not in out]
@@ -1010,7 +1008,7 @@ class Robot:
         ends = np.abs(X[self.cable_nodes]).max(axis=(1, 2), initial=0.0)
         bad = np.flatnonzero(ell <= 1e-12 * np.maximum(ends, 1e-300))
         if bad.size:
-            names = ", ".join(repr(self.cable_names[i]) for i in bad[:5])
+            names = listed((repr(self.cable_names[i]) for i in bad), 5)
             raise PoseError(
                 f"cable(s) {names} have zero length in this pose: their end nodes coincide"
             )

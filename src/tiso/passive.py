@@ -41,7 +41,7 @@ from . import kernel as K
 from ._typing import FloatArray, IntArray
 from .diagnosis import Diagnosis, diagnose, motor_limits
 from .engine import entry_rows
-from .exceptions import ModelError, require_stiffness
+from .exceptions import ModelError, listed, require_stiffness
 from .plan import Plan, row_slice, work_space
 from .solvers import Result, Scaled, active_guess
 
@@ -257,7 +257,7 @@ def solve_motion(
         bad = np.flatnonzero(~motion.live).tolist()
         return MotionAnswer(
             "invalid", motion.out.T.copy(), nan, poses=bad,
-            message=f"pose(s) {_listed(bad)} cannot be formulated",
+            message=f"pose(s) {listed(bad)} cannot be formulated",
         )  # fmt: skip
     C = coupled_qp(motion, passive)
     deadline = time.perf_counter() + time_limit
@@ -476,11 +476,6 @@ def coupling_stationarity(
     return float(np.max(wrong / np.maximum(scale, 1e-300), initial=0.0))
 
 
-def _listed(items: list[Any], limit: int = 6) -> str:
-    shown = ", ".join(str(v) for v in items[:limit])
-    return shown + (f" and {len(items) - limit} more" if len(items) > limit else "")
-
-
 def _infeasible(
     motion: Motion, C: Coupled, found: Diagnosis, nan: FloatArray
 ) -> MotionAnswer:
@@ -495,7 +490,7 @@ def _infeasible(
     passive = [names[i] for i in C.passive]
     head = (
         f"the motion cannot be held with {len(passive)} passive cable(s)"
-        f" ({_listed(passive)}), each at one rest length for all"
+        f" ({listed(passive)}), each at one rest length for all"
         f" {motion.num_poses} poses"
     )
     advice = (
@@ -515,7 +510,7 @@ def _infeasible(
         where = (
             " (at every pose)"
             if len(at) == motion.num_poses
-            else f" (at pose(s) {_listed(at)})"
+            else f" (at pose(s) {listed(at)})"
             if at
             else ""
         )
@@ -545,9 +540,7 @@ def _infeasible(
         + (f"; {len(where)} poses in all)" if len(where) > 1 else ")")
         for name, (most, at, where) in worst.items()
     ]
-    listed = ", ".join(pairs[:6]) + (
-        f" and {len(pairs) - 6} more" if len(pairs) > 6 else ""
-    )
+    shown = listed(pairs)
     motors = ""
     if found.kind == "min_force_density":
         what = "below their minimum force density, or push"
@@ -569,8 +562,8 @@ def _infeasible(
         at_tension = [index[c] for c in cables if 2 in source[c]]
         motors = motor_limits(plan.robot, at_tension, plan.max_tension)
     msg = (
-        f"{head}: cable(s) {_listed(cables)} would have to go {what}"
-        f" (one smallest relaxation, counted in tension: {listed})." + motors + advice
+        f"{head}: cable(s) {listed(cables)} would have to go {what}"
+        f" (one smallest relaxation, counted in tension: {shown})." + motors + advice
     )
     return MotionAnswer(
         "infeasible",

@@ -32,7 +32,7 @@ from . import kernel as K
 from ._typing import FloatArray, IntArray
 from .diagnosis import Diagnosis, diagnose, motor_limits
 from .engine import formulate_pose, use_compiled
-from .exceptions import InfeasibleError, ModelError, SolverError
+from .exceptions import InfeasibleError, ModelError, SolverError, listed
 from .model import Robot, as_floats
 from .plan import ACTIVE_LABELS, Plan, plan_for, problem_rows
 from .problem import (
@@ -1096,14 +1096,9 @@ _NUMBA: Any = None
 
 
 # ---------------------------------------------------------------- the errors
-def _names(problem: StaticsProblem, idx: Any, limit: int = 6) -> str:
-    idx = list(idx)
-    out = ", ".join(repr(problem.cable_names[i]) for i in idx[:limit])
-    return out + (f" and {len(idx) - limit} more" if len(idx) > limit else "")
-
-
-def _more(idx: Any, shown: int) -> str:
-    return f" and {len(idx) - shown} more" if len(idx) > shown else ""
+def _names(problem: StaticsProblem, idx: Any) -> str:
+    """The cables of `idx`, named (the first six)."""
+    return listed(repr(problem.cable_names[i]) for i in idx)
 
 
 def infeasible_error(
@@ -1185,10 +1180,9 @@ def infeasible_message(
                 limit = f"max tension {problem.max_tension[i]:.4g} N"
             return limit, float(problem.lower[i])
 
-        shown = indices[:6]
         one = len(indices) > 1 and len({cause(i) for i in indices}) == 1
         parts = []
-        for i in shown:
+        for i in indices:
             name, length = problem.cable_names[i], f"length {problem.lengths[i]:.4g} m"
             limit, c = cause(i)
             upper = f"q <= {problem.upper[i]:.4g} N/m"
@@ -1202,50 +1196,45 @@ def infeasible_message(
                 parts.append(f"{name!r} ({limit} allows {upper} < c = {c:.4g} N/m)")
         if one:
             limit, c = cause(indices[0])
-            parts = [
-                ", ".join(parts)
-                + _more(indices, 6)
-                + f": their {limit} allows less than c = {c:.4g} N/m"
-            ]
+            parts = [f"{listed(parts)}: their {limit} allows less than c = {c:.4g} N/m"]
         return (
             "bounds conflict: the upper limit on the force density is below the minimum"
             " force density for cable(s) "
-            + "; ".join(parts)
-            + ("" if one else _more(indices, 6))
+            + listed(parts, sep="; ")
             + "."
             + _motors(problem, indices, robot)
             + " Lower the minimum"
             " rest length or the minimum force density, or raise the tension limit."
         )
     if kind == "min_force_density":
-        listed = ", ".join(
+        shortfalls = listed(
             f"{problem.cable_names[i]!r} by {a * problem.lengths[i]:.3g} N ({a:.3g} N/m)"
-            for i, a in zip(indices[:6], amounts[:6], strict=False)
-        ) + _more(indices, 6)
+            for i, a in zip(indices, amounts, strict=False)
+        )
         if not np.any(np.asarray(problem.lower)[indices] > 0):
             # (no minimum was asked for: these cables would have to push)
             return (
                 "no tension-only equilibrium: holding this pose needs cable(s)"
                 f" {_names(problem, indices)} to push, and cables only pull (one smallest"
-                f" shortfall, counted in tension: {listed}). Add cables, or change the pose."
+                f" shortfall, counted in tension: {shortfalls}). Add cables, or change the pose."
             )
         return (
             "minimum force density cannot be met: holding this pose needs cable(s)"
             f" {_names(problem, indices)} below their minimum force density c or in"
-            f" compression (one smallest shortfall, counted in tension: {listed})."
+            f" compression (one smallest shortfall, counted in tension: {shortfalls})."
             " Lower min_force_density for them, add cables, or change the pose."
         )
     kinds = [k for k in sorted({problem.upper_source[i] for i in indices}) if k]
     label = " and ".join(_UPPER_LIMITS[k][0] for k in kinds)
-    listed = ", ".join(
+    relaxation = listed(
         f"{problem.cable_names[i]!r} needs {a * problem.lengths[i]:.3g} N more"
-        for i, a in zip(indices[:6], amounts[:6], strict=False)
-    ) + _more(indices, 6)
+        for i, a in zip(indices, amounts, strict=False)
+    )
     ways = "; ".join(_UPPER_LIMITS[k][1] for k in kinds)
     return (
         f"{label or 'upper bound'} cannot be met: with every cable at or above its minimum"
         f" force density, cable(s) {_names(problem, indices)} must exceed their limit"
-        f" (one smallest relaxation, counted in tension: {listed})."
+        f" (one smallest relaxation, counted in tension: {relaxation})."
         + _motors(problem, indices, robot)
         + " Relax those limits"
         + (f" ({ways})" if ways else "")

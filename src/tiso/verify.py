@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._typing import FloatArray
-from .exceptions import ModelError, TensegrityError
+from .exceptions import ModelError, TensegrityError, listed
 from .forward import check_stiffness, pose_errors, solve_forward_statics
 from .model import Robot
 from .plan import per_cable
@@ -611,7 +611,7 @@ class MonteCarloResult:
         """Errors of one node (``"body.node"``), shape (samples, T), in m."""
         if node not in self.node_names:
             raise ModelError(
-                f"unknown node {node!r} (nodes: {', '.join(self.node_names[:8])}...)"
+                f"unknown node {node!r} (nodes: {listed(self.node_names, 8)})"
             )
         out: FloatArray = self.node_errors[:, :, self.node_names.index(node)]
         return out
