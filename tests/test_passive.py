@@ -379,9 +379,16 @@ def test_cli_candidates_by_pattern_pass_over_cables_without_stiffness(tmp_path, 
     assert main(["choose-actuated", str(path), "--candidates", "HB*"]) == 0
     assert "HB1" in capsys.readouterr().out.splitlines()[1]  # (left actuated)
     assert main(["choose-actuated", str(path), "--candidates", "HB1,HB2"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("tiso: error: a passive cable needs a stiffness, and 'HB1'")
     assert (
         "'HB1' has none (give it one with --stiffness N/m, e.g. 1000, or leave it"
-        " out of the candidates)" in capsys.readouterr().err
+        " out of the candidates)" in err
+    )
+    # an empty --candidates names the option, not the Python argument
+    assert main(["choose-actuated", str(path), "--candidates", ""]) == 1
+    assert "error: --candidates is empty: give one or more cable names" in (
+        capsys.readouterr().err
     )
 
 

@@ -127,8 +127,8 @@ def choose_actuated(
             if not np.isfinite(robot.stiffness[i]):
                 if n not in candidates:  # (matched by a pattern: passed over)
                     continue
-                raise StiffnessError(
-                    "`candidates`: a passive cable",
+                raise StiffnessError(  # (in words the command line shares)
+                    "a passive cable",
                     [n],
                     robot.num_cables,
                     alternative=", or leave it out of the candidates",
@@ -143,9 +143,7 @@ def choose_actuated(
     kappa = dict(zip(names, robot.stiffness, strict=True))
     if not any(np.isfinite(kappa[n]) for n in among):
         raise StiffnessError(
-            "`candidates`: a passive cable"
-            if candidates is not None
-            else "a passive cable",
+            "a passive cable",
             among,
             robot.num_cables,
         )

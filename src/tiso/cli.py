@@ -437,6 +437,11 @@ def _cmd_choose_actuated(args: argparse.Namespace) -> int:
 
     ex = _stiffened(_load_target(args.file, args=args), args)
     candidates = _passive_arg(argparse.Namespace(passive=args.candidates))
+    if candidates == []:
+        raise ModelError(
+            "--candidates is empty: give one or more cable names (or leave it out:"
+            " every cable with a stiffness)"
+        )
     _expanded(ex, candidates, "--candidates")  # (each matches a cable)
     t0 = time.perf_counter()
     with said_if_slow(
