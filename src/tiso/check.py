@@ -240,20 +240,14 @@ def _analysed(
     """The pose whose equilibrium rows are analysed, and the analysis: pose
     `pose_index`, or (checking `every` pose) the first that can be formulated
     (one whose cables have a length; the others are reported per pose)."""
-    try:
-        return pose_index, analyse_rows(
-            example.robot, example.poses[pose_index], **opts
-        )
-    except PoseError as err:
-        first = err
-    if every:
-        for t in range(pose_index + 1, example.num_poses):
-            try:
-                return t, analyse_rows(example.robot, example.poses[t], **opts)
-            except PoseError:
-                continue
-        raise PoseError(f"no pose of the motion can be used; pose 0: {first}") from None
-    raise PoseError(f"pose {pose_index}: {first}") from None
+    first: PoseError | None = None
+    for t in range(pose_index, example.num_poses if every else pose_index + 1):
+        try:
+            return t, analyse_rows(example.robot, example.poses[t], **opts)
+        except PoseError as err:
+            first = first or err
+    lead = "no pose of the motion can be used; " if every else ""
+    raise PoseError(f"{lead}pose {pose_index}: {first}") from None
 
 
 def check_robot(
