@@ -2328,7 +2328,9 @@ def test_check_reports_an_unusable_pose_per_pose(tmp_path, capsys):
     )
     # no pose can be used: the first one's reason
     both = BASE.replace("box = [0.0, 0.0, 0.0]", "box = [-0.5, 1.0, 0.0]")
-    p = write(tmp_path, both.replace("box = [0.1, 0.0, 0.05]", "box = [-0.5, 1.0, 0.0]"))
+    p = write(
+        tmp_path, both.replace("box = [0.1, 0.0, 0.05]", "box = [-0.5, 1.0, 0.0]")
+    )
     assert main(["check", str(p)]) == 1
     assert (
         "tiso: error: no pose of the motion can be used; pose 0: cable(s) 'west'"

@@ -195,7 +195,6 @@ def test_passive_cable_needs_stiffness():
         tiso.solve_trajectory(ex.robot, ex.poses[:2], **ex.options, passive=["SRB1"])
 
 
-
 def test_a_file_passive_cable_takes_the_stiffness_given(tmp_path, capsys):
     """A robot file whose passive cable has no stiffness fails at its field,
     and reads with `stiffness=` (the CLI's --stiffness) given to the
@@ -214,7 +213,9 @@ def test_a_file_passive_cable_takes_the_stiffness_given(tmp_path, capsys):
     got = tiso.load(path, stiffness=700.0)
     assert [c.stiffness for c in got.robot.cables] == [700.0] * len(ex.robot.cables)
     assert [c.name for c in got.robot.cables if c.passive] == ["SRB1"]
-    with pytest.raises(tiso.ModelError, match="stiffness must be finite and > 0, got -1.0"):
+    with pytest.raises(
+        tiso.ModelError, match="stiffness must be finite and > 0, got -1.0"
+    ):
         tiso.load(path, stiffness=-1.0)
     assert main(["check", str(path), "--pose", "0"]) != 0  # (the file's error)
     err = capsys.readouterr().err
@@ -222,6 +223,7 @@ def test_a_file_passive_cable_takes_the_stiffness_given(tmp_path, capsys):
     assert "or give the cables without one a stiffness with --stiffness N/m" in err
     assert main(["check", str(path), "--pose", "0", "--stiffness", "700"]) == 0
     assert "passive" in capsys.readouterr().out
+
 
 @pytest.mark.parametrize(
     ("times", "match"),
