@@ -94,6 +94,16 @@ PIN_IMPEDANCE = 0.9999
 #: Default damping ratio of each body's own motion: light, since the slow
 #: collective modes of a chain get much more.
 DAMPING_RATIO = 0.1
+#: Where the velocities do not settle, the simulated seconds at the end
+#: over which the nodes' motion is measured (:attr:`MujocoResult.motion`).
+REST_WINDOW = 1.0
+#: A robot whose nodes moved by at most this share of the translation
+#: tolerance over :data:`REST_WINDOW` is at rest, settled or not: a plate
+#: held by 8 cables in a cube frame, let go 0.5 mm and 0.2 deg off, was
+#: still moving after 30 s (by 0.025 mm over its last second; 0.2 mm at 10
+#: s, settled by 60 s), 0.0013 mm from its pose: a slow mode dying out,
+#: well within a 1 mm tolerance.
+AT_REST = 0.1
 #: The pull an actuated cable without a `max_tension` may exert, in N (a
 #: position actuator needs a force range to be pull-only).
 PULL_LIMIT = 1e9
@@ -135,6 +145,11 @@ class MujocoResult:
         in 3D, turn about the vertical (rad) that its supports leave free;
         it is removed before the errors are measured (the pose is as
         MuJoCo left it). Zeros otherwise.
+    motion : float
+        Where it did not settle: how far any node moved over the last
+        :data:`REST_WINDOW` s simulated, from where it ended, in m (a
+        motion dying out slowly, or chattering where a cable is just taut);
+        NaN where it settled.
     """
 
     pose: FloatArray
@@ -145,6 +160,7 @@ class MujocoResult:
     simulated_time: float
     message: str
     support_motion: FloatArray = field(default_factory=lambda: np.zeros(2))
+    motion: float = math.nan
 
     def __repr__(self) -> str:
         return (
@@ -154,12 +170,19 @@ class MujocoResult:
             f" slack {list(self.slack_cables)}, {self.message!r})"
         )
 
+    def at_rest(self, translation_tol: float = 1e-3) -> bool:
+        """Whether the robot came to rest: it settled, or its nodes moved by
+        at most :data:`AT_REST` of `translation_tol` (m) over the last
+        :data:`REST_WINDOW` s (still, at what the tolerance can tell)."""
+        return bool(self.settled or self.motion <= AT_REST * translation_tol)
+
     def held(
         self,
         translation_tol: float = 1e-3,
         rotation_tol: float = float(np.deg2rad(0.1)),
     ) -> bool:
-        """Whether the robot settled with every body within the tolerances.
+        """Whether the robot came to rest (:meth:`at_rest`) with every body
+        within the tolerances.
 
         Parameters
         ----------
@@ -169,7 +192,7 @@ class MujocoResult:
             In rad (default 0.1 degree).
         """
         return bool(
-            self.settled
+            self.at_rest(translation_tol)
             and float(self.translation_error.max(initial=0.0)) <= translation_tol
             and float(self.rotation_error.max(initial=0.0)) <= rotation_tol
         )
@@ -895,8 +918,8 @@ def simulate_mujoco(
     if start_pose is not None:
         _set_start(sim.data, robot, robot.check_poses(pose), start_pose)
     sim.forward()
-    settled, finite = sim.settle(limit, vtol)
-    return sim.measure(target, settled, finite, limit, sim.rest_lengths)
+    settled, finite, motion = sim.settle(limit, vtol)
+    return sim.measure(target, settled, finite, limit, sim.rest_lengths, motion)
 
 
 def play_mujoco(
@@ -987,8 +1010,8 @@ def play_mujoco(
                 model.eq_data[h, 3:6] = X[q]
 
     sim.forward()
-    settled, finite = sim.settle(hold_s, vtol)
-    results = [sim.measure(T[0], settled, finite, hold_s, u[0])]
+    settled, finite, motion = sim.settle(hold_s, vtol)
+    results = [sim.measure(T[0], settled, finite, hold_s, u[0], motion)]
     chunk = max(1, int(round(0.01 / sim.dt)))
     steps = max(1, int(round(ramp_s / (chunk * sim.dt))))
     for t in range(1, len(T)):
@@ -1002,8 +1025,10 @@ def play_mujoco(
             finite = sim.step(chunk)
             if not finite:
                 break
-        settled, finite = sim.settle(hold_s, vtol) if finite else (False, False)
-        results.append(sim.measure(T[t], settled, finite, hold_s, u[t]))
+        settled, finite, motion = (
+            sim.settle(hold_s, vtol) if finite else (False, False, math.nan)
+        )
+        results.append(sim.measure(T[t], settled, finite, hold_s, u[t], motion))
     held = sum(r.held() for r in results)
     errors = np.array([r.translation_error.max(initial=0.0) for r in results])
     worst = int(np.argmax(errors))
@@ -1093,24 +1118,30 @@ class _Sim:
             mujoco.mj_step(model, data, nstep=n)
         return bool(np.all(np.isfinite(data.qpos)))
 
-    def settle(self, limit: float, vtol: float) -> tuple[bool, bool]:
+    def settle(self, limit: float, vtol: float) -> tuple[bool, bool, float]:
         """Step until every joint velocity stays below `vtol` for 0.1 s, or
-        for `limit` s more; (settled, finite)."""
+        for `limit` s more; (settled, finite, motion): where it did not
+        settle, how far any node moved over the last :data:`REST_WINDOW` s
+        from where it ended, in m (else NaN)."""
         data, dt = self.data, self.dt
         chunk = max(1, int(round(0.01 / dt)))
         window = max(1, int(round(0.1 / (chunk * dt))))
         quiet = 0
         end = data.time + limit
+        seen = []  # (node coordinates, every chunk of the last REST_WINDOW s)
         while data.time < end:
             if not self.step(chunk):
-                return False, False
+                return False, False, math.nan
             if self.model.nv == 0 or float(np.abs(data.qvel).max()) < vtol:
                 quiet += 1
                 if quiet >= window:
-                    return True, True
+                    return True, True, math.nan
             else:
                 quiet = 0
-        return False, True
+            if data.time >= end - REST_WINDOW:
+                seen.append(self.robot._coordinates_from_transforms(self.transforms()))
+        X = np.array(seen)
+        return False, True, float(np.linalg.norm(X - X[-1], axis=-1).max(initial=0.0))
 
     def transforms(self) -> FloatArray:
         return body_transforms(self.data, self.body_ids, self.robot.dimension)
@@ -1122,6 +1153,7 @@ class _Sim:
         finite: bool,
         limit: float,
         rest_lengths: FloatArray,
+        motion: float = math.nan,
     ) -> MujocoResult:
         """Where the bodies are, against `target` (transforms)."""
         robot, data = self.robot, self.data
@@ -1147,7 +1179,10 @@ class _Sim:
         elif settled:
             state = f"settled after {data.time:.3g} s"
         else:
-            state = f"not settled within {limit:.3g} s"
+            state = (
+                f"not settled within {limit:.3g} s (the nodes still moving by at most"
+                f" {motion * 1e3:.2g} mm over the last {REST_WINDOW:g} s)"
+            )
         worst = int(np.argmax(t_err)) if nb else 0
         worst_r = int(np.argmax(r_err)) if nb else 0
         message = (
@@ -1171,6 +1206,7 @@ class _Sim:
             simulated_time=float(data.time),
             message=message,
             support_motion=slide,
+            motion=motion,
         )
 
 

@@ -214,7 +214,7 @@ class VerifyReport:
         for p in self.poses:
             for row, k in enumerate(self.free_bodies):
                 if self.engine == "mujoco":
-                    st = "" if p.result is None else str(bool(p.result.settled)).lower()
+                    st = "" if p.result is None else _settled_word(p.result)
                 else:
                     st = (
                         ""
@@ -859,6 +859,15 @@ class _Trial:
         )  # fmt: skip
 
 
+def _settled_word(result: Any) -> str:
+    """A MuJoCo run in the table's `settled` column: true, "at rest" (it
+    did not settle, but its nodes no longer moved at what the tolerance can
+    tell: :meth:`tiso.mjcf.MujocoResult.at_rest`) or false."""
+    if result.settled:
+        return "true"
+    return "at rest" if result.at_rest() else "false"
+
+
 def _run(
     trial: _Trial, res: FloatArray, targets_X: list[FloatArray],
     errors_of_run: tuple[FloatArray, FloatArray, FloatArray], step: Any,
@@ -898,7 +907,7 @@ def _run(
             held[t] = bool(
                 result.converged and result.stable and not result.problems
                 if engine == "statics"
-                else result.settled
+                else result.at_rest()
             )
             slack[t] = bool(check.slack_cables)
             if engine == "statics" and not result.converged:
