@@ -14,6 +14,33 @@ import tiso
 from tiso.cli import build_parser, main
 
 
+def test_run_and_solve_take_a_stiffness_for_the_cables_without_one(tmp_path, capsys):
+    """quadruped-bending has no stiffness: no rest lengths, and the note says
+    how to give one; with --stiffness the cables get it (rest lengths as the
+    library computes them with it), on `run` and `solve` alike."""
+    ex = tiso.load_example("quadruped-bending")
+    assert main(["run", "quadruped-bending", "--out", str(tmp_path / "a")]) == 0
+    assert "or here with --stiffness 1000)" in capsys.readouterr().out
+    out = tmp_path / "b"
+    assert (
+        main(["run", "quadruped-bending", "--stiffness", "1000", "--out", str(out)])
+        == 0
+    )
+    assert "no rest lengths" not in capsys.readouterr().out
+    data = json.loads((out / "results.json").read_text())
+    assert data["stiffness"] == [1000.0] * ex.robot.num_cables
+    want = tiso.solve_trajectory(
+        ex.robot.with_stiffness(1000.0), ex.poses, **ex.options
+    )
+    np.testing.assert_allclose(
+        np.array(data["rest_lengths"], float), want.rest_lengths, rtol=1e-12
+    )
+    path = tiso.save(ex, tmp_path / "q.toml")
+    assert main(["solve", str(path), "--pose", "3", "--stiffness", "4.79 lbf/in"]) == 0
+    assert main(["solve", str(path), "--stiffness", "-1"]) == 1
+    assert "--stiffness must be > 0" in capsys.readouterr().err
+
+
 def test_examples_lists_one_line_each(capsys):
     assert main(["examples"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()

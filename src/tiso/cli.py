@@ -340,7 +340,8 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
         if np.isnan(r.stiffness).all():  # (what a controller would look for)
             print(
                 "  no rest lengths or motor commands: no cable has a stiffness"
-                ' (give the cables one in the robot file, e.g. `stiffness = "1000 N/m"`)'
+                ' (give the cables one in the robot file, e.g. `stiffness = "1000 N/m"`,'
+                " or here with --stiffness 1000)"
             )
     if traj.failed:
         return EXIT_POSES_FAILED
@@ -367,7 +368,7 @@ def _jsonable(options: dict[str, object]) -> dict[str, object]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    ex = _load_target(args.name)
+    ex = _stiffened(_load_target(args.name, args=args), args)
     out = check_output_folder(args.out)  # fail before solving, not after
     return _solve_and_report(ex, args, out)
 
@@ -375,7 +376,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_solve(args: argparse.Namespace) -> int:
     if args.plot and not args.out:
         raise ModelError("--plot needs --out DIR (the folder for the figures)")
-    ex = _load_target(args.file, args=args)
+    ex = _stiffened(_load_target(args.file, args=args), args)
     out = check_output_folder(args.out) if args.out else None
     return _solve_and_report(ex, args, out)
 
@@ -1186,6 +1187,7 @@ def build_parser() -> _Parser:
     p.add_argument(
         "--out", "-o", required=True, metavar="DIR", help="folder for the results files"
     )
+    stiffness_args(p)
     output_args(p)
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("solve", help="solve the pose(s) of a robot file")
@@ -1203,6 +1205,7 @@ def build_parser() -> _Parser:
         metavar="DIR",
         help="folder for the results files (default: print only)",
     )
+    stiffness_args(p)
     output_args(p)
     p.set_defaults(func=_cmd_solve)
     p = sub.add_parser(
