@@ -762,8 +762,9 @@ MALFORMED = [
     _case(
         "mixed-2d-3d-nodes-in-a-body",
         sub(BASE, "right = [0.5, 0.0] }", "right = [0.5, 0.0, 0.0] }" + HERE),
-        "bodies[1].nodes",
-        "every node needs 2 (2D) or 3 (3D) coordinates",
+        "bodies[1].nodes.right",
+        "node 'right' has 3 coordinates (the body's other nodes have 2): every node"
+        " needs 2 (2D) or 3 (3D) coordinates",
     ),
     _case(
         "mixed-2d-3d-bodies",

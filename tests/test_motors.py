@@ -500,7 +500,9 @@ def test_no_motor_file_without_actuators(tmp_path):
     [
         ("angular_speed", "8000 1/min", "gives no angle"),
         ("frequency", "10 rpm", "is an angular speed"),
-        ("torque", "0.05 Nm", "'Nm' is nanometres"),
+        ("torque", "0.05 Nm", "'Nm' is nanometres: write '0.05 N m'"),
+        ("stiffness", "500 Nm", "'Nm' is nanometres: write '500 N/m'"),
+        ("force", "2Nm", "write 'N m' \\(a torque\\) or 'N/m' \\(a stiffness\\)"),
         ("angular_speed", "8000 RPM", "did you mean '8000 rpm'"),
     ],
 )

@@ -17,6 +17,7 @@ line.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import json
 import math
@@ -582,11 +583,29 @@ def _bodies(r: _Reader) -> list[Body]:
         if "nodes" not in spec:
             raise r.fail("a body needs `nodes` (or `like` an earlier body)", where)
         raw_by_name[name] = spec
-        dims = {len(v) if isinstance(v, list) else 0 for v in spec["nodes"].values()}
-        d = dims.pop() if len(dims) == 1 else 0
-        if d not in (2, 3):
+        counts = {
+            n: len(v) if isinstance(v, list) else -1 for n, v in spec["nodes"].items()
+        }
+        common = collections.Counter(counts.values()).most_common(1)
+        d = common[0][0] if common else 0  # (most nodes' count; the first's in a tie)
+        odd = [n for n, c in counts.items() if c != d or c not in (2, 3)]
+        if odd or d not in (2, 3):
+            at = [*where, "nodes", *odd[:1]]
+            got = counts[odd[0]] if odd else 0
+            what = (
+                f"node {odd[0]!r} is not a list of coordinates"
+                if got < 0
+                else f"node {odd[0]!r} has {got} coordinate{'s' if got != 1 else ''}"
+                if odd
+                else "a body needs nodes"
+            )
+            others = (
+                f" (the body's other nodes have {d})"
+                if odd and d in (2, 3) and got != d
+                else ""
+            )
             raise r.fail(
-                "every node needs 2 (2D) or 3 (3D) coordinates", [*where, "nodes"]
+                f"{what}{others}: every node needs 2 (2D) or 3 (3D) coordinates", at
             )
         nodes = {
             n: r.vec(v, ["length"] * d, [*where, "nodes", n])

@@ -101,7 +101,13 @@ def to_si(value: Any, kind: str, where: str) -> float:
         except pint.errors.DimensionalityError:
             hint = ""
             if re.search(r"\dNm\b|\bNm\b", value):
-                hint = " ('Nm' is nanometres: write '0.05 N m' or '0.05 N*m')"
+                # (the user's number in the unit asked for: N/m for a
+                # stiffness, N m for a torque)
+                number = value.split("N")[0].strip() or "1"
+                meant = {"N/m": f"'{number} N/m'", "N*m": f"'{number} N m'"}.get(
+                    unit, "'N m' (a torque) or 'N/m' (a stiffness)"
+                )
+                hint = f" ('Nm' is nanometres: write {meant})"
             raise ModelError(
                 f"{where}: {value!r} is not {words} (its unit is {_unit_of(q)}){hint}"
             ) from None
