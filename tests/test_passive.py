@@ -143,12 +143,24 @@ def test_an_infeasible_motion_names_the_cables_and_poses():
     assert set(traj.status) == {"infeasible"}
     msg = traj.messages[0]
     assert "16 passive cable(s)" in msg and "'HB1'" in msg and "pose" in msg
-    assert "choose_actuated" in msg
+    assert "(`tiso choose-actuated`, in Python tiso.choose_actuated, suggests" in msg
     with pytest.raises(tiso.TrajectoryError, match="passive"):
         tiso.solve_trajectory(
             robot, poses, objective="2-norm", min_force_density=25.0,
             max_tension=14.0, passive=saddles(robot), strict=True,
         )  # fmt: skip
+
+
+def test_passive_cables_that_no_forces_balance_say_so_once():
+    ex = tiso.load_example("spine2d-bending")
+    passive = ["SB1", "HT2", "HB1", "HB2", "HB3"]
+    traj = tiso.solve_trajectory(ex.robot, ex.poses, **ex.options, passive=passive)
+    msg = traj.messages[0]
+    assert (
+        "with the passive cables' rest lengths the same at every pose. No bound" in msg
+    )
+    assert "(at every pose)" not in msg  # (said once)
+    assert "Actuate some of them (`tiso choose-actuated`, in Python" in msg
 
 
 def test_a_pose_infeasible_on_its_own_says_so():

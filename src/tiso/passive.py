@@ -494,24 +494,23 @@ def _infeasible(
         f" {motion.num_poses} poses"
     )
     advice = (
-        " Actuate more cables (tiso.choose_actuated suggests a set), relax"
+        " Actuate more cables (`tiso choose-actuated`, in Python"
+        " tiso.choose_actuated, suggests a set), relax"
         " those bounds, or change the motion."
     )
     if found.kind == "equilibrium":
         advice = (
             " No bound is involved: these passive cables cannot all keep one rest"
             " length through the motion (they fix forces that the actuated cables"
-            " cannot balance). Actuate some of them (tiso.choose_actuated suggests"
-            " a set), or change the motion."
+            " cannot balance). Actuate some of them (`tiso choose-actuated`, in"
+            " Python tiso.choose_actuated, suggests a set), or change the motion."
         )
         pose_rows = set(C.pose_rows.tolist())
         at = sorted({int(C.row_pose[np.searchsorted(C.pose_rows, r)])
                      for r in found.indices.tolist() if r in pose_rows})  # fmt: skip
-        where = (
-            " (at every pose)"
-            if len(at) == motion.num_poses
-            else f" (at pose(s) {listed(at)})"
-            if at
+        where = (  # (all poses: the sentence says so)
+            f" (the loads unbalanced at pose(s) {listed(at)})"
+            if at and len(at) < motion.num_poses
             else ""
         )
         msg = (
