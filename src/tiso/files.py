@@ -526,7 +526,7 @@ def example_from_dict(
     r.warn_turns()
     return Example(
         name=doc.get("name", Path(path).stem),
-        summary=doc.get("description", doc.get("name", "")),
+        summary=doc.get("description", ""),
         robot=robot,
         poses=poses,
         options=options,
