@@ -958,7 +958,8 @@ def test_energy_objective_needs_stiffness() -> None:
     with pytest.raises(
         tiso.StiffnessError,
         match=r"objective 'energy' needs a stiffness, and no cable has one \(give them"
-        r" a `stiffness` \(N/m\), or use objective='2-norm'\)",
+        r" a `stiffness` \(N/m\), or use objective = \"2-norm\" \(an argument, or in a"
+        r" robot file's \[solve\]\)\)",
     ) as caught:
         tiso.build_inverse_statics(r, POSE)
     assert caught.value.cables == ["left", "right", "low_l", "low_r"]

@@ -274,7 +274,7 @@ class StiffnessError(ModelError):
         """`total`: how many cables the robot has (all of them without one
         read "no cable has one"); `how`: how to give one (default: "give
         them a `stiffness` (N/m)"); `alternative`: another way out (", or
-        use objective='2-norm'")."""
+        use objective = "2-norm"")."""
         self.needs, self.cables, self.alternative = needs, list(cables), alternative
         n = len(self.cables)
         self.missing = (

@@ -264,7 +264,10 @@ def objective_weights(
                 "objective 'energy'",
                 names,
                 kappa,
-                alternative=", or use objective='2-norm'",
+                alternative=(
+                    ', or use objective = "2-norm" (an argument, or in a robot'
+                    " file's [solve])"
+                ),
             )
             return "energy", np.ones(s)
         if objective == "2-norm":
