@@ -294,7 +294,13 @@ def test_parse_noise():
         "offset": pytest.approx(2e-3),
         "stiffness_error": pytest.approx(0.05),
     }
-    assert parse_noise(["offset=0.001"]) == {"offset": 0.001}
+    with warnings.catch_warnings():  # (a bare millimetre in m: quiet)
+        warnings.simplefilter("error", tiso.UnitWarning)
+        assert parse_noise(["offset=0.001"]) == {"offset": 0.001}
+        assert parse_noise(["offset=1 cm"]) == {"offset": pytest.approx(0.01)}
+    # a bare number of a centimetre or more: perhaps meant in mm
+    with pytest.warns(tiso.UnitWarning, match=r"offset=1 is read as 1 m .*offset=1mm"):
+        assert parse_noise(["offset=1"]) == {"offset": 1.0}
     for bad in ("resolution", "speed=1", "offset=1 kg", "stiffness=x"):
         with pytest.raises(tiso.ModelError):
             parse_noise([bad])

@@ -707,7 +707,8 @@ def _verify_inputs(
 def _cmd_verify(args: argparse.Namespace) -> int:
     from .verify import monte_carlo, parse_noise, verify_solution
 
-    noise = parse_noise(args.noise)
+    with _reading_notes(UnitWarning):  # (a bare length, perhaps meant in mm)
+        noise = parse_noise(args.noise)
     if args.samples < 1:
         raise ModelError(f"--samples must be at least 1, got {args.samples}")
     if args.workers is not None and args.workers < 1:

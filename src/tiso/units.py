@@ -23,7 +23,7 @@ from typing import Any
 from ._notice import said_if_slow
 from .exceptions import ModelError, suggestion
 
-__all__ = ["DIMENSIONS", "to_si"]
+__all__ = ["DIMENSIONS", "is_bare_number", "to_si"]
 
 #: quantity kind -> (SI unit, words for messages)
 DIMENSIONS = {
@@ -77,7 +77,7 @@ def to_si(value: Any, kind: str, where: str) -> float:
         raise ModelError(f"{where}: expected {words}, got {value!r}")
     if isinstance(value, int | float):
         out = float(value)
-    elif isinstance(value, str) and _is_float(value):
+    elif isinstance(value, str) and is_bare_number(value):
         out = float(value)  # a number written as a string: SI
     elif isinstance(value, str):
         import pint
@@ -295,7 +295,8 @@ def _check(bound: float) -> float:
     return bound
 
 
-def _is_float(text: str) -> bool:
+def is_bare_number(text: str) -> bool:
+    """Whether `text` is a number without a unit (read as SI)."""
     try:
         float(text)
     except ValueError:

@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._typing import FloatArray
-from .exceptions import ModelError, TensegrityError, listed
+from .exceptions import ModelError, TensegrityError, UnitWarning, listed
 from .forward import check_stiffness, pose_errors, solve_forward_statics
 from .model import Robot
 from .plan import per_cable
@@ -934,11 +934,18 @@ def _run(
 NOISE_KINDS = {"resolution": "length", "offset": "length", "stiffness": "fraction"}
 
 
+#: A bare number (m) of at least this in a length of :func:`parse_noise`
+#: gets a UnitWarning: a motor's resolution or offset of a centimetre or
+#: more is more likely millimetres written without the unit.
+BARE_LENGTH_NOTE = 0.01
+
+
 def parse_noise(specs: Sequence[str]) -> dict[str, float]:
     """Read ``NAME=VALUE`` error sizes (the command line's ``--noise``).
 
     Names: ``resolution`` and ``offset`` (lengths, e.g. ``0.1mm``; a bare
-    number is in m) and ``stiffness`` (a fraction, ``0.05`` or ``5%``).
+    number is in m, and one of 1 cm or more gets a :class:`tiso.UnitWarning`)
+    and ``stiffness`` (a fraction, ``0.05`` or ``5%``).
 
     Returns
     -------
@@ -951,7 +958,7 @@ def parse_noise(specs: Sequence[str]) -> dict[str, float]:
     ModelError
         For an unknown name or an unreadable value.
     """
-    from .units import to_si
+    from .units import is_bare_number, to_si
 
     out: dict[str, float] = {}
     for spec in specs:
@@ -972,6 +979,13 @@ def parse_noise(specs: Sequence[str]) -> dict[str, float]:
                 ) from None
         else:
             v = to_si(value, "length", f"--noise {name}")
+            if v >= BARE_LENGTH_NOTE and is_bare_number(value):
+                warnings.warn(
+                    f"--noise {name}={value} is read as {v:g} m (a bare number is"
+                    f" in m): for millimetres write {name}={value}mm",
+                    UnitWarning,
+                    stacklevel=2,
+                )
         if not math.isfinite(v) or v < 0:
             raise ModelError(f"--noise {spec!r}: must be finite and >= 0")
         out["stiffness_error" if name == "stiffness" else name] = v
