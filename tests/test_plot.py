@@ -649,3 +649,41 @@ def test_animate_mp4_with_ffmpeg(tmp_path):
     width, height, frames = (int(v) for v in probe.stdout.strip().split(","))
     assert frames == traj.num_poses and width > 100 and height > 100
     assert [p.name for p in tmp_path.iterdir()] == ["motion.mp4"]
+
+
+def test_a_tall_3d_robot_gets_narrow_panels_clear_of_the_colour_bar():
+    """A plate in a tall frame (0.6 x 0.6 x 1 m): panels narrower than a
+    wide robot's, and the colour bar clear of each panel's x label."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from tiso.plot import _robot_figure
+
+    c = [(0.3, 0.3), (-0.3, 0.3), (-0.3, -0.3), (0.3, -0.3)]
+    frame = tiso.Body(
+        "frame",
+        {**{f"t{i}": (x, y, 1.0) for i, (x, y) in enumerate(c)},
+         **{f"b{i}": (x, y, 0.0) for i, (x, y) in enumerate(c)}},
+        anchored=True,
+    )  # fmt: skip
+    plate = tiso.Body(
+        "plate", {f"p{i}": (x / 3, y / 3, 0.6) for i, (x, y) in enumerate(c)}, mass=1.0
+    )
+    cables = [tiso.Cable(f"U{i}", f"frame.t{i}", f"plate.p{i}") for i in range(4)]
+    cables += [
+        tiso.Cable(f"D{i}", f"frame.b{i}", f"plate.p{i ^ 1}") for i in range(4)
+    ]  # (crossed below: b0-p1, b1-p0, b2-p3, b3-p2)
+    robot = tiso.Robot([frame, plate], cables)
+    poses = np.zeros((2, 2, 6))
+    poses[1, 1, :3] = (0.02, 0.0, -0.03)
+    traj = tiso.solve_trajectory(robot, poses, objective="2-norm")
+    assert traj.success
+    fig = _robot_figure(robot, traj)
+    assert fig.get_size_inches()[0] < 2 * 6.4 + 1.0
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    (cax,) = colorbar_axes(fig)
+    bar = cax.get_tightbbox(renderer)
+    for ax in fig.axes:
+        if ax.name == "3d":
+            assert not ax.xaxis.label.get_window_extent(renderer).overlaps(bar)

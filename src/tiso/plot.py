@@ -957,6 +957,21 @@ def paper_figures(out_dir: str | os.PathLike[str]) -> list[Path]:
     return paths
 
 
+def _panel_width(robot: Robot, traj: Any, shown: list[int]) -> float:
+    """The width (in) of one panel of ``robot.png``: 6.4 for a 2D robot;
+    for a 3D one, as wide as its box looks in matplotlib's default view
+    (elevation 30 deg), between 3.6 and 6.4, so that a tall robot leaves
+    no wide gap between its panels (its axes keep equal scales)."""
+    if robot.dimension != 3:
+        return 6.4
+    X = np.asarray(traj.node_coordinates, dtype=float)[shown].reshape(-1, 3)
+    sx, sy, sz = np.ptp(X, axis=0) if X.size else (1.0, 1.0, 1.0)
+    across = 0.75 * (sx + sy)  # (the box's width on screen)
+    tall = 0.87 * sz + 0.25 * (sx + sy)  # (its height: sides and top)
+    ratio = across / tall if tall > 0 else 1.0
+    return float(np.clip(4.2 * ratio + 1.2, 3.6, 6.4))
+
+
 def _robot_figure(robot: Robot, traj: Any, *, title: str | None = None) -> Any:
     """The figure of ``robot.png``: the first solved pose and, for a
     trajectory, the last, cables coloured on one scale with one colour bar."""
@@ -969,7 +984,10 @@ def _robot_figure(robot: Robot, traj: Any, *, title: str | None = None) -> Any:
     drawn = np.asarray(traj.tensions, dtype=float)[[t for t in shown if t in solved]]
     norm = _tension_norm(drawn)
     cmap = matplotlib.colormaps["viridis"]
-    fig = Figure(figsize=(6.4 * len(shown) + 1.0, 5.2), layout="constrained")
+    fig = Figure(
+        figsize=(_panel_width(robot, traj, shown) * len(shown) + 1.0, 5.2),
+        layout="constrained",
+    )
     panels = []
     for k, t in enumerate(shown):
         ax = fig.add_subplot(
@@ -995,6 +1013,8 @@ def _robot_figure(robot: Robot, traj: Any, *, title: str | None = None) -> Any:
             location="bottom",
             shrink=0.5,
             aspect=40,
+            # (clear of a 3D panel's x label, which the layout does not see)
+            pad=0.13 if robot.dimension == 3 else 0.05,
         )
     return fig
 
