@@ -1740,7 +1740,7 @@ def test_listed_names_what_it_cannot_show() -> None:
     assert listed(range(5), 2, sep="; ") == "0; 1 and 3 more"
 
 
-def test_a_long_list_of_unknown_cables_says_how_many_more() -> None:
+def test_a_long_list_of_zero_length_cables_says_how_many_more() -> None:
     """A zero-length cable set names five cables and counts the rest."""
     ex = tiso.load_example("particle-box")
     X = np.zeros((ex.robot.num_nodes, ex.robot.dimension))

@@ -311,13 +311,8 @@ def test_target_pose_and_time_limit(mujoco):
         duration=0.05,
     )
     assert not res.settled and "not settled within 0.05 s" in res.message
-    # still moving: how far its nodes went over the last second (here all
-    # of its 0.05 s) is measured, and decides whether it is at rest
-    assert res.motion > 0
-    assert f"still moving by at most {res.motion * 1e3:.2g} mm" in res.message
-    assert res.at_rest() == (res.motion <= 0.1 * 1e-3)
-    assert res.at_rest(translation_tol=res.motion / 0.1)
-    assert not res.at_rest(translation_tol=0.99 * res.motion / 0.1)
+    # too short to tell whether it still moves: not at rest, not held
+    assert np.isnan(res.motion) and not res.at_rest() and not res.held()
     with pytest.raises(ModelError, match="`duration` must be finite and > 0"):
         simulate_mujoco(robot, pose, sol.rest_lengths, duration=-1)
     with pytest.raises(ModelError, match="start_pose.*moves anchored body 'v1'"):
@@ -334,21 +329,49 @@ def test_ball_joint_pins_hold_the_single_spine(mujoco):
 def test_a_robot_still_moving_within_the_tolerance_is_at_rest():
     """held() is at rest and within the tolerances; at rest is settled, or
     nodes that moved by at most a tenth of the translation tolerance over
-    the last second (a slow mode dying out, which used to read "DO NOT
-    hold" with its bodies 0.0013 mm from the pose)."""
+    the last second, and not more than 1.1 times as far as over the second
+    before (a slow mode, which used to read "DO NOT hold" with its bodies
+    0.0013 mm from the pose)."""
     one = np.zeros(1)
 
-    def result(settled: bool, motion: float, error: float) -> MujocoResult:
+    def result(
+        settled: bool, motion: float, error: float, before: float = 0.024e-3
+    ) -> MujocoResult:
         return MujocoResult(
             pose=np.zeros((1, 3)), translation_error=one + error,
             rotation_error=one, slack_cables=(), settled=settled,
-            simulated_time=30.0, message="", motion=motion,
+            simulated_time=30.0, message="", motion=motion, motion_before=before,
         )  # fmt: skip
 
-    assert result(True, float("nan"), 0.0).held()
+    nan = float("nan")
+    assert result(True, nan, 0.0, nan).held()
     assert result(False, 0.025e-3, 1.3e-6).held()  # (the plate of the trial)
-    assert not result(False, 0.11e-3, 1.3e-6).held()  # (moving too much)
-    assert not result(False, float("nan"), 0.0).held()  # (not measured)
+    assert not result(False, 0.11e-3, 1.3e-6, 0.2e-3).held()  # (moving too much)
+    assert not result(False, 0.03e-3, 1.3e-6, 0.02e-3).held()  # (growing)
+    assert not result(False, nan, 0.0, nan).held()  # (not measured)
     assert not result(False, 0.025e-3, 1.1e-3).held()  # (too far off)
     assert result(False, 0.025e-3, 1.1e-3).held(translation_tol=2e-3)
     assert not result(False, 0.025e-3, 1.3e-6).held(translation_tol=0.2e-3)
+
+
+def test_a_run_that_does_not_settle_measures_its_last_two_seconds(mujoco):
+    """Let go 2 mm off and given no time to settle (a velocity threshold it
+    cannot reach), the spine's nodes still move after 2.5 s, less over the
+    last second than over the one before; within the tolerance by then, it
+    is at rest and held. Half a second is too short to tell."""
+    robot, pose, sol = case("spine2d-bending", 0)
+    start = perturbed(robot, pose, 5)
+    res = simulate_mujoco(
+        robot, pose, sol.rest_lengths, start_pose=start, duration=2.5,
+        velocity_tol=1e-12,
+    )  # fmt: skip
+    assert not res.settled
+    assert 0 < res.motion < res.motion_before
+    assert "the nodes still moving, by up to" in res.message
+    assert res.motion <= 0.1 * TOL_M and res.held()
+    short = simulate_mujoco(
+        robot, pose, sol.rest_lengths, start_pose=start, duration=0.5,
+        velocity_tol=1e-12,
+    )  # fmt: skip
+    assert np.isnan(short.motion) and not short.held()
+    assert "still moving" not in short.message

@@ -279,6 +279,86 @@ def test_a_missing_file_is_named(tmp_path):
 
 
 # ------------------------------------------------------------------- audit
+CUBE = """tiso = 1
+name = "cube-plate"
+[[bodies]]
+name = "frame"
+anchored = true
+nodes = { t1 = ["30 cm", "30 cm", "1 m"], t2 = ["-30 cm", "30 cm", "1 m"], t3 = ["-30 cm", "-30 cm", "1 m"], t4 = ["30 cm", "-30 cm", "1 m"], b1 = ["30 cm", "30 cm", 0], b2 = ["-30 cm", "30 cm", 0], b3 = ["-30 cm", "-30 cm", 0], b4 = ["30 cm", "-30 cm", 0] }
+[[bodies]]
+name = "plate"
+nodes = { p1 = ["10 cm", "10 cm", "60 cm"], p2 = ["-10 cm", "10 cm", "60 cm"], p3 = ["-10 cm", "-10 cm", "60 cm"], p4 = ["10 cm", "-10 cm", "60 cm"] }
+bars = [["p1", "p3"], ["p2", "p4"]]
+mass = "1 kg"
+[[cables]]
+name = "U1"
+from = "frame.t1"
+to = "plate.p1"
+stiffness = "500 N/m"
+[[cables]]
+name = "U2"
+from = "frame.t2"
+to = "plate.p2"
+stiffness = "500 N/m"
+[[cables]]
+name = "U3"
+from = "frame.t3"
+to = "plate.p3"
+stiffness = "500 N/m"
+[[cables]]
+name = "U4"
+from = "frame.t4"
+to = "plate.p4"
+stiffness = "500 N/m"
+[[cables]]
+name = "D1"
+from = "frame.b1"
+to = "plate.p2"
+stiffness = "500 N/m"
+[[cables]]
+name = "D2"
+from = "frame.b2"
+to = "plate.p1"
+stiffness = "500 N/m"
+[[cables]]
+name = "D3"
+from = "frame.b3"
+to = "plate.p4"
+stiffness = "500 N/m"
+[[cables]]
+name = "D4"
+from = "frame.b4"
+to = "plate.p3"
+stiffness = "500 N/m"
+[solve]
+min_force_density = "1 N/m"
+min_rest_length = "5 cm"
+[motion]
+keyframes = [
+  { pose = { plate = [0, 0, 0, 0, 0, 0] } },
+  { pose = { plate = ["2 cm", 0, "-3 cm", 0, 0, "5 deg"] } },
+]
+steps = 4
+"""
+
+
+def test_audit_holds_a_slow_mode_still_moving_well_within_the_tolerance(tmp_path):
+    """A new user's plate in a cube frame, pose 2 exported with its rest
+    lengths: let go off its pose, MuJoCo's plate still moved at 30 s, well
+    within the tolerance and 0.0013 mm from the pose (it settles after 55
+    s). The audit said "DO NOT hold"; forward statics called it stable."""
+    from tiso.audit import audit
+    from tiso.mjcf import write_mjcf
+
+    (tmp_path / "cube.toml").write_text(CUBE)
+    ex = tiso.load(tmp_path / "cube.toml")
+    traj = tiso.solve_trajectory(ex.robot, ex.poses, **ex.options)
+    xml = write_mjcf(ex.robot, ex.poses[2], traj.rest_lengths[2], tmp_path / "c.xml")
+    report = audit(xml)
+    assert report.held_statics
+    assert report.held_mujoco, report
+
+
 def test_audit_of_a_model_that_holds_its_pose(tmp_path, capsys):
     from tiso.audit import audit
 

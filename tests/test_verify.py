@@ -288,6 +288,24 @@ def test_monte_carlo_bad_arguments(hardware):
         )
 
 
+def test_the_settled_column_judges_at_the_reports_tolerance():
+    from tiso.mjcf import MujocoResult
+    from tiso.verify import _settled_word
+
+    def result(settled: bool, motion: float) -> MujocoResult:
+        zero = np.zeros(1)
+        return MujocoResult(
+            pose=np.zeros((1, 3)), translation_error=zero, rotation_error=zero,
+            slack_cables=(), settled=settled, simulated_time=30.0, message="",
+            motion=motion, motion_before=motion,
+        )  # fmt: skip
+
+    assert _settled_word(result(True, float("nan")), 1e-3) == "true"
+    assert _settled_word(result(False, 0.15e-3), 1e-3) == "false"
+    assert _settled_word(result(False, 0.15e-3), 2e-3) == "at rest"  # (as held)
+    assert result(False, 0.15e-3).held(translation_tol=2e-3)
+
+
 def test_parse_noise():
     assert parse_noise(["resolution=0.1mm", "offset=2 mm", "stiffness=5%"]) == {
         "resolution": pytest.approx(1e-4),

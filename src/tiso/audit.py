@@ -552,9 +552,9 @@ def audit(
                 held_statics = False
                 statics_msg = (
                     "cable(s) "
-                    + ", ".join(
+                    + listed(
                         f"{robot.cable_names[i]} ({pull[i]:.4g} N against its limit {cap[i]:.4g} N)"
-                        for i in over[:6]
+                        for i in over
                     )
                     + " would pull past their limit there, and give way; "
                     + fw.message

@@ -842,8 +842,8 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
             if args.pose is None or one is not None
             else _saved_pose(args.pose, indices)
         )
-    else:
-        ex = _load_target(args.file, folders=True, args=args)
+    else:  # (solved with --stiffness on the cables without one, as exported)
+        ex = _stiffened(_load_target(args.file, folders=True, args=args), args)
         poses = ex.poses
         indices = list(range(ex.num_poses))
         if args.pose is not None:

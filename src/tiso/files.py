@@ -39,6 +39,7 @@ from .exceptions import (
     StiffnessError,
     UnitWarning,
     did_you_mean,
+    listed,
 )
 from .model import Actuator, Body, Cable, Robot, _check_optional_positive
 from .robots import Example
@@ -592,10 +593,18 @@ def _bodies(r: _Reader) -> list[Body]:
         if odd or d not in (2, 3):
             at = [*where, "nodes", *odd[:1]]
             got = counts[odd[0]] if odd else 0
+            alike = [n for n in odd if counts[n] == got]  # (named together)
+            named = (
+                f"node {alike[0]!r} "
+                if len(alike) == 1
+                else f"nodes {listed(map(repr, alike))} "
+            )
             what = (
-                f"node {odd[0]!r} is not a list of coordinates"
+                f"{named}{'is not a list' if len(alike) == 1 else 'are not lists'} of"
+                " coordinates"
                 if got < 0
-                else f"node {odd[0]!r} has {got} coordinate{'s' if got != 1 else ''}"
+                else f"{named}{'has' if len(alike) == 1 else 'have'} {got}"
+                f" coordinate{'s' if got != 1 else ''}"
                 if odd
                 else "a body needs nodes"
             )
@@ -806,7 +815,9 @@ def _cables(r: _Reader, nodes: Mapping[str, Sequence[str]]) -> list[Cable]:
         try:
             out.append(Cable(name, a, b, **args))
         except ModelError as err:
-            raise r.fail(re.sub(r"^cable '[^']*': ", "", str(err)), where) from None
+            # (a missing stiffness stays the cause: the CLI names --stiffness)
+            cause = err if isinstance(err, StiffnessError) else None
+            raise r.fail(re.sub(r"^cable '[^']*': ", "", str(err)), where) from cause
 
     for si, cset in enumerate(r.doc.get("cable_sets", [])):
         where = ["cable_sets", si]

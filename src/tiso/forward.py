@@ -705,7 +705,13 @@ def check_stiffness(
     require_stiffness(needs, robot.cable_names, kappa, how="pass `stiffness=` in N/m")
     if not np.all(np.isfinite(kappa)) or np.any(kappa <= 0):
         raise ModelError(
-            f"`stiffness` must be finite and > 0, got {kappa.tolist()[:6]}..."
+            "`stiffness` must be finite and > 0, got"
+            f" {listed((f'{v:.4g}' for v in kappa[~(np.isfinite(kappa) & (kappa > 0))]), 6)}"
+            " for cable(s) "
+            + listed(
+                repr(robot.cable_names[i])
+                for i in np.flatnonzero(~(np.isfinite(kappa) & (kappa > 0)))
+            )
         )
     return kappa
 

@@ -95,15 +95,21 @@ PIN_IMPEDANCE = 0.9999
 #: collective modes of a chain get much more.
 DAMPING_RATIO = 0.1
 #: Where the velocities do not settle, the simulated seconds at the end
-#: over which the nodes' motion is measured (:attr:`MujocoResult.motion`).
+#: over which the nodes' motion is measured (:attr:`MujocoResult.motion`),
+#: and the ones before (:attr:`MujocoResult.motion_before`).
 REST_WINDOW = 1.0
 #: A robot whose nodes moved by at most this share of the translation
-#: tolerance over :data:`REST_WINDOW` is at rest, settled or not: a plate
-#: held by 8 cables in a cube frame, let go 0.5 mm and 0.2 deg off, was
-#: still moving after 30 s (by 0.025 mm over its last second; 0.2 mm at 10
-#: s, settled by 60 s), 0.0013 mm from its pose: a slow mode dying out,
+#: tolerance over the last :data:`REST_WINDOW`, and not more than
+#: :data:`NOT_GROWING` times as far as over the one before, is at rest,
+#: settled or not: a plate held by 8 cables in a cube frame (its export
+#: from a results folder), let go 0.5 mm and 0.2 deg off, was still moving
+#: after 30 s by 0.025 mm over its last second and 0.024 mm over the one
+#: before, 0.0013 mm from its pose, and settled after 55 s: a slow mode,
 #: well within a 1 mm tolerance.
 AT_REST = 0.1
+#: The most the last window's motion may be of the one before's: a motion
+#: that grows (a slow instability) is not at rest.
+NOT_GROWING = 1.1
 #: The pull an actuated cable without a `max_tension` may exert, in N (a
 #: position actuator needs a force range to be pull-only).
 PULL_LIMIT = 1e9
@@ -149,7 +155,10 @@ class MujocoResult:
         Where it did not settle: how far any node moved over the last
         :data:`REST_WINDOW` s simulated, from where it ended, in m (a
         motion dying out slowly, or chattering where a cable is just taut);
-        NaN where it settled.
+        NaN where it settled, diverged or ran for less than two windows.
+    motion_before : float
+        The same over the :data:`REST_WINDOW` s before those, from where
+        that window ended, in m (NaN likewise).
     """
 
     pose: FloatArray
@@ -161,6 +170,7 @@ class MujocoResult:
     message: str
     support_motion: FloatArray = field(default_factory=lambda: np.zeros(2))
     motion: float = math.nan
+    motion_before: float = math.nan
 
     def __repr__(self) -> str:
         return (
@@ -171,10 +181,25 @@ class MujocoResult:
         )
 
     def at_rest(self, translation_tol: float = 1e-3) -> bool:
-        """Whether the robot came to rest: it settled, or its nodes moved by
-        at most :data:`AT_REST` of `translation_tol` (m) over the last
-        :data:`REST_WINDOW` s (still, at what the tolerance can tell)."""
-        return bool(self.settled or self.motion <= AT_REST * translation_tol)
+        """Whether the robot came to rest, at what the tolerance can tell.
+
+        Parameters
+        ----------
+        translation_tol : float, optional
+            In m (default 1 mm).
+
+        Returns
+        -------
+        bool
+            It settled, or it still moves, well within the tolerance and
+            not more and more: its nodes moved by at most :data:`AT_REST`
+            of `translation_tol` over the last :data:`REST_WINDOW` s, and
+            not more than :data:`NOT_GROWING` times as far as over the
+            window before.
+        """
+        small = self.motion <= AT_REST * translation_tol
+        growing = not self.motion <= NOT_GROWING * self.motion_before  # (or NaN)
+        return bool(self.settled or (small and not growing))
 
     def held(
         self,
@@ -918,8 +943,8 @@ def simulate_mujoco(
     if start_pose is not None:
         _set_start(sim.data, robot, robot.check_poses(pose), start_pose)
     sim.forward()
-    settled, finite, motion = sim.settle(limit, vtol)
-    return sim.measure(target, settled, finite, limit, sim.rest_lengths, motion)
+    settled, finite, motions = sim.settle(limit, vtol)
+    return sim.measure(target, settled, finite, limit, sim.rest_lengths, motions)
 
 
 def play_mujoco(
@@ -1010,8 +1035,8 @@ def play_mujoco(
                 model.eq_data[h, 3:6] = X[q]
 
     sim.forward()
-    settled, finite, motion = sim.settle(hold_s, vtol)
-    results = [sim.measure(T[0], settled, finite, hold_s, u[0], motion)]
+    settled, finite, motions = sim.settle(hold_s, vtol)
+    results = [sim.measure(T[0], settled, finite, hold_s, u[0], motions)]
     chunk = max(1, int(round(0.01 / sim.dt)))
     steps = max(1, int(round(ramp_s / (chunk * sim.dt))))
     for t in range(1, len(T)):
@@ -1025,10 +1050,10 @@ def play_mujoco(
             finite = sim.step(chunk)
             if not finite:
                 break
-        settled, finite, motion = (
-            sim.settle(hold_s, vtol) if finite else (False, False, math.nan)
+        settled, finite, motions = (
+            sim.settle(hold_s, vtol) if finite else (False, False, (math.nan, math.nan))
         )
-        results.append(sim.measure(T[t], settled, finite, hold_s, u[t], motion))
+        results.append(sim.measure(T[t], settled, finite, hold_s, u[t], motions))
     held = sum(r.held() for r in results)
     errors = np.array([r.translation_error.max(initial=0.0) for r in results])
     worst = int(np.argmax(errors))
@@ -1118,30 +1143,38 @@ class _Sim:
             mujoco.mj_step(model, data, nstep=n)
         return bool(np.all(np.isfinite(data.qpos)))
 
-    def settle(self, limit: float, vtol: float) -> tuple[bool, bool, float]:
+    def settle(
+        self, limit: float, vtol: float
+    ) -> tuple[bool, bool, tuple[float, float]]:
         """Step until every joint velocity stays below `vtol` for 0.1 s, or
-        for `limit` s more; (settled, finite, motion): where it did not
-        settle, how far any node moved over the last :data:`REST_WINDOW` s
-        from where it ended, in m (else NaN)."""
+        for `limit` s more; (settled, finite, motions): where it did not
+        settle in a run of two :data:`REST_WINDOW` s or more, how far any
+        node moved over the last window and over the one before, each from
+        where it ended, in m (else NaN)."""
         data, dt = self.data, self.dt
         chunk = max(1, int(round(0.01 / dt)))
         window = max(1, int(round(0.1 / (chunk * dt))))
         quiet = 0
-        end = data.time + limit
-        seen = []  # (node coordinates, every chunk of the last REST_WINDOW s)
+        start, end = data.time, data.time + limit
+        none = (math.nan, math.nan)
+        seen: tuple[list[FloatArray], list[FloatArray]] = ([], [])  # (the windows)
         while data.time < end:
             if not self.step(chunk):
-                return False, False, math.nan
+                return False, False, none
             if self.model.nv == 0 or float(np.abs(data.qvel).max()) < vtol:
                 quiet += 1
                 if quiet >= window:
-                    return True, True, math.nan
+                    return True, True, none
             else:
                 quiet = 0
-            if data.time >= end - REST_WINDOW:
-                seen.append(self.robot._coordinates_from_transforms(self.transforms()))
-        X = np.array(seen)
-        return False, True, float(np.linalg.norm(X - X[-1], axis=-1).max(initial=0.0))
+            if data.time >= end - 2 * REST_WINDOW:
+                last = data.time >= end - REST_WINDOW
+                X = self.robot._coordinates_from_transforms(self.transforms())
+                seen[last].append(X)
+        if limit < 2 * REST_WINDOW or data.time < start + 2 * REST_WINDOW:
+            return False, True, none
+        before, last = (np.array(w) for w in seen)
+        return False, True, (_moved(last), _moved(before))
 
     def transforms(self) -> FloatArray:
         return body_transforms(self.data, self.body_ids, self.robot.dimension)
@@ -1153,7 +1186,7 @@ class _Sim:
         finite: bool,
         limit: float,
         rest_lengths: FloatArray,
-        motion: float = math.nan,
+        motions: tuple[float, float] = (math.nan, math.nan),
     ) -> MujocoResult:
         """Where the bodies are, against `target` (transforms)."""
         robot, data = self.robot, self.data
@@ -1179,10 +1212,14 @@ class _Sim:
         elif settled:
             state = f"settled after {data.time:.3g} s"
         else:
-            state = (
-                f"not settled within {limit:.3g} s (the nodes still moving by at most"
-                f" {motion * 1e3:.2g} mm over the last {REST_WINDOW:g} s)"
+            moved = (
+                f" (the nodes still moving, by up to {motions[0] * 1e3:.2g} mm over the"
+                f" last {REST_WINDOW:g} s and {motions[1] * 1e3:.2g} mm over the"
+                f" {REST_WINDOW:g} s before)"
+                if np.isfinite(motions[0])
+                else ""
             )
+            state = f"not settled within {limit:.3g} s{moved}"
         worst = int(np.argmax(t_err)) if nb else 0
         worst_r = int(np.argmax(r_err)) if nb else 0
         message = (
@@ -1206,8 +1243,15 @@ class _Sim:
             simulated_time=float(data.time),
             message=message,
             support_motion=slide,
-            motion=motion,
+            motion=motions[0],
+            motion_before=motions[1],
         )
+
+
+def _moved(X: FloatArray) -> float:
+    """How far any node of a window (samples, n, d) is from where it is at
+    the window's end, in m."""
+    return float(np.linalg.norm(X - X[-1], axis=-1).max(initial=0.0))
 
 
 def _remove_spin(robot: Robot, final: FloatArray, target: FloatArray) -> FloatArray:

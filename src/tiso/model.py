@@ -838,8 +838,17 @@ class Robot:
             ) from None
 
     def with_stiffness(self, stiffness: float | None) -> Robot:
-        """This robot with `stiffness` (N/m) given to every cable that has
-        none (the same robot where `stiffness` is None or none lacks one).
+        """This robot with `stiffness` given to every cable that has none.
+
+        Parameters
+        ----------
+        stiffness : float or None
+            In N/m; None gives the robot as it is.
+
+        Returns
+        -------
+        Robot
+            A new robot where a cable lacked a stiffness, else this one.
 
         Raises
         ------

@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 
 from ._atomic import write_atomic_with
 from ._typing import FloatArray
-from .exceptions import ModelError
+from .exceptions import ModelError, listed
 from .model import Robot
 from .style import (
     BOUND_CODES,
@@ -162,7 +162,7 @@ def _check_traj(robot: Robot, traj: Any) -> None:
     if tuple(names) != robot.cable_names:
         raise ModelError(
             "`traj` does not belong to `robot`: its cables are"
-            f" {list(names)[:4]}..., the robot's {list(robot.cable_names)[:4]}..."
+            f" {listed(names, 4)}, the robot's {listed(robot.cable_names, 4)}"
         )
 
 

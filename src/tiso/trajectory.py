@@ -41,6 +41,7 @@ from .exceptions import (
     ReactionsNotUniqueWarning,
     SolverError,
     TrajectoryError,
+    listed,
 )
 from .model import Robot, as_floats, cable_indices
 from .motors import check_times
@@ -772,7 +773,9 @@ def _assemble(
         passive=passive,
     )
     if strict and out.failed:
-        lines = "; ".join(f"pose {t}: {out.messages[t]}" for t in out.failed[:5])
+        lines = listed(
+            (f"pose {t}: {out.messages[t]}" for t in out.failed), 5, sep="; "
+        )
         raise TrajectoryError(
             f"{len(out.failed)} of {T} poses failed ({lines})",
             solution=out,

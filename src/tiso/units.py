@@ -296,7 +296,18 @@ def _check(bound: float) -> float:
 
 
 def is_bare_number(text: str) -> bool:
-    """Whether `text` is a number without a unit (read as SI)."""
+    """Whether `text` is a number without a unit, which tiso reads in SI.
+
+    Parameters
+    ----------
+    text : str
+        A field's value as written, e.g. ``"0.5"`` or ``"5 mm"``.
+
+    Returns
+    -------
+    bool
+        True for ``"0.5"`` and ``"1e-3"``, False for ``"5 mm"``.
+    """
     try:
         float(text)
     except ValueError:

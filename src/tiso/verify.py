@@ -214,7 +214,11 @@ class VerifyReport:
         for p in self.poses:
             for row, k in enumerate(self.free_bodies):
                 if self.engine == "mujoco":
-                    st = "" if p.result is None else _settled_word(p.result)
+                    st = (
+                        ""
+                        if p.result is None
+                        else _settled_word(p.result, self.translation_tol)
+                    )
                 else:
                     st = (
                         ""
@@ -859,13 +863,14 @@ class _Trial:
         )  # fmt: skip
 
 
-def _settled_word(result: Any) -> str:
+def _settled_word(result: Any, translation_tol: float) -> str:
     """A MuJoCo run in the table's `settled` column: true, "at rest" (it
-    did not settle, but its nodes no longer moved at what the tolerance can
-    tell: :meth:`tiso.mjcf.MujocoResult.at_rest`) or false."""
+    did not settle, but it still moves well within `translation_tol`, m,
+    and not more and more: :meth:`tiso.mjcf.MujocoResult.at_rest`) or
+    false."""
     if result.settled:
         return "true"
-    return "at rest" if result.at_rest() else "false"
+    return "at rest" if result.at_rest(translation_tol) else "false"
 
 
 def _run(
@@ -907,7 +912,7 @@ def _run(
             held[t] = bool(
                 result.converged and result.stable and not result.problems
                 if engine == "statics"
-                else result.at_rest()
+                else result.at_rest(trial.tols[0])
             )
             slack[t] = bool(check.slack_cables)
             if engine == "statics" and not result.converged:
@@ -979,7 +984,7 @@ def parse_noise(specs: Sequence[str]) -> dict[str, float]:
                 ) from None
         else:
             v = to_si(value, "length", f"--noise {name}")
-            if v >= BARE_LENGTH_NOTE and is_bare_number(value):
+            if math.isfinite(v) and v >= BARE_LENGTH_NOTE and is_bare_number(value):
                 warnings.warn(
                     f"--noise {name}={value} is read as {v:g} m (a bare number is"
                     f" in m): for millimetres write {name}={value}mm",
