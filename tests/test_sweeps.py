@@ -224,6 +224,8 @@ def test_maps_show_angles_in_degrees_and_status_in_two_colours(swept):
         ({"v5.tip.load_z": "0:1:2"}, "unknown field 'load_z'"),
         ({"v5.tip.load_y": "0m:1m:2"}, "force"),
         ({"v1.tip.load_y": "0:1:2"}, "anchored"),
+        # ((lo, hi, n) to a MATLAB user: linspace, not three values)
+        ({"v5.y": (-0.03, 0.03, 5)}, r"as a list or array .*not a tuple"),
     ],
 )
 def test_bad_axes(example, grid, match):
@@ -269,6 +271,70 @@ def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path, example):
         )
     assert time.perf_counter() - t0 < 30
     assert not out.exists()
+
+
+def test_a_bare_angle_of_more_than_a_turn_gets_a_note(example, capsys):
+    import warnings
+
+    with pytest.warns(tiso.UnitWarning, match=r"-20 is read as -20 rad.*write -20deg"):
+        S.parse_axis(example.robot, "v5.angle=-20:20:3")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", tiso.UnitWarning)
+        S.parse_axis(example.robot, "v5.angle=-20deg:20deg:3")
+        S.parse_axis(example.robot, "v5.angle=-0.3:0.3:3")
+        S.parse_axis(example.robot, "v5.y=-20:20:3")  # (a length: no turn)
+
+
+def test_plot_sweep_at_takes_checked_indices(swept):
+    other = [d for d in swept["status"].dims if d not in ("v5.x", "v5.y")]
+    assert other  # (the stiffness axis of the fixture)
+    n = swept[other[0]].size
+    with pytest.raises(
+        tiso.ModelError, match=rf"`at` takes an index .* 0..{n - 1}; got 800"
+    ):
+        tiso.plot_sweep(swept, "margin", at={other[0]: 800})
+    with pytest.raises(tiso.ModelError, match="`at` names 'nope', not one of"):
+        tiso.plot_sweep(swept, "margin", at={"nope": 0})
+
+
+def test_cli_sweep_of_one_axis_and_an_axis_given_twice(tmp_path, capsys):
+    from tiso.cli import main
+
+    out = tmp_path / "m"
+    two = [
+        "sweep",
+        "spine2d-bending",
+        "--grid",
+        "v5.y=-1cm:1cm:3",
+        "--grid",
+        "v5.x=-1cm:1cm:3",
+    ]
+    assert main([*two, "--out", str(out)]) == 0
+    assert (out / "sweep_status.png").exists() and (out / "report.html").exists()
+    capsys.readouterr()
+    # one axis into the same folder: no maps, and the earlier ones removed
+    assert (
+        main(
+            ["sweep", "spine2d-bending", "--grid", "v5.y=-3cm:3cm:5", "--out", str(out)]
+        )
+        == 0
+    )
+    said = capsys.readouterr()
+    assert "no maps: they are drawn over two axes, and this sweep has one" in said.out
+    assert "drawing the maps" not in said.err
+    assert not list(out.glob("sweep_*.png")) and not (out / "report.html").exists()
+    assert main(["plot", str(out)]) == 0
+    assert "no maps" in capsys.readouterr().out
+    twice = [
+        "sweep",
+        "spine2d-bending",
+        "--grid",
+        "v5.y=-3cm:3cm:5",
+        "--grid",
+        "v5.y=0:1cm:2",
+    ]
+    assert main(twice) == 1
+    assert "the axis 'v5.y' is given twice" in capsys.readouterr().err
 
 
 def test_cli_sweep(tmp_path, capsys):

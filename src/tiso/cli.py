@@ -480,8 +480,16 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if not args.grid and not args.design:
         raise ModelError("tiso sweep needs at least one --grid or --design axis")
     ex = _load_target(args.file, args=args)
-    grid = [parse_axis(ex.robot, g, "--grid") for g in args.grid or []]
-    design = [parse_axis(ex.robot, g, "--design") for g in args.design or []]
+    with _reading_notes(UnitWarning):  # (a bare angle of more than a turn)
+        grid = [parse_axis(ex.robot, g, "--grid") for g in args.grid or []]
+        design = [parse_axis(ex.robot, g, "--design") for g in args.design or []]
+    names = [a.name for a in grid + design]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:  # (a mapping by name: the last would win without a word)
+        raise ModelError(
+            f"the axis {listed(map(repr, twice))} is given twice: give each --grid or"
+            " --design axis once"
+        )
     out = check_output_folder(args.out) if args.out else None
     t0 = time.perf_counter()
     ds = sweep(
@@ -512,12 +520,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         for line in summary(ds):
             print(f"  {line}")
     if out is not None:
-        t1 = _start_drawing()
+        t1 = _start_drawing() if ds["status"].ndim >= 2 else time.perf_counter()
         files = _sweep_pictures(out, ds, ex.name)
         print(
             f"  wrote {out / 'sweep.zarr'}"
             + "".join(f", {f}" for f in files)
-            + f" (maps drawn in {time.perf_counter() - t1:.1f} s)"
+            + (f" (maps drawn in {time.perf_counter() - t1:.1f} s)" if files else "")
         )
     return 0
 
@@ -533,6 +541,19 @@ def _sweep_pictures(out: Path, ds: Any, name: str) -> list[Path]:
         files.append(
             write_sweep_report(out / "report.html", ds, title=name, summary=summary(ds))
         )
+    else:  # (one axis: the maps need two; an earlier sweep's here are stale)
+        from .plot import SWEEP_FIGURES
+
+        stale = [out / f"sweep_{w}.{f}" for w in SWEEP_FIGURES for f in ("png", "svg")]
+        report = out / "report.html"
+        if report.is_file() and 'content="tiso"' in report.read_text(errors="replace"):
+            stale.append(report)  # (tiso's own page, of the earlier sweep)
+        for f in stale:
+            f.unlink(missing_ok=True)
+        print(
+            "  no maps: they are drawn over two axes, and this sweep has one"
+            " (its values are in sweep.zarr; `tiso.open_sweep` reads them)"
+        )
     return files
 
 
@@ -545,12 +566,14 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         from .sweeps import open_sweep
 
         ds = open_sweep(args.dir)
-        t1 = _start_drawing()
+        t1 = _start_drawing() if ds["status"].ndim >= 2 else time.perf_counter()
         files = _sweep_pictures(Path(args.dir), ds, str(ds.attrs.get("robot", "")))
         took = time.perf_counter() - t1
-        print(
-            f"{args.dir}: wrote {', '.join(str(f) for f in files)} (drawn in {took:.1f} s)"
-        )
+        if files:
+            print(
+                f"{args.dir}: wrote {', '.join(str(f) for f in files)}"
+                f" (drawn in {took:.1f} s)"
+            )
         return 0
     ex, traj, retractions = read_results(args.dir)
     check_free(
@@ -1286,7 +1309,8 @@ def build_parser() -> _Parser:
     p.add_argument(
         "--summary",
         action="store_true",
-        help="print the feasible fraction, the largest tension and the best design",
+        help="with --out, print the feasible fraction, the largest tension and the"
+        " best design too (without --out they are always printed)",
     )
     p.add_argument(
         "--samples",

@@ -1183,7 +1183,7 @@ def plot_sweep(
                 f"`{name}` must be one of the sweep's axes {dims}, got {value!r}"
             )
     field = _sweep_field(ds, what)
-    index = {d: int((at or {}).get(d, 0)) for d in dims if d not in (x, y)}
+    index = _sweep_index(ds, at, [d for d in dims if d not in (x, y)])
     field = field.isel(index).transpose(y, x)
     solved = (ds["status"].isel(index).transpose(y, x) == 0).values
     if ax is None:
@@ -1229,6 +1229,33 @@ def _point_axes(ds: Any) -> list[str]:
     return [c for c in ds.coords if c != "point" and ds[c].dims == ("point",)]
 
 
+def _sweep_index(ds: Any, at: Any, others: list[str]) -> dict[str, int]:
+    """`at` of :func:`plot_sweep`: the index on each of the sweep's axes
+    `others` (default 0), each checked."""
+    at = dict(at or {})
+    unknown = [k for k in at if k not in others]
+    if unknown:
+        raise ModelError(
+            f"`at` names {listed(map(repr, unknown))}, not one of the other axes"
+            f" {others}"
+        )
+    index = {}
+    for d in others:
+        i, n = at.get(d, 0), int(ds[d].size)
+        if (
+            isinstance(i, bool)
+            or not isinstance(i, int | np.integer)
+            or not -n <= i < n
+        ):
+            values = listed(f"{float(v):.4g}" for v in np.asarray(ds[d].values))
+            raise ModelError(
+                f"`at` takes an index on each axis: {d!r} has {n} value(s)"
+                f" ({values}), so 0..{n - 1}; got {i!r}"
+            )
+        index[d] = int(i) % n
+    return index
+
+
 def _plot_points(ds: Any, what: str, *, x: str, y: str, at: Any, ax: Any) -> Any:
     """A sweep over a list of points: a scatter of two of its pose axes."""
     import matplotlib.pyplot as plt
@@ -1240,7 +1267,7 @@ def _plot_points(ds: Any, what: str, *, x: str, y: str, at: Any, ax: Any) -> Any
                 f"`{label}` must be one of the points' axes {names}, got {value!r}"
             )
     dims = list(ds["status"].dims)
-    index = {d: int((at or {}).get(d, 0)) for d in dims if d != "point"}
+    index = _sweep_index(ds, at, [d for d in dims if d != "point"])
     field = _sweep_field(ds, what).isel(index)
     solved = (ds["status"].isel(index) == 0).values
     if ax is None:

@@ -28,6 +28,7 @@ import itertools
 import json
 import math
 import shutil
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,13 +37,13 @@ from typing import Any
 import numpy as np
 
 from ._typing import FloatArray
-from .exceptions import InfeasibleError, ModelError, did_you_mean
+from .exceptions import InfeasibleError, ModelError, UnitWarning, did_you_mean
 from .model import Body, Robot, cable_indices
 from .robots import Example
 from .solve import solve_inverse_statics
 from .style import axis_at
 from .trajectory import solve_trajectory
-from .units import to_si
+from .units import is_bare_number, to_si
 from .workers import compute_locally, import_dask, usable_cores
 
 __all__ = ["Axis", "open_sweep", "parse_axis", "sweep"]
@@ -192,14 +193,23 @@ def parse_axis(robot: Robot, spec: str, where: str = "--grid") -> Axis:
             ) from None
         if num < 1:
             raise ModelError(f"{where}: {spec!r} is an empty range (NUM = {num})")
-        lo = to_si(parts[0].strip(), qkind, f"{where} {name} start")
-        hi = to_si(parts[1].strip(), qkind, f"{where} {name} stop")
+        written = [parts[0].strip(), parts[1].strip()]
+        lo = to_si(written[0], qkind, f"{where} {name} start")
+        hi = to_si(written[1], qkind, f"{where} {name} stop")
         values = np.linspace(lo, hi, num)
     else:
-        items = [t.strip() for t in text.split(",") if t.strip()]
-        if not items:
+        written = [t.strip() for t in text.split(",") if t.strip()]
+        if not written:
             raise ModelError(f"{where}: {spec!r} has no values")
-        values = np.array([to_si(t, qkind, f"{where} {name}") for t in items])
+        values = np.array([to_si(t, qkind, f"{where} {name}") for t in written])
+    bare = [t for t in written if is_bare_number(t) and abs(float(t)) > 2 * math.pi]
+    if qkind == "angle" and bare:  # (as a robot file's: perhaps meant in deg)
+        warnings.warn(
+            f"{where} {name}: {bare[0]} is read as {bare[0]} rad, more than a turn"
+            f" (a bare angle is in rad): for degrees write {bare[0]}deg",
+            UnitWarning,
+            stacklevel=2,
+        )
     return _axis(name, values, kind, qkind, target)
 
 
@@ -222,6 +232,12 @@ def _axes(robot: Robot, spec: Mapping[str, Any] | None, where: str) -> list[Axis
         if isinstance(values, str):
             out.append(parse_axis(robot, f"{name}={values}", where))
             continue
+        if isinstance(values, tuple):  # ((lo, hi, n) to a MATLAB user: linspace)
+            raise ModelError(
+                f"`{where}` axis {name!r}: give its values as a list or array (e.g."
+                f" np.linspace(lo, hi, n)) or as text 'lo:hi:n', not a tuple"
+                f" {values!r}"
+            )
         kind, qkind, target = _resolve(robot, name, where)
         out.append(_axis(name, values, kind, qkind, target))
     return out
