@@ -97,6 +97,31 @@ def test_baseline_model_solves(rob: tiso.Robot) -> None:
 
 
 # --------------------------------------------------------------------------- Body
+def test_compat_takes_matlab_shaped_inputs(tmp_path: Any) -> None:
+    """What scipy.io.loadmat gives without squeeze_me: every number a 1 x 1
+    matrix, every vector n x 1, and C sparse as MATLAB keeps it."""
+    import scipy.io
+    import scipy.sparse as sp
+
+    path = tmp_path / "spine.mat"
+    mat = {**BASE_2D, "kappa": np.full(4, 500.0), "u_min": 0.01}
+    scipy.io.savemat(path, mat)
+    got = scipy.io.loadmat(path)
+    assert got["s"].shape == (1, 1) and got["kappa"].shape == (1, 4)
+    args = {k: got[k] for k in mat}
+    args["kappa"] = args["kappa"].T  # (4 x 1, a column as MATLAB writes it)
+    args["C"] = sp.csc_matrix(args["C"])
+    want = compat.rbiso_2d(**{**BASE_2D, "kappa": 500.0, "u_min": 0.01})
+    for a, b in zip(compat.rbiso_2d(**args), want, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12)
+
+
+def test_compat_names_pairs_of_node_numbers_given_as_c() -> None:
+    pairs = np.array([[1, 4], [2, 5], [3, 4], [3, 5], [4, 5]])  # (1-based ends)
+    with pytest.raises(tiso.ModelError, match="looks like pairs of node numbers"):
+        compat.rbiso_2d(**{**BASE_2D, "C": pairs})
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [

@@ -64,6 +64,22 @@ def _vector(value: Any, name: str, n: int) -> FloatArray:
     return arr
 
 
+def _squeezed(value: Any) -> Any:
+    """A MATLAB value as the checks take it: a 1 x 1 matrix as its number,
+    an n x 1 or 1 x n one as a vector (what ``scipy.io.loadmat`` gives
+    without ``squeeze_me``); anything else as it is."""
+    if isinstance(value, list | tuple | np.ndarray):
+        try:
+            arr = np.asarray(value)
+        except ValueError:  # (ragged: the checks say so)
+            return value
+        if arr.shape == (1, 1):
+            return arr[0, 0].item()
+        if arr.ndim == 2 and 1 in arr.shape:
+            return arr.reshape(-1)
+    return value
+
+
 def _integer(value: Any, name: str, low: int, high: int | None = None) -> int:
     if (
         isinstance(value, bool)
@@ -90,6 +106,8 @@ def _members(C: FloatArray) -> Any:
 def _connectivity(C: Any, nodes: int) -> FloatArray:
     """`C` checked: members x nodes (`nodes`, the coordinates' length, names
     a transposed C), each row one +1 and one -1."""
+    if hasattr(C, "toarray"):  # (a scipy.sparse matrix, as MATLAB keeps C)
+        C = C.toarray()
     try:
         C = np.asarray(C, dtype=np.float64)
     except (TypeError, ValueError) as err:
@@ -106,9 +124,18 @@ def _connectivity(C: Any, nodes: int) -> FloatArray:
     ok = _members(C)
     if not ok.all():
         i = int(np.flatnonzero(~ok)[0])
+        pairs = (
+            C.shape[1] == 2 and np.all(C >= 0) and np.all(C == np.round(C))
+        )  # (node numbers, as a list of members' ends)
+        hint = (
+            ": this looks like pairs of node numbers; C is the connectivity matrix"
+            " (members x nodes), +1 at one end's column and -1 at the other's"
+            if pairs
+            else ""
+        )
         raise ModelError(
             f"`C` row {i + 1} must have exactly one +1 and one -1 (a member between two nodes),"
-            f" got {C[i].tolist()}"
+            f" got {C[i].tolist()}{hint}"
         )
     out: FloatArray = C
     return out
@@ -133,6 +160,8 @@ def _common(
     names = "xyz"
     X = np.column_stack([_vector(c, names[a], n) for a, c in enumerate(coords)])
     P = np.column_stack([_vector(p, f"p{names[a]}", n) for a, p in enumerate(loads)])
+    # (MATLAB's matrices, as scipy.io.loadmat gives them: 1 x 1, n x 1)
+    s, b, q_min, kappa, u_min, eta = map(_squeezed, (s, b, q_min, kappa, u_min, eta))
     s = _integer(s, "s", 1, m)
     b = _integer(b, "b", 1)
     w = np.ones(n) if w is None else _vector(w, "w", n)
