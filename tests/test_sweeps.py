@@ -163,6 +163,27 @@ def test_maps_are_drawn(tmp_path, swept):
     assert {f.name for f in files} >= {"sweep_status.png", "sweep_max_tension.svg"}
 
 
+def test_a_figures_panels_share_one_colour_scale(swept):
+    """One colour is one tension in every panel of a figure (each panel had
+    its own scale, so colours could not be compared across designs)."""
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    matplotlib.use("Agg")
+    from tiso.plot import _sweep_panels
+
+    x, y, other = "v5.angle", "v5.y", ["S*.stiffness"]
+    n = swept[other[0]].size
+    fig = _sweep_panels(swept, "max_tension", x, y, other, list(range(n)))
+    meshes = [a.collections[0] for a in fig.axes if a.get_title()]
+    assert len(meshes) == n > 1
+    limits = {m.get_clim() for m in meshes}
+    assert len(limits) == 1
+    top = float(swept["max_tension"].where(swept["status"] == 0).max())
+    assert limits.pop()[1] == pytest.approx(top)
+    plt.close(fig)
+
+
 def test_maps_show_angles_in_degrees_and_status_in_two_colours(swept):
     import matplotlib
 
@@ -286,8 +307,7 @@ def test_a_bare_angle_of_more_than_a_turn_gets_a_note(example, capsys):
 
 
 def test_plot_sweep_at_takes_checked_indices(swept):
-    other = [d for d in swept["status"].dims if d not in ("v5.x", "v5.y")]
-    assert other  # (the stiffness axis of the fixture)
+    other = ["S*.stiffness"]  # (the fixture's axis besides the two mapped)
     n = swept[other[0]].size
     with pytest.raises(
         tiso.ModelError, match=rf"`at` takes an index .* 0..{n - 1}; got 800"

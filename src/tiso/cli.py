@@ -542,7 +542,7 @@ def _sweep_pictures(out: Path, ds: Any, name: str) -> list[Path]:
             write_sweep_report(out / "report.html", ds, title=name, summary=summary(ds))
         )
     else:  # (one axis: the maps need two; an earlier sweep's here are stale)
-        from .plot import SWEEP_FIGURES
+        from .style import SWEEP_FIGURES
 
         stale = [out / f"sweep_{w}.{f}" for w in SWEEP_FIGURES for f in ("png", "svg")]
         report = out / "report.html"

@@ -47,11 +47,13 @@ from .style import (
     FAILED_CODE,
     NO_TENSION,
     NODE_STYLES,
+    SWEEP_FIGURES,
     axis_at,
     axis_title,
     axis_values,
     cable_sets,
     cable_styles,
+    sweep_field,
     sweep_plane,
 )
 
@@ -1114,27 +1116,6 @@ def write_figures(
 
 
 # -------------------------------------------------------------------- sweeps
-#: What each sweep figure shows: (variable, title, colour bar label).
-SWEEP_FIGURES = {
-    "status": ("feasible poses", ""),
-    "max_tension": ("largest tension", "N"),
-    "margin": ("smallest margin to a bound", "N"),
-}
-
-
-def _sweep_field(ds: Any, what: str) -> Any:
-    """The values a sweep figure shows, over the sweep's dimensions."""
-    if what == "status":
-        return ds["status"]
-    if what == "max_tension":
-        return ds["max_tension"].where(ds["status"] == 0)
-    if what == "margin":
-        lower = ds["lower_margin"].min(dim="cable")
-        upper = ds["upper_margin"].min(dim="cable")
-        return np.minimum(lower, upper).where(ds["status"] == 0)
-    raise ModelError(f"`what` must be one of {sorted(SWEEP_FIGURES)}, got {what!r}")
-
-
 def plot_sweep(
     ds: Any,
     what: str = "max_tension",
@@ -1143,6 +1124,8 @@ def plot_sweep(
     y: str | None = None,
     at: Mapping[str, Any] | None = None,
     ax: Any = None,
+    vmin: float | None = None,
+    vmax: float | None = None,
 ) -> Any:
     """A feasibility map: one quantity of a sweep over two of its axes, as
     a heatmap with the feasible boundary drawn (where status changes from
@@ -1160,6 +1143,9 @@ def plot_sweep(
     at : mapping of str to int, optional
         The index at which every other axis is taken (default 0).
     ax : matplotlib Axes, optional
+    vmin, vmax : float, optional
+        The colour scale's ends, in the quantity's unit (default: this
+        map's own range); the maps of one figure share the sweep's.
 
     Returns
     -------
@@ -1176,13 +1162,13 @@ def plot_sweep(
         dx, dy, points = x, y, "point" in dims
     x, y = x or dx, y or dy
     if points:  # (a list of points: a scatter over two of its axes)
-        return _plot_points(ds, what, x=x, y=y, at=at, ax=ax)
+        return _plot_points(ds, what, x=x, y=y, at=at, ax=ax, vmin=vmin, vmax=vmax)
     for name, value in (("x", x), ("y", y)):
         if value not in dims:
             raise ModelError(
                 f"`{name}` must be one of the sweep's axes {dims}, got {value!r}"
             )
-    field = _sweep_field(ds, what)
+    field = sweep_field(ds, what)
     index = _sweep_index(ds, at, [d for d in dims if d not in (x, y)])
     field = field.isel(index).transpose(y, x)
     solved = (ds["status"].isel(index).transpose(y, x) == 0).values
@@ -1212,8 +1198,9 @@ def plot_sweep(
         )
     else:
         mesh = ax.pcolormesh(
-            X, Y, np.ma.masked_invalid(values), cmap="viridis", shading="nearest"
-        )
+            X, Y, np.ma.masked_invalid(values), cmap="viridis", shading="nearest",
+            vmin=vmin, vmax=vmax,
+        )  # fmt: skip
         ax.figure.colorbar(mesh, ax=ax, label=f"{title} ({unit})")
     if solved.any() and not solved.all() and min(solved.shape) > 1:
         ax.contour(X, Y, solved.astype(float), levels=[0.5], colors="k", linewidths=1.2)
@@ -1256,7 +1243,10 @@ def _sweep_index(ds: Any, at: Any, others: list[str]) -> dict[str, int]:
     return index
 
 
-def _plot_points(ds: Any, what: str, *, x: str, y: str, at: Any, ax: Any) -> Any:
+def _plot_points(
+    ds: Any, what: str, *, x: str, y: str, at: Any, ax: Any,
+    vmin: float | None = None, vmax: float | None = None,
+) -> Any:  # fmt: skip
     """A sweep over a list of points: a scatter of two of its pose axes."""
     import matplotlib.pyplot as plt
 
@@ -1268,7 +1258,7 @@ def _plot_points(ds: Any, what: str, *, x: str, y: str, at: Any, ax: Any) -> Any
             )
     dims = list(ds["status"].dims)
     index = _sweep_index(ds, at, [d for d in dims if d != "point"])
-    field = _sweep_field(ds, what).isel(index)
+    field = sweep_field(ds, what).isel(index)
     solved = (ds["status"].isel(index) == 0).values
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 4.5))
@@ -1280,7 +1270,10 @@ def _plot_points(ds: Any, what: str, *, x: str, y: str, at: Any, ax: Any) -> Any
         ax.legend(loc="best", fontsize=8)
     else:
         values = np.asarray(field.values, dtype=float)
-        mesh = ax.scatter(X[solved], Y[solved], s=8, c=values[solved], cmap="viridis")
+        mesh = ax.scatter(
+            X[solved], Y[solved], s=8, c=values[solved], cmap="viridis",
+            vmin=vmin, vmax=vmax,
+        )  # fmt: skip
         ax.scatter(X[~solved], Y[~solved], s=8, c="lightgrey")
         ax.figure.colorbar(mesh, ax=ax, label=f"{title} ({unit})")
     ax.set_xlabel(axis_title(ds, x))
@@ -1309,6 +1302,29 @@ def write_sweep_figures(out_dir: str | os.PathLike[str], ds: Any) -> list[Path]:
         return _sweep_figures(out, ds, x, y, rest, panels)
 
 
+def _sweep_panels(
+    ds: Any, what: str, x: str, y: str, rest: list[str], panels: list[Any]
+) -> Any:
+    """The figure of one sweep map: a panel per value `panels` of the axis
+    rest[0], on one colour scale (the sweep's range)."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(
+        1, len(panels), figsize=(5.2 * len(panels), 4.2), squeeze=False
+    )
+    every = np.asarray(sweep_field(ds, what).values, dtype=float)
+    scale = (
+        {"vmin": float(np.nanmin(every)), "vmax": float(np.nanmax(every))}
+        if what != "status" and np.isfinite(every).any()
+        else {}
+    )
+    for a, k in zip(axes[0], panels, strict=True):
+        at = None if k is None else {rest[0]: k}
+        plot_sweep(ds, what, x=x, y=y, at=at, ax=a, **scale)
+    fig.tight_layout()
+    return fig
+
+
 def _sweep_figures(
     out: Path, ds: Any, x: str, y: str, rest: list[str], panels: list[Any]
 ) -> list[Path]:
@@ -1316,12 +1332,7 @@ def _sweep_figures(
 
     files = []
     for what in SWEEP_FIGURES:
-        fig, axes = plt.subplots(
-            1, len(panels), figsize=(5.2 * len(panels), 4.2), squeeze=False
-        )
-        for a, k in zip(axes[0], panels, strict=True):
-            plot_sweep(ds, what, x=x, y=y, at=None if k is None else {rest[0]: k}, ax=a)
-        fig.tight_layout()
+        fig = _sweep_panels(ds, what, x, y, rest, panels)
         for fmt in ("png", "svg"):
             files.append(_save_figure(fig, out / f"sweep_{what}.{fmt}"))
         plt.close(fig)

@@ -62,6 +62,7 @@ from .style import (
     axis_values,
     cable_styles,
     set_colors,
+    sweep_field,
     sweep_plane,
 )
 from .trajectory import STATUSES, TrajectorySolution
@@ -1132,6 +1133,13 @@ def _sweep_figure(
         )
     ]
     hover = np.array(texts, dtype=object)
+    # (one colour scale on every map of the page: the sweep's range)
+    every = np.asarray(sweep_field(ds, "max_tension").values, dtype=float)
+    scale = (
+        {"cmin": float(np.nanmin(every)), "cmax": float(np.nanmax(every))}
+        if np.isfinite(every).any()
+        else {}
+    )
     fig = go.Figure()
     fig.add_trace(
         go.Scatter(
@@ -1144,7 +1152,7 @@ def _sweep_figure(
         go.Scatter(
             x=X[solved], y=Y[solved], mode="markers", name="solved",
             marker={"symbol": "square", "size": 9, "color": tmax[solved],
-                    "colorscale": "Viridis", "colorbar": {"title": "N"}},
+                    "colorscale": "Viridis", "colorbar": {"title": "N"}, **scale},
             hovertext=hover[solved], hoverinfo="text",
         )
     )  # fmt: skip

@@ -11,6 +11,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .exceptions import ModelError
+
 if TYPE_CHECKING:
     from .model import Robot
 
@@ -24,9 +26,11 @@ __all__ = [
     "NO_TENSION",
     "SET_COLORS",
     "SET_MARKERS",
+    "SWEEP_FIGURES",
     "cable_sets",
     "cable_styles",
     "set_colors",
+    "sweep_field",
 ]
 
 #: Codes of the image drawn by :func:`tiso.plot.plot_active_bounds`; a failed pose is 4.
@@ -178,3 +182,28 @@ def cable_styles(robot: Robot) -> tuple[list[str], list[str], list[int]]:
             shapes[i] = markers[j % len(markers)]
             set_of[i] = g
     return colors, shapes, set_of
+
+
+#: What each sweep figure shows: (title, colour bar unit), by the name
+#: :func:`tiso.plot_sweep` and the figure files use.
+SWEEP_FIGURES = {
+    "status": ("feasible poses", ""),
+    "max_tension": ("largest tension", "N"),
+    "margin": ("smallest margin to a bound", "N"),
+}
+
+
+def sweep_field(ds: Any, what: str) -> Any:
+    """The values a sweep's map of `what` (:data:`SWEEP_FIGURES`) shows,
+    over the sweep's dimensions: status, or where solved the largest
+    tension or the smallest margin to a bound (N); the figures and the
+    report alike."""
+    if what == "status":
+        return ds["status"]
+    if what == "max_tension":
+        return ds["max_tension"].where(ds["status"] == 0)
+    if what == "margin":
+        lower = ds["lower_margin"].min(dim="cable")
+        upper = ds["upper_margin"].min(dim="cable")
+        return np.minimum(lower, upper).where(ds["status"] == 0)
+    raise ModelError(f"`what` must be one of {sorted(SWEEP_FIGURES)}, got {what!r}")
