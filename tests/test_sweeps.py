@@ -163,6 +163,22 @@ def test_maps_are_drawn(tmp_path, swept):
     assert {f.name for f in files} >= {"sweep_status.png", "sweep_max_tension.svg"}
 
 
+def test_the_margin_map_is_of_the_cables_off_their_bounds(swept):
+    """A cable at its bound has a margin of zero to rounding: the map is of
+    the others (it showed 0 to -1.4e-17 N over a whole sweep)."""
+    from tiso.style import sweep_field
+
+    got = sweep_field(swept, "margin")
+    solved = (swept["status"] == 0).values
+    low = swept["lower_margin"].values
+    up = swept["upper_margin"].values
+    off = swept["bound"].values == 0
+    want = np.min(np.where(off, np.minimum(low, up), np.inf), axis=-1)
+    np.testing.assert_allclose(got.values[solved], want[solved], rtol=0, atol=0)
+    assert (swept["bound"].values[solved] != 0).any(axis=-1).all()  # (some at one)
+    assert np.nanmin(got.values) > 1e-6  # (not the rounding of a bound)
+
+
 def test_a_figures_panels_share_one_colour_scale(swept):
     """One colour is one tension in every panel of a figure (each panel had
     its own scale, so colours could not be compared across designs)."""

@@ -1136,8 +1136,9 @@ def plot_sweep(
     ds : xarray.Dataset
         A sweep (:func:`tiso.sweep` or :func:`tiso.open_sweep`).
     what : {"status", "max_tension", "margin"}
-        Feasible or not; the largest tension (N); the smallest margin of
-        any cable to any of its bounds (N).
+        Feasible or not; the largest tension (N); the smallest margin to
+        any of its bounds of a cable not at one (N;
+        :func:`tiso.style.sweep_field`).
     x, y : str, optional
         The axes to map (default: the last two pose axes, else the last two).
     at : mapping of str to int, optional

@@ -189,21 +189,24 @@ def cable_styles(robot: Robot) -> tuple[list[str], list[str], list[int]]:
 SWEEP_FIGURES = {
     "status": ("feasible poses", ""),
     "max_tension": ("largest tension", "N"),
-    "margin": ("smallest margin to a bound", "N"),
+    "margin": ("smallest margin to a bound, off the bounds", "N"),
 }
 
 
 def sweep_field(ds: Any, what: str) -> Any:
     """The values a sweep's map of `what` (:data:`SWEEP_FIGURES`) shows,
     over the sweep's dimensions: status, or where solved the largest
-    tension or the smallest margin to a bound (N); the figures and the
-    report alike."""
+    tension or the smallest margin to a bound (N) of the cables not at one
+    (a cable at its bound has a margin of zero, to rounding, at nearly
+    every point of a sweep with a minimum force density: a map of it
+    showed -1e-17 N); the figures and the report alike."""
     if what == "status":
         return ds["status"]
     if what == "max_tension":
         return ds["max_tension"].where(ds["status"] == 0)
     if what == "margin":
-        lower = ds["lower_margin"].min(dim="cable")
-        upper = ds["upper_margin"].min(dim="cable")
+        off = ds["bound"] == 0  # (the cables not at a bound)
+        lower = ds["lower_margin"].where(off).min(dim="cable")
+        upper = ds["upper_margin"].where(off).min(dim="cable")
         return np.minimum(lower, upper).where(ds["status"] == 0)
     raise ModelError(f"`what` must be one of {sorted(SWEEP_FIGURES)}, got {what!r}")
