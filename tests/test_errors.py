@@ -114,6 +114,15 @@ def test_compat_takes_matlab_shaped_inputs(tmp_path: Any) -> None:
     want = compat.rbiso_2d(**{**BASE_2D, "kappa": 500.0, "u_min": 0.01})
     for a, b in zip(compat.rbiso_2d(**args), want, strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-12)
+    # eta of one body as loadmat gives it, 1 x 1 (b = 1): a vector of one
+    kept = int(np.sum(BASE_3D["w"]))  # (nnz(w): the one body's nodes)
+    np.testing.assert_allclose(
+        compat.rbiso_3d(**{**BASE_3D, "eta": np.array([[kept]])})[1],
+        compat.rbiso_3d(**BASE_3D)[1],
+        rtol=1e-12,
+    )
+    with pytest.raises(tiso.ModelError, match="`s` must be an integer"):
+        compat.rbiso_2d(**{**BASE_2D, "s": np.array([[None]], dtype=object)})
 
 
 def test_compat_names_pairs_of_node_numbers_given_as_c() -> None:

@@ -354,6 +354,18 @@ def test_a_robot_still_moving_within_the_tolerance_is_at_rest():
     assert not result(False, 0.025e-3, 1.3e-6).held(translation_tol=0.2e-3)
 
 
+def test_a_windows_motion_does_not_depend_on_the_phase_it_ends_at():
+    """A steady oscillation moves as far in every window (it is not dying
+    out, nor growing); measured from a window's last sample it read
+    between one and two amplitudes, and seemed to grow 40 % of the time."""
+    from tiso.mjcf import _moved
+
+    t = np.arange(0.0, 3.0, 0.01)
+    X = np.stack([1e-5 * np.sin(2 * np.pi * t / 0.37), np.zeros_like(t)], -1)
+    got = [_moved(X[k : k + 100, None, :]) for k in range(0, 200, 7)]
+    np.testing.assert_allclose(got, 2e-5, rtol=1e-3)  # (peak to peak)
+
+
 def test_a_run_that_does_not_settle_measures_its_last_two_seconds(mujoco):
     """Let go 2 mm off and given no time to settle (a velocity threshold it
     cannot reach), the spine's nodes still move after 2.5 s, less over the

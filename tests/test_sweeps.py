@@ -228,7 +228,7 @@ def test_maps_show_angles_in_degrees_and_status_in_two_colours(swept):
     # so does the report's hover text, with the units
     from tiso.report import _sweep_figure
 
-    fig = _sweep_figure(swept, {"S*.stiffness": 1}, "v5.angle", "v5.y", False)
+    fig = _sweep_figure(swept, {"S*.stiffness": 1}, "v5.angle", "v5.y", False, {})
     hover = [t for trace in fig.data for t in trace.hovertext]
     assert all(t.startswith("v5.angle = ") and " deg<br>v5.y = " in t for t in hover)
     assert any(t.startswith("v5.angle = -20 deg<br>") for t in hover)
@@ -310,7 +310,7 @@ def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path, example):
     assert not out.exists()
 
 
-def test_a_bare_angle_of_more_than_a_turn_gets_a_note(example, capsys):
+def test_a_bare_angle_of_more_than_a_turn_gets_a_note(example):
     import warnings
 
     with pytest.warns(tiso.UnitWarning, match=r"-20 is read as -20 rad.*write -20deg"):
@@ -326,7 +326,8 @@ def test_plot_sweep_at_takes_checked_indices(swept):
     other = ["S*.stiffness"]  # (the fixture's axis besides the two mapped)
     n = swept[other[0]].size
     with pytest.raises(
-        tiso.ModelError, match=rf"`at` takes an index .* 0..{n - 1}; got 800"
+        tiso.ModelError,
+        match=rf"`at` takes an index .* 0..{n - 1} \(or -{n}..-1 from the end\); got 800",
     ):
         tiso.plot_sweep(swept, "margin", at={other[0]: 800})
     with pytest.raises(tiso.ModelError, match="`at` names 'nope', not one of"):
@@ -356,9 +357,12 @@ def test_cli_sweep_of_one_axis_and_an_axis_given_twice(tmp_path, capsys):
         == 0
     )
     said = capsys.readouterr()
-    assert "no maps: they are drawn over two axes, and this sweep has one" in said.out
+    assert "no maps: a map needs two axes; this sweep has ['v5.y']" in said.out
     assert "drawing the maps" not in said.err
-    assert not list(out.glob("sweep_*.png")) and not (out / "report.html").exists()
+    # (an earlier sweep's files are named, and left: tiso cannot tell them
+    # from the user's own)
+    assert "sweep_status.png" in said.out and "are not this sweep's" in said.out
+    assert (out / "sweep_status.png").exists()
     assert main(["plot", str(out)]) == 0
     assert "no maps" in capsys.readouterr().out
     twice = [

@@ -487,7 +487,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:  # (a mapping by name: the last would win without a word)
         raise ModelError(
-            f"the axis {listed(map(repr, twice))} is given twice: give each --grid or"
+            f"{'the axis' if len(twice) == 1 else 'each of the axes'}"
+            f" {listed(map(repr, twice))} is given twice: give each --grid or"
             " --design axis once"
         )
     out = check_output_folder(args.out) if args.out else None
@@ -520,7 +521,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         for line in summary(ds):
             print(f"  {line}")
     if out is not None:
-        t1 = _start_drawing() if ds["status"].ndim >= 2 else time.perf_counter()
+        t1 = _start_drawing() if _has_maps(ds) else time.perf_counter()
         files = _sweep_pictures(out, ds, ex.name)
         print(
             f"  wrote {out / 'sweep.zarr'}"
@@ -541,20 +542,37 @@ def _sweep_pictures(out: Path, ds: Any, name: str) -> list[Path]:
         files.append(
             write_sweep_report(out / "report.html", ds, title=name, summary=summary(ds))
         )
-    else:  # (one axis: the maps need two; an earlier sweep's here are stale)
-        from .style import SWEEP_FIGURES
+    else:  # (the maps need two axes: said, with an earlier sweep's left here)
+        from .style import SWEEP_FIGURES, sweep_plane
 
-        stale = [out / f"sweep_{w}.{f}" for w in SWEEP_FIGURES for f in ("png", "svg")]
-        report = out / "report.html"
-        if report.is_file() and 'content="tiso"' in report.read_text(errors="replace"):
-            stale.append(report)  # (tiso's own page, of the earlier sweep)
-        for f in stale:
-            f.unlink(missing_ok=True)
+        try:
+            sweep_plane(ds)
+            why = "this sweep has none to draw"
+        except ValueError as err:
+            why = str(err)
+        names = [f"sweep_{w}.{f}" for w in SWEEP_FIGURES for f in ("png", "svg")]
+        old = [n for n in [*names, "report.html"] if (out / n).is_file()]
         print(
-            "  no maps: they are drawn over two axes, and this sweep has one"
-            " (its values are in sweep.zarr; `tiso.open_sweep` reads them)"
+            f"  no maps: {why} (the values are in sweep.zarr; `tiso.open_sweep`"
+            " reads them)"
+            + (
+                f"; {listed(old)} in {out} are not this sweep's (an earlier run's?)"
+                if old
+                else ""
+            )
         )
     return files
+
+
+def _has_maps(ds: Any) -> bool:
+    """Whether a sweep has two axes to map (:func:`tiso.style.sweep_plane`)."""
+    from .style import sweep_plane
+
+    try:
+        sweep_plane(ds)
+    except ValueError:
+        return False
+    return True
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -566,7 +584,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         from .sweeps import open_sweep
 
         ds = open_sweep(args.dir)
-        t1 = _start_drawing() if ds["status"].ndim >= 2 else time.perf_counter()
+        t1 = _start_drawing() if _has_maps(ds) else time.perf_counter()
         files = _sweep_pictures(Path(args.dir), ds, str(ds.attrs.get("robot", "")))
         took = time.perf_counter() - t1
         if files:

@@ -74,7 +74,8 @@ def _squeezed(value: Any) -> Any:
         except ValueError:  # (ragged: the checks say so)
             return value
         if arr.shape == (1, 1):
-            return arr[0, 0].item()
+            v = arr[0, 0]
+            return v.item() if isinstance(v, np.generic) else v
         if arr.ndim == 2 and 1 in arr.shape:
             return arr.reshape(-1)
     return value
@@ -125,7 +126,10 @@ def _connectivity(C: Any, nodes: int) -> FloatArray:
     if not ok.all():
         i = int(np.flatnonzero(~ok)[0])
         pairs = (
-            C.shape[1] == 2 and np.all(C >= 0) and np.all(C == np.round(C))
+            C.shape[1] == 2
+            and np.all(C >= 0)
+            and np.any(C > 1)
+            and np.all(C == np.round(C))
         )  # (node numbers, as a list of members' ends)
         hint = (
             ": this looks like pairs of node numbers; C is the connectivity matrix"
@@ -161,7 +165,8 @@ def _common(
     X = np.column_stack([_vector(c, names[a], n) for a, c in enumerate(coords)])
     P = np.column_stack([_vector(p, f"p{names[a]}", n) for a, p in enumerate(loads)])
     # (MATLAB's matrices, as scipy.io.loadmat gives them: 1 x 1, n x 1)
-    s, b, q_min, kappa, u_min, eta = map(_squeezed, (s, b, q_min, kappa, u_min, eta))
+    # (eta stays a vector: _vector takes n x 1 and 1 x n, a 1 x 1 for b = 1)
+    s, b, q_min, kappa, u_min = map(_squeezed, (s, b, q_min, kappa, u_min))
     s = _integer(s, "s", 1, m)
     b = _integer(b, "b", 1)
     w = np.ones(n) if w is None else _vector(w, "w", n)

@@ -110,6 +110,9 @@ AT_REST = 0.1
 #: The most the last window's motion may be of the one before's: a motion
 #: that grows (a slow instability) is not at rest.
 NOT_GROWING = 1.1
+#: Samples at least in each window for the motion to be measured (one per
+#: 10 ms of simulated time, or per step where a step is longer).
+REST_SAMPLES = 10
 #: The pull an actuated cable without a `max_tension` may exert, in N (a
 #: position actuator needs a force range to be pull-only).
 PULL_LIMIT = 1e9
@@ -153,12 +156,13 @@ class MujocoResult:
         MuJoCo left it). Zeros otherwise.
     motion : float
         Where it did not settle: how far any node moved over the last
-        :data:`REST_WINDOW` s simulated, from where it ended, in m (a
-        motion dying out slowly, or chattering where a cable is just taut);
-        NaN where it settled, diverged or ran for less than two windows.
+        :data:`REST_WINDOW` s simulated (the largest extent of a node's
+        path, m: a motion dying out slowly, or chattering where a cable is
+        just taut); NaN where it settled, diverged, ran for less than two
+        windows or took fewer than :data:`REST_SAMPLES` steps in one.
     motion_before : float
-        The same over the :data:`REST_WINDOW` s before those, from where
-        that window ended, in m (NaN likewise).
+        The same over the :data:`REST_WINDOW` s before those (NaN
+        likewise).
     """
 
     pose: FloatArray
@@ -1149,8 +1153,9 @@ class _Sim:
         """Step until every joint velocity stays below `vtol` for 0.1 s, or
         for `limit` s more; (settled, finite, motions): where it did not
         settle in a run of two :data:`REST_WINDOW` s or more, how far any
-        node moved over the last window and over the one before, each from
-        where it ended, in m (else NaN)."""
+        node moved over the last window and over the one before
+        (:func:`_moved`, m; NaN else, and where a window has fewer than
+        :data:`REST_SAMPLES` samples)."""
         data, dt = self.data, self.dt
         chunk = max(1, int(round(0.01 / dt)))
         window = max(1, int(round(0.1 / (chunk * dt))))
@@ -1172,6 +1177,8 @@ class _Sim:
                 X = self.robot._coordinates_from_transforms(self.transforms())
                 seen[last].append(X)
         if limit < 2 * REST_WINDOW or data.time < start + 2 * REST_WINDOW:
+            return False, True, none
+        if min(len(w) for w in seen) < REST_SAMPLES:  # (a time step too long)
             return False, True, none
         before, last = (np.array(w) for w in seen)
         return False, True, (_moved(last), _moved(before))
@@ -1249,9 +1256,14 @@ class _Sim:
 
 
 def _moved(X: FloatArray) -> float:
-    """How far any node of a window (samples, n, d) is from where it is at
-    the window's end, in m."""
-    return float(np.linalg.norm(X - X[-1], axis=-1).max(initial=0.0))
+    """How far any node moved over a window of samples (samples, n, d): the
+    largest extent of a node's path (the diagonal of the box it stayed
+    in), in m. Unlike the distance from where the window ends, it does not
+    depend on an oscillation's phase there (that swung between one and
+    two amplitudes from one window to the next)."""
+    return float(
+        np.linalg.norm(X.max(axis=0) - X.min(axis=0), axis=-1).max(initial=0.0)
+    )
 
 
 def _remove_spin(robot: Robot, final: FloatArray, target: FloatArray) -> FloatArray:

@@ -1235,10 +1235,12 @@ def _sweep_index(ds: Any, at: Any, others: list[str]) -> dict[str, int]:
             or not isinstance(i, int | np.integer)
             or not -n <= i < n
         ):
-            values = listed(f"{float(v):.4g}" for v in np.asarray(ds[d].values))
+            shown, unit = axis_values(ds, d)
+            values = listed(f"{float(v):.4g}" for v in np.asarray(shown))
             raise ModelError(
                 f"`at` takes an index on each axis: {d!r} has {n} value(s)"
-                f" ({values}), so 0..{n - 1}; got {i!r}"
+                f" ({values}{' ' + unit if unit else ''}), so 0..{n - 1} (or -{n}..-1"
+                f" from the end); got {i!r}"
             )
         index[d] = int(i) % n
     return index

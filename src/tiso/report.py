@@ -1094,10 +1094,12 @@ SWEEP_DIV = "tiso-sweep-{}"
 
 
 def _sweep_figure(
-    ds: Any, index: Mapping[str, int], x: str, y: str, points: bool
-) -> Any:
-    """One map: square markers coloured by the largest tension where solved,
-    grey where not, the margins in the hover."""
+    ds: Any, index: Mapping[str, int], x: str, y: str, points: bool,
+    scale: Mapping[str, float],
+) -> Any:  # fmt: skip
+    """One map: square markers coloured by the largest tension where solved
+    (on the colour scale `scale`, plotly's cmin and cmax, or its own where
+    empty), grey where not, the margins in the hover."""
     import plotly.graph_objects as go
 
     sel = ds.isel(dict(index))
@@ -1133,13 +1135,6 @@ def _sweep_figure(
         )
     ]
     hover = np.array(texts, dtype=object)
-    # (one colour scale on every map of the page: the sweep's range)
-    every = np.asarray(sweep_field(ds, "max_tension").values, dtype=float)
-    scale = (
-        {"cmin": float(np.nanmin(every)), "cmax": float(np.nanmax(every))}
-        if np.isfinite(every).any()
-        else {}
-    )
     fig = go.Figure()
     fig.add_trace(
         go.Scatter(
@@ -1218,9 +1213,18 @@ def write_sweep_report(
         " tension where solved, grey where not. Hover for the cable and the smallest"
         " margins to a lower and an upper bound, in N.</p>"
     )
+    # (one colour scale on every map of the page: the sweep's range)
+    every = np.asarray(sweep_field(ds, "max_tension").values, dtype=float)
+    scale = (
+        {"cmin": float(np.nanmin(every)), "cmax": float(np.nanmax(every))}
+        if np.isfinite(every).any()
+        else {}
+    )
     for k, index in enumerate(panels):
         parts.append(
-            _figure_html(_sweep_figure(ds, index, x, y, points), SWEEP_DIV.format(k))
+            _figure_html(
+                _sweep_figure(ds, index, x, y, points, scale), SWEEP_DIV.format(k)
+            )
         )
     parts += ["</body>", "</html>", ""]
     write_atomic(path, "\n".join(parts))

@@ -194,12 +194,30 @@ SWEEP_FIGURES = {
 
 
 def sweep_field(ds: Any, what: str) -> Any:
-    """The values a sweep's map of `what` (:data:`SWEEP_FIGURES`) shows,
-    over the sweep's dimensions: status, or where solved the largest
-    tension or the smallest margin to a bound (N) of the cables not at one
-    (a cable at its bound has a margin of zero, to rounding, at nearly
-    every point of a sweep with a minimum force density: a map of it
-    showed -1e-17 N); the figures and the report alike."""
+    """The values a sweep's map of `what` shows, the figures and the
+    report alike.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A sweep (:func:`tiso.sweep`, :func:`tiso.open_sweep`).
+    what : {"status", "max_tension", "margin"}
+        A key of :data:`SWEEP_FIGURES`.
+
+    Returns
+    -------
+    xarray.DataArray
+        Over the sweep's dimensions: the status; or, where solved (else
+        NaN), the largest tension or the smallest margin to a bound of the
+        cables not at one, in N (a cable at its bound has a margin of zero
+        to rounding at nearly every point of a sweep with a minimum force
+        density: a map of it showed -1e-17 N).
+
+    Raises
+    ------
+    ModelError
+        For another `what`.
+    """
     if what == "status":
         return ds["status"]
     if what == "max_tension":
