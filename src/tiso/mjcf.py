@@ -103,9 +103,9 @@ REST_WINDOW = 1.0
 #: :data:`NOT_GROWING` times as far as over the one before, is at rest,
 #: settled or not: a plate held by 8 cables in a cube frame (its export
 #: from a results folder), let go 0.5 mm and 0.2 deg off, was still moving
-#: after 30 s by 0.025 mm over its last second and 0.024 mm over the one
-#: before, 0.0013 mm from its pose, and settled after 55 s: a slow mode,
-#: well within a 1 mm tolerance.
+#: after 30 s (its nodes' paths spanned 0.034 mm over its last second and
+#: 0.039 mm over the one before), 0.0013 mm from its pose, and settled
+#: after 55 s: a slow mode, well within a 1 mm tolerance.
 AT_REST = 0.1
 #: The most the last window's motion may be of the one before's: a motion
 #: that grows (a slow instability) is not at rest.
