@@ -556,7 +556,8 @@ def _sweep_pictures(out: Path, ds: Any, name: str) -> list[Path]:
             f"  no maps: {why} (the values are in sweep.zarr; `tiso.open_sweep`"
             " reads them)"
             + (
-                f"; {listed(old)} in {out} are not this sweep's (an earlier run's?)"
+                f"; in {out}, {listed(old)} {'is' if len(old) == 1 else 'are'} not"
+                " this sweep's (an earlier run's?)"
                 if old
                 else ""
             )
