@@ -231,6 +231,9 @@ def test_interior_point_refines_its_shifted_fallback(
     res, ref = both(problem)
     assert len(steps) > 4  # (its steps, each refined)
     assert all(after <= before for before, after in steps)
+    # (and the refinement does something: a refinement that never ran, or
+    # never helped, would pass the line above)
+    assert sum(after < 0.5 * before for before, after in steps) >= len(steps) // 2
     assert_same_optimum(res, ref, unique_multipliers=False)
 
 

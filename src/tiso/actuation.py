@@ -113,40 +113,33 @@ def choose_actuated(
         )
     names = robot.cable_names
     fixed = [n for n, p in zip(names, robot.passive, strict=True) if p]
-    if candidates is None:
-        pool = [
-            n
-            for n, k in zip(names, robot.stiffness, strict=True)
-            if np.isfinite(k) and n not in fixed
-        ]
-    else:
-        pool, matched = [], []
-        for i in cable_indices(names, candidates, "`candidates`"):
-            n = names[i]
-            matched.append(n)
-            if not np.isfinite(robot.stiffness[i]):
-                if n not in candidates:  # (matched by a pattern: passed over)
-                    continue
+    idx = (
+        list(range(len(names)))
+        if candidates is None
+        else cable_indices(names, candidates, "`candidates`")
+    )
+    among = [names[i] for i in idx]
+    kappa = robot.stiffness
+    pool: list[str] = []
+    for i in idx:
+        n = names[i]
+        if not np.isfinite(kappa[i]):
+            if candidates is not None and n in candidates:  # (named, not a pattern)
                 raise StiffnessError(  # (in words the command line shares)
                     "a passive cable",
                     [n],
                     robot.num_cables,
                     alternative=", or leave it out of the candidates",
                 )
-            if n not in fixed and n not in pool:
-                pool.append(n)
-    among = names if candidates is None else matched
+            continue  # (passed over: no stiffness)
+        if n not in fixed and n not in pool:
+            pool.append(n)
     if not among:
         raise ModelError(
             "`candidates` names no cable: give one or more (or leave it out: every cable)"
         )
-    kappa = dict(zip(names, robot.stiffness, strict=True))
-    if not any(np.isfinite(kappa[n]) for n in among):
-        raise StiffnessError(
-            "a passive cable",
-            among,
-            robot.num_cables,
-        )
+    if not np.isfinite(kappa[idx]).any():
+        raise StiffnessError("a passive cable", among, robot.num_cables)
     if not pool:
         raise ModelError(
             "no cable can be made passive: every "

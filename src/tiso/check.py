@@ -297,11 +297,7 @@ def check_robot(
     messages: list[str] = []
     indices = passive_indices(robot, passive)  # (checked: names, patterns)
     check_passive_stiffness(robot, indices)  # (one pose or many)
-    held = (
-        tuple(robot.cable_names[i] for i in indices)
-        if passive is None
-        else tuple(str(n) for n in passive)
-    )
+    held = tuple(robot.cable_names[i] for i in indices)  # (patterns expanded)
     motion_message = ""
     if every and T > 1 and held:  # the motion is one problem: solved whole
         traj = solve_trajectory(robot, example.poses, **opts, passive=list(held))

@@ -131,31 +131,32 @@ def _load_target(
 ) -> Example:
     """A built-in example by name, or a robot file by path (`folders`: the
     command also takes a results folder, which the caller handles); an MJCF
-    file with the command's --key and --skip-unsupported."""
+    file with the command's --key and --skip-unsupported. The command's
+    --stiffness goes to every cable that has none (a robot file's before
+    its cables are checked: a passive cable without one is an error at its
+    field otherwise)."""
     path = Path(target)
     key = getattr(args, "key", None)
     skip = bool(getattr(args, "skip_unsupported", False))
+    stiffness = None if args is None else _stiffness_arg(args)
     if _is_mjcf(target):
         from .mjcf_import import from_mjcf
 
         with _reading_notes(Warning):  # (what the reader left out, or caveats)
-            return from_mjcf(path, key=key, skip_unsupported=skip)
+            ex = from_mjcf(path, key=key, skip_unsupported=skip)
+        return ex.with_stiffness(stiffness)
     if key is not None or skip:
         raise ModelError(
             f"--key and --skip-unsupported are for MuJoCo models (.xml), got {target!r}"
         )
     if target.lower() in EXAMPLE_NAMES and path.suffix == "":
-        return load_example(
-            target
-        )  # a built-in name wins over a stray file of that name
+        # (a built-in name wins over a stray file of that name)
+        return load_example(target).with_stiffness(stiffness)
     if path.is_dir():
         raise ModelError(
             f"{target!r} is a folder: give a robot file (.toml, .json, or MJCF .xml) or an example"
         )
     if path.suffix.lower() in (".toml", ".json", ".xml", ".mjcf") or path.exists():
-        # (--stiffness before the file's cables are checked: a passive
-        # cable without a stiffness is an error at its field otherwise)
-        stiffness = None if args is None else _stiffness_arg(args)
         with _reading_notes(UnitWarning):  # (e.g. a bare angle in rad)
             return load(path, stiffness=stiffness)
     what = "file, folder or example" if folders else "file or example"
@@ -368,7 +369,7 @@ def _jsonable(options: dict[str, object]) -> dict[str, object]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    ex = _stiffened(_load_target(args.name, args=args), args)
+    ex = _load_target(args.name, args=args)
     out = check_output_folder(args.out)  # fail before solving, not after
     return _solve_and_report(ex, args, out)
 
@@ -376,7 +377,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_solve(args: argparse.Namespace) -> int:
     if args.plot and not args.out:
         raise ModelError("--plot needs --out DIR (the folder for the figures)")
-    ex = _stiffened(_load_target(args.file, args=args), args)
+    ex = _load_target(args.file, args=args)
     out = check_output_folder(args.out) if args.out else None
     return _solve_and_report(ex, args, out)
 
@@ -384,7 +385,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 def _cmd_check(args: argparse.Namespace) -> int:
     from .check import check_robot
 
-    ex = _stiffened(_load_target(args.file, args=args), args)
+    ex = _load_target(args.file, args=args)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ReactionsNotUniqueWarning)
         passive = _expanded(ex, _passive_arg(args), "--passive")
@@ -436,7 +437,7 @@ def _expanded(ex: Example, names: list[str] | None, flag: str) -> list[str] | No
 def _cmd_choose_actuated(args: argparse.Namespace) -> int:
     from .actuation import choose_actuated
 
-    ex = _stiffened(_load_target(args.file, args=args), args)
+    ex = _load_target(args.file, args=args)
     candidates = _passive_arg(argparse.Namespace(passive=args.candidates))
     if candidates == []:
         raise ModelError(
@@ -521,7 +522,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         for line in summary(ds):
             print(f"  {line}")
     if out is not None:
-        t1 = _start_drawing() if _has_maps(ds) else time.perf_counter()
+        t1 = time.perf_counter() if _no_maps(ds) else _start_drawing()
         files = _sweep_pictures(out, ds, ex.name)
         print(
             f"  wrote {out / 'sweep.zarr'}"
@@ -537,19 +538,16 @@ def _sweep_pictures(out: Path, ds: Any, name: str) -> list[Path]:
     from .report import write_sweep_report
     from .sweeps import summary
 
-    files = write_sweep_figures(out, ds)
-    if len(files):
+    why = _no_maps(ds)
+    if why is None:
+        files = write_sweep_figures(out, ds)
         files.append(
             write_sweep_report(out / "report.html", ds, title=name, summary=summary(ds))
         )
     else:  # (the maps need two axes: said, with an earlier sweep's left here)
-        from .style import SWEEP_FIGURES, sweep_plane
+        from .style import SWEEP_FIGURES
 
-        try:
-            sweep_plane(ds)
-            why = "this sweep has none to draw"
-        except ValueError as err:
-            why = str(err)
+        files = []
         names = [f"sweep_{w}.{f}" for w in SWEEP_FIGURES for f in ("png", "svg")]
         old = [n for n in [*names, "report.html"] if (out / n).is_file()]
         print(
@@ -565,15 +563,16 @@ def _sweep_pictures(out: Path, ds: Any, name: str) -> list[Path]:
     return files
 
 
-def _has_maps(ds: Any) -> bool:
-    """Whether a sweep has two axes to map (:func:`tiso.style.sweep_plane`)."""
+def _no_maps(ds: Any) -> str | None:
+    """Why a sweep has no maps (fewer than two axes to map:
+    :func:`tiso.style.sweep_plane`), or None where it has."""
     from .style import sweep_plane
 
     try:
         sweep_plane(ds)
-    except ValueError:
-        return False
-    return True
+    except ValueError as err:
+        return str(err)
+    return None
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -585,7 +584,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         from .sweeps import open_sweep
 
         ds = open_sweep(args.dir)
-        t1 = _start_drawing() if _has_maps(ds) else time.perf_counter()
+        t1 = time.perf_counter() if _no_maps(ds) else _start_drawing()
         files = _sweep_pictures(Path(args.dir), ds, str(ds.attrs.get("robot", "")))
         took = time.perf_counter() - t1
         if files:
@@ -673,17 +672,6 @@ def _saved_pose(pose: int, indices: list[int]) -> int:
     return pose
 
 
-def _stiffened(ex: Example, args: argparse.Namespace) -> Example:
-    """The example with --stiffness given to its cables that have none (a
-    passive cable needs one), or as it is."""
-    robot = ex.robot.with_stiffness(_stiffness_arg(args))
-    if robot is ex.robot:
-        return ex
-    import dataclasses
-
-    return dataclasses.replace(ex, robot=robot)
-
-
 def _results_folder(
     target: Path, pose_index: int | None
 ) -> tuple[Example, np.ndarray, Any, list[int]]:
@@ -727,8 +715,9 @@ def _verify_inputs(
     if target.is_dir():
         ex, poses, traj, indices = _results_folder(target, pose_index)
         return ex, poses, traj, indices, target
-    # (solved with --stiffness on the cables without one, as it is verified)
-    ex = _stiffened(_load_target(args.target, folders=True, args=args), args)
+    # (solved with --stiffness on the cables without one, as it is verified:
+    # _load_target gives it)
+    ex = _load_target(args.target, folders=True, args=args)
     poses = np.asarray(ex.poses, dtype=float)
     indices = list(range(ex.num_poses))
     if pose_index is not None:
@@ -885,7 +874,7 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
             else _saved_pose(args.pose, indices)
         )
     else:  # (solved with --stiffness on the cables without one, as exported)
-        ex = _stiffened(_load_target(args.file, folders=True, args=args), args)
+        ex = _load_target(args.file, folders=True, args=args)
         poses = ex.poses
         indices = list(range(ex.num_poses))
         if args.pose is not None:

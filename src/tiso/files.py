@@ -18,7 +18,6 @@ line.
 from __future__ import annotations
 
 import collections
-import dataclasses
 import json
 import math
 import re
@@ -44,7 +43,7 @@ from .exceptions import (
 from .model import Actuator, Body, Cable, Robot, _check_optional_positive
 from .robots import Example
 from .rotations import check_rotation_matrix, pose_from_transform
-from .units import to_si
+from .units import TURN, to_si
 
 __all__ = [
     "FileError",
@@ -201,7 +200,7 @@ class _Reader:
         except ModelError as err:
             msg = str(err).split(": ", 1)[1] if ": " in str(err) else str(err)
             raise self.fail(msg, where) from None
-        if kind == "angle" and not isinstance(value, str) and abs(v) > 2 * math.pi:
+        if kind == "angle" and not isinstance(value, str) and abs(v) > TURN:
             self.turn(_field(where), v)
         return v
 
@@ -271,9 +270,7 @@ def load(path: str | Path, *, stiffness: float | None = None) -> Example:
     if p.suffix.lower() in MJCF_SUFFIXES:
         from .mjcf_import import from_mjcf
 
-        ex = from_mjcf(p)
-        robot = ex.robot.with_stiffness(stiffness)
-        return ex if robot is ex.robot else dataclasses.replace(ex, robot=robot)
+        return from_mjcf(p).with_stiffness(stiffness)
     try:
         text = p.read_text(encoding="utf-8-sig")  # a byte-order mark is no content
     except FileNotFoundError:
@@ -589,32 +586,24 @@ def _bodies(r: _Reader) -> list[Body]:
         }
         common = collections.Counter(counts.values()).most_common(1)
         d = common[0][0] if common else 0  # (most nodes' count; the first's in a tie)
+        # (the schema gives every body a node: where d is no count a node may
+        # have, its nodes are the odd ones)
         odd = [n for n, c in counts.items() if c != d or c not in (2, 3)]
-        if odd or d not in (2, 3):
-            at = [*where, "nodes", *odd[:1]]
-            got = counts[odd[0]] if odd else 0
+        if odd:
+            got = counts[odd[0]]
             alike = [n for n in odd if counts[n] == got]  # (named together)
-            named = (
-                f"node {alike[0]!r} "
-                if len(alike) == 1
-                else f"nodes {listed(map(repr, alike))} "
-            )
+            one = len(alike) == 1
+            named = f"node {alike[0]!r}" if one else f"nodes {listed(map(repr, alike))}"
             what = (
-                f"{named}{'is not a list' if len(alike) == 1 else 'are not lists'} of"
-                " coordinates"
+                f"{named} {'is not a list' if one else 'are not lists'} of coordinates"
                 if got < 0
-                else f"{named}{'has' if len(alike) == 1 else 'have'} {got}"
+                else f"{named} {'has' if one else 'have'} {got}"
                 f" coordinate{'s' if got != 1 else ''}"
-                if odd
-                else "a body needs nodes"
             )
-            others = (
-                f" (the body's other nodes have {d})"
-                if odd and d in (2, 3) and got != d
-                else ""
-            )
+            others = f" (the body's other nodes have {d})" if d in (2, 3) else ""
             raise r.fail(
-                f"{what}{others}: every node needs 2 (2D) or 3 (3D) coordinates", at
+                f"{what}{others}: every node needs 2 (2D) or 3 (3D) coordinates",
+                [*where, "nodes", odd[0]],
             )
         nodes = {
             n: r.vec(v, ["length"] * d, [*where, "nodes", n])
@@ -1010,7 +999,7 @@ def _motion(
         fast = _pose_columns(robot, raw["poses"])
         if fast is not None:
             d = robot.dimension
-            over = np.argwhere(np.abs(fast[:, :, d:]) > 2 * math.pi)
+            over = np.argwhere(np.abs(fast[:, :, d:]) > TURN)
             if len(over):  # (as r.q notes them, pose by pose)
                 t, k, j = over[0]
                 w = [*where, "poses", int(t), robot.bodies[k].name, d + int(j)]
@@ -1311,7 +1300,7 @@ def example_to_dict(ex: Example) -> dict[str, Any]:
         # file back gives no UnitWarning; repr's digits read back exactly)
         return [
             f"{float(v)!r} rad"
-            if j >= d and math.isfinite(v) and abs(v) > 2 * math.pi
+            if j >= d and math.isfinite(v) and abs(v) > TURN
             else float(v)
             for j, v in enumerate(p)
         ]

@@ -67,7 +67,7 @@ from numpy.typing import ArrayLike
 from ._typing import FloatArray, IntArray
 from .exceptions import ModelError, listed, require_stiffness
 from .model import Robot
-from .rotations import pose_from_transform
+from .rotations import poses_from_transforms
 from .statics import gravity_loads
 
 __all__ = [
@@ -703,15 +703,12 @@ def check_stiffness(
                 f"`stiffness` must be a number or have shape ({s},), got {k.shape}"
             )
     require_stiffness(needs, robot.cable_names, kappa, how="pass `stiffness=` in N/m")
-    if not np.all(np.isfinite(kappa)) or np.any(kappa <= 0):
+    bad = np.flatnonzero(~(np.isfinite(kappa) & (kappa > 0)))
+    if bad.size:
         raise ModelError(
             "`stiffness` must be finite and > 0, got"
-            f" {listed((f'{v:.4g}' for v in kappa[~(np.isfinite(kappa) & (kappa > 0))]), 6)}"
-            " for cable(s) "
-            + listed(
-                repr(robot.cable_names[i])
-                for i in np.flatnonzero(~(np.isfinite(kappa) & (kappa > 0)))
-            )
+            f" {listed((f'{v:.4g}' for v in kappa[bad]), 6)} for cable(s) "
+            + listed(repr(robot.cable_names[i]) for i in bad)
         )
     return kappa
 
@@ -1119,7 +1116,7 @@ def solve_forward_statics(
         t_err, r_err, _ = pose_errors(T_final, T_target)
     else:
         t_err = r_err = np.full(nb, np.nan)
-    poses = np.array([pose_from_transform(T) for T in T_final])
+    poses = poses_from_transforms(T_final)
     parts = []
     if problems:
         parts.append("; ".join(problems))

@@ -76,7 +76,7 @@ from ._typing import FloatArray
 from .exceptions import ModelError, listed
 from .forward import check_rest_lengths, check_stiffness
 from .model import Robot, as_floats
-from .rotations import pose_from_transform
+from .rotations import poses_from_transforms
 
 __all__ = [
     "MujocoPlayback",
@@ -1160,7 +1160,8 @@ class _Sim:
         chunk = max(1, int(round(0.01 / dt)))
         window = max(1, int(round(0.1 / (chunk * dt))))
         quiet = 0
-        start, end = data.time, data.time + limit
+        end = data.time + limit
+        measured = limit >= 2 * REST_WINDOW  # (a shorter run is not: no samples)
         none = (math.nan, math.nan)
         seen: tuple[list[FloatArray], list[FloatArray]] = ([], [])  # (the windows)
         while data.time < end:
@@ -1172,11 +1173,11 @@ class _Sim:
                     return True, True, none
             else:
                 quiet = 0
-            if data.time >= end - 2 * REST_WINDOW:
+            if measured and data.time >= end - 2 * REST_WINDOW:
                 last = data.time >= end - REST_WINDOW
                 X = self.robot._coordinates_from_transforms(self.transforms())
                 seen[last].append(X)
-        if limit < 2 * REST_WINDOW or data.time < start + 2 * REST_WINDOW:
+        if not measured:  # (the loop ran the whole `limit`: both windows)
             return False, True, none
         if min(len(w) for w in seen) < REST_SAMPLES:  # (a time step too long)
             return False, True, none
@@ -1199,7 +1200,7 @@ class _Sim:
         robot, data = self.robot, self.data
         d, nb = robot.dimension, robot.num_bodies
         final = self.transforms()
-        poses = np.array([pose_from_transform(Tk) for Tk in final])
+        poses = poses_from_transforms(final)
         slide = np.zeros(2)
         measured = final
         if robot.frictionless and robot.pinned_nodes.size:

@@ -61,7 +61,7 @@ from .exceptions import FileError, ModelError, listed
 from .mjcf import EQUAL_REACTIONS_TEXT, PULL_LIMIT, body_transforms, import_mujoco
 from .model import Body, Cable, Robot
 from .robots import Example
-from .rotations import pose_from_transform
+from .rotations import poses_from_transforms
 
 __all__ = ["MjcfElementSkipped", "MjcfImport", "from_mjcf", "read_mjcf"]
 
@@ -1097,7 +1097,7 @@ def _unique(base: str, taken: Any) -> str:
 
 def _poses(robot: Robot, body_ids: IntArray, data: Any) -> FloatArray:
     T = body_transforms(data, body_ids, robot.dimension)
-    return np.array([pose_from_transform(Tk) for Tk in T])
+    return poses_from_transforms(T)
 
 
 _JOINT_WORDS = {0: "free", 1: "ball", 2: "slide", 3: "hinge"}

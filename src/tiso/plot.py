@@ -55,6 +55,7 @@ from .style import (
     cable_styles,
     sweep_field,
     sweep_plane,
+    sweep_range,
 )
 
 __all__ = [
@@ -1315,12 +1316,8 @@ def _sweep_panels(
     fig, axes = plt.subplots(
         1, len(panels), figsize=(5.2 * len(panels), 4.2), squeeze=False
     )
-    every = np.asarray(sweep_field(ds, what).values, dtype=float)
-    scale = (
-        {"vmin": float(np.nanmin(every)), "vmax": float(np.nanmax(every))}
-        if what != "status" and np.isfinite(every).any()
-        else {}
-    )
+    span = sweep_range(ds, what)
+    scale = {} if span is None else {"vmin": span[0], "vmax": span[1]}
     for a, k in zip(axes[0], panels, strict=True):
         at = None if k is None else {rest[0]: k}
         plot_sweep(ds, what, x=x, y=y, at=at, ax=a, **scale)

@@ -62,8 +62,8 @@ from .style import (
     axis_values,
     cable_styles,
     set_colors,
-    sweep_field,
     sweep_plane,
+    sweep_range,
 )
 from .trajectory import STATUSES, TrajectorySolution
 
@@ -1214,12 +1214,8 @@ def write_sweep_report(
         " margins to a lower and an upper bound, in N.</p>"
     )
     # (one colour scale on every map of the page: the sweep's range)
-    every = np.asarray(sweep_field(ds, "max_tension").values, dtype=float)
-    scale = (
-        {"cmin": float(np.nanmin(every)), "cmax": float(np.nanmax(every))}
-        if np.isfinite(every).any()
-        else {}
-    )
+    span = sweep_range(ds, "max_tension")
+    scale = {} if span is None else {"cmin": span[0], "cmax": span[1]}
     for k, index in enumerate(panels):
         parts.append(
             _figure_html(

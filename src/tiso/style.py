@@ -31,6 +31,7 @@ __all__ = [
     "cable_styles",
     "set_colors",
     "sweep_field",
+    "sweep_range",
 ]
 
 #: Codes of the image drawn by :func:`tiso.plot.plot_active_bounds`; a failed pose is 4.
@@ -228,3 +229,15 @@ def sweep_field(ds: Any, what: str) -> Any:
         upper = ds["upper_margin"].where(off).min(dim="cable")
         return np.minimum(lower, upper).where(ds["status"] == 0)
     raise ModelError(f"`what` must be one of {sorted(SWEEP_FIGURES)}, got {what!r}")
+
+
+def sweep_range(ds: Any, what: str) -> tuple[float, float] | None:
+    """The range of :func:`sweep_field` over the whole sweep (its maps'
+    one colour scale, the figures' and the report's), or None where
+    nothing is solved (or `what` is "status", which has two colours)."""
+    if what == "status":
+        return None
+    every = np.asarray(sweep_field(ds, what).values, dtype=float)
+    if not np.isfinite(every).any():
+        return None
+    return float(np.nanmin(every)), float(np.nanmax(every))

@@ -43,7 +43,7 @@ from .robots import Example
 from .solve import solve_inverse_statics
 from .style import axis_at
 from .trajectory import solve_trajectory
-from .units import is_bare_number, to_si
+from .units import TURN, is_bare_number, to_si
 from .workers import compute_locally, import_dask, usable_cores
 
 __all__ = ["Axis", "open_sweep", "parse_axis", "sweep"]
@@ -202,7 +202,7 @@ def parse_axis(robot: Robot, spec: str, where: str = "--grid") -> Axis:
         if not written:
             raise ModelError(f"{where}: {spec!r} has no values")
         values = np.array([to_si(t, qkind, f"{where} {name}") for t in written])
-    bare = [t for t in written if is_bare_number(t) and abs(float(t)) > 2 * math.pi]
+    bare = [t for t in written if is_bare_number(t) and abs(float(t)) > TURN]
     if qkind == "angle" and bare:  # (as a robot file's: perhaps meant in deg)
         warnings.warn(
             f"{where} {name}: {bare[0]} is read as {bare[0]} rad, more than a turn"

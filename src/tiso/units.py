@@ -23,7 +23,12 @@ from typing import Any
 from ._notice import said_if_slow
 from .exceptions import ModelError, suggestion
 
-__all__ = ["DIMENSIONS", "is_bare_number", "to_si"]
+__all__ = ["DIMENSIONS", "TURN", "is_bare_number", "to_si"]
+
+#: One turn in rad: a bare angle (read in rad, as every bare number is SI)
+#: beyond it gets a :class:`tiso.UnitWarning`, in a robot file, a sweep axis
+#: or a saved file's "x rad" (it may have been meant in degrees).
+TURN = 2 * math.pi
 
 #: quantity kind -> (SI unit, words for messages)
 DIMENSIONS = {

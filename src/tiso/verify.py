@@ -506,16 +506,17 @@ def _start_offset(value: Any) -> tuple[float, float]:
     """`start_offset` as (m, rad), each finite."""
     try:
         given = np.asarray(value, dtype=float).ravel()
-        pair = np.array([given[0], given[1] if given.size == 2 else 0.0])
-        if given.size not in (1, 2):
-            raise ValueError
-    except (TypeError, ValueError, IndexError):
-        pair = np.array([np.nan, np.nan])
-    if not np.all(np.isfinite(pair)) or isinstance(value, bool | str):
+    except (TypeError, ValueError):
+        given = np.array([np.nan])
+    if (
+        isinstance(value, bool | str)
+        or given.size not in (1, 2)
+        or not np.all(np.isfinite(given))
+    ):
         raise ModelError(
             f"`start_offset` must be a number of m, or (m, rad), finite; got {value!r}"
         )
-    return float(pair[0]), float(pair[1])
+    return float(given[0]), float(given[1]) if given.size == 2 else 0.0
 
 
 # ----------------------------------------------------------------- Monte Carlo

@@ -7,6 +7,7 @@ package hands it on as ``tiso.robots.Example``.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -74,6 +75,13 @@ class Example:
             f"Example({self.name!r}, {T} pose{'s' if T != 1 else ''} of {self.robot!r},"
             f" options={{{options}}}{extra})"
         )
+
+    def with_stiffness(self, stiffness: float | None) -> Example:
+        """This example with its robot's :meth:`Robot.with_stiffness`
+        (`stiffness` N/m to every cable that has none); this one where
+        that changes nothing."""
+        robot = self.robot.with_stiffness(stiffness)
+        return self if robot is self.robot else dataclasses.replace(self, robot=robot)
 
     @property
     def num_poses(self) -> int:
