@@ -410,7 +410,7 @@ def test_a_large_sparse_problem_is_scaled_and_certified_compiled(
 
 
 def test_recovering_the_multipliers_of_a_sparse_problem_stays_sparse() -> None:
-    ex = chain_example(150, dimension=2, num_poses=1)
+    ex = chain_example(400, dimension=2, num_poses=1)
     problem = tiso.build_inverse_statics(ex.robot, ex.poses[0], **ex.options)
     A = sp.csc_array(problem.A_b)
     # the scaled problem of unit weights: columns by w^-1/2
@@ -432,7 +432,7 @@ def test_recovering_the_multipliers_of_a_sparse_problem_stays_sparse() -> None:
     finally:
         tracemalloc.stop()
     assert lam is not None
-    dense_bytes = 8 * A.shape[0] * A.shape[1]  # 2.2 MB
+    dense_bytes = 8 * A.shape[0] * A.shape[1]  # 15 MB
     assert peak <= dense_bytes / 2, (peak, dense_bytes)
     # and they are multipliers: stationarity y + A^T lam + nu = 0 with nu
     # zero off the bounds and of the bound's sign on them, per cable
@@ -550,9 +550,7 @@ def test_held_cables_get_multipliers_of_the_right_sign(sign: float) -> None:
     free = np.array([False, False, True])
     held = (~free, np.zeros(3, bool))[:: int(sign)]  # (at_lo, at_up)
     normal = sparse.Normal(A)
-    mu = sparse.SHIFT * normal.base
-    nu, band = A.T @ z - y, sparse._band(normal.absAt, y, z, 1e-9)
-    signed = sparse._signed_multipliers(normal, mu, y, z, nu, band, free, *held, 1e-9)
+    signed = sparse.signed_multipliers(normal, y, z, free, *held, 1e-9, np.inf)
     assert signed is not None
     nu = A.T @ signed - y
     assert abs(nu[2]) <= 1e-14  # the free cable still balanced
@@ -566,11 +564,11 @@ def test_multipliers_that_cannot_take_the_right_sign_are_refused() -> None:
     z <= 1, free cable 0 needs z = 2; no z has both."""
     A = sp.csc_array(np.array([[1.0, 1.0]]))
     y = np.array([2.0, 1.0])
-    mu, z, normal = sparse.SHIFT, np.array([2.0]), sparse.Normal(A)
-    nu, band = A.T @ z - y, sparse._band(normal.absAt, y, z, 1e-9)
-    signed = sparse._signed_multipliers(
-        normal, mu, y, z, nu, band,
-        np.array([True, False]), np.array([False, True]), np.zeros(2, bool), 1e-9,
+    z, normal = np.array([2.0]), sparse.Normal(A)
+    signed = sparse.signed_multipliers(
+        normal, y, z,
+        np.array([True, False]), np.array([False, True]), np.zeros(2, bool),
+        1e-9, np.inf,
     )  # fmt: skip
     assert signed is None
 

@@ -55,13 +55,10 @@ __all__ = ["SOLVERS", "solve_inverse_statics", "solve_problem"]
 SOLVERS = ("auto", "active-set", "daqp", "clarabel")
 VERIFIED = "optimal solution found and verified"
 #: Multipliers that fail the certificate are recovered by (dense) bounded
-#: least squares up to this many cables; a sparse problem's, by sparse
-#: factorisations (at any size), within LEAST_SQUARES_TIME seconds,
-#: LEAST_SQUARES_ROUNDS factorisations and LEAST_SQUARES_STEPS solves each.
+#: least squares up to this many cables; a sparse problem's, by one sparse
+#: QP (at any size), within LEAST_SQUARES_TIME seconds.
 LEAST_SQUARES_MAX_CABLES = 500
 LEAST_SQUARES_TIME = 5.0
-LEAST_SQUARES_ROUNDS = 4
-LEAST_SQUARES_STEPS = 30
 #: A sparse problem no sparse backend certified is tried densely up to this size.
 DENSE_FALLBACK_CABLES = 1500
 
@@ -380,17 +377,22 @@ def multipliers_by_least_squares(
     lambda + nu = 0, nu <= 0 at a lower and >= 0 at an upper bound.
 
     A dense problem's by BVLS on [A^T, I_active]; a sparse problem's by
-    sparse factorisations only (:func:`_sparse_multipliers`, the lambda
-    closest to `start`, the backend's, where they are not unique), within
-    `time_limit` seconds."""
+    one sparse QP (:func:`tiso.solvers.sparse.signed_multipliers`, the
+    lambda closest to `start`, the backend's, where they are not unique),
+    within `time_limit` seconds."""
     k, n = S.A.shape
     size = max(float(np.abs(y).max(initial=0.0)), 1e-300)
     at_lo = y - S.lo <= 1e3 * tol * np.maximum(np.abs(S.lo), size)
     at_up = np.isfinite(S.up) & (S.up - y <= 1e3 * tol * np.maximum(np.abs(S.up), size))
     if hasattr(S.A, "tocsc"):
-        return _sparse_multipliers(
-            S.A, Py, at_lo, at_up, tol, time.perf_counter() + time_limit, start
-        )
+        from .solvers import sparse
+
+        z0 = np.zeros(k) if start is None else -np.asarray(start, dtype=float)
+        z = sparse.signed_multipliers(
+            sparse.Normal(S.A), Py, z0, ~(at_lo | at_up), at_lo, at_up, tol,
+            time.perf_counter() + time_limit,
+        )  # fmt: skip
+        return None if z is None else -z
     import scipy.optimize
 
     act = np.flatnonzero(at_lo | at_up)
@@ -411,84 +413,6 @@ def multipliers_by_least_squares(
     except (ValueError, np.linalg.LinAlgError):
         return None
     out: FloatArray = res.x[:k]
-    return out
-
-
-def _sparse_multipliers(
-    A: Any,
-    Py: FloatArray,
-    at_lo: np.ndarray,
-    at_up: np.ndarray,
-    tol: float,
-    deadline: float,
-    start: FloatArray | None = None,
-) -> FloatArray | None:
-    """The bounded least squares of :func:`multipliers_by_least_squares`
-    on a sparse A (k, s), by its active-set method: lambda from the
-    equations of the cables whose nu must vanish, (A_E^T lambda)_i = -Py_i
-    (least squares, minimum norm: the quasi-definite augmented system
-    [[I, -A_E^T], [A_E, delta I]] [rho; lambda] = [Py_E; delta lambda0] by
-    sparse LU, its shift delta pulling lambda only towards the last
-    estimate lambda0, and repeated from there), then every held cable
-    whose nu comes out of the wrong sign joins E (its nu at the bound
-    zero), up to :data:`LEAST_SQUARES_ROUNDS` times. Nothing dense: what a
-    sparse LU of the free columns takes (an interior point or BVLS on
-    [A^T, I] densified a 1000-body chain and ran for minutes). None if a
-    factorisation fails or the time is up before the first."""
-    import scipy.sparse as sp
-    import scipy.sparse.linalg
-
-    A = sp.csc_array(A)
-    k, s = A.shape
-    held = (at_lo | at_up) & ~(at_lo & at_up)  # (at both: nu of either sign)
-    equal = ~(at_lo | at_up)
-    base = float(A.multiply(A).sum()) / max(k, 1)
-    delta = 1e-14 * max(base, 1e-300)
-    absA = abs(A)
-    lam = np.zeros(k) if start is None else np.array(start, dtype=float)
-    solved = False
-    for _ in range(LEAST_SQUARES_ROUNDS):
-        if time.perf_counter() > deadline:
-            break
-        E = np.flatnonzero(equal)
-        AE = sp.csc_array(A[:, E])
-        KKT = sp.block_array(
-            [
-                [sp.eye_array(E.size, format="csc"), -AE.T],
-                [AE, delta * sp.eye_array(k, format="csc")],
-            ],
-            format="csc",
-        )
-        try:
-            lu = scipy.sparse.linalg.splu(KKT)
-        except RuntimeError:  # (singular: cannot be, for delta > 0)
-            break
-        rhs = np.concatenate([Py[E], np.zeros(k)])
-        AEt, absAEt = sp.csr_array(AE.T), sp.csr_array(abs(AE).T)
-        last = np.inf
-        for _ in range(LEAST_SQUARES_STEPS):  # proximal steps, each refined
-            rhs[E.size :] = delta * lam
-            sol = lu.solve(rhs)
-            sol = sol + lu.solve(rhs - KKT @ sol)
-            if not np.all(np.isfinite(sol)):
-                return None
-            lam = sol[E.size :]
-            # the equations' residual, each against its own terms
-            own = np.maximum(np.abs(Py[E]) + absAEt @ np.abs(lam), 1e-300)
-            worst = float(np.max(np.abs(Py[E] + AEt @ lam) / own, initial=0.0))
-            if worst <= 0.1 * tol or not worst < 0.5 * last:
-                break
-            last = worst
-        solved = True
-        nu = -(Py + A.T @ lam)
-        scale = np.maximum(np.abs(Py), absA.T @ np.abs(lam))
-        wrong = held & (np.where(at_lo, nu, -nu) > 0.1 * tol * scale)
-        if not wrong.any():
-            break
-        equal |= wrong
-    if not solved:
-        return None
-    out: FloatArray = lam
     return out
 
 

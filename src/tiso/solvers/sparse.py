@@ -412,7 +412,12 @@ def polish(
     cable beyond a bound is held and a held one whose multiplier has the
     wrong sign (beyond a tenth of `tol` of its own terms) is freed, unless
     y is within its bounds and other multipliers of the same y have the
-    right signs (:func:`_signed_multipliers`: then y is the optimum). A
+    right signs (:func:`signed_multipliers`: then y is the optimum); where
+    the rows balance and free cables are beyond a bound, those are held
+    first and no cable is freed (the wrong signs may be only the family's:
+    on a straight 3D chain of 10,000 bodies freeing them took 20 rounds
+    back to the same held set, 10 s, where holding first and one QP for
+    the signs takes 2 rounds and 1.9 s). A
     held set is the answer only where its rows balance to `tol`; met again
     with rows off, the finish stops (and the Newton method goes on). The set
     is held fixed within a round, so rounding in z cannot flip cables in
@@ -455,18 +460,21 @@ def polish(
         nu = At @ z - y  # (P y + A^T lam + nu = 0, lam = -z)
         band = _band(absAt, y, z, tol)
         wrong = _wrong_sign(nu, band, at_lo, at_up)
+        balanced = error <= tol  # (else y is not the optimum of any set)
+        if balanced and np.any(free & ((y < lo) | (y > up))):
+            # hold those first: the wrong signs may be only the family's
+            # (the multipliers are not unique), which signed_multipliers
+            # repairs once y is within its bounds
+            wrong[:] = False
         new_lo = np.where(at_lo, ~wrong, free & (y < lo))
         new_up = np.where(at_up, ~wrong, free & (y > up)) & ~new_lo
-        balanced = error <= tol  # (else y is not the optimum of any set)
         if np.array_equal(new_lo, at_lo) and np.array_equal(new_up, at_up):
             if balanced:
                 return Result("optimal", "sparse", y, -z, it)
             break  # (the same set again: the Newton method goes on)
         if balanced and not np.any(free & (new_lo | new_up)):
             # y is within its bounds: only multipliers have the wrong sign
-            signed = _signed_multipliers(
-                normal, mu, y, z, nu, band, free, at_lo, at_up, tol
-            )
+            signed = signed_multipliers(normal, y, z, free, at_lo, at_up, tol, deadline)
             if signed is not None:
                 return Result("optimal", "sparse", y, -signed, it)
         key = np.packbits(new_lo).tobytes() + np.packbits(new_up).tobytes()
@@ -477,52 +485,78 @@ def polish(
     return Result("error", "sparse", message="the active-set finish did not settle")
 
 
-#: Rounds at most of :func:`_signed_multipliers`.
-SIGN_ROUNDS = 10
+#: Clarabel's tolerances for :func:`signed_multipliers` (its answer is
+#: made exact after, and judged by the bands).
+SIGN_TOL = 1e-6
 
 
-def _signed_multipliers(
-    normal: Normal, mu: float, y: FloatArray, z: FloatArray, nu: FloatArray,
-    band: FloatArray, free: np.ndarray, at_lo: np.ndarray, at_up: np.ndarray,
-    tol: float,
+def signed_multipliers(
+    normal: Normal, t: FloatArray, z: FloatArray, equal: np.ndarray,
+    at_lo: np.ndarray, at_up: np.ndarray, tol: float, deadline: float,
 ) -> FloatArray | None:  # fmt: skip
-    """Multipliers of the held set's answer y with the right sign at every
-    held cable, from z (A_F^T z = y_F; its nu = A^T z - y and band, as
-    :func:`polish` has them), or None.
+    """The multipliers z' (k,) closest to z whose nu = A^T z' - t (s,) is
+    zero on the cables `equal` and of the right sign on the held ones
+    (nu <= 0 at a lower bound, >= 0 at an upper, either at both), each to
+    a tenth of `tol` of its own terms (:func:`_band`), or None. (t is the
+    answer y for the scaled QP's multipliers, P y for the certificate's.)
 
-    y must balance the rows and lie within its bounds; then it is the
-    optimum if some z with A_F^T z = y_F gives every held cable the right
-    sign (none flagged by :func:`_wrong_sign`). Where A_F has fewer columns than rows such z form
-    an affine family, and the one closest to the last can give a held
-    cable the wrong sign. Such a cable is made degenerate: its equation
-    a_i^T z = y_i joins A_F's (its multiplier nu_i = 0), and z becomes the
-    closest solution of the larger set (:func:`_closest`). That repeats
-    while cables have the wrong sign, up to :data:`SIGN_ROUNDS` times; the
-    equations held so must hold to the finish's band (else None, and the
-    finish frees those cables instead). On a straight 3D chain of 10,000
-    bodies 1,391 held cables had the wrong sign after the first round,
-    then 135, 19, 8, 3 and none (0.18 s); freeing them took 18 more
-    active-set rounds (12 s) back to the same held set."""
+    Where A_E has fewer columns than rows such z' form a family, and the
+    one closest to z alone (:func:`_closest`) can give held cables the
+    wrong sign: on a straight 3D chain of 10,000 bodies, 1,350 of 27,265,
+    whose equations freeing them and holding them back took 20 rounds of
+    the active-set finish (10 s). One QP finds a point of the family with
+    the right signs: min 1/2 |dz|^2 over A_E^T dz = -nu_E and the held
+    cables' signs, by Clarabel (0.9 s there); its answer is then made exact
+    by the closest z' whose nu is zero on `equal` and on the held cables
+    whose constraint Clarabel finds active, where that keeps the signs."""
+    import clarabel
+
     A, At, absAt = normal.A, normal.At, normal.absAt
-    G = free.copy()
-    for rounds in range(SIGN_ROUNDS + 1):
-        if rounds:  # (z moved)
-            nu = At @ z - y
-            band = _band(absAt, y, z, tol)
-        if not np.all(np.abs(nu[G]) <= band[G]):
-            return None
-        wrong = ~G & _wrong_sign(nu, band, at_lo, at_up)
-        if not wrong.any():
-            return z
-        if rounds == SIGN_ROUNDS:
-            return None
-        G |= wrong
-        w = G.astype(float)
-        solve_ = normal.factor_shifted(w, mu)
-        if solve_ is None:
-            return None
-        z = _closest(solve_, A, At, w, y, z)
-    return None
+    k = A.shape[0]
+    z = np.asarray(z, dtype=float)
+    nu = At @ z - t
+    lower = at_lo & ~at_up & ~equal  # (nu <= 0)
+    upper = at_up & ~at_lo & ~equal  # (nu >= 0)
+    E, L, U = np.flatnonzero(equal), np.flatnonzero(lower), np.flatnonzero(upper)
+    M = sp.vstack([At[E], At[L], -At[U]], format="csc")
+    q = np.concatenate([-nu[E], -nu[L], nu[U]])
+    cones = [clarabel.ZeroConeT(E.size)] if E.size else []
+    if L.size + U.size:
+        cones.append(clarabel.NonnegativeConeT(L.size + U.size))
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.time_limit = max(deadline - time.perf_counter(), 0.1)
+    settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = SIGN_TOL
+    try:
+        sol = clarabel.DefaultSolver(
+            sp.eye_array(k, format="csc"), np.zeros(k), M, q, cones, settings
+        ).solve()
+    except Exception:  # pragma: no cover - defensive: a backend crash
+        return None
+    if str(sol.status) not in ("Solved", "AlmostSolved"):
+        return None
+    found = z + np.asarray(sol.x, dtype=float)
+
+    def signed(z_: FloatArray) -> bool:
+        nu_ = At @ z_ - t
+        band = _band(absAt, t, z_, tol)
+        return bool(
+            np.all(np.abs(nu_[equal]) <= band[equal])
+            and not _wrong_sign(nu_, band, lower, upper).any()
+        )
+
+    # exact: nu zero on `equal` and on the held cables whose sign
+    # constraint Clarabel has active (its dual above its slack)
+    G = equal.copy()
+    dual, slack = np.asarray(sol.z)[E.size :], np.asarray(sol.s)[E.size :]
+    G[np.concatenate([L, U])[dual > slack]] = True
+    w = G.astype(float)
+    solve_ = normal.factor_shifted(w, SHIFT * normal.base)
+    if solve_ is not None:
+        exact = _closest(solve_, A, At, w, t, found)
+        if signed(exact):
+            return exact
+    return found if signed(found) else None
 
 
 def _band(absAt: Any, y: FloatArray, z: FloatArray, tol: float) -> FloatArray:
