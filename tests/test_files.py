@@ -2303,6 +2303,10 @@ def test_bare_angles_over_a_turn_warn_once(tmp_path, capsys):
     path.write_text(BASE.replace("box = [0.1, 0.0, 0.05]", 'box = ["10 cm", 0.0, 30]'))
     with pytest.warns(tiso.UnitWarning, match=r"poses\[1\]\.box\[2\] = 30 is"):
         tiso.load(path)
+    # a quoted bare number is bare too
+    path.write_text(BASE.replace("box = [0.1, 0.0, 0.05]", 'box = [0.1, 0.0, "30"]'))
+    with pytest.warns(tiso.UnitWarning, match=r"poses\[1\]\.box\[2\] = 30 is"):
+        tiso.load(path)
     for quiet in ('"30 deg"', '"30 rad"', "3"):
         path.write_text(
             BASE.replace("box = [0.1, 0.0, 0.05]", f"box = [0.1, 0.0, {quiet}]")

@@ -43,7 +43,7 @@ from .exceptions import (
 from .model import Actuator, Body, Cable, Robot, _check_optional_positive
 from .robots import Example
 from .rotations import check_rotation_matrix, pose_from_transform
-from .units import TURN, to_si
+from .units import TURN, is_bare_number, to_si
 
 __all__ = [
     "FileError",
@@ -200,7 +200,8 @@ class _Reader:
         except ModelError as err:
             msg = str(err).split(": ", 1)[1] if ": " in str(err) else str(err)
             raise self.fail(msg, where) from None
-        if kind == "angle" and not isinstance(value, str) and abs(v) > TURN:
+        bare = not isinstance(value, str) or is_bare_number(value)  # ("30" too)
+        if kind == "angle" and bare and abs(v) > TURN:
             self.turn(_field(where), v)
         return v
 
