@@ -322,6 +322,35 @@ def test_a_bare_angle_of_more_than_a_turn_gets_a_note(example):
         S.parse_axis(example.robot, "v5.y=-20:20:3")  # (a length: no turn)
 
 
+def test_the_report_hover_gives_the_margins_of_the_cables_off_a_bound(swept):
+    """The report's hover and the margin map give the smallest margins of
+    the cables not at a bound: those at one have a margin of zero to
+    rounding, which said nothing."""
+    from tiso.report import _sweep_figure
+    from tiso.style import sweep_margins
+
+    ds = swept
+    at = dict(
+        zip(ds["status"].dims, np.argwhere(ds["status"].values == 0)[0], strict=True)
+    )
+    point = ds.isel(at)
+    off = point["bound"].values == 0
+    assert off.any() and not off.all()  # (some cables at a bound, some not)
+    lower = float(np.min(point["lower_margin"].values[off]))
+    upper = float(np.min(point["upper_margin"].values[off]))
+    assert lower > 1e-9 and np.min(point["lower_margin"].values) < 1e-9
+    got = sweep_margins(point)
+    assert float(got[0]) == lower and float(got[1]) == upper
+    x, y = "v5.y", "v5.angle"
+    index = {"S*.stiffness": int(at["S*.stiffness"])}
+    fig = _sweep_figure(ds, index, x, y, False, {})
+    hover = [
+        t for trace in fig.data if trace.hovertext is not None for t in trace.hovertext
+    ]
+    want = f"margins off a bound: lower {lower:.3g} N, upper {upper:.3g} N"
+    assert any(want in text for text in hover)
+
+
 def test_plot_sweep_at_takes_checked_indices(swept):
     other = ["S*.stiffness"]  # (the fixture's axis besides the two mapped)
     n = swept[other[0]].size

@@ -36,7 +36,6 @@ import gzip
 import html
 import math
 import os
-import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -62,6 +61,7 @@ from .style import (
     axis_values,
     cable_styles,
     set_colors,
+    sweep_margins,
     sweep_plane,
     sweep_range,
 )
@@ -1112,10 +1112,7 @@ def _sweep_figure(
         gx, gy = np.meshgrid(axis_values(ds, x)[0], axis_values(ds, y)[0])
         X, Y = gx, gy
     tmax = np.asarray(sel["max_tension"].values, dtype=float)
-    with np.errstate(invalid="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        lower = np.nanmin(np.asarray(sel["lower_margin"].values, dtype=float), axis=-1)
-        upper = np.nanmin(np.asarray(sel["upper_margin"].values, dtype=float), axis=-1)
+    lower, upper = (np.asarray(m.values, dtype=float) for m in sweep_margins(sel))
     names = np.asarray(ds["cable"].values)
     cable = np.asarray(sel["max_tension_cable"].values)
     solved = (status == 0).ravel()
@@ -1126,7 +1123,7 @@ def _sweep_figure(
     texts = [
         f"{x} = {xv:.4g} {ux}<br>{y} = {yv:.4g} {uy}<br>"
         + (
-            f"largest tension {t:.4g} N ({names[c]})<br>margins: lower {lo:.3g} N, upper {up:.3g} N"
+            f"largest tension {t:.4g} N ({names[c]})<br>margins off a bound: lower {lo:.3g} N, upper {up:.3g} N"
             if ok
             else "not solved (infeasible or invalid)"
         )
@@ -1211,7 +1208,7 @@ def write_sweep_report(
     parts.append(
         '<p class="note">Each square is a point of the sweep: coloured by its largest'
         " tension where solved, grey where not. Hover for the cable and the smallest"
-        " margins to a lower and an upper bound, in N.</p>"
+        " margins to a lower and an upper bound of the cables not at one, in N.</p>"
     )
     # (one colour scale on every map of the page: the sweep's range)
     span = sweep_range(ds, "max_tension")

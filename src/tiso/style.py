@@ -224,11 +224,20 @@ def sweep_field(ds: Any, what: str) -> Any:
     if what == "max_tension":
         return ds["max_tension"].where(ds["status"] == 0)
     if what == "margin":
-        off = ds["bound"] == 0  # (the cables not at a bound)
-        lower = ds["lower_margin"].where(off).min(dim="cable")
-        upper = ds["upper_margin"].where(off).min(dim="cable")
+        lower, upper = sweep_margins(ds)
         return np.minimum(lower, upper).where(ds["status"] == 0)
     raise ModelError(f"`what` must be one of {sorted(SWEEP_FIGURES)}, got {what!r}")
+
+
+def sweep_margins(ds: Any) -> tuple[Any, Any]:
+    """The smallest margins to a lower and to an upper bound, in N, of the
+    cables not at a bound (a cable at its bound has a margin of zero to
+    rounding), over the sweep's dimensions: NaN where every cable is at
+    one. What the margin map and the report's hover show."""
+    off = ds["bound"] == 0
+    lower = ds["lower_margin"].where(off).min(dim="cable")
+    upper = ds["upper_margin"].where(off).min(dim="cable")
+    return lower, upper
 
 
 def sweep_range(ds: Any, what: str) -> tuple[float, float] | None:
