@@ -3,6 +3,7 @@ Zarr and resuming, and each bad input's error."""
 
 from __future__ import annotations
 
+import re
 import time
 
 import numpy as np
@@ -404,6 +405,41 @@ def test_cli_sweep_of_one_axis_and_an_axis_given_twice(tmp_path, capsys):
     ]
     assert main(twice) == 1
     assert "the axis 'v5.y' is given twice" in capsys.readouterr().err
+    # two axes that set the same cable's stiffness: refused, naming both
+    both = ["sweep", "spine2d-bending", "--grid", "v5.y=-3cm:3cm:5"]
+    both += ["--design", "S*.stiffness=800,900", "--design", "SB1.stiffness=700"]
+    assert main(both) == 1
+    assert (
+        "the axes 'S*.stiffness' and 'SB1.stiffness' both set SB1.stiffness"
+        in capsys.readouterr().err
+    )
+
+
+@pytest.mark.parametrize(
+    ("grid", "designs", "points", "message"),
+    [
+        ({}, {"S*.stiffness": [800.0], "SB*.stiffness": [900.0]}, None,
+         "'S*.stiffness' and 'SB*.stiffness' both set SB1.stiffness"),
+        ({}, {"S*.min_force_density": [1.0], "SB1.stiffness": [900.0]}, None, None),
+        ({"v5.y": [0.0, 0.01]}, {"v5.mass": [1.0]}, None, None),
+        ({}, {"v5.mass": [1.0]}, {"v5.y": [0.0, 0.01], "v4.y": [0.0, 0.0]}, None),
+    ],
+)  # fmt: skip
+def test_axes_that_set_the_same_quantity_are_refused(
+    example, grid, designs, points, message
+):
+    """One quantity, one axis: where two set it, the last would win without
+    a word. Axes of different quantities (another field, another body) are
+    fine."""
+    if message is None:
+        S.check_axes(
+            example.robot,
+            S._axes(example.robot, {**grid, **(points or {})}, "grid")
+            + S._axes(example.robot, designs, "designs"),
+        )
+        return
+    with pytest.raises(tiso.ModelError, match=re.escape(message)):
+        S.sweep(example, grid=grid, designs=designs, points=points)
 
 
 def test_cli_sweep(tmp_path, capsys):

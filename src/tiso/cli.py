@@ -476,7 +476,7 @@ def _cmd_choose_actuated(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweeps import parse_axis, summary, sweep
+    from .sweeps import check_axes, parse_axis, summary, sweep
 
     if not args.grid and not args.design:
         raise ModelError("tiso sweep needs at least one --grid or --design axis")
@@ -484,14 +484,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     with _reading_notes(UnitWarning):  # (a bare angle of more than a turn)
         grid = [parse_axis(ex.robot, g, "--grid") for g in args.grid or []]
         design = [parse_axis(ex.robot, g, "--design") for g in args.design or []]
-    names = [a.name for a in grid + design]
-    twice = sorted({n for n in names if names.count(n) > 1})
-    if twice:  # (a mapping by name: the last would win without a word)
-        raise ModelError(
-            f"{'the axis' if len(twice) == 1 else 'each of the axes'}"
-            f" {listed(map(repr, twice))} is given twice: give each --grid or"
-            " --design axis once"
-        )
+    # (before the mappings by name, where the last would win without a word)
+    check_axes(ex.robot, grid + design, "give each --grid or --design axis once")
     out = check_output_folder(args.out) if args.out else None
     t0 = time.perf_counter()
     ds = sweep(

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from ._typing import FloatArray
-from .exceptions import InfeasibleError, ModelError, UnitWarning, did_you_mean
+from .exceptions import InfeasibleError, ModelError, UnitWarning, did_you_mean, listed
 from .model import Body, Robot, cable_indices
 from .robots import Example
 from .solve import solve_inverse_statics
@@ -46,7 +46,7 @@ from .trajectory import solve_trajectory
 from .units import TURN, is_bare_number, to_si
 from .workers import compute_locally, import_dask, usable_cores
 
-__all__ = ["Axis", "open_sweep", "parse_axis", "sweep"]
+__all__ = ["Axis", "check_axes", "open_sweep", "parse_axis", "sweep"]
 
 #: Points per Dask task by default (one batch of solve_trajectory each).
 BLOCK_POINTS = 20_000
@@ -241,6 +241,63 @@ def _axes(robot: Robot, spec: Mapping[str, Any] | None, where: str) -> list[Axis
         kind, qkind, target = _resolve(robot, name, where)
         out.append(_axis(name, values, kind, qkind, target))
     return out
+
+
+def check_axes(
+    robot: Robot, axes: Sequence[Axis], how: str = "give each axis once"
+) -> None:
+    """Refuse an axis given twice, or two axes that set the same quantity
+    (``S*.stiffness`` and ``SB1.stiffness`` both set SB1's): the values of
+    the last would win without a word.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot the axes were parsed for (:func:`parse_axis`).
+    axes : sequence of Axis
+    how : str, optional
+        The way out, as the caller's user gives axes (the CLI: "give each
+        --grid or --design axis once").
+
+    Raises
+    ------
+    ModelError
+        Naming the axes and what they both set.
+    """
+    names = [a.name for a in axes]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ModelError(
+            f"{'the axis' if len(twice) == 1 else 'each of the axes'}"
+            f" {listed(map(repr, twice))} is given twice: {how}"
+        )
+    coords = {v: k for k, v in _COORDS[robot.dimension].items()}
+    loads = LOAD_FIELDS[: robot.dimension]
+    seen: dict[tuple[Any, ...], str] = {}
+    for a in axes:
+        t = a.target
+        if t[0] == "cables":
+            sets = [
+                (("cables", i, t[2]), f"{robot.cable_names[i]}.{t[2]}") for i in t[1]
+            ]
+        elif t[0] == "points":
+            sets = [
+                (("pose", b, c), f"{robot.bodies[b].name}.{coords[c]}") for b, c in t[1]
+            ]
+        elif t[0] == "pose":
+            sets = [(t, f"{robot.bodies[t[1]].name}.{coords[t[2]]}")]
+        elif t[0] == "mass":
+            sets = [(t, f"{robot.bodies[t[1]].name}.mass")]
+        else:
+            sets = [(t, f"{robot.node_names[t[1]]}.{loads[t[2]]}")]
+        for key, what in sets:
+            if key in seen:
+                raise ModelError(
+                    f"the axes {seen[key]!r} and {a.name!r} both set {what}: give"
+                    " each quantity one axis (the values of the last would win"
+                    " without a word)"
+                )
+            seen[key] = a.name
 
 
 def _point_axis(axes: Sequence[Axis], offsets: FloatArray) -> Axis:
@@ -530,22 +587,20 @@ def sweep(
             rng.uniform(a.values.min(), a.values.max(), samples) for a in pose_axes
         ]))]  # fmt: skip
     elif points is not None:
-        listed = _axes(robot, points, "points")
-        if any(a.kind != "pose" for a in listed):
+        given = _axes(robot, points, "points")
+        if any(a.kind != "pose" for a in given):
             raise ModelError(
                 "`points` are pose offsets (BODY.COORD); designs go in `designs`"
             )
-        sizes = {a.values.size for a in listed}
+        sizes = {a.values.size for a in given}
         if len(sizes) != 1:
             raise ModelError(
                 f"every `points` axis must have the same length, got {sorted(sizes)}"
             )
-        pose_axes = [_point_axis(listed, np.column_stack([a.values for a in listed]))]
+        pose_axes = [_point_axis(given, np.column_stack([a.values for a in given]))]
     if not pose_axes and not design_axes:
         raise ModelError("a sweep needs at least one axis (`grid` or `designs`)")
-    names = [a.name for a in (*pose_axes, *design_axes)]
-    if len(set(names)) != len(names):
-        raise ModelError(f"an axis is given twice: {names}")
+    check_axes(robot, [*pose_axes, *design_axes])
     total = int(np.prod([a.values.size for a in (*pose_axes, *design_axes)]))
     if block_points is None:  # (about 4 tasks per core, at most BLOCK_POINTS each)
         block_points = min(BLOCK_POINTS, max(256, -(-total // (4 * usable_cores()))))
