@@ -52,11 +52,10 @@ Result = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
 
 
 def _vector(value: Any, name: str, n: int) -> FloatArray:
-    try:
-        arr = np.asarray(value, dtype=float)
+    try:  # (n x 1 and 1 x n as MATLAB gives them: a vector)
+        arr = np.atleast_1d(np.asarray(_squeezed(value), dtype=float))
     except (TypeError, ValueError) as err:
         raise ModelError(f"`{name}` must be numbers, got {value!r}") from err
-    arr = arr.reshape(-1) if arr.ndim == 2 and 1 in arr.shape else arr
     if arr.shape != (n,):
         raise ModelError(f"`{name}` must have shape ({n},), got {np.shape(value)}")
     if not np.all(np.isfinite(arr)):
