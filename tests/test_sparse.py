@@ -425,6 +425,8 @@ def test_recovering_the_multipliers_of_a_sparse_problem_stays_sparse() -> None:
     )
     res = sparse.solve(S)
     assert res.status == "optimal"
+    # (what Python allocates: the QP's own arrays are Clarabel's, in Rust,
+    # which tracemalloc does not see; its inputs are the sparse A^T rows)
     tracemalloc.start()
     try:
         lam = solve.multipliers_by_least_squares(S, res.y, res.y, 1e-9)
@@ -571,6 +573,90 @@ def test_multipliers_that_cannot_take_the_right_sign_are_refused() -> None:
         1e-9, np.inf,
     )  # fmt: skip
     assert signed is None
+
+
+def random_family(seed: int) -> tuple[Any, ...]:
+    """A random sparse A (k, s) and multipliers zs that balance the cables
+    `equal` (nu = A^T zs - t = 0) and give the held ones the right sign,
+    some at zero: lower bound (1), upper (2), both (3, either sign); and a
+    start z0 away from zs."""
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(5, 40))
+    s = int(rng.integers(k, 4 * k))
+    diagonal = sp.csc_array(
+        (np.ones(s), (np.arange(s) % k, np.arange(s))), shape=(k, s)
+    )
+    A = sp.csc_array(sp.random_array((k, s), density=0.2, rng=rng) + diagonal)
+    kind = rng.integers(0, 4, size=s)
+    ne = int(rng.integers(0, k))
+    kind[:ne] = 0
+    kind[ne:][kind[ne:] == 0] = 1
+    equal, at_lo = kind == 0, (kind == 1) | (kind == 3)
+    at_up = (kind == 2) | (kind == 3)
+    zs = rng.normal(size=k)
+    nu = np.zeros(s)
+    some = rng.random(s) < 0.5
+    nu[(kind == 1) & some] = -rng.random(int(((kind == 1) & some).sum()))
+    nu[(kind == 2) & some] = rng.random(int(((kind == 2) & some).sum()))
+    nu[kind == 3] = rng.normal(size=int((kind == 3).sum()))
+    t = A.T @ zs - nu
+    return A, t, zs + 3 * rng.normal(size=k), equal, at_lo, at_up
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_signed_multipliers_find_a_member_of_the_family(seed: int) -> None:
+    """From a start of the wrong signs, multipliers that balance the
+    `equal` cables and give every held cable its sign, to a tenth of tol of
+    its own terms (a cable at both bounds takes either); where the start
+    has them already, the start itself."""
+    A, t, z0, equal, at_lo, at_up = random_family(seed)
+    normal = sparse.Normal(A)
+    z = sparse.signed_multipliers(normal, t, z0, equal, at_lo, at_up, 1e-9, np.inf)
+    assert z is not None
+    nu = A.T @ z - t
+    band = sparse._band(normal.absAt, t, z, 1e-9)
+    assert np.all(np.abs(nu[equal]) <= band[equal])
+    only_lo, only_up = at_lo & ~at_up, at_up & ~at_lo
+    assert np.all(nu[only_lo] <= band[only_lo])
+    assert np.all(nu[only_up] >= -band[only_up])
+    again = sparse.signed_multipliers(normal, t, z, equal, at_lo, at_up, 1e-9, np.inf)
+    assert again is z
+
+
+def test_signed_multipliers_without_equations_or_held_cables() -> None:
+    """No cable to balance (only signs), and no held cable (only
+    equations): both are one QP of a single kind of constraint."""
+    A = sp.csc_array(np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]))
+    normal = sparse.Normal(A)
+    y = np.ones(3)
+    lo = np.ones(3, bool)
+    z = sparse.signed_multipliers(
+        normal, y, np.array([5.0, 5.0]), np.zeros(3, bool), lo, ~lo, 1e-9, np.inf
+    )
+    assert z is not None and np.all(A.T @ z - y <= 1e-15)
+    free = np.array([True, True, False])
+    none = np.zeros(3, bool)
+    z = sparse.signed_multipliers(
+        normal, y, np.zeros(2), free, none, none, 1e-9, np.inf
+    )
+    assert z is not None
+    np.testing.assert_allclose(z, [1.0, 1.0], rtol=1e-15)
+
+
+def test_the_finish_holds_first_and_falls_back_where_that_cannot_balance() -> None:
+    """One row y0 + y1 = 2, cable 0 held at its lower bound 0 with the
+    wrong sign and cable 1 free beyond its lower bound 1.5 (y1 = 2 > 1.8,
+    its upper one): holding cable 1 first and freeing none leaves the row
+    unbalanced, so the finish takes the usual update (free cable 0, hold
+    cable 1) instead of stopping, and settles at y = (0.5, 1.5)."""
+    A = sp.csc_array(np.array([[1.0, 1.0]]))
+    S = sparse.Scaled(
+        A, np.array([2.0]), np.array([0.0, 1.5]), np.array([np.inf, 1.8]), None,
+        np.arange(1),
+    )  # fmt: skip
+    res = sparse.polish(S, sparse.Normal(A), np.array([-1, 0]), None, 1e-9, np.inf)
+    assert res.status == "optimal"
+    np.testing.assert_allclose(res.y, [0.5, 1.5], rtol=1e-15)
 
 
 @pytest.mark.parametrize("sign", [1.0, -1.0])

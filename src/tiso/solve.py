@@ -56,7 +56,7 @@ SOLVERS = ("auto", "active-set", "daqp", "clarabel")
 VERIFIED = "optimal solution found and verified"
 #: Multipliers that fail the certificate are recovered by (dense) bounded
 #: least squares up to this many cables; a sparse problem's, by one sparse
-#: QP (at any size), within LEAST_SQUARES_TIME seconds.
+#: QP (at any size), its solver given LEAST_SQUARES_TIME seconds.
 LEAST_SQUARES_MAX_CABLES = 500
 LEAST_SQUARES_TIME = 5.0
 #: A sparse problem no sparse backend certified is tried densely up to this size.
@@ -377,9 +377,9 @@ def multipliers_by_least_squares(
     lambda + nu = 0, nu <= 0 at a lower and >= 0 at an upper bound.
 
     A dense problem's by BVLS on [A^T, I_active]; a sparse problem's by
-    one sparse QP (:func:`tiso.solvers.sparse.signed_multipliers`, the
-    lambda closest to `start`, the backend's, where they are not unique),
-    within `time_limit` seconds."""
+    one sparse QP (:func:`tiso.solvers.sparse.signed_multipliers`, from
+    `start`, the backend's, where they are not unique; the certificate
+    judges what it gives), its solver given `time_limit` seconds."""
     k, n = S.A.shape
     size = max(float(np.abs(y).max(initial=0.0)), 1e-300)
     at_lo = y - S.lo <= 1e3 * tol * np.maximum(np.abs(S.lo), size)
@@ -390,7 +390,7 @@ def multipliers_by_least_squares(
         z0 = np.zeros(k) if start is None else -np.asarray(start, dtype=float)
         z = sparse.signed_multipliers(
             sparse.Normal(S.A), Py, z0, ~(at_lo | at_up), at_lo, at_up, tol,
-            time.perf_counter() + time_limit,
+            time.perf_counter() + time_limit, strict=False,
         )  # fmt: skip
         return None if z is None else -z
     import scipy.optimize

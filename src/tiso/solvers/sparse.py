@@ -417,7 +417,8 @@ def polish(
     first and no cable is freed (the wrong signs may be only the family's:
     on a straight 3D chain of 10,000 bodies freeing them took 20 rounds
     back to the same held set, 10 s, where holding first and one QP for
-    the signs takes 2 rounds and 1.9 s). A
+    the signs take 2 rounds, 1.9 s of a 2.65 s solve; where the rows cannot
+    balance with those held, the usual update is taken instead). A
     held set is the answer only where its rows balance to `tol`; met again
     with rows off, the finish stops (and the Newton method goes on). The set
     is held fixed within a round, so rounding in z cannot flip cables in
@@ -430,6 +431,7 @@ def polish(
     at_up = (g0 > 0) & np.isfinite(up) & ~at_lo
     mu = SHIFT * normal.base
     seen: set[bytes] = set()
+    usual: tuple[np.ndarray, np.ndarray] | None = None  # (see "hold those first")
     for it in range(1, POLISH_ROUNDS + 1):
         if time.perf_counter() > deadline:
             break
@@ -454,20 +456,29 @@ def polish(
                 exact_error = _row_error(A, absA, b, exact[0])
                 if exact_error < error:
                     y, z, error = exact[0], exact[1], exact_error
+            if error > UNBALANCED and usual is not None:
+                # held first, the rows cannot balance: the usual update of
+                # the round before instead
+                at_lo, at_up, usual = *usual, None
+                continue
             if error > UNBALANCED:  # (an infeasible pose: the Newton method's
                 break  # Farkas certificate says so)
+        usual = None
         hint = z
         nu = At @ z - y  # (P y + A^T lam + nu = 0, lam = -z)
         band = _band(absAt, y, z, tol)
         wrong = _wrong_sign(nu, band, at_lo, at_up)
         balanced = error <= tol  # (else y is not the optimum of any set)
-        if balanced and np.any(free & ((y < lo) | (y > up))):
-            # hold those first: the wrong signs may be only the family's
-            # (the multipliers are not unique), which signed_multipliers
-            # repairs once y is within its bounds
-            wrong[:] = False
         new_lo = np.where(at_lo, ~wrong, free & (y < lo))
         new_up = np.where(at_up, ~wrong, free & (y > up)) & ~new_lo
+        if balanced and wrong.any() and np.any(free & ((y < lo) | (y > up))):
+            # hold those first and free none: the wrong signs may be only
+            # the family's (the multipliers are not unique), which
+            # signed_multipliers repairs once y is within its bounds; where
+            # the rows then cannot balance, this usual update is taken
+            usual = (new_lo, new_up)
+            new_lo = at_lo | (free & (y < lo))
+            new_up = (at_up | (free & (y > up))) & ~new_lo
         if np.array_equal(new_lo, at_lo) and np.array_equal(new_up, at_up):
             if balanced:
                 return Result("optimal", "sparse", y, -z, it)
@@ -488,35 +499,57 @@ def polish(
 #: Clarabel's tolerances for :func:`signed_multipliers` (its answer is
 #: made exact after, and judged by the bands).
 SIGN_TOL = 1e-6
+#: Rounds at most of :func:`signed_multipliers`' exact projection.
+SIGN_ROUNDS = 3
 
 
 def signed_multipliers(
     normal: Normal, t: FloatArray, z: FloatArray, equal: np.ndarray,
     at_lo: np.ndarray, at_up: np.ndarray, tol: float, deadline: float,
+    strict: bool = True,
 ) -> FloatArray | None:  # fmt: skip
-    """The multipliers z' (k,) closest to z whose nu = A^T z' - t (s,) is
-    zero on the cables `equal` and of the right sign on the held ones
-    (nu <= 0 at a lower bound, >= 0 at an upper, either at both), each to
-    a tenth of `tol` of its own terms (:func:`_band`), or None. (t is the
-    answer y for the scaled QP's multipliers, P y for the certificate's.)
+    """Multipliers z' (k,) near z whose nu = A^T z' - t (s,) is zero on the
+    cables `equal` and of the right sign on the held ones (nu <= 0 at a
+    lower bound, >= 0 at an upper, either at both), each to a tenth of
+    `tol` of its own terms (:func:`_band`), or None (with `strict` False,
+    the last try instead, for a certificate to judge). (t is the answer y
+    for the scaled QP's multipliers, P y for the certificate's.)
 
     Where A_E has fewer columns than rows such z' form a family, and the
     one closest to z alone (:func:`_closest`) can give held cables the
-    wrong sign: on a straight 3D chain of 10,000 bodies, 1,350 of 27,265,
-    whose equations freeing them and holding them back took 20 rounds of
-    the active-set finish (10 s). One QP finds a point of the family with
-    the right signs: min 1/2 |dz|^2 over A_E^T dz = -nu_E and the held
-    cables' signs, by Clarabel (0.9 s there); its answer is then made exact
-    by the closest z' whose nu is zero on `equal` and on the held cables
-    whose constraint Clarabel finds active, where that keeps the signs."""
+    wrong sign: on a straight 3D chain of 10,000 bodies, 1,350 of 27,265
+    held cables. Freeing them (what the active-set finish did) took 20
+    rounds back to the same held set, 10 s. One QP finds a point of the
+    family with the right signs: min 1/2 |dz|^2 over A_E^T dz = -nu_E and
+    the held cables' signs, by Clarabel (0.9 s there). Its answer, accurate
+    to :data:`SIGN_TOL`, is then made exact: the closest z' whose nu is zero
+    on `equal` and on the held cables whose constraint Clarabel has active
+    (its dual over :data:`HOLD` times its slack), and, up to
+    :data:`SIGN_ROUNDS` times, on those still of the wrong sign. z itself
+    where it has the right signs already."""
     import clarabel
 
     A, At, absAt = normal.A, normal.At, normal.absAt
     k = A.shape[0]
     z = np.asarray(z, dtype=float)
-    nu = At @ z - t
     lower = at_lo & ~at_up & ~equal  # (nu <= 0)
     upper = at_up & ~at_lo & ~equal  # (nu >= 0)
+
+    def wrong(z_: FloatArray) -> np.ndarray:
+        """The cables off their equation or of the wrong sign."""
+        nu_ = At @ z_ - t
+        band = _band(absAt, t, z_, tol)
+        off: np.ndarray = (equal & ~(np.abs(nu_) <= band)) | _wrong_sign(
+            nu_, band, lower, upper
+        )
+        return off
+
+    if not wrong(z).any():
+        return z
+    left = deadline - time.perf_counter()
+    if not left > 0:
+        return None if strict else z
+    nu = At @ z - t
     E, L, U = np.flatnonzero(equal), np.flatnonzero(lower), np.flatnonzero(upper)
     M = sp.vstack([At[E], At[L], -At[U]], format="csc")
     q = np.concatenate([-nu[E], -nu[L], nu[U]])
@@ -525,38 +558,32 @@ def signed_multipliers(
         cones.append(clarabel.NonnegativeConeT(L.size + U.size))
     settings = clarabel.DefaultSettings()
     settings.verbose = False
-    settings.time_limit = max(deadline - time.perf_counter(), 0.1)
+    settings.time_limit = left
     settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = SIGN_TOL
     try:
         sol = clarabel.DefaultSolver(
             sp.eye_array(k, format="csc"), np.zeros(k), M, q, cones, settings
         ).solve()
     except Exception:  # pragma: no cover - defensive: a backend crash
-        return None
+        return None if strict else z
     if str(sol.status) not in ("Solved", "AlmostSolved"):
-        return None
+        return None if strict else z
     found = z + np.asarray(sol.x, dtype=float)
-
-    def signed(z_: FloatArray) -> bool:
-        nu_ = At @ z_ - t
-        band = _band(absAt, t, z_, tol)
-        return bool(
-            np.all(np.abs(nu_[equal]) <= band[equal])
-            and not _wrong_sign(nu_, band, lower, upper).any()
-        )
-
-    # exact: nu zero on `equal` and on the held cables whose sign
-    # constraint Clarabel has active (its dual above its slack)
+    # exact: nu zero on `equal` and on the held cables at zero
     G = equal.copy()
     dual, slack = np.asarray(sol.z)[E.size :], np.asarray(sol.s)[E.size :]
-    G[np.concatenate([L, U])[dual > slack]] = True
-    w = G.astype(float)
-    solve_ = normal.factor_shifted(w, SHIFT * normal.base)
-    if solve_ is not None:
-        exact = _closest(solve_, A, At, w, t, found)
-        if signed(exact):
-            return exact
-    return found if signed(found) else None
+    G[np.concatenate([L, U])[dual > HOLD * slack]] = True
+    for _ in range(SIGN_ROUNDS):
+        w = G.astype(float)
+        solve_ = normal.factor_shifted(w, SHIFT * normal.base)
+        if solve_ is None:
+            break
+        found = _closest(solve_, A, At, w, t, found)
+        off = wrong(found)
+        if not off.any():
+            return found
+        G |= off
+    return None if strict else found
 
 
 def _band(absAt: Any, y: FloatArray, z: FloatArray, tol: float) -> FloatArray:
@@ -572,7 +599,7 @@ def _wrong_sign(
     """The held cables whose multiplier nu has the wrong sign beyond `band`
     (or is not a number). The right sign is nu <= 0 at a lower bound and
     nu >= 0 at an upper one (nu = A^T z - y)."""
-    wrong: np.ndarray = (at_lo & ~(nu < band)) | (at_up & ~(nu > -band))
+    wrong: np.ndarray = (at_lo & ~(nu <= band)) | (at_up & ~(nu >= -band))
     return wrong
 
 
