@@ -644,6 +644,55 @@ def test_start_offset_finds_the_pose_again(capsys):
     assert "--start-offset must be LENGTH or LENGTH,ANGLE" in capsys.readouterr().err
 
 
+INVERTED = """<mujoco model="inverted">
+  <worldbody>
+    <site name="hook" pos="0 0 0.5"/>
+    <body name="bar" pos="0 0 0.2">
+      <freejoint/>
+      <geom type="capsule" fromto="0 0 -0.1 0 0 0.1" size="0.005" mass="0.1"/>
+      <site name="lo" pos="0 0 -0.1"/><site name="hi" pos="0 0 0.1"/>
+    </body>
+  </worldbody>
+  <tendon>
+    <spatial name="rope" stiffness="1000" springlength="0 0.39902">
+      <site site="hook"/><site site="lo"/>
+    </spatial>
+  </tendon>
+</mujoco>
+"""
+
+
+def test_mujoco_checks_start_off_the_pose_so_an_unstable_balance_shows(
+    tmp_path, capsys
+):
+    """A bar standing on the one rope that holds it up from below its
+    centre is in balance, and unstable. MuJoCo started exactly there keeps
+    it there ("held"); by default the MuJoCo check starts 0.5 mm and 0.2
+    deg off, and the bar falls, as the statics engine's stiffness says."""
+    pytest.importorskip("mujoco")
+    from tiso.verify import MUJOCO_START_OFFSET
+
+    path = tmp_path / "inverted.xml"
+    path.write_text(INVERTED)
+    out = tmp_path / "r"
+    assert main(["solve", str(path), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["verify", str(out)]) == 3  # (statics: unstable)
+    assert "unstable" in capsys.readouterr().out
+    assert main(["verify", str(out), "--engine", "mujoco"]) == 3
+    said = capsys.readouterr().out
+    assert "0/1 pose held" in said and "started 0.5 mm and 0.2 deg off" in said
+    # started exactly at the pose, nothing moves: only with --start-offset 0
+    assert main(["verify", str(out), "--engine", "mujoco", "--start-offset", "0"]) == 0
+    assert "1/1 pose held" in capsys.readouterr().out
+    assert MUJOCO_START_OFFSET == (5e-4, np.radians(0.2))
+    # its drift, where nothing moved, names the bar, not the anchored world
+    ex = tiso.load(path)
+    sol = tiso.solve_inverse_statics(ex.robot, ex.poses[0], **ex.options)
+    res = tiso.mjcf.simulate_mujoco(ex.robot, ex.poses[0], sol.rest_lengths)
+    assert "largest drift 0 mm ('bar')" in res.message, res.message
+
+
 @pytest.mark.filterwarnings("ignore::tiso.ReactionsNotUniqueWarning")
 def test_start_offset_in_mujoco_pins_the_model_at_the_pose():
     """The MuJoCo model (and its pins) is built at the pose and the bodies

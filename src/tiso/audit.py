@@ -14,7 +14,7 @@ the model's pose (``qpos0`` or a keyframe) or for every row of a logged
 * whether the model's own rest lengths hold its pose: forward statics
   (where the bodies come to rest, whether that is stable, slack cables)
   and a MuJoCo settle from a start slightly off the pose
-  (:data:`SETTLE_OFFSET`, :data:`SETTLE_TURN`: drift and slack cables);
+  (:data:`tiso.verify.MUJOCO_START_OFFSET`: drift and slack cables);
 * the number of independent self-stress states (s - rank) and of
   mechanisms (the free bodies' freedoms the cables cannot resist) of the
   structure at the model's pose.
@@ -43,10 +43,6 @@ from .trajectory import TrajectorySolution, solve_trajectory
 
 __all__ = ["AuditReport", "audit", "read_qpos_log"]
 
-#: The MuJoCo settle starts this far off the model's pose, in m along each
-#: axis and in degrees about each, so that a mechanism creeps away.
-SETTLE_OFFSET = 5e-4
-SETTLE_TURN = 0.2
 #: Files :meth:`AuditReport.write` writes.
 AUDIT_FILES = (
     "audit.json",
@@ -563,20 +559,18 @@ def audit(
             held_statics, statics_msg = False, str(err)
         if settle:
             from .mjcf import simulate_mujoco
+            from .verify import MUJOCO_START_OFFSET, offset_pose
 
             # from a start a little off the pose, so that a mechanism shows;
             # the actuated model, so that a force limit caps a cable's pull
-            d = robot.dimension
-            start = np.array(ex.poses[0], dtype=float)
-            free = [k for k, b in enumerate(robot.bodies) if not b.anchored]
-            start[np.ix_(free, range(d))] += SETTLE_OFFSET
-            start[np.ix_(free, range(d, start.shape[1]))] += math.radians(SETTLE_TURN)
+            length, turn = MUJOCO_START_OFFSET
+            start = offset_pose(robot, ex.poses[0], length, turn)
             res = simulate_mujoco(
                 robot, ex.poses[0], u, start_pose=start, actuated=True
             )
             held_mj = bool(res.held())
             mj_msg = (
-                f"from a start {SETTLE_OFFSET * 1e3:g} mm and {SETTLE_TURN:g} deg off"
+                f"from a start {length * 1e3:g} mm and {math.degrees(turn):g} deg off"
                 f" (each axis): {res.message}"
             )
         else:

@@ -623,10 +623,10 @@ def _stiffness_arg(args: argparse.Namespace) -> float | None:
     return k
 
 
-def _offset_arg(text: str | None) -> tuple[float, float]:
-    """--start-offset LENGTH[,ANGLE] as (m, rad)."""
+def _offset_arg(text: str | None) -> tuple[float, float] | None:
+    """--start-offset LENGTH[,ANGLE] as (m, rad); None: the engine's."""
     if text is None:
-        return (0.0, 0.0)
+        return None
     from .units import to_si
 
     parts = [t.strip() for t in text.split(",")]
@@ -1371,7 +1371,9 @@ def build_parser() -> _Parser:
         help="start each pose this far off it (every moving body moved by LENGTH"
         " along each axis and each of its pose angles changed by ANGLE, e.g."
         " '1 cm,0.5 deg'), so that the check shows the pose is found again"
-        " (default: start at the pose)",
+        " (default: '0.5 mm,0.2 deg' for --engine mujoco, where a run started"
+        " exactly at an unstable balance stays there; 0, at the pose, for"
+        " statics, which judges stability by the stiffness matrix)",
     )
     p.add_argument(
         "--samples", type=int, default=100, help="Monte Carlo runs (default 100)"

@@ -1228,8 +1228,10 @@ class _Sim:
                 else ""
             )
             state = f"not settled within {limit:.3g} s{moved}"
-        worst = int(np.argmax(t_err)) if nb else 0
-        worst_r = int(np.argmax(r_err)) if nb else 0
+        # (among the moving bodies: where nothing moved, not an anchored one)
+        moving = np.array([not b.anchored for b in robot.bodies[:nb]], dtype=bool)
+        worst = int(np.argmax(np.where(moving, t_err, -1.0))) if moving.any() else 0
+        worst_r = int(np.argmax(np.where(moving, r_err, -1.0))) if moving.any() else 0
         message = (
             f"{state}: largest drift {t_err.max(initial=0.0) * 1e3:.3g} mm"
             f" ({robot.bodies[worst].name!r}), {np.rad2deg(r_err.max(initial=0.0)):.3g} deg"

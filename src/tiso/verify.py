@@ -386,7 +386,7 @@ def verify_solution(
     mujoco_options: Mapping[str, Any] | None = None,
     progress: bool | None = False,
     workers: int | None = 1,
-    start_offset: float | tuple[float, float] = 0.0,
+    start_offset: float | tuple[float, float] | None = None,
 ) -> VerifyReport:
     """Check that the rest lengths of every pose hold the robot in that pose.
 
@@ -430,7 +430,11 @@ def verify_solution(
         moved by this many m along each axis and each of its pose angles
         changed by this many rad (the second number; one number: no turn),
         so that the check shows the pose is found again, not only kept.
-        Default 0. The Monte Carlo starts at the pose.
+        Default None: the engine's, :data:`MUJOCO_START_OFFSET` (0.5 mm,
+        0.2 deg) for MuJoCo, where a run started exactly at an unstable
+        balance stays there, and 0 for statics, which judges stability by
+        the stiffness matrix. 0 starts exactly at the pose. The Monte Carlo
+        starts at the pose.
 
     Returns
     -------
@@ -446,7 +450,7 @@ def verify_solution(
     engine = _check_engine(engine)
     tols = _tolerances(engine, translation_tol, rotation_tol)
     workers = check_workers(workers)
-    offset = _start_offset(start_offset)
+    offset = _start_offset(start_offset, engine)
     kappa = check_stiffness(robot, stiffness, needs=_NEEDS[engine])
     transforms = _check_poses(robot, poses)
     T = len(transforms)
@@ -481,6 +485,15 @@ def verify_solution(
     )
 
 
+#: Where a MuJoCo check starts by default: this far off the pose (m along
+#: each axis, rad about each pose angle, :func:`offset_pose`). A simulation
+#: started exactly at a balance point stays there, stable or not (an
+#: inverted bar on one rope was "held"); from a start this far off, a
+#: mechanism or an unstable balance shows. The statics engine starts at the
+#: pose: its stability is the stiffness matrix's.
+MUJOCO_START_OFFSET = (5e-4, math.radians(0.2))
+
+
 def offset_pose(
     robot: Robot, pose: Any, translation: float, rotation: float = 0.0
 ) -> FloatArray:
@@ -502,8 +515,11 @@ def offset_pose(
     return vectors
 
 
-def _start_offset(value: Any) -> tuple[float, float]:
-    """`start_offset` as (m, rad), each finite."""
+def _start_offset(value: Any, engine: str) -> tuple[float, float]:
+    """`start_offset` as (m, rad), each finite; None: the engine's default
+    (:data:`MUJOCO_START_OFFSET` for MuJoCo, none for statics)."""
+    if value is None:
+        return MUJOCO_START_OFFSET if engine == "mujoco" else (0.0, 0.0)
     try:
         given = np.asarray(value, dtype=float).ravel()
     except (TypeError, ValueError):
