@@ -41,6 +41,30 @@ def test_run_and_solve_take_a_stiffness_for_the_cables_without_one(tmp_path, cap
     assert "--stiffness must be > 0" in capsys.readouterr().err
 
 
+def test_rest_lengths_of_zero_or_less_get_a_note_and_export_says_why(tmp_path, capsys):
+    """Cables so soft (1 N/m) that their tension is more than stiffness x
+    length need a rest length <= 0: the optimum as asked, which no cable
+    can have. The run says so, naming the way out, and export-mujoco's
+    refusal says why; at 1000 N/m there is no note."""
+    out = tmp_path / "soft"
+    assert (
+        main(["run", "quadruped-bending", "--stiffness", "1", "--out", str(out)]) == 0
+    )
+    said = capsys.readouterr().out
+    assert "need a rest length <= 0 at 20 of 20 pose(s)" in said
+    assert "min_rest_length" in said
+    data = json.loads((out / "results.json").read_text())
+    assert np.nanmin(np.array(data["rest_lengths"], float)) <= 0
+    assert main(["export-mujoco", str(out), "-o", str(tmp_path / "m.xml")]) == 1
+    err = capsys.readouterr().err
+    assert "a rest length <= 0" in err and "min_rest_length" in err
+    assert not (tmp_path / "m.xml").exists()
+    assert (
+        main(["solve", "quadruped-bending", "--pose", "0", "--stiffness", "1000"]) == 0
+    )
+    assert "rest length <= 0" not in capsys.readouterr().out
+
+
 def test_examples_lists_one_line_each(capsys):
     assert main(["examples"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()

@@ -57,7 +57,7 @@ from .exceptions import (
 )
 from .files import FORMAT_VERSION, example_to_dict, load, robot_schema
 from .io import write_results
-from .model import cable_indices
+from .model import Robot, cable_indices
 from .robots import EXAMPLE_NAMES, Example, list_examples, load_example
 from .trajectory import TrajectorySolution, solve_trajectory
 
@@ -291,6 +291,9 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
             " ([motion] calibration = ...): no motor commands (motors.csv) and no"
             " speed check"
         )
+    short = _short_rest_lengths(r, traj.rest_lengths)
+    if short:
+        notes.append(short)
     for note in notes:
         print(f"  note: {note}")
     if traj.passive and solved:
@@ -349,6 +352,24 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
     if timed and motors is not None and not motors.keeps_up:
         return EXIT_MOTORS_TOO_SLOW
     return 0
+
+
+def _short_rest_lengths(robot: Robot, rest_lengths: Any) -> str | None:
+    """A note where solved poses need a rest length <= 0 (a cable's tension
+    over its stiffness times its length: too soft for its pull), which no
+    cable can have and a controller cannot use; None where none does."""
+    with np.errstate(invalid="ignore"):  # (NaN: no stiffness, or not solved)
+        short = np.asarray(rest_lengths, dtype=float) <= 0.0
+    if not short.any():
+        return None
+    cables = [repr(robot.cable_names[i]) for i in np.flatnonzero(short.any(axis=0))]
+    poses, T = int(short.any(axis=1).sum()), short.shape[0]
+    return (
+        f"cable(s) {listed(cables)} need a rest length <= 0 at {poses} of {T}"
+        " pose(s): their tension is more than stiffness x length, too much for"
+        " so soft a cable; bound it with a minimum rest length (min_rest_length"
+        ' = "1 cm" on the cable or in [solve]), or give a stiffer cable'
+    )
 
 
 def _start_drawing(num_poses: int | None = None) -> float:

@@ -661,6 +661,10 @@ def check_rest_lengths(
             " (NaN: that cable has no stiffness, so no rest length; give the robot"
             " stiffnesses, or pass `stiffness=` and rest lengths computed with it)"
             if np.isnan(u[bad]).any()
+            else " (a rest length <= 0: the cable's tension is more than its"
+            " stiffness x length, too much for so soft a cable; solve with a"
+            " minimum rest length, min_rest_length, or give a stiffer cable)"
+            if positive and np.any(u[bad] <= 0)
             else ""
         )
         want = "finite and > 0" if positive else "finite"
