@@ -176,6 +176,14 @@ def test_a_wrong_command_line_exits_2_as_help_says(capsys):
             main(line)
         assert stop.value.code == 2
         assert said in capsys.readouterr().err
+    # an unknown option after the command: the command's usage line, not tiso's
+    with pytest.raises(SystemExit):
+        main(["solve", "quadruped-bending", "--bogus"])
+    err = capsys.readouterr().err
+    assert err.startswith("usage: tiso solve ") and "tiso solve: error: " in err
+    # run and verify read a MuJoCo model's keyframe too
+    commands = build_parser().commands
+    assert all("--key" in commands[c].options for c in ("run", "verify", "solve"))
     # where an option stands: tiso's own before the command, the command's after
     for line, said in (
         (["run", "quadruped-bending", "-o", "x", "--debug"],

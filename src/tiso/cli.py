@@ -1235,6 +1235,7 @@ def build_parser() -> _Parser:
         "--out", "-o", required=True, metavar="DIR", help="folder for the results files"
     )
     stiffness_args(p)
+    mjcf_args(p)
     output_args(p)
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("solve", help="solve the pose(s) of a robot file")
@@ -1378,6 +1379,7 @@ def build_parser() -> _Parser:
         help="verify only pose K (0-based; -1: the last)",
     )
     stiffness_args(p)
+    mjcf_args(p)
     p.add_argument(
         "--noise",
         action="append",
@@ -1501,7 +1503,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     given = list(sys.argv[1:] if argv is None else argv)
     for p in (parser, *parser.commands.values()):  # (for the errors' hints)
         p.given, p.top = given, parser
-    args = parser.parse_args(given)
+    args, extra = parser.parse_known_args(given)
+    if extra:  # (said by the command's parser: its usage line, not tiso's)
+        said_by = parser.commands.get(args.command or "", parser)
+        said_by.error(f"unrecognized arguments: {' '.join(extra)}")
     if args.command is None:
         parser.print_help()
         return 0

@@ -537,8 +537,8 @@ class _Reader:
             if not self.skip:
                 raise ModelError(
                     f"{self.where} has elements tiso cannot represent"
-                    " (from_mjcf(..., skip_unsupported=True) or"
-                    " `tiso import-mujoco --skip-unsupported` leaves them out):\n  "
+                    " (from_mjcf(..., skip_unsupported=True), or --skip-unsupported"
+                    " on any tiso command that reads the model, leaves them out):\n  "
                     + "\n  ".join(self.unsupported)
                 )
             for line in self.unsupported:
