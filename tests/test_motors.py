@@ -526,6 +526,11 @@ def test_actuators_without_a_calibration_pose_are_noted(tmp_path, capsys):
     tiso.save(dataclasses.replace(ex, calibration_pose=None), path)
     assert main(["solve", str(path)]) == 0
     assert "no calibration pose" in capsys.readouterr().out
+    # in Python, motor_commands says the same, not a shape ()
+    nocal = tiso.load(path)
+    assert nocal.calibration_lengths is None
+    with pytest.raises(tiso.ModelError, match="this motion has none"):
+        tiso.motor_commands(nocal.robot, nocal.solve(), nocal.calibration_lengths)
 
 
 @pytest.mark.parametrize("compiled", [False, True])

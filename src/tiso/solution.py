@@ -187,6 +187,14 @@ class TrajectorySolution:
         -------
         ndarray, shape (T, s)
         """
+        if calibration_lengths is None:  # (an Example's, without a calibration pose)
+            raise ModelError(
+                "`calibration_lengths` is None: retractions (and motor commands)"
+                " are measured from a calibration pose, and this motion has none;"
+                " give it one ([motion] calibration = ... in a robot file, or"
+                " Example(calibration_pose=...)), whose cable lengths are then"
+                " Example.calibration_lengths"
+            )
         try:
             l0 = np.asarray(calibration_lengths, dtype=float)
         except (TypeError, ValueError) as err:
