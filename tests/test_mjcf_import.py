@@ -461,6 +461,12 @@ def test_audit_names_the_cables_of_a_pose_it_cannot_hold(capsys):
     assert code == 3
     out = capsys.readouterr().out
     assert "minimum force density cannot be met" in out and "'top0'" in out
+    # with a unit, the same; a force is not a force density
+    with_unit = ["audit", str(DATA / "prism.xml"), "--no-settle"]
+    assert main([*with_unit, "--min-force-density", "5 N/m"]) == 3
+    assert "'top0'" in capsys.readouterr().out
+    assert main([*with_unit, "--min-force-density", "5 N"]) == 1
+    assert "is not a force density" in capsys.readouterr().err
 
 
 def test_audit_honours_an_actuators_force_limit(tmp_path):

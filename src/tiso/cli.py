@@ -1055,7 +1055,14 @@ def _cmd_audit(args: argparse.Namespace) -> int:
         check_free(out, AUDIT_FILES)
     options: dict[str, Any] = {}
     if args.min_force_density is not None:
-        options["min_force_density"] = args.min_force_density
+        from .units import to_si
+
+        c = to_si(args.min_force_density, "force_density", "--min-force-density")
+        if not c >= 0:
+            raise ModelError(
+                f"--min-force-density must be >= 0, got {args.min_force_density!r}"
+            )
+        options["min_force_density"] = c
     with (
         warnings.catch_warnings(record=True) as caught,
         said_if_slow(
@@ -1481,9 +1488,8 @@ def build_parser() -> _Parser:
     p.add_argument("--out", "-o", metavar="DIR", help="folder for the audit tables")
     p.add_argument(
         "--min-force-density",
-        type=float,
         metavar="N/m",
-        help="the cables' minimum force density c (default 0)",
+        help="the cables' minimum force density c, with a unit or in N/m (default 0)",
     )
     p.add_argument(
         "--no-settle",
