@@ -41,6 +41,22 @@ def test_run_and_solve_take_a_stiffness_for_the_cables_without_one(tmp_path, cap
     assert "--stiffness must be > 0" in capsys.readouterr().err
 
 
+def test_run_and_solve_take_a_minimum_force_density(tmp_path, capsys):
+    """--min-force-density (with a unit or in N/m) is the solve's c, as
+    [solve] min_force_density would be: every cable at or above it, and
+    results.json records it; a force is refused, naming the option."""
+    out = tmp_path / "c"
+    line = ["run", "quadruped-bending", "--out", str(out)]
+    assert main([*line, "--min-force-density", "2 N/m"]) == 0
+    data = json.loads((out / "results.json").read_text())
+    assert data["options"]["min_force_density"] == 2.0
+    q = np.array(data["force_densities"], float)
+    assert np.all(q >= 2.0 * (1 - 1e-12)) and np.any(np.abs(q - 2.0) <= 1e-9)
+    capsys.readouterr()
+    assert main(["solve", "quadruped-bending", "--min-force-density", "2 N"]) == 1
+    assert "--min-force-density: '2 N' is not a force density" in capsys.readouterr().err
+
+
 def test_rest_lengths_of_zero_or_less_get_a_note_and_export_says_why(tmp_path, capsys):
     """Cables so soft (1 N/m) that their tension is more than stiffness x
     length need a rest length <= 0: the optimum as asked, which no cable

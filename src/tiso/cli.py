@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import json
 import os
 import shlex
@@ -134,7 +135,16 @@ def _load_target(
     file with the command's --key and --skip-unsupported. The command's
     --stiffness goes to every cable that has none (a robot file's before
     its cables are checked: a passive cable without one is an error at its
-    field otherwise)."""
+    field otherwise), its --min-force-density to the solve's options."""
+    ex = _loaded(target, folders, args)
+    c = None if args is None else _min_force_density_arg(args)
+    if c is None:
+        return ex
+    return dataclasses.replace(ex, options={**ex.options, "min_force_density": c})
+
+
+def _loaded(target: str, folders: bool, args: argparse.Namespace | None) -> Example:
+    """:func:`_load_target`'s robot, before its --min-force-density."""
     path = Path(target)
     key = getattr(args, "key", None)
     skip = bool(getattr(args, "skip_unsupported", False))
@@ -644,6 +654,19 @@ def _stiffness_arg(args: argparse.Namespace) -> float | None:
     return k
 
 
+def _min_force_density_arg(args: argparse.Namespace) -> float | None:
+    """--min-force-density in N/m (a unit or none), >= 0; None if not given."""
+    text = getattr(args, "min_force_density", None)
+    if text is None:
+        return None
+    from .units import to_si
+
+    c = to_si(text, "force_density", "--min-force-density")
+    if not c >= 0:
+        raise ModelError(f"--min-force-density must be >= 0, got {text!r}")
+    return c
+
+
 def _offset_arg(text: str | None) -> tuple[float, float] | None:
     """--start-offset LENGTH[,ANGLE] as (m, rad); None: the engine's."""
     if text is None:
@@ -1054,14 +1077,8 @@ def _cmd_audit(args: argparse.Namespace) -> int:
         out = check_output_folder(args.out)
         check_free(out, AUDIT_FILES)
     options: dict[str, Any] = {}
-    if args.min_force_density is not None:
-        from .units import to_si
-
-        c = to_si(args.min_force_density, "force_density", "--min-force-density")
-        if not c >= 0:
-            raise ModelError(
-                f"--min-force-density must be >= 0, got {args.min_force_density!r}"
-            )
+    c = _min_force_density_arg(args)
+    if c is not None:
         options["min_force_density"] = c
     with (
         warnings.catch_warnings(record=True) as caught,
@@ -1110,6 +1127,16 @@ def stiffness_args(p: argparse.ArgumentParser) -> None:
         "--stiffness",
         metavar="N/m",
         help="stiffness of cables that have none (e.g. 840 or '4.79 lbf/in')",
+    )
+
+
+def min_force_density_args(p: argparse.ArgumentParser) -> None:
+    """--min-force-density: the solve's minimum force density c."""
+    p.add_argument(
+        "--min-force-density",
+        metavar="N/m",
+        help="the cables' minimum force density c, with a unit or in N/m (the"
+        " robot's [solve] value otherwise); a cable's own still wins",
     )
 
 
@@ -1242,6 +1269,7 @@ def build_parser() -> _Parser:
         "--out", "-o", required=True, metavar="DIR", help="folder for the results files"
     )
     stiffness_args(p)
+    min_force_density_args(p)
     mjcf_args(p)
     output_args(p)
     p.set_defaults(func=_cmd_run)
@@ -1261,6 +1289,7 @@ def build_parser() -> _Parser:
         help="folder for the results files (default: print only)",
     )
     stiffness_args(p)
+    min_force_density_args(p)
     output_args(p)
     p.set_defaults(func=_cmd_solve)
     p = sub.add_parser(
@@ -1486,11 +1515,7 @@ def build_parser() -> _Parser:
         help="a logged trajectory: CSV (one qpos row per pose) or NPZ (array 'qpos')",
     )
     p.add_argument("--out", "-o", metavar="DIR", help="folder for the audit tables")
-    p.add_argument(
-        "--min-force-density",
-        metavar="N/m",
-        help="the cables' minimum force density c, with a unit or in N/m (default 0)",
-    )
+    min_force_density_args(p)
     p.add_argument(
         "--no-settle",
         action="store_true",
