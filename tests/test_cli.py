@@ -54,7 +54,9 @@ def test_run_and_solve_take_a_minimum_force_density(tmp_path, capsys):
     assert np.all(q >= 2.0 * (1 - 1e-12)) and np.any(np.abs(q - 2.0) <= 1e-9)
     capsys.readouterr()
     assert main(["solve", "quadruped-bending", "--min-force-density", "2 N"]) == 1
-    assert "--min-force-density: '2 N' is not a force density" in capsys.readouterr().err
+    assert (
+        "--min-force-density: '2 N' is not a force density" in capsys.readouterr().err
+    )
 
 
 def test_rest_lengths_of_zero_or_less_get_a_note_and_export_says_why(tmp_path, capsys):
