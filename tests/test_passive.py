@@ -338,6 +338,21 @@ def test_cli_choose_actuated(capsys):
     assert "--passive SB1," in out
 
 
+def test_cli_choose_actuated_of_one_pose_names_no_motor(tmp_path, capsys):
+    """One pose: every cable can keep its rest length, and the line of the
+    actuated cables says so instead of standing empty."""
+    import dataclasses
+
+    from tiso.cli import main
+
+    ex = tiso.load_example("spine2d-bending")
+    one = dataclasses.replace(ex, poses=ex.poses[:1], times=None)
+    path = tiso.save(one, tmp_path / "one.toml")
+    assert main(["choose-actuated", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "  actuated: none (" in out and "0 of " in out
+
+
 def test_cli_gives_a_stiffness_where_the_robot_has_none(capsys):
     """quadruped-bending and spine3d-single have no stiffness: --passive and
     choose-actuated say to give one with --stiffness, and with it they run."""

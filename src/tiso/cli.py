@@ -492,7 +492,12 @@ def _cmd_choose_actuated(args: argparse.Namespace) -> int:
         f" ({len(choice.tried)} trial solves, {took:.1f} s; a greedy heuristic:"
         " no single cable more can be passive, not proven the fewest motors)"
     )
-    print(f"  actuated: {', '.join(choice.actuated)}")
+    print(
+        f"  actuated: {', '.join(choice.actuated)}"
+        if choice.actuated
+        else "  actuated: none (every cable can keep one rest length: one pose,"
+        " or a motion that needs no motor)"
+    )
     print("  passive (set once to this rest length):")
     for name, u in choice.rest_lengths.items():
         print(f"    {name:<12} {u:.6g} m")
