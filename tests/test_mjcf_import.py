@@ -497,6 +497,9 @@ def test_audit_honours_an_actuators_force_limit(tmp_path):
     assert report.held_statics is False and "c2 (" in report.statics_message
     assert report.held_mujoco is False  # the actuated settle caps c2 at 0.1 N
     assert not report.ok
+    # the summary says which pose of the model was checked
+    assert report.model.key == "k" and no_key.model.key is None
+    assert "DO NOT hold the model's pose (keyframe 'k')" in report.format()
 
 
 def test_key_and_skip_unsupported_work_on_every_command_that_reads_a_model(

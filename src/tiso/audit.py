@@ -192,6 +192,8 @@ class AuditReport:
                     f" [{ranges[i, 0]:.4g}, {ranges[i, 1]:.4g}] m at {len(poses)} pose"
                     f"{'' if len(poses) == 1 else 's'} (first: pose {poses[0]})"
                 )
+        key = self.model.key
+        pose = f"keyframe {key!r}" if key else "qpos0; --key NAME for a keyframe"
         for label, held, text in (
             ("forward statics", self.held_statics, self.statics_message),
             ("MuJoCo settle", self.held_mujoco, self.mujoco_message),
@@ -200,7 +202,9 @@ class AuditReport:
                 "not checked"
                 if held is None
                 else (
-                    "hold the model's pose" if held else "DO NOT hold the model's pose"
+                    f"hold the model's pose ({pose})"
+                    if held
+                    else f"DO NOT hold the model's pose ({pose})"
                 )
             )
             lines.append(f"  own rest lengths, {label}: {verdict}: {text}")

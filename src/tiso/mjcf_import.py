@@ -106,6 +106,8 @@ class MjcfImport:
     drives : dict of int to int
         The position actuator (its id) that drives each cable (its index),
         where the model has one.
+    key : str or None
+        The keyframe read as the pose (None: ``qpos0``).
     """
 
     example: Example
@@ -118,6 +120,7 @@ class MjcfImport:
     qpos: FloatArray = field(default_factory=lambda: np.zeros(0))
     ctrl: FloatArray = field(default_factory=lambda: np.zeros(0))
     drives: dict[int, int] = field(default_factory=dict)
+    key: str | None = None
 
     @property
     def robot(self) -> Robot:
@@ -632,6 +635,7 @@ class _Reader:
             qpos=np.array(self.data.qpos, dtype=float),
             ctrl=np.array(self.data.ctrl, dtype=float),
             drives=dict(self.drives),
+            key=None if self.key is None else str(self.key),
         )
 
     def _scale(self) -> float:
