@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import time
 import warnings
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -162,6 +163,46 @@ def test_infeasible_poses_are_proven_in_the_batch(
             tiso.solve_inverse_statics(ex.robot, poses[t], **opts)
         assert traj.messages[t] == str(err.value)
         assert not traj.messages[t].startswith("bounds conflict")
+
+
+@pytest.mark.parametrize("compiled", [None, True])
+def test_a_pose_whose_unlimited_cables_stay_free_is_proven_by_a_step(
+    compiled: bool | None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A prism whose hanging and guy cables may pull 2 N and its other
+    cables any amount: its dual iterates grow with the unlimited cables' A^T z
+    positive (their bound infinite), so no iterate is a Farkas proof, and
+    each pose went on to the single-pose loop and its LPs (57 ms a pose on
+    the lanes); a Newton step proves it (kernel.farkas_step), and the
+    messages are the single-pose ones."""
+    import dataclasses
+
+    from tiso import kernel
+
+    ex = tiso.from_mjcf(Path(__file__).parent / "data" / "mjcf" / "prism.xml")
+    cables = [
+        dataclasses.replace(
+            c, max_tension=2.0 if c.name.startswith(("hang", "guy")) else None
+        )
+        for c in ex.robot.cables
+    ]
+    robot = dataclasses.replace(ex.robot, cables=cables)
+    poses = np.repeat(np.asarray(ex.poses)[:1], 3, axis=0)
+    single: list[int] = []
+    real = trajectory.solve_pose
+    monkeypatch.setattr(
+        trajectory, "solve_pose", lambda *a, **k: single.append(1) or real(*a, **k)
+    )
+    traj = tiso.solve_trajectory(robot, poses, **ex.options, compiled=compiled)
+    assert traj.status == ("infeasible",) * 3 and single == []
+    with pytest.raises(tiso.InfeasibleError) as err:
+        tiso.solve_inverse_statics(robot, poses[0], **ex.options)
+    assert traj.messages[0] == str(err.value)
+    assert "maximum tension cannot be met" in traj.messages[0]
+    # without the step's proof, the single-pose loop: what the test guards
+    monkeypatch.setattr(kernel, "farkas_step", lambda *a, **k: False)
+    tiso.solve_trajectory(robot, poses, **ex.options)
+    assert len(single) >= 3  # (each pose at least once)
 
 
 def test_workers_none_means_the_cores_this_process_may_use(

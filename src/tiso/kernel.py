@@ -84,6 +84,9 @@ SHIFT = 1e-12
 ROUNDING = 1e-12
 #: Refinement steps of every shifted solve against the unshifted matrix.
 REFINE = 1
+#: A Newton step proves a pose infeasible (:func:`farkas_step`) by this
+#: share of its terms at least (the dual iterate's own proof, by 1e-9).
+STEP_PROOF = 1e-6
 INF = math.inf
 
 
@@ -797,6 +800,14 @@ def solve_qp(
         rel = relative_rows(k, res, own, zq)
         if it > 0:
             proof = farkas(k, s, bq, z, g, lo, up, tol)
+            if some(negate(done | proof) & (since >= 1.0)):
+                # the dual grows without its residual falling: the last step
+                # dz can prove it where z cannot (the cables that stay free
+                # keep A^T z > 0 where their upper bound is infinite, while
+                # z grows along a direction with a^T dz zero to rounding)
+                transpose_times(SI, svq, dz, WS[NU])
+                abs_transpose_times(SI, svq, dz, WS[YT])
+                proof = proof | farkas_step(k, s, bq, dz, WS[NU], WS[YT], lo, up, tol)
             since = where(rel <= 0.5 * best, 0.0, since + 1.0)
             best = minimum(best, rel)
             # to rounding; or, where the conditioning stops it short of that
@@ -876,6 +887,42 @@ def farkas(k: int, s: int, b: Any, z: Any, g: Any, lo: Any, up: Any, tol: float)
         lhs = lhs - support
         size = size + abs(support)
     return isfinite(lhs) & (lhs > maximum(tol, 1e-9) * size)
+
+
+def abs_transpose_times(SI: Any, svq: Any, z: Any, g: Any) -> None:
+    """g = |A|^T |z| on the kept rows: each cable's own terms of A^T z."""
+    s = sizes(SI)[0]
+    qrow, start = SI[QP_PACKED], SI[QP_START]
+    for i in range(s):
+        acc = 0.0
+        for x in range(int(start[i]), int(start[i + 1])):
+            acc = acc + abs(svq[x] * z[int(qrow[x])])
+        g[i] = acc
+
+
+def farkas_step(
+    k: int, s: int, b: Any, d: Any, h: Any, own: Any, lo: Any, up: Any, tol: float
+) -> Any:
+    """:func:`farkas` for a direction d (h = A^T d, `own` = |A|^T |d|), a
+    component h_i within :data:`ROUNDING` of its own terms counted as zero
+    (as the certificate counts a row's residual: a cable of infinite bound
+    would otherwise be proven or not by the sign of rounding), and b^T d
+    above the bound by :data:`STEP_PROOF` of its size. Counted so, a cable
+    of infinite bound could still hold the pose only at a (scaled) force
+    over STEP_PROOF / ROUNDING = 1e6 times the proof's size over that
+    cable's own terms. (A prism of 15 cables whose motors' cables were
+    limited and the others not: its iterates z never proved it in 40 steps,
+    the steps did in 3-4.)"""
+    lhs, size = 0.0, 0.0
+    for r in range(k):
+        lhs = lhs + b[r] * d[r]
+        size = size + abs(b[r] * d[r])
+    for i in range(s):
+        hi = where(abs(h[i]) <= ROUNDING * own[i], 0.0, h[i])
+        support = where(hi > 0.0, hi * up[i], where(hi < 0.0, hi * lo[i], 0.0))
+        lhs = lhs - support
+        size = size + abs(support)
+    return isfinite(lhs) & (lhs > maximum(tol, STEP_PROOF) * size)
 
 
 # -------------------------------------------------------------- certificate
