@@ -173,7 +173,7 @@ def test_a_pose_whose_unlimited_cables_stay_free_is_proven_by_a_step(
     cables any amount: its dual iterates grow with the unlimited cables' A^T z
     positive (their bound infinite), so no iterate is a Farkas proof, and
     each pose went on to the single-pose loop and its LPs (57 ms a pose on
-    the lanes); a Newton step proves it (kernel.farkas_step), and the
+    the lanes); a Newton step proves it (kernel.farkas of the step), and the
     messages are the single-pose ones."""
     import dataclasses
 
@@ -200,7 +200,7 @@ def test_a_pose_whose_unlimited_cables_stay_free_is_proven_by_a_step(
     assert traj.messages[0] == str(err.value)
     assert "maximum tension cannot be met" in traj.messages[0]
     # without the step's proof, the single-pose loop: what the test guards
-    monkeypatch.setattr(kernel, "farkas_step", lambda *a, **k: False)
+    monkeypatch.setattr(kernel, "STEP_PROOF", np.inf)
     tiso.solve_trajectory(robot, poses, **ex.options)
     assert len(single) >= 3  # (each pose at least once)
 

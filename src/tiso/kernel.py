@@ -84,8 +84,8 @@ SHIFT = 1e-12
 ROUNDING = 1e-12
 #: Refinement steps of every shifted solve against the unshifted matrix.
 REFINE = 1
-#: A Newton step proves a pose infeasible (:func:`farkas_step`) by this
-#: share of its terms at least (the dual iterate's own proof, by 1e-9).
+#: A Newton step proves a pose infeasible (:func:`farkas`, its A^T dz to
+#: ROUNDING) by this share of its terms at least (a dual iterate, by 1e-9).
 STEP_PROOF = 1e-6
 INF = math.inf
 
@@ -799,15 +799,16 @@ def solve_qp(
                 own[q] = own[q] + abs(svq[x] * yi)
         rel = relative_rows(k, res, own, zq)
         if it > 0:
-            proof = farkas(k, s, bq, z, g, lo, up, tol)
+            proof = farkas(SI, k, s, svq, bq, z, g, lo, up, tol, 0.0, 1e-9)
             if some(negate(done | proof) & (since >= 1.0)):
                 # the dual grows without its residual falling: the last step
                 # dz can prove it where z cannot (the cables that stay free
                 # keep A^T z > 0 where their upper bound is infinite, while
                 # z grows along a direction with a^T dz zero to rounding)
                 transpose_times(SI, svq, dz, WS[NU])
-                abs_transpose_times(SI, svq, dz, WS[YT])
-                proof = proof | farkas_step(k, s, bq, dz, WS[NU], WS[YT], lo, up, tol)
+                proof = proof | farkas(
+                    SI, k, s, svq, bq, dz, WS[NU], lo, up, tol, ROUNDING, STEP_PROOF
+                )
             since = where(rel <= 0.5 * best, 0.0, since + 1.0)
             best = minimum(best, rel)
             # to rounding; or, where the conditioning stops it short of that
@@ -872,57 +873,41 @@ def relative_rows(k: int, res: Any, own: Any, zero: Any) -> Any:
     return worst
 
 
-def farkas(k: int, s: int, b: Any, z: Any, g: Any, lo: Any, up: Any, tol: float) -> Any:
+def farkas(
+    SI: Any, k: int, s: int, svq: Any, b: Any, z: Any, g: Any, lo: Any, up: Any,
+    tol: float, band: float, margin: float,
+) -> Any:  # fmt: skip
     """Whether z proves {y : A y = b, lo <= y <= up} empty (g = A^T z, k
     rows): every such y has b^T z = g^T y <= sum_i max over lo_i <= y_i <=
-    up_i of g_i y_i, so b^T z above that bound (beyond rounding, and beyond
-    `tol` relative: a pose infeasible by less is the certificate's to
-    judge) is a proof."""
-    lhs, size = 0.0, 0.0
+    up_i of g_i y_i, so b^T z above that bound by `margin` (or `tol`) of
+    its terms (beyond rounding: a pose infeasible by less is the
+    certificate's to judge) is a proof.
+
+    With `band` > 0 (a Newton step as z: :data:`STEP_PROOF`), a g_i within
+    `band` of its own terms (|a_i|_1 max|z|) counts as zero, as the
+    certificate counts a row's residual: a cable of infinite bound would
+    otherwise be proven or not by the sign of rounding. Counted so, such a
+    cable could still hold the pose only at a (scaled) force over margin /
+    band times the proof's size over that cable's own terms. (A prism of 15
+    cables whose motors' cables were limited and the others not: its
+    iterates z never proved it in 40 steps, the steps did in 3-4.)"""
+    start = SI[QP_START]
+    lhs, size, top = 0.0, 0.0, 0.0
     for r in range(k):
         lhs = lhs + b[r] * z[r]
         size = size + abs(b[r] * z[r])
+        top = maximum(top, abs(z[r]))
     for i in range(s):
-        support = where(g[i] > 0.0, g[i] * up[i], where(g[i] < 0.0, g[i] * lo[i], 0.0))
+        gi = g[i]
+        if band > 0.0:
+            col = 0.0
+            for x in range(int(start[i]), int(start[i + 1])):
+                col = col + abs(svq[x])
+            gi = where(abs(gi) <= band * col * top, 0.0, gi)
+        support = where(gi > 0.0, gi * up[i], where(gi < 0.0, gi * lo[i], 0.0))
         lhs = lhs - support
         size = size + abs(support)
-    return isfinite(lhs) & (lhs > maximum(tol, 1e-9) * size)
-
-
-def abs_transpose_times(SI: Any, svq: Any, z: Any, g: Any) -> None:
-    """g = |A|^T |z| on the kept rows: each cable's own terms of A^T z."""
-    s = sizes(SI)[0]
-    qrow, start = SI[QP_PACKED], SI[QP_START]
-    for i in range(s):
-        acc = 0.0
-        for x in range(int(start[i]), int(start[i + 1])):
-            acc = acc + abs(svq[x] * z[int(qrow[x])])
-        g[i] = acc
-
-
-def farkas_step(
-    k: int, s: int, b: Any, d: Any, h: Any, own: Any, lo: Any, up: Any, tol: float
-) -> Any:
-    """:func:`farkas` for a direction d (h = A^T d, `own` = |A|^T |d|), a
-    component h_i within :data:`ROUNDING` of its own terms counted as zero
-    (as the certificate counts a row's residual: a cable of infinite bound
-    would otherwise be proven or not by the sign of rounding), and b^T d
-    above the bound by :data:`STEP_PROOF` of its size. Counted so, a cable
-    of infinite bound could still hold the pose only at a (scaled) force
-    over STEP_PROOF / ROUNDING = 1e6 times the proof's size over that
-    cable's own terms. (A prism of 15 cables whose motors' cables were
-    limited and the others not: its iterates z never proved it in 40 steps,
-    the steps did in 3-4.)"""
-    lhs, size = 0.0, 0.0
-    for r in range(k):
-        lhs = lhs + b[r] * d[r]
-        size = size + abs(b[r] * d[r])
-    for i in range(s):
-        hi = where(abs(h[i]) <= ROUNDING * own[i], 0.0, h[i])
-        support = where(hi > 0.0, hi * up[i], where(hi < 0.0, hi * lo[i], 0.0))
-        lhs = lhs - support
-        size = size + abs(support)
-    return isfinite(lhs) & (lhs > maximum(tol, STEP_PROOF) * size)
+    return isfinite(lhs) & (lhs > maximum(tol, margin) * size)
 
 
 # -------------------------------------------------------------- certificate
