@@ -199,6 +199,9 @@ def test_a_wrong_command_line_exits_2_as_help_says(capsys):
         main(["solve", "quadruped-bending", "--bogus"])
     err = capsys.readouterr().err
     assert err.startswith("usage: tiso solve ") and "tiso solve: error: " in err
+    with pytest.raises(SystemExit):  # (before the command: tiso's own)
+        main(["--bogus", "solve", "quadruped-bending"])
+    assert capsys.readouterr().err.startswith("usage: tiso [")
     # run and verify read a MuJoCo model's keyframe too
     commands = build_parser().commands
     assert all("--key" in commands[c].options for c in ("run", "verify", "solve"))

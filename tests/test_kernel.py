@@ -961,3 +961,51 @@ def test_the_not_unique_warning_names_the_callers_line(
             X = ex.robot.node_coordinates(pose)
             tiso.pinned_reactions(ex.robot, X, np.zeros_like(X))
     assert [w.filename for w in seen] == [__file__]
+
+
+def _columns(A: np.ndarray) -> tuple[list[Any], np.ndarray]:
+    """The kernel's packed columns of A (k, s): SI with QP_START and
+    QP_PACKED, and the entries svq."""
+    from tiso import kernel as K
+
+    SI: list[Any] = [None] * 12
+    rows, vals, start = [], [], [0]
+    for i in range(A.shape[1]):
+        for r in np.flatnonzero(A[:, i]):
+            rows.append(int(r))
+            vals.append(float(A[r, i]))
+        start.append(len(rows))
+    SI[K.QP_START], SI[K.QP_PACKED] = np.array(start), np.array(rows)
+    return SI, np.array(vals)
+
+
+@pytest.mark.parametrize(
+    ("A", "b", "lo", "up", "d", "proof"),
+    [
+        # feasible at y = (0, 1): a step's huge first entry must not make
+        # cable B's A^T d (1, of its own terms 1) count as zero
+        ([[-1.0, 0.0], [0.0, 1.0]], [0.0, 1.0], [0.0, 0.0], [1.0, np.inf],
+         [1e12, 1.0], False),
+        # y_A = 2 with y_A <= 1: proven
+        ([[1.0]], [2.0], [0.0], [1.0], [1.0], True),
+        # y_A + y_B = 2, y_A - y_B = 0 (y = (1, 1)), y_A <= 0.5, y_B unbounded:
+        # d = (1, 1 - 1e-15) gives B an A^T d of +1e-15 of its terms 2: zero
+        # to rounding (by its sign, B's infinite bound would void the proof)
+        ([[1.0, 1.0], [1.0, -1.0]], [2.0, 0.0], [0.0, 0.0], [0.5, np.inf],
+         [1.0, 1.0 - 1e-15], True),
+    ],
+)  # fmt: skip
+def test_a_step_proves_infeasible_only_to_each_cables_own_rounding(
+    A: Any, b: Any, lo: Any, up: Any, d: Any, proof: bool
+) -> None:
+    from tiso import kernel as K
+
+    A_ = np.array(A)
+    SI, svq = _columns(A_)
+    h = A_.T @ np.array(d)
+    k, s = A_.shape
+    with np.errstate(invalid="ignore"):  # (as the lanes run: 0 * inf, not taken)
+        got = K.farkas(
+            SI, k, s, svq, b, d, h.tolist(), lo, up, 1e-9, K.ROUNDING, K.STEP_PROOF
+        )
+    assert bool(got) is proof

@@ -645,8 +645,8 @@ def test_signed_multipliers_without_equations_or_held_cables() -> None:
 
 def test_the_finish_holds_first_and_falls_back_where_that_cannot_balance() -> None:
     """One row y0 + y1 = 2, cable 0 held at its lower bound 0 with the
-    wrong sign and cable 1 free beyond its lower bound 1.5 (y1 = 2 > 1.8,
-    its upper one): holding cable 1 first and freeing none leaves the row
+    wrong sign and cable 1 free beyond its upper bound 1.8 (y1 = 2; its
+    lower one is 1.5): holding cable 1 first and freeing none leaves the row
     unbalanced, so the finish takes the usual update (free cable 0, hold
     cable 1) instead of stopping, and settles at y = (0.5, 1.5)."""
     A = sp.csc_array(np.array([[1.0, 1.0]]))

@@ -420,6 +420,11 @@ def test_cli_sweep_of_one_axis_and_an_axis_given_twice(tmp_path, capsys):
     [
         ({}, {"S*.stiffness": [800.0], "SB*.stiffness": [900.0]}, None,
          "'S*.stiffness' and 'SB*.stiffness' both set SB1.stiffness"),
+        # (two names of one coordinate, before samples or points merge them)
+        ({"v5.angle": [0.0, 0.1], "v5.gamma": [0.0, 0.2]}, {}, None,
+         "'v5.angle' and 'v5.gamma' both set v5.angle"),
+        ({}, {}, {"v5.angle": [0.0, 0.1], "v5.gamma": [0.0, 0.2]},
+         "'v5.angle' and 'v5.gamma' both set v5.angle"),
         ({}, {"S*.min_force_density": [1.0], "SB1.stiffness": [900.0]}, None, None),
         ({"v5.y": [0.0, 0.01]}, {"v5.mass": [1.0]}, None, None),
         ({}, {"v5.mass": [1.0]}, {"v5.y": [0.0, 0.01], "v4.y": [0.0, 0.0]}, None),
@@ -440,6 +445,9 @@ def test_axes_that_set_the_same_quantity_are_refused(
         return
     with pytest.raises(tiso.ModelError, match=re.escape(message)):
         S.sweep(example, grid=grid, designs=designs, points=points)
+    if grid:  # (and with samples drawn in the grid's ranges)
+        with pytest.raises(tiso.ModelError, match=re.escape(message)):
+            S.sweep(example, grid=grid, designs=designs, samples=4)
 
 
 def test_cli_sweep(tmp_path, capsys):

@@ -529,6 +529,11 @@ def test_cli_export_mujoco_from_a_results_folder(tmp_path, capsys):
     )
     assert main(["export-mujoco", str(res), "--pose", "3", "-o", str(from_dir)]) == 0
     assert "pose 3" in capsys.readouterr().out
+    # a model's --key cannot change a folder's saved poses: refused, not ignored
+    for line in (["verify", str(res), "--key", "up"],
+                 ["export-mujoco", str(res), "--key", "up", "-o", str(tmp_path / "c.xml")]):  # fmt: skip
+        assert main(line) == 1
+        assert "a results folder has its solved poses" in capsys.readouterr().err
     # the same model, its numbers to rounding (the folder's tensions come
     # from the trajectory's solve, the file's from a single pose's)
     number = r"-?\d+(?:\.\d*)?(?:e[-+]?\d+)?"

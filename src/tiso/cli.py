@@ -372,13 +372,13 @@ def _short_rest_lengths(robot: Robot, rest_lengths: Any) -> str | None:
         short = np.asarray(rest_lengths, dtype=float) <= 0.0
     if not short.any():
         return None
+    from .forward import TOO_SOFT
+
     cables = [repr(robot.cable_names[i]) for i in np.flatnonzero(short.any(axis=0))]
     poses, T = int(short.any(axis=1).sum()), short.shape[0]
     return (
         f"cable(s) {listed(cables)} need a rest length <= 0 at {poses} of {T}"
-        " pose(s): their tension is more than stiffness x length, too much for"
-        " so soft a cable; bound it with a minimum rest length (min_rest_length"
-        ' = "1 cm" on the cable or in [solve]), or give a stiffer cable'
+        f" pose(s): {TOO_SOFT.removeprefix('e.g. ')}"
     )
 
 
@@ -749,6 +749,18 @@ def _results_folder(
     return ex, poses, traj, indices
 
 
+def _folder_takes_no_model_options(args: argparse.Namespace) -> None:
+    """Refuse --key and --skip-unsupported for a results folder, whose
+    saved solution they cannot change (they would be ignored)."""
+    if getattr(args, "key", None) is not None or getattr(
+        args, "skip_unsupported", False
+    ):
+        raise ModelError(
+            "--key and --skip-unsupported are for MuJoCo models (.xml); a results"
+            " folder has its solved poses already (solve the model with them)"
+        )
+
+
 def _verify_inputs(
     args: argparse.Namespace,
 ) -> tuple[Example, np.ndarray, Any, list[int], Path | None]:
@@ -756,6 +768,7 @@ def _verify_inputs(
     target = Path(args.target)
     pose_index = args.pose
     if target.is_dir():
+        _folder_takes_no_model_options(args)
         ex, poses, traj, indices = _results_folder(target, pose_index)
         return ex, poses, traj, indices, target
     # (solved with --stiffness on the cables without one, as it is verified:
@@ -907,6 +920,7 @@ def _cmd_export_mujoco(args: argparse.Namespace) -> int:
     # (the whole motion when actuated: its keyframes are the control sequence)
     one = None if args.actuated else args.pose
     if Path(args.file).is_dir():  # a results folder: its saved solution
+        _folder_takes_no_model_options(args)
         ex, poses, saved, indices = _results_folder(Path(args.file), one)
         status, messages = list(saved.status), list(saved.messages)
         tensions, lengths = saved.tensions, saved.cable_lengths
@@ -1135,13 +1149,15 @@ def stiffness_args(p: argparse.ArgumentParser) -> None:
     )
 
 
-def min_force_density_args(p: argparse.ArgumentParser) -> None:
+def min_force_density_args(
+    p: argparse.ArgumentParser,
+    otherwise: str = "the robot's [solve] value otherwise; a cable's own still wins",
+) -> None:
     """--min-force-density: the solve's minimum force density c."""
     p.add_argument(
         "--min-force-density",
         metavar="N/m",
-        help="the cables' minimum force density c, with a unit or in N/m (the"
-        " robot's [solve] value otherwise); a cable's own still wins",
+        help=f"the cables' minimum force density c, with a unit or in N/m ({otherwise})",
     )
 
 
@@ -1520,7 +1536,7 @@ def build_parser() -> _Parser:
         help="a logged trajectory: CSV (one qpos row per pose) or NPZ (array 'qpos')",
     )
     p.add_argument("--out", "-o", metavar="DIR", help="folder for the audit tables")
-    min_force_density_args(p)
+    min_force_density_args(p, "default 0")
     p.add_argument(
         "--no-settle",
         action="store_true",
@@ -1540,8 +1556,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     for p in (parser, *parser.commands.values()):  # (for the errors' hints)
         p.given, p.top = given, parser
     args, extra = parser.parse_known_args(given)
-    if extra:  # (said by the command's parser: its usage line, not tiso's)
-        said_by = parser.commands.get(args.command or "", parser)
+    if extra:  # (after the command, said by its parser: its usage line)
+        at = given.index(args.command) if args.command in given else len(given)
+        after = all(t in given[at + 1 :] for t in extra)
+        said_by = parser.commands[args.command] if after else parser
         said_by.error(f"unrecognized arguments: {' '.join(extra)}")
     if args.command is None:
         parser.print_help()

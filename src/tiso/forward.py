@@ -632,6 +632,15 @@ class _Pins:
         return out
 
 
+#: Why a solve's rest length comes out <= 0, and the way out (said where
+#: one is written and where one is refused).
+TOO_SOFT = (
+    "e.g. a tension more than stiffness x length, too much for so soft a"
+    ' cable; bound it with a minimum rest length (min_rest_length = "1 cm"'
+    " on the cable or in [solve]), or give a stiffer cable"
+)
+
+
 def check_rest_lengths(
     robot: Robot, rest_lengths: Any, *, positive: bool = False
 ) -> FloatArray:
@@ -661,9 +670,7 @@ def check_rest_lengths(
             " (NaN: that cable has no stiffness, so no rest length; give the robot"
             " stiffnesses, or pass `stiffness=` and rest lengths computed with it)"
             if np.isnan(u[bad]).any()
-            else " (a rest length <= 0: the cable's tension is more than its"
-            " stiffness x length, too much for so soft a cable; solve with a"
-            " minimum rest length, min_rest_length, or give a stiffer cable)"
+            else f" (a rest length <= 0: {TOO_SOFT})"
             if positive and np.any(u[bad] <= 0)
             else ""
         )

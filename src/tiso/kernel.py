@@ -52,7 +52,8 @@ at it (y is z's projection), and the bound
 multipliers have the right sign by construction. A dual iterate z with
 :math:`\tilde b^\top z` above the bounds' support of :math:`\tilde A^\top
 z` proves the QP infeasible (a Farkas certificate), which most infeasible
-poses give in the first steps.
+poses give in the first steps; where the residual stops halving, a Newton
+step :math:`dz` can give one too, to rounding (:func:`farkas`).
 """
 
 from __future__ import annotations
@@ -84,8 +85,10 @@ SHIFT = 1e-12
 ROUNDING = 1e-12
 #: Refinement steps of every shifted solve against the unshifted matrix.
 REFINE = 1
-#: A Newton step proves a pose infeasible (:func:`farkas`, its A^T dz to
-#: ROUNDING) by this share of its terms at least (a dual iterate, by 1e-9).
+#: A dual iterate proves a pose infeasible (:func:`farkas`) by this share
+#: of its terms at least; a Newton step (its A^T dz to ROUNDING), by
+#: STEP_PROOF.
+ITERATE_PROOF = 1e-9
 STEP_PROOF = 1e-6
 INF = math.inf
 
@@ -744,8 +747,8 @@ def solve_qp(
     rows in WM[Z]. `live` says which lanes to solve.
 
     Returns (status, steps): OK (converged to rounding), INFEASIBLE (a
-    Farkas certificate proves the QP empty) or UNSOLVED (not within
-    `max_steps`).
+    Farkas certificate proves the QP empty: a dual iterate, or a step to
+    the rounding of its terms) or UNSOLVED (not within `max_steps`).
     """
     s = sizes(SI)[0]
     k = int(SI[SIZES][MQ_])
@@ -799,16 +802,22 @@ def solve_qp(
                 own[q] = own[q] + abs(svq[x] * yi)
         rel = relative_rows(k, res, own, zq)
         if it > 0:
-            proof = farkas(SI, k, s, svq, bq, z, g, lo, up, tol, 0.0, 1e-9)
-            if some(negate(done | proof) & (since >= 1.0)):
+            proof = farkas(SI, k, s, svq, bq, z, g, lo, up, tol, 0.0, ITERATE_PROOF)
+            stuck = negate(done | proof) & (since >= 1.0)
+            if some(stuck):
                 # the dual grows without its residual falling: the last step
                 # dz can prove it where z cannot (the cables that stay free
                 # keep A^T z > 0 where their upper bound is infinite, while
-                # z grows along a direction with a^T dz zero to rounding)
+                # z grows along a direction with a^T dz zero to rounding);
+                # only for those lanes
                 transpose_times(SI, svq, dz, WS[NU])
-                proof = proof | farkas(
-                    SI, k, s, svq, bq, dz, WS[NU], lo, up, tol, ROUNDING, STEP_PROOF
-                )
+                proof = proof | (
+                    stuck
+                    & farkas(
+                        SI, k, s, svq, bq, dz, WS[NU], lo, up, tol, ROUNDING,
+                        STEP_PROOF,
+                    )
+                )  # fmt: skip
             since = where(rel <= 0.5 * best, 0.0, since + 1.0)
             best = minimum(best, rel)
             # to rounding; or, where the conditioning stops it short of that
@@ -884,26 +893,26 @@ def farkas(
     certificate's to judge) is a proof.
 
     With `band` > 0 (a Newton step as z: :data:`STEP_PROOF`), a g_i within
-    `band` of its own terms (|a_i|_1 max|z|) counts as zero, as the
+    `band` of its own terms (|a_i|^T |z|) counts as zero, as the
     certificate counts a row's residual: a cable of infinite bound would
-    otherwise be proven or not by the sign of rounding. Counted so, such a
-    cable could still hold the pose only at a (scaled) force over margin /
-    band times the proof's size over that cable's own terms. (A prism of 15
-    cables whose motors' cables were limited and the others not: its
-    iterates z never proved it in 40 steps, the steps did in 3-4.)"""
-    start = SI[QP_START]
-    lhs, size, top = 0.0, 0.0, 0.0
+    otherwise be proven or not by the sign of rounding. A proof to that
+    band: the cables so counted could still hold the pose only at (scaled)
+    forces whose sum, each weighted by its own terms' share, is over margin
+    / band times the proof's size. (A prism of 15 cables whose motors'
+    cables were limited and the others not: its iterates z never proved it
+    in 40 steps, the steps did in 3-4.)"""
+    qrow, start = SI[QP_PACKED], SI[QP_START]
+    lhs, size = 0.0, 0.0
     for r in range(k):
         lhs = lhs + b[r] * z[r]
         size = size + abs(b[r] * z[r])
-        top = maximum(top, abs(z[r]))
     for i in range(s):
         gi = g[i]
-        if band > 0.0:
-            col = 0.0
+        if band > 0.0:  # (its own terms |a_i|^T |z|, from its own rows)
+            own = 0.0
             for x in range(int(start[i]), int(start[i + 1])):
-                col = col + abs(svq[x])
-            gi = where(abs(gi) <= band * col * top, 0.0, gi)
+                own = own + abs(svq[x] * z[int(qrow[x])])
+            gi = where(abs(gi) <= band * own, 0.0, gi)
         support = where(gi > 0.0, gi * up[i], where(gi < 0.0, gi * lo[i], 0.0))
         lhs = lhs - support
         size = size + abs(support)

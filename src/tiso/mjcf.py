@@ -1229,12 +1229,16 @@ class _Sim:
             )
             state = f"not settled within {limit:.3g} s{moved}"
         # (among the moving bodies: where nothing moved, not an anchored one)
-        moving = np.array([not b.anchored for b in robot.bodies[:nb]], dtype=bool)
-        worst = int(np.argmax(np.where(moving, t_err, -1.0))) if moving.any() else 0
-        worst_r = int(np.argmax(np.where(moving, r_err, -1.0))) if moving.any() else 0
+        moving = np.asarray(robot.free_bodies, dtype=np.int64)
+        if not moving.size:
+            moving = np.arange(nb)
+        worst = int(moving[np.argmax(t_err[moving])]) if nb else 0
+        worst_r = int(moving[np.argmax(r_err[moving])]) if nb else 0
+        t_worst = float(t_err[worst]) if nb else 0.0
+        r_worst = float(r_err[worst_r]) if nb else 0.0
         message = (
-            f"{state}: largest drift {t_err.max(initial=0.0) * 1e3:.3g} mm"
-            f" ({robot.bodies[worst].name!r}), {np.rad2deg(r_err.max(initial=0.0)):.3g} deg"
+            f"{state}: largest drift {t_worst * 1e3:.3g} mm"
+            f" ({robot.bodies[worst].name!r}), {np.rad2deg(r_worst):.3g} deg"
             f" ({robot.bodies[worst_r].name!r})"
             + (f"; slack cables: {listed(slack, 8)}" if slack else "; every cable taut")
         )

@@ -271,7 +271,9 @@ def check_axes(
             f"{'the axis' if len(twice) == 1 else 'each of the axes'}"
             f" {listed(map(repr, twice))} is given twice: {how}"
         )
-    coords = {v: k for k, v in _COORDS[robot.dimension].items()}
+    coords: dict[int, str] = {}  # (a coordinate by its first name: angle, not gamma)
+    for word, c in _COORDS[robot.dimension].items():
+        coords.setdefault(c, word)
     loads = LOAD_FIELDS[: robot.dimension]
     seen: dict[tuple[Any, ...], str] = {}
     for a in axes:
@@ -575,6 +577,9 @@ def sweep(
             )
     if points is not None and (samples is not None or pose_axes):
         raise ModelError("give `points`, or a `grid` (with `samples` or not), not both")
+    # (before `samples` or `points` merge their axes into one, "point")
+    given = [] if points is None else _axes(robot, points, "points")
+    check_axes(robot, [*pose_axes, *given, *design_axes])
     if samples is not None:
         if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
             raise ModelError(f"`samples` must be a whole number >= 1, got {samples!r}")
@@ -587,7 +592,6 @@ def sweep(
             rng.uniform(a.values.min(), a.values.max(), samples) for a in pose_axes
         ]))]  # fmt: skip
     elif points is not None:
-        given = _axes(robot, points, "points")
         if any(a.kind != "pose" for a in given):
             raise ModelError(
                 "`points` are pose offsets (BODY.COORD); designs go in `designs`"
@@ -600,7 +604,6 @@ def sweep(
         pose_axes = [_point_axis(given, np.column_stack([a.values for a in given]))]
     if not pose_axes and not design_axes:
         raise ModelError("a sweep needs at least one axis (`grid` or `designs`)")
-    check_axes(robot, [*pose_axes, *design_axes])
     total = int(np.prod([a.values.size for a in (*pose_axes, *design_axes)]))
     if block_points is None:  # (about 4 tasks per core, at most BLOCK_POINTS each)
         block_points = min(BLOCK_POINTS, max(256, -(-total // (4 * usable_cores()))))
