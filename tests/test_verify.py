@@ -681,7 +681,7 @@ def test_mujoco_checks_start_off_the_pose_so_an_unstable_balance_shows(
     path.write_text(INVERTED)
     out = tmp_path / "r"
     assert main(["solve", str(path), "--out", str(out)]) == 0
-    capsys.readouterr()
+    assert "  binding bounds: none\n" in capsys.readouterr().out  # (one line)
     assert main(["verify", str(out)]) == 3  # (statics: unstable)
     assert "unstable" in capsys.readouterr().out
     assert main(["verify", str(out), "--engine", "mujoco"]) == 3

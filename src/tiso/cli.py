@@ -105,7 +105,7 @@ def _binding_summary(ex: Example, traj: TrajectorySolution) -> list[str]:
                 f"{names[i]} {n}/{len(ok)}" for i, n in sorted(counts.items())
             )
         lines.append(f"  {label}: {shown}")
-    return lines or ["  no bound is binding"]
+    return lines
 
 
 def _is_mjcf(path: str | Path) -> bool:
@@ -292,9 +292,17 @@ def _solve_and_report(ex: Example, args: argparse.Namespace, out: Path | None) -
             )
         if timed and motors is not None:
             print(f"  motors: {motors.timing_line()}")
-        print("  binding bounds (cable poses/total):" if T > 1 else "  binding bounds:")
-        for line in _binding_summary(ex, traj):
-            print(line)
+        binding = _binding_summary(ex, traj)
+        if not binding:
+            print("  binding bounds: none")
+        else:
+            print(
+                "  binding bounds (cable poses/total):"
+                if T > 1
+                else "  binding bounds:"
+            )
+            for line in binding:
+                print(line)
     if ex.calibration_pose is None and any(c.actuator for c in ex.robot.cables):
         notes.append(
             "the cables have actuators but the motion has no calibration pose"
