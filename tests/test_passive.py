@@ -483,6 +483,13 @@ def test_results_json_names_the_passive_rest_lengths(tmp_path):
         "SLT2": traj.rest_lengths[0, i],
     }
     assert data["times"] == [0, 1, 2, 3] and data["units"]["times"] == "s"
+    with np.load(tmp_path / "results.npz") as npz:  # (the NPZ names them too)
+        assert list(npz["passive"]) == ["SRB1", "SLT2"]
+    write_results(
+        tmp_path / "none", robot, tiso.solve_trajectory(robot, poses[:2], **options)
+    )
+    with np.load(tmp_path / "none" / "results.npz") as npz:
+        assert npz["passive"].shape == (0,)
 
 
 def test_crossed_rest_length_bounds_are_infeasible_not_certified():

@@ -512,6 +512,8 @@ def _write_npz(
         node_names=np.array(robot.node_names),
         body_names=np.array([b.name for b in robot.bodies]),
         pose_indices=np.arange(first_pose, first_pose + traj.num_poses),
+        # (the cables of one rest length for the motion; empty without)
+        passive=np.array(list(traj.passive), dtype=str),
     )
     if poses is not None:
         arrays["poses"] = np.asarray(poses, dtype=float)
