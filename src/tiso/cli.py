@@ -386,7 +386,7 @@ def _short_rest_lengths(robot: Robot, rest_lengths: Any) -> str | None:
     poses, T = int(short.any(axis=1).sum()), short.shape[0]
     return (
         f"cable(s) {listed(cables)} need a rest length <= 0 at {poses} of {T}"
-        f" pose(s): {TOO_SOFT.removeprefix('e.g. ')}"
+        f" pose(s): {TOO_SOFT}"
     )
 
 
@@ -657,27 +657,30 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _stiffness_arg(args: argparse.Namespace) -> float | None:
-    if getattr(args, "stiffness", None) is None:
-        return None
-    from .units import to_si
-
-    k = to_si(args.stiffness, "stiffness", "--stiffness")
-    if not k > 0:
-        raise ModelError(f"--stiffness must be > 0, got {args.stiffness!r}")
-    return k
+    """--stiffness in N/m (a unit or none), > 0; None if not given."""
+    return _quantity_arg(args, "stiffness", "stiffness", zero=False)
 
 
 def _min_force_density_arg(args: argparse.Namespace) -> float | None:
     """--min-force-density in N/m (a unit or none), >= 0; None if not given."""
-    text = getattr(args, "min_force_density", None)
+    return _quantity_arg(args, "min_force_density", "force_density", zero=True)
+
+
+def _quantity_arg(
+    args: argparse.Namespace, name: str, kind: str, *, zero: bool
+) -> float | None:
+    """The option --NAME (args.name) in SI, a unit kind's, > 0 (>= 0 with
+    `zero`); None where the command has it not or it was not given."""
+    text = getattr(args, name, None)
     if text is None:
         return None
     from .units import to_si
 
-    c = to_si(text, "force_density", "--min-force-density")
-    if not c >= 0:
-        raise ModelError(f"--min-force-density must be >= 0, got {text!r}")
-    return c
+    flag = "--" + name.replace("_", "-")
+    v = to_si(text, kind, flag)
+    if not (v >= 0 if zero else v > 0):
+        raise ModelError(f"{flag} must be {'>=' if zero else '>'} 0, got {text!r}")
+    return v
 
 
 def _offset_arg(text: str | None) -> tuple[float, float] | None:

@@ -635,7 +635,7 @@ class _Pins:
 #: Why a solve's rest length comes out <= 0, and the way out (said where
 #: one is written and where one is refused).
 TOO_SOFT = (
-    "e.g. a tension more than stiffness x length, too much for so soft a"
+    "a tension more than stiffness x length, too much for so soft a"
     ' cable; bound it with a minimum rest length (min_rest_length = "1 cm"'
     " on the cable or in [solve]), or give a stiffer cable"
 )
@@ -670,7 +670,7 @@ def check_rest_lengths(
             " (NaN: that cable has no stiffness, so no rest length; give the robot"
             " stiffnesses, or pass `stiffness=` and rest lengths computed with it)"
             if np.isnan(u[bad]).any()
-            else f" (a rest length <= 0: {TOO_SOFT})"
+            else f" (a rest length <= 0: e.g. {TOO_SOFT})"
             if positive and np.any(u[bad] <= 0)
             else ""
         )

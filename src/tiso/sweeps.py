@@ -255,6 +255,7 @@ def check_axes(
     robot : Robot
         The robot the axes were parsed for (:func:`parse_axis`).
     axes : sequence of Axis
+        As parsed, before `samples` or `points` merge pose axes into one.
     how : str, optional
         The way out, as the caller's user gives axes (the CLI: "give each
         --grid or --design axis once").
@@ -281,10 +282,6 @@ def check_axes(
         if t[0] == "cables":
             sets = [
                 (("cables", i, t[2]), f"{robot.cable_names[i]}.{t[2]}") for i in t[1]
-            ]
-        elif t[0] == "points":
-            sets = [
-                (("pose", b, c), f"{robot.bodies[b].name}.{coords[c]}") for b, c in t[1]
             ]
         elif t[0] == "pose":
             sets = [(t, f"{robot.bodies[t[1]].name}.{coords[t[2]]}")]
