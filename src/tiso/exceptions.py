@@ -13,13 +13,21 @@ from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 
-def listed(items: Iterable[Any], limit: int = 6, *, sep: str = ", ") -> str:
-    """The first `limit` of `items` (as str: give them formatted) joined by
-    `sep`, then " and N more" where there are more: ``"'a', 'b' and 3
-    more"``. The one way a message lists what it cannot show in full."""
-    items = [str(v) for v in items]
+def listed(
+    items: Iterable[Any],
+    limit: int = 6,
+    *,
+    sep: str = ", ",
+    fmt: Callable[[Any], str] = str,
+) -> str:
+    """The first `limit` of `items` formatted by `fmt` (str by default)
+    and joined by `sep`, then " and N more" where there are more: ``"'a',
+    'b' and 3 more"``. The one way a message lists what it cannot show in
+    full; only the items shown are formatted (a pose's message may name
+    few of 50,000 cables)."""
+    items = list(items)
     more = f" and {len(items) - limit} more" if len(items) > limit else ""
-    return sep.join(items[:limit]) + more
+    return sep.join(fmt(v) for v in items[:limit]) + more
 
 
 def close_matches(

@@ -1022,7 +1022,7 @@ _NUMBA: Any = None
 # ---------------------------------------------------------------- the errors
 def _names(problem: StaticsProblem, idx: Any) -> str:
     """The cables of `idx`, named (the first six)."""
-    return listed(repr(problem.cable_names[i]) for i in idx)
+    return listed(idx, fmt=lambda i: repr(problem.cable_names[i]))
 
 
 def infeasible_error(
@@ -1104,27 +1104,43 @@ def infeasible_message(
                 limit = f"max tension {problem.max_tension[i]:.4g} N"
             return limit, float(problem.lower[i])
 
-        one = len(indices) > 1 and len({cause(i) for i in indices}) == 1
-        parts = []
-        for i in indices:
+        # (the causes of the cables whose raw causes differ: each formatted once)
+        raw = {
+            (
+                problem.upper_source[i],
+                float(
+                    problem.min_rest_length[i]
+                    if problem.upper_source[i] == "min_rest_length"
+                    else problem.max_tension[i]
+                ),
+                float(problem.lower[i]),
+            ): i
+            for i in indices
+        }
+        one = len(indices) > 1 and len({cause(i) for i in raw.values()}) == 1
+
+        def part(i: int) -> str:
             name, length = problem.cable_names[i], f"length {problem.lengths[i]:.4g} m"
             limit, c = cause(i)
             upper = f"q <= {problem.upper[i]:.4g} N/m"
             if one:
-                parts.append(f"{name!r} ({length}, {upper})")
-            elif problem.upper_source[i] == "min_rest_length":
-                parts.append(
-                    f"{name!r} ({length}, {limit} allows {upper} < c = {c:.4g} N/m)"
-                )
-            else:
-                parts.append(f"{name!r} ({limit} allows {upper} < c = {c:.4g} N/m)")
+                return f"{name!r} ({length}, {upper})"
+            if problem.upper_source[i] == "min_rest_length":
+                return f"{name!r} ({length}, {limit} allows {upper} < c = {c:.4g} N/m)"
+            return f"{name!r} ({limit} allows {upper} < c = {c:.4g} N/m)"
+
         if one:
             limit, c = cause(indices[0])
-            parts = [f"{listed(parts)}: their {limit} allows less than c = {c:.4g} N/m"]
+            cables = listed(indices, fmt=part)
+            shown = listed(
+                [f"{cables}: their {limit} allows less than c = {c:.4g} N/m"]
+            )
+        else:
+            shown = listed(indices, sep="; ", fmt=part)
         return (
             "bounds conflict: the upper limit on the force density is below the minimum"
             " force density for cable(s) "
-            + listed(parts, sep="; ")
+            + shown
             + "."
             + _motors(problem, indices, robot)
             + " Lower the minimum"
