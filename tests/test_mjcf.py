@@ -345,7 +345,7 @@ def test_a_robot_still_moving_within_the_tolerance_is_at_rest():
 
     nan = float("nan")
     assert result(True, nan, 0.0, nan).held()
-    assert result(False, 0.025e-3, 1.3e-6).held()  # (the plate of the trial)
+    assert result(False, 0.034e-3, 1.3e-6, 0.039e-3).held()  # (the trial's plate)
     assert not result(False, 0.11e-3, 1.3e-6, 0.2e-3).held()  # (moving too much)
     assert not result(False, 0.03e-3, 1.3e-6, 0.02e-3).held()  # (growing)
     assert not result(False, nan, 0.0, nan).held()  # (not measured)

@@ -159,7 +159,7 @@ def test_passive_cables_that_no_forces_balance_say_so_once():
     assert (
         "with the passive cables' rest lengths the same at every pose. No bound" in msg
     )
-    assert "(at every pose)" not in msg  # (said once)
+    assert msg.count("at every pose") == 1  # (said once)
     assert "Actuate some of them (`tiso choose-actuated`, in Python" in msg
 
 

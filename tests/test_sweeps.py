@@ -379,7 +379,7 @@ def test_cli_sweep_of_one_axis_and_an_axis_given_twice(tmp_path, capsys):
     assert main([*two, "--out", str(out)]) == 0
     assert (out / "sweep_status.png").exists() and (out / "report.html").exists()
     capsys.readouterr()
-    # one axis into the same folder: no maps, and the earlier ones removed
+    # one axis into the same folder: no maps, and the earlier ones named, kept
     assert (
         main(
             ["sweep", "spine2d-bending", "--grid", "v5.y=-3cm:3cm:5", "--out", str(out)]

@@ -132,7 +132,7 @@ def choose_actuated(
                     alternative=", or leave it out of the candidates",
                 )
             continue  # (passed over: no stiffness)
-        if n not in fixed and n not in pool:
+        if not robot.passive[i]:  # (idx has each cable once)
             pool.append(n)
     if not among:
         raise ModelError(
