@@ -560,34 +560,32 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         for line in summary(ds):
             print(f"  {line}")
     if out is not None:
-        t1 = time.perf_counter() if _no_maps(ds) else _start_drawing()
-        files = _sweep_pictures(out, ds, ex.name)
+        files, took = _sweep_pictures(out, ds, ex.name)
         print(
             f"  wrote {out / 'sweep.zarr'}"
             + "".join(f", {f}" for f in files)
-            + (f" (maps drawn in {time.perf_counter() - t1:.1f} s)" if files else "")
+            + (f" (maps drawn in {took:.1f} s)" if files else "")
         )
     return 0
 
 
-def _sweep_pictures(out: Path, ds: Any, name: str) -> list[Path]:
-    """A sweep's maps (PNG, SVG) and its report.html."""
-    from .plot import write_sweep_figures
+def _sweep_pictures(out: Path, ds: Any, name: str) -> tuple[list[Path], float]:
+    """A sweep's maps (PNG, SVG) and its report.html, said on stderr as
+    they start; and the seconds they took."""
+    from .plot import sweep_file_names, write_sweep_figures
     from .report import write_sweep_report
     from .sweeps import summary
 
     why = _no_maps(ds)
+    t1 = time.perf_counter() if why else _start_drawing()
     if why is None:
         files = write_sweep_figures(out, ds)
         files.append(
             write_sweep_report(out / "report.html", ds, title=name, summary=summary(ds))
         )
     else:  # (the maps need two axes: said, with an earlier sweep's left here)
-        from .style import SWEEP_FIGURES
-
         files = []
-        names = [f"sweep_{w}.{f}" for w in SWEEP_FIGURES for f in ("png", "svg")]
-        old = [n for n in [*names, "report.html"] if (out / n).is_file()]
+        old = [n for n in [*sweep_file_names(), "report.html"] if (out / n).is_file()]
         print(
             f"  no maps: {why} (the values are in sweep.zarr; `tiso.open_sweep`"
             " reads them)"
@@ -598,7 +596,7 @@ def _sweep_pictures(out: Path, ds: Any, name: str) -> list[Path]:
                 else ""
             )
         )
-    return files
+    return files, time.perf_counter() - t1
 
 
 def _no_maps(ds: Any) -> str | None:
@@ -622,9 +620,9 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         from .sweeps import open_sweep
 
         ds = open_sweep(args.dir)
-        t1 = time.perf_counter() if _no_maps(ds) else _start_drawing()
-        files = _sweep_pictures(Path(args.dir), ds, str(ds.attrs.get("robot", "")))
-        took = time.perf_counter() - t1
+        files, took = _sweep_pictures(
+            Path(args.dir), ds, str(ds.attrs.get("robot", ""))
+        )
         if files:
             print(
                 f"{args.dir}: wrote {', '.join(str(f) for f in files)}"

@@ -1334,6 +1334,17 @@ def _sweep_figures(
     for what in SWEEP_FIGURES:
         fig = _sweep_panels(ds, what, x, y, rest, panels)
         for fmt in ("png", "svg"):
-            files.append(_save_figure(fig, out / f"sweep_{what}.{fmt}"))
+            files.append(_save_figure(fig, out / _sweep_file(what, fmt)))
         plt.close(fig)
     return files
+
+
+def _sweep_file(what: str, fmt: str) -> str:
+    """The file of one sweep map (a key of SWEEP_FIGURES) in one format."""
+    return f"sweep_{what}.{fmt}"
+
+
+def sweep_file_names() -> list[str]:
+    """The files :func:`write_sweep_figures` writes: a PNG and an SVG of
+    each map, in :data:`tiso.style.SWEEP_FIGURES`' order."""
+    return [_sweep_file(what, fmt) for what in SWEEP_FIGURES for fmt in ("png", "svg")]
